@@ -1,0 +1,228 @@
+//! Trajectory generation (seed 000 section 5.1): quintic polynomials with position, velocity and
+//! acceleration at both ends, segments joined with continuous acceleration, joint-space
+//! trajectories, and Cartesian trajectories with a quintic per position axis and the orientation
+//! interpolated by the equivalent angle-axis of R0ᵀ Rf.
+
+use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
+
+use crate::kinematics::{axis_angle_matrix, Frame};
+
+/// Position, velocity and acceleration of one coordinate.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Sample {
+    pub p: f64,
+    pub v: f64,
+    pub a: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum TrajectoryError {
+    BadDuration(f64),
+    NotFinite,
+    LengthMismatch,
+    Empty,
+}
+
+impl std::fmt::Display for TrajectoryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TrajectoryError::BadDuration(t) => write!(f, "duration must be finite and > 0, got {t}"),
+            TrajectoryError::NotFinite => write!(f, "non-finite boundary condition"),
+            TrajectoryError::LengthMismatch => write!(f, "start and goal have different lengths"),
+            TrajectoryError::Empty => write!(f, "no segment"),
+        }
+    }
+}
+
+impl std::error::Error for TrajectoryError {}
+
+/// θ(t) = a0 + a1 t + … + a5 t⁵ on [0, T].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Quintic {
+    pub a: [f64; 6],
+    pub duration: f64,
+}
+
+impl Quintic {
+    /// The seed's closed-form coefficients for the boundary conditions
+    /// θ(0) = start.p, θ'(0) = start.v, θ''(0) = start.a and the same for `end` at t = T.
+    ///
+    /// One correction: seed 000 prints the T² term of a3 as (θf'' − 12·θ0''); substituting back
+    /// into θ(T) and θ'(T) shows it must be (θf'' − 3·θ0'') (the usual result), which the
+    /// boundary-condition test checks with θ0'' ≠ 0.
+    pub fn new(duration: f64, start: Sample, end: Sample) -> Result<Quintic, TrajectoryError> {
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(TrajectoryError::BadDuration(duration));
+        }
+        let vals = [start.p, start.v, start.a, end.p, end.v, end.a];
+        if !vals.iter().all(|v| v.is_finite()) {
+            return Err(TrajectoryError::NotFinite);
+        }
+        let t = duration;
+        let (t2, t3) = (t * t, t * t * t);
+        let (t4, t5) = (t3 * t, t3 * t2);
+        let d = end.p - start.p;
+        Ok(Quintic {
+            a: [
+                start.p,
+                start.v,
+                start.a / 2.0,
+                (20.0 * d - (8.0 * end.v + 12.0 * start.v) * t + (end.a - 3.0 * start.a) * t2) / (2.0 * t3),
+                (-30.0 * d + (14.0 * end.v + 16.0 * start.v) * t + (3.0 * start.a - 2.0 * end.a) * t2) / (2.0 * t4),
+                (12.0 * d - (6.0 * end.v + 6.0 * start.v) * t + (end.a - start.a) * t2) / (2.0 * t5),
+            ],
+            duration,
+        })
+    }
+
+    /// Rest-to-rest motion from p0 to pf.
+    pub fn rest_to_rest(duration: f64, p0: f64, pf: f64) -> Result<Quintic, TrajectoryError> {
+        Quintic::new(duration, Sample { p: p0, ..Default::default() }, Sample { p: pf, ..Default::default() })
+    }
+
+    /// Sample at t, clamped to [0, T] (before: start state; after: end state, held).
+    pub fn sample(&self, t: f64) -> Sample {
+        let t = t.clamp(0.0, self.duration);
+        let a = &self.a;
+        Sample {
+            p: a[0] + t * (a[1] + t * (a[2] + t * (a[3] + t * (a[4] + t * a[5])))),
+            v: a[1] + t * (2.0 * a[2] + t * (3.0 * a[3] + t * (4.0 * a[4] + t * 5.0 * a[5]))),
+            a: 2.0 * a[2] + t * (6.0 * a[3] + t * (12.0 * a[4] + t * 20.0 * a[5])),
+        }
+    }
+
+    /// Peak |velocity| and |acceleration| over the segment (dense scan; for limit checks).
+    pub fn peaks(&self) -> (f64, f64) {
+        let steps = 200;
+        (0..=steps).fold((0.0f64, 0.0f64), |(pv, pa), k| {
+            let s = self.sample(self.duration * k as f64 / steps as f64);
+            (pv.max(s.v.abs()), pa.max(s.a.abs()))
+        })
+    }
+}
+
+/// Several quintic segments back to back; each starts at the previous one's end state, so
+/// position, velocity and acceleration are continuous at the joins.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuinticSpline {
+    segments: Vec<Quintic>,
+    starts: Vec<f64>,
+}
+
+impl QuinticSpline {
+    /// Through `waypoints` (state at each knot) with the given segment durations.
+    pub fn through(waypoints: &[Sample], durations: &[f64]) -> Result<QuinticSpline, TrajectoryError> {
+        if waypoints.len() < 2 {
+            return Err(TrajectoryError::Empty);
+        }
+        if durations.len() != waypoints.len() - 1 {
+            return Err(TrajectoryError::LengthMismatch);
+        }
+        let mut segments = Vec::with_capacity(durations.len());
+        let mut starts = Vec::with_capacity(durations.len());
+        let mut t0 = 0.0;
+        for (w, &d) in waypoints.windows(2).zip(durations) {
+            segments.push(Quintic::new(d, w[0], w[1])?);
+            starts.push(t0);
+            t0 += d;
+        }
+        Ok(QuinticSpline { segments, starts })
+    }
+
+    pub fn duration(&self) -> f64 {
+        self.starts.last().unwrap() + self.segments.last().unwrap().duration
+    }
+
+    pub fn sample(&self, t: f64) -> Sample {
+        let i = self.starts.partition_point(|&s| s <= t).saturating_sub(1);
+        self.segments[i].sample(t - self.starts[i])
+    }
+
+    pub fn segments(&self) -> &[Quintic] {
+        &self.segments
+    }
+}
+
+/// One quintic per joint, all of the same duration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointTrajectory {
+    pub joints: Vec<Quintic>,
+}
+
+impl JointTrajectory {
+    pub fn new(duration: f64, start: &[Sample], goal: &[Sample]) -> Result<JointTrajectory, TrajectoryError> {
+        if start.len() != goal.len() {
+            return Err(TrajectoryError::LengthMismatch);
+        }
+        let joints = start.iter().zip(goal).map(|(s, g)| Quintic::new(duration, *s, *g)).collect::<Result<_, _>>()?;
+        Ok(JointTrajectory { joints })
+    }
+
+    pub fn duration(&self) -> f64 {
+        self.joints.first().map_or(0.0, |q| q.duration)
+    }
+
+    /// Writes q, q̇, q̈ at t into the three slices (no allocation).
+    pub fn sample_into(&self, t: f64, q: &mut [f64], qd: &mut [f64], qdd: &mut [f64]) {
+        for (i, j) in self.joints.iter().enumerate() {
+            let s = j.sample(t);
+            q[i] = s.p;
+            qd[i] = s.v;
+            qdd[i] = s.a;
+        }
+    }
+}
+
+/// Pose, twist and acceleration of the tip at one instant (base frame, `[v; w]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartesianSample {
+    pub pose: Frame,
+    pub twist: [f64; 6],
+    pub accel: [f64; 6],
+}
+
+/// Straight-line position (a quintic per axis) and angle-axis orientation: R(t) = R0 Rot(k, θ(t))
+/// with (k, θf) the equivalent angle-axis of R0ᵀ Rf and θ a quintic from 0 to θf. Every R(t) is a
+/// rotation, unlike the element-wise interpolation the seed warns about.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CartesianTrajectory {
+    pub position: [Quintic; 3],
+    pub r0: Matrix3<f64>,
+    /// Unit axis k in the frame of R0.
+    pub axis: Vector3<f64>,
+    pub angle: Quintic,
+}
+
+impl CartesianTrajectory {
+    /// From pose `start` with linear velocity/acceleration `v0`, `a0` to `goal` at rest; the
+    /// angle starts and ends at rest.
+    pub fn new(duration: f64, start: &Frame, v0: &Vector3<f64>, a0: &Vector3<f64>, goal: &Frame) -> Result<Self, TrajectoryError> {
+        let axis_q = |i: usize| {
+            Quintic::new(duration, Sample { p: start.pos[i], v: v0[i], a: a0[i] }, Sample { p: goal.pos[i], v: 0.0, a: 0.0 })
+        };
+        let position = [axis_q(0)?, axis_q(1)?, axis_q(2)?];
+        let rel = Rotation3::from_matrix_unchecked(start.rot.transpose() * goal.rot);
+        let (axis, theta) = match rel.axis_angle() {
+            Some((k, th)) => (k.into_inner(), th),
+            None => (Vector3::z(), 0.0),
+        };
+        Ok(CartesianTrajectory { position, r0: start.rot, axis, angle: Quintic::rest_to_rest(duration, 0.0, theta)? })
+    }
+
+    pub fn duration(&self) -> f64 {
+        self.angle.duration
+    }
+
+    pub fn sample(&self, t: f64) -> CartesianSample {
+        let s = [self.position[0].sample(t), self.position[1].sample(t), self.position[2].sample(t)];
+        let th = self.angle.sample(t);
+        let rot = self.r0 * axis_angle_matrix(&Unit::new_normalize(self.axis), th.p);
+        // ω = R0 k θ̇ and ω̇ = R0 k θ̈: k is fixed in the R0 frame.
+        let k0 = self.r0 * self.axis;
+        CartesianSample {
+            pose: Frame { rot, pos: Vector3::new(s[0].p, s[1].p, s[2].p) },
+            twist: [s[0].v, s[1].v, s[2].v, k0.x * th.v, k0.y * th.v, k0.z * th.v],
+            accel: [s[0].a, s[1].a, s[2].a, k0.x * th.a, k0.y * th.a, k0.z * th.a],
+        }
+    }
+}
