@@ -13,6 +13,8 @@ pub mod linalg;
 pub mod manipulability;
 pub mod model;
 pub mod redundancy;
+pub mod robots;
+pub mod seed_examples;
 pub mod task;
 pub mod trajectory;
 

@@ -197,3 +197,19 @@ pub fn pseudo_inverse(a: &DMatrix<f64>) -> DMatrix<f64> {
     svd.pseudo_inverse_into(PINV_RTOL, &mut out);
     out
 }
+
+/// out = A Aᵀ (rows x rows) without allocating; the Gram matrix of the rows of A.
+pub fn gram_rows(a: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    let (m, n) = (a.nrows(), a.ncols());
+    debug_assert_eq!((out.nrows(), out.ncols()), (m, m));
+    for i in 0..m {
+        for k in 0..=i {
+            let mut s = 0.0;
+            for c in 0..n {
+                s += a[(i, c)] * a[(k, c)];
+            }
+            out[(i, k)] = s;
+            out[(k, i)] = s;
+        }
+    }
+}

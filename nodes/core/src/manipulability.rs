@@ -4,7 +4,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use crate::kinematics::KinematicsData;
-use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, JacobiSvd};
+use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, gram_rows, JacobiSvd};
 use crate::model::RobotModel;
 use crate::task::TaskSpace;
 
@@ -77,7 +77,7 @@ impl ManipulabilityWorkspace {
         if m > n {
             return None;
         }
-        self.chol.gemm_tr(1.0, &self.jt, &self.jt, 0.0);
+        gram_rows(&self.jt, &mut self.chol);
         let scale = (0..m).map(|i| self.chol[(i, i)]).fold(0.0, f64::max);
         if !cholesky_in_place(&mut self.chol, m) {
             return None;

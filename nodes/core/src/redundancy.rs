@@ -9,7 +9,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::kinematics::{compute_hessian, fk_and_jacobian, frame_jacobian, jacobian_derivative, orientation_error, Frame, KinematicsData};
-use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, JacobiSvd, PINV_RTOL};
+use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, gram_rows, JacobiSvd, PINV_RTOL};
 use crate::manipulability::{joint_limit_distance_gradient, manipulability_gradient, ManipulabilityWorkspace};
 use crate::model::RobotModel;
 use crate::task::TaskSpace;
@@ -371,7 +371,7 @@ impl RedundancyResolver {
         let j = &self.manip.jt;
         self.x.copy_from(&self.v1);
         self.x.gemv(-1.0, j, &self.criterion, 1.0);
-        self.a.gemm_tr(1.0, j, j, 0.0);
+        gram_rows(j, &mut self.a);
         for i in 0..m {
             self.a[(i, i)] += delta;
         }
@@ -392,7 +392,7 @@ impl RedundancyResolver {
     fn primary_inverse(&mut self, delta: f64) {
         let m = self.v1.len();
         let j = &self.manip.jt;
-        self.a.gemm_tr(1.0, j, j, 0.0);
+        gram_rows(j, &mut self.a);
         for i in 0..m {
             self.a[(i, i)] += delta;
         }
