@@ -178,10 +178,35 @@ pub fn jacobian_derivative(model: &RobotModel, data: &mut KinematicsData, qd: &[
     }
 }
 
+/// Rotation vector θ·k of a rotation matrix (the log map), accurate over the whole range
+/// 0 ≤ θ ≤ π: the angle from atan2 of the skew and symmetric parts, and near θ = π the axis from
+/// the symmetric part R + Rᵀ = 2 cos θ I + 2 (1 − cos θ) k kᵀ, where the skew part vanishes.
+pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
+    let skew = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5; // sin θ · k
+    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+    let s = skew.norm();
+    let theta = s.atan2(c);
+    if theta < 1e-6 {
+        // θ k = skew (1 + θ²/6 + …)
+        return skew * (1.0 + theta * theta / 6.0);
+    }
+    if c > -0.5 {
+        return skew * (theta / s);
+    }
+    // Near π: k kᵀ = (R + Rᵀ − 2c I) / (2 (1 − c)); take the largest diagonal for accuracy.
+    let sym = (r + r.transpose() - Matrix3::identity() * (2.0 * c)) / (2.0 * (1.0 - c));
+    let i = (0..3).max_by(|&a, &b| sym[(a, a)].partial_cmp(&sym[(b, b)]).unwrap()).unwrap();
+    let mut k: Vector3<f64> = sym.column(i).into();
+    k /= k.norm();
+    if k.dot(&skew) < 0.0 {
+        k = -k;
+    }
+    k * theta
+}
+
 /// Orientation error of `actual` relative to `desired` as a rotation vector in the base frame:
 /// log(R_d R_a^T). Unlike the difference of rotation-matrix elements, it is a true rotation and
 /// its magnitude is the angle still to turn.
 pub fn orientation_error(desired: &Matrix3<f64>, actual: &Matrix3<f64>) -> Vector3<f64> {
-    let r = nalgebra::Rotation3::from_matrix_unchecked(desired * actual.transpose());
-    r.scaled_axis()
+    rotation_log(&(desired * actual.transpose()))
 }

@@ -3,9 +3,9 @@
 //! trajectories, and Cartesian trajectories with a quintic per position axis and the orientation
 //! interpolated by the equivalent angle-axis of R0ᵀ Rf.
 
-use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
-use crate::kinematics::{axis_angle_matrix, Frame};
+use crate::kinematics::{axis_angle_matrix, rotation_log, Frame};
 
 /// Position, velocity and acceleration of one coordinate.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -39,8 +39,12 @@ impl std::error::Error for TrajectoryError {}
 /// θ(t) = a0 + a1 t + … + a5 t⁵ on [0, T].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Quintic {
+    /// The seed's coefficients a0…a5 (time in seconds).
     pub a: [f64; 6],
     pub duration: f64,
+    /// The same polynomial in normalised time τ = t/T: b_k = a_k T^k. Evaluating in τ avoids
+    /// the cancellation of large a_k t^k terms when T is short.
+    b: [f64; 6],
 }
 
 impl Quintic {
@@ -62,7 +66,17 @@ impl Quintic {
         let (t2, t3) = (t * t, t * t * t);
         let (t4, t5) = (t3 * t, t3 * t2);
         let d = end.p - start.p;
+        let (v0, a0, vf, af) = (start.v * t, start.a * t2, end.v * t, end.a * t2);
+        let b = [
+            start.p,
+            v0,
+            a0 / 2.0,
+            (20.0 * d - (8.0 * vf + 12.0 * v0) + (af - 3.0 * a0)) / 2.0,
+            (-30.0 * d + (14.0 * vf + 16.0 * v0) + (3.0 * a0 - 2.0 * af)) / 2.0,
+            (12.0 * d - (6.0 * vf + 6.0 * v0) + (af - a0)) / 2.0,
+        ];
         Ok(Quintic {
+            b,
             a: [
                 start.p,
                 start.v,
@@ -82,12 +96,12 @@ impl Quintic {
 
     /// Sample at t, clamped to [0, T] (before: start state; after: end state, held).
     pub fn sample(&self, t: f64) -> Sample {
-        let t = t.clamp(0.0, self.duration);
-        let a = &self.a;
+        let tau = t.clamp(0.0, self.duration) / self.duration;
+        let (b, inv) = (&self.b, 1.0 / self.duration);
         Sample {
-            p: a[0] + t * (a[1] + t * (a[2] + t * (a[3] + t * (a[4] + t * a[5])))),
-            v: a[1] + t * (2.0 * a[2] + t * (3.0 * a[3] + t * (4.0 * a[4] + t * 5.0 * a[5]))),
-            a: 2.0 * a[2] + t * (6.0 * a[3] + t * (12.0 * a[4] + t * 20.0 * a[5])),
+            p: b[0] + tau * (b[1] + tau * (b[2] + tau * (b[3] + tau * (b[4] + tau * b[5])))),
+            v: (b[1] + tau * (2.0 * b[2] + tau * (3.0 * b[3] + tau * (4.0 * b[4] + tau * 5.0 * b[5])))) * inv,
+            a: (2.0 * b[2] + tau * (6.0 * b[3] + tau * (12.0 * b[4] + tau * 20.0 * b[5]))) * inv * inv,
         }
     }
 
@@ -201,11 +215,9 @@ impl CartesianTrajectory {
             Quintic::new(duration, Sample { p: start.pos[i], v: v0[i], a: a0[i] }, Sample { p: goal.pos[i], v: 0.0, a: 0.0 })
         };
         let position = [axis_q(0)?, axis_q(1)?, axis_q(2)?];
-        let rel = Rotation3::from_matrix_unchecked(start.rot.transpose() * goal.rot);
-        let (axis, theta) = match rel.axis_angle() {
-            Some((k, th)) => (k.into_inner(), th),
-            None => (Vector3::z(), 0.0),
-        };
+        let rv = rotation_log(&(start.rot.transpose() * goal.rot));
+        let theta = rv.norm();
+        let axis = if theta > 0.0 { rv / theta } else { Vector3::z() };
         Ok(CartesianTrajectory { position, r0: start.rot, axis, angle: Quintic::rest_to_rest(duration, 0.0, theta)? })
     }
 
@@ -216,7 +228,7 @@ impl CartesianTrajectory {
     pub fn sample(&self, t: f64) -> CartesianSample {
         let s = [self.position[0].sample(t), self.position[1].sample(t), self.position[2].sample(t)];
         let th = self.angle.sample(t);
-        let rot = self.r0 * axis_angle_matrix(&Unit::new_normalize(self.axis), th.p);
+        let rot = self.r0 * axis_angle_matrix(&self.axis, th.p);
         // ω = R0 k θ̇ and ω̇ = R0 k θ̈: k is fixed in the R0 frame.
         let k0 = self.r0 * self.axis;
         CartesianSample {

@@ -1,0 +1,183 @@
+//! Manipulability measures, the analytic gradient against central differences, ellipsoid axes,
+//! and the joint-limit distance index of seed 001.
+
+mod common;
+use common::{robots, Rng};
+
+use manipulator_core::kinematics::*;
+use manipulator_core::linalg::JacobiSvd;
+use manipulator_core::manipulability::*;
+use manipulator_core::robots::embedded;
+use manipulator_core::task::{TaskKind, TaskSpace};
+use manipulator_core::RobotModel;
+use nalgebra::DMatrix;
+
+fn task_for(name: &str) -> Vec<TaskSpace> {
+    if name == "planar3r" {
+        vec![TaskSpace::of_kind(TaskKind::PlanarPosition), TaskSpace::of_kind(TaskKind::Planar)]
+    } else {
+        vec![TaskSpace::full(), TaskSpace::of_kind(TaskKind::Position)]
+    }
+}
+
+fn w_at(model: &RobotModel, task: TaskSpace, q: &[f64]) -> f64 {
+    let mut d = KinematicsData::new(model);
+    let mut ws = ManipulabilityWorkspace::new(model, task);
+    fk_and_jacobian(model, &mut d, q);
+    ws.load_task_jacobian(&d);
+    ws.yoshikawa()
+}
+
+#[test]
+fn analytic_gradient_matches_central_differences() {
+    let mut rng = Rng::new(21);
+    let mut worst: f64 = 0.0;
+    for (name, model) in robots() {
+        for task in task_for(name) {
+            let mut d = KinematicsData::new(&model);
+            let mut ws = ManipulabilityWorkspace::new(&model, task);
+            for _ in 0..40 {
+                let q = rng.config(&model);
+                fk_and_jacobian(&model, &mut d, &q);
+                compute_hessian(&model, &mut d);
+                ws.load_task_jacobian(&d);
+                let w = manipulability_gradient(&model, &d, &mut ws);
+                assert!((w - w_at(&model, task, &q)).abs() < 1e-12);
+                let g = ws.gradient.clone();
+                let h = 1e-5;
+                let mut fd = vec![0.0; model.nq()];
+                for k in 0..model.nq() {
+                    let (mut qp, mut qm) = (q.clone(), q.clone());
+                    qp[k] += h;
+                    qm[k] -= h;
+                    fd[k] = (w_at(&model, task, &qp) - w_at(&model, task, &qm)) / (2.0 * h);
+                }
+                let norm = fd.iter().map(|v| v * v).sum::<f64>().sqrt();
+                if norm < 1e-6 {
+                    continue;
+                }
+                let err = g.iter().zip(&fd).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt() / norm;
+                worst = worst.max(err);
+                assert!(err < 1e-6, "{name} m={}: relative gradient error {err}", task.dim());
+            }
+        }
+    }
+    println!("worst relative gradient error {worst:e}");
+}
+
+#[test]
+fn gradient_stays_exact_next_to_a_singularity() {
+    // Planar 3R, (vx, vy, wz) task: |det J| = L1 L2 |sin q2| vanishes at q2 = 0; at q2 = 1e-7 the
+    // Cholesky route is ill-conditioned and the SVD route must take over.
+    let model = embedded("planar3r").unwrap();
+    let task = TaskSpace::of_kind(TaskKind::Planar);
+    let mut d = KinematicsData::new(&model);
+    let mut ws = ManipulabilityWorkspace::new(&model, task);
+    for q2 in [1e-7, -1e-9, 0.0] {
+        let q = [0.4, q2, -0.3];
+        fk_and_jacobian(&model, &mut d, &q);
+        compute_hessian(&model, &mut d);
+        ws.load_task_jacobian(&d);
+        let w = manipulability_gradient(&model, &d, &mut ws);
+        // For this task w = L1 L2 |sin q2| exactly (the L3 column is removed by the wz row).
+        assert!((w - q2.sin().abs()).abs() < 1e-15, "w {w} at q2 {q2}");
+        // ∂w/∂q2 = ± cos q2 (one-sided at 0 where w has a kink: any subgradient in [-1, 1]).
+        let g = ws.gradient[1];
+        if q2 != 0.0 {
+            assert!((g - q2.signum() * q2.cos()).abs() < 1e-9, "∂w/∂q2 = {g} at q2 = {q2}");
+        }
+        assert!(ws.gradient[0].abs() < 1e-9 && ws.gradient[2].abs() < 1e-9);
+    }
+}
+
+#[test]
+fn planar_2r_manipulability_is_l1_l2_sin_q2() {
+    // Seed 000 example: w = L1 L2 |sin θ2|, maximal at θ2 = ±90°, zero at 0 and 180°.
+    let urdf = r#"<robot name="planar2r"><link name="b"/><link name="l1"/><link name="l2"/><link name="tip"/>
+      <joint name="j1" type="revolute"><parent link="b"/><child link="l1"/><axis xyz="0 0 1"/><limit lower="-4" upper="4" velocity="1" effort="1"/></joint>
+      <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.7 0 0"/><axis xyz="0 0 1"/><limit lower="-4" upper="4" velocity="1" effort="1"/></joint>
+      <joint name="t" type="fixed"><parent link="l2"/><child link="tip"/><origin xyz="0.4 0 0"/></joint></robot>"#;
+    let model = RobotModel::from_urdf_str(urdf, "b", "tip").unwrap();
+    let task = TaskSpace::of_kind(TaskKind::PlanarPosition);
+    let mut rng = Rng::new(8);
+    for _ in 0..200 {
+        let q = [rng.range(-3.0, 3.0), rng.range(-3.0, 3.0)];
+        let w = w_at(&model, task, &q);
+        assert!((w - 0.7 * 0.4 * q[1].sin().abs()).abs() < 1e-12, "w {w} vs {}", 0.7 * 0.4 * q[1].sin().abs());
+    }
+    assert!(w_at(&model, task, &[0.3, std::f64::consts::PI]) < 1e-15);
+}
+
+#[test]
+fn measures_and_ellipsoid_axes_come_from_the_svd() {
+    let mut rng = Rng::new(31);
+    for (name, model) in robots() {
+        for task in task_for(name) {
+            let m = task.dim();
+            let mut d = KinematicsData::new(&model);
+            let mut ws = ManipulabilityWorkspace::new(&model, task);
+            let q = rng.config(&model);
+            fk_and_jacobian(&model, &mut d, &q);
+            ws.load_task_jacobian(&d);
+            let j = ws.jt.clone();
+            let meas = ws.measures();
+            let det = (&j * j.transpose()).determinant();
+            assert!((meas.w - det.sqrt()).abs() < 1e-12 * (1.0 + meas.w), "{name}: w vs sqrt(det(J Jᵀ))");
+            let mut svd = JacobiSvd::new(m, model.nq());
+            svd.compute(&j);
+            let s = &svd.s;
+            assert!((meas.sigma_min - s[m - 1]).abs() < 1e-14);
+            assert!((meas.sigma_ratio - s[m - 1] / s[0]).abs() < 1e-14);
+            assert!((meas.geometric_mean - meas.w.powf(1.0 / m as f64)).abs() < 1e-14);
+            assert!((meas.volume - ellipsoid_volume_constant(m) * meas.w).abs() < 1e-14);
+            // Axis σi Ui: J Jᵀ (σi Ui) = σi² (σi Ui), and the axes are mutually orthogonal.
+            let jjt = &j * j.transpose();
+            let axes: Vec<DMatrix<f64>> = (0..m).map(|i| DMatrix::from_iterator(m, 1, ws.velocity_axis(i))).collect();
+            for i in 0..m {
+                let a = &axes[i];
+                assert!((a.norm() - s[i]).abs() < 1e-12);
+                assert!((&jjt * a - a * s[i] * s[i]).amax() < 1e-10);
+                let f = DMatrix::from_iterator(m, 1, ws.force_axis(i));
+                assert!((f.norm() * s[i] - 1.0).abs() < 1e-10, "force axis length 1/σ");
+                for k in 0..i {
+                    assert!((a.transpose() * &axes[k])[(0, 0)].abs() < 1e-10);
+                }
+            }
+        }
+    }
+    // c(m): unit-ball volumes 2, π, 4π/3, π²/2, 8π²/15, π³/6.
+    let pi = std::f64::consts::PI;
+    for (m, v) in [(1, 2.0), (2, pi), (3, 4.0 * pi / 3.0), (4, pi * pi / 2.0), (5, 8.0 * pi * pi / 15.0), (6, pi.powi(3) / 6.0)] {
+        assert!((ellipsoid_volume_constant(m) - v).abs() < 1e-12, "c({m})");
+    }
+}
+
+#[test]
+fn joint_limit_distance_is_eq_2_61_and_its_gradient_eq_2_62() {
+    let model = embedded("vp6242").unwrap();
+    let mut rng = Rng::new(41);
+    let n = model.nq() as f64;
+    for _ in 0..50 {
+        let q = rng.config(&model);
+        let w = joint_limit_distance(&model, &q);
+        let by_hand: f64 = model
+            .joints
+            .iter()
+            .zip(&q)
+            .map(|(j, &qi)| ((qi - (j.lower + j.upper) / 2.0) / (j.upper - j.lower)).powi(2))
+            .sum::<f64>()
+            * (-1.0 / (2.0 * n));
+        assert!((w - by_hand).abs() < 1e-15);
+        let mut g = vec![0.0; 6];
+        joint_limit_distance_gradient(&model, &q, &mut g);
+        for k in 0..6 {
+            let (mut qp, mut qm) = (q.clone(), q.clone());
+            qp[k] += 1e-6;
+            qm[k] -= 1e-6;
+            let fd = (joint_limit_distance(&model, &qp) - joint_limit_distance(&model, &qm)) / 2e-6;
+            assert!((g[k] - fd).abs() < 1e-9);
+        }
+    }
+    let mid: Vec<f64> = model.joints.iter().map(|j| (j.lower + j.upper) / 2.0).collect();
+    assert_eq!(joint_limit_distance(&model, &mid), 0.0);
+}
