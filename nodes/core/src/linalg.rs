@@ -213,3 +213,20 @@ pub fn gram_rows(a: &DMatrix<f64>, out: &mut DMatrix<f64>) {
         }
     }
 }
+
+/// out = alpha · A B + beta · out, in plain loops (nalgebra's dynamic gemm allocates a
+/// temporary; these matrices are at most a few tens wide).
+pub fn gemm_into(out: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
+    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
+    debug_assert_eq!(b.nrows(), k);
+    debug_assert_eq!((out.nrows(), out.ncols()), (m, n));
+    for j in 0..n {
+        for i in 0..m {
+            let mut s = 0.0;
+            for p in 0..k {
+                s += a[(i, p)] * b[(p, j)];
+            }
+            out[(i, j)] = alpha * s + beta * out[(i, j)];
+        }
+    }
+}

@@ -9,7 +9,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::kinematics::{compute_hessian, fk_and_jacobian, frame_jacobian, jacobian_derivative, orientation_error, Frame, KinematicsData};
-use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, gram_rows, JacobiSvd, PINV_RTOL};
+use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, gemm_into, gram_rows, JacobiSvd, PINV_RTOL};
 use crate::manipulability::{joint_limit_distance_gradient, manipulability_gradient, ManipulabilityWorkspace};
 use crate::model::RobotModel;
 use crate::task::TaskSpace;
@@ -420,7 +420,7 @@ impl RedundancyResolver {
         self.primary_inverse(delta);
         self.dq.gemv(1.0, &self.j1_pinv, &self.v1, 0.0);
         self.projector.fill_with_identity();
-        self.projector.gemm(-1.0, &self.j1_pinv, &self.manip.jt, 1.0);
+        gemm_into(&mut self.projector, -1.0, &self.j1_pinv, &self.manip.jt, 1.0);
         for (task, slot) in self.config.secondary.iter().zip(self.secondary.iter_mut()) {
             match task {
                 SecondaryTask::JointPosition { gain } => {
@@ -442,12 +442,12 @@ impl RedundancyResolver {
                     }
                 }
             }
-            slot.jtilde.gemm(1.0, &slot.jk, &self.projector, 0.0);
+            gemm_into(&mut slot.jtilde, 1.0, &slot.jk, &self.projector, 0.0);
             slot.vk.gemv(-1.0, &slot.jk, &self.dq, 1.0);
             slot.svd.compute(&slot.jtilde);
             slot.svd.pseudo_inverse_into(PINV_RTOL, &mut slot.pinv);
             self.dq.gemv(1.0, &slot.pinv, &slot.vk, 1.0);
-            self.tmp_nn.gemm(1.0, &slot.pinv, &slot.jtilde, 0.0);
+            gemm_into(&mut self.tmp_nn, 1.0, &slot.pinv, &slot.jtilde, 0.0);
             self.projector -= &self.tmp_nn;
         }
         self.dq.gemv(1.0, &self.projector, &self.criterion, 1.0);
