@@ -1,0 +1,94 @@
+//! Criterion benchmarks of the hot path, ids `<group>/<robot>`: fk, jacobian, manipulability
+//! (w and its analytic gradient), controller_step (FK + Jacobian + Hessian + ∂w/∂q + regularised
+//! null-space solve, one 1 kHz cycle). `chain30` is a synthetic 30-joint spatial chain to show
+//! how each grows with the number of joints.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+
+use manipulator_core::kinematics::*;
+use manipulator_core::manipulability::{manipulability_gradient, ManipulabilityWorkspace};
+use manipulator_core::redundancy::*;
+use manipulator_core::robots::embedded;
+use manipulator_core::task::{TaskKind, TaskSpace};
+use manipulator_core::RobotModel;
+
+/// 30 revolute joints with alternating z/y/x axes and 0.1 m offsets.
+fn chain30() -> RobotModel {
+    let mut s = String::from(r#"<robot name="chain30"><link name="l0"/>"#);
+    for i in 1..=30 {
+        let axis = ["0 0 1", "0 1 0", "1 0 0"][i % 3];
+        s += &format!(
+            r#"<link name="l{i}"/><joint name="j{i}" type="revolute"><parent link="l{p}"/><child link="l{i}"/><origin xyz="0.05 0 0.1" rpy="0.1 0 0"/><axis xyz="{axis}"/><limit lower="-3" upper="3" velocity="2" effort="10"/></joint>"#,
+            p = i - 1
+        );
+    }
+    s += "</robot>";
+    RobotModel::from_urdf_str(&s, "l0", "l30").unwrap()
+}
+
+fn robots() -> Vec<(&'static str, RobotModel, TaskSpace)> {
+    vec![
+        ("planar3r", embedded("planar3r").unwrap(), TaskSpace::of_kind(TaskKind::PlanarPosition)),
+        ("vp6242", embedded("vp6242").unwrap(), TaskSpace::full()),
+        ("panda", embedded("panda").unwrap(), TaskSpace::full()),
+        ("chain30", chain30(), TaskSpace::full()),
+    ]
+}
+
+fn config(model: &RobotModel) -> Vec<f64> {
+    model.joints.iter().enumerate().map(|(i, j)| {
+        let mid = if j.lower.is_finite() { 0.5 * (j.lower + j.upper) } else { 0.0 };
+        mid + 0.1 * ((i as f64) * 1.7).sin()
+    }).collect()
+}
+
+fn benches(c: &mut Criterion) {
+    let robots = robots();
+    let mut g = c.benchmark_group("fk");
+    for (name, model, _) in &robots {
+        let (q, mut d) = (config(model), KinematicsData::new(model));
+        g.bench_function(*name, |b| b.iter(|| forward_kinematics(model, &mut d, black_box(&q))));
+    }
+    g.finish();
+    let mut g = c.benchmark_group("jacobian");
+    for (name, model, _) in &robots {
+        let (q, mut d) = (config(model), KinematicsData::new(model));
+        g.bench_function(*name, |b| b.iter(|| fk_and_jacobian(model, &mut d, black_box(&q))));
+    }
+    g.finish();
+    let mut g = c.benchmark_group("manipulability");
+    for (name, model, task) in &robots {
+        let (q, mut d) = (config(model), KinematicsData::new(model));
+        let mut ws = ManipulabilityWorkspace::new(model, *task);
+        g.bench_function(*name, |b| {
+            b.iter(|| {
+                fk_and_jacobian(model, &mut d, black_box(&q));
+                compute_hessian(model, &mut d);
+                ws.load_task_jacobian(&d);
+                black_box(manipulability_gradient(model, &d, &mut ws))
+            })
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("controller_step");
+    for (name, model, task) in &robots {
+        let (q, mut d) = (config(model), KinematicsData::new(model));
+        let mut cfg = ResolverConfig::new(*task);
+        cfg.pose_gain = 10.0;
+        cfg.regularisation = Regularisation { delta0: 0.01, w0: 0.01 };
+        cfg.criterion = CriterionGains { manipulability: 1.0, joint_limits: 0.0 };
+        let mut res = RedundancyResolver::new(model, cfg).unwrap();
+        forward_kinematics(model, &mut d, &q);
+        let r = CartesianReference { pose: d.tip, twist: [0.01, 0.02, -0.01, 0.0, 0.05, 0.0] };
+        g.bench_function(*name, |b| b.iter(|| black_box(res.step(model, black_box(&q), &r, 1e-3))));
+    }
+    g.finish();
+}
+
+criterion_group! {
+    name = core;
+    config = Criterion::default().sample_size(50).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
+    targets = benches
+}
+criterion_main!(core);

@@ -11,7 +11,16 @@ fn main() {
     });
     let rate = 1000.0;
     // Optional argument: the closed-loop gain Kp of V = V* + Kp (X* - X); 0 is the seed's open-loop law, 20 the default.
-    let pose_gain: f64 = std::env::args().nth(1).map(|a| a.parse().expect("pose gain must be a number")).unwrap_or(20.0);
+    let pose_gain: f64 = match std::env::args().nth(1) {
+        None => 20.0,
+        Some(a) => match a.parse::<f64>() {
+            Ok(g) if g.is_finite() && g >= 0.0 => g,
+            _ => {
+                eprintln!("error: closed-loop gain must be a finite number >= 0, got '{a}'");
+                std::process::exit(2)
+            }
+        },
+    };
     println!("seed 000 example A: vertical line past the obstacle [0.5,1]x[-1,0], 1 kHz, closed-loop gain {pose_gain}/s");
     for h in [0.0, 0.2, 5.0, 10.0] {
         let o = obstacle_example(&model, h, pose_gain, rate);
@@ -20,6 +29,12 @@ fn main() {
             o.colliding_steps, o.max_link_penetration, o.min_clearance, o.run.max_line_deviation, o.run.final_error, o.run.max_joint_speed
         );
     }
+    let (off, on) = (obstacle_example(&model, 0.0, pose_gain, rate), obstacle_example(&model, 10.0, pose_gain, rate));
+    println!(
+        "  outcome A: without the null-space task a link crosses the obstacle: {}; with H = 10·I it is cleared: {}",
+        off.colliding_steps > 0,
+        on.colliding_steps == 0
+    );
     println!("seed 000 example B: straight down through the workspace centre, 1 kHz, closed-loop gain {pose_gain}/s");
     for kp in [0.0, 20.0] {
         let s = singularity_example(&model, kp, pose_gain, rate);
@@ -28,4 +43,6 @@ fn main() {
             s.min_abs_sin_q2, s.crossed_fold, s.min_w, s.run.max_line_deviation, s.run.final_error, s.run.max_joint_speed
         );
     }
+    let (off, on) = (singularity_example(&model, 0.0, pose_gain, rate), singularity_example(&model, 20.0, pose_gain, rate));
+    println!("  outcome B: with Kp = 0 the arm folds through q2 = 180°: {}; with Kp = 20 it stays clear: {}", off.crossed_fold, !on.crossed_fold);
 }
