@@ -12,9 +12,11 @@ pub mod kinematics;
 pub mod linalg;
 pub mod manipulability;
 pub mod model;
+pub mod planning;
 pub mod redundancy;
 pub mod robots;
 pub mod seed_examples;
+pub mod servo;
 pub mod task;
 pub mod trajectory;
 

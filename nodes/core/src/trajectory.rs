@@ -195,46 +195,82 @@ pub struct CartesianSample {
     pub accel: [f64; 6],
 }
 
-/// Straight-line position (a quintic per axis) and angle-axis orientation: R(t) = R0 Rot(k, θ(t))
-/// with (k, θf) the equivalent angle-axis of R0ᵀ Rf and θ a quintic from 0 to θf. Every R(t) is a
-/// rotation, unlike the element-wise interpolation the seed warns about.
+/// Straight-line position (a quintic per axis) and angle-axis orientation.
+///
+/// The orientation is R(t) = R0 · exp([r(t)]) with r a rotation vector in the R0 frame, one
+/// quintic per component from r(0) = 0 to r(T) = log(R0ᵀ Rf). From rest every component is the
+/// same quintic scaled by the axis, so r(t) = k θ(t): exactly the seed's equivalent angle-axis
+/// interpolation with a quintic on the angle (k fixed, θ from 0 to θf). Starting from a moving
+/// state (a re-plan) r'(0) = R0ᵀ ω0 and r''(0) = R0ᵀ α0 make the angular velocity and
+/// acceleration continuous. Every R(t) is a rotation, unlike the element-wise interpolation the
+/// seed warns about.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CartesianTrajectory {
     pub position: [Quintic; 3],
     pub r0: Matrix3<f64>,
-    /// Unit axis k in the frame of R0.
-    pub axis: Vector3<f64>,
-    pub angle: Quintic,
+    pub rotation: [Quintic; 3],
+}
+
+/// Left Jacobian of SO(3): ω = J_l(r) ṙ for R = exp([r]).
+fn left_jacobian(r: &Vector3<f64>) -> Matrix3<f64> {
+    let th = r.norm();
+    let k = r.cross_matrix();
+    if th < 1e-8 {
+        return Matrix3::identity() + k * 0.5;
+    }
+    Matrix3::identity() + k * ((1.0 - th.cos()) / (th * th)) + k * k * ((th - th.sin()) / (th * th * th))
 }
 
 impl CartesianTrajectory {
-    /// From pose `start` with linear velocity/acceleration `v0`, `a0` to `goal` at rest; the
-    /// angle starts and ends at rest.
-    pub fn new(duration: f64, start: &Frame, v0: &Vector3<f64>, a0: &Vector3<f64>, goal: &Frame) -> Result<Self, TrajectoryError> {
-        let axis_q = |i: usize| {
-            Quintic::new(duration, Sample { p: start.pos[i], v: v0[i], a: a0[i] }, Sample { p: goal.pos[i], v: 0.0, a: 0.0 })
-        };
-        let position = [axis_q(0)?, axis_q(1)?, axis_q(2)?];
-        let rv = rotation_log(&(start.rot.transpose() * goal.rot));
-        let theta = rv.norm();
-        let axis = if theta > 0.0 { rv / theta } else { Vector3::z() };
-        Ok(CartesianTrajectory { position, r0: start.rot, axis, angle: Quintic::rest_to_rest(duration, 0.0, theta)? })
+    /// From pose `start` at rest to `goal` at rest.
+    pub fn new(duration: f64, start: &Frame, goal: &Frame) -> Result<Self, TrajectoryError> {
+        Self::from_state(duration, start, &[0.0; 6], &[0.0; 6], goal)
+    }
+
+    /// From pose `start` moving with `twist` and `accel` (base frame, `[v; ω]`) to `goal` at rest.
+    pub fn from_state(duration: f64, start: &Frame, twist: &[f64; 6], accel: &[f64; 6], goal: &Frame) -> Result<Self, TrajectoryError> {
+        if !twist.iter().chain(accel).all(|v| v.is_finite()) {
+            return Err(TrajectoryError::NotFinite);
+        }
+        let q = |p0: f64, v0: f64, a0: f64, pf: f64| Quintic::new(duration, Sample { p: p0, v: v0, a: a0 }, Sample { p: pf, v: 0.0, a: 0.0 });
+        let position = [
+            q(start.pos.x, twist[0], accel[0], goal.pos.x)?,
+            q(start.pos.y, twist[1], accel[1], goal.pos.y)?,
+            q(start.pos.z, twist[2], accel[2], goal.pos.z)?,
+        ];
+        let rf = rotation_log(&(start.rot.transpose() * goal.rot));
+        let w0 = start.rot.transpose() * Vector3::new(twist[3], twist[4], twist[5]);
+        let a0 = start.rot.transpose() * Vector3::new(accel[3], accel[4], accel[5]);
+        let rotation = [q(0.0, w0.x, a0.x, rf.x)?, q(0.0, w0.y, a0.y, rf.y)?, q(0.0, w0.z, a0.z, rf.z)?];
+        Ok(CartesianTrajectory { position, r0: start.rot, rotation })
     }
 
     pub fn duration(&self) -> f64 {
-        self.angle.duration
+        self.position[0].duration
+    }
+
+    fn angular(&self, t: f64) -> (Matrix3<f64>, Vector3<f64>) {
+        let s = [self.rotation[0].sample(t), self.rotation[1].sample(t), self.rotation[2].sample(t)];
+        let r = Vector3::new(s[0].p, s[1].p, s[2].p);
+        let rd = Vector3::new(s[0].v, s[1].v, s[2].v);
+        let th = r.norm();
+        let rot = if th > 0.0 { self.r0 * axis_angle_matrix(&(r / th), th) } else { self.r0 };
+        (rot, self.r0 * (left_jacobian(&r) * rd))
     }
 
     pub fn sample(&self, t: f64) -> CartesianSample {
         let s = [self.position[0].sample(t), self.position[1].sample(t), self.position[2].sample(t)];
-        let th = self.angle.sample(t);
-        let rot = self.r0 * axis_angle_matrix(&self.axis, th.p);
-        // ω = R0 k θ̇ and ω̇ = R0 k θ̈: k is fixed in the R0 frame.
-        let k0 = self.r0 * self.axis;
+        let (rot, w) = self.angular(t);
+        // ω̇ = R0 (J_l(r) r̈ + J̇_l ṙ); the second term vanishes whenever r ∥ ṙ (every motion from
+        // rest), so it is taken by a central difference of ω, exact to O(h²).
+        let h = 1e-6;
+        let tc = t.clamp(h, self.duration() - h);
+        let wdot = (self.angular(tc + h).1 - self.angular(tc - h).1) / (2.0 * h);
+        let wdot = if t >= self.duration() { Vector3::zeros() } else { wdot };
         CartesianSample {
             pose: Frame { rot, pos: Vector3::new(s[0].p, s[1].p, s[2].p) },
-            twist: [s[0].v, s[1].v, s[2].v, k0.x * th.v, k0.y * th.v, k0.z * th.v],
-            accel: [s[0].a, s[1].a, s[2].a, k0.x * th.a, k0.y * th.a, k0.z * th.a],
+            twist: [s[0].v, s[1].v, s[2].v, w.x, w.y, w.z],
+            accel: [s[0].a, s[1].a, s[2].a, wdot.x, wdot.y, wdot.z],
         }
     }
 }

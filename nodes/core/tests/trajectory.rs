@@ -91,7 +91,7 @@ fn cartesian_orientation_stays_a_rotation_and_reaches_the_goal() {
         let rf = axis_angle_matrix(&Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize(), rng.range(-3.0, 3.0));
         let start = Frame { rot: r0, pos: Vector3::new(0.3, -0.2, 0.5) };
         let goal = Frame { rot: rf, pos: Vector3::new(-0.1, 0.4, 0.2) };
-        let tr = CartesianTrajectory::new(1.5, &start, &Vector3::zeros(), &Vector3::zeros(), &goal).unwrap();
+        let tr = CartesianTrajectory::new(1.5, &start, &goal).unwrap();
         let mut worst: f64 = 0.0;
         for k in 0..=300 {
             let t = 1.5 * k as f64 / 300.0;
@@ -123,7 +123,7 @@ fn element_wise_interpolation_would_not_be_a_rotation() {
     let rf = axis_angle_matrix(&Vector3::z(), std::f64::consts::PI);
     let mid = (Matrix3::identity() + rf) * 0.5;
     assert!(mid.determinant().abs() < 1e-12);
-    let tr = CartesianTrajectory::new(1.0, &Frame::identity(), &Vector3::zeros(), &Vector3::zeros(), &Frame { rot: rf, pos: Vector3::zeros() }).unwrap();
+    let tr = CartesianTrajectory::new(1.0, &Frame::identity(), &Frame { rot: rf, pos: Vector3::zeros() }).unwrap();
     assert!((tr.sample(0.5).pose.rot.determinant() - 1.0).abs() < 1e-12);
 }
 
@@ -137,5 +137,40 @@ fn rotation_log_is_accurate_up_to_a_half_turn() {
             let v = rotation_log(&axis_angle_matrix(&k, theta));
             assert!((v - k * theta).norm() < 1e-9 || (theta > 3.14 && (v + k * theta).norm() < 1e-9), "θ = {theta}: {v:?} vs {:?}", k * theta);
         }
+    }
+}
+
+#[test]
+fn from_rest_the_rotation_axis_is_fixed_as_in_the_seed() {
+    // r(t) = k θ(t): the relative rotation R0ᵀ R(t) keeps one axis along the whole motion.
+    let r0 = axis_angle_matrix(&Vector3::new(1.0, 0.0, 0.0), 0.4);
+    let k = Vector3::new(0.0, 0.6, -0.8);
+    let goal = Frame { rot: r0 * axis_angle_matrix(&k, 2.0), pos: Vector3::zeros() };
+    let tr = CartesianTrajectory::new(2.0, &Frame { rot: r0, pos: Vector3::zeros() }, &goal).unwrap();
+    for i in 1..20 {
+        let rel = manipulator_core::kinematics::rotation_log(&(r0.transpose() * tr.sample(0.1 * i as f64).pose.rot));
+        assert!((rel.normalize() - k).norm() < 1e-9);
+    }
+}
+
+#[test]
+fn replanning_from_a_moving_state_is_continuous() {
+    let mut rng = Rng::new(55);
+    for _ in 0..20 {
+        let start = Frame { rot: axis_angle_matrix(&Vector3::new(0.3, 0.4, 0.5).normalize(), 0.7), pos: Vector3::new(0.4, 0.1, 0.3) };
+        let g1 = Frame { rot: axis_angle_matrix(&Vector3::new(rng.range(-1.0, 1.0), 1.0, 0.2).normalize(), 1.5), pos: Vector3::new(0.1, 0.5, 0.2) };
+        let g2 = Frame { rot: axis_angle_matrix(&Vector3::new(1.0, rng.range(-1.0, 1.0), 0.0).normalize(), -1.0), pos: Vector3::new(-0.2, 0.3, 0.6) };
+        let first = CartesianTrajectory::new(2.0, &start, &g1).unwrap();
+        let mid = first.sample(rng.range(0.3, 1.5));
+        let second = CartesianTrajectory::from_state(1.7, &mid.pose, &mid.twist, &mid.accel, &g2).unwrap();
+        let s0 = second.sample(0.0);
+        assert!((s0.pose.pos - mid.pose.pos).norm() < 1e-12 && (s0.pose.rot - mid.pose.rot).amax() < 1e-12);
+        for i in 0..6 {
+            assert!((s0.twist[i] - mid.twist[i]).abs() < 1e-9, "twist {i}: {} vs {}", s0.twist[i], mid.twist[i]);
+            assert!((s0.accel[i] - mid.accel[i]).abs() < 1e-4, "accel {i}: {} vs {}", s0.accel[i], mid.accel[i]);
+        }
+        let end = second.sample(1.7);
+        assert!(orientation_error(&g2.rot, &end.pose.rot).norm() < 1e-9 && (end.pose.pos - g2.pos).norm() < 1e-12);
+        assert!(end.twist.iter().all(|v| v.abs() < 1e-9));
     }
 }

@@ -1,0 +1,21 @@
+//! The ROS 2 plumbing every node of the suite shares, written once: the `--ros-args` command
+//! line, ROS 2 parameter files, remapping and namespaces, `ROS_DOMAIN_ID`, logging to stderr and
+//! `/rosout`, and a fixed-rate loop. ros2-client does not parse any of these itself.
+
+pub mod args;
+pub mod logging;
+pub mod node;
+pub mod params;
+pub mod robot;
+pub mod convert;
+
+pub use args::RosArgs;
+pub use node::SuiteNode;
+pub use params::{ParamError, Params};
+
+/// Prints a start-up error naming its cause and exits non-zero (ROS tools read exit codes).
+pub fn fail(msg: impl std::fmt::Display) -> ! {
+    eprintln!("error: {msg}");
+    log::logger().flush();
+    std::process::exit(2)
+}

@@ -1,0 +1,196 @@
+//! A ROS 2 node as the suite's programs use it: created from the command line and parameter
+//! files, with remapped topic names, its parameters declared (so `ros2 param list/get/set`
+//! work), the ros2-client spinner on a small tokio runtime, and SIGINT/SIGTERM handling.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use manipulator_msgs::RosMessage;
+use ros2_client::{Context, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription};
+
+use crate::args::{split, RosArgs};
+use crate::params::Params;
+
+/// QoS for 1 kHz streams read by our own loops: only the newest sample matters.
+pub fn stream_qos() -> QosProfile {
+    QosProfile::subscription_default()
+}
+
+/// QoS for messages that must not be lost (goals, status): reliable, keep last 50.
+pub fn reliable_qos() -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 50 })
+}
+
+/// Everything known before the node exists: arguments, names, parameters.
+pub struct NodeSetup {
+    pub app_args: Vec<String>,
+    pub ros: RosArgs,
+    pub namespace: String,
+    pub name: String,
+    pub params: Params,
+}
+
+impl NodeSetup {
+    /// Reads the process arguments and the parameter files for a node called `default_name`.
+    pub fn from_env(default_name: &str) -> Result<NodeSetup, String> {
+        let (app_args, ros) = split(std::env::args().skip(1))?;
+        let namespace = match ros.namespace.as_deref() {
+            None | Some("") | Some("/") => String::from("/"),
+            Some(ns) if ns.starts_with('/') => ns.trim_end_matches('/').to_string(),
+            Some(ns) => format!("/{}", ns.trim_end_matches('/')),
+        };
+        let name = ros.node_name.clone().unwrap_or_else(|| default_name.to_string());
+        crate::logging::init(&name, ros.log_level.as_deref());
+        let fqn = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
+        let params = Params::load(&ros.params_files, &ros.params, &fqn).map_err(|e| e.to_string())?;
+        Ok(NodeSetup { app_args, ros, namespace, name, params })
+    }
+
+    /// Creates the node, declaring every parameter the program read.
+    pub fn create_node(self) -> Result<SuiteNode, String> {
+        for unused in self.params.unused() {
+            log::warn!("parameter '{unused}' is set but not used by this node");
+        }
+        let domain = match std::env::var("ROS_DOMAIN_ID") {
+            Ok(s) if !s.trim().is_empty() => s.trim().parse::<u16>().ok().filter(|d| *d <= 232).ok_or_else(|| format!("ROS_DOMAIN_ID must be 0..=232, got '{s}'"))?,
+            _ => 0,
+        };
+        let context = Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).map_err(|e| format!("cannot start DDS on domain {domain}: {e:?}"))?;
+        let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(true);
+        for (k, v) in self.params.declared() {
+            options = options.declare_parameter(k, v.clone());
+        }
+        let node_name = NodeName::new(&self.namespace, &self.name).map_err(|e| format!("invalid node name '{}' in '{}': {e:?}", self.name, self.namespace))?;
+        let mut node = context.new_node(node_name, options).map_err(|e| format!("cannot create node: {e:?}"))?;
+        crate::logging::attach_rosout(node.logging_handle());
+        let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().map_err(|e| e.to_string())?;
+        let spinner = node.spinner().map_err(|e| format!("cannot start spinner: {e:?}"))?;
+        runtime.spawn(async move {
+            if let Err(e) = spinner.spin().await {
+                log::error!("spinner stopped: {e:?}");
+            }
+        });
+        let stop = Arc::new(AtomicBool::new(false));
+        {
+            let stop = stop.clone();
+            runtime.spawn(async move {
+                use tokio::signal::unix::{signal, SignalKind};
+                let (Ok(mut int), Ok(mut term)) = (signal(SignalKind::interrupt()), signal(SignalKind::terminate())) else { return };
+                tokio::select! { _ = int.recv() => {}, _ = term.recv() => {} }
+                stop.store(true, Ordering::SeqCst);
+            });
+        }
+        log::info!("started on ROS_DOMAIN_ID {domain}");
+        Ok(SuiteNode { node, namespace: self.namespace, remaps: self.ros.remaps, runtime, stop, _context: context })
+    }
+}
+
+pub struct SuiteNode {
+    pub node: Node,
+    namespace: String,
+    remaps: Vec<(String, String)>,
+    pub runtime: tokio::runtime::Runtime,
+    pub stop: Arc<AtomicBool>,
+    _context: Context,
+}
+
+impl SuiteNode {
+    /// The absolute topic name for a default (relative) name, after remapping and namespace.
+    pub fn resolve(&self, name: &str) -> String {
+        let absolute = |n: &str| {
+            if n.starts_with('/') {
+                n.to_string()
+            } else if self.namespace == "/" {
+                format!("/{n}")
+            } else {
+                format!("{}/{n}", self.namespace)
+            }
+        };
+        let full = absolute(name);
+        for (from, to) in &self.remaps {
+            if from == name || absolute(from) == full {
+                return absolute(to);
+            }
+        }
+        full
+    }
+
+    fn topic<M: RosMessage>(&self, name: &str, qos: &QosProfile) -> Result<ros2_client::dds::rustdds::Topic, String> {
+        let full = self.resolve(name);
+        let (ns, base) = full.rsplit_once('/').unwrap_or(("", &full));
+        let ns = if ns.is_empty() { "/" } else { ns };
+        let n = Name::new(ns, base).map_err(|e| format!("invalid topic name '{full}': {e:?}"))?;
+        self.node.create_topic(&n, M::type_name(), qos).map_err(|e| format!("cannot create topic '{full}': {e:?}"))
+    }
+
+    pub fn publisher<M: RosMessage + serde::Serialize>(&mut self, name: &str, qos: QosProfile) -> Result<Publisher<M>, String> {
+        let t = self.topic::<M>(name, &qos)?;
+        self.node.create_publisher(&t, Some(qos)).map_err(|e| format!("cannot publish '{name}': {e:?}"))
+    }
+
+    pub fn subscription<M: RosMessage + serde::de::DeserializeOwned>(&mut self, name: &str, qos: QosProfile) -> Result<Subscription<M>, String> {
+        let t = self.topic::<M>(name, &qos)?;
+        self.node.create_subscription(&t, Some(qos)).map_err(|e| format!("cannot subscribe '{name}': {e:?}"))
+    }
+
+    pub fn stopped(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
+    }
+
+    /// Runs `cycle` at `rate_hz` on this thread until SIGINT/SIGTERM, against absolute
+    /// deadlines; a cycle that starts more than one period late counts as missed and the
+    /// schedule skips ahead instead of bursting. Returns (cycles, missed).
+    pub fn run_at(&self, rate_hz: f64, mut cycle: impl FnMut(Instant) -> bool) -> (u64, u64) {
+        let period = Duration::from_secs_f64(1.0 / rate_hz);
+        let mut next = Instant::now();
+        let (mut cycles, mut missed) = (0u64, 0u64);
+        while !self.stopped() {
+            let now = Instant::now();
+            if now < next {
+                std::thread::sleep(next - now);
+            } else if now - next > period {
+                missed += 1;
+                next = now;
+            }
+            if !cycle(Instant::now()) {
+                break;
+            }
+            cycles += 1;
+            next += period;
+        }
+        (cycles, missed)
+    }
+}
+
+/// Takes every pending sample of `sub`, keeping the newest valid one; logs read errors.
+pub fn take_latest<M>(sub: &Subscription<M>) -> Option<M>
+where
+    M: 'static + serde::de::DeserializeOwned,
+{
+    let mut last = None;
+    loop {
+        match sub.take() {
+            Ok(Some((m, _))) => last = Some(m),
+            Ok(None) => return last,
+            Err(e) => {
+                log::warn!("dropped a malformed message: {e:?}");
+                return last;
+            }
+        }
+    }
+}
+
+/// Takes every pending sample of `sub` in arrival order (for goals: none may be skipped).
+pub fn take_all<M>(sub: &Subscription<M>, out: &mut Vec<M>, max: usize)
+where
+    M: 'static + serde::de::DeserializeOwned,
+{
+    while out.len() < max {
+        match sub.take() {
+            Ok(Some((m, _))) => out.push(m),
+            Ok(None) => return,
+            Err(e) => log::warn!("dropped a malformed message: {e:?}"),
+        }
+    }
+}
