@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/JointReference.msg"
   "msg/GoalStatus.msg"
   "msg/NodeStatus.msg"
+  "msg/Goal.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -279,6 +279,22 @@ pub mod manipulator_msgs {
     }
 
     #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct Goal {
+        pub header: Header,
+        pub kind: u8,
+        pub pose: Pose,
+        pub joint_names: Vec<String>,
+        pub joint_positions: Vec<f64>,
+        pub duration: f64,
+    }
+    ros_message!("manipulator_msgs", Goal);
+
+    impl Goal {
+        pub const POSE: u8 = 0;
+        pub const JOINTS: u8 = 1;
+    }
+
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
     pub struct NodeStatus {
         pub header: Header,
         pub code: u8,

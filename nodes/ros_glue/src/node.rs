@@ -29,6 +29,24 @@ pub struct NodeSetup {
     pub namespace: String,
     pub name: String,
     pub params: Params,
+    realtime_priority: i32,
+}
+
+/// Puts the calling thread under SCHED_FIFO at `priority` (1..=99), as ros2_control does for
+/// its loop, so DDS discovery bursts on a loaded machine cannot starve the control cycle.
+/// Without the privilege it logs once and carries on with normal scheduling.
+pub fn set_realtime_priority(priority: i32) {
+    if priority <= 0 {
+        return;
+    }
+    let param = libc::sched_param { sched_priority: priority.min(99) };
+    // SAFETY: plain syscall on the current thread with a valid parameter struct.
+    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+    if rc != 0 {
+        log::warn!("cannot use SCHED_FIFO priority {priority} ({}); running with normal scheduling", std::io::Error::last_os_error());
+    } else {
+        log::info!("control loop under SCHED_FIFO priority {priority}");
+    }
 }
 
 impl NodeSetup {
@@ -43,8 +61,9 @@ impl NodeSetup {
         let name = ros.node_name.clone().unwrap_or_else(|| default_name.to_string());
         crate::logging::init(&name, ros.log_level.as_deref());
         let fqn = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
-        let params = Params::load(&ros.params_files, &ros.params, &fqn).map_err(|e| e.to_string())?;
-        Ok(NodeSetup { app_args, ros, namespace, name, params })
+        let mut params = Params::load(&ros.params_files, &ros.params, &fqn).map_err(|e| e.to_string())?;
+        let realtime_priority = params.f64_where("realtime_priority", 0.0, "an integer in 0..=99 (0: normal scheduling)", |v| (0.0..=99.0).contains(&v) && v.fract() == 0.0).map_err(|e| e.to_string())? as i32;
+        Ok(NodeSetup { app_args, ros, namespace, name, params, realtime_priority })
     }
 
     /// Creates the node, declaring every parameter the program read.
@@ -82,7 +101,7 @@ impl NodeSetup {
             });
         }
         log::info!("started on ROS_DOMAIN_ID {domain}");
-        Ok(SuiteNode { node, namespace: self.namespace, remaps: self.ros.remaps, runtime, stop, _context: context })
+        Ok(SuiteNode { node, namespace: self.namespace, remaps: self.ros.remaps, runtime, stop, realtime_priority: self.realtime_priority, longest_interval: Default::default(), _context: context })
     }
 }
 
@@ -92,6 +111,9 @@ pub struct SuiteNode {
     remaps: Vec<(String, String)>,
     pub runtime: tokio::runtime::Runtime,
     pub stop: Arc<AtomicBool>,
+    /// SCHED_FIFO priority of the `run_at` thread (0: normal scheduling).
+    pub realtime_priority: i32,
+    longest_interval: std::sync::atomic::AtomicU64,
     _context: Context,
 }
 
@@ -142,9 +164,12 @@ impl SuiteNode {
     /// deadlines; a cycle that starts more than one period late counts as missed and the
     /// schedule skips ahead instead of bursting. Returns (cycles, missed).
     pub fn run_at(&self, rate_hz: f64, mut cycle: impl FnMut(Instant) -> bool) -> (u64, u64) {
+        set_realtime_priority(self.realtime_priority);
         let period = Duration::from_secs_f64(1.0 / rate_hz);
         let mut next = Instant::now();
         let (mut cycles, mut missed) = (0u64, 0u64);
+        let mut last_start: Option<Instant> = None;
+        let mut longest = Duration::ZERO;
         while !self.stopped() {
             let now = Instant::now();
             if now < next {
@@ -153,13 +178,25 @@ impl SuiteNode {
                 missed += 1;
                 next = now;
             }
-            if !cycle(Instant::now()) {
+            let start = Instant::now();
+            if let Some(l) = last_start {
+                longest = longest.max(start - l);
+            }
+            last_start = Some(start);
+            if !cycle(start) {
                 break;
             }
             cycles += 1;
             next += period;
         }
+        log::debug!("loop: {cycles} cycles, {missed} missed, longest interval {:.2} ms", longest.as_secs_f64() * 1e3);
+        self.longest_interval.store(longest.as_micros() as u64, Ordering::Relaxed);
         (cycles, missed)
+    }
+
+    /// Longest interval between two cycle starts of the last [`Self::run_at`], in µs.
+    pub fn longest_interval_us(&self) -> u64 {
+        self.longest_interval.load(Ordering::Relaxed)
     }
 }
 
@@ -191,6 +228,31 @@ where
             Ok(Some((m, _))) => out.push(m),
             Ok(None) => return,
             Err(e) => log::warn!("dropped a malformed message: {e:?}"),
+        }
+    }
+}
+
+/// Lets a message through at most once per `period` (for errors inside a 1 kHz loop), and
+/// counts what it held back.
+pub struct Throttle {
+    period: Duration,
+    last: Option<Instant>,
+    pub suppressed: u64,
+}
+
+impl Throttle {
+    pub fn new(period_s: f64) -> Throttle {
+        Throttle { period: Duration::from_secs_f64(period_s), last: None, suppressed: 0 }
+    }
+
+    pub fn ready(&mut self) -> bool {
+        let now = Instant::now();
+        if self.last.is_none_or(|t| now.duration_since(t) >= self.period) {
+            self.last = Some(now);
+            true
+        } else {
+            self.suppressed += 1;
+            false
         }
     }
 }

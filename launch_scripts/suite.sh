@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Starts the whole suite for CONFIG.yaml as four separate processes in the foreground and stops
+# them all on Ctrl-C or SIGTERM. Extra arguments go to every node's --ros-args.
+#   launch_scripts/suite.sh config/planar3r.yaml [-p name:=value ...]
+set -euo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+config="${1:?usage: suite.sh CONFIG.yaml [ros-args...]}"
+shift
+[ -f "$config" ] || { echo "error: no parameter file '$config'" >&2; exit 2; }
+bin="$here/target/release"
+nodes=(joint_servo kinematic_controller trajectory_generator manipulability_monitor)
+for n in "${nodes[@]}" send_goal; do
+  if [ ! -x "$bin/$n" ]; then
+    (cd "$here" && cargo build --release --quiet -p joint_servo -p kinematic_controller -p trajectory_generator -p manipulability_monitor -p send_goal) || exit 2
+    break
+  fi
+done
+pids=()
+stop() {
+  trap - INT TERM EXIT
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap 'stop; exit 0' INT TERM
+trap stop EXIT
+for n in "${nodes[@]}"; do
+  "$bin/$n" --ros-args --params-file "$config" "$@" &
+  pids+=($!)
+done
+# If any node dies, stop the rest and report it.
+set +e
+wait -n "${pids[@]}"
+rc=$?
+echo "suite.sh: a node exited (status $rc); stopping the suite" >&2
+exit "$rc"

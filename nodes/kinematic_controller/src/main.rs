@@ -1,0 +1,236 @@
+//! kinematic_controller: at a fixed rate, turns the Cartesian reference into a joint reference
+//! with the core's redundancy resolution (seed 000 §5.2), integrating q* = q* + dq*·dt.
+//!
+//! Topics: sub `joint_states`, `reference/cartesian` (manipulator_msgs/CartesianReference),
+//! `reference/joint` (manipulator_msgs/JointReference, passed through within limits),
+//! `cmd_vel` (geometry_msgs/Twist) and `cmd_vel_stamped` (TwistStamped) for jogging;
+//! pub the joint reference on `output_topic` as `output` says, and `controller_status`.
+
+use std::time::Instant;
+
+use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::redundancy::{CartesianReference, CriterionGains, Regularisation, RedundancyResolver, ResolverConfig, ResolverStatus, SecondaryTask};
+use manipulator_msgs::builtin_interfaces::{Duration, Time};
+use manipulator_msgs::geometry_msgs::{Twist, TwistStamped};
+use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, JointReference, NodeStatus};
+use manipulator_msgs::sensor_msgs::JointState;
+use manipulator_msgs::std_msgs::{Float64MultiArray, Header};
+use manipulator_msgs::trajectory_msgs::{JointTrajectory, JointTrajectoryPoint};
+use suite_ros::convert::{by_joint_name, frame_from_pose, twist_to_array};
+use suite_ros::node::{reliable_qos, stream_qos, take_latest, NodeSetup, Throttle};
+use suite_ros::{fail, robot};
+
+enum Output {
+    Reference(ros2_client::Publisher<JointReference>),
+    /// ros2_control forward_command_controller (position or velocity interface).
+    Forward(ros2_client::Publisher<Float64MultiArray>, bool),
+    Trajectory(ros2_client::Publisher<JointTrajectory>),
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Source {
+    Cartesian,
+    Joint,
+    Jog,
+}
+
+fn main() {
+    let mut setup = NodeSetup::from_env("kinematic_controller").unwrap_or_else(|e| fail(e));
+    let p = &mut setup.params;
+    let model = robot::load_model(p).unwrap_or_else(|e| fail(e));
+    let n = model.nq();
+    let cfg = (|| -> Result<_, suite_ros::ParamError> {
+        let (_, task) = robot::load_task(p)?;
+        let mut c = ResolverConfig::new(task);
+        let nonneg = |v: f64| v >= 0.0;
+        c.pose_gain = p.f64_where("pose_gain", 20.0, ">= 0 (1/s)", nonneg)?;
+        c.regularisation = Regularisation { delta0: p.f64_where("regularisation.delta0", 0.0, ">= 0", nonneg)?, w0: p.f64_where("regularisation.w0", 0.0, ">= 0", nonneg)? };
+        c.criterion = CriterionGains { manipulability: p.f64_where("criterion.manipulability", 0.0, ">= 0", nonneg)?, joint_limits: p.f64_where("criterion.joint_limits", 0.0, ">= 0", nonneg)? };
+        c.limit_velocity = p.bool("limit_velocity", true)?;
+        let target = p.f64_array("null_space.joint_target", &[])?;
+        let gain = p.f64_where("null_space.joint_gain", 0.0, ">= 0 (1/s)", nonneg)?;
+        if !target.is_empty() {
+            if target.len() != n {
+                return Err(suite_ros::ParamError(format!("parameter 'null_space.joint_target' needs {n} values, got {}", target.len())));
+            }
+            c.secondary.push(SecondaryTask::JointPosition { gain: vec![gain; n] });
+        }
+        let rate = p.f64_where("rate_hz", 1000.0, "in (0, 10000]", |v| v > 0.0 && v <= 10000.0)?;
+        let ref_timeout = p.f64_where("reference_timeout", 0.05, "> 0 (s)", |v| v > 0.0)?;
+        let jog_timeout = p.f64_where("jog_timeout", 0.1, "> 0 (s)", |v| v > 0.0)?;
+        let state_timeout = p.f64_where("state_timeout", 0.5, "> 0 (s)", |v| v > 0.0)?;
+        let output = p.choice("output", "joint_reference", &["joint_reference", "forward_position", "forward_velocity", "joint_trajectory"])?;
+        let default_topic = match output.as_str() {
+            "forward_position" => "/forward_position_controller/commands",
+            "forward_velocity" => "/forward_velocity_controller/commands",
+            "joint_trajectory" => "/joint_trajectory_controller/joint_trajectory",
+            _ => "joint_command",
+        };
+        let topic = p.string("output_topic", default_topic)?;
+        Ok((c, target, rate, ref_timeout, jog_timeout, state_timeout, output, topic))
+    })();
+    let (config, target, rate, ref_timeout, jog_timeout, state_timeout, output, topic) = cfg.unwrap_or_else(|e| fail(e));
+    let mut resolver = RedundancyResolver::new(&model, config).unwrap_or_else(|e| fail(e));
+    if !target.is_empty() {
+        resolver.set_secondary_target(0, &target, &vec![0.0; n]).unwrap_or_else(|e| fail(e));
+    }
+    let names: Vec<String> = model.joint_names().map(String::from).collect();
+    let name_refs: Vec<&str> = model.joint_names().collect();
+
+    let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
+    let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
+    let cart_sub = node.subscription::<RefMsg>("reference/cartesian", stream_qos()).unwrap_or_else(|e| fail(e));
+    let joint_sub = node.subscription::<JointReference>("reference/joint", stream_qos()).unwrap_or_else(|e| fail(e));
+    let jog_sub = node.subscription::<Twist>("cmd_vel", stream_qos()).unwrap_or_else(|e| fail(e));
+    let jog_st_sub = node.subscription::<TwistStamped>("cmd_vel_stamped", stream_qos()).unwrap_or_else(|e| fail(e));
+    let status_pub = node.publisher::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let out = match output.as_str() {
+        "joint_reference" => Output::Reference(node.publisher(&topic, stream_pub()).unwrap_or_else(|e| fail(e))),
+        "joint_trajectory" => Output::Trajectory(node.publisher(&topic, stream_pub()).unwrap_or_else(|e| fail(e))),
+        o => Output::Forward(node.publisher(&topic, stream_pub()).unwrap_or_else(|e| fail(e)), o == "forward_velocity"),
+    };
+    log::info!("{n} joints, {rate} Hz, output {output} on {}", node.resolve(&topic));
+
+    let dt = 1.0 / rate;
+    let mut q_star: Option<Vec<f64>> = None;
+    let mut dq = vec![0.0; n];
+    let mut last_state: Option<Instant> = None;
+    let mut cart: Option<(Instant, CartesianReference)> = None;
+    let mut joint: Option<(Instant, Vec<f64>, Vec<f64>)> = None;
+    let mut jog: Option<(Instant, [f64; 6])> = None;
+    let mut kin = KinematicsData::new(&model);
+    let mut last_report = ResolverStatus::Ok;
+    let mut w = 0.0;
+    let mut status_clock = 0usize;
+    let mut bad_input = Throttle::new(1.0);
+    let mut stale_warned = false;
+    let status_every = (rate / 10.0).max(1.0) as usize;
+
+    let (cycles, missed) = node.run_at(rate, |now| {
+        if let Some(js) = take_latest(&js_sub) {
+            match by_joint_name(&name_refs, &js.name, &js.position, "joint_states") {
+                Ok(q) => {
+                    last_state = Some(now);
+                    if q_star.is_none() {
+                        log::info!("first joint_states: starting from {q:?}");
+                        q_star = Some(q);
+                    }
+                }
+                Err(e) if bad_input.ready() => log::error!("{e}"),
+                Err(_) => {}
+            }
+        }
+        if let Some(r) = take_latest(&cart_sub) {
+            match frame_from_pose(&r.pose) {
+                Ok(pose) if twist_to_array(&r.twist).iter().all(|v| v.is_finite()) => cart = Some((now, CartesianReference { pose, twist: twist_to_array(&r.twist) })),
+                Ok(_) if bad_input.ready() => log::error!("reference/cartesian: non-finite twist ignored"),
+                Err(e) if bad_input.ready() => log::error!("reference/cartesian: {e}"),
+                _ => {}
+            }
+        }
+        if let Some(r) = take_latest(&joint_sub) {
+            let parsed = by_joint_name(&name_refs, &r.name, &r.position, "reference/joint").and_then(|q| Ok((q, by_joint_name(&name_refs, &r.name, &r.velocity, "reference/joint")?)));
+            match parsed {
+                Ok((q, qd)) => joint = Some((now, q, qd)),
+                Err(e) if bad_input.ready() => log::error!("{e}"),
+                _ => {}
+            }
+        }
+        let jog_msg = take_latest(&jog_st_sub).map(|t| t.twist).or_else(|| take_latest(&jog_sub));
+        if let Some(t) = jog_msg {
+            let a = twist_to_array(&t);
+            if a.iter().all(|v| v.is_finite()) {
+                jog = Some((now, a));
+            } else if bad_input.ready() {
+                log::error!("cmd_vel: non-finite twist ignored");
+            }
+        }
+        let Some(q) = q_star.as_mut() else { return true };
+        let age = |t: Instant| now.duration_since(t).as_secs_f64();
+        let state_fresh = last_state.is_some_and(|t| age(t) <= state_timeout);
+        // Newest fresh source wins.
+        let mut source: Option<(Instant, Source)> = None;
+        for (t, s, timeout) in [(cart.as_ref().map(|c| c.0), Source::Cartesian, ref_timeout), (joint.as_ref().map(|j| j.0), Source::Joint, ref_timeout), (jog.as_ref().map(|j| j.0), Source::Jog, jog_timeout)] {
+            if let Some(t) = t {
+                if age(t) <= timeout && source.is_none_or(|(t0, _)| t > t0) {
+                    source = Some((t, s));
+                }
+            }
+        }
+        dq.iter_mut().for_each(|v| *v = 0.0);
+        let mut code = NodeStatus::OK;
+        let mut message = String::new();
+        if !state_fresh {
+            // Without measurements the arm's state is unknown: hold q* (issue: stale input).
+            code = NodeStatus::STALE_INPUT;
+            message = "no joint_states: holding".into();
+            if !stale_warned {
+                log::warn!("joint_states stale for {state_timeout} s: holding the joint reference");
+                stale_warned = true;
+            }
+        } else {
+            stale_warned = false;
+            match source.map(|s| s.1) {
+                Some(Source::Cartesian) | Some(Source::Jog) => {
+                    let reference = if source.unwrap().1 == Source::Cartesian {
+                        cart.unwrap().1
+                    } else {
+                        // Jogging: the reference pose is where q* is, so only the twist acts.
+                        forward_kinematics(&model, &mut kin, q);
+                        CartesianReference { pose: kin.tip, twist: jog.unwrap().1 }
+                    };
+                    let rep = resolver.step(&model, q, &reference, dt);
+                    w = rep.manipulability;
+                    if rep.status != ResolverStatus::InvalidInput {
+                        q.copy_from_slice(resolver.q_next.as_slice());
+                        dq.copy_from_slice(resolver.dq.as_slice());
+                    }
+                    if rep.status != last_report {
+                        log::info!("resolver status: {:?} (w = {w:.4})", rep.status);
+                        last_report = rep.status;
+                    }
+                    code = match rep.status {
+                        ResolverStatus::Ok => NodeStatus::OK,
+                        ResolverStatus::NearSingularity => NodeStatus::NEAR_SINGULARITY,
+                        ResolverStatus::VelocityLimited => NodeStatus::VELOCITY_LIMITED,
+                        ResolverStatus::PositionLimited => NodeStatus::JOINT_LIMIT,
+                        ResolverStatus::InvalidInput => NodeStatus::FAULT,
+                    };
+                }
+                Some(Source::Joint) => {
+                    let (_, qr, qdr) = joint.as_ref().unwrap();
+                    for (i, j) in model.joints.iter().enumerate() {
+                        q[i] = qr[i].clamp(j.lower, j.upper);
+                        dq[i] = qdr[i].clamp(-j.max_velocity, j.max_velocity);
+                    }
+                }
+                None => {}
+            }
+        }
+        let header = Header { stamp: Time::now(), frame_id: String::new() };
+        let sent = match &out {
+            Output::Reference(pb) => pb.publish(JointReference { header, name: names.clone(), position: q.clone(), velocity: dq.clone(), acceleration: vec![], goal_id: 0 }).is_ok(),
+            Output::Forward(pb, velocity) => pb.publish(Float64MultiArray { data: if *velocity { dq.clone() } else { q.clone() }, ..Default::default() }).is_ok(),
+            Output::Trajectory(pb) => pb
+                .publish(JointTrajectory {
+                    header,
+                    joint_names: names.clone(),
+                    points: vec![JointTrajectoryPoint { positions: q.clone(), velocities: dq.clone(), time_from_start: Duration { sec: 0, nanosec: (dt * 1e9) as u32 }, ..Default::default() }],
+                })
+                .is_ok(),
+        };
+        if !sent && bad_input.ready() {
+            log::warn!("joint reference not published");
+        }
+        status_clock += 1;
+        if status_clock % status_every == 0 {
+            let _ = status_pub.publish(NodeStatus { header: Header { stamp: Time::now(), frame_id: String::new() }, code, message, manipulability: w });
+        }
+        true
+    });
+    log::info!("stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms", node.longest_interval_us() as f64 / 1e3);
+}
+
+fn stream_pub() -> ros2_client::QosProfile {
+    ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 })
+}

@@ -1,0 +1,201 @@
+//! send_goal: sends one goal to trajectory_generator, shows its progress on one line, and exits
+//! 0 when it is reached, 1 when it is rejected or aborted (printing the reason), 3 when nobody
+//! answers. `--record FILE.csv` writes t, q, q̇, the tip pose and w from `joint_states`.
+//!
+//!   send_goal pose 0.4 0.0 0.5 --rpy 3.14159 0 0 --duration 2
+//!   send_goal joints 0.1 -0.3 0.2 --names joint1,joint2,joint3
+//!   send_goal scenario --ros-args --params-file config/scenarios/seed_obstacle_nullspace.yaml
+
+use std::io::Write;
+use std::time::{Duration, Instant};
+
+use clap::{Parser, Subcommand};
+use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
+use manipulator_core::manipulability::ManipulabilityWorkspace;
+use manipulator_core::Frame;
+use manipulator_msgs::builtin_interfaces::Time;
+use manipulator_msgs::geometry_msgs::Quaternion;
+use manipulator_msgs::manipulator_msgs::{Goal, GoalStatus};
+use manipulator_msgs::sensor_msgs::JointState;
+use manipulator_msgs::std_msgs::Header;
+use nalgebra::Vector3;
+use suite_ros::convert::{by_joint_name, pose_from_frame};
+use suite_ros::node::{reliable_qos, stream_qos, take_all, NodeSetup};
+use suite_ros::{fail, robot};
+
+#[derive(Parser)]
+#[command(about = "Send a goal to trajectory_generator and wait for its end")]
+struct Cli {
+    #[command(subcommand)]
+    goal: GoalArg,
+    /// Duration in seconds (0: the generator derives it from its speed limits).
+    #[arg(long, global = true, default_value_t = 0.0)]
+    duration: f64,
+    /// frame_id of a pose goal (empty means the base link).
+    #[arg(long, global = true, default_value = "")]
+    frame: String,
+    /// Give up waiting after this many seconds.
+    #[arg(long, global = true, default_value_t = 60.0)]
+    timeout: f64,
+    /// Record joint_states to this CSV file until the goal ends.
+    #[arg(long, global = true)]
+    record: Option<String>,
+    /// No progress line, only the outcome.
+    #[arg(long, global = true)]
+    quiet: bool,
+}
+
+#[derive(Subcommand)]
+enum GoalArg {
+    /// A tip pose: x y z in metres, orientation as --rpy (rad) or --quat x y z w.
+    Pose {
+        #[arg(num_args = 3, allow_negative_numbers = true)]
+        xyz: Vec<f64>,
+        #[arg(long, num_args = 3, allow_negative_numbers = true)]
+        rpy: Option<Vec<f64>>,
+        #[arg(long, num_args = 4, allow_negative_numbers = true)]
+        quat: Option<Vec<f64>>,
+    },
+    /// A joint configuration (rad or m), in the order of --names (default: the model's joints).
+    Joints {
+        #[arg(allow_negative_numbers = true, required = true)]
+        positions: Vec<f64>,
+        #[arg(long, value_delimiter = ',')]
+        names: Option<Vec<String>>,
+    },
+    /// The goal in the parameters: goal.kind (pose|joints), goal.position, goal.rpy,
+    /// goal.joints, goal.duration.
+    Scenario,
+}
+
+fn main() {
+    let mut setup = NodeSetup::from_env("send_goal").unwrap_or_else(|e| fail(e));
+    let cli = Cli::parse_from(std::iter::once("send_goal".to_string()).chain(setup.app_args.clone()));
+    let p = &mut setup.params;
+    let model = robot::load_model(p).unwrap_or_else(|e| fail(e));
+    let (_, task) = robot::load_task(p).unwrap_or_else(|e| fail(e));
+    let model_names: Vec<String> = model.joint_names().map(String::from).collect();
+    let mut goal = Goal { header: Header { stamp: Time::default(), frame_id: cli.frame.clone() }, duration: cli.duration, ..Default::default() };
+    let rot_rpy = |v: &[f64]| nalgebra::Rotation3::from_euler_angles(v[0], v[1], v[2]).into_inner();
+    match &cli.goal {
+        GoalArg::Pose { xyz, rpy, quat } => {
+            goal.kind = Goal::POSE;
+            let rot = rpy.as_ref().map(|r| rot_rpy(r)).unwrap_or_else(nalgebra::Matrix3::identity);
+            goal.pose = pose_from_frame(&Frame { rot, pos: Vector3::new(xyz[0], xyz[1], xyz[2]) });
+            if let Some(q) = quat {
+                // Sent as given: the generator rejects a non-unit quaternion with its reason.
+                goal.pose.orientation = Quaternion { x: q[0], y: q[1], z: q[2], w: q[3] };
+            }
+        }
+        GoalArg::Joints { positions, names } => {
+            goal.kind = Goal::JOINTS;
+            goal.joint_names = names.clone().unwrap_or_else(|| model_names.clone());
+            goal.joint_positions = positions.clone();
+        }
+        GoalArg::Scenario => {
+            let read = (|| -> Result<(), suite_ros::ParamError> {
+                let kind = p.choice("goal.kind", "pose", &["pose", "joints"])?;
+                goal.duration = p.f64_where("goal.duration", 0.0, ">= 0", |v| v >= 0.0)?;
+                if kind == "pose" {
+                    goal.kind = Goal::POSE;
+                    let pos = p.f64_array("goal.position", &[])?;
+                    let rpy = p.f64_array("goal.rpy", &[0.0, 0.0, 0.0])?;
+                    if pos.len() != 3 || rpy.len() != 3 {
+                        return Err(suite_ros::ParamError("goal.position and goal.rpy need 3 values each".into()));
+                    }
+                    goal.pose = pose_from_frame(&Frame { rot: rot_rpy(&rpy), pos: Vector3::new(pos[0], pos[1], pos[2]) });
+                } else {
+                    goal.kind = Goal::JOINTS;
+                    goal.joint_positions = p.f64_array("goal.joints", &[])?;
+                    goal.joint_names = model_names.clone();
+                }
+                Ok(())
+            })();
+            read.unwrap_or_else(|e| fail(e));
+        }
+    }
+
+    let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
+    let goal_pub = node.publisher::<Goal>("goal", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let status_sub = node.subscription::<GoalStatus>("goal_status", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
+
+    // Discovery: wait until trajectory_generator reads our goals and we read its status.
+    let t_wait = Instant::now();
+    while goal_pub.get_subscription_count(&node.node) == 0 || status_sub.get_publisher_count(&node.node) == 0 {
+        if t_wait.elapsed().as_secs_f64() > cli.timeout.min(15.0) || node.stopped() {
+            eprintln!("error: no trajectory_generator answering on {} (is the suite running, same ROS_DOMAIN_ID?)", node.resolve("goal"));
+            std::process::exit(3);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300)); // let the reliable handshake settle
+
+    let mut csv = cli.record.as_ref().map(|f| {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(f).unwrap_or_else(|e| fail(format!("cannot write {f}: {e}"))));
+        let mut head = vec!["t".to_string()];
+        head.extend(model_names.iter().map(|n| format!("q_{n}")));
+        head.extend(model_names.iter().map(|n| format!("qd_{n}")));
+        head.extend(["tip_x", "tip_y", "tip_z", "tip_qx", "tip_qy", "tip_qz", "tip_qw", "w"].map(String::from));
+        let _ = writeln!(w, "{}", head.join(","));
+        w
+    });
+    let mut kin = KinematicsData::new(&model);
+    let mut ws = ManipulabilityWorkspace::new(&model, task);
+    let refs: Vec<&str> = model.joint_names().collect();
+
+    goal.header.stamp = Time::now();
+    let stamp = goal.header.stamp;
+    let t_send = Instant::now();
+    if let Err(e) = goal_pub.publish(goal) {
+        fail(format!("goal not sent: {e:?}"));
+    }
+    let mut statuses = Vec::new();
+    let mut states = Vec::new();
+    let mut outcome: Option<(i32, String)> = None;
+    node.run_at(1000.0, |now| {
+        states.clear();
+        take_all(&js_sub, &mut states, 1000);
+        if let Some(w) = csv.as_mut() {
+            for js in &states {
+                let (Ok(q), Ok(qd)) = (by_joint_name(&refs, &js.name, &js.position, "joint_states"), by_joint_name(&refs, &js.name, &js.velocity, "joint_states")) else { continue };
+                fk_and_jacobian(&model, &mut kin, &q);
+                ws.load_task_jacobian(&kin);
+                let pose = pose_from_frame(&kin.tip);
+                let o = pose.orientation;
+                let mut row = vec![now.duration_since(t_send).as_secs_f64()];
+                row.extend(&q);
+                row.extend(&qd);
+                row.extend([pose.position.x, pose.position.y, pose.position.z, o.x, o.y, o.z, o.w, ws.yoshikawa()]);
+                let line: Vec<String> = row.iter().map(|v| format!("{v:.9}")).collect();
+                let _ = writeln!(w, "{}", line.join(","));
+            }
+        }
+        statuses.clear();
+        take_all(&status_sub, &mut statuses, 1000);
+        for s in statuses.iter().filter(|s| s.goal_stamp == stamp) {
+            let name = GoalStatus::state_name(s.state);
+            match s.state {
+                GoalStatus::REACHED => outcome = Some((0, format!("goal {} reached (error {:.5} m, {:.5} rad)", s.goal_id, s.position_error, s.orientation_error))),
+                GoalStatus::REJECTED | GoalStatus::ABORTED => outcome = Some((1, format!("goal {} {name}: {}", s.goal_id, s.reason))),
+                _ if !cli.quiet => {
+                    eprint!("\r[goal {}] {name} {:5.1}%  error {:.4} m {:.4} rad   ", s.goal_id, 100.0 * s.progress, s.position_error, s.orientation_error);
+                }
+                _ => {}
+            }
+        }
+        if outcome.is_none() && now.duration_since(t_send).as_secs_f64() > cli.timeout {
+            outcome = Some((3, format!("no end reported within {} s", cli.timeout)));
+        }
+        outcome.is_none()
+    });
+    if let Some(w) = csv.as_mut() {
+        let _ = w.flush();
+    }
+    let (code, msg) = outcome.unwrap_or((3, "interrupted".into()));
+    if !cli.quiet {
+        eprintln!();
+    }
+    println!("{msg}");
+    std::process::exit(code);
+}
