@@ -243,6 +243,7 @@ pub mod manipulator_msgs {
         pub velocity: Vec<f64>,
         pub acceleration: Vec<f64>,
         pub goal_id: u32,
+        pub reference_stamp: Time,
     }
     ros_message!("manipulator_msgs", JointReference);
 

@@ -91,11 +91,12 @@ fn main() {
     };
     log::info!("{n} joints, {rate} Hz, output {output} on {}", node.resolve(&topic));
 
-    let dt = 1.0 / rate;
+    let period = 1.0 / rate;
+    let mut last_cycle: Option<Instant> = None;
     let mut q_star: Option<Vec<f64>> = None;
     let mut dq = vec![0.0; n];
     let mut last_state: Option<Instant> = None;
-    let mut cart: Option<(Instant, CartesianReference)> = None;
+    let mut cart: Option<(Instant, CartesianReference, Time, u32)> = None;
     let mut joint: Option<(Instant, Vec<f64>, Vec<f64>)> = None;
     let mut jog: Option<(Instant, [f64; 6])> = None;
     let mut kin = KinematicsData::new(&model);
@@ -122,7 +123,7 @@ fn main() {
         }
         if let Some(r) = take_latest(&cart_sub) {
             match frame_from_pose(&r.pose) {
-                Ok(pose) if twist_to_array(&r.twist).iter().all(|v| v.is_finite()) => cart = Some((now, CartesianReference { pose, twist: twist_to_array(&r.twist) })),
+                Ok(pose) if twist_to_array(&r.twist).iter().all(|v| v.is_finite()) => cart = Some((now, CartesianReference { pose, twist: twist_to_array(&r.twist) }, r.header.stamp, r.goal_id)),
                 Ok(_) if bad_input.ready() => log::error!("reference/cartesian: non-finite twist ignored"),
                 Err(e) if bad_input.ready() => log::error!("reference/cartesian: {e}"),
                 _ => {}
@@ -145,6 +146,10 @@ fn main() {
                 log::error!("cmd_vel: non-finite twist ignored");
             }
         }
+        // Integrate over the time that really passed (a stalled cycle must not slow q* down
+        // against the real-time reference), bounded to five periods.
+        let dt = last_cycle.map_or(period, |t| now.duration_since(t).as_secs_f64().clamp(0.0, 5.0 * period)).max(1e-6);
+        last_cycle = Some(now);
         let Some(q) = q_star.as_mut() else { return true };
         let age = |t: Instant| now.duration_since(t).as_secs_f64();
         let state_fresh = last_state.is_some_and(|t| age(t) <= state_timeout);
@@ -173,7 +178,7 @@ fn main() {
             match source.map(|s| s.1) {
                 Some(Source::Cartesian) | Some(Source::Jog) => {
                     let reference = if source.unwrap().1 == Source::Cartesian {
-                        cart.unwrap().1
+                        cart.as_ref().unwrap().1
                     } else {
                         // Jogging: the reference pose is where q* is, so only the twist acts.
                         forward_kinematics(&model, &mut kin, q);
@@ -208,14 +213,18 @@ fn main() {
             }
         }
         let header = Header { stamp: Time::now(), frame_id: String::new() };
+        let (reference_stamp, goal_id) = match (source.map(|s| s.1), cart.as_ref()) {
+            (Some(Source::Cartesian), Some(c)) if state_fresh => (c.2, c.3),
+            _ => (Time::default(), 0),
+        };
         let sent = match &out {
-            Output::Reference(pb) => pb.publish(JointReference { header, name: names.clone(), position: q.clone(), velocity: dq.clone(), acceleration: vec![], goal_id: 0 }).is_ok(),
+            Output::Reference(pb) => pb.publish(JointReference { header, name: names.clone(), position: q.clone(), velocity: dq.clone(), acceleration: vec![], goal_id, reference_stamp }).is_ok(),
             Output::Forward(pb, velocity) => pb.publish(Float64MultiArray { data: if *velocity { dq.clone() } else { q.clone() }, ..Default::default() }).is_ok(),
             Output::Trajectory(pb) => pb
                 .publish(JointTrajectory {
                     header,
                     joint_names: names.clone(),
-                    points: vec![JointTrajectoryPoint { positions: q.clone(), velocities: dq.clone(), time_from_start: Duration { sec: 0, nanosec: (dt * 1e9) as u32 }, ..Default::default() }],
+                    points: vec![JointTrajectoryPoint { positions: q.clone(), velocities: dq.clone(), time_from_start: Duration { sec: 0, nanosec: (period * 1e9) as u32 }, ..Default::default() }],
                 })
                 .is_ok(),
         };

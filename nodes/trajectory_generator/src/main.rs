@@ -243,7 +243,7 @@ fn main() {
                 let n = goal.len();
                 let (mut qr, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
                 traj.sample_into(t, &mut qr, &mut qd, &mut qdd);
-                let _ = joint_pub.publish(JointReference { header, name: names.clone(), position: qr, velocity: qd, acceleration: qdd, goal_id: a.id });
+                let _ = joint_pub.publish(JointReference { header, name: names.clone(), position: qr, velocity: qd, acceleration: qdd, goal_id: a.id, reference_stamp: Time::default() });
                 let err = q_meas.as_ref().map_or(f64::NAN, |q| q.iter().zip(goal).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
                 (traj.duration(), (err, 0.0))
             }

@@ -1,0 +1,199 @@
+//! End-to-end: the four real processes over DDS on loopback, each test on its own
+//! ROS_DOMAIN_ID, goals sent with the real send_goal tool, outcomes judged from the recorded
+//! /joint_states with the core's geometry.
+
+use std::time::{Duration, Instant};
+
+use manipulator_core::kinematics::{forward_kinematics, orientation_error, KinematicsData};
+use manipulator_core::robots::embedded;
+use manipulator_core::seed_examples::{planar_points, OBSTACLE};
+use manipulator_core::Frame;
+use manipulator_msgs::manipulator_msgs::CartesianReference;
+use suite_ros::convert::frame_from_pose;
+use suite_tests::*;
+
+fn record_path(tag: &str) -> String {
+    log_dir().join(format!("{tag}.csv")).to_string_lossy().to_string()
+}
+
+/// Runs a shipped scenario and returns the recording.
+fn scenario(tag: &str, name: &str, domain: u16) -> (GoalRun, Recording) {
+    let suite = Suite::start(tag, &format!("config/scenarios/{name}.yaml"), domain, &[]);
+    let csv = record_path(tag);
+    let run = suite.send_goal(&["scenario", "--record", &csv]);
+    drop(suite);
+    (run, Recording::read(std::path::Path::new(&csv)))
+}
+
+fn colliding_samples(rec: &Recording) -> usize {
+    let model = embedded("planar3r").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    rec.q()
+        .iter()
+        .filter(|q| {
+            forward_kinematics(&model, &mut kin, q);
+            let p = planar_points(&kin);
+            p.windows(2).any(|s| OBSTACLE.clipped_length(&s[0], &s[1]) > 1e-9)
+        })
+        .count()
+}
+
+#[test]
+fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (on, rec_on) = scenario("obstacle_nullspace", "seed_obstacle_nullspace", 61);
+    assert_eq!(on.code, 0, "goal not reached: {on:?}");
+    let (off, rec_off) = scenario("obstacle_minnorm", "seed_obstacle_minnorm", 62);
+    assert_eq!(off.code, 0, "goal not reached: {off:?}");
+    let (c_on, c_off) = (colliding_samples(&rec_on), colliding_samples(&rec_off));
+    println!("samples with a link inside the obstacle: null space {c_on} of {}, minimum norm {c_off} of {}", rec_on.rows.len(), rec_off.rows.len());
+    assert_eq!(c_on, 0, "a link entered the obstacle with the null-space task");
+    assert!(c_off > 100, "the minimum-norm run should cross the obstacle ({c_off} samples)");
+    for rec in [&rec_on, &rec_off] {
+        let last = rec.rows.last().unwrap();
+        let (x, y) = (last[rec.col("tip_x")], last[rec.col("tip_y")]);
+        assert!((x - 1.685086).abs() < 1e-3 && y.abs() < 1e-3, "final tip ({x}, {y})");
+    }
+}
+
+#[test]
+fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (on, rec_on) = scenario("singularity_manipulability", "seed_singularity_manipulability", 63);
+    assert_eq!(on.code, 0, "{on:?}");
+    let (off, rec_off) = scenario("singularity_minnorm", "seed_singularity_minnorm", 64);
+    assert_eq!(off.code, 0, "{off:?}");
+    let min_sin = |r: &Recording| r.rows.iter().map(|row| row[r.col("q_joint2")].sin().abs()).fold(f64::INFINITY, f64::min);
+    let (s_on, s_off) = (min_sin(&rec_on), min_sin(&rec_off));
+    println!("min |sin q2|: manipulability gradient {s_on:.4}, minimum norm {s_off:.5}");
+    assert!(s_on > 0.15, "Kp = 20 should stay off the fold (min |sin q2| = {s_on})");
+    assert!(s_off < 0.02, "Kp = 0 should fold through q2 = 180° (min |sin q2| = {s_off})");
+}
+
+fn final_pose_error(robot: &str, rec: &Recording, goal: &Frame) -> (f64, f64) {
+    let model = embedded(robot).unwrap();
+    let mut kin = KinematicsData::new(&model);
+    forward_kinematics(&model, &mut kin, rec.q().last().unwrap());
+    ((kin.tip.pos - goal.pos).norm(), orientation_error(&goal.rot, &kin.tip.rot).norm())
+}
+
+fn rpy(r: f64, p: f64, y: f64) -> nalgebra::Matrix3<f64> {
+    nalgebra::Rotation3::from_euler_angles(r, p, y).into_inner()
+}
+
+#[test]
+fn spatial_arms_reach_their_cartesian_goals() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for (robot, name, domain, pos, ori) in [
+        ("vp6242", "vp6242_line", 65u16, [0.308478, -0.1, 0.367747], rpy(3.141593, 0.341593, 3.141593)),
+        ("panda", "panda_line", 66, [0.306891, 0.15, 0.690282], rpy(-3.141593, 0.0, -0.785398)),
+    ] {
+        let (run, rec) = scenario(name, name, domain);
+        assert_eq!(run.code, 0, "{name}: {run:?}");
+        let goal = Frame { rot: ori, pos: nalgebra::Vector3::new(pos[0], pos[1], pos[2]) };
+        let (ep, eo) = final_pose_error(robot, &rec, &goal);
+        println!("{name}: final error {ep:.6} m, {eo:.6} rad");
+        assert!(ep < 1e-3 && eo < 0.01, "{name}: final error {ep} m, {eo} rad");
+        // Straight line: every recorded tip position within 5 mm of the segment start–goal.
+        let start = nalgebra::Vector3::new(rec.rows[0][rec.col("tip_x")], rec.rows[0][rec.col("tip_y")], rec.rows[0][rec.col("tip_z")]);
+        let d = goal.pos - start;
+        let worst = rec.rows.iter().map(|r| {
+            let p = nalgebra::Vector3::new(r[rec.col("tip_x")], r[rec.col("tip_y")], r[rec.col("tip_z")]) - start;
+            (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm()
+        }).fold(0.0, f64::max);
+        println!("{name}: largest distance from the straight line {worst:.5} m");
+        assert!(worst < 5e-3, "{name}: tip left the line by {worst} m");
+    }
+}
+
+#[test]
+fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let suite = Suite::start("bad_goals", "config/planar3r.yaml", 67, &[]);
+    for (args, reason) in [
+        (vec!["pose", "1.0", "0.5", "0", "--frame", "world"], "frame_id 'world'"),
+        (vec!["pose", "1.0", "0.5", "0", "--quat", "0", "0", "0", "0"], "quaternion is zero"),
+        (vec!["pose", "1.0", "0.5", "0", "--quat", "0", "0", "0", "2"], "not unit"),
+        (vec!["pose", "10.0", "0.5", "0"], "outside the workspace"),
+        (vec!["pose", "1.0", "0.5", "0", "--duration", "-1"], "duration must be"),
+        (vec!["joints", "0.1", "0.2", "9.0"], "outside its limits"),
+        (vec!["joints", "0.1", "0.2", "--names", "joint1,joint2"], "'joint3' is missing"),
+        (vec!["joints", "0.1", "0.2", "0.3", "--names", "joint1,joint2,elbow"], "unknown joint 'elbow'"),
+    ] {
+        let run = suite.send_goal(&args);
+        assert_eq!(run.code, 1, "{args:?} should be rejected: {run:?}");
+        assert!(run.stdout.contains("rejected") && run.stdout.contains(reason), "{args:?}: expected '{reason}' in {:?}", run.stdout);
+    }
+    // Nothing moved: a good goal afterwards starts from the initial configuration and is reached.
+    let csv = record_path("after_bad");
+    let ok = suite.send_goal(&["joints", "0.5", "0.4", "0.2", "--duration", "1.0", "--record", &csv]);
+    assert_eq!(ok.code, 0, "{ok:?}");
+    let rec = Recording::read(std::path::Path::new(&csv));
+    let q0 = &rec.q()[0];
+    for (a, b) in q0.iter().zip([0.3490658504, 0.5235987756, 0.3490658504]) {
+        assert!((a - b).abs() < 1e-6, "the arm moved before the good goal: {q0:?}");
+    }
+    let q = rec.q().last().unwrap().clone();
+    for (a, b) in q.iter().zip([0.5, 0.4, 0.2]) {
+        assert!((a - b).abs() < 1e-3, "joint goal not reached: {q:?}");
+    }
+}
+
+#[test]
+fn a_goal_during_motion_replans_smoothly() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let suite = Suite::start("replan", "config/planar3r.yaml", 68, &[]);
+    // Listen to the reference stream with our own node.
+    let domain = suite.domain;
+    let listener = std::thread::spawn(move || {
+        let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
+        let mut node = ctx.new_node(ros2_client::NodeName::new("/", "replan_listener").unwrap(), ros2_client::NodeOptions::new()).unwrap();
+        let topic = node
+            .create_topic(&ros2_client::Name::new("/reference", "cartesian").unwrap(), <CartesianReference as manipulator_msgs::RosMessage>::type_name(), &ros2_client::QosProfile::subscription_default())
+            .unwrap();
+        let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 1000 });
+        let sub = node.create_subscription::<CartesianReference>(&topic, Some(qos)).unwrap();
+        let mut samples = Vec::new();
+        let t = Instant::now();
+        while t.elapsed() < Duration::from_secs(9) {
+            while let Ok(Some((m, _))) = sub.take() {
+                samples.push(m);
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        samples
+    });
+    std::thread::sleep(Duration::from_millis(1500));
+    let first = {
+        let cfg = suite.config.clone();
+        let d = suite.domain;
+        std::thread::spawn(move || {
+            std::process::Command::new(bin("send_goal"))
+                .args(["pose", "1.2", "1.2", "0", "--duration", "3", "--quiet", "--ros-args", "--params-file"])
+                .arg(cfg)
+                .env("ROS_DOMAIN_ID", d.to_string())
+                .output()
+                .unwrap()
+        })
+    };
+    std::thread::sleep(Duration::from_millis(2300)); // mid-motion of the first goal
+    let second = suite.send_goal(&["pose", "1.5", "0.6", "0", "--duration", "2"]);
+    let first = first.join().unwrap();
+    let first_out = String::from_utf8_lossy(&first.stdout).to_string();
+    assert_eq!(first.status.code(), Some(1), "first goal should end aborted: {first_out}");
+    assert!(first_out.contains("preempted by goal"), "{first_out}");
+    assert_eq!(second.code, 0, "second goal should be reached: {second:?}");
+    let samples = listener.join().unwrap();
+    let ids: Vec<u32> = samples.iter().map(|s| s.goal_id).collect();
+    let switch = ids.windows(2).position(|w| w[0] != w[1] && w[0] != 0).expect("both goals streamed");
+    let (a, b) = (&samples[switch], &samples[switch + 1]);
+    let speed = |s: &CartesianReference| (s.twist.linear.x.powi(2) + s.twist.linear.y.powi(2)).sqrt();
+    let dt = b.header.stamp.seconds() - a.header.stamp.seconds();
+    let dv = ((a.twist.linear.x - b.twist.linear.x).powi(2) + (a.twist.linear.y - b.twist.linear.y).powi(2)).sqrt();
+    let dp = (frame_from_pose(&a.pose).unwrap().pos - frame_from_pose(&b.pose).unwrap().pos).norm();
+    println!("re-plan at speed {:.3} m/s: velocity step {dv:.5} m/s and position step {dp:.5} m over {:.2} ms", speed(a), dt * 1e3);
+    assert!(speed(a) > 0.1, "the switch should happen in motion");
+    // Continuous: the step is what the acceleration (≤ 2 m/s² here) gives over dt, not a jump.
+    assert!(dv <= 2.0 * dt + 2e-3, "velocity jumped by {dv} m/s over {dt} s");
+    assert!(dp <= speed(a) * dt + 1e-3, "position jumped by {dp} m");
+}
