@@ -1,5 +1,5 @@
 # Planar 3R of the seeds (robots/planar3r.urdf), simulated plant. Start configuration
-# q = [20°, 30°, 20°] (the seed's obstacle example): w = 0.61 for the (x, y) task, 0.17 rad or
+# q = [20°, 30°, 20°] (the seed's obstacle example): w = 0.81 for the (x, y) task, far from the ±2π
 # more from every limit.
 /**:
   ros__parameters:

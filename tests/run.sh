@@ -1,14 +1,23 @@
 #!/usr/bin/env bash
-# The project's test command: everything the tests need, then every test of the workspace.
-# Works on a fresh machine with only Rust installed (the core tests need nothing else).
-set -euo pipefail
+# The project's test command, for a fresh machine with only Rust and Python: installs the
+# Python packages the foreign-peer test needs (cyclonedds, numpy; from PyPI), builds the
+# release binaries the end-to-end tests start, runs every cargo test of the workspace and the
+# Cyclone DDS foreign-peer test, and ends with one "N passed, N failed" line over all of them.
+set -uo pipefail
 cd "$(dirname "$0")/.."
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
-cargo build --workspace --all-targets --quiet
-# The seed examples must also run as the README's main command runs them.
-bash launch_scripts/demo.sh >/dev/null
-cargo test --workspace 2>&1 | tee "$log"
-# One closing line over all test binaries (cargo prints one per binary, the last for doc tests).
+python3 -m pip install --quiet --disable-pip-version-check cyclonedds numpy 2>&1 | grep -v "Running pip as the 'root' user" || true
+python3 -c "import cyclonedds, numpy" || { echo "error: cannot import cyclonedds/numpy after pip install" >&2; exit 2; }
+cargo build --release --workspace --all-targets --quiet || exit 2
+bash launch_scripts/demo.sh >/dev/null || { echo "error: the README's main command failed" >&2; exit 2; }
+export ROS_DOMAIN_ID=59  # the e2e tests set their own; this keeps stray nodes off domain 0
+cargo test --release --workspace 2>&1 | tee "$log"
+cargo_rc=${PIPESTATUS[0]}
+timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
+peer_rc=${PIPESTATUS[0]}
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
+     /^foreign_peer: [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      END { printf "all: %d passed, %d failed\n", p, f; exit (f > 0 || p == 0) }' "$log"
+sum_rc=$?
+[ "$cargo_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]

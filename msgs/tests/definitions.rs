@@ -1,0 +1,185 @@
+//! The Rust mirrors must match the `.msg` files field by field, in order and type, because CDR
+//! serialises fields in declaration order: a reordered or retyped field is a wire-format bug.
+//! A small serde Serializer records what each Rust type writes; the test compares that with
+//! the parsed `.msg` definition (constants skipped).
+
+use manipulator_msgs::manipulator_msgs::*;
+use serde::ser::{self, Serialize};
+
+#[derive(Debug)]
+struct Done;
+impl std::fmt::Display for Done {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("done")
+    }
+}
+impl std::error::Error for Done {}
+impl ser::Error for Done {
+    fn custom<T: std::fmt::Display>(_: T) -> Self {
+        Done
+    }
+}
+
+/// Records the kind of one value: a primitive type name, `[]` for sequences, or a struct name.
+#[derive(Default)]
+struct Kind(String);
+
+macro_rules! prim {
+    ($($m:ident: $t:ty => $n:literal),*) => { $(fn $m(self, _: $t) -> Result<(), Done> { self.0.push_str($n); Ok(()) })* };
+}
+
+impl<'a> ser::Serializer for &'a mut Kind {
+    type Ok = ();
+    type Error = Done;
+    type SerializeSeq = ser::Impossible<(), Done>;
+    type SerializeTuple = ser::Impossible<(), Done>;
+    type SerializeTupleStruct = ser::Impossible<(), Done>;
+    type SerializeTupleVariant = ser::Impossible<(), Done>;
+    type SerializeMap = ser::Impossible<(), Done>;
+    type SerializeStruct = ser::Impossible<(), Done>;
+    type SerializeStructVariant = ser::Impossible<(), Done>;
+    prim!(serialize_bool: bool => "bool", serialize_i8: i8 => "int8", serialize_i16: i16 => "int16", serialize_i32: i32 => "int32", serialize_i64: i64 => "int64",
+          serialize_u8: u8 => "uint8", serialize_u16: u16 => "uint16", serialize_u32: u32 => "uint32", serialize_u64: u64 => "uint64",
+          serialize_f32: f32 => "float32", serialize_f64: f64 => "float64", serialize_char: char => "char", serialize_str: &str => "string", serialize_bytes: &[u8] => "uint8[]");
+    fn serialize_none(self) -> Result<(), Done> { Err(Done) }
+    fn serialize_some<T: ?Sized + Serialize>(self, _: &T) -> Result<(), Done> { Err(Done) }
+    fn serialize_unit(self) -> Result<(), Done> { Err(Done) }
+    fn serialize_unit_struct(self, _: &'static str) -> Result<(), Done> { Err(Done) }
+    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> Result<(), Done> { Err(Done) }
+    fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, _: &T) -> Result<(), Done> { Err(Done) }
+    fn serialize_newtype_variant<T: ?Sized + Serialize>(self, _: &'static str, _: u32, _: &'static str, _: &T) -> Result<(), Done> { Err(Done) }
+    fn serialize_seq(self, _: Option<usize>) -> Result<Self::SerializeSeq, Done> {
+        // The element type is checked by name against the .msg; an empty default Vec has none.
+        self.0.push_str("[]");
+        Err(Done)
+    }
+    fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Done> { Err(Done) }
+    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Self::SerializeTupleStruct, Done> { Err(Done) }
+    fn serialize_tuple_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Self::SerializeTupleVariant, Done> { Err(Done) }
+    fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Done> { Err(Done) }
+    fn serialize_struct(self, name: &'static str, _: usize) -> Result<Self::SerializeStruct, Done> {
+        self.0.push_str(name);
+        Err(Done)
+    }
+    fn serialize_struct_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Self::SerializeStructVariant, Done> { Err(Done) }
+}
+
+/// Records the top-level fields of a struct: (name, kind).
+#[derive(Default)]
+struct Fields(Vec<(String, String)>);
+
+impl ser::SerializeStruct for &mut Fields {
+    type Ok = ();
+    type Error = Done;
+    fn serialize_field<T: ?Sized + Serialize>(&mut self, key: &'static str, value: &T) -> Result<(), Done> {
+        let mut k = Kind::default();
+        let _ = value.serialize(&mut k);
+        self.0.push((key.to_string(), k.0));
+        Ok(())
+    }
+    fn end(self) -> Result<(), Done> {
+        Ok(())
+    }
+}
+
+struct Top<'a>(&'a mut Fields);
+
+impl<'a> ser::Serializer for Top<'a> {
+    type Ok = ();
+    type Error = Done;
+    type SerializeSeq = ser::Impossible<(), Done>;
+    type SerializeTuple = ser::Impossible<(), Done>;
+    type SerializeTupleStruct = ser::Impossible<(), Done>;
+    type SerializeTupleVariant = ser::Impossible<(), Done>;
+    type SerializeMap = ser::Impossible<(), Done>;
+    type SerializeStruct = &'a mut Fields;
+    type SerializeStructVariant = ser::Impossible<(), Done>;
+    fn serialize_struct(self, _: &'static str, _: usize) -> Result<&'a mut Fields, Done> { Ok(self.0) }
+    fn serialize_bool(self, _: bool) -> Result<(), Done> { Err(Done) }
+    fn serialize_i8(self, _: i8) -> Result<(), Done> { Err(Done) }
+    fn serialize_i16(self, _: i16) -> Result<(), Done> { Err(Done) }
+    fn serialize_i32(self, _: i32) -> Result<(), Done> { Err(Done) }
+    fn serialize_i64(self, _: i64) -> Result<(), Done> { Err(Done) }
+    fn serialize_u8(self, _: u8) -> Result<(), Done> { Err(Done) }
+    fn serialize_u16(self, _: u16) -> Result<(), Done> { Err(Done) }
+    fn serialize_u32(self, _: u32) -> Result<(), Done> { Err(Done) }
+    fn serialize_u64(self, _: u64) -> Result<(), Done> { Err(Done) }
+    fn serialize_f32(self, _: f32) -> Result<(), Done> { Err(Done) }
+    fn serialize_f64(self, _: f64) -> Result<(), Done> { Err(Done) }
+    fn serialize_char(self, _: char) -> Result<(), Done> { Err(Done) }
+    fn serialize_str(self, _: &str) -> Result<(), Done> { Err(Done) }
+    fn serialize_bytes(self, _: &[u8]) -> Result<(), Done> { Err(Done) }
+    fn serialize_none(self) -> Result<(), Done> { Err(Done) }
+    fn serialize_some<T: ?Sized + Serialize>(self, _: &T) -> Result<(), Done> { Err(Done) }
+    fn serialize_unit(self) -> Result<(), Done> { Err(Done) }
+    fn serialize_unit_struct(self, _: &'static str) -> Result<(), Done> { Err(Done) }
+    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> Result<(), Done> { Err(Done) }
+    fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, _: &T) -> Result<(), Done> { Err(Done) }
+    fn serialize_newtype_variant<T: ?Sized + Serialize>(self, _: &'static str, _: u32, _: &'static str, _: &T) -> Result<(), Done> { Err(Done) }
+    fn serialize_seq(self, _: Option<usize>) -> Result<Self::SerializeSeq, Done> { Err(Done) }
+    fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Done> { Err(Done) }
+    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Self::SerializeTupleStruct, Done> { Err(Done) }
+    fn serialize_tuple_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Self::SerializeTupleVariant, Done> { Err(Done) }
+    fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Done> { Err(Done) }
+    fn serialize_struct_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Self::SerializeStructVariant, Done> { Err(Done) }
+}
+
+fn rust_fields<T: Serialize + Default>() -> Vec<(String, String)> {
+    let mut f = Fields::default();
+    T::default().serialize(Top(&mut f)).expect("a struct");
+    f.0
+}
+
+/// (name, kind) of each field of a .msg file: `pkg/Type x` gives kind `Type`, `float64[] x`
+/// gives `[]`, primitives their own name; constants (`TYPE NAME=value`) are skipped.
+fn msg_fields(file: &str) -> Vec<(String, String)> {
+    let path = format!("{}/msg/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    text.lines()
+        .map(|l| l.split('#').next().unwrap().trim())
+        .filter(|l| !l.is_empty() && !l.contains('='))
+        .map(|l| {
+            let mut it = l.split_whitespace();
+            let (ty, name) = (it.next().unwrap(), it.next().unwrap());
+            let kind = if ty.ends_with("[]") { "[]".to_string() } else { ty.rsplit('/').next().unwrap().to_string() };
+            (name.to_string(), kind)
+        })
+        .collect()
+}
+
+#[test]
+fn rust_types_mirror_the_msg_files() {
+    let cases: Vec<(&str, Vec<(String, String)>)> = vec![
+        ("CartesianReference.msg", rust_fields::<CartesianReference>()),
+        ("JointReference.msg", rust_fields::<JointReference>()),
+        ("GoalStatus.msg", rust_fields::<GoalStatus>()),
+        ("NodeStatus.msg", rust_fields::<NodeStatus>()),
+        ("Goal.msg", rust_fields::<Goal>()),
+    ];
+    for (file, rust) in cases {
+        let msg = msg_fields(file);
+        assert_eq!(rust, msg, "{file}: Rust fields (left) differ from the .msg (right)");
+    }
+    // Every .msg in the folder is covered, and CMakeLists.txt lists every one.
+    let dir = format!("{}/msg", env!("CARGO_MANIFEST_DIR"));
+    let cmake = std::fs::read_to_string(format!("{}/CMakeLists.txt", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let mut n = 0;
+    for e in std::fs::read_dir(dir).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().to_string();
+        assert!(cmake.contains(&format!("\"msg/{name}\"")), "CMakeLists.txt does not generate {name}");
+        n += 1;
+    }
+    assert_eq!(n, 5);
+}
+
+#[test]
+fn constants_match_the_msg_files() {
+    let text = std::fs::read_to_string(format!("{}/msg/GoalStatus.msg", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    for (name, v) in [("ACCEPTED", GoalStatus::ACCEPTED), ("EXECUTING", GoalStatus::EXECUTING), ("REACHED", GoalStatus::REACHED), ("ABORTED", GoalStatus::ABORTED), ("REJECTED", GoalStatus::REJECTED)] {
+        assert!(text.contains(&format!("uint8 {name}={v}")), "GoalStatus.{name}");
+    }
+    let text = std::fs::read_to_string(format!("{}/msg/NodeStatus.msg", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    for (name, v) in [("OK", NodeStatus::OK), ("NEAR_SINGULARITY", NodeStatus::NEAR_SINGULARITY), ("VELOCITY_LIMITED", NodeStatus::VELOCITY_LIMITED), ("JOINT_LIMIT", NodeStatus::JOINT_LIMIT), ("STALE_INPUT", NodeStatus::STALE_INPUT), ("FAULT", NodeStatus::FAULT)] {
+        assert!(text.contains(&format!("uint8 {name}={v}")), "NodeStatus.{name}");
+    }
+}

@@ -1,0 +1,200 @@
+#!/usr/bin/env python3
+"""Foreign-peer test: Eclipse Cyclone DDS (the DDS under rmw_cyclonedds_cpp, a Jazzy RMW) through
+its Python binding stands in for rclpy. With the ROS 2 type names and rt/ topic prefixes it
+reads /joint_states and /manipulability from the running suite, sends PoseStamped goals on
+/goal_pose, and checks the values against its own forward kinematics and manipulability."""
+import math, os, signal, subprocess, sys, time
+from dataclasses import dataclass, field
+
+import numpy as np
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.idl import IdlStruct
+import cyclonedds.idl.types as t
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DOMAIN = int(os.environ.get("FOREIGN_PEER_DOMAIN", "69"))
+
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: t.int32
+    nanosec: t.uint32
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time
+    frame_id: str
+
+
+@dataclass
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: t.float64
+    y: t.float64
+    z: t.float64
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: t.float64
+    y: t.float64
+    z: t.float64
+    w: t.float64
+
+
+@dataclass
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point
+    orientation: Quaternion
+
+
+@dataclass
+class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    header: Header
+    pose: Pose
+
+
+@dataclass
+class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    header: Header
+    name: t.sequence[str]
+    position: t.sequence[t.float64]
+    velocity: t.sequence[t.float64]
+    effort: t.sequence[t.float64]
+
+
+@dataclass
+class Float64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
+    data: t.float64
+
+
+@dataclass
+class GoalStatus(IdlStruct, typename="manipulator_msgs::msg::dds_::GoalStatus_"):
+    header: Header
+    goal_stamp: Time
+    goal_id: t.uint32
+    state: t.uint8
+    progress: t.float64
+    position_error: t.float64
+    orientation_error: t.float64
+    reason: str
+
+
+L = (1.0, 1.0, 0.3)  # robots/planar3r.urdf
+
+
+def tip(q):
+    a = np.cumsum(q)
+    return np.array([sum(l * math.cos(x) for l, x in zip(L, a)), sum(l * math.sin(x) for l, x in zip(L, a))])
+
+
+def w_planar_position(q):
+    """Yoshikawa w of the (vx, vy) Jacobian of the planar 3R, written out independently."""
+    a = np.cumsum(q)
+    j = np.zeros((2, 3))
+    for c in range(3):
+        j[0, c] = -sum(L[k] * math.sin(a[k]) for k in range(c, 3))
+        j[1, c] = sum(L[k] * math.cos(a[k]) for k in range(c, 3))
+    return math.sqrt(np.linalg.det(j @ j.T))
+
+
+results = []
+
+
+def check(name, ok, detail):
+    results.append(ok)
+    print(f"{'PASS' if ok else 'FAIL'} {name}: {detail}", flush=True)
+
+
+def latest(reader, timeout=5.0):
+    end, last = time.time() + timeout, None
+    while time.time() < end:
+        got = reader.take(N=1000)
+        if got:
+            last = got[-1]
+            return last
+        time.sleep(0.01)
+    return last
+
+
+def main():
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    log = open(os.path.join(ROOT, "target", "foreign_peer_suite.log"), "w")
+    suite = subprocess.Popen(["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"), os.path.join(ROOT, "config", "planar3r.yaml")],
+                             env=env, stdout=log, stderr=log, start_new_session=True)
+    try:
+        run(suite)
+    finally:
+        os.killpg(suite.pid, signal.SIGTERM)
+        try:
+            suite.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(suite.pid, signal.SIGKILL)
+    failed = results.count(False)
+    print(f"foreign_peer: {len(results) - failed} passed, {failed} failed")
+    return 1 if failed or not results else 0
+
+
+def run(suite):
+    dp = DomainParticipant(DOMAIN)
+    rel = Qos(Policy.Reliability.Reliable(max_blocking_time=100_000_000), Policy.History.KeepLast(1000),
+              Policy.DataRepresentation(use_cdrv0_representation=True))
+    js = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=rel)
+    w_reader = DataReader(dp, Topic(dp, "rt/manipulability", Float64), qos=rel)
+    status = DataReader(dp, Topic(dp, "rt/goal_status", GoalStatus), qos=rel)
+    goals = DataWriter(dp, Topic(dp, "rt/goal_pose", PoseStamped), qos=rel)
+
+    first = latest(js, timeout=15.0)
+    check("joint_states received from the Rust servo", first is not None, "none within 15 s" if first is None else f"names {list(first.name)}")
+    if first is None:
+        return
+    check("joint names from the URDF", list(first.name) == ["joint1", "joint2", "joint3"], list(first.name))
+    q0 = np.array(first.position)
+    expect = np.array([0.3490658504, 0.5235987756, 0.3490658504])
+    check("initial configuration of config/planar3r.yaml", np.abs(q0 - expect).max() < 1e-6, q0.round(6).tolist())
+    w = latest(w_reader)
+    check("/manipulability equals w of the (x, y) Jacobian", w is not None and abs(w.data - w_planar_position(q0)) < 1e-9,
+          f"{None if w is None else w.data:.12f} vs {w_planar_position(q0):.12f}")
+
+    # Wait until the generator reads our goals (discovery), then send one.
+    end = time.time() + 10
+    while not goals.get_matched_subscriptions() and time.time() < end:
+        time.sleep(0.05)
+    time.sleep(0.3)
+
+    def send(x, y, frame):
+        now = time.time()
+        stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
+        goals.write(PoseStamped(header=Header(stamp=stamp, frame_id=frame),
+                                pose=Pose(position=Point(x=x, y=y, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))))
+        end = time.time() + 20
+        while time.time() < end:
+            for s in status.take(N=1000):
+                if s.goal_stamp.sec == stamp.sec and s.goal_stamp.nanosec == stamp.nanosec and s.state in (3, 4, 5):
+                    return s
+            time.sleep(0.01)
+        return None
+
+    s = send(1.2, 1.0, "base_link")
+    check("PoseStamped goal from Cyclone DDS reached", s is not None and s.state == 3,
+          "no answer" if s is None else f"state {s.state}, error {s.position_error:.5f} m, reason '{s.reason}'")
+    time.sleep(0.2)
+    last = latest(js)
+    qf = np.array(last.position)
+    err = np.linalg.norm(tip(qf) - np.array([1.2, 1.0]))
+    check("tip at the goal by Cyclone-side forward kinematics", err < 1e-3, f"{err:.6f} m")
+    w = latest(w_reader)
+    time.sleep(0.05)
+    check("/manipulability at the goal equals w(q)", w is not None and abs(w.data - w_planar_position(qf)) < 1e-6,
+          f"{None if w is None else w.data:.9f} vs {w_planar_position(qf):.9f}")
+    s = send(1.2, 1.0, "world")
+    check("goal in a foreign frame rejected with its reason", s is not None and s.state == 5 and "frame_id" in s.reason,
+          "no answer" if s is None else f"state {s.state}, reason '{s.reason}'")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
