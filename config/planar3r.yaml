@@ -1,6 +1,6 @@
 # Planar 3R of the seeds (robots/planar3r.urdf), simulated plant. Start configuration
-# q = [20°, 30°, 20°] (the seed's obstacle example): w = 0.81 for the (x, y) task, far from the ±2π
-# more from every limit.
+# q = [20°, 30°, 20°] (the seed's obstacle example): w = 0.81 for the (x, y) task (far from
+# the fold q2 = ±180°), every joint far inside its ±2π limits.
 /**:
   ros__parameters:
     robot: planar3r

@@ -1,8 +1,21 @@
 #!/usr/bin/env bash
-# The main job on the embedded default (planar 3R). The node suite is not built yet, so this
-# runs the two redundant-arm examples of seed 000 section 5.2 in the core library at 1 kHz and
-# prints their outcome, with and without the null-space task. Builds what it runs (release).
-set -euo pipefail
-cd "$(dirname "$0")/.."
-cargo build --release --quiet -p manipulator_core --bin seed_examples
-exec ./target/release/seed_examples "$@"
+# The main job on the embedded default (planar 3R, simulated plant): starts the four-process
+# suite, sends the seed's obstacle goal (seed 000 §5.2) with the null-space task and then without
+# it, prints each outcome judged from the recorded joint states, and stops. Builds what it runs.
+set -uo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$here"
+cargo build --release --quiet -p joint_servo -p kinematic_controller -p trajectory_generator -p manipulability_monitor -p send_goal -p manipulator_core --bin seed_examples || exit 2
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+rc=0
+for s in seed_obstacle_nullspace seed_obstacle_minnorm; do
+  echo "$s: the tip goes down x = 1.685 from q = [20, 30, 20] deg past the obstacle [0.5,1]x[-1,0] (ROS_DOMAIN_ID $ROS_DOMAIN_ID)"
+  if bash launch_scripts/scenario.sh "$s" --record "$tmp/$s.csv" | sed 's/^/  /'; then
+    ./target/release/seed_examples --judge-obstacle "$tmp/$s.csv"
+  else
+    echo "  goal not reached"; rc=1
+  fi
+done
+exit $rc

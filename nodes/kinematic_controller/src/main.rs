@@ -95,6 +95,10 @@ fn main() {
     let mut last_cycle: Option<Instant> = None;
     let mut q_star: Option<Vec<f64>> = None;
     let mut dq = vec![0.0; n];
+    // q̈* for the servo's feed-forward: the difference of consecutive dq* (the resolver works at
+    // velocity level).
+    let mut dq_prev = vec![0.0; n];
+    let mut ddq = vec![0.0; n];
     let mut last_state: Option<Instant> = None;
     let mut cart: Option<(Instant, CartesianReference, Time, u32)> = None;
     let mut joint: Option<(Instant, Vec<f64>, Vec<f64>)> = None;
@@ -212,19 +216,23 @@ fn main() {
                 None => {}
             }
         }
+        for i in 0..n {
+            ddq[i] = (dq[i] - dq_prev[i]) / dt;
+            dq_prev[i] = dq[i];
+        }
         let header = Header { stamp: Time::now(), frame_id: String::new() };
         let (reference_stamp, goal_id) = match (source.map(|s| s.1), cart.as_ref()) {
             (Some(Source::Cartesian), Some(c)) if state_fresh => (c.2, c.3),
             _ => (Time::default(), 0),
         };
         let sent = match &out {
-            Output::Reference(pb) => pb.publish(JointReference { header, name: names.clone(), position: q.clone(), velocity: dq.clone(), acceleration: vec![], goal_id, reference_stamp }).is_ok(),
+            Output::Reference(pb) => pb.publish(JointReference { header, name: names.clone(), position: q.clone(), velocity: dq.clone(), acceleration: ddq.clone(), goal_id, reference_stamp }).is_ok(),
             Output::Forward(pb, velocity) => pb.publish(Float64MultiArray { data: if *velocity { dq.clone() } else { q.clone() }, ..Default::default() }).is_ok(),
             Output::Trajectory(pb) => pb
                 .publish(JointTrajectory {
                     header,
                     joint_names: names.clone(),
-                    points: vec![JointTrajectoryPoint { positions: q.clone(), velocities: dq.clone(), time_from_start: Duration { sec: 0, nanosec: (period * 1e9) as u32 }, ..Default::default() }],
+                    points: vec![JointTrajectoryPoint { positions: q.clone(), velocities: dq.clone(), accelerations: ddq.clone(), time_from_start: Duration { sec: 0, nanosec: (period * 1e9) as u32 }, ..Default::default() }],
                 })
                 .is_ok(),
         };

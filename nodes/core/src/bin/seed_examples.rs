@@ -4,7 +4,48 @@
 use manipulator_core::robots::embedded;
 use manipulator_core::seed_examples::{obstacle_example, singularity_example};
 
+/// `--judge-obstacle FILE.csv`: judges a recording of the obstacle scenario (from
+/// `send_goal --record`) by the same geometry as the library run.
+fn judge(path: &str) {
+    use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+    use manipulator_core::seed_examples::{planar_points, OBSTACLE};
+    let model = embedded("planar3r").expect("embedded planar3r");
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| {
+        eprintln!("error: cannot read {path}: {e}");
+        std::process::exit(2)
+    });
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let qi: Vec<usize> = head.iter().enumerate().filter(|(_, c)| c.starts_with("q_")).map(|(i, _)| i).collect();
+    let xi = head.iter().position(|c| *c == "tip_x");
+    if qi.len() != 3 || xi.is_none() {
+        eprintln!("error: {path} is not a planar 3R recording");
+        std::process::exit(2)
+    }
+    let mut kin = KinematicsData::new(&model);
+    let (mut n, mut colliding, mut clearance, mut x0, mut dev) = (0, 0, f64::INFINITY, None, 0.0f64);
+    for l in lines {
+        let v: Vec<f64> = l.split(',').filter_map(|x| x.parse().ok()).collect();
+        let q: Vec<f64> = qi.iter().map(|&i| v[i]).collect();
+        forward_kinematics(&model, &mut kin, &q);
+        let p = planar_points(&kin);
+        if p.windows(2).any(|s| OBSTACLE.clipped_length(&s[0], &s[1]) > 1e-9) {
+            colliding += 1;
+        }
+        clearance = p.windows(2).map(|s| OBSTACLE.distance_to_segment(&s[0], &s[1])).fold(clearance, f64::min);
+        let x = v[xi.unwrap()];
+        dev = dev.max((x - *x0.get_or_insert(x)).abs());
+        n += 1;
+    }
+    println!("  recorded {n} joint states: {colliding} with a link inside the obstacle, minimum clearance {clearance:.3} m, tip within {:.1} mm of the vertical line", dev * 1e3);
+}
+
 fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(String::as_str) == Some("--judge-obstacle") {
+        judge(args.get(2).map(String::as_str).unwrap_or(""));
+        return;
+    }
     let model = embedded("planar3r").unwrap_or_else(|e| {
         eprintln!("error: {e}");
         std::process::exit(2)
