@@ -57,6 +57,26 @@ impl Suite {
         }
     }
 
+    pub fn pids(&self) -> Vec<u32> {
+        self.children.iter().map(|(_, c)| c.id()).collect()
+    }
+
+    /// SIGTERM to every node, then wait (at most 3 s) for their shutdown lines.
+    pub fn stop(&mut self) {
+        for (_, c) in &mut self.children {
+            // SIGTERM: the nodes' own shutdown path.
+            unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
+        }
+        let t = Instant::now();
+        for (_, c) in &mut self.children {
+            while c.try_wait().ok().flatten().is_none() && t.elapsed() < Duration::from_secs(3) {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+
     /// Runs send_goal with `args` (before --ros-args) against this suite.
     pub fn send_goal(&self, args: &[&str]) -> GoalRun {
         self.send_goal_with(args, &[])
@@ -85,18 +105,7 @@ impl Suite {
 
 impl Drop for Suite {
     fn drop(&mut self) {
-        for (_, c) in &mut self.children {
-            // SIGTERM: the nodes' own shutdown path.
-            unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
-        }
-        let t = Instant::now();
-        for (_, c) in &mut self.children {
-            while c.try_wait().ok().flatten().is_none() && t.elapsed() < Duration::from_secs(3) {
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            let _ = c.kill();
-            let _ = c.wait();
-        }
+        self.stop();
     }
 }
 
