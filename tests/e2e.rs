@@ -197,3 +197,126 @@ fn a_goal_during_motion_replans_smoothly() {
     assert!(dv <= 2.0 * dt + 2e-3, "velocity jumped by {dv} m/s over {dt} s");
     assert!(dp <= speed(a) * dt + 1e-3, "position jumped by {dp} m");
 }
+
+#[test]
+fn bad_parameters_stop_a_node_at_start_up_with_the_parameter_named() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = log_dir();
+    let bad_yaml = dir.join("bad.yaml");
+    std::fs::write(&bad_yaml, "/**:\n  ros__parameters: [oops\n").unwrap();
+    let cfg = root().join("config/planar3r.yaml");
+    let cfg = cfg.to_str().unwrap();
+    for (node, args, expect) in [
+        ("kinematic_controller", vec!["--params-file", cfg, "-p", "pose_gain:=-1.0"], "'pose_gain'"),
+        ("kinematic_controller", vec!["--params-file", cfg, "-p", "output:=bogus"], "'output'"),
+        ("kinematic_controller", vec!["--params-file", cfg, "-p", "null_space.joint_target:=[1.0, 2.0]"], "'null_space.joint_target' needs 3"),
+        ("joint_servo", vec!["--params-file", cfg, "-p", "initial_positions:=[0.0, 0.0]"], "initial_positions"),
+        ("joint_servo", vec!["--params-file", cfg, "-p", "natural_frequency:=0.0"], "'natural_frequency'"),
+        ("trajectory_generator", vec!["--params-file", cfg, "-p", "robot:=ur5"], "parameter 'robot' must be one of"),
+        ("trajectory_generator", vec!["--params-file", cfg, "-p", "urdf_file:=/no/such.urdf"], "/no/such.urdf"),
+        ("manipulability_monitor", vec!["--params-file", bad_yaml.to_str().unwrap()], "not valid YAML"),
+        ("manipulability_monitor", vec!["--params-file", "/no/such.yaml"], "cannot read parameter file /no/such.yaml"),
+    ] {
+        let out = std::process::Command::new(bin(node)).arg("--ros-args").args(&args).env("ROS_DOMAIN_ID", "80").output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{node} {args:?} should exit 2; stderr: {err}");
+        assert!(err.contains(expect), "{node} {args:?}: expected '{expect}' in: {err}");
+    }
+    let out = std::process::Command::new(bin("joint_servo")).args(["--ros-args", "--params-file", cfg]).env("ROS_DOMAIN_ID", "999").output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID must be 0..=232"));
+}
+
+fn probe_node(domain: u16, name: &str) -> (ros2_client::Context, ros2_client::Node) {
+    let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
+    let node = ctx.new_node(ros2_client::NodeName::new("/", name).unwrap(), ros2_client::NodeOptions::new()).unwrap();
+    (ctx, node)
+}
+
+#[test]
+fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
+    use manipulator_msgs::geometry_msgs::{Twist, Vector3};
+    use manipulator_msgs::sensor_msgs::JointState;
+    use manipulator_msgs::RosMessage;
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let suite = Suite::start("jog", "config/planar3r.yaml", 69, &[]);
+    let (_c, mut node) = probe_node(suite.domain, "jog_probe");
+    let qos = ros2_client::QosProfile::publisher_default();
+    let t_cmd = node.create_topic(&ros2_client::Name::new("/", "cmd_vel").unwrap(), Twist::type_name(), &qos).unwrap();
+    let t_js = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos).unwrap();
+    let pb = node.create_publisher::<Twist>(&t_cmd, None).unwrap();
+    let sub = node.create_subscription::<JointState>(&t_js, None).unwrap();
+    let latest = |sub: &ros2_client::Subscription<JointState>| {
+        let mut last = None;
+        let t = Instant::now();
+        while last.is_none() && t.elapsed() < Duration::from_secs(5) {
+            while let Ok(Some((m, _))) = sub.take() {
+                last = Some(m);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        last.expect("joint_states")
+    };
+    std::thread::sleep(Duration::from_millis(1500));
+    let model = embedded("planar3r").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    let q0 = latest(&sub).position;
+    forward_kinematics(&model, &mut kin, &q0);
+    let p0 = kin.tip.pos;
+    // 0.1 m/s along -x for 1 s at 50 Hz (teleop_twist_keyboard publishes at about that rate).
+    for _ in 0..50 {
+        let _ = pb.publish(Twist { linear: Vector3 { x: -0.1, y: 0.0, z: 0.0 }, angular: Vector3::default() });
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let t_stop = Instant::now();
+    std::thread::sleep(Duration::from_millis(400)); // jog_timeout 0.1 s plus the servo settling
+    let q1 = latest(&sub);
+    forward_kinematics(&model, &mut kin, &q1.position);
+    let moved = kin.tip.pos - p0;
+    println!("jog: tip moved {:.4} m in x, {:.4} m in y; joint speeds {:.2e} rad/s {:.0} ms after the last command", moved.x, moved.y, q1.velocity.iter().fold(0.0f64, |a, v| a.max(v.abs())), t_stop.elapsed().as_secs_f64() * 1e3);
+    assert!(moved.x < -0.07 && moved.x > -0.13, "tip should move about -0.1 m in x, moved {}", moved.x);
+    assert!(moved.y.abs() < 0.01, "and not in y ({})", moved.y);
+    assert!(q1.velocity.iter().all(|v| v.abs() < 1e-3), "the arm must stop after the stale-command timeout: {:?}", q1.velocity);
+}
+
+#[test]
+fn controller_can_feed_a_ros2_control_forward_position_controller() {
+    use manipulator_msgs::std_msgs::Float64MultiArray;
+    use manipulator_msgs::RosMessage;
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // Only the controller, with a fake "driver": this test publishes joint_states itself.
+    let cfg = root().join("config/vp6242.yaml");
+    let log = std::fs::File::create(log_dir().join("forward-kinematic_controller.log")).unwrap();
+    let mut ctl = std::process::Command::new(bin("kinematic_controller"))
+        .args(["--ros-args", "--params-file"])
+        .arg(&cfg)
+        .args(["-p", "output:=forward_position"])
+        .env("ROS_DOMAIN_ID", "70")
+        .stderr(log)
+        .spawn()
+        .unwrap();
+    let (_c, mut node) = probe_node(70, "driver_stand_in");
+    let qos = ros2_client::QosProfile::publisher_default();
+    let t_js = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), manipulator_msgs::sensor_msgs::JointState::type_name(), &qos).unwrap();
+    let t_fw = node.create_topic(&ros2_client::Name::new("/forward_position_controller", "commands").unwrap(), Float64MultiArray::type_name(), &qos).unwrap();
+    let js = node.create_publisher::<manipulator_msgs::sensor_msgs::JointState>(&t_js, None).unwrap();
+    let sub = node.create_subscription::<Float64MultiArray>(&t_fw, None).unwrap();
+    let q = vec![0.0, 0.3, 1.6, 0.0, 0.9, 0.0];
+    let names: Vec<String> = (1..=6).map(|i| format!("joint{i}")).collect();
+    let mut got = None;
+    let t = Instant::now();
+    while got.is_none() && t.elapsed() < Duration::from_secs(10) {
+        let _ = js.publish(manipulator_msgs::sensor_msgs::JointState { name: names.clone(), position: q.clone(), ..Default::default() });
+        std::thread::sleep(Duration::from_millis(10));
+        while let Ok(Some((m, _))) = sub.take() {
+            got = Some(m);
+        }
+    }
+    unsafe { libc::kill(ctl.id() as i32, libc::SIGTERM) };
+    let _ = ctl.wait();
+    let m = got.expect("no Float64MultiArray on /forward_position_controller/commands");
+    assert_eq!(m.data.len(), 6);
+    for (a, b) in m.data.iter().zip(&q) {
+        assert!((a - b).abs() < 1e-9, "with no reference the controller holds the measured state: {:?}", m.data);
+    }
+}

@@ -84,6 +84,17 @@ class GoalStatus(IdlStruct, typename="manipulator_msgs::msg::dds_::GoalStatus_")
     reason: str
 
 
+@dataclass
+class Log(IdlStruct, typename="rcl_interfaces::msg::dds_::Log_"):
+    stamp: Time
+    level: t.uint8
+    name: str
+    msg: str
+    file: str
+    function: str
+    line: t.uint32
+
+
 L = (1.0, 1.0, 0.3)  # robots/planar3r.urdf
 
 
@@ -147,6 +158,7 @@ def run(suite):
     w_reader = DataReader(dp, Topic(dp, "rt/manipulability", Float64), qos=rel)
     status = DataReader(dp, Topic(dp, "rt/goal_status", GoalStatus), qos=rel)
     goals = DataWriter(dp, Topic(dp, "rt/goal_pose", PoseStamped), qos=rel)
+    rosout = DataReader(dp, Topic(dp, "rt/rosout", Log), qos=rel)
 
     first = latest(js, timeout=15.0)
     check("joint_states received from the Rust servo", first is not None, "none within 15 s" if first is None else f"names {list(first.name)}")
@@ -194,6 +206,11 @@ def run(suite):
     s = send(1.2, 1.0, "world")
     check("goal in a foreign frame rejected with its reason", s is not None and s.state == 5 and "frame_id" in s.reason,
           "no answer" if s is None else f"state {s.state}, reason '{s.reason}'")
+    time.sleep(0.3)
+    logs = rosout.take(N=10000)
+    hit = [l for l in logs if "trajectory_generator" in l.name and "rejected" in l.msg and l.level == 30]
+    check("the rejection is logged on /rosout at WARN by trajectory_generator", bool(hit),
+          hit[0].msg if hit else f"{len(logs)} log messages, none matching")
 
 
 if __name__ == "__main__":
