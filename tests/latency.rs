@@ -103,21 +103,13 @@ fn main() {
     let mut seen = std::collections::HashSet::new();
     // Baseline of the machine itself: a bare 1 kHz absolute-deadline sleep loop in this process.
     let baseline = std::thread::spawn(move || {
-        let period = Duration::from_millis(1);
-        let (mut next, mut cycles, mut missed) = (Instant::now(), 0u64, 0u64);
+        // The nodes' own pacing, with nothing else in the cycle.
+        let mut pacer = suite_ros::node::Pacer::new(1000.0);
         let t0 = Instant::now();
         while t0.elapsed().as_secs_f64() < seconds {
-            let now = Instant::now();
-            if now < next {
-                std::thread::sleep(next - now);
-            } else if now - next > period {
-                missed += 1;
-                next = now;
-            }
-            cycles += 1;
-            next += period;
+            pacer.wait();
         }
-        (cycles, missed)
+        (pacer.cycles, pacer.missed)
     });
     let mut rss_peak = vec![0u64; pids.len()];
     let t0 = Instant::now();

@@ -160,43 +160,61 @@ impl SuiteNode {
         self.stop.load(Ordering::SeqCst)
     }
 
-    /// Runs `cycle` at `rate_hz` on this thread until SIGINT/SIGTERM, against absolute
-    /// deadlines; a cycle that starts more than one period late counts as missed and the
-    /// schedule skips ahead instead of bursting. Returns (cycles, missed).
+    /// Runs `cycle` at `rate_hz` on this thread until SIGINT/SIGTERM or until `cycle` returns
+    /// false, paced by a [`Pacer`]. Returns (cycles, missed).
     pub fn run_at(&self, rate_hz: f64, mut cycle: impl FnMut(Instant) -> bool) -> (u64, u64) {
         set_realtime_priority(self.realtime_priority);
-        let period = Duration::from_secs_f64(1.0 / rate_hz);
-        let mut next = Instant::now();
-        let (mut cycles, mut missed) = (0u64, 0u64);
-        let mut last_start: Option<Instant> = None;
-        let mut longest = Duration::ZERO;
+        let mut pacer = Pacer::new(rate_hz);
         while !self.stopped() {
-            let now = Instant::now();
-            if now < next {
-                std::thread::sleep(next - now);
-            } else if now - next > period {
-                missed += 1;
-                next = now;
-            }
-            let start = Instant::now();
-            if let Some(l) = last_start {
-                longest = longest.max(start - l);
-            }
-            last_start = Some(start);
-            if !cycle(start) {
+            if !cycle(pacer.wait()) {
                 break;
             }
-            cycles += 1;
-            next += period;
         }
-        log::debug!("loop: {cycles} cycles, {missed} missed, longest interval {:.2} ms", longest.as_secs_f64() * 1e3);
-        self.longest_interval.store(longest.as_micros() as u64, Ordering::Relaxed);
-        (cycles, missed)
+        log::debug!("loop: {} cycles, {} missed, longest interval {:.2} ms", pacer.cycles, pacer.missed, pacer.longest.as_secs_f64() * 1e3);
+        self.longest_interval.store(pacer.longest.as_micros() as u64, Ordering::Relaxed);
+        (pacer.cycles, pacer.missed)
     }
 
     /// Longest interval between two cycle starts of the last [`Self::run_at`], in µs.
     pub fn longest_interval_us(&self) -> u64 {
         self.longest_interval.load(Ordering::Relaxed)
+    }
+}
+
+/// Fixed-rate pacing against absolute deadlines: a cycle that starts more than one period late
+/// counts as missed and the schedule skips ahead instead of bursting to catch up.
+pub struct Pacer {
+    period: Duration,
+    next: Instant,
+    last_start: Option<Instant>,
+    pub cycles: u64,
+    pub missed: u64,
+    /// Longest interval between two cycle starts.
+    pub longest: Duration,
+}
+
+impl Pacer {
+    pub fn new(rate_hz: f64) -> Pacer {
+        Pacer { period: Duration::from_secs_f64(1.0 / rate_hz), next: Instant::now(), last_start: None, cycles: 0, missed: 0, longest: Duration::ZERO }
+    }
+
+    /// Sleeps until the next deadline and returns the cycle's start time.
+    pub fn wait(&mut self) -> Instant {
+        let now = Instant::now();
+        if now < self.next {
+            std::thread::sleep(self.next - now);
+        } else if now - self.next > self.period {
+            self.missed += 1;
+            self.next = now;
+        }
+        let start = Instant::now();
+        if let Some(l) = self.last_start {
+            self.longest = self.longest.max(start - l);
+        }
+        self.last_start = Some(start);
+        self.cycles += 1;
+        self.next += self.period;
+        start
     }
 }
 
