@@ -59,6 +59,7 @@ fn main() {
         let ref_timeout = p.f64_where("reference_timeout", 0.05, "> 0 (s)", |v| v > 0.0)?;
         let jog_timeout = p.f64_where("jog_timeout", 0.1, "> 0 (s)", |v| v > 0.0)?;
         let state_timeout = p.f64_where("state_timeout", 0.5, "> 0 (s)", |v| v > 0.0)?;
+        let sync_wait = p.f64_where("reference_sync_wait", 0.0008, "in [0, 0.9/rate_hz] (s)", |v| v >= 0.0 && v <= 0.9 / rate)?;
         let output = p.choice("output", "joint_reference", &["joint_reference", "forward_position", "forward_velocity", "joint_trajectory"])?;
         let default_topic = match output.as_str() {
             "forward_position" => "/forward_position_controller/commands",
@@ -67,9 +68,9 @@ fn main() {
             _ => "joint_command",
         };
         let topic = p.string("output_topic", default_topic)?;
-        Ok((c, target, rate, ref_timeout, jog_timeout, state_timeout, output, topic))
+        Ok((c, target, rate, ref_timeout, jog_timeout, state_timeout, sync_wait, output, topic))
     })();
-    let (config, target, rate, ref_timeout, jog_timeout, state_timeout, output, topic) = cfg.unwrap_or_else(|e| fail(e));
+    let (config, target, rate, ref_timeout, jog_timeout, state_timeout, sync_wait, output, topic) = cfg.unwrap_or_else(|e| fail(e));
     let mut resolver = RedundancyResolver::new(&model, config).unwrap_or_else(|e| fail(e));
     if !target.is_empty() {
         resolver.set_secondary_target(0, &target, &vec![0.0; n]).unwrap_or_else(|e| fail(e));
@@ -125,7 +126,17 @@ fn main() {
                 Err(_) => {}
             }
         }
-        if let Some(r) = take_latest(&cart_sub) {
+        let mut newest = take_latest(&cart_sub);
+        // While a Cartesian reference streams, wait briefly for this period's sample: that
+        // aligns the cycle with the generator's instead of adding up to one period of delay.
+        if newest.is_none() && sync_wait > 0.0 && cart.as_ref().is_some_and(|c| now.duration_since(c.0).as_secs_f64() < 2.0 * period) {
+            let t = Instant::now();
+            while newest.is_none() && t.elapsed().as_secs_f64() < sync_wait {
+                std::thread::sleep(std::time::Duration::from_micros(20));
+                newest = take_latest(&cart_sub);
+            }
+        }
+        if let Some(r) = newest {
             match frame_from_pose(&r.pose) {
                 Ok(pose) if twist_to_array(&r.twist).iter().all(|v| v.is_finite()) => cart = Some((now, CartesianReference { pose, twist: twist_to_array(&r.twist) }, r.header.stamp, r.goal_id)),
                 Ok(_) if bad_input.ready() => log::error!("reference/cartesian: non-finite twist ignored"),
