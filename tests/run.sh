@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # The project's test command, for a fresh machine with only Rust and Python: installs the
-# Python packages the foreign-peer test needs (cyclonedds, numpy; from PyPI), builds the
+# Python packages the tests need (cyclonedds and numpy for the foreign peer, pin = Pinocchio for
+# the dynamics cross-check; from PyPI), builds the
 # release binaries the end-to-end tests start, runs every cargo test of the workspace and the
 # Cyclone DDS foreign-peer test, and ends with one "N passed, N failed" line over all of them.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
-python3 -m pip install --quiet --disable-pip-version-check cyclonedds numpy 2>&1 | grep -v "Running pip as the 'root' user" || true
-python3 -c "import cyclonedds, numpy" || { echo "error: cannot import cyclonedds/numpy after pip install" >&2; exit 2; }
+python3 -m pip install --quiet --disable-pip-version-check cyclonedds numpy pin 2>&1 | grep -v "Running pip as the 'root' user" || true
+python3 -c "import cyclonedds, numpy, pinocchio" || { echo "error: cannot import cyclonedds/numpy/pinocchio after pip install" >&2; exit 2; }
 cargo build --release --workspace --all-targets --quiet || exit 2
 bash launch_scripts/demo.sh >/dev/null || { echo "error: the README's main command failed" >&2; exit 2; }
 export ROS_DOMAIN_ID=59  # the e2e tests set their own; this keeps stray nodes off domain 0

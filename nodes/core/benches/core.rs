@@ -6,6 +6,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
+use manipulator_core::dynamics::{crba, forward_dynamics, rnea, DynamicsData, Friction};
 use manipulator_core::kinematics::*;
 use manipulator_core::manipulability::{manipulability_gradient, ManipulabilityWorkspace};
 use manipulator_core::redundancy::*;
@@ -84,6 +85,24 @@ fn benches(c: &mut Criterion) {
         g.bench_function(*name, |b| b.iter(|| black_box(res.step(model, black_box(&q), &r, 1e-3))));
     }
     g.finish();
+    for algo in ["rnea", "crba", "forward"] {
+        let mut g = c.benchmark_group(format!("dynamics/{algo}"));
+        for (name, model, _) in &robots {
+            let n = model.nq();
+            let q = config(model);
+            let qd: Vec<f64> = (0..n).map(|i| 0.3 * (i as f64).cos()).collect();
+            let qdd: Vec<f64> = (0..n).map(|i| 0.5 * (i as f64).sin()).collect();
+            let mut d = DynamicsData::new(model);
+            let fr = Friction::none(n);
+            let zeros = vec![0.0; n];
+            match algo {
+                "rnea" => g.bench_function(*name, |b| b.iter(|| rnea(model, &mut d, black_box(&q), &qd, &qdd))),
+                "crba" => g.bench_function(*name, |b| b.iter(|| crba(model, &mut d, black_box(&q)))),
+                _ => g.bench_function(*name, |b| b.iter(|| forward_dynamics(model, &mut d, black_box(&q), &qd, &zeros, &fr, &zeros))),
+            };
+        }
+        g.finish();
+    }
 }
 
 criterion_group! {

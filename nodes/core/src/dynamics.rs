@@ -1,0 +1,244 @@
+//! Rigid-body dynamics from the URDF inertials (seed 000 §5.3): recursive Newton–Euler inverse
+//! dynamics τ = M(q) q̈ + C(q, q̇) q̇ + g(q), the joint-space inertia matrix by the composite
+//! rigid body algorithm, gravity and Coriolis/centrifugal terms apart, forward dynamics by a
+//! Cholesky solve of M, joint friction, and the mechanical energy. All in the base frame, in a
+//! preallocated workspace.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
+
+use crate::kinematics::{forward_kinematics, KinematicsData};
+use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
+use crate::model::RobotModel;
+
+/// Viscous and Coulomb friction per joint: τ_f = b q̇ + c sign(q̇).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Friction {
+    pub viscous: Vec<f64>,
+    pub coulomb: Vec<f64>,
+}
+
+impl Friction {
+    pub fn none(n: usize) -> Friction {
+        Friction { viscous: vec![0.0; n], coulomb: vec![0.0; n] }
+    }
+
+    /// The URDF `<dynamics damping friction>` of each joint.
+    pub fn from_urdf(model: &RobotModel) -> Friction {
+        Friction { viscous: model.joints.iter().map(|j| j.damping).collect(), coulomb: model.joints.iter().map(|j| j.friction).collect() }
+    }
+
+    pub fn torque(&self, i: usize, qd: f64) -> f64 {
+        // A smooth sign (tanh over 1e-4 rad/s) keeps the integrators well posed at rest.
+        self.viscous[i] * qd + self.coulomb[i] * (qd / 1e-4).tanh()
+    }
+}
+
+/// Workspace of the dynamics algorithms for one model.
+#[derive(Debug, Clone)]
+pub struct DynamicsData {
+    pub kin: KinematicsData,
+    /// Gravity vector in the base frame (m/s²).
+    pub gravity: Vector3<f64>,
+    w: Vec<Vector3<f64>>,
+    wd: Vec<Vector3<f64>>,
+    a: Vec<Vector3<f64>>,
+    f: Vec<Vector3<f64>>,
+    n: Vec<Vector3<f64>>,
+    /// Composite spatial inertias about the base origin.
+    composite: Vec<Matrix6<f64>>,
+    /// Joint motion subspaces [ω; v at the base origin].
+    s: Vec<Vector6<f64>>,
+    /// Output of [`rnea`].
+    pub tau: DVector<f64>,
+    /// Output of [`crba`].
+    pub mass_matrix: DMatrix<f64>,
+    /// Output of [`forward_dynamics`].
+    pub qdd: DVector<f64>,
+    chol: DMatrix<f64>,
+    h: DVector<f64>,
+}
+
+impl DynamicsData {
+    pub fn new(model: &RobotModel) -> Self {
+        let n = model.nq();
+        DynamicsData {
+            kin: KinematicsData::new(model),
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+            w: vec![Vector3::zeros(); n],
+            wd: vec![Vector3::zeros(); n],
+            a: vec![Vector3::zeros(); n],
+            f: vec![Vector3::zeros(); n],
+            n: vec![Vector3::zeros(); n],
+            composite: vec![Matrix6::zeros(); n],
+            s: vec![Vector6::zeros(); n],
+            tau: DVector::zeros(n),
+            mass_matrix: DMatrix::zeros(n, n),
+            qdd: DVector::zeros(n),
+            chol: DMatrix::zeros(n, n),
+            h: DVector::zeros(n),
+        }
+    }
+}
+
+/// Body inertia (about its COM) and COM, in the base frame, for the current kinematics.
+#[inline]
+fn body_in_base(model: &RobotModel, data: &KinematicsData, i: usize) -> (f64, Vector3<f64>, Matrix3<f64>) {
+    let b = &model.joints[i].inertial;
+    let f = &data.frames[i];
+    (b.mass, f.transform_point(&b.com), f.rot * b.inertia * f.rot.transpose())
+}
+
+/// Inverse dynamics τ = M q̈ + C q̇ + g (no friction) into `data.tau`, Newton–Euler in the base
+/// frame: velocities and accelerations outward, forces and moments inward.
+pub fn rnea(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: &[f64], qdd: &[f64]) {
+    let nq = model.nq();
+    forward_kinematics(model, &mut data.kin, q);
+    let k = &data.kin;
+    let (mut w, mut wd, mut a) = (Vector3::zeros(), Vector3::zeros(), -data.gravity); // gravity as base acceleration
+    let mut o_prev = Vector3::zeros();
+    for i in 0..nq {
+        let z = k.axes[i];
+        let o = k.frames[i].pos;
+        let r = o - o_prev;
+        // Acceleration of this joint's origin, a point of the previous body.
+        a += wd.cross(&r) + w.cross(&w.cross(&r));
+        if model.joints[i].kind.is_rotational() {
+            wd += z * qdd[i] + w.cross(&(z * qd[i]));
+            w += z * qd[i];
+        } else {
+            a += z * qdd[i] + 2.0 * w.cross(&(z * qd[i]));
+        }
+        data.w[i] = w;
+        data.wd[i] = wd;
+        data.a[i] = a;
+        o_prev = o;
+    }
+    let (mut f_next, mut n_next, mut o_next) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+    for i in (0..nq).rev() {
+        let (m, c, ic) = body_in_base(model, k, i);
+        let o = k.frames[i].pos;
+        let rc = c - o;
+        let (w, wd) = (data.w[i], data.wd[i]);
+        let ac = data.a[i] + wd.cross(&rc) + w.cross(&w.cross(&rc));
+        let fi = ac * m;
+        let ni = ic * wd + w.cross(&(ic * w));
+        // Wrench about this joint's origin from this body and everything beyond it.
+        let f = fi + f_next;
+        let n = ni + rc.cross(&fi) + n_next + (o_next - o).cross(&f_next);
+        data.f[i] = f;
+        data.n[i] = n;
+        data.tau[i] = if model.joints[i].kind.is_rotational() { k.axes[i].dot(&n) } else { k.axes[i].dot(&f) };
+        f_next = f;
+        n_next = n;
+        o_next = o;
+    }
+}
+
+/// Spatial inertia about the base origin of a body with mass m, COM c and inertia ic about c.
+#[inline]
+fn spatial_inertia(m: f64, c: &Vector3<f64>, ic: &Matrix3<f64>) -> Matrix6<f64> {
+    let cx = c.cross_matrix();
+    let mut s = Matrix6::zeros();
+    s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(ic + cx * cx.transpose() * m));
+    s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(cx * m));
+    s.fixed_view_mut::<3, 3>(3, 0).copy_from(&(cx.transpose() * m));
+    s.fixed_view_mut::<3, 3>(3, 3).copy_from(&(Matrix3::identity() * m));
+    s
+}
+
+/// Joint-space inertia matrix M(q) into `data.mass_matrix` by the composite rigid body
+/// algorithm: M_ij = S_jᵀ (I^c_i S_i) for j ≤ i, with I^c_i the spatial inertia of bodies
+/// i…n−1 and S the joint motion vectors, all about the base origin.
+pub fn crba(model: &RobotModel, data: &mut DynamicsData, q: &[f64]) {
+    let nq = model.nq();
+    forward_kinematics(model, &mut data.kin, q);
+    let k = &data.kin;
+    let mut acc = Matrix6::zeros();
+    for i in (0..nq).rev() {
+        let (m, c, ic) = body_in_base(model, k, i);
+        acc += spatial_inertia(m, &c, &ic);
+        data.composite[i] = acc;
+        let z = k.axes[i];
+        data.s[i] = if model.joints[i].kind.is_rotational() {
+            let v = k.frames[i].pos.cross(&z);
+            Vector6::new(z.x, z.y, z.z, v.x, v.y, v.z)
+        } else {
+            Vector6::new(0.0, 0.0, 0.0, z.x, z.y, z.z)
+        };
+    }
+    for i in 0..nq {
+        let fi = data.composite[i] * data.s[i];
+        for j in 0..=i {
+            let mij = data.s[j].dot(&fi);
+            data.mass_matrix[(i, j)] = mij;
+            data.mass_matrix[(j, i)] = mij;
+        }
+    }
+}
+
+/// g(q) into `data.tau`.
+pub fn gravity_torque(model: &RobotModel, data: &mut DynamicsData, q: &[f64]) {
+    let zeros = [0.0; 64];
+    let n = model.nq();
+    if n <= 64 {
+        rnea(model, data, q, &zeros[..n], &zeros[..n]);
+    } else {
+        let z = vec![0.0; n];
+        rnea(model, data, q, &z, &z);
+    }
+}
+
+/// C(q, q̇) q̇ into `out` (RNEA with q̈ = 0, minus gravity).
+pub fn coriolis_torque(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: &[f64], out: &mut [f64]) {
+    let n = model.nq();
+    let zeros = [0.0; 64];
+    assert!(n <= 64, "coriolis_torque: at most 64 joints");
+    rnea(model, data, q, qd, &zeros[..n]);
+    out.copy_from_slice(data.tau.as_slice());
+    gravity_torque(model, data, q);
+    for (o, g) in out.iter_mut().zip(data.tau.iter()) {
+        *o -= g;
+    }
+}
+
+/// Forward dynamics q̈ = M⁻¹ (τ − C q̇ − g − τ_f) into `data.qdd`; `extra_inertia` is added to
+/// the diagonal of M (reflected rotor inertias of the drives). Returns false if M is not
+/// positive definite.
+pub fn forward_dynamics(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: &[f64], tau: &[f64], friction: &Friction, extra_inertia: &[f64]) -> bool {
+    let n = model.nq();
+    let zeros = [0.0; 64];
+    assert!(n <= 64, "forward_dynamics: at most 64 joints");
+    rnea(model, data, q, qd, &zeros[..n]);
+    for i in 0..n {
+        data.h[i] = data.tau[i] + friction.torque(i, qd[i]);
+    }
+    crba(model, data, q);
+    data.chol.copy_from(&data.mass_matrix);
+    for (i, e) in extra_inertia.iter().enumerate().take(n) {
+        data.chol[(i, i)] += e;
+    }
+    if !cholesky_in_place(&mut data.chol, n) {
+        return false;
+    }
+    for i in 0..n {
+        data.qdd[i] = tau[i] - data.h[i];
+    }
+    cholesky_solve_in_place(&data.chol, n, data.qdd.as_mut_slice());
+    true
+}
+
+/// Kinetic ½ q̇ᵀ M q̇ and potential −Σ m gᵀ c energies (J); needs [`crba`] at q first.
+pub fn energy(model: &RobotModel, data: &DynamicsData, qd: &[f64]) -> (f64, f64) {
+    let n = model.nq();
+    let mut kinetic = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            kinetic += 0.5 * qd[i] * data.mass_matrix[(i, j)] * qd[j];
+        }
+    }
+    let potential: f64 = (0..n).map(|i| {
+        let (m, c, _) = body_in_base(model, &data.kin, i);
+        -m * data.gravity.dot(&c)
+    }).sum();
+    (kinetic, potential)
+}
