@@ -9,7 +9,8 @@ crit = os.path.join(root, "target", "criterion")
 
 
 def median_ns(group, robot):
-    path = os.path.join(crit, group, robot, "new", "estimates.json")
+    # criterion stores group "a/b" as directory "a_b"
+    path = os.path.join(crit, group.replace("/", "_"), robot, "new", "estimates.json")
     with open(path) as f:
         return json.load(f)["median"]["point_estimate"]
 
@@ -62,13 +63,13 @@ def main():
     print("\ndynamics medians (ns)")
     print(f"{'group':<18}" + "".join(f"{r:>12}" for r in robots))
     for g in ["rnea", "crba", "forward"]:
-        print(f"{g:<18}" + "".join(f"{median_ns('dynamics/' + g, r):>12.1f}" for r in robots))
+        print(f"{g:<18}" + "".join(f"{median_ns('dynamics_' + g, r):>12.1f}" for r in robots))
     ours = median_ns("jacobian", "panda")
     print(f"\nPanda, same URDF, pinocchio {ver} through Python (median of 7 x 20000 calls):")
     print(f"  pinocchio computeJointJacobians + getJointJacobian: {pin_ns['jacobian']:.1f} ns")
     print(f"  pinocchio forwardKinematics: {pin_ns['fk']:.1f} ns")
     print(f"  ours fk+jacobian: {ours:.1f} ns  -> ratio pinocchio/ours = {pin_ns['jacobian'] / ours:.2f}")
-    print(f"  pinocchio rnea {pin_ns['rnea']:.1f} ns, crba {pin_ns['crba']:.1f} ns; ours rnea {median_ns('dynamics/rnea', 'panda'):.1f} ns, crba {median_ns('dynamics/crba', 'panda'):.1f} ns")
+    print(f"  pinocchio rnea {pin_ns['rnea']:.1f} ns, crba {pin_ns['crba']:.1f} ns; ours rnea {median_ns('dynamics_rnea', 'panda'):.1f} ns, crba {median_ns('dynamics_crba', 'panda'):.1f} ns")
     print(f"  ours controller_step: {median_ns('controller_step', 'panda'):.1f} ns (target < 2000 ns)")
 
 

@@ -7,6 +7,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
 use manipulator_core::dynamics::{crba, forward_dynamics, rnea, DynamicsData, Friction};
+use manipulator_core::motor::{DcMotorArm, MotorParams};
 use manipulator_core::kinematics::*;
 use manipulator_core::manipulability::{manipulability_gradient, ManipulabilityWorkspace};
 use manipulator_core::redundancy::*;
@@ -103,6 +104,16 @@ fn benches(c: &mut Criterion) {
         }
         g.finish();
     }
+    // One 10 kHz step of the DC-motor plant coupled to the arm's dynamics.
+    let mut g = c.benchmark_group("plant_step");
+    for (name, model, _) in robots.iter().take(3) {
+        let n = model.nq();
+        let motor = MotorParams { ra: 1.2, la: 0.6e-3, kt: 0.07, ke: 0.07, im: 6e-5, kam: 1e-5, gear: 0.01, kal: 0.2, v_max: 48.0, i_max: f64::INFINITY, k_dur: 0.0 };
+        let mut arm = DcMotorArm::new(model, vec![motor; n], Friction::none(n), &config(model)).unwrap();
+        let va: Vec<f64> = (0..n).map(|i| 0.5 * (i as f64).sin()).collect();
+        g.bench_function(*name, |b| b.iter(|| arm.step(model, black_box(&va), 1e-4)));
+    }
+    g.finish();
 }
 
 criterion_group! {

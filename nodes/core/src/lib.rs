@@ -9,10 +9,12 @@
 //! linear part taken at the tip origin (the seeds' geometric Jacobian).
 
 pub mod dynamics;
+pub mod joint_control;
 pub mod kinematics;
 pub mod linalg;
 pub mod manipulability;
 pub mod model;
+pub mod motor;
 pub mod planning;
 pub mod redundancy;
 pub mod robots;

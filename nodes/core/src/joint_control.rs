@@ -1,0 +1,177 @@
+//! The seed's joint control laws (§5.3), each producing armature voltages for the DC-motor
+//! drives: independent PD (and PID) on voltage, and the family derived from computed torque
+//! τ = M*(q)[q̈* + KD ė + KP e] + τR*(q, q̇) with M* = I, diag M, full M (± gravity) or the full
+//! nominal model. Torque laws reach the motor through Va = Ra·(K·τ/Kt) + Ke·θ̇m (the drive's
+//! inverse with La neglected, as the seed allows for the design, not for the plant).
+
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::{crba, gravity_torque, rnea, DynamicsData, Friction};
+use crate::model::RobotModel;
+use crate::motor::MotorParams;
+use nalgebra::DVector;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControlLaw {
+    /// Va = [KP e + KD ė]/K, gains from [`crate::motor::design_pd_voltage`].
+    PdVoltage,
+    /// The same plus KI ∫e.
+    PidVoltage,
+    /// Computed torque with M* = I, τR* = 0.
+    Independent,
+    /// M* = diag M(q), τR* = 0.
+    EffectiveInertia,
+    /// M* = M(q), τR* = 0, optionally + g(q).
+    InertiaDecoupling,
+    /// M* = M(q), τR* = C q̇ + g + friction, the full nominal model.
+    ComputedTorque,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointControlConfig {
+    pub law: ControlLaw,
+    /// Voltage-law gains per joint (KP, KD in V·K per rad and rad/s, KI per rad·s).
+    pub kp: Vec<f64>,
+    pub kd: Vec<f64>,
+    pub ki: Vec<f64>,
+    /// Torque-law error dynamics: KP = ωn², KD = 2ξωn.
+    pub wn: f64,
+    pub xi: f64,
+    /// Inertia decoupling with gravity compensation.
+    pub gravity_compensation: bool,
+    /// Evaluate the model along the reference (q*, q̇*) instead of the measured state.
+    pub model_at_reference: bool,
+    /// Recompute the model every N control cycles (the seed's dual-rate scheme); 1 = always.
+    pub model_update_every: usize,
+}
+
+/// The nominal model the controller believes in: it may differ from the plant.
+#[derive(Debug, Clone)]
+pub struct NominalModel {
+    pub model: RobotModel,
+    pub motors: Vec<MotorParams>,
+    pub friction: Friction,
+}
+
+impl NominalModel {
+    /// A copy of `model` with every link mass and inertia scaled by `mass_scale`.
+    pub fn scaled(model: &RobotModel, motors: &[MotorParams], friction: Friction, mass_scale: f64) -> NominalModel {
+        let mut m = model.clone();
+        for j in &mut m.joints {
+            j.inertial.mass *= mass_scale;
+            j.inertial.inertia *= mass_scale;
+        }
+        NominalModel { model: m, motors: motors.to_vec(), friction }
+    }
+}
+
+pub struct JointController {
+    pub config: JointControlConfig,
+    pub nominal: NominalModel,
+    data: DynamicsData,
+    m_star: nalgebra::DMatrix<f64>,
+    tau_r: DVector<f64>,
+    integral: Vec<f64>,
+    cmd: Vec<f64>,
+    tau: Vec<f64>,
+    cycle: usize,
+}
+
+impl JointController {
+    pub fn new(config: JointControlConfig, nominal: NominalModel) -> Result<Self, String> {
+        let n = nominal.model.nq();
+        let voltage = matches!(config.law, ControlLaw::PdVoltage | ControlLaw::PidVoltage);
+        if voltage && (config.kp.len() != n || config.kd.len() != n || config.ki.len() != n) {
+            return Err(format!("voltage laws need {n} values of kp, kd and ki"));
+        }
+        if config.kp.iter().chain(&config.kd).chain(&config.ki).any(|g| !(g.is_finite() && *g >= 0.0)) {
+            return Err("gains must be finite and >= 0".into());
+        }
+        if !voltage && !(config.wn > 0.0 && config.xi > 0.0 && config.wn.is_finite() && config.xi.is_finite()) {
+            return Err(format!("torque laws need ωn > 0 and ξ > 0, got {} and {}", config.wn, config.xi));
+        }
+        if config.model_update_every == 0 {
+            return Err("model_update_every must be >= 1".into());
+        }
+        Ok(JointController {
+            data: DynamicsData::new(&nominal.model),
+            m_star: nalgebra::DMatrix::zeros(n, n),
+            tau_r: DVector::zeros(n),
+            integral: vec![0.0; n],
+            cmd: vec![0.0; n],
+            tau: vec![0.0; n],
+            cycle: 0,
+            config,
+            nominal,
+        })
+    }
+
+    /// The joint torques of the last torque-law cycle (zero for voltage laws).
+    pub fn torque(&self) -> &[f64] {
+        &self.tau
+    }
+
+    /// Armature voltages for the measured state (q, q̇) and the reference (q*, q̇*, q̈*).
+    pub fn compute(&mut self, q: &[f64], qd: &[f64], q_ref: &[f64], qd_ref: &[f64], qdd_ref: &[f64], dt: f64, va: &mut [f64]) {
+        let n = q.len();
+        let c = &self.config;
+        let motors = &self.nominal.motors;
+        match c.law {
+            ControlLaw::PdVoltage | ControlLaw::PidVoltage => {
+                for j in 0..n {
+                    let e = q_ref[j] - q[j];
+                    if c.law == ControlLaw::PidVoltage {
+                        self.integral[j] += e * dt;
+                    }
+                    va[j] = (c.kp[j] * e + c.kd[j] * (qd_ref[j] - qd[j]) + c.ki[j] * self.integral[j]) / motors[j].gear;
+                    self.tau[j] = 0.0;
+                }
+                return;
+            }
+            _ => {}
+        }
+        let (kp, kd) = (c.wn * c.wn, 2.0 * c.xi * c.wn);
+        for j in 0..n {
+            self.cmd[j] = qdd_ref[j] + kd * (qd_ref[j] - qd[j]) + kp * (q_ref[j] - q[j]);
+        }
+        let model = &self.nominal.model;
+        let needs_model = !matches!(c.law, ControlLaw::Independent);
+        if needs_model && self.cycle % c.model_update_every == 0 {
+            let (qm, qdm) = if c.model_at_reference { (q_ref, qd_ref) } else { (q, qd) };
+            crba(model, &mut self.data, qm);
+            self.m_star.copy_from(&self.data.mass_matrix);
+            for j in 0..n {
+                self.m_star[(j, j)] += motors[j].im / (motors[j].gear * motors[j].gear);
+            }
+            match c.law {
+                ControlLaw::ComputedTorque => {
+                    let zeros = [0.0; 64];
+                    rnea(model, &mut self.data, qm, qdm, &zeros[..n]);
+                    for j in 0..n {
+                        let m = &motors[j];
+                        self.tau_r[j] = self.data.tau[j] + (m.kal + m.kam / (m.gear * m.gear)) * qdm[j] + self.nominal.friction.torque(j, qdm[j]);
+                    }
+                }
+                ControlLaw::InertiaDecoupling if c.gravity_compensation => {
+                    gravity_torque(model, &mut self.data, qm);
+                    self.tau_r.copy_from(&self.data.tau);
+                }
+                _ => self.tau_r.fill(0.0),
+            }
+        }
+        self.cycle += 1;
+        for i in 0..n {
+            self.tau[i] = match c.law {
+                ControlLaw::Independent => self.cmd[i],
+                ControlLaw::EffectiveInertia => self.m_star[(i, i)] * self.cmd[i],
+                _ => (0..n).map(|k| self.m_star[(i, k)] * self.cmd[k]).sum::<f64>() + self.tau_r[i],
+            };
+        }
+        for j in 0..n {
+            let m = &motors[j];
+            let i_star = m.gear * self.tau[j] / m.kt;
+            va[j] = m.ra * i_star + m.ke * qd[j] / m.gear;
+        }
+    }
+}
