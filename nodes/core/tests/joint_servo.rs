@@ -239,3 +239,59 @@ fn gain_design_checks_its_inputs() {
     bad.gear = 2.0;
     assert!(bad.validate().unwrap_err().contains("gear"));
 }
+
+/// One flexible joint (arm locked) under PD on voltage designed at ωn = 0.9·ωr/2 (just inside
+/// the seed's bound), sampled at `rate_hz` with a zero-order hold, encoder on the motor side.
+/// Returns (RMS error over a 1 s quintic of 0.2 rad and 1 s after it, the plant's resonance in Hz).
+fn flexible_tracking(rate_hz: f64) -> (f64, f64) {
+    let model: RobotModel = embedded("planar3r").unwrap();
+    let q0 = [0.0, 0.6, 0.4];
+    let mut m = motor(0.01);
+    let mut dd = DynamicsData::new(&model);
+    crba(&model, &mut dd, &q0);
+    let il = dd.mass_matrix[(0, 0)];
+    let (ie, _) = m.effective(il);
+    let wr = 2.0 * std::f64::consts::PI * 20.0;
+    m.k_dur = ie * wr * wr;
+    let f_res = (m.k_dur * (1.0 / m.im + 1.0 / (m.gear * m.gear * il))).sqrt() / (2.0 * std::f64::consts::PI);
+    let motors = vec![m; 3];
+    let mut arm = DcMotorArm::new(&model, motors.clone(), Friction::none(3), &q0).unwrap();
+    arm.locked = vec![false, true, true];
+    let design = design_pd_voltage(&m, il, 0.9 * wr / 2.0, 1.0).unwrap();
+    let cfg = JointControlConfig { law: ControlLaw::PdVoltage, kp: vec![design.kp; 3], kd: vec![design.kd; 3], ki: vec![0.0; 3], wn: design.wn, xi: 1.0, gravity_compensation: false, model_at_reference: false, model_update_every: 1 };
+    let mut ctl = JointController::new(cfg, NominalModel { model: model.clone(), motors, friction: Friction::none(3) }).unwrap();
+    let traj = JointTrajectory::new(1.0, &[Sample { p: 0.0, v: 0.0, a: 0.0 }], &[Sample { p: 0.2, v: 0.0, a: 0.0 }]).unwrap();
+    let plant_dt = 1e-5;
+    let ctl_every = ((1.0 / rate_hz) / plant_dt).round().max(1.0) as usize;
+    let (mut va, mut sq, mut n) = ([0.0; 3], 0.0, 0usize);
+    let (mut qr, mut qdr, mut qddr) = ([0.0; 1], [0.0; 1], [0.0; 1]);
+    for k in 0..200_000 {
+        let t = k as f64 * plant_dt;
+        if k % ctl_every == 0 {
+            traj.sample_into(t, &mut qr, &mut qdr, &mut qddr);
+            let q = [arm.encoder_position(0), q0[1], q0[2]];
+            let qd = [arm.encoder_velocity(0), 0.0, 0.0];
+            ctl.compute(&q, &qd, &[qr[0], q0[1], q0[2]], &[qdr[0], 0.0, 0.0], &[0.0; 3], ctl_every as f64 * plant_dt, &mut va);
+        }
+        arm.step(&model, &va, plant_dt);
+        traj.sample_into(t + plant_dt, &mut qr, &mut qdr, &mut qddr);
+        let e = qr[0] - arm.q[0];
+        if !(e.abs() < 10.0) {
+            return (f64::INFINITY, f_res);
+        }
+        sq += e * e;
+        n += 1;
+    }
+    ((sq / n as f64).sqrt(), f_res)
+}
+
+#[test]
+fn sampling_below_twice_the_resonance_degrades_and_ten_times_does_not() {
+    let (_, f_res) = flexible_tracking(1000.0);
+    let slow = flexible_tracking(1.5 * f_res).0;
+    let ten = flexible_tracking(10.0 * f_res).0;
+    let fast = flexible_tracking(100.0 * f_res).0;
+    println!("flexible joint, resonance {f_res:.1} Hz: RMS error {slow:.3e} rad sampled at 1.5×, {ten:.3e} at 10×, {fast:.3e} at 100×");
+    assert!(slow > 3.0 * ten, "sampling below twice the resonance should degrade the loop visibly ({slow} vs {ten})");
+    assert!(ten < 1.2 * fast, "ten times the resonance should be as good as continuous ({ten} vs {fast})");
+}
