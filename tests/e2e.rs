@@ -211,20 +211,38 @@ fn bad_parameters_stop_a_node_at_start_up_with_the_parameter_named() {
         ("kinematic_controller", vec!["--params-file", cfg, "-p", "output:=bogus"], "'output'"),
         ("kinematic_controller", vec!["--params-file", cfg, "-p", "null_space.joint_target:=[1.0, 2.0]"], "'null_space.joint_target' needs 3"),
         ("joint_servo", vec!["--params-file", cfg, "-p", "initial_positions:=[0.0, 0.0]"], "initial_positions"),
-        ("joint_servo", vec!["--params-file", cfg, "-p", "natural_frequency:=0.0"], "'natural_frequency'"),
+        ("joint_servo", vec!["--params-file", cfg, "-p", "control.natural_frequency:=0.0"], "'control.natural_frequency'"),
+        ("joint_servo", vec!["--params-file", cfg, "-p", "plant:=second_order", "-p", "natural_frequency:=-1.0"], "'natural_frequency'"),
+        ("joint_servo", vec!["--params-file", cfg, "-p", "motor.gear:=2.0"], "'motor.gear'"),
+        ("joint_servo", vec!["--params-file", cfg, "-p", "motor.ra:=[1.0, 2.0]"], "'motor.ra' needs 1 or 3 values"),
+        ("joint_servo", vec!["--params-file", cfg, "-p", "control.law:=magic"], "'control.law'"),
         ("trajectory_generator", vec!["--params-file", cfg, "-p", "robot:=ur5"], "parameter 'robot' must be one of"),
         ("trajectory_generator", vec!["--params-file", cfg, "-p", "urdf_file:=/no/such.urdf"], "/no/such.urdf"),
         ("manipulability_monitor", vec!["--params-file", bad_yaml.to_str().unwrap()], "not valid YAML"),
         ("manipulability_monitor", vec!["--params-file", "/no/such.yaml"], "cannot read parameter file /no/such.yaml"),
     ] {
-        let out = std::process::Command::new(bin(node)).arg("--ros-args").args(&args).env("ROS_DOMAIN_ID", "80").output().unwrap();
+        let out = output_within(std::process::Command::new(bin(node)).arg("--ros-args").args(&args).env("ROS_DOMAIN_ID", "80"), 10.0);
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{node} {args:?} should exit 2; stderr: {err}");
         assert!(err.contains(expect), "{node} {args:?}: expected '{expect}' in: {err}");
     }
-    let out = std::process::Command::new(bin("joint_servo")).args(["--ros-args", "--params-file", cfg]).env("ROS_DOMAIN_ID", "999").output().unwrap();
+    let out = output_within(std::process::Command::new(bin("joint_servo")).args(["--ros-args", "--params-file", cfg]).env("ROS_DOMAIN_ID", "999"), 10.0);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID must be 0..=232"));
+}
+
+/// Runs a command that should exit by itself; kills it after `seconds` so a test cannot hang.
+fn output_within(cmd: &mut std::process::Command, seconds: f64) -> std::process::Output {
+    let mut child = cmd.stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let t = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t.elapsed().as_secs_f64() > seconds {
+            let _ = child.kill();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
 }
 
 fn probe_node(domain: u16, name: &str) -> (ros2_client::Context, ros2_client::Node) {

@@ -73,6 +73,25 @@ class Float64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
 
 
 @dataclass
+class MultiArrayDimension(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayDimension_"):
+    label: str
+    size: t.uint32
+    stride: t.uint32
+
+
+@dataclass
+class MultiArrayLayout(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayLayout_"):
+    dim: t.sequence[MultiArrayDimension]
+    data_offset: t.uint32
+
+
+@dataclass
+class Float64MultiArray(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiArray_"):
+    layout: MultiArrayLayout
+    data: t.sequence[t.float64]
+
+
+@dataclass
 class GoalStatus(IdlStruct, typename="manipulator_msgs::msg::dds_::GoalStatus_"):
     header: Header
     goal_stamp: Time
@@ -159,6 +178,8 @@ def run(suite):
     status = DataReader(dp, Topic(dp, "rt/goal_status", GoalStatus), qos=rel)
     goals = DataWriter(dp, Topic(dp, "rt/goal_pose", PoseStamped), qos=rel)
     rosout = DataReader(dp, Topic(dp, "rt/rosout", Log), qos=rel)
+    volts = DataReader(dp, Topic(dp, "rt/motor/voltage", Float64MultiArray), qos=rel)
+    amps = DataReader(dp, Topic(dp, "rt/motor/current", Float64MultiArray), qos=rel)
 
     first = latest(js, timeout=15.0)
     check("joint_states received from the Rust servo", first is not None, "none within 15 s" if first is None else f"names {list(first.name)}")
@@ -203,6 +224,12 @@ def run(suite):
     time.sleep(0.05)
     check("/manipulability at the goal equals w(q)", w is not None and abs(w.data - w_planar_position(qf)) < 1e-6,
           f"{None if w is None else w.data:.9f} vs {w_planar_position(qf):.9f}")
+    v, a = latest(volts), latest(amps)
+    check("motor voltage and current per joint on motor/voltage, motor/current",
+          v is not None and a is not None and len(v.data) == 3 and len(a.data) == 3 and all(abs(x) <= 48.0 for x in v.data)
+          and v.layout.dim[0].label == "joint1,joint2,joint3",
+          "missing" if v is None or a is None else f"V {[round(x, 4) for x in v.data]}, A {[round(x, 4) for x in a.data]}")
+    check("joint_states effort is the drive's joint torque (3 values)", len(last.effort) == 3, list(last.effort))
     s = send(1.2, 1.0, "world")
     check("goal in a foreign frame rejected with its reason", s is not None and s.state == 5 and "frame_id" in s.reason,
           "no answer" if s is None else f"state {s.state}, reason '{s.reason}'")

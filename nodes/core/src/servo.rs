@@ -95,3 +95,85 @@ impl JointPlant for SecondOrderServo {
         &[]
     }
 }
+
+/// The seed's joint level as one plant behind [`JointPlant`]: a [`JointController`] computing
+/// armature voltages at the servo rate (held between samples), driving the [`DcMotorArm`] at
+/// the plant rate.
+pub struct DcMotorServo {
+    pub arm: crate::motor::DcMotorArm,
+    pub controller: crate::joint_control::JointController,
+    model: crate::RobotModel,
+    q_ref: Vec<f64>,
+    qd_ref: Vec<f64>,
+    qdd_ref: Vec<f64>,
+    va: Vec<f64>,
+    q_meas: Vec<f64>,
+    qd_meas: Vec<f64>,
+    control_due: bool,
+    control_dt: f64,
+}
+
+impl DcMotorServo {
+    /// `control_dt` is the period of the control law (the servo rate).
+    pub fn new(model: &crate::RobotModel, arm: crate::motor::DcMotorArm, controller: crate::joint_control::JointController, control_dt: f64) -> Self {
+        let n = model.nq();
+        DcMotorServo {
+            q_ref: arm.q.clone(),
+            qd_ref: vec![0.0; n],
+            qdd_ref: vec![0.0; n],
+            va: vec![0.0; n],
+            q_meas: vec![0.0; n],
+            qd_meas: vec![0.0; n],
+            model: model.clone(),
+            arm,
+            controller,
+            control_due: true,
+            control_dt,
+        }
+    }
+
+    pub fn voltages(&self) -> &[f64] {
+        &self.arm.voltage
+    }
+
+    pub fn currents(&self) -> &[f64] {
+        &self.arm.current
+    }
+}
+
+impl JointPlant for DcMotorServo {
+    fn nq(&self) -> usize {
+        self.q_ref.len()
+    }
+
+    fn set_reference(&mut self, q: &[f64], qd: &[f64], qdd: &[f64]) {
+        self.q_ref.copy_from_slice(q);
+        self.qd_ref.copy_from_slice(qd);
+        self.qdd_ref.copy_from_slice(qdd);
+        self.control_due = true;
+    }
+
+    fn step(&mut self, dt: f64) {
+        if self.control_due {
+            for j in 0..self.q_ref.len() {
+                self.q_meas[j] = self.arm.encoder_position(j);
+                self.qd_meas[j] = self.arm.encoder_velocity(j);
+            }
+            self.controller.compute(&self.q_meas, &self.qd_meas, &self.q_ref, &self.qd_ref, &self.qdd_ref, self.control_dt, &mut self.va);
+            self.control_due = false;
+        }
+        self.arm.step(&self.model, &self.va, dt);
+    }
+
+    fn positions(&self) -> &[f64] {
+        &self.arm.q
+    }
+
+    fn velocities(&self) -> &[f64] {
+        &self.arm.qd
+    }
+
+    fn efforts(&self) -> &[f64] {
+        &self.arm.joint_torque
+    }
+}
