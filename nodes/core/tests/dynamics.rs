@@ -84,7 +84,7 @@ fn free_panda_conserves_energy_for_two_seconds() {
     let e0 = energy_at(&mut d, &q, &qd);
     // Classical RK4 at 0.1 ms.
     let dt = 1e-4;
-    let mut deriv = |d: &mut DynamicsData, q: &[f64], qd: &[f64]| {
+    let deriv = |d: &mut DynamicsData, q: &[f64], qd: &[f64]| {
         assert!(forward_dynamics(&model, d, q, qd, &zeros, &none, &zeros));
         d.qdd.as_slice().to_vec()
     };

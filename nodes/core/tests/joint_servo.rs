@@ -182,11 +182,9 @@ fn computed_torque_tracks_the_panda_and_degrades_gracefully() {
     assert!((independent - independent_far).abs() > 0.2 * independent.min(independent_far), "independent control should depend on the configuration: {independent} vs {independent_far}");
 }
 
-#[test]
-fn flexible_gear_oscillates_at_the_two_inertia_frequency() {
-    // Arm locked but joint 1, winding open (i_max tiny): the rotor Im and the load K²·IL
-    // (motor side) swing against K_dur at ω = sqrt(K_dur (1/Im + 1/(K² IL))). The seed's
-    // ωr = sqrt(K_dur/Ie) is the same spring against the whole effective inertia.
+/// The planar 3R at q0 = [0, 0.6, 0.4] with a gear on joint 1 flexible enough for the seed's
+/// ωr = sqrt(K_dur/Ie) = 2π·20 Hz: (model, q0, motor, load inertia IL = M_11, ωr).
+fn flexible_joint_one() -> (RobotModel, [f64; 3], MotorParams, f64, f64) {
     let model: RobotModel = embedded("planar3r").unwrap();
     let q0 = [0.0, 0.6, 0.4];
     let mut m = motor(0.01);
@@ -196,6 +194,15 @@ fn flexible_gear_oscillates_at_the_two_inertia_frequency() {
     let (ie, _) = m.effective(il);
     let wr = 2.0 * std::f64::consts::PI * 20.0;
     m.k_dur = ie * wr * wr;
+    (model, q0, m, il, wr)
+}
+
+#[test]
+fn flexible_gear_oscillates_at_the_two_inertia_frequency() {
+    // Arm locked but joint 1, winding open (i_max tiny): the rotor Im and the load K²·IL
+    // (motor side) swing against K_dur at ω = sqrt(K_dur (1/Im + 1/(K² IL))). The seed's
+    // ωr = sqrt(K_dur/Ie) is the same spring against the whole effective inertia.
+    let (model, q0, mut m, il, wr) = flexible_joint_one();
     m.i_max = 1e-12;
     m.kam = 0.0;
     m.kal = 0.0;
@@ -244,15 +251,7 @@ fn gain_design_checks_its_inputs() {
 /// the seed's bound), sampled at `rate_hz` with a zero-order hold, encoder on the motor side.
 /// Returns (RMS error over a 1 s quintic of 0.2 rad and 1 s after it, the plant's resonance in Hz).
 fn flexible_tracking(rate_hz: f64) -> (f64, f64) {
-    let model: RobotModel = embedded("planar3r").unwrap();
-    let q0 = [0.0, 0.6, 0.4];
-    let mut m = motor(0.01);
-    let mut dd = DynamicsData::new(&model);
-    crba(&model, &mut dd, &q0);
-    let il = dd.mass_matrix[(0, 0)];
-    let (ie, _) = m.effective(il);
-    let wr = 2.0 * std::f64::consts::PI * 20.0;
-    m.k_dur = ie * wr * wr;
+    let (model, q0, m, il, wr) = flexible_joint_one();
     let f_res = (m.k_dur * (1.0 / m.im + 1.0 / (m.gear * m.gear * il))).sqrt() / (2.0 * std::f64::consts::PI);
     let motors = vec![m; 3];
     let mut arm = DcMotorArm::new(&model, motors.clone(), Friction::none(3), &q0).unwrap();

@@ -13,16 +13,38 @@ use nalgebra::Vector3;
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Only the measuring thread's allocations count (the test harness allocates on others).
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn counted() -> bool {
+    COUNTING.try_with(|c| c.get()).unwrap_or(false)
+}
+
+/// Allocations made by this thread while running `f`.
+fn allocations_in(f: impl FnOnce()) -> usize {
+    let before = ALLOCS.load(Ordering::SeqCst);
+    COUNTING.with(|c| c.set(true));
+    f();
+    COUNTING.with(|c| c.set(false));
+    ALLOCS.load(Ordering::SeqCst) - before
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if counted() {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         System.alloc(l)
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         System.dealloc(p, l)
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if counted() {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         System.realloc(p, l, n)
     }
 }
@@ -50,18 +72,65 @@ fn controller_step_does_not_allocate() {
         let mut r = CartesianReference { pose: kin.tip, twist: [0.01, 0.0, -0.01, 0.0, 0.02, 0.0] };
         for res in [&mut plain, &mut priority] {
             res.step(&model, &q, &r, 1e-3); // warm-up
-            let before = ALLOCS.load(Ordering::SeqCst);
-            for k in 0..1000 {
-                r.pose.pos.x += 1e-5;
-                let rep = res.step(&model, &q, &r, 1e-3);
-                assert_ne!(rep.status, ResolverStatus::InvalidInput);
-                q.copy_from_slice(res.q_next.as_slice());
-                if k == 500 {
-                    res.computed_acceleration(&model, &q, &[0.1; 7][..n], &[0.0; 6]).unwrap();
+            let mut invalid = 0;
+            let count = allocations_in(|| {
+                for k in 0..1000 {
+                    r.pose.pos.x += 1e-5;
+                    let rep = res.step(&model, &q, &r, 1e-3);
+                    invalid += (rep.status == ResolverStatus::InvalidInput) as usize;
+                    q.copy_from_slice(res.q_next.as_slice());
+                    if k == 500 {
+                        res.computed_acceleration(&model, &q, &[0.1; 7][..n], &[0.0; 6]).unwrap();
+                    }
                 }
-            }
-            let after = ALLOCS.load(Ordering::SeqCst);
-            assert_eq!(after - before, 0, "{name}: {} heap allocations in 1000 cycles", after - before);
+            });
+            assert_eq!(invalid, 0);
+            assert_eq!(count, 0, "{name}: {count} heap allocations in 1000 cycles");
         }
     }
+}
+
+#[test]
+fn dynamics_plant_and_joint_control_do_not_allocate() {
+    use manipulator_core::dynamics::{crba, forward_dynamics, rnea, DynamicsData, Friction};
+    use manipulator_core::joint_control::{ControlLaw, JointControlConfig, JointController, NominalModel};
+    use manipulator_core::motor::{DcMotorArm, MotorParams};
+    let model = embedded("panda").unwrap();
+    let n = model.nq();
+    let q = [0.1, -0.5, 0.2, -2.0, 0.3, 1.5, 0.6];
+    let qd = [0.2; 7];
+    let motor = MotorParams { ra: 1.2, la: 0.6e-3, kt: 0.1, ke: 0.1, im: 6e-5, kam: 1e-5, gear: 0.01, kal: 0.2, v_max: 48.0, i_max: f64::INFINITY, k_dur: 0.0 };
+    let mut d = DynamicsData::new(&model);
+    let fr = Friction { viscous: vec![0.1; n], coulomb: vec![0.05; n] };
+    let mut arm = DcMotorArm::new(&model, vec![motor; n], fr.clone(), &q).unwrap();
+    let mut ctl = JointController::new(
+        JointControlConfig { law: ControlLaw::ComputedTorque, kp: vec![], kd: vec![], ki: vec![], wn: 40.0, xi: 1.0, gravity_compensation: false, model_at_reference: false, model_update_every: 1 },
+        NominalModel { model: model.clone(), motors: vec![motor; n], friction: fr.clone() },
+    )
+    .unwrap();
+    let mut va = [0.0; 7];
+    let zeros = [0.0; 7];
+    ctl.compute(&q, &qd, &q, &zeros, &zeros, 1e-3, &mut va);
+    arm.step(&model, &va, 1e-4);
+    let mut ok = true;
+    let count = allocations_in(|| {
+        for _ in 0..1000 {
+            rnea(&model, &mut d, &q, &qd, &zeros);
+            crba(&model, &mut d, &q);
+            ok &= forward_dynamics(&model, &mut d, &q, &qd, &zeros, &fr, &zeros);
+            ctl.compute(&q, &qd, &q, &zeros, &zeros, 1e-3, &mut va);
+            arm.step(&model, &va, 1e-4);
+        }
+    });
+    assert!(ok);
+    assert_eq!(count, 0, "{count} heap allocations in 1000 dynamics/plant/control cycles");
+}
+
+#[test]
+fn the_counter_sees_an_allocation() {
+    let n = allocations_in(|| {
+        let v = std::hint::black_box(vec![1u8; 10]);
+        drop(v);
+    });
+    assert_eq!(n, 1);
 }

@@ -75,8 +75,8 @@ fn main() {
     })();
     let (rate, plant_rate, q0, timeout, plant_kind) = cfg.unwrap_or_else(|e| fail(e));
     let substeps = (plant_rate / rate).round().max(1.0) as usize;
-    if ((plant_rate / rate) - substeps as f64).abs() > 1e-9 {
-        fail(format!("parameter 'plant_rate_hz' ({plant_rate}) must be an integer multiple of rate_hz ({rate})"));
+    if ((plant_rate / rate) - substeps as f64).abs() > 1e-9 || substeps < 10 {
+        fail(format!("parameter 'plant_rate_hz' ({plant_rate}) must be an integer multiple of rate_hz ({rate}), at least ten times it"));
     }
     if q0.len() != n || !model.within_limits(&q0, 0.0) {
         fail(format!("parameter 'initial_positions' needs {n} values inside the joint limits, got {q0:?}"));
@@ -131,7 +131,17 @@ fn main() {
             _ => ControlLaw::ComputedTorque,
         };
         log::info!("control law {law:?}: torque laws use KP = ωn² = {:.1}, KD = 2ξωn = {:.1}", wn * wn, 2.0 * xi * wn);
-        let friction = Friction::from_urdf(&model);
+        // Joint friction of the plant: the URDF <dynamics damping friction>, unless set here.
+        let urdf = Friction::from_urdf(&model);
+        let friction = (|| -> Result<Friction, ParamError> {
+            let viscous = p.per_joint("friction.viscous", 0.0, n, ">= 0 (N·m·s/rad)", |v| v >= 0.0)?;
+            let coulomb = p.per_joint("friction.coulomb", 0.0, n, ">= 0 (N·m)", |v| v >= 0.0)?;
+            Ok(Friction {
+                viscous: viscous.iter().zip(&urdf.viscous).map(|(a, b)| if *a > 0.0 { *a } else { *b }).collect(),
+                coulomb: coulomb.iter().zip(&urdf.coulomb).map(|(a, b)| if *a > 0.0 { *a } else { *b }).collect(),
+            })
+        })()
+        .unwrap_or_else(|e| fail(e));
         let nominal_friction = if with_friction { friction.clone() } else { Friction::none(n) };
         let cfg = JointControlConfig {
             law,
