@@ -2,7 +2,6 @@
 //! solve) must not touch the heap: counted with a global allocator wrapper.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::redundancy::*;
@@ -11,40 +10,39 @@ use manipulator_core::task::{TaskKind, TaskSpace};
 use nalgebra::Vector3;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
 thread_local! {
-    /// Only the measuring thread's allocations count (the test harness allocates on others).
+    /// Per thread: whether allocations count now, and how many were counted (the test harness
+    /// and the other tests allocate on other threads).
     static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    static COUNT: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
-fn counted() -> bool {
-    COUNTING.try_with(|c| c.get()).unwrap_or(false)
+fn note_allocation() {
+    if COUNTING.try_with(|c| c.get()).unwrap_or(false) {
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+    }
 }
 
 /// Allocations made by this thread while running `f`.
 fn allocations_in(f: impl FnOnce()) -> usize {
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = COUNT.with(|c| c.get());
     COUNTING.with(|c| c.set(true));
     f();
     COUNTING.with(|c| c.set(false));
-    ALLOCS.load(Ordering::SeqCst) - before
+    COUNT.with(|c| c.get()) - before
 }
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if counted() {
-            ALLOCS.fetch_add(1, Ordering::SeqCst);
-        }
+        note_allocation();
         System.alloc(l)
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         System.dealloc(p, l)
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if counted() {
-            ALLOCS.fetch_add(1, Ordering::SeqCst);
-        }
+        note_allocation();
         System.realloc(p, l, n)
     }
 }
