@@ -29,6 +29,8 @@ pub struct Suite {
     children: Vec<(String, Child)>,
     pub domain: u16,
     pub config: PathBuf,
+    tag: String,
+    extra: Vec<String>,
 }
 
 pub const NODES: [&str; 4] = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"];
@@ -37,17 +39,37 @@ impl Suite {
     /// Starts the four nodes with `config` (relative to the repository) and extra `--ros-args`.
     pub fn start(tag: &str, config: &str, domain: u16, extra: &[&str]) -> Suite {
         let config = root().join(config);
-        let mut children = Vec::new();
+        let mut s = Suite { children: Vec::new(), domain, config, tag: tag.to_string(), extra: extra.iter().map(|e| e.to_string()).collect() };
         for n in NODES {
-            let log = std::fs::File::create(log_dir().join(format!("{tag}-{n}.log"))).unwrap();
-            let mut cmd = Command::new(bin(n));
-            cmd.arg("--ros-args").arg("--params-file").arg(&config).args(extra).env("ROS_DOMAIN_ID", domain.to_string()).stdout(Stdio::null()).stderr(log);
-            children.push((n.to_string(), cmd.spawn().unwrap_or_else(|e| panic!("cannot start {n}: {e}"))));
+            let child = s.spawn(n);
+            s.children.push((n.to_string(), child));
         }
-        let mut s = Suite { children, domain, config };
         std::thread::sleep(Duration::from_millis(800));
         s.assert_alive();
         s
+    }
+
+    fn spawn(&self, n: &str) -> Child {
+        let log = std::fs::OpenOptions::new().create(true).append(true).open(log_dir().join(format!("{}-{n}.log", self.tag))).unwrap();
+        let mut cmd = Command::new(bin(n));
+        cmd.arg("--ros-args").arg("--params-file").arg(&self.config).args(&self.extra).env("ROS_DOMAIN_ID", self.domain.to_string()).stdout(Stdio::null()).stderr(log);
+        cmd.spawn().unwrap_or_else(|e| panic!("cannot start {n}: {e}"))
+    }
+
+    /// Sends `signal` to node `name` and, for SIGKILL, reaps it.
+    pub fn signal(&mut self, name: &str, signal: i32) {
+        let (_, c) = self.children.iter_mut().find(|(n, _)| n == name).expect("a node of the suite");
+        unsafe { libc::kill(c.id() as i32, signal) };
+        if signal == libc::SIGKILL {
+            let _ = c.wait();
+        }
+    }
+
+    /// Starts node `name` again (after a kill), with the same parameters.
+    pub fn restart(&mut self, name: &str) {
+        let child = self.spawn(name);
+        let slot = self.children.iter_mut().find(|(n, _)| n == name).expect("a node of the suite");
+        slot.1 = child;
     }
 
     pub fn assert_alive(&mut self) {

@@ -70,10 +70,11 @@ fn main() {
         let plant_rate = p.f64_where("plant_rate_hz", 10000.0, "a multiple of rate_hz up to 100 kHz", |v| v > 0.0 && v <= 1e5)?;
         let q0 = p.f64_array("initial_positions", &mid)?;
         let timeout = p.f64_where("command_timeout", 0.05, "> 0 (s)", |v| v > 0.0)?;
+        let decel = p.f64_where("stop_deceleration", 10.0, "> 0 (rad/s² or m/s²)", |v| v > 0.0)?;
         let plant = p.choice("plant", "dc_motor", &["dc_motor", "second_order"])?;
-        Ok((rate, plant_rate, q0, timeout, plant))
+        Ok((rate, plant_rate, q0, timeout, decel, plant))
     })();
-    let (rate, plant_rate, q0, timeout, plant_kind) = cfg.unwrap_or_else(|e| fail(e));
+    let (rate, plant_rate, q0, timeout, decel, plant_kind) = cfg.unwrap_or_else(|e| fail(e));
     let substeps = (plant_rate / rate).round().max(1.0) as usize;
     if ((plant_rate / rate) - substeps as f64).abs() > 1e-9 || substeps < 10 {
         fail(format!("parameter 'plant_rate_hz' ({plant_rate}) must be an integer multiple of rate_hz ({rate}), at least ten times it"));
@@ -178,6 +179,8 @@ fn main() {
     let zeros = vec![0.0; n];
     let (mut q_ref, mut qd_ref, mut qdd_ref) = (q0.clone(), zeros.clone(), zeros.clone());
     let mut stale_logged = false;
+    let mut braking = false;
+    let cycle_dt = 1.0 / rate;
     let mut bad_input = Throttle::new(1.0);
     let mut max_gap: f64 = 0.0;
     let labels = names.join(",");
@@ -193,6 +196,7 @@ fn main() {
                 Ok((q, qd, qdd)) if model.within_limits(&q, 1e-9) => {
                     (q_ref, qd_ref, qdd_ref) = (q, qd, qdd);
                     hold.copy_from_slice(&q_ref);
+                    braking = false;
                     if let Some(t) = last_cmd {
                         max_gap = max_gap.max(now.duration_since(t).as_secs_f64());
                     }
@@ -206,13 +210,33 @@ fn main() {
         }
         if last_cmd.is_some_and(|t| now.duration_since(t).as_secs_f64() > timeout) {
             if !stale_logged {
-                log::warn!("joint_command stale for {timeout} s: holding position");
+                log::warn!("joint_command stale for {timeout} s: braking at {decel} rad/s² and holding");
                 stale_logged = true;
             }
-            q_ref.copy_from_slice(&hold);
-            qd_ref.iter_mut().for_each(|v| *v = 0.0);
-            qdd_ref.iter_mut().for_each(|v| *v = 0.0);
+            braking = true;
             last_cmd = None;
+        }
+        if braking {
+            // Bring every joint to rest with bounded deceleration from the last reference,
+            // never past a position limit, then hold there.
+            let mut moving = false;
+            for (j, jm) in model.joints.iter().enumerate() {
+                let v = qd_ref[j];
+                let dv = decel * cycle_dt;
+                let (v_new, a) = if v.abs() <= dv { (0.0, -v / cycle_dt) } else { (v - dv * v.signum(), -decel * v.signum()) };
+                qd_ref[j] = v_new;
+                qdd_ref[j] = a;
+                q_ref[j] = (q_ref[j] + v_new * cycle_dt).clamp(jm.lower, jm.upper);
+                if q_ref[j] == jm.lower || q_ref[j] == jm.upper {
+                    qd_ref[j] = 0.0;
+                }
+                moving |= qd_ref[j] != 0.0;
+            }
+            hold.copy_from_slice(&q_ref);
+            if !moving {
+                qdd_ref.iter_mut().for_each(|v| *v = 0.0);
+                braking = false;
+            }
         }
         let p: &mut dyn JointPlant = match &mut plant {
             Plant::Ideal(s) => s,
