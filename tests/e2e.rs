@@ -164,18 +164,7 @@ fn a_goal_during_motion_replans_smoothly() {
         samples
     });
     std::thread::sleep(Duration::from_millis(1500));
-    let first = {
-        let cfg = suite.config.clone();
-        let d = suite.domain;
-        std::thread::spawn(move || {
-            std::process::Command::new(bin("send_goal"))
-                .args(["pose", "1.2", "1.2", "0", "--duration", "3", "--quiet", "--ros-args", "--params-file"])
-                .arg(cfg)
-                .env("ROS_DOMAIN_ID", d.to_string())
-                .output()
-                .unwrap()
-        })
-    };
+    let first = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3"]);
     std::thread::sleep(Duration::from_millis(2300)); // mid-motion of the first goal
     let second = suite.send_goal(&["pose", "1.5", "0.6", "0", "--duration", "2"]);
     let first = first.join().unwrap();

@@ -53,11 +53,7 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     let stop = Arc::new(AtomicBool::new(false));
     let (samples, _, rec) = recorder(suite.domain, stop.clone());
     std::thread::sleep(Duration::from_millis(1500));
-    let cfg = suite.config.clone();
-    let d = suite.domain;
-    let goal = std::thread::spawn(move || {
-        std::process::Command::new(bin("send_goal")).args(["pose", "1.2", "1.2", "0", "--duration", "3", "--quiet", "--ros-args", "--params-file"]).arg(cfg).env("ROS_DOMAIN_ID", d.to_string()).output().unwrap()
-    });
+    let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3"]);
     std::thread::sleep(Duration::from_millis(2200)); // about 1 s into the motion
     let t_kill = samples.lock().unwrap().last().map(|s| s.0).unwrap();
     suite.signal("kinematic_controller", libc::SIGKILL);
@@ -100,11 +96,7 @@ fn killed_servo_the_controller_holds_the_goal_is_aborted_and_a_restarted_servo_s
     let stop = Arc::new(AtomicBool::new(false));
     let (samples, codes, rec) = recorder(suite.domain, stop.clone());
     std::thread::sleep(Duration::from_millis(1500));
-    let cfg = suite.config.clone();
-    let d = suite.domain;
-    let goal = std::thread::spawn(move || {
-        std::process::Command::new(bin("send_goal")).args(["pose", "1.2", "1.2", "0", "--duration", "3", "--quiet", "--ros-args", "--params-file"]).arg(cfg).env("ROS_DOMAIN_ID", d.to_string()).output().unwrap()
-    });
+    let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3"]);
     std::thread::sleep(Duration::from_millis(2200));
     codes.lock().unwrap().clear();
     suite.signal("joint_servo", libc::SIGKILL);

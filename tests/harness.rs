@@ -99,6 +99,13 @@ impl Suite {
         }
     }
 
+    /// Starts send_goal with `args` on a thread and returns at once; join for its output.
+    pub fn send_goal_background(&self, args: &[&str]) -> std::thread::JoinHandle<std::process::Output> {
+        let mut cmd = Command::new(bin("send_goal"));
+        cmd.args(args).arg("--quiet").arg("--ros-args").arg("--params-file").arg(&self.config).env("ROS_DOMAIN_ID", self.domain.to_string());
+        std::thread::spawn(move || cmd.output().unwrap())
+    }
+
     /// Runs send_goal with `args` (before --ros-args) against this suite.
     pub fn send_goal(&self, args: &[&str]) -> GoalRun {
         self.send_goal_with(args, &[])
