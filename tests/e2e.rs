@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use manipulator_core::kinematics::{forward_kinematics, orientation_error, KinematicsData};
 use manipulator_core::robots::embedded;
-use manipulator_core::seed_examples::{planar_points, OBSTACLE};
+use manipulator_core::seed_examples::{obstacle_geometry, PENETRATION_TOLERANCE};
 use manipulator_core::Frame;
 use manipulator_msgs::manipulator_msgs::CartesianReference;
 use suite_ros::convert::frame_from_pose;
@@ -28,14 +28,7 @@ fn scenario(tag: &str, name: &str, domain: u16) -> (GoalRun, Recording) {
 fn colliding_samples(rec: &Recording) -> usize {
     let model = embedded("planar3r").unwrap();
     let mut kin = KinematicsData::new(&model);
-    rec.q()
-        .iter()
-        .filter(|q| {
-            forward_kinematics(&model, &mut kin, q);
-            let p = planar_points(&kin);
-            p.windows(2).any(|s| OBSTACLE.clipped_length(&s[0], &s[1]) > 1e-9)
-        })
-        .count()
+    rec.q().iter().filter(|q| obstacle_geometry(&model, &mut kin, q).0 > PENETRATION_TOLERANCE).count()
 }
 
 #[test]

@@ -91,7 +91,19 @@ fn body_in_base(model: &RobotModel, data: &KinematicsData, i: usize) -> (f64, Ve
 /// Inverse dynamics τ = M q̈ + C q̇ + g (no friction) into `data.tau`, Newton–Euler in the base
 /// frame: velocities and accelerations outward, forces and moments inward.
 pub fn rnea(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: &[f64], qdd: &[f64]) {
+    newton_euler(model, data, q, Some(qd), Some(qdd));
+}
+
+/// The bias h = C(q, q̇) q̇ + g(q) into `data.tau` (RNEA with q̈ = 0).
+pub fn bias_torque(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: &[f64]) {
+    newton_euler(model, data, q, Some(qd), None);
+}
+
+/// RNEA with `None` standing for a zero q̇ or q̈, so no caller needs a buffer of zeros.
+fn newton_euler(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: Option<&[f64]>, qdd: Option<&[f64]>) {
     let nq = model.nq();
+    let qd_at = |i: usize| qd.map_or(0.0, |v| v[i]);
+    let qdd_at = |i: usize| qdd.map_or(0.0, |v| v[i]);
     forward_kinematics(model, &mut data.kin, q);
     let k = &data.kin;
     let (mut w, mut wd, mut a) = (Vector3::zeros(), Vector3::zeros(), -data.gravity); // gravity as base acceleration
@@ -102,11 +114,12 @@ pub fn rnea(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: &[f64], 
         let r = o - o_prev;
         // Acceleration of this joint's origin, a point of the previous body.
         a += wd.cross(&r) + w.cross(&w.cross(&r));
+        let (v, acc) = (qd_at(i), qdd_at(i));
         if model.joints[i].kind.is_rotational() {
-            wd += z * qdd[i] + w.cross(&(z * qd[i]));
-            w += z * qd[i];
+            wd += z * acc + w.cross(&(z * v));
+            w += z * v;
         } else {
-            a += z * qdd[i] + 2.0 * w.cross(&(z * qd[i]));
+            a += z * acc + 2.0 * w.cross(&(z * v));
         }
         data.w[i] = w;
         data.wd[i] = wd;
@@ -178,22 +191,12 @@ pub fn crba(model: &RobotModel, data: &mut DynamicsData, q: &[f64]) {
 
 /// g(q) into `data.tau`.
 pub fn gravity_torque(model: &RobotModel, data: &mut DynamicsData, q: &[f64]) {
-    let zeros = [0.0; 64];
-    let n = model.nq();
-    if n <= 64 {
-        rnea(model, data, q, &zeros[..n], &zeros[..n]);
-    } else {
-        let z = vec![0.0; n];
-        rnea(model, data, q, &z, &z);
-    }
+    newton_euler(model, data, q, None, None);
 }
 
-/// C(q, q̇) q̇ into `out` (RNEA with q̈ = 0, minus gravity).
+/// C(q, q̇) q̇ into `out` (the bias minus gravity).
 pub fn coriolis_torque(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: &[f64], out: &mut [f64]) {
-    let n = model.nq();
-    let zeros = [0.0; 64];
-    assert!(n <= 64, "coriolis_torque: at most 64 joints");
-    rnea(model, data, q, qd, &zeros[..n]);
+    bias_torque(model, data, q, qd);
     out.copy_from_slice(data.tau.as_slice());
     gravity_torque(model, data, q);
     for (o, g) in out.iter_mut().zip(data.tau.iter()) {
@@ -206,9 +209,7 @@ pub fn coriolis_torque(model: &RobotModel, data: &mut DynamicsData, q: &[f64], q
 /// positive definite.
 pub fn forward_dynamics(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: &[f64], tau: &[f64], friction: &Friction, extra_inertia: &[f64]) -> bool {
     let n = model.nq();
-    let zeros = [0.0; 64];
-    assert!(n <= 64, "forward_dynamics: at most 64 joints");
-    rnea(model, data, q, qd, &zeros[..n]);
+    bias_torque(model, data, q, qd);
     for i in 0..n {
         data.h[i] = data.tau[i] + friction.torque(i, qd[i]);
     }

@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{crba, gravity_torque, rnea, DynamicsData, Friction};
+use crate::dynamics::{bias_torque, crba, gravity_torque, DynamicsData, Friction};
 use crate::model::RobotModel;
 use crate::motor::MotorParams;
 use nalgebra::DVector;
@@ -146,8 +146,7 @@ impl JointController {
             }
             match c.law {
                 ControlLaw::ComputedTorque => {
-                    let zeros = [0.0; 64];
-                    rnea(model, &mut self.data, qm, qdm, &zeros[..n]);
+                    bias_torque(model, &mut self.data, qm, qdm);
                     for j in 0..n {
                         let m = &motors[j];
                         self.tau_r[j] = self.data.tau[j] + (m.kal + m.kam / (m.gear * m.gear)) * qdm[j] + self.nominal.friction.torque(j, qdm[j]);

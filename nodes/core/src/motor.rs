@@ -13,7 +13,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{crba, rnea, DynamicsData, Friction};
+use crate::dynamics::{bias_torque, crba, DynamicsData, Friction};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
 use crate::model::RobotModel;
 use nalgebra::DMatrix;
@@ -161,8 +161,7 @@ impl DcMotorArm {
             };
         }
         // Arm: M q̈ = τ − h − friction, with locked joints held (q̈ = q̇ = 0).
-        let zeros = [0.0; 64];
-        rnea(model, &mut self.dyn_data, &self.q, &self.qd, &zeros[..n]);
+        bias_torque(model, &mut self.dyn_data, &self.q, &self.qd);
         crba(model, &mut self.dyn_data, &self.q);
         self.idx.clear();
         self.idx.extend((0..n).filter(|&j| !self.locked[j]));

@@ -78,6 +78,19 @@ pub fn planar_points(data: &KinematicsData) -> [Vector2<f64>; 4] {
     [p(&data.frames[0].pos), p(&data.frames[1].pos), p(&data.frames[2].pos), p(&data.tip.pos)]
 }
 
+/// For configuration `q`: the largest length of any link inside [`OBSTACLE`] (0 when none
+/// crosses it) and the smallest link–obstacle distance.
+pub fn obstacle_geometry(model: &RobotModel, kin: &mut KinematicsData, q: &[f64]) -> (f64, f64) {
+    forward_kinematics(model, kin, q);
+    let pts = planar_points(kin);
+    pts.windows(2).fold((0.0f64, f64::INFINITY), |(pen, clear), seg| {
+        (pen.max(OBSTACLE.clipped_length(&seg[0], &seg[1])), clear.min(OBSTACLE.distance_to_segment(&seg[0], &seg[1])))
+    })
+}
+
+/// A link is inside the obstacle when more than this length of it is.
+pub const PENETRATION_TOLERANCE: f64 = 1e-9;
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Run {
     /// Time, joint positions and tip position (x, y) at every step, the start included.
@@ -181,17 +194,12 @@ pub fn obstacle_example(model: &RobotModel, h: f64, pose_gain: f64, rate_hz: f64
     let mut kin = KinematicsData::new(model);
     let (mut pen, mut clear, mut colliding) = (0.0f64, f64::INFINITY, 0);
     for q in &run.q {
-        forward_kinematics(model, &mut kin, q);
-        let pts = planar_points(&kin);
-        let mut step_pen = 0.0f64;
-        for seg in pts.windows(2) {
-            step_pen = step_pen.max(OBSTACLE.clipped_length(&seg[0], &seg[1]));
-            clear = clear.min(OBSTACLE.distance_to_segment(&seg[0], &seg[1]));
-        }
-        if step_pen > 1e-9 {
+        let (step_pen, step_clear) = obstacle_geometry(model, &mut kin, q);
+        if step_pen > PENETRATION_TOLERANCE {
             colliding += 1;
         }
         pen = pen.max(step_pen);
+        clear = clear.min(step_clear);
     }
     ObstacleOutcome { run, max_link_penetration: pen, min_clearance: clear, colliding_steps: colliding }
 }

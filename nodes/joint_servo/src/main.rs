@@ -8,8 +8,8 @@
 //!
 //! Topics: sub `joint_command` (manipulator_msgs/JointReference); pub `joint_states`,
 //! `motor/voltage` and `motor/current` (std_msgs/Float64MultiArray, joint order).
-//! A stale command (older than `command_timeout`) is replaced by "hold the last commanded
-//! position at rest", so a vanished controller never leaves the arm moving.
+//! A stale command (older than `command_timeout`) is replaced by braking to rest with bounded
+//! deceleration and holding there, so a vanished controller never leaves the arm moving.
 //! `joint_servo --design --ros-args --params-file F` prints the gain design and exits.
 
 use std::time::Instant;
@@ -175,7 +175,6 @@ fn main() {
 
     let dt = 1.0 / (rate * substeps as f64);
     let mut last_cmd: Option<Instant> = None;
-    let mut hold = q0.clone();
     let zeros = vec![0.0; n];
     let (mut q_ref, mut qd_ref, mut qdd_ref) = (q0.clone(), zeros.clone(), zeros.clone());
     let mut stale_logged = false;
@@ -195,7 +194,6 @@ fn main() {
             match parsed {
                 Ok((q, qd, qdd)) if model.within_limits(&q, 1e-9) => {
                     (q_ref, qd_ref, qdd_ref) = (q, qd, qdd);
-                    hold.copy_from_slice(&q_ref);
                     braking = false;
                     if let Some(t) = last_cmd {
                         max_gap = max_gap.max(now.duration_since(t).as_secs_f64());
@@ -232,7 +230,6 @@ fn main() {
                 }
                 moving |= qd_ref[j] != 0.0;
             }
-            hold.copy_from_slice(&q_ref);
             if !moving {
                 qdd_ref.iter_mut().for_each(|v| *v = 0.0);
                 braking = false;

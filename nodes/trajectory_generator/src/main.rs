@@ -156,7 +156,7 @@ fn main() {
     let status_pub = node.publisher::<GoalStatus>("goal_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     log::info!("{} joints, {rate} Hz, task rows {:?}", model.nq(), task.rows());
 
-    let name_refs: Vec<String> = names.clone();
+    let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
     let mut gen = Generator { kin: KinematicsData::new(&model), model, task, limits, next_id: 1 };
     let mut active: Option<Active> = None;
     let mut q_meas: Option<Vec<f64>> = None;
@@ -185,8 +185,7 @@ fn main() {
 
     let (cycles, missed) = node.run_at(rate, |now| {
         if let Some(js) = take_latest(&js_sub) {
-            let refs: Vec<&str> = name_refs.iter().map(String::as_str).collect();
-            match by_joint_name(&refs, &js.name, &js.position, "joint_states") {
+            match by_joint_name(&name_refs, &js.name, &js.position, "joint_states") {
                 Ok(q) => {
                     q_meas = Some(q);
                     last_state = Some(now);

@@ -7,8 +7,8 @@ use manipulator_core::seed_examples::{obstacle_example, singularity_example};
 /// `--judge-obstacle FILE.csv`: judges a recording of the obstacle scenario (from
 /// `send_goal --record`) by the same geometry as the library run.
 fn judge(path: &str) {
-    use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
-    use manipulator_core::seed_examples::{planar_points, OBSTACLE};
+    use manipulator_core::kinematics::KinematicsData;
+    use manipulator_core::seed_examples::{obstacle_geometry, PENETRATION_TOLERANCE};
     let model = embedded("planar3r").expect("embedded planar3r");
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| {
         eprintln!("error: cannot read {path}: {e}");
@@ -27,12 +27,11 @@ fn judge(path: &str) {
     for l in lines {
         let v: Vec<f64> = l.split(',').filter_map(|x| x.parse().ok()).collect();
         let q: Vec<f64> = qi.iter().map(|&i| v[i]).collect();
-        forward_kinematics(&model, &mut kin, &q);
-        let p = planar_points(&kin);
-        if p.windows(2).any(|s| OBSTACLE.clipped_length(&s[0], &s[1]) > 1e-9) {
+        let (pen, clear) = obstacle_geometry(&model, &mut kin, &q);
+        if pen > PENETRATION_TOLERANCE {
             colliding += 1;
         }
-        clearance = p.windows(2).map(|s| OBSTACLE.distance_to_segment(&s[0], &s[1])).fold(clearance, f64::min);
+        clearance = clearance.min(clear);
         let x = v[xi.unwrap()];
         dev = dev.max((x - *x0.get_or_insert(x)).abs());
         n += 1;
