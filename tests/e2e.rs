@@ -16,13 +16,33 @@ fn record_path(tag: &str) -> String {
     log_dir().join(format!("{tag}.csv")).to_string_lossy().to_string()
 }
 
-/// Runs a shipped scenario and returns the recording.
+/// The longest interval between two cycle starts any node of run `tag` reported at shutdown (ms).
+fn longest_stall_ms(tag: &str) -> f64 {
+    NODES
+        .iter()
+        .filter_map(|n| std::fs::read_to_string(log_dir().join(format!("{tag}-{n}.log"))).ok())
+        .flat_map(|log| log.lines().filter_map(|l| l.split("longest cycle interval ").nth(1)?.split(' ').next()?.parse::<f64>().ok()).collect::<Vec<_>>())
+        .fold(0.0, f64::max)
+}
+
+/// Runs a shipped scenario and returns the recording. These are 1 s motions at the joint
+/// speed limit: a pause of the whole machine (this VM stops for 50–200 ms at times, which the
+/// nodes log as their longest cycle interval) lets the real-time reference run ahead of the
+/// stopped loops. A run in which a node saw a gap over 40 ms is repeated (up to three times)
+/// and said so; the assertions are made on a run without such a pause.
 fn scenario(tag: &str, name: &str, domain: u16) -> (GoalRun, Recording) {
-    let suite = Suite::start(tag, &format!("config/scenarios/{name}.yaml"), domain, &[]);
-    let csv = record_path(tag);
-    let run = suite.send_goal(&["scenario", "--record", &csv]);
-    drop(suite);
-    (run, Recording::read(std::path::Path::new(&csv)))
+    for attempt in 1..=3 {
+        let suite = Suite::start(tag, &format!("config/scenarios/{name}.yaml"), domain, &[]);
+        let csv = record_path(tag);
+        let run = suite.send_goal(&["scenario", "--record", &csv]);
+        drop(suite);
+        let stall = longest_stall_ms(tag);
+        if stall <= 40.0 || attempt == 3 {
+            return (run, Recording::read(std::path::Path::new(&csv)));
+        }
+        println!("{tag}: a node saw a {stall:.0} ms gap between cycles (machine pause): running the scenario again");
+    }
+    unreachable!()
 }
 
 fn colliding_samples(rec: &Recording) -> usize {

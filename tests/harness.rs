@@ -40,6 +40,10 @@ impl Suite {
     pub fn start(tag: &str, config: &str, domain: u16, extra: &[&str]) -> Suite {
         let config = root().join(config);
         let mut s = Suite { children: Vec::new(), domain, config, tag: tag.to_string(), extra: extra.iter().map(|e| e.to_string()).collect() };
+        // Fresh logs for this run; a restart within the run appends to them.
+        for n in NODES {
+            let _ = std::fs::remove_file(log_dir().join(format!("{tag}-{n}.log")));
+        }
         for n in NODES {
             let child = s.spawn(n);
             s.children.push((n.to_string(), child));
