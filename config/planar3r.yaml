@@ -36,7 +36,8 @@ kinematic_controller:
       w0: 0.05
 trajectory_generator:
   ros__parameters:
-    max_linear_speed: 0.5
+    max_linear_speed: 1.0
+    max_linear_acceleration: 3.0
 manipulability_monitor:
   ros__parameters:
     warn_threshold: 0.05

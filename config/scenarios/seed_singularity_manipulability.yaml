@@ -14,6 +14,11 @@ kinematic_controller:
     pose_gain: 20.0
     criterion:
       manipulability: 20.0
+trajectory_generator:
+  ros__parameters:
+    # The seed's 1 s motion (up to 1.39 m) needs more than the planar3r.yaml limits.
+    max_linear_speed: 3.0
+    max_linear_acceleration: 10.0
 send_goal:
   ros__parameters:
     goal:

@@ -75,6 +75,9 @@ pub struct ResolverConfig {
     pub limit_velocity: bool,
     /// Scale the step so no joint position passes its limit.
     pub limit_position: bool,
+    /// Per joint |q̈*| bound (rad/s² or m/s²) on the change of dq* between steps; empty: none.
+    /// Applied as one factor on the change, so the change keeps its direction.
+    pub max_acceleration: Vec<f64>,
 }
 
 impl ResolverConfig {
@@ -87,6 +90,7 @@ impl ResolverConfig {
             secondary: Vec::new(),
             limit_velocity: true,
             limit_position: true,
+            max_acceleration: Vec::new(),
         }
     }
 }
@@ -105,7 +109,7 @@ pub enum ResolverStatus {
     Ok,
     /// Inside the regularisation region (δ > 0): the tip follows the reference approximately.
     NearSingularity,
-    /// Joint velocity scaled down to respect a velocity limit (direction kept).
+    /// Joint velocity (or its change, for an acceleration limit) scaled down, direction kept.
     VelocityLimited,
     /// Step shortened so no joint passes its position limit.
     PositionLimited,
@@ -121,6 +125,8 @@ pub struct StepReport {
     pub delta: f64,
     /// Factor applied for velocity limits (1 = none).
     pub velocity_scale: f64,
+    /// Factor applied to the change of dq* for acceleration limits (1 = none).
+    pub acceleration_scale: f64,
     /// Factor applied for position limits (1 = none).
     pub position_scale: f64,
     /// ‖X* − X‖ of the primary task's position rows (m).
@@ -155,6 +161,8 @@ pub struct RedundancyResolver {
     pub ddq: DVector<f64>,
     /// Criterion vector K of the last step (before projection).
     pub criterion: DVector<f64>,
+    /// dq* of the previous step, for the acceleration bound; [`Self::reset_motion`] zeroes it.
+    dq_last: DVector<f64>,
     v1: DVector<f64>,
     x: DVector<f64>,
     a: DMatrix<f64>,
@@ -181,6 +189,9 @@ impl RedundancyResolver {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("{what} must be finite and >= 0, got {v}"));
             }
+        }
+        if !(g.max_acceleration.is_empty() || (g.max_acceleration.len() == n && g.max_acceleration.iter().all(|a| a.is_finite() && *a > 0.0))) {
+            return Err(format!("max_acceleration needs {n} finite values > 0 (or none), got {:?}", g.max_acceleration));
         }
         let mut secondary = Vec::new();
         for (i, t) in config.secondary.iter().enumerate() {
@@ -215,6 +226,7 @@ impl RedundancyResolver {
             q_next: DVector::zeros(n),
             ddq: DVector::zeros(n),
             criterion: DVector::zeros(n),
+            dq_last: DVector::zeros(n),
             v1: DVector::zeros(m),
             x: DVector::zeros(m),
             a: DMatrix::zeros(m, m),
@@ -241,8 +253,53 @@ impl RedundancyResolver {
         Ok(())
     }
 
+    /// Forgets the last joint velocity: the next step starts from rest (after a hold, or when
+    /// the arm was re-synchronised to its measured state).
+    pub fn reset_motion(&mut self) {
+        self.dq_last.fill(0.0);
+    }
+
+    /// Tells the resolver the joint velocity the arm was last commanded outside of
+    /// [`Self::step`] (a joint-space reference), so the acceleration bound starts from it.
+    pub fn set_last_velocity(&mut self, dq: &[f64]) {
+        if dq.len() == self.dq_last.len() && dq.iter().all(|v| v.is_finite()) {
+            self.dq_last.copy_from_slice(dq);
+        }
+    }
+
+    /// One cycle without a reference: brings the last joint velocity to rest within the
+    /// acceleration bound (at once when there is none), never past a position limit; writes
+    /// `dq` and `q_next`. Returns whether the arm is still moving.
+    pub fn decelerate(&mut self, model: &RobotModel, q: &[f64], dt: f64) -> bool {
+        let n = model.nq();
+        if q.len() != n || !(dt.is_finite() && dt > 0.0) {
+            self.reject(q);
+            return false;
+        }
+        // dq = s·dq_last: the change (1 − s)|dq_last,i| may not exceed a_i·dt for any joint, so
+        // the fastest stop is s = max_i(1 − a_i·dt/|dq_last,i|), floored at 0.
+        let mut s: f64 = 0.0;
+        for (&a, &v) in self.config.max_acceleration.iter().zip(self.dq_last.iter()) {
+            if v.abs() > 0.0 {
+                s = s.max(1.0 - a * dt / v.abs());
+            }
+        }
+        let mut moving = false;
+        for (i, j) in model.joints.iter().enumerate() {
+            let v = s * self.dq_last[i];
+            let next = q[i] + v * dt;
+            let (v, next) = if next > j.upper || next < j.lower { (0.0, q[i].clamp(j.lower, j.upper)) } else { (v, next) };
+            self.dq[i] = v;
+            self.q_next[i] = next;
+            moving |= v != 0.0;
+        }
+        self.dq_last.copy_from_slice(self.dq.as_slice());
+        moving
+    }
+
     fn reject(&mut self, q: &[f64]) -> StepReport {
         self.dq.fill(0.0);
+        self.dq_last.fill(0.0);
         if q.len() == self.q_next.len() {
             self.q_next.copy_from_slice(q);
         }
@@ -251,6 +308,7 @@ impl RedundancyResolver {
             manipulability: 0.0,
             delta: 0.0,
             velocity_scale: 0.0,
+            acceleration_scale: 0.0,
             position_scale: 0.0,
             position_error: f64::NAN,
             orientation_error: f64::NAN,
@@ -325,6 +383,22 @@ impl RedundancyResolver {
             }
             self.dq *= vscale;
         }
+        // Acceleration limits: dq* = dq_last + s·(dq − dq_last) with one s for all joints.
+        // Scaling the change (not dq itself) keeps a decelerating arm decelerating.
+        let mut ascale: f64 = 1.0;
+        if !self.config.max_acceleration.is_empty() {
+            for ((&a, &v), &v0) in self.config.max_acceleration.iter().zip(self.dq.iter()).zip(self.dq_last.iter()) {
+                let change = (v - v0).abs();
+                if change > a * dt {
+                    ascale = ascale.min(a * dt / change);
+                }
+            }
+            if ascale < 1.0 {
+                for i in 0..n {
+                    self.dq[i] = self.dq_last[i] + ascale * (self.dq[i] - self.dq_last[i]);
+                }
+            }
+        }
         // Position limits: shorten the step so no joint passes its bound.
         let mut pscale: f64 = 1.0;
         if self.config.limit_position {
@@ -341,12 +415,14 @@ impl RedundancyResolver {
         for i in 0..n {
             self.q_next[i] = q[i] + self.dq[i] * dt;
         }
+        self.dq_last.copy_from_slice(self.dq.as_slice());
+        // A singularity is reported ahead of the velocity and acceleration limits it causes.
         let status = if pscale < 1.0 {
             ResolverStatus::PositionLimited
-        } else if vscale < 1.0 {
-            ResolverStatus::VelocityLimited
         } else if delta > 0.0 {
             ResolverStatus::NearSingularity
+        } else if vscale < 1.0 || ascale < 1.0 {
+            ResolverStatus::VelocityLimited
         } else {
             ResolverStatus::Ok
         };
@@ -355,6 +431,7 @@ impl RedundancyResolver {
             manipulability: w,
             delta,
             velocity_scale: vscale,
+            acceleration_scale: ascale,
             position_scale: pscale,
             position_error: pos_err2.sqrt(),
             orientation_error: if has_rot { eo.norm() } else { 0.0 },

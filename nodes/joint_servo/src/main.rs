@@ -9,7 +9,10 @@
 //! Topics: sub `joint_command` (manipulator_msgs/JointReference); pub `joint_states`,
 //! `motor/voltage` and `motor/current` (std_msgs/Float64MultiArray, joint order).
 //! A stale command (older than `command_timeout`) is replaced by braking to rest with bounded
-//! deceleration and holding there, so a vanished controller never leaves the arm moving.
+//! deceleration and holding there, so a vanished controller never leaves the arm moving. While
+//! holding (and at start-up) a command is taken only if it starts within `resume_tolerance` of
+//! the held position: a controller that comes back with an old reference cannot make the arm
+//! jump. Health on `servo_status` (manipulator_msgs/NodeStatus).
 //! `joint_servo --design --ros-args --params-file F` prints the gain design and exits.
 
 use std::time::Instant;
@@ -25,6 +28,8 @@ use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use suite_ros::convert::by_joint_name;
 use suite_ros::node::{stream_qos, take_latest, NodeSetup, Throttle};
+use manipulator_msgs::manipulator_msgs::NodeStatus;
+use suite_ros::status::StatusReporter;
 use suite_ros::{fail, robot, ParamError, Params};
 
 /// Motor, gear and bearing data per joint from `motor.*` (one value or one per joint).
@@ -72,9 +77,10 @@ fn main() {
         let timeout = p.f64_where("command_timeout", 0.05, "> 0 (s)", |v| v > 0.0)?;
         let decel = p.f64_where("stop_deceleration", 10.0, "> 0 (rad/s² or m/s²)", |v| v > 0.0)?;
         let plant = p.choice("plant", "dc_motor", &["dc_motor", "second_order"])?;
-        Ok((rate, plant_rate, q0, timeout, decel, plant))
+        let resume = p.f64_where("resume_tolerance", 0.1, "> 0 (rad or m)", |v| v > 0.0)?;
+        Ok((rate, plant_rate, q0, timeout, decel, plant, resume))
     })();
-    let (rate, plant_rate, q0, timeout, decel, plant_kind) = cfg.unwrap_or_else(|e| fail(e));
+    let (rate, plant_rate, q0, timeout, decel, plant_kind, resume_tolerance) = cfg.unwrap_or_else(|e| fail(e));
     let substeps = (plant_rate / rate).round().max(1.0) as usize;
     if ((plant_rate / rate) - substeps as f64).abs() > 1e-9 || substeps < 10 {
         fail(format!("parameter 'plant_rate_hz' ({plant_rate}) must be an integer multiple of rate_hz ({rate}), at least ten times it"));
@@ -171,6 +177,7 @@ fn main() {
     let state_pub = node.publisher::<JointState>("joint_states", ros2_qos()).unwrap_or_else(|e| fail(e));
     let volt_pub = node.publisher::<Float64MultiArray>("motor/voltage", ros2_qos()).unwrap_or_else(|e| fail(e));
     let curr_pub = node.publisher::<Float64MultiArray>("motor/current", ros2_qos()).unwrap_or_else(|e| fail(e));
+    let mut health = StatusReporter::new(&mut node, "servo_status", 10.0).unwrap_or_else(|e| fail(e));
     log::info!("{n} joints, plant {plant_kind}, {rate} Hz out, plant {} Hz ({substeps} substeps)", rate * substeps as f64);
 
     let dt = 1.0 / (rate * substeps as f64);
@@ -179,6 +186,8 @@ fn main() {
     let (mut q_ref, mut qd_ref, mut qdd_ref) = (q0.clone(), zeros.clone(), zeros.clone());
     let mut stale_logged = false;
     let mut braking = false;
+    // Holding: at start-up and after a stale command, until a command close to q_ref arrives.
+    let mut holding = true;
     let cycle_dt = 1.0 / rate;
     let mut bad_input = Throttle::new(1.0);
     let mut max_gap: f64 = 0.0;
@@ -191,19 +200,37 @@ fn main() {
                 let qdd = if cmd.acceleration.is_empty() { zeros.clone() } else { by_joint_name(&name_refs, &cmd.name, &cmd.acceleration, "joint_command acceleration")? };
                 Ok((q, qd, qdd))
             });
+            let jump = |q: &[f64]| q.iter().zip(&q_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             match parsed {
+                Ok((q, _, _)) if holding && jump(&q) > resume_tolerance => {
+                    let d = jump(&q);
+                    health.report(NodeStatus::FAULT, || format!("joint_command {d:.3} from the held position (resume_tolerance {resume_tolerance}): holding"));
+                    if bad_input.ready() {
+                        log::error!("joint_command starts {d:.3} from the held position (more than resume_tolerance {resume_tolerance}): holding");
+                    }
+                }
                 Ok((q, qd, qdd)) if model.within_limits(&q, 1e-9) => {
                     (q_ref, qd_ref, qdd_ref) = (q, qd, qdd);
                     braking = false;
+                    holding = false;
                     if let Some(t) = last_cmd {
                         max_gap = max_gap.max(now.duration_since(t).as_secs_f64());
                     }
                     last_cmd = Some(now);
                     stale_logged = false;
                 }
-                Ok(_) if bad_input.ready() => log::error!("joint_command outside the joint limits: ignored"),
-                Err(e) if bad_input.ready() => log::error!("{e}: ignored"),
-                _ => {}
+                Ok(_) => {
+                    health.report(NodeStatus::JOINT_LIMIT, || "joint_command outside the joint limits: ignored".into());
+                    if bad_input.ready() {
+                        log::error!("joint_command outside the joint limits: ignored");
+                    }
+                }
+                Err(e) => {
+                    health.report(NodeStatus::FAULT, || format!("{e}: ignored"));
+                    if bad_input.ready() {
+                        log::error!("{e}: ignored");
+                    }
+                }
             }
         }
         if last_cmd.is_some_and(|t| now.duration_since(t).as_secs_f64() > timeout) {
@@ -212,7 +239,13 @@ fn main() {
                 stale_logged = true;
             }
             braking = true;
+            holding = true;
             last_cmd = None;
+        }
+        if holding && !braking {
+            health.report(NodeStatus::STALE_INPUT, || if last_cmd.is_none() && stale_logged { format!("no joint_command for {timeout} s: holding") } else { "waiting for joint_command: holding".into() });
+        } else if braking {
+            health.report(NodeStatus::STALE_INPUT, || format!("no joint_command for {timeout} s: braking at {decel}"));
         }
         if braking {
             // Bring every joint to rest with bounded deceleration from the last reference,
@@ -245,8 +278,11 @@ fn main() {
         }
         if !p.positions().iter().all(|v| v.is_finite()) {
             log::error!("the simulated plant diverged: stopping");
+            health.report(NodeStatus::FAULT, || "the simulated plant diverged".into());
+            health.tick(now);
             return false;
         }
+        health.tick(now);
         let header = Header { stamp: Time::now(), frame_id: String::new() };
         let msg = JointState { header, name: names.clone(), position: p.positions().to_vec(), velocity: p.velocities().to_vec(), effort: p.efforts().to_vec() };
         if let Err(e) = state_pub.publish(msg) {

@@ -1,10 +1,15 @@
 //! kinematic_controller: at a fixed rate, turns the Cartesian reference into a joint reference
 //! with the core's redundancy resolution (seed 000 §5.2), integrating q* = q* + dq*·dt.
 //!
+//! Watchdogs: stale `joint_states` (state_timeout) hold q*; when they return, q* restarts from
+//! the measured state (the servo may have braked elsewhere), so nothing jumps. Joint speeds are
+//! scaled to their URDF limits and the change of dq* to `max_joint_acceleration`.
+//!
 //! Topics: sub `joint_states`, `reference/cartesian` (manipulator_msgs/CartesianReference),
 //! `reference/joint` (manipulator_msgs/JointReference, passed through within limits),
 //! `cmd_vel` (geometry_msgs/Twist) and `cmd_vel_stamped` (TwistStamped) for jogging;
-//! pub the joint reference on `output_topic` as `output` says, and `controller_status`.
+//! pub the joint reference on `output_topic` as `output` says, and `controller_status`
+//! (manipulator_msgs/NodeStatus: ok, near singularity, velocity limited, joint limit, stale).
 
 use std::time::Instant;
 
@@ -13,11 +18,12 @@ use manipulator_core::redundancy::{CartesianReference, CriterionGains, Regularis
 use manipulator_msgs::builtin_interfaces::{Duration, Time};
 use manipulator_msgs::geometry_msgs::{Twist, TwistStamped};
 use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, JointReference, NodeStatus};
+use suite_ros::status::StatusReporter;
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64MultiArray, Header};
 use manipulator_msgs::trajectory_msgs::{JointTrajectory, JointTrajectoryPoint};
-use suite_ros::convert::{by_joint_name, frame_from_pose, twist_to_array};
-use suite_ros::node::{reliable_qos, stream_qos, take_latest, NodeSetup, Throttle};
+use suite_ros::convert::{by_joint_name, frame_from_pose, plausible, twist_to_array};
+use suite_ros::node::{stream_qos, take_latest, NodeSetup, Throttle};
 use suite_ros::{fail, robot};
 
 enum Output {
@@ -47,6 +53,10 @@ fn main() {
         c.regularisation = Regularisation { delta0: p.f64_where("regularisation.delta0", 0.0, ">= 0", nonneg)?, w0: p.f64_where("regularisation.w0", 0.0, ">= 0", nonneg)? };
         c.criterion = CriterionGains { manipulability: p.f64_where("criterion.manipulability", 0.0, ">= 0", nonneg)?, joint_limits: p.f64_where("criterion.joint_limits", 0.0, ">= 0", nonneg)? };
         c.limit_velocity = p.bool("limit_velocity", true)?;
+        let acc = p.per_joint("max_joint_acceleration", 50.0, n, ">= 0 (rad/s²; 0: unbounded)", |v| v >= 0.0)?;
+        c.max_acceleration = if acc.iter().all(|&a| a > 0.0) { acc } else if acc.iter().all(|&a| a == 0.0) { Vec::new() } else {
+            return Err(suite_ros::ParamError("parameter 'max_joint_acceleration' must be > 0 for every joint, or 0 for all".into()));
+        };
         let target = p.f64_array("null_space.joint_target", &[])?;
         let gain = p.f64_where("null_space.joint_gain", 0.0, ">= 0 (1/s)", nonneg)?;
         if !target.is_empty() {
@@ -84,7 +94,7 @@ fn main() {
     let joint_sub = node.subscription::<JointReference>("reference/joint", stream_qos()).unwrap_or_else(|e| fail(e));
     let jog_sub = node.subscription::<Twist>("cmd_vel", stream_qos()).unwrap_or_else(|e| fail(e));
     let jog_st_sub = node.subscription::<TwistStamped>("cmd_vel_stamped", stream_qos()).unwrap_or_else(|e| fail(e));
-    let status_pub = node.publisher::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let mut health = StatusReporter::new(&mut node, "controller_status", 10.0).unwrap_or_else(|e| fail(e));
     let out = match output.as_str() {
         "joint_reference" => Output::Reference(node.publisher(&topic, stream_pub()).unwrap_or_else(|e| fail(e))),
         "joint_trajectory" => Output::Trajectory(node.publisher(&topic, stream_pub()).unwrap_or_else(|e| fail(e))),
@@ -101,26 +111,26 @@ fn main() {
     let mut dq_prev = vec![0.0; n];
     let mut ddq = vec![0.0; n];
     let mut last_state: Option<Instant> = None;
+    let mut q_meas = vec![0.0; n];
+    let mut was_stale = false;
     let mut cart: Option<(Instant, CartesianReference, Time, u32)> = None;
     let mut joint: Option<(Instant, Vec<f64>, Vec<f64>)> = None;
     let mut jog: Option<(Instant, [f64; 6])> = None;
     let mut kin = KinematicsData::new(&model);
     let mut last_report = ResolverStatus::Ok;
     let mut w = 0.0;
-    let mut status_clock = 0usize;
     let mut bad_input = Throttle::new(1.0);
-    let mut stale_warned = false;
-    let status_every = (rate / 10.0).max(1.0) as usize;
 
     let (cycles, missed) = node.run_at(rate, |now| {
         if let Some(js) = take_latest(&js_sub) {
-            match by_joint_name(&name_refs, &js.name, &js.position, "joint_states") {
+            match by_joint_name(&name_refs, &js.name, &js.position, "joint_states").and_then(|q| plausible(&model, q)) {
                 Ok(q) => {
                     last_state = Some(now);
                     if q_star.is_none() {
                         log::info!("first joint_states: starting from {q:?}");
-                        q_star = Some(q);
+                        q_star = Some(q.clone());
                     }
+                    q_meas = q;
                 }
                 Err(e) if bad_input.ready() => log::error!("{e}"),
                 Err(_) => {}
@@ -179,17 +189,22 @@ fn main() {
         }
         dq.iter_mut().for_each(|v| *v = 0.0);
         let mut code = NodeStatus::OK;
-        let mut message = String::new();
         if !state_fresh {
-            // Without measurements the arm's state is unknown: hold q* (issue: stale input).
-            code = NodeStatus::STALE_INPUT;
-            message = "no joint_states: holding".into();
-            if !stale_warned {
+            // Without measurements the arm's state is unknown: hold q*.
+            health.report(NodeStatus::STALE_INPUT, || format!("no joint_states for {state_timeout} s: holding"));
+            if !was_stale {
                 log::warn!("joint_states stale for {state_timeout} s: holding the joint reference");
-                stale_warned = true;
+                was_stale = true;
             }
         } else {
-            stale_warned = false;
+            if was_stale {
+                // The servo braked (or a new one started) somewhere else: restart from the arm.
+                log::info!("joint_states back: restarting from the measured state {q_meas:?}");
+                q.copy_from_slice(&q_meas);
+                resolver.reset_motion();
+                dq_prev.iter_mut().for_each(|v| *v = 0.0);
+                was_stale = false;
+            }
             match source.map(|s| s.1) {
                 Some(Source::Cartesian) | Some(Source::Jog) => {
                     let reference = if source.unwrap().1 == Source::Cartesian {
@@ -223,8 +238,16 @@ fn main() {
                         q[i] = qr[i].clamp(j.lower, j.upper);
                         dq[i] = qdr[i].clamp(-j.max_velocity, j.max_velocity);
                     }
+                    resolver.set_last_velocity(&dq);
                 }
-                None => {}
+                None => {
+                    // No reference (a jog released, a stream ended): come to rest within the
+                    // acceleration bound instead of stopping in one cycle.
+                    if resolver.decelerate(&model, q, dt) {
+                        q.copy_from_slice(resolver.q_next.as_slice());
+                        dq.copy_from_slice(resolver.dq.as_slice());
+                    }
+                }
             }
         }
         for i in 0..n {
@@ -250,10 +273,15 @@ fn main() {
         if !sent && bad_input.ready() {
             log::warn!("joint reference not published");
         }
-        status_clock += 1;
-        if status_clock % status_every == 0 {
-            let _ = status_pub.publish(NodeStatus { header: Header { stamp: Time::now(), frame_id: String::new() }, code, message, manipulability: w });
-        }
+        health.set_manipulability(w);
+        health.report(code, || match code {
+            NodeStatus::NEAR_SINGULARITY => format!("inside the regularisation region (w = {w:.4})"),
+            NodeStatus::VELOCITY_LIMITED => "joint velocity or acceleration scaled to its limit".into(),
+            NodeStatus::JOINT_LIMIT => "step shortened at a joint position limit".into(),
+            NodeStatus::FAULT => "invalid reference: holding".into(),
+            _ => String::new(),
+        });
+        health.tick(now);
         true
     });
     log::info!("stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms", node.longest_interval_us() as f64 / 1e3);

@@ -93,3 +93,16 @@ mod tests {
         assert!(by_joint_name(&j, &["a".into(), "b".into()], &[1.0], "g").unwrap_err().contains("2 names but 1"));
     }
 }
+
+/// Margin (rad or m) by which a measured joint may be outside its URDF limits before the
+/// measurement is taken for a fault (a driver reporting a joint far past its stop is broken).
+pub const MEASUREMENT_LIMIT_MARGIN: f64 = 0.05;
+
+/// `q` if it is a plausible measurement of `model` (inside the limits up to the margin).
+pub fn plausible(model: &manipulator_core::RobotModel, q: Vec<f64>) -> Result<Vec<f64>, String> {
+    if model.within_limits(&q, MEASUREMENT_LIMIT_MARGIN) {
+        Ok(q)
+    } else {
+        Err(format!("joint_states {q:?} outside the joint limits by more than {MEASUREMENT_LIMIT_MARGIN}: ignored"))
+    }
+}

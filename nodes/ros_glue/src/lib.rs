@@ -8,6 +8,7 @@ pub mod node;
 pub mod params;
 pub mod robot;
 pub mod convert;
+pub mod status;
 
 pub use args::RosArgs;
 pub use node::SuiteNode;

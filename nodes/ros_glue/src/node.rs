@@ -218,7 +218,21 @@ impl Pacer {
     }
 }
 
-/// Takes every pending sample of `sub`, keeping the newest valid one; logs read errors.
+/// Counts samples that failed to deserialise; logged at most once a second (a peer sending
+/// garbage at a high rate must not flood the log).
+static MALFORMED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+static MALFORMED_LOGGED: std::sync::Mutex<Option<Instant>> = std::sync::Mutex::new(None);
+
+fn malformed(e: &dyn std::fmt::Debug) {
+    let count = MALFORMED.fetch_add(1, Ordering::Relaxed) + 1;
+    let mut last = MALFORMED_LOGGED.lock().unwrap_or_else(|p| p.into_inner());
+    if last.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
+        *last = Some(Instant::now());
+        log::warn!("dropped a malformed message ({count} so far): {e:?}");
+    }
+}
+
+/// Takes every pending sample of `sub`, keeping the newest valid one; counts read errors.
 pub fn take_latest<M>(sub: &Subscription<M>) -> Option<M>
 where
     M: 'static + serde::de::DeserializeOwned,
@@ -229,7 +243,7 @@ where
             Ok(Some((m, _))) => last = Some(m),
             Ok(None) => return last,
             Err(e) => {
-                log::warn!("dropped a malformed message: {e:?}");
+                malformed(&e);
                 return last;
             }
         }
@@ -245,7 +259,7 @@ where
         match sub.take() {
             Ok(Some((m, _))) => out.push(m),
             Ok(None) => return,
-            Err(e) => log::warn!("dropped a malformed message: {e:?}"),
+            Err(e) => malformed(&e),
         }
     }
 }

@@ -3,24 +3,31 @@
 //! a fixed rate; a goal during motion re-plans from the current reference state. Every goal
 //! gets exactly one end: reached, aborted (with the reason) or rejected (with the reason).
 //!
+//! Goals are checked before they move anything: finite values, unit quaternion, base frame,
+//! inside the workspace, reachable with every joint inside its limits, and a trajectory within
+//! the speed and acceleration limits (a fixed duration that needs more is rejected). A goal in
+//! motion is aborted when the joint states or the kinematic controller go silent.
+//!
 //! Topics: sub `goal` (manipulator_msgs/Goal), `goal_pose` (geometry_msgs/PoseStamped),
-//! `goal_joints` (sensor_msgs/JointState), `joint_states`; pub `reference/cartesian`,
-//! `reference/joint`, `goal_status` (manipulator_msgs/GoalStatus).
+//! `goal_joints` (sensor_msgs/JointState), `joint_states`, `controller_status`; pub
+//! `reference/cartesian`, `reference/joint`, `goal_status` (manipulator_msgs/GoalStatus),
+//! `generator_status` (manipulator_msgs/NodeStatus).
 
 use std::time::Instant;
 
 use manipulator_core::kinematics::{forward_kinematics, orientation_error, Frame, KinematicsData};
-use manipulator_core::planning::{cartesian_duration, check_cartesian_goal, effective_goal, joint_goal_duration, MotionLimits};
+use manipulator_core::planning::{check_cartesian_goal, effective_goal, plan_cartesian, plan_joint, reachable_within_limits, MotionLimits};
 use manipulator_core::task::TaskSpace;
 use manipulator_core::trajectory::{CartesianTrajectory, JointTrajectory, Sample};
 use manipulator_msgs::builtin_interfaces::Time;
 use manipulator_msgs::geometry_msgs::{Accel, PoseStamped, Vector3};
-use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, JointReference};
+use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, JointReference, NodeStatus};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use manipulator_core::RobotModel;
-use suite_ros::convert::{array_to_twist, by_joint_name, frame_from_pose, pose_from_frame};
+use suite_ros::convert::{array_to_twist, by_joint_name, frame_from_pose, plausible, pose_from_frame};
 use suite_ros::node::{reliable_qos, stream_qos, take_all, take_latest, NodeSetup, Throttle};
+use suite_ros::status::StatusReporter;
 use suite_ros::{fail, robot};
 
 enum Motion {
@@ -64,6 +71,9 @@ struct Generator {
     limits: MotionLimits,
     kin: KinematicsData,
     next_id: u32,
+    /// Reject Cartesian goals no configuration inside the joint limits reaches.
+    check_reach: bool,
+    reach_tolerance: f64,
 }
 
 impl Generator {
@@ -82,21 +92,24 @@ impl Generator {
                     return Err(format!("frame_id '{frame}' is not the base link '{base}' (or empty)"));
                 }
                 let target = frame_from_pose(&goal.pose).map_err(|e| format!("goal pose: {e}"))?;
+                let q = q_meas.ok_or("no joint_states received yet: the start state is unknown")?;
                 let (start, twist, accel) = match active {
                     Some(Active { motion: Motion::Cartesian { traj, .. }, t0, .. }) => {
                         let s = traj.sample(now.duration_since(*t0).as_secs_f64());
                         (s.pose, s.twist, s.accel)
                     }
                     _ => {
-                        let q = q_meas.ok_or("no joint_states received yet: the start state is unknown")?;
                         forward_kinematics(&self.model, &mut self.kin, q);
                         (self.kin.tip, [0.0; 6], [0.0; 6])
                     }
                 };
                 let target = effective_goal(&self.task, &start, &target);
                 check_cartesian_goal(&self.model, &target)?;
-                let t = cartesian_duration(&limits, &start, &target)?;
-                let traj = CartesianTrajectory::from_state(t, &start, &twist, &accel, &target).map_err(|e| e.to_string())?;
+                if self.check_reach {
+                    reachable_within_limits(&self.model, &self.task, q, &target, self.reach_tolerance)
+                        .map_err(|e| format!("not reachable with every joint inside its limits (closest {e:.4} on the task rows)"))?;
+                }
+                let traj = plan_cartesian(&limits, &start, &twist, &accel, &target)?;
                 Ok(Motion::Cartesian { traj, goal: target })
             }
             Goal::JOINTS => {
@@ -109,10 +122,7 @@ impl Generator {
                     }
                     _ => q_meas.ok_or("no joint_states received yet: the start state is unknown")?.iter().map(|&p| Sample { p, v: 0.0, a: 0.0 }).collect(),
                 };
-                let q0: Vec<f64> = start.iter().map(|s| s.p).collect();
-                let t = joint_goal_duration(&self.model, &limits, &q0, &qf)?;
-                let end: Vec<Sample> = qf.iter().map(|&p| Sample { p, v: 0.0, a: 0.0 }).collect();
-                let traj = JointTrajectory::new(t, &start, &end).map_err(|e| e.to_string())?;
+                let traj = plan_joint(&self.model, &limits, &start, &qf)?;
                 Ok(Motion::Joint { traj, goal: qf })
             }
             k => Err(format!("unknown goal kind {k}")),
@@ -132,7 +142,10 @@ fn main() {
             min_duration: p.f64_where("min_duration", 0.5, "> 0 (s)", pos)?,
             max_linear_speed: p.f64_where("max_linear_speed", 0.25, "> 0 (m/s)", pos)?,
             max_angular_speed: p.f64_where("max_angular_speed", 1.0, "> 0 (rad/s)", pos)?,
+            max_linear_acceleration: p.f64_where("max_linear_acceleration", 1.0, "> 0 (m/s²)", pos)?,
+            max_angular_acceleration: p.f64_where("max_angular_acceleration", 4.0, "> 0 (rad/s²)", pos)?,
             joint_speed_fraction: p.f64_where("joint_speed_fraction", 0.5, "in (0, 1]", |v| v > 0.0 && v <= 1.0)?,
+            max_joint_acceleration: p.f64_where("max_joint_acceleration", 5.0, "> 0 (rad/s²)", pos)?,
         };
         let tol = Tolerances {
             position: p.f64_where("position_tolerance", 0.001, "> 0 (m)", pos)?,
@@ -142,9 +155,11 @@ fn main() {
         };
         let rate = p.f64_where("rate_hz", 1000.0, "in (0, 10000]", |v| v > 0.0 && v <= 10000.0)?;
         let state_timeout = p.f64_where("state_timeout", 0.5, "> 0 (s)", pos)?;
-        Ok((task, limits, tol, rate, state_timeout))
+        let controller_timeout = p.f64_where("controller_timeout", 0.5, ">= 0 (s; 0: do not watch the controller)", |v| v >= 0.0)?;
+        let check_reach = p.bool("check_reachability", true)?;
+        Ok((task, limits, tol, rate, state_timeout, controller_timeout, check_reach))
     })();
-    let (task, limits, tol, rate, state_timeout) = cfg.unwrap_or_else(|e| fail(e));
+    let (task, limits, tol, rate, state_timeout, controller_timeout, check_reach) = cfg.unwrap_or_else(|e| fail(e));
     let names: Vec<String> = model.joint_names().map(String::from).collect();
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let goal_sub = node.subscription::<Goal>("goal", reliable_qos()).unwrap_or_else(|e| fail(e));
@@ -154,10 +169,15 @@ fn main() {
     let cart_pub = node.publisher::<CartesianReference>("reference/cartesian", reliable_qos()).unwrap_or_else(|e| fail(e));
     let joint_pub = node.publisher::<JointReference>("reference/joint", reliable_qos()).unwrap_or_else(|e| fail(e));
     let status_pub = node.publisher::<GoalStatus>("goal_status", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let controller_sub = node.subscription::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let mut health = StatusReporter::new(&mut node, "generator_status", 10.0).unwrap_or_else(|e| fail(e));
     log::info!("{} joints, {rate} Hz, task rows {:?}", model.nq(), task.rows());
 
     let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
-    let mut gen = Generator { kin: KinematicsData::new(&model), model, task, limits, next_id: 1 };
+    let reach_tolerance = tol.position.min(tol.orientation);
+    let mut gen = Generator { kin: KinematicsData::new(&model), model, task, limits, next_id: 1, check_reach, reach_tolerance };
+    // The controller counts as heard at start-up, so goals sent before its first status pass.
+    let mut last_controller = Instant::now();
     let mut active: Option<Active> = None;
     let mut q_meas: Option<Vec<f64>> = None;
     let mut last_state: Option<Instant> = None;
@@ -185,7 +205,7 @@ fn main() {
 
     let (cycles, missed) = node.run_at(rate, |now| {
         if let Some(js) = take_latest(&js_sub) {
-            match by_joint_name(&name_refs, &js.name, &js.position, "joint_states") {
+            match by_joint_name(&name_refs, &js.name, &js.position, "joint_states").and_then(|q| plausible(&gen.model, q)) {
                 Ok(q) => {
                     q_meas = Some(q);
                     last_state = Some(now);
@@ -195,6 +215,16 @@ fn main() {
             }
         }
         let state_fresh = last_state.is_some_and(|t| now.duration_since(t).as_secs_f64() <= state_timeout);
+        if take_latest(&controller_sub).is_some() {
+            last_controller = now;
+        }
+        let controller_silent = controller_timeout > 0.0 && now.duration_since(last_controller).as_secs_f64() > controller_timeout;
+        if !state_fresh {
+            health.report(NodeStatus::STALE_INPUT, || format!("no joint_states for {state_timeout} s"));
+        } else if controller_silent {
+            health.report(NodeStatus::STALE_INPUT, || format!("no controller_status for {controller_timeout} s"));
+        }
+        health.tick(now);
         // Goals, in arrival order per topic; bounded per cycle so a flood cannot stall the loop.
         incoming.clear();
         take_all(&goal_sub, &mut incoming, 200);
@@ -208,7 +238,8 @@ fn main() {
             let id = gen.next_id;
             gen.next_id = gen.next_id.wrapping_add(1).max(1);
             let q = if state_fresh { q_meas.as_deref() } else { None };
-            match gen.plan(&goal, active.as_ref(), q, now) {
+            let planned = if controller_silent { Err(format!("kinematic_controller silent for {controller_timeout} s (no controller_status): not started or gone")) } else { gen.plan(&goal, active.as_ref(), q, now) };
+            match planned {
                 Ok(motion) => {
                     if let Some(old) = active.take() {
                         status(old.id, old.stamp, GoalStatus::ABORTED, 0.0, (f64::NAN, f64::NAN), &format!("preempted by goal {id}"));
@@ -254,6 +285,9 @@ fn main() {
         };
         if !state_fresh {
             status(a.id, a.stamp, GoalStatus::ABORTED, progress, err, &format!("no joint_states for {state_timeout} s: servo, driver or network gone"));
+            active = None;
+        } else if controller_silent {
+            status(a.id, a.stamp, GoalStatus::ABORTED, progress, err, &format!("kinematic_controller silent for {controller_timeout} s (no controller_status): controller or network gone"));
             active = None;
         } else if t >= duration && within {
             status(a.id, a.stamp, GoalStatus::REACHED, 1.0, err, "");
