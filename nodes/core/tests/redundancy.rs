@@ -323,3 +323,59 @@ fn computed_acceleration_reproduces_the_tip_acceleration() {
         assert!((got[i] - acc[i]).abs() < 1e-9);
     }
 }
+
+#[test]
+fn acceleration_bound_ramps_a_velocity_step_and_keeps_its_direction() {
+    let model = embedded("vp6242").unwrap();
+    let n = model.nq();
+    let a_max = vec![20.0; n];
+    let mut cfg = ResolverConfig::new(TaskSpace::full());
+    cfg.max_acceleration = a_max.clone();
+    let mut res = RedundancyResolver::new(&model, cfg).unwrap();
+    let mut q = vec![0.2, 0.3, 1.4, 0.1, 0.8, 0.0];
+    let twist = [0.05, -0.03, 0.02, 0.0, 0.1, 0.0];
+    let dt = 1e-3;
+    // Unbounded, the first step jumps straight to J⁺V; bounded, it may change by a·dt only.
+    let mut free = RedundancyResolver::new(&model, ResolverConfig::new(TaskSpace::full())).unwrap();
+    free.step(&model, &q, &reference_from(&model, &q, twist), dt);
+    let target = free.dq.clone();
+    let (mut prev, mut steps_limited) = (DVector::zeros(n), 0);
+    for k in 0..400 {
+        let r = reference_from(&model, &q, twist);
+        let rep = res.step(&model, &q, &r, dt);
+        let change = &res.dq - &prev;
+        for i in 0..n {
+            assert!(change[i].abs() <= a_max[i] * dt * (1.0 + 1e-9), "step {k} joint {i}: |Δdq| {} > a·dt", change[i].abs());
+        }
+        if k == 0 {
+            // Direction kept: the first change is parallel to the unbounded dq.
+            let s = res.dq.dot(&target) / target.norm_squared();
+            assert!(s > 0.0 && s < 1.0 && (&res.dq - &target * s).norm() < 1e-12 * target.norm().max(1.0), "first step not along J⁺V: scale {s}");
+        }
+        if rep.acceleration_scale < 1.0 {
+            steps_limited += 1;
+            assert_eq!(rep.status, ResolverStatus::VelocityLimited);
+        }
+        prev = res.dq.clone();
+        q.copy_from_slice(res.q_next.as_slice());
+    }
+    let peak = target.amax();
+    println!("velocity step to |dq| {peak:.3} rad/s ramped over {steps_limited} cycles at 20 rad/s²");
+    assert!(steps_limited >= (peak / (20.0 * dt)) as usize - 1, "the ramp should take about peak/(a·dt) cycles");
+    // Without a reference it comes to rest within the bound and then stays.
+    let mut cycles = 0;
+    while res.decelerate(&model, &q, dt) {
+        let change = &res.dq - &prev;
+        assert!(change.iter().zip(&a_max).all(|(c, a)| c.abs() <= a * dt * (1.0 + 1e-9)));
+        prev = res.dq.clone();
+        q.copy_from_slice(res.q_next.as_slice());
+        cycles += 1;
+        assert!(cycles < 10_000);
+    }
+    assert!(res.dq.iter().all(|v| *v == 0.0));
+    assert!(cycles as f64 >= prev.amax() / (20.0 * dt) - 1.0);
+    // Bad configuration is refused at construction.
+    let mut bad = ResolverConfig::new(TaskSpace::full());
+    bad.max_acceleration = vec![1.0; n - 1];
+    assert!(RedundancyResolver::new(&model, bad).is_err());
+}
