@@ -3,43 +3,12 @@
 //! recorded by an independent ros2-client node.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use manipulator_core::robots::embedded;
 use manipulator_msgs::manipulator_msgs::NodeStatus;
-use manipulator_msgs::sensor_msgs::JointState;
-use manipulator_msgs::RosMessage;
 use suite_tests::*;
-
-type Samples = Arc<Mutex<Vec<(f64, Vec<f64>, Vec<f64>)>>>;
-
-/// Records (time since start, q, q̇) of every /joint_states sample, and NodeStatus codes.
-fn recorder(domain: u16, stop: Arc<AtomicBool>) -> (Samples, Arc<Mutex<Vec<u8>>>, std::thread::JoinHandle<()>) {
-    let samples: Samples = Arc::new(Mutex::new(Vec::new()));
-    let codes = Arc::new(Mutex::new(Vec::new()));
-    let (s2, c2) = (samples.clone(), codes.clone());
-    let h = std::thread::spawn(move || {
-        let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
-        let mut node = ctx.new_node(ros2_client::NodeName::new("/", "fault_recorder").unwrap(), ros2_client::NodeOptions::new()).unwrap();
-        let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 });
-        let t_js = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos).unwrap();
-        let t_st = node.create_topic(&ros2_client::Name::new("/", "controller_status").unwrap(), NodeStatus::type_name(), &qos).unwrap();
-        let js = node.create_subscription::<JointState>(&t_js, Some(qos.clone())).unwrap();
-        let st = node.create_subscription::<NodeStatus>(&t_st, Some(qos)).unwrap();
-        let t0 = Instant::now();
-        while !stop.load(Ordering::SeqCst) {
-            while let Ok(Some((m, _))) = js.take() {
-                s2.lock().unwrap().push((t0.elapsed().as_secs_f64(), m.position, m.velocity));
-            }
-            while let Ok(Some((m, _))) = st.take() {
-                c2.lock().unwrap().push(m.code);
-            }
-            std::thread::sleep(Duration::from_millis(1));
-        }
-    });
-    (samples, codes, h)
-}
 
 fn within_limits(samples: &[(f64, Vec<f64>, Vec<f64>)]) -> bool {
     let model = embedded("planar3r").unwrap();
@@ -51,7 +20,7 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut suite = Suite::start("kill_controller", "config/planar3r.yaml", 72, &[]);
     let stop = Arc::new(AtomicBool::new(false));
-    let (samples, _, rec) = recorder(suite.domain, stop.clone());
+    let (samples, _, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
     std::thread::sleep(Duration::from_millis(1500));
     let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3"]);
     std::thread::sleep(Duration::from_millis(2200)); // about 1 s into the motion
@@ -65,13 +34,16 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     let rest_after;
     {
         let s = samples.lock().unwrap();
-        speed_at_kill = s.iter().filter(|x| x.0 <= t_kill).last().map(|x| x.2.iter().fold(0.0f64, |a, v| a.max(v.abs()))).unwrap();
+        speed_at_kill = s.iter().filter(|x| x.0 <= t_kill).last().map(speed).unwrap();
         let brake = 0.05 + speed_at_kill / 10.0 + 0.2;
-        rest_after = s.iter().filter(|x| x.0 > t_kill + brake).map(|x| x.2.iter().fold(0.0f64, |a, v| a.max(v.abs()))).fold(0.0f64, f64::max);
+        rest_after = s.iter().filter(|x| x.0 > t_kill + brake).map(speed).fold(0.0f64, f64::max);
         assert!(within_limits(&s), "a joint left its limits");
     }
     println!("controller killed at {speed_at_kill:.3} rad/s: after the timeout and one braking the joints move at most {rest_after:.2e} rad/s; generator said: {}", stdout.trim());
     assert!(speed_at_kill > 0.05, "the kill should happen in motion");
+    // The generator notices the silent controller and ends the goal with the reason.
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("aborted") && stdout.contains("kinematic_controller silent"), "{stdout}");
     assert!(rest_after < 1e-3, "the servo should hold: {rest_after} rad/s");
     // Restart: the new controller starts from the measured state, so nothing jumps.
     let n_before = samples.lock().unwrap().len();
@@ -82,7 +54,7 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     stop.store(true, Ordering::SeqCst);
     rec.join().unwrap();
     let s = samples.lock().unwrap();
-    let worst_step = s[n_before..].windows(2).map(|w| w[0].1.iter().zip(&w[1].1).map(|(a, b)| (a - b).abs()).fold(0.0f64, f64::max)).fold(0.0f64, f64::max);
+    let worst_step = worst_step(&s[n_before..]);
     println!("after the restart the largest change of q between two joint_states samples: {worst_step:.2e} rad");
     // One cycle's motion at the 6 rad/s limit is 6e-3 rad; a jump to another reference would be far more.
     assert!(worst_step < 6.5e-3, "joint reference jumped by {worst_step} rad");
@@ -94,7 +66,7 @@ fn killed_servo_the_controller_holds_the_goal_is_aborted_and_a_restarted_servo_s
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut suite = Suite::start("kill_servo", "config/planar3r.yaml", 73, &[]);
     let stop = Arc::new(AtomicBool::new(false));
-    let (samples, codes, rec) = recorder(suite.domain, stop.clone());
+    let (samples, codes, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
     std::thread::sleep(Duration::from_millis(1500));
     let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3"]);
     std::thread::sleep(Duration::from_millis(2200));
@@ -109,7 +81,7 @@ fn killed_servo_the_controller_holds_the_goal_is_aborted_and_a_restarted_servo_s
     assert!(stdout.contains("aborted") && stdout.contains("no joint_states"), "{stdout}");
     assert!(answered < 2.0, "the abort must come within the generator's state timeout (0.5 s) plus margin");
     std::thread::sleep(Duration::from_millis(700));
-    assert!(codes.lock().unwrap().contains(&NodeStatus::STALE_INPUT), "the controller should report stale input");
+    assert!(codes.lock().unwrap().iter().any(|c| c.1 == NodeStatus::STALE_INPUT), "the controller should report stale input");
     suite.restart("joint_servo");
     std::thread::sleep(Duration::from_millis(1500));
     let run = suite.send_goal(&["pose", "1.5", "0.8", "0", "--duration", "1.5"]);
@@ -117,4 +89,110 @@ fn killed_servo_the_controller_holds_the_goal_is_aborted_and_a_restarted_servo_s
     rec.join().unwrap();
     assert_eq!(run.code, 0, "a restarted servo serves a new goal: {run:?}");
     assert!(within_limits(&samples.lock().unwrap()));
+}
+
+/// Two network namespaces joined by a veth pair, made by the test and removed on drop.
+///
+/// Addresses: RFC 2544's benchmarking block 198.18.0.0/15, inside namespaces whose only link is
+/// the veth, so nothing leaves the machine. Not 127.0.0.0/8: RustDDS takes every 127.x locator
+/// for loopback and sends to it only for peers it has seen on the same host, so two namespaces
+/// addressed from 127/8 do not exchange user data (tried: joint_states never reached the
+/// controller).
+struct NetPair {
+    a: String,
+    b: String,
+}
+
+fn ip(args: &[&str]) {
+    let out = std::process::Command::new("ip").args(args).output().expect("iproute2's ip command");
+    assert!(out.status.success(), "ip {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr));
+}
+
+impl NetPair {
+    fn new(tag: &str) -> NetPair {
+        let (a, b) = (format!("{tag}_a{}", std::process::id()), format!("{tag}_b{}", std::process::id()));
+        let _ = std::process::Command::new("ip").args(["netns", "del", &a]).output();
+        let _ = std::process::Command::new("ip").args(["netns", "del", &b]).output();
+        ip(&["netns", "add", &a]);
+        ip(&["netns", "add", &b]);
+        let pair = NetPair { a, b };
+        ip(&["link", "add", "mc_va", "netns", &pair.a, "type", "veth", "peer", "name", "mc_vb", "netns", &pair.b]);
+        for (ns, dev, addr) in [(&pair.a, "mc_va", "198.18.0.1/24"), (&pair.b, "mc_vb", "198.18.0.2/24")] {
+            ip(&["-n", ns, "link", "set", "lo", "up"]);
+            ip(&["-n", ns, "addr", "add", addr, "dev", dev]);
+        }
+        pair.link(true);
+        pair
+    }
+
+    /// Brings the veth up (with the multicast route DDS discovery needs) or down.
+    fn link(&self, up: bool) {
+        for (ns, dev) in [(&self.a, "mc_va"), (&self.b, "mc_vb")] {
+            ip(&["-n", ns, "link", "set", dev, if up { "up" } else { "down" }]);
+            if up {
+                // The route goes with the link; put it back each time.
+                ip(&["-n", ns, "route", "replace", "224.0.0.0/4", "dev", dev]);
+            }
+        }
+    }
+}
+
+impl Drop for NetPair {
+    fn drop(&mut self) {
+        for ns in [&self.a, &self.b] {
+            let _ = std::process::Command::new("ip").args(["netns", "del", ns]).output();
+        }
+    }
+}
+
+#[test]
+fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let net = NetPair::new("mc");
+    let (a, b) = (net.a.clone(), net.b.clone());
+    // Host B: the servo (the robot side). Host A: controller, generator, monitor.
+    let placement = [("joint_servo", b.as_str()), ("kinematic_controller", a.as_str()), ("trajectory_generator", a.as_str()), ("manipulability_monitor", a.as_str())];
+    let mut suite = Suite::start_in("netcut", "config/planar3r.yaml", 74, &[], &placement);
+    let stop = Arc::new(AtomicBool::new(false));
+    // Each side's view: B records the arm and the servo's status, A the controller's status.
+    let (arm, servo_codes, rec_b) = recorder(suite.domain, "servo_status", Some(&b), stop.clone());
+    let (seen_by_a, ctrl_codes, rec_a) = recorder(suite.domain, "controller_status", Some(&a), stop.clone());
+    std::thread::sleep(Duration::from_millis(2500));
+    assert!(!seen_by_a.lock().unwrap().is_empty(), "joint_states should cross the veth before the cut");
+    let goal = suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
+    std::thread::sleep(Duration::from_millis(2200)); // about 1 s into the motion
+    let t_cut = arm.lock().unwrap().last().map(|s| s.0).unwrap();
+    net.link(false);
+    let out = goal.join().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    std::thread::sleep(Duration::from_millis(1000));
+    let (speed_at_cut, rest_after, n_cut) = {
+        let s = arm.lock().unwrap();
+        let v = s.iter().filter(|x| x.0 <= t_cut).last().map(speed).unwrap();
+        let brake = 0.05 + v / 10.0 + 0.2;
+        (v, s.iter().filter(|x| x.0 > t_cut + brake).map(speed).fold(0.0f64, f64::max), s.len())
+    };
+    println!("link down at {speed_at_cut:.3} rad/s: on the servo's side the joints move at most {rest_after:.2e} rad/s after the timeout and one braking; the generator's side said: {}", stdout.trim());
+    assert!(speed_at_cut > 0.05, "the cut should happen in motion");
+    assert!(rest_after < 1e-3, "the servo should brake and hold: {rest_after} rad/s");
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("aborted") && stdout.contains("no joint_states"), "{stdout}");
+    assert!(servo_codes.lock().unwrap().iter().any(|c| c.0 > t_cut && c.1 == NodeStatus::STALE_INPUT), "servo_status should report stale input");
+    assert!(ctrl_codes.lock().unwrap().iter().any(|c| c.1 == NodeStatus::STALE_INPUT), "controller_status should report stale input");
+    // Link back: the controller restarts from the measured (braked) state, so the servo takes
+    // its commands without a jump, and a new goal crosses the link and is reached.
+    net.link(true);
+    std::thread::sleep(Duration::from_millis(2500));
+    let run = suite.send_goal_background_in(&a, &["pose", "1.5", "0.8", "0", "--duration", "2.5"]).join().unwrap();
+    let run_out = String::from_utf8_lossy(&run.stdout).to_string();
+    stop.store(true, Ordering::SeqCst);
+    rec_a.join().unwrap();
+    rec_b.join().unwrap();
+    suite.assert_alive();
+    let s = arm.lock().unwrap();
+    let step = worst_step(&s[n_cut..]);
+    println!("after the link came back: largest change of q between two samples {step:.2e} rad; new goal: {}", run_out.trim());
+    assert_eq!(run.status.code(), Some(0), "a goal after the link returns is reached: {run_out}");
+    assert!(step < 6.5e-3, "joint reference jumped by {step} rad");
+    assert!(within_limits(&s), "a joint left its limits");
 }

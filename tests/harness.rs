@@ -31,6 +31,8 @@ pub struct Suite {
     pub config: PathBuf,
     tag: String,
     extra: Vec<String>,
+    /// Network namespace per node (started with `ip netns exec`); absent: the test's own.
+    netns: Vec<(String, String)>,
 }
 
 pub const NODES: [&str; 4] = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"];
@@ -38,8 +40,14 @@ pub const NODES: [&str; 4] = ["joint_servo", "kinematic_controller", "trajectory
 impl Suite {
     /// Starts the four nodes with `config` (relative to the repository) and extra `--ros-args`.
     pub fn start(tag: &str, config: &str, domain: u16, extra: &[&str]) -> Suite {
+        Self::start_in(tag, config, domain, extra, &[])
+    }
+
+    /// As [`Self::start`], with some nodes inside network namespaces: (node, namespace).
+    pub fn start_in(tag: &str, config: &str, domain: u16, extra: &[&str], netns: &[(&str, &str)]) -> Suite {
         let config = root().join(config);
-        let mut s = Suite { children: Vec::new(), domain, config, tag: tag.to_string(), extra: extra.iter().map(|e| e.to_string()).collect() };
+        let netns = netns.iter().map(|(n, ns)| (n.to_string(), ns.to_string())).collect();
+        let mut s = Suite { children: Vec::new(), domain, config, tag: tag.to_string(), extra: extra.iter().map(|e| e.to_string()).collect(), netns };
         // Fresh logs for this run; a restart within the run appends to them.
         for n in NODES {
             let _ = std::fs::remove_file(log_dir().join(format!("{tag}-{n}.log")));
@@ -55,7 +63,15 @@ impl Suite {
 
     fn spawn(&self, n: &str) -> Child {
         let log = std::fs::OpenOptions::new().create(true).append(true).open(log_dir().join(format!("{}-{n}.log", self.tag))).unwrap();
-        let mut cmd = Command::new(bin(n));
+        let mut cmd = match self.netns.iter().find(|(node, _)| node == n) {
+            // `ip netns exec` execs the program, so the child's pid is the node's.
+            Some((_, ns)) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns]).arg(bin(n));
+                c
+            }
+            None => Command::new(bin(n)),
+        };
         cmd.arg("--ros-args").arg("--params-file").arg(&self.config).args(&self.extra).env("ROS_DOMAIN_ID", self.domain.to_string()).stdout(Stdio::null()).stderr(log);
         cmd.spawn().unwrap_or_else(|e| panic!("cannot start {n}: {e}"))
     }
@@ -107,6 +123,13 @@ impl Suite {
     pub fn send_goal_background(&self, args: &[&str]) -> std::thread::JoinHandle<std::process::Output> {
         let mut cmd = Command::new(bin("send_goal"));
         cmd.args(args).arg("--quiet").arg("--ros-args").arg("--params-file").arg(&self.config).env("ROS_DOMAIN_ID", self.domain.to_string());
+        std::thread::spawn(move || cmd.output().unwrap())
+    }
+
+    /// As [`Self::send_goal_background`], run inside network namespace `ns`.
+    pub fn send_goal_background_in(&self, ns: &str, args: &[&str]) -> std::thread::JoinHandle<std::process::Output> {
+        let mut cmd = Command::new("ip");
+        cmd.args(["netns", "exec", ns]).arg(bin("send_goal")).args(args).arg("--quiet").arg("--ros-args").arg("--params-file").arg(&self.config).env("ROS_DOMAIN_ID", self.domain.to_string());
         std::thread::spawn(move || cmd.output().unwrap())
     }
 
@@ -175,4 +198,64 @@ impl Recording {
         let idx: Vec<usize> = self.columns.iter().enumerate().filter(|(_, c)| c.starts_with("q_")).map(|(i, _)| i).collect();
         self.rows.iter().map(|r| idx.iter().map(|&i| r[i]).collect()).collect()
     }
+}
+
+/// (time since the recorder started, q, q̇) of every /joint_states sample.
+pub type Samples = std::sync::Arc<Mutex<Vec<(f64, Vec<f64>, Vec<f64>)>>>;
+
+/// Records every /joint_states sample and the codes of NodeStatus topic `status_topic` from an
+/// independent ros2-client node on a thread, until `stop`; inside network namespace `netns`
+/// when given (setns on the recorder's thread, before DDS opens its sockets).
+pub fn recorder(domain: u16, status_topic: &str, netns: Option<&str>, stop: std::sync::Arc<std::sync::atomic::AtomicBool>) -> (Samples, std::sync::Arc<Mutex<Vec<(f64, u8)>>>, std::thread::JoinHandle<()>) {
+    use manipulator_msgs::manipulator_msgs::NodeStatus;
+    use manipulator_msgs::sensor_msgs::JointState;
+    use manipulator_msgs::RosMessage;
+    use std::sync::atomic::Ordering;
+    let samples: Samples = Default::default();
+    let codes: std::sync::Arc<Mutex<Vec<(f64, u8)>>> = Default::default();
+    let (s2, c2) = (samples.clone(), codes.clone());
+    let topic = status_topic.to_string();
+    let netns = netns.map(String::from);
+    let h = std::thread::spawn(move || {
+        if let Some(ns) = netns {
+            enter_netns(&ns);
+        }
+        let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
+        let mut node = ctx.new_node(ros2_client::NodeName::new("/", "test_recorder").unwrap(), ros2_client::NodeOptions::new()).unwrap();
+        let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 });
+        let t_js = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos).unwrap();
+        let t_st = node.create_topic(&ros2_client::Name::new("/", &topic).unwrap(), NodeStatus::type_name(), &qos).unwrap();
+        let js = node.create_subscription::<JointState>(&t_js, Some(qos.clone())).unwrap();
+        let st = node.create_subscription::<NodeStatus>(&t_st, Some(qos)).unwrap();
+        let t0 = Instant::now();
+        while !stop.load(Ordering::SeqCst) {
+            while let Ok(Some((m, _))) = js.take() {
+                s2.lock().unwrap().push((t0.elapsed().as_secs_f64(), m.position, m.velocity));
+            }
+            while let Ok(Some((m, _))) = st.take() {
+                c2.lock().unwrap().push((t0.elapsed().as_secs_f64(), m.code));
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    });
+    (samples, codes, h)
+}
+
+/// Moves the calling thread into network namespace `ns` (made with `ip netns add`).
+pub fn enter_netns(ns: &str) {
+    use std::os::fd::AsRawFd;
+    let f = std::fs::File::open(format!("/var/run/netns/{ns}")).unwrap_or_else(|e| panic!("network namespace {ns}: {e}"));
+    // SAFETY: setns on a valid namespace file descriptor; affects this thread only.
+    let rc = unsafe { libc::setns(f.as_raw_fd(), libc::CLONE_NEWNET) };
+    assert_eq!(rc, 0, "setns({ns}): {}", std::io::Error::last_os_error());
+}
+
+/// Largest |q̇| of a joint_states sample.
+pub fn speed(sample: &(f64, Vec<f64>, Vec<f64>)) -> f64 {
+    sample.2.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
+/// Largest change of any joint between consecutive samples.
+pub fn worst_step(samples: &[(f64, Vec<f64>, Vec<f64>)]) -> f64 {
+    samples.windows(2).map(|w| w[0].1.iter().zip(&w[1].1).map(|(a, b)| (a - b).abs()).fold(0.0f64, f64::max)).fold(0.0f64, f64::max)
 }
