@@ -4,114 +4,19 @@ its Python binding stands in for rclpy. With the ROS 2 type names and rt/ topic 
 reads /joint_states and /manipulability from the running suite, sends PoseStamped goals on
 /goal_pose, and checks the values against its own forward kinematics and manipulability."""
 import math, os, signal, subprocess, sys, time
-from dataclasses import dataclass, field
 
 import numpy as np
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
-import cyclonedds.idl.types as t
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from ros_types import Float64, Float64MultiArray, GoalStatus, Header, JointState, Log, Point, Pose, PoseStamped, Quaternion, Time  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOMAIN = int(os.environ.get("FOREIGN_PEER_DOMAIN", "69"))
-
-
-@dataclass
-class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: t.int32
-    nanosec: t.uint32
-
-
-@dataclass
-class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time
-    frame_id: str
-
-
-@dataclass
-class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
-    x: t.float64
-    y: t.float64
-    z: t.float64
-
-
-@dataclass
-class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
-    x: t.float64
-    y: t.float64
-    z: t.float64
-    w: t.float64
-
-
-@dataclass
-class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
-    position: Point
-    orientation: Quaternion
-
-
-@dataclass
-class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
-    header: Header
-    pose: Pose
-
-
-@dataclass
-class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
-    header: Header
-    name: t.sequence[str]
-    position: t.sequence[t.float64]
-    velocity: t.sequence[t.float64]
-    effort: t.sequence[t.float64]
-
-
-@dataclass
-class Float64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
-    data: t.float64
-
-
-@dataclass
-class MultiArrayDimension(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayDimension_"):
-    label: str
-    size: t.uint32
-    stride: t.uint32
-
-
-@dataclass
-class MultiArrayLayout(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayLayout_"):
-    dim: t.sequence[MultiArrayDimension]
-    data_offset: t.uint32
-
-
-@dataclass
-class Float64MultiArray(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiArray_"):
-    layout: MultiArrayLayout
-    data: t.sequence[t.float64]
-
-
-@dataclass
-class GoalStatus(IdlStruct, typename="manipulator_msgs::msg::dds_::GoalStatus_"):
-    header: Header
-    goal_stamp: Time
-    goal_id: t.uint32
-    state: t.uint8
-    progress: t.float64
-    position_error: t.float64
-    orientation_error: t.float64
-    reason: str
-
-
-@dataclass
-class Log(IdlStruct, typename="rcl_interfaces::msg::dds_::Log_"):
-    stamp: Time
-    level: t.uint8
-    name: str
-    msg: str
-    file: str
-    function: str
-    line: t.uint32
 
 
 L = (1.0, 1.0, 0.3)  # robots/planar3r.urdf

@@ -22,6 +22,12 @@ pub fn reliable_qos() -> QosProfile {
     QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 50 })
 }
 
+/// QoS of goals and their answers: reliable, keep last 5000, so a burst of thousands of goals
+/// (or a machine stall while they arrive) loses none before the generator takes them.
+pub fn goal_qos() -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 })
+}
+
 /// Everything known before the node exists: arguments, names, parameters.
 pub struct NodeSetup {
     pub app_args: Vec<String>,

@@ -20,7 +20,7 @@ use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use nalgebra::Vector3;
 use suite_ros::convert::{by_joint_name, pose_from_frame};
-use suite_ros::node::{reliable_qos, stream_qos, take_all, NodeSetup};
+use suite_ros::node::{goal_qos, stream_qos, take_all, NodeSetup};
 use suite_ros::{fail, robot};
 
 #[derive(Parser)]
@@ -116,8 +116,8 @@ fn main() {
     }
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
-    let goal_pub = node.publisher::<Goal>("goal", reliable_qos()).unwrap_or_else(|e| fail(e));
-    let status_sub = node.subscription::<GoalStatus>("goal_status", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let goal_pub = node.publisher::<Goal>("goal", goal_qos()).unwrap_or_else(|e| fail(e));
+    let status_sub = node.subscription::<GoalStatus>("goal_status", goal_qos()).unwrap_or_else(|e| fail(e));
     let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
 
     // Discovery: wait until trajectory_generator reads our goals and we read its status.

@@ -26,7 +26,7 @@ use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use manipulator_core::RobotModel;
 use suite_ros::convert::{array_to_twist, by_joint_name, frame_from_pose, plausible, pose_from_frame};
-use suite_ros::node::{reliable_qos, stream_qos, take_all, take_latest, NodeSetup, Throttle};
+use suite_ros::node::{goal_qos, reliable_qos, stream_qos, take_all, take_latest, NodeSetup, Throttle};
 use suite_ros::status::StatusReporter;
 use suite_ros::{fail, robot};
 
@@ -88,7 +88,7 @@ impl Generator {
             Goal::POSE => {
                 let frame = &goal.header.frame_id;
                 let base = self.model.base_link.as_str();
-                if !(frame.is_empty() || frame == base || frame.trim_start_matches('/') == base) {
+                if !(frame.is_empty() || frame == base || frame.strip_prefix('/') == Some(base)) {
                     return Err(format!("frame_id '{frame}' is not the base link '{base}' (or empty)"));
                 }
                 let target = frame_from_pose(&goal.pose).map_err(|e| format!("goal pose: {e}"))?;
@@ -162,13 +162,13 @@ fn main() {
     let (task, limits, tol, rate, state_timeout, controller_timeout, check_reach) = cfg.unwrap_or_else(|e| fail(e));
     let names: Vec<String> = model.joint_names().map(String::from).collect();
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
-    let goal_sub = node.subscription::<Goal>("goal", reliable_qos()).unwrap_or_else(|e| fail(e));
-    let pose_sub = node.subscription::<PoseStamped>("goal_pose", reliable_qos()).unwrap_or_else(|e| fail(e));
-    let joints_sub = node.subscription::<JointState>("goal_joints", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let goal_sub = node.subscription::<Goal>("goal", goal_qos()).unwrap_or_else(|e| fail(e));
+    let pose_sub = node.subscription::<PoseStamped>("goal_pose", goal_qos()).unwrap_or_else(|e| fail(e));
+    let joints_sub = node.subscription::<JointState>("goal_joints", goal_qos()).unwrap_or_else(|e| fail(e));
     let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
     let cart_pub = node.publisher::<CartesianReference>("reference/cartesian", reliable_qos()).unwrap_or_else(|e| fail(e));
     let joint_pub = node.publisher::<JointReference>("reference/joint", reliable_qos()).unwrap_or_else(|e| fail(e));
-    let status_pub = node.publisher::<GoalStatus>("goal_status", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let status_pub = node.publisher::<GoalStatus>("goal_status", goal_qos()).unwrap_or_else(|e| fail(e));
     let controller_sub = node.subscription::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     let mut health = StatusReporter::new(&mut node, "generator_status", 10.0).unwrap_or_else(|e| fail(e));
     log::info!("{} joints, {rate} Hz, task rows {:?}", model.nq(), task.rows());
@@ -185,9 +185,16 @@ fn main() {
     let (mut pose_in, mut joints_in) = (Vec::new(), Vec::new());
     let mut bad_input = Throttle::new(1.0);
 
-    let status = |id: u32, stamp: Time, state: u8, progress: f64, err: (f64, f64), reason: &str| {
+    // Every answer carries its reason on goal_status; the log takes at most 20 a second, so a
+    // flood of bad goals cannot flood /rosout.
+    let mut answer_log = Throttle::new(0.05);
+    let mut status = |id: u32, stamp: Time, state: u8, progress: f64, err: (f64, f64), reason: &str| {
         if state == GoalStatus::REJECTED || state == GoalStatus::ABORTED {
-            log::warn!("goal {id} {}: {reason}", GoalStatus::state_name(state));
+            if answer_log.ready() {
+                let held = std::mem::take(&mut answer_log.suppressed);
+                let more = if held > 0 { format!(" ({held} earlier answers not logged)") } else { String::new() };
+                log::warn!("goal {id} {}: {reason}{more}", GoalStatus::state_name(state));
+            }
         } else if state != GoalStatus::EXECUTING {
             log::info!("goal {id} {}", GoalStatus::state_name(state));
         }
