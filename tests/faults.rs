@@ -196,3 +196,59 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     assert!(step < 6.5e-3, "joint reference jumped by {step} rad");
     assert!(within_limits(&s), "a joint left its limits");
 }
+
+/// Drives the arm through a singular configuration: (largest |q̇|/limit, largest tip distance
+/// from the straight line start–goal, smallest w, controller status codes, send_goal's run).
+fn drive_through(tag: &str, config: &str, domain: u16, extra: &[&str], goal: &[&str]) -> (f64, f64, f64, Vec<u8>, GoalRun) {
+    let robot = if config.contains("vp6242") { "vp6242" } else { "planar3r" };
+    let model = embedded(robot).unwrap();
+    let suite = Suite::start(tag, config, domain, extra);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (_, codes, rec) = recorder(domain, "controller_status", None, stop.clone());
+    std::thread::sleep(Duration::from_millis(1000));
+    let csv = log_dir().join(format!("{tag}.csv"));
+    let mut args: Vec<&str> = goal.to_vec();
+    let csv_s = csv.display().to_string();
+    args.extend(["--record", &csv_s]);
+    let run = suite.send_goal_with(&args, extra);
+    std::thread::sleep(Duration::from_millis(300));
+    stop.store(true, Ordering::SeqCst);
+    rec.join().unwrap();
+    let r = Recording::read(&csv);
+    let speed_ratio = r
+        .rows
+        .iter()
+        .map(|row| model.joints.iter().map(|j| row[r.col(&format!("qd_{}", j.name))].abs() / j.max_velocity).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    let tip = |row: &Vec<f64>| nalgebra::Vector3::new(row[r.col("tip_x")], row[r.col("tip_y")], row[r.col("tip_z")]);
+    let (a, b) = (tip(&r.rows[0]), tip(r.rows.last().unwrap()));
+    let d = b - a;
+    let line = r.rows.iter().map(|row| { let p = tip(row) - a; (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm() }).fold(0.0, f64::max);
+    let w_min = r.rows.iter().map(|row| row[r.col("w")]).fold(f64::INFINITY, f64::min);
+    let codes = codes.lock().unwrap().iter().map(|c| c.1).collect();
+    (speed_ratio, line, w_min, codes, run)
+}
+
+#[test]
+fn driving_through_singular_configurations_keeps_speeds_within_limits_and_reports_it() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // The VP6242's wrist (q5 = 0: axes 4 and 6 align) from q5 = 0.3 to the pose of q5 = -0.3,
+    // its elbow toward the stretched arm (w falls as q3 nears its lower limit), and the planar
+    // 3R to the edge of its workspace (all links nearly aligned, w = 0.03 at the goal). The
+    // seed's fold (q2 = 180°) is not a singularity of the 2x3 position Jacobian: joint 3 still
+    // moves the tip (w stays above 0.09 there), so it is not one of these cases.
+    let cases: [(&str, &str, u16, Vec<&str>, Vec<&str>); 3] = [
+        ("sing_wrist", "config/vp6242.yaml", 75, vec!["-p", "initial_positions:=[0.0, 0.3, 1.6, 0.0, 0.3, 0.0]"], vec!["pose", "0.354999", "0.0", "0.481658", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"]),
+        ("sing_elbow", "config/vp6242.yaml", 76, vec!["-p", "initial_positions:=[0.0, 0.3, 1.0, 0.0, 0.9, 0.0]"], vec!["pose", "0.209952", "0.0", "0.687510", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"]),
+        ("sing_stretch", "config/planar3r.yaml", 78, vec![], vec!["pose", "2.285281", "0.258436", "0", "--duration", "3"]),
+    ];
+    for (tag, config, domain, extra, goal) in cases {
+        let (speed, line, w_min, codes, run) = drive_through(tag, config, domain, &extra, &goal);
+        let near = codes.iter().filter(|&&c| c == NodeStatus::NEAR_SINGULARITY).count();
+        println!("{tag}: outcome {}, min w {w_min:.2e}, peak |q̇|/limit {speed:.3}, tip off the line by at most {:.3} mm, {near} of {} controller_status messages near singularity", run.stdout.trim(), line * 1e3, codes.len());
+        assert!(speed <= 1.01, "{tag}: a joint exceeded its velocity limit ({speed:.3} of it)");
+        assert!(near > 0, "{tag}: controller_status never reported the singularity: {codes:?}");
+        assert!(line < 0.05, "{tag}: tip {line} m off the line");
+        assert!(run.code == 0 || run.stdout.contains("aborted"), "{tag}: {run:?}");
+    }
+}

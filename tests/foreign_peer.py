@@ -57,6 +57,8 @@ def latest(reader, timeout=5.0):
 
 
 def main():
+    # SIGTERM (from `timeout`) must still run the clean-up below, or the suite outlives us.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
     log = open(os.path.join(ROOT, "target", "foreign_peer_suite.log"), "w")
     suite = subprocess.Popen(["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"), os.path.join(ROOT, "config", "planar3r.yaml")],

@@ -173,6 +173,8 @@ class Fuzzer:
 
 
 def main():
+    # SIGTERM (from `timeout`) must still run the clean-up below, or the suite outlives us.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
     log_path = os.path.join(ROOT, "target", "fuzz_peer_suite.log")
     log = open(log_path, "w")

@@ -69,6 +69,7 @@ fn main() {
         let ref_timeout = p.f64_where("reference_timeout", 0.05, "> 0 (s)", |v| v > 0.0)?;
         let jog_timeout = p.f64_where("jog_timeout", 0.1, "> 0 (s)", |v| v > 0.0)?;
         let state_timeout = p.f64_where("state_timeout", 0.5, "> 0 (s)", |v| v > 0.0)?;
+        let max_tracking = p.f64_where("max_tracking_error", 0.2, "> 0 (rad or m)", |v| v > 0.0)?;
         let sync_wait = p.f64_where("reference_sync_wait", 0.0008, "in [0, 0.9/rate_hz] (s)", |v| v >= 0.0 && v <= 0.9 / rate)?;
         let output = p.choice("output", "joint_reference", &["joint_reference", "forward_position", "forward_velocity", "joint_trajectory"])?;
         let default_topic = match output.as_str() {
@@ -78,9 +79,9 @@ fn main() {
             _ => "joint_command",
         };
         let topic = p.string("output_topic", default_topic)?;
-        Ok((c, target, rate, ref_timeout, jog_timeout, state_timeout, sync_wait, output, topic))
+        Ok((c, target, rate, ref_timeout, jog_timeout, state_timeout, sync_wait, output, topic, max_tracking))
     })();
-    let (config, target, rate, ref_timeout, jog_timeout, state_timeout, sync_wait, output, topic) = cfg.unwrap_or_else(|e| fail(e));
+    let (config, target, rate, ref_timeout, jog_timeout, state_timeout, sync_wait, output, topic, max_tracking) = cfg.unwrap_or_else(|e| fail(e));
     let mut resolver = RedundancyResolver::new(&model, config).unwrap_or_else(|e| fail(e));
     if !target.is_empty() {
         resolver.set_secondary_target(0, &target, &vec![0.0; n]).unwrap_or_else(|e| fail(e));
@@ -117,7 +118,6 @@ fn main() {
     let mut joint: Option<(Instant, Vec<f64>, Vec<f64>)> = None;
     let mut jog: Option<(Instant, [f64; 6])> = None;
     let mut kin = KinematicsData::new(&model);
-    let mut last_report = ResolverStatus::Ok;
     let mut w = 0.0;
     let mut bad_input = Throttle::new(1.0);
 
@@ -197,9 +197,19 @@ fn main() {
                 was_stale = true;
             }
         } else {
-            if was_stale {
-                // The servo braked (or a new one started) somewhere else: restart from the arm.
-                log::info!("joint_states back: restarting from the measured state {q_meas:?}");
+            // The arm is not where q* is: after stale joint_states (the servo braked, or a new
+            // one started elsewhere), or when the servo stopped following (it brakes and holds on
+            // a gap in its commands shorter than our state timeout). Restart from the arm.
+            let tracking = q.iter().zip(&q_meas).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            if was_stale || tracking > max_tracking {
+                if was_stale {
+                    log::info!("joint_states back: restarting from the measured state {q_meas:?}");
+                } else {
+                    health.report(NodeStatus::FAULT, || format!("tracking error {tracking:.3} over max_tracking_error {max_tracking}: restarted from the measured state"));
+                    if bad_input.ready() {
+                        log::warn!("the arm is {tracking:.3} from q* (max_tracking_error {max_tracking}): restarting from the measured state");
+                    }
+                }
                 q.copy_from_slice(&q_meas);
                 resolver.reset_motion();
                 dq_prev.iter_mut().for_each(|v| *v = 0.0);
@@ -219,10 +229,6 @@ fn main() {
                     if rep.status != ResolverStatus::InvalidInput {
                         q.copy_from_slice(resolver.q_next.as_slice());
                         dq.copy_from_slice(resolver.dq.as_slice());
-                    }
-                    if rep.status != last_report {
-                        log::info!("resolver status: {:?} (w = {w:.4})", rep.status);
-                        last_report = rep.status;
                     }
                     code = match rep.status {
                         ResolverStatus::Ok => NodeStatus::OK,

@@ -28,6 +28,12 @@ pub fn goal_qos() -> QosProfile {
     QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 })
 }
 
+/// QoS of goal_status: reliable, keep last 1000 (answers to a burst of goals wait for the
+/// acknowledgement of a slow reader; deeper would only hold memory).
+pub fn answer_qos() -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 1000 })
+}
+
 /// Everything known before the node exists: arguments, names, parameters.
 pub struct NodeSetup {
     pub app_args: Vec<String>,

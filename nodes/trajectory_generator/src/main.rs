@@ -26,7 +26,7 @@ use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use manipulator_core::RobotModel;
 use suite_ros::convert::{array_to_twist, by_joint_name, frame_from_pose, plausible, pose_from_frame};
-use suite_ros::node::{goal_qos, reliable_qos, stream_qos, take_all, take_latest, NodeSetup, Throttle};
+use suite_ros::node::{answer_qos, goal_qos, reliable_qos, stream_qos, take_all, take_latest, NodeSetup, Throttle};
 use suite_ros::status::StatusReporter;
 use suite_ros::{fail, robot};
 
@@ -168,7 +168,7 @@ fn main() {
     let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
     let cart_pub = node.publisher::<CartesianReference>("reference/cartesian", reliable_qos()).unwrap_or_else(|e| fail(e));
     let joint_pub = node.publisher::<JointReference>("reference/joint", reliable_qos()).unwrap_or_else(|e| fail(e));
-    let status_pub = node.publisher::<GoalStatus>("goal_status", goal_qos()).unwrap_or_else(|e| fail(e));
+    let status_pub = node.publisher::<GoalStatus>("goal_status", answer_qos()).unwrap_or_else(|e| fail(e));
     let controller_sub = node.subscription::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     let mut health = StatusReporter::new(&mut node, "generator_status", 10.0).unwrap_or_else(|e| fail(e));
     log::info!("{} joints, {rate} Hz, task rows {:?}", model.nq(), task.rows());
