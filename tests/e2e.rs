@@ -340,3 +340,67 @@ fn controller_can_feed_a_ros2_control_forward_position_controller() {
         assert!((a - b).abs() < 1e-9, "with no reference the controller holds the measured state: {:?}", m.data);
     }
 }
+
+#[test]
+fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
+    use manipulator_core::kinematics::fk_and_jacobian;
+    use manipulator_core::manipulability::ManipulabilityWorkspace;
+    use manipulator_core::task::{TaskKind, TaskSpace};
+    use manipulator_msgs::sensor_msgs::JointState;
+    use manipulator_msgs::std_msgs::StringMsg;
+    use manipulator_msgs::visualization_msgs::Marker;
+    use manipulator_msgs::RosMessage;
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let suite = Suite::start("marker", "config/vp6242.yaml", 79, &[]);
+    // Join late: a transient-local reader still gets the URDF, as RViz and robot_state_publisher would.
+    std::thread::sleep(Duration::from_millis(1500));
+    let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(suite.domain)).unwrap();
+    let mut node = ctx.new_node(ros2_client::NodeName::new("/", "marker_check").unwrap(), ros2_client::NodeOptions::new()).unwrap();
+    let latched = ros2_client::QosProfile::publisher_default().durability(ros2_client::qos::Durability::TransientLocal).history(ros2_client::qos::History::KeepLast { depth: 1 });
+    let qos = ros2_client::QosProfile::subscription_default();
+    let t_desc = node.create_topic(&ros2_client::Name::new("/", "robot_description").unwrap(), StringMsg::type_name(), &latched).unwrap();
+    let t_mark = node.create_topic(&ros2_client::Name::new("/manipulability", "ellipsoid").unwrap(), Marker::type_name(), &qos).unwrap();
+    let t_js = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos).unwrap();
+    let desc = node.create_subscription::<StringMsg>(&t_desc, Some(latched)).unwrap();
+    let marks = node.create_subscription::<Marker>(&t_mark, Some(qos.clone())).unwrap();
+    let js = node.create_subscription::<JointState>(&t_js, Some(qos)).unwrap();
+    let (mut urdf, mut marker, mut state) = (None, None, None);
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_secs(10) && (urdf.is_none() || marker.is_none() || state.is_none()) {
+        if let Ok(Some((m, _))) = desc.take() {
+            urdf = Some(m.data);
+        }
+        if let Ok(Some((m, _))) = marks.take() {
+            marker = Some(m);
+        }
+        if let Ok(Some((m, _))) = js.take() {
+            state = Some(m);
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let urdf = urdf.expect("no /robot_description for a late transient-local reader");
+    assert_eq!(urdf, std::fs::read_to_string(root().join("robots/vp6242.urdf")).unwrap(), "robot_description is not robots/vp6242.urdf");
+    let (m, q) = (marker.expect("no ellipsoid marker"), state.expect("no joint_states").position);
+    assert_eq!((m.r#type, m.action, m.header.frame_id.as_str()), (Marker::SPHERE, Marker::ADD, "base_link"));
+    // The core at the same (resting) configuration: σi·Ui of the position rows.
+    let model = embedded("vp6242").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    fk_and_jacobian(&model, &mut kin, &q);
+    let mut ws = ManipulabilityWorkspace::new(&model, TaskSpace::of_kind(TaskKind::Position));
+    ws.load_task_jacobian(&kin);
+    ws.measures();
+    let rot = suite_ros::convert::rotation_from_msg(&m.pose.orientation).unwrap();
+    let scale = [m.scale.x, m.scale.y, m.scale.z];
+    let mut worst: f64 = 0.0;
+    for i in 0..3 {
+        let core: Vec<f64> = ws.velocity_axis(i).collect();
+        let marker_axis = rot.column(i) * (scale[i] / 2.0);
+        let d = (0..3).map(|r| (core[r] - marker_axis[r]).abs()).fold(0.0, f64::max).min((0..3).map(|r| (core[r] + marker_axis[r]).abs()).fold(0.0, f64::max));
+        println!("axis {i}: core σU {core:.6?}, marker {:.6?}", marker_axis.as_slice());
+        worst = worst.max(d);
+    }
+    let centre = (nalgebra::Vector3::new(m.pose.position.x, m.pose.position.y, m.pose.position.z) - kin.tip.pos).norm();
+    println!("marker axes against the core's σi·Ui: worst difference {worst:.2e}; centre {centre:.2e} m from the tip");
+    // The arm rests at its start (the servo holds it to about 1e-6 rad), so the two agree to that.
+    assert!(worst < 1e-4 && centre < 1e-4, "marker {worst}, centre {centre}");
+}

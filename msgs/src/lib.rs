@@ -105,6 +105,15 @@ pub mod std_msgs {
         pub data: Vec<f64>,
     }
     ros_message!("std_msgs", Float64MultiArray);
+
+    #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+    pub struct ColorRGBA {
+        pub r: f32,
+        pub g: f32,
+        pub b: f32,
+        pub a: f32,
+    }
+    ros_message!("std_msgs", ColorRGBA);
 }
 
 pub mod geometry_msgs {
@@ -192,6 +201,66 @@ pub mod sensor_msgs {
         pub effort: Vec<f64>,
     }
     ros_message!("sensor_msgs", JointState);
+
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct CompressedImage {
+        pub header: Header,
+        pub format: String,
+        pub data: Vec<u8>,
+    }
+    ros_message!("sensor_msgs", CompressedImage);
+}
+
+/// visualization_msgs as in ROS 2 Jazzy (Marker with the texture and mesh_file fields).
+pub mod visualization_msgs {
+    use super::builtin_interfaces::Duration;
+    use super::geometry_msgs::{Point, Pose, Vector3};
+    use super::sensor_msgs::CompressedImage;
+    use super::std_msgs::{ColorRGBA, Header};
+    use super::*;
+
+    #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+    pub struct UVCoordinate {
+        pub u: f32,
+        pub v: f32,
+    }
+    ros_message!("visualization_msgs", UVCoordinate);
+
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct MeshFile {
+        pub filename: String,
+        pub data: Vec<u8>,
+    }
+    ros_message!("visualization_msgs", MeshFile);
+
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct Marker {
+        pub header: Header,
+        pub ns: String,
+        pub id: i32,
+        pub r#type: i32,
+        pub action: i32,
+        pub pose: Pose,
+        pub scale: Vector3,
+        pub color: ColorRGBA,
+        pub lifetime: Duration,
+        pub frame_locked: bool,
+        pub points: Vec<Point>,
+        pub colors: Vec<ColorRGBA>,
+        pub texture_resource: String,
+        pub texture: CompressedImage,
+        pub uv_coordinates: Vec<UVCoordinate>,
+        pub text: String,
+        pub mesh_resource: String,
+        pub mesh_file: MeshFile,
+        pub mesh_use_embedded_materials: bool,
+    }
+    ros_message!("visualization_msgs", Marker);
+
+    impl Marker {
+        pub const SPHERE: i32 = 2;
+        pub const ADD: i32 = 0;
+    }
 }
 
 pub mod trajectory_msgs {

@@ -223,3 +223,25 @@ pub fn joint_limit_distance_gradient(model: &RobotModel, q: &[f64], out: &mut [f
         };
     }
 }
+
+/// The velocity ellipsoid of the tip's linear velocity, {J_v q̇ : ‖q̇‖ ≤ 1} with J_v the three
+/// position rows of the Jacobian in `data` (base frame): semi-axis lengths σ1 ≥ σ2 ≥ σ3 and the
+/// unit axes Ui as the columns of a rotation (det +1), so axis i is σi·Ui. From the eigenvalues
+/// σi² of J_v J_vᵀ (3×3, on the stack: no allocation).
+pub fn linear_velocity_ellipsoid(data: &crate::kinematics::KinematicsData) -> ([f64; 3], nalgebra::Matrix3<f64>) {
+    let j = &data.jacobian;
+    let a = nalgebra::Matrix3::from_fn(|r, c| (0..j.ncols()).map(|k| j[(r, k)] * j[(c, k)]).sum::<f64>());
+    let eig = nalgebra::SymmetricEigen::new(a);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
+    let mut u = nalgebra::Matrix3::zeros();
+    let mut s = [0.0; 3];
+    for (k, &i) in order.iter().enumerate() {
+        s[k] = eig.eigenvalues[i].max(0.0).sqrt();
+        u.set_column(k, &eig.eigenvectors.column(i));
+    }
+    if u.determinant() < 0.0 {
+        u.set_column(2, &(-u.column(2)));
+    }
+    (s, u)
+}

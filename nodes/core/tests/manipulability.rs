@@ -181,3 +181,27 @@ fn joint_limit_distance_is_eq_2_61_and_its_gradient_eq_2_62() {
     let mid: Vec<f64> = model.joints.iter().map(|j| (j.lower + j.upper) / 2.0).collect();
     assert_eq!(joint_limit_distance(&model, &mid), 0.0);
 }
+
+#[test]
+fn linear_velocity_ellipsoid_axes_are_sigma_u_of_the_position_rows() {
+    use manipulator_core::manipulability::linear_velocity_ellipsoid;
+    let model = manipulator_core::robots::embedded("vp6242").unwrap();
+    let mut rng = common::Rng::new(21);
+    let mut kin = KinematicsData::new(&model);
+    let mut ws = ManipulabilityWorkspace::new(&model, TaskSpace::of_kind(TaskKind::Position));
+    for _ in 0..50 {
+        let q: Vec<f64> = model.joints.iter().map(|j| rng.range(j.lower, j.upper)).collect();
+        fk_and_jacobian(&model, &mut kin, &q);
+        ws.load_task_jacobian(&kin);
+        ws.measures();
+        let (s, u) = linear_velocity_ellipsoid(&kin);
+        assert!((u.determinant() - 1.0).abs() < 1e-9 && (u.transpose() * u - nalgebra::Matrix3::identity()).norm() < 1e-9);
+        for i in 0..3 {
+            let a: Vec<f64> = ws.velocity_axis(i).collect();
+            let b = u.column(i) * s[i];
+            // Same axis up to its sign (an ellipsoid axis has no direction).
+            let d = (0..3).map(|r| (a[r] - b[r]).abs()).fold(0.0, f64::max).min((0..3).map(|r| (a[r] + b[r]).abs()).fold(0.0, f64::max));
+            assert!(d < 1e-9, "axis {i}: {a:?} vs {b:?}");
+        }
+    }
+}

@@ -5,10 +5,19 @@
 //! Topics: sub `joint_states`; pub `manipulability` (w), `manipulability/sigma_ratio`
 //! (σmin/σmax), `manipulability/sigma_min`, `manipulability/geometric_mean`, and
 //! `monitor_status` (manipulator_msgs/NodeStatus: near singularity below the threshold, stale
-//! input without joint_states for `state_timeout`).
+//! input without joint_states for `state_timeout`), `manipulability/ellipsoid`
+//! (visualization_msgs/Marker: the velocity ellipsoid of the tip's linear velocity, a sphere
+//! scaled to the axes σi·Ui in the base frame, for RViz) and `/robot_description`
+//! (std_msgs/String, the URDF, reliable and transient local as robot_state_publisher does, so
+//! robot_state_publisher and RViz can draw the arm from /joint_states).
 
 use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
-use manipulator_core::manipulability::ManipulabilityWorkspace;
+use manipulator_core::manipulability::{linear_velocity_ellipsoid, ManipulabilityWorkspace};
+use manipulator_msgs::builtin_interfaces::{Duration, Time};
+use manipulator_msgs::geometry_msgs::{Pose, Vector3};
+use manipulator_msgs::std_msgs::{ColorRGBA, Header, StringMsg};
+use manipulator_msgs::visualization_msgs::Marker;
+use suite_ros::convert::{pose_from_frame, quaternion_to_msg};
 use manipulator_msgs::manipulator_msgs::NodeStatus;
 use manipulator_msgs::sensor_msgs::JointState;
 use suite_ros::status::StatusReporter;
@@ -21,6 +30,7 @@ fn main() {
     let mut setup = NodeSetup::from_env("manipulability_monitor").unwrap_or_else(|e| fail(e));
     let p = &mut setup.params;
     let model = robot::load_model(p).unwrap_or_else(|e| fail(e));
+    let urdf = robot::urdf_text(p).unwrap_or_else(|e| fail(e));
     let cfg = (|| -> Result<_, suite_ros::ParamError> {
         let (_, task) = robot::load_task(p)?;
         let threshold = p.f64_where("warn_threshold", 0.01, ">= 0", |v| v >= 0.0)?;
@@ -36,6 +46,13 @@ fn main() {
         .iter()
         .map(|t| node.publisher::<Float64>(t, qos.clone()).unwrap_or_else(|e| fail(e)))
         .collect();
+    let latched = ros2_client::QosProfile::publisher_default().durability(ros2_client::qos::Durability::TransientLocal).history(ros2_client::qos::History::KeepLast { depth: 1 });
+    let description_pub = node.publisher::<StringMsg>("/robot_description", latched).unwrap_or_else(|e| fail(e));
+    if let Err(e) = description_pub.publish(StringMsg { data: urdf }) {
+        log::warn!("robot_description not published: {e:?}");
+    }
+    let marker_pub = node.publisher::<Marker>("manipulability/ellipsoid", qos.clone()).unwrap_or_else(|e| fail(e));
+    let base_link = model.base_link.clone();
     let mut health = StatusReporter::new(&mut node, "monitor_status", 10.0).unwrap_or_else(|e| fail(e));
     let mut last_state: Option<std::time::Instant> = None;
     let names: Vec<&str> = model.joint_names().collect();
@@ -68,6 +85,23 @@ fn main() {
             let _ = pb.publish(Float64 { data: v });
         }
         health.set_manipulability(m.w);
+        // RViz draws a sphere of diameters `scale` in the frame of `pose`: put the frame's axes
+        // on the Ui and the diameters at 2σi (a floor keeps a degenerate axis visible).
+        let (sigma, axes) = linear_velocity_ellipsoid(&kin);
+        let mut pose = pose_from_frame(&kin.tip);
+        pose.orientation = quaternion_to_msg(&axes);
+        let _ = marker_pub.publish(Marker {
+            header: Header { stamp: Time::now(), frame_id: base_link.clone() },
+            ns: "velocity_ellipsoid".into(),
+            id: 0,
+            r#type: Marker::SPHERE,
+            action: Marker::ADD,
+            pose: Pose { ..pose },
+            scale: Vector3 { x: (2.0 * sigma[0]).max(1e-3), y: (2.0 * sigma[1]).max(1e-3), z: (2.0 * sigma[2]).max(1e-3) },
+            color: ColorRGBA { r: 0.1, g: 0.6, b: 1.0, a: 0.4 },
+            lifetime: Duration { sec: 0, nanosec: 500_000_000 },
+            ..Default::default()
+        });
         if m.w < threshold {
             health.report(NodeStatus::NEAR_SINGULARITY, || format!("w = {:.5} below {threshold} (σmin {:.5})", m.w, m.sigma_min));
             if !below || warn.ready() {

@@ -27,6 +27,17 @@ pub fn load_model(p: &mut Params) -> Result<RobotModel, ParamError> {
     Ok(model)
 }
 
+/// The URDF text of the configured robot (for /robot_description).
+pub fn urdf_text(p: &mut Params) -> Result<String, ParamError> {
+    let robot = p.string("robot", "planar3r")?;
+    let file = p.string("urdf_file", "")?;
+    if file.is_empty() {
+        ROBOTS.iter().find(|r| r.0 == robot).map(|r| r.1.to_string()).ok_or_else(|| ParamError(format!("no embedded robot '{robot}'")))
+    } else {
+        std::fs::read_to_string(&file).map_err(|e| ParamError(format!("urdf_file '{file}': {e}")))
+    }
+}
+
 pub fn load_task(p: &mut Params) -> Result<(TaskKind, TaskSpace), ParamError> {
     let t = p.choice("task", "pose", &["pose", "position", "planar", "planar_position"])?;
     let kind = match t.as_str() {
