@@ -3,19 +3,18 @@
 its Python binding stands in for rclpy. With the ROS 2 type names and rt/ topic prefixes it
 reads /joint_states and /manipulability from the running suite, sends PoseStamped goals on
 /goal_pose, and checks the values against its own forward kinematics and manipulability."""
-import math, os, signal, subprocess, sys, time
+import math, os, sys, time
 
 import numpy as np
-from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from peer_suite import reliable, running_suite  # noqa: E402
 from ros_types import Float64, Float64MultiArray, GoalStatus, Header, JointState, Log, Point, Pose, PoseStamped, Quaternion, Time  # noqa: E402
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOMAIN = int(os.environ.get("FOREIGN_PEER_DOMAIN", "69"))
 
 
@@ -57,20 +56,8 @@ def latest(reader, timeout=5.0):
 
 
 def main():
-    # SIGTERM (from `timeout`) must still run the clean-up below, or the suite outlives us.
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
-    log = open(os.path.join(ROOT, "target", "foreign_peer_suite.log"), "w")
-    suite = subprocess.Popen(["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"), os.path.join(ROOT, "config", "planar3r.yaml")],
-                             env=env, stdout=log, stderr=log, start_new_session=True)
-    try:
+    with running_suite(DOMAIN, "foreign_peer_suite.log") as (suite, _):
         run(suite)
-    finally:
-        os.killpg(suite.pid, signal.SIGTERM)
-        try:
-            suite.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(suite.pid, signal.SIGKILL)
     failed = results.count(False)
     print(f"foreign_peer: {len(results) - failed} passed, {failed} failed")
     return 1 if failed or not results else 0
@@ -78,8 +65,7 @@ def main():
 
 def run(suite):
     dp = DomainParticipant(DOMAIN)
-    rel = Qos(Policy.Reliability.Reliable(max_blocking_time=100_000_000), Policy.History.KeepLast(1000),
-              Policy.DataRepresentation(use_cdrv0_representation=True))
+    rel = reliable(1000, max_blocking_ns=100_000_000)
     js = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=rel)
     w_reader = DataReader(dp, Topic(dp, "rt/manipulability", Float64), qos=rel)
     status = DataReader(dp, Topic(dp, "rt/goal_status", GoalStatus), qos=rel)

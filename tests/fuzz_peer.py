@@ -8,19 +8,18 @@ Goals are identified by a unique header stamp. Checks: no process dies; every go
 decodes gets exactly one final answer on /goal_status, every bad one "rejected" with a reason and
 every well-formed one not rejected; the servo's /joint_states stay inside the URDF limits and
 keep coming; after the flood a well-formed goal is reached. Prints the counts."""
-import math, os, random, re, signal, subprocess, sys, time
+import math, os, random, re, sys, time
 from collections import Counter
 
-from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from peer_suite import reliable, running_suite  # noqa: E402
 from ros_types import Goal, GoalGarbage, GoalStatus, Header, JointState, Point, Pose, PoseStamped, Quaternion, Time, Twist, Vector3  # noqa: E402
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOMAIN = int(os.environ.get("FUZZ_DOMAIN", "71"))
 TOTAL = int(os.environ.get("FUZZ_MESSAGES", "12000"))
 RATE = float(os.environ.get("FUZZ_RATE", "4000"))
@@ -173,21 +172,8 @@ class Fuzzer:
 
 
 def main():
-    # SIGTERM (from `timeout`) must still run the clean-up below, or the suite outlives us.
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
-    log_path = os.path.join(ROOT, "target", "fuzz_peer_suite.log")
-    log = open(log_path, "w")
-    suite = subprocess.Popen(["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"), os.path.join(ROOT, "config", "planar3r.yaml")],
-                             env=env, stdout=log, stderr=log, start_new_session=True)
-    try:
+    with running_suite(DOMAIN, "fuzz_peer_suite.log") as (suite, log_path):
         run(suite, log_path)
-    finally:
-        os.killpg(suite.pid, signal.SIGTERM)
-        try:
-            suite.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(suite.pid, signal.SIGKILL)
     failed = results.count(False)
     print(f"fuzz_peer: {len(results) - failed} passed, {failed} failed")
     return 1 if failed or not results else 0
@@ -195,8 +181,7 @@ def main():
 
 def run(suite, log_path):
     dp = DomainParticipant(DOMAIN)
-    qos = Qos(Policy.Reliability.Reliable(max_blocking_time=1_000_000_000), Policy.History.KeepLast(200_000),
-              Policy.DataRepresentation(use_cdrv0_representation=True))
+    qos = reliable(200_000)
     topics = {
         "goal": Topic(dp, "rt/goal", Goal),
         "garbage": None,

@@ -4,19 +4,18 @@ one long-lived Cyclone DDS participant, alternating joint goals and Cartesian go
 planar 3R. Every goal must be reached; each node's resident memory is sampled every 10 s and
 must not grow by more than SOAK_RSS_GROWTH (default 10 %) from the first minute to the end.
 Not part of the default test run (launch_scripts/soak.sh starts it)."""
-import os, signal, subprocess, sys, time
+import os, subprocess, sys, time
 from collections import Counter
 
-from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from peer_suite import reliable, running_suite  # noqa: E402
 from ros_types import GoalStatus, Header, JointState, Point, Pose, PoseStamped, Quaternion, Time  # noqa: E402
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOMAIN = int(os.environ.get("SOAK_DOMAIN", "77"))
 MINUTES = float(os.environ.get("SOAK_MINUTES", "10"))
 GROWTH = float(os.environ.get("SOAK_RSS_GROWTH", "0.10"))
@@ -45,26 +44,13 @@ def node_pids(suite_pid):
 
 
 def main():
-    # SIGTERM (from `timeout`) must still run the clean-up below, or the suite outlives us.
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
-    log_path = os.path.join(ROOT, "target", "soak_suite.log")
-    suite = subprocess.Popen(["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"), os.path.join(ROOT, "config", "planar3r.yaml")],
-                             env=env, stdout=open(log_path, "w"), stderr=subprocess.STDOUT, start_new_session=True)
-    try:
+    with running_suite(DOMAIN, "soak_suite.log") as (suite, _):
         return run(suite)
-    finally:
-        os.killpg(suite.pid, signal.SIGTERM)
-        try:
-            suite.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(suite.pid, signal.SIGKILL)
 
 
 def run(suite):
     dp = DomainParticipant(DOMAIN)
-    qos = Qos(Policy.Reliability.Reliable(max_blocking_time=1_000_000_000), Policy.History.KeepLast(10_000),
-              Policy.DataRepresentation(use_cdrv0_representation=True))
+    qos = reliable(10_000)
     poses = DataWriter(dp, Topic(dp, "rt/goal_pose", PoseStamped), qos=qos)
     joints = DataWriter(dp, Topic(dp, "rt/goal_joints", JointState), qos=qos)
     status = DataReader(dp, Topic(dp, "rt/goal_status", GoalStatus), qos=qos)
