@@ -257,5 +257,5 @@ pub fn speed(sample: &(f64, Vec<f64>, Vec<f64>)) -> f64 {
 
 /// Largest change of any joint between consecutive samples.
 pub fn worst_step(samples: &[(f64, Vec<f64>, Vec<f64>)]) -> f64 {
-    samples.windows(2).map(|w| w[0].1.iter().zip(&w[1].1).map(|(a, b)| (a - b).abs()).fold(0.0f64, f64::max)).fold(0.0f64, f64::max)
+    samples.windows(2).map(|w| manipulator_core::linalg::max_abs_difference(&w[0].1, &w[1].1)).fold(0.0f64, f64::max)
 }

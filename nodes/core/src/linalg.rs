@@ -230,3 +230,8 @@ pub fn gemm_into(out: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatr
         }
     }
 }
+
+/// max_i |a_i − b_i| (the ∞-norm of a − b), over the shorter of the two.
+pub fn max_abs_difference(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}

@@ -17,6 +17,7 @@
 
 use std::time::Instant;
 
+use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::dynamics::{crba, DynamicsData, Friction};
 use manipulator_core::joint_control::{ControlLaw, JointControlConfig, JointController, NominalModel};
 use manipulator_core::motor::{design_pd_voltage, DcMotorArm, GainDesign, MotorParams};
@@ -200,10 +201,14 @@ fn main() {
                 let qdd = if cmd.acceleration.is_empty() { zeros.clone() } else { by_joint_name(&name_refs, &cmd.name, &cmd.acceleration, "joint_command acceleration")? };
                 Ok((q, qd, qdd))
             });
-            let jump = |q: &[f64]| q.iter().zip(&q_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            // How far a command starts from the held position (checked only while holding).
+            let jump = match &parsed {
+                Ok((q, _, _)) if holding => max_abs_difference(q, &q_ref),
+                _ => 0.0,
+            };
             match parsed {
-                Ok((q, _, _)) if holding && jump(&q) > resume_tolerance => {
-                    let d = jump(&q);
+                Ok(_) if jump > resume_tolerance => {
+                    let d = jump;
                     health.report(NodeStatus::FAULT, || format!("joint_command {d:.3} from the held position (resume_tolerance {resume_tolerance}): holding"));
                     if bad_input.ready() {
                         log::error!("joint_command starts {d:.3} from the held position (more than resume_tolerance {resume_tolerance}): holding");

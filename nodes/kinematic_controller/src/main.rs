@@ -13,6 +13,7 @@
 
 use std::time::Instant;
 
+use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::redundancy::{CartesianReference, CriterionGains, Regularisation, RedundancyResolver, ResolverConfig, ResolverStatus, SecondaryTask};
 use manipulator_msgs::builtin_interfaces::{Duration, Time};
@@ -200,7 +201,7 @@ fn main() {
             // The arm is not where q* is: after stale joint_states (the servo braked, or a new
             // one started elsewhere), or when the servo stopped following (it brakes and holds on
             // a gap in its commands shorter than our state timeout). Restart from the arm.
-            let tracking = q.iter().zip(&q_meas).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let tracking = max_abs_difference(q, &q_meas);
             if was_stale || tracking > max_tracking {
                 if was_stale {
                     log::info!("joint_states back: restarting from the measured state {q_meas:?}");

@@ -15,6 +15,7 @@
 
 use std::time::Instant;
 
+use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::kinematics::{forward_kinematics, orientation_error, Frame, KinematicsData};
 use manipulator_core::planning::{check_cartesian_goal, effective_goal, plan_cartesian, plan_joint, reachable_within_limits, MotionLimits};
 use manipulator_core::task::TaskSpace;
@@ -281,7 +282,7 @@ fn main() {
                 let (mut qr, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
                 traj.sample_into(t, &mut qr, &mut qd, &mut qdd);
                 let _ = joint_pub.publish(JointReference { header, name: names.clone(), position: qr, velocity: qd, acceleration: qdd, goal_id: a.id, reference_stamp: Time::default() });
-                let err = q_meas.as_ref().map_or(f64::NAN, |q| q.iter().zip(goal).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+                let err = q_meas.as_ref().map_or(f64::NAN, |q| max_abs_difference(q, goal));
                 (traj.duration(), (err, 0.0))
             }
         };
