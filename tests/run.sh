@@ -10,6 +10,10 @@ log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 python3 -m pip install --quiet --disable-pip-version-check cyclonedds numpy pin 2>&1 | grep -v "Running pip as the 'root' user" || true
 python3 -c "import cyclonedds, numpy, pinocchio" || { echo "error: cannot import cyclonedds/numpy/pinocchio after pip install" >&2; exit 2; }
+# plot_run's text needs a TrueType font (its tests draw figures); Debian's DejaVu if missing.
+font=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
+[ -f "$font" ] || { apt-get install -y -qq fonts-dejavu-core >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq fonts-dejavu-core >/dev/null; }; }
+[ -f "$font" ] || { echo "error: no $font after installing fonts-dejavu-core" >&2; exit 2; }
 cargo build --release --workspace --all-targets --quiet || exit 2
 bash launch_scripts/demo.sh >/dev/null || { echo "error: the README's main command failed" >&2; exit 2; }
 export ROS_DOMAIN_ID=59  # the e2e tests set their own; this keeps stray nodes off domain 0

@@ -245,3 +245,16 @@ pub fn linear_velocity_ellipsoid(data: &crate::kinematics::KinematicsData) -> ([
     }
     (s, u)
 }
+
+/// The shadow of the linear-velocity ellipsoid on the plane of base axes `plane` (e.g. [0, 1]
+/// for x–y, [0, 2] for x–z): for E = {v : vᵀ(J_v J_vᵀ)⁺ v ≤ 1} and P the 2×3 selection, the
+/// projection is the ellipse of P J_v J_vᵀ Pᵀ (seed 001, figure 2.3, for a planar arm the
+/// ellipse itself). Returns semi-axis lengths (larger first) and their unit directions.
+pub fn projected_velocity_ellipse(data: &crate::kinematics::KinematicsData, plane: [usize; 2]) -> ([f64; 2], [[f64; 2]; 2]) {
+    let j = &data.jacobian;
+    let a = nalgebra::Matrix2::from_fn(|r, c| (0..j.ncols()).map(|k| j[(plane[r], k)] * j[(plane[c], k)]).sum::<f64>());
+    let eig = nalgebra::SymmetricEigen::new(a);
+    let (i, k) = if eig.eigenvalues[0] >= eig.eigenvalues[1] { (0, 1) } else { (1, 0) };
+    let dir = |c: usize| [eig.eigenvectors[(0, c)], eig.eigenvectors[(1, c)]];
+    ([eig.eigenvalues[i].max(0.0).sqrt(), eig.eigenvalues[k].max(0.0).sqrt()], [dir(i), dir(k)])
+}

@@ -205,3 +205,27 @@ fn linear_velocity_ellipsoid_axes_are_sigma_u_of_the_position_rows() {
         }
     }
 }
+
+#[test]
+fn projected_ellipse_of_a_planar_arm_is_its_velocity_ellipse() {
+    use manipulator_core::manipulability::projected_velocity_ellipse;
+    let model = manipulator_core::robots::embedded("planar3r").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    let mut ws = ManipulabilityWorkspace::new(&model, TaskSpace::of_kind(TaskKind::PlanarPosition));
+    let mut rng = common::Rng::new(5);
+    for _ in 0..30 {
+        let q: Vec<f64> = (0..3).map(|_| rng.range(-3.0, 3.0)).collect();
+        fk_and_jacobian(&model, &mut kin, &q);
+        ws.load_task_jacobian(&kin);
+        let m = ws.measures();
+        let (s, d) = projected_velocity_ellipse(&kin, [0, 1]);
+        // σ1·σ2 is Yoshikawa's w of the (x, y) rows, and each axis is σi·Ui of the SVD.
+        assert!((s[0] * s[1] - m.w).abs() < 1e-9 * m.w.max(1.0), "{} vs {}", s[0] * s[1], m.w);
+        for i in 0..2 {
+            let a: Vec<f64> = ws.velocity_axis(i).collect();
+            let b = [d[i][0] * s[i], d[i][1] * s[i]];
+            let e = ((a[0] - b[0]).abs().max((a[1] - b[1]).abs())).min((a[0] + b[0]).abs().max((a[1] + b[1]).abs()));
+            assert!(e < 1e-9, "axis {i}: {a:?} vs {b:?}");
+        }
+    }
+}
