@@ -404,3 +404,86 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
     // The arm rests at its start (the servo holds it to about 1e-6 rad), so the two agree to that.
     assert!(worst < 1e-4 && centre < 1e-4, "marker {worst}, centre {centre}");
 }
+
+#[test]
+fn a_run_recorded_to_mcap_reads_back_with_rosbags() {
+    use manipulator_msgs::sensor_msgs::JointState;
+    use manipulator_msgs::RosMessage;
+    use std::collections::HashMap;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, Mutex};
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let suite = Suite::start("bag", "config/planar3r.yaml", 80, &[]);
+    // What was sent, as an independent subscriber saw it: stamp -> positions.
+    let seen: Arc<Mutex<HashMap<(i32, u32), Vec<f64>>>> = Default::default();
+    let stop = Arc::new(AtomicBool::new(false));
+    let (seen2, stop2, domain) = (seen.clone(), stop.clone(), suite.domain);
+    let listener = std::thread::spawn(move || {
+        let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
+        let mut node = ctx.new_node(ros2_client::NodeName::new("/", "bag_check").unwrap(), ros2_client::NodeOptions::new()).unwrap();
+        let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 });
+        let t = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos).unwrap();
+        let sub = node.create_subscription::<JointState>(&t, Some(qos)).unwrap();
+        while !stop2.load(Ordering::SeqCst) {
+            while let Ok(Some((m, _))) = sub.take() {
+                seen2.lock().unwrap().insert((m.header.stamp.sec, m.header.stamp.nanosec), m.position);
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    });
+    let dir = log_dir().join("bag_run");
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut rec = std::process::Command::new(bin("bag_recorder"))
+        .args(["--ros-args", "-p", &format!("output:={}", dir.display())])
+        .env("ROS_DOMAIN_ID", suite.domain.to_string())
+        .stderr(std::fs::File::create(log_dir().join("bag-bag_recorder.log")).unwrap())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let run = suite.send_goal(&["pose", "1.2", "1.0", "0"]);
+    assert_eq!(run.code, 0, "{run:?}");
+    std::thread::sleep(Duration::from_millis(300));
+    unsafe { libc::kill(rec.id() as i32, libc::SIGINT) };
+    let status = rec.wait().unwrap();
+    stop.store(true, Ordering::SeqCst);
+    listener.join().unwrap();
+    assert!(status.success(), "bag_recorder exited {status:?}; see target/e2e-logs/bag-bag_recorder.log");
+    let meta = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+    assert!(meta.contains("storage_identifier: mcap") && meta.contains("- bag_run_0.mcap"), "{meta}");
+    let out = std::process::Command::new("python3").arg(root().join("tests/read_bag.py")).arg(&dir).output().unwrap();
+    assert!(out.status.success(), "rosbags could not read the bag: {}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let (mut bag_js, mut matched, mut differ, mut reached, mut topics) = (0, 0, 0, 0, 0);
+    let seen = seen.lock().unwrap();
+    for line in text.lines() {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        match f[0] {
+            "js" => {
+                bag_js += 1;
+                let key = (f[1].parse::<i32>().unwrap(), f[2].parse::<u32>().unwrap());
+                let q: Vec<f64> = f[3..].iter().map(|v| v.parse().unwrap()).collect();
+                if let Some(sent) = seen.get(&key) {
+                    matched += 1;
+                    if *sent != q {
+                        differ += 1;
+                    }
+                }
+            }
+            "status" if f[3] == "3" => {
+                reached += 1;
+                assert_eq!(f[4], "1.0", "progress of the reached goal");
+            }
+            "count" => {
+                topics += 1;
+                assert_eq!(f[2], f[3], "{}: decoded {} of the {} messages metadata.yaml lists", f[1], f[2], f[3]);
+            }
+            _ => {}
+        }
+    }
+    println!("rosbags decoded {topics} topics; {bag_js} joint_states in the bag, {matched} matched by stamp to what an independent subscriber saw, {differ} differing; {reached} goal reached");
+    assert!(topics >= 10, "topics in the bag: {topics}");
+    assert!(bag_js > 1000, "joint_states in the bag: {bag_js}");
+    assert!(matched as f64 >= 0.95 * bag_js as f64, "only {matched} of {bag_js} matched");
+    assert_eq!(differ, 0, "decoded positions differ from the sent ones");
+    assert_eq!(reached, 1);
+}

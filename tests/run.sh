@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The project's test command, for a fresh machine with only Rust and Python: installs the
-# Python packages the tests need (cyclonedds and numpy for the foreign peer, pin = Pinocchio for
+# Python packages the tests need (cyclonedds and numpy for the foreign peer, rosbags to read bags
+# back, pin = Pinocchio for
 # the dynamics cross-check; from PyPI), builds the
 # release binaries the end-to-end tests start, runs every cargo test of the workspace and the
 # Cyclone DDS foreign-peer and fuzz tests, and ends with one "N passed, N failed" line over all of them.
@@ -8,8 +9,8 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
-python3 -m pip install --quiet --disable-pip-version-check cyclonedds numpy pin 2>&1 | grep -v "Running pip as the 'root' user" || true
-python3 -c "import cyclonedds, numpy, pinocchio" || { echo "error: cannot import cyclonedds/numpy/pinocchio after pip install" >&2; exit 2; }
+python3 -m pip install --quiet --disable-pip-version-check cyclonedds numpy pin rosbags 2>&1 | grep -v "Running pip as the 'root' user" || true
+python3 -c "import cyclonedds, numpy, pinocchio, rosbags" || { echo "error: cannot import cyclonedds/numpy/pinocchio/rosbags after pip install" >&2; exit 2; }
 # plot_run's text needs a TrueType font (its tests draw figures); Debian's DejaVu if missing.
 font=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
 [ -f "$font" ] || { apt-get install -y -qq fonts-dejavu-core >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq fonts-dejavu-core >/dev/null; }; }

@@ -5,6 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod definitions;
+
 /// A message with its ROS 2 type name (`package/msg/Name`).
 pub trait RosMessage: ros2_client::Message + Clone + Send + 'static {
     const PACKAGE: &'static str;

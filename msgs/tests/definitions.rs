@@ -134,7 +134,10 @@ fn rust_fields<T: Serialize + Default>() -> Vec<(String, String)> {
 /// gives `[]`, primitives their own name; constants (`TYPE NAME=value`) are skipped.
 fn msg_fields(file: &str) -> Vec<(String, String)> {
     let path = format!("{}/msg/{file}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).unwrap();
+    text_fields(&std::fs::read_to_string(&path).unwrap())
+}
+
+fn text_fields(text: &str) -> Vec<(String, String)> {
     text.lines()
         .map(|l| l.split('#').next().unwrap().trim())
         .filter(|l| !l.is_empty() && !l.contains('='))
@@ -182,4 +185,46 @@ fn constants_match_the_msg_files() {
     for (name, v) in [("OK", NodeStatus::OK), ("NEAR_SINGULARITY", NodeStatus::NEAR_SINGULARITY), ("VELOCITY_LIMITED", NodeStatus::VELOCITY_LIMITED), ("JOINT_LIMIT", NodeStatus::JOINT_LIMIT), ("STALE_INPUT", NodeStatus::STALE_INPUT), ("FAULT", NodeStatus::FAULT)] {
         assert!(text.contains(&format!("uint8 {name}={v}")), "NodeStatus.{name}");
     }
+}
+
+#[test]
+fn bag_schemas_mirror_the_rust_types_and_carry_every_dependency() {
+    use manipulator_msgs::definitions::{dependencies, ros2msg_schema, DEFINITIONS};
+    use manipulator_msgs::{builtin_interfaces as bi, geometry_msgs as gm, sensor_msgs as sm, std_msgs as st};
+    let rust: Vec<(&str, Vec<(String, String)>)> = vec![
+        ("builtin_interfaces/Time", rust_fields::<bi::Time>()),
+        ("builtin_interfaces/Duration", rust_fields::<bi::Duration>()),
+        ("std_msgs/Header", rust_fields::<st::Header>()),
+        ("std_msgs/Float64", rust_fields::<st::Float64>()),
+        ("std_msgs/String", rust_fields::<st::StringMsg>()),
+        ("std_msgs/MultiArrayDimension", rust_fields::<st::MultiArrayDimension>()),
+        ("std_msgs/MultiArrayLayout", rust_fields::<st::MultiArrayLayout>()),
+        ("std_msgs/Float64MultiArray", rust_fields::<st::Float64MultiArray>()),
+        ("geometry_msgs/Point", rust_fields::<gm::Point>()),
+        ("geometry_msgs/Vector3", rust_fields::<gm::Vector3>()),
+        ("geometry_msgs/Quaternion", rust_fields::<gm::Quaternion>()),
+        ("geometry_msgs/Pose", rust_fields::<gm::Pose>()),
+        ("geometry_msgs/PoseStamped", rust_fields::<gm::PoseStamped>()),
+        ("geometry_msgs/Twist", rust_fields::<gm::Twist>()),
+        ("geometry_msgs/Accel", rust_fields::<gm::Accel>()),
+        ("sensor_msgs/JointState", rust_fields::<sm::JointState>()),
+        ("manipulator_msgs/CartesianReference", rust_fields::<CartesianReference>()),
+        ("manipulator_msgs/JointReference", rust_fields::<JointReference>()),
+        ("manipulator_msgs/GoalStatus", rust_fields::<GoalStatus>()),
+        ("manipulator_msgs/NodeStatus", rust_fields::<NodeStatus>()),
+        ("manipulator_msgs/Goal", rust_fields::<Goal>()),
+    ];
+    assert_eq!(rust.len(), DEFINITIONS.len(), "every definition has its Rust mirror checked");
+    for (name, fields) in rust {
+        let text = manipulator_msgs::definitions::definition(name).unwrap();
+        assert_eq!(fields, text_fields(text), "{name}: Rust fields (left) differ from the definition (right)");
+        // The schema holds every type used, transitively, each once.
+        let schema = ros2msg_schema(name).unwrap();
+        for dep in dependencies(name.split('/').next().unwrap(), text) {
+            assert_eq!(schema.matches(&format!("MSG: {dep}\n")).count(), 1, "{name}: {dep}");
+        }
+    }
+    let js = ros2msg_schema("sensor_msgs/JointState").unwrap();
+    assert_eq!(js.matches(&"=".repeat(80)).count(), 2, "JointState uses Header, which uses Time:\n{js}");
+    assert!(ros2msg_schema("foo_msgs/Bar").is_err());
 }
