@@ -4,7 +4,8 @@
 # back, pin = Pinocchio for
 # the dynamics cross-check; from PyPI), builds the
 # release binaries the end-to-end tests start, runs every cargo test of the workspace and the
-# Cyclone DDS foreign-peer and fuzz tests, and ends with one "N passed, N failed" line over all of them.
+# Cyclone DDS foreign-peer and fuzz tests and the colcon build test (which installs colcon from
+# PyPI and cargo-ament-build from crates.io), and ends with one "N passed, N failed" line over all of them.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 log=$(mktemp)
@@ -24,8 +25,10 @@ timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
 peer_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/fuzz_peer.py 2>&1 | tee -a "$log"
 fuzz_rc=${PIPESTATUS[0]}
+timeout 1800 bash tests/colcon_build.sh 2>&1 | tee -a "$log"
+colcon_rc=${PIPESTATUS[0]}
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
-     /^(foreign|fuzz)_peer: [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
+     /^((foreign|fuzz)_peer|colcon): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      END { printf "all: %d passed, %d failed\n", p, f; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
-[ "$cargo_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
+[ "$cargo_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]

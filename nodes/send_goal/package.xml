@@ -1,0 +1,15 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<!-- A ROS 2 package for colcon: colcon-ros-cargo builds it with cargo-ament-build, which installs
+     the executable under lib/send_goal/ (for `ros2 run send_goal send_goal`) and the ament index marker. -->
+<package format="3">
+  <name>send_goal</name>
+  <version>0.1.0</version>
+  <description>Command-line tool: send a goal to trajectory_generator, show its progress, optionally record joint_states to CSV</description>
+  <maintainer email="dev@example.org">manipulator suite developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <export>
+    <build_type>ament_cargo</build_type>
+  </export>
+</package>

@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# colcon test (issue 6): builds the suite's ROS 2 packages the way a Jazzy workspace does —
+# colcon with colcon-ros-cargo, which runs cargo-ament-build per package.xml — in a fresh
+# workspace outside the tree, and checks the install tree: each executable under
+# lib/<package>/ where `ros2 run <package> <executable>` looks, the ament index marker, the
+# package.xml, and that the installed program runs. The interface package msgs/ needs ament_cmake
+# and rosidl from a ROS installation, so it is skipped here (it is an ordinary ament_cmake package).
+# Ends with "colcon: N passed, N failed".
+set -uo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+packages=(joint_servo kinematic_controller trajectory_generator manipulability_monitor send_goal plot_run bag_recorder)
+python3 -m pip install --quiet --disable-pip-version-check colcon-core colcon-cargo colcon-ros-cargo colcon-ros colcon-package-selection 2>&1 | grep -v "Running pip as the 'root' user" || true
+command -v cargo-ament-build >/dev/null && [ -x "$(command -v cargo-ament-build)" ] && cargo ament-build --help >/dev/null 2>&1 \
+  || cargo install --quiet --locked cargo-ament-build || { echo "error: cannot install cargo-ament-build" >&2; exit 2; }
+ws=$(mktemp -d)
+trap 'rm -rf "$ws"' EXIT
+pass=0 fail=0
+check() {  # check NAME COMMAND...
+  local name="$1"; shift
+  if "$@" >/dev/null 2>&1; then echo "PASS $name"; pass=$((pass + 1)); else echo "FAIL $name"; fail=$((fail + 1)); fi
+}
+found=$(cd "$ws" && colcon list --base-paths "$here" --names-only 2>/dev/null | sort | tr '\n' ' ')
+check "colcon finds the packages and the interface package: $found" test "$found" = "$(printf '%s\n' "${packages[@]}" manipulator_msgs | sort | tr '\n' ' ')"
+start=$(date +%s)
+# colcon gives every package its own build folder, which cargo-ament-build uses as the target
+# folder: the same dependencies would compile seven times. Pointing the seven folders at one
+# (and building one package at a time) compiles them once.
+mkdir -p "$ws/build/shared"
+for p in "${packages[@]}"; do ln -s shared "$ws/build/$p"; done
+(cd "$ws" && colcon build --base-paths "$here" --packages-skip manipulator_msgs --executor sequential >"$ws/build.log" 2>&1)
+rc=$?
+check "colcon build of ${#packages[@]} packages exits 0 ($(( $(date +%s) - start )) s)" test "$rc" -eq 0
+[ "$rc" -eq 0 ] || tail -30 "$ws/build.log"
+# What `ros2 run` does: find the package prefix on AMENT_PREFIX_PATH by its ament index marker,
+# then run <prefix>/lib/<package>/<executable>.
+set +u  # colcon's setup.sh reads unset variables
+. "$ws/install/setup.sh"
+set -u
+for p in "${packages[@]}"; do
+  prefix=""
+  IFS=: read -ra prefixes <<<"${AMENT_PREFIX_PATH:-}"
+  for d in "${prefixes[@]}"; do [ -f "$d/share/ament_index/resource_index/packages/$p" ] && prefix="$d" && break; done
+  check "$p: ament index marker on AMENT_PREFIX_PATH" test -n "$prefix"
+  check "$p: executable lib/$p/$p" test -x "$prefix/lib/$p/$p"
+  check "$p: share/$p/package.xml" grep -q "<name>$p</name>" "$prefix/share/$p/package.xml"
+done
+# The installed programs run: plot_run answers --help; a node refuses a bad ROS_DOMAIN_ID with exit 2.
+check "installed plot_run --help" "$ws/install/plot_run/lib/plot_run/plot_run" --help
+out=$(ROS_DOMAIN_ID=999 "$ws/install/joint_servo/lib/joint_servo/joint_servo" 2>&1); rc=$?
+check "installed joint_servo starts and names a bad ROS_DOMAIN_ID (exit $rc)" test "$rc" -eq 2 -a -n "$(echo "$out" | grep ROS_DOMAIN_ID)"
+echo "colcon: $pass passed, $fail failed"
+[ "$fail" -eq 0 ]
