@@ -80,6 +80,14 @@ impl NodeSetup {
 
     /// Creates the node, declaring every parameter the program read.
     pub fn create_node(self) -> Result<SuiteNode, String> {
+        if self.app_args.iter().any(|a| a == "--list-parameters") {
+            // Every parameter this node read, with its type and effective value (the default
+            // without parameter files): the source of truth the README's table is tested against.
+            for (k, v) in self.params.declared() {
+                println!("{k}\t{}", crate::params::describe(v));
+            }
+            std::process::exit(0);
+        }
         for unused in self.params.unused() {
             log::warn!("parameter '{unused}' is set but not used by this node");
         }

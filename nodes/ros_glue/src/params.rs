@@ -226,3 +226,17 @@ mod tests {
         assert!(Params::load(&["/no/such.yaml".into()], &[], "/ctl").unwrap_err().to_string().contains("/no/such.yaml"));
     }
 }
+
+/// `type<TAB>value` of a parameter value, in ROS 2's type names.
+pub fn describe(v: &ParameterValue) -> String {
+    match v {
+        ParameterValue::Boolean(b) => format!("bool\t{b}"),
+        ParameterValue::Integer(i) => format!("integer\t{i}"),
+        ParameterValue::Double(d) => format!("double\t{d}"),
+        ParameterValue::String(s) => format!("string\t{s}"),
+        ParameterValue::DoubleArray(a) => format!("double[]\t{a:?}"),
+        ParameterValue::IntegerArray(a) => format!("integer[]\t{a:?}"),
+        ParameterValue::StringArray(a) => format!("string[]\t{a:?}"),
+        other => format!("other\t{other:?}"),
+    }
+}
