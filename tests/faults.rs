@@ -10,6 +10,17 @@ use manipulator_core::robots::embedded;
 use manipulator_msgs::manipulator_msgs::NodeStatus;
 use suite_tests::*;
 
+/// (|q̇| at the fault, largest |q̇| after the command timeout plus one braking plus 0.2 s of
+/// settling). Counted in servo cycles (one joint_states sample per 1 ms of simulated time), not in
+/// wall time: when the VM pauses, the simulated plant falls behind the clock, so a wall-time
+/// window would judge the arm while it is still braking.
+fn braked(samples: &[(f64, Vec<f64>, Vec<f64>)], t_fault: f64) -> (f64, f64) {
+    let k = samples.iter().rposition(|x| x.0 <= t_fault).unwrap();
+    let v = speed(&samples[k]);
+    let cycles = 50 + (v / 10.0 * 1000.0).ceil() as usize + 200; // 50 ms timeout, 10 rad/s², settling
+    (v, samples.iter().skip(k + cycles).map(speed).fold(0.0f64, f64::max))
+}
+
 fn within_limits(samples: &[(f64, Vec<f64>, Vec<f64>)]) -> bool {
     let model = embedded("planar3r").unwrap();
     samples.iter().all(|(_, q, _)| model.within_limits(q, 1e-9))
@@ -30,13 +41,10 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     let out = goal.join().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     // The arm is at rest within the command timeout plus one braking (|q̇| ≤ 6 rad/s at 10 rad/s²).
-    let speed_at_kill;
-    let rest_after;
+    let (speed_at_kill, rest_after);
     {
         let s = samples.lock().unwrap();
-        speed_at_kill = s.iter().filter(|x| x.0 <= t_kill).last().map(speed).unwrap();
-        let brake = 0.05 + speed_at_kill / 10.0 + 0.2;
-        rest_after = s.iter().filter(|x| x.0 > t_kill + brake).map(speed).fold(0.0f64, f64::max);
+        (speed_at_kill, rest_after) = braked(&s, t_kill);
         assert!(within_limits(&s), "a joint left its limits");
     }
     println!("controller killed at {speed_at_kill:.3} rad/s: after the timeout and one braking the joints move at most {rest_after:.2e} rad/s; generator said: {}", stdout.trim());
@@ -168,9 +176,8 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     std::thread::sleep(Duration::from_millis(1000));
     let (speed_at_cut, rest_after, n_cut) = {
         let s = arm.lock().unwrap();
-        let v = s.iter().filter(|x| x.0 <= t_cut).last().map(speed).unwrap();
-        let brake = 0.05 + v / 10.0 + 0.2;
-        (v, s.iter().filter(|x| x.0 > t_cut + brake).map(speed).fold(0.0f64, f64::max), s.len())
+        let (v, rest) = braked(&s, t_cut);
+        (v, rest, s.len())
     };
     println!("link down at {speed_at_cut:.3} rad/s: on the servo's side the joints move at most {rest_after:.2e} rad/s after the timeout and one braking; the generator's side said: {}", stdout.trim());
     assert!(speed_at_cut > 0.05, "the cut should happen in motion");

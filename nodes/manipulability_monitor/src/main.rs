@@ -14,7 +14,7 @@
 use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
 use manipulator_core::manipulability::{linear_velocity_ellipsoid, ManipulabilityWorkspace};
 use manipulator_msgs::builtin_interfaces::{Duration, Time};
-use manipulator_msgs::geometry_msgs::{Pose, Vector3};
+use manipulator_msgs::geometry_msgs::Vector3;
 use manipulator_msgs::std_msgs::{ColorRGBA, Header, StringMsg};
 use manipulator_msgs::visualization_msgs::Marker;
 use suite_ros::convert::{pose_from_frame, quaternion_to_msg};
@@ -96,7 +96,7 @@ fn main() {
             id: 0,
             r#type: Marker::SPHERE,
             action: Marker::ADD,
-            pose: Pose { ..pose },
+            pose,
             scale: Vector3 { x: (2.0 * sigma[0]).max(1e-3), y: (2.0 * sigma[1]).max(1e-3), z: (2.0 * sigma[2]).max(1e-3) },
             color: ColorRGBA { r: 0.1, g: 0.6, b: 1.0, a: 0.4 },
             lifetime: Duration { sec: 0, nanosec: 500_000_000 },
