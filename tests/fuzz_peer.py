@@ -217,7 +217,7 @@ def run(suite, log_path):
                 answers.setdefault((s.goal_stamp.sec, s.goal_stamp.nanosec), []).append((s.state, s.reason))
         for m in arm.take(N=100_000):
             if m.header.frame_id != "fuzz":
-                arm_samples.append((time.time(), list(m.position)))
+                arm_samples.append((time.time(), list(m.position), m.header.frame_id, list(m.name)))
 
     t0 = time.time()
     for i in range(TOTAL):
@@ -266,11 +266,13 @@ def run(suite, log_path):
 
     # The arm: inside its limits all along, and the servo still publishing.
     drain()
-    worst = max((abs(v) for _, q in arm_samples for v in q), default=math.nan)
-    check("the arm never left its joint limits", arm_samples and worst <= LIMIT + 1e-9, f"{len(arm_samples)} joint_states samples, largest |q| {worst:.4f} (limit {LIMIT})")
+    worst = max((abs(v) for _, q, _, _ in arm_samples for v in q), default=math.nan)
+    beyond = [(q, f, n) for _, q, f, n in arm_samples if max(abs(v) for v in q) > LIMIT + 1e-9]
+    check("the arm never left its joint limits", arm_samples and not beyond, f"{len(arm_samples)} joint_states samples, largest |q| {worst:.4f} (limit {LIMIT})"
+          + (f"; {len(beyond)} beyond, first {beyond[0]}" if beyond else ""))
     time.sleep(1.0)
     drain()
-    recent = [t for t, _ in arm_samples if t > time.time() - 1.0]
+    recent = [t for t, *_ in arm_samples if t > time.time() - 1.0]
     check("joint_states still at about 1 kHz after the flood", len(recent) > 500, f"{len(recent)} samples in the last second")
 
     # The suite still works: a well-formed goal after the flood is reached.

@@ -211,7 +211,10 @@ fn main() {
                         log::warn!("the arm is {tracking:.3} from q* (max_tracking_error {max_tracking}): restarting from the measured state");
                     }
                 }
-                q.copy_from_slice(&q_meas);
+                // Into the limits: a measurement may lie up to the plausibility margin outside.
+                for ((qi, &m), j) in q.iter_mut().zip(&q_meas).zip(&model.joints) {
+                    *qi = m.clamp(j.lower, j.upper);
+                }
                 resolver.reset_motion();
                 dq_prev.iter_mut().for_each(|v| *v = 0.0);
                 was_stale = false;

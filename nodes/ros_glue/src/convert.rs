@@ -95,8 +95,10 @@ mod tests {
 }
 
 /// Margin (rad or m) by which a measured joint may be outside its URDF limits before the
-/// measurement is taken for a fault (a driver reporting a joint far past its stop is broken).
-pub const MEASUREMENT_LIMIT_MARGIN: f64 = 0.05;
+/// measurement is taken for a fault (a driver reporting a joint past its stop is broken). Small:
+/// the controller restarts from measurements, so whatever passes here can become a reference
+/// (with a 0.05 margin, fuzzed states 0.01 past a limit became the controller's restart point).
+pub const MEASUREMENT_LIMIT_MARGIN: f64 = 0.005;
 
 /// `q` if it is a plausible measurement of `model` (inside the limits up to the margin).
 pub fn plausible(model: &manipulator_core::RobotModel, q: Vec<f64>) -> Result<Vec<f64>, String> {
