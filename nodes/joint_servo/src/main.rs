@@ -11,8 +11,9 @@
 //! A stale command (older than `command_timeout`) is replaced by braking to rest with bounded
 //! deceleration and holding there, so a vanished controller never leaves the arm moving. While
 //! holding (and at start-up) a command is taken only if it starts within `resume_tolerance` of
-//! the held position: a controller that comes back with an old reference cannot make the arm
-//! jump. Health on `servo_status` (manipulator_msgs/NodeStatus).
+//! the held position; a command farther away is approached at `resume_speed` until it is that
+//! close, so a controller that comes back with a reference elsewhere cannot make the arm jump,
+//! and an arm held off a running joint trajectory rejoins it. Health on `servo_status` (manipulator_msgs/NodeStatus).
 //! `joint_servo --design --ros-args --params-file F` prints the gain design and exits.
 
 use std::time::Instant;
@@ -79,9 +80,10 @@ fn main() {
         let decel = p.f64_where("stop_deceleration", 10.0, "> 0 (rad/s² or m/s²)", |v| v > 0.0)?;
         let plant = p.choice("plant", "dc_motor", &["dc_motor", "second_order"])?;
         let resume = p.f64_where("resume_tolerance", 0.1, "> 0 (rad or m)", |v| v > 0.0)?;
-        Ok((rate, plant_rate, q0, timeout, decel, plant, resume))
+        let resume_speed = p.f64_where("resume_speed", 1.0, "> 0 (rad/s or m/s)", |v| v > 0.0)?;
+        Ok((rate, plant_rate, q0, timeout, decel, plant, resume, resume_speed))
     })();
-    let (rate, plant_rate, q0, timeout, decel, plant_kind, resume_tolerance) = cfg.unwrap_or_else(|e| fail(e));
+    let (rate, plant_rate, q0, timeout, decel, plant_kind, resume_tolerance, resume_speed) = cfg.unwrap_or_else(|e| fail(e));
     let substeps = (plant_rate / rate).round().max(1.0) as usize;
     if ((plant_rate / rate) - substeps as f64).abs() > 1e-9 || substeps < 10 {
         fail(format!("parameter 'plant_rate_hz' ({plant_rate}) must be an integer multiple of rate_hz ({rate}), at least ten times it"));
@@ -207,11 +209,24 @@ fn main() {
                 _ => 0.0,
             };
             match parsed {
-                Ok(_) if jump > resume_tolerance => {
+                Ok((q, _, _)) if jump > resume_tolerance => {
                     let d = jump;
-                    health.report(NodeStatus::FAULT, || format!("joint_command {d:.3} from the held position (resume_tolerance {resume_tolerance}): holding"));
+                    if !braking && model.within_limits(&q, 1e-9) {
+                        // Approach the command along the straight line in joint space at
+                        // resume_speed (one factor for all joints); take it once within tolerance.
+                        let s = (resume_speed * cycle_dt / d).min(1.0);
+                        for j in 0..q_ref.len() {
+                            let step = s * (q[j] - q_ref[j]);
+                            q_ref[j] += step;
+                            qd_ref[j] = step / cycle_dt;
+                            qdd_ref[j] = 0.0;
+                        }
+                        last_cmd = Some(now);
+                        stale_logged = false;
+                    }
+                    health.report(NodeStatus::FAULT, || format!("joint_command {d:.3} from the held position (resume_tolerance {resume_tolerance}): approaching at {resume_speed}"));
                     if bad_input.ready() {
-                        log::error!("joint_command starts {d:.3} from the held position (more than resume_tolerance {resume_tolerance}): holding");
+                        log::warn!("joint_command starts {d:.3} from the held position (more than resume_tolerance {resume_tolerance}): approaching it at {resume_speed}");
                     }
                 }
                 Ok((q, qd, qdd)) if model.within_limits(&q, 1e-9) => {
