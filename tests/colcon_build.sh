@@ -9,9 +9,12 @@
 set -uo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 packages=(joint_servo kinematic_controller trajectory_generator manipulability_monitor send_goal plot_run bag_recorder)
-python3 -m pip install --quiet --disable-pip-version-check colcon-core colcon-cargo colcon-ros-cargo colcon-ros colcon-package-selection 2>&1 | grep -v "Running pip as the 'root' user" || true
-command -v cargo-ament-build >/dev/null && [ -x "$(command -v cargo-ament-build)" ] && cargo ament-build --help >/dev/null 2>&1 \
-  || cargo install --quiet --locked cargo-ament-build || { echo "error: cannot install cargo-ament-build" >&2; exit 2; }
+# colcon, its verbs and cargo-ament-build come from the tests' pinned environment, never from
+# whatever the machine has.
+. "$here/tests/python_env.sh" || exit 2
+for tool in colcon cargo-ament-build; do
+  [ "$(command -v $tool)" = "$VIRTUAL_ENV/bin/$tool" ] || { echo "error: $tool is not in $VIRTUAL_ENV (tests/requirements.txt)" >&2; exit 2; }
+done
 ws=$(mktemp -d)
 trap 'rm -rf "$ws"' EXIT
 pass=0 fail=0

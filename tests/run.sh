@@ -1,25 +1,29 @@
 #!/usr/bin/env bash
-# The project's test command, for a fresh machine with only Rust and Python: installs the
-# Python packages the tests need (cyclonedds and numpy for the foreign peer, rosbags to read bags
-# back, pin = Pinocchio for
-# the dynamics cross-check; from PyPI), builds the
-# release binaries the end-to-end tests start, runs every cargo test of the workspace and the
-# Cyclone DDS foreign-peer and fuzz tests and the colcon build test (which installs colcon from
-# PyPI and cargo-ament-build from crates.io), and ends with one "N passed, N failed" line over all of them.
+# The project's test command, for a fresh machine with only Rust and Python: creates the tests'
+# own virtual environment (target/test-venv, exactly tests/requirements.txt: cyclonedds, numpy,
+# pin = Pinocchio, rosbags, colcon with colcon-ros-cargo and its cargo-ament-build wheel; from
+# PyPI), checks formatting and lints, builds the release binaries the end-to-end tests start,
+# runs every cargo test of the workspace, the Cyclone DDS foreign-peer and fuzz tests and the
+# colcon build test, and ends with one "N passed, N failed" line over all of them.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
-python3 -m pip install --quiet --disable-pip-version-check cyclonedds numpy pin rosbags 2>&1 | grep -v "Running pip as the 'root' user" || true
-python3 -c "import cyclonedds, numpy, pinocchio, rosbags" || { echo "error: cannot import cyclonedds/numpy/pinocchio/rosbags after pip install" >&2; exit 2; }
+. tests/python_env.sh || exit 2
+python3 -c "import cyclonedds, numpy, pinocchio, rosbags" || { echo "error: cannot import cyclonedds/numpy/pinocchio/rosbags from $VIRTUAL_ENV" >&2; exit 2; }
 # plot_run's text needs a TrueType font (its tests draw figures); Debian's DejaVu if missing.
 font=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
 [ -f "$font" ] || { apt-get install -y -qq fonts-dejavu-core >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq fonts-dejavu-core >/dev/null; }; }
 [ -f "$font" ] || { echo "error: no $font after installing fonts-dejavu-core" >&2; exit 2; }
+# Formatting and lints first (CI's rules: rustfmt.toml, clippy with warnings as errors).
+lint_pass=0 lint_fail=0
+if cargo fmt --all --check >/dev/null; then lint_pass=$((lint_pass + 1)); else echo "FAIL cargo fmt --all --check (run cargo fmt --all)"; lint_fail=$((lint_fail + 1)); fi
+if cargo clippy --quiet --workspace --all-targets -- -D warnings; then lint_pass=$((lint_pass + 1)); else echo "FAIL cargo clippy --workspace --all-targets -- -D warnings"; lint_fail=$((lint_fail + 1)); fi
+echo "lint: $lint_pass passed, $lint_fail failed" | tee -a "$log"
 cargo build --release --workspace --all-targets --quiet || exit 2
 bash launch_scripts/demo.sh >/dev/null || { echo "error: the README's main command failed" >&2; exit 2; }
 export ROS_DOMAIN_ID=59  # the e2e tests set their own; this keeps stray nodes off domain 0
-cargo test --release --workspace 2>&1 | tee "$log"
+cargo test --release --workspace 2>&1 | tee -a "$log"
 cargo_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
 peer_rc=${PIPESTATUS[0]}
@@ -28,7 +32,7 @@ fuzz_rc=${PIPESTATUS[0]}
 timeout 1800 bash tests/colcon_build.sh 2>&1 | tee -a "$log"
 colcon_rc=${PIPESTATUS[0]}
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
-     /^((foreign|fuzz)_peer|colcon): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
+     /^((foreign|fuzz)_peer|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      END { printf "all: %d passed, %d failed\n", p, f; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
-[ "$cargo_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
+[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
