@@ -11,7 +11,12 @@ const NODES: [&str; 4] = ["joint_servo", "kinematic_controller", "trajectory_gen
 
 /// (name -> (type, default)) as the node reports them, run with `ros_args`.
 fn listed(node: &str, ros_args: &[&str]) -> BTreeMap<String, (String, String)> {
-    let out = std::process::Command::new(bin(node)).arg("--list-parameters").arg("--ros-args").args(ros_args).output().unwrap();
+    let out = std::process::Command::new(bin(node))
+        .arg("--list-parameters")
+        .arg("--ros-args")
+        .args(ros_args)
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{node} --list-parameters: {}", String::from_utf8_lossy(&out.stderr));
     String::from_utf8(out.stdout)
         .unwrap()
@@ -28,14 +33,20 @@ fn backticked(s: &str) -> Vec<String> {
 }
 
 /// The README's Parameters section: the common names, and per node the rows (names, default text).
-fn readme() -> (BTreeSet<String>, BTreeMap<String, Vec<(Vec<String>, String)>>) {
+type NodeRows = BTreeMap<String, Vec<(Vec<String>, String)>>;
+
+fn readme() -> (BTreeSet<String>, NodeRows) {
     let text = std::fs::read_to_string(root().join("README.md")).unwrap();
     let section = text.split("\n## Parameters").nth(1).expect("a Parameters section").split("\n## ").next().unwrap();
     let common_par = section.split("\n\n").find(|p| p.contains("Common to every node")).expect("the common parameters");
     // In the common paragraph each item is "`name` (type, default; ...)" or "`a`, `b` (...)":
     // a name is a backticked word followed by " (" or by ", `".
     let pieces: Vec<&str> = common_par.split('`').collect();
-    let common: BTreeSet<String> = (1..pieces.len()).step_by(2).filter(|&i| pieces.get(i + 1).is_some_and(|next| next.trim_start().starts_with('(') || next.starts_with(", "))).map(|i| pieces[i].to_string()).collect();
+    let common: BTreeSet<String> = (1..pieces.len())
+        .step_by(2)
+        .filter(|&i| pieces.get(i + 1).is_some_and(|next| next.trim_start().starts_with('(') || next.starts_with(", ")))
+        .map(|i| pieces[i].to_string())
+        .collect();
     let mut rows: BTreeMap<String, Vec<(Vec<String>, String)>> = BTreeMap::new();
     let mut node = String::new();
     for line in section.lines().filter(|l| l.starts_with('|') && !l.starts_with("|---") && !l.starts_with("| node")) {
@@ -53,7 +64,9 @@ fn documented_default(ty: &str, default: &str, cell: &str) -> bool {
     match ty {
         "double" => {
             let want: f64 = default.parse().unwrap();
-            cell.split(|c: char| c == ',' || c.is_whitespace() || c == '(' || c == ')').filter_map(|t| t.parse::<f64>().ok()).any(|v| v == want)
+            cell.split(|c: char| c == ',' || c.is_whitespace() || c == '(' || c == ')')
+                .filter_map(|t| t.parse::<f64>().ok())
+                .any(|v| v == want)
         }
         "bool" | "string" => default.is_empty() || cell.contains(default),
         _ => true, // arrays: the README describes them in words (mid-range, [], ...)
@@ -79,15 +92,24 @@ fn readme_parameter_table_matches_what_the_nodes_read() {
                 continue;
             }
             match docs.iter().find(|r| r.0.contains(name)) {
-                None => problems.push(format!("{node}: parameter '{name}' ({ty}, default {default}) is not in the README")),
-                Some((_, cell)) if !documented_default(ty, default, cell) => problems.push(format!("{node}: '{name}' defaults to {default}, the README says '{cell}'")),
+                None => {
+                    problems.push(format!("{node}: parameter '{name}' ({ty}, default {default}) is not in the README"))
+                }
+                Some((_, cell)) if !documented_default(ty, default, cell) => {
+                    problems.push(format!("{node}: '{name}' defaults to {default}, the README says '{cell}'"))
+                }
                 _ => {}
             }
         }
         for name in documented.iter().filter(|n| !params.contains_key(*n)) {
             problems.push(format!("{node}: the README documents '{name}', which the node does not read"));
         }
-        println!("{node}: {} parameters read, {} documented for it, {} common", params.len(), documented.len(), common.len());
+        println!(
+            "{node}: {} parameters read, {} documented for it, {} common",
+            params.len(),
+            documented.len(),
+            common.len()
+        );
     }
     assert!(problems.is_empty(), "README parameter table out of date:\n{}", problems.join("\n"));
 }

@@ -21,7 +21,11 @@ fn longest_stall_ms(tag: &str) -> f64 {
     NODES
         .iter()
         .filter_map(|n| std::fs::read_to_string(log_dir().join(format!("{tag}-{n}.log"))).ok())
-        .flat_map(|log| log.lines().filter_map(|l| l.split("longest cycle interval ").nth(1)?.split(' ').next()?.parse::<f64>().ok()).collect::<Vec<_>>())
+        .flat_map(|log| {
+            log.lines()
+                .filter_map(|l| l.split("longest cycle interval ").nth(1)?.split(' ').next()?.parse::<f64>().ok())
+                .collect::<Vec<_>>()
+        })
         .fold(0.0, f64::max)
 }
 
@@ -59,7 +63,11 @@ fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
     let (off, rec_off) = scenario("obstacle_minnorm", "seed_obstacle_minnorm", 62);
     assert_eq!(off.code, 0, "goal not reached: {off:?}");
     let (c_on, c_off) = (colliding_samples(&rec_on), colliding_samples(&rec_off));
-    println!("samples with a link inside the obstacle: null space {c_on} of {}, minimum norm {c_off} of {}", rec_on.rows.len(), rec_off.rows.len());
+    println!(
+        "samples with a link inside the obstacle: null space {c_on} of {}, minimum norm {c_off} of {}",
+        rec_on.rows.len(),
+        rec_off.rows.len()
+    );
     assert_eq!(c_on, 0, "a link entered the obstacle with the null-space task");
     assert!(c_off > 100, "the minimum-norm run should cross the obstacle ({c_off} samples)");
     for rec in [&rec_on, &rec_off] {
@@ -76,7 +84,8 @@ fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
     assert_eq!(on.code, 0, "{on:?}");
     let (off, rec_off) = scenario("singularity_minnorm", "seed_singularity_minnorm", 64);
     assert_eq!(off.code, 0, "{off:?}");
-    let min_sin = |r: &Recording| r.rows.iter().map(|row| row[r.col("q_joint2")].sin().abs()).fold(f64::INFINITY, f64::min);
+    let min_sin =
+        |r: &Recording| r.rows.iter().map(|row| row[r.col("q_joint2")].sin().abs()).fold(f64::INFINITY, f64::min);
     let (s_on, s_off) = (min_sin(&rec_on), min_sin(&rec_off));
     println!("min |sin q2|: manipulability gradient {s_on:.4}, minimum norm {s_off:.5}");
     assert!(s_on > 0.15, "Kp = 20 should stay off the fold (min |sin q2| = {s_on})");
@@ -95,6 +104,7 @@ fn rpy(r: f64, p: f64, y: f64) -> nalgebra::Matrix3<f64> {
 }
 
 #[test]
+#[allow(clippy::approx_constant)] // the goal orientations as the fk tool printed them (6 digits)
 fn spatial_arms_reach_their_cartesian_goals() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (robot, name, domain, pos, ori) in [
@@ -108,12 +118,20 @@ fn spatial_arms_reach_their_cartesian_goals() {
         println!("{name}: final error {ep:.6} m, {eo:.6} rad");
         assert!(ep < 1e-3 && eo < 0.01, "{name}: final error {ep} m, {eo} rad");
         // Straight line: every recorded tip position within 5 mm of the segment start–goal.
-        let start = nalgebra::Vector3::new(rec.rows[0][rec.col("tip_x")], rec.rows[0][rec.col("tip_y")], rec.rows[0][rec.col("tip_z")]);
+        let start = nalgebra::Vector3::new(
+            rec.rows[0][rec.col("tip_x")],
+            rec.rows[0][rec.col("tip_y")],
+            rec.rows[0][rec.col("tip_z")],
+        );
         let d = goal.pos - start;
-        let worst = rec.rows.iter().map(|r| {
-            let p = nalgebra::Vector3::new(r[rec.col("tip_x")], r[rec.col("tip_y")], r[rec.col("tip_z")]) - start;
-            (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm()
-        }).fold(0.0, f64::max);
+        let worst = rec
+            .rows
+            .iter()
+            .map(|r| {
+                let p = nalgebra::Vector3::new(r[rec.col("tip_x")], r[rec.col("tip_y")], r[rec.col("tip_z")]) - start;
+                (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm()
+            })
+            .fold(0.0, f64::max);
         println!("{name}: largest distance from the straight line {worst:.5} m");
         assert!(worst < 5e-3, "{name}: tip left the line by {worst} m");
     }
@@ -135,7 +153,11 @@ fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
     ] {
         let run = suite.send_goal(&args);
         assert_eq!(run.code, 1, "{args:?} should be rejected: {run:?}");
-        assert!(run.stdout.contains("rejected") && run.stdout.contains(reason), "{args:?}: expected '{reason}' in {:?}", run.stdout);
+        assert!(
+            run.stdout.contains("rejected") && run.stdout.contains(reason),
+            "{args:?}: expected '{reason}' in {:?}",
+            run.stdout
+        );
     }
     // Nothing moved: a good goal afterwards starts from the initial configuration and is reached.
     let csv = record_path("after_bad");
@@ -143,7 +165,7 @@ fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
     assert_eq!(ok.code, 0, "{ok:?}");
     let rec = Recording::read(std::path::Path::new(&csv));
     let q0 = &rec.q()[0];
-    for (a, b) in q0.iter().zip([0.3490658504, 0.5235987756, 0.3490658504]) {
+    for (a, b) in q0.iter().zip([20f64.to_radians(), 30f64.to_radians(), 20f64.to_radians()]) {
         assert!((a - b).abs() < 1e-6, "the arm moved before the good goal: {q0:?}");
     }
     let q = rec.q().last().unwrap().clone();
@@ -160,11 +182,18 @@ fn a_goal_during_motion_replans_smoothly() {
     let domain = suite.domain;
     let listener = std::thread::spawn(move || {
         let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
-        let mut node = ctx.new_node(ros2_client::NodeName::new("/", "replan_listener").unwrap(), ros2_client::NodeOptions::new()).unwrap();
-        let topic = node
-            .create_topic(&ros2_client::Name::new("/reference", "cartesian").unwrap(), <CartesianReference as manipulator_msgs::RosMessage>::type_name(), &ros2_client::QosProfile::subscription_default())
+        let mut node = ctx
+            .new_node(ros2_client::NodeName::new("/", "replan_listener").unwrap(), ros2_client::NodeOptions::new())
             .unwrap();
-        let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 1000 });
+        let topic = node
+            .create_topic(
+                &ros2_client::Name::new("/reference", "cartesian").unwrap(),
+                <CartesianReference as manipulator_msgs::RosMessage>::type_name(),
+                &ros2_client::QosProfile::subscription_default(),
+            )
+            .unwrap();
+        let qos =
+            ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 1000 });
         let sub = node.create_subscription::<CartesianReference>(&topic, Some(qos)).unwrap();
         let mut samples = Vec::new();
         let t = Instant::now();
@@ -193,7 +222,11 @@ fn a_goal_during_motion_replans_smoothly() {
     let dt = b.header.stamp.seconds() - a.header.stamp.seconds();
     let dv = ((a.twist.linear.x - b.twist.linear.x).powi(2) + (a.twist.linear.y - b.twist.linear.y).powi(2)).sqrt();
     let dp = (frame_from_pose(&a.pose).unwrap().pos - frame_from_pose(&b.pose).unwrap().pos).norm();
-    println!("re-plan at speed {:.3} m/s: velocity step {dv:.5} m/s and position step {dp:.5} m over {:.2} ms", speed(a), dt * 1e3);
+    println!(
+        "re-plan at speed {:.3} m/s: velocity step {dv:.5} m/s and position step {dp:.5} m over {:.2} ms",
+        speed(a),
+        dt * 1e3
+    );
     assert!(speed(a) > 0.1, "the switch should happen in motion");
     // Continuous: the step is what the acceleration (≤ 2 m/s² here) gives over dt, not a jump.
     assert!(dv <= 2.0 * dt + 2e-3, "velocity jumped by {dv} m/s over {dt} s");
@@ -211,10 +244,22 @@ fn bad_parameters_stop_a_node_at_start_up_with_the_parameter_named() {
     for (node, args, expect) in [
         ("kinematic_controller", vec!["--params-file", cfg, "-p", "pose_gain:=-1.0"], "'pose_gain'"),
         ("kinematic_controller", vec!["--params-file", cfg, "-p", "output:=bogus"], "'output'"),
-        ("kinematic_controller", vec!["--params-file", cfg, "-p", "null_space.joint_target:=[1.0, 2.0]"], "'null_space.joint_target' needs 3"),
+        (
+            "kinematic_controller",
+            vec!["--params-file", cfg, "-p", "null_space.joint_target:=[1.0, 2.0]"],
+            "'null_space.joint_target' needs 3",
+        ),
         ("joint_servo", vec!["--params-file", cfg, "-p", "initial_positions:=[0.0, 0.0]"], "initial_positions"),
-        ("joint_servo", vec!["--params-file", cfg, "-p", "control.natural_frequency:=0.0"], "'control.natural_frequency'"),
-        ("joint_servo", vec!["--params-file", cfg, "-p", "plant:=second_order", "-p", "natural_frequency:=-1.0"], "'natural_frequency'"),
+        (
+            "joint_servo",
+            vec!["--params-file", cfg, "-p", "control.natural_frequency:=0.0"],
+            "'control.natural_frequency'",
+        ),
+        (
+            "joint_servo",
+            vec!["--params-file", cfg, "-p", "plant:=second_order", "-p", "natural_frequency:=-1.0"],
+            "'natural_frequency'",
+        ),
         ("joint_servo", vec!["--params-file", cfg, "-p", "motor.gear:=2.0"], "'motor.gear'"),
         ("joint_servo", vec!["--params-file", cfg, "-p", "motor.ra:=[1.0, 2.0]"], "'motor.ra' needs 1 or 3 values"),
         ("joint_servo", vec!["--params-file", cfg, "-p", "control.law:=magic"], "'control.law'"),
@@ -223,12 +268,20 @@ fn bad_parameters_stop_a_node_at_start_up_with_the_parameter_named() {
         ("manipulability_monitor", vec!["--params-file", bad_yaml.to_str().unwrap()], "not valid YAML"),
         ("manipulability_monitor", vec!["--params-file", "/no/such.yaml"], "cannot read parameter file /no/such.yaml"),
     ] {
-        let out = output_within(std::process::Command::new(bin(node)).arg("--ros-args").args(&args).env("ROS_DOMAIN_ID", "80"), 10.0);
+        let out = output_within(
+            std::process::Command::new(bin(node)).arg("--ros-args").args(&args).env("ROS_DOMAIN_ID", "80"),
+            10.0,
+        );
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{node} {args:?} should exit 2; stderr: {err}");
         assert!(err.contains(expect), "{node} {args:?}: expected '{expect}' in: {err}");
     }
-    let out = output_within(std::process::Command::new(bin("joint_servo")).args(["--ros-args", "--params-file", cfg]).env("ROS_DOMAIN_ID", "999"), 10.0);
+    let out = output_within(
+        std::process::Command::new(bin("joint_servo"))
+            .args(["--ros-args", "--params-file", cfg])
+            .env("ROS_DOMAIN_ID", "999"),
+        10.0,
+    );
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID must be 0..=232"));
 }
@@ -263,7 +316,9 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
     let (_c, mut node) = probe_node(suite.domain, "jog_probe");
     let qos = ros2_client::QosProfile::publisher_default();
     let t_cmd = node.create_topic(&ros2_client::Name::new("/", "cmd_vel").unwrap(), Twist::type_name(), &qos).unwrap();
-    let t_js = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos).unwrap();
+    let t_js = node
+        .create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos)
+        .unwrap();
     let pb = node.create_publisher::<Twist>(&t_cmd, None).unwrap();
     let sub = node.create_subscription::<JointState>(&t_js, None).unwrap();
     let latest = |sub: &ros2_client::Subscription<JointState>| {
@@ -293,10 +348,20 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
     let q1 = latest(&sub);
     forward_kinematics(&model, &mut kin, &q1.position);
     let moved = kin.tip.pos - p0;
-    println!("jog: tip moved {:.4} m in x, {:.4} m in y; joint speeds {:.2e} rad/s {:.0} ms after the last command", moved.x, moved.y, q1.velocity.iter().fold(0.0f64, |a, v| a.max(v.abs())), t_stop.elapsed().as_secs_f64() * 1e3);
+    println!(
+        "jog: tip moved {:.4} m in x, {:.4} m in y; joint speeds {:.2e} rad/s {:.0} ms after the last command",
+        moved.x,
+        moved.y,
+        q1.velocity.iter().fold(0.0f64, |a, v| a.max(v.abs())),
+        t_stop.elapsed().as_secs_f64() * 1e3
+    );
     assert!(moved.x < -0.07 && moved.x > -0.13, "tip should move about -0.1 m in x, moved {}", moved.x);
     assert!(moved.y.abs() < 0.01, "and not in y ({})", moved.y);
-    assert!(q1.velocity.iter().all(|v| v.abs() < 1e-3), "the arm must stop after the stale-command timeout: {:?}", q1.velocity);
+    assert!(
+        q1.velocity.iter().all(|v| v.abs() < 1e-3),
+        "the arm must stop after the stale-command timeout: {:?}",
+        q1.velocity
+    );
 }
 
 #[test]
@@ -317,8 +382,20 @@ fn controller_can_feed_a_ros2_control_forward_position_controller() {
         .unwrap();
     let (_c, mut node) = probe_node(70, "driver_stand_in");
     let qos = ros2_client::QosProfile::publisher_default();
-    let t_js = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), manipulator_msgs::sensor_msgs::JointState::type_name(), &qos).unwrap();
-    let t_fw = node.create_topic(&ros2_client::Name::new("/forward_position_controller", "commands").unwrap(), Float64MultiArray::type_name(), &qos).unwrap();
+    let t_js = node
+        .create_topic(
+            &ros2_client::Name::new("/", "joint_states").unwrap(),
+            manipulator_msgs::sensor_msgs::JointState::type_name(),
+            &qos,
+        )
+        .unwrap();
+    let t_fw = node
+        .create_topic(
+            &ros2_client::Name::new("/forward_position_controller", "commands").unwrap(),
+            Float64MultiArray::type_name(),
+            &qos,
+        )
+        .unwrap();
     let js = node.create_publisher::<manipulator_msgs::sensor_msgs::JointState>(&t_js, None).unwrap();
     let sub = node.create_subscription::<Float64MultiArray>(&t_fw, None).unwrap();
     let q = vec![0.0, 0.3, 1.6, 0.0, 0.9, 0.0];
@@ -326,7 +403,11 @@ fn controller_can_feed_a_ros2_control_forward_position_controller() {
     let mut got = None;
     let t = Instant::now();
     while got.is_none() && t.elapsed() < Duration::from_secs(10) {
-        let _ = js.publish(manipulator_msgs::sensor_msgs::JointState { name: names.clone(), position: q.clone(), ..Default::default() });
+        let _ = js.publish(manipulator_msgs::sensor_msgs::JointState {
+            name: names.clone(),
+            position: q.clone(),
+            ..Default::default()
+        });
         std::thread::sleep(Duration::from_millis(10));
         while let Ok(Some((m, _))) = sub.take() {
             got = Some(m);
@@ -355,12 +436,22 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
     // Join late: a transient-local reader still gets the URDF, as RViz and robot_state_publisher would.
     std::thread::sleep(Duration::from_millis(1500));
     let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(suite.domain)).unwrap();
-    let mut node = ctx.new_node(ros2_client::NodeName::new("/", "marker_check").unwrap(), ros2_client::NodeOptions::new()).unwrap();
-    let latched = ros2_client::QosProfile::publisher_default().durability(ros2_client::qos::Durability::TransientLocal).history(ros2_client::qos::History::KeepLast { depth: 1 });
+    let mut node = ctx
+        .new_node(ros2_client::NodeName::new("/", "marker_check").unwrap(), ros2_client::NodeOptions::new())
+        .unwrap();
+    let latched = ros2_client::QosProfile::publisher_default()
+        .durability(ros2_client::qos::Durability::TransientLocal)
+        .history(ros2_client::qos::History::KeepLast { depth: 1 });
     let qos = ros2_client::QosProfile::subscription_default();
-    let t_desc = node.create_topic(&ros2_client::Name::new("/", "robot_description").unwrap(), StringMsg::type_name(), &latched).unwrap();
-    let t_mark = node.create_topic(&ros2_client::Name::new("/manipulability", "ellipsoid").unwrap(), Marker::type_name(), &qos).unwrap();
-    let t_js = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos).unwrap();
+    let t_desc = node
+        .create_topic(&ros2_client::Name::new("/", "robot_description").unwrap(), StringMsg::type_name(), &latched)
+        .unwrap();
+    let t_mark = node
+        .create_topic(&ros2_client::Name::new("/manipulability", "ellipsoid").unwrap(), Marker::type_name(), &qos)
+        .unwrap();
+    let t_js = node
+        .create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos)
+        .unwrap();
     let desc = node.create_subscription::<StringMsg>(&t_desc, Some(latched)).unwrap();
     let marks = node.create_subscription::<Marker>(&t_mark, Some(qos.clone())).unwrap();
     let js = node.create_subscription::<JointState>(&t_js, Some(qos)).unwrap();
@@ -379,7 +470,11 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
         std::thread::sleep(Duration::from_millis(5));
     }
     let urdf = urdf.expect("no /robot_description for a late transient-local reader");
-    assert_eq!(urdf, std::fs::read_to_string(root().join("robots/vp6242.urdf")).unwrap(), "robot_description is not robots/vp6242.urdf");
+    assert_eq!(
+        urdf,
+        std::fs::read_to_string(root().join("robots/vp6242.urdf")).unwrap(),
+        "robot_description is not robots/vp6242.urdf"
+    );
     let (m, q) = (marker.expect("no ellipsoid marker"), state.expect("no joint_states").position);
     assert_eq!((m.r#type, m.action, m.header.frame_id.as_str()), (Marker::SPHERE, Marker::ADD, "base_link"));
     // The core at the same (resting) configuration: σi·Ui of the position rows.
@@ -395,7 +490,10 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
     for i in 0..3 {
         let core: Vec<f64> = ws.velocity_axis(i).collect();
         let marker_axis = rot.column(i) * (scale[i] / 2.0);
-        let d = (0..3).map(|r| (core[r] - marker_axis[r]).abs()).fold(0.0, f64::max).min((0..3).map(|r| (core[r] + marker_axis[r]).abs()).fold(0.0, f64::max));
+        let d = (0..3)
+            .map(|r| (core[r] - marker_axis[r]).abs())
+            .fold(0.0, f64::max)
+            .min((0..3).map(|r| (core[r] + marker_axis[r]).abs()).fold(0.0, f64::max));
         println!("axis {i}: core σU {core:.6?}, marker {:.6?}", marker_axis.as_slice());
         worst = worst.max(d);
     }
@@ -415,14 +513,20 @@ fn a_run_recorded_to_mcap_reads_back_with_rosbags() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let suite = Suite::start("bag", "config/planar3r.yaml", 80, &[]);
     // What was sent, as an independent subscriber saw it: stamp -> positions.
-    let seen: Arc<Mutex<HashMap<(i32, u32), Vec<f64>>>> = Default::default();
+    type Seen = Arc<Mutex<HashMap<(i32, u32), Vec<f64>>>>;
+    let seen: Seen = Default::default();
     let stop = Arc::new(AtomicBool::new(false));
     let (seen2, stop2, domain) = (seen.clone(), stop.clone(), suite.domain);
     let listener = std::thread::spawn(move || {
         let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
-        let mut node = ctx.new_node(ros2_client::NodeName::new("/", "bag_check").unwrap(), ros2_client::NodeOptions::new()).unwrap();
-        let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 });
-        let t = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos).unwrap();
+        let mut node = ctx
+            .new_node(ros2_client::NodeName::new("/", "bag_check").unwrap(), ros2_client::NodeOptions::new())
+            .unwrap();
+        let qos =
+            ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 });
+        let t = node
+            .create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos)
+            .unwrap();
         let sub = node.create_subscription::<JointState>(&t, Some(qos)).unwrap();
         while !stop2.load(Ordering::SeqCst) {
             while let Ok(Some((m, _))) = sub.take() {
@@ -450,7 +554,7 @@ fn a_run_recorded_to_mcap_reads_back_with_rosbags() {
     assert!(status.success(), "bag_recorder exited {status:?}; see target/e2e-logs/bag-bag_recorder.log");
     let meta = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
     assert!(meta.contains("storage_identifier: mcap") && meta.contains("- bag_run_0.mcap"), "{meta}");
-    let out = std::process::Command::new("python3").arg(root().join("tests/read_bag.py")).arg(&dir).output().unwrap();
+    let out = std::process::Command::new(python()).arg(root().join("tests/read_bag.py")).arg(&dir).output().unwrap();
     assert!(out.status.success(), "rosbags could not read the bag: {}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout).to_string();
     let (mut bag_js, mut matched, mut differ, mut reached, mut topics) = (0, 0, 0, 0, 0);

@@ -89,7 +89,10 @@ fn killed_servo_the_controller_holds_the_goal_is_aborted_and_a_restarted_servo_s
     assert!(stdout.contains("aborted") && stdout.contains("no joint_states"), "{stdout}");
     assert!(answered < 2.0, "the abort must come within the generator's state timeout (0.5 s) plus margin");
     std::thread::sleep(Duration::from_millis(700));
-    assert!(codes.lock().unwrap().iter().any(|c| c.1 == NodeStatus::STALE_INPUT), "the controller should report stale input");
+    assert!(
+        codes.lock().unwrap().iter().any(|c| c.1 == NodeStatus::STALE_INPUT),
+        "the controller should report stale input"
+    );
     suite.restart("joint_servo");
     std::thread::sleep(Duration::from_millis(1500));
     let run = suite.send_goal(&["pose", "1.5", "0.8", "0", "--duration", "1.5"]);
@@ -159,7 +162,12 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     let net = NetPair::new("mc");
     let (a, b) = (net.a.clone(), net.b.clone());
     // Host B: the servo (the robot side). Host A: controller, generator, monitor.
-    let placement = [("joint_servo", b.as_str()), ("kinematic_controller", a.as_str()), ("trajectory_generator", a.as_str()), ("manipulability_monitor", a.as_str())];
+    let placement = [
+        ("joint_servo", b.as_str()),
+        ("kinematic_controller", a.as_str()),
+        ("trajectory_generator", a.as_str()),
+        ("manipulability_monitor", a.as_str()),
+    ];
     let mut suite = Suite::start_in("netcut", "config/planar3r.yaml", 74, &[], &placement);
     let stop = Arc::new(AtomicBool::new(false));
     // Each side's view: B records the arm and the servo's status, A the controller's status.
@@ -184,8 +192,14 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     assert!(rest_after < 1e-3, "the servo should brake and hold: {rest_after} rad/s");
     assert_eq!(out.status.code(), Some(1), "{stdout}");
     assert!(stdout.contains("aborted") && stdout.contains("no joint_states"), "{stdout}");
-    assert!(servo_codes.lock().unwrap().iter().any(|c| c.0 > t_cut && c.1 == NodeStatus::STALE_INPUT), "servo_status should report stale input");
-    assert!(ctrl_codes.lock().unwrap().iter().any(|c| c.1 == NodeStatus::STALE_INPUT), "controller_status should report stale input");
+    assert!(
+        servo_codes.lock().unwrap().iter().any(|c| c.0 > t_cut && c.1 == NodeStatus::STALE_INPUT),
+        "servo_status should report stale input"
+    );
+    assert!(
+        ctrl_codes.lock().unwrap().iter().any(|c| c.1 == NodeStatus::STALE_INPUT),
+        "controller_status should report stale input"
+    );
     // Link back: the controller restarts from the measured (braked) state, so the servo takes
     // its commands without a jump, and a new goal crosses the link and is reached.
     net.link(true);
@@ -198,7 +212,10 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     suite.assert_alive();
     let s = arm.lock().unwrap();
     let step = worst_step(&s[n_cut..]);
-    println!("after the link came back: largest change of q between two samples {step:.2e} rad; new goal: {}", run_out.trim());
+    println!(
+        "after the link came back: largest change of q between two samples {step:.2e} rad; new goal: {}",
+        run_out.trim()
+    );
     assert_eq!(run.status.code(), Some(0), "a goal after the link returns is reached: {run_out}");
     assert!(step < 6.5e-3, "joint reference jumped by {step} rad");
     assert!(within_limits(&s), "a joint left its limits");
@@ -206,7 +223,13 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
 
 /// Drives the arm through a singular configuration: (largest |q̇|/limit, largest tip distance
 /// from the straight line start–goal, smallest w, controller status codes, send_goal's run).
-fn drive_through(tag: &str, config: &str, domain: u16, extra: &[&str], goal: &[&str]) -> (f64, f64, f64, Vec<u8>, GoalRun) {
+fn drive_through(
+    tag: &str,
+    config: &str,
+    domain: u16,
+    extra: &[&str],
+    goal: &[&str],
+) -> (f64, f64, f64, Vec<u8>, GoalRun) {
     let robot = if config.contains("vp6242") { "vp6242" } else { "planar3r" };
     let model = embedded(robot).unwrap();
     let suite = Suite::start(tag, config, domain, extra);
@@ -225,12 +248,25 @@ fn drive_through(tag: &str, config: &str, domain: u16, extra: &[&str], goal: &[&
     let speed_ratio = r
         .rows
         .iter()
-        .map(|row| model.joints.iter().map(|j| row[r.col(&format!("qd_{}", j.name))].abs() / j.max_velocity).fold(0.0, f64::max))
+        .map(|row| {
+            model
+                .joints
+                .iter()
+                .map(|j| row[r.col(&format!("qd_{}", j.name))].abs() / j.max_velocity)
+                .fold(0.0, f64::max)
+        })
         .fold(0.0, f64::max);
     let tip = |row: &Vec<f64>| nalgebra::Vector3::new(row[r.col("tip_x")], row[r.col("tip_y")], row[r.col("tip_z")]);
     let (a, b) = (tip(&r.rows[0]), tip(r.rows.last().unwrap()));
     let d = b - a;
-    let line = r.rows.iter().map(|row| { let p = tip(row) - a; (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm() }).fold(0.0, f64::max);
+    let line = r
+        .rows
+        .iter()
+        .map(|row| {
+            let p = tip(row) - a;
+            (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm()
+        })
+        .fold(0.0, f64::max);
     let w_min = r.rows.iter().map(|row| row[r.col("w")]).fold(f64::INFINITY, f64::min);
     let codes = codes.lock().unwrap().iter().map(|c| c.1).collect();
     (speed_ratio, line, w_min, codes, run)
@@ -244,10 +280,29 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
     // 3R to the edge of its workspace (all links nearly aligned, w = 0.03 at the goal). The
     // seed's fold (q2 = 180°) is not a singularity of the 2x3 position Jacobian: joint 3 still
     // moves the tip (w stays above 0.09 there), so it is not one of these cases.
-    let cases: [(&str, &str, u16, Vec<&str>, Vec<&str>); 3] = [
-        ("sing_wrist", "config/vp6242.yaml", 75, vec!["-p", "initial_positions:=[0.0, 0.3, 1.6, 0.0, 0.3, 0.0]"], vec!["pose", "0.354999", "0.0", "0.481658", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"]),
-        ("sing_elbow", "config/vp6242.yaml", 76, vec!["-p", "initial_positions:=[0.0, 0.3, 1.0, 0.0, 0.9, 0.0]"], vec!["pose", "0.209952", "0.0", "0.687510", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"]),
-        ("sing_stretch", "config/planar3r.yaml", 78, vec![], vec!["pose", "2.285281", "0.258436", "0", "--duration", "3"]),
+    type Case<'a> = (&'a str, &'a str, u16, Vec<&'a str>, Vec<&'a str>);
+    let cases: [Case; 3] = [
+        (
+            "sing_wrist",
+            "config/vp6242.yaml",
+            75,
+            vec!["-p", "initial_positions:=[0.0, 0.3, 1.6, 0.0, 0.3, 0.0]"],
+            vec!["pose", "0.354999", "0.0", "0.481658", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"],
+        ),
+        (
+            "sing_elbow",
+            "config/vp6242.yaml",
+            76,
+            vec!["-p", "initial_positions:=[0.0, 0.3, 1.0, 0.0, 0.9, 0.0]"],
+            vec!["pose", "0.209952", "0.0", "0.687510", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"],
+        ),
+        (
+            "sing_stretch",
+            "config/planar3r.yaml",
+            78,
+            vec![],
+            vec!["pose", "2.285281", "0.258436", "0", "--duration", "3"],
+        ),
     ];
     for (tag, config, domain, extra, goal) in cases {
         let (speed, line, w_min, codes, run) = drive_through(tag, config, domain, &extra, &goal);

@@ -13,6 +13,20 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
 }
 
+/// The tests' Python: the pinned virtual environment tests/run.sh creates (SUITE_PYTHON), so a
+/// package present only on this machine's Python cannot make a test pass.
+pub fn python() -> PathBuf {
+    let p = std::env::var_os("SUITE_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("target/test-venv/bin/python3"));
+    assert!(
+        p.exists(),
+        "{} missing: run `bash tests/run.sh` (or `. tests/python_env.sh`) once to create the tests' Python environment",
+        p.display()
+    );
+    p
+}
+
 pub fn bin(name: &str) -> PathBuf {
     let p = root().join("target/release").join(name);
     assert!(p.exists(), "{} is missing: tests/run.sh builds the release binaries first", p.display());
@@ -47,7 +61,14 @@ impl Suite {
     pub fn start_in(tag: &str, config: &str, domain: u16, extra: &[&str], netns: &[(&str, &str)]) -> Suite {
         let config = root().join(config);
         let netns = netns.iter().map(|(n, ns)| (n.to_string(), ns.to_string())).collect();
-        let mut s = Suite { children: Vec::new(), domain, config, tag: tag.to_string(), extra: extra.iter().map(|e| e.to_string()).collect(), netns };
+        let mut s = Suite {
+            children: Vec::new(),
+            domain,
+            config,
+            tag: tag.to_string(),
+            extra: extra.iter().map(|e| e.to_string()).collect(),
+            netns,
+        };
         // Fresh logs for this run; a restart within the run appends to them.
         for n in NODES {
             let _ = std::fs::remove_file(log_dir().join(format!("{tag}-{n}.log")));
@@ -62,7 +83,11 @@ impl Suite {
     }
 
     fn spawn(&self, n: &str) -> Child {
-        let log = std::fs::OpenOptions::new().create(true).append(true).open(log_dir().join(format!("{}-{n}.log", self.tag))).unwrap();
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(log_dir().join(format!("{}-{n}.log", self.tag)))
+            .unwrap();
         let mut cmd = match self.netns.iter().find(|(node, _)| node == n) {
             // `ip netns exec` execs the program, so the child's pid is the node's.
             Some((_, ns)) => {
@@ -72,7 +97,13 @@ impl Suite {
             }
             None => Command::new(bin(n)),
         };
-        cmd.arg("--ros-args").arg("--params-file").arg(&self.config).args(&self.extra).env("ROS_DOMAIN_ID", self.domain.to_string()).stdout(Stdio::null()).stderr(log);
+        cmd.arg("--ros-args")
+            .arg("--params-file")
+            .arg(&self.config)
+            .args(&self.extra)
+            .env("ROS_DOMAIN_ID", self.domain.to_string())
+            .stdout(Stdio::null())
+            .stderr(log);
         cmd.spawn().unwrap_or_else(|e| panic!("cannot start {n}: {e}"))
     }
 
@@ -122,14 +153,26 @@ impl Suite {
     /// Starts send_goal with `args` on a thread and returns at once; join for its output.
     pub fn send_goal_background(&self, args: &[&str]) -> std::thread::JoinHandle<std::process::Output> {
         let mut cmd = Command::new(bin("send_goal"));
-        cmd.args(args).arg("--quiet").arg("--ros-args").arg("--params-file").arg(&self.config).env("ROS_DOMAIN_ID", self.domain.to_string());
+        cmd.args(args)
+            .arg("--quiet")
+            .arg("--ros-args")
+            .arg("--params-file")
+            .arg(&self.config)
+            .env("ROS_DOMAIN_ID", self.domain.to_string());
         std::thread::spawn(move || cmd.output().unwrap())
     }
 
     /// As [`Self::send_goal_background`], run inside network namespace `ns`.
     pub fn send_goal_background_in(&self, ns: &str, args: &[&str]) -> std::thread::JoinHandle<std::process::Output> {
         let mut cmd = Command::new("ip");
-        cmd.args(["netns", "exec", ns]).arg(bin("send_goal")).args(args).arg("--quiet").arg("--ros-args").arg("--params-file").arg(&self.config).env("ROS_DOMAIN_ID", self.domain.to_string());
+        cmd.args(["netns", "exec", ns])
+            .arg(bin("send_goal"))
+            .args(args)
+            .arg("--quiet")
+            .arg("--ros-args")
+            .arg("--params-file")
+            .arg(&self.config)
+            .env("ROS_DOMAIN_ID", self.domain.to_string());
         std::thread::spawn(move || cmd.output().unwrap())
     }
 
@@ -195,7 +238,8 @@ impl Recording {
 
     /// The joint positions of every row (columns q_*).
     pub fn q(&self) -> Vec<Vec<f64>> {
-        let idx: Vec<usize> = self.columns.iter().enumerate().filter(|(_, c)| c.starts_with("q_")).map(|(i, _)| i).collect();
+        let idx: Vec<usize> =
+            self.columns.iter().enumerate().filter(|(_, c)| c.starts_with("q_")).map(|(i, _)| i).collect();
         self.rows.iter().map(|r| idx.iter().map(|&i| r[i]).collect()).collect()
     }
 }
@@ -203,10 +247,18 @@ impl Recording {
 /// (time since the recorder started, q, q̇) of every /joint_states sample.
 pub type Samples = std::sync::Arc<Mutex<Vec<(f64, Vec<f64>, Vec<f64>)>>>;
 
+/// (receive time in s, NodeStatus code) of every status message a recorder saw.
+pub type StatusCodes = std::sync::Arc<Mutex<Vec<(f64, u8)>>>;
+
 /// Records every /joint_states sample and the codes of NodeStatus topic `status_topic` from an
 /// independent ros2-client node on a thread, until `stop`; inside network namespace `netns`
 /// when given (setns on the recorder's thread, before DDS opens its sockets).
-pub fn recorder(domain: u16, status_topic: &str, netns: Option<&str>, stop: std::sync::Arc<std::sync::atomic::AtomicBool>) -> (Samples, std::sync::Arc<Mutex<Vec<(f64, u8)>>>, std::thread::JoinHandle<()>) {
+pub fn recorder(
+    domain: u16,
+    status_topic: &str,
+    netns: Option<&str>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) -> (Samples, StatusCodes, std::thread::JoinHandle<()>) {
     use manipulator_msgs::manipulator_msgs::NodeStatus;
     use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::RosMessage;
@@ -221,10 +273,16 @@ pub fn recorder(domain: u16, status_topic: &str, netns: Option<&str>, stop: std:
             enter_netns(&ns);
         }
         let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
-        let mut node = ctx.new_node(ros2_client::NodeName::new("/", "test_recorder").unwrap(), ros2_client::NodeOptions::new()).unwrap();
-        let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 });
-        let t_js = node.create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos).unwrap();
-        let t_st = node.create_topic(&ros2_client::Name::new("/", &topic).unwrap(), NodeStatus::type_name(), &qos).unwrap();
+        let mut node = ctx
+            .new_node(ros2_client::NodeName::new("/", "test_recorder").unwrap(), ros2_client::NodeOptions::new())
+            .unwrap();
+        let qos =
+            ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 });
+        let t_js = node
+            .create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos)
+            .unwrap();
+        let t_st =
+            node.create_topic(&ros2_client::Name::new("/", &topic).unwrap(), NodeStatus::type_name(), &qos).unwrap();
         let js = node.create_subscription::<JointState>(&t_js, Some(qos.clone())).unwrap();
         let st = node.create_subscription::<NodeStatus>(&t_st, Some(qos)).unwrap();
         let t0 = Instant::now();
@@ -244,7 +302,8 @@ pub fn recorder(domain: u16, status_topic: &str, netns: Option<&str>, stop: std:
 /// Moves the calling thread into network namespace `ns` (made with `ip netns add`).
 pub fn enter_netns(ns: &str) {
     use std::os::fd::AsRawFd;
-    let f = std::fs::File::open(format!("/var/run/netns/{ns}")).unwrap_or_else(|e| panic!("network namespace {ns}: {e}"));
+    let f =
+        std::fs::File::open(format!("/var/run/netns/{ns}")).unwrap_or_else(|e| panic!("network namespace {ns}: {e}"));
     // SAFETY: setns on a valid namespace file descriptor; affects this thread only.
     let rc = unsafe { libc::setns(f.as_raw_fd(), libc::CLONE_NEWNET) };
     assert_eq!(rc, 0, "setns({ns}): {}", std::io::Error::last_os_error());

@@ -47,8 +47,12 @@ fn ping_pong(domain: u16, seconds: f64) -> Vec<f64> {
         }
     });
     let (_c, mut n) = node(domain, "ping");
-    let t_out = n.create_topic(&Name::new("/", "ping").unwrap(), Header::type_name(), &QosProfile::subscription_default()).unwrap();
-    let t_in = n.create_topic(&Name::new("/", "pong").unwrap(), Header::type_name(), &QosProfile::subscription_default()).unwrap();
+    let t_out = n
+        .create_topic(&Name::new("/", "ping").unwrap(), Header::type_name(), &QosProfile::subscription_default())
+        .unwrap();
+    let t_in = n
+        .create_topic(&Name::new("/", "pong").unwrap(), Header::type_name(), &QosProfile::subscription_default())
+        .unwrap();
     let pb = n.create_publisher::<Header>(&t_out, None).unwrap();
     let sub = n.create_subscription::<Header>(&t_in, None).unwrap();
     std::thread::sleep(Duration::from_secs(2)); // discovery
@@ -77,7 +81,12 @@ fn rss_kb(pid: u32) -> Option<u64> {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let seconds: f64 = args.iter().position(|a| a == "--seconds").and_then(|i| args.get(i + 1)).and_then(|s| s.parse().ok()).unwrap_or(60.0);
+    let seconds: f64 = args
+        .iter()
+        .position(|a| a == "--seconds")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60.0);
     let domain = 71;
     println!("latency benchmark: {seconds} s at 1 kHz on the planar 3R, ROS_DOMAIN_ID {domain}");
     let mut suite = Suite::start("latency", "config/planar3r.yaml", domain, &[]);
@@ -90,15 +99,30 @@ fn main() {
         let mut k = 0;
         while t0.elapsed().as_secs_f64() < seconds {
             let y = if k % 2 == 0 { "0.8" } else { "1.3" };
-            let _ = std::process::Command::new(bin("send_goal")).args(["pose", "1.4", y, "0", "--duration", "2", "--quiet", "--ros-args", "--params-file"]).arg(&cfg).env("ROS_DOMAIN_ID", domain.to_string()).output();
+            let _ = std::process::Command::new(bin("send_goal"))
+                .args(["pose", "1.4", y, "0", "--duration", "2", "--quiet", "--ros-args", "--params-file"])
+                .arg(&cfg)
+                .env("ROS_DOMAIN_ID", domain.to_string())
+                .output();
             k += 1;
         }
         k
     });
 
     let (_c, mut n) = node(domain, "latency_probe");
-    let topic = n.create_topic(&Name::new("/", "joint_command").unwrap(), JointReference::type_name(), &QosProfile::subscription_default()).unwrap();
-    let sub = n.create_subscription::<JointReference>(&topic, Some(QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 }))).unwrap();
+    let topic = n
+        .create_topic(
+            &Name::new("/", "joint_command").unwrap(),
+            JointReference::type_name(),
+            &QosProfile::subscription_default(),
+        )
+        .unwrap();
+    let sub = n
+        .create_subscription::<JointReference>(
+            &topic,
+            Some(QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 })),
+        )
+        .unwrap();
     let mut lat = Vec::new();
     let mut seen = std::collections::HashSet::new();
     // Baseline of the machine itself: a bare 1 kHz absolute-deadline sleep loop in this process.
@@ -142,13 +166,21 @@ fn main() {
         let log = std::fs::read_to_string(log_dir().join(format!("latency-{name}.log"))).unwrap_or_default();
         if let Some(line) = log.lines().find(|l| l.contains("stopped after")) {
             let words: Vec<&str> = line.split_whitespace().collect();
-            let cycles: f64 = words.iter().position(|w| *w == "after").and_then(|i| words[i + 1].parse().ok()).unwrap_or(0.0);
-            let missed: f64 = words.iter().position(|w| w.starts_with("missed")).and_then(|i| words[i - 1].parse().ok()).unwrap_or(0.0);
+            let cycles: f64 =
+                words.iter().position(|w| *w == "after").and_then(|i| words[i + 1].parse().ok()).unwrap_or(0.0);
+            let missed: f64 = words
+                .iter()
+                .position(|w| w.starts_with("missed"))
+                .and_then(|i| words[i - 1].parse().ok())
+                .unwrap_or(0.0);
             println!("  {name}: {missed} of {cycles} cycles missed ({:.3} %)", 100.0 * missed / cycles.max(1.0));
         }
     }
     let (bc, bm) = baseline.join().unwrap();
-    println!("  baseline: a bare 1 kHz sleep loop on this machine missed {bm} of {bc} cycles ({:.3} %)", 100.0 * bm as f64 / bc.max(1) as f64);
+    println!(
+        "  baseline: a bare 1 kHz sleep loop on this machine missed {bm} of {bc} cycles ({:.3} %)",
+        100.0 * bm as f64 / bc.max(1) as f64
+    );
     let pp = ping_pong(domain + 1, seconds.min(20.0));
     let (p50, p99, max, count) = percentiles(pp);
     println!("bare ros2-client ping-pong, one way (half the round trip): p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms over {count} samples", p50 * 1e3, p99 * 1e3, max * 1e3);

@@ -21,7 +21,10 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
     ("geometry_msgs/PoseStamped", "std_msgs/Header header\nPose pose\n"),
     ("geometry_msgs/Twist", "Vector3 linear\nVector3 angular\n"),
     ("geometry_msgs/Accel", "Vector3 linear\nVector3 angular\n"),
-    ("sensor_msgs/JointState", "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n"),
+    (
+        "sensor_msgs/JointState",
+        "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n",
+    ),
     ("manipulator_msgs/CartesianReference", include_str!("../msg/CartesianReference.msg")),
     ("manipulator_msgs/JointReference", include_str!("../msg/JointReference.msg")),
     ("manipulator_msgs/GoalStatus", include_str!("../msg/GoalStatus.msg")),
@@ -36,7 +39,10 @@ pub fn definition(name: &str) -> Option<&'static str> {
 /// The field types of a definition that are messages, as `pkg/Type` (a bare `Type` is of the
 /// same package, `Header` is std_msgs').
 pub fn dependencies(pkg: &str, text: &str) -> Vec<String> {
-    const PRIMITIVES: [&str; 17] = ["bool", "byte", "char", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "float32", "float64", "string", "wstring", "time", "duration"];
+    const PRIMITIVES: [&str; 17] = [
+        "bool", "byte", "char", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64", "float32",
+        "float64", "string", "wstring", "time", "duration",
+    ];
     let mut deps = Vec::new();
     for line in text.lines() {
         let mut words = line.split('#').next().unwrap_or("").split_whitespace();
@@ -46,7 +52,13 @@ pub fn dependencies(pkg: &str, text: &str) -> Vec<String> {
         if field.contains('=') || PRIMITIVES.contains(&base) || base.starts_with("string<") {
             continue;
         }
-        let full = if base.contains('/') { base.to_string() } else if base == "Header" { "std_msgs/Header".into() } else { format!("{pkg}/{base}") };
+        let full = if base.contains('/') {
+            base.to_string()
+        } else if base == "Header" {
+            "std_msgs/Header".into()
+        } else {
+            format!("{pkg}/{base}")
+        };
         if !deps.contains(&full) {
             deps.push(full);
         }

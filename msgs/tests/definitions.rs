@@ -28,7 +28,7 @@ macro_rules! prim {
     ($($m:ident: $t:ty => $n:literal),*) => { $(fn $m(self, _: $t) -> Result<(), Done> { self.0.push_str($n); Ok(()) })* };
 }
 
-impl<'a> ser::Serializer for &'a mut Kind {
+impl ser::Serializer for &mut Kind {
     type Ok = ();
     type Error = Done;
     type SerializeSeq = ser::Impossible<(), Done>;
@@ -41,27 +41,69 @@ impl<'a> ser::Serializer for &'a mut Kind {
     prim!(serialize_bool: bool => "bool", serialize_i8: i8 => "int8", serialize_i16: i16 => "int16", serialize_i32: i32 => "int32", serialize_i64: i64 => "int64",
           serialize_u8: u8 => "uint8", serialize_u16: u16 => "uint16", serialize_u32: u32 => "uint32", serialize_u64: u64 => "uint64",
           serialize_f32: f32 => "float32", serialize_f64: f64 => "float64", serialize_char: char => "char", serialize_str: &str => "string", serialize_bytes: &[u8] => "uint8[]");
-    fn serialize_none(self) -> Result<(), Done> { Err(Done) }
-    fn serialize_some<T: ?Sized + Serialize>(self, _: &T) -> Result<(), Done> { Err(Done) }
-    fn serialize_unit(self) -> Result<(), Done> { Err(Done) }
-    fn serialize_unit_struct(self, _: &'static str) -> Result<(), Done> { Err(Done) }
-    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> Result<(), Done> { Err(Done) }
-    fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, _: &T) -> Result<(), Done> { Err(Done) }
-    fn serialize_newtype_variant<T: ?Sized + Serialize>(self, _: &'static str, _: u32, _: &'static str, _: &T) -> Result<(), Done> { Err(Done) }
+    fn serialize_none(self) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_some<T: ?Sized + Serialize>(self, _: &T) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_unit(self) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_unit_struct(self, _: &'static str) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, _: &T) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_newtype_variant<T: ?Sized + Serialize>(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+        _: &T,
+    ) -> Result<(), Done> {
+        Err(Done)
+    }
     fn serialize_seq(self, _: Option<usize>) -> Result<Self::SerializeSeq, Done> {
         // The element type is checked by name against the .msg; an empty default Vec has none.
         self.0.push_str("[]");
         Err(Done)
     }
-    fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Done> { Err(Done) }
-    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Self::SerializeTupleStruct, Done> { Err(Done) }
-    fn serialize_tuple_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Self::SerializeTupleVariant, Done> { Err(Done) }
-    fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Done> { Err(Done) }
+    fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Done> {
+        Err(Done)
+    }
+    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Self::SerializeTupleStruct, Done> {
+        Err(Done)
+    }
+    fn serialize_tuple_variant(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+        _: usize,
+    ) -> Result<Self::SerializeTupleVariant, Done> {
+        Err(Done)
+    }
+    fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Done> {
+        Err(Done)
+    }
     fn serialize_struct(self, name: &'static str, _: usize) -> Result<Self::SerializeStruct, Done> {
         self.0.push_str(name);
         Err(Done)
     }
-    fn serialize_struct_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Self::SerializeStructVariant, Done> { Err(Done) }
+    fn serialize_struct_variant(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+        _: usize,
+    ) -> Result<Self::SerializeStructVariant, Done> {
+        Err(Done)
+    }
 }
 
 /// Records the top-level fields of a struct: (name, kind).
@@ -94,34 +136,108 @@ impl<'a> ser::Serializer for Top<'a> {
     type SerializeMap = ser::Impossible<(), Done>;
     type SerializeStruct = &'a mut Fields;
     type SerializeStructVariant = ser::Impossible<(), Done>;
-    fn serialize_struct(self, _: &'static str, _: usize) -> Result<&'a mut Fields, Done> { Ok(self.0) }
-    fn serialize_bool(self, _: bool) -> Result<(), Done> { Err(Done) }
-    fn serialize_i8(self, _: i8) -> Result<(), Done> { Err(Done) }
-    fn serialize_i16(self, _: i16) -> Result<(), Done> { Err(Done) }
-    fn serialize_i32(self, _: i32) -> Result<(), Done> { Err(Done) }
-    fn serialize_i64(self, _: i64) -> Result<(), Done> { Err(Done) }
-    fn serialize_u8(self, _: u8) -> Result<(), Done> { Err(Done) }
-    fn serialize_u16(self, _: u16) -> Result<(), Done> { Err(Done) }
-    fn serialize_u32(self, _: u32) -> Result<(), Done> { Err(Done) }
-    fn serialize_u64(self, _: u64) -> Result<(), Done> { Err(Done) }
-    fn serialize_f32(self, _: f32) -> Result<(), Done> { Err(Done) }
-    fn serialize_f64(self, _: f64) -> Result<(), Done> { Err(Done) }
-    fn serialize_char(self, _: char) -> Result<(), Done> { Err(Done) }
-    fn serialize_str(self, _: &str) -> Result<(), Done> { Err(Done) }
-    fn serialize_bytes(self, _: &[u8]) -> Result<(), Done> { Err(Done) }
-    fn serialize_none(self) -> Result<(), Done> { Err(Done) }
-    fn serialize_some<T: ?Sized + Serialize>(self, _: &T) -> Result<(), Done> { Err(Done) }
-    fn serialize_unit(self) -> Result<(), Done> { Err(Done) }
-    fn serialize_unit_struct(self, _: &'static str) -> Result<(), Done> { Err(Done) }
-    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> Result<(), Done> { Err(Done) }
-    fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, _: &T) -> Result<(), Done> { Err(Done) }
-    fn serialize_newtype_variant<T: ?Sized + Serialize>(self, _: &'static str, _: u32, _: &'static str, _: &T) -> Result<(), Done> { Err(Done) }
-    fn serialize_seq(self, _: Option<usize>) -> Result<Self::SerializeSeq, Done> { Err(Done) }
-    fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Done> { Err(Done) }
-    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Self::SerializeTupleStruct, Done> { Err(Done) }
-    fn serialize_tuple_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Self::SerializeTupleVariant, Done> { Err(Done) }
-    fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Done> { Err(Done) }
-    fn serialize_struct_variant(self, _: &'static str, _: u32, _: &'static str, _: usize) -> Result<Self::SerializeStructVariant, Done> { Err(Done) }
+    fn serialize_struct(self, _: &'static str, _: usize) -> Result<&'a mut Fields, Done> {
+        Ok(self.0)
+    }
+    fn serialize_bool(self, _: bool) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_i8(self, _: i8) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_i16(self, _: i16) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_i32(self, _: i32) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_i64(self, _: i64) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_u8(self, _: u8) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_u16(self, _: u16) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_u32(self, _: u32) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_u64(self, _: u64) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_f32(self, _: f32) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_f64(self, _: f64) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_char(self, _: char) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_str(self, _: &str) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_bytes(self, _: &[u8]) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_none(self) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_some<T: ?Sized + Serialize>(self, _: &T) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_unit(self) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_unit_struct(self, _: &'static str) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_unit_variant(self, _: &'static str, _: u32, _: &'static str) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, _: &T) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_newtype_variant<T: ?Sized + Serialize>(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+        _: &T,
+    ) -> Result<(), Done> {
+        Err(Done)
+    }
+    fn serialize_seq(self, _: Option<usize>) -> Result<Self::SerializeSeq, Done> {
+        Err(Done)
+    }
+    fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Done> {
+        Err(Done)
+    }
+    fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Self::SerializeTupleStruct, Done> {
+        Err(Done)
+    }
+    fn serialize_tuple_variant(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+        _: usize,
+    ) -> Result<Self::SerializeTupleVariant, Done> {
+        Err(Done)
+    }
+    fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Done> {
+        Err(Done)
+    }
+    fn serialize_struct_variant(
+        self,
+        _: &'static str,
+        _: u32,
+        _: &'static str,
+        _: usize,
+    ) -> Result<Self::SerializeStructVariant, Done> {
+        Err(Done)
+    }
 }
 
 fn rust_fields<T: Serialize + Default>() -> Vec<(String, String)> {
@@ -178,11 +294,24 @@ fn rust_types_mirror_the_msg_files() {
 #[test]
 fn constants_match_the_msg_files() {
     let text = std::fs::read_to_string(format!("{}/msg/GoalStatus.msg", env!("CARGO_MANIFEST_DIR"))).unwrap();
-    for (name, v) in [("ACCEPTED", GoalStatus::ACCEPTED), ("EXECUTING", GoalStatus::EXECUTING), ("REACHED", GoalStatus::REACHED), ("ABORTED", GoalStatus::ABORTED), ("REJECTED", GoalStatus::REJECTED)] {
+    for (name, v) in [
+        ("ACCEPTED", GoalStatus::ACCEPTED),
+        ("EXECUTING", GoalStatus::EXECUTING),
+        ("REACHED", GoalStatus::REACHED),
+        ("ABORTED", GoalStatus::ABORTED),
+        ("REJECTED", GoalStatus::REJECTED),
+    ] {
         assert!(text.contains(&format!("uint8 {name}={v}")), "GoalStatus.{name}");
     }
     let text = std::fs::read_to_string(format!("{}/msg/NodeStatus.msg", env!("CARGO_MANIFEST_DIR"))).unwrap();
-    for (name, v) in [("OK", NodeStatus::OK), ("NEAR_SINGULARITY", NodeStatus::NEAR_SINGULARITY), ("VELOCITY_LIMITED", NodeStatus::VELOCITY_LIMITED), ("JOINT_LIMIT", NodeStatus::JOINT_LIMIT), ("STALE_INPUT", NodeStatus::STALE_INPUT), ("FAULT", NodeStatus::FAULT)] {
+    for (name, v) in [
+        ("OK", NodeStatus::OK),
+        ("NEAR_SINGULARITY", NodeStatus::NEAR_SINGULARITY),
+        ("VELOCITY_LIMITED", NodeStatus::VELOCITY_LIMITED),
+        ("JOINT_LIMIT", NodeStatus::JOINT_LIMIT),
+        ("STALE_INPUT", NodeStatus::STALE_INPUT),
+        ("FAULT", NodeStatus::FAULT),
+    ] {
         assert!(text.contains(&format!("uint8 {name}={v}")), "NodeStatus.{name}");
     }
 }

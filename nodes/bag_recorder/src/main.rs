@@ -33,8 +33,11 @@ struct Channel {
     topic: String,
     type_name: String,
     count: u64,
-    take: Box<dyn FnMut(&mut Vec<Vec<u8>>)>,
+    take: TakeFn,
 }
+
+/// Moves what has arrived on a channel's subscription, serialised, into the buffer.
+type TakeFn = Box<dyn FnMut(&mut Vec<Vec<u8>>)>;
 
 /// CDR little-endian with the 4-byte encapsulation header (0x00 0x01 0x00 0x00), as on the wire.
 fn cdr<M: serde::Serialize>(m: &M) -> Result<Vec<u8>, String> {
@@ -51,7 +54,8 @@ where
 {
     let short = format!("{}/{}", M::PACKAGE, M::NAME);
     let type_name = format!("{}/msg/{}", M::PACKAGE, M::NAME);
-    let schema = writer.add_schema(&type_name, "ros2msg", ros2msg_schema(&short)?.as_bytes()).map_err(|e| format!("{e}"))?;
+    let schema =
+        writer.add_schema(&type_name, "ros2msg", ros2msg_schema(&short)?.as_bytes()).map_err(|e| format!("{e}"))?;
     let full = node.resolve(topic);
     let id = writer.add_channel(schema, &full, "cdr", &BTreeMap::new()).map_err(|e| format!("{e}"))?;
     let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 2000 });
@@ -110,12 +114,15 @@ fn main() {
     if dir.exists() {
         fail(format!("parameter 'output': {} exists already (rosbag2 does not overwrite a bag)", dir.display()));
     }
-    std::fs::create_dir_all(&dir).unwrap_or_else(|e| fail(format!("parameter 'output': cannot create {}: {e}", dir.display())));
+    std::fs::create_dir_all(&dir)
+        .unwrap_or_else(|e| fail(format!("parameter 'output': cannot create {}: {e}", dir.display())));
     let stem = dir.file_name().map_or("bag".into(), |n| n.to_string_lossy().to_string());
     let file_name = format!("{stem}_0.mcap");
-    let file = File::create(dir.join(&file_name)).unwrap_or_else(|e| fail(format!("{}: {e}", dir.join(&file_name).display())));
+    let file =
+        File::create(dir.join(&file_name)).unwrap_or_else(|e| fail(format!("{}: {e}", dir.join(&file_name).display())));
     let options = mcap::WriteOptions::new().profile("ros2").library("manipulator_suite bag_recorder").compression(None);
-    let mut writer = mcap::Writer::with_options(BufWriter::new(file), options).unwrap_or_else(|e| fail(format!("mcap: {e}")));
+    let mut writer =
+        mcap::Writer::with_options(BufWriter::new(file), options).unwrap_or_else(|e| fail(format!("mcap: {e}")));
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let w = &mut writer;
@@ -168,7 +175,8 @@ fn main() {
     if let Err(e) = std::fs::write(Path::new(&dir).join("metadata.yaml"), metadata(&file_name, &channels, start, end)) {
         failed.get_or_insert(format!("metadata.yaml: {e}"));
     }
-    let counts: Vec<String> = channels.iter().filter(|c| c.count > 0).map(|c| format!("{} {}", c.topic, c.count)).collect();
+    let counts: Vec<String> =
+        channels.iter().filter(|c| c.count > 0).map(|c| format!("{} {}", c.topic, c.count)).collect();
     log::info!("bag closed: {}", counts.join(", "));
     if let Some(e) = failed {
         fail(e);

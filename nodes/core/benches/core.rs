@@ -7,9 +7,9 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
 use manipulator_core::dynamics::{crba, forward_dynamics, rnea, DynamicsData, Friction};
-use manipulator_core::motor::{DcMotorArm, MotorParams};
 use manipulator_core::kinematics::*;
 use manipulator_core::manipulability::{manipulability_gradient, ManipulabilityWorkspace};
+use manipulator_core::motor::{DcMotorArm, MotorParams};
 use manipulator_core::redundancy::*;
 use manipulator_core::robots::embedded;
 use manipulator_core::task::{TaskKind, TaskSpace};
@@ -39,10 +39,15 @@ fn robots() -> Vec<(&'static str, RobotModel, TaskSpace)> {
 }
 
 fn config(model: &RobotModel) -> Vec<f64> {
-    model.joints.iter().enumerate().map(|(i, j)| {
-        let mid = if j.lower.is_finite() { 0.5 * (j.lower + j.upper) } else { 0.0 };
-        mid + 0.1 * ((i as f64) * 1.7).sin()
-    }).collect()
+    model
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            let mid = if j.lower.is_finite() { 0.5 * (j.lower + j.upper) } else { 0.0 };
+            mid + 0.1 * ((i as f64) * 1.7).sin()
+        })
+        .collect()
 }
 
 fn benches(c: &mut Criterion) {
@@ -99,7 +104,9 @@ fn benches(c: &mut Criterion) {
             match algo {
                 "rnea" => g.bench_function(*name, |b| b.iter(|| rnea(model, &mut d, black_box(&q), &qd, &qdd))),
                 "crba" => g.bench_function(*name, |b| b.iter(|| crba(model, &mut d, black_box(&q)))),
-                _ => g.bench_function(*name, |b| b.iter(|| forward_dynamics(model, &mut d, black_box(&q), &qd, &zeros, &fr, &zeros))),
+                _ => g.bench_function(*name, |b| {
+                    b.iter(|| forward_dynamics(model, &mut d, black_box(&q), &qd, &zeros, &fr, &zeros))
+                }),
             };
         }
         g.finish();
@@ -108,7 +115,19 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("plant_step");
     for (name, model, _) in robots.iter().take(3) {
         let n = model.nq();
-        let motor = MotorParams { ra: 1.2, la: 0.6e-3, kt: 0.07, ke: 0.07, im: 6e-5, kam: 1e-5, gear: 0.01, kal: 0.2, v_max: 48.0, i_max: f64::INFINITY, k_dur: 0.0 };
+        let motor = MotorParams {
+            ra: 1.2,
+            la: 0.6e-3,
+            kt: 0.07,
+            ke: 0.07,
+            im: 6e-5,
+            kam: 1e-5,
+            gear: 0.01,
+            kal: 0.2,
+            v_max: 48.0,
+            i_max: f64::INFINITY,
+            k_dur: 0.0,
+        };
         let mut arm = DcMotorArm::new(model, vec![motor; n], Friction::none(n), &config(model)).unwrap();
         let va: Vec<f64> = (0..n).map(|i| 0.5 * (i as f64).sin()).collect();
         g.bench_function(*name, |b| b.iter(|| arm.step(model, black_box(&va), 1e-4)));

@@ -24,7 +24,10 @@ impl Friction {
 
     /// The URDF `<dynamics damping friction>` of each joint.
     pub fn from_urdf(model: &RobotModel) -> Friction {
-        Friction { viscous: model.joints.iter().map(|j| j.damping).collect(), coulomb: model.joints.iter().map(|j| j.friction).collect() }
+        Friction {
+            viscous: model.joints.iter().map(|j| j.damping).collect(),
+            coulomb: model.joints.iter().map(|j| j.friction).collect(),
+        }
     }
 
     pub fn torque(&self, i: usize, qd: f64) -> f64 {
@@ -207,7 +210,15 @@ pub fn coriolis_torque(model: &RobotModel, data: &mut DynamicsData, q: &[f64], q
 /// Forward dynamics q̈ = M⁻¹ (τ − C q̇ − g − τ_f) into `data.qdd`; `extra_inertia` is added to
 /// the diagonal of M (reflected rotor inertias of the drives). Returns false if M is not
 /// positive definite.
-pub fn forward_dynamics(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: &[f64], tau: &[f64], friction: &Friction, extra_inertia: &[f64]) -> bool {
+pub fn forward_dynamics(
+    model: &RobotModel,
+    data: &mut DynamicsData,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    friction: &Friction,
+    extra_inertia: &[f64],
+) -> bool {
     let n = model.nq();
     bias_torque(model, data, q, qd);
     for i in 0..n {
@@ -237,9 +248,11 @@ pub fn energy(model: &RobotModel, data: &DynamicsData, qd: &[f64]) -> (f64, f64)
             kinetic += 0.5 * qd[i] * data.mass_matrix[(i, j)] * qd[j];
         }
     }
-    let potential: f64 = (0..n).map(|i| {
-        let (m, c, _) = body_in_base(model, &data.kin, i);
-        -m * data.gravity.dot(&c)
-    }).sum();
+    let potential: f64 = (0..n)
+        .map(|i| {
+            let (m, c, _) = body_in_base(model, &data.kin, i);
+            -m * data.gravity.dot(&c)
+        })
+        .sum();
     (kinetic, potential)
 }

@@ -88,7 +88,8 @@ impl JointController {
         if config.kp.iter().chain(&config.kd).chain(&config.ki).any(|g| !(g.is_finite() && *g >= 0.0)) {
             return Err("gains must be finite and >= 0".into());
         }
-        if !voltage && !(config.wn > 0.0 && config.xi > 0.0 && config.wn.is_finite() && config.xi.is_finite()) {
+        let torque_gains_ok = config.wn > 0.0 && config.xi > 0.0 && config.wn.is_finite() && config.xi.is_finite();
+        if !voltage && !torque_gains_ok {
             return Err(format!("torque laws need ωn > 0 and ξ > 0, got {} and {}", config.wn, config.xi));
         }
         if config.model_update_every == 0 {
@@ -113,7 +114,17 @@ impl JointController {
     }
 
     /// Armature voltages for the measured state (q, q̇) and the reference (q*, q̇*, q̈*).
-    pub fn compute(&mut self, q: &[f64], qd: &[f64], q_ref: &[f64], qd_ref: &[f64], qdd_ref: &[f64], dt: f64, va: &mut [f64]) {
+    #[allow(clippy::too_many_arguments)] // the seed's law takes each signal separately
+    pub fn compute(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        q_ref: &[f64],
+        qd_ref: &[f64],
+        qdd_ref: &[f64],
+        dt: f64,
+        va: &mut [f64],
+    ) {
         let n = q.len();
         let c = &self.config;
         let motors = &self.nominal.motors;
@@ -149,7 +160,9 @@ impl JointController {
                     bias_torque(model, &mut self.data, qm, qdm);
                     for j in 0..n {
                         let m = &motors[j];
-                        self.tau_r[j] = self.data.tau[j] + (m.kal + m.kam / (m.gear * m.gear)) * qdm[j] + self.nominal.friction.torque(j, qdm[j]);
+                        self.tau_r[j] = self.data.tau[j]
+                            + (m.kal + m.kam / (m.gear * m.gear)) * qdm[j]
+                            + self.nominal.friction.torque(j, qdm[j]);
                     }
                 }
                 ControlLaw::InertiaDecoupling if c.gravity_compensation => {

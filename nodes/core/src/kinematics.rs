@@ -112,7 +112,8 @@ pub fn compute_jacobian(model: &RobotModel, data: &mut KinematicsData) {
     let pe = data.tip.pos;
     for (i, j) in model.joints.iter().enumerate() {
         let z = data.axes[i];
-        let (lin, ang) = if j.kind.is_rotational() { (z.cross(&(pe - data.frames[i].pos)), z) } else { (z, Vector3::zeros()) };
+        let (lin, ang) =
+            if j.kind.is_rotational() { (z.cross(&(pe - data.frames[i].pos)), z) } else { (z, Vector3::zeros()) };
         let mut c = data.jacobian.column_mut(i);
         c.fixed_rows_mut::<3>(0).copy_from(&lin);
         c.fixed_rows_mut::<3>(3).copy_from(&ang);
@@ -131,7 +132,8 @@ pub fn frame_jacobian(model: &RobotModel, data: &mut KinematicsData, frame: usiz
     data.frame_jacobian.fill(0.0);
     for (i, j) in model.joints.iter().enumerate().take(frame + 1) {
         let z = data.axes[i];
-        let (lin, ang) = if j.kind.is_rotational() { (z.cross(&(point - data.frames[i].pos)), z) } else { (z, Vector3::zeros()) };
+        let (lin, ang) =
+            if j.kind.is_rotational() { (z.cross(&(point - data.frames[i].pos)), z) } else { (z, Vector3::zeros()) };
         let mut c = data.frame_jacobian.column_mut(i);
         c.fixed_rows_mut::<3>(0).copy_from(&lin);
         c.fixed_rows_mut::<3>(3).copy_from(&ang);

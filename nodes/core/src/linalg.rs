@@ -16,7 +16,7 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>, m: usize) -> bool {
         for k in 0..j {
             d -= a[(j, k)] * a[(j, k)];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if !d.is_finite() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();

@@ -250,7 +250,10 @@ pub fn linear_velocity_ellipsoid(data: &crate::kinematics::KinematicsData) -> ([
 /// for x–y, [0, 2] for x–z): for E = {v : vᵀ(J_v J_vᵀ)⁺ v ≤ 1} and P the 2×3 selection, the
 /// projection is the ellipse of P J_v J_vᵀ Pᵀ (seed 001, figure 2.3, for a planar arm the
 /// ellipse itself). Returns semi-axis lengths (larger first) and their unit directions.
-pub fn projected_velocity_ellipse(data: &crate::kinematics::KinematicsData, plane: [usize; 2]) -> ([f64; 2], [[f64; 2]; 2]) {
+pub fn projected_velocity_ellipse(
+    data: &crate::kinematics::KinematicsData,
+    plane: [usize; 2],
+) -> ([f64; 2], [[f64; 2]; 2]) {
     let j = &data.jacobian;
     let a = nalgebra::Matrix2::from_fn(|r, c| (0..j.ncols()).map(|k| j[(plane[r], k)] * j[(plane[c], k)]).sum::<f64>());
     let eig = nalgebra::SymmetricEigen::new(a);

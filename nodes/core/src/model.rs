@@ -30,7 +30,10 @@ impl fmt::Display for ModelError {
                 write!(f, "no kinematic chain from base link '{base}' to tip link '{tip}'")
             }
             ModelError::UnsupportedJoint { joint, kind } => {
-                write!(f, "joint '{joint}' has type '{kind}'; only revolute, continuous, prismatic and fixed are supported")
+                write!(
+                    f,
+                    "joint '{joint}' has type '{kind}'; only revolute, continuous, prismatic and fixed are supported"
+                )
             }
             ModelError::BadAxis(j) => write!(f, "joint '{j}' has a zero or non-finite axis"),
             ModelError::BadLimits { joint, reason } => write!(f, "joint '{joint}': {reason}"),
@@ -65,8 +68,11 @@ pub struct Inertial {
 }
 
 impl Inertial {
-    pub const ZERO: Inertial =
-        Inertial { mass: 0.0, com: Vector3::new(0.0, 0.0, 0.0), inertia: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) };
+    pub const ZERO: Inertial = Inertial {
+        mass: 0.0,
+        com: Vector3::new(0.0, 0.0, 0.0),
+        inertia: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
 
     /// This inertial seen from a frame in which the inertial's own frame sits at `pose`.
     pub fn transformed(&self, pose: &Frame) -> Inertial {
@@ -85,7 +91,8 @@ impl Inertial {
         }
         let com = (self.com * self.mass + other.com * other.mass) / m;
         let shift = |mass: f64, d: Vector3<f64>| mass * (Matrix3::identity() * d.dot(&d) - d * d.transpose());
-        let inertia = self.inertia + shift(self.mass, self.com - com) + other.inertia + shift(other.mass, other.com - com);
+        let inertia =
+            self.inertia + shift(self.mass, self.com - com) + other.inertia + shift(other.mass, other.com - com);
         Inertial { mass: m, com, inertia }
     }
 }
@@ -205,7 +212,10 @@ impl RobotModel {
                 urdf_rs::JointType::Prismatic => Some(JointKind::Prismatic),
                 urdf_rs::JointType::Fixed => None,
                 ref other => {
-                    return Err(ModelError::UnsupportedJoint { joint: j.name.clone(), kind: format!("{other:?}").to_lowercase() })
+                    return Err(ModelError::UnsupportedJoint {
+                        joint: j.name.clone(),
+                        kind: format!("{other:?}").to_lowercase(),
+                    })
                 }
             };
             match kind {
@@ -231,12 +241,16 @@ impl RobotModel {
                         (l.lower, l.upper)
                     };
                     if lower.is_nan() || upper.is_nan() || lower > upper {
-                        return Err(ModelError::BadLimits { joint: j.name.clone(), reason: format!("lower {lower} > upper {upper}") });
+                        return Err(ModelError::BadLimits {
+                            joint: j.name.clone(),
+                            reason: format!("lower {lower} > upper {upper}"),
+                        });
                     }
                     // URDF 1.0: velocity/effort 0 would forbid motion; treat non-positive as "no limit given".
                     let max_velocity = if l.velocity > 0.0 { l.velocity } else { f64::INFINITY };
                     let max_effort = if l.effort > 0.0 { l.effort } else { f64::INFINITY };
-                    let (damping, friction) = j.dynamics.as_ref().map(|d| (d.damping, d.friction)).unwrap_or((0.0, 0.0));
+                    let (damping, friction) =
+                        j.dynamics.as_ref().map(|d| (d.damping, d.friction)).unwrap_or((0.0, 0.0));
                     joints.push(JointModel {
                         name: j.name.clone(),
                         child_link: j.child.link.clone(),
@@ -284,6 +298,7 @@ impl RobotModel {
 
     /// True when every q is finite and inside [lower, upper] (with `margin` of slack).
     pub fn within_limits(&self, q: &[f64], margin: f64) -> bool {
-        q.len() == self.nq() && self.joints.iter().zip(q).all(|(j, &v)| v.is_finite() && v >= j.lower - margin && v <= j.upper + margin)
+        q.len() == self.nq()
+            && self.joints.iter().zip(q).all(|(j, &v)| v.is_finite() && v >= j.lower - margin && v <= j.upper + margin)
     }
 }

@@ -42,9 +42,17 @@ pub struct MotorParams {
 
 impl MotorParams {
     pub fn validate(&self) -> Result<(), String> {
-        let pos = [("ra", self.ra), ("la", self.la), ("kt", self.kt), ("ke", self.ke), ("im", self.im), ("v_max", self.v_max), ("i_max", self.i_max)];
+        let pos = [
+            ("ra", self.ra),
+            ("la", self.la),
+            ("kt", self.kt),
+            ("ke", self.ke),
+            ("im", self.im),
+            ("v_max", self.v_max),
+            ("i_max", self.i_max),
+        ];
         for (n, v) in pos {
-            if !(v > 0.0) || v.is_nan() {
+            if v.is_nan() || v <= 0.0 {
                 return Err(format!("motor parameter {n} must be > 0, got {v}"));
             }
         }
@@ -172,7 +180,10 @@ impl DcMotorArm {
             for (b, &jb) in self.idx.iter().enumerate() {
                 self.m[(a, b)] = self.dyn_data.mass_matrix[(ja, jb)] + if a == b { rotor } else { 0.0 };
             }
-            self.rhs[a] = self.joint_torque[ja] + self.disturbance[ja] - self.dyn_data.tau[ja] - m.kal * self.qd[ja] - self.friction.torque(ja, self.qd[ja]);
+            self.rhs[a] = self.joint_torque[ja] + self.disturbance[ja]
+                - self.dyn_data.tau[ja]
+                - m.kal * self.qd[ja]
+                - self.friction.torque(ja, self.qd[ja]);
         }
         if nu > 0 && cholesky_in_place(&mut self.m, nu) {
             cholesky_solve_in_place(&self.m, nu, &mut self.rhs[..nu]);
@@ -193,7 +204,10 @@ impl DcMotorArm {
         for j in 0..n {
             let m = &self.motors[j];
             if m.k_dur > 0.0 {
-                let acc = (m.kt * self.current[j] - m.kam * self.omega_m[j] - m.k_dur * (self.theta_m[j] - self.q[j] / m.gear)) / m.im;
+                let acc = (m.kt * self.current[j]
+                    - m.kam * self.omega_m[j]
+                    - m.k_dur * (self.theta_m[j] - self.q[j] / m.gear))
+                    / m.im;
                 self.omega_m[j] += acc * dt;
                 self.theta_m[j] += self.omega_m[j] * dt;
             } else {
@@ -234,8 +248,20 @@ pub fn design_pd_voltage(m: &MotorParams, load_inertia: f64, wn: f64, xi: f64) -
     let kp = m.ra * ie * wn * wn / m.kt;
     let kd = (2.0 * xi * (m.kt * kp * m.ra * ie).sqrt() - m.ra * kae - m.kt * m.ke) / m.kt;
     if kd < 0.0 {
-        return Err(format!("ωn = {wn} is below what the motor's own damping gives (KD would be {kd:.4} < 0): raise ωn or ξ"));
+        return Err(format!(
+            "ωn = {wn} is below what the motor's own damping gives (KD would be {kd:.4} < 0): raise ωn or ξ"
+        ));
     }
     let wr = (m.k_dur > 0.0).then(|| (m.k_dur / ie).sqrt());
-    Ok(GainDesign { wn, xi, ie, kae, kp, kd, wr, resonance_ok: wr.is_none_or(|w| wn < w / 2.0), error_per_tau0: m.gear * m.ra / (m.kt * kp) })
+    Ok(GainDesign {
+        wn,
+        xi,
+        ie,
+        kae,
+        kp,
+        kd,
+        wr,
+        resonance_ok: wr.is_none_or(|w| wn < w / 2.0),
+        error_per_tau0: m.gear * m.ra / (m.kt * kp),
+    })
 }

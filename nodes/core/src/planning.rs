@@ -89,7 +89,13 @@ fn excess(checks: &[(&str, f64, f64, bool)]) -> (f64, String) {
 
 /// Plans the Cartesian quintic from `start` (moving with `twist`, `accel`) to `goal` at rest,
 /// within the Cartesian speed and acceleration limits.
-pub fn plan_cartesian(limits: &MotionLimits, start: &Frame, twist: &[f64; 6], accel: &[f64; 6], goal: &Frame) -> Result<CartesianTrajectory, String> {
+pub fn plan_cartesian(
+    limits: &MotionLimits,
+    start: &Frame,
+    twist: &[f64; 6],
+    accel: &[f64; 6],
+    goal: &Frame,
+) -> Result<CartesianTrajectory, String> {
     let build = |t: f64| CartesianTrajectory::from_state(t, start, twist, accel, goal).map_err(|e| e.to_string());
     let check = |traj: &CartesianTrajectory| {
         let p = cartesian_peaks(traj);
@@ -104,7 +110,11 @@ pub fn plan_cartesian(limits: &MotionLimits, start: &Frame, twist: &[f64; 6], ac
         let traj = build(limits.duration)?;
         let (r, what) = check(&traj);
         if r > 1.0 + LIMIT_SLACK {
-            return Err(format!("too fast for the limits: {what} in {} s; at least {:.3} s needed", limits.duration, limits.duration * r));
+            return Err(format!(
+                "too fast for the limits: {what} in {} s; at least {:.3} s needed",
+                limits.duration,
+                limits.duration * r
+            ));
         }
         return Ok(traj);
     }
@@ -123,7 +133,11 @@ pub fn plan_cartesian(limits: &MotionLimits, start: &Frame, twist: &[f64; 6], ac
 }
 
 /// Lengthens `t` until `check` passes (at most 40 rounds).
-fn stretch<T>(t: &mut f64, build: impl Fn(f64) -> Result<T, String>, check: impl Fn(&T) -> (f64, String)) -> Result<T, String> {
+fn stretch<T>(
+    t: &mut f64,
+    build: impl Fn(f64) -> Result<T, String>,
+    check: impl Fn(&T) -> (f64, String),
+) -> Result<T, String> {
     let mut last = String::new();
     for _ in 0..40 {
         let traj = build(*t)?;
@@ -139,13 +153,21 @@ fn stretch<T>(t: &mut f64, build: impl Fn(f64) -> Result<T, String>, check: impl
 
 /// Plans the joint quintics from `start` to the joint goal `qf` at rest: `qf` inside the
 /// position limits, peaks within the velocity limits and `max_joint_acceleration`.
-pub fn plan_joint(model: &RobotModel, limits: &MotionLimits, start: &[Sample], qf: &[f64]) -> Result<JointTrajectory, String> {
+pub fn plan_joint(
+    model: &RobotModel,
+    limits: &MotionLimits,
+    start: &[Sample],
+    qf: &[f64],
+) -> Result<JointTrajectory, String> {
     if start.len() != model.nq() || qf.len() != model.nq() {
         return Err(format!("joint goal needs {} values", model.nq()));
     }
     for (j, &v) in model.joints.iter().zip(qf) {
         if !(v >= j.lower && v <= j.upper) {
-            return Err(format!("joint '{}' goal {v:.4} is outside its limits [{:.4}, {:.4}]", j.name, j.lower, j.upper));
+            return Err(format!(
+                "joint '{}' goal {v:.4} is outside its limits [{:.4}, {:.4}]",
+                j.name, j.lower, j.upper
+            ));
         }
     }
     let end: Vec<Sample> = qf.iter().map(|&p| Sample { p, v: 0.0, a: 0.0 }).collect();
@@ -157,7 +179,12 @@ pub fn plan_joint(model: &RobotModel, limits: &MotionLimits, start: &[Sample], q
             let (pv, pa) = quintic.peaks();
             let vmax = if fixed { j.max_velocity } else { j.max_velocity * limits.joint_speed_fraction };
             let e = excess(&[
-                (&format!("joint '{}' speed (rad/s)", j.name), pv, if vmax > 0.0 { vmax } else { f64::INFINITY }, false),
+                (
+                    &format!("joint '{}' speed (rad/s)", j.name),
+                    pv,
+                    if vmax > 0.0 { vmax } else { f64::INFINITY },
+                    false,
+                ),
                 (&format!("joint '{}' acceleration (rad/s²)", j.name), pa, limits.max_joint_acceleration, true),
             ]);
             if e.0 > worst.0 {
@@ -170,7 +197,11 @@ pub fn plan_joint(model: &RobotModel, limits: &MotionLimits, start: &[Sample], q
         let traj = build(limits.duration)?;
         let (r, what) = check(&traj);
         if r > 1.0 + LIMIT_SLACK {
-            return Err(format!("too fast for the limits: {what} in {} s; at least {:.3} s needed", limits.duration, limits.duration * r));
+            return Err(format!(
+                "too fast for the limits: {what} in {} s; at least {:.3} s needed",
+                limits.duration,
+                limits.duration * r
+            ));
         }
         return Ok(traj);
     }
@@ -222,13 +253,23 @@ pub fn check_cartesian_goal(model: &RobotModel, goal: &Frame) -> Result<(), Stri
 /// damped least squares from `q0` (and from the middle of the limits if that stalls), with
 /// joints held at a limit they are pushed against. Returns the reached configuration, or the
 /// smallest task-row error found. Runs at planning time (allocates), not in the control loop.
-pub fn reachable_within_limits(model: &RobotModel, task: &TaskSpace, q0: &[f64], goal: &Frame, tolerance: f64) -> Result<Vec<f64>, f64> {
+pub fn reachable_within_limits(
+    model: &RobotModel,
+    task: &TaskSpace,
+    q0: &[f64],
+    goal: &Frame,
+    tolerance: f64,
+) -> Result<Vec<f64>, f64> {
     use crate::kinematics::{fk_and_jacobian, KinematicsData};
     let n = model.nq();
     let rows = task.rows();
     let m = rows.len();
     let mut kin = KinematicsData::new(model);
-    let mid: Vec<f64> = model.joints.iter().map(|j| if j.lower.is_finite() && j.upper.is_finite() { 0.5 * (j.lower + j.upper) } else { 0.0 }).collect();
+    let mid: Vec<f64> = model
+        .joints
+        .iter()
+        .map(|j| if j.lower.is_finite() && j.upper.is_finite() { 0.5 * (j.lower + j.upper) } else { 0.0 })
+        .collect();
     let mut best = f64::INFINITY;
     for start in [q0, &mid] {
         let mut q = start.to_vec();

@@ -8,7 +8,9 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::{compute_hessian, fk_and_jacobian, frame_jacobian, jacobian_derivative, orientation_error, Frame, KinematicsData};
+use crate::kinematics::{
+    compute_hessian, fk_and_jacobian, frame_jacobian, jacobian_derivative, orientation_error, Frame, KinematicsData,
+};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, gemm_into, gram_rows, JacobiSvd, PINV_RTOL};
 use crate::manipulability::{joint_limit_distance_gradient, manipulability_gradient, ManipulabilityWorkspace};
 use crate::model::RobotModel;
@@ -190,8 +192,13 @@ impl RedundancyResolver {
                 return Err(format!("{what} must be finite and >= 0, got {v}"));
             }
         }
-        if !(g.max_acceleration.is_empty() || (g.max_acceleration.len() == n && g.max_acceleration.iter().all(|a| a.is_finite() && *a > 0.0))) {
-            return Err(format!("max_acceleration needs {n} finite values > 0 (or none), got {:?}", g.max_acceleration));
+        if !(g.max_acceleration.is_empty()
+            || (g.max_acceleration.len() == n && g.max_acceleration.iter().all(|a| a.is_finite() && *a > 0.0)))
+        {
+            return Err(format!(
+                "max_acceleration needs {n} finite values > 0 (or none), got {:?}",
+                g.max_acceleration
+            ));
         }
         let mut secondary = Vec::new();
         for (i, t) in config.secondary.iter().enumerate() {
@@ -202,7 +209,13 @@ impl RedundancyResolver {
                     }
                 }
                 SecondaryTask::PointPosition { joint, point, axes, gain } => {
-                    if *joint >= n || !point.iter().all(|v| v.is_finite()) || !axes.iter().any(|&a| a) || !(gain.is_finite() && *gain >= 0.0) {
+                    if *joint >= n
+                        || !point.iter().all(|v| v.is_finite())
+                        || !axes.iter().any(|&a| a)
+                        || gain.is_nan()
+                        || *gain < 0.0
+                        || gain.is_infinite()
+                    {
                         return Err(format!("secondary task {i}: invalid point task"));
                     }
                 }
@@ -288,7 +301,8 @@ impl RedundancyResolver {
         for (i, j) in model.joints.iter().enumerate() {
             let v = s * self.dq_last[i];
             let next = q[i] + v * dt;
-            let (v, next) = if next > j.upper || next < j.lower { (0.0, q[i].clamp(j.lower, j.upper)) } else { (v, next) };
+            let (v, next) =
+                if next > j.upper || next < j.lower { (0.0, q[i].clamp(j.lower, j.upper)) } else { (v, next) };
             self.dq[i] = v;
             self.q_next[i] = next;
             moving |= v != 0.0;
@@ -323,8 +337,10 @@ impl RedundancyResolver {
             && r.twist.iter().all(|v| v.is_finite())
             && r.pose.pos.iter().all(|v| v.is_finite())
             && r.pose.rot.iter().all(|v| v.is_finite());
-        let orthonormal = (r.pose.rot.transpose() * r.pose.rot - nalgebra::Matrix3::identity()).norm() < 1e-6 && r.pose.rot.determinant() > 0.0;
-        if q.len() != n || !finite || !orthonormal || !(dt.is_finite() && dt > 0.0) {
+        let orthonormal = (r.pose.rot.transpose() * r.pose.rot - nalgebra::Matrix3::identity()).norm() < 1e-6
+            && r.pose.rot.determinant() > 0.0;
+        let dt_ok = dt.is_finite() && dt > 0.0;
+        if q.len() != n || !finite || !orthonormal || !dt_ok {
             return self.reject(q);
         }
 
@@ -532,7 +548,13 @@ impl RedundancyResolver {
 
     /// Computed acceleration (seed 000): d²q* = J⁺ [V'* − J̇ q̇] on the task rows, with the same
     /// regularised inverse as the velocity law. Result in `self.ddq`.
-    pub fn computed_acceleration(&mut self, model: &RobotModel, q: &[f64], qd: &[f64], accel: &[f64; 6]) -> Result<(), String> {
+    pub fn computed_acceleration(
+        &mut self,
+        model: &RobotModel,
+        q: &[f64],
+        qd: &[f64],
+        accel: &[f64; 6],
+    ) -> Result<(), String> {
         let n = model.nq();
         if q.len() != n || qd.len() != n || !q.iter().chain(qd).chain(accel).all(|v| v.is_finite()) {
             return Err("computed_acceleration: malformed input".into());

@@ -11,7 +11,9 @@ pub const ROBOTS: [(&str, &str, &str, &str); 3] = [
 
 /// The embedded model of a shipped robot by name.
 pub fn embedded(name: &str) -> Result<RobotModel, ModelError> {
-    let (_, urdf, base, tip) =
-        ROBOTS.iter().find(|r| r.0 == name).ok_or_else(|| ModelError::Io(format!("no embedded robot named '{name}'")))?;
+    let (_, urdf, base, tip) = ROBOTS
+        .iter()
+        .find(|r| r.0 == name)
+        .ok_or_else(|| ModelError::Io(format!("no embedded robot named '{name}'")))?;
     RobotModel::from_urdf_str(urdf, base, tip)
 }

@@ -12,7 +12,9 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 
 use crate::kinematics::{forward_kinematics, Frame, KinematicsData};
 use crate::model::RobotModel;
-use crate::redundancy::{CartesianReference, CriterionGains, RedundancyResolver, ResolverConfig, ResolverStatus, SecondaryTask};
+use crate::redundancy::{
+    CartesianReference, CriterionGains, RedundancyResolver, ResolverConfig, ResolverStatus, SecondaryTask,
+};
 use crate::task::{TaskKind, TaskSpace};
 use crate::trajectory::{Quintic, Sample};
 
@@ -141,7 +143,14 @@ pub fn seed_line(y0: f64, yf: f64, duration: f64) -> Quintic {
     Quintic::new(duration, Sample { p: y0, v: 0.0, a: acc }, Sample { p: yf, v: 0.0, a: -acc }).expect("valid line")
 }
 
-fn run_line(model: &RobotModel, resolver: &mut RedundancyResolver, q0: [f64; 3], yf: f64, duration: f64, rate_hz: f64) -> Run {
+fn run_line(
+    model: &RobotModel,
+    resolver: &mut RedundancyResolver,
+    q0: [f64; 3],
+    yf: f64,
+    duration: f64,
+    rate_hz: f64,
+) -> Run {
     let mut kin = KinematicsData::new(model);
     forward_kinematics(model, &mut kin, &q0);
     let (x0, y0) = (kin.tip.pos.x, kin.tip.pos.y);

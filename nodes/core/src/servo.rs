@@ -115,7 +115,12 @@ pub struct DcMotorServo {
 
 impl DcMotorServo {
     /// `control_dt` is the period of the control law (the servo rate).
-    pub fn new(model: &crate::RobotModel, arm: crate::motor::DcMotorArm, controller: crate::joint_control::JointController, control_dt: f64) -> Self {
+    pub fn new(
+        model: &crate::RobotModel,
+        arm: crate::motor::DcMotorArm,
+        controller: crate::joint_control::JointController,
+        control_dt: f64,
+    ) -> Self {
         let n = model.nq();
         DcMotorServo {
             q_ref: arm.q.clone(),
@@ -159,7 +164,15 @@ impl JointPlant for DcMotorServo {
                 self.q_meas[j] = self.arm.encoder_position(j);
                 self.qd_meas[j] = self.arm.encoder_velocity(j);
             }
-            self.controller.compute(&self.q_meas, &self.qd_meas, &self.q_ref, &self.qd_ref, &self.qdd_ref, self.control_dt, &mut self.va);
+            self.controller.compute(
+                &self.q_meas,
+                &self.qd_meas,
+                &self.q_ref,
+                &self.qd_ref,
+                &self.qdd_ref,
+                self.control_dt,
+                &mut self.va,
+            );
             self.control_due = false;
         }
         self.arm.step(&self.model, &self.va, dt);

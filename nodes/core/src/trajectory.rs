@@ -228,11 +228,19 @@ impl CartesianTrajectory {
     }
 
     /// From pose `start` moving with `twist` and `accel` (base frame, `[v; ω]`) to `goal` at rest.
-    pub fn from_state(duration: f64, start: &Frame, twist: &[f64; 6], accel: &[f64; 6], goal: &Frame) -> Result<Self, TrajectoryError> {
+    pub fn from_state(
+        duration: f64,
+        start: &Frame,
+        twist: &[f64; 6],
+        accel: &[f64; 6],
+        goal: &Frame,
+    ) -> Result<Self, TrajectoryError> {
         if !twist.iter().chain(accel).all(|v| v.is_finite()) {
             return Err(TrajectoryError::NotFinite);
         }
-        let q = |p0: f64, v0: f64, a0: f64, pf: f64| Quintic::new(duration, Sample { p: p0, v: v0, a: a0 }, Sample { p: pf, v: 0.0, a: 0.0 });
+        let q = |p0: f64, v0: f64, a0: f64, pf: f64| {
+            Quintic::new(duration, Sample { p: p0, v: v0, a: a0 }, Sample { p: pf, v: 0.0, a: 0.0 })
+        };
         let position = [
             q(start.pos.x, twist[0], accel[0], goal.pos.x)?,
             q(start.pos.y, twist[1], accel[1], goal.pos.y)?,

@@ -147,7 +147,7 @@ for c in json.loads(sys.stdin.read()):
     out.append({"tau": tau, "M": M.tolist()})
 print(json.dumps(out))
 "#;
-    let mut child = std::process::Command::new("python3")
+    let mut child = std::process::Command::new(common::python())
         .args(["-c", script, &urdf])
         .stdin(std::process::Stdio::piped())
         .stdout(std::process::Stdio::piped())
@@ -157,10 +157,18 @@ print(json.dumps(out))
     use std::io::Write;
     child.stdin.take().unwrap().write_all(cases.as_bytes()).unwrap();
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "pinocchio script failed (is PyPI `pin` installed? tests/run.sh installs it): {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "pinocchio script failed (tests/requirements.txt pins `pin`): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     // Minimal JSON number extraction: the script prints only numbers inside its structure.
-    let nums: Vec<f64> = text.split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e' || c == 'E' || c == '+')).filter(|s| !s.is_empty()).map(|s| s.parse().unwrap()).collect();
+    let nums: Vec<f64> = text
+        .split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e' || c == 'E' || c == '+'))
+        .filter(|s| !s.is_empty())
+        .map(|s| s.parse().unwrap())
+        .collect();
     assert_eq!(nums.len(), 20 * (n + n * n));
     let (mut worst_tau, mut worst_m): (f64, f64) = (0.0, 0.0);
     for (k, (tau, m)) in ours.iter().enumerate() {

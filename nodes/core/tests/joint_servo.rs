@@ -13,7 +13,19 @@ use manipulator_core::RobotModel;
 fn motor(gear: f64) -> MotorParams {
     // A 24–48 V brushed servo motor of the 100–200 W class (Ra ≈ 1 Ω, La ≈ 0.5 mH,
     // Kt = Ke ≈ 0.07 N·m/A, rotor 6e-5 kg·m²), with a 1:100 gear.
-    MotorParams { ra: 1.2, la: 0.6e-3, kt: 0.07, ke: 0.07, im: 6e-5, kam: 1e-5, gear, kal: 0.2, v_max: 48.0, i_max: f64::INFINITY, k_dur: 0.0 }
+    MotorParams {
+        ra: 1.2,
+        la: 0.6e-3,
+        kt: 0.07,
+        ke: 0.07,
+        im: 6e-5,
+        kam: 1e-5,
+        gear,
+        kal: 0.2,
+        v_max: 48.0,
+        i_max: f64::INFINITY,
+        k_dur: 0.0,
+    }
 }
 
 /// Step response of the second-order closed loop ẍ + 2ξωn ẋ + ωn² x = ωn²: (overshoot, 2 % settling).
@@ -57,8 +69,19 @@ fn step_joint(wn: f64, xi: f64, disturbance: f64, plant_hz: f64) -> (Measured, G
     let mut dd = DynamicsData::new(&model);
     crba(&model, &mut dd, &q0);
     let design = design_pd_voltage(&motors[0], dd.mass_matrix[(0, 0)], wn, xi).unwrap();
-    let cfg = JointControlConfig { law: ControlLaw::PdVoltage, kp: vec![design.kp; 3], kd: vec![design.kd; 3], ki: vec![0.0; 3], wn, xi, gravity_compensation: false, model_at_reference: false, model_update_every: 1 };
-    let mut ctl = JointController::new(cfg, NominalModel { model: model.clone(), motors, friction: Friction::none(3) }).unwrap();
+    let cfg = JointControlConfig {
+        law: ControlLaw::PdVoltage,
+        kp: vec![design.kp; 3],
+        kd: vec![design.kd; 3],
+        ki: vec![0.0; 3],
+        wn,
+        xi,
+        gravity_compensation: false,
+        model_at_reference: false,
+        model_update_every: 1,
+    };
+    let mut ctl =
+        JointController::new(cfg, NominalModel { model: model.clone(), motors, friction: Friction::none(3) }).unwrap();
     let step = 0.1;
     let q_ref = [step, q0[1], q0[2]];
     let dt = 1.0 / plant_hz;
@@ -97,7 +120,10 @@ fn pd_on_voltage_step_matches_the_design_and_the_steady_state_error() {
         // e_rp = K·Ra·τ0/(Kt·KP) with τ0 the disturbance referred to the motor shaft (K·τ_joint).
         let tau0 = motor(0.01).gear * 3.0;
         let e_rp = d.error_per_tau0 * tau0;
-        println!("  3 N·m at the joint (τ0 = {tau0} N·m at the motor): steady-state error {:.6e} rad, predicted {:.6e}", -m.final_error, e_rp);
+        println!(
+            "  3 N·m at the joint (τ0 = {tau0} N·m at the motor): steady-state error {:.6e} rad, predicted {:.6e}",
+            -m.final_error, e_rp
+        );
         assert!(((-m.final_error) - e_rp).abs() < 0.05 * e_rp, "e {} vs {}", -m.final_error, e_rp);
     }
 }
@@ -115,7 +141,11 @@ fn backward_euler_current_is_stable_at_steps_longer_than_la_over_ra() {
             arm.step(&model, &[12.0, -6.0, 0.0], dt);
             assert!(arm.current.iter().all(|i| i.is_finite() && i.abs() <= 12.0 / 1.2 + 1e-9));
         }
-        assert!((arm.current[0] - 10.0).abs() < 1e-9 && (arm.current[1] + 5.0).abs() < 1e-9, "dt {dt}: {:?}", arm.current);
+        assert!(
+            (arm.current[0] - 10.0).abs() < 1e-9 && (arm.current[1] + 5.0).abs() < 1e-9,
+            "dt {dt}: {:?}",
+            arm.current
+        );
     }
     // And forward Euler at dt/τe = 4 does diverge: i' = i + dt/La (V − Ra i) multiplies the error by (1 − 4).
     let (ra, la, dt) = (1.2, 0.6e-3, 2e-3);
@@ -137,7 +167,17 @@ fn track_panda(law: ControlLaw, mass_scale: f64, q0: [f64; 7]) -> f64 {
     let goal: Vec<Sample> = q0.iter().zip(dq).map(|(&p, d)| Sample { p: p + d, v: 0.0, a: 0.0 }).collect();
     let traj = JointTrajectory::new(2.0, &start, &goal).unwrap();
     let nominal = NominalModel::scaled(&model, &motors, Friction::none(n), mass_scale);
-    let cfg = JointControlConfig { law, kp: vec![], kd: vec![], ki: vec![], wn: 50.0, xi: 1.0, gravity_compensation: false, model_at_reference: false, model_update_every: 1 };
+    let cfg = JointControlConfig {
+        law,
+        kp: vec![],
+        kd: vec![],
+        ki: vec![],
+        wn: 50.0,
+        xi: 1.0,
+        gravity_compensation: false,
+        model_at_reference: false,
+        model_update_every: 1,
+    };
     let mut ctl = JointController::new(cfg, nominal).unwrap();
     // Start at rest in equilibrium: hold the first reference for 0.5 s before the motion.
     let (ctl_dt, sub) = (1e-3, 10);
@@ -179,7 +219,10 @@ fn computed_torque_tracks_the_panda_and_degrades_gracefully() {
     assert!(exact < 1e-4, "exact computed torque peak error {exact}");
     assert!(off > exact && off < 0.05, "20 % mass error: bounded and larger ({off})");
     assert!(independent > 10.0 * exact, "independent joint control should be much worse ({independent})");
-    assert!((independent - independent_far).abs() > 0.2 * independent.min(independent_far), "independent control should depend on the configuration: {independent} vs {independent_far}");
+    assert!(
+        (independent - independent_far).abs() > 0.2 * independent.min(independent_far),
+        "independent control should depend on the configuration: {independent} vs {independent_far}"
+    );
 }
 
 /// The planar 3R at q0 = [0, 0.6, 0.4] with a gear on joint 1 flexible enough for the seed's
@@ -257,9 +300,21 @@ fn flexible_tracking(rate_hz: f64) -> (f64, f64) {
     let mut arm = DcMotorArm::new(&model, motors.clone(), Friction::none(3), &q0).unwrap();
     arm.locked = vec![false, true, true];
     let design = design_pd_voltage(&m, il, 0.9 * wr / 2.0, 1.0).unwrap();
-    let cfg = JointControlConfig { law: ControlLaw::PdVoltage, kp: vec![design.kp; 3], kd: vec![design.kd; 3], ki: vec![0.0; 3], wn: design.wn, xi: 1.0, gravity_compensation: false, model_at_reference: false, model_update_every: 1 };
-    let mut ctl = JointController::new(cfg, NominalModel { model: model.clone(), motors, friction: Friction::none(3) }).unwrap();
-    let traj = JointTrajectory::new(1.0, &[Sample { p: 0.0, v: 0.0, a: 0.0 }], &[Sample { p: 0.2, v: 0.0, a: 0.0 }]).unwrap();
+    let cfg = JointControlConfig {
+        law: ControlLaw::PdVoltage,
+        kp: vec![design.kp; 3],
+        kd: vec![design.kd; 3],
+        ki: vec![0.0; 3],
+        wn: design.wn,
+        xi: 1.0,
+        gravity_compensation: false,
+        model_at_reference: false,
+        model_update_every: 1,
+    };
+    let mut ctl =
+        JointController::new(cfg, NominalModel { model: model.clone(), motors, friction: Friction::none(3) }).unwrap();
+    let traj =
+        JointTrajectory::new(1.0, &[Sample { p: 0.0, v: 0.0, a: 0.0 }], &[Sample { p: 0.2, v: 0.0, a: 0.0 }]).unwrap();
     let plant_dt = 1e-5;
     let ctl_every = ((1.0 / rate_hz) / plant_dt).round().max(1.0) as usize;
     let (mut va, mut sq, mut n) = ([0.0; 3], 0.0, 0usize);
@@ -270,12 +325,20 @@ fn flexible_tracking(rate_hz: f64) -> (f64, f64) {
             traj.sample_into(t, &mut qr, &mut qdr, &mut qddr);
             let q = [arm.encoder_position(0), q0[1], q0[2]];
             let qd = [arm.encoder_velocity(0), 0.0, 0.0];
-            ctl.compute(&q, &qd, &[qr[0], q0[1], q0[2]], &[qdr[0], 0.0, 0.0], &[0.0; 3], ctl_every as f64 * plant_dt, &mut va);
+            ctl.compute(
+                &q,
+                &qd,
+                &[qr[0], q0[1], q0[2]],
+                &[qdr[0], 0.0, 0.0],
+                &[0.0; 3],
+                ctl_every as f64 * plant_dt,
+                &mut va,
+            );
         }
         arm.step(&model, &va, plant_dt);
         traj.sample_into(t + plant_dt, &mut qr, &mut qdr, &mut qddr);
         let e = qr[0] - arm.q[0];
-        if !(e.abs() < 10.0) {
+        if e.is_nan() || e.abs() >= 10.0 {
             return (f64::INFINITY, f_res);
         }
         sq += e * e;

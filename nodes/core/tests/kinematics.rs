@@ -40,8 +40,19 @@ fn jacobian_matches_central_differences_of_fk() {
                 let dr = (fp.rot - fm.rot) / (2.0 * h) * f0.rot.transpose();
                 let w = Vector3::new(dr[(2, 1)] - dr[(1, 2)], dr[(0, 2)] - dr[(2, 0)], dr[(1, 0)] - dr[(0, 1)]) * 0.5;
                 for r in 0..3 {
-                    assert!((j[(r, k)] - dp[r]).abs() < 1e-7, "{name}: linear J[{r},{k}] {} vs fd {}", j[(r, k)], dp[r]);
-                    assert!((j[(r + 3, k)] - w[r]).abs() < 1e-7, "{name}: angular J[{},{k}] {} vs fd {}", r + 3, j[(r + 3, k)], w[r]);
+                    assert!(
+                        (j[(r, k)] - dp[r]).abs() < 1e-7,
+                        "{name}: linear J[{r},{k}] {} vs fd {}",
+                        j[(r, k)],
+                        dp[r]
+                    );
+                    assert!(
+                        (j[(r + 3, k)] - w[r]).abs() < 1e-7,
+                        "{name}: angular J[{},{k}] {} vs fd {}",
+                        r + 3,
+                        j[(r + 3, k)],
+                        w[r]
+                    );
                 }
             }
         }
@@ -100,7 +111,12 @@ fn planar_3r_jacobian_is_the_closed_form_of_the_seeds() {
         ];
         for (r, row) in [0usize, 1, 5].iter().zip(closed) {
             for c in 0..3 {
-                assert!((j[(*r, c)] - row[c]).abs() < 1e-12, "J[{r},{c}] = {} but eq. 2.50 gives {}", j[(*r, c)], row[c]);
+                assert!(
+                    (j[(*r, c)] - row[c]).abs() < 1e-12,
+                    "J[{r},{c}] = {} but eq. 2.50 gives {}",
+                    j[(*r, c)],
+                    row[c]
+                );
             }
         }
         for r in [2usize, 3, 4] {

@@ -147,7 +147,9 @@ fn measures_and_ellipsoid_axes_come_from_the_svd() {
     }
     // c(m): unit-ball volumes 2, π, 4π/3, π²/2, 8π²/15, π³/6.
     let pi = std::f64::consts::PI;
-    for (m, v) in [(1, 2.0), (2, pi), (3, 4.0 * pi / 3.0), (4, pi * pi / 2.0), (5, 8.0 * pi * pi / 15.0), (6, pi.powi(3) / 6.0)] {
+    for (m, v) in
+        [(1, 2.0), (2, pi), (3, 4.0 * pi / 3.0), (4, pi * pi / 2.0), (5, 8.0 * pi * pi / 15.0), (6, pi.powi(3) / 6.0)]
+    {
         assert!((ellipsoid_volume_constant(m) - v).abs() < 1e-12, "c({m})");
     }
 }
@@ -195,12 +197,17 @@ fn linear_velocity_ellipsoid_axes_are_sigma_u_of_the_position_rows() {
         ws.load_task_jacobian(&kin);
         ws.measures();
         let (s, u) = linear_velocity_ellipsoid(&kin);
-        assert!((u.determinant() - 1.0).abs() < 1e-9 && (u.transpose() * u - nalgebra::Matrix3::identity()).norm() < 1e-9);
+        assert!(
+            (u.determinant() - 1.0).abs() < 1e-9 && (u.transpose() * u - nalgebra::Matrix3::identity()).norm() < 1e-9
+        );
         for i in 0..3 {
             let a: Vec<f64> = ws.velocity_axis(i).collect();
             let b = u.column(i) * s[i];
             // Same axis up to its sign (an ellipsoid axis has no direction).
-            let d = (0..3).map(|r| (a[r] - b[r]).abs()).fold(0.0, f64::max).min((0..3).map(|r| (a[r] + b[r]).abs()).fold(0.0, f64::max));
+            let d = (0..3)
+                .map(|r| (a[r] - b[r]).abs())
+                .fold(0.0, f64::max)
+                .min((0..3).map(|r| (a[r] + b[r]).abs()).fold(0.0, f64::max));
             assert!(d < 1e-9, "axis {i}: {a:?} vs {b:?}");
         }
     }

@@ -52,7 +52,11 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn controller_step_does_not_allocate() {
-    for (name, task) in [("panda", TaskSpace::full()), ("vp6242", TaskSpace::full()), ("planar3r", TaskSpace::of_kind(TaskKind::PlanarPosition))] {
+    for (name, task) in [
+        ("panda", TaskSpace::full()),
+        ("vp6242", TaskSpace::full()),
+        ("planar3r", TaskSpace::of_kind(TaskKind::PlanarPosition)),
+    ] {
         let model = embedded(name).unwrap();
         let n = model.nq();
         let mut cfg = ResolverConfig::new(task);
@@ -60,12 +64,21 @@ fn controller_step_does_not_allocate() {
         cfg.regularisation = Regularisation { delta0: 0.01, w0: 0.05 };
         cfg.criterion = CriterionGains { manipulability: 2.0, joint_limits: 1.0 };
         let mut plain = RedundancyResolver::new(&model, cfg.clone()).unwrap();
-        cfg.secondary.push(SecondaryTask::PointPosition { joint: 1, point: Vector3::zeros(), axes: [true, false, false], gain: 1.0 });
+        cfg.secondary.push(SecondaryTask::PointPosition {
+            joint: 1,
+            point: Vector3::zeros(),
+            axes: [true, false, false],
+            gain: 1.0,
+        });
         cfg.secondary.push(SecondaryTask::JointPosition { gain: vec![1.0; n] });
         let mut priority = RedundancyResolver::new(&model, cfg).unwrap();
         priority.set_secondary_target(1, &vec![0.1; n], &vec![0.0; n]).unwrap();
         let mut kin = KinematicsData::new(&model);
-        let mut q: Vec<f64> = model.joints.iter().map(|j| if j.lower.is_finite() { 0.5 * (j.lower + j.upper) + 0.1 } else { 0.3 }).collect();
+        let mut q: Vec<f64> = model
+            .joints
+            .iter()
+            .map(|j| if j.lower.is_finite() { 0.5 * (j.lower + j.upper) + 0.1 } else { 0.3 })
+            .collect();
         forward_kinematics(&model, &mut kin, &q);
         let mut r = CartesianReference { pose: kin.tip, twist: [0.01, 0.0, -0.01, 0.0, 0.02, 0.0] };
         for res in [&mut plain, &mut priority] {
@@ -97,12 +110,34 @@ fn dynamics_plant_and_joint_control_do_not_allocate() {
     let n = model.nq();
     let q = [0.1, -0.5, 0.2, -2.0, 0.3, 1.5, 0.6];
     let qd = [0.2; 7];
-    let motor = MotorParams { ra: 1.2, la: 0.6e-3, kt: 0.1, ke: 0.1, im: 6e-5, kam: 1e-5, gear: 0.01, kal: 0.2, v_max: 48.0, i_max: f64::INFINITY, k_dur: 0.0 };
+    let motor = MotorParams {
+        ra: 1.2,
+        la: 0.6e-3,
+        kt: 0.1,
+        ke: 0.1,
+        im: 6e-5,
+        kam: 1e-5,
+        gear: 0.01,
+        kal: 0.2,
+        v_max: 48.0,
+        i_max: f64::INFINITY,
+        k_dur: 0.0,
+    };
     let mut d = DynamicsData::new(&model);
     let fr = Friction { viscous: vec![0.1; n], coulomb: vec![0.05; n] };
     let mut arm = DcMotorArm::new(&model, vec![motor; n], fr.clone(), &q).unwrap();
     let mut ctl = JointController::new(
-        JointControlConfig { law: ControlLaw::ComputedTorque, kp: vec![], kd: vec![], ki: vec![], wn: 40.0, xi: 1.0, gravity_compensation: false, model_at_reference: false, model_update_every: 1 },
+        JointControlConfig {
+            law: ControlLaw::ComputedTorque,
+            kp: vec![],
+            kd: vec![],
+            ki: vec![],
+            wn: 40.0,
+            xi: 1.0,
+            gravity_compensation: false,
+            model_at_reference: false,
+            model_update_every: 1,
+        },
         NominalModel { model: model.clone(), motors: vec![motor; n], friction: fr.clone() },
     )
     .unwrap();

@@ -32,8 +32,15 @@ fn derived_durations_meet_the_limits_exactly_and_fixed_ones_that_need_more_are_r
         let goal = Frame { pos: start.pos + Vector3::new(d, 0.0, 0.0), ..start };
         let traj = plan_cartesian(&l, &start, &[0.0; 6], &[0.0; 6], &goal).unwrap();
         let p = cartesian_peaks(&traj);
-        println!("{d} m ({bound} bound): T {:.4} s, peak {:.4} m/s, {:.4} m/s²", traj.duration(), p.linear_speed, p.linear_acceleration);
-        assert!(p.linear_speed <= l.max_linear_speed * 1.001 && p.linear_acceleration <= l.max_linear_acceleration * 1.001);
+        println!(
+            "{d} m ({bound} bound): T {:.4} s, peak {:.4} m/s, {:.4} m/s²",
+            traj.duration(),
+            p.linear_speed,
+            p.linear_acceleration
+        );
+        assert!(
+            p.linear_speed <= l.max_linear_speed * 1.001 && p.linear_acceleration <= l.max_linear_acceleration * 1.001
+        );
         // Tight on the binding limit: a shorter duration would break it.
         match bound {
             "speed" => assert!(p.linear_speed > 0.999 * l.max_linear_speed),
@@ -44,7 +51,10 @@ fn derived_durations_meet_the_limits_exactly_and_fixed_ones_that_need_more_are_r
         if bound != "min duration" {
             let fixed = MotionLimits { duration: traj.duration() * 0.5, ..l };
             let e = plan_cartesian(&fixed, &start, &[0.0; 6], &[0.0; 6], &goal).unwrap_err();
-            assert!(e.contains("too fast") && e.contains(if bound == "speed" { "linear speed" } else { "linear" }), "{e}");
+            assert!(
+                e.contains("too fast") && e.contains(if bound == "speed" { "linear speed" } else { "linear" }),
+                "{e}"
+            );
             let ok = MotionLimits { duration: traj.duration() * 1.01, ..l };
             assert!(plan_cartesian(&ok, &start, &[0.0; 6], &[0.0; 6], &goal).is_ok());
         }
@@ -93,13 +103,14 @@ fn joint_goals_within_velocity_and_acceleration_limits_or_rejected() {
 fn reachability_inside_the_joint_limits() {
     let model = embedded("planar3r").unwrap();
     let task = TaskSpace::of_kind(TaskKind::PlanarPosition);
-    let q0 = [0.3490658504, 0.5235987756, 0.3490658504];
+    let q0 = [20f64.to_radians(), 30f64.to_radians(), 20f64.to_radians()];
     let mut kin = KinematicsData::new(&model);
     // Points reached by configurations inside the limits are found (to 0.1 mm).
     for q in [[0.1, 0.5, -0.3], [1.2, -1.0, 0.8], [-0.5, 1.5, 1.0]] {
         forward_kinematics(&model, &mut kin, &q);
         let goal = kin.tip;
-        let found = reachable_within_limits(&model, &task, &q0, &goal, 1e-4).unwrap_or_else(|e| panic!("{q:?}: closest {e}"));
+        let found =
+            reachable_within_limits(&model, &task, &q0, &goal, 1e-4).unwrap_or_else(|e| panic!("{q:?}: closest {e}"));
         assert!(model.within_limits(&found, 0.0));
     }
     // A point inside the reach circle that only a joint beyond its limit reaches: with joint 2

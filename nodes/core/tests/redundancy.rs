@@ -42,7 +42,11 @@ fn pseudo_inverse_satisfies_the_four_moore_penrose_conditions() {
                 } else {
                     (a.transpose() * &a).try_inverse().unwrap() * a.transpose()
                 };
-                assert!((&p - &closed).amax() < 1e-8 * (1.0 + closed.amax()), "{r}x{c}: SVD and closed form differ by {}", (&p - &closed).amax());
+                assert!(
+                    (&p - &closed).amax() < 1e-8 * (1.0 + closed.amax()),
+                    "{r}x{c}: SVD and closed form differ by {}",
+                    (&p - &closed).amax()
+                );
             }
         }
     }
@@ -169,7 +173,12 @@ fn task_priority_meets_the_primary_task_and_the_secondary_as_far_as_it_can() {
     let model = embedded("panda").unwrap();
     let n = model.nq();
     let mut cfg = ResolverConfig::new(TaskSpace::of_kind(TaskKind::Position));
-    cfg.secondary.push(SecondaryTask::PointPosition { joint: 3, point: Vector3::zeros(), axes: [true, true, false], gain: 0.0 });
+    cfg.secondary.push(SecondaryTask::PointPosition {
+        joint: 3,
+        point: Vector3::zeros(),
+        axes: [true, true, false],
+        gain: 0.0,
+    });
     cfg.secondary.push(SecondaryTask::JointPosition { gain: vec![1.0; n] });
     cfg.limit_velocity = false;
     cfg.limit_position = false;
@@ -196,7 +205,11 @@ fn task_priority_meets_the_primary_task_and_the_secondary_as_far_as_it_can() {
     }
     // The third task moves only inside the null space of both: the achieved dq minimises
     // ‖dq − dq3‖ there, so dq is the exact two-task solution plus a null-space part.
-    let mut two = RedundancyResolver::new(&model, ResolverConfig { secondary: res.config.secondary[..1].to_vec(), ..res.config.clone() }).unwrap();
+    let mut two = RedundancyResolver::new(
+        &model,
+        ResolverConfig { secondary: res.config.secondary[..1].to_vec(), ..res.config.clone() },
+    )
+    .unwrap();
     two.set_secondary_target(0, &[0.0; 2], &v2).unwrap();
     two.step(&model, &q, &r, 1e-3);
     let diff = &res.dq - &two.dq;
@@ -205,7 +218,8 @@ fn task_priority_meets_the_primary_task_and_the_secondary_as_far_as_it_can() {
     assert!((&j1 * &diff).amax() < 1e-9 && (&j2 * &diff).amax() < 1e-9, "third task leaks into higher priorities");
     assert!(diff.amax() > 1e-3, "third task had no effect");
     // Removing the secondary tasks changes the solution (they are really used).
-    let mut plain = RedundancyResolver::new(&model, ResolverConfig { secondary: vec![], ..res.config.clone() }).unwrap();
+    let mut plain =
+        RedundancyResolver::new(&model, ResolverConfig { secondary: vec![], ..res.config.clone() }).unwrap();
     plain.step(&model, &q, &r, 1e-3);
     assert!((&plain.dq - &res.dq).amax() > 1e-3);
 }
@@ -228,7 +242,12 @@ fn velocity_limits_scale_the_whole_vector_and_position_limits_are_never_passed()
     }
     // Direction kept: the achieved twist is the commanded one times the scale.
     for i in 0..6 {
-        assert!((v[i] - rep.velocity_scale * twist[i]).abs() < 1e-9, "row {i}: {} vs {}", v[i], rep.velocity_scale * twist[i]);
+        assert!(
+            (v[i] - rep.velocity_scale * twist[i]).abs() < 1e-9,
+            "row {i}: {} vs {}",
+            v[i],
+            rep.velocity_scale * twist[i]
+        );
     }
     // A joint 1e-5 rad from its upper limit, pushed outward: the step stops at the limit.
     let upper = model.joints[2].upper;
@@ -267,7 +286,13 @@ fn bad_input_moves_nothing() {
     skew.pose.rot = Matrix3::new(1.0, 0.1, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
     let mut inf = good;
     inf.pose.pos.x = f64::INFINITY;
-    for (what, r, qq, dt) in [("nan twist", nan, q.to_vec(), 1e-3), ("non-rotation", skew, q.to_vec(), 1e-3), ("inf pose", inf, q.to_vec(), 1e-3), ("short q", good, q[..6].to_vec(), 1e-3), ("dt 0", good, q.to_vec(), 0.0)] {
+    for (what, r, qq, dt) in [
+        ("nan twist", nan, q.to_vec(), 1e-3),
+        ("non-rotation", skew, q.to_vec(), 1e-3),
+        ("inf pose", inf, q.to_vec(), 1e-3),
+        ("short q", good, q[..6].to_vec(), 1e-3),
+        ("dt 0", good, q.to_vec(), 0.0),
+    ] {
         let rep = res.step(&model, &qq, &r, dt);
         assert_eq!(rep.status, ResolverStatus::InvalidInput, "{what}");
         assert!(res.dq.iter().all(|&v| v == 0.0), "{what}: dq must be zero");
@@ -300,8 +325,18 @@ fn closed_loop_correction_removes_drift_and_handles_orientation() {
     let last = res.step(&model, &q, &r, 1e-3);
     assert!((first.orientation_error - 0.3).abs() < 1e-9);
     // After 1 s at Kp = 10 the error is e^-10 ≈ 4.5e-5 of the start.
-    assert!(last.position_error < 1e-4 * first.position_error + 1e-9, "{} -> {}", first.position_error, last.position_error);
-    assert!(last.orientation_error < 1e-4 * first.orientation_error, "{} -> {}", first.orientation_error, last.orientation_error);
+    assert!(
+        last.position_error < 1e-4 * first.position_error + 1e-9,
+        "{} -> {}",
+        first.position_error,
+        last.position_error
+    );
+    assert!(
+        last.orientation_error < 1e-4 * first.orientation_error,
+        "{} -> {}",
+        first.orientation_error,
+        last.orientation_error
+    );
 }
 
 #[test]
@@ -345,12 +380,19 @@ fn acceleration_bound_ramps_a_velocity_step_and_keeps_its_direction() {
         let rep = res.step(&model, &q, &r, dt);
         let change = &res.dq - &prev;
         for i in 0..n {
-            assert!(change[i].abs() <= a_max[i] * dt * (1.0 + 1e-9), "step {k} joint {i}: |Δdq| {} > a·dt", change[i].abs());
+            assert!(
+                change[i].abs() <= a_max[i] * dt * (1.0 + 1e-9),
+                "step {k} joint {i}: |Δdq| {} > a·dt",
+                change[i].abs()
+            );
         }
         if k == 0 {
             // Direction kept: the first change is parallel to the unbounded dq.
             let s = res.dq.dot(&target) / target.norm_squared();
-            assert!(s > 0.0 && s < 1.0 && (&res.dq - &target * s).norm() < 1e-12 * target.norm().max(1.0), "first step not along J⁺V: scale {s}");
+            assert!(
+                s > 0.0 && s < 1.0 && (&res.dq - &target * s).norm() < 1e-12 * target.norm().max(1.0),
+                "first step not along J⁺V: scale {s}"
+            );
         }
         if rep.acceleration_scale < 1.0 {
             steps_limited += 1;

@@ -12,7 +12,11 @@ const POSE_GAIN: f64 = 20.0;
 fn obstacle_is_crossed_without_the_null_space_task_and_cleared_with_it() {
     let model = embedded("planar3r").unwrap();
     let off = obstacle_example(&model, 0.0, POSE_GAIN, RATE);
-    assert!(off.colliding_steps > 100, "min-norm solution should run a link through the obstacle ({} steps)", off.colliding_steps);
+    assert!(
+        off.colliding_steps > 100,
+        "min-norm solution should run a link through the obstacle ({} steps)",
+        off.colliding_steps
+    );
     assert!(off.max_link_penetration > 0.3);
     // The seed's H = 0.2·I does not clear the obstacle in SI units at 1 kHz: shown, not hidden.
     let seed_gain = obstacle_example(&model, 0.2, POSE_GAIN, RATE);
@@ -60,5 +64,10 @@ fn open_loop_seed_law_drifts_and_closed_loop_removes_it() {
     let model = embedded("planar3r").unwrap();
     let open = obstacle_example(&model, 0.0, 0.0, RATE);
     let closed = obstacle_example(&model, 0.0, POSE_GAIN, RATE);
-    assert!(open.run.max_line_deviation > 5.0 * closed.run.max_line_deviation, "{} vs {}", open.run.max_line_deviation, closed.run.max_line_deviation);
+    assert!(
+        open.run.max_line_deviation > 5.0 * closed.run.max_line_deviation,
+        "{} vs {}",
+        open.run.max_line_deviation,
+        closed.run.max_line_deviation
+    );
 }

@@ -23,7 +23,9 @@ fn quintic_meets_all_six_boundary_conditions() {
         // cancel at t = T are of that size; for T ≥ 1 and |Δ| ≤ 1 this is 1e-12 absolute).
         let d = (e.p - s.p).abs();
         let scale = [1.0f64.max(d), 1.0f64.max(d / t), 1.0f64.max(d / (t * t))];
-        for (k, (got, want)) in [(a.p, s.p), (a.v, s.v), (a.a, s.a), (b.p, e.p), (b.v, e.v), (b.a, e.a)].into_iter().enumerate() {
+        for (k, (got, want)) in
+            [(a.p, s.p), (a.v, s.v), (a.a, s.a), (b.p, e.p), (b.v, e.v), (b.a, e.a)].into_iter().enumerate()
+        {
             assert!((got - want).abs() < 1e-12 * scale[k % 3], "{got} vs {want} (T = {t})");
         }
         // Velocity and acceleration are the derivatives of position.
@@ -61,7 +63,9 @@ fn spline_segments_join_with_continuous_position_velocity_and_acceleration() {
             break;
         }
         let (before, after) = (s.sample(t - 1e-9), s.sample(t + 1e-9));
-        assert!((before.p - after.p).abs() < 1e-7 && (before.v - after.v).abs() < 1e-7 && (before.a - after.a).abs() < 1e-6);
+        assert!(
+            (before.p - after.p).abs() < 1e-7 && (before.v - after.v).abs() < 1e-7 && (before.a - after.a).abs() < 1e-6
+        );
         let at = s.sample(t);
         let k = &knots[i + 1];
         assert!((at.p - k.p).abs() < 1e-12 && (at.v - k.v).abs() < 1e-12 && (at.a - k.a).abs() < 1e-12);
@@ -87,8 +91,14 @@ fn joint_trajectory_samples_every_joint() {
 fn cartesian_orientation_stays_a_rotation_and_reaches_the_goal() {
     let mut rng = Rng::new(53);
     for _ in 0..50 {
-        let r0 = axis_angle_matrix(&Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize(), rng.range(-3.0, 3.0));
-        let rf = axis_angle_matrix(&Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize(), rng.range(-3.0, 3.0));
+        let r0 = axis_angle_matrix(
+            &Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize(),
+            rng.range(-3.0, 3.0),
+        );
+        let rf = axis_angle_matrix(
+            &Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize(),
+            rng.range(-3.0, 3.0),
+        );
         let start = Frame { rot: r0, pos: Vector3::new(0.3, -0.2, 0.5) };
         let goal = Frame { rot: rf, pos: Vector3::new(-0.1, 0.4, 0.2) };
         let tr = CartesianTrajectory::new(1.5, &start, &goal).unwrap();
@@ -135,7 +145,11 @@ fn rotation_log_is_accurate_up_to_a_half_turn() {
         let k = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize();
         for theta in [rng.range(0.0, std::f64::consts::PI), std::f64::consts::PI - 1e-9, 1e-9, 0.0] {
             let v = rotation_log(&axis_angle_matrix(&k, theta));
-            assert!((v - k * theta).norm() < 1e-9 || (theta > 3.14 && (v + k * theta).norm() < 1e-9), "θ = {theta}: {v:?} vs {:?}", k * theta);
+            assert!(
+                (v - k * theta).norm() < 1e-9 || (theta > std::f64::consts::PI - 1e-6 && (v + k * theta).norm() < 1e-9),
+                "θ = {theta}: {v:?} vs {:?}",
+                k * theta
+            );
         }
     }
 }
@@ -157,9 +171,18 @@ fn from_rest_the_rotation_axis_is_fixed_as_in_the_seed() {
 fn replanning_from_a_moving_state_is_continuous() {
     let mut rng = Rng::new(55);
     for _ in 0..20 {
-        let start = Frame { rot: axis_angle_matrix(&Vector3::new(0.3, 0.4, 0.5).normalize(), 0.7), pos: Vector3::new(0.4, 0.1, 0.3) };
-        let g1 = Frame { rot: axis_angle_matrix(&Vector3::new(rng.range(-1.0, 1.0), 1.0, 0.2).normalize(), 1.5), pos: Vector3::new(0.1, 0.5, 0.2) };
-        let g2 = Frame { rot: axis_angle_matrix(&Vector3::new(1.0, rng.range(-1.0, 1.0), 0.0).normalize(), -1.0), pos: Vector3::new(-0.2, 0.3, 0.6) };
+        let start = Frame {
+            rot: axis_angle_matrix(&Vector3::new(0.3, 0.4, 0.5).normalize(), 0.7),
+            pos: Vector3::new(0.4, 0.1, 0.3),
+        };
+        let g1 = Frame {
+            rot: axis_angle_matrix(&Vector3::new(rng.range(-1.0, 1.0), 1.0, 0.2).normalize(), 1.5),
+            pos: Vector3::new(0.1, 0.5, 0.2),
+        };
+        let g2 = Frame {
+            rot: axis_angle_matrix(&Vector3::new(1.0, rng.range(-1.0, 1.0), 0.0).normalize(), -1.0),
+            pos: Vector3::new(-0.2, 0.3, 0.6),
+        };
         let first = CartesianTrajectory::new(2.0, &start, &g1).unwrap();
         let mid = first.sample(rng.range(0.3, 1.5));
         let second = CartesianTrajectory::from_state(1.7, &mid.pose, &mid.twist, &mid.accel, &g2).unwrap();

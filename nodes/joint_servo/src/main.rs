@@ -18,19 +18,19 @@
 
 use std::time::Instant;
 
-use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::dynamics::{crba, DynamicsData, Friction};
 use manipulator_core::joint_control::{ControlLaw, JointControlConfig, JointController, NominalModel};
+use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::motor::{design_pd_voltage, DcMotorArm, GainDesign, MotorParams};
 use manipulator_core::servo::{DcMotorServo, JointPlant, SecondOrderServo};
 use manipulator_core::RobotModel;
 use manipulator_msgs::builtin_interfaces::Time;
 use manipulator_msgs::manipulator_msgs::JointReference;
+use manipulator_msgs::manipulator_msgs::NodeStatus;
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use suite_ros::convert::by_joint_name;
 use suite_ros::node::{stream_qos, take_latest, NodeSetup, Throttle};
-use manipulator_msgs::manipulator_msgs::NodeStatus;
 use suite_ros::status::StatusReporter;
 use suite_ros::{fail, robot, ParamError, Params};
 
@@ -50,19 +50,54 @@ fn motors(p: &mut Params, n: usize) -> Result<Vec<MotorParams>, ParamError> {
     let i_max = p.per_joint("motor.i_max", 0.0, n, ">= 0 (A; 0 = no limit)", nonneg)?;
     let k_dur = p.per_joint("motor.k_dur", 0.0, n, ">= 0 (N·m/rad; 0 = rigid)", nonneg)?;
     Ok((0..n)
-        .map(|j| MotorParams { ra: ra[j], la: la[j], kt: kt[j], ke: ke[j], im: im[j], kam: kam[j], gear: gear[j], kal: kal[j], v_max: v_max[j], i_max: if i_max[j] > 0.0 { i_max[j] } else { f64::INFINITY }, k_dur: k_dur[j] })
+        .map(|j| MotorParams {
+            ra: ra[j],
+            la: la[j],
+            kt: kt[j],
+            ke: ke[j],
+            im: im[j],
+            kam: kam[j],
+            gear: gear[j],
+            kal: kal[j],
+            v_max: v_max[j],
+            i_max: if i_max[j] > 0.0 { i_max[j] } else { f64::INFINITY },
+            k_dur: k_dur[j],
+        })
         .collect())
 }
 
 /// The PD-on-voltage design of every joint for its load inertia M_jj at `q0`.
-fn designs(model: &RobotModel, motors: &[MotorParams], q0: &[f64], wn: f64, xi: f64) -> Result<Vec<GainDesign>, String> {
+fn designs(
+    model: &RobotModel,
+    motors: &[MotorParams],
+    q0: &[f64],
+    wn: f64,
+    xi: f64,
+) -> Result<Vec<GainDesign>, String> {
     let mut dd = DynamicsData::new(model);
     crba(model, &mut dd, q0);
-    motors.iter().enumerate().map(|(j, m)| design_pd_voltage(m, dd.mass_matrix[(j, j)], wn, xi).map_err(|e| format!("joint '{}': {e}", model.joints[j].name))).collect()
+    motors
+        .iter()
+        .enumerate()
+        .map(|(j, m)| {
+            design_pd_voltage(m, dd.mass_matrix[(j, j)], wn, xi)
+                .map_err(|e| format!("joint '{}': {e}", model.joints[j].name))
+        })
+        .collect()
 }
 
 fn array(labels: &str, data: &[f64]) -> Float64MultiArray {
-    Float64MultiArray { layout: MultiArrayLayout { dim: vec![MultiArrayDimension { label: labels.to_string(), size: data.len() as u32, stride: data.len() as u32 }], data_offset: 0 }, data: data.to_vec() }
+    Float64MultiArray {
+        layout: MultiArrayLayout {
+            dim: vec![MultiArrayDimension {
+                label: labels.to_string(),
+                size: data.len() as u32,
+                stride: data.len() as u32,
+            }],
+            data_offset: 0,
+        },
+        data: data.to_vec(),
+    }
 }
 
 fn main() {
@@ -71,10 +106,12 @@ fn main() {
     let p = &mut setup.params;
     let model = robot::load_model(p).unwrap_or_else(|e| fail(e));
     let n = model.nq();
-    let mid: Vec<f64> = model.joints.iter().map(|j| if j.lower.is_finite() { 0.5 * (j.lower + j.upper) } else { 0.0 }).collect();
+    let mid: Vec<f64> =
+        model.joints.iter().map(|j| if j.lower.is_finite() { 0.5 * (j.lower + j.upper) } else { 0.0 }).collect();
     let cfg = (|| -> Result<_, ParamError> {
         let rate = p.f64_where("rate_hz", 1000.0, "in (0, 10000]", |v| v > 0.0 && v <= 10000.0)?;
-        let plant_rate = p.f64_where("plant_rate_hz", 10000.0, "a multiple of rate_hz up to 100 kHz", |v| v > 0.0 && v <= 1e5)?;
+        let plant_rate =
+            p.f64_where("plant_rate_hz", 10000.0, "a multiple of rate_hz up to 100 kHz", |v| v > 0.0 && v <= 1e5)?;
         let q0 = p.f64_array("initial_positions", &mid)?;
         let timeout = p.f64_where("command_timeout", 0.05, "> 0 (s)", |v| v > 0.0)?;
         let decel = p.f64_where("stop_deceleration", 10.0, "> 0 (rad/s² or m/s²)", |v| v > 0.0)?;
@@ -83,7 +120,8 @@ fn main() {
         let resume_speed = p.f64_where("resume_speed", 1.0, "> 0 (rad/s or m/s)", |v| v > 0.0)?;
         Ok((rate, plant_rate, q0, timeout, decel, plant, resume, resume_speed))
     })();
-    let (rate, plant_rate, q0, timeout, decel, plant_kind, resume_tolerance, resume_speed) = cfg.unwrap_or_else(|e| fail(e));
+    let (rate, plant_rate, q0, timeout, decel, plant_kind, resume_tolerance, resume_speed) =
+        cfg.unwrap_or_else(|e| fail(e));
     let substeps = (plant_rate / rate).round().max(1.0) as usize;
     if ((plant_rate / rate) - substeps as f64).abs() > 1e-9 || substeps < 10 {
         fail(format!("parameter 'plant_rate_hz' ({plant_rate}) must be an integer multiple of rate_hz ({rate}), at least ten times it"));
@@ -103,13 +141,26 @@ fn main() {
     } else {
         let motors = motors(p, n).unwrap_or_else(|e| fail(e));
         let c = (|| -> Result<_, ParamError> {
-            let law = p.choice("control.law", "computed_torque", &["pd_voltage", "pid_voltage", "independent", "effective_inertia", "inertia_decoupling", "computed_torque"])?;
+            let law = p.choice(
+                "control.law",
+                "computed_torque",
+                &[
+                    "pd_voltage",
+                    "pid_voltage",
+                    "independent",
+                    "effective_inertia",
+                    "inertia_decoupling",
+                    "computed_torque",
+                ],
+            )?;
             let wn = p.f64_where("control.natural_frequency", 40.0, "> 0 (rad/s)", |v| v > 0.0)?;
             let xi = p.f64_where("control.damping_ratio", 1.0, ">= 1 (the seed's design)", |v| v >= 1.0)?;
             let ki = p.f64_where("control.ki", 0.0, ">= 0", |v| v >= 0.0)?;
             let gravity = p.bool("control.gravity_compensation", false)?;
             let at_ref = p.bool("control.model_at_reference", false)?;
-            let every = p.f64_where("control.model_update_every", 1.0, "an integer >= 1", |v| v >= 1.0 && v.fract() == 0.0)? as usize;
+            let every = p
+                .f64_where("control.model_update_every", 1.0, "an integer >= 1", |v| v >= 1.0 && v.fract() == 0.0)?
+                as usize;
             let scale = p.f64_where("nominal.mass_scale", 1.0, "> 0", |v| v > 0.0)?;
             let friction = p.bool("nominal.friction", true)?;
             Ok((law, wn, xi, ki, gravity, at_ref, every, scale, friction))
@@ -123,12 +174,27 @@ fn main() {
                 match d.wr { Some(w) if d.resonance_ok => format!(", ωr {w:.1} rad/s: ωn < ωr/2 ok"), Some(w) => format!(", ωr {w:.1} rad/s: ωn >= ωr/2, resonance risk"), None => String::new() }
             );
             if !d.resonance_ok {
-                log::warn!("{}: ωn {:.1} is not below half the resonance {:.1}", model.joints[j].name, d.wn, d.wr.unwrap_or(0.0) / 2.0);
+                log::warn!(
+                    "{}: ωn {:.1} is not below half the resonance {:.1}",
+                    model.joints[j].name,
+                    d.wn,
+                    d.wr.unwrap_or(0.0) / 2.0
+                );
             }
         }
         if design_only {
             for (j, d) in design.iter().enumerate() {
-                println!("{} KP {:.6} KD {:.6} Ie {:.6e} Kae {:.6e} e_rp_per_tau0 {:.6e} wr {} resonance_ok {}", model.joints[j].name, d.kp, d.kd, d.ie, d.kae, d.error_per_tau0, d.wr.map_or("none".into(), |w| format!("{w:.3}")), d.resonance_ok);
+                println!(
+                    "{} KP {:.6} KD {:.6} Ie {:.6e} Kae {:.6e} e_rp_per_tau0 {:.6e} wr {} resonance_ok {}",
+                    model.joints[j].name,
+                    d.kp,
+                    d.kd,
+                    d.ie,
+                    d.kae,
+                    d.error_per_tau0,
+                    d.wr.map_or("none".into(), |w| format!("{w:.3}")),
+                    d.resonance_ok
+                );
             }
             std::process::exit(0);
         }
@@ -181,7 +247,10 @@ fn main() {
     let volt_pub = node.publisher::<Float64MultiArray>("motor/voltage", ros2_qos()).unwrap_or_else(|e| fail(e));
     let curr_pub = node.publisher::<Float64MultiArray>("motor/current", ros2_qos()).unwrap_or_else(|e| fail(e));
     let mut health = StatusReporter::new(&mut node, "servo_status", 10.0).unwrap_or_else(|e| fail(e));
-    log::info!("{n} joints, plant {plant_kind}, {rate} Hz out, plant {} Hz ({substeps} substeps)", rate * substeps as f64);
+    log::info!(
+        "{n} joints, plant {plant_kind}, {rate} Hz out, plant {} Hz ({substeps} substeps)",
+        rate * substeps as f64
+    );
 
     let dt = 1.0 / (rate * substeps as f64);
     let mut last_cmd: Option<Instant> = None;

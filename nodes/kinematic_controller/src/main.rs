@@ -13,18 +13,21 @@
 
 use std::time::Instant;
 
-use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
-use manipulator_core::redundancy::{CartesianReference, CriterionGains, Regularisation, RedundancyResolver, ResolverConfig, ResolverStatus, SecondaryTask};
+use manipulator_core::linalg::max_abs_difference;
+use manipulator_core::redundancy::{
+    CartesianReference, CriterionGains, RedundancyResolver, Regularisation, ResolverConfig, ResolverStatus,
+    SecondaryTask,
+};
 use manipulator_msgs::builtin_interfaces::{Duration, Time};
 use manipulator_msgs::geometry_msgs::{Twist, TwistStamped};
 use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, JointReference, NodeStatus};
-use suite_ros::status::StatusReporter;
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64MultiArray, Header};
 use manipulator_msgs::trajectory_msgs::{JointTrajectory, JointTrajectoryPoint};
 use suite_ros::convert::{by_joint_name, frame_from_pose, plausible, twist_to_array};
 use suite_ros::node::{stream_qos, take_latest, NodeSetup, Throttle};
+use suite_ros::status::StatusReporter;
 use suite_ros::{fail, robot};
 
 enum Output {
@@ -51,18 +54,33 @@ fn main() {
         let mut c = ResolverConfig::new(task);
         let nonneg = |v: f64| v >= 0.0;
         c.pose_gain = p.f64_where("pose_gain", 20.0, ">= 0 (1/s)", nonneg)?;
-        c.regularisation = Regularisation { delta0: p.f64_where("regularisation.delta0", 0.0, ">= 0", nonneg)?, w0: p.f64_where("regularisation.w0", 0.0, ">= 0", nonneg)? };
-        c.criterion = CriterionGains { manipulability: p.f64_where("criterion.manipulability", 0.0, ">= 0", nonneg)?, joint_limits: p.f64_where("criterion.joint_limits", 0.0, ">= 0", nonneg)? };
+        c.regularisation = Regularisation {
+            delta0: p.f64_where("regularisation.delta0", 0.0, ">= 0", nonneg)?,
+            w0: p.f64_where("regularisation.w0", 0.0, ">= 0", nonneg)?,
+        };
+        c.criterion = CriterionGains {
+            manipulability: p.f64_where("criterion.manipulability", 0.0, ">= 0", nonneg)?,
+            joint_limits: p.f64_where("criterion.joint_limits", 0.0, ">= 0", nonneg)?,
+        };
         c.limit_velocity = p.bool("limit_velocity", true)?;
         let acc = p.per_joint("max_joint_acceleration", 50.0, n, ">= 0 (rad/s²; 0: unbounded)", |v| v >= 0.0)?;
-        c.max_acceleration = if acc.iter().all(|&a| a > 0.0) { acc } else if acc.iter().all(|&a| a == 0.0) { Vec::new() } else {
-            return Err(suite_ros::ParamError("parameter 'max_joint_acceleration' must be > 0 for every joint, or 0 for all".into()));
+        c.max_acceleration = if acc.iter().all(|&a| a > 0.0) {
+            acc
+        } else if acc.iter().all(|&a| a == 0.0) {
+            Vec::new()
+        } else {
+            return Err(suite_ros::ParamError(
+                "parameter 'max_joint_acceleration' must be > 0 for every joint, or 0 for all".into(),
+            ));
         };
         let target = p.f64_array("null_space.joint_target", &[])?;
         let gain = p.f64_where("null_space.joint_gain", 0.0, ">= 0 (1/s)", nonneg)?;
         if !target.is_empty() {
             if target.len() != n {
-                return Err(suite_ros::ParamError(format!("parameter 'null_space.joint_target' needs {n} values, got {}", target.len())));
+                return Err(suite_ros::ParamError(format!(
+                    "parameter 'null_space.joint_target' needs {n} values, got {}",
+                    target.len()
+                )));
             }
             c.secondary.push(SecondaryTask::JointPosition { gain: vec![gain; n] });
         }
@@ -71,8 +89,13 @@ fn main() {
         let jog_timeout = p.f64_where("jog_timeout", 0.1, "> 0 (s)", |v| v > 0.0)?;
         let state_timeout = p.f64_where("state_timeout", 0.5, "> 0 (s)", |v| v > 0.0)?;
         let max_tracking = p.f64_where("max_tracking_error", 0.2, "> 0 (rad or m)", |v| v > 0.0)?;
-        let sync_wait = p.f64_where("reference_sync_wait", 0.0008, "in [0, 0.9/rate_hz] (s)", |v| v >= 0.0 && v <= 0.9 / rate)?;
-        let output = p.choice("output", "joint_reference", &["joint_reference", "forward_position", "forward_velocity", "joint_trajectory"])?;
+        let sync_wait =
+            p.f64_where("reference_sync_wait", 0.0008, "in [0, 0.9/rate_hz] (s)", |v| v >= 0.0 && v <= 0.9 / rate)?;
+        let output = p.choice(
+            "output",
+            "joint_reference",
+            &["joint_reference", "forward_position", "forward_velocity", "joint_trajectory"],
+        )?;
         let default_topic = match output.as_str() {
             "forward_position" => "/forward_position_controller/commands",
             "forward_velocity" => "/forward_velocity_controller/commands",
@@ -82,7 +105,8 @@ fn main() {
         let topic = p.string("output_topic", default_topic)?;
         Ok((c, target, rate, ref_timeout, jog_timeout, state_timeout, sync_wait, output, topic, max_tracking))
     })();
-    let (config, target, rate, ref_timeout, jog_timeout, state_timeout, sync_wait, output, topic, max_tracking) = cfg.unwrap_or_else(|e| fail(e));
+    let (config, target, rate, ref_timeout, jog_timeout, state_timeout, sync_wait, output, topic, max_tracking) =
+        cfg.unwrap_or_else(|e| fail(e));
     let mut resolver = RedundancyResolver::new(&model, config).unwrap_or_else(|e| fail(e));
     if !target.is_empty() {
         resolver.set_secondary_target(0, &target, &vec![0.0; n]).unwrap_or_else(|e| fail(e));
@@ -294,7 +318,10 @@ fn main() {
         health.tick(now);
         true
     });
-    log::info!("stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms", node.longest_interval_us() as f64 / 1e3);
+    log::info!(
+        "stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms",
+        node.longest_interval_us() as f64 / 1e3
+    );
 }
 
 fn stream_pub() -> ros2_client::QosProfile {

@@ -15,15 +15,15 @@ use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
 use manipulator_core::manipulability::{linear_velocity_ellipsoid, ManipulabilityWorkspace};
 use manipulator_msgs::builtin_interfaces::{Duration, Time};
 use manipulator_msgs::geometry_msgs::Vector3;
-use manipulator_msgs::std_msgs::{ColorRGBA, Header, StringMsg};
-use manipulator_msgs::visualization_msgs::Marker;
-use suite_ros::convert::{pose_from_frame, quaternion_to_msg};
 use manipulator_msgs::manipulator_msgs::NodeStatus;
 use manipulator_msgs::sensor_msgs::JointState;
-use suite_ros::status::StatusReporter;
 use manipulator_msgs::std_msgs::Float64;
+use manipulator_msgs::std_msgs::{ColorRGBA, Header, StringMsg};
+use manipulator_msgs::visualization_msgs::Marker;
 use suite_ros::convert::by_joint_name;
+use suite_ros::convert::{pose_from_frame, quaternion_to_msg};
 use suite_ros::node::{stream_qos, take_latest, NodeSetup, Throttle};
+use suite_ros::status::StatusReporter;
 use suite_ros::{fail, robot};
 
 fn main() {
@@ -42,11 +42,14 @@ fn main() {
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
     let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 });
-    let pubs: Vec<_> = ["manipulability", "manipulability/sigma_ratio", "manipulability/sigma_min", "manipulability/geometric_mean"]
-        .iter()
-        .map(|t| node.publisher::<Float64>(t, qos.clone()).unwrap_or_else(|e| fail(e)))
-        .collect();
-    let latched = ros2_client::QosProfile::publisher_default().durability(ros2_client::qos::Durability::TransientLocal).history(ros2_client::qos::History::KeepLast { depth: 1 });
+    let pubs: Vec<_> =
+        ["manipulability", "manipulability/sigma_ratio", "manipulability/sigma_min", "manipulability/geometric_mean"]
+            .iter()
+            .map(|t| node.publisher::<Float64>(t, qos.clone()).unwrap_or_else(|e| fail(e)))
+            .collect();
+    let latched = ros2_client::QosProfile::publisher_default()
+        .durability(ros2_client::qos::Durability::TransientLocal)
+        .history(ros2_client::qos::History::KeepLast { depth: 1 });
     let description_pub = node.publisher::<StringMsg>("/robot_description", latched).unwrap_or_else(|e| fail(e));
     if let Err(e) = description_pub.publish(StringMsg { data: urdf }) {
         log::warn!("robot_description not published: {e:?}");
@@ -97,15 +100,25 @@ fn main() {
             r#type: Marker::SPHERE,
             action: Marker::ADD,
             pose,
-            scale: Vector3 { x: (2.0 * sigma[0]).max(1e-3), y: (2.0 * sigma[1]).max(1e-3), z: (2.0 * sigma[2]).max(1e-3) },
+            scale: Vector3 {
+                x: (2.0 * sigma[0]).max(1e-3),
+                y: (2.0 * sigma[1]).max(1e-3),
+                z: (2.0 * sigma[2]).max(1e-3),
+            },
             color: ColorRGBA { r: 0.1, g: 0.6, b: 1.0, a: 0.4 },
             lifetime: Duration { sec: 0, nanosec: 500_000_000 },
             ..Default::default()
         });
         if m.w < threshold {
-            health.report(NodeStatus::NEAR_SINGULARITY, || format!("w = {:.5} below {threshold} (σmin {:.5})", m.w, m.sigma_min));
+            health.report(NodeStatus::NEAR_SINGULARITY, || {
+                format!("w = {:.5} below {threshold} (σmin {:.5})", m.w, m.sigma_min)
+            });
             if !below || warn.ready() {
-                log::warn!("manipulability w = {:.5} below {threshold} (σmin {:.5}): near a singularity", m.w, m.sigma_min);
+                log::warn!(
+                    "manipulability w = {:.5} below {threshold} (σmin {:.5}): near a singularity",
+                    m.w,
+                    m.sigma_min
+                );
             }
             below = true;
         } else if below {

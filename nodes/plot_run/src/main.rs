@@ -65,13 +65,20 @@ fn read_run(path: &Path, model: &RobotModel) -> Result<Run, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut lines = text.lines();
     let head: Vec<&str> = lines.next().ok_or("empty file")?.split(',').collect();
-    let col = |name: &str| head.iter().position(|c| *c == name).ok_or_else(|| format!("{}: no column '{name}' (is it a send_goal recording of {}?)", path.display(), model.name));
+    let col = |name: &str| {
+        head.iter().position(|c| *c == name).ok_or_else(|| {
+            format!("{}: no column '{name}' (is it a send_goal recording of {}?)", path.display(), model.name)
+        })
+    };
     let ti = col("t")?;
     let qi: Vec<usize> = model.joints.iter().map(|j| col(&format!("q_{}", j.name))).collect::<Result<_, _>>()?;
     let qdi: Vec<usize> = model.joints.iter().map(|j| col(&format!("qd_{}", j.name))).collect::<Result<_, _>>()?;
     let mut run = Run { t: Vec::new(), q: Vec::new(), qd: Vec::new() };
     for (k, line) in lines.enumerate() {
-        let v: Vec<f64> = line.split(',').map(|x| x.parse::<f64>().map_err(|_| format!("line {}: '{x}' is not a number", k + 2))).collect::<Result<_, _>>()?;
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|x| x.parse::<f64>().map_err(|_| format!("line {}: '{x}' is not a number", k + 2)))
+            .collect::<Result<_, _>>()?;
         if v.len() != head.len() {
             return Err(format!("line {}: {} values for {} columns", k + 2, v.len(), head.len()));
         }
@@ -125,7 +132,13 @@ fn arm_points(model: &RobotModel, kin: &mut KinematicsData, q: &[f64], plane: [u
 
 const AXIS: [&str; 3] = ["x", "y", "z"];
 
-fn draw_arm<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, model: &RobotModel, run: &Run, cli: &Cli, plane: [usize; 2]) -> Drawn {
+fn draw_arm<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    model: &RobotModel,
+    run: &Run,
+    cli: &Cli,
+    plane: [usize; 2],
+) -> Drawn {
     area.fill(&WHITE).map_err(err)?;
     let mut kin = KinematicsData::new(model);
     let frames: Vec<usize> = {
@@ -145,10 +158,13 @@ fn draw_arm<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, model: &RobotMode
     let arms: Vec<Vec<(f64, f64)>> = frames.iter().map(|&i| arm_points(model, &mut kin, &run.q[i], plane)).collect();
     let path: Vec<(f64, f64)> = run.q.iter().map(|q| *arm_points(model, &mut kin, q, plane).last().unwrap()).collect();
     // Ellipses: the largest semi-axis over the run drawn as 15 % of the view.
-    let ellipses: Vec<([f64; 2], [[f64; 2]; 2])> = frames.iter().map(|&i| {
-        fk_and_jacobian(model, &mut kin, &run.q[i]);
-        projected_velocity_ellipse(&kin, plane)
-    }).collect();
+    let ellipses: Vec<([f64; 2], [[f64; 2]; 2])> = frames
+        .iter()
+        .map(|&i| {
+            fk_and_jacobian(model, &mut kin, &run.q[i]);
+            projected_velocity_ellipse(&kin, plane)
+        })
+        .collect();
     let mut pts: Vec<(f64, f64)> = arms.iter().flatten().copied().collect();
     if let Some(o) = &cli.obstacle {
         pts.extend([(o[0], o[2]), (o[1], o[3])]);
@@ -176,9 +192,19 @@ fn draw_arm<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, model: &RobotMode
         .y_label_area_size(48)
         .build_cartesian_2d((cx - span / 2.0)..(cx + span / 2.0), (cy - span / 2.0)..(cy + span / 2.0))
         .map_err(err)?;
-    chart.configure_mesh().x_desc(format!("{} (m)", AXIS[plane[0]])).y_desc(format!("{} (m)", AXIS[plane[1]])).draw().map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(format!("{} (m)", AXIS[plane[0]]))
+        .y_desc(format!("{} (m)", AXIS[plane[1]]))
+        .draw()
+        .map_err(err)?;
     if let Some(o) = &cli.obstacle {
-        chart.draw_series(std::iter::once(Rectangle::new([(o[0], o[2]), (o[1], o[3])], RGBColor(200, 60, 60).mix(0.35).filled()))).map_err(err)?;
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(o[0], o[2]), (o[1], o[3])],
+                RGBColor(200, 60, 60).mix(0.35).filled(),
+            )))
+            .map_err(err)?;
     }
     let (a, b) = (path[0], *path.last().unwrap());
     chart.draw_series(DashedLineSeries::new(vec![a, b], 6, 4, BLACK.stroke_width(1))).map_err(err)?;
@@ -190,7 +216,9 @@ fn draw_arm<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, model: &RobotMode
         let color = RGBColor(shade, shade, 255u8.saturating_sub(shade / 3));
         // One segment per link: a thick polyline folding back on itself (q2 near 180°) draws a
         // long miter spike at the join.
-        chart.draw_series(arm.windows(2).map(|l| PathElement::new(vec![l[0], l[1]], color.stroke_width(2)))).map_err(err)?;
+        chart
+            .draw_series(arm.windows(2).map(|l| PathElement::new(vec![l[0], l[1]], color.stroke_width(2))))
+            .map_err(err)?;
         chart.draw_series(arm.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(err)?;
         let tip = *arm.last().unwrap();
         let outline: Vec<(f64, f64)> = (0..=72)
@@ -207,9 +235,17 @@ fn draw_arm<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, model: &RobotMode
 
 /// Draws `series` (name, values) against `t` in one chart of `area`, with optional dashed
 /// horizontal limit lines.
-fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, y_desc: &str, t: &[f64], series: &[(String, Vec<f64>)], limits: &[f64]) -> Drawn {
+fn draw_lines<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    y_desc: &str,
+    t: &[f64],
+    series: &[(String, Vec<f64>)],
+    limits: &[f64],
+) -> Drawn {
     let finite = |v: &f64| v.is_finite();
-    let all: Vec<f64> = series.iter().flat_map(|s| s.1.iter().copied()).chain(limits.iter().copied()).filter(finite).collect();
+    let all: Vec<f64> =
+        series.iter().flat_map(|s| s.1.iter().copied()).chain(limits.iter().copied()).filter(finite).collect();
     let (lo, hi) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
     let pad = 0.05 * (hi - lo).max(1e-9);
     let (t0, t1) = (t[0], *t.last().unwrap());
@@ -238,11 +274,17 @@ fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, y_
 
 fn main() {
     let cli = Cli::parse();
-    let font = std::fs::read(&cli.font).unwrap_or_else(|e| fail(format!("font {}: {e} (the figures' text needs a TrueType font; give one with --font)", cli.font.display())));
+    let font = std::fs::read(&cli.font).unwrap_or_else(|e| {
+        fail(format!(
+            "font {}: {e} (the figures' text needs a TrueType font; give one with --font)",
+            cli.font.display()
+        ))
+    });
     if plotters::style::register_font("sans-serif", FontStyle::Normal, Box::leak(font.into_boxed_slice())).is_err() {
         fail(format!("{} is not a TrueType/OpenType font", cli.font.display()));
     }
-    let (_, urdf, base, tip) = ROBOTS.iter().find(|r| r.0 == cli.robot).unwrap_or_else(|| fail(format!("unknown robot '{}'", cli.robot)));
+    let (_, urdf, base, tip) =
+        ROBOTS.iter().find(|r| r.0 == cli.robot).unwrap_or_else(|| fail(format!("unknown robot '{}'", cli.robot)));
     let model = RobotModel::from_urdf_str(urdf, base, tip).unwrap_or_else(|e| fail(e));
     let kind = match cli.task.as_str() {
         "pose" => TaskKind::Pose,
@@ -266,7 +308,8 @@ fn main() {
 
 fn figures(cli: &Cli, model: &RobotModel, task: TaskSpace, run: &Run) -> Result<(), String> {
     let planar = matches!(cli.robot.as_str(), "planar3r");
-    let planes: Vec<(&str, [usize; 2])> = if planar { vec![("arm", [0, 1])] } else { vec![("arm_xz", [0, 2]), ("arm_xy", [0, 1])] };
+    let planes: Vec<(&str, [usize; 2])> =
+        if planar { vec![("arm", [0, 1])] } else { vec![("arm_xz", [0, 2]), ("arm_xy", [0, 1])] };
     for (name, plane) in planes {
         svg_and_png!(&cli.out.join(name), 900, 900, |a: &DrawingArea<_, Shift>| draw_arm(a, model, run, cli, plane));
     }
@@ -292,8 +335,10 @@ fn figures(cli: &Cli, model: &RobotModel, task: TaskSpace, run: &Run) -> Result<
     // Joints against their limits: positions above, speeds below.
     let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
     let col = |rows: &[Vec<f64>], i: usize| rows.iter().map(|r| r[i]).collect::<Vec<f64>>();
-    let q_series: Vec<(String, Vec<f64>)> = names.iter().enumerate().map(|(i, n)| (format!("q {n}"), col(&run.q, i))).collect();
-    let qd_series: Vec<(String, Vec<f64>)> = names.iter().enumerate().map(|(i, n)| (format!("dq/dt {n}"), col(&run.qd, i))).collect();
+    let q_series: Vec<(String, Vec<f64>)> =
+        names.iter().enumerate().map(|(i, n)| (format!("q {n}"), col(&run.q, i))).collect();
+    let qd_series: Vec<(String, Vec<f64>)> =
+        names.iter().enumerate().map(|(i, n)| (format!("dq/dt {n}"), col(&run.qd, i))).collect();
     let pos_limits: Vec<f64> = model.joints.iter().flat_map(|j| [j.lower, j.upper]).collect();
     let vel_limits: Vec<f64> = model.joints.iter().flat_map(|j| [-j.max_velocity, j.max_velocity]).collect();
     svg_and_png!(&cli.out.join("joints"), 900, 900, |a: &DrawingArea<_, Shift>| -> Drawn {
@@ -305,7 +350,13 @@ fn figures(cli: &Cli, model: &RobotModel, task: TaskSpace, run: &Run) -> Result<
     // Tip: distance from the straight line start–goal and from the goal.
     let (a, b) = (tip[0], *tip.last().unwrap());
     let d = b - a;
-    let off_line: Vec<f64> = tip.iter().map(|p| { let r = p - a; (r - d * (r.dot(&d) / d.norm_squared().max(1e-18)).clamp(0.0, 1.0)).norm() * 1e3 }).collect();
+    let off_line: Vec<f64> = tip
+        .iter()
+        .map(|p| {
+            let r = p - a;
+            (r - d * (r.dot(&d) / d.norm_squared().max(1e-18)).clamp(0.0, 1.0)).norm() * 1e3
+        })
+        .collect();
     let to_goal: Vec<f64> = tip.iter().map(|p| (p - b).norm() * 1e3).collect();
     let err_series = vec![("off the straight line".to_string(), off_line), ("to the final point".to_string(), to_goal)];
     svg_and_png!(&cli.out.join("error"), 900, 500, |a: &DrawingArea<_, Shift>| -> Drawn {

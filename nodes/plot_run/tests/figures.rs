@@ -61,7 +61,19 @@ fn planar_run_gives_every_figure_with_the_arm_at_each_instant() {
     let dir = tmp("planar");
     let csv = recording(&dir, "planar3r", &[0.35, 0.52, 0.35], &[0.8, -1.2, 0.0]);
     let out = dir.join("figs");
-    let o = plot(&[csv.to_str().unwrap(), "--robot", "planar3r", "--obstacle", "0.5,1,-1,0", "--every", "0.25", "--title", "synthetic", "--out", out.to_str().unwrap()]);
+    let o = plot(&[
+        csv.to_str().unwrap(),
+        "--robot",
+        "planar3r",
+        "--obstacle",
+        "0.5,1,-1,0",
+        "--every",
+        "0.25",
+        "--title",
+        "synthetic",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for f in ["arm", "measures", "joints", "error"] {
         let svg = std::fs::read_to_string(out.join(format!("{f}.svg"))).unwrap();

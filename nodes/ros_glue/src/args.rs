@@ -35,12 +35,14 @@ pub fn split(argv: impl IntoIterator<Item = String>) -> Result<(Vec<String>, Ros
             "--params-file" => ros.params_files.push(value("--params-file")?),
             "-p" | "--param" => {
                 let v = value("-p")?;
-                let (n, val) = v.split_once(":=").ok_or_else(|| format!("--ros-args -p expects name:=value, got '{v}'"))?;
+                let (n, val) =
+                    v.split_once(":=").ok_or_else(|| format!("--ros-args -p expects name:=value, got '{v}'"))?;
                 ros.params.push((n.trim().to_string(), val.to_string()));
             }
             "-r" | "--remap" => {
                 let v = value("-r")?;
-                let (from, to) = v.split_once(":=").ok_or_else(|| format!("--ros-args -r expects from:=to, got '{v}'"))?;
+                let (from, to) =
+                    v.split_once(":=").ok_or_else(|| format!("--ros-args -r expects from:=to, got '{v}'"))?;
                 match from {
                     "__ns" => ros.namespace = Some(to.to_string()),
                     "__node" | "__name" => ros.node_name = Some(to.to_string()),
@@ -72,7 +74,9 @@ mod tests {
         assert_eq!(ros.namespace.as_deref(), Some("/arm"));
         assert_eq!(ros.node_name.as_deref(), Some("ctl"));
         assert_eq!(ros.log_level.as_deref(), Some("debug"));
-        assert!(split(["--ros-args".to_string(), "-p".to_string(), "x".to_string()]).unwrap_err().contains("name:=value"));
+        assert!(split(["--ros-args".to_string(), "-p".to_string(), "x".to_string()])
+            .unwrap_err()
+            .contains("name:=value"));
         assert!(split(["--ros-args".to_string(), "--bogus".to_string()]).unwrap_err().contains("--bogus"));
     }
 }

@@ -70,6 +70,21 @@ pub fn by_joint_name(model_joints: &[&str], names: &[String], values: &[f64], wh
         .collect()
 }
 
+/// Margin (rad or m) by which a measured joint may be outside its URDF limits before the
+/// measurement is taken for a fault (a driver reporting a joint past its stop is broken). Small:
+/// the controller restarts from measurements, so whatever passes here can become a reference
+/// (with a 0.05 margin, fuzzed states 0.01 past a limit became the controller's restart point).
+pub const MEASUREMENT_LIMIT_MARGIN: f64 = 0.005;
+
+/// `q` if it is a plausible measurement of `model` (inside the limits up to the margin).
+pub fn plausible(model: &manipulator_core::RobotModel, q: Vec<f64>) -> Result<Vec<f64>, String> {
+    if model.within_limits(&q, MEASUREMENT_LIMIT_MARGIN) {
+        Ok(q)
+    } else {
+        Err(format!("joint_states {q:?} outside the joint limits by more than {MEASUREMENT_LIMIT_MARGIN}: ignored"))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -89,22 +104,9 @@ mod tests {
         let j = ["a", "b"];
         assert_eq!(by_joint_name(&j, &["b".into(), "a".into()], &[2.0, 1.0], "g").unwrap(), vec![1.0, 2.0]);
         assert!(by_joint_name(&j, &["a".into()], &[1.0], "g").unwrap_err().contains("'b' is missing"));
-        assert!(by_joint_name(&j, &["a".into(), "c".into()], &[1.0, 2.0], "g").unwrap_err().contains("unknown joint 'c'"));
+        assert!(by_joint_name(&j, &["a".into(), "c".into()], &[1.0, 2.0], "g")
+            .unwrap_err()
+            .contains("unknown joint 'c'"));
         assert!(by_joint_name(&j, &["a".into(), "b".into()], &[1.0], "g").unwrap_err().contains("2 names but 1"));
-    }
-}
-
-/// Margin (rad or m) by which a measured joint may be outside its URDF limits before the
-/// measurement is taken for a fault (a driver reporting a joint past its stop is broken). Small:
-/// the controller restarts from measurements, so whatever passes here can become a reference
-/// (with a 0.05 margin, fuzzed states 0.01 past a limit became the controller's restart point).
-pub const MEASUREMENT_LIMIT_MARGIN: f64 = 0.005;
-
-/// `q` if it is a plausible measurement of `model` (inside the limits up to the margin).
-pub fn plausible(model: &manipulator_core::RobotModel, q: Vec<f64>) -> Result<Vec<f64>, String> {
-    if model.within_limits(&q, MEASUREMENT_LIMIT_MARGIN) {
-        Ok(q)
-    } else {
-        Err(format!("joint_states {q:?} outside the joint limits by more than {MEASUREMENT_LIMIT_MARGIN}: ignored"))
     }
 }

@@ -3,11 +3,11 @@
 //! `/rosout`, and a fixed-rate loop. ros2-client does not parse any of these itself.
 
 pub mod args;
+pub mod convert;
 pub mod logging;
 pub mod node;
 pub mod params;
 pub mod robot;
-pub mod convert;
 pub mod status;
 
 pub use args::RosArgs;

@@ -4,8 +4,8 @@
 use std::io::Write;
 use std::sync::OnceLock;
 
-use ros2_client::rosout::{NodeLoggingHandle, RosoutRaw};
 use ros2_client::log::LogLevel;
+use ros2_client::rosout::{NodeLoggingHandle, RosoutRaw};
 
 struct SuiteLogger {
     name: String,
@@ -33,7 +33,15 @@ impl log::Log for SuiteLogger {
                 log::Level::Info => LogLevel::Info,
                 _ => LogLevel::Debug,
             };
-            h.rosout_raw(ros2_client::builtin_interfaces::Time::now(), level, &self.name, &r.args().to_string(), r.file().unwrap_or(""), "", r.line().unwrap_or(0));
+            h.rosout_raw(
+                ros2_client::builtin_interfaces::Time::now(),
+                level,
+                &self.name,
+                &r.args().to_string(),
+                r.file().unwrap_or(""),
+                "",
+                r.line().unwrap_or(0),
+            );
         }
     }
 
@@ -50,7 +58,11 @@ pub fn init(node_name: &str, level: Option<&str>) {
         Some("error") | Some("fatal") => log::LevelFilter::Error,
         _ => log::LevelFilter::Info,
     };
-    let logger = LOGGER.get_or_init(|| SuiteLogger { name: node_name.trim_start_matches('/').replace('/', "."), level, rosout: OnceLock::new() });
+    let logger = LOGGER.get_or_init(|| SuiteLogger {
+        name: node_name.trim_start_matches('/').replace('/', "."),
+        level,
+        rosout: OnceLock::new(),
+    });
     if log::set_logger(logger).is_ok() {
         log::set_max_level(level);
     }

@@ -55,7 +55,10 @@ pub fn set_realtime_priority(priority: i32) {
     // SAFETY: plain syscall on the current thread with a valid parameter struct.
     let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
     if rc != 0 {
-        log::warn!("cannot use SCHED_FIFO priority {priority} ({}); running with normal scheduling", std::io::Error::last_os_error());
+        log::warn!(
+            "cannot use SCHED_FIFO priority {priority} ({}); running with normal scheduling",
+            std::io::Error::last_os_error()
+        );
     } else {
         log::info!("control loop under SCHED_FIFO priority {priority}");
     }
@@ -74,7 +77,11 @@ impl NodeSetup {
         crate::logging::init(&name, ros.log_level.as_deref());
         let fqn = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
         let mut params = Params::load(&ros.params_files, &ros.params, &fqn).map_err(|e| e.to_string())?;
-        let realtime_priority = params.f64_where("realtime_priority", 0.0, "an integer in 0..=99 (0: normal scheduling)", |v| (0.0..=99.0).contains(&v) && v.fract() == 0.0).map_err(|e| e.to_string())? as i32;
+        let realtime_priority = params
+            .f64_where("realtime_priority", 0.0, "an integer in 0..=99 (0: normal scheduling)", |v| {
+                (0.0..=99.0).contains(&v) && v.fract() == 0.0
+            })
+            .map_err(|e| e.to_string())? as i32;
         Ok(NodeSetup { app_args, ros, namespace, name, params, realtime_priority })
     }
 
@@ -92,18 +99,29 @@ impl NodeSetup {
             log::warn!("parameter '{unused}' is set but not used by this node");
         }
         let domain = match std::env::var("ROS_DOMAIN_ID") {
-            Ok(s) if !s.trim().is_empty() => s.trim().parse::<u16>().ok().filter(|d| *d <= 232).ok_or_else(|| format!("ROS_DOMAIN_ID must be 0..=232, got '{s}'"))?,
+            Ok(s) if !s.trim().is_empty() => s
+                .trim()
+                .parse::<u16>()
+                .ok()
+                .filter(|d| *d <= 232)
+                .ok_or_else(|| format!("ROS_DOMAIN_ID must be 0..=232, got '{s}'"))?,
             _ => 0,
         };
-        let context = Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).map_err(|e| format!("cannot start DDS on domain {domain}: {e:?}"))?;
+        let context = Context::with_options(ros2_client::ContextOptions::new().domain_id(domain))
+            .map_err(|e| format!("cannot start DDS on domain {domain}: {e:?}"))?;
         let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(true);
         for (k, v) in self.params.declared() {
             options = options.declare_parameter(k, v.clone());
         }
-        let node_name = NodeName::new(&self.namespace, &self.name).map_err(|e| format!("invalid node name '{}' in '{}': {e:?}", self.name, self.namespace))?;
+        let node_name = NodeName::new(&self.namespace, &self.name)
+            .map_err(|e| format!("invalid node name '{}' in '{}': {e:?}", self.name, self.namespace))?;
         let mut node = context.new_node(node_name, options).map_err(|e| format!("cannot create node: {e:?}"))?;
         crate::logging::attach_rosout(node.logging_handle());
-        let runtime = tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().map_err(|e| e.to_string())?;
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()
+            .map_err(|e| e.to_string())?;
         let spinner = node.spinner().map_err(|e| format!("cannot start spinner: {e:?}"))?;
         runtime.spawn(async move {
             if let Err(e) = spinner.spin().await {
@@ -115,13 +133,25 @@ impl NodeSetup {
             let stop = stop.clone();
             runtime.spawn(async move {
                 use tokio::signal::unix::{signal, SignalKind};
-                let (Ok(mut int), Ok(mut term)) = (signal(SignalKind::interrupt()), signal(SignalKind::terminate())) else { return };
+                let (Ok(mut int), Ok(mut term)) = (signal(SignalKind::interrupt()), signal(SignalKind::terminate()))
+                else {
+                    return;
+                };
                 tokio::select! { _ = int.recv() => {}, _ = term.recv() => {} }
                 stop.store(true, Ordering::SeqCst);
             });
         }
         log::info!("started on ROS_DOMAIN_ID {domain}");
-        Ok(SuiteNode { node, namespace: self.namespace, remaps: self.ros.remaps, runtime, stop, realtime_priority: self.realtime_priority, longest_interval: Default::default(), _context: context })
+        Ok(SuiteNode {
+            node,
+            namespace: self.namespace,
+            remaps: self.ros.remaps,
+            runtime,
+            stop,
+            realtime_priority: self.realtime_priority,
+            longest_interval: Default::default(),
+            _context: context,
+        })
     }
 }
 
@@ -166,12 +196,20 @@ impl SuiteNode {
         self.node.create_topic(&n, M::type_name(), qos).map_err(|e| format!("cannot create topic '{full}': {e:?}"))
     }
 
-    pub fn publisher<M: RosMessage + serde::Serialize>(&mut self, name: &str, qos: QosProfile) -> Result<Publisher<M>, String> {
+    pub fn publisher<M: RosMessage + serde::Serialize>(
+        &mut self,
+        name: &str,
+        qos: QosProfile,
+    ) -> Result<Publisher<M>, String> {
         let t = self.topic::<M>(name, &qos)?;
         self.node.create_publisher(&t, Some(qos)).map_err(|e| format!("cannot publish '{name}': {e:?}"))
     }
 
-    pub fn subscription<M: RosMessage + serde::de::DeserializeOwned>(&mut self, name: &str, qos: QosProfile) -> Result<Subscription<M>, String> {
+    pub fn subscription<M: RosMessage + serde::de::DeserializeOwned>(
+        &mut self,
+        name: &str,
+        qos: QosProfile,
+    ) -> Result<Subscription<M>, String> {
         let t = self.topic::<M>(name, &qos)?;
         self.node.create_subscription(&t, Some(qos)).map_err(|e| format!("cannot subscribe '{name}': {e:?}"))
     }
@@ -190,7 +228,12 @@ impl SuiteNode {
                 break;
             }
         }
-        log::debug!("loop: {} cycles, {} missed, longest interval {:.2} ms", pacer.cycles, pacer.missed, pacer.longest.as_secs_f64() * 1e3);
+        log::debug!(
+            "loop: {} cycles, {} missed, longest interval {:.2} ms",
+            pacer.cycles,
+            pacer.missed,
+            pacer.longest.as_secs_f64() * 1e3
+        );
         self.longest_interval.store(pacer.longest.as_micros() as u64, Ordering::Relaxed);
         (pacer.cycles, pacer.missed)
     }
@@ -215,7 +258,14 @@ pub struct Pacer {
 
 impl Pacer {
     pub fn new(rate_hz: f64) -> Pacer {
-        Pacer { period: Duration::from_secs_f64(1.0 / rate_hz), next: Instant::now(), last_start: None, cycles: 0, missed: 0, longest: Duration::ZERO }
+        Pacer {
+            period: Duration::from_secs_f64(1.0 / rate_hz),
+            next: Instant::now(),
+            last_start: None,
+            cycles: 0,
+            missed: 0,
+            longest: Duration::ZERO,
+        }
     }
 
     /// Sleeps until the next deadline and returns the cycle's start time.

@@ -61,7 +61,9 @@ fn flatten(prefix: &str, v: &Value, out: &mut BTreeMap<String, ParameterValue>, 
             Ok(())
         }
         other => {
-            let pv = from_yaml(other).ok_or_else(|| ParamError(format!("{file}: parameter '{prefix}' has an unsupported value {other:?}")))?;
+            let pv = from_yaml(other).ok_or_else(|| {
+                ParamError(format!("{file}: parameter '{prefix}' has an unsupported value {other:?}"))
+            })?;
             out.insert(prefix.to_string(), pv);
             Ok(())
         }
@@ -71,7 +73,11 @@ fn flatten(prefix: &str, v: &Value, out: &mut BTreeMap<String, ParameterValue>, 
 /// Does a parameter-file key select the node `fqn` (e.g. `/arm/kinematic_controller`)?
 fn key_matches(key: &str, fqn: &str, base: &str) -> bool {
     let key = key.trim_end_matches('/');
-    key == "/**" || key == "**" || key == fqn || key == fqn.trim_start_matches('/') || key == base
+    key == "/**"
+        || key == "**"
+        || key == fqn
+        || key == fqn.trim_start_matches('/')
+        || key == base
         || key.strip_prefix("/**/").is_some_and(|k| k == base)
         || key.strip_prefix("**/").is_some_and(|k| k == base)
 }
@@ -82,16 +88,24 @@ impl Params {
         let base = fqn.rsplit('/').next().unwrap_or(fqn);
         let mut values = BTreeMap::new();
         for file in files {
-            let text = std::fs::read_to_string(file).map_err(|e| ParamError(format!("cannot read parameter file {file}: {e}")))?;
-            let doc: Value = serde_yaml::from_str(&text).map_err(|e| ParamError(format!("parameter file {file} is not valid YAML: {e}")))?;
+            let text = std::fs::read_to_string(file)
+                .map_err(|e| ParamError(format!("cannot read parameter file {file}: {e}")))?;
+            let doc: Value = serde_yaml::from_str(&text)
+                .map_err(|e| ParamError(format!("parameter file {file} is not valid YAML: {e}")))?;
             let Value::Mapping(top) = doc else {
                 return Err(ParamError(format!("parameter file {file}: expected a mapping of node names")));
             };
             // Wildcards first, then the exact node entry, so the specific one wins.
-            let mut entries: Vec<(&str, &Value)> = top.iter().filter_map(|(k, v)| k.as_str().map(|k| (k, v))).filter(|(k, _)| key_matches(k, fqn, base)).collect();
+            let mut entries: Vec<(&str, &Value)> = top
+                .iter()
+                .filter_map(|(k, v)| k.as_str().map(|k| (k, v)))
+                .filter(|(k, _)| key_matches(k, fqn, base))
+                .collect();
             entries.sort_by_key(|(k, _)| !k.contains("**"));
             for (k, v) in entries {
-                let params = v.get("ros__parameters").ok_or_else(|| ParamError(format!("parameter file {file}: '{k}' has no ros__parameters")))?;
+                let params = v
+                    .get("ros__parameters")
+                    .ok_or_else(|| ParamError(format!("parameter file {file}: '{k}' has no ros__parameters")))?;
                 flatten("", params, &mut values, file)?;
             }
         }
@@ -135,7 +149,13 @@ impl Params {
     }
 
     /// A number with `check` (a description of the valid range and its predicate).
-    pub fn f64_where(&mut self, name: &str, default: f64, what: &str, ok: impl Fn(f64) -> bool) -> Result<f64, ParamError> {
+    pub fn f64_where(
+        &mut self,
+        name: &str,
+        default: f64,
+        what: &str,
+        ok: impl Fn(f64) -> bool,
+    ) -> Result<f64, ParamError> {
         let v = self.f64(name, default)?;
         if ok(v) {
             Ok(v)
@@ -185,9 +205,18 @@ impl Params {
 
 impl Params {
     /// A per-joint value: a single number (the same for every joint) or a list of `n`.
-    pub fn per_joint(&mut self, name: &str, default: f64, n: usize, what: &str, ok: impl Fn(f64) -> bool) -> Result<Vec<f64>, ParamError> {
+    pub fn per_joint(
+        &mut self,
+        name: &str,
+        default: f64,
+        n: usize,
+        what: &str,
+        ok: impl Fn(f64) -> bool,
+    ) -> Result<Vec<f64>, ParamError> {
         let v = match self.values.get(name).cloned() {
-            Some(ParameterValue::DoubleArray(_)) | Some(ParameterValue::IntegerArray(_)) => self.f64_array(name, &[])?,
+            Some(ParameterValue::DoubleArray(_)) | Some(ParameterValue::IntegerArray(_)) => {
+                self.f64_array(name, &[])?
+            }
             _ => vec![self.f64(name, default)?],
         };
         let v = if v.len() == 1 { vec![v[0]; n] } else { v };
@@ -198,6 +227,20 @@ impl Params {
             return Err(ParamError(format!("parameter '{name}' must be {what}, got {bad}")));
         }
         Ok(v)
+    }
+}
+
+/// `type<TAB>value` of a parameter value, in ROS 2's type names.
+pub fn describe(v: &ParameterValue) -> String {
+    match v {
+        ParameterValue::Boolean(b) => format!("bool\t{b}"),
+        ParameterValue::Integer(i) => format!("integer\t{i}"),
+        ParameterValue::Double(d) => format!("double\t{d}"),
+        ParameterValue::String(s) => format!("string\t{s}"),
+        ParameterValue::DoubleArray(a) => format!("double[]\t{a:?}"),
+        ParameterValue::IntegerArray(a) => format!("integer[]\t{a:?}"),
+        ParameterValue::StringArray(a) => format!("string[]\t{a:?}"),
+        other => format!("other\t{other:?}"),
     }
 }
 
@@ -223,20 +266,9 @@ mod tests {
         assert!(p.bool("robot", false).unwrap_err().to_string().contains("'robot'"));
         std::fs::write(&f, "/**: [unclosed").unwrap();
         assert!(Params::load(&files, &[], "/ctl").unwrap_err().to_string().contains("not valid YAML"));
-        assert!(Params::load(&["/no/such.yaml".into()], &[], "/ctl").unwrap_err().to_string().contains("/no/such.yaml"));
-    }
-}
-
-/// `type<TAB>value` of a parameter value, in ROS 2's type names.
-pub fn describe(v: &ParameterValue) -> String {
-    match v {
-        ParameterValue::Boolean(b) => format!("bool\t{b}"),
-        ParameterValue::Integer(i) => format!("integer\t{i}"),
-        ParameterValue::Double(d) => format!("double\t{d}"),
-        ParameterValue::String(s) => format!("string\t{s}"),
-        ParameterValue::DoubleArray(a) => format!("double[]\t{a:?}"),
-        ParameterValue::IntegerArray(a) => format!("integer[]\t{a:?}"),
-        ParameterValue::StringArray(a) => format!("string[]\t{a:?}"),
-        other => format!("other\t{other:?}"),
+        assert!(Params::load(&["/no/such.yaml".into()], &[], "/ctl")
+            .unwrap_err()
+            .to_string()
+            .contains("/no/such.yaml"));
     }
 }

@@ -13,7 +13,9 @@ pub fn load_model(p: &mut Params) -> Result<RobotModel, ParamError> {
     let defaults = ROBOTS.iter().find(|r| r.0 == robot);
     if file.is_empty() && defaults.is_none() {
         let names: Vec<&str> = ROBOTS.iter().map(|r| r.0).collect();
-        return Err(ParamError(format!("parameter 'robot' must be one of {names:?} (or set 'urdf_file'), got '{robot}'")));
+        return Err(ParamError(format!(
+            "parameter 'robot' must be one of {names:?} (or set 'urdf_file'), got '{robot}'"
+        )));
     }
     let base = p.string("base_link", defaults.map_or("base_link", |d| d.2))?;
     let tip = p.string("tip_link", defaults.map_or("tool0", |d| d.3))?;
@@ -23,7 +25,8 @@ pub fn load_model(p: &mut Params) -> Result<RobotModel, ParamError> {
     } else {
         RobotModel::from_urdf_file(std::path::Path::new(&file), &base, &tip)
     };
-    let model = model.map_err(|e| ParamError(format!("robot model ({}): {e}", if file.is_empty() { &robot } else { &file })))?;
+    let model = model
+        .map_err(|e| ParamError(format!("robot model ({}): {e}", if file.is_empty() { &robot } else { &file })))?;
     Ok(model)
 }
 
@@ -32,7 +35,11 @@ pub fn urdf_text(p: &mut Params) -> Result<String, ParamError> {
     let robot = p.string("robot", "planar3r")?;
     let file = p.string("urdf_file", "")?;
     if file.is_empty() {
-        ROBOTS.iter().find(|r| r.0 == robot).map(|r| r.1.to_string()).ok_or_else(|| ParamError(format!("no embedded robot '{robot}'")))
+        ROBOTS
+            .iter()
+            .find(|r| r.0 == robot)
+            .map(|r| r.1.to_string())
+            .ok_or_else(|| ParamError(format!("no embedded robot '{robot}'")))
     } else {
         std::fs::read_to_string(&file).map_err(|e| ParamError(format!("urdf_file '{file}': {e}")))
     }

@@ -48,7 +48,15 @@ pub struct StatusReporter {
 
 impl StatusReporter {
     pub fn new(node: &mut SuiteNode, topic: &str, rate_hz: f64) -> Result<StatusReporter, String> {
-        Ok(StatusReporter { publisher: node.publisher(topic, reliable_qos())?, period: 1.0 / rate_hz, last_sent: None, code: NodeStatus::OK, message: String::new(), manipulability: f64::NAN, last_code: NodeStatus::OK })
+        Ok(StatusReporter {
+            publisher: node.publisher(topic, reliable_qos())?,
+            period: 1.0 / rate_hz,
+            last_sent: None,
+            code: NodeStatus::OK,
+            message: String::new(),
+            manipulability: f64::NAN,
+            last_code: NodeStatus::OK,
+        })
     }
 
     /// Reports this cycle's state; `message` is built only when the report is kept.
@@ -78,7 +86,12 @@ impl StatusReporter {
             }
             self.last_code = self.code;
         }
-        let msg = NodeStatus { header: Header { stamp: Time::now(), frame_id: String::new() }, code: self.code, message: std::mem::take(&mut self.message), manipulability: self.manipulability };
+        let msg = NodeStatus {
+            header: Header { stamp: Time::now(), frame_id: String::new() },
+            code: self.code,
+            message: std::mem::take(&mut self.message),
+            manipulability: self.manipulability,
+        };
         let _ = self.publisher.publish(msg);
         self.code = NodeStatus::OK;
     }

@@ -75,7 +75,11 @@ fn main() {
     let model = robot::load_model(p).unwrap_or_else(|e| fail(e));
     let (_, task) = robot::load_task(p).unwrap_or_else(|e| fail(e));
     let model_names: Vec<String> = model.joint_names().map(String::from).collect();
-    let mut goal = Goal { header: Header { stamp: Time::default(), frame_id: cli.frame.clone() }, duration: cli.duration, ..Default::default() };
+    let mut goal = Goal {
+        header: Header { stamp: Time::default(), frame_id: cli.frame.clone() },
+        duration: cli.duration,
+        ..Default::default()
+    };
     let rot_rpy = |v: &[f64]| nalgebra::Rotation3::from_euler_angles(v[0], v[1], v[2]).into_inner();
     match &cli.goal {
         GoalArg::Pose { xyz, rpy, quat } => {
@@ -103,7 +107,8 @@ fn main() {
                     if pos.len() != 3 || rpy.len() != 3 {
                         return Err(suite_ros::ParamError("goal.position and goal.rpy need 3 values each".into()));
                     }
-                    goal.pose = pose_from_frame(&Frame { rot: rot_rpy(&rpy), pos: Vector3::new(pos[0], pos[1], pos[2]) });
+                    goal.pose =
+                        pose_from_frame(&Frame { rot: rot_rpy(&rpy), pos: Vector3::new(pos[0], pos[1], pos[2]) });
                 } else {
                     goal.kind = Goal::JOINTS;
                     goal.joint_positions = p.f64_array("goal.joints", &[])?;
@@ -124,7 +129,10 @@ fn main() {
     let t_wait = Instant::now();
     while goal_pub.get_subscription_count(&node.node) == 0 || status_sub.get_publisher_count(&node.node) == 0 {
         if t_wait.elapsed().as_secs_f64() > cli.timeout.min(15.0) || node.stopped() {
-            eprintln!("error: no trajectory_generator answering on {} (is the suite running, same ROS_DOMAIN_ID?)", node.resolve("goal"));
+            eprintln!(
+                "error: no trajectory_generator answering on {} (is the suite running, same ROS_DOMAIN_ID?)",
+                node.resolve("goal")
+            );
             std::process::exit(3);
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -132,7 +140,9 @@ fn main() {
     std::thread::sleep(Duration::from_millis(300)); // let the reliable handshake settle
 
     let mut csv = cli.record.as_ref().map(|f| {
-        let mut w = std::io::BufWriter::new(std::fs::File::create(f).unwrap_or_else(|e| fail(format!("cannot write {f}: {e}"))));
+        let mut w = std::io::BufWriter::new(
+            std::fs::File::create(f).unwrap_or_else(|e| fail(format!("cannot write {f}: {e}"))),
+        );
         let mut head = vec!["t".to_string()];
         head.extend(model_names.iter().map(|n| format!("q_{n}")));
         head.extend(model_names.iter().map(|n| format!("qd_{n}")));
@@ -158,7 +168,12 @@ fn main() {
         take_all(&js_sub, &mut states, 1000);
         if let Some(w) = csv.as_mut() {
             for js in &states {
-                let (Ok(q), Ok(qd)) = (by_joint_name(&refs, &js.name, &js.position, "joint_states"), by_joint_name(&refs, &js.name, &js.velocity, "joint_states")) else { continue };
+                let (Ok(q), Ok(qd)) = (
+                    by_joint_name(&refs, &js.name, &js.position, "joint_states"),
+                    by_joint_name(&refs, &js.name, &js.velocity, "joint_states"),
+                ) else {
+                    continue;
+                };
                 fk_and_jacobian(&model, &mut kin, &q);
                 ws.load_task_jacobian(&kin);
                 let pose = pose_from_frame(&kin.tip);
@@ -176,10 +191,26 @@ fn main() {
         for s in statuses.iter().filter(|s| s.goal_stamp == stamp) {
             let name = GoalStatus::state_name(s.state);
             match s.state {
-                GoalStatus::REACHED => outcome = Some((0, format!("goal {} reached (error {:.5} m, {:.5} rad)", s.goal_id, s.position_error, s.orientation_error))),
-                GoalStatus::REJECTED | GoalStatus::ABORTED => outcome = Some((1, format!("goal {} {name}: {}", s.goal_id, s.reason))),
+                GoalStatus::REACHED => {
+                    outcome = Some((
+                        0,
+                        format!(
+                            "goal {} reached (error {:.5} m, {:.5} rad)",
+                            s.goal_id, s.position_error, s.orientation_error
+                        ),
+                    ))
+                }
+                GoalStatus::REJECTED | GoalStatus::ABORTED => {
+                    outcome = Some((1, format!("goal {} {name}: {}", s.goal_id, s.reason)))
+                }
                 _ if !cli.quiet => {
-                    eprint!("\r[goal {}] {name} {:5.1}%  error {:.4} m {:.4} rad   ", s.goal_id, 100.0 * s.progress, s.position_error, s.orientation_error);
+                    eprint!(
+                        "\r[goal {}] {name} {:5.1}%  error {:.4} m {:.4} rad   ",
+                        s.goal_id,
+                        100.0 * s.progress,
+                        s.position_error,
+                        s.orientation_error
+                    );
                 }
                 _ => {}
             }

@@ -15,24 +15,27 @@
 
 use std::time::Instant;
 
-use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::kinematics::{forward_kinematics, orientation_error, Frame, KinematicsData};
-use manipulator_core::planning::{check_cartesian_goal, effective_goal, plan_cartesian, plan_joint, reachable_within_limits, MotionLimits};
+use manipulator_core::linalg::max_abs_difference;
+use manipulator_core::planning::{
+    check_cartesian_goal, effective_goal, plan_cartesian, plan_joint, reachable_within_limits, MotionLimits,
+};
 use manipulator_core::task::TaskSpace;
 use manipulator_core::trajectory::{CartesianTrajectory, JointTrajectory, Sample};
+use manipulator_core::RobotModel;
 use manipulator_msgs::builtin_interfaces::Time;
 use manipulator_msgs::geometry_msgs::{Accel, PoseStamped, Vector3};
 use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, JointReference, NodeStatus};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
-use manipulator_core::RobotModel;
 use suite_ros::convert::{array_to_twist, by_joint_name, frame_from_pose, plausible, pose_from_frame};
 use suite_ros::node::{answer_qos, goal_qos, reliable_qos, stream_qos, take_all, take_latest, NodeSetup, Throttle};
 use suite_ros::status::StatusReporter;
 use suite_ros::{fail, robot};
 
 enum Motion {
-    Cartesian { traj: CartesianTrajectory, goal: Frame },
+    // Boxed: a Cartesian plan is several times the size of a joint one.
+    Cartesian { traj: Box<CartesianTrajectory>, goal: Frame },
     Joint { traj: JointTrajectory, goal: Vec<f64> },
 }
 
@@ -79,7 +82,13 @@ struct Generator {
 
 impl Generator {
     /// Plans `goal` from the current state; Err is the rejection reason.
-    fn plan(&mut self, goal: &Goal, active: Option<&Active>, q_meas: Option<&[f64]>, now: Instant) -> Result<Motion, String> {
+    fn plan(
+        &mut self,
+        goal: &Goal,
+        active: Option<&Active>,
+        q_meas: Option<&[f64]>,
+        now: Instant,
+    ) -> Result<Motion, String> {
         let d = goal.duration;
         if !(d.is_finite() && d >= 0.0) {
             return Err(format!("duration must be finite and >= 0 (0: from the speed limits), got {d}"));
@@ -107,11 +116,16 @@ impl Generator {
                 let target = effective_goal(&self.task, &start, &target);
                 check_cartesian_goal(&self.model, &target)?;
                 if self.check_reach {
-                    reachable_within_limits(&self.model, &self.task, q, &target, self.reach_tolerance)
-                        .map_err(|e| format!("not reachable with every joint inside its limits (closest {e:.4} on the task rows)"))?;
+                    reachable_within_limits(&self.model, &self.task, q, &target, self.reach_tolerance).map_err(
+                        |e| {
+                            format!(
+                                "not reachable with every joint inside its limits (closest {e:.4} on the task rows)"
+                            )
+                        },
+                    )?;
                 }
                 let traj = plan_cartesian(&limits, &start, &twist, &accel, &target)?;
-                Ok(Motion::Cartesian { traj, goal: target })
+                Ok(Motion::Cartesian { traj: Box::new(traj), goal: target })
             }
             Goal::JOINTS => {
                 let names: Vec<&str> = self.model.joint_names().collect();
@@ -121,7 +135,11 @@ impl Generator {
                         let t = now.duration_since(*t0).as_secs_f64();
                         traj.joints.iter().map(|j| j.sample(t)).collect()
                     }
-                    _ => q_meas.ok_or("no joint_states received yet: the start state is unknown")?.iter().map(|&p| Sample { p, v: 0.0, a: 0.0 }).collect(),
+                    _ => q_meas
+                        .ok_or("no joint_states received yet: the start state is unknown")?
+                        .iter()
+                        .map(|&p| Sample { p, v: 0.0, a: 0.0 })
+                        .collect(),
                 };
                 let traj = plan_joint(&self.model, &limits, &start, &qf)?;
                 Ok(Motion::Joint { traj, goal: qf })
@@ -156,7 +174,8 @@ fn main() {
         };
         let rate = p.f64_where("rate_hz", 1000.0, "in (0, 10000]", |v| v > 0.0 && v <= 10000.0)?;
         let state_timeout = p.f64_where("state_timeout", 0.5, "> 0 (s)", pos)?;
-        let controller_timeout = p.f64_where("controller_timeout", 0.5, ">= 0 (s; 0: do not watch the controller)", |v| v >= 0.0)?;
+        let controller_timeout =
+            p.f64_where("controller_timeout", 0.5, ">= 0 (s; 0: do not watch the controller)", |v| v >= 0.0)?;
         let check_reach = p.bool("check_reachability", true)?;
         Ok((task, limits, tol, rate, state_timeout, controller_timeout, check_reach))
     })();
@@ -167,16 +186,19 @@ fn main() {
     let pose_sub = node.subscription::<PoseStamped>("goal_pose", goal_qos()).unwrap_or_else(|e| fail(e));
     let joints_sub = node.subscription::<JointState>("goal_joints", goal_qos()).unwrap_or_else(|e| fail(e));
     let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
-    let cart_pub = node.publisher::<CartesianReference>("reference/cartesian", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let cart_pub =
+        node.publisher::<CartesianReference>("reference/cartesian", reliable_qos()).unwrap_or_else(|e| fail(e));
     let joint_pub = node.publisher::<JointReference>("reference/joint", reliable_qos()).unwrap_or_else(|e| fail(e));
     let status_pub = node.publisher::<GoalStatus>("goal_status", answer_qos()).unwrap_or_else(|e| fail(e));
-    let controller_sub = node.subscription::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let controller_sub =
+        node.subscription::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     let mut health = StatusReporter::new(&mut node, "generator_status", 10.0).unwrap_or_else(|e| fail(e));
     log::info!("{} joints, {rate} Hz, task rows {:?}", model.nq(), task.rows());
 
     let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
     let reach_tolerance = tol.position.min(tol.orientation);
-    let mut gen = Generator { kin: KinematicsData::new(&model), model, task, limits, next_id: 1, check_reach, reach_tolerance };
+    let mut gen =
+        Generator { kin: KinematicsData::new(&model), model, task, limits, next_id: 1, check_reach, reach_tolerance };
     // The controller counts as heard at start-up, so goals sent before its first status pass.
     let mut last_controller = Instant::now();
     let mut active: Option<Active> = None;
@@ -309,5 +331,8 @@ fn main() {
         }
         true
     });
-    log::info!("stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms", node.longest_interval_us() as f64 / 1e3);
+    log::info!(
+        "stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms",
+        node.longest_interval_us() as f64 / 1e3
+    );
 }

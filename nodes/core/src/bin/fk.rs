@@ -14,7 +14,8 @@ fn main() {
     };
     let Some(name) = args.first() else { fail("no robot given".into()) };
     let model = embedded(name).unwrap_or_else(|e| fail(e.to_string()));
-    let q: Vec<f64> = args[1..].iter().map(|a| a.parse().unwrap_or_else(|_| fail(format!("'{a}' is not a number")))).collect();
+    let q: Vec<f64> =
+        args[1..].iter().map(|a| a.parse().unwrap_or_else(|_| fail(format!("'{a}' is not a number")))).collect();
     if q.len() != model.nq() {
         fail(format!("{name} has {} joints, got {} values", model.nq(), q.len()));
     }

@@ -61,7 +61,9 @@ fn main() {
             }
         },
     };
-    println!("seed 000 example A: vertical line past the obstacle [0.5,1]x[-1,0], 1 kHz, closed-loop gain {pose_gain}/s");
+    println!(
+        "seed 000 example A: vertical line past the obstacle [0.5,1]x[-1,0], 1 kHz, closed-loop gain {pose_gain}/s"
+    );
     for h in [0.0, 0.2, 5.0, 10.0] {
         let o = obstacle_example(&model, h, pose_gain, rate);
         println!(
@@ -83,6 +85,10 @@ fn main() {
             s.min_abs_sin_q2, s.crossed_fold, s.min_w, s.run.max_line_deviation, s.run.final_error, s.run.max_joint_speed
         );
     }
-    let (off, on) = (singularity_example(&model, 0.0, pose_gain, rate), singularity_example(&model, 20.0, pose_gain, rate));
-    println!("  outcome B: with Kp = 0 the arm folds through q2 = 180°: {}; with Kp = 20 it stays clear: {}", off.crossed_fold, !on.crossed_fold);
+    let (off, on) =
+        (singularity_example(&model, 0.0, pose_gain, rate), singularity_example(&model, 20.0, pose_gain, rate));
+    println!(
+        "  outcome B: with Kp = 0 the arm folds through q2 = 180°: {}; with Kp = 20 it stays clear: {}",
+        off.crossed_fold, !on.crossed_fold
+    );
 }

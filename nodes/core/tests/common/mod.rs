@@ -8,6 +8,20 @@ pub fn robots() -> Vec<(&'static str, RobotModel)> {
     ["planar3r", "vp6242", "panda"].into_iter().map(|n| (n, embedded(n).expect("shipped URDF loads"))).collect()
 }
 
+/// The tests' Python: the pinned virtual environment tests/run.sh creates (SUITE_PYTHON).
+pub fn python() -> std::path::PathBuf {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let p = std::env::var_os("SUITE_PYTHON")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| root.join("target/test-venv/bin/python3"));
+    assert!(
+        p.exists(),
+        "{} missing: run `bash tests/run.sh` (or `. tests/python_env.sh`) once to create the tests' Python environment",
+        p.display()
+    );
+    p
+}
+
 /// xorshift64*: reproducible random numbers without a dependency.
 pub struct Rng(u64);
 
