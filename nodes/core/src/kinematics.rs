@@ -2,57 +2,11 @@
 //!
 //! All functions are `f(model, data, ...)` and write only into the preallocated `data`.
 
-use nalgebra::{Matrix3, Matrix6xX, Vector3};
+use nalgebra::{Matrix6xX, Vector3};
 
 use crate::model::{JointKind, RobotModel};
-
-/// A rigid transform (rotation matrix and translation): maps child coordinates to parent ones.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Frame {
-    pub rot: Matrix3<f64>,
-    pub pos: Vector3<f64>,
-}
-
-impl Frame {
-    pub fn identity() -> Frame {
-        Frame { rot: Matrix3::identity(), pos: Vector3::zeros() }
-    }
-
-    /// `self * other`: first `other`, then `self`.
-    #[inline]
-    pub fn compose(&self, other: &Frame) -> Frame {
-        Frame { rot: self.rot * other.rot, pos: self.rot * other.pos + self.pos }
-    }
-
-    pub fn inverse(&self) -> Frame {
-        let rt = self.rot.transpose();
-        Frame { rot: rt, pos: -(rt * self.pos) }
-    }
-
-    #[inline]
-    pub fn transform_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
-        self.rot * p + self.pos
-    }
-}
-
-/// Rotation by `angle` about the unit `axis` (Rodrigues' formula).
-#[inline]
-pub fn axis_angle_matrix(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
-    let (s, c) = angle.sin_cos();
-    let t = 1.0 - c;
-    let (x, y, z) = (axis.x, axis.y, axis.z);
-    Matrix3::new(
-        t * x * x + c,
-        t * x * y - s * z,
-        t * x * z + s * y,
-        t * x * y + s * z,
-        t * y * y + c,
-        t * y * z - s * x,
-        t * x * z - s * y,
-        t * y * z + s * x,
-        t * z * z + c,
-    )
-}
+// The spatial types and maps moved below the model; re-exported where they were.
+pub use crate::spatial::{axis_angle_matrix, orientation_error, rotation_log, Frame};
 
 /// Per-call workspace for one model: every buffer is sized once, in [`KinematicsData::new`].
 #[derive(Debug, Clone)]
@@ -178,37 +132,4 @@ pub fn jacobian_derivative(model: &RobotModel, data: &mut KinematicsData, qd: &[
             }
         }
     }
-}
-
-/// Rotation vector θ·k of a rotation matrix (the log map), accurate over the whole range
-/// 0 ≤ θ ≤ π: the angle from atan2 of the skew and symmetric parts, and near θ = π the axis from
-/// the symmetric part R + Rᵀ = 2 cos θ I + 2 (1 − cos θ) k kᵀ, where the skew part vanishes.
-pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
-    let skew = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5; // sin θ · k
-    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
-    let s = skew.norm();
-    let theta = s.atan2(c);
-    if theta < 1e-6 {
-        // θ k = skew (1 + θ²/6 + …)
-        return skew * (1.0 + theta * theta / 6.0);
-    }
-    if c > -0.5 {
-        return skew * (theta / s);
-    }
-    // Near π: k kᵀ = (R + Rᵀ − 2c I) / (2 (1 − c)); take the largest diagonal for accuracy.
-    let sym = (r + r.transpose() - Matrix3::identity() * (2.0 * c)) / (2.0 * (1.0 - c));
-    let i = (0..3).max_by(|&a, &b| sym[(a, a)].partial_cmp(&sym[(b, b)]).unwrap()).unwrap();
-    let mut k: Vector3<f64> = sym.column(i).into();
-    k /= k.norm();
-    if k.dot(&skew) < 0.0 {
-        k = -k;
-    }
-    k * theta
-}
-
-/// Orientation error of `actual` relative to `desired` as a rotation vector in the base frame:
-/// log(R_d R_a^T). Unlike the difference of rotation-matrix elements, it is a true rotation and
-/// its magnitude is the angle still to turn.
-pub fn orientation_error(desired: &Matrix3<f64>, actual: &Matrix3<f64>) -> Vector3<f64> {
-    rotation_log(&(desired * actual.transpose()))
 }

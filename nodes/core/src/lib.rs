@@ -16,13 +16,15 @@ pub mod manipulability;
 pub mod model;
 pub mod motor;
 pub mod planning;
+pub mod plant;
 pub mod redundancy;
 pub mod robots;
 pub mod seed_examples;
-pub mod servo;
+pub mod spatial;
 pub mod task;
 pub mod trajectory;
 
-pub use kinematics::{Frame, KinematicsData};
+pub use kinematics::KinematicsData;
 pub use model::{JointKind, ModelError, RobotModel};
+pub use spatial::Frame;
 pub use task::TaskSpace;

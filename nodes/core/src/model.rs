@@ -3,7 +3,7 @@
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::fmt;
 
-use crate::kinematics::Frame;
+use crate::spatial::Frame;
 
 /// Why a model could not be built. Each variant names the offending item so a start-up error
 /// message can say exactly what is wrong with the file.

@@ -5,8 +5,8 @@
 //! hold) and stretched until its peaks are within the limits. A goal with a fixed duration
 //! whose trajectory needs more is rejected with the reason.
 
-use crate::kinematics::{orientation_error, Frame};
 use crate::model::RobotModel;
+use crate::spatial::{orientation_error, Frame};
 use crate::task::TaskSpace;
 use crate::trajectory::{CartesianTrajectory, JointTrajectory, Sample};
 

@@ -8,12 +8,11 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::{
-    compute_hessian, fk_and_jacobian, frame_jacobian, jacobian_derivative, orientation_error, Frame, KinematicsData,
-};
+use crate::kinematics::{compute_hessian, fk_and_jacobian, frame_jacobian, jacobian_derivative, KinematicsData};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, gemm_into, gram_rows, JacobiSvd, PINV_RTOL};
 use crate::manipulability::{joint_limit_distance_gradient, manipulability_gradient, ManipulabilityWorkspace};
 use crate::model::RobotModel;
+use crate::spatial::{pose_error, Frame};
 use crate::task::TaskSpace;
 
 /// δ = δ0 (1 − w/w0)² for w < w0, 0 otherwise (seed 000, figure 5.9).
@@ -358,20 +357,12 @@ impl RedundancyResolver {
         let delta = self.config.regularisation.delta(w);
 
         // Closed-loop primary reference V1 = V* + Kp (X* − X), on the task rows.
-        let tip = self.kin.tip;
-        let ep = r.pose.pos - tip.pos;
-        let eo = orientation_error(&r.pose.rot, &tip.rot);
-        let err = [ep.x, ep.y, ep.z, eo.x, eo.y, eo.z];
+        let err = pose_error(&r.pose, &self.kin.tip);
         let task = self.config.task;
-        let (mut pos_err2, mut has_rot) = (0.0, false);
         for (i, &row) in task.rows().iter().enumerate() {
             self.v1[i] = r.twist[row] + self.config.pose_gain * err[row];
-            if row < 3 {
-                pos_err2 += err[row] * err[row];
-            } else {
-                has_rot = true;
-            }
         }
+        let (position_error, orientation_error) = task.error_norms(&err);
 
         // Criterion K = Kp·ξ.
         self.criterion.fill(0.0);
@@ -449,8 +440,8 @@ impl RedundancyResolver {
             velocity_scale: vscale,
             acceleration_scale: ascale,
             position_scale: pscale,
-            position_error: pos_err2.sqrt(),
-            orientation_error: if has_rot { eo.norm() } else { 0.0 },
+            position_error,
+            orientation_error,
         }
     }
 

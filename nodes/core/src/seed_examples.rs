@@ -10,11 +10,12 @@
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 
-use crate::kinematics::{forward_kinematics, Frame, KinematicsData};
+use crate::kinematics::{forward_kinematics, KinematicsData};
 use crate::model::RobotModel;
 use crate::redundancy::{
     CartesianReference, CriterionGains, RedundancyResolver, ResolverConfig, ResolverStatus, SecondaryTask,
 };
+use crate::spatial::Frame;
 use crate::task::{TaskKind, TaskSpace};
 use crate::trajectory::{Quintic, Sample};
 

@@ -69,6 +69,20 @@ impl TaskSpace {
         }
     }
 
+    /// Norms of a 6-row error on the task's rows: (position rows, orientation rows); a task
+    /// without orientation rows has 0 orientation error.
+    pub fn error_norms(&self, err: &[f64; 6]) -> (f64, f64) {
+        let (mut p2, mut o2) = (0.0, 0.0);
+        for &r in self.rows() {
+            if r < 3 {
+                p2 += err[r] * err[r];
+            } else {
+                o2 += err[r] * err[r];
+            }
+        }
+        (p2.sqrt(), o2.sqrt())
+    }
+
     /// Selected entries of a 6-vector.
     pub fn select<'a>(&'a self, v: &'a [f64; 6]) -> impl Iterator<Item = f64> + 'a {
         self.rows().iter().map(move |&r| v[r])

@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::kinematics::{axis_angle_matrix, rotation_log, Frame};
+use crate::spatial::{axis_angle_matrix, rotation_log, Frame};
 
 /// Position, velocity and acceleration of one coordinate.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -17,6 +17,20 @@ pub fn stream_qos() -> QosProfile {
     QosProfile::subscription_default()
 }
 
+/// QoS of the 1 kHz streams we publish (joint_states, references, motor signals): reliable,
+/// keep last 10, since rclpy tools read them with the default (reliable) QoS.
+pub fn stream_pub_qos() -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 })
+}
+
+/// QoS of latched topics (/robot_description): reliable, transient local, keep last 1, as
+/// robot_state_publisher offers it, so a reader that joins late still gets the value.
+pub fn latched_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .durability(ros2_client::qos::Durability::TransientLocal)
+        .history(ros2_client::qos::History::KeepLast { depth: 1 })
+}
+
 /// QoS for messages that must not be lost (goals, status): reliable, keep last 50.
 pub fn reliable_qos() -> QosProfile {
     QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 50 })
@@ -150,6 +164,7 @@ impl NodeSetup {
             stop,
             realtime_priority: self.realtime_priority,
             longest_interval: Default::default(),
+            started: Instant::now(),
             _context: context,
         })
     }
@@ -164,6 +179,8 @@ pub struct SuiteNode {
     /// SCHED_FIFO priority of the `run_at` thread (0: normal scheduling).
     pub realtime_priority: i32,
     longest_interval: std::sync::atomic::AtomicU64,
+    /// Origin of the node time the logic structs are stepped with.
+    started: Instant,
     _context: Context,
 }
 
@@ -212,6 +229,12 @@ impl SuiteNode {
     ) -> Result<Subscription<M>, String> {
         let t = self.topic::<M>(name, &qos)?;
         self.node.create_subscription(&t, Some(qos)).map_err(|e| format!("cannot subscribe '{name}': {e:?}"))
+    }
+
+    /// `t` as the node's time in seconds (monotonic, from the node's creation): the `now` the
+    /// node logic is stepped with.
+    pub fn seconds(&self, t: Instant) -> f64 {
+        t.duration_since(self.started).as_secs_f64()
     }
 
     pub fn stopped(&self) -> bool {

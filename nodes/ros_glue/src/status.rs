@@ -1,98 +1,88 @@
 //! A node's health on its `<node>_status` topic (manipulator_msgs/NodeStatus), so a user can
-//! `ros2 topic echo` it. The control loop reports every cycle; the worst report since the last
-//! message is what gets published (10 Hz by default), so a short event is not lost between two
-//! messages.
+//! `ros2 topic echo` it. The node logic keeps the worst report of each period
+//! ([`node_logic::StatusLatch`]); this publishes what it hands out, the one place where the
+//! suite's [`StatusCode`] becomes the message's code.
 
 use std::time::Instant;
 
 use manipulator_msgs::builtin_interfaces::Time;
 use manipulator_msgs::manipulator_msgs::NodeStatus;
 use manipulator_msgs::std_msgs::Header;
+use node_logic::{Status, StatusCode, StatusLatch};
 use ros2_client::Publisher;
 
 use crate::node::{reliable_qos, SuiteNode};
 
-/// Order of concern, lowest first: a singularity is worse news than a velocity limit it causes.
-pub fn severity(code: u8) -> u8 {
+/// The NodeStatus code of a status code.
+pub fn node_status_code(code: StatusCode) -> u8 {
     match code {
-        NodeStatus::OK => 0,
-        NodeStatus::VELOCITY_LIMITED => 1,
-        NodeStatus::NEAR_SINGULARITY => 2,
-        NodeStatus::JOINT_LIMIT => 3,
-        NodeStatus::STALE_INPUT => 4,
-        _ => 5,
+        StatusCode::Ok => NodeStatus::OK,
+        StatusCode::NearSingularity => NodeStatus::NEAR_SINGULARITY,
+        StatusCode::VelocityLimited => NodeStatus::VELOCITY_LIMITED,
+        StatusCode::JointLimit => NodeStatus::JOINT_LIMIT,
+        StatusCode::StaleInput => NodeStatus::STALE_INPUT,
+        StatusCode::Fault => NodeStatus::FAULT,
     }
 }
 
-pub fn code_name(code: u8) -> &'static str {
-    match code {
-        NodeStatus::OK => "ok",
-        NodeStatus::NEAR_SINGULARITY => "near singularity",
-        NodeStatus::VELOCITY_LIMITED => "velocity limited",
-        NodeStatus::JOINT_LIMIT => "halted at joint limit",
-        NodeStatus::STALE_INPUT => "stale input",
-        _ => "fault",
-    }
-}
-
-pub struct StatusReporter {
+/// Publishes [`Status`] values on a NodeStatus topic and logs each change of code once.
+pub struct StatusPublisher {
     publisher: Publisher<NodeStatus>,
-    period: f64,
-    last_sent: Option<Instant>,
-    code: u8,
-    message: String,
-    manipulability: f64,
-    /// Code of the last message, to log changes once.
-    last_code: u8,
+}
+
+impl StatusPublisher {
+    pub fn new(node: &mut SuiteNode, topic: &str) -> Result<StatusPublisher, String> {
+        Ok(StatusPublisher { publisher: node.publisher(topic, reliable_qos())? })
+    }
+
+    pub fn publish(&self, status: Status) {
+        if status.changed {
+            let text = if status.message.is_empty() { String::new() } else { format!(": {}", status.message) };
+            if status.code == StatusCode::Ok {
+                log::info!("status {}", status.code.name());
+            } else {
+                log::warn!("status {}{text}", status.code.name());
+            }
+        }
+        let msg = NodeStatus {
+            header: Header { stamp: Time::now(), frame_id: String::new() },
+            code: node_status_code(status.code),
+            message: status.message,
+            manipulability: status.manipulability,
+        };
+        let _ = self.publisher.publish(msg);
+    }
+}
+
+/// A latch and a publisher together, for nodes whose loop still reports by itself.
+pub struct StatusReporter {
+    latch: StatusLatch,
+    publisher: StatusPublisher,
+    origin: Instant,
 }
 
 impl StatusReporter {
     pub fn new(node: &mut SuiteNode, topic: &str, rate_hz: f64) -> Result<StatusReporter, String> {
         Ok(StatusReporter {
-            publisher: node.publisher(topic, reliable_qos())?,
-            period: 1.0 / rate_hz,
-            last_sent: None,
-            code: NodeStatus::OK,
-            message: String::new(),
-            manipulability: f64::NAN,
-            last_code: NodeStatus::OK,
+            latch: StatusLatch::new(rate_hz),
+            publisher: StatusPublisher::new(node, topic)?,
+            origin: Instant::now(),
         })
     }
 
     /// Reports this cycle's state; `message` is built only when the report is kept.
-    pub fn report(&mut self, code: u8, message: impl FnOnce() -> String) {
-        if severity(code) > severity(self.code) || (code != NodeStatus::OK && self.message.is_empty()) {
-            self.code = code;
-            self.message = message();
-        }
+    pub fn report(&mut self, code: StatusCode, message: impl FnOnce() -> String) {
+        self.latch.report(code, message);
     }
 
     pub fn set_manipulability(&mut self, w: f64) {
-        self.manipulability = w;
+        self.latch.set_manipulability(w);
     }
 
     /// Publishes the worst report since the last message when a period has passed.
     pub fn tick(&mut self, now: Instant) {
-        if self.last_sent.is_some_and(|t| now.duration_since(t).as_secs_f64() < self.period) {
-            return;
+        if let Some(status) = self.latch.due(now.saturating_duration_since(self.origin).as_secs_f64()) {
+            self.publisher.publish(status);
         }
-        self.last_sent = Some(now);
-        if self.code != self.last_code {
-            let text = if self.message.is_empty() { String::new() } else { format!(": {}", self.message) };
-            if self.code == NodeStatus::OK {
-                log::info!("status {}", code_name(self.code));
-            } else {
-                log::warn!("status {}{text}", code_name(self.code));
-            }
-            self.last_code = self.code;
-        }
-        let msg = NodeStatus {
-            header: Header { stamp: Time::now(), frame_id: String::new() },
-            code: self.code,
-            message: std::mem::take(&mut self.message),
-            manipulability: self.manipulability,
-        };
-        let _ = self.publisher.publish(msg);
-        self.code = NodeStatus::OK;
     }
 }

@@ -1,0 +1,78 @@
+//! The controller's output, chosen by the `output` parameter: our JointReference, or the command
+//! topics of ros2_controllers' forward_command_controller (position or velocity interface) and
+//! joint_trajectory_controller, so the suite drives a ros2_control hardware stack unchanged.
+
+use manipulator_msgs::builtin_interfaces::{Duration, Time};
+use manipulator_msgs::manipulator_msgs::JointReference;
+use manipulator_msgs::std_msgs::{Float64MultiArray, Header};
+use manipulator_msgs::trajectory_msgs::{JointTrajectory, JointTrajectoryPoint};
+use node_logic::kinematic_controller::ControllerOutput;
+use ros2_client::Publisher;
+use suite_ros::node::{stream_pub_qos, SuiteNode};
+
+use crate::config::OutputKind;
+
+enum Sink {
+    Reference(Publisher<JointReference>),
+    Forward(Publisher<Float64MultiArray>, bool),
+    Trajectory(Publisher<JointTrajectory>),
+}
+
+pub struct Output {
+    sink: Sink,
+    names: Vec<String>,
+    period: f64,
+}
+
+impl Output {
+    pub fn new(
+        node: &mut SuiteNode,
+        kind: OutputKind,
+        topic: &str,
+        names: Vec<String>,
+        rate: f64,
+    ) -> Result<Output, String> {
+        let sink = match kind {
+            OutputKind::JointReference => Sink::Reference(node.publisher(topic, stream_pub_qos())?),
+            OutputKind::JointTrajectory => Sink::Trajectory(node.publisher(topic, stream_pub_qos())?),
+            OutputKind::ForwardPosition => Sink::Forward(node.publisher(topic, stream_pub_qos())?, false),
+            OutputKind::ForwardVelocity => Sink::Forward(node.publisher(topic, stream_pub_qos())?, true),
+        };
+        Ok(Output { sink, names, period: 1.0 / rate })
+    }
+
+    /// Publishes one cycle's joint reference; false if the middleware refused it.
+    pub fn publish(&self, o: &ControllerOutput<'_>) -> bool {
+        let header = Header { stamp: Time::now(), frame_id: String::new() };
+        let (q, dq, ddq) = (o.position.to_vec(), o.velocity.to_vec(), o.acceleration.to_vec());
+        match &self.sink {
+            Sink::Reference(p) => {
+                let ((sec, nanosec), goal_id) = o.reference.unwrap_or(((0, 0), 0));
+                let reference_stamp = Time { sec, nanosec };
+                let msg = JointReference {
+                    header,
+                    name: self.names.clone(),
+                    position: q,
+                    velocity: dq,
+                    acceleration: ddq,
+                    goal_id,
+                    reference_stamp,
+                };
+                p.publish(msg).is_ok()
+            }
+            Sink::Forward(p, velocity) => {
+                p.publish(Float64MultiArray { data: if *velocity { dq } else { q }, ..Default::default() }).is_ok()
+            }
+            Sink::Trajectory(p) => {
+                let point = JointTrajectoryPoint {
+                    positions: q,
+                    velocities: dq,
+                    accelerations: ddq,
+                    time_from_start: Duration { sec: 0, nanosec: (self.period * 1e9) as u32 },
+                    ..Default::default()
+                };
+                p.publish(JointTrajectory { header, joint_names: self.names.clone(), points: vec![point] }).is_ok()
+            }
+        }
+    }
+}

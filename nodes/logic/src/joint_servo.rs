@@ -1,0 +1,299 @@
+//! The joint servo's behaviour (seed 000 §5.3 at the joint level): track the newest joint
+//! command with the configured plant, and fail safe when commands stop.
+//!
+//! - A command older than `command_timeout` is replaced by braking every joint to rest at
+//!   `stop_deceleration` (never past a position limit) and holding there: a vanished controller
+//!   never leaves the arm moving.
+//! - While holding (and at start-up) a command is taken only if it starts within
+//!   `resume_tolerance` of the held position; a farther one is approached along the straight
+//!   line in joint space at `resume_speed` until it is that close. A controller that comes back
+//!   with a reference elsewhere cannot make the arm jump, and an arm held off a running joint
+//!   trajectory rejoins it.
+//! - Commands outside the joint limits, or that could not be decoded, are ignored and reported.
+
+use manipulator_core::linalg::max_abs_difference;
+use manipulator_core::motor::GainDesign;
+use manipulator_core::plant::{build_plant, JointPlant, PlantConfig};
+use manipulator_core::RobotModel;
+
+use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
+
+/// The servo's own parameters (the plant has its own, see `manipulator_core::plant`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServoParams {
+    /// Output rate (Hz): one `step` per period.
+    pub rate_hz: f64,
+    /// Plant substeps per output period (the plant runs at rate_hz × substeps).
+    pub substeps: usize,
+    /// A command older than this (s) is stale.
+    pub command_timeout: f64,
+    /// Braking deceleration on a stale command (rad/s² or m/s²).
+    pub stop_deceleration: f64,
+    /// Largest distance from the held position at which a command is taken at once (rad or m).
+    pub resume_tolerance: f64,
+    /// Speed at which a farther command is approached (rad/s or m/s).
+    pub resume_speed: f64,
+    /// Status messages per second.
+    pub status_rate_hz: f64,
+}
+
+/// A joint command in the model's joint order (q̈* zeros when the message carried none).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointCommand {
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub acceleration: Vec<f64>,
+}
+
+/// What one cycle produced.
+#[derive(Debug)]
+pub struct ServoOutput<'a> {
+    pub position: &'a [f64],
+    pub velocity: &'a [f64],
+    pub effort: &'a [f64],
+    pub voltage: Option<&'a [f64]>,
+    pub current: Option<&'a [f64]>,
+    pub status: Option<Status>,
+    /// The plant's state is no longer finite: the node must stop.
+    pub diverged: bool,
+}
+
+/// Where the servo is in its hold / brake / resume cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ServoMode {
+    /// Following commands.
+    Tracking,
+    /// Commands went stale: decelerating to rest.
+    Braking,
+    /// At rest at the held reference, waiting for a command close to it.
+    Holding,
+}
+
+pub struct JointServo {
+    params: ServoParams,
+    model: RobotModel,
+    plant: Box<dyn JointPlant>,
+    q_ref: Vec<f64>,
+    qd_ref: Vec<f64>,
+    qdd_ref: Vec<f64>,
+    last_cmd: Option<f64>,
+    stale_logged: bool,
+    braking: bool,
+    holding: bool,
+    bad_input: LogThrottle,
+    status: StatusLatch,
+    /// Longest interval between two commands taken (s), for the node's closing log line.
+    pub longest_command_gap: f64,
+}
+
+impl JointServo {
+    /// The servo on the configured plant (built by the core's factory) starting at `q0`, the
+    /// reference held until the first command; with the plant's gain design (empty if none).
+    pub fn new(
+        model: &RobotModel,
+        params: ServoParams,
+        plant: &PlantConfig,
+        q0: &[f64],
+    ) -> Result<(Self, Vec<GainDesign>), String> {
+        check_initial(model, q0)?;
+        let built = build_plant(model, plant, q0, 1.0 / params.rate_hz).map_err(|e| e.to_string())?;
+        Ok((JointServo::with_plant(model, params, built.plant, q0)?, built.design))
+    }
+
+    /// The servo on a plant built elsewhere (a real driver behind the same interface).
+    pub fn with_plant(
+        model: &RobotModel,
+        params: ServoParams,
+        plant: Box<dyn JointPlant>,
+        q0: &[f64],
+    ) -> Result<Self, String> {
+        let n = model.nq();
+        check_initial(model, q0)?;
+        if plant.nq() != n {
+            return Err(format!("the plant has {} joints, the model {n}", plant.nq()));
+        }
+        let p = &params;
+        let positive = [p.rate_hz, p.command_timeout, p.stop_deceleration, p.resume_tolerance, p.resume_speed];
+        if positive.iter().any(|v| !v.is_finite() || *v <= 0.0) || p.substeps == 0 {
+            return Err(format!("servo parameters must be finite and > 0: {p:?}"));
+        }
+        Ok(JointServo {
+            status: StatusLatch::new(params.status_rate_hz),
+            params,
+            model: model.clone(),
+            plant,
+            q_ref: q0.to_vec(),
+            qd_ref: vec![0.0; n],
+            qdd_ref: vec![0.0; n],
+            last_cmd: None,
+            stale_logged: false,
+            braking: false,
+            holding: true,
+            bad_input: LogThrottle::new(1.0),
+            longest_command_gap: 0.0,
+        })
+    }
+
+    pub fn mode(&self) -> ServoMode {
+        match (self.braking, self.holding) {
+            (true, _) => ServoMode::Braking,
+            (false, true) => ServoMode::Holding,
+            _ => ServoMode::Tracking,
+        }
+    }
+
+    /// The reference the plant is given this cycle (q*, q̇*, q̈*).
+    pub fn reference(&self) -> (&[f64], &[f64], &[f64]) {
+        (&self.q_ref, &self.qd_ref, &self.qdd_ref)
+    }
+
+    pub fn plant(&self) -> &dyn JointPlant {
+        self.plant.as_ref()
+    }
+
+    /// One output period at node time `now` (s), with the command that arrived since the last.
+    pub fn step(&mut self, now: f64, command: Option<Result<JointCommand, String>>) -> ServoOutput<'_> {
+        let dt_cycle = 1.0 / self.params.rate_hz;
+        if let Some(cmd) = command {
+            self.take_command(now, cmd, dt_cycle);
+        }
+        let p = &self.params;
+        if self.last_cmd.is_some_and(|t| now - t > p.command_timeout) {
+            if !self.stale_logged {
+                log::warn!(
+                    "joint_command stale for {} s: braking at {} rad/s² and holding",
+                    p.command_timeout,
+                    p.stop_deceleration
+                );
+                self.stale_logged = true;
+            }
+            self.braking = true;
+            self.holding = true;
+            self.last_cmd = None;
+        }
+        let (timeout, decel) = (p.command_timeout, p.stop_deceleration);
+        if self.holding && !self.braking {
+            let stale = self.last_cmd.is_none() && self.stale_logged;
+            self.status.report(StatusCode::StaleInput, || {
+                if stale {
+                    format!("no joint_command for {timeout} s: holding")
+                } else {
+                    "waiting for joint_command: holding".into()
+                }
+            });
+        } else if self.braking {
+            self.status
+                .report(StatusCode::StaleInput, || format!("no joint_command for {timeout} s: braking at {decel}"));
+        }
+        if self.braking {
+            self.brake(dt_cycle);
+        }
+        self.plant.set_reference(&self.q_ref, &self.qd_ref, &self.qdd_ref);
+        let dt = dt_cycle / self.params.substeps as f64;
+        for _ in 0..self.params.substeps {
+            self.plant.step(dt);
+        }
+        let diverged = !self.plant.positions().iter().all(|v| v.is_finite());
+        if diverged {
+            log::error!("the simulated plant diverged: stopping");
+            self.status.report(StatusCode::Fault, || "the simulated plant diverged".into());
+        }
+        let plant = self.plant.as_ref();
+        ServoOutput {
+            position: plant.positions(),
+            velocity: plant.velocities(),
+            effort: plant.efforts(),
+            voltage: plant.voltages(),
+            current: plant.currents(),
+            status: self.status.due(now),
+            diverged,
+        }
+    }
+
+    fn take_command(&mut self, now: f64, cmd: Result<JointCommand, String>, dt_cycle: f64) {
+        let (tol, speed) = (self.params.resume_tolerance, self.params.resume_speed);
+        let cmd = match cmd {
+            Ok(c) => c,
+            Err(e) => {
+                if self.bad_input.ready(now) {
+                    log::error!("{e}: ignored");
+                }
+                self.status.report(StatusCode::Fault, || format!("{e}: ignored"));
+                return;
+            }
+        };
+        // How far a command starts from the held position (checked only while holding).
+        let jump = if self.holding { max_abs_difference(&cmd.position, &self.q_ref) } else { 0.0 };
+        let within = self.model.within_limits(&cmd.position, 1e-9);
+        if jump > tol {
+            if !self.braking && within {
+                // Approach along the straight line in joint space at resume_speed (one factor
+                // for all joints); the command is taken once within tolerance.
+                let s = (speed * dt_cycle / jump).min(1.0);
+                for j in 0..self.q_ref.len() {
+                    let step = s * (cmd.position[j] - self.q_ref[j]);
+                    self.q_ref[j] += step;
+                    self.qd_ref[j] = step / dt_cycle;
+                    self.qdd_ref[j] = 0.0;
+                }
+                self.last_cmd = Some(now);
+                self.stale_logged = false;
+            }
+            self.status.report(StatusCode::Fault, || {
+                format!(
+                    "joint_command {jump:.3} from the held position (resume_tolerance {tol}): approaching at {speed}"
+                )
+            });
+            if self.bad_input.ready(now) {
+                log::warn!("joint_command starts {jump:.3} from the held position (more than resume_tolerance {tol}): approaching it at {speed}");
+            }
+        } else if within {
+            self.q_ref = cmd.position;
+            self.qd_ref = cmd.velocity;
+            self.qdd_ref = cmd.acceleration;
+            self.braking = false;
+            self.holding = false;
+            if let Some(t) = self.last_cmd {
+                self.longest_command_gap = self.longest_command_gap.max(now - t);
+            }
+            self.last_cmd = Some(now);
+            self.stale_logged = false;
+        } else {
+            self.status.report(StatusCode::JointLimit, || "joint_command outside the joint limits: ignored".into());
+            if self.bad_input.ready(now) {
+                log::error!("joint_command outside the joint limits: ignored");
+            }
+        }
+    }
+
+    /// Every joint toward rest with bounded deceleration from the last reference, never past a
+    /// position limit; at rest the reference is held.
+    fn brake(&mut self, dt: f64) {
+        let decel = self.params.stop_deceleration;
+        let mut moving = false;
+        for (j, jm) in self.model.joints.iter().enumerate() {
+            let v = self.qd_ref[j];
+            let dv = decel * dt;
+            let (v_new, a) = if v.abs() <= dv { (0.0, -v / dt) } else { (v - dv * v.signum(), -decel * v.signum()) };
+            self.qd_ref[j] = v_new;
+            self.qdd_ref[j] = a;
+            self.q_ref[j] = (self.q_ref[j] + v_new * dt).clamp(jm.lower, jm.upper);
+            if self.q_ref[j] == jm.lower || self.q_ref[j] == jm.upper {
+                self.qd_ref[j] = 0.0;
+            }
+            moving |= self.qd_ref[j] != 0.0;
+        }
+        if !moving {
+            self.qdd_ref.iter_mut().for_each(|v| *v = 0.0);
+            self.braking = false;
+        }
+    }
+}
+
+fn check_initial(model: &RobotModel, q0: &[f64]) -> Result<(), String> {
+    let n = model.nq();
+    if q0.len() != n || !model.within_limits(q0, 0.0) {
+        return Err(format!("parameter 'initial_positions' needs {n} values inside the joint limits, got {q0:?}"));
+    }
+    Ok(())
+}

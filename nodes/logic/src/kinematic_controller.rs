@@ -1,0 +1,315 @@
+//! The kinematic controller's behaviour (seed 000 §5.2): each cycle, turn the newest fresh
+//! reference into the next joint reference q*, integrating q* += dq*·dt over the time that
+//! really passed.
+//!
+//! - Sources: a Cartesian reference stream, a joint reference stream (passed through within
+//!   the limits) and jogging twists; the newest fresh one wins. Without any, q* comes to rest
+//!   within the acceleration bound instead of stopping in one cycle.
+//! - Jogging: the reference pose is where q* is, so only the twist acts.
+//! - Watchdogs: stale `joint_states` hold q*. When they return, or when the arm is more than
+//!   `max_tracking_error` from q* (the servo braked and held elsewhere), q* restarts from the
+//!   measured state, clamped into the limits, so nothing jumps.
+//! - q̈* for the servo's feedforward is the difference of consecutive dq* (the resolver works at
+//!   velocity level).
+
+use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::linalg::max_abs_difference;
+use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, ResolverStatus};
+use manipulator_core::RobotModel;
+
+use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerParams {
+    pub rate_hz: f64,
+    /// A Cartesian or joint reference older than this (s) no longer drives q*.
+    pub reference_timeout: f64,
+    /// A jog twist older than this (s) no longer drives q*.
+    pub jog_timeout: f64,
+    /// joint_states older than this (s) are stale: q* is held.
+    pub state_timeout: f64,
+    /// Restart from the measured state when it is farther than this from q* (rad or m).
+    pub max_tracking_error: f64,
+    pub status_rate_hz: f64,
+}
+
+/// A reference time stamp as (sec, nanosec), carried through to the output.
+pub type Stamp = (i32, u32);
+
+/// A Cartesian reference sample with its stamp and the goal it belongs to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartesianSample {
+    pub reference: CartesianReference,
+    pub stamp: Stamp,
+    pub goal_id: u32,
+}
+
+/// (q*, q̇*) of a joint reference stream, in joint order.
+pub type JointSample = (Vec<f64>, Vec<f64>);
+
+/// What arrived since the last cycle, decoded into joint order (`Err` = could not be used).
+#[derive(Debug, Clone, Default)]
+pub struct ControllerInput {
+    pub joint_state: Option<Result<Vec<f64>, String>>,
+    pub cartesian: Option<Result<CartesianSample, String>>,
+    pub joint: Option<Result<JointSample, String>>,
+    /// A jog twist `[vx, vy, vz, wx, wy, wz]`.
+    pub jog: Option<Result<[f64; 6], String>>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    Cartesian,
+    Joint,
+    Jog,
+}
+
+/// What one cycle produced; `None` from [`KinematicController::step`] until the first state.
+#[derive(Debug)]
+pub struct ControllerOutput<'a> {
+    pub position: &'a [f64],
+    pub velocity: &'a [f64],
+    pub acceleration: &'a [f64],
+    /// The Cartesian sample's stamp and goal id when it drove this cycle with a fresh state.
+    pub reference: Option<(Stamp, u32)>,
+    pub source: Option<Source>,
+    pub status: Option<Status>,
+}
+
+pub struct KinematicController {
+    params: ControllerParams,
+    model: RobotModel,
+    resolver: RedundancyResolver,
+    kin: KinematicsData,
+    q_star: Option<Vec<f64>>,
+    dq: Vec<f64>,
+    dq_prev: Vec<f64>,
+    ddq: Vec<f64>,
+    q_meas: Vec<f64>,
+    last_cycle: Option<f64>,
+    last_state: Option<f64>,
+    was_stale: bool,
+    cart: Option<(f64, CartesianSample)>,
+    joint: Option<(f64, Vec<f64>, Vec<f64>)>,
+    jog: Option<(f64, [f64; 6])>,
+    manipulability: f64,
+    bad_input: LogThrottle,
+    status: StatusLatch,
+}
+
+impl KinematicController {
+    pub fn new(model: &RobotModel, params: ControllerParams, resolver: RedundancyResolver) -> Result<Self, String> {
+        let p = &params;
+        let positive = [p.rate_hz, p.reference_timeout, p.jog_timeout, p.state_timeout, p.max_tracking_error];
+        if positive.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+            return Err(format!("controller parameters must be finite and > 0: {p:?}"));
+        }
+        let n = model.nq();
+        Ok(KinematicController {
+            status: StatusLatch::new(params.status_rate_hz),
+            params,
+            model: model.clone(),
+            resolver,
+            kin: KinematicsData::new(model),
+            q_star: None,
+            dq: vec![0.0; n],
+            dq_prev: vec![0.0; n],
+            ddq: vec![0.0; n],
+            q_meas: vec![0.0; n],
+            last_cycle: None,
+            last_state: None,
+            was_stale: false,
+            cart: None,
+            joint: None,
+            jog: None,
+            manipulability: 0.0,
+            bad_input: LogThrottle::new(1.0),
+        })
+    }
+
+    /// A Cartesian reference arrived within the last two periods: the node may wait briefly
+    /// for this period's sample (aligning its cycle with the generator's).
+    pub fn cartesian_streaming(&self, now: f64) -> bool {
+        self.cart.as_ref().is_some_and(|c| now - c.0 < 2.0 / self.params.rate_hz)
+    }
+
+    pub fn resolver(&self) -> &RedundancyResolver {
+        &self.resolver
+    }
+
+    fn log_error(&mut self, now: f64, e: &str) {
+        if self.bad_input.ready(now) {
+            log::error!("{e}");
+        }
+    }
+
+    fn take_inputs(&mut self, now: f64, input: ControllerInput) {
+        match input.joint_state {
+            Some(Ok(q)) => {
+                self.last_state = Some(now);
+                if self.q_star.is_none() {
+                    log::info!("first joint_states: starting from {q:?}");
+                    self.q_star = Some(q.clone());
+                }
+                self.q_meas = q;
+            }
+            Some(Err(e)) => self.log_error(now, &e),
+            None => {}
+        }
+        match input.cartesian {
+            Some(Ok(c)) => self.cart = Some((now, c)),
+            Some(Err(e)) => self.log_error(now, &format!("reference/cartesian: {e}")),
+            None => {}
+        }
+        match input.joint {
+            Some(Ok((q, qd))) => self.joint = Some((now, q, qd)),
+            Some(Err(e)) => self.log_error(now, &e),
+            None => {}
+        }
+        match input.jog {
+            Some(Ok(t)) => self.jog = Some((now, t)),
+            Some(Err(e)) => self.log_error(now, &format!("cmd_vel: {e}")),
+            None => {}
+        }
+    }
+
+    /// The newest fresh source at `now`.
+    fn source(&self, now: f64) -> Option<Source> {
+        let p = &self.params;
+        let mut best: Option<(f64, Source)> = None;
+        let candidates = [
+            (self.cart.as_ref().map(|c| c.0), Source::Cartesian, p.reference_timeout),
+            (self.joint.as_ref().map(|j| j.0), Source::Joint, p.reference_timeout),
+            (self.jog.as_ref().map(|j| j.0), Source::Jog, p.jog_timeout),
+        ];
+        for (t, s, timeout) in candidates {
+            if let Some(t) = t {
+                if now - t <= timeout && best.is_none_or(|(t0, _)| t > t0) {
+                    best = Some((t, s));
+                }
+            }
+        }
+        best.map(|b| b.1)
+    }
+
+    /// One cycle at node time `now` (s). `None` until the first joint state has arrived.
+    pub fn step(&mut self, now: f64, input: ControllerInput) -> Option<ControllerOutput<'_>> {
+        self.take_inputs(now, input);
+        let period = 1.0 / self.params.rate_hz;
+        // Integrate over the time that really passed (a stalled cycle must not slow q* down
+        // against the real-time reference), bounded to five periods.
+        let dt = self.last_cycle.map_or(period, |t| (now - t).clamp(0.0, 5.0 * period)).max(1e-6);
+        self.last_cycle = Some(now);
+        let mut q = self.q_star.take()?;
+        let (state_timeout, max_tracking) = (self.params.state_timeout, self.params.max_tracking_error);
+        let state_fresh = self.last_state.is_some_and(|t| now - t <= state_timeout);
+        let source = self.source(now);
+        self.dq.fill(0.0);
+        let mut code = StatusCode::Ok;
+        if !state_fresh {
+            // Without measurements the arm's state is unknown: hold q*.
+            self.status.report(StatusCode::StaleInput, || format!("no joint_states for {state_timeout} s: holding"));
+            if !self.was_stale {
+                log::warn!("joint_states stale for {state_timeout} s: holding the joint reference");
+                self.was_stale = true;
+            }
+        } else {
+            let tracking = max_abs_difference(&q, &self.q_meas);
+            if self.was_stale || tracking > max_tracking {
+                if self.was_stale {
+                    log::info!("joint_states back: restarting from the measured state {:?}", self.q_meas);
+                } else {
+                    self.status.report(StatusCode::Fault, || {
+                        format!("tracking error {tracking:.3} over max_tracking_error {max_tracking}: restarted from the measured state")
+                    });
+                    if self.bad_input.ready(now) {
+                        log::warn!("the arm is {tracking:.3} from q* (max_tracking_error {max_tracking}): restarting from the measured state");
+                    }
+                }
+                // Into the limits: a measurement may lie up to the plausibility margin outside.
+                for ((qi, &m), j) in q.iter_mut().zip(&self.q_meas).zip(&self.model.joints) {
+                    *qi = m.clamp(j.lower, j.upper);
+                }
+                self.resolver.reset_motion();
+                self.dq_prev.fill(0.0);
+                self.was_stale = false;
+            }
+            code = self.drive(&mut q, source, dt);
+        }
+        for i in 0..self.dq.len() {
+            self.ddq[i] = (self.dq[i] - self.dq_prev[i]) / dt;
+            self.dq_prev[i] = self.dq[i];
+        }
+        let w = self.manipulability;
+        self.status.set_manipulability(w);
+        self.status.report(code, || match code {
+            StatusCode::NearSingularity => format!("inside the regularisation region (w = {w:.4})"),
+            StatusCode::VelocityLimited => "joint velocity or acceleration scaled to its limit".into(),
+            StatusCode::JointLimit => "step shortened at a joint position limit".into(),
+            StatusCode::Fault => "invalid reference: holding".into(),
+            _ => String::new(),
+        });
+        let reference = match (source, self.cart.as_ref()) {
+            (Some(Source::Cartesian), Some(c)) if state_fresh => Some((c.1.stamp, c.1.goal_id)),
+            _ => None,
+        };
+        self.q_star = Some(q);
+        Some(ControllerOutput {
+            position: self.q_star.as_deref().unwrap_or_default(),
+            velocity: &self.dq,
+            acceleration: &self.ddq,
+            reference,
+            source,
+            status: self.status.due(now),
+        })
+    }
+
+    /// This cycle's q* and dq* from the chosen source; returns the resolver's status.
+    fn drive(&mut self, q: &mut [f64], source: Option<Source>, dt: f64) -> StatusCode {
+        let model = &self.model;
+        match source {
+            Some(s @ (Source::Cartesian | Source::Jog)) => {
+                let reference = match (s, &self.cart, &self.jog) {
+                    (Source::Cartesian, Some(c), _) => c.1.reference,
+                    (_, _, Some(j)) => {
+                        forward_kinematics(model, &mut self.kin, q);
+                        CartesianReference { pose: self.kin.tip, twist: j.1 }
+                    }
+                    _ => return StatusCode::Ok,
+                };
+                let rep = self.resolver.step(model, q, &reference, dt);
+                self.manipulability = rep.manipulability;
+                if rep.status != ResolverStatus::InvalidInput {
+                    q.copy_from_slice(self.resolver.q_next.as_slice());
+                    self.dq.copy_from_slice(self.resolver.dq.as_slice());
+                }
+                match rep.status {
+                    ResolverStatus::Ok => StatusCode::Ok,
+                    ResolverStatus::NearSingularity => StatusCode::NearSingularity,
+                    ResolverStatus::VelocityLimited => StatusCode::VelocityLimited,
+                    ResolverStatus::PositionLimited => StatusCode::JointLimit,
+                    ResolverStatus::InvalidInput => StatusCode::Fault,
+                }
+            }
+            Some(Source::Joint) => {
+                if let Some((_, qr, qdr)) = &self.joint {
+                    for (i, j) in model.joints.iter().enumerate() {
+                        q[i] = qr[i].clamp(j.lower, j.upper);
+                        self.dq[i] = qdr[i].clamp(-j.max_velocity, j.max_velocity);
+                    }
+                }
+                self.resolver.set_last_velocity(&self.dq);
+                StatusCode::Ok
+            }
+            None => {
+                // No reference (a jog released, a stream ended): come to rest within the
+                // acceleration bound instead of stopping in one cycle.
+                if self.resolver.decelerate(model, q, dt) {
+                    q.copy_from_slice(self.resolver.q_next.as_slice());
+                    self.dq.copy_from_slice(self.resolver.dq.as_slice());
+                }
+                StatusCode::Ok
+            }
+        }
+    }
+}

@@ -1,0 +1,244 @@
+//! The joint servo's hold / brake / resume state machine on a fake clock (time passed in), with
+//! the real ideal second-order plant of the core: what only process tests covered before.
+
+use manipulator_core::plant::{JointPlant, PlantConfig, SecondOrderServo};
+use manipulator_core::robots::embedded;
+use manipulator_core::RobotModel;
+use node_logic::joint_servo::{JointCommand, JointServo, ServoMode, ServoParams};
+use node_logic::StatusCode;
+
+const RATE: f64 = 1000.0;
+const DT: f64 = 1.0 / RATE;
+
+fn params() -> ServoParams {
+    ServoParams {
+        rate_hz: RATE,
+        substeps: 10,
+        command_timeout: 0.05,
+        stop_deceleration: 10.0,
+        resume_tolerance: 0.1,
+        resume_speed: 1.0,
+        status_rate_hz: 10.0,
+    }
+}
+
+fn servo(q0: &[f64]) -> (RobotModel, JointServo) {
+    let model = embedded("planar3r").unwrap();
+    let plant = PlantConfig::SecondOrder { natural_frequency: 60.0, damping_ratio: 1.0 };
+    let (s, design) = JointServo::new(&model, params(), &plant, q0).unwrap();
+    assert!(design.is_empty());
+    (model, s)
+}
+
+fn cmd(q: &[f64], qd: &[f64]) -> Option<Result<JointCommand, String>> {
+    Some(Ok(JointCommand { position: q.to_vec(), velocity: qd.to_vec(), acceleration: vec![0.0; q.len()] }))
+}
+
+/// Steps the servo with no command for `cycles` cycles from cycle `k`; returns the statuses seen.
+fn idle(s: &mut JointServo, k: &mut u64, cycles: u64) -> Vec<(StatusCode, String)> {
+    let mut seen = Vec::new();
+    for _ in 0..cycles {
+        *k += 1;
+        if let Some(st) = s.step(*k as f64 * DT, None).status {
+            seen.push((st.code, st.message));
+        }
+    }
+    seen
+}
+
+#[test]
+fn holds_at_start_until_a_command_near_the_held_position() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (_, mut s) = servo(&q0);
+    let out = s.step(0.0, None);
+    let st = out.status.expect("the first status is due at once");
+    assert_eq!((st.code, st.message.as_str()), (StatusCode::StaleInput, "waiting for joint_command: holding"));
+    assert_eq!(s.mode(), ServoMode::Holding);
+    // Within resume_tolerance (0.1): taken at once.
+    s.step(DT, cmd(&[0.35, 0.5, 0.3], &[0.0; 3]));
+    assert_eq!(s.mode(), ServoMode::Tracking);
+    assert_eq!(s.reference().0, &[0.35, 0.5, 0.3]);
+}
+
+#[test]
+fn stale_commands_brake_within_the_deceleration_bound_then_hold() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (model, mut s) = servo(&q0);
+    // Track a ramp at 0.5 rad/s on joint 1 for 0.2 s.
+    let v = 0.5;
+    let mut k = 0u64;
+    let mut q = q0;
+    for _ in 0..200 {
+        k += 1;
+        q[0] += v * DT;
+        s.step(k as f64 * DT, cmd(&q, &[v, 0.0, 0.0]));
+    }
+    let last_cmd = k;
+    // Silence: nothing changes before command_timeout (50 ms).
+    let mut prev_v = s.reference().1[0];
+    let mut brake_start = None;
+    let mut statuses = Vec::new();
+    for _ in 0..200 {
+        k += 1;
+        let out = s.step(k as f64 * DT, None);
+        if let Some(st) = out.status {
+            statuses.push((st.code, st.message));
+        }
+        let vr = s.reference().1[0];
+        // The reference never speeds up, and never slows faster than the bound.
+        assert!(vr <= prev_v + 1e-12, "speeded up: {prev_v} -> {vr}");
+        assert!(prev_v - vr <= 10.0 * DT + 1e-12, "decelerated faster than 10 rad/s²: {prev_v} -> {vr}");
+        if vr < prev_v && brake_start.is_none() {
+            brake_start = Some(k);
+        }
+        prev_v = vr;
+    }
+    let start = brake_start.expect("it braked");
+    // Braking starts on the first cycle more than 50 ms after the last command.
+    assert_eq!(start - last_cmd, 51, "cycles from the last command to braking");
+    assert_eq!(s.mode(), ServoMode::Holding);
+    assert_eq!(s.reference().1, &[0.0; 3], "at rest");
+    assert_eq!(s.reference().2, &[0.0; 3], "no feedforward while holding");
+    // v²/(2a) = 0.0125 rad of braking distance past the last commanded position (to one cycle).
+    let travel = s.reference().0[0] - q[0];
+    assert!((travel - v * v / 20.0).abs() < v * DT, "braking distance {travel}");
+    assert!(model.within_limits(s.reference().0, 0.0));
+    let codes: Vec<_> = statuses.iter().map(|s| s.0).collect();
+    assert!(codes.contains(&StatusCode::StaleInput), "{statuses:?}");
+    assert!(statuses.iter().any(|s| s.1.contains("braking at 10")), "{statuses:?}");
+    // Held, the status says so; and the plant itself comes to rest at the held reference.
+    let later = idle(&mut s, &mut k, 1000);
+    assert!(later.iter().all(|s| s.0 == StatusCode::StaleInput && s.1.contains("holding")), "{later:?}");
+    let plant = s.plant();
+    assert!(plant.velocities().iter().all(|v| v.abs() < 1e-6), "{:?}", plant.velocities());
+    assert!((plant.positions()[0] - s.reference().0[0]).abs() < 1e-6);
+}
+
+#[test]
+fn braking_stops_at_a_position_limit() {
+    let model = embedded("planar3r").unwrap();
+    let upper = model.joints[0].upper;
+    let q0 = [upper - 0.01, 0.5, 0.3];
+    let (_, mut s) = servo(&q0);
+    s.step(0.0, cmd(&q0, &[2.0, 0.0, 0.0]));
+    let mut k = 0;
+    idle(&mut s, &mut k, 500);
+    assert_eq!(s.reference().0[0], upper, "clamped at the limit");
+    assert_eq!(s.reference().1[0], 0.0);
+    assert_eq!(s.mode(), ServoMode::Holding);
+}
+
+#[test]
+fn a_far_command_after_a_hold_is_approached_at_resume_speed_without_a_jump() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (_, mut s) = servo(&q0);
+    let far = [0.8, 0.5, 0.0]; // 0.5 from the held position, more than resume_tolerance 0.1
+    let mut k = 0u64;
+    let mut prev = s.reference().0.to_vec();
+    let mut steps = 0;
+    let mut fault_seen = false;
+    while s.mode() != ServoMode::Tracking {
+        k += 1;
+        assert!(k < 2000, "never resumed");
+        let out = s.step(k as f64 * DT, cmd(&far, &[0.0; 3]));
+        fault_seen |= out.status.is_some_and(|st| st.code == StatusCode::Fault && st.message.contains("approaching"));
+        let r = s.reference().0;
+        let jump = r.iter().zip(&prev).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        if s.mode() != ServoMode::Tracking {
+            // One factor for all joints: the largest step is resume_speed·dt exactly.
+            assert!((jump - 1.0 * DT).abs() < 1e-12, "step {jump} at cycle {k}");
+            steps += 1;
+        } else {
+            // Taken once within tolerance: the last step is at most the tolerance.
+            assert!(jump <= 0.1 + 1e-12, "jump {jump} when taken");
+        }
+        prev = r.to_vec();
+    }
+    // (0.5 − 0.1) / (1 rad/s · 1 ms) = 400 approach steps, then the command is taken.
+    assert_eq!(steps, 400);
+    assert_eq!(s.reference().0, &far);
+    assert!(fault_seen, "the approach is reported");
+}
+
+#[test]
+fn bad_commands_move_nothing_and_are_reported() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (model, mut s) = servo(&q0);
+    s.step(0.0, cmd(&q0, &[0.0; 3]));
+    let held = s.reference().0.to_vec();
+    // Outside the joint limits.
+    let mut out_of_limits = held.clone();
+    out_of_limits[1] = model.joints[1].upper + 0.05;
+    s.step(0.001, cmd(&out_of_limits, &[0.0; 3]));
+    assert_eq!(s.reference().0, held.as_slice());
+    s.step(0.05, cmd(&held, &[0.0; 3]));
+    let st = s.step(0.1, cmd(&held, &[0.0; 3])).status.unwrap();
+    assert_eq!(
+        (st.code, st.message.as_str()),
+        (StatusCode::JointLimit, "joint_command outside the joint limits: ignored")
+    );
+    // Undecodable (the wiring could not map the names).
+    s.step(0.101, Some(Err("joint_command position: unknown joint 'x'".into())));
+    assert_eq!(s.reference().0, held.as_slice());
+    s.step(0.15, cmd(&held, &[0.0; 3]));
+    let st = s.step(0.2, cmd(&held, &[0.0; 3])).status.unwrap();
+    assert_eq!(
+        (st.code, st.message.as_str()),
+        (StatusCode::Fault, "joint_command position: unknown joint 'x': ignored")
+    );
+}
+
+#[test]
+fn a_far_command_while_braking_is_not_approached() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (_, mut s) = servo(&q0);
+    s.step(0.0, cmd(&q0, &[1.0, 0.0, 0.0]));
+    let mut k = 0;
+    idle(&mut s, &mut k, 51);
+    assert_eq!(s.mode(), ServoMode::Braking);
+    let v0 = s.reference().1[0];
+    k += 1;
+    s.step(k as f64 * DT, cmd(&[1.0, 0.5, 0.3], &[0.0; 3]));
+    assert_eq!(s.mode(), ServoMode::Braking);
+    assert!((v0 - s.reference().1[0] - 10.0 * DT).abs() < 1e-12, "still braking at the bound");
+}
+
+#[test]
+fn a_diverging_plant_is_reported() {
+    struct Nan(Vec<f64>);
+    impl JointPlant for Nan {
+        fn nq(&self) -> usize {
+            self.0.len()
+        }
+        fn set_reference(&mut self, _: &[f64], _: &[f64], _: &[f64]) {}
+        fn step(&mut self, _: f64) {
+            self.0[0] = f64::NAN;
+        }
+        fn positions(&self) -> &[f64] {
+            &self.0
+        }
+        fn velocities(&self) -> &[f64] {
+            &self.0
+        }
+        fn efforts(&self) -> &[f64] {
+            &[]
+        }
+    }
+    let model = embedded("planar3r").unwrap();
+    let mut s = JointServo::with_plant(&model, params(), Box::new(Nan(vec![0.0; 3])), &[0.0; 3]).unwrap();
+    let out = s.step(0.0, None);
+    assert!(out.diverged);
+    assert_eq!(out.status.unwrap().code, StatusCode::Fault);
+}
+
+#[test]
+fn bad_configuration_is_refused() {
+    let model = embedded("planar3r").unwrap();
+    let plant = || Box::new(SecondOrderServo::new(&model, &[0.0; 3], 60.0, 1.0).unwrap());
+    assert!(JointServo::with_plant(&model, params(), plant(), &[0.0; 2]).err().unwrap().contains("initial_positions"));
+    let mut p = params();
+    p.command_timeout = 0.0;
+    assert!(JointServo::with_plant(&model, p, plant(), &[0.0; 3]).is_err());
+    let ideal = PlantConfig::SecondOrder { natural_frequency: -1.0, damping_ratio: 1.0 };
+    assert!(JointServo::new(&model, params(), &ideal, &[0.0; 3]).err().unwrap().contains("natural frequency"));
+}

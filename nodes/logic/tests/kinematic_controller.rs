@@ -1,0 +1,276 @@
+//! The kinematic controller's source selection, watchdogs and restarts on a fake clock, with the
+//! core's real redundancy resolver on the planar 3R.
+
+use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, ResolverConfig};
+use manipulator_core::robots::embedded;
+use manipulator_core::task::{TaskKind, TaskSpace};
+use manipulator_core::RobotModel;
+use node_logic::kinematic_controller::{
+    CartesianSample, ControllerInput, ControllerParams, KinematicController, Source,
+};
+use node_logic::StatusCode;
+
+const DT: f64 = 1e-3;
+const A_MAX: f64 = 50.0;
+
+fn controller() -> (RobotModel, KinematicController) {
+    let model = embedded("planar3r").unwrap();
+    let mut c = ResolverConfig::new(TaskSpace::of_kind(TaskKind::PlanarPosition));
+    c.pose_gain = 20.0;
+    c.max_acceleration = vec![A_MAX; 3];
+    let resolver = RedundancyResolver::new(&model, c).unwrap();
+    let p = ControllerParams {
+        rate_hz: 1000.0,
+        reference_timeout: 0.05,
+        jog_timeout: 0.1,
+        state_timeout: 0.5,
+        max_tracking_error: 0.2,
+        status_rate_hz: 10.0,
+    };
+    let k = KinematicController::new(&model, p, resolver).unwrap();
+    (model, k)
+}
+
+fn state(q: &[f64]) -> ControllerInput {
+    ControllerInput { joint_state: Some(Ok(q.to_vec())), ..Default::default() }
+}
+
+fn tip(model: &RobotModel, q: &[f64]) -> CartesianReference {
+    let mut kin = KinematicsData::new(model);
+    forward_kinematics(model, &mut kin, q);
+    CartesianReference { pose: kin.tip, twist: [0.0; 6] }
+}
+
+const Q0: [f64; 3] = [0.3, 0.5, 0.3];
+
+#[test]
+fn nothing_before_the_first_state_then_it_starts_from_it() {
+    let (_, mut c) = controller();
+    assert!(c.step(0.0, ControllerInput::default()).is_none());
+    let out = c.step(0.001, state(&Q0)).unwrap();
+    assert_eq!(out.position, &Q0);
+    assert_eq!(out.velocity, &[0.0; 3]);
+    assert_eq!(out.source, None);
+}
+
+#[test]
+fn a_cartesian_stream_drives_q_star_and_its_stamp_goes_through() {
+    let (model, mut c) = controller();
+    c.step(0.0, state(&Q0));
+    // A reference 1 cm away along x, held: the closed loop (pose_gain 20/s) pulls the tip there.
+    let mut goal = tip(&model, &Q0);
+    goal.pose.pos.x += 0.01;
+    let mut q = Q0.to_vec();
+    for k in 1..=400 {
+        let t = k as f64 * DT;
+        let input = ControllerInput {
+            joint_state: Some(Ok(q.clone())),
+            cartesian: Some(Ok(CartesianSample { reference: goal, stamp: (k, 7), goal_id: 9 })),
+            ..Default::default()
+        };
+        let out = c.step(t, input).unwrap();
+        assert_eq!(out.source, Some(Source::Cartesian));
+        assert_eq!(out.reference, Some(((k, 7), 9)));
+        q = out.position.to_vec(); // an ideal servo
+    }
+    let reached = tip(&model, &q).pose.pos;
+    // e(t) = 0.01·exp(−20 t): after 0.4 s, 3.4e-6 m.
+    assert!((reached - goal.pose.pos).xy().norm() < 1e-5, "{reached:?}");
+}
+
+#[test]
+fn the_newest_fresh_source_wins() {
+    let (model, mut c) = controller();
+    c.step(0.0, state(&Q0));
+    // A joint stream moving joint 1 at 1 rad/s, passed through.
+    let mut t = 0.0;
+    let mut qr = Q0;
+    for _ in 0..100 {
+        t += DT;
+        qr[0] += 1.0 * DT;
+        let input = ControllerInput {
+            joint_state: Some(Ok(qr.to_vec())),
+            joint: Some(Ok((qr.to_vec(), vec![1.0, 0.0, 0.0]))),
+            ..Default::default()
+        };
+        let out = c.step(t, input).unwrap();
+        assert_eq!(out.source, Some(Source::Joint));
+        assert_eq!(out.position, &qr);
+    }
+    // A Cartesian sample arrives later than the last joint sample: it wins.
+    t += DT;
+    let sample = CartesianSample { reference: tip(&model, &qr), stamp: (1, 0), goal_id: 3 };
+    let input =
+        ControllerInput { joint_state: Some(Ok(qr.to_vec())), cartesian: Some(Ok(sample)), ..Default::default() };
+    assert_eq!(c.step(t, input).unwrap().source, Some(Source::Cartesian));
+    // A joint sample after it wins back.
+    t += DT;
+    let input = ControllerInput { joint: Some(Ok((qr.to_vec(), vec![0.0; 3]))), ..Default::default() };
+    assert_eq!(c.step(t, input).unwrap().source, Some(Source::Joint));
+}
+
+#[test]
+fn a_lost_stream_decelerates_within_the_acceleration_bound() {
+    let (_, mut c) = controller();
+    c.step(0.0, state(&Q0));
+    let mut t = 0.0;
+    let mut qr = Q0;
+    for _ in 0..100 {
+        t += DT;
+        qr[0] += 1.0 * DT;
+        let input = ControllerInput {
+            joint_state: Some(Ok(qr.to_vec())),
+            joint: Some(Ok((qr.to_vec(), vec![1.0, 0.0, 0.0]))),
+            ..Default::default()
+        };
+        c.step(t, input);
+    }
+    // Nothing more: the stream stays the source for reference_timeout (50 ms), then dq* comes to
+    // rest changing by at most A_MAX·dt per cycle.
+    let mut prev = vec![1.0, 0.0, 0.0];
+    let mut rest_at = None;
+    for k in 1..=200 {
+        t += DT;
+        let out = c.step(t, state(&qr)).unwrap();
+        let change = out.velocity.iter().zip(&prev).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(change <= A_MAX * DT * (1.0 + 1e-9), "Δdq* {change} > {}", A_MAX * DT);
+        if out.velocity.iter().all(|v| *v == 0.0) && rest_at.is_none() {
+            assert_eq!(out.source, None);
+            rest_at = Some(k);
+        }
+        prev = out.velocity.to_vec();
+    }
+    // 50 cycles of the held stream (its last q̇* = 1 rad/s), then 1 rad/s at 50 rad/s² = 20 cycles.
+    let rest_at = rest_at.expect("came to rest");
+    assert!((69..=72).contains(&rest_at), "at rest after {rest_at} cycles");
+}
+
+#[test]
+fn jogging_moves_the_tip_by_the_twist_and_stops_after_the_jog_timeout() {
+    let (model, mut c) = controller();
+    c.step(0.0, state(&Q0));
+    let start = tip(&model, &Q0).pose.pos;
+    let mut q = Q0.to_vec();
+    let mut t = 0.0;
+    // 0.1 m/s along y for 0.5 s, one twist every cycle.
+    for _ in 0..500 {
+        t += DT;
+        let input = ControllerInput {
+            joint_state: Some(Ok(q.clone())),
+            jog: Some(Ok([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])),
+            ..Default::default()
+        };
+        let out = c.step(t, input).unwrap();
+        assert_eq!(out.source, Some(Source::Jog));
+        assert_eq!(out.reference, None, "jogging carries no goal stamp");
+        q = out.position.to_vec();
+    }
+    let moved = tip(&model, &q).pose.pos - start;
+    // 0.05 m along y, less the acceleration ramp at the start (≤ 2 mm at 50 rad/s²).
+    assert!((moved.y - 0.05).abs() < 2e-3 && moved.x.abs() < 1e-3, "{moved:?}");
+    // Released: the jog stays the source for jog_timeout (0.1 s), then the arm comes to rest.
+    for _ in 0..95 {
+        t += DT;
+        assert_eq!(c.step(t, state(&q)).unwrap().source, Some(Source::Jog));
+    }
+    t += 7.0 * DT;
+    let out = c.step(t, state(&q)).unwrap();
+    assert_eq!(out.source, None);
+    let mut last = out.velocity.to_vec();
+    for _ in 0..200 {
+        t += DT;
+        last = c.step(t, state(&q)).unwrap().velocity.to_vec();
+    }
+    assert_eq!(last, vec![0.0; 3]);
+}
+
+#[test]
+fn stale_states_hold_q_star_and_their_return_restarts_from_the_measured_state() {
+    let (model, mut c) = controller();
+    c.step(0.0, state(&Q0));
+    c.step(0.001, state(&Q0));
+    let mut held: Option<Vec<f64>> = None;
+    // No joint_states for 0.6 s (state_timeout 0.5) while a Cartesian goal streams: q* held.
+    let mut goal = tip(&model, &Q0);
+    goal.pose.pos.x += 0.05;
+    let mut codes = Vec::new();
+    let mut t = 0.001;
+    for k in 0..600 {
+        t += DT;
+        let sample = CartesianSample { reference: goal, stamp: (0, k), goal_id: 1 };
+        let out = c.step(t, ControllerInput { cartesian: Some(Ok(sample)), ..Default::default() }).unwrap();
+        if t > 0.502 {
+            let held = held.get_or_insert_with(|| out.position.to_vec());
+            assert_eq!(out.position, held.as_slice(), "held at {t}");
+            assert_eq!(out.velocity, &[0.0; 3]);
+            assert_eq!(out.reference, None, "no goal stamp while the state is unknown");
+        }
+        if let Some(st) = out.status {
+            codes.push((st.code, st.message));
+        }
+    }
+    assert!(codes.iter().any(|(c, m)| *c == StatusCode::StaleInput && m.contains("holding")), "{codes:?}");
+    assert!(held.is_some());
+    // The servo braked elsewhere: the state returns 0.15 away (under max_tracking_error). The
+    // next q* starts from the measured state, not from the held q*, and the still-fresh
+    // Cartesian stream takes one step from there with no motion left from before: |dq*| within
+    // one cycle of the acceleration bound.
+    let measured = [Q0[0] + 0.15, Q0[1], Q0[2]];
+    t += DT;
+    let out = c.step(t, state(&measured)).unwrap();
+    assert!(out.velocity.iter().all(|v| v.abs() <= A_MAX * DT * (1.0 + 1e-9)), "{:?}", out.velocity);
+    let off = out.position.iter().zip(&measured).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(off <= A_MAX * DT * DT * (1.0 + 1e-9), "{off} from the measured state");
+}
+
+#[test]
+fn a_tracking_error_over_the_bound_restarts_from_the_measured_state_clamped_into_the_limits() {
+    let (model, mut c) = controller();
+    c.step(0.0, state(&Q0));
+    // The measurement is 0.003 past the upper limit of joint 1 (plausible: the wiring accepts
+    // up to 0.005) and far from q*.
+    let upper = model.joints[0].upper;
+    let measured = [upper + 0.003, Q0[1], Q0[2]];
+    let out = c.step(0.001, state(&measured)).unwrap();
+    assert_eq!(out.position[0], upper);
+    assert_eq!(&out.position[1..], &Q0[1..]);
+    let st = c.step(0.2, state(&measured)).unwrap().status.unwrap();
+    assert_eq!(st.code, StatusCode::Fault);
+    assert!(st.message.contains("over max_tracking_error 0.2: restarted from the measured state"), "{st:?}");
+}
+
+#[test]
+fn the_joint_pass_through_is_clamped_and_the_acceleration_is_the_difference_of_dq() {
+    let (model, mut c) = controller();
+    c.step(0.0, state(&Q0));
+    let upper = model.joints[1].upper;
+    let vmax = model.joints[2].max_velocity;
+    let input = ControllerInput {
+        joint_state: Some(Ok(Q0.to_vec())),
+        joint: Some(Ok((vec![Q0[0], upper + 1.0, Q0[2]], vec![0.5, 0.0, 2.0 * vmax]))),
+        ..Default::default()
+    };
+    let out = c.step(0.002, input).unwrap();
+    assert_eq!(out.position, &[Q0[0], upper, Q0[2]]);
+    assert_eq!(out.velocity, &[0.5, 0.0, vmax]);
+    // dt is the time that passed (2 ms), bounded to five periods.
+    assert!((out.acceleration[0] - 0.5 / 0.002).abs() < 1e-9, "{:?}", out.acceleration);
+    assert!((out.acceleration[2] - vmax / 0.002).abs() < 1e-9);
+}
+
+#[test]
+fn undecodable_inputs_change_nothing() {
+    let (_, mut c) = controller();
+    c.step(0.0, state(&Q0));
+    let input = ControllerInput {
+        joint_state: Some(Err("joint_states outside the joint limits".into())),
+        cartesian: Some(Err("quaternion not unit".into())),
+        joint: Some(Err("reference/joint: unknown joint 'x'".into())),
+        jog: Some(Err("non-finite twist ignored".into())),
+    };
+    let out = c.step(0.001, input).unwrap();
+    assert_eq!(out.source, None);
+    assert_eq!(out.position, &Q0);
+    assert_eq!(out.velocity, &[0.0; 3]);
+}

@@ -1,0 +1,289 @@
+//! The trajectory generator's goal state machine on a fake clock: checks and rejection reasons,
+//! acceptance, feedback, reached, preemption, aborts when inputs go silent, the settle timeout.
+//! Cartesian goals run through the real controller logic with an ideal servo (q = q*).
+
+use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::planning::MotionLimits;
+use manipulator_core::redundancy::{RedundancyResolver, ResolverConfig};
+use manipulator_core::robots::embedded;
+use manipulator_core::spatial::Frame;
+use manipulator_core::task::{TaskKind, TaskSpace};
+use manipulator_core::RobotModel;
+use node_logic::kinematic_controller::{CartesianSample, ControllerInput, ControllerParams, KinematicController};
+use node_logic::trajectory_generator::{
+    GeneratorInput, GeneratorParams, GoalAnswer, GoalRequest, GoalState, GoalTarget, Reference, TrajectoryGenerator,
+};
+use node_logic::StatusCode;
+
+const DT: f64 = 1e-3;
+const Q0: [f64; 3] = [0.3, 0.5, 0.3];
+
+fn params() -> GeneratorParams {
+    GeneratorParams {
+        task: TaskSpace::of_kind(TaskKind::PlanarPosition),
+        limits: MotionLimits { max_linear_speed: 1.0, max_linear_acceleration: 3.0, ..Default::default() },
+        position_tolerance: 0.001,
+        orientation_tolerance: 0.01,
+        joint_tolerance: 0.001,
+        settle_timeout: 3.0,
+        state_timeout: 0.5,
+        controller_timeout: 0.5,
+        check_reachability: true,
+        status_rate_hz: 10.0,
+        feedback_period: 0.05,
+    }
+}
+
+fn generator() -> (RobotModel, TrajectoryGenerator) {
+    let model = embedded("planar3r").unwrap();
+    let g = TrajectoryGenerator::new(&model, params(), 0.0).unwrap();
+    (model, g)
+}
+
+fn joints(q: &[f64], duration: f64) -> GoalRequest {
+    GoalRequest { stamp: (5, 6), target: GoalTarget::Joints(Ok(q.to_vec())), duration }
+}
+
+fn pose(frame: &str, f: Frame, duration: f64) -> GoalRequest {
+    GoalRequest { stamp: (1, 2), target: GoalTarget::Pose { frame_id: frame.into(), pose: Ok(f) }, duration }
+}
+
+fn input(q: &[f64], goals: Vec<GoalRequest>) -> GeneratorInput {
+    GeneratorInput { joint_state: Some(Ok(q.to_vec())), controller_heard: true, goals }
+}
+
+/// Runs joint goals with an ideal servo (the measured state is the reference) from `t`; returns
+/// every answer until the goal ends or `max_cycles` pass.
+fn run_joint(g: &mut TrajectoryGenerator, t: &mut f64, q: &mut Vec<f64>, max_cycles: usize) -> Vec<GoalAnswer> {
+    let mut answers = Vec::new();
+    for _ in 0..max_cycles {
+        *t += DT;
+        let out = g.step(*t, input(q, vec![]));
+        answers.extend(out.answers.iter().cloned());
+        if let Some((Reference::Joint { position, .. }, _)) = out.reference {
+            *q = position.to_vec();
+        }
+        if g.active_goal().is_none() {
+            break;
+        }
+    }
+    answers
+}
+
+#[test]
+fn a_joint_goal_is_accepted_fed_back_and_reached() {
+    let (_, mut g) = generator();
+    let mut t = 0.0;
+    let out = g.step(t, input(&Q0, vec![joints(&[0.5, 0.4, 0.2], 1.0)]));
+    assert_eq!(out.answers.len(), 1);
+    let a = &out.answers[0];
+    assert_eq!((a.id, a.stamp, a.state), (1, (5, 6), GoalState::Accepted));
+    let mut q = Q0.to_vec();
+    let answers = run_joint(&mut g, &mut t, &mut q, 2000);
+    let last = answers.last().unwrap();
+    assert_eq!((last.id, last.state, last.progress), (1, GoalState::Reached, 1.0), "{last:?}");
+    // Measured one cycle behind the reference (the ideal servo), at the quintic's end: ~2e-9.
+    assert!(last.error.0 < 1e-8, "{last:?}");
+    // Feedback every 50 ms over the 1 s motion: 19 or 20 executing answers, progress rising.
+    let fb: Vec<_> = answers.iter().filter(|a| a.state == GoalState::Executing).collect();
+    assert!((19..=20).contains(&fb.len()), "{} feedback answers", fb.len());
+    assert!(fb.windows(2).all(|w| w[1].progress > w[0].progress));
+    // Ends at the planned duration (to one cycle).
+    assert!((t - 1.0).abs() <= 1.5 * DT, "reached at {t}");
+}
+
+#[test]
+fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
+    let (model, mut g) = generator();
+    let mut kin = KinematicsData::new(&model);
+    forward_kinematics(&model, &mut kin, &Q0);
+    let here = kin.tip;
+    let mut far = here;
+    far.pos.x = 10.0;
+    let cases: Vec<(GoalRequest, &str)> = vec![
+        (joints(&[0.5, 0.4, 0.2], f64::NAN), "duration must be finite and >= 0"),
+        (joints(&[0.5, 0.4, 0.2], -1.0), "duration must be finite and >= 0"),
+        (pose("world", here, 0.0), "frame_id 'world' is not the base link"),
+        (
+            GoalRequest {
+                stamp: (0, 0),
+                target: GoalTarget::Pose { frame_id: String::new(), pose: Err("quaternion not unit".into()) },
+                duration: 0.0,
+            },
+            "goal pose: quaternion not unit",
+        ),
+        (pose("", far, 0.0), "outside the workspace"),
+        (
+            GoalRequest {
+                stamp: (0, 0),
+                target: GoalTarget::Joints(Err("joint goal: unknown joint 'x'".into())),
+                duration: 0.0,
+            },
+            "joint goal: unknown joint 'x'",
+        ),
+        (GoalRequest { stamp: (0, 0), target: GoalTarget::Unknown(7), duration: 0.0 }, "unknown goal kind 7"),
+        (joints(&[3.0, -3.0, 3.0], 0.1), "too fast for the limits"),
+    ];
+    let n = cases.len();
+    let (goals, reasons): (Vec<_>, Vec<_>) = cases.into_iter().unzip();
+    let out = g.step(0.0, input(&Q0, goals));
+    assert_eq!(out.answers.len(), n);
+    for (k, (a, want)) in out.answers.iter().zip(reasons).enumerate() {
+        assert_eq!(a.id, k as u32 + 1, "ids in arrival order");
+        assert_eq!(a.state, GoalState::Rejected, "{a:?}");
+        assert!(a.reason.contains(want), "case {k}: '{}' should say '{want}'", a.reason);
+    }
+    assert!(out.reference.is_none(), "nothing moves");
+    assert_eq!(g.active_goal(), None);
+}
+
+#[test]
+fn without_a_start_state_goals_are_rejected() {
+    let (_, mut g) = generator();
+    let out =
+        g.step(0.0, GeneratorInput { goals: vec![joints(&Q0, 0.0)], controller_heard: true, ..Default::default() });
+    assert_eq!(out.answers[0].state, GoalState::Rejected);
+    assert!(out.answers[0].reason.contains("no joint_states received yet"), "{:?}", out.answers[0]);
+}
+
+#[test]
+fn a_new_goal_preempts_the_running_one_and_replans_from_its_reference_state() {
+    let (_, mut g) = generator();
+    let mut q = Q0.to_vec();
+    g.step(0.0, input(&q, vec![joints(&[0.8, 0.5, 0.3], 1.0)]));
+    let mut t = 0.0;
+    let mut prev = q.clone();
+    for _ in 0..500 {
+        t += DT;
+        let out = g.step(t, input(&q, vec![]));
+        if let Some((Reference::Joint { position, .. }, _)) = out.reference {
+            prev = q.clone();
+            q = position.to_vec();
+        }
+    }
+    let v_before = (q[0] - prev[0]) / DT;
+    t += DT;
+    let out = g.step(t, input(&q, vec![joints(&[0.3, 0.5, 0.3], 0.0)]));
+    let states: Vec<_> = out.answers.iter().map(|a| (a.id, a.state, a.reason.clone())).collect();
+    assert_eq!(states[0], (1, GoalState::Aborted, "preempted by goal 2".to_string()));
+    assert_eq!((states[1].0, states[1].1), (2, GoalState::Accepted));
+    // Re-planned from the running reference: position and velocity continue (no jump).
+    let Some((Reference::Joint { position, velocity, .. }, id)) = out.reference else { panic!("no reference") };
+    assert_eq!(id, 2);
+    assert!((position[0] - q[0]).abs() < 2.0 * v_before.abs() * DT + 1e-9, "{} vs {}", position[0], q[0]);
+    assert!((velocity[0] - v_before).abs() < 0.05 * v_before.abs(), "{} vs {v_before}", velocity[0]);
+}
+
+#[test]
+fn a_goal_is_aborted_when_joint_states_stop_and_when_the_controller_goes_silent() {
+    // joint_states stop.
+    let (_, mut g) = generator();
+    g.step(0.0, input(&Q0, vec![joints(&[0.8, 0.5, 0.3], 2.0)]));
+    let mut t = 0.0;
+    let mut end = None;
+    while end.is_none() && t < 1.0 {
+        t += DT;
+        let out = g.step(t, GeneratorInput { controller_heard: true, ..Default::default() });
+        end = out.answers.iter().find(|a| a.state == GoalState::Aborted).cloned();
+    }
+    let a = end.expect("aborted");
+    assert!(a.reason.starts_with("no joint_states for 0.5 s"), "{a:?}");
+    assert!((t - 0.5).abs() <= 1.5 * DT, "aborted at {t}");
+    // The controller goes silent: aborted, and new goals are rejected until it is heard again.
+    let (_, mut g) = generator();
+    g.step(0.0, input(&Q0, vec![joints(&[0.8, 0.5, 0.3], 2.0)]));
+    let mut t = 0.0;
+    let mut end = None;
+    let mut statuses = Vec::new();
+    while end.is_none() && t < 1.0 {
+        t += DT;
+        let out = g.step(t, GeneratorInput { joint_state: Some(Ok(Q0.to_vec())), ..Default::default() });
+        end = out.answers.iter().find(|a| a.state == GoalState::Aborted).cloned();
+        statuses.extend(out.status);
+    }
+    let a = end.expect("aborted");
+    assert!(a.reason.starts_with("kinematic_controller silent for 0.5 s"), "{a:?}");
+    let out = g.step(
+        t + DT,
+        GeneratorInput { joint_state: Some(Ok(Q0.to_vec())), goals: vec![joints(&Q0, 0.0)], ..Default::default() },
+    );
+    assert_eq!(out.answers[0].state, GoalState::Rejected);
+    assert!(out.answers[0].reason.contains("not started or gone"));
+    let out = g.step(t + 2.0 * DT, input(&Q0, vec![joints(&[0.31, 0.5, 0.3], 0.0)]));
+    assert_eq!(out.answers[0].state, GoalState::Accepted, "heard again");
+    g.step(t + 0.2, input(&Q0, vec![]));
+    let later = g.step(t + 0.35, input(&Q0, vec![])).status;
+    assert!(later.is_some_and(|s| s.code == StatusCode::Ok));
+}
+
+#[test]
+fn a_goal_not_within_tolerance_after_the_settle_timeout_is_aborted() {
+    let (_, mut g) = generator();
+    // The arm never moves (a servo that does not follow).
+    g.step(0.0, input(&Q0, vec![joints(&[0.5, 0.5, 0.3], 1.0)]));
+    let mut t = 0.0;
+    let mut end = None;
+    while end.is_none() && t < 6.0 {
+        t += DT;
+        end = g.step(t, input(&Q0, vec![])).answers.iter().find(|a| a.state != GoalState::Executing).cloned();
+    }
+    let a = end.expect("ended");
+    assert_eq!(a.state, GoalState::Aborted);
+    assert!(a.reason.starts_with("not within tolerance 3 s after the planned end (error 0.2000 m"), "{a:?}");
+    assert!((t - 4.0).abs() <= 1.5 * DT, "aborted at {t}");
+}
+
+#[test]
+fn a_cartesian_goal_reached_through_the_controller_logic() {
+    let (model, mut g) = generator();
+    let mut c = {
+        let mut rc = ResolverConfig::new(TaskSpace::of_kind(TaskKind::PlanarPosition));
+        rc.pose_gain = 20.0;
+        rc.max_acceleration = vec![50.0; 3];
+        let r = RedundancyResolver::new(&model, rc).unwrap();
+        let p = ControllerParams {
+            rate_hz: 1000.0,
+            reference_timeout: 0.05,
+            jog_timeout: 0.1,
+            state_timeout: 0.5,
+            max_tracking_error: 0.2,
+            status_rate_hz: 10.0,
+        };
+        KinematicController::new(&model, p, r).unwrap()
+    };
+    let mut kin = KinematicsData::new(&model);
+    forward_kinematics(&model, &mut kin, &Q0);
+    let mut goal = kin.tip;
+    goal.pos.y -= 0.3;
+    let mut q = Q0.to_vec();
+    c.step(0.0, ControllerInput { joint_state: Some(Ok(q.clone())), ..Default::default() });
+    let out = g.step(0.0, input(&q, vec![pose("/base_link", goal, 0.0)]));
+    assert_eq!(out.answers[0].state, GoalState::Accepted, "{:?}", out.answers);
+    let mut t = 0.0;
+    let mut worst_line = 0.0_f64;
+    let mut end = None;
+    while end.is_none() && t < 5.0 {
+        t += DT;
+        let out = g.step(t, input(&q, vec![]));
+        end = out.answers.iter().find(|a| a.state != GoalState::Executing).cloned();
+        let cart = match out.reference {
+            Some((Reference::Cartesian(s), id)) => Some(Ok(CartesianSample {
+                reference: manipulator_core::redundancy::CartesianReference { pose: s.pose, twist: s.twist },
+                stamp: (0, 0),
+                goal_id: id,
+            })),
+            _ => None,
+        };
+        let o = c
+            .step(t, ControllerInput { joint_state: Some(Ok(q.clone())), cartesian: cart, ..Default::default() })
+            .unwrap();
+        q = o.position.to_vec();
+        forward_kinematics(&model, &mut kin, &q);
+        worst_line = worst_line.max((kin.tip.pos.x - goal.pos.x).abs());
+    }
+    let a = end.expect("ended");
+    assert_eq!(a.state, GoalState::Reached, "{a:?}");
+    assert!(a.error.0 <= 0.001);
+    // The tip goes straight down its line (x constant) to within 0.1 mm with an ideal servo.
+    assert!(worst_line < 1e-4, "left the line by {worst_line}");
+}

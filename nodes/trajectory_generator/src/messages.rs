@@ -1,0 +1,79 @@
+//! The generator's messages: goals from the three goal topics into the logic's requests, its
+//! answers and references into messages.
+
+use manipulator_core::trajectory::CartesianSample;
+use manipulator_msgs::builtin_interfaces::Time;
+use manipulator_msgs::geometry_msgs::{Accel, PoseStamped, Vector3};
+use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, JointReference};
+use manipulator_msgs::sensor_msgs::JointState;
+use manipulator_msgs::std_msgs::Header;
+use node_logic::trajectory_generator::{GoalAnswer, GoalRequest, GoalState, GoalTarget};
+use suite_ros::convert::{array_to_twist, by_joint_name, frame_from_pose, pose_from_frame};
+
+/// A PoseStamped on `goal_pose` as a pose goal with the derived duration.
+pub fn pose_goal(p: PoseStamped) -> Goal {
+    Goal { header: p.header, kind: Goal::POSE, pose: p.pose, ..Default::default() }
+}
+
+/// A JointState on `goal_joints` as a joint goal with the derived duration.
+pub fn joints_goal(j: JointState) -> Goal {
+    Goal {
+        header: j.header,
+        kind: Goal::JOINTS,
+        joint_names: j.name,
+        joint_positions: j.position,
+        ..Default::default()
+    }
+}
+
+pub fn goal(names: &[&str], g: Goal) -> GoalRequest {
+    let target = match g.kind {
+        Goal::POSE => GoalTarget::Pose { frame_id: g.header.frame_id, pose: frame_from_pose(&g.pose) },
+        Goal::JOINTS => GoalTarget::Joints(by_joint_name(names, &g.joint_names, &g.joint_positions, "joint goal")),
+        k => GoalTarget::Unknown(k),
+    };
+    GoalRequest { stamp: (g.header.stamp.sec, g.header.stamp.nanosec), target, duration: g.duration }
+}
+
+pub fn answer(a: &GoalAnswer) -> GoalStatus {
+    let state = match a.state {
+        GoalState::Accepted => GoalStatus::ACCEPTED,
+        GoalState::Executing => GoalStatus::EXECUTING,
+        GoalState::Reached => GoalStatus::REACHED,
+        GoalState::Aborted => GoalStatus::ABORTED,
+        GoalState::Rejected => GoalStatus::REJECTED,
+    };
+    GoalStatus {
+        header: Header { stamp: Time::now(), frame_id: String::new() },
+        goal_stamp: Time { sec: a.stamp.0, nanosec: a.stamp.1 },
+        goal_id: a.id,
+        state,
+        progress: a.progress,
+        position_error: a.error.0,
+        orientation_error: a.error.1,
+        reason: a.reason.clone(),
+    }
+}
+
+pub fn cartesian(s: &CartesianSample, goal_id: u32, base_link: &str) -> CartesianReference {
+    let (l, a) = (&s.accel[..3], &s.accel[3..]);
+    CartesianReference {
+        header: Header { stamp: Time::now(), frame_id: base_link.to_string() },
+        pose: pose_from_frame(&s.pose),
+        twist: array_to_twist(&s.twist),
+        accel: Accel { linear: Vector3 { x: l[0], y: l[1], z: l[2] }, angular: Vector3 { x: a[0], y: a[1], z: a[2] } },
+        goal_id,
+    }
+}
+
+pub fn joint(names: &[String], q: &[f64], qd: &[f64], qdd: &[f64], goal_id: u32, base_link: &str) -> JointReference {
+    JointReference {
+        header: Header { stamp: Time::now(), frame_id: base_link.to_string() },
+        name: names.to_vec(),
+        position: q.to_vec(),
+        velocity: qd.to_vec(),
+        acceleration: qdd.to_vec(),
+        goal_id,
+        reference_stamp: Time::default(),
+    }
+}
