@@ -1,115 +1,95 @@
-//! The README's parameter table against the code: every node prints the parameters it reads
-//! with their types and defaults (`--list-parameters`); each must be documented in the README
-//! for that node (or among the common ones) with its default, and the README may document no
-//! parameter a node does not read. The table cannot drift from the code unnoticed.
-
-use std::collections::{BTreeMap, BTreeSet};
+//! The README's parameter tables come from the nodes' declarations: every node prints its
+//! declared parameters (`--list-parameters`: name, type, default, range, description), and the
+//! README's block between the `parameters` markers must be exactly the tables made from that.
+//! `UPDATE_README=1 cargo test --release --test docs` rewrites the block; without it a
+//! difference fails with the expected text. The tables cannot drift from the code unnoticed.
 
 use suite_tests::{bin, root};
 
 const NODES: [&str; 4] = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"];
+const BEGIN: &str = "<!-- parameters: generated from the nodes' declarations by tests/docs.rs -->";
+const END: &str = "<!-- /parameters -->";
 
-/// (name -> (type, default)) as the node reports them, run with `ros_args`.
-fn listed(node: &str, ros_args: &[&str]) -> BTreeMap<String, (String, String)> {
-    let out = std::process::Command::new(bin(node))
-        .arg("--list-parameters")
-        .arg("--ros-args")
-        .args(ros_args)
-        .output()
-        .unwrap();
+/// (name, type, default, range, description) as the node declares them.
+type Row = [String; 5];
+
+fn listed(node: &str) -> Vec<Row> {
+    let out = std::process::Command::new(bin(node)).arg("--list-parameters").output().unwrap();
     assert!(out.status.success(), "{node} --list-parameters: {}", String::from_utf8_lossy(&out.stderr));
     String::from_utf8(out.stdout)
         .unwrap()
         .lines()
         .map(|l| {
-            let f: Vec<&str> = l.splitn(3, '\t').collect();
-            (f[0].to_string(), (f[1].to_string(), f.get(2).unwrap_or(&"").to_string()))
+            let f: Vec<&str> = l.splitn(5, '\t').collect();
+            assert_eq!(f.len(), 5, "{node}: a listing line has 5 fields: {l:?}");
+            assert!(!f[4].is_empty(), "{node}: parameter '{}' has no description", f[0]);
+            std::array::from_fn(|i| f[i].to_string())
         })
         .collect()
 }
 
-fn backticked(s: &str) -> Vec<String> {
-    s.split('`').skip(1).step_by(2).map(String::from).collect()
+fn cells(r: &Row) -> String {
+    let default = if r[2].is_empty() { "(empty)".to_string() } else { r[2].replace('|', "\\|") };
+    format!("`{}` | {} | {} | {} | {}", r[0], r[1], default, r[3], r[4].replace('|', "\\|"))
 }
 
-/// The README's Parameters section: the common names, and per node the rows (names, default text).
-type NodeRows = BTreeMap<String, Vec<(Vec<String>, String)>>;
-
-fn readme() -> (BTreeSet<String>, NodeRows) {
-    let text = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let section = text.split("\n## Parameters").nth(1).expect("a Parameters section").split("\n## ").next().unwrap();
-    let common_par = section.split("\n\n").find(|p| p.contains("Common to every node")).expect("the common parameters");
-    // In the common paragraph each item is "`name` (type, default; ...)" or "`a`, `b` (...)":
-    // a name is a backticked word followed by " (" or by ", `".
-    let pieces: Vec<&str> = common_par.split('`').collect();
-    let common: BTreeSet<String> = (1..pieces.len())
-        .step_by(2)
-        .filter(|&i| pieces.get(i + 1).is_some_and(|next| next.trim_start().starts_with('(') || next.starts_with(", ")))
-        .map(|i| pieces[i].to_string())
-        .collect();
-    let mut rows: BTreeMap<String, Vec<(Vec<String>, String)>> = BTreeMap::new();
-    let mut node = String::new();
-    for line in section.lines().filter(|l| l.starts_with('|') && !l.starts_with("|---") && !l.starts_with("| node")) {
-        let cells: Vec<&str> = line.split('|').map(str::trim).collect();
-        if !cells[1].is_empty() {
-            node = cells[1].to_string();
-        }
-        rows.entry(node.clone()).or_default().push((backticked(cells[2]), cells[4].to_string()));
+/// The generated block: the common parameters, then one table row per node parameter.
+fn tables() -> String {
+    let lists: Vec<(&str, Vec<Row>)> = NODES.iter().map(|n| (*n, listed(n))).collect();
+    let common: Vec<Row> = lists[0].1.iter().filter(|r| lists.iter().all(|(_, l)| l.contains(r))).cloned().collect();
+    assert!(common.len() >= 5, "the common parameters: {common:?}");
+    let mut s = format!(
+        "{BEGIN}\nCommon to every node:\n\n| parameter | type | default | range | meaning |\n|---|---|---|---|---|\n"
+    );
+    for r in &common {
+        s += &format!("| {} |\n", cells(r));
     }
-    (common, rows)
+    s += "\n| node | parameter | type | default | range | meaning |\n|---|---|---|---|---|---|\n";
+    for (node, rows) in &lists {
+        for (k, r) in rows.iter().filter(|r| !common.contains(r)).enumerate() {
+            s += &format!("| {} | {} |\n", if k == 0 { node } else { "" }, cells(r));
+        }
+    }
+    s + END
 }
 
-/// Whether `default` (as the node prints it) is stated in the README's default cell.
-fn documented_default(ty: &str, default: &str, cell: &str) -> bool {
-    match ty {
-        "double" => {
-            let want: f64 = default.parse().unwrap();
-            cell.split(|c: char| c == ',' || c.is_whitespace() || c == '(' || c == ')')
-                .filter_map(|t| t.parse::<f64>().ok())
-                .any(|v| v == want)
+#[test]
+fn readme_parameter_tables_are_the_declarations() {
+    let path = root().join("README.md");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let want = tables();
+    let (Some(b), Some(e)) = (text.find(BEGIN), text.find(END)) else {
+        panic!("README.md has no block between '{BEGIN}' and '{END}'");
+    };
+    let have = &text[b..e + END.len()];
+    let rows = want
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| node") && !l.starts_with("| parameter"))
+        .count();
+    println!("{rows} parameter rows generated from the declarations of {} nodes", NODES.len());
+    if have != want {
+        if std::env::var_os("UPDATE_README").is_some() {
+            std::fs::write(&path, format!("{}{want}{}", &text[..b], &text[e + END.len()..])).unwrap();
+            println!("README.md: parameter tables rewritten");
+        } else {
+            panic!("README.md's parameter tables differ from the declarations; run UPDATE_README=1 cargo test --release --test docs, or write:\n{want}");
         }
-        "bool" | "string" => default.is_empty() || cell.contains(default),
-        _ => true, // arrays: the README describes them in words (mid-range, [], ...)
     }
 }
 
 #[test]
-fn readme_parameter_table_matches_what_the_nodes_read() {
-    let (common, rows) = readme();
-    let mut problems = Vec::new();
-    for node in NODES {
-        let mut params = listed(node, &[]);
-        if node == "joint_servo" {
-            // The ideal plant reads its own two parameters instead of the motor's.
-            for (k, v) in listed(node, &["-p", "plant:=second_order"]) {
-                params.entry(k).or_insert(v);
-            }
-        }
-        let docs = rows.get(node).cloned().unwrap_or_default();
-        let documented: BTreeSet<String> = docs.iter().flat_map(|r| r.0.iter().cloned()).collect();
-        for (name, (ty, default)) in &params {
-            if common.contains(name) {
-                continue;
-            }
-            match docs.iter().find(|r| r.0.contains(name)) {
-                None => {
-                    problems.push(format!("{node}: parameter '{name}' ({ty}, default {default}) is not in the README"))
-                }
-                Some((_, cell)) if !documented_default(ty, default, cell) => {
-                    problems.push(format!("{node}: '{name}' defaults to {default}, the README says '{cell}'"))
-                }
-                _ => {}
-            }
-        }
-        for name in documented.iter().filter(|n| !params.contains_key(*n)) {
-            problems.push(format!("{node}: the README documents '{name}', which the node does not read"));
-        }
-        println!(
-            "{node}: {} parameters read, {} documented for it, {} common",
-            params.len(),
-            documented.len(),
-            common.len()
-        );
+fn the_listing_is_the_same_whichever_plant_is_configured() {
+    // A node declares a group it does not use in this configuration (the servo's ideal plant),
+    // so a parameter file naming it must not be called unused: both plants are checked.
+    for (node, args) in [("joint_servo", vec!["-p", "plant:=second_order"]), ("joint_servo", vec![])] {
+        let out = std::process::Command::new(bin(node))
+            .arg("--list-parameters")
+            .arg("--ros-args")
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        let n = String::from_utf8_lossy(&out.stdout).lines().count();
+        assert_eq!(n, listed(node).len(), "{node} {args:?} lists the same {n} declarations");
     }
-    assert!(problems.is_empty(), "README parameter table out of date:\n{}", problems.join("\n"));
 }

@@ -1,11 +1,107 @@
-//! The servo's parameters, read and checked into the logic's and the plant factory's types.
+//! The servo's parameters, declared once: the servo's own, the ideal plant's and the DC-motor
+//! plant's; `validate` turns them into the logic's and the plant factory's types.
 
 use manipulator_core::joint_control::ControlLaw;
 use manipulator_core::motor::{GainDesign, MotorParams};
 use manipulator_core::plant::{DcMotorConfig, PlantConfig};
 use manipulator_core::RobotModel;
 use node_logic::joint_servo::ServoParams;
-use suite_ros::{ParamError, Params};
+use serde::{Deserialize, Serialize};
+use suite_ros::node::NodeSetup;
+use suite_ros::{ParamError, PerJoint};
+
+/// Which plant the servo drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantKind {
+    /// A DC motor and gearbox per joint on the arm's rigid-body dynamics.
+    DcMotor,
+    /// An ideal second-order joint loop.
+    SecondOrder,
+}
+suite_ros::choice_parameter!(PlantKind);
+
+suite_ros::parameters! {
+    /// The joint servo's own parameters.
+    pub struct ServoParameters {
+        /// Control-law and joint_states rate (Hz).
+        rate_hz: f64 = 1000.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
+        /// Plant integration rate (Hz): an integer multiple of rate_hz, at least ten times it.
+        plant_rate_hz: f64 = 10000.0, "plant_rate_hz", "in (0, 100000]", |v| v > 0.0 && v <= 1e5;
+        /// Start configuration (rad or m), inside the joint limits; empty: the middle of each joint's range.
+        initial_positions: Vec<f64> = Vec::new(), "initial_positions";
+        /// Seconds without joint_command before braking to rest and holding.
+        command_timeout: f64 = 0.05, "command_timeout", "> 0 (s)", |v| v > 0.0;
+        /// Deceleration of that braking from the last reference (rad/s² or m/s²).
+        stop_deceleration: f64 = 10.0, "stop_deceleration", "> 0 (rad/s² or m/s²)", |v| v > 0.0;
+        /// While holding (start-up, after a stale command) a command is taken only if it starts this close to the held position (rad or m).
+        resume_tolerance: f64 = 0.1, "resume_tolerance", "> 0 (rad or m)", |v| v > 0.0;
+        /// A farther command is approached at this speed until it is that close (rad/s or m/s).
+        resume_speed: f64 = 1.0, "resume_speed", "> 0 (rad/s or m/s)", |v| v > 0.0;
+        /// dc_motor (motors and gears on the arm dynamics, seed 000 §5.3) or second_order (an ideal joint loop).
+        plant: PlantKind = PlantKind::DcMotor, "plant";
+    }
+}
+
+suite_ros::parameters! {
+    /// The ideal plant (`plant: second_order`).
+    pub struct SecondOrderParameters {
+        /// ωn of the ideal joint loop (rad/s).
+        natural_frequency: f64 = 60.0, "natural_frequency", "> 0 (rad/s)", |v| v > 0.0;
+        /// ξ of the ideal joint loop.
+        damping_ratio: f64 = 1.0, "damping_ratio", "> 0", |v| v > 0.0;
+    }
+}
+
+suite_ros::parameters! {
+    /// The DC-motor plant (`plant: dc_motor`): the control law, motors and friction.
+    pub struct DcMotorParameters {
+        /// pd_voltage, pid_voltage, independent, effective_inertia, inertia_decoupling or computed_torque (seed 000 §5.3).
+        law: ControlLaw = ControlLaw::ComputedTorque, "control.law";
+        /// ωn of the design (rad/s): KP = ωn², KD = 2ξωn for the torque laws; the seed's KP, KD design for the voltage laws.
+        natural_frequency: f64 = 40.0, "control.natural_frequency", "> 0 (rad/s)", |v| v > 0.0;
+        /// ξ of the design (the seed designs for ξ >= 1).
+        damping_ratio: f64 = 1.0, "control.damping_ratio", ">= 1", |v| v >= 1.0;
+        /// Integral gain of pid_voltage.
+        ki: f64 = 0.0, "control.ki", ">= 0", |v| v >= 0.0;
+        /// inertia_decoupling adds the gravity torque g(q).
+        gravity_compensation: bool = false, "control.gravity_compensation";
+        /// Evaluate the model at the reference (q*, q̇*) instead of the measured state.
+        model_at_reference: bool = false, "control.model_at_reference";
+        /// Recompute the model every N control cycles (the seed's dual-rate scheme).
+        model_update_every: f64 = 1.0, "control.model_update_every", "an integer >= 1", |v| v >= 1.0 && v.fract() == 0.0;
+        /// The controller's model has the URDF masses times this (model error on purpose).
+        mass_scale: f64 = 1.0, "nominal.mass_scale", "> 0", |v| v > 0.0;
+        /// The controller's model knows the plant's friction.
+        nominal_friction: bool = true, "nominal.friction";
+        /// Armature resistance Ra (Ω), per joint (one value for all, or one each).
+        ra: PerJoint = 1.2, "motor.ra", "> 0 (Ω)", |v| v > 0.0;
+        /// Armature inductance La (H), per joint.
+        la: PerJoint = 6e-4, "motor.la", "> 0 (H)", |v| v > 0.0;
+        /// Torque constant Kt (N·m/A), per joint.
+        kt: PerJoint = 0.07, "motor.kt", "> 0 (N·m/A)", |v| v > 0.0;
+        /// Back-EMF constant Ke (V·s/rad), per joint.
+        ke: PerJoint = 0.07, "motor.ke", "> 0 (V·s/rad)", |v| v > 0.0;
+        /// Rotor inertia Im (kg·m²), per joint.
+        im: PerJoint = 6e-5, "motor.im", "> 0 (kg·m²)", |v| v > 0.0;
+        /// Motor-side viscous friction Kam (N·m·s/rad), per joint.
+        kam: PerJoint = 1e-5, "motor.kam", ">= 0 (N·m·s/rad)", |v| v >= 0.0;
+        /// Gear ratio Nm/NL (joint turns per motor turn), per joint.
+        gear: PerJoint = 0.01, "motor.gear", "in (0, 1]", |v| v > 0.0 && v <= 1.0;
+        /// Load-side viscous friction Kal (N·m·s/rad), per joint.
+        kal: PerJoint = 0.2, "motor.kal", ">= 0 (N·m·s/rad)", |v| v >= 0.0;
+        /// Supply voltage limit (V), per joint.
+        v_max: PerJoint = 48.0, "motor.v_max", "> 0 (V)", |v| v > 0.0;
+        /// Current limit (A), per joint; 0: none.
+        i_max: PerJoint = 0.0, "motor.i_max", ">= 0 (A)", |v| v >= 0.0;
+        /// Gear stiffness K_dur (N·m/rad), per joint; 0: rigid.
+        k_dur: PerJoint = 0.0, "motor.k_dur", ">= 0 (N·m/rad)", |v| v >= 0.0;
+        /// Joint viscous friction of the plant (N·m·s/rad), per joint; 0: the URDF's <dynamics damping>.
+        viscous: PerJoint = 0.0, "friction.viscous", ">= 0 (N·m·s/rad)", |v| v >= 0.0;
+        /// Joint Coulomb friction of the plant (N·m), per joint; 0: the URDF's <dynamics friction>.
+        coulomb: PerJoint = 0.0, "friction.coulomb", ">= 0 (N·m)", |v| v >= 0.0;
+    }
+}
 
 pub struct Config {
     pub servo: ServoParams,
@@ -13,108 +109,91 @@ pub struct Config {
     pub initial_positions: Vec<f64>,
 }
 
-/// Motor, gear and bearing data per joint from `motor.*` (one value or one per joint).
-fn motors(p: &mut Params, n: usize) -> Result<Vec<MotorParams>, ParamError> {
-    let pos = |v: f64| v > 0.0;
-    let nonneg = |v: f64| v >= 0.0;
-    let ra = p.per_joint("motor.ra", 1.2, n, "> 0 (Ω)", pos)?;
-    let la = p.per_joint("motor.la", 0.6e-3, n, "> 0 (H)", pos)?;
-    let kt = p.per_joint("motor.kt", 0.07, n, "> 0 (N·m/A)", pos)?;
-    let ke = p.per_joint("motor.ke", 0.07, n, "> 0 (V·s/rad)", pos)?;
-    let im = p.per_joint("motor.im", 6e-5, n, "> 0 (kg·m²)", pos)?;
-    let kam = p.per_joint("motor.kam", 1e-5, n, ">= 0 (N·m·s/rad)", nonneg)?;
-    let gear = p.per_joint("motor.gear", 0.01, n, "in (0, 1] (Nm/NL)", |v| v > 0.0 && v <= 1.0)?;
-    let kal = p.per_joint("motor.kal", 0.2, n, ">= 0 (N·m·s/rad)", nonneg)?;
-    let v_max = p.per_joint("motor.v_max", 48.0, n, "> 0 (V)", pos)?;
-    let i_max = p.per_joint("motor.i_max", 0.0, n, ">= 0 (A; 0 = no limit)", nonneg)?;
-    let k_dur = p.per_joint("motor.k_dur", 0.0, n, ">= 0 (N·m/rad; 0 = rigid)", nonneg)?;
-    Ok((0..n)
-        .map(|j| MotorParams {
-            ra: ra[j],
-            la: la[j],
-            kt: kt[j],
-            ke: ke[j],
-            im: im[j],
-            kam: kam[j],
-            gear: gear[j],
-            kal: kal[j],
-            v_max: v_max[j],
-            i_max: if i_max[j] > 0.0 { i_max[j] } else { f64::INFINITY },
-            k_dur: k_dur[j],
+impl DcMotorParameters {
+    fn into_config(self, n: usize) -> Result<DcMotorConfig, ParamError> {
+        let r = |v: &PerJoint, name: &str| v.resolve(name, n);
+        let (ra, la, kt, ke) =
+            (r(&self.ra, "motor.ra")?, r(&self.la, "motor.la")?, r(&self.kt, "motor.kt")?, r(&self.ke, "motor.ke")?);
+        let (im, kam, gear, kal) = (
+            r(&self.im, "motor.im")?,
+            r(&self.kam, "motor.kam")?,
+            r(&self.gear, "motor.gear")?,
+            r(&self.kal, "motor.kal")?,
+        );
+        let (v_max, i_max, k_dur) =
+            (r(&self.v_max, "motor.v_max")?, r(&self.i_max, "motor.i_max")?, r(&self.k_dur, "motor.k_dur")?);
+        let motors = (0..n)
+            .map(|j| MotorParams {
+                ra: ra[j],
+                la: la[j],
+                kt: kt[j],
+                ke: ke[j],
+                im: im[j],
+                kam: kam[j],
+                gear: gear[j],
+                kal: kal[j],
+                v_max: v_max[j],
+                i_max: if i_max[j] > 0.0 { i_max[j] } else { f64::INFINITY },
+                k_dur: k_dur[j],
+            })
+            .collect();
+        Ok(DcMotorConfig {
+            motors,
+            law: self.law,
+            natural_frequency: self.natural_frequency,
+            damping_ratio: self.damping_ratio,
+            ki: self.ki,
+            gravity_compensation: self.gravity_compensation,
+            model_at_reference: self.model_at_reference,
+            model_update_every: self.model_update_every as usize,
+            viscous_friction: r(&self.viscous, "friction.viscous")?,
+            coulomb_friction: r(&self.coulomb, "friction.coulomb")?,
+            nominal_mass_scale: self.mass_scale,
+            nominal_friction: self.nominal_friction,
         })
-        .collect())
+    }
 }
 
-fn dc_motor(p: &mut Params, n: usize) -> Result<DcMotorConfig, ParamError> {
-    let motors = motors(p, n)?;
-    let laws =
-        ["pd_voltage", "pid_voltage", "independent", "effective_inertia", "inertia_decoupling", "computed_torque"];
-    let law = match p.choice("control.law", "computed_torque", &laws)?.as_str() {
-        "pd_voltage" => ControlLaw::PdVoltage,
-        "pid_voltage" => ControlLaw::PidVoltage,
-        "independent" => ControlLaw::Independent,
-        "effective_inertia" => ControlLaw::EffectiveInertia,
-        "inertia_decoupling" => ControlLaw::InertiaDecoupling,
-        _ => ControlLaw::ComputedTorque,
-    };
-    Ok(DcMotorConfig {
-        motors,
-        law,
-        natural_frequency: p.f64_where("control.natural_frequency", 40.0, "> 0 (rad/s)", |v| v > 0.0)?,
-        damping_ratio: p.f64_where("control.damping_ratio", 1.0, ">= 1 (the seed's design)", |v| v >= 1.0)?,
-        ki: p.f64_where("control.ki", 0.0, ">= 0", |v| v >= 0.0)?,
-        gravity_compensation: p.bool("control.gravity_compensation", false)?,
-        model_at_reference: p.bool("control.model_at_reference", false)?,
-        model_update_every: p
-            .f64_where("control.model_update_every", 1.0, "an integer >= 1", |v| v >= 1.0 && v.fract() == 0.0)?
-            as usize,
-        nominal_mass_scale: p.f64_where("nominal.mass_scale", 1.0, "> 0", |v| v > 0.0)?,
-        nominal_friction: p.bool("nominal.friction", true)?,
-        // Joint friction of the plant: the URDF <dynamics damping friction>, unless set here.
-        viscous_friction: p.per_joint("friction.viscous", 0.0, n, ">= 0 (N·m·s/rad)", |v| v >= 0.0)?,
-        coulomb_friction: p.per_joint("friction.coulomb", 0.0, n, ">= 0 (N·m)", |v| v >= 0.0)?,
-    })
-}
-
-pub fn read(p: &mut Params, model: &RobotModel) -> Result<Config, ParamError> {
+/// Reads the servo's parameters (and declares the plant it does not use, for the listing),
+/// with the rules across parameters.
+pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamError> {
     let n = model.nq();
-    let mid: Vec<f64> =
-        model.joints.iter().map(|j| if j.lower.is_finite() { 0.5 * (j.lower + j.upper) } else { 0.0 }).collect();
-    let rate = p.f64_where("rate_hz", 1000.0, "in (0, 10000]", |v| v > 0.0 && v <= 10000.0)?;
-    let plant_rate =
-        p.f64_where("plant_rate_hz", 10000.0, "a multiple of rate_hz up to 100 kHz", |v| v > 0.0 && v <= 1e5)?;
-    let initial_positions = p.f64_array("initial_positions", &mid)?;
-    let command_timeout = p.f64_where("command_timeout", 0.05, "> 0 (s)", |v| v > 0.0)?;
-    let stop_deceleration = p.f64_where("stop_deceleration", 10.0, "> 0 (rad/s² or m/s²)", |v| v > 0.0)?;
-    let plant_kind = p.choice("plant", "dc_motor", &["dc_motor", "second_order"])?;
-    let resume_tolerance = p.f64_where("resume_tolerance", 0.1, "> 0 (rad or m)", |v| v > 0.0)?;
-    let resume_speed = p.f64_where("resume_speed", 1.0, "> 0 (rad/s or m/s)", |v| v > 0.0)?;
-    let substeps = (plant_rate / rate).round().max(1.0) as usize;
-    if ((plant_rate / rate) - substeps as f64).abs() > 1e-9 || substeps < 10 {
+    let s: ServoParameters = setup.parameters()?;
+    let substeps = (s.plant_rate_hz / s.rate_hz).round().max(1.0) as usize;
+    if ((s.plant_rate_hz / s.rate_hz) - substeps as f64).abs() > 1e-9 || substeps < 10 {
         return Err(ParamError(format!(
-            "parameter 'plant_rate_hz' ({plant_rate}) must be an integer multiple of rate_hz ({rate}), at least ten times it"
+            "parameter 'plant_rate_hz' ({}) must be an integer multiple of rate_hz ({}), at least ten times it",
+            s.plant_rate_hz, s.rate_hz
         )));
     }
-    let plant = if plant_kind == "second_order" {
-        PlantConfig::SecondOrder {
-            natural_frequency: p.f64_where("natural_frequency", 60.0, "> 0 (rad/s)", |v| v > 0.0)?,
-            damping_ratio: p.f64_where("damping_ratio", 1.0, "> 0", |v| v > 0.0)?,
-        }
+    let initial_positions = if s.initial_positions.is_empty() {
+        model.joints.iter().map(|j| if j.lower.is_finite() { 0.5 * (j.lower + j.upper) } else { 0.0 }).collect()
     } else {
-        PlantConfig::DcMotor(Box::new(dc_motor(p, n)?))
+        s.initial_positions.clone()
+    };
+    let plant = match s.plant {
+        PlantKind::SecondOrder => {
+            setup.declare::<DcMotorParameters>();
+            let p: SecondOrderParameters = setup.parameters()?;
+            PlantConfig::SecondOrder { natural_frequency: p.natural_frequency, damping_ratio: p.damping_ratio }
+        }
+        PlantKind::DcMotor => {
+            let p: DcMotorParameters = setup.parameters()?;
+            setup.declare::<SecondOrderParameters>();
+            PlantConfig::DcMotor(Box::new(p.into_config(n)?))
+        }
     };
     let servo = ServoParams {
-        rate_hz: rate,
+        rate_hz: s.rate_hz,
         substeps,
-        command_timeout,
-        stop_deceleration,
-        resume_tolerance,
-        resume_speed,
+        command_timeout: s.command_timeout,
+        stop_deceleration: s.stop_deceleration,
+        resume_tolerance: s.resume_tolerance,
+        resume_speed: s.resume_speed,
         status_rate_hz: 10.0,
     };
     Ok(Config { servo, plant, initial_positions })
 }
-
 /// Logs the gain design of every joint; with `--design` prints it and exits (0), or exits 2
 /// when the plant has no design.
 pub fn log_design(names: &[String], design: &[GainDesign], design_only: bool) {

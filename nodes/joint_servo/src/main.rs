@@ -16,15 +16,15 @@ use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use node_logic::joint_servo::{JointCommand, JointServo};
 use suite_ros::convert::by_joint_name;
+use suite_ros::fail;
 use suite_ros::node::{stream_pub_qos, stream_qos, take_latest, NodeSetup};
 use suite_ros::status::StatusPublisher;
-use suite_ros::{fail, robot};
 
 fn main() {
     let mut setup = NodeSetup::from_env("joint_servo").unwrap_or_else(|e| fail(e));
     let design_only = setup.app_args.iter().any(|a| a == "--design");
-    let model = robot::load_model(&mut setup.params).unwrap_or_else(|e| fail(e));
-    let cfg = config::read(&mut setup.params, &model).unwrap_or_else(|e| fail(e));
+    let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
+    let cfg = config::read(&mut setup, &model).unwrap_or_else(|e| fail(e));
     let (rate, substeps) = (cfg.servo.rate_hz, cfg.servo.substeps);
     let (mut servo, design) =
         JointServo::new(&model, cfg.servo, &cfg.plant, &cfg.initial_positions).unwrap_or_else(|e| fail(e));

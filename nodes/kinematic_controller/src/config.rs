@@ -1,17 +1,66 @@
-//! The controller's parameters, read and checked into the resolver's and the logic's types.
+//! The controller's parameters, declared once; `validate` turns them into the resolver's and
+//! the logic's types with the rules across parameters.
 
 use manipulator_core::redundancy::{CriterionGains, Regularisation, ResolverConfig, SecondaryTask};
 use manipulator_core::RobotModel;
 use node_logic::kinematic_controller::ControllerParams;
-use suite_ros::{robot, ParamError, Params};
+use serde::{Deserialize, Serialize};
+use suite_ros::robot::CommonParameters;
+use suite_ros::{ParamError, PerJoint};
 
-/// Where the joint reference goes (`output`): our servo, or a ros2_controllers controller.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Where the joint reference goes: our servo, or a ros2_controllers controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum OutputKind {
+    /// manipulator_msgs/JointReference (q*, q̇*, q̈*) for joint_servo.
     JointReference,
+    /// std_msgs/Float64MultiArray of q* for forward_command_controller (position interface).
     ForwardPosition,
+    /// std_msgs/Float64MultiArray of q̇* for forward_command_controller (velocity interface).
     ForwardVelocity,
+    /// trajectory_msgs/JointTrajectory with one point one period ahead.
     JointTrajectory,
+}
+suite_ros::choice_parameter!(OutputKind);
+
+suite_ros::parameters! {
+    /// The kinematic controller's parameters.
+    pub struct ControllerParameters {
+        /// Control rate (Hz).
+        rate_hz: f64 = 1000.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
+        /// Kp of the closed loop V = V* + Kp (X* − X) (1/s).
+        pose_gain: f64 = 20.0, "pose_gain", ">= 0 (1/s)", |v| v >= 0.0;
+        /// δ0 of the damped pseudo-inverse: δ = δ0 (1 − w/w0)² for w < w0.
+        delta0: f64 = 0.0, "regularisation.delta0", ">= 0", |v| v >= 0.0;
+        /// w0 below which the damping acts.
+        w0: f64 = 0.0, "regularisation.w0", ">= 0", |v| v >= 0.0;
+        /// Null-space gain on the gradient of Yoshikawa's w.
+        manipulability: f64 = 0.0, "criterion.manipulability", ">= 0", |v| v >= 0.0;
+        /// Null-space gain on the gradient of the joint-limit distance.
+        joint_limits: f64 = 0.0, "criterion.joint_limits", ">= 0", |v| v >= 0.0;
+        /// Posture target q2* of a secondary joint task (rad or m, one per joint); empty: none.
+        joint_target: Vec<f64> = Vec::new(), "null_space.joint_target";
+        /// Gain H = gain·I of that secondary task (1/s).
+        joint_gain: f64 = 0.0, "null_space.joint_gain", ">= 0 (1/s)", |v| v >= 0.0;
+        /// Scale dq* as a whole to the URDF velocity limits.
+        limit_velocity: bool = true, "limit_velocity";
+        /// Bound on the change of dq* per second (rad/s²), one factor for all joints; 0 for every joint: none.
+        max_joint_acceleration: PerJoint = 50.0, "max_joint_acceleration", ">= 0 (rad/s²)", |v| v >= 0.0;
+        /// Seconds before a Cartesian or joint reference counts as stale.
+        reference_timeout: f64 = 0.05, "reference_timeout", "> 0 (s)", |v| v > 0.0;
+        /// Seconds before a jog command counts as stale.
+        jog_timeout: f64 = 0.1, "jog_timeout", "> 0 (s)", |v| v > 0.0;
+        /// Seconds without joint_states before q* is held.
+        state_timeout: f64 = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
+        /// When the measured arm is this far from q* (the servo stopped following), q* restarts from the measured state (rad or m).
+        max_tracking_error: f64 = 0.2, "max_tracking_error", "> 0 (rad or m)", |v| v > 0.0;
+        /// Seconds a cycle may wait for the period's Cartesian sample, at most 0.9/rate_hz (0: never).
+        reference_sync_wait: f64 = 0.0008, "reference_sync_wait", ">= 0 (s)", |v| v >= 0.0;
+        /// joint_reference, forward_position, forward_velocity or joint_trajectory.
+        output: OutputKind = OutputKind::JointReference, "output";
+        /// Topic of the output (empty: joint_command, or the ros2_controllers controller's command topic).
+        output_topic: String = "", "output_topic";
+    }
 }
 
 pub struct Config {
@@ -24,58 +73,66 @@ pub struct Config {
     pub output_topic: String,
 }
 
-pub fn read(p: &mut Params, model: &RobotModel) -> Result<Config, ParamError> {
-    let n = model.nq();
-    let (_, task) = robot::load_task(p)?;
-    let mut c = ResolverConfig::new(task);
-    let nonneg = |v: f64| v >= 0.0;
-    c.pose_gain = p.f64_where("pose_gain", 20.0, ">= 0 (1/s)", nonneg)?;
-    c.regularisation = Regularisation {
-        delta0: p.f64_where("regularisation.delta0", 0.0, ">= 0", nonneg)?,
-        w0: p.f64_where("regularisation.w0", 0.0, ">= 0", nonneg)?,
-    };
-    c.criterion = CriterionGains {
-        manipulability: p.f64_where("criterion.manipulability", 0.0, ">= 0", nonneg)?,
-        joint_limits: p.f64_where("criterion.joint_limits", 0.0, ">= 0", nonneg)?,
-    };
-    c.limit_velocity = p.bool("limit_velocity", true)?;
-    let acc = p.per_joint("max_joint_acceleration", 50.0, n, ">= 0 (rad/s²; 0: unbounded)", |v| v >= 0.0)?;
-    c.max_acceleration = if acc.iter().all(|&a| a > 0.0) {
-        acc
-    } else if acc.iter().all(|&a| a == 0.0) {
-        Vec::new()
-    } else {
-        return Err(ParamError("parameter 'max_joint_acceleration' must be > 0 for every joint, or 0 for all".into()));
-    };
-    let joint_target = p.f64_array("null_space.joint_target", &[])?;
-    let gain = p.f64_where("null_space.joint_gain", 0.0, ">= 0 (1/s)", nonneg)?;
-    if !joint_target.is_empty() {
-        if joint_target.len() != n {
+impl ControllerParameters {
+    /// The rules across parameters, and the typed configuration.
+    pub fn validate(self, common: &CommonParameters, model: &RobotModel) -> Result<Config, ParamError> {
+        let n = model.nq();
+        let mut c = ResolverConfig::new(common.task_space());
+        c.pose_gain = self.pose_gain;
+        c.regularisation = Regularisation { delta0: self.delta0, w0: self.w0 };
+        c.criterion = CriterionGains { manipulability: self.manipulability, joint_limits: self.joint_limits };
+        c.limit_velocity = self.limit_velocity;
+        let acc = self.max_joint_acceleration.resolve("max_joint_acceleration", n)?;
+        c.max_acceleration = if acc.iter().all(|&a| a > 0.0) {
+            acc
+        } else if acc.iter().all(|&a| a == 0.0) {
+            Vec::new()
+        } else {
+            return Err(ParamError(
+                "parameter 'max_joint_acceleration' must be > 0 for every joint, or 0 for all".into(),
+            ));
+        };
+        if !self.joint_target.is_empty() {
+            if self.joint_target.len() != n {
+                return Err(ParamError(format!(
+                    "parameter 'null_space.joint_target' needs {n} values, got {}",
+                    self.joint_target.len()
+                )));
+            }
+            c.secondary.push(SecondaryTask::JointPosition { gain: vec![self.joint_gain; n] });
+        }
+        if self.reference_sync_wait > 0.9 / self.rate_hz {
             return Err(ParamError(format!(
-                "parameter 'null_space.joint_target' needs {n} values, got {}",
-                joint_target.len()
+                "parameter 'reference_sync_wait' must be in [0, 0.9/rate_hz] (s), got {}",
+                self.reference_sync_wait
             )));
         }
-        c.secondary.push(SecondaryTask::JointPosition { gain: vec![gain; n] });
+        let controller = ControllerParams {
+            rate_hz: self.rate_hz,
+            reference_timeout: self.reference_timeout,
+            jog_timeout: self.jog_timeout,
+            state_timeout: self.state_timeout,
+            max_tracking_error: self.max_tracking_error,
+            status_rate_hz: 10.0,
+        };
+        let output_topic = if !self.output_topic.is_empty() {
+            self.output_topic
+        } else {
+            match self.output {
+                OutputKind::ForwardPosition => "/forward_position_controller/commands",
+                OutputKind::ForwardVelocity => "/forward_velocity_controller/commands",
+                OutputKind::JointTrajectory => "/joint_trajectory_controller/joint_trajectory",
+                OutputKind::JointReference => "joint_command",
+            }
+            .to_string()
+        };
+        Ok(Config {
+            resolver: c,
+            joint_target: self.joint_target,
+            controller,
+            reference_sync_wait: self.reference_sync_wait,
+            output: self.output,
+            output_topic,
+        })
     }
-    let rate = p.f64_where("rate_hz", 1000.0, "in (0, 10000]", |v| v > 0.0 && v <= 10000.0)?;
-    let controller = ControllerParams {
-        rate_hz: rate,
-        reference_timeout: p.f64_where("reference_timeout", 0.05, "> 0 (s)", |v| v > 0.0)?,
-        jog_timeout: p.f64_where("jog_timeout", 0.1, "> 0 (s)", |v| v > 0.0)?,
-        state_timeout: p.f64_where("state_timeout", 0.5, "> 0 (s)", |v| v > 0.0)?,
-        max_tracking_error: p.f64_where("max_tracking_error", 0.2, "> 0 (rad or m)", |v| v > 0.0)?,
-        status_rate_hz: 10.0,
-    };
-    let reference_sync_wait =
-        p.f64_where("reference_sync_wait", 0.0008, "in [0, 0.9/rate_hz] (s)", |v| v >= 0.0 && v <= 0.9 / rate)?;
-    let outputs = ["joint_reference", "forward_position", "forward_velocity", "joint_trajectory"];
-    let (output, default_topic) = match p.choice("output", "joint_reference", &outputs)?.as_str() {
-        "forward_position" => (OutputKind::ForwardPosition, "/forward_position_controller/commands"),
-        "forward_velocity" => (OutputKind::ForwardVelocity, "/forward_velocity_controller/commands"),
-        "joint_trajectory" => (OutputKind::JointTrajectory, "/joint_trajectory_controller/joint_trajectory"),
-        _ => (OutputKind::JointReference, "joint_command"),
-    };
-    let output_topic = p.string("output_topic", default_topic)?;
-    Ok(Config { resolver: c, joint_target, controller, reference_sync_wait, output, output_topic })
 }

@@ -16,14 +16,15 @@ use manipulator_msgs::geometry_msgs::{Twist, TwistStamped};
 use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
 use node_logic::kinematic_controller::{ControllerInput, KinematicController};
+use suite_ros::fail;
 use suite_ros::node::{stream_qos, take_latest, NodeSetup, Throttle};
 use suite_ros::status::StatusPublisher;
-use suite_ros::{fail, robot};
 
 fn main() {
     let mut setup = NodeSetup::from_env("kinematic_controller").unwrap_or_else(|e| fail(e));
-    let model = robot::load_model(&mut setup.params).unwrap_or_else(|e| fail(e));
-    let cfg = config::read(&mut setup.params, &model).unwrap_or_else(|e| fail(e));
+    let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
+    let declared: config::ControllerParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    let cfg = declared.validate(&setup.common, &model).unwrap_or_else(|e| fail(e));
     let mut resolver = RedundancyResolver::new(&model, cfg.resolver).unwrap_or_else(|e| fail(e));
     if !cfg.joint_target.is_empty() {
         let zero = vec![0.0; model.nq()];

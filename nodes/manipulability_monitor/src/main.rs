@@ -19,23 +19,31 @@ use manipulator_msgs::std_msgs::{ColorRGBA, Float64, Header, StringMsg};
 use manipulator_msgs::visualization_msgs::Marker;
 use node_logic::manipulability_monitor::{ManipulabilityMonitor, Measured, MonitorParams};
 use suite_ros::convert::{by_joint_name, plausible, pose_from_frame, quaternion_to_msg};
+use suite_ros::fail;
 use suite_ros::node::{latched_qos, stream_pub_qos, stream_qos, take_latest, NodeSetup};
 use suite_ros::status::StatusPublisher;
-use suite_ros::{fail, robot, ParamError, Params};
 
-fn params(p: &mut Params) -> Result<(MonitorParams, f64), ParamError> {
-    let (_, task) = robot::load_task(p)?;
-    let warn_threshold = p.f64_where("warn_threshold", 0.01, ">= 0", |v| v >= 0.0)?;
-    let rate = p.f64_where("rate_hz", 100.0, "in (0, 10000]", |v| v > 0.0 && v <= 10000.0)?;
-    let state_timeout = p.f64_where("state_timeout", 0.5, "> 0 (s)", |v| v > 0.0)?;
-    Ok((MonitorParams { task, warn_threshold, state_timeout, status_rate_hz: 10.0 }, rate))
+suite_ros::parameters! {
+    /// The manipulability monitor's parameters.
+    struct MonitorParameters {
+        /// Publication rate (Hz).
+        rate_hz: f64 = 100.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
+        /// Warn, and report near singularity on monitor_status, when Yoshikawa's w falls below this.
+        warn_threshold: f64 = 0.01, "warn_threshold", ">= 0", |v| v >= 0.0;
+        /// Seconds without joint_states before monitor_status says stale input.
+        state_timeout: f64 = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
+    }
 }
 
 fn main() {
     let mut setup = NodeSetup::from_env("manipulability_monitor").unwrap_or_else(|e| fail(e));
-    let model = robot::load_model(&mut setup.params).unwrap_or_else(|e| fail(e));
-    let urdf = robot::urdf_text(&mut setup.params).unwrap_or_else(|e| fail(e));
-    let (params, rate) = params(&mut setup.params).unwrap_or_else(|e| fail(e));
+    let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
+    let urdf = setup.common.urdf_text().unwrap_or_else(|e| fail(e));
+    let declared: MonitorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    let (task, warn_threshold, state_timeout) =
+        (setup.common.task_space(), declared.warn_threshold, declared.state_timeout);
+    let params = MonitorParams { task, warn_threshold, state_timeout, status_rate_hz: 10.0 };
+    let rate = declared.rate_hz;
     log::info!("task rows {:?}, warning below w = {}, {rate} Hz", params.task.rows(), params.warn_threshold);
     let mut monitor = ManipulabilityMonitor::new(&model, params).unwrap_or_else(|e| fail(e));
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));

@@ -4,6 +4,7 @@
 
 pub mod args;
 pub mod convert;
+pub mod declare;
 pub mod logging;
 pub mod node;
 pub mod params;
@@ -11,6 +12,7 @@ pub mod robot;
 pub mod status;
 
 pub use args::RosArgs;
+pub use declare::{Declaration, PerJoint};
 pub use node::SuiteNode;
 pub use params::{ParamError, Params};
 

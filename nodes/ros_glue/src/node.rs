@@ -10,7 +10,9 @@ use manipulator_msgs::RosMessage;
 use ros2_client::{Context, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription};
 
 use crate::args::{split, RosArgs};
-use crate::params::Params;
+use crate::declare::{Declaration, Declared};
+use crate::params::{ParamError, Params};
+use crate::robot::CommonParameters;
 
 /// QoS for 1 kHz streams read by our own loops: only the newest sample matters.
 pub fn stream_qos() -> QosProfile {
@@ -55,6 +57,10 @@ pub struct NodeSetup {
     pub namespace: String,
     pub name: String,
     pub params: Params,
+    /// The parameters every node reads (robot, task, ...).
+    pub common: CommonParameters,
+    /// Every declared parameter, for `--list-parameters`.
+    pub declarations: Vec<Declaration>,
     realtime_priority: i32,
 }
 
@@ -91,21 +97,35 @@ impl NodeSetup {
         crate::logging::init(&name, ros.log_level.as_deref());
         let fqn = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
         let mut params = Params::load(&ros.params_files, &ros.params, &fqn).map_err(|e| e.to_string())?;
-        let realtime_priority = params
-            .f64_where("realtime_priority", 0.0, "an integer in 0..=99 (0: normal scheduling)", |v| {
-                (0.0..=99.0).contains(&v) && v.fract() == 0.0
-            })
-            .map_err(|e| e.to_string())? as i32;
-        Ok(NodeSetup { app_args, ros, namespace, name, params, realtime_priority })
+        let common = CommonParameters::read(&mut params).map_err(|e| e.to_string())?;
+        let realtime_priority = common.realtime_priority as i32;
+        let declarations = CommonParameters::declarations();
+        Ok(NodeSetup { app_args, ros, namespace, name, params, common, declarations, realtime_priority })
+    }
+
+    /// Reads a declared parameter struct (and lists it in `--list-parameters`).
+    pub fn parameters<T: Declared>(&mut self) -> Result<T, ParamError> {
+        self.declare::<T>();
+        T::read(&mut self.params)
+    }
+
+    /// Lists a declared struct the node does not read in this configuration (the DC-motor
+    /// parameters when the plant is ideal), so `--list-parameters` shows every parameter.
+    pub fn declare<T: Declared>(&mut self) {
+        for d in T::declarations() {
+            if !self.declarations.iter().any(|e| e.name == d.name) {
+                self.declarations.push(d);
+            }
+        }
     }
 
     /// Creates the node, declaring every parameter the program read.
     pub fn create_node(self) -> Result<SuiteNode, String> {
         if self.app_args.iter().any(|a| a == "--list-parameters") {
-            // Every parameter this node read, with its type and effective value (the default
-            // without parameter files): the source of truth the README's table is tested against.
-            for (k, v) in self.params.declared() {
-                println!("{k}\t{}", crate::params::describe(v));
+            // Every declared parameter: name, type, default, range and description, tab
+            // separated (the README's table is generated from and tested against this).
+            for d in &self.declarations {
+                println!("{}", d.line());
             }
             std::process::exit(0);
         }

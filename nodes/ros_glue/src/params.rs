@@ -204,6 +204,14 @@ impl Params {
 }
 
 impl Params {
+    /// A single number or a list of numbers (a per-joint value before its length is known).
+    pub fn f64_or_array(&mut self, name: &str, default: f64) -> Result<Vec<f64>, ParamError> {
+        match self.values.get(name) {
+            Some(ParameterValue::DoubleArray(_)) | Some(ParameterValue::IntegerArray(_)) => self.f64_array(name, &[]),
+            _ => Ok(vec![self.f64(name, default)?]),
+        }
+    }
+
     /// A per-joint value: a single number (the same for every joint) or a list of `n`.
     pub fn per_joint(
         &mut self,

@@ -1,57 +1,68 @@
-//! Which robot a node works on: `robot` (an embedded name: planar3r, vp6242, panda) or
-//! `urdf_file` (a path), with `base_link` and `tip_link`.
+//! Which robot and task a node works on: the parameters common to every node of the suite.
 
 use manipulator_core::robots::ROBOTS;
 use manipulator_core::task::{TaskKind, TaskSpace};
 use manipulator_core::RobotModel;
 
-use crate::params::{ParamError, Params};
+use crate::params::ParamError;
 
-pub fn load_model(p: &mut Params) -> Result<RobotModel, ParamError> {
-    let robot = p.string("robot", "planar3r")?;
-    let file = p.string("urdf_file", "")?;
-    let defaults = ROBOTS.iter().find(|r| r.0 == robot);
-    if file.is_empty() && defaults.is_none() {
-        let names: Vec<&str> = ROBOTS.iter().map(|r| r.0).collect();
-        return Err(ParamError(format!(
-            "parameter 'robot' must be one of {names:?} (or set 'urdf_file'), got '{robot}'"
-        )));
-    }
-    let base = p.string("base_link", defaults.map_or("base_link", |d| d.2))?;
-    let tip = p.string("tip_link", defaults.map_or("tool0", |d| d.3))?;
-    let model = if file.is_empty() {
-        let (_, urdf, _, _) = defaults.unwrap();
-        RobotModel::from_urdf_str(urdf, &base, &tip)
-    } else {
-        RobotModel::from_urdf_file(std::path::Path::new(&file), &base, &tip)
-    };
-    let model = model
-        .map_err(|e| ParamError(format!("robot model ({}): {e}", if file.is_empty() { &robot } else { &file })))?;
-    Ok(model)
-}
-
-/// The URDF text of the configured robot (for /robot_description).
-pub fn urdf_text(p: &mut Params) -> Result<String, ParamError> {
-    let robot = p.string("robot", "planar3r")?;
-    let file = p.string("urdf_file", "")?;
-    if file.is_empty() {
-        ROBOTS
-            .iter()
-            .find(|r| r.0 == robot)
-            .map(|r| r.1.to_string())
-            .ok_or_else(|| ParamError(format!("no embedded robot '{robot}'")))
-    } else {
-        std::fs::read_to_string(&file).map_err(|e| ParamError(format!("urdf_file '{file}': {e}")))
+crate::parameters! {
+    /// The parameters every node of the suite reads.
+    pub struct CommonParameters {
+        /// An embedded robot: planar3r, vp6242 or panda.
+        robot: String = "planar3r", "robot";
+        /// A URDF file to load instead of the embedded robot (empty: the embedded one).
+        urdf_file: String = "", "urdf_file";
+        /// Root link of the chain (empty: the robot's own, for example base_link or panda_link0).
+        base_link: String = "", "base_link";
+        /// Tip link of the chain (empty: the robot's own, for example tool0 or panda_link8).
+        tip_link: String = "", "tip_link";
+        /// Rows of the tip twist the primary task controls: pose, position, planar (vx, vy, wz) or planar_position (vx, vy).
+        task: TaskKind = TaskKind::Pose, "task";
+        /// SCHED_FIFO priority of the loop thread, an integer 1..=99 (0: normal scheduling).
+        realtime_priority: f64 = 0.0, "realtime_priority", "an integer in 0..=99", |v| (0.0..=99.0).contains(&v) && v.fract() == 0.0;
     }
 }
 
-pub fn load_task(p: &mut Params) -> Result<(TaskKind, TaskSpace), ParamError> {
-    let t = p.choice("task", "pose", &["pose", "position", "planar", "planar_position"])?;
-    let kind = match t.as_str() {
-        "pose" => TaskKind::Pose,
-        "position" => TaskKind::Position,
-        "planar" => TaskKind::Planar,
-        _ => TaskKind::PlanarPosition,
-    };
-    Ok((kind, TaskSpace::of_kind(kind)))
+impl CommonParameters {
+    pub fn task_space(&self) -> TaskSpace {
+        TaskSpace::of_kind(self.task)
+    }
+
+    fn embedded(
+        &self,
+    ) -> Result<Option<&'static (&'static str, &'static str, &'static str, &'static str)>, ParamError> {
+        let found = ROBOTS.iter().find(|r| r.0 == self.robot);
+        if self.urdf_file.is_empty() && found.is_none() {
+            let names: Vec<&str> = ROBOTS.iter().map(|r| r.0).collect();
+            return Err(ParamError(format!(
+                "parameter 'robot' must be one of {names:?} (or set 'urdf_file'), got '{}'",
+                self.robot
+            )));
+        }
+        Ok(found)
+    }
+
+    /// The kinematic chain from `base_link` to `tip_link` of the configured robot.
+    pub fn load_model(&self) -> Result<RobotModel, ParamError> {
+        let defaults = self.embedded()?;
+        let or = |given: &str, default: &str| if given.is_empty() { default.to_string() } else { given.to_string() };
+        let base = or(&self.base_link, defaults.map_or("base_link", |d| d.2));
+        let tip = or(&self.tip_link, defaults.map_or("tool0", |d| d.3));
+        let model = match defaults {
+            Some((_, urdf, _, _)) if self.urdf_file.is_empty() => RobotModel::from_urdf_str(urdf, &base, &tip),
+            _ => RobotModel::from_urdf_file(std::path::Path::new(&self.urdf_file), &base, &tip),
+        };
+        let what = if self.urdf_file.is_empty() { &self.robot } else { &self.urdf_file };
+        model.map_err(|e| ParamError(format!("robot model ({what}): {e}")))
+    }
+
+    /// The URDF text of the configured robot (for /robot_description).
+    pub fn urdf_text(&self) -> Result<String, ParamError> {
+        match self.embedded()? {
+            Some((_, urdf, _, _)) if self.urdf_file.is_empty() => Ok(urdf.to_string()),
+            _ => std::fs::read_to_string(&self.urdf_file)
+                .map_err(|e| ParamError(format!("urdf_file '{}': {e}", self.urdf_file))),
+        }
+    }
 }

@@ -20,8 +20,8 @@ use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use nalgebra::Vector3;
 use suite_ros::convert::{by_joint_name, pose_from_frame};
+use suite_ros::fail;
 use suite_ros::node::{goal_qos, stream_qos, take_all, NodeSetup};
-use suite_ros::{fail, robot};
 
 #[derive(Parser)]
 #[command(about = "Send a goal to trajectory_generator and wait for its end")]
@@ -72,8 +72,8 @@ fn main() {
     let mut setup = NodeSetup::from_env("send_goal").unwrap_or_else(|e| fail(e));
     let cli = Cli::parse_from(std::iter::once("send_goal".to_string()).chain(setup.app_args.clone()));
     let p = &mut setup.params;
-    let model = robot::load_model(p).unwrap_or_else(|e| fail(e));
-    let (_, task) = robot::load_task(p).unwrap_or_else(|e| fail(e));
+    let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
+    let task = setup.common.task_space();
     let model_names: Vec<String> = model.joint_names().map(String::from).collect();
     let mut goal = Goal {
         header: Header { stamp: Time::default(), frame_id: cli.frame.clone() },

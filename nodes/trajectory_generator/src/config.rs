@@ -1,41 +1,70 @@
-//! The generator's parameters, read and checked into the logic's types.
+//! The generator's parameters, declared once.
 
 use manipulator_core::planning::MotionLimits;
 use node_logic::trajectory_generator::GeneratorParams;
-use suite_ros::{robot, ParamError, Params};
+use suite_ros::robot::CommonParameters;
 
-/// The logic's parameters and the loop rate (Hz).
-pub fn read(p: &mut Params) -> Result<(GeneratorParams, f64), ParamError> {
-    let (_, task) = robot::load_task(p)?;
-    let pos = |v: f64| v > 0.0;
-    let limits = MotionLimits {
-        duration: p.f64_where("duration", 0.0, ">= 0 (s; 0 derives it from the speed limits)", |v| v >= 0.0)?,
-        min_duration: p.f64_where("min_duration", 0.5, "> 0 (s)", pos)?,
-        max_linear_speed: p.f64_where("max_linear_speed", 0.25, "> 0 (m/s)", pos)?,
-        max_angular_speed: p.f64_where("max_angular_speed", 1.0, "> 0 (rad/s)", pos)?,
-        max_linear_acceleration: p.f64_where("max_linear_acceleration", 1.0, "> 0 (m/s²)", pos)?,
-        max_angular_acceleration: p.f64_where("max_angular_acceleration", 4.0, "> 0 (rad/s²)", pos)?,
-        joint_speed_fraction: p.f64_where("joint_speed_fraction", 0.5, "in (0, 1]", |v| v > 0.0 && v <= 1.0)?,
-        max_joint_acceleration: p.f64_where("max_joint_acceleration", 5.0, "> 0 (rad/s²)", pos)?,
-    };
-    let params = GeneratorParams {
-        task,
-        limits,
-        position_tolerance: p.f64_where("position_tolerance", 0.001, "> 0 (m)", pos)?,
-        orientation_tolerance: p.f64_where("orientation_tolerance", 0.01, "> 0 (rad)", pos)?,
-        joint_tolerance: p.f64_where("joint_tolerance", 0.001, "> 0 (rad)", pos)?,
-        settle_timeout: p.f64_where("settle_timeout", 3.0, "> 0 (s)", pos)?,
-        state_timeout: p.f64_where("state_timeout", 0.5, "> 0 (s)", pos)?,
-        controller_timeout: p.f64_where(
-            "controller_timeout",
-            0.5,
-            ">= 0 (s; 0: do not watch the controller)",
-            |v| v >= 0.0,
-        )?,
-        check_reachability: p.bool("check_reachability", true)?,
-        status_rate_hz: 10.0,
-        feedback_period: 0.05,
-    };
-    let rate = p.f64_where("rate_hz", 1000.0, "in (0, 10000]", |v| v > 0.0 && v <= 10000.0)?;
-    Ok((params, rate))
+suite_ros::parameters! {
+    /// The trajectory generator's parameters.
+    pub struct GeneratorParameters {
+        /// Reference rate (Hz).
+        rate_hz: f64 = 1000.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
+        /// Fixed duration of every goal that gives none (s); 0 derives it from the limits.
+        duration: f64 = 0.0, "duration", ">= 0 (s)", |v| v >= 0.0;
+        /// Shortest derived duration (s).
+        min_duration: f64 = 0.5, "min_duration", "> 0 (s)", |v| v > 0.0;
+        /// Peak tip speed (m/s); a goal whose fixed duration needs more is rejected.
+        max_linear_speed: f64 = 0.25, "max_linear_speed", "> 0 (m/s)", |v| v > 0.0;
+        /// Peak tip angular speed (rad/s), likewise.
+        max_angular_speed: f64 = 1.0, "max_angular_speed", "> 0 (rad/s)", |v| v > 0.0;
+        /// Peak tip acceleration (m/s²), likewise.
+        max_linear_acceleration: f64 = 1.0, "max_linear_acceleration", "> 0 (m/s²)", |v| v > 0.0;
+        /// Peak tip angular acceleration (rad/s²), likewise.
+        max_angular_acceleration: f64 = 4.0, "max_angular_acceleration", "> 0 (rad/s²)", |v| v > 0.0;
+        /// Share of the URDF joint speed a derived joint goal uses at its peak (a fixed duration may use all of it).
+        joint_speed_fraction: f64 = 0.5, "joint_speed_fraction", "in (0, 1]", |v| v > 0.0 && v <= 1.0;
+        /// Peak joint acceleration of joint goals (rad/s²).
+        max_joint_acceleration: f64 = 5.0, "max_joint_acceleration", "> 0 (rad/s²)", |v| v > 0.0;
+        /// A pose goal is reached when the tip is this close on the task's position rows (m).
+        position_tolerance: f64 = 0.001, "position_tolerance", "> 0 (m)", |v| v > 0.0;
+        /// ... and this close on its orientation rows (rad).
+        orientation_tolerance: f64 = 0.01, "orientation_tolerance", "> 0 (rad)", |v| v > 0.0;
+        /// A joint goal is reached when every joint is this close (rad or m).
+        joint_tolerance: f64 = 0.001, "joint_tolerance", "> 0 (rad)", |v| v > 0.0;
+        /// Seconds after the planned end before a goal not within tolerance is aborted.
+        settle_timeout: f64 = 3.0, "settle_timeout", "> 0 (s)", |v| v > 0.0;
+        /// Seconds without joint_states before a goal is aborted.
+        state_timeout: f64 = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
+        /// Seconds without controller_status before a goal is aborted and new ones rejected; 0: do not watch.
+        controller_timeout: f64 = 0.5, "controller_timeout", ">= 0 (s)", |v| v >= 0.0;
+        /// Reject Cartesian goals that no configuration inside the joint limits reaches.
+        check_reachability: bool = true, "check_reachability";
+    }
+}
+
+impl GeneratorParameters {
+    pub fn logic(&self, common: &CommonParameters) -> GeneratorParams {
+        GeneratorParams {
+            task: common.task_space(),
+            limits: MotionLimits {
+                duration: self.duration,
+                min_duration: self.min_duration,
+                max_linear_speed: self.max_linear_speed,
+                max_angular_speed: self.max_angular_speed,
+                max_linear_acceleration: self.max_linear_acceleration,
+                max_angular_acceleration: self.max_angular_acceleration,
+                joint_speed_fraction: self.joint_speed_fraction,
+                max_joint_acceleration: self.max_joint_acceleration,
+            },
+            position_tolerance: self.position_tolerance,
+            orientation_tolerance: self.orientation_tolerance,
+            joint_tolerance: self.joint_tolerance,
+            settle_timeout: self.settle_timeout,
+            state_timeout: self.state_timeout,
+            controller_timeout: self.controller_timeout,
+            check_reachability: self.check_reachability,
+            status_rate_hz: 10.0,
+            feedback_period: 0.05,
+        }
+    }
 }

@@ -15,17 +15,18 @@ use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, J
 use manipulator_msgs::sensor_msgs::JointState;
 use node_logic::trajectory_generator::{GeneratorInput, GoalRequest, Reference, TrajectoryGenerator};
 use suite_ros::convert::{by_joint_name, plausible};
+use suite_ros::fail;
 use suite_ros::node::{answer_qos, goal_qos, reliable_qos, stream_qos, take_all, take_latest, NodeSetup};
 use suite_ros::status::StatusPublisher;
-use suite_ros::{fail, robot};
 
 /// Goals taken per topic and cycle, so a flood cannot stall the loop.
 const GOALS_PER_CYCLE: usize = 200;
 
 fn main() {
     let mut setup = NodeSetup::from_env("trajectory_generator").unwrap_or_else(|e| fail(e));
-    let model = robot::load_model(&mut setup.params).unwrap_or_else(|e| fail(e));
-    let (params, rate) = config::read(&mut setup.params).unwrap_or_else(|e| fail(e));
+    let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
+    let declared: config::GeneratorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    let (params, rate) = (declared.logic(&setup.common), declared.rate_hz);
     let task_rows = params.task.rows().to_vec();
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let mut gen = TrajectoryGenerator::new(&model, params, 0.0).unwrap_or_else(|e| fail(e));
