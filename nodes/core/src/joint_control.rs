@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{bias_torque, crba, gravity_torque, DynamicsData, Friction};
+use crate::error::ConfigError;
 use crate::model::RobotModel;
 use crate::motor::MotorParams;
 use nalgebra::DVector;
@@ -79,21 +80,26 @@ pub struct JointController {
 }
 
 impl JointController {
-    pub fn new(config: JointControlConfig, nominal: NominalModel) -> Result<Self, String> {
+    pub fn new(config: JointControlConfig, nominal: NominalModel) -> Result<Self, ConfigError> {
         let n = nominal.model.nq();
         let voltage = matches!(config.law, ControlLaw::PdVoltage | ControlLaw::PidVoltage);
         if voltage && (config.kp.len() != n || config.kd.len() != n || config.ki.len() != n) {
-            return Err(format!("voltage laws need {n} values of kp, kd and ki"));
+            let got = config.kp.len().min(config.kd.len()).min(config.ki.len());
+            return Err(ConfigError::WrongLength { what: "kp, kd and ki of a voltage law".into(), expected: n, got });
         }
         if config.kp.iter().chain(&config.kd).chain(&config.ki).any(|g| !(g.is_finite() && *g >= 0.0)) {
-            return Err("gains must be finite and >= 0".into());
+            return Err(ConfigError::range(
+                "the voltage-law gains",
+                "finite and >= 0",
+                (&config.kp, &config.kd, &config.ki),
+            ));
         }
         let torque_gains_ok = config.wn > 0.0 && config.xi > 0.0 && config.wn.is_finite() && config.xi.is_finite();
         if !voltage && !torque_gains_ok {
-            return Err(format!("torque laws need ωn > 0 and ξ > 0, got {} and {}", config.wn, config.xi));
+            return Err(ConfigError::range("ωn and ξ of a torque law", "> 0", (config.wn, config.xi)));
         }
         if config.model_update_every == 0 {
-            return Err("model_update_every must be >= 1".into());
+            return Err(ConfigError::range("model_update_every", ">= 1", 0));
         }
         Ok(JointController {
             data: DynamicsData::new(&nominal.model),

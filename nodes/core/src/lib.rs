@@ -9,6 +9,7 @@
 //! linear part taken at the tip origin (the seeds' geometric Jacobian).
 
 pub mod dynamics;
+pub mod error;
 pub mod joint_control;
 pub mod kinematics;
 pub mod linalg;
@@ -24,6 +25,7 @@ pub mod spatial;
 pub mod task;
 pub mod trajectory;
 
+pub use error::{ConfigError, PlanError};
 pub use kinematics::KinematicsData;
 pub use model::{JointKind, ModelError, RobotModel};
 pub use spatial::Frame;

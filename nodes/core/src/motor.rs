@@ -14,6 +14,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{bias_torque, crba, DynamicsData, Friction};
+use crate::error::ConfigError;
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
 use crate::model::RobotModel;
 use nalgebra::DMatrix;
@@ -41,7 +42,7 @@ pub struct MotorParams {
 }
 
 impl MotorParams {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let pos = [
             ("ra", self.ra),
             ("la", self.la),
@@ -53,16 +54,16 @@ impl MotorParams {
         ];
         for (n, v) in pos {
             if v.is_nan() || v <= 0.0 {
-                return Err(format!("motor parameter {n} must be > 0, got {v}"));
+                return Err(ConfigError::range(format!("motor parameter {n}"), "> 0", v));
             }
         }
         for (n, v) in [("kam", self.kam), ("kal", self.kal), ("k_dur", self.k_dur)] {
             if !(v >= 0.0 && v.is_finite()) {
-                return Err(format!("motor parameter {n} must be finite and >= 0, got {v}"));
+                return Err(ConfigError::range(format!("motor parameter {n}"), "finite and >= 0", v));
             }
         }
         if !(self.gear > 0.0 && self.gear <= 1.0) {
-            return Err(format!("motor parameter gear (K = Nm/NL) must be in (0, 1], got {}", self.gear));
+            return Err(ConfigError::range("motor parameter gear (K = Nm/NL)", "in (0, 1]", self.gear));
         }
         Ok(())
     }
@@ -101,13 +102,23 @@ pub struct DcMotorArm {
 }
 
 impl DcMotorArm {
-    pub fn new(model: &RobotModel, motors: Vec<MotorParams>, friction: Friction, q0: &[f64]) -> Result<Self, String> {
+    pub fn new(
+        model: &RobotModel,
+        motors: Vec<MotorParams>,
+        friction: Friction,
+        q0: &[f64],
+    ) -> Result<Self, ConfigError> {
         let n = model.nq();
-        if motors.len() != n || friction.viscous.len() != n || q0.len() != n {
-            return Err(format!("DC-motor plant: {n} joints need {n} motors, frictions and initial positions"));
+        if motors.len() != n || friction.viscous.len() != n || friction.coulomb.len() != n || q0.len() != n {
+            let got = motors.len().min(friction.viscous.len()).min(friction.coulomb.len()).min(q0.len());
+            return Err(ConfigError::WrongLength {
+                what: "the DC-motor plant's motors, frictions and initial positions".into(),
+                expected: n,
+                got,
+            });
         }
         for (j, m) in motors.iter().enumerate() {
-            m.validate().map_err(|e| format!("joint '{}': {e}", model.joints[j].name))?;
+            m.validate().map_err(|e| ConfigError::Joint { joint: model.joints[j].name.clone(), error: Box::new(e) })?;
         }
         Ok(DcMotorArm {
             theta_m: q0.iter().zip(&motors).map(|(q, m)| q / m.gear).collect(),
@@ -237,20 +248,18 @@ pub struct GainDesign {
     pub error_per_tau0: f64,
 }
 
-pub fn design_pd_voltage(m: &MotorParams, load_inertia: f64, wn: f64, xi: f64) -> Result<GainDesign, String> {
+pub fn design_pd_voltage(m: &MotorParams, load_inertia: f64, wn: f64, xi: f64) -> Result<GainDesign, ConfigError> {
     if !(wn.is_finite() && wn > 0.0) {
-        return Err(format!("natural frequency must be > 0, got {wn}"));
+        return Err(ConfigError::range("natural frequency", "> 0", wn));
     }
     if !(xi.is_finite() && xi >= 1.0) {
-        return Err(format!("damping ratio must be >= 1 (the seed's design), got {xi}"));
+        return Err(ConfigError::range("damping ratio", ">= 1 (the seed's design)", xi));
     }
     let (ie, kae) = m.effective(load_inertia);
     let kp = m.ra * ie * wn * wn / m.kt;
     let kd = (2.0 * xi * (m.kt * kp * m.ra * ie).sqrt() - m.ra * kae - m.kt * m.ke) / m.kt;
     if kd < 0.0 {
-        return Err(format!(
-            "ωn = {wn} is below what the motor's own damping gives (KD would be {kd:.4} < 0): raise ωn or ξ"
-        ));
+        return Err(ConfigError::BelowMotorDamping { wn, kd });
     }
     let wr = (m.k_dur > 0.0).then(|| (m.k_dur / ie).sqrt());
     Ok(GainDesign {

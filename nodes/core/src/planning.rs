@@ -5,6 +5,7 @@
 //! hold) and stretched until its peaks are within the limits. A goal with a fixed duration
 //! whose trajectory needs more is rejected with the reason.
 
+use crate::error::PlanError;
 use crate::model::RobotModel;
 use crate::spatial::{orientation_error, Frame};
 use crate::task::TaskSpace;
@@ -95,8 +96,8 @@ pub fn plan_cartesian(
     twist: &[f64; 6],
     accel: &[f64; 6],
     goal: &Frame,
-) -> Result<CartesianTrajectory, String> {
-    let build = |t: f64| CartesianTrajectory::from_state(t, start, twist, accel, goal).map_err(|e| e.to_string());
+) -> Result<CartesianTrajectory, PlanError> {
+    let build = |t: f64| CartesianTrajectory::from_state(t, start, twist, accel, goal).map_err(PlanError::from);
     let check = |traj: &CartesianTrajectory| {
         let p = cartesian_peaks(traj);
         excess(&[
@@ -110,11 +111,7 @@ pub fn plan_cartesian(
         let traj = build(limits.duration)?;
         let (r, what) = check(&traj);
         if r > 1.0 + LIMIT_SLACK {
-            return Err(format!(
-                "too fast for the limits: {what} in {} s; at least {:.3} s needed",
-                limits.duration,
-                limits.duration * r
-            ));
+            return Err(PlanError::TooFast { limit: what, duration: limits.duration, needed: limits.duration * r });
         }
         return Ok(traj);
     }
@@ -135,9 +132,9 @@ pub fn plan_cartesian(
 /// Lengthens `t` until `check` passes (at most 40 rounds).
 fn stretch<T>(
     t: &mut f64,
-    build: impl Fn(f64) -> Result<T, String>,
+    build: impl Fn(f64) -> Result<T, PlanError>,
     check: impl Fn(&T) -> (f64, String),
-) -> Result<T, String> {
+) -> Result<T, PlanError> {
     let mut last = String::new();
     for _ in 0..40 {
         let traj = build(*t)?;
@@ -148,7 +145,7 @@ fn stretch<T>(
         last = what;
         *t *= r.max(1.02);
     }
-    Err(format!("no duration keeps the motion within the limits (the start state already needs {last})"))
+    Err(PlanError::NoDuration { limit: last })
 }
 
 /// Plans the joint quintics from `start` to the joint goal `qf` at rest: `qf` inside the
@@ -158,20 +155,22 @@ pub fn plan_joint(
     limits: &MotionLimits,
     start: &[Sample],
     qf: &[f64],
-) -> Result<JointTrajectory, String> {
+) -> Result<JointTrajectory, PlanError> {
     if start.len() != model.nq() || qf.len() != model.nq() {
-        return Err(format!("joint goal needs {} values", model.nq()));
+        return Err(PlanError::WrongLength { expected: model.nq() });
     }
     for (j, &v) in model.joints.iter().zip(qf) {
         if !(v >= j.lower && v <= j.upper) {
-            return Err(format!(
-                "joint '{}' goal {v:.4} is outside its limits [{:.4}, {:.4}]",
-                j.name, j.lower, j.upper
-            ));
+            return Err(PlanError::OutsideJointLimits {
+                joint: j.name.clone(),
+                value: v,
+                lower: j.lower,
+                upper: j.upper,
+            });
         }
     }
     let end: Vec<Sample> = qf.iter().map(|&p| Sample { p, v: 0.0, a: 0.0 }).collect();
-    let build = |t: f64| JointTrajectory::new(t, start, &end).map_err(|e| e.to_string());
+    let build = |t: f64| JointTrajectory::new(t, start, &end).map_err(PlanError::from);
     let fixed = limits.duration > 0.0;
     let check = |traj: &JointTrajectory| {
         let mut worst = (0.0, String::new());
@@ -197,11 +196,7 @@ pub fn plan_joint(
         let traj = build(limits.duration)?;
         let (r, what) = check(&traj);
         if r > 1.0 + LIMIT_SLACK {
-            return Err(format!(
-                "too fast for the limits: {what} in {} s; at least {:.3} s needed",
-                limits.duration,
-                limits.duration * r
-            ));
+            return Err(PlanError::TooFast { limit: what, duration: limits.duration, needed: limits.duration * r });
         }
         return Ok(traj);
     }
@@ -239,12 +234,12 @@ pub fn reach(model: &RobotModel) -> f64 {
 }
 
 /// Checks a Cartesian goal: the base origin distance against the reach bound.
-pub fn check_cartesian_goal(model: &RobotModel, goal: &Frame) -> Result<(), String> {
+pub fn check_cartesian_goal(model: &RobotModel, goal: &Frame) -> Result<(), PlanError> {
     let base_of_first = model.joints[0].origin.pos;
     let d = (goal.pos - base_of_first).norm();
     let r = reach(model) - base_of_first.norm();
     if d > r + 1e-9 {
-        return Err(format!("goal is outside the workspace: {d:.3} m from the first joint, reach {r:.3} m"));
+        return Err(PlanError::OutsideWorkspace { distance: d, reach: r });
     }
     Ok(())
 }

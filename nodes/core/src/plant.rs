@@ -5,6 +5,7 @@
 use std::fmt;
 
 use crate::dynamics::{crba, DynamicsData, Friction};
+use crate::error::ConfigError;
 use crate::joint_control::{ControlLaw, JointControlConfig, JointController, NominalModel};
 use crate::motor::{design_pd_voltage, DcMotorArm, GainDesign, MotorParams};
 use crate::RobotModel;
@@ -48,16 +49,20 @@ pub struct SecondOrderServo {
 }
 
 impl SecondOrderServo {
-    pub fn new(model: &RobotModel, q0: &[f64], wn: f64, zeta: f64) -> Result<Self, String> {
+    pub fn new(model: &RobotModel, q0: &[f64], wn: f64, zeta: f64) -> Result<Self, ConfigError> {
         let n = model.nq();
         if q0.len() != n {
-            return Err(format!("initial configuration needs {n} values, got {}", q0.len()));
+            return Err(ConfigError::WrongLength {
+                what: "the initial configuration".into(),
+                expected: n,
+                got: q0.len(),
+            });
         }
         if !model.within_limits(q0, 0.0) {
-            return Err("initial configuration is outside the joint limits".into());
+            return Err(ConfigError::range("the initial configuration", "inside the joint limits", q0));
         }
         if !(wn.is_finite() && wn > 0.0 && zeta.is_finite() && zeta > 0.0) {
-            return Err(format!("natural frequency and damping must be > 0, got {wn} and {zeta}"));
+            return Err(ConfigError::range("natural frequency and damping", "> 0", (wn, zeta)));
         }
         Ok(SecondOrderServo {
             q: q0.to_vec(),
@@ -236,15 +241,15 @@ pub struct DcMotorConfig {
 #[derive(Debug, Clone, PartialEq)]
 pub enum PlantError {
     /// The initial configuration or a plant parameter is unusable.
-    Config(String),
+    Config(ConfigError),
     /// The gain design failed for a joint (for example ξ < 1).
-    Design { joint: String, reason: String },
+    Design { joint: String, reason: ConfigError },
 }
 
 impl fmt::Display for PlantError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            PlantError::Config(e) => f.write_str(e),
+            PlantError::Config(e) => e.fmt(f),
             PlantError::Design { joint, reason } => write!(f, "gain design: joint '{joint}': {reason}"),
         }
     }
@@ -295,9 +300,9 @@ pub fn build_plant(
         }),
         PlantConfig::DcMotor(c) => {
             if c.motors.len() != n || c.viscous_friction.len() != n || c.coulomb_friction.len() != n {
-                return Err(PlantError::Config(format!(
-                    "the DC-motor plant needs motor and friction data for {n} joints"
-                )));
+                let got = c.motors.len().min(c.viscous_friction.len()).min(c.coulomb_friction.len());
+                let what = "the DC-motor plant's motor and friction data".into();
+                return Err(PlantError::Config(ConfigError::WrongLength { what, expected: n, got }));
             }
             let (wn, xi) = (c.natural_frequency, c.damping_ratio);
             let design = gain_designs(model, &c.motors, q0, wn, xi)?;

@@ -8,6 +8,7 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::error::ConfigError;
 use crate::kinematics::{compute_hessian, fk_and_jacobian, frame_jacobian, jacobian_derivative, KinematicsData};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, gemm_into, gram_rows, JacobiSvd, PINV_RTOL};
 use crate::manipulability::{joint_limit_distance_gradient, manipulability_gradient, ManipulabilityWorkspace};
@@ -176,7 +177,7 @@ pub struct RedundancyResolver {
 }
 
 impl RedundancyResolver {
-    pub fn new(model: &RobotModel, config: ResolverConfig) -> Result<Self, String> {
+    pub fn new(model: &RobotModel, config: ResolverConfig) -> Result<Self, ConfigError> {
         let n = model.nq();
         let m = config.task.dim();
         let g = &config;
@@ -188,15 +189,16 @@ impl RedundancyResolver {
             ("criterion.joint_limits", g.criterion.joint_limits),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{what} must be finite and >= 0, got {v}"));
+                return Err(ConfigError::range(what, "finite and >= 0", v));
             }
         }
         if !(g.max_acceleration.is_empty()
             || (g.max_acceleration.len() == n && g.max_acceleration.iter().all(|a| a.is_finite() && *a > 0.0)))
         {
-            return Err(format!(
-                "max_acceleration needs {n} finite values > 0 (or none), got {:?}",
-                g.max_acceleration
+            return Err(ConfigError::range(
+                format!("max_acceleration (one per joint, {n})"),
+                "finite and > 0, or empty",
+                &g.max_acceleration,
             ));
         }
         let mut secondary = Vec::new();
@@ -204,7 +206,11 @@ impl RedundancyResolver {
             match t {
                 SecondaryTask::JointPosition { gain } => {
                     if gain.len() != n || gain.iter().any(|h| !(h.is_finite() && *h >= 0.0)) {
-                        return Err(format!("secondary task {i}: joint gain needs {n} finite values >= 0"));
+                        return Err(ConfigError::range(
+                            format!("secondary task {i}: the joint gain ({n} values)"),
+                            "finite and >= 0",
+                            gain,
+                        ));
                     }
                 }
                 SecondaryTask::PointPosition { joint, point, axes, gain } => {
@@ -215,7 +221,11 @@ impl RedundancyResolver {
                         || *gain < 0.0
                         || gain.is_infinite()
                     {
-                        return Err(format!("secondary task {i}: invalid point task"));
+                        return Err(ConfigError::range(
+                            format!("secondary task {i} (a point task)"),
+                            "on a joint of the chain, finite, with an axis and a gain >= 0",
+                            t,
+                        ));
                     }
                 }
             }
@@ -252,13 +262,18 @@ impl RedundancyResolver {
     }
 
     /// Sets X2* and V2* of secondary task `index` (lengths must match the task's dimension).
-    pub fn set_secondary_target(&mut self, index: usize, target: &[f64], velocity: &[f64]) -> Result<(), String> {
-        let slot = self.secondary.get_mut(index).ok_or_else(|| format!("no secondary task {index}"))?;
+    pub fn set_secondary_target(&mut self, index: usize, target: &[f64], velocity: &[f64]) -> Result<(), ConfigError> {
+        let slot = self.secondary.get_mut(index).ok_or(ConfigError::NoSuch { what: "secondary task", index })?;
         if target.len() != slot.target.len() || velocity.len() != slot.target.len() {
-            return Err(format!("secondary task {index} needs {} values", slot.target.len()));
+            let what = format!("secondary task {index}");
+            return Err(ConfigError::WrongLength {
+                what,
+                expected: slot.target.len(),
+                got: target.len().min(velocity.len()),
+            });
         }
         if !target.iter().chain(velocity).all(|v| v.is_finite()) {
-            return Err(format!("secondary task {index}: non-finite target"));
+            return Err(ConfigError::range(format!("secondary task {index}: the target"), "finite", target));
         }
         slot.target.copy_from_slice(target);
         slot.target_velocity.copy_from_slice(velocity);
@@ -545,10 +560,21 @@ impl RedundancyResolver {
         q: &[f64],
         qd: &[f64],
         accel: &[f64; 6],
-    ) -> Result<(), String> {
+    ) -> Result<(), ConfigError> {
         let n = model.nq();
-        if q.len() != n || qd.len() != n || !q.iter().chain(qd).chain(accel).all(|v| v.is_finite()) {
-            return Err("computed_acceleration: malformed input".into());
+        if q.len() != n || qd.len() != n {
+            return Err(ConfigError::WrongLength {
+                what: "computed_acceleration: q and q̇".into(),
+                expected: n,
+                got: q.len().min(qd.len()),
+            });
+        }
+        if !q.iter().chain(qd).chain(accel).all(|v| v.is_finite()) {
+            return Err(ConfigError::range(
+                "computed_acceleration: q, q̇ and the acceleration",
+                "finite",
+                (q, qd, accel),
+            ));
         }
         fk_and_jacobian(model, &mut self.kin, q);
         compute_hessian(model, &mut self.kin);

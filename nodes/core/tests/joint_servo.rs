@@ -276,7 +276,7 @@ fn flexible_gear_oscillates_at_the_two_inertia_frequency() {
 #[test]
 fn gain_design_checks_its_inputs() {
     let m = motor(0.01);
-    assert!(design_pd_voltage(&m, 1.0, 20.0, 0.7).unwrap_err().contains(">= 1"));
+    assert!(design_pd_voltage(&m, 1.0, 20.0, 0.7).unwrap_err().to_string().contains(">= 1"));
     assert!(design_pd_voltage(&m, 1.0, -1.0, 1.0).is_err());
     let d = design_pd_voltage(&m, 1.0, 20.0, 1.0).unwrap();
     // ωn² = Kt·KP/(Ra·Ie) and 2ξωn = (Ra·Kae + Kt·Ke + Kt·KD)/(Ra·Ie).
@@ -287,7 +287,7 @@ fn gain_design_checks_its_inputs() {
     assert!(!design_pd_voltage(&flex, 1.0, 20.0, 1.0).unwrap().resonance_ok);
     let mut bad = m;
     bad.gear = 2.0;
-    assert!(bad.validate().unwrap_err().contains("gear"));
+    assert!(bad.validate().unwrap_err().to_string().contains("gear"));
 }
 
 /// One flexible joint (arm locked) under PD on voltage designed at ωn = 0.9·ωr/2 (just inside

@@ -8,6 +8,7 @@ use manipulator_core::robots::embedded;
 use manipulator_core::task::{TaskKind, TaskSpace};
 use manipulator_core::trajectory::{Quintic, Sample};
 use manipulator_core::Frame;
+use manipulator_core::PlanError;
 use nalgebra::Vector3;
 
 fn limits() -> MotionLimits {
@@ -51,6 +52,8 @@ fn derived_durations_meet_the_limits_exactly_and_fixed_ones_that_need_more_are_r
         if bound != "min duration" {
             let fixed = MotionLimits { duration: traj.duration() * 0.5, ..l };
             let e = plan_cartesian(&fixed, &start, &[0.0; 6], &[0.0; 6], &goal).unwrap_err();
+            assert!(matches!(&e, PlanError::TooFast { needed, .. } if *needed > fixed.duration), "{e:?}");
+            let e = e.to_string();
             assert!(
                 e.contains("too fast") && e.contains(if bound == "speed" { "linear speed" } else { "linear" }),
                 "{e}"
@@ -91,12 +94,13 @@ fn joint_goals_within_velocity_and_acceleration_limits_or_rejected() {
         assert!(v <= j.max_velocity * l.joint_speed_fraction * 1.001, "{}: {v}", j.name);
         assert!(a <= 4.0 * 1.001, "{}: {a}", j.name);
     }
-    let e = plan_joint(&model, &MotionLimits { duration: 0.2, ..l }, &start, &qf).unwrap_err();
+    let e = plan_joint(&model, &MotionLimits { duration: 0.2, ..l }, &start, &qf).unwrap_err().to_string();
     assert!(e.contains("too fast") && e.contains("joint"), "{e}");
     let mut outside = qf;
     outside[1] = model.joints[1].upper + 0.1;
     let e = plan_joint(&model, &l, &start, &outside).unwrap_err();
-    assert!(e.contains("outside its limits"), "{e}");
+    assert!(matches!(&e, PlanError::OutsideJointLimits { joint, .. } if joint == &model.joints[1].name), "{e:?}");
+    assert!(e.to_string().contains("outside its limits"), "{e}");
 }
 
 #[test]

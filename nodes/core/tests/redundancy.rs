@@ -299,7 +299,7 @@ fn bad_input_moves_nothing() {
     }
     let mut cfg = ResolverConfig::new(TaskSpace::full());
     cfg.pose_gain = -1.0;
-    assert!(RedundancyResolver::new(&model, cfg).unwrap_err().contains("pose_gain"));
+    assert!(RedundancyResolver::new(&model, cfg).unwrap_err().to_string().contains("pose_gain"));
 }
 
 #[test]

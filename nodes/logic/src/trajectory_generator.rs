@@ -409,14 +409,14 @@ impl TrajectoryGenerator {
                 };
                 let task = self.params.task;
                 let target = effective_goal(&task, &start, target);
-                check_cartesian_goal(&self.model, &target)?;
+                check_cartesian_goal(&self.model, &target).map_err(|e| e.to_string())?;
                 if self.params.check_reachability {
                     let tol = self.params.position_tolerance.min(self.params.orientation_tolerance);
                     reachable_within_limits(&self.model, &task, q, &target, tol).map_err(|e| {
                         format!("not reachable with every joint inside its limits (closest {e:.4} on the task rows)")
                     })?;
                 }
-                let traj = plan_cartesian(&limits, &start, &twist, &accel, &target)?;
+                let traj = plan_cartesian(&limits, &start, &twist, &accel, &target).map_err(|e| e.to_string())?;
                 Ok(Motion::Cartesian { traj: Box::new(traj), goal: target })
             }
             GoalTarget::Joints(qf) => {
@@ -427,7 +427,7 @@ impl TrajectoryGenerator {
                     }
                     _ => q_meas.ok_or(unknown_start)?.iter().map(|&p| Sample { p, v: 0.0, a: 0.0 }).collect(),
                 };
-                let traj = plan_joint(&self.model, &limits, &start, &qf)?;
+                let traj = plan_joint(&self.model, &limits, &start, &qf).map_err(|e| e.to_string())?;
                 Ok(Motion::Joint { traj, goal: qf })
             }
             GoalTarget::Unknown(k) => Err(format!("unknown goal kind {k}")),
