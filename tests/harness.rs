@@ -27,8 +27,11 @@ pub fn python() -> PathBuf {
     p
 }
 
+/// A release binary of the suite; `SUITE_BIN_DIR` points at another build (the latency
+/// benchmark's before/after comparison runs two builds side by side).
 pub fn bin(name: &str) -> PathBuf {
-    let p = root().join("target/release").join(name);
+    let dir = std::env::var_os("SUITE_BIN_DIR").map(PathBuf::from).unwrap_or_else(|| root().join("target/release"));
+    let p = dir.join(name);
     assert!(p.exists(), "{} is missing: tests/run.sh builds the release binaries first", p.display());
     p
 }

@@ -31,7 +31,7 @@ fn main() {
         resolver.set_secondary_target(0, &cfg.joint_target, &zero).unwrap_or_else(|e| fail(e));
     }
     let rate = cfg.controller.rate_hz;
-    let mut logic = KinematicController::new(&model, cfg.controller, resolver).unwrap_or_else(|e| fail(e));
+    let mut logic = KinematicController::new(&model, cfg.controller, resolver);
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));

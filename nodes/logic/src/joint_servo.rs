@@ -112,11 +112,6 @@ impl JointServo {
         if plant.nq() != n {
             return Err(format!("the plant has {} joints, the model {n}", plant.nq()));
         }
-        let p = &params;
-        let positive = [p.rate_hz, p.command_timeout, p.stop_deceleration, p.resume_tolerance, p.resume_speed];
-        if positive.iter().any(|v| !v.is_finite() || *v <= 0.0) || p.substeps == 0 {
-            return Err(format!("servo parameters must be finite and > 0: {p:?}"));
-        }
         Ok(JointServo {
             status: StatusLatch::new(params.status_rate_hz),
             params,

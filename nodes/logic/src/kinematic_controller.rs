@@ -98,14 +98,10 @@ pub struct KinematicController {
 }
 
 impl KinematicController {
-    pub fn new(model: &RobotModel, params: ControllerParams, resolver: RedundancyResolver) -> Result<Self, String> {
-        let p = &params;
-        let positive = [p.rate_hz, p.reference_timeout, p.jog_timeout, p.state_timeout, p.max_tracking_error];
-        if positive.iter().any(|v| !v.is_finite() || *v <= 0.0) {
-            return Err(format!("controller parameters must be finite and > 0: {p:?}"));
-        }
+    /// The parameters are the declared ones, already checked against their ranges.
+    pub fn new(model: &RobotModel, params: ControllerParams, resolver: RedundancyResolver) -> Self {
         let n = model.nq();
-        Ok(KinematicController {
+        KinematicController {
             status: StatusLatch::new(params.status_rate_hz),
             params,
             model: model.clone(),
@@ -124,7 +120,7 @@ impl KinematicController {
             jog: None,
             manipulability: 0.0,
             bad_input: LogThrottle::new(1.0),
-        })
+        }
     }
 
     /// A Cartesian reference arrived within the last two periods: the node may wait briefly

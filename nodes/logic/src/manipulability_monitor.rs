@@ -51,13 +51,8 @@ pub struct ManipulabilityMonitor {
 }
 
 impl ManipulabilityMonitor {
-    pub fn new(model: &RobotModel, params: MonitorParams) -> Result<Self, String> {
-        let threshold_ok = params.warn_threshold.is_finite() && params.warn_threshold >= 0.0;
-        let timeout_ok = params.state_timeout.is_finite() && params.state_timeout > 0.0;
-        if !threshold_ok || !timeout_ok {
-            return Err(format!("monitor parameters out of range: {params:?}"));
-        }
-        Ok(ManipulabilityMonitor {
+    pub fn new(model: &RobotModel, params: MonitorParams) -> Self {
+        ManipulabilityMonitor {
             status: StatusLatch::new(params.status_rate_hz),
             ws: ManipulabilityWorkspace::new(model, params.task),
             params,
@@ -67,7 +62,7 @@ impl ManipulabilityMonitor {
             below: false,
             warn: LogThrottle::new(1.0),
             bad: LogThrottle::new(1.0),
-        })
+        }
     }
 
     /// One cycle at node time `now` (s) with the joint state that arrived since the last.

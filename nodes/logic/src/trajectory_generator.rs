@@ -160,25 +160,10 @@ const NO_ERROR: (f64, f64) = (f64::NAN, f64::NAN);
 
 impl TrajectoryGenerator {
     /// `now` is the node time at start-up: the controller counts as heard then, so goals sent
-    /// before its first status pass.
-    pub fn new(model: &RobotModel, params: GeneratorParams, now: f64) -> Result<Self, String> {
-        let p = &params;
-        let positive = [
-            p.position_tolerance,
-            p.orientation_tolerance,
-            p.joint_tolerance,
-            p.settle_timeout,
-            p.state_timeout,
-            p.feedback_period,
-        ];
-        if positive.iter().any(|v| !v.is_finite() || *v <= 0.0)
-            || p.controller_timeout.is_nan()
-            || p.controller_timeout < 0.0
-        {
-            return Err(format!("generator parameters must be finite and > 0: {p:?}"));
-        }
+    /// before its first status pass. The parameters are the declared ones, already checked.
+    pub fn new(model: &RobotModel, params: GeneratorParams, now: f64) -> Self {
         let n = model.nq();
-        Ok(TrajectoryGenerator {
+        TrajectoryGenerator {
             status: StatusLatch::new(params.status_rate_hz),
             params,
             model: model.clone(),
@@ -195,7 +180,7 @@ impl TrajectoryGenerator {
             // Every answer carries its reason; the log takes at most 20 a second, so a flood of
             // bad goals cannot flood /rosout.
             answer_log: LogThrottle::new(0.05),
-        })
+        }
     }
 
     /// Is a goal running?

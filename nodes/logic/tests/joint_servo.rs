@@ -236,9 +236,11 @@ fn bad_configuration_is_refused() {
     let model = embedded("planar3r").unwrap();
     let plant = || Box::new(SecondOrderServo::new(&model, &[0.0; 3], 60.0, 1.0).unwrap());
     assert!(JointServo::with_plant(&model, params(), plant(), &[0.0; 2]).err().unwrap().contains("initial_positions"));
-    let mut p = params();
-    p.command_timeout = 0.0;
-    assert!(JointServo::with_plant(&model, p, plant(), &[0.0; 3]).is_err());
+    let outside = [model.joints[0].upper + 0.1, 0.0, 0.0];
+    assert!(JointServo::with_plant(&model, params(), plant(), &outside)
+        .err()
+        .unwrap()
+        .contains("inside the joint limits"));
     let ideal = PlantConfig::SecondOrder { natural_frequency: -1.0, damping_ratio: 1.0 };
     assert!(JointServo::new(&model, params(), &ideal, &[0.0; 3]).err().unwrap().contains("natural frequency"));
 }

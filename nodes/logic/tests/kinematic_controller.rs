@@ -2,35 +2,15 @@
 //! core's real redundancy resolver on the planar 3R.
 
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
-use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, ResolverConfig};
-use manipulator_core::robots::embedded;
-use manipulator_core::task::{TaskKind, TaskSpace};
+use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::RobotModel;
-use node_logic::kinematic_controller::{
-    CartesianSample, ControllerInput, ControllerParams, KinematicController, Source,
-};
+use node_logic::kinematic_controller::{CartesianSample, ControllerInput, KinematicController, Source};
 use node_logic::StatusCode;
 
-const DT: f64 = 1e-3;
-const A_MAX: f64 = 50.0;
+mod common;
+use common::{controller, A_MAX};
 
-fn controller() -> (RobotModel, KinematicController) {
-    let model = embedded("planar3r").unwrap();
-    let mut c = ResolverConfig::new(TaskSpace::of_kind(TaskKind::PlanarPosition));
-    c.pose_gain = 20.0;
-    c.max_acceleration = vec![A_MAX; 3];
-    let resolver = RedundancyResolver::new(&model, c).unwrap();
-    let p = ControllerParams {
-        rate_hz: 1000.0,
-        reference_timeout: 0.05,
-        jog_timeout: 0.1,
-        state_timeout: 0.5,
-        max_tracking_error: 0.2,
-        status_rate_hz: 10.0,
-    };
-    let k = KinematicController::new(&model, p, resolver).unwrap();
-    (model, k)
-}
+const DT: f64 = 1e-3;
 
 fn state(q: &[f64]) -> ControllerInput {
     ControllerInput { joint_state: Some(Ok(q.to_vec())), ..Default::default() }
@@ -43,6 +23,23 @@ fn tip(model: &RobotModel, q: &[f64]) -> CartesianReference {
 }
 
 const Q0: [f64; 3] = [0.3, 0.5, 0.3];
+
+/// A joint reference stream moving joint 1 at 1 rad/s for `cycles`, measured where commanded;
+/// every cycle passes it through.
+fn joint_stream(c: &mut KinematicController, t: &mut f64, qr: &mut [f64; 3], cycles: usize) {
+    for _ in 0..cycles {
+        *t += DT;
+        qr[0] += 1.0 * DT;
+        let input = ControllerInput {
+            joint_state: Some(Ok(qr.to_vec())),
+            joint: Some(Ok((qr.to_vec(), vec![1.0, 0.0, 0.0]))),
+            ..Default::default()
+        };
+        let out = c.step(*t, input).unwrap();
+        assert_eq!(out.source, Some(Source::Joint));
+        assert_eq!(out.position, &qr[..]);
+    }
+}
 
 #[test]
 fn nothing_before_the_first_state_then_it_starts_from_it() {
@@ -84,20 +81,8 @@ fn the_newest_fresh_source_wins() {
     let (model, mut c) = controller();
     c.step(0.0, state(&Q0));
     // A joint stream moving joint 1 at 1 rad/s, passed through.
-    let mut t = 0.0;
-    let mut qr = Q0;
-    for _ in 0..100 {
-        t += DT;
-        qr[0] += 1.0 * DT;
-        let input = ControllerInput {
-            joint_state: Some(Ok(qr.to_vec())),
-            joint: Some(Ok((qr.to_vec(), vec![1.0, 0.0, 0.0]))),
-            ..Default::default()
-        };
-        let out = c.step(t, input).unwrap();
-        assert_eq!(out.source, Some(Source::Joint));
-        assert_eq!(out.position, &qr);
-    }
+    let (mut t, mut qr) = (0.0, Q0);
+    joint_stream(&mut c, &mut t, &mut qr, 100);
     // A Cartesian sample arrives later than the last joint sample: it wins.
     t += DT;
     let sample = CartesianSample { reference: tip(&model, &qr), stamp: (1, 0), goal_id: 3 };
@@ -114,18 +99,8 @@ fn the_newest_fresh_source_wins() {
 fn a_lost_stream_decelerates_within_the_acceleration_bound() {
     let (_, mut c) = controller();
     c.step(0.0, state(&Q0));
-    let mut t = 0.0;
-    let mut qr = Q0;
-    for _ in 0..100 {
-        t += DT;
-        qr[0] += 1.0 * DT;
-        let input = ControllerInput {
-            joint_state: Some(Ok(qr.to_vec())),
-            joint: Some(Ok((qr.to_vec(), vec![1.0, 0.0, 0.0]))),
-            ..Default::default()
-        };
-        c.step(t, input);
-    }
+    let (mut t, mut qr) = (0.0, Q0);
+    joint_stream(&mut c, &mut t, &mut qr, 100);
     // Nothing more: the stream stays the source for reference_timeout (50 ms), then dq* comes to
     // rest changing by at most A_MAX·dt per cycle.
     let mut prev = vec![1.0, 0.0, 0.0];

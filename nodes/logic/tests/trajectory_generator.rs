@@ -4,16 +4,17 @@
 
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::planning::MotionLimits;
-use manipulator_core::redundancy::{RedundancyResolver, ResolverConfig};
 use manipulator_core::robots::embedded;
 use manipulator_core::spatial::Frame;
 use manipulator_core::task::{TaskKind, TaskSpace};
 use manipulator_core::RobotModel;
-use node_logic::kinematic_controller::{CartesianSample, ControllerInput, ControllerParams, KinematicController};
+use node_logic::kinematic_controller::{CartesianSample, ControllerInput};
 use node_logic::trajectory_generator::{
     GeneratorInput, GeneratorParams, GoalAnswer, GoalRequest, GoalState, GoalTarget, Reference, TrajectoryGenerator,
 };
 use node_logic::StatusCode;
+
+mod common;
 
 const DT: f64 = 1e-3;
 const Q0: [f64; 3] = [0.3, 0.5, 0.3];
@@ -36,7 +37,7 @@ fn params() -> GeneratorParams {
 
 fn generator() -> (RobotModel, TrajectoryGenerator) {
     let model = embedded("planar3r").unwrap();
-    let g = TrajectoryGenerator::new(&model, params(), 0.0).unwrap();
+    let g = TrajectoryGenerator::new(&model, params(), 0.0);
     (model, g)
 }
 
@@ -50,6 +51,18 @@ fn pose(frame: &str, f: Frame, duration: f64) -> GoalRequest {
 
 fn input(q: &[f64], goals: Vec<GoalRequest>) -> GeneratorInput {
     GeneratorInput { joint_state: Some(Ok(q.to_vec())), controller_heard: true, goals }
+}
+
+/// Steps with `make()`'s input from `t` until the running goal ends (at most until `limit` s);
+/// returns its last answer.
+fn until_end(g: &mut TrajectoryGenerator, t: &mut f64, limit: f64, make: impl Fn() -> GeneratorInput) -> GoalAnswer {
+    while *t < limit {
+        *t += DT;
+        if let Some(a) = g.step(*t, make()).answers.iter().find(|a| a.state != GoalState::Executing) {
+            return a.clone();
+        }
+    }
+    panic!("the goal did not end by {limit} s");
 }
 
 /// Runs joint goals with an ideal servo (the measured state is the reference) from `t`; returns
@@ -180,28 +193,17 @@ fn a_goal_is_aborted_when_joint_states_stop_and_when_the_controller_goes_silent(
     let (_, mut g) = generator();
     g.step(0.0, input(&Q0, vec![joints(&[0.8, 0.5, 0.3], 2.0)]));
     let mut t = 0.0;
-    let mut end = None;
-    while end.is_none() && t < 1.0 {
-        t += DT;
-        let out = g.step(t, GeneratorInput { controller_heard: true, ..Default::default() });
-        end = out.answers.iter().find(|a| a.state == GoalState::Aborted).cloned();
-    }
-    let a = end.expect("aborted");
+    let a = until_end(&mut g, &mut t, 1.0, || GeneratorInput { controller_heard: true, ..Default::default() });
+    assert_eq!(a.state, GoalState::Aborted);
     assert!(a.reason.starts_with("no joint_states for 0.5 s"), "{a:?}");
     assert!((t - 0.5).abs() <= 1.5 * DT, "aborted at {t}");
     // The controller goes silent: aborted, and new goals are rejected until it is heard again.
     let (_, mut g) = generator();
     g.step(0.0, input(&Q0, vec![joints(&[0.8, 0.5, 0.3], 2.0)]));
     let mut t = 0.0;
-    let mut end = None;
-    let mut statuses = Vec::new();
-    while end.is_none() && t < 1.0 {
-        t += DT;
-        let out = g.step(t, GeneratorInput { joint_state: Some(Ok(Q0.to_vec())), ..Default::default() });
-        end = out.answers.iter().find(|a| a.state == GoalState::Aborted).cloned();
-        statuses.extend(out.status);
-    }
-    let a = end.expect("aborted");
+    let a =
+        until_end(&mut g, &mut t, 1.0, || GeneratorInput { joint_state: Some(Ok(Q0.to_vec())), ..Default::default() });
+    assert_eq!(a.state, GoalState::Aborted);
     assert!(a.reason.starts_with("kinematic_controller silent for 0.5 s"), "{a:?}");
     let out = g.step(
         t + DT,
@@ -222,12 +224,7 @@ fn a_goal_not_within_tolerance_after_the_settle_timeout_is_aborted() {
     // The arm never moves (a servo that does not follow).
     g.step(0.0, input(&Q0, vec![joints(&[0.5, 0.5, 0.3], 1.0)]));
     let mut t = 0.0;
-    let mut end = None;
-    while end.is_none() && t < 6.0 {
-        t += DT;
-        end = g.step(t, input(&Q0, vec![])).answers.iter().find(|a| a.state != GoalState::Executing).cloned();
-    }
-    let a = end.expect("ended");
+    let a = until_end(&mut g, &mut t, 6.0, || input(&Q0, vec![]));
     assert_eq!(a.state, GoalState::Aborted);
     assert!(a.reason.starts_with("not within tolerance 3 s after the planned end (error 0.2000 m"), "{a:?}");
     assert!((t - 4.0).abs() <= 1.5 * DT, "aborted at {t}");
@@ -236,21 +233,7 @@ fn a_goal_not_within_tolerance_after_the_settle_timeout_is_aborted() {
 #[test]
 fn a_cartesian_goal_reached_through_the_controller_logic() {
     let (model, mut g) = generator();
-    let mut c = {
-        let mut rc = ResolverConfig::new(TaskSpace::of_kind(TaskKind::PlanarPosition));
-        rc.pose_gain = 20.0;
-        rc.max_acceleration = vec![50.0; 3];
-        let r = RedundancyResolver::new(&model, rc).unwrap();
-        let p = ControllerParams {
-            rate_hz: 1000.0,
-            reference_timeout: 0.05,
-            jog_timeout: 0.1,
-            state_timeout: 0.5,
-            max_tracking_error: 0.2,
-            status_rate_hz: 10.0,
-        };
-        KinematicController::new(&model, p, r).unwrap()
-    };
+    let (_, mut c) = common::controller();
     let mut kin = KinematicsData::new(&model);
     forward_kinematics(&model, &mut kin, &Q0);
     let mut goal = kin.tip;

@@ -45,7 +45,7 @@ fn main() {
     let params = MonitorParams { task, warn_threshold, state_timeout, status_rate_hz: 10.0 };
     let rate = declared.rate_hz;
     log::info!("task rows {:?}, warning below w = {}, {rate} Hz", params.task.rows(), params.warn_threshold);
-    let mut monitor = ManipulabilityMonitor::new(&model, params).unwrap_or_else(|e| fail(e));
+    let mut monitor = ManipulabilityMonitor::new(&model, params);
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
     let topics =

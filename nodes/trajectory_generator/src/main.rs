@@ -29,7 +29,7 @@ fn main() {
     let (params, rate) = (declared.logic(&setup.common), declared.rate_hz);
     let task_rows = params.task.rows().to_vec();
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
-    let mut gen = TrajectoryGenerator::new(&model, params, 0.0).unwrap_or_else(|e| fail(e));
+    let mut gen = TrajectoryGenerator::new(&model, params, 0.0);
     let goal_sub = node.subscription::<Goal>("goal", goal_qos()).unwrap_or_else(|e| fail(e));
     let pose_sub = node.subscription::<PoseStamped>("goal_pose", goal_qos()).unwrap_or_else(|e| fail(e));
     let joints_sub = node.subscription::<JointState>("goal_joints", goal_qos()).unwrap_or_else(|e| fail(e));

@@ -1,0 +1,30 @@
+//! Shared by the logic tests: the planar 3R controller as the suite configures it.
+#![allow(dead_code)]
+
+use manipulator_core::redundancy::{RedundancyResolver, ResolverConfig};
+use manipulator_core::robots::embedded;
+use manipulator_core::task::{TaskKind, TaskSpace};
+use manipulator_core::RobotModel;
+use node_logic::kinematic_controller::{ControllerParams, KinematicController};
+
+/// The controller's acceleration bound in these tests (rad/s²).
+pub const A_MAX: f64 = 50.0;
+
+/// The planar 3R controller of config/planar3r.yaml: (x, y) task, pose gain 20/s, 1 kHz.
+pub fn controller() -> (RobotModel, KinematicController) {
+    let model = embedded("planar3r").unwrap();
+    let mut c = ResolverConfig::new(TaskSpace::of_kind(TaskKind::PlanarPosition));
+    c.pose_gain = 20.0;
+    c.max_acceleration = vec![A_MAX; 3];
+    let resolver = RedundancyResolver::new(&model, c).unwrap();
+    let p = ControllerParams {
+        rate_hz: 1000.0,
+        reference_timeout: 0.05,
+        jog_timeout: 0.1,
+        state_timeout: 0.5,
+        max_tracking_error: 0.2,
+        status_rate_hz: 10.0,
+    };
+    let k = KinematicController::new(&model, p, resolver);
+    (model, k)
+}
