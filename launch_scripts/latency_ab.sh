@@ -19,7 +19,8 @@ for r in $(seq "$rounds"); do
     echo "$side $line" >>"$out"
   done
 done
+median() { sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
 for side in A B; do
-  awk -v s="$side" '$1 == s { for (i = 1; i <= NF; i++) { if ($i == "p50") p50[n] = $(i+1); if ($i == "p99") p99[n] = $(i+1) } n++ }
-    END { asort(p50); asort(p99); m = int((n + 1) / 2); printf "%s (%d runs): median p50 %s ms, median p99 %s ms\n", s, n, p50[m], p99[m] }' "$out"
+  field() { awk -v s="$side" -v k="$1" '$1 == s { for (i = 1; i <= NF; i++) if ($i == k) print $(i+1) }' "$out"; }
+  echo "$side ($rounds runs): median p50 $(field p50 | median) ms, median p99 $(field p99 | median) ms"
 done

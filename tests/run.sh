@@ -3,14 +3,14 @@
 # own virtual environment (target/test-venv, exactly tests/requirements.txt: cyclonedds, numpy,
 # pin = Pinocchio, rosbags, colcon with colcon-ros-cargo and its cargo-ament-build wheel; from
 # PyPI), checks formatting and lints, builds the release binaries the end-to-end tests start,
-# runs every cargo test of the workspace, the Cyclone DDS foreign-peer and fuzz tests and the
-# colcon build test, and ends with one "N passed, N failed" line over all of them.
+# runs every cargo test of the workspace, the Cyclone DDS foreign-peer and fuzz tests, the rclpy
+# (Jazzy, Fast DDS) peer test and the colcon build test, and ends with one "N passed, N failed" line over all of them.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 . tests/python_env.sh || exit 2
-python3 -c "import cyclonedds, numpy, pinocchio, rosbags" || { echo "error: cannot import cyclonedds/numpy/pinocchio/rosbags from $VIRTUAL_ENV" >&2; exit 2; }
+python3 -c "import cyclonedds, numpy, pinocchio, rosbags, rclpy" || { echo "error: cannot import cyclonedds/numpy/pinocchio/rosbags/rclpy from $VIRTUAL_ENV" >&2; exit 2; }
 # plot_run's text needs a TrueType font (its tests draw figures); Debian's DejaVu if missing.
 font=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
 [ -f "$font" ] || { apt-get install -y -qq fonts-dejavu-core >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq fonts-dejavu-core >/dev/null; }; }
@@ -29,10 +29,12 @@ timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
 peer_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/fuzz_peer.py 2>&1 | tee -a "$log"
 fuzz_rc=${PIPESTATUS[0]}
+timeout 300 python3 tests/rclpy_peer.py 2>&1 | tee -a "$log"
+rclpy_rc=${PIPESTATUS[0]}
 timeout 1800 bash tests/colcon_build.sh 2>&1 | tee -a "$log"
 colcon_rc=${PIPESTATUS[0]}
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
-     /^((foreign|fuzz)_peer|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
+     /^((foreign|fuzz|rclpy)_peer|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      END { printf "all: %d passed, %d failed\n", p, f; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
-[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
+[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]

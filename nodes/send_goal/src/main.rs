@@ -70,7 +70,7 @@ enum GoalArg {
 
 fn main() {
     let mut setup = NodeSetup::from_env("send_goal").unwrap_or_else(|e| fail(e));
-    let cli = Cli::parse_from(std::iter::once("send_goal".to_string()).chain(setup.app_args.clone()));
+    let cli = Cli::parse_from(std::iter::once("send_goal".to_string()).chain(plain_numbers(&setup.app_args)));
     let p = &mut setup.params;
     let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
     let task = setup.common.task_space();
@@ -229,4 +229,46 @@ fn main() {
     }
     println!("{msg}");
     std::process::exit(code);
+}
+
+/// Every negative number written the way clap takes it: in exponent notation (what Python prints
+/// for a rounding residue, `-6.123233995736766e-17`) or as `-.5` clap would take it for an
+/// option. Rust prints an f64 without an exponent, exactly (shortest round trip).
+fn plain_numbers(args: &[String]) -> Vec<String> {
+    args.iter()
+        .map(|a| match a.parse::<f64>() {
+            Ok(v) if v.is_finite() && a.starts_with('-') => v.to_string(),
+            _ => a.clone(),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
+        let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+        Cli::try_parse_from(std::iter::once("send_goal".to_string()).chain(plain_numbers(&args)))
+    }
+
+    #[test]
+    fn every_number_a_script_prints_is_taken() {
+        let cli =
+            parse(&["pose", "0.4", "0.1", "0.4", "--quat", "-6.123233995736766e-17", "1.0", "0.0", "-0"]).unwrap();
+        let GoalArg::Pose { xyz, quat, .. } = cli.goal else { panic!("not a pose") };
+        assert_eq!(xyz, vec![0.4, 0.1, 0.4]);
+        let quat = quat.unwrap();
+        assert_eq!(quat[0], -6.123233995736766e-17, "the exact value");
+        assert!(quat[3] == 0.0 && quat[3].is_sign_negative(), "negative zero kept");
+        let cli = parse(&["joints", "1e-3", "-2.5E+0", "-.5"]).unwrap();
+        let GoalArg::Joints { positions, .. } = cli.goal else { panic!("not joints") };
+        assert_eq!(positions, vec![1e-3, -2.5, -0.5]);
+    }
+
+    #[test]
+    fn an_argument_that_is_no_number_is_named() {
+        let e = parse(&["pose", "0.4", "zero", "0.4"]).err().unwrap().to_string();
+        assert!(e.contains("'zero'"), "{e}");
+    }
 }

@@ -1,0 +1,269 @@
+#!/usr/bin/env python3
+"""Jazzy peer test: real rclpy of ROS 2 Jazzy on Fast DDS (rmw_fastrtps_cpp, the Jazzy default
+middleware; the ros-jazzy-* wheels of tests/requirements.txt, no ROS install) beside the running
+suite, as a Jazzy user's tools would be: the graph, the topics with their Jazzy types and QoS,
+the latched URDF, the parameter services, /rosout, and goals and jogging from rclpy, every
+motion judged from the measured /joint_states with this file's own kinematics."""
+import math, os, sys, threading, time
+
+import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from geometry_msgs.msg import PoseStamped, Twist
+from rcl_interfaces.msg import Log
+from rcl_interfaces.srv import GetParameters, ListParameters
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, String
+from visualization_msgs.msg import Marker
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from peer_suite import ROOT, running_suite  # noqa: E402
+
+DOMAIN = int(os.environ.get("RCLPY_PEER_DOMAIN", "73"))
+NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
+L = (1.0, 1.0, 0.3)  # robots/planar3r.urdf
+Q0 = [math.radians(20), math.radians(30), math.radians(20)]  # config/planar3r.yaml
+VMAX, QMAX = 6.0, 2 * math.pi  # robots/planar3r.urdf: velocity and position limits
+
+
+def tip(q):
+    a = np.cumsum(q)
+    return np.array([sum(l * math.cos(x) for l, x in zip(L, a)), sum(l * math.sin(x) for l, x in zip(L, a))])
+
+
+def w_planar_position(q):
+    """Yoshikawa w of the (vx, vy) Jacobian of the planar 3R, written out here."""
+    a = np.cumsum(q)
+    j = np.zeros((2, 3))
+    for c in range(3):
+        j[0, c] = -sum(L[k] * math.sin(a[k]) for k in range(c, 3))
+        j[1, c] = sum(L[k] * math.cos(a[k]) for k in range(c, 3))
+    return math.sqrt(np.linalg.det(j @ j.T))
+
+
+results = []
+
+
+def check(name, ok, detail):
+    results.append(bool(ok))
+    print(f"{'PASS' if ok else 'FAIL'} {name}: {detail}", flush=True)
+
+
+class Probe(Node):
+    """Records what a Jazzy user's tools would see."""
+
+    def __init__(self):
+        super().__init__("rclpy_probe")
+        self.lock = threading.Lock()
+        self.states, self.best_effort, self.w, self.markers, self.rosout, self.description = [], 0, [], [], [], None
+        self.incompatible = []
+        events = SubscriptionEventCallbacks(incompatible_qos=lambda e: self.incompatible.append(("sub", e.last_policy_kind)))
+        pevents = PublisherEventCallbacks(incompatible_qos=lambda e: self.incompatible.append(("pub", e.last_policy_kind)))
+        self.create_subscription(JointState, "/joint_states", self.on_state, 1000, event_callbacks=events)
+        self.create_subscription(JointState, "/joint_states", self.on_best_effort, qos_profile_sensor_data, event_callbacks=events)
+        self.create_subscription(Float64, "/manipulability", lambda m: self.w.append(m.data), 100, event_callbacks=events)
+        self.create_subscription(Marker, "/manipulability/ellipsoid", lambda m: self.markers.append(m), 10, event_callbacks=events)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(String, "/robot_description", self.on_description, latched, event_callbacks=events)
+        self.create_subscription(Log, "/rosout", lambda m: self.rosout.append(m), 1000, event_callbacks=events)
+        self.goal_pose = self.create_publisher(PoseStamped, "/goal_pose", 10, event_callbacks=pevents)
+        self.goal_joints = self.create_publisher(JointState, "/goal_joints", 10, event_callbacks=pevents)
+        self.cmd_vel = self.create_publisher(Twist, "/cmd_vel", 10, event_callbacks=pevents)
+
+    def on_state(self, m):
+        with self.lock:
+            self.states.append((time.monotonic(), list(m.name), list(m.position), list(m.velocity)))
+
+    def on_best_effort(self, _m):
+        self.best_effort += 1
+
+    def on_description(self, m):
+        self.description = m.data
+
+    def q(self):
+        with self.lock:
+            return np.array(self.states[-1][2]) if self.states else None
+
+    def wait_still(self, timeout):
+        """Waits until the measured joints are at rest (|q̇| < 1e-3 for 0.2 s); returns q."""
+        end, still_since = time.monotonic() + timeout, None
+        while time.monotonic() < end:
+            with self.lock:
+                last = self.states[-1] if self.states else None
+            if last and max(abs(v) for v in last[3]) < 1e-3:
+                still_since = still_since or time.monotonic()
+                if time.monotonic() - still_since > 0.2:
+                    return np.array(last[2])
+            else:
+                still_since = None
+            time.sleep(0.01)
+        return self.q()
+
+
+def call(node, srv_type, name, request, timeout=5.0):
+    client = node.create_client(srv_type, name)
+    if not client.wait_for_service(timeout_sec=timeout):
+        return None
+    future = client.call_async(request)
+    end = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < end:
+        time.sleep(0.01)
+    return future.result() if future.done() else None
+
+
+def main():
+    os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)  # read by rclpy.init
+    rclpy.init(args=["--ros-args", "--log-level", "warn"])
+    try:
+        with running_suite(DOMAIN, "rclpy_peer_suite.log") as (suite, _):
+            start = time.monotonic()
+            run(start)
+    finally:
+        rclpy.try_shutdown()
+    failed = results.count(False)
+    print(f"rclpy_peer: {len(results) - failed} passed, {failed} failed")
+    return 1 if failed or not results else 0
+
+
+def run(start):
+    probe = Probe()
+    # One executor thread: rclpy's multi-threaded executor cannot keep up with 1 kHz here.
+    executor = SingleThreadedExecutor()
+    executor.add_node(probe)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+
+    # The graph: every node of the suite visible, as `ros2 node list` shows it.
+    seen, t_all = set(), None
+    while time.monotonic() - start < 30:
+        seen = {n for n, ns in probe.get_node_names_and_namespaces() if ns == "/"}
+        if all(n in seen for n in NODES):
+            t_all = time.monotonic() - start
+            break
+        time.sleep(0.05)
+    check("every suite node in the ROS graph within 5 s of the suite's start",
+          t_all is not None and t_all < 5.0, f"after {t_all:.2f} s" if t_all else f"only {sorted(seen)} after 30 s")
+
+    # Topics with the types a Jazzy user's tools look up.
+    want = {"/joint_states": "sensor_msgs/msg/JointState", "/manipulability": "std_msgs/msg/Float64",
+            "/robot_description": "std_msgs/msg/String", "/manipulability/ellipsoid": "visualization_msgs/msg/Marker",
+            "/goal_pose": "geometry_msgs/msg/PoseStamped", "/cmd_vel": "geometry_msgs/msg/Twist",
+            "/goal_joints": "sensor_msgs/msg/JointState"}
+    types = {}
+    end = time.monotonic() + 10
+    while time.monotonic() < end:
+        types = dict(probe.get_topic_names_and_types())
+        if all(t in types for t in want):
+            break
+        time.sleep(0.1)
+    wrong = {t: types.get(t) for t, ty in want.items() if ty not in (types.get(t) or [])}
+    check("topic types as Jazzy names them (ros2 topic list -t)", not wrong, wrong or f"{len(want)} topics")
+
+    # /joint_states: names, start state, rate, with rclpy's default (reliable) QoS and best effort.
+    time.sleep(2.0)
+    with probe.lock:
+        states = list(probe.states)
+    check("joint_states received by a reliable rclpy subscription", len(states) > 100, f"{len(states)} samples")
+    if not states:
+        return
+    check("joint names from the URDF", states[-1][1] == ["joint1", "joint2", "joint3"], states[-1][1])
+    q0 = np.array(states[-1][2])
+    check("initial configuration of config/planar3r.yaml", np.abs(q0 - Q0).max() < 1e-6, q0.round(6).tolist())
+    recent = [s for s in states if s[0] > states[-1][0] - 1.0]
+    check("joint_states at 1 kHz (samples in the last second)", 900 <= len(recent) <= 1100, len(recent))
+    check("joint_states also reach a best-effort (sensor data QoS) subscription", probe.best_effort > 100, probe.best_effort)
+    w = probe.w[-1] if probe.w else None
+    check("/manipulability equals w of the (x, y) Jacobian at the measured q", w is not None and abs(w - w_planar_position(q0)) < 1e-9,
+          f"{w} vs {w_planar_position(q0):.12f}")
+    with open(os.path.join(ROOT, "robots", "planar3r.urdf")) as f:
+        urdf = f.read()
+    check("latched /robot_description equals robots/planar3r.urdf", probe.description == urdf,
+          "none" if probe.description is None else f"{len(probe.description)} characters")
+    m = probe.markers[-1] if probe.markers else None
+    check("velocity ellipsoid Marker at the tip in base_link", m is not None and m.type == Marker.SPHERE and m.header.frame_id == "base_link"
+          and abs(m.pose.position.x - tip(q0)[0]) < 1e-6, "none" if m is None else f"{m.header.frame_id}, x {m.pose.position.x:.6f}")
+
+    # Parameter services, as `ros2 param list / get` use them.
+    lst = call(probe, ListParameters, "/kinematic_controller/list_parameters", ListParameters.Request())
+    names = list(lst.result.names) if lst else []
+    check("list_parameters of /kinematic_controller", {"pose_gain", "regularisation.delta0", "task"} <= set(names),
+          f"{len(names)} names" if names else "no answer")
+    got = call(probe, GetParameters, "/kinematic_controller/get_parameters", GetParameters.Request(names=["pose_gain", "task"]))
+    vals = [(v.type, v.double_value, v.string_value) for v in got.values] if got else []
+    check("get_parameters: pose_gain 20.0 and task planar_position from config/planar3r.yaml",
+          len(vals) == 2 and vals[0][1] == 20.0 and vals[1][2] == "planar_position", vals or "no answer")
+
+    # /rosout: every node logs there, as rqt_console shows.
+    time.sleep(0.5)
+    loggers = {l.name for l in probe.rosout}
+    check("/rosout records from every suite node", all(n in loggers for n in NODES), sorted(loggers))
+
+    # A pose goal from rclpy, judged from the measured joint states.
+    goal = PoseStamped()
+    goal.header.frame_id = "base_link"
+    goal.header.stamp = probe.get_clock().now().to_msg()
+    goal.pose.position.x, goal.pose.position.y = 1.2, 1.0
+    goal.pose.orientation.w = 1.0
+    n_before = len(probe.states)
+    probe.goal_pose.publish(goal)
+    time.sleep(0.5)
+    q = probe.wait_still(10.0)
+    err = np.linalg.norm(tip(q) - [1.2, 1.0])
+    check("PoseStamped goal from rclpy reached (measured tip)", err < 1e-3, f"{err * 1e3:.3f} mm from (1.2, 1.0)")
+
+    # A joint goal on /goal_joints.
+    j = JointState()
+    j.header.stamp = probe.get_clock().now().to_msg()
+    j.name, j.position = ["joint1", "joint2", "joint3"], [0.5, 0.4, 0.2]
+    probe.goal_joints.publish(j)
+    time.sleep(0.5)
+    q = probe.wait_still(10.0)
+    check("JointState goal on /goal_joints reached (measured joints)", np.abs(q - [0.5, 0.4, 0.2]).max() < 1e-3, q.round(5).tolist())
+
+    # A foreign frame: rejected, nothing moves.
+    bad = PoseStamped()
+    bad.header.frame_id = "world"
+    bad.pose.position.x, bad.pose.position.y = 0.9, 0.9
+    bad.pose.orientation.w = 1.0
+    probe.goal_pose.publish(bad)
+    time.sleep(1.0)
+    moved = np.abs(probe.q() - q).max()
+    check("a goal in a foreign frame moves nothing", moved < 1e-6, f"largest change {moved:.2e} rad")
+    hit = [l.msg for l in probe.rosout if l.name == "trajectory_generator" and "frame_id 'world'" in l.msg]
+    check("its rejection reason on /rosout", bool(hit), hit[0] if hit else "not logged")
+
+    # Jogging with geometry_msgs/Twist on /cmd_vel at 50 Hz for 1 s: the tip moves along +y by
+    # the speed times the time the twists were sent plus the controller's jog_timeout (0.1 s),
+    # less the acceleration ramps (within 10 %).
+    p0 = tip(probe.q())
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 1.0:
+        t = Twist()
+        t.linear.y = 0.05
+        probe.cmd_vel.publish(t)
+        time.sleep(0.02)
+    sent = time.monotonic() - t0
+    q = probe.wait_still(5.0)
+    d = tip(q) - p0
+    want = 0.05 * (sent + 0.1)
+    check("Twist on /cmd_vel jogs the tip along +y", abs(d[1] - want) < 0.1 * want and abs(d[0]) < 0.05 * want,
+          f"moved ({d[0] * 1e3:.2f}, {d[1] * 1e3:.2f}) mm, expected (0, {want * 1e3:.1f}) mm")
+
+    # Everything the arm did, from every measured sample since the first goal.
+    with probe.lock:
+        motion = probe.states[n_before:]
+    vpeak = max(max(abs(v) for v in s[3]) for s in motion)
+    qpeak = max(max(abs(x) for x in s[2]) for s in motion)
+    check("measured joint speeds within the URDF limit (6 rad/s) throughout", vpeak <= VMAX * 1.01, f"peak {vpeak:.3f} rad/s")
+    check("no joint past its position limit", qpeak <= QMAX, f"largest |q| {qpeak:.4f}")
+    check("no QoS incompatibility reported to rclpy", not probe.incompatible, probe.incompatible or "none")
+    executor.shutdown(timeout_sec=2.0)
+    spinner.join(timeout=2.0)
+    probe.destroy_node()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
