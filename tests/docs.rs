@@ -10,8 +10,8 @@ const NODES: [&str; 4] = ["joint_servo", "kinematic_controller", "trajectory_gen
 const BEGIN: &str = "<!-- parameters: generated from the nodes' declarations by tests/docs.rs -->";
 const END: &str = "<!-- /parameters -->";
 
-/// (name, type, default, range, description) as the node declares them.
-type Row = [String; 5];
+/// (name, type, default, range, description, live or read-only) as the node declares them.
+type Row = [String; 6];
 
 fn listed(node: &str) -> Vec<Row> {
     let out = std::process::Command::new(bin(node)).arg("--list-parameters").output().unwrap();
@@ -20,8 +20,9 @@ fn listed(node: &str) -> Vec<Row> {
         .unwrap()
         .lines()
         .map(|l| {
-            let f: Vec<&str> = l.splitn(5, '\t').collect();
-            assert_eq!(f.len(), 5, "{node}: a listing line has 5 fields: {l:?}");
+            let f: Vec<&str> = l.splitn(6, '\t').collect();
+            assert_eq!(f.len(), 6, "{node}: a listing line has 6 fields: {l:?}");
+            assert!(f[5] == "live" || f[5] == "read-only", "{node}: {l:?}");
             assert!(!f[4].is_empty(), "{node}: parameter '{}' has no description", f[0]);
             std::array::from_fn(|i| f[i].to_string())
         })
@@ -30,7 +31,8 @@ fn listed(node: &str) -> Vec<Row> {
 
 fn cells(r: &Row) -> String {
     let default = if r[2].is_empty() { "(empty)".to_string() } else { r[2].replace('|', "\\|") };
-    format!("`{}` | {} | {} | {} | {}", r[0], r[1], default, r[3], r[4].replace('|', "\\|"))
+    let live = if r[5] == "live" { "yes" } else { "" };
+    format!("`{}` | {} | {} | {} | {live} | {}", r[0], r[1], default, r[3], r[4].replace('|', "\\|"))
 }
 
 /// The generated block: the common parameters, then one table row per node parameter.
@@ -39,12 +41,12 @@ fn tables() -> String {
     let common: Vec<Row> = lists[0].1.iter().filter(|r| lists.iter().all(|(_, l)| l.contains(r))).cloned().collect();
     assert!(common.len() >= 5, "the common parameters: {common:?}");
     let mut s = format!(
-        "{BEGIN}\nCommon to every node:\n\n| parameter | type | default | range | meaning |\n|---|---|---|---|---|\n"
+        "{BEGIN}\nCommon to every node:\n\n| parameter | type | default | range | live | meaning |\n|---|---|---|---|---|---|\n"
     );
     for r in &common {
         s += &format!("| {} |\n", cells(r));
     }
-    s += "\n| node | parameter | type | default | range | meaning |\n|---|---|---|---|---|---|\n";
+    s += "\n| node | parameter | type | default | range | live | meaning |\n|---|---|---|---|---|---|---|\n";
     for (node, rows) in &lists {
         for (k, r) in rows.iter().filter(|r| !common.contains(r)).enumerate() {
             s += &format!("| {} | {} |\n", if k == 0 { node } else { "" }, cells(r));

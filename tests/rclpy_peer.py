@@ -13,8 +13,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from geometry_msgs.msg import PoseStamped, Twist
-from rcl_interfaces.msg import Log
-from rcl_interfaces.srv import GetParameters, ListParameters
+from rcl_interfaces.msg import Log, Parameter, ParameterEvent, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from visualization_msgs.msg import Marker
@@ -22,7 +22,7 @@ from visualization_msgs.msg import Marker
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from peer_suite import ROOT, running_suite  # noqa: E402
 
-DOMAIN = int(os.environ.get("RCLPY_PEER_DOMAIN", "73"))
+DOMAIN = int(os.environ.get("RCLPY_PEER_DOMAIN", "91"))  # no other test uses 91
 NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
 L = (1.0, 1.0, 0.3)  # robots/planar3r.urdf
 Q0 = [math.radians(20), math.radians(30), math.radians(20)]  # config/planar3r.yaml
@@ -69,6 +69,8 @@ class Probe(Node):
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(String, "/robot_description", self.on_description, latched, event_callbacks=events)
         self.create_subscription(Log, "/rosout", lambda m: self.rosout.append(m), 1000, event_callbacks=events)
+        self.param_events = []
+        self.create_subscription(ParameterEvent, "/parameter_events", lambda m: self.param_events.append(m), 100)
         self.goal_pose = self.create_publisher(PoseStamped, "/goal_pose", 10, event_callbacks=pevents)
         self.goal_joints = self.create_publisher(JointState, "/goal_joints", 10, event_callbacks=pevents)
         self.cmd_vel = self.create_publisher(Twist, "/cmd_vel", 10, event_callbacks=pevents)
@@ -231,13 +233,15 @@ def run(start):
     probe.goal_pose.publish(bad)
     time.sleep(1.0)
     moved = np.abs(probe.q() - q).max()
-    check("a goal in a foreign frame moves nothing", moved < 1e-6, f"largest change {moved:.2e} rad")
+    # The DC-motor plant still settles by a few µrad after a goal; an accepted goal would move 0.4 rad.
+    check("a goal in a foreign frame moves nothing", moved < 1e-4, f"largest change {moved:.2e} rad")
     hit = [l.msg for l in probe.rosout if l.name == "trajectory_generator" and "frame_id 'world'" in l.msg]
     check("its rejection reason on /rosout", bool(hit), hit[0] if hit else "not logged")
 
     # Jogging with geometry_msgs/Twist on /cmd_vel at 50 Hz for 1 s: the tip moves along +y by
     # the speed times the time the twists were sent plus the controller's jog_timeout (0.1 s),
-    # less the acceleration ramps (within 10 %).
+    # within 20 %: the acceleration ramps take about 2 %, and a gap of more than jog_timeout
+    # between two twists from this Python loop on a loaded machine pauses the jog (seen: 12 %).
     p0 = tip(probe.q())
     t0 = time.monotonic()
     while time.monotonic() - t0 < 1.0:
@@ -249,8 +253,58 @@ def run(start):
     q = probe.wait_still(5.0)
     d = tip(q) - p0
     want = 0.05 * (sent + 0.1)
-    check("Twist on /cmd_vel jogs the tip along +y", abs(d[1] - want) < 0.1 * want and abs(d[0]) < 0.05 * want,
+    check("Twist on /cmd_vel jogs the tip along +y", abs(d[1] - want) < 0.2 * want and abs(d[0]) < 0.05 * want,
           f"moved ({d[0] * 1e3:.2f}, {d[1] * 1e3:.2f}) mm, expected (0, {want * 1e3:.1f}) mm")
+
+    # Live parameters: set, refused values, read-only ones, and a change of behaviour.
+    def set_double(name, value):
+        req = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))])
+        res = call(probe, SetParameters, "/kinematic_controller/set_parameters", req)
+        return (res.results[0].successful, res.results[0].reason) if res else (None, "no answer")
+
+    def get_double(name):
+        got = call(probe, GetParameters, "/kinematic_controller/get_parameters", GetParameters.Request(names=[name]))
+        return got.values[0].double_value if got else None
+
+    ok, reason = set_double("pose_gain", 5.0)
+    check("set_parameters pose_gain 5.0 accepted and read back", ok and get_double("pose_gain") == 5.0, f"{ok} '{reason}', now {get_double('pose_gain')}")
+    time.sleep(0.3)
+    events = [e for e in probe.param_events if e.node == "/kinematic_controller" and any(p.name == "pose_gain" for p in e.changed_parameters)]
+    check("the change on /parameter_events", bool(events), f"{len(probe.param_events)} events")
+    ok, reason = set_double("pose_gain", -1.0)
+    check("a value outside the range refused with the reason, nothing changed", ok is False and "must be >= 0" in reason and get_double("pose_gain") == 5.0,
+          f"{ok} '{reason}'")
+    ok, reason = set_double("rate_hz", 500.0)
+    check("a read-only parameter refused", ok is False and "read-only" in reason, f"{ok} '{reason}'")
+
+    # The same Cartesian goal from the same start, without and then with the manipulability
+    # gradient in the null space (criterion.manipulability set live): the redundant joint ends
+    # elsewhere and w is higher.
+    def pose_goal(x, y):
+        g = PoseStamped()
+        g.header.stamp = probe.get_clock().now().to_msg()
+        g.pose.position.x, g.pose.position.y = x, y
+        g.pose.orientation.w = 1.0
+        probe.goal_pose.publish(g)
+        time.sleep(0.5)
+        return probe.wait_still(10.0)
+
+    def from_start(gain):
+        j = JointState()
+        j.name, j.position = ["joint1", "joint2", "joint3"], [0.5, 0.4, 0.2]
+        probe.goal_joints.publish(j)
+        time.sleep(0.5)
+        probe.wait_still(10.0)
+        set_double("criterion.manipulability", gain)
+        return pose_goal(0.6, 1.6)
+
+    qa, qb = from_start(0.0), from_start(3.0)
+    set_double("criterion.manipulability", 0.0)
+    wa, wb = w_planar_position(qa), w_planar_position(qb)
+    ea, eb = (np.linalg.norm(tip(q) - [0.6, 1.6]) for q in (qa, qb))
+    check("criterion.manipulability set live changes the motion: same tip, other posture, higher w",
+          ea < 1e-3 and eb < 1e-3 and np.abs(qa - qb).max() > 0.05 and wb > wa,
+          f"w {wa:.4f} -> {wb:.4f}, joints differ by {np.abs(qa - qb).max():.3f} rad, tip errors {ea * 1e3:.2f}, {eb * 1e3:.2f} mm")
 
     # Everything the arm did, from every measured sample since the first goal.
     with probe.lock:

@@ -68,6 +68,11 @@ impl MotorParams {
         Ok(())
     }
 
+    /// Joint speed the motor reaches at v_max without load: ω = K·v_max/Ke (rad/s at the joint).
+    pub fn no_load_joint_speed(&self) -> f64 {
+        self.gear * self.v_max / self.ke
+    }
+
     /// Effective inertia Ie = Im + K²·IL and friction Kae = Kam + K²·KaL (motor side).
     pub fn effective(&self, load_inertia: f64) -> (f64, f64) {
         (self.im + self.gear * self.gear * load_inertia, self.kam + self.gear * self.gear * self.kal)

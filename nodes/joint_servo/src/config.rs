@@ -3,7 +3,7 @@
 
 use manipulator_core::joint_control::ControlLaw;
 use manipulator_core::motor::{GainDesign, MotorParams};
-use manipulator_core::plant::{DcMotorConfig, PlantConfig};
+use manipulator_core::plant::{DcMotorConfig, PlantConfig, SpeedShortfall, SPEED_HEADROOM};
 use manipulator_core::RobotModel;
 use node_logic::joint_servo::ServoParams;
 use serde::{Deserialize, Serialize};
@@ -196,7 +196,13 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
 }
 /// Logs the gain design of every joint; with `--design` prints it and exits (0), or exits 2
 /// when the plant has no design.
-pub fn log_design(names: &[String], design: &[GainDesign], design_only: bool) {
+pub fn log_design(names: &[String], design: &[GainDesign], shortfalls: &[SpeedShortfall], design_only: bool) {
+    for s in shortfalls {
+        log::warn!(
+            "joint '{}': its velocity limit {:.3} rad/s is more than {:.0} % of the {:.3} rad/s its motor reaches without load: near that speed the servo has no voltage left to correct errors; lower the limit in the URDF",
+            s.joint, s.limit, SPEED_HEADROOM * 100.0, s.no_load_speed
+        );
+    }
     for (name, d) in names.iter().zip(design) {
         let resonance = match d.wr {
             Some(w) if d.resonance_ok => format!(", ωr {w:.1} rad/s: ωn < ωr/2 ok"),
@@ -220,8 +226,9 @@ pub fn log_design(names: &[String], design: &[GainDesign], design_only: bool) {
         }
         for (name, d) in names.iter().zip(design) {
             let wr = d.wr.map_or("none".into(), |w| format!("{w:.3}"));
+            let speed_ok = !shortfalls.iter().any(|s| &s.joint == name);
             println!(
-                "{name} KP {:.6} KD {:.6} Ie {:.6e} Kae {:.6e} e_rp_per_tau0 {:.6e} wr {wr} resonance_ok {}",
+                "{name} KP {:.6} KD {:.6} Ie {:.6e} Kae {:.6e} e_rp_per_tau0 {:.6e} wr {wr} resonance_ok {} speed_ok {speed_ok}",
                 d.kp, d.kd, d.ie, d.kae, d.error_per_tau0, d.resonance_ok
             );
         }

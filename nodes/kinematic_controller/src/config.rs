@@ -3,8 +3,9 @@
 
 use manipulator_core::redundancy::{CriterionGains, Regularisation, ResolverConfig, SecondaryTask};
 use manipulator_core::RobotModel;
-use node_logic::kinematic_controller::ControllerParams;
+use node_logic::kinematic_controller::{ControllerParams, KinematicController};
 use serde::{Deserialize, Serialize};
+use suite_ros::declare::{Declared, Live, ParameterValue};
 use suite_ros::robot::CommonParameters;
 use suite_ros::{ParamError, PerJoint};
 
@@ -29,31 +30,31 @@ suite_ros::parameters! {
         /// Control rate (Hz).
         rate_hz: f64 = 1000.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
         /// Kp of the closed loop V = V* + Kp (X* − X) (1/s).
-        pose_gain: f64 = 20.0, "pose_gain", ">= 0 (1/s)", |v| v >= 0.0;
+        pose_gain: Live<f64> = 20.0, "pose_gain", ">= 0 (1/s)", |v| v >= 0.0;
         /// δ0 of the damped pseudo-inverse: δ = δ0 (1 − w/w0)² for w < w0.
-        delta0: f64 = 0.0, "regularisation.delta0", ">= 0", |v| v >= 0.0;
+        delta0: Live<f64> = 0.0, "regularisation.delta0", ">= 0", |v| v >= 0.0;
         /// w0 below which the damping acts.
-        w0: f64 = 0.0, "regularisation.w0", ">= 0", |v| v >= 0.0;
+        w0: Live<f64> = 0.0, "regularisation.w0", ">= 0", |v| v >= 0.0;
         /// Null-space gain on the gradient of Yoshikawa's w.
-        manipulability: f64 = 0.0, "criterion.manipulability", ">= 0", |v| v >= 0.0;
+        manipulability: Live<f64> = 0.0, "criterion.manipulability", ">= 0", |v| v >= 0.0;
         /// Null-space gain on the gradient of the joint-limit distance.
-        joint_limits: f64 = 0.0, "criterion.joint_limits", ">= 0", |v| v >= 0.0;
+        joint_limits: Live<f64> = 0.0, "criterion.joint_limits", ">= 0", |v| v >= 0.0;
         /// Posture target q2* of a secondary joint task (rad or m, one per joint); empty: none.
         joint_target: Vec<f64> = Vec::new(), "null_space.joint_target";
         /// Gain H = gain·I of that secondary task (1/s).
-        joint_gain: f64 = 0.0, "null_space.joint_gain", ">= 0 (1/s)", |v| v >= 0.0;
+        joint_gain: Live<f64> = 0.0, "null_space.joint_gain", ">= 0 (1/s)", |v| v >= 0.0;
         /// Scale dq* as a whole to the URDF velocity limits.
-        limit_velocity: bool = true, "limit_velocity";
+        limit_velocity: Live<bool> = true, "limit_velocity";
         /// Bound on the change of dq* per second (rad/s²), one factor for all joints; 0 for every joint: none.
         max_joint_acceleration: PerJoint = 50.0, "max_joint_acceleration", ">= 0 (rad/s²)", |v| v >= 0.0;
         /// Seconds before a Cartesian or joint reference counts as stale.
-        reference_timeout: f64 = 0.05, "reference_timeout", "> 0 (s)", |v| v > 0.0;
+        reference_timeout: Live<f64> = 0.05, "reference_timeout", "> 0 (s)", |v| v > 0.0;
         /// Seconds before a jog command counts as stale.
-        jog_timeout: f64 = 0.1, "jog_timeout", "> 0 (s)", |v| v > 0.0;
+        jog_timeout: Live<f64> = 0.1, "jog_timeout", "> 0 (s)", |v| v > 0.0;
         /// Seconds without joint_states before q* is held.
-        state_timeout: f64 = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
+        state_timeout: Live<f64> = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
         /// When the measured arm is this far from q* (the servo stopped following), q* restarts from the measured state (rad or m).
-        max_tracking_error: f64 = 0.2, "max_tracking_error", "> 0 (rad or m)", |v| v > 0.0;
+        max_tracking_error: Live<f64> = 0.2, "max_tracking_error", "> 0 (rad or m)", |v| v > 0.0;
         /// Seconds a cycle may wait for the period's Cartesian sample, at most 0.9/rate_hz (0: never).
         reference_sync_wait: f64 = 0.0008, "reference_sync_wait", ">= 0 (s)", |v| v >= 0.0;
         /// joint_reference, forward_position, forward_velocity or joint_trajectory.
@@ -61,6 +62,38 @@ suite_ros::parameters! {
         /// Topic of the output (empty: joint_command, or the ros2_controllers controller's command topic).
         output_topic: String = "", "output_topic";
     }
+}
+
+/// Parameters set at run time (already checked by the node's validator): into the declared
+/// struct, then into the resolver and the logic, for the next cycle.
+pub fn take_changes(
+    changes: Vec<(String, ParameterValue)>,
+    p: &mut ControllerParameters,
+    logic: &mut KinematicController,
+) {
+    for (name, value) in changes {
+        match p.apply(&name, &value) {
+            Ok(_) => log::info!("parameter '{name}' set to {value:?}"),
+            Err(e) => log::error!("{e}"),
+        }
+        apply_live(p, logic);
+    }
+}
+
+/// The gains and timeouts a run-time parameter change reaches: written into the resolver and the
+/// controller logic (taken on the next cycle).
+fn apply_live(p: &ControllerParameters, logic: &mut KinematicController) {
+    let r = &mut logic.resolver_mut().config;
+    r.pose_gain = p.pose_gain.0;
+    r.regularisation = Regularisation { delta0: p.delta0.0, w0: p.w0.0 };
+    r.criterion = CriterionGains { manipulability: p.manipulability.0, joint_limits: p.joint_limits.0 };
+    r.limit_velocity = p.limit_velocity.0;
+    for t in &mut r.secondary {
+        if let SecondaryTask::JointPosition { gain } = t {
+            gain.iter_mut().for_each(|g| *g = p.joint_gain.0);
+        }
+    }
+    logic.set_params(p.controller_params());
 }
 
 pub struct Config {
@@ -74,14 +107,25 @@ pub struct Config {
 }
 
 impl ControllerParameters {
+    fn controller_params(&self) -> ControllerParams {
+        ControllerParams {
+            rate_hz: self.rate_hz,
+            reference_timeout: self.reference_timeout.0,
+            jog_timeout: self.jog_timeout.0,
+            state_timeout: self.state_timeout.0,
+            max_tracking_error: self.max_tracking_error.0,
+            status_rate_hz: 10.0,
+        }
+    }
+
     /// The rules across parameters, and the typed configuration.
-    pub fn validate(self, common: &CommonParameters, model: &RobotModel) -> Result<Config, ParamError> {
+    pub fn validate(&self, common: &CommonParameters, model: &RobotModel) -> Result<Config, ParamError> {
         let n = model.nq();
         let mut c = ResolverConfig::new(common.task_space());
-        c.pose_gain = self.pose_gain;
-        c.regularisation = Regularisation { delta0: self.delta0, w0: self.w0 };
-        c.criterion = CriterionGains { manipulability: self.manipulability, joint_limits: self.joint_limits };
-        c.limit_velocity = self.limit_velocity;
+        c.pose_gain = self.pose_gain.0;
+        c.regularisation = Regularisation { delta0: self.delta0.0, w0: self.w0.0 };
+        c.criterion = CriterionGains { manipulability: self.manipulability.0, joint_limits: self.joint_limits.0 };
+        c.limit_velocity = self.limit_velocity.0;
         let acc = self.max_joint_acceleration.resolve("max_joint_acceleration", n)?;
         c.max_acceleration = if acc.iter().all(|&a| a > 0.0) {
             acc
@@ -99,7 +143,7 @@ impl ControllerParameters {
                     self.joint_target.len()
                 )));
             }
-            c.secondary.push(SecondaryTask::JointPosition { gain: vec![self.joint_gain; n] });
+            c.secondary.push(SecondaryTask::JointPosition { gain: vec![self.joint_gain.0; n] });
         }
         if self.reference_sync_wait > 0.9 / self.rate_hz {
             return Err(ParamError(format!(
@@ -107,16 +151,9 @@ impl ControllerParameters {
                 self.reference_sync_wait
             )));
         }
-        let controller = ControllerParams {
-            rate_hz: self.rate_hz,
-            reference_timeout: self.reference_timeout,
-            jog_timeout: self.jog_timeout,
-            state_timeout: self.state_timeout,
-            max_tracking_error: self.max_tracking_error,
-            status_rate_hz: 10.0,
-        };
+        let controller = self.controller_params();
         let output_topic = if !self.output_topic.is_empty() {
-            self.output_topic
+            self.output_topic.clone()
         } else {
             match self.output {
                 OutputKind::ForwardPosition => "/forward_position_controller/commands",
@@ -128,7 +165,7 @@ impl ControllerParameters {
         };
         Ok(Config {
             resolver: c,
-            joint_target: self.joint_target,
+            joint_target: self.joint_target.clone(),
             controller,
             reference_sync_wait: self.reference_sync_wait,
             output: self.output,

@@ -23,7 +23,7 @@ use suite_ros::status::StatusPublisher;
 fn main() {
     let mut setup = NodeSetup::from_env("kinematic_controller").unwrap_or_else(|e| fail(e));
     let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
-    let declared: config::ControllerParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    let mut declared: config::ControllerParameters = setup.parameters().unwrap_or_else(|e| fail(e));
     let cfg = declared.validate(&setup.common, &model).unwrap_or_else(|e| fail(e));
     let mut resolver = RedundancyResolver::new(&model, cfg.resolver).unwrap_or_else(|e| fail(e));
     if !cfg.joint_target.is_empty() {
@@ -48,6 +48,7 @@ fn main() {
     let mut unsent = Throttle::new(1.0);
     let (cycles, missed) = node.run_at(rate, |now| {
         let t = node.seconds(now);
+        config::take_changes(node.parameter_changes(), &mut declared, &mut logic);
         // While a Cartesian reference streams, wait briefly for this period's sample: that
         // aligns the cycle with the generator's instead of adding up to one period of delay.
         let mut cart = take_latest(&cart_sub);

@@ -133,6 +133,16 @@ impl KinematicController {
         &self.resolver
     }
 
+    /// For a change of gains at run time (taken on the next step).
+    pub fn resolver_mut(&mut self) -> &mut RedundancyResolver {
+        &mut self.resolver
+    }
+
+    /// New timeouts and bounds at run time (taken on the next step).
+    pub fn set_params(&mut self, params: ControllerParams) {
+        self.params = params;
+    }
+
     fn log_error(&mut self, now: f64, e: &str) {
         if self.bad_input.ready(now) {
             log::error!("{e}");

@@ -65,6 +65,11 @@ impl ManipulabilityMonitor {
         }
     }
 
+    /// A new warning threshold at run time.
+    pub fn set_warn_threshold(&mut self, w: f64) {
+        self.params.warn_threshold = w;
+    }
+
     /// One cycle at node time `now` (s) with the joint state that arrived since the last.
     pub fn step(&mut self, now: f64, joint_state: Option<Result<Vec<f64>, String>>) -> MonitorOutput {
         let timeout = self.params.state_timeout;

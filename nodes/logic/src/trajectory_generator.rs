@@ -183,6 +183,12 @@ impl TrajectoryGenerator {
         }
     }
 
+    /// New limits, tolerances and timeouts at run time: the next goal is planned with them and
+    /// the running one judged by them from the next step.
+    pub fn set_params(&mut self, params: GeneratorParams) {
+        self.params = params;
+    }
+
     /// Is a goal running?
     pub fn active_goal(&self) -> Option<u32> {
         self.active.as_ref().map(|a| a.id)

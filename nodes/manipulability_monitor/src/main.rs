@@ -19,6 +19,7 @@ use manipulator_msgs::std_msgs::{ColorRGBA, Float64, Header, StringMsg};
 use manipulator_msgs::visualization_msgs::Marker;
 use node_logic::manipulability_monitor::{ManipulabilityMonitor, Measured, MonitorParams};
 use suite_ros::convert::{by_joint_name, plausible, pose_from_frame, quaternion_to_msg};
+use suite_ros::declare::{Declared, Live};
 use suite_ros::fail;
 use suite_ros::node::{latched_qos, stream_pub_qos, stream_qos, take_latest, NodeSetup};
 use suite_ros::status::StatusPublisher;
@@ -29,7 +30,7 @@ suite_ros::parameters! {
         /// Publication rate (Hz).
         rate_hz: f64 = 100.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
         /// Warn, and report near singularity on monitor_status, when Yoshikawa's w falls below this.
-        warn_threshold: f64 = 0.01, "warn_threshold", ">= 0", |v| v >= 0.0;
+        warn_threshold: Live<f64> = 0.01, "warn_threshold", ">= 0", |v| v >= 0.0;
         /// Seconds without joint_states before monitor_status says stale input.
         state_timeout: f64 = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
     }
@@ -39,9 +40,9 @@ fn main() {
     let mut setup = NodeSetup::from_env("manipulability_monitor").unwrap_or_else(|e| fail(e));
     let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
     let urdf = setup.common.urdf_text().unwrap_or_else(|e| fail(e));
-    let declared: MonitorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    let mut declared: MonitorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
     let (task, warn_threshold, state_timeout) =
-        (setup.common.task_space(), declared.warn_threshold, declared.state_timeout);
+        (setup.common.task_space(), declared.warn_threshold.0, declared.state_timeout);
     let params = MonitorParams { task, warn_threshold, state_timeout, status_rate_hz: 10.0 };
     let rate = declared.rate_hz;
     log::info!("task rows {:?}, warning below w = {}, {rate} Hz", params.task.rows(), params.warn_threshold);
@@ -60,6 +61,11 @@ fn main() {
     let status_pub = StatusPublisher::new(&mut node, "monitor_status").unwrap_or_else(|e| fail(e));
     let names: Vec<&str> = model.joint_names().collect();
     node.run_at(rate, |now| {
+        for (name, value) in node.parameter_changes() {
+            if declared.apply(&name, &value).is_ok() {
+                monitor.set_warn_threshold(declared.warn_threshold.0);
+            }
+        }
         let state = take_latest(&js_sub)
             .map(|js| by_joint_name(&names, &js.name, &js.position, "joint_states").and_then(|q| plausible(&model, q)));
         let out = monitor.step(node.seconds(now), state);

@@ -15,18 +15,68 @@
 //! }
 //! ```
 
-use ros2_client::ParameterValue;
+pub use ros2_client::ParameterValue;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
 use crate::params::{describe, ParamError, Params};
 
 /// A declared parameter struct (written by [`parameters!`](crate::parameters)).
-pub trait Declared: Sized {
+pub trait Declared: Sized + Default + 'static {
     /// Every parameter of the struct, in declaration order.
     fn declarations() -> Vec<Declaration>;
     /// Reads every field from the parameter store, checking each against its range.
     fn read(p: &mut Params) -> Result<Self, ParamError>;
+    /// Sets field `name` from a value set at run time, with the same checks as at start-up;
+    /// `Ok(false)` when the struct has no such parameter. Read-only fields are refused.
+    fn apply(&mut self, name: &str, value: &ParameterValue) -> Result<bool, ParamError>;
+}
+
+/// A parameter that may change while the node runs (`ros2 param set`): the node takes the new
+/// value on its next cycle. Every other parameter is read-only after start-up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Live<T>(pub T);
+
+impl From<f64> for Live<f64> {
+    fn from(v: f64) -> Live<f64> {
+        Live(v)
+    }
+}
+
+impl From<bool> for Live<bool> {
+    fn from(v: bool) -> Live<bool> {
+        Live(v)
+    }
+}
+
+impl<T: ParamType> ParamType for Live<T> {
+    const ROS_TYPE: &'static str = T::ROS_TYPE;
+    const LIVE: bool = true;
+    fn read(p: &mut Params, name: &str, default: &Self) -> Result<Self, ParamError> {
+        T::read(p, name, &default.0).map(Live)
+    }
+    fn value(&self) -> ParameterValue {
+        self.0.value()
+    }
+    fn numbers(&self) -> Vec<f64> {
+        self.0.numbers()
+    }
+}
+
+/// Reads one value set at run time as type `T`, with the start-up checks of `range`.
+pub fn read_one<T: ParamType>(
+    name: &str,
+    value: &ParameterValue,
+    default: &T,
+    check: impl FnOnce(&T) -> Result<(), ParamError>,
+) -> Result<T, ParamError> {
+    if !T::LIVE {
+        return Err(ParamError(format!("parameter '{name}' is read-only: it is taken at start-up only")));
+    }
+    let mut p = Params::from_values([(name.to_string(), value.clone())]);
+    let v = T::read(&mut p, name, default)?;
+    check(&v)?;
+    Ok(v)
 }
 
 /// What one parameter is, for `--list-parameters`, the README table and ROS.
@@ -40,12 +90,16 @@ pub struct Declaration {
     pub description: String,
     /// The valid range in words ("> 0 (s)"), empty when any value of the type is valid.
     pub range: &'static str,
+    /// Taken at start-up only (not [`Live`]).
+    pub read_only: bool,
 }
 
 impl Declaration {
-    /// One line of `--list-parameters`: name, type, default, range, description (tab-separated).
+    /// One line of `--list-parameters`: name, type, default, range, description, and `live`
+    /// or `read-only` (tab-separated).
     pub fn line(&self) -> String {
-        format!("{}\t{}\t{}\t{}\t{}", self.name, self.ros_type, self.default, self.range, self.description)
+        let access = if self.read_only { "read-only" } else { "live" };
+        format!("{}\t{}\t{}\t{}\t{}\t{access}", self.name, self.ros_type, self.default, self.range, self.description)
     }
 }
 
@@ -53,6 +107,8 @@ impl Declaration {
 pub trait ParamType: Sized {
     /// ROS 2's name of the type (what `ros2 param describe` shows).
     const ROS_TYPE: &'static str;
+    /// May change at run time ([`Live`]).
+    const LIVE: bool = false;
     fn read(p: &mut Params, name: &str, default: &Self) -> Result<Self, ParamError>;
     fn value(&self) -> ParameterValue;
     /// The numbers a range check applies to (none for strings, booleans and choices).
@@ -174,8 +230,8 @@ macro_rules! choice_parameter {
             fn read(p: &mut $crate::Params, name: &str, default: &Self) -> Result<Self, $crate::ParamError> {
                 $crate::declare::read_choice(p, name, default)
             }
-            fn value(&self) -> ros2_client::ParameterValue {
-                ros2_client::ParameterValue::String($crate::declare::choice_name(self))
+            fn value(&self) -> $crate::declare::ParameterValue {
+                $crate::declare::ParameterValue::String($crate::declare::choice_name(self))
             }
         }
     )*};
@@ -233,8 +289,22 @@ macro_rules! parameters {
                         default: $crate::declare::shown(&$crate::declare::ParamType::value(&d.$field)),
                         description: $crate::declare::description(&[$($doc),*]),
                         range: $crate::parameters!(@range $($range)?),
+                        read_only: !<$ty as $crate::declare::ParamType>::LIVE,
                     }
                 ),*]
+            }
+
+            fn apply(&mut self, name: &str, value: &$crate::declare::ParameterValue) -> Result<bool, $crate::ParamError> {
+                $(
+                    if name == $ros {
+                        self.$field = $crate::declare::read_one::<$ty>(name, value, &self.$field, |_v| {
+                            $( $crate::declare::check(_v, $ros, $range, $ok)?; )?
+                            Ok(())
+                        })?;
+                        return Ok(true);
+                    }
+                )*
+                Ok(false)
             }
 
             fn read(p: &mut $crate::Params) -> Result<Self, $crate::ParamError> {
@@ -276,7 +346,7 @@ mod tests {
             /// on two lines.
             rate_hz: f64 = 1000.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
             /// Gains.
-            gain: PerJoint = 2.0, "control.gain", ">= 0", |v| v >= 0.0;
+            gain: Live<f64> = 2.0, "control.gain", ">= 0", |v| v >= 0.0;
             /// Mode.
             mode: Mode = Mode::SlowAndSteady, "mode";
             /// Name.
@@ -293,21 +363,38 @@ mod tests {
     fn declarations_carry_names_types_defaults_ranges_and_descriptions() {
         let d = Example::declarations();
         assert_eq!(d.len(), 4);
-        assert_eq!(d[0].line(), "rate_hz\tdouble\t1000\tin (0, 10000]\tLoop rate (Hz), on two lines.");
-        assert_eq!((d[1].name, d[1].ros_type, d[1].default.as_str()), ("control.gain", "double or double[]", "2"));
+        assert_eq!(d[0].line(), "rate_hz\tdouble\t1000\tin (0, 10000]\tLoop rate (Hz), on two lines.\tread-only");
+        assert!(!d[1].read_only && d[1].line().ends_with("\tlive"));
+        assert_eq!((d[1].name, d[1].ros_type, d[1].default.as_str()), ("control.gain", "double", "2"));
         assert_eq!((d[2].ros_type, d[2].default.as_str(), d[2].range), ("string", "slow_and_steady", ""));
+    }
+
+    #[test]
+    fn live_values_are_checked_as_at_start_and_read_only_ones_refused() {
+        let mut e = Example::default();
+        assert_eq!(e.apply("control.gain", &ParameterValue::Double(3.0)), Ok(true));
+        assert_eq!(e.gain, Live(3.0));
+        let err = e.apply("control.gain", &ParameterValue::Double(-3.0)).unwrap_err().0;
+        assert_eq!(err, "parameter 'control.gain' must be >= 0, got -3");
+        assert_eq!(e.gain, Live(3.0), "a refused value changes nothing");
+        let err = e.apply("control.gain", &ParameterValue::String("x".into())).unwrap_err().0;
+        assert!(err.contains("must be a finite number"), "{err}");
+        let err = e.apply("rate_hz", &ParameterValue::Double(500.0)).unwrap_err().0;
+        assert!(err.contains("read-only"), "{err}");
+        assert_eq!(e.apply("nosuch", &ParameterValue::Double(1.0)), Ok(false));
     }
 
     #[test]
     fn reading_checks_ranges_and_choices_and_keeps_defaults() {
         assert_eq!(Example::read(&mut params(&[])).unwrap(), Example::default());
-        let e = Example::read(&mut params(&[("control.gain", "[1.0, 2.5]"), ("mode", "fast")])).unwrap();
-        assert_eq!((e.gain.0.clone(), e.mode), (vec![1.0, 2.5], Mode::Fast));
-        assert_eq!(e.gain.resolve("control.gain", 2).unwrap(), vec![1.0, 2.5]);
-        assert!(e.gain.resolve("control.gain", 3).unwrap_err().0.contains("needs 1 or 3 values, got 2"));
+        let e = Example::read(&mut params(&[("control.gain", "1.5"), ("mode", "fast")])).unwrap();
+        assert_eq!((e.gain, e.mode), (Live(1.5), Mode::Fast));
+        let joints = PerJoint(vec![1.0, 2.5]);
+        assert_eq!(joints.resolve("j", 2).unwrap(), vec![1.0, 2.5]);
+        assert!(joints.resolve("j", 3).unwrap_err().0.contains("needs 1 or 3 values, got 2"));
         let err = Example::read(&mut params(&[("rate_hz", "0")])).unwrap_err().0;
         assert_eq!(err, "parameter 'rate_hz' must be in (0, 10000], got 0");
-        let err = Example::read(&mut params(&[("control.gain", "[1.0, -1.0]")])).unwrap_err().0;
+        let err = Example::read(&mut params(&[("control.gain", "-1.0")])).unwrap_err().0;
         assert_eq!(err, "parameter 'control.gain' must be >= 0, got -1");
         let err = Example::read(&mut params(&[("mode", "medium")])).unwrap_err().0;
         assert!(err.contains("'medium'") && err.contains("fast") && err.contains("slow_and_steady"), "{err}");

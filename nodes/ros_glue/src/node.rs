@@ -3,7 +3,7 @@
 //! work), the ros2-client spinner on a small tokio runtime, and SIGINT/SIGTERM handling.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use manipulator_msgs::RosMessage;
@@ -13,6 +13,9 @@ use crate::args::{split, RosArgs};
 use crate::declare::{Declaration, Declared};
 use crate::params::{ParamError, Params};
 use crate::robot::CommonParameters;
+
+/// Checks one run-time value against a declared struct: `Ok(false)` when it has no such name.
+type Checker = Box<dyn Fn(&str, &ros2_client::ParameterValue) -> Result<bool, ParamError> + Send + Sync>;
 
 /// QoS for 1 kHz streams read by our own loops: only the newest sample matters.
 pub fn stream_qos() -> QosProfile {
@@ -61,6 +64,8 @@ pub struct NodeSetup {
     pub common: CommonParameters,
     /// Every declared parameter, for `--list-parameters`.
     pub declarations: Vec<Declaration>,
+    /// Checks a value set at run time against the declared structs the node reads.
+    checkers: Vec<Checker>,
     realtime_priority: i32,
 }
 
@@ -100,12 +105,17 @@ impl NodeSetup {
         let common = CommonParameters::read(&mut params).map_err(|e| e.to_string())?;
         let realtime_priority = common.realtime_priority as i32;
         let declarations = CommonParameters::declarations();
-        Ok(NodeSetup { app_args, ros, namespace, name, params, common, declarations, realtime_priority })
+        let checkers: Vec<Checker> = Vec::new();
+        Ok(NodeSetup { app_args, ros, namespace, name, params, common, declarations, checkers, realtime_priority })
     }
 
-    /// Reads a declared parameter struct (and lists it in `--list-parameters`).
+    /// Reads a declared parameter struct (and lists it in `--list-parameters`); its [`Live`]
+    /// fields may then be set at run time (see [`SuiteNode::parameter_changes`]).
+    ///
+    /// [`Live`]: crate::declare::Live
     pub fn parameters<T: Declared>(&mut self) -> Result<T, ParamError> {
         self.declare::<T>();
+        self.checkers.push(Box::new(|name, value| T::default().apply(name, value)));
         T::read(&mut self.params)
     }
 
@@ -147,9 +157,40 @@ impl NodeSetup {
         for (k, v) in self.params.declared() {
             options = options.declare_parameter(k, v.clone());
         }
+        // Run-time sets (`ros2 param set`): a value is taken when a declared struct has it as a
+        // Live field and it passes the start-up checks; the loop applies it on its next cycle.
+        // The store also validates every initial value, which is accepted as it is.
+        let initial = self.params.declared().clone();
+        let checkers = self.checkers;
+        let validator = move |name: &str, value: &ros2_client::ParameterValue| -> Result<(), String> {
+            if initial.get(name) == Some(value) {
+                return Ok(());
+            }
+            for check in &checkers {
+                match check(name, value) {
+                    Ok(true) => return Ok(()),
+                    Ok(false) => continue,
+                    Err(e) => return Err(e.0),
+                }
+            }
+            Err(format!("parameter '{name}' is read-only: it is taken at start-up only"))
+        };
+        let changes: Arc<Mutex<Vec<(String, ros2_client::ParameterValue)>>> = Default::default();
+        // The store runs the set action for every initial value while the node is created: only
+        // what is set after that is a change.
+        let created = Arc::new(AtomicBool::new(false));
+        let (queue, live) = (changes.clone(), created.clone());
+        let set_action = move |name: &str, value: &ros2_client::ParameterValue| -> Result<(), String> {
+            if live.load(Ordering::SeqCst) {
+                queue.lock().unwrap_or_else(|e| e.into_inner()).push((name.to_string(), value.clone()));
+            }
+            Ok(())
+        };
+        options = options.parameter_validator(Box::new(validator)).parameter_set_action(Box::new(set_action));
         let node_name = NodeName::new(&self.namespace, &self.name)
             .map_err(|e| format!("invalid node name '{}' in '{}': {e:?}", self.name, self.namespace))?;
         let mut node = context.new_node(node_name, options).map_err(|e| format!("cannot create node: {e:?}"))?;
+        created.store(true, Ordering::SeqCst);
         crate::logging::attach_rosout(node.logging_handle());
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
@@ -185,6 +226,7 @@ impl NodeSetup {
             realtime_priority: self.realtime_priority,
             longest_interval: Default::default(),
             started: Instant::now(),
+            changes,
             _context: context,
         })
     }
@@ -201,6 +243,8 @@ pub struct SuiteNode {
     longest_interval: std::sync::atomic::AtomicU64,
     /// Origin of the node time the logic structs are stepped with.
     started: Instant,
+    /// Parameters set at run time, waiting for the loop.
+    changes: Arc<Mutex<Vec<(String, ros2_client::ParameterValue)>>>,
     _context: Context,
 }
 
@@ -255,6 +299,12 @@ impl SuiteNode {
     /// node logic is stepped with.
     pub fn seconds(&self, t: Instant) -> f64 {
         t.duration_since(self.started).as_secs_f64()
+    }
+
+    /// The parameters set (and accepted) since the last call, in order; empty almost always,
+    /// and then free of allocation.
+    pub fn parameter_changes(&self) -> Vec<(String, ros2_client::ParameterValue)> {
+        std::mem::take(&mut *self.changes.lock().unwrap_or_else(|e| e.into_inner()))
     }
 
     pub fn stopped(&self) -> bool {

@@ -2,6 +2,8 @@
 
 use manipulator_core::planning::MotionLimits;
 use node_logic::trajectory_generator::GeneratorParams;
+use node_logic::trajectory_generator::TrajectoryGenerator;
+use suite_ros::declare::{Declared, Live, ParameterValue};
 use suite_ros::robot::CommonParameters;
 
 suite_ros::parameters! {
@@ -10,35 +12,35 @@ suite_ros::parameters! {
         /// Reference rate (Hz).
         rate_hz: f64 = 1000.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
         /// Fixed duration of every goal that gives none (s); 0 derives it from the limits.
-        duration: f64 = 0.0, "duration", ">= 0 (s)", |v| v >= 0.0;
+        duration: Live<f64> = 0.0, "duration", ">= 0 (s)", |v| v >= 0.0;
         /// Shortest derived duration (s).
-        min_duration: f64 = 0.5, "min_duration", "> 0 (s)", |v| v > 0.0;
+        min_duration: Live<f64> = 0.5, "min_duration", "> 0 (s)", |v| v > 0.0;
         /// Peak tip speed (m/s); a goal whose fixed duration needs more is rejected.
-        max_linear_speed: f64 = 0.25, "max_linear_speed", "> 0 (m/s)", |v| v > 0.0;
+        max_linear_speed: Live<f64> = 0.25, "max_linear_speed", "> 0 (m/s)", |v| v > 0.0;
         /// Peak tip angular speed (rad/s), likewise.
-        max_angular_speed: f64 = 1.0, "max_angular_speed", "> 0 (rad/s)", |v| v > 0.0;
+        max_angular_speed: Live<f64> = 1.0, "max_angular_speed", "> 0 (rad/s)", |v| v > 0.0;
         /// Peak tip acceleration (m/s²), likewise.
-        max_linear_acceleration: f64 = 1.0, "max_linear_acceleration", "> 0 (m/s²)", |v| v > 0.0;
+        max_linear_acceleration: Live<f64> = 1.0, "max_linear_acceleration", "> 0 (m/s²)", |v| v > 0.0;
         /// Peak tip angular acceleration (rad/s²), likewise.
-        max_angular_acceleration: f64 = 4.0, "max_angular_acceleration", "> 0 (rad/s²)", |v| v > 0.0;
+        max_angular_acceleration: Live<f64> = 4.0, "max_angular_acceleration", "> 0 (rad/s²)", |v| v > 0.0;
         /// Share of the URDF joint speed a derived joint goal uses at its peak (a fixed duration may use all of it).
-        joint_speed_fraction: f64 = 0.5, "joint_speed_fraction", "in (0, 1]", |v| v > 0.0 && v <= 1.0;
+        joint_speed_fraction: Live<f64> = 0.5, "joint_speed_fraction", "in (0, 1]", |v| v > 0.0 && v <= 1.0;
         /// Peak joint acceleration of joint goals (rad/s²).
-        max_joint_acceleration: f64 = 5.0, "max_joint_acceleration", "> 0 (rad/s²)", |v| v > 0.0;
+        max_joint_acceleration: Live<f64> = 5.0, "max_joint_acceleration", "> 0 (rad/s²)", |v| v > 0.0;
         /// A pose goal is reached when the tip is this close on the task's position rows (m).
-        position_tolerance: f64 = 0.001, "position_tolerance", "> 0 (m)", |v| v > 0.0;
+        position_tolerance: Live<f64> = 0.001, "position_tolerance", "> 0 (m)", |v| v > 0.0;
         /// ... and this close on its orientation rows (rad).
-        orientation_tolerance: f64 = 0.01, "orientation_tolerance", "> 0 (rad)", |v| v > 0.0;
+        orientation_tolerance: Live<f64> = 0.01, "orientation_tolerance", "> 0 (rad)", |v| v > 0.0;
         /// A joint goal is reached when every joint is this close (rad or m).
-        joint_tolerance: f64 = 0.001, "joint_tolerance", "> 0 (rad)", |v| v > 0.0;
+        joint_tolerance: Live<f64> = 0.001, "joint_tolerance", "> 0 (rad)", |v| v > 0.0;
         /// Seconds after the planned end before a goal not within tolerance is aborted.
-        settle_timeout: f64 = 3.0, "settle_timeout", "> 0 (s)", |v| v > 0.0;
+        settle_timeout: Live<f64> = 3.0, "settle_timeout", "> 0 (s)", |v| v > 0.0;
         /// Seconds without joint_states before a goal is aborted.
-        state_timeout: f64 = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
+        state_timeout: Live<f64> = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
         /// Seconds without controller_status before a goal is aborted and new ones rejected; 0: do not watch.
-        controller_timeout: f64 = 0.5, "controller_timeout", ">= 0 (s)", |v| v >= 0.0;
+        controller_timeout: Live<f64> = 0.5, "controller_timeout", ">= 0 (s)", |v| v >= 0.0;
         /// Reject Cartesian goals that no configuration inside the joint limits reaches.
-        check_reachability: bool = true, "check_reachability";
+        check_reachability: Live<bool> = true, "check_reachability";
     }
 }
 
@@ -47,24 +49,41 @@ impl GeneratorParameters {
         GeneratorParams {
             task: common.task_space(),
             limits: MotionLimits {
-                duration: self.duration,
-                min_duration: self.min_duration,
-                max_linear_speed: self.max_linear_speed,
-                max_angular_speed: self.max_angular_speed,
-                max_linear_acceleration: self.max_linear_acceleration,
-                max_angular_acceleration: self.max_angular_acceleration,
-                joint_speed_fraction: self.joint_speed_fraction,
-                max_joint_acceleration: self.max_joint_acceleration,
+                duration: self.duration.0,
+                min_duration: self.min_duration.0,
+                max_linear_speed: self.max_linear_speed.0,
+                max_angular_speed: self.max_angular_speed.0,
+                max_linear_acceleration: self.max_linear_acceleration.0,
+                max_angular_acceleration: self.max_angular_acceleration.0,
+                joint_speed_fraction: self.joint_speed_fraction.0,
+                max_joint_acceleration: self.max_joint_acceleration.0,
             },
-            position_tolerance: self.position_tolerance,
-            orientation_tolerance: self.orientation_tolerance,
-            joint_tolerance: self.joint_tolerance,
-            settle_timeout: self.settle_timeout,
-            state_timeout: self.state_timeout,
-            controller_timeout: self.controller_timeout,
-            check_reachability: self.check_reachability,
+            position_tolerance: self.position_tolerance.0,
+            orientation_tolerance: self.orientation_tolerance.0,
+            joint_tolerance: self.joint_tolerance.0,
+            settle_timeout: self.settle_timeout.0,
+            state_timeout: self.state_timeout.0,
+            controller_timeout: self.controller_timeout.0,
+            check_reachability: self.check_reachability.0,
             status_rate_hz: 10.0,
             feedback_period: 0.05,
         }
+    }
+}
+
+/// Parameters set at run time (already checked by the node's validator): into the declared
+/// struct and the logic, for the next goal and cycle.
+pub fn take_changes(
+    changes: Vec<(String, ParameterValue)>,
+    p: &mut GeneratorParameters,
+    common: &CommonParameters,
+    logic: &mut TrajectoryGenerator,
+) {
+    for (name, value) in changes {
+        match p.apply(&name, &value) {
+            Ok(_) => log::info!("parameter '{name}' set to {value:?}"),
+            Err(e) => log::error!("{e}"),
+        }
+        logic.set_params(p.logic(common));
     }
 }

@@ -25,7 +25,8 @@ const GOALS_PER_CYCLE: usize = 200;
 fn main() {
     let mut setup = NodeSetup::from_env("trajectory_generator").unwrap_or_else(|e| fail(e));
     let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
-    let declared: config::GeneratorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    let mut declared: config::GeneratorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    let common = setup.common.clone();
     let (params, rate) = (declared.logic(&setup.common), declared.rate_hz);
     let task_rows = params.task.rows().to_vec();
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
@@ -47,6 +48,7 @@ fn main() {
     let name_refs: Vec<&str> = model.joint_names().collect();
     let (mut goals, mut poses, mut joints) = (Vec::new(), Vec::new(), Vec::new());
     let (cycles, missed) = node.run_at(rate, |now| {
+        config::take_changes(node.parameter_changes(), &mut declared, &common, &mut gen);
         let joint_state = take_latest(&js_sub).map(|js| {
             by_joint_name(&name_refs, &js.name, &js.position, "joint_states").and_then(|q| plausible(&model, q))
         });
