@@ -216,6 +216,18 @@ fn a_tracking_error_over_the_bound_restarts_from_the_measured_state_clamped_into
 }
 
 #[test]
+fn the_restart_happens_just_above_max_tracking_error_and_not_below() {
+    for (off, restarts) in [(0.15, false), (0.25, true)] {
+        let (_, mut c) = controller();
+        c.step(0.0, state(&Q0));
+        let measured = [Q0[0] + off, Q0[1], Q0[2]];
+        let out = c.step(0.001, state(&measured)).unwrap();
+        let want = if restarts { measured } else { Q0 };
+        assert_eq!(out.position, &want, "measured {off} from q* (max_tracking_error 0.2)");
+    }
+}
+
+#[test]
 fn the_joint_pass_through_is_clamped_and_the_acceleration_is_the_difference_of_dq() {
     let (model, mut c) = controller();
     c.step(0.0, state(&Q0));
