@@ -8,7 +8,10 @@
   1 kg per metre (mass = length, COM at mid-length, I_yy = I_zz = m L^2 / 12 about the COM; a small
   I_xx stands for a 2 cm rod radius, m r^2 / 2).
   Joint limits: the seed examples leave the angles unlimited; +-2 pi keeps them finite for the
-  limit-distance index. Velocity limit 6 rad/s and effort 50 N m are this project's choice.
+  limit-distance index. Velocity limit 5 rad/s and effort 50 N m are this project's choice: 5 rad/s
+  is 73 % of the 6.86 rad/s the default DC motor of config/planar3r.yaml reaches without load
+  (v_max·gear/Ke = 48 V · 0.01 / 0.07), leaving voltage for the servo's feedback (the servo warns
+  above 80 %; at 6 rad/s the demo's tip left its line by 85 mm).
 -->
 <robot name="planar3r">
   <link name="base_link"/>
@@ -40,21 +43,21 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307" upper="6.283185307" velocity="6.0" effort="50.0"/>
+    <limit lower="-6.283185307" upper="6.283185307" velocity="5.0" effort="50.0"/>
   </joint>
   <joint name="joint2" type="revolute">
     <parent link="link1"/>
     <child link="link2"/>
     <origin xyz="1.0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307" upper="6.283185307" velocity="6.0" effort="50.0"/>
+    <limit lower="-6.283185307" upper="6.283185307" velocity="5.0" effort="50.0"/>
   </joint>
   <joint name="joint3" type="revolute">
     <parent link="link2"/>
     <child link="link3"/>
     <origin xyz="1.0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.283185307" upper="6.283185307" velocity="6.0" effort="50.0"/>
+    <limit lower="-6.283185307" upper="6.283185307" velocity="5.0" effort="50.0"/>
   </joint>
   <joint name="tool_joint" type="fixed">
     <parent link="link3"/>
