@@ -12,28 +12,10 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_suite import reliable, running_suite  # noqa: E402
+from peer_suite import reliable, running_suite, tip, w_planar_position  # noqa: E402
 from ros_types import Float64, Float64MultiArray, GoalStatus, Header, JointState, Log, Point, Pose, PoseStamped, Quaternion, Time  # noqa: E402
 
 DOMAIN = int(os.environ.get("FOREIGN_PEER_DOMAIN", "69"))
-
-
-L = (1.0, 1.0, 0.3)  # robots/planar3r.urdf
-
-
-def tip(q):
-    a = np.cumsum(q)
-    return np.array([sum(l * math.cos(x) for l, x in zip(L, a)), sum(l * math.sin(x) for l, x in zip(L, a))])
-
-
-def w_planar_position(q):
-    """Yoshikawa w of the (vx, vy) Jacobian of the planar 3R, written out independently."""
-    a = np.cumsum(q)
-    j = np.zeros((2, 3))
-    for c in range(3):
-        j[0, c] = -sum(L[k] * math.sin(a[k]) for k in range(c, 3))
-        j[1, c] = sum(L[k] * math.cos(a[k]) for k in range(c, 3))
-    return math.sqrt(np.linalg.det(j @ j.T))
 
 
 results = []

@@ -1,11 +1,32 @@
-"""What the Cyclone DDS peers of the tests share: starting the suite (launch_scripts/suite.sh on
-config/planar3r.yaml) in its own process group and stopping it however the peer ends, and the
-reliable XCDR1 QoS the peers read and write with."""
-import contextlib, os, signal, subprocess, sys
+"""What the peers of the tests share: starting the suite (launch_scripts/suite.sh on
+config/planar3r.yaml) in its own process group and stopping it however the peer ends, the planar
+3R's kinematics written out independently, and the reliable XCDR1 QoS the Cyclone DDS peers read
+and write with."""
+import contextlib, math, os, signal, subprocess, sys
 
+import numpy as np
 from cyclonedds.core import Policy, Qos
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+L = (1.0, 1.0, 0.3)  # link lengths of robots/planar3r.urdf
+
+
+def tip(q):
+    """Tip (x, y) of the planar 3R, written out here, independent of the suite's kinematics."""
+    a = np.cumsum(q)
+    return np.array([sum(l * math.cos(x) for l, x in zip(L, a)), sum(l * math.sin(x) for l, x in zip(L, a))])
+
+
+def w_planar_position(q):
+    """Yoshikawa w of the (vx, vy) Jacobian of the planar 3R, written out independently."""
+    a = np.cumsum(q)
+    j = np.zeros((2, 3))
+    for c in range(3):
+        j[0, c] = -sum(L[k] * math.sin(a[k]) for k in range(c, 3))
+        j[1, c] = sum(L[k] * math.cos(a[k]) for k in range(c, 3))
+    return math.sqrt(np.linalg.det(j @ j.T))
 
 
 def reliable(depth, max_blocking_ns=1_000_000_000):

@@ -4,7 +4,7 @@ middleware; the ros-jazzy-* wheels of tests/requirements.txt, no ROS install) be
 suite, as a Jazzy user's tools would be: the graph, the topics with their Jazzy types and QoS,
 the latched URDF, the parameter services, /rosout, and goals and jogging from rclpy, every
 motion judged from the measured /joint_states with this file's own kinematics."""
-import math, os, sys, threading, time
+import math, os, re, sys, threading, time
 
 import numpy as np
 import rclpy
@@ -20,29 +20,15 @@ from std_msgs.msg import Float64, String
 from visualization_msgs.msg import Marker
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_suite import ROOT, running_suite  # noqa: E402
+from peer_suite import ROOT, running_suite, tip, w_planar_position  # noqa: E402
 
 DOMAIN = int(os.environ.get("RCLPY_PEER_DOMAIN", "91"))  # no other test uses 91
 NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
-L = (1.0, 1.0, 0.3)  # robots/planar3r.urdf
 Q0 = [math.radians(20), math.radians(30), math.radians(20)]  # config/planar3r.yaml
-VMAX, QMAX = 6.0, 2 * math.pi  # robots/planar3r.urdf: velocity and position limits
-
-
-def tip(q):
-    a = np.cumsum(q)
-    return np.array([sum(l * math.cos(x) for l, x in zip(L, a)), sum(l * math.sin(x) for l, x in zip(L, a))])
-
-
-def w_planar_position(q):
-    """Yoshikawa w of the (vx, vy) Jacobian of the planar 3R, written out here."""
-    a = np.cumsum(q)
-    j = np.zeros((2, 3))
-    for c in range(3):
-        j[0, c] = -sum(L[k] * math.sin(a[k]) for k in range(c, 3))
-        j[1, c] = sum(L[k] * math.cos(a[k]) for k in range(c, 3))
-    return math.sqrt(np.linalg.det(j @ j.T))
-
+with open(os.path.join(ROOT, "robots", "planar3r.urdf")) as _f:
+    _limits = re.findall(r'<limit lower="([^"]+)" upper="([^"]+)" velocity="([^"]+)"', _f.read())
+VMAX = min(float(v) for _, _, v in _limits)  # the URDF's velocity limit (rad/s)
+QMAX = min(float(u) for _, u, _ in _limits)  # and position limit (rad), symmetric here
 
 results = []
 
@@ -315,7 +301,7 @@ def run(start):
         motion = probe.states[n_before:]
     vpeak = max(max(abs(v) for v in s[3]) for s in motion)
     qpeak = max(max(abs(x) for x in s[2]) for s in motion)
-    check("measured joint speeds within the URDF limit (6 rad/s) throughout", vpeak <= VMAX * 1.01, f"peak {vpeak:.3f} rad/s")
+    check(f"measured joint speeds within the URDF limit ({VMAX} rad/s, 1 %) throughout", vpeak <= VMAX * 1.01, f"peak {vpeak:.3f} rad/s")
     check("no joint past its position limit", qpeak <= QMAX, f"largest |q| {qpeak:.4f}")
     check("no QoS incompatibility reported to rclpy", not probe.incompatible, probe.incompatible or "none")
     executor.shutdown(timeout_sec=2.0)
