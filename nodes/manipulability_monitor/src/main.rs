@@ -12,35 +12,24 @@
 //! robot_state_publisher and RViz can draw the arm from /joint_states). Behaviour is
 //! `node_logic::manipulability_monitor`; this file is wiring.
 
-use manipulator_msgs::builtin_interfaces::{Duration, Time};
-use manipulator_msgs::geometry_msgs::Vector3;
 use manipulator_msgs::sensor_msgs::JointState;
-use manipulator_msgs::std_msgs::{ColorRGBA, Float64, Header, StringMsg};
+use manipulator_msgs::std_msgs::{Float64, StringMsg};
 use manipulator_msgs::visualization_msgs::Marker;
-use node_logic::manipulability_monitor::{ManipulabilityMonitor, Measured, MonitorParams};
-use suite_ros::convert::{by_joint_name, plausible, pose_from_frame, quaternion_to_msg};
-use suite_ros::declare::{Declared, Live};
+use node_logic::manipulability_monitor::{ManipulabilityMonitor, MonitorParams};
+use suite_ros::convert::{by_joint_name, plausible};
+use suite_ros::declare::Declared;
 use suite_ros::fail;
 use suite_ros::node::{latched_qos, stream_pub_qos, stream_qos, take_latest, NodeSetup};
 use suite_ros::status::StatusPublisher;
 
-suite_ros::parameters! {
-    /// The manipulability monitor's parameters.
-    struct MonitorParameters {
-        /// Publication rate (Hz).
-        rate_hz: f64 = 100.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
-        /// Warn, and report near singularity on monitor_status, when Yoshikawa's w falls below this.
-        warn_threshold: Live<f64> = 0.01, "warn_threshold", ">= 0", |v| v >= 0.0;
-        /// Seconds without joint_states before monitor_status says stale input.
-        state_timeout: f64 = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
-    }
-}
+mod config;
+mod messages;
 
 fn main() {
     let mut setup = NodeSetup::from_env("manipulability_monitor").unwrap_or_else(|e| fail(e));
     let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
     let urdf = setup.common.urdf_text().unwrap_or_else(|e| fail(e));
-    let mut declared: MonitorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    let mut declared: config::MonitorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
     let (task, warn_threshold, state_timeout) =
         (setup.common.task_space(), declared.warn_threshold.0, declared.state_timeout);
     let params = MonitorParams { task, warn_threshold, state_timeout, status_rate_hz: 10.0 };
@@ -77,28 +66,8 @@ fn main() {
             for (pb, v) in pubs.iter().zip([v.w, v.sigma_ratio, v.sigma_min, v.geometric_mean]) {
                 let _ = pb.publish(Float64 { data: v });
             }
-            let _ = marker_pub.publish(ellipsoid_marker(&m, &model.base_link));
+            let _ = marker_pub.publish(messages::ellipsoid_marker(&m, &model.base_link));
         }
         true
     });
-}
-
-/// RViz draws a sphere of diameters `scale` in the frame of `pose`: the frame's axes on the Ui
-/// and the diameters at 2σi (a floor keeps a degenerate axis visible).
-fn ellipsoid_marker(m: &Measured, base_link: &str) -> Marker {
-    let mut pose = pose_from_frame(&m.tip);
-    pose.orientation = quaternion_to_msg(&m.axes);
-    let d = |s: f64| (2.0 * s).max(1e-3);
-    Marker {
-        header: Header { stamp: Time::now(), frame_id: base_link.to_string() },
-        ns: "velocity_ellipsoid".into(),
-        id: 0,
-        r#type: Marker::SPHERE,
-        action: Marker::ADD,
-        pose,
-        scale: Vector3 { x: d(m.sigma[0]), y: d(m.sigma[1]), z: d(m.sigma[2]) },
-        color: ColorRGBA { r: 0.1, g: 0.6, b: 1.0, a: 0.4 },
-        lifetime: Duration { sec: 0, nanosec: 500_000_000 },
-        ..Default::default()
-    }
 }

@@ -1,0 +1,15 @@
+//! The monitor's parameters, declared once.
+
+use suite_ros::declare::Live;
+
+suite_ros::parameters! {
+    /// The manipulability monitor's parameters.
+    pub struct MonitorParameters {
+        /// Publication rate (Hz).
+        rate_hz: f64 = 100.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
+        /// Warn, and report near singularity on monitor_status, when Yoshikawa's w falls below this.
+        warn_threshold: Live<f64> = 0.01, "warn_threshold", ">= 0", |v| v >= 0.0;
+        /// Seconds without joint_states before monitor_status says stale input.
+        state_timeout: f64 = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
+    }
+}
