@@ -75,9 +75,16 @@ class Probe(Node):
         with self.lock:
             return np.array(self.states[-1][2]) if self.states else None
 
-    def wait_still(self, timeout):
-        """Waits until the measured joints are at rest (|q̇| < 1e-3 for 0.2 s); returns q."""
+    def wait_still(self, timeout, moving_from=None):
+        """Waits until the measured joints are at rest (|q̇| < 1e-3 for 0.2 s); returns q. With
+        `moving_from`, first until they have left that configuration (a goal that was sent must
+        have started: on a loaded machine the samples can lag the goal)."""
         end, still_since = time.monotonic() + timeout, None
+        while moving_from is not None and time.monotonic() < end:
+            q = self.q()
+            if q is not None and np.abs(q - moving_from).max() > 1e-3:
+                break
+            time.sleep(0.01)
         while time.monotonic() < end:
             with self.lock:
                 last = self.states[-1] if self.states else None
@@ -201,8 +208,7 @@ def run(start):
     goal.pose.orientation.w = 1.0
     n_before = len(probe.states)
     probe.goal_pose.publish(goal)
-    time.sleep(0.5)
-    q = probe.wait_still(10.0)
+    q = probe.wait_still(10.0, moving_from=probe.q())
     err = np.linalg.norm(tip(q) - [1.2, 1.0])
     check("PoseStamped goal from rclpy reached (measured tip)", err < 1e-3, f"{err * 1e3:.3f} mm from (1.2, 1.0)")
 
@@ -211,8 +217,7 @@ def run(start):
     j.header.stamp = probe.get_clock().now().to_msg()
     j.name, j.position = ["joint1", "joint2", "joint3"], [0.5, 0.4, 0.2]
     probe.goal_joints.publish(j)
-    time.sleep(0.5)
-    q = probe.wait_still(10.0)
+    q = probe.wait_still(10.0, moving_from=probe.q())
     check("JointState goal on /goal_joints reached (measured joints)", np.abs(q - [0.5, 0.4, 0.2]).max() < 1e-3, q.round(5).tolist())
 
     # A foreign frame: rejected, nothing moves.
@@ -275,16 +280,16 @@ def run(start):
         g.header.stamp = probe.get_clock().now().to_msg()
         g.pose.position.x, g.pose.position.y = x, y
         g.pose.orientation.w = 1.0
+        start = probe.q()
         probe.goal_pose.publish(g)
-        time.sleep(0.5)
-        return probe.wait_still(10.0)
+        return probe.wait_still(10.0, moving_from=start)
 
     def from_start(gain):
         j = JointState()
         j.name, j.position = ["joint1", "joint2", "joint3"], [0.5, 0.4, 0.2]
+        start = probe.q()
         probe.goal_joints.publish(j)
-        time.sleep(0.5)
-        probe.wait_still(10.0)
+        probe.wait_still(10.0, moving_from=start if np.abs(start - j.position).max() > 1e-3 else None)
         set_double("criterion.manipulability", gain)
         return pose_goal(0.6, 1.6)
 
