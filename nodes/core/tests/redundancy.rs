@@ -404,7 +404,9 @@ fn acceleration_bound_ramps_a_velocity_step_and_keeps_its_direction() {
     let peak = target.amax();
     println!("velocity step to |dq| {peak:.3} rad/s ramped over {steps_limited} cycles at 20 rad/s²");
     assert!(steps_limited >= (peak / (20.0 * dt)) as usize - 1, "the ramp should take about peak/(a·dt) cycles");
-    // Without a reference it comes to rest within the bound and then stays.
+    // Without a reference it comes to rest within the bound and then stays, in the number of
+    // cycles the bound allows: the fastest joint's speed over a·dt (one factor for all joints).
+    let v0 = prev.amax();
     let mut cycles = 0;
     while res.decelerate(&model, &q, dt) {
         let change = &res.dq - &prev;
@@ -415,7 +417,10 @@ fn acceleration_bound_ramps_a_velocity_step_and_keeps_its_direction() {
         assert!(cycles < 10_000);
     }
     assert!(res.dq.iter().all(|v| *v == 0.0));
-    assert!(cycles as f64 >= prev.amax() / (20.0 * dt) - 1.0);
+    let need = (v0 / (20.0 * dt)).ceil();
+    println!("from |dq| {v0:.3} rad/s to rest in {cycles} cycles; v0/(a·dt) rounded up: {need}");
+    assert!(v0 > 0.05, "the deceleration starts from the ramped speed, {v0}");
+    assert!((cycles as f64 - need).abs() <= 1.0, "{cycles} cycles to rest, {need} at 20 rad/s²");
     // Bad configuration is refused at construction.
     let mut bad = ResolverConfig::new(TaskSpace::full());
     bad.max_acceleration = vec![1.0; n - 1];
