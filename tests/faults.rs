@@ -310,7 +310,8 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
         println!("{tag}: outcome {}, min w {w_min:.2e}, peak |q̇|/limit {speed:.3}, tip off the line by at most {:.3} mm, {near} of {} controller_status messages near singularity", run.stdout.trim(), line * 1e3, codes.len());
         assert!(speed <= 1.01, "{tag}: a joint exceeded its velocity limit ({speed:.3} of it)");
         assert!(near > 0, "{tag}: controller_status never reported the singularity: {codes:?}");
-        assert!(line < 0.05, "{tag}: tip {line} m off the line");
-        assert!(run.code == 0 || run.stdout.contains("aborted"), "{tag}: {run:?}");
+        // Measured 0.002, 0.047 and 0.032 mm (README); 0.25 mm is about five times the largest.
+        assert!(line < 0.25e-3, "{tag}: tip {:.3} mm off the line (bound 0.25 mm)", line * 1e3);
+        assert_eq!(run.code, 0, "{tag}: the goal must be reached, not aborted: {run:?}");
     }
 }
