@@ -5,7 +5,7 @@ use manipulator_core::redundancy::{CriterionGains, Regularisation, ResolverConfi
 use manipulator_core::RobotModel;
 use node_logic::kinematic_controller::{ControllerParams, KinematicController};
 use serde::{Deserialize, Serialize};
-use suite_ros::declare::{Declared, Live, ParameterValue};
+use suite_ros::declare::Live;
 use suite_ros::robot::CommonParameters;
 use suite_ros::{ParamError, PerJoint};
 
@@ -64,25 +64,9 @@ suite_ros::parameters! {
     }
 }
 
-/// Parameters set at run time (already checked by the node's validator): into the declared
-/// struct, then into the resolver and the logic, for the next cycle.
-pub fn take_changes(
-    changes: Vec<(String, ParameterValue)>,
-    p: &mut ControllerParameters,
-    logic: &mut KinematicController,
-) {
-    for (name, value) in changes {
-        match p.apply(&name, &value) {
-            Ok(_) => log::info!("parameter '{name}' set to {value:?}"),
-            Err(e) => log::error!("{e}"),
-        }
-        apply_live(p, logic);
-    }
-}
-
 /// The gains and timeouts a run-time parameter change reaches: written into the resolver and the
 /// controller logic (taken on the next cycle).
-fn apply_live(p: &ControllerParameters, logic: &mut KinematicController) {
+pub fn apply_live(p: &ControllerParameters, logic: &mut KinematicController) {
     let r = &mut logic.resolver_mut().config;
     r.pose_gain = p.pose_gain.0;
     r.regularisation = Regularisation { delta0: p.delta0.0, w0: p.w0.0 };

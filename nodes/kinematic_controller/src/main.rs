@@ -16,8 +16,10 @@ use manipulator_msgs::geometry_msgs::{Twist, TwistStamped};
 use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
 use node_logic::kinematic_controller::{ControllerInput, KinematicController};
+use node_logic::LogThrottle;
+use suite_ros::declare::Declared;
 use suite_ros::fail;
-use suite_ros::node::{stream_qos, take_latest, NodeSetup, Throttle};
+use suite_ros::node::{stream_qos, take_latest, NodeSetup};
 use suite_ros::status::StatusPublisher;
 
 fn main() {
@@ -45,10 +47,12 @@ fn main() {
     log::info!("{} joints, {rate} Hz, output {:?} on {}", model.nq(), cfg.output, node.resolve(&cfg.output_topic));
 
     let name_refs: Vec<&str> = model.joint_names().collect();
-    let mut unsent = Throttle::new(1.0);
+    let mut unsent = LogThrottle::new(1.0);
     let (cycles, missed) = node.run_at(rate, |now| {
         let t = node.seconds(now);
-        config::take_changes(node.parameter_changes(), &mut declared, &mut logic);
+        if declared.apply_changes(node.parameter_changes()) {
+            config::apply_live(&declared, &mut logic);
+        }
         // While a Cartesian reference streams, wait briefly for this period's sample: that
         // aligns the cycle with the generator's instead of adding up to one period of delay.
         let mut cart = take_latest(&cart_sub);
@@ -69,7 +73,7 @@ fn main() {
                 .map(|t| messages::finite_twist(&t)),
         };
         if let Some(o) = logic.step(t, input) {
-            if !out.publish(&o) && unsent.ready() {
+            if !out.publish(&o) && unsent.ready(t) {
                 log::warn!("joint reference not published");
             }
             if let Some(s) = o.status {

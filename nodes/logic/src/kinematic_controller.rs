@@ -129,10 +129,6 @@ impl KinematicController {
         self.cart.as_ref().is_some_and(|c| now - c.0 < 2.0 / self.params.rate_hz)
     }
 
-    pub fn resolver(&self) -> &RedundancyResolver {
-        &self.resolver
-    }
-
     /// For a change of gains at run time (taken on the next step).
     pub fn resolver_mut(&mut self) -> &mut RedundancyResolver {
         &mut self.resolver

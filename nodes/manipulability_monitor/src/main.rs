@@ -50,10 +50,8 @@ fn main() {
     let status_pub = StatusPublisher::new(&mut node, "monitor_status").unwrap_or_else(|e| fail(e));
     let names: Vec<&str> = model.joint_names().collect();
     node.run_at(rate, |now| {
-        for (name, value) in node.parameter_changes() {
-            if declared.apply(&name, &value).is_ok() {
-                monitor.set_warn_threshold(declared.warn_threshold.0);
-            }
+        if declared.apply_changes(node.parameter_changes()) {
+            monitor.set_warn_threshold(declared.warn_threshold.0);
         }
         let state = take_latest(&js_sub)
             .map(|js| by_joint_name(&names, &js.name, &js.position, "joint_states").and_then(|q| plausible(&model, q)));

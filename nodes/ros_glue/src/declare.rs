@@ -30,6 +30,23 @@ pub trait Declared: Sized + Default + 'static {
     /// Sets field `name` from a value set at run time, with the same checks as at start-up;
     /// `Ok(false)` when the struct has no such parameter. Read-only fields are refused.
     fn apply(&mut self, name: &str, value: &ParameterValue) -> Result<bool, ParamError>;
+
+    /// Applies the values set at run time (already accepted by the node's validator), logging
+    /// each; true when one of them is this struct's, so the node reconfigures its logic.
+    fn apply_changes(&mut self, changes: Vec<(String, ParameterValue)>) -> bool {
+        let mut applied = false;
+        for (name, value) in changes {
+            match self.apply(&name, &value) {
+                Ok(true) => {
+                    log::info!("parameter '{name}' set to {value:?}");
+                    applied = true;
+                }
+                Ok(false) => {}
+                Err(e) => log::error!("{e}"),
+            }
+        }
+        applied
+    }
 }
 
 /// A parameter that may change while the node runs (`ros2 param set`): the node takes the new

@@ -426,28 +426,3 @@ where
         }
     }
 }
-
-/// Lets a message through at most once per `period` (for errors inside a 1 kHz loop), and
-/// counts what it held back.
-pub struct Throttle {
-    period: Duration,
-    last: Option<Instant>,
-    pub suppressed: u64,
-}
-
-impl Throttle {
-    pub fn new(period_s: f64) -> Throttle {
-        Throttle { period: Duration::from_secs_f64(period_s), last: None, suppressed: 0 }
-    }
-
-    pub fn ready(&mut self) -> bool {
-        let now = Instant::now();
-        if self.last.is_none_or(|t| now.duration_since(t) >= self.period) {
-            self.last = Some(now);
-            true
-        } else {
-            self.suppressed += 1;
-            false
-        }
-    }
-}

@@ -211,31 +211,6 @@ impl Params {
             _ => Ok(vec![self.f64(name, default)?]),
         }
     }
-
-    /// A per-joint value: a single number (the same for every joint) or a list of `n`.
-    pub fn per_joint(
-        &mut self,
-        name: &str,
-        default: f64,
-        n: usize,
-        what: &str,
-        ok: impl Fn(f64) -> bool,
-    ) -> Result<Vec<f64>, ParamError> {
-        let v = match self.values.get(name).cloned() {
-            Some(ParameterValue::DoubleArray(_)) | Some(ParameterValue::IntegerArray(_)) => {
-                self.f64_array(name, &[])?
-            }
-            _ => vec![self.f64(name, default)?],
-        };
-        let v = if v.len() == 1 { vec![v[0]; n] } else { v };
-        if v.len() != n {
-            return Err(ParamError(format!("parameter '{name}' needs 1 or {n} values, got {}", v.len())));
-        }
-        if let Some(bad) = v.iter().find(|x| !ok(**x)) {
-            return Err(ParamError(format!("parameter '{name}' must be {what}, got {bad}")));
-        }
-        Ok(v)
-    }
 }
 
 /// `type<TAB>value` of a parameter value, in ROS 2's type names.

@@ -3,12 +3,10 @@
 //! ([`node_logic::StatusLatch`]); this publishes what it hands out, the one place where the
 //! suite's [`StatusCode`] becomes the message's code.
 
-use std::time::Instant;
-
 use manipulator_msgs::builtin_interfaces::Time;
 use manipulator_msgs::manipulator_msgs::NodeStatus;
 use manipulator_msgs::std_msgs::Header;
-use node_logic::{Status, StatusCode, StatusLatch};
+use node_logic::{Status, StatusCode};
 use ros2_client::Publisher;
 
 use crate::node::{reliable_qos, SuiteNode};
@@ -51,38 +49,5 @@ impl StatusPublisher {
             manipulability: status.manipulability,
         };
         let _ = self.publisher.publish(msg);
-    }
-}
-
-/// A latch and a publisher together, for nodes whose loop still reports by itself.
-pub struct StatusReporter {
-    latch: StatusLatch,
-    publisher: StatusPublisher,
-    origin: Instant,
-}
-
-impl StatusReporter {
-    pub fn new(node: &mut SuiteNode, topic: &str, rate_hz: f64) -> Result<StatusReporter, String> {
-        Ok(StatusReporter {
-            latch: StatusLatch::new(rate_hz),
-            publisher: StatusPublisher::new(node, topic)?,
-            origin: Instant::now(),
-        })
-    }
-
-    /// Reports this cycle's state; `message` is built only when the report is kept.
-    pub fn report(&mut self, code: StatusCode, message: impl FnOnce() -> String) {
-        self.latch.report(code, message);
-    }
-
-    pub fn set_manipulability(&mut self, w: f64) {
-        self.latch.set_manipulability(w);
-    }
-
-    /// Publishes the worst report since the last message when a period has passed.
-    pub fn tick(&mut self, now: Instant) {
-        if let Some(status) = self.latch.due(now.saturating_duration_since(self.origin).as_secs_f64()) {
-            self.publisher.publish(status);
-        }
     }
 }

@@ -2,8 +2,7 @@
 
 use manipulator_core::planning::MotionLimits;
 use node_logic::trajectory_generator::GeneratorParams;
-use node_logic::trajectory_generator::TrajectoryGenerator;
-use suite_ros::declare::{Declared, Live, ParameterValue};
+use suite_ros::declare::Live;
 use suite_ros::robot::CommonParameters;
 
 suite_ros::parameters! {
@@ -68,22 +67,5 @@ impl GeneratorParameters {
             status_rate_hz: 10.0,
             feedback_period: 0.05,
         }
-    }
-}
-
-/// Parameters set at run time (already checked by the node's validator): into the declared
-/// struct and the logic, for the next goal and cycle.
-pub fn take_changes(
-    changes: Vec<(String, ParameterValue)>,
-    p: &mut GeneratorParameters,
-    common: &CommonParameters,
-    logic: &mut TrajectoryGenerator,
-) {
-    for (name, value) in changes {
-        match p.apply(&name, &value) {
-            Ok(_) => log::info!("parameter '{name}' set to {value:?}"),
-            Err(e) => log::error!("{e}"),
-        }
-        logic.set_params(p.logic(common));
     }
 }

@@ -15,6 +15,7 @@ use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, J
 use manipulator_msgs::sensor_msgs::JointState;
 use node_logic::trajectory_generator::{GeneratorInput, GoalRequest, Reference, TrajectoryGenerator};
 use suite_ros::convert::{by_joint_name, plausible};
+use suite_ros::declare::Declared;
 use suite_ros::fail;
 use suite_ros::node::{answer_qos, goal_qos, reliable_qos, stream_qos, take_all, take_latest, NodeSetup};
 use suite_ros::status::StatusPublisher;
@@ -48,7 +49,9 @@ fn main() {
     let name_refs: Vec<&str> = model.joint_names().collect();
     let (mut goals, mut poses, mut joints) = (Vec::new(), Vec::new(), Vec::new());
     let (cycles, missed) = node.run_at(rate, |now| {
-        config::take_changes(node.parameter_changes(), &mut declared, &common, &mut gen);
+        if declared.apply_changes(node.parameter_changes()) {
+            gen.set_params(declared.logic(&common));
+        }
         let joint_state = take_latest(&js_sub).map(|js| {
             by_joint_name(&name_refs, &js.name, &js.position, "joint_states").and_then(|q| plausible(&model, q))
         });
