@@ -35,6 +35,31 @@ impl Regularisation {
     }
 }
 
+/// Slow-down near a singularity by Yoshikawa's w of the primary task (after MoveIt Servo's
+/// scheme): full speed above `lower`, the primary reference scaled by (w − hard)/(lower − hard)
+/// between the two, halted at `hard`; a motion that raises w (leaving the singularity, judged
+/// by ∇w·q̇ of the primary velocity) is not slowed. `lower` = 0 switches it off.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct SingularityScaling {
+    pub lower: f64,
+    pub hard: f64,
+}
+
+impl SingularityScaling {
+    pub const OFF: SingularityScaling = SingularityScaling { lower: 0.0, hard: 0.0 };
+
+    /// The scale at w, approaching (`leaving` false) or leaving the singularity.
+    pub fn scale(&self, w: f64, leaving: bool) -> f64 {
+        if self.lower <= 0.0 || w >= self.lower || leaving {
+            1.0
+        } else if w <= self.hard {
+            0.0
+        } else {
+            (w - self.hard) / (self.lower - self.hard)
+        }
+    }
+}
+
 /// Gains of the criterion gradient K = Kp·ξ projected into the null space; ξ is the weighted sum
 /// of the gradients of the criteria that are switched on.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -73,13 +98,15 @@ pub struct ResolverConfig {
     pub criterion: CriterionGains,
     /// In decreasing priority, after the primary task.
     pub secondary: Vec<SecondaryTask>,
-    /// Scale the whole joint velocity when a joint would exceed its velocity limit.
+    /// Keep every joint within its velocity limit (saturation in the null space, then task
+    /// scaling; see [`RedundancyResolver::step`]).
     pub limit_velocity: bool,
-    /// Scale the step so no joint position passes its limit.
+    /// Keep every joint inside its position limits, braking in time when an acceleration bound
+    /// is given.
     pub limit_position: bool,
     /// Per joint |q̈*| bound (rad/s² or m/s²) on the change of dq* between steps; empty: none.
-    /// Applied as one factor on the change, so the change keeps its direction.
     pub max_acceleration: Vec<f64>,
+    pub singularity: SingularityScaling,
 }
 
 impl ResolverConfig {
@@ -93,6 +120,7 @@ impl ResolverConfig {
             limit_velocity: true,
             limit_position: true,
             max_acceleration: Vec::new(),
+            singularity: SingularityScaling::OFF,
         }
     }
 }
@@ -111,9 +139,10 @@ pub enum ResolverStatus {
     Ok,
     /// Inside the regularisation region (δ > 0): the tip follows the reference approximately.
     NearSingularity,
-    /// Joint velocity (or its change, for an acceleration limit) scaled down, direction kept.
+    /// A joint at its velocity or acceleration bound: taken out of the null space, or the
+    /// primary task scaled with its direction kept.
     VelocityLimited,
-    /// Step shortened so no joint passes its position limit.
+    /// A joint at a bound that keeps it inside its position limits.
     PositionLimited,
     /// Non-finite or malformed input: nothing moved.
     InvalidInput,
@@ -125,12 +154,19 @@ pub struct StepReport {
     /// Yoshikawa w of the primary task Jacobian at q.
     pub manipulability: f64,
     pub delta: f64,
-    /// Factor applied for velocity limits (1 = none).
-    pub velocity_scale: f64,
-    /// Factor applied to the change of dq* for acceleration limits (1 = none).
-    pub acceleration_scale: f64,
-    /// Factor applied for position limits (1 = none).
-    pub position_scale: f64,
+    /// The share s ∈ [0, 1] of the primary reference V1 that was met: J·q̇ = s·V1 (1 = all).
+    /// It includes `singularity_scale`; below 1 the reference should slow its time by it.
+    pub task_scale: f64,
+    /// The singularity slow-down's factor (1 = none).
+    pub singularity_scale: f64,
+    /// Joints at a bound this step (taken out of the null space).
+    pub saturated: usize,
+    /// No scaled solution met every bound: the joints were clamped into them (the task's
+    /// direction is then not kept).
+    pub clamped: bool,
+    /// The acceleration bound could not be kept with the task on its path and was left out
+    /// this cycle.
+    pub acceleration_relaxed: bool,
     /// ‖X* − X‖ of the primary task's position rows (m).
     pub position_error: f64,
     /// Rotation angle between X* and X (rad).
@@ -174,6 +210,40 @@ pub struct RedundancyResolver {
     tmp_n: DVector<f64>,
     svd1: JacobiSvd,
     secondary: Vec<SecondarySlot>,
+    sns: SnsData,
+}
+
+/// Scratch space of the saturation in the null space.
+#[derive(Debug, Clone)]
+struct SnsData {
+    /// Per-joint bounds of q̇ this step.
+    lo: DVector<f64>,
+    hi: DVector<f64>,
+    /// Which bound limits each side: 0 velocity, 1 acceleration, 2 position.
+    lo_kind: Vec<u8>,
+    hi_kind: Vec<u8>,
+    /// 1 for joints still in the task, 0 for saturated ones (W of Flacco et al.).
+    w: Vec<bool>,
+    /// All true (W = I).
+    w_all: Vec<bool>,
+    /// q̇_N: the null-space contribution, with saturated joints at their bound.
+    dq_n: DVector<f64>,
+    /// W and q̇_N of the largest task scale seen.
+    w_best: Vec<bool>,
+    dq_n_best: DVector<f64>,
+    /// a = (JW)#·V1 and b, with q̇ = s·a + b.
+    a: DVector<f64>,
+    b: DVector<f64>,
+    /// J#·V1 and the null-space contribution before any saturation.
+    a0: DVector<f64>,
+    n0: DVector<f64>,
+    /// Zeros.
+    z: DVector<f64>,
+    /// The unbounded solution, kept for a second pass.
+    dq_free: DVector<f64>,
+    jw: DMatrix<f64>,
+    gram: DMatrix<f64>,
+    rhs: DVector<f64>,
 }
 
 impl RedundancyResolver {
@@ -187,6 +257,8 @@ impl RedundancyResolver {
             ("regularisation.w0", g.regularisation.w0),
             ("criterion.manipulability", g.criterion.manipulability),
             ("criterion.joint_limits", g.criterion.joint_limits),
+            ("singularity.lower", g.singularity.lower),
+            ("singularity.hard", g.singularity.hard),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(ConfigError::range(what, "finite and >= 0", v));
@@ -199,6 +271,13 @@ impl RedundancyResolver {
                 format!("max_acceleration (one per joint, {n})"),
                 "finite and > 0, or empty",
                 &g.max_acceleration,
+            ));
+        }
+        if g.singularity.lower > 0.0 && g.singularity.hard >= g.singularity.lower {
+            return Err(ConfigError::range(
+                "singularity.hard",
+                "below singularity.lower",
+                (g.singularity.hard, g.singularity.lower),
             ));
         }
         let mut secondary = Vec::new();
@@ -258,6 +337,26 @@ impl RedundancyResolver {
             tmp_n: DVector::zeros(n),
             svd1: JacobiSvd::new(m, n),
             secondary,
+            sns: SnsData {
+                lo: DVector::zeros(n),
+                hi: DVector::zeros(n),
+                lo_kind: vec![0; n],
+                hi_kind: vec![0; n],
+                w: vec![true; n],
+                w_all: vec![true; n],
+                dq_n: DVector::zeros(n),
+                w_best: vec![true; n],
+                dq_n_best: DVector::zeros(n),
+                a: DVector::zeros(n),
+                b: DVector::zeros(n),
+                a0: DVector::zeros(n),
+                n0: DVector::zeros(n),
+                z: DVector::zeros(n),
+                dq_free: DVector::zeros(n),
+                jw: DMatrix::zeros(m, n),
+                gram: DMatrix::zeros(m, m),
+                rhs: DVector::zeros(m),
+            },
         })
     }
 
@@ -335,9 +434,11 @@ impl RedundancyResolver {
             status: ResolverStatus::InvalidInput,
             manipulability: 0.0,
             delta: 0.0,
-            velocity_scale: 0.0,
-            acceleration_scale: 0.0,
-            position_scale: 0.0,
+            task_scale: 0.0,
+            singularity_scale: 0.0,
+            saturated: 0,
+            clamped: false,
+            acceleration_relaxed: false,
             position_error: f64::NAN,
             orientation_error: f64::NAN,
         }
@@ -389,61 +490,66 @@ impl RedundancyResolver {
             self.criterion.axpy(gains.joint_limits, &self.tmp_n, 1.0);
         }
 
+        // Singularity slow-down of the primary reference, unless the motion raises w.
+        let mut sscale = 1.0;
+        let sing = self.config.singularity;
+        if sing.lower > 0.0 && w < sing.lower {
+            if gains.manipulability == 0.0 {
+                compute_hessian(model, &mut self.kin);
+                manipulability_gradient(model, &self.kin, &mut self.manip);
+            }
+            let sns = &mut self.sns;
+            sns.w.fill(true);
+            sns.rhs.copy_from(&self.v1);
+            weighted_solve(&self.manip.jt, &sns.w, delta, &mut sns.jw, &mut sns.gram, &mut sns.rhs, &mut sns.a);
+            let leaving = self.manip.gradient.dot(&sns.a) > 0.0;
+            sscale = sing.scale(w, leaving);
+            self.v1 *= sscale;
+        }
+
         if self.secondary.is_empty() {
             self.solve_efficient(delta);
         } else {
             self.solve_task_priority(model, q, delta);
         }
 
-        // Velocity limits: one common factor keeps the Cartesian direction of J·dq.
-        let mut vscale: f64 = 1.0;
-        if self.config.limit_velocity {
-            for (j, &v) in model.joints.iter().zip(self.dq.iter()) {
-                if v.abs() > j.max_velocity {
-                    vscale = vscale.min(j.max_velocity / v.abs());
-                }
-            }
-            self.dq *= vscale;
+        self.joint_bounds(model, q, dt, true);
+        self.sns.dq_free.copy_from(&self.dq);
+        let (mut tscale, mut saturated, mut clamped) = self.saturate_in_null_space(delta);
+        let mut relaxed = false;
+        if clamped && !self.config.max_acceleration.is_empty() {
+            // No q̇ meets the task (at any scale) within the acceleration bound from the last
+            // q̇: the motion is committed (a joint at its speed limit, another braking at its
+            // acceleration bound). Velocity and position limits are hard, the acceleration
+            // bound is not: solve again without it for this cycle, so the tip stays on its
+            // path and the next cycles start from a q̇ that meets the task.
+            self.dq.copy_from(&self.sns.dq_free);
+            self.joint_bounds(model, q, dt, false);
+            (tscale, saturated, clamped) = self.saturate_in_null_space(delta);
+            relaxed = true;
         }
-        // Acceleration limits: dq* = dq_last + s·(dq − dq_last) with one s for all joints.
-        // Scaling the change (not dq itself) keeps a decelerating arm decelerating.
-        let mut ascale: f64 = 1.0;
-        if !self.config.max_acceleration.is_empty() {
-            for ((&a, &v), &v0) in self.config.max_acceleration.iter().zip(self.dq.iter()).zip(self.dq_last.iter()) {
-                let change = (v - v0).abs();
-                if change > a * dt {
-                    ascale = ascale.min(a * dt / change);
-                }
-            }
-            if ascale < 1.0 {
-                for i in 0..n {
-                    self.dq[i] = self.dq_last[i] + ascale * (self.dq[i] - self.dq_last[i]);
-                }
-            }
-        }
-        // Position limits: shorten the step so no joint passes its bound.
-        let mut pscale: f64 = 1.0;
-        if self.config.limit_position {
-            for ((j, &v), &qi) in model.joints.iter().zip(self.dq.iter()).zip(q) {
-                let next = qi + v * dt;
-                if v > 0.0 && next > j.upper {
-                    pscale = pscale.min(((j.upper - qi) / (v * dt)).max(0.0));
-                } else if v < 0.0 && next < j.lower {
-                    pscale = pscale.min(((j.lower - qi) / (v * dt)).max(0.0));
-                }
-            }
-            self.dq *= pscale;
-        }
-        for i in 0..n {
+        for (i, jm) in model.joints.iter().enumerate() {
             self.q_next[i] = q[i] + self.dq[i] * dt;
+            if self.config.limit_position {
+                // The bound (upper − q)/dt can land a rounding error past the limit.
+                self.q_next[i] = self.q_next[i].clamp(jm.lower.min(q[i]), jm.upper.max(q[i]));
+            }
         }
         self.dq_last.copy_from_slice(self.dq.as_slice());
+        // Which bound the saturated joints sit at: position first, then velocity/acceleration.
+        let mut at_position = false;
+        for i in 0..n {
+            let v = self.dq[i];
+            let sns = &self.sns;
+            at_position |= (v >= sns.hi[i] - 1e-12 && sns.hi_kind[i] == 2 && saturated > 0)
+                || (v <= sns.lo[i] + 1e-12 && sns.lo_kind[i] == 2 && saturated > 0);
+        }
         // A singularity is reported ahead of the velocity and acceleration limits it causes.
-        let status = if pscale < 1.0 {
+        let status = if at_position {
             ResolverStatus::PositionLimited
-        } else if delta > 0.0 {
+        } else if delta > 0.0 || sscale < 1.0 {
             ResolverStatus::NearSingularity
-        } else if vscale < 1.0 || ascale < 1.0 {
+        } else if saturated > 0 || tscale < 1.0 {
             ResolverStatus::VelocityLimited
         } else {
             ResolverStatus::Ok
@@ -452,12 +558,334 @@ impl RedundancyResolver {
             status,
             manipulability: w,
             delta,
-            velocity_scale: vscale,
-            acceleration_scale: ascale,
-            position_scale: pscale,
+            task_scale: tscale * sscale,
+            singularity_scale: sscale,
+            saturated,
+            clamped,
+            acceleration_relaxed: relaxed,
             position_error,
             orientation_error,
         }
+    }
+
+    /// The bounded solution when the primary task leaves at most one degree of freedom (the
+    /// planar 3R on (x, y), a 7-joint arm on the full pose, or none): every q̇ with J·q̇ = s·J·a
+    /// is s·a + t·n̂ with n̂ spanning the null space, so the problem of the saturation in the
+    /// null space (the largest s, then the secondary motion closest to what it asked for) is a
+    /// linear programme in (s, t), solved exactly here: s by bisection on the interval where
+    /// the t-range allowed by the joint boxes is not empty, then t = the desired t clamped into
+    /// that range. It takes the place of Flacco et al.'s joint-by-joint search, which for one
+    /// degree of freedom can saturate the wrong joint when the box is set by the acceleration
+    /// bound. `sns.a0` = J#·V1 and `sns.n0` = the null-space contribution on entry.
+    fn saturate_one_dof(&mut self, delta: f64) -> (f64, usize, bool) {
+        let n = self.dq.len();
+        let m = self.v1.len();
+        let j = &self.manip.jt;
+        let sns = &mut self.sns;
+        // n̂: the first of q̇_N0, q̇_last and the unit vectors whose null-space part is not zero.
+        sns.b.fill(0.0);
+        if n > m {
+            for k in 0..n + 2 {
+                match k {
+                    0 => sns.a.copy_from(&sns.n0),
+                    1 => sns.a.copy_from(&self.dq_last),
+                    _ => {
+                        sns.a.fill(0.0);
+                        sns.a[k - 2] = 1.0;
+                    }
+                }
+                let norm = sns.a.norm();
+                if norm == 0.0 {
+                    continue;
+                }
+                sns.rhs.gemv(1.0, j, &sns.a, 0.0);
+                if !weighted_solve(j, &sns.w_all, 0.0, &mut sns.jw, &mut sns.gram, &mut sns.rhs, &mut sns.b) {
+                    sns.rhs.gemv(1.0, j, &sns.a, 0.0);
+                    weighted_solve(
+                        j,
+                        &sns.w_all,
+                        delta.max(1e-9),
+                        &mut sns.jw,
+                        &mut sns.gram,
+                        &mut sns.rhs,
+                        &mut sns.b,
+                    );
+                }
+                sns.b.axpy(1.0, &sns.a, -1.0);
+                let pn = sns.b.norm();
+                if pn > 1e-6 * norm {
+                    sns.b /= pn;
+                    break;
+                }
+                sns.b.fill(0.0);
+            }
+        }
+        let (a, nh) = (&sns.a0, &sns.b);
+        // The t-range at s, empty (lo > hi) when no t fits.
+        let range = |s: f64| {
+            let (mut lo_t, mut hi_t) = (f64::NEG_INFINITY, f64::INFINITY);
+            for i in 0..n {
+                let (l, h) = (sns.lo[i] - s * a[i], sns.hi[i] - s * a[i]);
+                let tol = 1e-12 * sns.hi[i].abs().max(sns.lo[i].abs()).max(1.0);
+                if nh[i].abs() > 1e-12 {
+                    let (mut x, mut y) = (l / nh[i], h / nh[i]);
+                    if x > y {
+                        std::mem::swap(&mut x, &mut y);
+                    }
+                    lo_t = lo_t.max(x - tol);
+                    hi_t = hi_t.min(y + tol);
+                } else if l > tol || h < -tol {
+                    return (1.0, 0.0);
+                }
+            }
+            (lo_t, hi_t)
+        };
+        let feasible = |s: f64| {
+            let (l, h) = range(s);
+            l <= h
+        };
+        let mut s = 1.0;
+        if !feasible(1.0) {
+            // The feasible s form an interval: find a point of it, then its upper end.
+            let mut inside = None;
+            for k in (0..=16).rev() {
+                let c = k as f64 / 16.0;
+                if feasible(c) {
+                    inside = Some(c);
+                    break;
+                }
+            }
+            match inside {
+                Some(mut lo_s) => {
+                    let mut hi_s = (lo_s + 1.0 / 16.0).min(1.0);
+                    for _ in 0..50 {
+                        let mid = 0.5 * (lo_s + hi_s);
+                        if feasible(mid) {
+                            lo_s = mid;
+                        } else {
+                            hi_s = mid;
+                        }
+                    }
+                    s = lo_s;
+                }
+                None => s = 0.0,
+            }
+        }
+        let (l, h) = range(s);
+        let t_des = nh.dot(&sns.n0);
+        let t = if l <= h { t_des.clamp(l, h) } else { t_des };
+        self.dq.copy_from(a);
+        self.dq *= s;
+        self.dq.axpy(t, nh, 1.0);
+        let clamped = l > h;
+        let mut saturated = 0;
+        for i in 0..n {
+            let tol = 1e-9 * sns.hi[i].abs().max(sns.lo[i].abs()).max(1.0);
+            if clamped {
+                self.dq[i] = self.dq[i].clamp(sns.lo[i], sns.hi[i]);
+            }
+            if self.dq[i] >= sns.hi[i] - tol || self.dq[i] <= sns.lo[i] + tol {
+                saturated += 1;
+            }
+        }
+        (s, saturated, clamped)
+    }
+
+    /// The box every joint's q̇ must stay in this step: its velocity limit, the change the
+    /// acceleration bound allows from the last q̇, and what keeps it inside its position limits
+    /// (this step, and the braking distance v²/2a when an acceleration bound is given).
+    fn joint_bounds(&mut self, model: &RobotModel, q: &[f64], dt: f64, with_acceleration: bool) {
+        let cfg = &self.config;
+        let sns = &mut self.sns;
+        for (i, j) in model.joints.iter().enumerate() {
+            let (mut lo, mut hi, mut lk, mut hk) = (f64::NEG_INFINITY, f64::INFINITY, 0u8, 0u8);
+            if cfg.limit_velocity {
+                (lo, hi) = (-j.max_velocity, j.max_velocity);
+            }
+            let acc = cfg.max_acceleration.get(i).copied().filter(|_| with_acceleration);
+            if cfg.limit_position {
+                let (up, down) = ((j.upper - q[i]).max(0.0), (q[i] - j.lower).max(0.0));
+                let (mut ph, mut pl) = (up / dt, -down / dt);
+                if let Some(a) = acc {
+                    ph = ph.min((2.0 * a * up).sqrt());
+                    pl = pl.max(-(2.0 * a * down).sqrt());
+                }
+                if ph < hi {
+                    (hi, hk) = (ph, 2);
+                }
+                if pl > lo {
+                    (lo, lk) = (pl, 2);
+                }
+            }
+            if let Some(a) = acc {
+                let (al, ah) = (self.dq_last[i] - a * dt, self.dq_last[i] + a * dt);
+                if lo > ah || hi < al {
+                    // The other bounds cannot be met within the acceleration bound this step:
+                    // as close to them as it allows.
+                    let v = if lo > ah { ah } else { al };
+                    (lo, hi, lk, hk) = (v, v, 1, 1);
+                } else {
+                    if ah < hi {
+                        (hi, hk) = (ah, 1);
+                    }
+                    if al > lo {
+                        (lo, lk) = (al, 1);
+                    }
+                }
+            }
+            sns.lo[i] = lo;
+            sns.hi[i] = hi;
+            sns.lo_kind[i] = lk;
+            sns.hi_kind[i] = hk;
+        }
+    }
+
+    /// Saturation in the null space (Flacco, De Luca, Khatib, IEEE T-RO 31(3), 2015, Algorithm
+    /// 1): while a joint of q̇ = q̇_N + (JW)#(s·V1 − J·q̇_N) leaves its box, the most critical
+    /// joint is taken out of the task (W_jj = 0) and held at its bound in q̇_N, so the null-space
+    /// contribution gives way first and the primary task stays exact (s = 1) while the remaining
+    /// joints can carry it. When they cannot, the largest task scale s found on the way is used:
+    /// J·q̇ = s·V1, the direction kept. `self.dq` holds the unbounded solution on entry and the
+    /// bounded one on return. Returns (s, saturated joints, clamped).
+    fn saturate_in_null_space(&mut self, delta: f64) -> (f64, usize, bool) {
+        let n = self.dq.len();
+        let m = self.v1.len();
+        let sns = &mut self.sns;
+        let tol = |b: f64| 1e-12 * b.abs().max(1.0);
+        let outside = |dq: &DVector<f64>, sns: &SnsData| {
+            (0..n).any(|i| dq[i] > sns.hi[i] + tol(sns.hi[i]) || dq[i] < sns.lo[i] - tol(sns.lo[i]))
+        };
+        if !outside(&self.dq, sns) {
+            return (1.0, 0, false);
+        }
+        let j = &self.manip.jt;
+        // q̇_N = q̇ − J#·V1: what the secondary tasks and criteria added.
+        sns.w.fill(true);
+        sns.rhs.copy_from(&self.v1);
+        weighted_solve(j, &sns.w, delta, &mut sns.jw, &mut sns.gram, &mut sns.rhs, &mut sns.a);
+        sns.dq_n.copy_from(&self.dq);
+        sns.dq_n -= &sns.a;
+        sns.a0.copy_from(&sns.a);
+        sns.n0.copy_from(&sns.dq_n);
+        if n <= m + 1 {
+            return self.saturate_one_dof(delta);
+        }
+        let s = 1.0;
+        let mut saturated = 0;
+        let mut scale = 1.0;
+        let mut s_best = -1.0;
+        loop {
+            // q̇ = q̇_N + (JW)#(s·V1 − J·q̇_N)
+            sns.rhs.copy_from(&self.v1);
+            sns.rhs *= s;
+            sns.rhs.gemv(-1.0, j, &sns.dq_n, 1.0);
+            let ok = weighted_solve(j, &sns.w, delta, &mut sns.jw, &mut sns.gram, &mut sns.rhs, &mut self.dq);
+            self.dq += &sns.dq_n;
+            if ok && !outside(&self.dq, sns) {
+                break;
+            }
+            let free = sns.w.iter().filter(|&&x| x).count();
+            // The joint to take out: the one whose bound limits the task scale most, or, when
+            // the task alone fits (a joint of the null-space contribution is outside), the
+            // farthest outside.
+            let mut critical = None;
+            if ok {
+                sns.rhs.copy_from(&self.v1);
+                weighted_solve(j, &sns.w, delta, &mut sns.jw, &mut sns.gram, &mut sns.rhs, &mut sns.a);
+                sns.b.copy_from(&self.dq);
+                sns.b.axpy(-s, &sns.a, 1.0);
+                let (sc, joint) = task_scaling_factor(&sns.a, &sns.b, &sns.lo, &sns.hi);
+                if sc > s_best {
+                    s_best = sc;
+                    sns.w_best.copy_from_slice(&sns.w);
+                    sns.dq_n_best.copy_from(&sns.dq_n);
+                }
+                if sc < s {
+                    critical = joint;
+                }
+                if critical.is_none() {
+                    let mut worst = 0.0;
+                    for i in (0..n).filter(|&i| sns.w[i]) {
+                        let over = (self.dq[i] - sns.hi[i]).max(sns.lo[i] - self.dq[i]);
+                        if over > worst {
+                            worst = over;
+                            critical = Some(i);
+                        }
+                    }
+                }
+            }
+            match critical {
+                Some(c) if free > m => {
+                    // Held at the bound it meets: the one it is past, else the one a moves it to.
+                    let up = if self.dq[c] > sns.hi[c] {
+                        true
+                    } else if self.dq[c] < sns.lo[c] {
+                        false
+                    } else {
+                        sns.a[c] > 0.0
+                    };
+                    sns.w[c] = false;
+                    sns.dq_n[c] = if up { sns.hi[c] } else { sns.lo[c] };
+                    saturated += 1;
+                }
+                _ => {
+                    // No joint left to give way. Start from the last q̇ moved onto the task,
+                    // p = s·J#V1 + (I − J#J)·q̇_last (inside the box for a smooth reference: the
+                    // acceleration bound is centred on q̇_last), with s = 1 if that fits, else
+                    // the largest that does; then go from p toward the unbounded solution
+                    // q̇_d = J#V1 + q̇_N0 as far as the box allows. Both meet J·q̇ = s·V1, so
+                    // every point between does.
+                    sns.rhs.gemv(1.0, j, &self.dq_last, 0.0);
+                    weighted_solve(j, &sns.w_all, delta, &mut sns.jw, &mut sns.gram, &mut sns.rhs, &mut sns.b);
+                    sns.b.axpy(1.0, &self.dq_last, -1.0);
+                    let s1 = if within(&sns.a0, 1.0, &sns.b, sns) {
+                        1.0
+                    } else {
+                        task_scaling_factor(&sns.a0, &sns.b, &sns.lo, &sns.hi).0
+                    };
+                    sns.b.axpy(s1, &sns.a0, 1.0);
+                    let mut k = 0.0;
+                    if s1 >= 1.0 {
+                        sns.a.copy_from(&sns.a0);
+                        sns.a += &sns.n0;
+                        sns.a -= &sns.b;
+                        k = task_scaling_factor(&sns.a, &sns.b, &sns.lo, &sns.hi).0;
+                    }
+                    self.dq.copy_from(&sns.b);
+                    if k > 0.0 {
+                        self.dq.axpy(k, &sns.a, 1.0);
+                    }
+                    scale = s1;
+                    if s_best > s1 || (s_best >= 0.0 && !within(&self.dq, 1.0, &sns.z, sns)) {
+                        // Flacco's answer: the W and q̇_N of the largest task scale seen.
+                        scale = s_best.max(0.0);
+                        sns.w.copy_from_slice(&sns.w_best);
+                        sns.dq_n.copy_from(&sns.dq_n_best);
+                        sns.rhs.copy_from(&self.v1);
+                        sns.rhs *= scale;
+                        sns.rhs.gemv(-1.0, j, &sns.dq_n, 1.0);
+                        weighted_solve(j, &sns.w, delta, &mut sns.jw, &mut sns.gram, &mut sns.rhs, &mut self.dq);
+                        self.dq += &sns.dq_n;
+                    }
+                    saturated = (0..n)
+                        .filter(|&i| {
+                            self.dq[i] >= sns.hi[i] - tol(sns.hi[i]) || self.dq[i] <= sns.lo[i] + tol(sns.lo[i])
+                        })
+                        .count();
+                    break;
+                }
+            }
+        }
+        let s = scale;
+        // Rounding, or a box the task cannot be scaled into (it must slow down faster than the
+        // acceleration bound allows): clamp, the bounds are physical.
+        let clamped = outside(&self.dq, sns);
+        if clamped {
+            for i in 0..n {
+                self.dq[i] = self.dq[i].clamp(sns.lo[i], sns.hi[i]);
+            }
+        }
+        (s, saturated, clamped)
     }
 
     /// dq = J⁺ V + (I − J⁺J) K without forming J⁺ (seed 000 "Considerações Computacionais"):
@@ -590,5 +1018,76 @@ impl RedundancyResolver {
         self.primary_inverse(delta);
         self.ddq.gemv(1.0, &self.j1_pinv, &self.v1, 0.0);
         Ok(())
+    }
+}
+
+/// out = (JW)#·rhs with W = diag(w), (JW)# = W·Jᵀ(J·W·Jᵀ + δI)⁻¹ (W² = W). `rhs` is overwritten.
+/// False when J·W·Jᵀ + δI is not positive definite (JW lost rank with δ = 0); `out` is then zero.
+fn weighted_solve(
+    j: &DMatrix<f64>,
+    w: &[bool],
+    delta: f64,
+    jw: &mut DMatrix<f64>,
+    gram: &mut DMatrix<f64>,
+    rhs: &mut DVector<f64>,
+    out: &mut DVector<f64>,
+) -> bool {
+    let m = j.nrows();
+    jw.copy_from(j);
+    for (c, &on) in w.iter().enumerate() {
+        if !on {
+            jw.column_mut(c).fill(0.0);
+        }
+    }
+    gram_rows(jw, gram);
+    let scale = (0..m).map(|i| gram[(i, i)]).fold(0.0, f64::max);
+    for i in 0..m {
+        gram[(i, i)] += delta;
+    }
+    let pd = cholesky_in_place(gram, m) && (0..m).all(|i| gram[(i, i)] * gram[(i, i)] > 1e-12 * scale);
+    if !pd {
+        out.fill(0.0);
+        return false;
+    }
+    cholesky_solve_in_place(gram, m, rhs.as_mut_slice());
+    out.gemv_tr(1.0, jw, rhs, 0.0);
+    true
+}
+
+/// Whether s·a + b is inside the bounds for every joint.
+fn within(a: &DVector<f64>, s: f64, b: &DVector<f64>, sns: &SnsData) -> bool {
+    (0..a.len()).all(|i| {
+        let v = s * a[i] + b[i];
+        v <= sns.hi[i] + 1e-12 * sns.hi[i].abs().max(1.0) && v >= sns.lo[i] - 1e-12 * sns.lo[i].abs().max(1.0)
+    })
+}
+
+/// Flacco et al.'s task scaling factor: the largest s ∈ [0, 1] with lo ≤ s·a + b ≤ hi for every
+/// joint, and the joint whose bound gives it (the most critical one). 0 when no s ≥ 0 fits.
+fn task_scaling_factor(
+    a: &DVector<f64>,
+    b: &DVector<f64>,
+    lo: &DVector<f64>,
+    hi: &DVector<f64>,
+) -> (f64, Option<usize>) {
+    let (mut smax, mut smin, mut joint) = (f64::INFINITY, f64::NEG_INFINITY, None);
+    for i in 0..a.len() {
+        if a[i].abs() < 1e-12 {
+            continue;
+        }
+        let (mut l, mut h) = ((lo[i] - b[i]) / a[i], (hi[i] - b[i]) / a[i]);
+        if l > h {
+            std::mem::swap(&mut l, &mut h);
+        }
+        if h < smax {
+            smax = h;
+            joint = Some(i);
+        }
+        smin = smin.max(l);
+    }
+    if smin > smax || smax < 0.0 || smin > 1.0 {
+        (0.0, joint)
+    } else {
+        (smax.min(1.0), joint)
     }
 }

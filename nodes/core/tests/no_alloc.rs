@@ -102,6 +102,50 @@ fn controller_step_does_not_allocate() {
 }
 
 #[test]
+fn bounded_steps_do_not_allocate() {
+    // Every branch of the bounds: the one-degree-of-freedom programme (panda on the pose,
+    // planar 3R on (x, y), vp6242 with none), the joint-by-joint saturation (panda on the
+    // position, four free), the singularity probe; each asked for far more than its joints
+    // can do.
+    for (name, task) in [
+        ("panda", TaskSpace::full()),
+        ("panda", TaskSpace::of_kind(TaskKind::Position)),
+        ("vp6242", TaskSpace::full()),
+        ("planar3r", TaskSpace::of_kind(TaskKind::PlanarPosition)),
+    ] {
+        let model = embedded(name).unwrap();
+        let n = model.nq();
+        let mut cfg = ResolverConfig::new(task);
+        cfg.pose_gain = 10.0;
+        cfg.max_acceleration = vec![5.0; n];
+        // Always below `lower`: the probe (gradient of w) runs every cycle.
+        cfg.singularity = SingularityScaling { lower: 1e6, hard: 1e-3 };
+        cfg.secondary.push(SecondaryTask::JointPosition { gain: vec![50.0; n] });
+        let mut res = RedundancyResolver::new(&model, cfg).unwrap();
+        res.set_secondary_target(0, &vec![0.0; n], &vec![0.0; n]).unwrap();
+        let mut kin = KinematicsData::new(&model);
+        let mut q: Vec<f64> = model
+            .joints
+            .iter()
+            .map(|j| if j.lower.is_finite() { 0.5 * (j.lower + j.upper) + 0.3 } else { 0.3 })
+            .collect();
+        forward_kinematics(&model, &mut kin, &q);
+        let r = CartesianReference { pose: kin.tip, twist: [3.0, -2.0, 2.0, 4.0, 3.0, -5.0] };
+        res.step(&model, &q, &r, 1e-3); // warm-up
+        let mut bounded = 0;
+        let count = allocations_in(|| {
+            for _ in 0..300 {
+                let rep = res.step(&model, &q, &r, 1e-3);
+                bounded += (rep.saturated > 0 || rep.task_scale < 1.0) as usize;
+                q.copy_from_slice(res.q_next.as_slice());
+            }
+        });
+        assert_eq!(count, 0, "{name} {task:?}: {count} heap allocations in 300 bounded cycles");
+        assert!(bounded > 250, "{name}: bounds met in {bounded} of 300 cycles");
+    }
+}
+
+#[test]
 fn dynamics_plant_and_joint_control_do_not_allocate() {
     use manipulator_core::dynamics::{crba, forward_dynamics, rnea, DynamicsData, Friction};
     use manipulator_core::joint_control::{ControlLaw, JointControlConfig, JointController, NominalModel};

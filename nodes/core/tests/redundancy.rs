@@ -233,7 +233,7 @@ fn velocity_limits_scale_the_whole_vector_and_position_limits_are_never_passed()
     let r = reference_from(&model, &q, twist);
     let rep = res.step(&model, &q, &r, 1e-3);
     assert_eq!(rep.status, ResolverStatus::VelocityLimited);
-    assert!(rep.velocity_scale < 1.0);
+    assert!(rep.task_scale < 1.0);
     let mut d = KinematicsData::new(&model);
     fk_and_jacobian(&model, &mut d, &q);
     let v = &d.jacobian * &res.dq;
@@ -242,12 +242,7 @@ fn velocity_limits_scale_the_whole_vector_and_position_limits_are_never_passed()
     }
     // Direction kept: the achieved twist is the commanded one times the scale.
     for i in 0..6 {
-        assert!(
-            (v[i] - rep.velocity_scale * twist[i]).abs() < 1e-9,
-            "row {i}: {} vs {}",
-            v[i],
-            rep.velocity_scale * twist[i]
-        );
+        assert!((v[i] - rep.task_scale * twist[i]).abs() < 1e-9, "row {i}: {} vs {}", v[i], rep.task_scale * twist[i]);
     }
     // A joint 1e-5 rad from its upper limit, pushed outward: the step stops at the limit.
     let upper = model.joints[2].upper;
@@ -394,7 +389,7 @@ fn acceleration_bound_ramps_a_velocity_step_and_keeps_its_direction() {
                 "first step not along J⁺V: scale {s}"
             );
         }
-        if rep.acceleration_scale < 1.0 {
+        if rep.task_scale < 1.0 {
             steps_limited += 1;
             assert_eq!(rep.status, ResolverStatus::VelocityLimited);
         }

@@ -28,3 +28,4 @@ pub fn controller() -> (RobotModel, KinematicController) {
     let k = KinematicController::new(&model, p, resolver);
     (model, k)
 }
+pub mod chain;

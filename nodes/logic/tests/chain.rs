@@ -1,0 +1,87 @@
+//! The chain generator → controller → servo on the DC-motor plant in one process (each hop one
+//! cycle late, as over DDS): the seed's obstacle example judged from the plant's measured state,
+//! with and without the controller stalling (the processes' tests judge the real ones).
+
+use manipulator_core::kinematics::KinematicsData;
+use manipulator_core::planning::MotionLimits;
+use manipulator_core::redundancy::{RedundancyResolver, Regularisation, ResolverConfig, SecondaryTask};
+use manipulator_core::robots::embedded;
+use manipulator_core::seed_examples::{
+    deg, obstacle_geometry, OBSTACLE_NULL_TARGET_DEG, OBSTACLE_START_DEG, PENETRATION_TOLERANCE,
+};
+use manipulator_core::spatial::Frame;
+use manipulator_core::task::{TaskKind, TaskSpace};
+use nalgebra::Vector3;
+use node_logic::trajectory_generator::{GoalRequest, GoalState, GoalTarget};
+
+mod common;
+use common::chain::{dc_motor_plant, planar3r_motor, run_goal, ChainOptions};
+
+/// The seed's vertical line x = x0 of the obstacle example (the start's tip x).
+const LINE_X: f64 = 1.685086;
+
+fn obstacle_config(null_space: bool) -> ResolverConfig {
+    let mut c = ResolverConfig::new(TaskSpace::of_kind(TaskKind::PlanarPosition));
+    c.pose_gain = 20.0;
+    c.regularisation = Regularisation { delta0: 0.001, w0: 0.05 };
+    c.max_acceleration = vec![50.0; 3];
+    if null_space {
+        c.secondary = vec![SecondaryTask::JointPosition { gain: vec![10.0; 3] }];
+    }
+    c
+}
+
+/// config/scenarios/seed_obstacle_{nullspace,minnorm}.yaml through the chain.
+fn obstacle_run(null_space: bool, options: ChainOptions) -> (common::chain::Run, f64, usize) {
+    let model = embedded("planar3r").unwrap();
+    let plant = dc_motor_plant(3, planar3r_motor());
+    let limits = MotionLimits { max_linear_speed: 3.0, max_linear_acceleration: 10.0, ..Default::default() };
+    let goal = GoalRequest {
+        stamp: (0, 0),
+        target: GoalTarget::Pose {
+            frame_id: String::new(),
+            pose: Ok(Frame { pos: Vector3::new(LINE_X, 0.0, 0.0), ..Frame::identity() }),
+        },
+        duration: 1.0,
+    };
+    let mut r = RedundancyResolver::new(&model, obstacle_config(null_space)).unwrap();
+    if null_space {
+        r.set_secondary_target(0, &deg(OBSTACLE_NULL_TARGET_DEG), &[0.0; 3]).unwrap();
+    }
+    let run = run_goal(&model, r, limits, &plant, &deg(OBSTACLE_START_DEG), goal, 6.0, options);
+    let deviation = run.samples.iter().map(|s| (s.tip[0] - LINE_X).abs()).fold(0.0, f64::max);
+    let mut kin = KinematicsData::new(&model);
+    let inside =
+        run.samples.iter().filter(|s| obstacle_geometry(&model, &mut kin, &s.q).0 > PENETRATION_TOLERANCE).count();
+    (run, deviation, inside)
+}
+
+#[test]
+fn the_obstacle_example_keeps_the_tip_on_its_line_with_every_joint_within_its_speed() {
+    let model = embedded("planar3r").unwrap();
+    for stall_every in [None, Some(101), Some(37)] {
+        let options = ChainOptions { controller_stall_every: stall_every };
+        for null_space in [true, false] {
+            let (run, deviation, inside) = obstacle_run(null_space, options);
+            let speed = run.worst_speed_ratio(&model);
+            println!(
+                "null space {null_space}, controller stalls every {stall_every:?} cycles: {:?} at {:.3} s, tip within {:.2} mm of the line, fastest joint at {:.3} of its limit, {inside} samples in the obstacle",
+                run.end,
+                run.end_time,
+                deviation * 1e3,
+                speed
+            );
+            assert_eq!(run.end, GoalState::Reached, "{}", run.reason);
+            // Measured 0.64–1.0 mm (the servo's lag on the DC-motor plant; q* itself stays
+            // within 0.55 mm): 2 mm is the bound.
+            assert!(deviation < 2e-3, "tip {:.2} mm off its line", deviation * 1e3);
+            // The servo overshoots a q̇* at its limit by up to 2.2 % (measured).
+            assert!(speed < 1.03, "a joint at {speed:.3} of its speed limit");
+            if null_space {
+                assert_eq!(inside, 0, "a link entered the obstacle");
+            } else {
+                assert!(inside > 100, "the seed's contrast: without the null-space task the arm enters it");
+            }
+        }
+    }
+}
