@@ -48,7 +48,7 @@ fn obstacle_run(null_space: bool, options: ChainOptions) -> (common::chain::Run,
     if null_space {
         r.set_secondary_target(0, &deg(OBSTACLE_NULL_TARGET_DEG), &[0.0; 3]).unwrap();
     }
-    let run = run_goal(&model, r, limits, &plant, &deg(OBSTACLE_START_DEG), goal, 6.0, options);
+    let run = run_goal(&model, r, limits, &plant, &deg(OBSTACLE_START_DEG), goal, options);
     let deviation = run.samples.iter().map(|s| (s.tip[0] - LINE_X).abs()).fold(0.0, f64::max);
     let mut kin = KinematicsData::new(&model);
     let inside =
@@ -60,7 +60,7 @@ fn obstacle_run(null_space: bool, options: ChainOptions) -> (common::chain::Run,
 fn the_obstacle_example_keeps_the_tip_on_its_line_with_every_joint_within_its_speed() {
     let model = embedded("planar3r").unwrap();
     for stall_every in [None, Some(101), Some(37)] {
-        let options = ChainOptions { controller_stall_every: stall_every };
+        let options = ChainOptions { controller_stall_every: stall_every, time_limit: 6.0 };
         for null_space in [true, false] {
             let (run, deviation, inside) = obstacle_run(null_space, options);
             let speed = run.worst_speed_ratio(&model);

@@ -92,10 +92,12 @@ pub fn generator_params(resolver: &ResolverConfig, limits: MotionLimits) -> Gene
     }
 }
 
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub struct ChainOptions {
     /// The controller skips three cycles out of every this many (a stalled process).
     pub controller_stall_every: Option<u64>,
+    /// The run ends here (s) if the goal has not.
+    pub time_limit: f64,
 }
 
 /// One sample of the measured arm.
@@ -139,7 +141,7 @@ impl Run {
     }
 }
 
-/// Runs one goal from `q0` through the chain until it ends (at most `limit` s).
+/// Runs one goal from `q0` through the chain until it ends (at most `options.time_limit` s).
 pub fn run_goal(
     model: &RobotModel,
     resolver: RedundancyResolver,
@@ -147,9 +149,9 @@ pub fn run_goal(
     plant: &PlantConfig,
     q0: &[f64],
     goal: GoalRequest,
-    limit: f64,
     options: ChainOptions,
 ) -> Run {
+    let limit = options.time_limit;
     let dt = 1.0 / RATE;
     let mut gen = TrajectoryGenerator::new(model, generator_params(&resolver.config, limits), 0.0);
     let mut ctrl = KinematicController::new(model, controller_params(), resolver);
