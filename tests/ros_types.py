@@ -88,6 +88,7 @@ class GoalStatus(IdlStruct, typename="manipulator_msgs::msg::dds_::GoalStatus_")
     progress: t.float64
     position_error: t.float64
     orientation_error: t.float64
+    time_scale: t.float64
     reason: str
 
 
@@ -137,3 +138,6 @@ class NodeStatus(IdlStruct, typename="manipulator_msgs::msg::dds_::NodeStatus_")
     code: t.uint8
     message: str
     manipulability: t.float64
+    time_scale: t.float64
+    tracking_error: t.float64
+    saturation: t.float64

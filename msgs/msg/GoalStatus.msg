@@ -15,5 +15,8 @@ float64 progress
 # Tip error on the task rows: position (m), orientation (rad).
 float64 position_error
 float64 orientation_error
+# The time scale of the motion (1: on its planned timeline; below 1: slowed to stay within
+# the joint limits; progress counts the slowed time).
+float64 time_scale
 # Why a goal was rejected or aborted; empty otherwise.
 string reason

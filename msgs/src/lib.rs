@@ -327,6 +327,7 @@ pub mod manipulator_msgs {
         pub progress: f64,
         pub position_error: f64,
         pub orientation_error: f64,
+        pub time_scale: f64,
         pub reason: String,
     }
     ros_message!("manipulator_msgs", GoalStatus);
@@ -372,6 +373,9 @@ pub mod manipulator_msgs {
         pub code: u8,
         pub message: String,
         pub manipulability: f64,
+        pub time_scale: f64,
+        pub tracking_error: f64,
+        pub saturation: f64,
     }
     ros_message!("manipulator_msgs", NodeStatus);
 

@@ -8,6 +8,7 @@
 //! Conventions: twists and Jacobian rows are `[vx, vy, vz, wx, wy, wz]` in the base frame, the
 //! linear part taken at the tip origin (the seeds' geometric Jacobian).
 
+pub mod actuator;
 pub mod dynamics;
 pub mod error;
 pub mod joint_control;

@@ -277,42 +277,10 @@ pub fn gain_designs(
         .collect()
 }
 
-/// Share of a motor's no-load joint speed a joint may be commanded to: at the no-load speed the
-/// back-EMF takes the whole supply and the servo has no voltage left to correct an error (at
-/// 80 %, a fifth of v_max stays for the current that feedback and acceleration need).
-pub const SPEED_HEADROOM: f64 = 0.8;
-
-/// A joint whose URDF velocity limit its motor cannot keep with [`SPEED_HEADROOM`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct SpeedShortfall {
-    pub joint: String,
-    pub limit: f64,
-    pub no_load_speed: f64,
-}
-
-/// A built plant: the interface, the gain design and the joints whose velocity limit the motors
-/// cannot keep (both empty when the plant has no motors).
+/// A built plant: the interface and the gain design (empty when the plant has no motors).
 pub struct BuiltPlant {
     pub plant: Box<dyn JointPlant>,
     pub design: Vec<GainDesign>,
-    pub speed_shortfalls: Vec<SpeedShortfall>,
-}
-
-/// The joints whose URDF velocity limit is above [`SPEED_HEADROOM`] of their motor's no-load
-/// speed: the controller and the planner take the URDF limit, so the URDF (or a real driver's)
-/// limits are the ones the actuators must keep.
-pub fn speed_shortfalls(model: &RobotModel, motors: &[MotorParams]) -> Vec<SpeedShortfall> {
-    model
-        .joints
-        .iter()
-        .zip(motors)
-        .filter(|(j, m)| j.max_velocity > SPEED_HEADROOM * m.no_load_joint_speed())
-        .map(|(j, m)| SpeedShortfall {
-            joint: j.name.clone(),
-            limit: j.max_velocity,
-            no_load_speed: m.no_load_joint_speed(),
-        })
-        .collect()
 }
 
 /// Builds the configured plant at `q0`, its control law run every `control_dt` seconds.
@@ -329,7 +297,6 @@ pub fn build_plant(
                 SecondOrderServo::new(model, q0, *natural_frequency, *damping_ratio).map_err(PlantError::Config)?,
             ),
             design: Vec::new(),
-            speed_shortfalls: Vec::new(),
         }),
         PlantConfig::DcMotor(c) => {
             if c.motors.len() != n || c.viscous_friction.len() != n || c.coulomb_friction.len() != n {
@@ -362,12 +329,7 @@ pub fn build_plant(
             let nominal = NominalModel::scaled(model, &c.motors, nominal_friction, c.nominal_mass_scale);
             let controller = JointController::new(cfg, nominal).map_err(PlantError::Config)?;
             let arm = DcMotorArm::new(model, c.motors.clone(), friction, q0).map_err(PlantError::Config)?;
-            let speed_shortfalls = speed_shortfalls(model, &c.motors);
-            Ok(BuiltPlant {
-                plant: Box::new(DcMotorServo::new(model, arm, controller, control_dt)),
-                design,
-                speed_shortfalls,
-            })
+            Ok(BuiltPlant { plant: Box::new(DcMotorServo::new(model, arm, controller, control_dt)), design })
         }
     }
 }

@@ -621,63 +621,67 @@ impl RedundancyResolver {
             }
         }
         let (a, nh) = (&sns.a0, &sns.b);
-        // The t-range at s, empty (lo > hi) when no t fits.
+        // At scale s: the t-range the boxes allow and the feasibility margin, the smallest slack
+        // of any constraint (negative when none fits). The margin is a minimum of functions
+        // linear in s minus a maximum of such, so it is concave in s.
         let range = |s: f64| {
-            let (mut lo_t, mut hi_t) = (f64::NEG_INFINITY, f64::INFINITY);
+            let (mut lo_t, mut hi_t, mut margin) = (f64::NEG_INFINITY, f64::INFINITY, f64::INFINITY);
             for i in 0..n {
                 let (l, h) = (sns.lo[i] - s * a[i], sns.hi[i] - s * a[i]);
-                let tol = 1e-12 * sns.hi[i].abs().max(sns.lo[i].abs()).max(1.0);
                 if nh[i].abs() > 1e-12 {
                     let (mut x, mut y) = (l / nh[i], h / nh[i]);
                     if x > y {
                         std::mem::swap(&mut x, &mut y);
                     }
-                    lo_t = lo_t.max(x - tol);
-                    hi_t = hi_t.min(y + tol);
-                } else if l > tol || h < -tol {
-                    return (1.0, 0.0);
+                    lo_t = lo_t.max(x);
+                    hi_t = hi_t.min(y);
+                } else {
+                    margin = margin.min(-l).min(h);
                 }
             }
-            (lo_t, hi_t)
+            // The t-range's width in joint-speed units of the steepest joint, so it compares
+            // with the s-only slacks.
+            let scale = nh.amax().max(1e-12);
+            (lo_t, hi_t, margin.min((hi_t - lo_t) * scale))
         };
-        let feasible = |s: f64| {
-            let (l, h) = range(s);
-            l <= h
-        };
+        let tol = 1e-12 * sns.hi.amax().max(sns.lo.amax()).max(1.0);
+        let feasible = |s: f64| range(s).2 >= -tol;
         let mut s = 1.0;
         if !feasible(1.0) {
-            // The feasible s form an interval: find a point of it, then its upper end.
-            let mut inside = None;
-            for k in (0..=16).rev() {
-                let c = k as f64 / 16.0;
-                if feasible(c) {
-                    inside = Some(c);
-                    break;
+            // The feasible s form an interval: its best point by a ternary search of the concave
+            // margin, then the interval's upper end by bisection.
+            let (mut x0, mut x1) = (0.0, 1.0);
+            for _ in 0..60 {
+                let (m0, m1) = (x0 + (x1 - x0) / 3.0, x1 - (x1 - x0) / 3.0);
+                if range(m0).2 < range(m1).2 {
+                    x0 = m0;
+                } else {
+                    x1 = m1;
                 }
             }
-            match inside {
-                Some(mut lo_s) => {
-                    let mut hi_s = (lo_s + 1.0 / 16.0).min(1.0);
-                    for _ in 0..50 {
-                        let mid = 0.5 * (lo_s + hi_s);
-                        if feasible(mid) {
-                            lo_s = mid;
-                        } else {
-                            hi_s = mid;
-                        }
+            let best = 0.5 * (x0 + x1);
+            if feasible(best) {
+                let (mut lo_s, mut hi_s) = (best, 1.0);
+                for _ in 0..50 {
+                    let mid = 0.5 * (lo_s + hi_s);
+                    if feasible(mid) {
+                        lo_s = mid;
+                    } else {
+                        hi_s = mid;
                     }
-                    s = lo_s;
                 }
-                None => s = 0.0,
+                s = lo_s;
+            } else {
+                s = best;
             }
         }
-        let (l, h) = range(s);
+        let (l, h, margin) = range(s);
+        let clamped = margin < -tol;
         let t_des = nh.dot(&sns.n0);
-        let t = if l <= h { t_des.clamp(l, h) } else { t_des };
+        let t = if l <= h { t_des.clamp(l, h) } else { 0.5 * (l + h) };
         self.dq.copy_from(a);
         self.dq *= s;
         self.dq.axpy(t, nh, 1.0);
-        let clamped = l > h;
         let mut saturated = 0;
         for i in 0..n {
             let tol = 1e-9 * sns.hi[i].abs().max(sns.lo[i].abs()).max(1.0);

@@ -1,25 +1,15 @@
 //! The servo's parameters, declared once: the servo's own, the ideal plant's and the DC-motor
 //! plant's; `validate` turns them into the logic's and the plant factory's types.
 
+use manipulator_core::actuator::ActuatorLimit;
 use manipulator_core::joint_control::ControlLaw;
 use manipulator_core::motor::{GainDesign, MotorParams};
-use manipulator_core::plant::{DcMotorConfig, PlantConfig, SpeedShortfall, SPEED_HEADROOM};
+use manipulator_core::plant::{DcMotorConfig, PlantConfig};
 use manipulator_core::RobotModel;
 use node_logic::joint_servo::ServoParams;
-use serde::{Deserialize, Serialize};
+use suite_ros::actuator::{log_limits, ActuatorParameters};
 use suite_ros::node::NodeSetup;
 use suite_ros::{ParamError, PerJoint};
-
-/// Which plant the servo drives.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PlantKind {
-    /// A DC motor and gearbox per joint on the arm's rigid-body dynamics.
-    DcMotor,
-    /// An ideal second-order joint loop.
-    SecondOrder,
-}
-suite_ros::choice_parameter!(PlantKind);
 
 suite_ros::parameters! {
     /// The joint servo's own parameters.
@@ -38,8 +28,6 @@ suite_ros::parameters! {
         resume_tolerance: f64 = 0.1, "resume_tolerance", "> 0 (rad or m)", |v| v > 0.0;
         /// A farther command is approached at this speed until it is that close (rad/s or m/s).
         resume_speed: f64 = 1.0, "resume_speed", "> 0 (rad/s or m/s)", |v| v > 0.0;
-        /// dc_motor (motors and gears on the arm dynamics, seed 000 §5.3) or second_order (an ideal joint loop).
-        plant: PlantKind = PlantKind::DcMotor, "plant";
     }
 }
 
@@ -54,7 +42,8 @@ suite_ros::parameters! {
 }
 
 suite_ros::parameters! {
-    /// The DC-motor plant (`plant: dc_motor`): the control law, motors and friction.
+    /// The DC-motor plant (`plant: dc_motor`): the control law and friction (the motors are
+    /// `suite_ros::actuator::ActuatorParameters`).
     pub struct DcMotorParameters {
         /// pd_voltage, pid_voltage, independent, effective_inertia, inertia_decoupling or computed_torque (seed 000 §5.3).
         law: ControlLaw = ControlLaw::ComputedTorque, "control.law";
@@ -74,28 +63,6 @@ suite_ros::parameters! {
         mass_scale: f64 = 1.0, "nominal.mass_scale", "> 0", |v| v > 0.0;
         /// The controller's model knows the plant's friction.
         nominal_friction: bool = true, "nominal.friction";
-        /// Armature resistance Ra (Ω), per joint (one value for all, or one each).
-        ra: PerJoint = 1.2, "motor.ra", "> 0 (Ω)", |v| v > 0.0;
-        /// Armature inductance La (H), per joint.
-        la: PerJoint = 6e-4, "motor.la", "> 0 (H)", |v| v > 0.0;
-        /// Torque constant Kt (N·m/A), per joint.
-        kt: PerJoint = 0.07, "motor.kt", "> 0 (N·m/A)", |v| v > 0.0;
-        /// Back-EMF constant Ke (V·s/rad), per joint.
-        ke: PerJoint = 0.07, "motor.ke", "> 0 (V·s/rad)", |v| v > 0.0;
-        /// Rotor inertia Im (kg·m²), per joint.
-        im: PerJoint = 6e-5, "motor.im", "> 0 (kg·m²)", |v| v > 0.0;
-        /// Motor-side viscous friction Kam (N·m·s/rad), per joint.
-        kam: PerJoint = 1e-5, "motor.kam", ">= 0 (N·m·s/rad)", |v| v >= 0.0;
-        /// Gear ratio Nm/NL (joint turns per motor turn), per joint.
-        gear: PerJoint = 0.01, "motor.gear", "in (0, 1]", |v| v > 0.0 && v <= 1.0;
-        /// Load-side viscous friction Kal (N·m·s/rad), per joint.
-        kal: PerJoint = 0.2, "motor.kal", ">= 0 (N·m·s/rad)", |v| v >= 0.0;
-        /// Supply voltage limit (V), per joint.
-        v_max: PerJoint = 48.0, "motor.v_max", "> 0 (V)", |v| v > 0.0;
-        /// Current limit (A), per joint; 0: none.
-        i_max: PerJoint = 0.0, "motor.i_max", ">= 0 (A)", |v| v >= 0.0;
-        /// Gear stiffness K_dur (N·m/rad), per joint; 0: rigid.
-        k_dur: PerJoint = 0.0, "motor.k_dur", ">= 0 (N·m/rad)", |v| v >= 0.0;
         /// Joint viscous friction of the plant (N·m·s/rad), per joint; 0: the URDF's <dynamics damping>.
         viscous: PerJoint = 0.0, "friction.viscous", ">= 0 (N·m·s/rad)", |v| v >= 0.0;
         /// Joint Coulomb friction of the plant (N·m), per joint; 0: the URDF's <dynamics friction>.
@@ -107,36 +74,13 @@ pub struct Config {
     pub servo: ServoParams,
     pub plant: PlantConfig,
     pub initial_positions: Vec<f64>,
+    /// What the motors can keep (empty without motors).
+    pub limits: Vec<ActuatorLimit>,
 }
 
 impl DcMotorParameters {
-    fn into_config(self, n: usize) -> Result<DcMotorConfig, ParamError> {
+    fn into_config(self, motors: Vec<MotorParams>, n: usize) -> Result<DcMotorConfig, ParamError> {
         let r = |v: &PerJoint, name: &str| v.resolve(name, n);
-        let (ra, la, kt, ke) =
-            (r(&self.ra, "motor.ra")?, r(&self.la, "motor.la")?, r(&self.kt, "motor.kt")?, r(&self.ke, "motor.ke")?);
-        let (im, kam, gear, kal) = (
-            r(&self.im, "motor.im")?,
-            r(&self.kam, "motor.kam")?,
-            r(&self.gear, "motor.gear")?,
-            r(&self.kal, "motor.kal")?,
-        );
-        let (v_max, i_max, k_dur) =
-            (r(&self.v_max, "motor.v_max")?, r(&self.i_max, "motor.i_max")?, r(&self.k_dur, "motor.k_dur")?);
-        let motors = (0..n)
-            .map(|j| MotorParams {
-                ra: ra[j],
-                la: la[j],
-                kt: kt[j],
-                ke: ke[j],
-                im: im[j],
-                kam: kam[j],
-                gear: gear[j],
-                kal: kal[j],
-                v_max: v_max[j],
-                i_max: if i_max[j] > 0.0 { i_max[j] } else { f64::INFINITY },
-                k_dur: k_dur[j],
-            })
-            .collect();
         Ok(DcMotorConfig {
             motors,
             law: self.law,
@@ -171,16 +115,18 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
     } else {
         s.initial_positions.clone()
     };
-    let plant = match s.plant {
-        PlantKind::SecondOrder => {
+    let actuators: ActuatorParameters = setup.parameters()?;
+    let (limits, _) = actuators.limits(model)?;
+    let plant = match actuators.motors(n)? {
+        None => {
             setup.declare::<DcMotorParameters>();
             let p: SecondOrderParameters = setup.parameters()?;
             PlantConfig::SecondOrder { natural_frequency: p.natural_frequency, damping_ratio: p.damping_ratio }
         }
-        PlantKind::DcMotor => {
+        Some(motors) => {
             let p: DcMotorParameters = setup.parameters()?;
             setup.declare::<SecondOrderParameters>();
-            PlantConfig::DcMotor(Box::new(p.into_config(n)?))
+            PlantConfig::DcMotor(Box::new(p.into_config(motors, n)?))
         }
     };
     let servo = ServoParams {
@@ -192,17 +138,12 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
         resume_speed: s.resume_speed,
         status_rate_hz: 10.0,
     };
-    Ok(Config { servo, plant, initial_positions })
+    Ok(Config { servo, plant, initial_positions, limits })
 }
 /// Logs the gain design of every joint; with `--design` prints it and exits (0), or exits 2
 /// when the plant has no design.
-pub fn log_design(names: &[String], design: &[GainDesign], shortfalls: &[SpeedShortfall], design_only: bool) {
-    for s in shortfalls {
-        log::warn!(
-            "joint '{}': its velocity limit {:.3} rad/s is more than {:.0} % of the {:.3} rad/s its motor reaches without load: near that speed the servo has no voltage left to correct errors; lower the limit in the URDF",
-            s.joint, s.limit, SPEED_HEADROOM * 100.0, s.no_load_speed
-        );
-    }
+pub fn log_design(names: &[String], design: &[GainDesign], limits: &[ActuatorLimit], design_only: bool) {
+    log_limits(limits);
     for (name, d) in names.iter().zip(design) {
         let resonance = match d.wr {
             Some(w) if d.resonance_ok => format!(", ωr {w:.1} rad/s: ωn < ωr/2 ok"),
@@ -226,10 +167,12 @@ pub fn log_design(names: &[String], design: &[GainDesign], shortfalls: &[SpeedSh
         }
         for (name, d) in names.iter().zip(design) {
             let wr = d.wr.map_or("none".into(), |w| format!("{w:.3}"));
-            let speed_ok = !shortfalls.iter().any(|s| &s.joint == name);
+            let l = limits.iter().find(|l| &l.joint == name);
+            let (v, a, urdf) =
+                l.map_or((f64::NAN, f64::NAN, f64::NAN), |l| (l.velocity, l.acceleration, l.urdf_velocity));
             println!(
-                "{name} KP {:.6} KD {:.6} Ie {:.6e} Kae {:.6e} e_rp_per_tau0 {:.6e} wr {wr} resonance_ok {} speed_ok {speed_ok}",
-                d.kp, d.kd, d.ie, d.kae, d.error_per_tau0, d.resonance_ok
+                "{name} KP {:.6} KD {:.6} Ie {:.6e} Kae {:.6e} e_rp_per_tau0 {:.6e} wr {wr} resonance_ok {} max_velocity {v:.6} urdf_velocity {urdf:.6} max_acceleration {a:.6} speed_ok {}",
+                d.kp, d.kd, d.ie, d.kae, d.error_per_tau0, d.resonance_ok, v >= urdf
             );
         }
         std::process::exit(0);

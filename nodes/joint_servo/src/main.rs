@@ -26,10 +26,10 @@ fn main() {
     let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
     let cfg = config::read(&mut setup, &model).unwrap_or_else(|e| fail(e));
     let (rate, substeps) = (cfg.servo.rate_hz, cfg.servo.substeps);
-    let (mut servo, design, shortfalls) =
+    let (mut servo, design) =
         JointServo::new(&model, cfg.servo, &cfg.plant, &cfg.initial_positions).unwrap_or_else(|e| fail(e));
     let names: Vec<String> = model.joint_names().map(String::from).collect();
-    config::log_design(&names, &design, &shortfalls, design_only);
+    config::log_design(&names, &design, &cfg.limits, design_only);
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let cmd_sub = node.subscription::<JointReference>("joint_command", stream_qos()).unwrap_or_else(|e| fail(e));

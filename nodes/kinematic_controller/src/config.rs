@@ -1,7 +1,8 @@
 //! The controller's parameters, declared once; `validate` turns them into the resolver's and
 //! the logic's types with the rules across parameters.
 
-use manipulator_core::redundancy::{CriterionGains, Regularisation, ResolverConfig, SecondaryTask};
+use manipulator_core::actuator::ActuatorLimit;
+use manipulator_core::redundancy::{CriterionGains, Regularisation, ResolverConfig, SecondaryTask, SingularityScaling};
 use manipulator_core::RobotModel;
 use node_logic::kinematic_controller::{ControllerParams, KinematicController};
 use serde::{Deserialize, Serialize};
@@ -43,10 +44,14 @@ suite_ros::parameters! {
         joint_target: Vec<f64> = Vec::new(), "null_space.joint_target";
         /// Gain H = gain·I of that secondary task (1/s).
         joint_gain: Live<f64> = 0.0, "null_space.joint_gain", ">= 0 (1/s)", |v| v >= 0.0;
-        /// Scale dq* as a whole to the URDF velocity limits.
+        /// Keep every joint within its speed limit (the URDF's, tightened to what its motor keeps): joints are taken out of the null space, then the reference is slowed.
         limit_velocity: Live<bool> = true, "limit_velocity";
-        /// Bound on the change of dq* per second (rad/s²), one factor for all joints; 0 for every joint: none.
+        /// Bound on the change of dq* per second (rad/s²), tightened to what the motors keep; 0 for every joint: the motors' bound only (none without motors).
         max_joint_acceleration: PerJoint = 50.0, "max_joint_acceleration", ">= 0 (rad/s²)", |v| v >= 0.0;
+        /// Yoshikawa w below which the reference is slowed near a singularity (unless the motion raises w); 0: off.
+        singularity_lower: Live<f64> = 0.0, "singularity.lower", ">= 0", |v| v >= 0.0;
+        /// w at which the reference halts (below singularity.lower).
+        singularity_hard: Live<f64> = 0.0, "singularity.hard", ">= 0", |v| v >= 0.0;
         /// Seconds before a Cartesian or joint reference counts as stale.
         reference_timeout: Live<f64> = 0.05, "reference_timeout", "> 0 (s)", |v| v > 0.0;
         /// Seconds before a jog command counts as stale.
@@ -72,6 +77,11 @@ pub fn apply_live(p: &ControllerParameters, logic: &mut KinematicController) {
     r.regularisation = Regularisation { delta0: p.delta0.0, w0: p.w0.0 };
     r.criterion = CriterionGains { manipulability: p.manipulability.0, joint_limits: p.joint_limits.0 };
     r.limit_velocity = p.limit_velocity.0;
+    if p.singularity_lower.0 == 0.0 || p.singularity_hard.0 < p.singularity_lower.0 {
+        r.singularity = SingularityScaling { lower: p.singularity_lower.0, hard: p.singularity_hard.0 };
+    } else {
+        log::warn!("singularity.hard must be below singularity.lower: the slow-down is unchanged");
+    }
     for t in &mut r.secondary {
         if let SecondaryTask::JointPosition { gain } = t {
             gain.iter_mut().for_each(|g| *g = p.joint_gain.0);
@@ -103,23 +113,41 @@ impl ControllerParameters {
     }
 
     /// The rules across parameters, and the typed configuration.
-    pub fn validate(&self, common: &CommonParameters, model: &RobotModel) -> Result<Config, ParamError> {
+    /// `limits` are what the motors keep (empty without motors).
+    pub fn validate(
+        &self,
+        common: &CommonParameters,
+        model: &RobotModel,
+        limits: &[ActuatorLimit],
+    ) -> Result<Config, ParamError> {
         let n = model.nq();
         let mut c = ResolverConfig::new(common.task_space());
         c.pose_gain = self.pose_gain.0;
         c.regularisation = Regularisation { delta0: self.delta0.0, w0: self.w0.0 };
         c.criterion = CriterionGains { manipulability: self.manipulability.0, joint_limits: self.joint_limits.0 };
         c.limit_velocity = self.limit_velocity.0;
+        c.limit_position = true;
+        c.singularity = SingularityScaling { lower: self.singularity_lower.0, hard: self.singularity_hard.0 };
+        if c.singularity.lower > 0.0 && c.singularity.hard >= c.singularity.lower {
+            return Err(ParamError(format!(
+                "parameter 'singularity.hard' must be below singularity.lower ({}), got {}",
+                c.singularity.lower, c.singularity.hard
+            )));
+        }
         let acc = self.max_joint_acceleration.resolve("max_joint_acceleration", n)?;
-        c.max_acceleration = if acc.iter().all(|&a| a > 0.0) {
+        let acc = if acc.iter().all(|&a| a > 0.0) {
             acc
         } else if acc.iter().all(|&a| a == 0.0) {
-            Vec::new()
+            vec![f64::INFINITY; n]
         } else {
             return Err(ParamError(
                 "parameter 'max_joint_acceleration' must be > 0 for every joint, or 0 for all".into(),
             ));
         };
+        // The same bound the motors can keep, as the servo derives it.
+        let acc: Vec<f64> =
+            acc.iter().enumerate().map(|(i, &a)| limits.get(i).map_or(a, |l| a.min(l.acceleration))).collect();
+        c.max_acceleration = if acc.iter().all(|a| a.is_finite()) { acc } else { Vec::new() };
         if !self.joint_target.is_empty() {
             if self.joint_target.len() != n {
                 return Err(ParamError(format!(

@@ -5,7 +5,9 @@
 //! Topics: sub `joint_states`, `reference/cartesian` (manipulator_msgs/CartesianReference),
 //! `reference/joint` (manipulator_msgs/JointReference), `cmd_vel` (geometry_msgs/Twist) and
 //! `cmd_vel_stamped` (TwistStamped) for jogging; pub the joint reference on `output_topic` as
-//! `output` says, and `controller_status` (manipulator_msgs/NodeStatus).
+//! `output` says, `controller_status` (manipulator_msgs/NodeStatus) and, while a Cartesian
+//! reference drives it, `time_scale` (std_msgs/Float64: the share of the reference's speed it
+//! follows, for the generator).
 
 mod config;
 mod messages;
@@ -15,18 +17,24 @@ use manipulator_core::redundancy::RedundancyResolver;
 use manipulator_msgs::geometry_msgs::{Twist, TwistStamped};
 use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
-use node_logic::kinematic_controller::{ControllerInput, KinematicController};
+use manipulator_msgs::std_msgs::Float64;
+use node_logic::kinematic_controller::{ControllerInput, KinematicController, Source};
 use node_logic::LogThrottle;
+use suite_ros::actuator::{log_limits, ActuatorParameters};
 use suite_ros::declare::Declared;
 use suite_ros::fail;
-use suite_ros::node::{stream_qos, take_latest, NodeSetup};
+use suite_ros::node::{stream_pub_qos, stream_qos, take_latest, NodeSetup};
 use suite_ros::status::StatusPublisher;
 
 fn main() {
     let mut setup = NodeSetup::from_env("kinematic_controller").unwrap_or_else(|e| fail(e));
-    let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
+    let urdf_model = setup.common.load_model().unwrap_or_else(|e| fail(e));
     let mut declared: config::ControllerParameters = setup.parameters().unwrap_or_else(|e| fail(e));
-    let cfg = declared.validate(&setup.common, &model).unwrap_or_else(|e| fail(e));
+    let actuators: ActuatorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    // The speed and acceleration bounds the motors keep, derived as the servo derives them.
+    let (limits, model) = actuators.limits(&urdf_model).unwrap_or_else(|e| fail(e));
+    log_limits(&limits);
+    let cfg = declared.validate(&setup.common, &model, &limits).unwrap_or_else(|e| fail(e));
     let mut resolver = RedundancyResolver::new(&model, cfg.resolver).unwrap_or_else(|e| fail(e));
     if !cfg.joint_target.is_empty() {
         let zero = vec![0.0; model.nq()];
@@ -42,6 +50,7 @@ fn main() {
     let jog_sub = node.subscription::<Twist>("cmd_vel", stream_qos()).unwrap_or_else(|e| fail(e));
     let jog_st_sub = node.subscription::<TwistStamped>("cmd_vel_stamped", stream_qos()).unwrap_or_else(|e| fail(e));
     let status_pub = StatusPublisher::new(&mut node, "controller_status").unwrap_or_else(|e| fail(e));
+    let scale_pub = node.publisher::<Float64>("time_scale", stream_pub_qos()).unwrap_or_else(|e| fail(e));
     let names: Vec<String> = model.joint_names().map(String::from).collect();
     let out = output::Output::new(&mut node, cfg.output, &cfg.output_topic, names, rate).unwrap_or_else(|e| fail(e));
     log::info!("{} joints, {rate} Hz, output {:?} on {}", model.nq(), cfg.output, node.resolve(&cfg.output_topic));
@@ -75,6 +84,9 @@ fn main() {
         if let Some(o) = logic.step(t, input) {
             if !out.publish(&o) && unsent.ready(t) {
                 log::warn!("joint reference not published");
+            }
+            if o.source == Some(Source::Cartesian) {
+                let _ = scale_pub.publish(Float64 { data: o.time_scale });
             }
             if let Some(s) = o.status {
                 status_pub.publish(s);

@@ -13,7 +13,7 @@
 
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::motor::GainDesign;
-use manipulator_core::plant::{build_plant, JointPlant, PlantConfig, SpeedShortfall};
+use manipulator_core::plant::{build_plant, JointPlant, PlantConfig};
 use manipulator_core::RobotModel;
 
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
@@ -88,17 +88,17 @@ pub struct JointServo {
 
 impl JointServo {
     /// The servo on the configured plant (built by the core's factory) starting at `q0`, the
-    /// reference held until the first command; with the plant's gain design and the joints whose
-    /// URDF velocity limit the motors cannot keep (both empty without motors).
+    /// reference held until the first command; with the plant's gain design (empty without
+    /// motors).
     pub fn new(
         model: &RobotModel,
         params: ServoParams,
         plant: &PlantConfig,
         q0: &[f64],
-    ) -> Result<(Self, Vec<GainDesign>, Vec<SpeedShortfall>), String> {
+    ) -> Result<(Self, Vec<GainDesign>), String> {
         check_initial(model, q0)?;
         let built = build_plant(model, plant, q0, 1.0 / params.rate_hz).map_err(|e| e.to_string())?;
-        Ok((JointServo::with_plant(model, params, built.plant, q0)?, built.design, built.speed_shortfalls))
+        Ok((JointServo::with_plant(model, params, built.plant, q0)?, built.design))
     }
 
     /// The servo on a plant built elsewhere (a real driver behind the same interface).

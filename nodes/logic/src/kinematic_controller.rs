@@ -73,6 +73,9 @@ pub struct ControllerOutput<'a> {
     /// The Cartesian sample's stamp and goal id when it drove this cycle with a fresh state.
     pub reference: Option<(Stamp, u32)>,
     pub source: Option<Source>,
+    /// The share of the Cartesian reference's speed this cycle followed (1 without one); the
+    /// generator slows its time by it.
+    pub time_scale: f64,
     pub status: Option<Status>,
 }
 
@@ -93,6 +96,7 @@ pub struct KinematicController {
     joint: Option<(f64, Vec<f64>, Vec<f64>)>,
     jog: Option<(f64, [f64; 6])>,
     manipulability: f64,
+    time_scale: f64,
     bad_input: LogThrottle,
     status: StatusLatch,
 }
@@ -119,6 +123,7 @@ impl KinematicController {
             joint: None,
             jog: None,
             manipulability: 0.0,
+            time_scale: 1.0,
             bad_input: LogThrottle::new(1.0),
         }
     }
@@ -207,6 +212,7 @@ impl KinematicController {
         let state_fresh = self.last_state.is_some_and(|t| now - t <= state_timeout);
         let source = self.source(now);
         self.dq.fill(0.0);
+        self.time_scale = 1.0;
         let mut code = StatusCode::Ok;
         if !state_fresh {
             // Without measurements the arm's state is unknown: hold q*.
@@ -242,11 +248,20 @@ impl KinematicController {
             self.ddq[i] = (self.dq[i] - self.dq_prev[i]) / dt;
             self.dq_prev[i] = self.dq[i];
         }
-        let w = self.manipulability;
+        let (w, s) = (self.manipulability, self.time_scale);
         self.status.set_manipulability(w);
+        self.status.note_time_scale(s);
         self.status.report(code, || match code {
+            StatusCode::NearSingularity if s < 1.0 => {
+                format!("near a singularity (w = {w:.4}): slowed to time scale {s:.3}")
+            }
             StatusCode::NearSingularity => format!("inside the regularisation region (w = {w:.4})"),
-            StatusCode::VelocityLimited => "joint velocity or acceleration scaled to its limit".into(),
+            StatusCode::VelocityLimited if s < 1.0 => {
+                format!("a joint at its speed or acceleration bound: the reference slowed to time scale {s:.3}")
+            }
+            StatusCode::VelocityLimited => {
+                "a joint at its speed or acceleration bound: taken out of the null space".into()
+            }
             StatusCode::JointLimit => "step shortened at a joint position limit".into(),
             StatusCode::Fault => "invalid reference: holding".into(),
             _ => String::new(),
@@ -262,6 +277,7 @@ impl KinematicController {
             acceleration: &self.ddq,
             reference,
             source,
+            time_scale: self.time_scale,
             status: self.status.due(now),
         })
     }
@@ -281,6 +297,9 @@ impl KinematicController {
                 };
                 let rep = self.resolver.step(model, q, &reference, dt);
                 self.manipulability = rep.manipulability;
+                if s == Source::Cartesian && rep.status != ResolverStatus::InvalidInput {
+                    self.time_scale = rep.task_scale;
+                }
                 if rep.status != ResolverStatus::InvalidInput {
                     q.copy_from_slice(self.resolver.q_next.as_slice());
                     self.dq.copy_from_slice(self.resolver.dq.as_slice());

@@ -26,13 +26,31 @@ impl StatusCode {
     }
 }
 
-/// One status message: the worst code reported since the last one, its text, the last
-/// manipulability set (NaN if none), and whether the code differs from the previous message's.
+/// What a node measures for its status; NaN where it measures nothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measures {
+    /// The last manipulability set.
+    pub manipulability: f64,
+    /// The smallest time scale of the period.
+    pub time_scale: f64,
+    /// The largest tracking error of the period.
+    pub tracking_error: f64,
+    /// The last saturation share set.
+    pub saturation: f64,
+}
+
+impl Measures {
+    pub const NONE: Measures =
+        Measures { manipulability: f64::NAN, time_scale: f64::NAN, tracking_error: f64::NAN, saturation: f64::NAN };
+}
+
+/// One status message: the worst code reported since the last one, its text, the measures,
+/// and whether the code differs from the previous message's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Status {
     pub code: StatusCode,
     pub message: String,
-    pub manipulability: f64,
+    pub measures: Measures,
     pub changed: bool,
 }
 
@@ -43,7 +61,7 @@ pub struct StatusLatch {
     last_sent: Option<f64>,
     code: StatusCode,
     message: String,
-    manipulability: f64,
+    measures: Measures,
     last_code: StatusCode,
 }
 
@@ -54,7 +72,7 @@ impl StatusLatch {
             last_sent: None,
             code: StatusCode::Ok,
             message: String::new(),
-            manipulability: f64::NAN,
+            measures: Measures::NONE,
             last_code: StatusCode::Ok,
         }
     }
@@ -69,7 +87,23 @@ impl StatusLatch {
     }
 
     pub fn set_manipulability(&mut self, w: f64) {
-        self.manipulability = w;
+        self.measures.manipulability = w;
+    }
+
+    /// This cycle's time scale; the status carries the period's smallest.
+    pub fn note_time_scale(&mut self, s: f64) {
+        let m = &mut self.measures.time_scale;
+        *m = if m.is_nan() { s } else { m.min(s) };
+    }
+
+    /// This cycle's tracking error; the status carries the period's largest.
+    pub fn note_tracking_error(&mut self, e: f64) {
+        let m = &mut self.measures.tracking_error;
+        *m = if m.is_nan() { e } else { m.max(e) };
+    }
+
+    pub fn set_saturation(&mut self, share: f64) {
+        self.measures.saturation = share;
     }
 
     /// The status to publish at `now`, when a period has passed since the last one.
@@ -81,9 +115,11 @@ impl StatusLatch {
         let status = Status {
             code: self.code,
             message: std::mem::take(&mut self.message),
-            manipulability: self.manipulability,
+            measures: self.measures,
             changed: self.code != self.last_code,
         };
+        self.measures.time_scale = f64::NAN;
+        self.measures.tracking_error = f64::NAN;
         self.last_code = self.code;
         self.code = StatusCode::Ok;
         Some(status)

@@ -45,6 +45,9 @@ pub struct GeneratorParams {
     pub status_rate_hz: f64,
     /// Interval between two progress answers of the running goal (s).
     pub feedback_period: f64,
+    /// Largest rate of change of the time scale (1/s): how fast the motion may slow down to
+    /// follow the controller's time scale, and speed up again after.
+    pub time_scale_rate: f64,
 }
 
 /// What a goal asks for, decoded by the node (a part it could not decode is `Err(reason)`).
@@ -97,6 +100,8 @@ pub struct GoalAnswer {
     pub state: GoalState,
     pub progress: f64,
     pub error: (f64, f64),
+    /// The motion's time scale when answered (1: on its planned timeline).
+    pub time_scale: f64,
     pub reason: String,
 }
 
@@ -123,6 +128,8 @@ pub struct GeneratorInput {
     pub controller_heard: bool,
     /// Goals in arrival order.
     pub goals: Vec<GoalRequest>,
+    /// The controller's time scale, when one arrived since the last cycle.
+    pub time_scale: Option<f64>,
 }
 
 enum Motion {
@@ -135,9 +142,26 @@ struct Active {
     id: u32,
     stamp: Stamp,
     motion: Motion,
-    t0: f64,
     last_feedback: f64,
+    /// The motion's own time τ (s): it advances by scale·dt, so a slowed motion stays on its
+    /// path and arrives late.
+    tau: f64,
+    scale: f64,
+    /// dscale/dt of the last step, for the reference's acceleration.
+    scale_rate: f64,
+    last_step: f64,
+    /// Node time at which τ reached the planned duration.
+    planned_end: Option<f64>,
+    /// Since when the time scale has been (almost) zero.
+    halted_since: Option<f64>,
 }
+
+/// 1/s: how fast the time scale approaches the controller's (within `time_scale_rate`).
+const TIME_SCALE_GAIN: f64 = 50.0;
+/// The time scale below which a motion counts as halted.
+const HALTED: f64 = 1e-3;
+/// A controller time scale older than this (s) is not followed (the motion speeds up again).
+const SCALE_TIMEOUT: f64 = 0.05;
 
 pub struct TrajectoryGenerator {
     params: GeneratorParams,
@@ -148,6 +172,8 @@ pub struct TrajectoryGenerator {
     q_meas: Option<Vec<f64>>,
     last_state: Option<f64>,
     last_controller: f64,
+    /// The controller's last time scale and when it arrived.
+    controller_scale: (f64, f64),
     answers: Vec<GoalAnswer>,
     cart_sample: CartesianSample,
     joint_sample: [Vec<f64>; 3],
@@ -173,6 +199,7 @@ impl TrajectoryGenerator {
             q_meas: None,
             last_state: None,
             last_controller: now,
+            controller_scale: (1.0, f64::NEG_INFINITY),
             answers: Vec::new(),
             cart_sample: CartesianSample { pose: Frame::identity(), twist: [0.0; 6], accel: [0.0; 6] },
             joint_sample: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
@@ -225,6 +252,9 @@ impl TrajectoryGenerator {
         if input.controller_heard {
             self.last_controller = now;
         }
+        if let Some(sc) = input.time_scale.filter(|v| v.is_finite()) {
+            self.controller_scale = (sc.clamp(0.0, 1.0), now);
+        }
         let controller_silent = p.controller_timeout > 0.0 && now - self.last_controller > p.controller_timeout;
         if !state_fresh {
             self.status.report(StatusCode::StaleInput, || format!("no joint_states for {} s", p.state_timeout));
@@ -243,7 +273,7 @@ impl TrajectoryGenerator {
                 ))
             } else {
                 let q = if state_fresh { self.q_meas.clone() } else { None };
-                self.plan(&goal, q.as_deref(), now)
+                self.plan(&goal, q.as_deref())
             };
             match planned {
                 Ok(motion) => {
@@ -256,6 +286,7 @@ impl TrajectoryGenerator {
                                 state: GoalState::Aborted,
                                 progress: 0.0,
                                 error: NO_ERROR,
+                                time_scale: old.scale,
                                 reason: format!("preempted by goal {id}"),
                             },
                         );
@@ -268,10 +299,22 @@ impl TrajectoryGenerator {
                             state: GoalState::Accepted,
                             progress: 0.0,
                             error: NO_ERROR,
+                            time_scale: 1.0,
                             reason: String::new(),
                         },
                     );
-                    self.active = Some(Active { id, stamp: goal.stamp, motion, t0: now, last_feedback: now });
+                    self.active = Some(Active {
+                        id,
+                        stamp: goal.stamp,
+                        motion,
+                        last_feedback: now,
+                        tau: 0.0,
+                        scale: 1.0,
+                        scale_rate: 0.0,
+                        last_step: now,
+                        planned_end: None,
+                        halted_since: None,
+                    });
                 }
                 Err(reason) => self.answer(
                     now,
@@ -281,6 +324,7 @@ impl TrajectoryGenerator {
                         state: GoalState::Rejected,
                         progress: 0.0,
                         error: NO_ERROR,
+                        time_scale: 1.0,
                         reason,
                     },
                 ),
@@ -289,10 +333,12 @@ impl TrajectoryGenerator {
         let Some(mut a) = self.active.take() else {
             return GeneratorOutput { answers: &self.answers, reference: None, status };
         };
-        let t = now - a.t0;
+        self.advance_time(&mut a, now);
+        let t = a.tau;
+        let (scale, rate) = (a.scale, a.scale_rate);
         let (duration, err) = match &a.motion {
             Motion::Cartesian { traj, goal } => {
-                self.cart_sample = traj.sample(t);
+                self.cart_sample = scaled(traj.sample(t), scale, rate);
                 let err = self.q_meas.as_ref().map_or(NO_ERROR, |q| {
                     forward_kinematics(&self.model, &mut self.kin, q);
                     p.task.error_norms(&pose_error(goal, &self.kin.tip))
@@ -302,10 +348,18 @@ impl TrajectoryGenerator {
             Motion::Joint { traj, goal } => {
                 let [q, qd, qdd] = &mut self.joint_sample;
                 traj.sample_into(t, q, qd, qdd);
+                for i in 0..qd.len() {
+                    qdd[i] = qdd[i] * scale * scale + qd[i] * rate;
+                    qd[i] *= scale;
+                }
                 let err = self.q_meas.as_ref().map_or(f64::NAN, |q| max_abs_difference(q, goal));
                 (traj.duration(), (err, 0.0))
             }
         };
+        if t >= duration && a.planned_end.is_none() {
+            a.planned_end = Some(now);
+        }
+        a.halted_since = if scale < HALTED { a.halted_since.or(Some(now)) } else { None };
         let progress = (t / duration).min(1.0);
         let within = match a.motion {
             Motion::Cartesian { .. } => err.0 <= p.position_tolerance && err.1 <= p.orientation_tolerance,
@@ -329,7 +383,13 @@ impl TrajectoryGenerator {
             ))
         } else if t >= duration && within {
             Some((GoalState::Reached, 1.0, String::new()))
-        } else if t >= duration + p.settle_timeout {
+        } else if let Some(since) = a.halted_since.filter(|s| now - s >= p.settle_timeout) {
+            let reason = format!(
+                "halted: the controller's time scale has been 0 for {:.1} s (joint limits or a singularity in the way)",
+                now - since
+            );
+            Some((GoalState::Aborted, progress, reason))
+        } else if a.planned_end.is_some_and(|e| now - e >= p.settle_timeout) {
             let reason = format!(
                 "not within tolerance {} s after the planned end (error {:.4} m, {:.4} rad)",
                 p.settle_timeout, err.0, err.1
@@ -341,7 +401,7 @@ impl TrajectoryGenerator {
         let is_cartesian = matches!(a.motion, Motion::Cartesian { .. });
         match end {
             Some((state, progress, reason)) => {
-                self.answer(now, GoalAnswer { id, stamp, state, progress, error: err, reason })
+                self.answer(now, GoalAnswer { id, stamp, state, progress, error: err, time_scale: scale, reason })
             }
             None => {
                 if now - a.last_feedback >= p.feedback_period {
@@ -354,6 +414,7 @@ impl TrajectoryGenerator {
                             state: GoalState::Executing,
                             progress,
                             error: err,
+                            time_scale: scale,
                             reason: String::new(),
                         },
                     );
@@ -372,8 +433,26 @@ impl TrajectoryGenerator {
         GeneratorOutput { answers: &self.answers, reference: Some((reference, id)), status }
     }
 
+    /// Advances the motion's time: the scale follows the controller's (slowed to scale ×
+    /// the controller's share while the controller cannot follow all of the reference, back
+    /// toward 1 when it can), changing by at most `time_scale_rate`·dt per step.
+    fn advance_time(&self, a: &mut Active, now: f64) {
+        let dt = (now - a.last_step).max(0.0);
+        a.last_step = now;
+        let (sc, at) = self.controller_scale;
+        let target = if now - at <= SCALE_TIMEOUT && sc < 1.0 - 1e-9 { a.scale * sc } else { 1.0 };
+        // First order toward the target (time constant 1/TIME_SCALE_GAIN), rate-bounded: the
+        // change follows the size of the controller's shortfall instead of always the bound.
+        let step = self.params.time_scale_rate * dt;
+        let change = ((target - a.scale) * (TIME_SCALE_GAIN * dt).min(1.0)).clamp(-step, step);
+        let next = (a.scale + change).clamp(0.0, 1.0);
+        a.scale_rate = if dt > 0.0 { (next - a.scale) / dt } else { 0.0 };
+        a.scale = next;
+        a.tau += next * dt;
+    }
+
     /// Plans `goal` from the current state; `Err` is the rejection reason.
-    fn plan(&mut self, goal: &GoalRequest, q_meas: Option<&[f64]>, now: f64) -> Result<Motion, String> {
+    fn plan(&mut self, goal: &GoalRequest, q_meas: Option<&[f64]>) -> Result<Motion, String> {
         let d = goal.duration;
         if !(d.is_finite() && d >= 0.0) {
             return Err(format!("duration must be finite and >= 0 (0: from the speed limits), got {d}"));
@@ -389,8 +468,8 @@ impl TrajectoryGenerator {
                 let target = pose.as_ref().map_err(|e| format!("goal pose: {e}"))?;
                 let q = q_meas.ok_or(unknown_start)?;
                 let (start, twist, accel) = match &self.active {
-                    Some(Active { motion: Motion::Cartesian { traj, .. }, t0, .. }) => {
-                        let s = traj.sample(now - t0);
+                    Some(a @ Active { motion: Motion::Cartesian { traj, .. }, .. }) => {
+                        let s = scaled(traj.sample(a.tau), a.scale, a.scale_rate);
                         (s.pose, s.twist, s.accel)
                     }
                     _ => {
@@ -413,9 +492,14 @@ impl TrajectoryGenerator {
             GoalTarget::Joints(qf) => {
                 let qf = qf.clone()?;
                 let start: Vec<Sample> = match &self.active {
-                    Some(Active { motion: Motion::Joint { traj, .. }, t0, .. }) => {
-                        traj.joints.iter().map(|j| j.sample(now - t0)).collect()
-                    }
+                    Some(a @ Active { motion: Motion::Joint { traj, .. }, .. }) => traj
+                        .joints
+                        .iter()
+                        .map(|j| {
+                            let s = j.sample(a.tau);
+                            Sample { p: s.p, v: s.v * a.scale, a: s.a * a.scale * a.scale + s.v * a.scale_rate }
+                        })
+                        .collect(),
                     _ => q_meas.ok_or(unknown_start)?.iter().map(|&p| Sample { p, v: 0.0, a: 0.0 }).collect(),
                 };
                 let traj = plan_joint(&self.model, &limits, &start, &qf).map_err(|e| e.to_string())?;
@@ -424,4 +508,14 @@ impl TrajectoryGenerator {
             GoalTarget::Unknown(k) => Err(format!("unknown goal kind {k}")),
         }
     }
+}
+
+/// The sample of a motion run at time scale s with ds/dt = r: the same pose, twist·s and
+/// acceleration·s² + twist·r (the chain rule on x(τ(t)) with dτ/dt = s).
+fn scaled(mut c: CartesianSample, s: f64, r: f64) -> CartesianSample {
+    for i in 0..6 {
+        c.accel[i] = c.accel[i] * s * s + c.twist[i] * r;
+        c.twist[i] *= s;
+    }
+    c
 }

@@ -2,6 +2,7 @@
 //! cycle late, as over DDS): the seed's obstacle example judged from the plant's measured state,
 //! with and without the controller stalling (the processes' tests judge the real ones).
 
+use manipulator_core::actuator::actuator_limits;
 use manipulator_core::kinematics::KinematicsData;
 use manipulator_core::planning::MotionLimits;
 use manipulator_core::redundancy::{RedundancyResolver, Regularisation, ResolverConfig, SecondaryTask};
@@ -20,11 +21,15 @@ use common::chain::{dc_motor_plant, planar3r_motor, run_goal, ChainOptions};
 /// The seed's vertical line x = x0 of the obstacle example (the start's tip x).
 const LINE_X: f64 = 1.685086;
 
+/// The controller of the scenarios, with the acceleration bound the motors can keep (the
+/// configured 50 rad/s² where they can keep more).
 fn obstacle_config(null_space: bool) -> ResolverConfig {
+    let model = embedded("planar3r").unwrap();
+    let limits = actuator_limits(&model, &[planar3r_motor(); 3]);
     let mut c = ResolverConfig::new(TaskSpace::of_kind(TaskKind::PlanarPosition));
     c.pose_gain = 20.0;
     c.regularisation = Regularisation { delta0: 0.001, w0: 0.05 };
-    c.max_acceleration = vec![50.0; 3];
+    c.max_acceleration = limits.iter().map(|l| l.acceleration.min(50.0)).collect();
     if null_space {
         c.secondary = vec![SecondaryTask::JointPosition { gain: vec![10.0; 3] }];
     }
@@ -84,4 +89,45 @@ fn the_obstacle_example_keeps_the_tip_on_its_line_with_every_joint_within_its_sp
             }
         }
     }
+}
+
+#[test]
+fn a_line_too_fast_for_the_joints_is_slowed_in_time_and_stays_on_its_path() {
+    // The seed's 1.39 m line in 0.2 s: a peak tip speed of 13 m/s (1.875·d/T) needs joint
+    // speeds far over the 5 rad/s limits; the generator follows the controller's time scale.
+    let model = embedded("planar3r").unwrap();
+    let plant = dc_motor_plant(3, planar3r_motor());
+    let limits = MotionLimits { max_linear_speed: 20.0, max_linear_acceleration: 500.0, ..Default::default() };
+    let goal = GoalRequest {
+        stamp: (0, 0),
+        target: GoalTarget::Pose {
+            frame_id: String::new(),
+            pose: Ok(Frame { pos: Vector3::new(LINE_X, 0.0, 0.0), ..Frame::identity() }),
+        },
+        duration: 0.2,
+    };
+    let r = RedundancyResolver::new(&model, obstacle_config(false)).unwrap();
+    let options = ChainOptions { controller_stall_every: None, time_limit: 8.0 };
+    let run = run_goal(&model, r, limits, &plant, &deg(OBSTACLE_START_DEG), goal, options);
+    let deviation = run.samples.iter().map(|s| (s.tip[0] - LINE_X).abs()).fold(0.0, f64::max);
+    let speed = run.worst_speed_ratio(&model);
+    let dev_ref = run.samples.iter().map(|s| (s.tip_ref[0] - LINE_X).abs()).fold(0.0, f64::max);
+    let saturated = run.saturated_samples(48.0);
+    println!("q* within {:.2} mm of the line, {saturated} samples at the voltage limit", dev_ref * 1e3);
+    println!(
+        "0.2 s line: {:?} after {:.3} s, slowest time scale {:.3}, tip within {:.2} mm of the line, fastest joint at {speed:.3} of its limit",
+        run.end,
+        run.end_time,
+        run.slowest,
+        deviation * 1e3
+    );
+    assert_eq!(run.end, GoalState::Reached, "{}", run.reason);
+    // Measured: slowed to 0.012 (the reference waits for the arm while it accelerates at the
+    // 8.6 rad/s² joint 1's motor allows), arrival 0.54 s against the planned 0.2 s.
+    assert!(run.slowest < 0.5 && run.end_time > 0.4, "the motion was not slowed: {} {}", run.slowest, run.end_time);
+    assert!(deviation < 2e-3, "tip {:.2} mm off its line", deviation * 1e3);
+    assert!(speed < 1.03, "a joint at {speed:.3} of its speed limit");
+    // Within the motors' acceleration the servo is almost never at its voltage limit (2
+    // samples measured; 180 when the acceleration bound was dropped on every infeasible cycle).
+    assert!(saturated < 20, "{saturated} samples at the voltage limit");
 }

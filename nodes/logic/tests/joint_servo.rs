@@ -25,8 +25,8 @@ fn params() -> ServoParams {
 fn servo(q0: &[f64]) -> (RobotModel, JointServo) {
     let model = embedded("planar3r").unwrap();
     let plant = PlantConfig::SecondOrder { natural_frequency: 60.0, damping_ratio: 1.0 };
-    let (s, design, shortfalls) = JointServo::new(&model, params(), &plant, q0).unwrap();
-    assert!(design.is_empty() && shortfalls.is_empty());
+    let (s, design) = JointServo::new(&model, params(), &plant, q0).unwrap();
+    assert!(design.is_empty());
     (model, s)
 }
 

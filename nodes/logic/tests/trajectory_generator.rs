@@ -32,6 +32,7 @@ fn params() -> GeneratorParams {
         check_reachability: true,
         status_rate_hz: 10.0,
         feedback_period: 0.05,
+        time_scale_rate: 5.0,
     }
 }
 
@@ -50,7 +51,7 @@ fn pose(frame: &str, f: Frame, duration: f64) -> GoalRequest {
 }
 
 fn input(q: &[f64], goals: Vec<GoalRequest>) -> GeneratorInput {
-    GeneratorInput { joint_state: Some(Ok(q.to_vec())), controller_heard: true, goals }
+    GeneratorInput { joint_state: Some(Ok(q.to_vec())), controller_heard: true, goals, time_scale: None }
 }
 
 /// Steps with `make()`'s input from `t` until the running goal ends (at most until `limit` s);

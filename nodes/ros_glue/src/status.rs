@@ -46,7 +46,10 @@ impl StatusPublisher {
             header: Header { stamp: Time::now(), frame_id: String::new() },
             code: node_status_code(status.code),
             message: status.message,
-            manipulability: status.manipulability,
+            manipulability: status.measures.manipulability,
+            time_scale: status.measures.time_scale,
+            tracking_error: status.measures.tracking_error,
+            saturation: status.measures.saturation,
         };
         let _ = self.publisher.publish(msg);
     }

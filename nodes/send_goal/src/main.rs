@@ -163,6 +163,8 @@ fn main() {
     let mut statuses = Vec::new();
     let mut states = Vec::new();
     let mut outcome: Option<(i32, String)> = None;
+    // The slowest time scale the generator reported for the goal (1: never slowed).
+    let mut slowest: f64 = 1.0;
     node.run_at(1000.0, |now| {
         states.clear();
         take_all(&js_sub, &mut states, 1000);
@@ -190,12 +192,21 @@ fn main() {
         take_all(&status_sub, &mut statuses, 1000);
         for s in statuses.iter().filter(|s| s.goal_stamp == stamp) {
             let name = GoalStatus::state_name(s.state);
+            if s.time_scale.is_finite() {
+                slowest = slowest.min(s.time_scale);
+            }
+            let elapsed = now.duration_since(t_send).as_secs_f64();
             match s.state {
                 GoalStatus::REACHED => {
+                    let slowed = if slowest < 0.995 {
+                        format!(", slowed to time scale {slowest:.3} on the way")
+                    } else {
+                        String::new()
+                    };
                     outcome = Some((
                         0,
                         format!(
-                            "goal {} reached (error {:.5} m, {:.5} rad)",
+                            "goal {} reached (error {:.5} m, {:.5} rad) after {elapsed:.3} s{slowed}",
                             s.goal_id, s.position_error, s.orientation_error
                         ),
                     ))
@@ -205,11 +216,12 @@ fn main() {
                 }
                 _ if !cli.quiet => {
                     eprint!(
-                        "\r[goal {}] {name} {:5.1}%  error {:.4} m {:.4} rad   ",
+                        "\r[goal {}] {name} {:5.1}%  error {:.4} m {:.4} rad  time scale {:.2}   ",
                         s.goal_id,
                         100.0 * s.progress,
                         s.position_error,
-                        s.orientation_error
+                        s.orientation_error,
+                        s.time_scale
                     );
                 }
                 _ => {}

@@ -40,6 +40,8 @@ suite_ros::parameters! {
         controller_timeout: Live<f64> = 0.5, "controller_timeout", ">= 0 (s)", |v| v >= 0.0;
         /// Reject Cartesian goals that no configuration inside the joint limits reaches.
         check_reachability: Live<bool> = true, "check_reachability";
+        /// Largest rate of change of the motion's time scale (1/s) when it follows the controller's time_scale.
+        time_scale_rate: Live<f64> = 5.0, "time_scale_rate", "> 0 (1/s)", |v| v > 0.0;
     }
 }
 
@@ -66,6 +68,7 @@ impl GeneratorParameters {
             check_reachability: self.check_reachability.0,
             status_rate_hz: 10.0,
             feedback_period: 0.05,
+            time_scale_rate: self.time_scale_rate.0,
         }
     }
 }

@@ -3,7 +3,9 @@
 //! `node_logic::trajectory_generator`; this file is wiring.
 //!
 //! Topics: sub `goal` (manipulator_msgs/Goal), `goal_pose` (geometry_msgs/PoseStamped),
-//! `goal_joints` (sensor_msgs/JointState), `joint_states`, `controller_status`; pub
+//! `goal_joints` (sensor_msgs/JointState), `joint_states`, `controller_status`, `time_scale`
+//! (std_msgs/Float64, the controller's share of the reference it follows: the motion's time
+//! is slowed by it); pub
 //! `reference/cartesian`, `reference/joint`, `goal_status` (manipulator_msgs/GoalStatus),
 //! `generator_status` (manipulator_msgs/NodeStatus).
 
@@ -13,7 +15,9 @@ mod messages;
 use manipulator_msgs::geometry_msgs::PoseStamped;
 use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, JointReference, NodeStatus};
 use manipulator_msgs::sensor_msgs::JointState;
+use manipulator_msgs::std_msgs::Float64;
 use node_logic::trajectory_generator::{GeneratorInput, GoalRequest, Reference, TrajectoryGenerator};
+use suite_ros::actuator::ActuatorParameters;
 use suite_ros::convert::{by_joint_name, plausible};
 use suite_ros::declare::Declared;
 use suite_ros::fail;
@@ -25,8 +29,11 @@ const GOALS_PER_CYCLE: usize = 200;
 
 fn main() {
     let mut setup = NodeSetup::from_env("trajectory_generator").unwrap_or_else(|e| fail(e));
-    let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
+    let urdf_model = setup.common.load_model().unwrap_or_else(|e| fail(e));
     let mut declared: config::GeneratorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    // Joint goals are planned within the speeds the motors keep, as the servo derives them.
+    let actuators: ActuatorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
+    let (_, model) = actuators.limits(&urdf_model).unwrap_or_else(|e| fail(e));
     let common = setup.common.clone();
     let (params, rate) = (declared.logic(&setup.common), declared.rate_hz);
     let task_rows = params.task.rows().to_vec();
@@ -38,6 +45,7 @@ fn main() {
     let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
     let controller_sub =
         node.subscription::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let scale_sub = node.subscription::<Float64>("time_scale", stream_qos()).unwrap_or_else(|e| fail(e));
     let cart_pub =
         node.publisher::<CartesianReference>("reference/cartesian", reliable_qos()).unwrap_or_else(|e| fail(e));
     let joint_pub = node.publisher::<JointReference>("reference/joint", reliable_qos()).unwrap_or_else(|e| fail(e));
@@ -62,7 +70,9 @@ fn main() {
         let mut requests: Vec<GoalRequest> = goals.drain(..).map(|g| messages::goal(&name_refs, g)).collect();
         requests.extend(poses.drain(..).map(|p| messages::goal(&name_refs, messages::pose_goal(p))));
         requests.extend(joints.drain(..).map(|j| messages::goal(&name_refs, messages::joints_goal(j))));
-        let out = gen.step(node.seconds(now), GeneratorInput { joint_state, controller_heard, goals: requests });
+        let time_scale = take_latest(&scale_sub).map(|m| m.data);
+        let input = GeneratorInput { joint_state, controller_heard, goals: requests, time_scale };
+        let out = gen.step(node.seconds(now), input);
         if let Some(s) = out.status {
             status_pub.publish(s);
         }

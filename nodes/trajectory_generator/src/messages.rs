@@ -51,6 +51,7 @@ pub fn answer(a: &GoalAnswer) -> GoalStatus {
         progress: a.progress,
         position_error: a.error.0,
         orientation_error: a.error.1,
+        time_scale: a.time_scale,
         reason: a.reason.clone(),
     }
 }

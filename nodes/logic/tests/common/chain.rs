@@ -11,7 +11,9 @@ use manipulator_core::plant::{DcMotorConfig, PlantConfig};
 use manipulator_core::redundancy::{RedundancyResolver, ResolverConfig};
 use manipulator_core::RobotModel;
 use node_logic::joint_servo::{JointCommand, JointServo, ServoParams};
-use node_logic::kinematic_controller::{CartesianSample, ControllerInput, ControllerParams, KinematicController};
+use node_logic::kinematic_controller::{
+    CartesianSample, ControllerInput, ControllerParams, KinematicController, Source,
+};
 use node_logic::trajectory_generator::{
     GeneratorInput, GeneratorParams, GoalRequest, GoalState, Reference, TrajectoryGenerator,
 };
@@ -89,6 +91,7 @@ pub fn generator_params(resolver: &ResolverConfig, limits: MotionLimits) -> Gene
         check_reachability: true,
         status_rate_hz: 10.0,
         feedback_period: 0.05,
+        time_scale_rate: 5.0,
     }
 }
 
@@ -121,6 +124,8 @@ pub struct Run {
     pub reason: String,
     /// Time of the goal's end (s after it was sent).
     pub end_time: f64,
+    /// The smallest time scale in the generator's answers.
+    pub slowest: f64,
 }
 
 impl Run {
@@ -155,13 +160,15 @@ pub fn run_goal(
     let dt = 1.0 / RATE;
     let mut gen = TrajectoryGenerator::new(model, generator_params(&resolver.config, limits), 0.0);
     let mut ctrl = KinematicController::new(model, controller_params(), resolver);
-    let (mut servo, _, _) = JointServo::new(model, servo_params(), plant, q0).expect("servo");
+    let (mut servo, _) = JointServo::new(model, servo_params(), plant, q0).expect("servo");
     let mut kin = KinematicsData::new(model);
     // What is "on the wire" between the processes (sent this cycle, taken the next).
     let mut q_meas: Vec<f64> = q0.to_vec();
     let mut cart: Option<CartesianSample> = None;
     let mut joint: Option<(Vec<f64>, Vec<f64>)> = None;
     let mut command: Option<JointCommand> = None;
+    let mut time_scale: Option<f64> = None;
+    let mut slowest: f64 = 1.0;
     let mut goals = vec![goal];
     let mut samples = Vec::new();
     let mut k = 0u64;
@@ -169,7 +176,7 @@ pub fn run_goal(
         k += 1;
         let now = k as f64 * dt;
         if now > limit {
-            return Run { samples, end: GoalState::Executing, reason: "time limit".into(), end_time: now };
+            return Run { samples, end: GoalState::Executing, reason: "time limit".into(), end_time: now, slowest };
         }
         // Servo first: it takes the command sent last cycle.
         let out = servo.step(now, command.take().map(Ok));
@@ -193,6 +200,7 @@ pub fn run_goal(
         if stalled {
             cart = None;
         } else if let Some(o) = ctrl.step(now, input) {
+            time_scale = (o.source == Some(Source::Cartesian)).then_some(o.time_scale);
             command = Some(JointCommand {
                 position: o.position.to_vec(),
                 velocity: o.velocity.to_vec(),
@@ -205,11 +213,13 @@ pub fn run_goal(
                 joint_state: Some(Ok(q_meas.clone())),
                 controller_heard: true,
                 goals: std::mem::take(&mut goals),
+                time_scale: time_scale.take(),
             },
         );
         for a in g.answers {
+            slowest = slowest.min(a.time_scale);
             if matches!(a.state, GoalState::Reached | GoalState::Aborted | GoalState::Rejected) {
-                return Run { samples, end: a.state, reason: a.reason.clone(), end_time: now };
+                return Run { samples, end: a.state, reason: a.reason.clone(), end_time: now, slowest };
             }
         }
         match g.reference {
