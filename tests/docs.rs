@@ -46,9 +46,21 @@ fn tables() -> String {
     for r in &common {
         s += &format!("| {} |\n", cells(r));
     }
+    // The drives: read by the three nodes that bound a motion, so that they derive the same limits.
+    let drives: Vec<Row> = lists[0]
+        .1
+        .iter()
+        .filter(|r| !common.contains(r) && lists[..3].iter().all(|(_, l)| l.contains(r)))
+        .cloned()
+        .collect();
+    assert!(drives.len() >= 10, "the drive parameters: {drives:?}");
+    s += "\nThe drives, read by joint_servo, kinematic_controller and trajectory_generator (under `/**` in a parameter file, so all three derive the same limits):\n\n| parameter | type | default | range | live | meaning |\n|---|---|---|---|---|---|\n";
+    for r in &drives {
+        s += &format!("| {} |\n", cells(r));
+    }
     s += "\n| node | parameter | type | default | range | live | meaning |\n|---|---|---|---|---|---|---|\n";
     for (node, rows) in &lists {
-        for (k, r) in rows.iter().filter(|r| !common.contains(r)).enumerate() {
+        for (k, r) in rows.iter().filter(|r| !common.contains(r) && !drives.contains(r)).enumerate() {
             s += &format!("| {} | {} |\n", if k == 0 { node } else { "" }, cells(r));
         }
     }

@@ -29,6 +29,11 @@ pub trait JointPlant: Send {
     fn currents(&self) -> Option<&[f64]> {
         None
     }
+    /// Whether some drive was at its voltage or current limit in the last step (the reference
+    /// asks for more than it can deliver).
+    fn saturated(&self) -> bool {
+        false
+    }
 }
 
 /// Each joint an ideal second-order servo, ë = −2ξωn ė − ωn² e about the reference (the closed
@@ -204,6 +209,13 @@ impl JointPlant for DcMotorServo {
 
     fn currents(&self) -> Option<&[f64]> {
         Some(&self.arm.current)
+    }
+
+    fn saturated(&self) -> bool {
+        let a = &self.arm;
+        a.motors.iter().zip(&a.voltage).zip(&a.current).any(|((m, v), i)| {
+            v.abs() >= m.v_max * (1.0 - 1e-9) || (m.i_max.is_finite() && i.abs() >= m.i_max * (1.0 - 1e-9))
+        })
     }
 }
 

@@ -685,9 +685,8 @@ impl RedundancyResolver {
         let mut saturated = 0;
         for i in 0..n {
             let tol = 1e-9 * sns.hi[i].abs().max(sns.lo[i].abs()).max(1.0);
-            if clamped {
-                self.dq[i] = self.dq[i].clamp(sns.lo[i], sns.hi[i]);
-            }
+            // Into the box: rounding (within tol) or, when clamped, no scale fitted.
+            self.dq[i] = self.dq[i].clamp(sns.lo[i], sns.hi[i]);
             if self.dq[i] >= sns.hi[i] - tol || self.dq[i] <= sns.lo[i] + tol {
                 saturated += 1;
             }
@@ -884,10 +883,8 @@ impl RedundancyResolver {
         // Rounding, or a box the task cannot be scaled into (it must slow down faster than the
         // acceleration bound allows): clamp, the bounds are physical.
         let clamped = outside(&self.dq, sns);
-        if clamped {
-            for i in 0..n {
-                self.dq[i] = self.dq[i].clamp(sns.lo[i], sns.hi[i]);
-            }
+        for i in 0..n {
+            self.dq[i] = self.dq[i].clamp(sns.lo[i], sns.hi[i]);
         }
         (s, saturated, clamped)
     }

@@ -82,6 +82,11 @@ pub struct JointServo {
     holding: bool,
     bad_input: LogThrottle,
     status: StatusLatch,
+    /// Whether the plant was saturated in each of the last second's cycles (a ring).
+    saturation: Vec<bool>,
+    saturation_at: usize,
+    saturated_cycles: usize,
+    saturation_log: LogThrottle,
     /// Longest interval between two commands taken (s), for the node's closing log line.
     pub longest_command_gap: f64,
 }
@@ -114,8 +119,8 @@ impl JointServo {
             return Err(format!("the plant has {} joints, the model {n}", plant.nq()));
         }
         Ok(JointServo {
+            params: params.clone(),
             status: StatusLatch::new(params.status_rate_hz),
-            params,
             model: model.clone(),
             plant,
             q_ref: q0.to_vec(),
@@ -126,6 +131,10 @@ impl JointServo {
             braking: false,
             holding: true,
             bad_input: LogThrottle::new(1.0),
+            saturation: vec![false; (params.rate_hz.round() as usize).max(1)],
+            saturation_at: 0,
+            saturated_cycles: 0,
+            saturation_log: LogThrottle::new(5.0),
             longest_command_gap: 0.0,
         })
     }
@@ -194,6 +203,7 @@ impl JointServo {
             log::error!("the simulated plant diverged: stopping");
             self.status.report(StatusCode::Fault, || "the simulated plant diverged".into());
         }
+        self.report_tracking(now);
         let plant = self.plant.as_ref();
         ServoOutput {
             position: plant.positions(),
@@ -203,6 +213,28 @@ impl JointServo {
             current: plant.currents(),
             status: self.status.due(now),
             diverged,
+        }
+    }
+
+    /// Tracking error |q* − q| and the share of the last second at a drive limit, into the
+    /// status; a warning (at most every 5 s) while the drives saturate.
+    fn report_tracking(&mut self, now: f64) {
+        let error = max_abs_difference(&self.q_ref, self.plant.positions());
+        self.status.note_tracking_error(error);
+        let sat = self.plant.saturated();
+        let slot = &mut self.saturation[self.saturation_at];
+        self.saturated_cycles = self.saturated_cycles + sat as usize - *slot as usize;
+        *slot = sat;
+        self.saturation_at = (self.saturation_at + 1) % self.saturation.len();
+        let share = self.saturated_cycles as f64 / self.saturation.len() as f64;
+        self.status.set_saturation(share);
+        if sat {
+            self.status.report(StatusCode::VelocityLimited, || {
+                format!("a drive at its voltage or current limit ({:.1} % of the last second)", 100.0 * share)
+            });
+            if self.saturation_log.ready(now) {
+                log::warn!("a drive is at its voltage or current limit ({:.1} % of the last second, tracking error {error:.4}): the reference asks for more than the motors deliver", 100.0 * share);
+            }
         }
     }
 

@@ -7,6 +7,8 @@ use manipulator_core::RobotModel;
 use node_logic::joint_servo::{JointCommand, JointServo, ServoMode, ServoParams};
 use node_logic::StatusCode;
 
+mod common;
+
 const RATE: f64 = 1000.0;
 const DT: f64 = 1.0 / RATE;
 
@@ -243,4 +245,40 @@ fn bad_configuration_is_refused() {
         .contains("inside the joint limits"));
     let ideal = PlantConfig::SecondOrder { natural_frequency: -1.0, damping_ratio: 1.0 };
     assert!(JointServo::new(&model, params(), &ideal, &[0.0; 3]).err().unwrap().contains("natural frequency"));
+}
+
+#[test]
+fn tracking_error_and_drive_saturation_are_reported() {
+    // A 0.09 rad step (inside resume_tolerance) on the DC-motor plant: the computed-torque law
+    // asks for more voltage than the 48 V supply, the status says so with the share of the last
+    // second, then the arm settles and both measures return to (almost) zero.
+    let model = embedded("planar3r").unwrap();
+    let q0 = [0.3, 0.5, 0.3];
+    let plant = common::chain::dc_motor_plant(3, common::chain::planar3r_motor());
+    let (mut s, _) = JointServo::new(&model, params(), &plant, &q0).unwrap();
+    let target = [0.39, 0.5, 0.3];
+    let (mut first, mut last, mut most) = (None, None, 0.0f64);
+    for k in 1..=3000u64 {
+        if let Some(st) = s.step(k as f64 * DT, cmd(&target, &[0.0; 3])).status {
+            most = most.max(st.measures.saturation);
+            if first.is_none() && st.code == StatusCode::VelocityLimited {
+                first = Some(st.clone());
+            }
+            last = Some(st);
+        }
+    }
+    let first = first.expect("saturation reported");
+    let m = first.measures;
+    println!(
+        "first report: {:?} {}, tracking {:.4}, saturation {:.3}",
+        first.code, first.message, m.tracking_error, m.saturation
+    );
+    assert!(first.message.contains("voltage or current limit"));
+    println!("largest share reported: {most:.3}");
+    assert!(m.saturation > 0.0 && most > 0.005 && most < 0.2, "share {} then {most}", m.saturation);
+    assert!(m.tracking_error > 0.05, "the step's error: {}", m.tracking_error);
+    let last = last.unwrap().measures;
+    println!("after 3 s: tracking {:.2e}, saturation {:.3}", last.tracking_error, last.saturation);
+    assert_eq!(last.saturation, 0.0);
+    assert!(last.tracking_error < 1e-4, "settled error {}", last.tracking_error);
 }
