@@ -4,7 +4,7 @@
 //! drive can deliver with voltage left for feedback.
 //!
 //! Speed: at most [`SPEED_HEADROOM`] of the motor's no-load joint speed K·v_max/Ke (at that
-//! speed the back-EMF takes the whole supply). Acceleration: [`TORQUE_HEADROOM`] of the joint
+//! speed the back-EMF takes the whole supply) and [`TRACKING_MARGIN`] of the URDF's. Acceleration: [`TORQUE_HEADROOM`] of the joint
 //! torque the motor still delivers at the usable speed, τ = (Kt/K)·min(i_max, (v_max −
 //! Ke·v/K)/Ra) minus the viscous torque there, over the largest diagonal of the joint-space
 //! inertia M(q) (sampled over the joint ranges) plus the rotor's reflected inertia Im/K². The
@@ -21,6 +21,11 @@ pub const SPEED_HEADROOM: f64 = 0.8;
 /// Share of the torque left at the usable speed that a planned acceleration may take.
 pub const TORQUE_HEADROOM: f64 = 0.5;
 
+/// Share of the URDF speed limit the reference may use on a driven joint: the servo overshoots a
+/// q̇* held at its bound by up to 2.2 % (measured on the planar 3R's DC-motor plant at ωn = 40),
+/// so the measured speed stays under the URDF's.
+pub const TRACKING_MARGIN: f64 = 0.97;
+
 /// Configurations sampled for the largest inertia diagonal.
 const INERTIA_SAMPLES: usize = 256;
 
@@ -32,7 +37,7 @@ pub struct ActuatorLimit {
     pub urdf_velocity: f64,
     /// The motor's no-load joint speed K·v_max/Ke.
     pub no_load_speed: f64,
-    /// The usable speed: min(URDF, SPEED_HEADROOM · no-load speed).
+    /// The usable speed: min(TRACKING_MARGIN · URDF, SPEED_HEADROOM · no-load speed).
     pub velocity: f64,
     /// Joint torque (N·m or N) the motor delivers at the usable speed.
     pub torque_at_speed: f64,
@@ -52,7 +57,7 @@ pub fn actuator_limits(model: &RobotModel, motors: &[MotorParams]) -> Vec<Actuat
         .zip(&inertia)
         .map(|((j, m), &mjj)| {
             let no_load = m.no_load_joint_speed();
-            let velocity = j.max_velocity.min(SPEED_HEADROOM * no_load);
+            let velocity = (TRACKING_MARGIN * j.max_velocity).min(SPEED_HEADROOM * no_load);
             let current = ((m.v_max - m.ke * velocity / m.gear) / m.ra).min(m.i_max).max(0.0);
             let viscous = (m.kal + m.kam / (m.gear * m.gear)) * velocity;
             let torque = (m.kt / m.gear * current - viscous).max(0.0);

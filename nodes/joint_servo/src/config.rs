@@ -1,7 +1,7 @@
 //! The servo's parameters, declared once: the servo's own, the ideal plant's and the DC-motor
 //! plant's; `validate` turns them into the logic's and the plant factory's types.
 
-use manipulator_core::actuator::ActuatorLimit;
+use manipulator_core::actuator::{ActuatorLimit, TRACKING_MARGIN};
 use manipulator_core::joint_control::ControlLaw;
 use manipulator_core::motor::{GainDesign, MotorParams};
 use manipulator_core::plant::{DcMotorConfig, PlantConfig};
@@ -172,7 +172,7 @@ pub fn log_design(names: &[String], design: &[GainDesign], limits: &[ActuatorLim
                 l.map_or((f64::NAN, f64::NAN, f64::NAN), |l| (l.velocity, l.acceleration, l.urdf_velocity));
             println!(
                 "{name} KP {:.6} KD {:.6} Ie {:.6e} Kae {:.6e} e_rp_per_tau0 {:.6e} wr {wr} resonance_ok {} max_velocity {v:.6} urdf_velocity {urdf:.6} max_acceleration {a:.6} speed_ok {}",
-                d.kp, d.kd, d.ie, d.kae, d.error_per_tau0, d.resonance_ok, v >= urdf
+                d.kp, d.kd, d.ie, d.kae, d.error_per_tau0, d.resonance_ok, v >= TRACKING_MARGIN * urdf
             );
         }
         std::process::exit(0);

@@ -80,8 +80,8 @@ fn the_obstacle_example_keeps_the_tip_on_its_line_with_every_joint_within_its_sp
             // Measured 0.64–1.0 mm (the servo's lag on the DC-motor plant; q* itself stays
             // within 0.55 mm): 2 mm is the bound.
             assert!(deviation < 2e-3, "tip {:.2} mm off its line", deviation * 1e3);
-            // The servo overshoots a q̇* at its limit by up to 2.2 % (measured).
-            assert!(speed < 1.03, "a joint at {speed:.3} of its speed limit");
+            // The reference keeps 97 % of the URDF speed (TRACKING_MARGIN): measured at most 0.991.
+            assert!(speed <= 1.0, "a joint at {speed:.3} of its URDF speed limit");
             if null_space {
                 assert_eq!(inside, 0, "a link entered the obstacle");
             } else {
@@ -126,7 +126,7 @@ fn a_line_too_fast_for_the_joints_is_slowed_in_time_and_stays_on_its_path() {
     // 8.6 rad/s² joint 1's motor allows), arrival 0.54 s against the planned 0.2 s.
     assert!(run.slowest < 0.5 && run.end_time > 0.4, "the motion was not slowed: {} {}", run.slowest, run.end_time);
     assert!(deviation < 2e-3, "tip {:.2} mm off its line", deviation * 1e3);
-    assert!(speed < 1.03, "a joint at {speed:.3} of its speed limit");
+    assert!(speed <= 1.0, "a joint at {speed:.3} of its URDF speed limit");
     // Within the motors' acceleration the servo is almost never at its voltage limit (2
     // samples measured; 180 when the acceleration bound was dropped on every infeasible cycle).
     assert!(saturated < 20, "{saturated} samples at the voltage limit");

@@ -3,7 +3,9 @@
 //! each joint's DC motor and gearbox. In a parameter file they go under `/**`, so all three
 //! derive the same limits from the same numbers (`manipulator_core::actuator`).
 
-use manipulator_core::actuator::{actuator_limits, tightened, ActuatorLimit, SPEED_HEADROOM, TORQUE_HEADROOM};
+use manipulator_core::actuator::{
+    actuator_limits, tightened, ActuatorLimit, SPEED_HEADROOM, TORQUE_HEADROOM, TRACKING_MARGIN,
+};
 use manipulator_core::motor::MotorParams;
 use manipulator_core::RobotModel;
 use serde::{Deserialize, Serialize};
@@ -103,7 +105,7 @@ impl ActuatorParameters {
 /// One log line per joint whose motor keeps less than its URDF speed, and the accelerations.
 pub fn log_limits(limits: &[ActuatorLimit]) {
     for l in limits {
-        if l.velocity < l.urdf_velocity {
+        if l.velocity < TRACKING_MARGIN * l.urdf_velocity {
             log::warn!(
                 "joint '{}': speed limited to {:.3} (URDF {:.3}): {:.0} % of the {:.3} its motor reaches without load",
                 l.joint,

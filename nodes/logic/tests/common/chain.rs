@@ -3,6 +3,7 @@
 //! judged from the plant's state, without the processes (their tests judge the real ones).
 #![allow(dead_code)]
 
+use manipulator_core::actuator::{actuator_limits, tightened};
 use manipulator_core::joint_control::ControlLaw;
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::motor::MotorParams;
@@ -158,8 +159,13 @@ pub fn run_goal(
 ) -> Run {
     let limit = options.time_limit;
     let dt = 1.0 / RATE;
-    let mut gen = TrajectoryGenerator::new(model, generator_params(&resolver.config, limits), 0.0);
-    let mut ctrl = KinematicController::new(model, controller_params(), resolver);
+    // The generator and the controller plan within what the motors keep, as the nodes do.
+    let tight = match plant {
+        PlantConfig::DcMotor(c) => tightened(model, &actuator_limits(model, &c.motors)),
+        _ => model.clone(),
+    };
+    let mut gen = TrajectoryGenerator::new(&tight, generator_params(&resolver.config, limits), 0.0);
+    let mut ctrl = KinematicController::new(&tight, controller_params(), resolver);
     let (mut servo, _) = JointServo::new(model, servo_params(), plant, q0).expect("servo");
     let mut kin = KinematicsData::new(model);
     // What is "on the wire" between the processes (sent this cycle, taken the next).
