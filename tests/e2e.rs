@@ -30,23 +30,58 @@ fn longest_stall_ms(tag: &str) -> f64 {
 }
 
 /// Runs a shipped scenario and returns the recording. These are 1 s motions at the joint
-/// speed limit: a pause of the whole machine (this VM stops for 50–200 ms at times, which the
-/// nodes log as their longest cycle interval) lets the real-time reference run ahead of the
-/// stopped loops. A run in which a node saw a gap over 40 ms is repeated (up to three times)
-/// and said so; the assertions are made on a run without such a pause.
+/// speed limit: a pause of the whole machine (this VM stops for 50–200 ms at times) lets the
+/// real-time reference run ahead of the stopped loops. The run is repeated once, and the rerun
+/// recorded (tests/run.sh counts it), only when both the nodes (their longest cycle interval)
+/// and an independent probe in this test process saw a gap over 40 ms: a stall the suite's code
+/// causes shows in the nodes alone and fails the test.
 fn scenario(tag: &str, name: &str, domain: u16) -> (GoalRun, Recording) {
-    for attempt in 1..=3 {
+    for attempt in 1..=2 {
+        let probe = StallProbe::start();
         let suite = Suite::start(tag, &format!("config/scenarios/{name}.yaml"), domain, &[]);
         let csv = record_path(tag);
         let run = suite.send_goal(&["scenario", "--record", &csv]);
         drop(suite);
+        let machine = probe.finish();
         let stall = longest_stall_ms(tag);
-        if stall <= 40.0 || attempt == 3 {
+        if attempt == 2 || stall <= 40.0 || machine <= 40.0 {
             return (run, Recording::read(std::path::Path::new(&csv)));
         }
-        println!("{tag}: a node saw a {stall:.0} ms gap between cycles (machine pause): running the scenario again");
+        note_rerun(
+            tag,
+            &format!("nodes saw a {stall:.0} ms gap, the test's own probe {machine:.0} ms (machine pause)"),
+        );
     }
     unreachable!()
+}
+
+/// The largest measured |q̇ᵢ| over its URDF limit and the largest distance past a position
+/// limit, over every sample of `rec` (the servo's reported velocities).
+fn joint_limits_kept(robot: &str, rec: &Recording) -> (f64, f64) {
+    let model = embedded(robot).unwrap();
+    let (mut speed, mut past) = (0.0f64, 0.0f64);
+    for row in &rec.rows {
+        for j in &model.joints {
+            let (q, v) = (row[rec.col(&format!("q_{}", j.name))], row[rec.col(&format!("qd_{}", j.name))]);
+            speed = speed.max(v.abs() / j.max_velocity);
+            past = past.max(q - j.upper).max(j.lower - q);
+        }
+    }
+    (speed, past)
+}
+
+/// The largest distance of the recorded tip from the segment from its first sample to `goal`.
+fn line_deviation(rec: &Recording, goal: &nalgebra::Vector3<f64>) -> f64 {
+    let tip = |r: &Vec<f64>| nalgebra::Vector3::new(r[rec.col("tip_x")], r[rec.col("tip_y")], r[rec.col("tip_z")]);
+    let start = tip(&rec.rows[0]);
+    let d = goal - start;
+    rec.rows
+        .iter()
+        .map(|r| {
+            let p = tip(r) - start;
+            (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm()
+        })
+        .fold(0.0, f64::max)
 }
 
 fn colliding_samples(rec: &Recording) -> usize {
@@ -70,10 +105,25 @@ fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
     );
     assert_eq!(c_on, 0, "a link entered the obstacle with the null-space task");
     assert!(c_off > 100, "the minimum-norm run should cross the obstacle ({c_off} samples)");
-    for rec in [&rec_on, &rec_off] {
+    for (what, run, rec) in [("null space", &on, &rec_on), ("minimum norm", &off, &rec_off)] {
         let last = rec.rows.last().unwrap();
         let (x, y) = (last[rec.col("tip_x")], last[rec.col("tip_y")]);
         assert!((x - 1.685086).abs() < 1e-3 && y.abs() < 1e-3, "final tip ({x}, {y})");
+        // The seed's line x = 1.6851 at every measured sample: measured 0.96 mm (null space) and
+        // 0.27 mm (minimum norm) on the DC-motor plant; bounds 2 mm (the issue's) and 1 mm.
+        let bound = if what == "null space" { 2e-3 } else { 1e-3 };
+        let off_line = rec.rows.iter().map(|r| (r[rec.col("tip_x")] - 1.685086).abs()).fold(0.0, f64::max);
+        let (speed, past) = joint_limits_kept("planar3r", rec);
+        println!(
+            "{what}: {} | tip within {:.2} mm of the line, fastest joint at {speed:.3} of its URDF speed, {past:.1e} past a position limit",
+            run.stdout.trim(),
+            off_line * 1e3
+        );
+        assert!(off_line < bound, "{what}: the tip left the line by {:.2} mm", off_line * 1e3);
+        // The reference keeps 97 % of the URDF speed; the servo's overshoot stays inside it
+        // (measured at most 0.99); 1 % over is the issue's bound.
+        assert!(speed <= 1.01, "{what}: a joint at {speed:.3} of its URDF speed limit");
+        assert!(past <= 0.0, "{what}: a joint {past} past its position limit");
     }
 }
 
@@ -90,6 +140,21 @@ fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
     println!("min |sin q2|: manipulability gradient {s_on:.4}, minimum norm {s_off:.5}");
     assert!(s_on > 0.15, "Kp = 20 should stay off the fold (min |sin q2| = {s_on})");
     assert!(s_off < 0.02, "Kp = 0 should fold through q2 = 180° (min |sin q2| = {s_off})");
+    // Both along the seed's straight line to (0.2848, -0.1) and within the joint limits:
+    // measured 0.07 mm (gradient) and 0.03 mm (minimum norm), bound 0.25 mm.
+    let goal = nalgebra::Vector3::new(0.284808, -0.1, 0.0);
+    for (what, run, rec) in [("gradient", &on, &rec_on), ("minimum norm", &off, &rec_off)] {
+        let dev = line_deviation(rec, &goal);
+        let (speed, past) = joint_limits_kept("planar3r", rec);
+        println!(
+            "{what}: {} | tip within {:.2} mm of the line, fastest joint at {speed:.3} of its URDF speed",
+            run.stdout.trim(),
+            dev * 1e3
+        );
+        assert!(dev < 0.25e-3, "{what}: the tip left the line by {:.3} mm", dev * 1e3);
+        assert!(speed <= 1.01, "{what}: a joint at {speed:.3} of its URDF speed limit");
+        assert!(past <= 0.0, "{what}: a joint {past} past its position limit");
+    }
 }
 
 fn final_pose_error(robot: &str, rec: &Recording, goal: &Frame) -> (f64, f64) {
@@ -117,23 +182,20 @@ fn spatial_arms_reach_their_cartesian_goals() {
         let (ep, eo) = final_pose_error(robot, &rec, &goal);
         println!("{name}: final error {ep:.6} m, {eo:.6} rad");
         assert!(ep < 1e-3 && eo < 0.01, "{name}: final error {ep} m, {eo} rad");
-        // Straight line: every recorded tip position within 5 mm of the segment start–goal.
-        let start = nalgebra::Vector3::new(
-            rec.rows[0][rec.col("tip_x")],
-            rec.rows[0][rec.col("tip_y")],
-            rec.rows[0][rec.col("tip_z")],
+        // Straight line in a third of the time these scenarios had (0.667 s for 11 and 18 cm):
+        // every measured tip position within 0.25 mm of the segment start–goal (measured 0.037
+        // and 0.049 mm; the issue asks for 1 mm).
+        let worst = line_deviation(&rec, &goal.pos);
+        let (speed, past) = joint_limits_kept(robot, &rec);
+        println!(
+            "{name}: {} | largest distance from the straight line {:.3} mm, fastest joint at {speed:.3} of its URDF speed",
+            run.stdout.trim(),
+            worst * 1e3
         );
-        let d = goal.pos - start;
-        let worst = rec
-            .rows
-            .iter()
-            .map(|r| {
-                let p = nalgebra::Vector3::new(r[rec.col("tip_x")], r[rec.col("tip_y")], r[rec.col("tip_z")]) - start;
-                (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm()
-            })
-            .fold(0.0, f64::max);
-        println!("{name}: largest distance from the straight line {worst:.5} m");
-        assert!(worst < 5e-3, "{name}: tip left the line by {worst} m");
+        assert!(worst < 0.25e-3, "{name}: tip left the line by {:.3} mm", worst * 1e3);
+        assert!(speed <= 1.01, "{name}: a joint at {speed:.3} of its URDF speed limit");
+        assert!(past <= 0.0, "{name}: a joint {past} past its position limit");
+        assert!(run.stdout.contains(" after "), "{name}: no arrival time in {:?}", run.stdout);
     }
 }
 

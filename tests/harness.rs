@@ -321,3 +321,50 @@ pub fn speed(sample: &(f64, Vec<f64>, Vec<f64>)) -> f64 {
 pub fn worst_step(samples: &[(f64, Vec<f64>, Vec<f64>)]) -> f64 {
     samples.windows(2).map(|w| manipulator_core::linalg::max_abs_difference(&w[0].1, &w[1].1)).fold(0.0f64, f64::max)
 }
+
+/// An independent probe of machine stalls: a thread of the test process that sleeps 1 ms at a
+/// time and keeps the longest time between two wake-ups. When it sees a gap, the whole machine
+/// paused (the suite's nodes cannot cause a stall of the test process).
+pub struct StallProbe {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    worst_us: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl StallProbe {
+    pub fn start() -> StallProbe {
+        use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let worst_us = std::sync::Arc::new(AtomicU64::new(0));
+        let (s, w) = (stop.clone(), worst_us.clone());
+        let thread = std::thread::spawn(move || {
+            let mut last = Instant::now();
+            while !s.load(Ordering::Relaxed) {
+                std::thread::sleep(Duration::from_millis(1));
+                let now = Instant::now();
+                w.fetch_max(now.duration_since(last).as_micros() as u64, Ordering::Relaxed);
+                last = now;
+            }
+        });
+        StallProbe { stop, worst_us, thread: Some(thread) }
+    }
+
+    /// Stops the probe; the longest gap it saw (ms).
+    pub fn finish(mut self) -> f64 {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        self.worst_us.load(std::sync::atomic::Ordering::Relaxed) as f64 / 1e3
+    }
+}
+
+/// Records a rerun in target/e2e-logs/reruns.txt, which tests/run.sh counts in its closing line
+/// (a passing test's output is captured, so a printed line would be lost).
+pub fn note_rerun(tag: &str, why: &str) {
+    use std::io::Write;
+    println!("rerun: {tag}: {why}");
+    if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(log_dir().join("reruns.txt")) {
+        let _ = writeln!(f, "{tag}: {why}");
+    }
+}

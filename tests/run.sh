@@ -4,7 +4,9 @@
 # pin = Pinocchio, rosbags, colcon with colcon-ros-cargo and its cargo-ament-build wheel; from
 # PyPI), checks formatting and lints, builds the release binaries the end-to-end tests start,
 # runs every cargo test of the workspace, the Cyclone DDS foreign-peer and fuzz tests, the rclpy
-# (Jazzy, Fast DDS) peer test and the colcon build test, and ends with one "N passed, N failed" line over all of them.
+# (Jazzy, Fast DDS) peer test and the colcon build test, and ends with one "N passed, N failed,
+# N reruns" line over all of them (a rerun: a scenario repeated once because the machine paused;
+# each is listed before that line).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 log=$(mktemp)
@@ -23,6 +25,8 @@ echo "lint: $lint_pass passed, $lint_fail failed" | tee -a "$log"
 cargo build --release --workspace --all-targets --quiet || exit 2
 bash launch_scripts/demo.sh >/dev/null || { echo "error: the README's main command failed" >&2; exit 2; }
 export ROS_DOMAIN_ID=59  # the e2e tests set their own; this keeps stray nodes off domain 0
+reruns=target/e2e-logs/reruns.txt
+mkdir -p target/e2e-logs && : > "$reruns"  # tests/harness.rs note_rerun appends one line per rerun
 cargo test --release --workspace 2>&1 | tee -a "$log"
 cargo_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
@@ -33,8 +37,10 @@ timeout 300 python3 tests/rclpy_peer.py 2>&1 | tee -a "$log"
 rclpy_rc=${PIPESTATUS[0]}
 timeout 1800 bash tests/colcon_build.sh 2>&1 | tee -a "$log"
 colcon_rc=${PIPESTATUS[0]}
-awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
+sed 's/^/rerun: /' "$reruns"
+r=$(wc -l < "$reruns")
+awk -v r="$r" '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
      /^((foreign|fuzz|rclpy)_peer|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
-     END { printf "all: %d passed, %d failed\n", p, f; exit (f > 0 || p == 0) }' "$log"
+     END { printf "all: %d passed, %d failed, %d reruns\n", p, f, r; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
 [ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
