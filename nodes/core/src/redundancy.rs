@@ -776,7 +776,7 @@ impl RedundancyResolver {
         let s = 1.0;
         let mut saturated = 0;
         let mut scale = 1.0;
-        let mut s_best = -1.0;
+        let mut s_best: f64 = -1.0;
         loop {
             // q̇ = q̇_N + (JW)#(s·V1 − J·q̇_N)
             sns.rhs.copy_from(&self.v1);
@@ -798,7 +798,8 @@ impl RedundancyResolver {
                 sns.b.copy_from(&self.dq);
                 sns.b.axpy(-s, &sns.a, 1.0);
                 let (sc, joint) = task_scaling_factor(&sns.a, &sns.b, &sns.lo, &sns.hi);
-                if sc > s_best {
+                // A scale of 0 is also what an infeasible box returns: only a positive one counts.
+                if sc > s_best.max(0.0) {
                     s_best = sc;
                     sns.w_best.copy_from_slice(&sns.w);
                     sns.dq_n_best.copy_from(&sns.dq_n);
@@ -841,11 +842,27 @@ impl RedundancyResolver {
                     sns.rhs.gemv(1.0, j, &self.dq_last, 0.0);
                     weighted_solve(j, &sns.w_all, delta, &mut sns.jw, &mut sns.gram, &mut sns.rhs, &mut sns.b);
                     sns.b.axpy(1.0, &self.dq_last, -1.0);
-                    let s1 = if within(&sns.a0, 1.0, &sns.b, sns) {
-                        1.0
-                    } else {
-                        task_scaling_factor(&sns.a0, &sns.b, &sns.lo, &sns.hi).0
+                    let scale_from = |b: &DVector<f64>, sns: &SnsData| {
+                        if within(&sns.a0, 1.0, b, sns) {
+                            1.0
+                        } else {
+                            let s = task_scaling_factor(&sns.a0, b, &sns.lo, &sns.hi).0;
+                            if within(&sns.a0, s, b, sns) {
+                                s
+                            } else {
+                                -1.0
+                            }
+                        }
                     };
+                    let mut s1 = scale_from(&sns.b, sns);
+                    // Without an acceleration bound the last q̇'s null-space part can itself be
+                    // outside the box: then from zero null motion.
+                    let s0 = scale_from(&sns.z, sns);
+                    if s0 > s1 {
+                        sns.b.fill(0.0);
+                        s1 = s0;
+                    }
+                    let s1 = s1.max(0.0);
                     sns.b.axpy(s1, &sns.a0, 1.0);
                     let mut k = 0.0;
                     if s1 >= 1.0 {
@@ -1072,8 +1089,11 @@ fn task_scaling_factor(
     hi: &DVector<f64>,
 ) -> (f64, Option<usize>) {
     let (mut smax, mut smin, mut joint) = (f64::INFINITY, f64::NEG_INFINITY, None);
+    let mut stuck = false;
     for i in 0..a.len() {
         if a[i].abs() < 1e-12 {
+            // s does not move this joint: it fits at every s or at none.
+            stuck |= b[i] > hi[i] + 1e-12 * hi[i].abs().max(1.0) || b[i] < lo[i] - 1e-12 * lo[i].abs().max(1.0);
             continue;
         }
         let (mut l, mut h) = ((lo[i] - b[i]) / a[i], (hi[i] - b[i]) / a[i]);
@@ -1086,7 +1106,7 @@ fn task_scaling_factor(
         }
         smin = smin.max(l);
     }
-    if smin > smax || smax < 0.0 || smin > 1.0 {
+    if stuck || smin > smax || smax < 0.0 || smin > 1.0 {
         (0.0, joint)
     } else {
         (smax.min(1.0), joint)

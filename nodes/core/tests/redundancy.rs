@@ -421,3 +421,158 @@ fn acceleration_bound_ramps_a_velocity_step_and_keeps_its_direction() {
     bad.max_acceleration = vec![1.0; n - 1];
     assert!(RedundancyResolver::new(&model, bad).is_err());
 }
+
+/// The task rows of J at q (the primary task's Jacobian).
+fn task_jacobian(model: &manipulator_core::RobotModel, task: &TaskSpace, q: &[f64]) -> DMatrix<f64> {
+    let mut d = KinematicsData::new(model);
+    fk_and_jacobian(model, &mut d, q);
+    DMatrix::from_fn(task.dim(), model.nq(), |r, c| d.jacobian[(task.rows()[r], c)])
+}
+
+/// The planar 3R on (x, y) (one redundant joint: the exact programme), the Panda on its position
+/// (four: the joint-by-joint search) and on its pose (one), and the VP6242 on its pose (none).
+fn bounded_cases() -> Vec<(&'static str, TaskSpace, Vec<f64>)> {
+    vec![
+        ("planar3r", TaskSpace::of_kind(TaskKind::PlanarPosition), vec![0.4, 0.9, -0.6]),
+        ("panda", TaskSpace::of_kind(TaskKind::Position), vec![0.2, -0.5, 0.3, -2.0, 0.2, 1.6, 0.5]),
+        ("panda", TaskSpace::full(), vec![0.2, -0.5, 0.3, -2.0, 0.2, 1.6, 0.5]),
+        ("vp6242", TaskSpace::full(), vec![0.2, 0.3, 1.4, 0.1, 0.8, 0.0]),
+    ]
+}
+
+#[test]
+fn saturation_in_the_null_space_keeps_the_primary_task_exact_when_it_fits() {
+    // A slow primary twist and a posture task far away with a high gain: the secondary
+    // contribution alone would drive joints past their speed limits. The bounded q̇ meets
+    // J·q̇ = V exactly (task scale 1), every joint within its limit, and differs from the
+    // unbounded solution only inside the null space (J·Δq̇ = 0): only the secondary gave way.
+    for (name, task, q) in bounded_cases().into_iter().filter(|c| c.0 != "vp6242") {
+        let model = embedded(name).unwrap();
+        let n = model.nq();
+        let mut cfg = ResolverConfig::new(task);
+        cfg.secondary = vec![SecondaryTask::JointPosition { gain: vec![300.0; n] }];
+        let twist = [0.05, -0.03, 0.02, 0.1, -0.05, 0.08];
+        let r = reference_from(&model, &q, twist);
+        let target: Vec<f64> = q.iter().enumerate().map(|(i, v)| v + if i % 2 == 0 { 0.6 } else { -0.5 }).collect();
+        let mut free_cfg = cfg.clone();
+        free_cfg.limit_velocity = false;
+        free_cfg.limit_position = false;
+        let mut free = RedundancyResolver::new(&model, free_cfg).unwrap();
+        free.set_secondary_target(0, &target, &vec![0.0; n]).unwrap();
+        free.step(&model, &q, &r, 1e-3);
+        let over = model.joints.iter().zip(free.dq.iter()).filter(|(j, v)| v.abs() > j.max_velocity).count();
+        assert!(over > 0, "{name} {task:?}: the case must need the bound ({:?})", free.dq.as_slice());
+        let mut res = RedundancyResolver::new(&model, cfg).unwrap();
+        res.set_secondary_target(0, &target, &vec![0.0; n]).unwrap();
+        let rep = res.step(&model, &q, &r, 1e-3);
+        let j = task_jacobian(&model, &task, &q);
+        let v: Vec<f64> = task.rows().iter().map(|&row| twist[row]).collect();
+        let achieved = &j * &res.dq;
+        let err = (0..v.len()).map(|i| (achieved[i] - v[i]).abs()).fold(0.0, f64::max);
+        let leak = (&j * (&res.dq - &free.dq)).amax();
+        println!(
+            "{name} {:?}: {over} joints over their limit unbounded; bounded: scale {}, {} saturated, |J q̇ − V| {err:.1e}, |J Δq̇| {leak:.1e}",
+            task.rows(),
+            rep.task_scale,
+            rep.saturated
+        );
+        assert_eq!(rep.task_scale, 1.0, "{name}: the primary task fits and must not be scaled");
+        assert!(rep.saturated > 0 && rep.status == ResolverStatus::VelocityLimited);
+        assert!(err < 1e-9, "{name}: primary task not exact: {err}");
+        assert!(leak < 1e-9, "{name}: the bound changed more than the null-space part: {leak}");
+        for (jm, v) in model.joints.iter().zip(res.dq.iter()) {
+            assert!(v.abs() <= jm.max_velocity * (1.0 + 1e-12), "{name}: {v} over {}", jm.max_velocity);
+        }
+    }
+}
+
+#[test]
+fn a_primary_task_beyond_the_limits_is_scaled_with_its_direction_kept() {
+    // Ten times more than the joints can do: J·q̇ = s·V with s < 1 (direction kept), every joint
+    // within its bound, with and without a secondary task, and with an acceleration bound that
+    // makes the box small around the last q̇.
+    for (name, task, q) in bounded_cases() {
+        let model = embedded(name).unwrap();
+        let n = model.nq();
+        for (secondary, accel) in [(false, false), (true, false), (true, true)] {
+            let mut cfg = ResolverConfig::new(task);
+            if secondary {
+                cfg.secondary = vec![SecondaryTask::JointPosition { gain: vec![10.0; n] }];
+            }
+            if accel {
+                cfg.max_acceleration = vec![30.0; n];
+            }
+            let mut res = RedundancyResolver::new(&model, cfg).unwrap();
+            if secondary {
+                res.set_secondary_target(0, &vec![0.0; n], &vec![0.0; n]).unwrap();
+            }
+            let twist = [20.0, -10.0, 15.0, 8.0, -6.0, 9.0];
+            let mut qk = q.clone();
+            let mut prev: DVector<f64> = DVector::zeros(n);
+            for k in 0..50 {
+                let r = reference_from(&model, &qk, twist);
+                let rep = res.step(&model, &qk, &r, 1e-3);
+                let j = task_jacobian(&model, &task, &qk);
+                let achieved = &j * &res.dq;
+                let v: Vec<f64> = task.rows().iter().map(|&row| twist[row]).collect();
+                let err = (0..v.len()).map(|i| (achieved[i] - rep.task_scale * v[i]).abs()).fold(0.0, f64::max);
+                assert!(
+                    rep.task_scale < 1.0 && rep.task_scale > 0.0,
+                    "{name} {task:?} secondary {secondary} accel {accel} step {k}: {rep:?}"
+                );
+                assert!(!rep.clamped && !rep.acceleration_relaxed, "{name} step {k}: {rep:?}");
+                assert!(err < 1e-9 * (1.0 + rep.task_scale * 20.0), "{name} step {k}: direction lost by {err}");
+                for (i, jm) in model.joints.iter().enumerate() {
+                    assert!(res.dq[i].abs() <= jm.max_velocity * (1.0 + 1e-12));
+                    if accel {
+                        assert!(
+                            (res.dq[i] - prev[i]).abs() <= 30.0 * 1e-3 * (1.0 + 1e-9),
+                            "{name}: acceleration bound"
+                        );
+                    }
+                }
+                prev = res.dq.clone();
+                qk.copy_from_slice(res.q_next.as_slice());
+            }
+        }
+    }
+}
+
+#[test]
+fn the_singularity_scale_is_monotone_in_w_and_one_when_leaving() {
+    let s = SingularityScaling { lower: 0.1, hard: 0.02 };
+    let mut last = 0.0;
+    for k in 0..=200 {
+        let w = k as f64 * 1e-3;
+        let v = s.scale(w, false);
+        assert!(v >= last && (0.0..=1.0).contains(&v), "not monotone at w = {w}: {v} after {last}");
+        assert_eq!(s.scale(w, true), 1.0, "leaving is never slowed");
+        last = v;
+    }
+    assert_eq!((s.scale(0.01, false), s.scale(0.2, false)), (0.0, 1.0));
+    assert!((s.scale(0.06, false) - 0.5).abs() < 1e-12, "halfway between hard and lower");
+    // In the resolver: the planar 3R near its outstretched singularity (w = 0.02), once pulled
+    // outward (toward w = 0: slowed) and once inward (w grows: not slowed).
+    let model = embedded("planar3r").unwrap();
+    let task = TaskSpace::of_kind(TaskKind::PlanarPosition);
+    let q = [0.3, 0.08, 0.08];
+    let mut cfg = ResolverConfig::new(task);
+    cfg.singularity = SingularityScaling { lower: 0.5, hard: 0.01 };
+    let mut d = KinematicsData::new(&model);
+    forward_kinematics(&model, &mut d, &q);
+    let out = d.tip.pos.normalize() * 0.1;
+    let mut scales = Vec::new();
+    for sign in [1.0, -1.0] {
+        let mut res = RedundancyResolver::new(&model, cfg.clone()).unwrap();
+        let r = reference_from(&model, &q, [sign * out.x, sign * out.y, 0.0, 0.0, 0.0, 0.0]);
+        let rep = res.step(&model, &q, &r, 1e-3);
+        let j = task_jacobian(&model, &task, &q);
+        let a = &j * &res.dq;
+        assert!((a[0] - rep.task_scale * sign * out.x).abs() < 1e-9, "direction kept");
+        scales.push((rep.manipulability, rep.singularity_scale));
+    }
+    println!("w {:.4}: outward scale {:.3}, inward {:.3}", scales[0].0, scales[0].1, scales[1].1);
+    let expect = cfg.singularity.scale(scales[0].0, false);
+    assert!(scales[0].1 < 1.0 && (scales[0].1 - expect).abs() < 1e-12, "outward: {:?}", scales[0]);
+    assert_eq!(scales[1].1, 1.0, "inward raises w: not slowed");
+}

@@ -118,6 +118,8 @@ pub struct GeneratorOutput<'a> {
     pub answers: &'a [GoalAnswer],
     /// The reference of the running goal and its id.
     pub reference: Option<(Reference<'a>, u32)>,
+    /// The running motion's time scale (1 without one).
+    pub time_scale: f64,
     pub status: Option<Status>,
 }
 
@@ -331,7 +333,7 @@ impl TrajectoryGenerator {
             }
         }
         let Some(mut a) = self.active.take() else {
-            return GeneratorOutput { answers: &self.answers, reference: None, status };
+            return GeneratorOutput { answers: &self.answers, reference: None, time_scale: 1.0, status };
         };
         self.advance_time(&mut a, now);
         let t = a.tau;
@@ -430,7 +432,7 @@ impl TrajectoryGenerator {
             let [q, qd, qdd] = &self.joint_sample;
             Reference::Joint { position: q, velocity: qd, acceleration: qdd }
         };
-        GeneratorOutput { answers: &self.answers, reference: Some((reference, id)), status }
+        GeneratorOutput { answers: &self.answers, reference: Some((reference, id)), time_scale: scale, status }
     }
 
     /// Advances the motion's time: the scale follows the controller's (slowed to scale ×

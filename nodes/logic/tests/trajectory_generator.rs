@@ -271,3 +271,56 @@ fn a_cartesian_goal_reached_through_the_controller_logic() {
     // The tip goes straight down its line (x constant) to within 0.1 mm with an ideal servo.
     assert!(worst_line < 1e-4, "left the line by {worst_line}");
 }
+
+#[test]
+fn the_time_scale_follows_the_controller_continuously_and_the_goal_arrives_late() {
+    // A 1 s joint goal (ideal servo) while the controller can follow only 30 % of the planned
+    // speed from 0.2 s to 0.6 s (it reports its share of the reference it gets, 0.3/scale, as
+    // the real one does): the motion's time scale changes by at most time_scale_rate·dt per
+    // cycle, the reference's velocity has no jump larger than its acceleration allows, progress
+    // counts the slowed time, and the goal is reached late, at its planned motion time.
+    let (_, mut g) = generator();
+    let mut t = 0.0;
+    g.step(t, input(&Q0, vec![joints(&[0.9, 0.1, 0.5], 1.0)]));
+    let mut q = Q0.to_vec();
+    let (mut last_v, mut worst_dv, mut worst_ds, mut slowest) = (0.0, 0.0f64, 0.0f64, 1.0f64);
+    let (mut end, mut scale_now) = (None, 1.0f64);
+    for _ in 0..4000 {
+        t += DT;
+        let reported = if (0.2..0.6).contains(&t) { Some((0.3 / scale_now).min(1.0)) } else { None };
+        let mut inp = input(&q, vec![]);
+        inp.time_scale = reported;
+        let out = g.step(t, inp);
+        worst_ds = worst_ds.max((out.time_scale - scale_now).abs());
+        scale_now = out.time_scale;
+        for a in out.answers {
+            if a.state == GoalState::Executing {
+                slowest = slowest.min(a.time_scale);
+            } else if a.state == GoalState::Reached {
+                end = Some((t, a.progress));
+            }
+        }
+        if let Some((Reference::Joint { position, velocity, .. }, _)) = out.reference {
+            worst_dv = worst_dv.max((velocity[0] - last_v).abs());
+            last_v = velocity[0];
+            q = position.to_vec();
+        }
+        if end.is_some() {
+            break;
+        }
+    }
+    let (t_end, progress) = end.expect("reached");
+    println!(
+        "slowest {slowest:.3}, largest change of the scale per cycle {worst_ds:.2e}, largest Δq̇*₁ per cycle {worst_dv:.2e}, reached at {t_end:.3} s"
+    );
+    // The controller's 0.3 held for 0.4 s: the scale settles near 0.3 (first order, 20 ms).
+    assert!(slowest < 0.32 && slowest > 0.28, "slowest {slowest}");
+    // At most time_scale_rate·dt = 5/s × 1 ms per cycle.
+    assert!(worst_ds <= 5e-3 + 1e-12, "time scale jumped by {worst_ds}");
+    // Joint 1 moves 0.6 rad in 1 s: peak |q̈| 5.77·0.6 = 3.5 rad/s², plus q̇·ṡ ≤ 1.1·5: a
+    // cycle's change stays below 1e-2.
+    assert!(worst_dv < 1e-2, "reference velocity jumped by {worst_dv}");
+    // 0.4 s at about 0.3 loses about 0.28 s of motion time (less the ramps).
+    assert!(t_end > 1.2 && t_end < 1.35, "reached at {t_end}");
+    assert_eq!(progress, 1.0);
+}
