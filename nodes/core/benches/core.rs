@@ -91,6 +91,35 @@ fn benches(c: &mut Criterion) {
         g.bench_function(*name, |b| b.iter(|| black_box(res.step(model, black_box(&q), &r, 1e-3))));
     }
     g.finish();
+    // The same cycle when the bounds act every time: a twist ten times beyond the joints' speed
+    // and a posture task in the null space, so the saturation in the null space and the task
+    // scaling run on every call (the planar arm and the Panda on the pose: the one-degree
+    // programme; the Panda on its position: the joint-by-joint search).
+    let mut g = c.benchmark_group("controller_step_bounded");
+    let mut bounded = robots.iter().map(|(n, m, t)| (n.to_string(), m.clone(), *t)).collect::<Vec<_>>();
+    bounded.push(("panda_position".into(), embedded("panda").unwrap(), TaskSpace::of_kind(TaskKind::Position)));
+    for (name, model, task) in &bounded {
+        let n = model.nq();
+        let (q, mut d) = (config(model), KinematicsData::new(model));
+        let mut cfg = ResolverConfig::new(*task);
+        cfg.pose_gain = 10.0;
+        cfg.max_acceleration = vec![50.0; n];
+        cfg.secondary = vec![SecondaryTask::JointPosition { gain: vec![50.0; n] }];
+        let mut res = RedundancyResolver::new(model, cfg).unwrap();
+        res.set_secondary_target(0, &vec![0.0; n], &vec![0.0; n]).unwrap();
+        forward_kinematics(model, &mut d, &q);
+        let r = CartesianReference { pose: d.tip, twist: [20.0, -10.0, 15.0, 8.0, -6.0, 9.0] };
+        let rep = res.step(model, &q, &r, 1e-3);
+        assert!(rep.task_scale < 1.0, "{name}: the bounds must act");
+        g.bench_function(name.as_str(), |b| {
+            b.iter(|| {
+                // From rest each time, so every call meets the same box.
+                res.reset_motion();
+                black_box(res.step(model, black_box(&q), &r, 1e-3))
+            })
+        });
+    }
+    g.finish();
     for algo in ["rnea", "crba", "forward"] {
         let mut g = c.benchmark_group(format!("dynamics/{algo}"));
         for (name, model, _) in &robots {

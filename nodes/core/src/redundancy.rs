@@ -645,11 +645,42 @@ impl RedundancyResolver {
             (lo_t, hi_t, margin.min((hi_t - lo_t) * scale))
         };
         let tol = 1e-12 * sns.hi.amax().max(sns.lo.amax()).max(1.0);
-        let feasible = |s: f64| range(s).2 >= -tol;
-        let mut s = 1.0;
-        if !feasible(1.0) {
-            // The feasible s form an interval: its best point by a ternary search of the concave
-            // margin, then the interval's upper end by bisection.
+        // The feasible s, exactly: every pair of a lower bound t ≥ p_i + q_i·s and an upper
+        // bound t ≤ r_k + u_k·s must hold together, (r_k − p_i) + (u_k − q_i)·s ≥ 0, and the
+        // joints n̂ does not move need lo ≤ s·a ≤ hi; each such line bounds s on one side.
+        let (mut s_lo, mut s_hi) = (0.0f64, 1.0f64);
+        let mut bound = |c: f64, d: f64| {
+            if d > 1e-15 {
+                s_lo = s_lo.max(-c / d);
+            } else if d < -1e-15 {
+                s_hi = s_hi.min(c / -d);
+            } else if c < -tol {
+                s_hi = f64::NEG_INFINITY;
+            }
+        };
+        // t-line of joint i's bound `b` at slope: t = (b − s·a_i)/n_i.
+        let line = |i: usize, b: f64| (b / nh[i], -a[i] / nh[i]);
+        for i in 0..n {
+            if nh[i].abs() <= 1e-12 {
+                bound(-sns.lo[i], a[i]);
+                bound(sns.hi[i], -a[i]);
+                continue;
+            }
+            let (lower_i, _) = if nh[i] > 0.0 { (sns.lo[i], sns.hi[i]) } else { (sns.hi[i], sns.lo[i]) };
+            let (p, q) = line(i, lower_i);
+            for k in 0..n {
+                if nh[k].abs() <= 1e-12 {
+                    continue;
+                }
+                let upper_k = if nh[k] > 0.0 { sns.hi[k] } else { sns.lo[k] };
+                let (r, u) = line(k, upper_k);
+                bound(r - p, u - q);
+            }
+        }
+        let mut s = s_hi;
+        if s_lo > s_hi + 1e-12 || range(s_hi).2 < -tol {
+            // Nothing fits: the scale with the largest margin (it is concave in s), by a
+            // ternary search; the joints are clamped below.
             let (mut x0, mut x1) = (0.0, 1.0);
             for _ in 0..60 {
                 let (m0, m1) = (x0 + (x1 - x0) / 3.0, x1 - (x1 - x0) / 3.0);
@@ -659,21 +690,7 @@ impl RedundancyResolver {
                     x1 = m1;
                 }
             }
-            let best = 0.5 * (x0 + x1);
-            if feasible(best) {
-                let (mut lo_s, mut hi_s) = (best, 1.0);
-                for _ in 0..50 {
-                    let mid = 0.5 * (lo_s + hi_s);
-                    if feasible(mid) {
-                        lo_s = mid;
-                    } else {
-                        hi_s = mid;
-                    }
-                }
-                s = lo_s;
-            } else {
-                s = best;
-            }
+            s = 0.5 * (x0 + x1);
         }
         let (l, h, margin) = range(s);
         let clamped = margin < -tol;
