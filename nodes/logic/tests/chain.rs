@@ -123,7 +123,7 @@ fn a_line_too_fast_for_the_joints_is_slowed_in_time_and_stays_on_its_path() {
     );
     assert_eq!(run.end, GoalState::Reached, "{}", run.reason);
     // Measured: slowed to 0.012 (the reference waits for the arm while it accelerates at the
-    // 8.6 rad/s² joint 1's motor allows), arrival 0.54 s against the planned 0.2 s.
+    // 9.3 rad/s² joint 1's motor allows), arrival 0.54 s against the planned 0.2 s.
     assert!(run.slowest < 0.5 && run.end_time > 0.4, "the motion was not slowed: {} {}", run.slowest, run.end_time);
     assert!(deviation < 2e-3, "tip {:.2} mm off its line", deviation * 1e3);
     assert!(speed <= 1.0, "a joint at {speed:.3} of its URDF speed limit");
