@@ -241,6 +241,9 @@ struct SnsData {
     z: DVector<f64>,
     /// The unbounded solution, kept for a second pass.
     dq_free: DVector<f64>,
+    /// What each lower level added to q̇ (columns in priority order, the criterion last); with
+    /// no secondary task one column, the projected criterion.
+    levels: DMatrix<f64>,
     jw: DMatrix<f64>,
     gram: DMatrix<f64>,
     rhs: DVector<f64>,
@@ -319,6 +322,7 @@ impl RedundancyResolver {
                 target_velocity: DVector::zeros(mk),
             });
         }
+        let levels = config.secondary.len() + 1;
         Ok(RedundancyResolver {
             kin: KinematicsData::new(model),
             manip: ManipulabilityWorkspace::new(model, config.task),
@@ -353,6 +357,7 @@ impl RedundancyResolver {
                 n0: DVector::zeros(n),
                 z: DVector::zeros(n),
                 dq_free: DVector::zeros(n),
+                levels: DMatrix::zeros(n, levels),
                 jw: DMatrix::zeros(m, n),
                 gram: DMatrix::zeros(m, m),
                 rhs: DVector::zeros(m),
@@ -787,6 +792,10 @@ impl RedundancyResolver {
         sns.dq_n -= &sns.a;
         sns.a0.copy_from(&sns.a);
         sns.n0.copy_from(&sns.dq_n);
+        if self.secondary.is_empty() {
+            // One lower level: the projected criterion (solve_efficient does not split it out).
+            sns.levels.column_mut(0).copy_from(&sns.n0);
+        }
         if n <= m + 1 {
             return self.saturate_one_dof(delta);
         }
@@ -881,17 +890,25 @@ impl RedundancyResolver {
                     }
                     let s1 = s1.max(0.0);
                     sns.b.axpy(s1, &sns.a0, 1.0);
-                    let mut k = 0.0;
                     if s1 >= 1.0 {
-                        sns.a.copy_from(&sns.a0);
-                        sns.a += &sns.n0;
-                        sns.a -= &sns.b;
-                        k = task_scaling_factor(&sns.a, &sns.b, &sns.lo, &sns.hi).0;
+                        // The secondary levels in priority order: from p toward J#V1 plus the
+                        // first level's contribution as far as the box allows, then, only if
+                        // that level was met in full, toward the next one's, and so on.
+                        sns.dq_n.copy_from(&sns.a0);
+                        for l in 0..sns.levels.ncols() {
+                            sns.dq_n += &sns.levels.column(l);
+                            sns.a.copy_from(&sns.dq_n);
+                            sns.a -= &sns.b;
+                            if within(&sns.a, 1.0, &sns.b, sns) {
+                                sns.b.copy_from(&sns.dq_n);
+                            } else {
+                                let k = task_scaling_factor(&sns.a, &sns.b, &sns.lo, &sns.hi).0;
+                                sns.b.axpy(k, &sns.a, 1.0);
+                                break;
+                            }
+                        }
                     }
                     self.dq.copy_from(&sns.b);
-                    if k > 0.0 {
-                        self.dq.axpy(k, &sns.a, 1.0);
-                    }
                     scale = s1;
                     if s_best > s1 || (s_best >= 0.0 && !within(&self.dq, 1.0, &sns.z, sns)) {
                         // Flacco's answer: the W and q̇_N of the largest task scale seen.
@@ -983,6 +1000,9 @@ impl RedundancyResolver {
         self.dq.gemv(1.0, &self.j1_pinv, &self.v1, 0.0);
         self.projector.fill_with_identity();
         gemm_into(&mut self.projector, -1.0, &self.j1_pinv, &self.manip.jt, 1.0);
+        // Each level's contribution is kept (`sns.levels`, the criterion last) so that the
+        // bounds can give way level by level, the lowest first.
+        let mut level = 0;
         for (task, slot) in self.config.secondary.iter().zip(self.secondary.iter_mut()) {
             match task {
                 SecondaryTask::JointPosition { gain } => {
@@ -1008,11 +1028,16 @@ impl RedundancyResolver {
             slot.vk.gemv(-1.0, &slot.jk, &self.dq, 1.0);
             slot.svd.compute(&slot.jtilde);
             slot.svd.pseudo_inverse_into(PINV_RTOL, &mut slot.pinv);
-            self.dq.gemv(1.0, &slot.pinv, &slot.vk, 1.0);
+            self.tmp_n.gemv(1.0, &slot.pinv, &slot.vk, 0.0);
+            self.dq += &self.tmp_n;
+            self.sns.levels.column_mut(level).copy_from(&self.tmp_n);
+            level += 1;
             gemm_into(&mut self.tmp_nn, 1.0, &slot.pinv, &slot.jtilde, 0.0);
             self.projector -= &self.tmp_nn;
         }
-        self.dq.gemv(1.0, &self.projector, &self.criterion, 1.0);
+        self.tmp_n.gemv(1.0, &self.projector, &self.criterion, 0.0);
+        self.dq += &self.tmp_n;
+        self.sns.levels.column_mut(level).copy_from(&self.tmp_n);
     }
 
     /// Computed acceleration (seed 000): d²q* = J⁺ [V'* − J̇ q̇] on the task rows, with the same
