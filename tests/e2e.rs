@@ -290,9 +290,27 @@ fn a_goal_during_motion_replans_smoothly() {
         dt * 1e3
     );
     assert!(speed(a) > 0.1, "the switch should happen in motion");
-    // Continuous: the step is what the acceleration (≤ 2 m/s² here) gives over dt, not a jump.
-    assert!(dv <= 2.0 * dt + 2e-3, "velocity jumped by {dv} m/s over {dt} s");
-    assert!(dp <= speed(a) * dt + 1e-3, "position jumped by {dp} m");
+    // Continuous over the 200 samples around the switch, not only at it: between two samples
+    // the velocity changes by at most what config/planar3r.yaml's max_linear_acceleration
+    // (3.0 m/s²) gives over their interval, the position by at most the faster speed's.
+    let (lo, hi) = (switch.saturating_sub(100), (switch + 100).min(samples.len() - 1));
+    let mut worst: (f64, f64) = (0.0, 0.0);
+    for w in samples[lo..=hi].windows(2) {
+        let dt = w[1].header.stamp.seconds() - w[0].header.stamp.seconds();
+        let dv = ((w[0].twist.linear.x - w[1].twist.linear.x).powi(2)
+            + (w[0].twist.linear.y - w[1].twist.linear.y).powi(2))
+        .sqrt();
+        let dp = (frame_from_pose(&w[0].pose).unwrap().pos - frame_from_pose(&w[1].pose).unwrap().pos).norm();
+        worst = (worst.0.max(dv / dt.max(1e-9)), worst.1.max(dp / (speed(&w[0]).max(speed(&w[1])) * dt).max(1e-12)));
+        assert!(dv <= 3.0 * dt * 1.02 + 1e-9, "velocity jumped by {dv} m/s over {dt} s near the switch");
+        assert!(dp <= speed(&w[0]).max(speed(&w[1])) * dt * 1.02 + 1e-9, "position jumped by {dp} m over {dt} s");
+    }
+    println!(
+        "over {} samples around it: largest |Δv|/Δt {:.3} m/s² (bound 3.0), largest |Δp| / (v·Δt) {:.3} (bound 1)",
+        hi - lo + 1,
+        worst.0,
+        worst.1
+    );
 }
 
 #[test]
@@ -400,10 +418,18 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
     let q0 = latest(&sub).position;
     forward_kinematics(&model, &mut kin, &q0);
     let p0 = kin.tip.pos;
-    // 0.1 m/s along -x for 1 s at 50 Hz (teleop_twist_keyboard publishes at about that rate).
-    for _ in 0..50 {
+    // 0.1 m/s along -x for 1 s at 50 Hz (teleop_twist_keyboard publishes at about that rate),
+    // measuring the tip's speed from the joint states halfway (v = J(q)·q̇).
+    let mut mid_speed = None;
+    for k in 0..50 {
         let _ = pb.publish(Twist { linear: Vector3 { x: -0.1, y: 0.0, z: 0.0 }, angular: Vector3::default() });
         std::thread::sleep(Duration::from_millis(20));
+        if k == 25 {
+            let js = latest(&sub);
+            manipulator_core::kinematics::fk_and_jacobian(&model, &mut kin, &js.position);
+            let v: Vec<f64> = (0..2).map(|r| (0..3).map(|c| kin.jacobian[(r, c)] * js.velocity[c]).sum()).collect();
+            mid_speed = Some((v[0], v[1]));
+        }
     }
     let t_stop = Instant::now();
     std::thread::sleep(Duration::from_millis(400)); // jog_timeout 0.1 s plus the servo settling
@@ -417,8 +443,13 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
         q1.velocity.iter().fold(0.0f64, |a, v| a.max(v.abs())),
         t_stop.elapsed().as_secs_f64() * 1e3
     );
-    assert!(moved.x < -0.07 && moved.x > -0.13, "tip should move about -0.1 m in x, moved {}", moved.x);
-    assert!(moved.y.abs() < 0.01, "and not in y ({})", moved.y);
+    // The twist acts from the first command to jog_timeout (0.1 s) after the last: 1.0–1.1 s of
+    // 0.1 m/s, and the 50 Hz sleeps run a little long; within 10 % of that.
+    assert!(moved.x < -0.09 && moved.x > -0.121, "tip should move 0.10–0.11 m in -x, moved {}", moved.x);
+    assert!(moved.y.abs() < 0.003, "and not in y ({})", moved.y);
+    let (vx, vy) = mid_speed.expect("a state halfway");
+    println!("jog: tip velocity halfway ({vx:.4}, {vy:.4}) m/s");
+    assert!((vx + 0.1).abs() < 0.01 && vy.abs() < 0.01, "the tip should move at 0.1 m/s along -x: ({vx}, {vy})");
     assert!(
         q1.velocity.iter().all(|v| v.abs() < 1e-3),
         "the arm must stop after the stale-command timeout: {:?}",
@@ -428,60 +459,101 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
 
 #[test]
 fn controller_can_feed_a_ros2_control_forward_position_controller() {
+    use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::std_msgs::Float64MultiArray;
     use manipulator_msgs::RosMessage;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    // Only the controller, with a fake "driver": this test publishes joint_states itself.
+    // The generator and the controller with output forward_position, and in place of a
+    // ros2_control stack a stand-in driver in this test: an ideal position interface that
+    // takes every command on /forward_position_controller/commands as the joints' position and
+    // publishes it on joint_states. A real goal (the vp6242_line scenario's pose) must be reached
+    // through it, along its straight line.
     let cfg = root().join("config/vp6242.yaml");
-    let log = std::fs::File::create(log_dir().join("forward-kinematic_controller.log")).unwrap();
-    let mut ctl = std::process::Command::new(bin("kinematic_controller"))
-        .args(["--ros-args", "--params-file"])
-        .arg(&cfg)
-        .args(["-p", "output:=forward_position"])
-        .env("ROS_DOMAIN_ID", "70")
-        .stderr(log)
-        .spawn()
-        .unwrap();
-    let (_c, mut node) = probe_node(70, "driver_stand_in");
-    let qos = ros2_client::QosProfile::publisher_default();
-    let t_js = node
-        .create_topic(
-            &ros2_client::Name::new("/", "joint_states").unwrap(),
-            manipulator_msgs::sensor_msgs::JointState::type_name(),
-            &qos,
-        )
-        .unwrap();
-    let t_fw = node
-        .create_topic(
-            &ros2_client::Name::new("/forward_position_controller", "commands").unwrap(),
-            Float64MultiArray::type_name(),
-            &qos,
-        )
-        .unwrap();
-    let js = node.create_publisher::<manipulator_msgs::sensor_msgs::JointState>(&t_js, None).unwrap();
-    let sub = node.create_subscription::<Float64MultiArray>(&t_fw, None).unwrap();
-    let q = vec![0.0, 0.3, 1.6, 0.0, 0.9, 0.0];
-    let names: Vec<String> = (1..=6).map(|i| format!("joint{i}")).collect();
-    let mut got = None;
-    let t = Instant::now();
-    while got.is_none() && t.elapsed() < Duration::from_secs(10) {
-        let _ = js.publish(manipulator_msgs::sensor_msgs::JointState {
-            name: names.clone(),
-            position: q.clone(),
-            ..Default::default()
-        });
-        std::thread::sleep(Duration::from_millis(10));
-        while let Ok(Some((m, _))) = sub.take() {
-            got = Some(m);
+    let domain = "70";
+    let spawn = |name: &str, extra: &[&str]| {
+        let log = std::fs::File::create(log_dir().join(format!("forward-{name}.log"))).unwrap();
+        std::process::Command::new(bin(name))
+            .args(["--ros-args", "--params-file"])
+            .arg(&cfg)
+            .args(extra)
+            .env("ROS_DOMAIN_ID", domain)
+            .stderr(log)
+            .spawn()
+            .unwrap()
+    };
+    let mut ctl = spawn("kinematic_controller", &["-p", "output:=forward_position"]);
+    let mut gen = spawn("trajectory_generator", &[]);
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
+    let driver = std::thread::spawn(move || {
+        let (_c, mut node) = probe_node(70, "driver_stand_in");
+        let qos = ros2_client::QosProfile::publisher_default();
+        let t_js = node
+            .create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos)
+            .unwrap();
+        let t_fw = node
+            .create_topic(
+                &ros2_client::Name::new("/forward_position_controller", "commands").unwrap(),
+                Float64MultiArray::type_name(),
+                &qos,
+            )
+            .unwrap();
+        let js = node.create_publisher::<JointState>(&t_js, None).unwrap();
+        let sub = node.create_subscription::<Float64MultiArray>(&t_fw, None).unwrap();
+        let names: Vec<String> = (1..=6).map(|i| format!("joint{i}")).collect();
+        let mut q = vec![0.0, 0.3, 1.6, 0.0, 0.9, 0.0];
+        let (mut commands, mut first) = (0usize, None);
+        while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
+            while let Ok(Some((m, _))) = sub.take() {
+                if m.data.len() == 6 {
+                    first.get_or_insert_with(|| m.data.clone());
+                    q = m.data;
+                    commands += 1;
+                }
+            }
+            let _ = js.publish(JointState {
+                name: names.clone(),
+                position: q.clone(),
+                velocity: vec![0.0; 6],
+                ..Default::default()
+            });
+            std::thread::sleep(Duration::from_millis(1));
         }
+        (q, commands, first)
+    });
+    std::thread::sleep(Duration::from_millis(2000));
+    let goal =
+        ["pose", "0.308478", "-0.1", "0.367747", "--rpy", "3.141593", "0.341593", "3.141593", "--duration", "1.0"];
+    let out = std::process::Command::new(bin("send_goal"))
+        .args(goal)
+        .args(["--quiet", "--ros-args", "--params-file"])
+        .arg(&cfg)
+        .env("ROS_DOMAIN_ID", domain)
+        .output()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let (q, commands, first) = driver.join().unwrap();
+    for p in [&mut ctl, &mut gen] {
+        unsafe { libc::kill(p.id() as i32, libc::SIGTERM) };
+        let _ = p.wait();
     }
-    unsafe { libc::kill(ctl.id() as i32, libc::SIGTERM) };
-    let _ = ctl.wait();
-    let m = got.expect("no Float64MultiArray on /forward_position_controller/commands");
-    assert_eq!(m.data.len(), 6);
-    for (a, b) in m.data.iter().zip(&q) {
-        assert!((a - b).abs() < 1e-9, "with no reference the controller holds the measured state: {:?}", m.data);
-    }
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    println!("forward_position: {} commands taken; send_goal: {}", commands, stdout.trim());
+    assert_eq!(out.status.code(), Some(0), "goal not reached through the forward_position output: {stdout}");
+    // Before the goal the controller held the measured state (its first command).
+    let first = first.expect("no command on /forward_position_controller/commands");
+    let q0 = [0.0, 0.3, 1.6, 0.0, 0.9, 0.0];
+    assert!(first.iter().zip(q0).all(|(a, b)| (a - b).abs() < 1e-9), "first command {first:?}");
+    // The joints where the last command put them are at the goal (the generator's 1 mm).
+    let model = embedded("vp6242").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    forward_kinematics(&model, &mut kin, &q);
+    let goal = Frame { rot: rpy(3.141593, 0.341593, 3.141593), pos: nalgebra::Vector3::new(0.308478, -0.1, 0.367747) };
+    let (ep, eo) = ((kin.tip.pos - goal.pos).norm(), orientation_error(&goal.rot, &kin.tip.rot).norm());
+    println!("forward_position: final error {:.3} mm, {eo:.2e} rad", ep * 1e3);
+    assert!(ep < 1e-3 && eo < 0.01, "final error {ep} m, {eo} rad");
+    assert!(commands > 900, "a 1 s goal at 1 kHz: {commands} commands");
 }
 
 #[test]

@@ -28,6 +28,33 @@ LIMIT = 6.283185307  # robots/planar3r.urdf, every joint
 L = (1.0, 1.0, 0.3)
 FINAL = (3, 4, 5)  # reached, aborted, rejected
 
+# The reason each defect must produce (a part of the generator's text): the fuzzer's own
+# labels mapped to the checks the suite makes, so a goal rejected for another reason fails.
+REASONS = {
+    "nan position": ["position has a non-finite component"],
+    "inf position": ["position has a non-finite component"],
+    "outside workspace": ["outside the workspace", "not reachable with every joint inside its limits"],
+    "zero quaternion": ["orientation quaternion is zero"],
+    "non-unit quaternion": ["orientation quaternion is not unit"],
+    "nan quaternion": ["orientation has a non-finite component"],
+    "frame": ["is not the base link"],
+    "negative duration": ["duration must be finite and >= 0"],
+    "nan duration": ["duration must be finite and >= 0"],
+    "inf duration": ["duration must be finite and >= 0"],
+    "too fast": ["too fast for the limits"],
+    "unknown kind": ["unknown goal kind"],
+    "joints missing joint": ["is missing"],
+    "joints unknown joint": ["unknown joint '"],
+    "joints duplicate joint": ["appears twice"],
+    "joints length mismatch": ["names but"],
+    "joints nan position": ["is not finite"],
+    "joints inf position": ["is not finite"],
+    "joints outside limits": ["is outside its limits"],
+    "joints empty": ["is missing"],
+    "joints many names": ["unknown joint '"],
+    "joints duration": ["duration must be finite and >= 0"],
+}
+
 results = []
 
 
@@ -145,7 +172,8 @@ class Fuzzer:
             hdr.frame_id = frame
             if self.r.random() < 0.6:
                 kind = 0 if self.r.random() < 0.9 else self.r.randrange(2, 256)
-                if kind != 0:
+                # The generator checks the duration first, then the kind.
+                if kind != 0 and what not in ("negative duration", "nan duration", "inf duration"):
                     what = "unknown kind"
                 return "goal", Goal(header=hdr, kind=kind, pose=pose, joint_names=[], joint_positions=[], duration=dur), "bad:" + what
             if what in ("negative duration", "nan duration", "inf duration", "too fast"):
@@ -156,6 +184,8 @@ class Fuzzer:
             names, q, what = self.bad_joints()
             if self.r.random() < 0.5:
                 dur = self.r.choice([0.0, 0.0, -1.0, math.nan]) if what != "empty" else 0.0
+                if dur != 0.0:
+                    what = "duration"  # checked before the joints
                 return "goal", Goal(header=hdr, kind=1, pose=Pose(position=Point(x=0.0, y=0.0, z=0.0), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
                                     joint_names=names, joint_positions=q, duration=dur), "bad:joints " + what
             return "goal_joints", JointState(header=hdr, name=names, position=q, velocity=[], effort=[]), "bad:joints " + what
@@ -253,14 +283,21 @@ def run(suite, log_path):
     check("every goal that decodes got an answer", not missing, f"{len(kinds) - len(missing)} of {len(kinds)}" + (f"; first missing {kinds[missing[0]]}" if missing else ""))
     check("exactly one final answer per goal", not twice, f"{len(twice)} goals answered more than once")
     not_rejected = [s for s in bad if s in answers and answers[s][0][0] != 5]
-    no_reason = [s for s in bad if s in answers and answers[s][0][0] == 5 and not answers[s][0][1]]
-    check("every bad goal rejected with a reason", not not_rejected and not no_reason,
-          f"{len(bad)} bad goals; not rejected: {[kinds[s] for s in not_rejected[:5]]}, without reason: {len(no_reason)}")
+    wrong_reason = [(kinds[s][1][4:], answers[s][0][1]) for s in bad if s in answers and answers[s][0][0] == 5
+                    and not any(r in answers[s][0][1] for r in REASONS[kinds[s][1][4:]])]
+    check("every bad goal rejected with its defect's reason", not not_rejected and not wrong_reason,
+          f"{len(bad)} bad goals; not rejected: {[kinds[s] for s in not_rejected[:5]]}, with another reason: {len(wrong_reason)}"
+          + (f", e.g. {wrong_reason[0]}" if wrong_reason else ""))
     states = Counter(answers[s][0][0] for s in good if s in answers)
     rejected_good = [(kinds[s], answers[s][0][1]) for s in good if s in answers and answers[s][0][0] == 5]
     check("no well-formed goal rejected", not rejected_good,
           f"{len(good)} well-formed: reached {states[3]}, aborted {states[4]} (preempted by the next), rejected {states[5]}"
           + (f"; e.g. {rejected_good[0]}" if rejected_good else ""))
+    # A well-formed goal may end aborted only because the next goal preempted it.
+    aborted_good = [answers[s][0][1] for s in good if s in answers and answers[s][0][0] == 4]
+    other = [r for r in aborted_good if not r.startswith("preempted by goal")]
+    check("well-formed goals aborted only as preempted", not other,
+          f"{len(aborted_good)} aborted, {len(other)} for another reason" + (f", e.g. {other[0]!r}" if other else ""))
     reasons = Counter(kinds[s][1] for s in bad)
     print("bad goals by defect:", ", ".join(f"{k[4:]} {n}" for k, n in sorted(reasons.items())), flush=True)
 

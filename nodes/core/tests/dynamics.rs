@@ -127,11 +127,15 @@ fn agrees_with_pinocchio_on_the_panda() {
         let q = rng.config(&model);
         let qd: Vec<f64> = (0..n).map(|_| rng.range(-2.0, 2.0)).collect();
         let qdd: Vec<f64> = (0..n).map(|_| rng.range(-5.0, 5.0)).collect();
+        let torque: Vec<f64> = (0..n).map(|_| rng.range(-20.0, 20.0)).collect();
         rnea(&model, &mut d, &q, &qd, &qdd);
         let tau = d.tau.clone();
         crba(&model, &mut d, &q);
-        ours.push((tau, d.mass_matrix.clone()));
-        cases += &format!("{}{{\"q\":{q:?},\"v\":{qd:?},\"a\":{qdd:?}}}", if k > 0 { "," } else { "" });
+        let m = d.mass_matrix.clone();
+        assert!(forward_dynamics(&model, &mut d, &q, &qd, &torque, &Friction::none(n), &vec![0.0; n]));
+        ours.push((tau, m, d.qdd.clone()));
+        cases +=
+            &format!("{}{{\"q\":{q:?},\"v\":{qd:?},\"a\":{qdd:?},\"t\":{torque:?}}}", if k > 0 { "," } else { "" });
     }
     cases += "]";
     let urdf = format!("{}/../../robots/panda.urdf", env!("CARGO_MANIFEST_DIR"));
@@ -141,10 +145,13 @@ import numpy as np, pinocchio as pin
 m = pin.buildModelFromUrdf(sys.argv[1]); d = m.createData()
 out = []
 for c in json.loads(sys.stdin.read()):
-    q, v, a = (np.array(c[k]) for k in ("q", "v", "a"))
+    q, v, a, t = (np.array(c[k]) for k in ("q", "v", "a", "t"))
     tau = pin.rnea(m, d, q, v, a).tolist()
     M = pin.crba(m, d, q); M = np.triu(M) + np.triu(M, 1).T
-    out.append({"tau": tau, "M": M.tolist()})
+    # The articulated-body algorithm: forward dynamics by another method than ours (RNEA for
+    # the bias, CRBA and a Cholesky solve).
+    qdd = pin.aba(m, d, q, v, t).tolist()
+    out.append({"tau": tau, "M": M.tolist(), "qdd": qdd})
 print(json.dumps(out))
 "#;
     let mut child = std::process::Command::new(common::python())
@@ -169,16 +176,23 @@ print(json.dumps(out))
         .filter(|s| !s.is_empty())
         .map(|s| s.parse().unwrap())
         .collect();
-    assert_eq!(nums.len(), 20 * (n + n * n));
-    let (mut worst_tau, mut worst_m): (f64, f64) = (0.0, 0.0);
-    for (k, (tau, m)) in ours.iter().enumerate() {
-        let base = k * (n + n * n);
+    let per = 2 * n + n * n;
+    assert_eq!(nums.len(), 20 * per);
+    let (mut worst_tau, mut worst_m, mut worst_qdd): (f64, f64, f64) = (0.0, 0.0, 0.0);
+    for (k, (tau, m, qdd)) in ours.iter().enumerate() {
+        let base = k * per;
         for i in 0..n {
             worst_tau = worst_tau.max((tau[i] - nums[base + i]).abs());
+            worst_qdd = worst_qdd.max((qdd[i] - nums[base + n + n * n + i]).abs());
         }
         let pm = DMatrix::from_row_slice(n, n, &nums[base + n..base + n + n * n]);
         worst_m = worst_m.max((m - pm).amax());
     }
-    println!("Pinocchio vs ours on the Panda, 20 random states: |Δτ| ≤ {worst_tau:e} N·m, |ΔM| ≤ {worst_m:e}");
-    assert!(worst_tau < 1e-9 && worst_m < 1e-9, "τ differs by {worst_tau}, M by {worst_m}");
+    println!(
+        "Pinocchio vs ours on the Panda, 20 random states: |Δτ| ≤ {worst_tau:e} N·m, |ΔM| ≤ {worst_m:e}, forward dynamics against ABA |Δq̈| ≤ {worst_qdd:e} rad/s²"
+    );
+    // Measured 1.8e-14 N·m (τ), 2.7e-15 (M) and 3.6e-11 rad/s² (q̈, through M⁻¹); bounds 1e-13,
+    // 1e-14 and 1e-10.
+    assert!(worst_tau < 1e-13 && worst_m < 1e-14, "τ differs by {worst_tau}, M by {worst_m}");
+    assert!(worst_qdd < 1e-10, "forward dynamics differs from Pinocchio's ABA by {worst_qdd}");
 }

@@ -216,9 +216,20 @@ fn computed_torque_tracks_the_panda_and_degrades_gracefully() {
     let q_far = [0.0, 0.2, 0.0, -1.0, 0.0, 1.2, 0.6];
     let independent_far = track_panda(ControlLaw::Independent, 1.0, q_far);
     println!("Panda quintic, 2 s, peak joint error (rad): computed torque {exact:.3e}; masses +20 % {off:.3e}; inertia decoupling {decoupling:.3e}; effective inertia {effective:.3e}; independent (M* = I) {independent:.3e}, from another configuration {independent_far:.3e}");
-    assert!(exact < 1e-4, "exact computed torque peak error {exact}");
-    assert!(off > exact && off < 0.05, "20 % mass error: bounded and larger ({off})");
-    assert!(independent > 10.0 * exact, "independent joint control should be much worse ({independent})");
+    // Deterministic simulations: each bound about three times its measured value (computed
+    // torque 7.55e-6, masses +20 % 1.06e-3, inertia decoupling 5.71e-3, effective inertia
+    // 5.47e-3, independent 7.70e-3), and the order the seed's argument gives: the full model
+    // best, a 20 % mass error better than leaving out h(q, q̇), any model better than M* = I.
+    assert!(exact < 2.5e-5, "exact computed torque peak error {exact}");
+    assert!(off > exact && off < 3.5e-3, "20 % mass error: bounded and larger ({off})");
+    assert!(decoupling > 10.0 * exact && decoupling < 1.8e-2, "inertia decoupling {decoupling}");
+    assert!(effective > 10.0 * exact && effective < 1.7e-2, "effective inertia {effective}");
+    assert!(off < decoupling, "a 20 % mass error ({off}) should beat leaving out h(q, q̇) ({decoupling})");
+    assert!(
+        decoupling < independent && effective < independent,
+        "a model of the inertia should beat M* = I: decoupling {decoupling}, effective {effective}, independent {independent}"
+    );
+    assert!(independent > 10.0 * exact && independent < 2.5e-2, "independent joint control ({independent})");
     assert!(
         (independent - independent_far).abs() > 0.2 * independent.min(independent_far),
         "independent control should depend on the configuration: {independent} vs {independent_far}"

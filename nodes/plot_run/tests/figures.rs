@@ -85,8 +85,83 @@ fn planar_run_gives_every_figure_with_the_arm_at_each_instant() {
     // Instants 0, 0.25, 0.5, 0.75, 1 s; each arm is base (= joint 1), joints 2 and 3, tip.
     assert_eq!(arm.matches("<circle").count(), 5 * 4, "joint markers");
     assert!(arm.contains("synthetic"), "title");
-    // The obstacle rectangle is the only filled rectangle apart from the background.
-    assert!(arm.matches("<rect").count() >= 2);
+    // Where things are drawn: the pixel map of the chart (x_px = ax·x + bx, y_px = ay·y + by) fitted
+    // to the 20 joint markers against the forward kinematics of the recording at 0, 0.25, …, 1 s;
+    // every marker within 1.5 px of it (the SVG rounds to whole pixels), then the obstacle
+    // rectangle and the tip path mapped back through it.
+    let model = embedded("planar3r").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    let (a, b) = ([0.35, 0.52, 0.35], [0.8, -1.2, 0.0]);
+    let q_at = |t: f64| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x + t * (y - x)).collect() };
+    let mut world = Vec::new();
+    for k in 0..5 {
+        forward_kinematics(&model, &mut kin, &q_at(k as f64 * 0.25));
+        world.push((0.0, 0.0));
+        world.extend([&kin.frames[1].pos, &kin.frames[2].pos, &kin.tip.pos].map(|p| (p.x, p.y)));
+    }
+    let px: Vec<(f64, f64)> = attrs(&arm, "<circle", &["cx", "cy"]).into_iter().map(|v| (v[0], v[1])).collect();
+    assert_eq!(px.len(), world.len());
+    let fit = |w: &[f64], p: &[f64]| {
+        let n = w.len() as f64;
+        let (mw, mp) = (w.iter().sum::<f64>() / n, p.iter().sum::<f64>() / n);
+        let sxy: f64 = w.iter().zip(p).map(|(x, y)| (x - mw) * (y - mp)).sum();
+        let sxx: f64 = w.iter().map(|x| (x - mw).powi(2)).sum();
+        let slope = sxy / sxx;
+        (slope, mp - slope * mw)
+    };
+    let wx: Vec<f64> = world.iter().map(|w| w.0).collect();
+    let wy: Vec<f64> = world.iter().map(|w| w.1).collect();
+    let (ax, bx) = fit(&wx, &px.iter().map(|p| p.0).collect::<Vec<_>>());
+    let (ay, by) = fit(&wy, &px.iter().map(|p| p.1).collect::<Vec<_>>());
+    let worst =
+        world.iter().zip(&px).map(|(w, p)| (ax * w.0 + bx - p.0).hypot(ay * w.1 + by - p.1)).fold(0.0, f64::max);
+    println!("pixel map x = {ax:.2}·x + {bx:.1}, y = {ay:.2}·y + {by:.1}; joint markers within {worst:.2} px");
+    assert!(ax > 0.0 && ay < 0.0 && (ax + ay).abs() < 0.02 * ax, "equal scales, y up: {ax} {ay}");
+    assert!(worst < 1.5, "a joint marker is {worst} px from where its joint is");
+    // The obstacle [0.5, 1] x [-1, 0] (the only translucent rectangle).
+    let rects = attrs(&arm, "<rect", &["x", "y", "width", "height"]);
+    let r = rects.iter().find(|r| r[0] > 0.0).expect("the obstacle rectangle");
+    let (x0, x1) = ((r[0] - bx) / ax, (r[0] + r[2] - bx) / ax);
+    let (y1, y0) = ((r[1] - by) / ay, (r[1] + r[3] - by) / ay);
+    let tol = 1.5 / ax;
+    println!("obstacle drawn at [{x0:.4}, {x1:.4}] x [{y0:.4}, {y1:.4}] (1.5 px = {tol:.4} m)");
+    for (got, want) in [(x0, 0.5), (x1, 1.0), (y0, -1.0), (y1, 0.0)] {
+        assert!((got - want).abs() < tol, "obstacle edge at {got}, not {want}");
+    }
+    // The tip path (the green line): every point within 1.5 px of the recorded tip path.
+    let path = arm.split("stroke=\"#1E781E\"").nth(1).expect("the tip path").split("points=\"").nth(1).unwrap();
+    let path = path.split('"').next().unwrap();
+    let tips: Vec<(f64, f64)> = (0..=1000)
+        .map(|k| {
+            forward_kinematics(&model, &mut kin, &q_at(k as f64 / 1000.0));
+            (kin.tip.pos.x, kin.tip.pos.y)
+        })
+        .collect();
+    let mut far: f64 = 0.0;
+    for pt in path.split_whitespace() {
+        let (x, y) = pt.split_once(',').unwrap();
+        let (x, y) = ((x.parse::<f64>().unwrap() - bx) / ax, (y.parse::<f64>().unwrap() - by) / ay);
+        far = far.max(tips.iter().map(|t| (t.0 - x).hypot(t.1 - y)).fold(f64::INFINITY, f64::min));
+    }
+    println!("tip path within {:.2} px of the recorded tip", far * ax);
+    assert!(far * ax < 1.5, "the drawn tip path is {} px off the recording", far * ax);
+}
+
+/// The numeric attributes `names` of every element starting with `tag` in `svg`.
+fn attrs(svg: &str, tag: &str, names: &[&str]) -> Vec<Vec<f64>> {
+    svg.split(tag)
+        .skip(1)
+        .map(|e| {
+            let e = e.split('>').next().unwrap();
+            names
+                .iter()
+                .map(|n| {
+                    let v = e.split(&format!(" {n}=\"")).nth(1).unwrap_or_else(|| panic!("{tag} without {n}: {e}"));
+                    v.split('"').next().unwrap().parse().unwrap()
+                })
+                .collect()
+        })
+        .collect()
 }
 
 #[test]
