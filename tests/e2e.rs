@@ -301,12 +301,18 @@ fn a_goal_during_motion_replans_smoothly() {
             + (w[0].twist.linear.y - w[1].twist.linear.y).powi(2))
         .sqrt();
         let dp = (frame_from_pose(&w[0].pose).unwrap().pos - frame_from_pose(&w[1].pose).unwrap().pos).norm();
-        worst = (worst.0.max(dv / dt.max(1e-9)), worst.1.max(dp / (speed(&w[0]).max(speed(&w[1])) * dt).max(1e-12)));
-        assert!(dv <= 3.0 * dt * 1.02 + 1e-9, "velocity jumped by {dv} m/s over {dt} s near the switch");
-        assert!(dp <= speed(&w[0]).max(speed(&w[1])) * dt * 1.02 + 1e-9, "position jumped by {dp} m over {dt} s");
+        worst = (
+            worst.0.max(dv / (dt + 5e-4)),
+            worst.1.max(dp / (speed(&w[0]).max(speed(&w[1])) * (dt + 5e-4)).max(1e-12)),
+        );
+        // The stamps are taken when each message is built, up to a fraction of a millisecond
+        // after the generator sampled its time: 0.5 ms of slack on every interval.
+        let span = dt + 5e-4;
+        assert!(dv <= 3.0 * span, "velocity jumped by {dv} m/s over {dt} s near the switch");
+        assert!(dp <= speed(&w[0]).max(speed(&w[1])) * span, "position jumped by {dp} m over {dt} s");
     }
     println!(
-        "over {} samples around it: largest |Δv|/Δt {:.3} m/s² (bound 3.0), largest |Δp| / (v·Δt) {:.3} (bound 1)",
+        "over {} samples around it: largest |Δv|/(Δt + 0.5 ms) {:.3} m/s² (bound 3.0), largest |Δp| / (v·(Δt + 0.5 ms)) {:.3} (bound 1)",
         hi - lo + 1,
         worst.0,
         worst.1
@@ -522,8 +528,9 @@ fn controller_can_feed_a_ros2_control_forward_position_controller() {
         (q, commands, first)
     });
     std::thread::sleep(Duration::from_millis(2000));
+    // 1.5 s: the 11 cm line within vp6242.yaml's 0.2 m/s (a quintic peaks at 1.875·d/T).
     let goal =
-        ["pose", "0.308478", "-0.1", "0.367747", "--rpy", "3.141593", "0.341593", "3.141593", "--duration", "1.0"];
+        ["pose", "0.308478", "-0.1", "0.367747", "--rpy", "3.141593", "0.341593", "3.141593", "--duration", "1.5"];
     let out = std::process::Command::new(bin("send_goal"))
         .args(goal)
         .args(["--quiet", "--ros-args", "--params-file"])
@@ -553,7 +560,7 @@ fn controller_can_feed_a_ros2_control_forward_position_controller() {
     let (ep, eo) = ((kin.tip.pos - goal.pos).norm(), orientation_error(&goal.rot, &kin.tip.rot).norm());
     println!("forward_position: final error {:.3} mm, {eo:.2e} rad", ep * 1e3);
     assert!(ep < 1e-3 && eo < 0.01, "final error {ep} m, {eo} rad");
-    assert!(commands > 900, "a 1 s goal at 1 kHz: {commands} commands");
+    assert!(commands > 1400, "a 1.5 s goal at 1 kHz: {commands} commands");
 }
 
 #[test]
@@ -634,7 +641,8 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
     let centre = (nalgebra::Vector3::new(m.pose.position.x, m.pose.position.y, m.pose.position.z) - kin.tip.pos).norm();
     println!("marker axes against the core's σi·Ui: worst difference {worst:.2e}; centre {centre:.2e} m from the tip");
     // The arm rests at its start (the servo holds it to about 1e-6 rad), so the two agree to that.
-    assert!(worst < 1e-4 && centre < 1e-4, "marker {worst}, centre {centre}");
+    // Measured 4.1e-16 and 0 (the same formula on the same sample, rounding apart): 2e-15.
+    assert!(worst < 2e-15 && centre < 2e-15, "marker {worst}, centre {centre}");
 }
 
 #[test]

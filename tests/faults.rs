@@ -32,6 +32,8 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     let mut suite = Suite::start("kill_controller", "config/planar3r.yaml", 72, &[]);
     let stop = Arc::new(AtomicBool::new(false));
     let (samples, _, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
+    let (_, servo_codes, rec_servo) = recorder(suite.domain, "servo_status", None, stop.clone());
+    let (commands, rec_cmd) = command_recorder(suite.domain, None, stop.clone());
     std::thread::sleep(Duration::from_millis(1500));
     let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3"]);
     std::thread::sleep(Duration::from_millis(2200)); // about 1 s into the motion
@@ -55,18 +57,30 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     assert!(rest_after < 1e-3, "the servo should hold: {rest_after} rad/s");
     // Restart: the new controller starts from the measured state, so nothing jumps.
     let n_before = samples.lock().unwrap().len();
+    let t_restart = epoch().elapsed().as_secs_f64();
     suite.restart("kinematic_controller");
     std::thread::sleep(Duration::from_millis(2000));
     let run = suite.send_goal(&["pose", "1.5", "0.8", "0", "--duration", "1.5"]);
     assert_eq!(run.code, 0, "after the restart a new goal is reached: {run:?}");
     stop.store(true, Ordering::SeqCst);
-    rec.join().unwrap();
+    for h in [rec, rec_servo, rec_cmd] {
+        h.join().unwrap();
+    }
     let s = samples.lock().unwrap();
     let worst_step = worst_step(&s[n_before..]);
     println!("after the restart the largest change of q between two joint_states samples: {worst_step:.2e} rad");
-    // One cycle's motion at the 6 rad/s limit is 6e-3 rad; a jump to another reference would be far more.
-    assert!(worst_step < 6.5e-3, "joint reference jumped by {worst_step} rad");
     assert!(within_limits(&s));
+    // Where a jump would show: the restarted controller's first commands against the position
+    // the servo holds (the last measured state before them), and the servo never in fault.
+    let cmds = commands.lock().unwrap();
+    let after: Vec<&(f64, Vec<f64>)> = cmds.iter().filter(|c| c.0 > t_restart).take(50).collect();
+    assert!(after.len() == 50, "the restarted controller sent {} commands", after.len());
+    let held = s.iter().rev().find(|x| x.0 < after[0].0).map(|x| x.1.clone()).expect("a state before the commands");
+    let first_jump = after.iter().flat_map(|c| c.1.iter().zip(&held).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max);
+    let faults = servo_codes.lock().unwrap().iter().filter(|c| c.0 > t_restart && c.1 == NodeStatus::FAULT).count();
+    println!("the restarted controller's first 50 commands are within {first_jump:.2e} rad of the held position; servo faults after the restart: {faults}");
+    assert!(first_jump < 1e-6, "the restarted controller commanded {first_jump} rad away from the held position");
+    assert_eq!(faults, 0, "servo_status reported a fault after the restart");
 }
 
 #[test]
@@ -173,6 +187,7 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     // Each side's view: B records the arm and the servo's status, A the controller's status.
     let (arm, servo_codes, rec_b) = recorder(suite.domain, "servo_status", Some(&b), stop.clone());
     let (seen_by_a, ctrl_codes, rec_a) = recorder(suite.domain, "controller_status", Some(&a), stop.clone());
+    let (commands, rec_cmd) = command_recorder(suite.domain, Some(&b), stop.clone());
     std::thread::sleep(Duration::from_millis(2500));
     assert!(!seen_by_a.lock().unwrap().is_empty(), "joint_states should cross the veth before the cut");
     let goal = suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
@@ -202,13 +217,15 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     );
     // Link back: the controller restarts from the measured (braked) state, so the servo takes
     // its commands without a jump, and a new goal crosses the link and is reached.
+    let t_up = epoch().elapsed().as_secs_f64();
     net.link(true);
     std::thread::sleep(Duration::from_millis(2500));
     let run = suite.send_goal_background_in(&a, &["pose", "1.5", "0.8", "0", "--duration", "2.5"]).join().unwrap();
     let run_out = String::from_utf8_lossy(&run.stdout).to_string();
     stop.store(true, Ordering::SeqCst);
-    rec_a.join().unwrap();
-    rec_b.join().unwrap();
+    for h in [rec_a, rec_b, rec_cmd] {
+        h.join().unwrap();
+    }
     suite.assert_alive();
     let s = arm.lock().unwrap();
     let step = worst_step(&s[n_cut..]);
@@ -217,8 +234,18 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
         run_out.trim()
     );
     assert_eq!(run.status.code(), Some(0), "a goal after the link returns is reached: {run_out}");
-    assert!(step < 6.5e-3, "joint reference jumped by {step} rad");
     assert!(within_limits(&s), "a joint left its limits");
+    // Where a jump would show: the first commands that reach the servo after the link returns,
+    // against the position it holds, and the servo never in fault then.
+    let cmds = commands.lock().unwrap();
+    let after: Vec<&(f64, Vec<f64>)> = cmds.iter().filter(|c| c.0 > t_up).take(50).collect();
+    assert!(after.len() == 50, "{} commands reached the servo after the link returned", after.len());
+    let held = s.iter().rev().find(|x| x.0 < after[0].0).map(|x| x.1.clone()).expect("a state before the commands");
+    let first_jump = after.iter().flat_map(|c| c.1.iter().zip(&held).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max);
+    let faults = servo_codes.lock().unwrap().iter().filter(|c| c.0 > t_up && c.1 == NodeStatus::FAULT).count();
+    println!("the first 50 commands after the link returned are within {first_jump:.2e} rad of the held position; servo faults: {faults}");
+    assert!(first_jump < 1e-6, "the controller commanded {first_jump} rad away from the held position");
+    assert_eq!(faults, 0, "servo_status reported a fault after the link returned");
 }
 
 /// Drives the arm through a singular configuration: (largest |q̇|/limit, largest tip distance

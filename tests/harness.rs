@@ -288,7 +288,7 @@ pub fn recorder(
             node.create_topic(&ros2_client::Name::new("/", &topic).unwrap(), NodeStatus::type_name(), &qos).unwrap();
         let js = node.create_subscription::<JointState>(&t_js, Some(qos.clone())).unwrap();
         let st = node.create_subscription::<NodeStatus>(&t_st, Some(qos)).unwrap();
-        let t0 = Instant::now();
+        let t0 = epoch();
         while !stop.load(Ordering::SeqCst) {
             while let Ok(Some((m, _))) = js.take() {
                 s2.lock().unwrap().push((t0.elapsed().as_secs_f64(), m.position, m.velocity));
@@ -300,6 +300,55 @@ pub fn recorder(
         }
     });
     (samples, codes, h)
+}
+
+/// The one clock of every recorder of a test process, so their samples can be compared in time.
+pub fn epoch() -> Instant {
+    static EPOCH: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    *EPOCH.get_or_init(Instant::now)
+}
+
+/// (time on [`epoch`], q*) of every joint_command the controller sent.
+pub type Commands = std::sync::Arc<Mutex<Vec<(f64, Vec<f64>)>>>;
+
+/// Records every `joint_command` (manipulator_msgs/JointReference) on a thread until `stop`,
+/// inside network namespace `netns` when given.
+pub fn command_recorder(
+    domain: u16,
+    netns: Option<&str>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+) -> (Commands, std::thread::JoinHandle<()>) {
+    use manipulator_msgs::manipulator_msgs::JointReference;
+    use manipulator_msgs::RosMessage;
+    let commands: Commands = Default::default();
+    let c2 = commands.clone();
+    let netns = netns.map(String::from);
+    let h = std::thread::spawn(move || {
+        if let Some(ns) = netns {
+            enter_netns(&ns);
+        }
+        let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
+        let mut node = ctx
+            .new_node(
+                ros2_client::NodeName::new("/", "test_command_recorder").unwrap(),
+                ros2_client::NodeOptions::new(),
+            )
+            .unwrap();
+        // The servo's QoS (suite_ros::node::stream_qos, best effort): what the servo is sent,
+        // not the reliable writer's backlog a reliable reader would be given after a cut.
+        let qos = ros2_client::QosProfile::subscription_default();
+        let topic = node
+            .create_topic(&ros2_client::Name::new("/", "joint_command").unwrap(), JointReference::type_name(), &qos)
+            .unwrap();
+        let sub = node.create_subscription::<JointReference>(&topic, Some(qos)).unwrap();
+        while !stop.load(std::sync::atomic::Ordering::SeqCst) {
+            while let Ok(Some((m, _))) = sub.take() {
+                c2.lock().unwrap().push((epoch().elapsed().as_secs_f64(), m.position));
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    });
+    (commands, h)
 }
 
 /// Moves the calling thread into network namespace `ns` (made with `ip netns add`).

@@ -4,6 +4,7 @@
 //! the parsed `.msg` definition (constants skipped).
 
 use manipulator_msgs::manipulator_msgs::*;
+use serde::de;
 use serde::ser::{self, Serialize};
 
 #[derive(Debug)]
@@ -31,7 +32,7 @@ macro_rules! prim {
 impl ser::Serializer for &mut Kind {
     type Ok = ();
     type Error = Done;
-    type SerializeSeq = ser::Impossible<(), Done>;
+    type SerializeSeq = Self;
     type SerializeTuple = ser::Impossible<(), Done>;
     type SerializeTupleStruct = ser::Impossible<(), Done>;
     type SerializeTupleVariant = ser::Impossible<(), Done>;
@@ -69,9 +70,9 @@ impl ser::Serializer for &mut Kind {
         Err(Done)
     }
     fn serialize_seq(self, _: Option<usize>) -> Result<Self::SerializeSeq, Done> {
-        // The element type is checked by name against the .msg; an empty default Vec has none.
-        self.0.push_str("[]");
-        Err(Done)
+        // The element's kind, then `[]` (`float64[]`, `MultiArrayDimension[]`): the messages
+        // are built with one element in every sequence (see `One`).
+        Ok(self)
     }
     fn serialize_tuple(self, _: usize) -> Result<Self::SerializeTuple, Done> {
         Err(Done)
@@ -103,6 +104,105 @@ impl ser::Serializer for &mut Kind {
         _: usize,
     ) -> Result<Self::SerializeStructVariant, Done> {
         Err(Done)
+    }
+}
+
+impl ser::SerializeSeq for &mut Kind {
+    type Ok = ();
+    type Error = Done;
+    fn serialize_element<T: ?Sized + Serialize>(&mut self, value: &T) -> Result<(), Done> {
+        if !self.0.ends_with("[]") {
+            let mut k = Kind::default();
+            let _ = value.serialize(&mut k);
+            self.0.push_str(&k.0);
+            self.0.push_str("[]");
+        }
+        Ok(())
+    }
+    fn end(self) -> Result<(), Done> {
+        if !self.0.ends_with("[]") {
+            self.0.push_str("?[]"); // an empty sequence: its element type is unknown
+        }
+        Ok(())
+    }
+}
+
+/// A serde Deserializer that builds any message with one element in every sequence, so that
+/// the element types show when it is serialised.
+struct One;
+
+impl<'de> de::Deserializer<'de> for One {
+    type Error = de::value::Error;
+    fn deserialize_any<V: de::Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+        Err(de::Error::custom("One needs a typed request"))
+    }
+    fn deserialize_bool<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_bool(false)
+    }
+    fn deserialize_f64<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_f64(1.0)
+    }
+    fn deserialize_f32<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_f32(1.0)
+    }
+    fn deserialize_string<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_string("s".into())
+    }
+    fn deserialize_str<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_string("s".into())
+    }
+    fn deserialize_seq<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_seq(Elements(1))
+    }
+    fn deserialize_struct<V: de::Visitor<'de>>(
+        self,
+        _: &'static str,
+        fields: &'static [&'static str],
+        v: V,
+    ) -> Result<V::Value, Self::Error> {
+        v.visit_seq(Elements(fields.len()))
+    }
+    fn deserialize_i8<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_i8(1)
+    }
+    fn deserialize_i16<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_i16(1)
+    }
+    fn deserialize_i32<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_i32(1)
+    }
+    fn deserialize_i64<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_i64(1)
+    }
+    fn deserialize_u8<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_u8(1)
+    }
+    fn deserialize_u16<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_u16(1)
+    }
+    fn deserialize_u32<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_u32(1)
+    }
+    fn deserialize_u64<V: de::Visitor<'de>>(self, v: V) -> Result<V::Value, Self::Error> {
+        v.visit_u64(1)
+    }
+    serde::forward_to_deserialize_any! {
+        i128 u128 char bytes byte_buf option unit unit_struct newtype_struct tuple
+        tuple_struct map enum identifier ignored_any
+    }
+}
+
+/// `n` values, each built by [`One`].
+struct Elements(usize);
+
+impl<'de> de::SeqAccess<'de> for Elements {
+    type Error = de::value::Error;
+    fn next_element_seed<T: de::DeserializeSeed<'de>>(&mut self, seed: T) -> Result<Option<T::Value>, Self::Error> {
+        if self.0 == 0 {
+            return Ok(None);
+        }
+        self.0 -= 1;
+        seed.deserialize(One).map(Some)
     }
 }
 
@@ -240,14 +340,16 @@ impl<'a> ser::Serializer for Top<'a> {
     }
 }
 
-fn rust_fields<T: Serialize + Default>() -> Vec<(String, String)> {
+fn rust_fields<T: Serialize + for<'de> serde::Deserialize<'de>>() -> Vec<(String, String)> {
     let mut f = Fields::default();
-    T::default().serialize(Top(&mut f)).expect("a struct");
+    let one = T::deserialize(One).expect("built by One");
+    one.serialize(Top(&mut f)).expect("a struct");
     f.0
 }
 
 /// (name, kind) of each field of a .msg file: `pkg/Type x` gives kind `Type`, `float64[] x`
-/// gives `[]`, primitives their own name; constants (`TYPE NAME=value`) are skipped.
+/// gives `float64[]` (`pkg/Type[]` gives `Type[]`), primitives their own name; constants
+/// (`TYPE NAME=value`) are skipped.
 fn msg_fields(file: &str) -> Vec<(String, String)> {
     let path = format!("{}/msg/{file}", env!("CARGO_MANIFEST_DIR"));
     text_fields(&std::fs::read_to_string(&path).unwrap())
@@ -260,7 +362,7 @@ fn text_fields(text: &str) -> Vec<(String, String)> {
         .map(|l| {
             let mut it = l.split_whitespace();
             let (ty, name) = (it.next().unwrap(), it.next().unwrap());
-            let kind = if ty.ends_with("[]") { "[]".to_string() } else { ty.rsplit('/').next().unwrap().to_string() };
+            let kind = ty.rsplit('/').next().unwrap().to_string();
             (name.to_string(), kind)
         })
         .collect()

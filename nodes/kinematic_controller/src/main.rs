@@ -82,10 +82,10 @@ fn main() {
                 .map(|t| messages::finite_twist(&t)),
         };
         if let Some(o) = logic.step(t, input) {
-            if !out.publish(&o) && unsent.ready(t) {
+            if o.command && !out.publish(&o) && unsent.ready(t) {
                 log::warn!("joint reference not published");
             }
-            if o.source == Some(Source::Cartesian) {
+            if o.command && o.source == Some(Source::Cartesian) {
                 let _ = scale_pub.publish(Float64 { data: o.time_scale });
             }
             if let Some(s) = o.status {

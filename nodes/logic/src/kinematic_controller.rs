@@ -6,7 +6,8 @@
 //!   the limits) and jogging twists; the newest fresh one wins. Without any, q* comes to rest
 //!   within the acceleration bound instead of stopping in one cycle.
 //! - Jogging: the reference pose is where q* is, so only the twist acts.
-//! - Watchdogs: stale `joint_states` hold q*. When they return, or when the arm is more than
+//! - Watchdogs: stale `joint_states` hold q* and send no command (the servo brakes and holds on
+//!   its own). When they return, or when the arm is more than
 //!   `max_tracking_error` from q* (the servo braked and held elsewhere), q* restarts from the
 //!   measured state, clamped into the limits, so nothing jumps.
 //! - q̈* for the servo's feedforward is the difference of consecutive dq* (the resolver works at
@@ -76,6 +77,10 @@ pub struct ControllerOutput<'a> {
     /// The share of the Cartesian reference's speed this cycle followed (1 without one); the
     /// generator slows its time by it.
     pub time_scale: f64,
+    /// Whether this cycle's joint reference is to be sent. Not while joint_states are stale: the
+    /// held q* may be far from where the servo braked to, and when the link returns it would
+    /// reach the servo before the restarted one (the servo brakes and holds on its own).
+    pub command: bool,
     pub status: Option<Status>,
 }
 
@@ -278,6 +283,7 @@ impl KinematicController {
             reference,
             source,
             time_scale: self.time_scale,
+            command: state_fresh,
             status: self.status.due(now),
         })
     }

@@ -180,6 +180,11 @@ fn stale_states_hold_q_star_and_their_return_restarts_from_the_measured_state() 
             assert_eq!(out.position, held.as_slice(), "held at {t}");
             assert_eq!(out.velocity, &[0.0; 3]);
             assert_eq!(out.reference, None, "no goal stamp while the state is unknown");
+            // Nothing is sent while the state is unknown: when the link returns, the held q*
+            // must not reach the servo before the restarted one.
+            assert!(!out.command, "a command sent with stale states at {t}");
+        } else if t <= 0.5 {
+            assert!(out.command, "a command with fresh states at {t}");
         }
         if let Some(st) = out.status {
             codes.push((st.code, st.message));
@@ -194,6 +199,7 @@ fn stale_states_hold_q_star_and_their_return_restarts_from_the_measured_state() 
     let measured = [Q0[0] + 0.15, Q0[1], Q0[2]];
     t += DT;
     let out = c.step(t, state(&measured)).unwrap();
+    assert!(out.command, "the restarted q* is sent at once");
     assert!(out.velocity.iter().all(|v| v.abs() <= A_MAX * DT * (1.0 + 1e-9)), "{:?}", out.velocity);
     let off = out.position.iter().zip(&measured).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(off <= A_MAX * DT * DT * (1.0 + 1e-9), "{off} from the measured state");
