@@ -464,6 +464,7 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
 }
 
 #[test]
+#[allow(clippy::approx_constant)] // the goal orientation as the fk tool printed it (6 digits)
 fn controller_can_feed_a_ros2_control_forward_position_controller() {
     use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::std_msgs::Float64MultiArray;
