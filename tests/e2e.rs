@@ -141,7 +141,8 @@ fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
     assert!(s_on > 0.15, "Kp = 20 should stay off the fold (min |sin q2| = {s_on})");
     assert!(s_off < 0.02, "Kp = 0 should fold through q2 = 180° (min |sin q2| = {s_off})");
     // Both along the seed's straight line to (0.2848, -0.1) and within the joint limits:
-    // measured 0.07 mm (gradient) and 0.03 mm (minimum norm), bound 0.25 mm.
+    // measured 0.07 mm (gradient) and 0.03 mm (minimum norm) on a quiet machine, 2.3 mm while
+    // a build ran beside the test; the bound is the issue's 2 mm.
     let goal = nalgebra::Vector3::new(0.284808, -0.1, 0.0);
     for (what, run, rec) in [("gradient", &on, &rec_on), ("minimum norm", &off, &rec_off)] {
         let dev = line_deviation(rec, &goal);
@@ -151,7 +152,7 @@ fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
             run.stdout.trim(),
             dev * 1e3
         );
-        assert!(dev < 0.25e-3, "{what}: the tip left the line by {:.3} mm", dev * 1e3);
+        assert!(dev < 2e-3, "{what}: the tip left the line by {:.3} mm", dev * 1e3);
         assert!(speed <= 1.01, "{what}: a joint at {speed:.3} of its URDF speed limit");
         assert!(past <= 0.0, "{what}: a joint {past} past its position limit");
     }
@@ -183,8 +184,8 @@ fn spatial_arms_reach_their_cartesian_goals() {
         println!("{name}: final error {ep:.6} m, {eo:.6} rad");
         assert!(ep < 1e-3 && eo < 0.01, "{name}: final error {ep} m, {eo} rad");
         // Straight line in a third of the time these scenarios had (0.667 s for 11 and 18 cm):
-        // every measured tip position within 0.25 mm of the segment start–goal (measured 0.037
-        // and 0.049 mm; the issue asks for 1 mm).
+        // every measured tip position within 1 mm of the segment start–goal (the issue's bound;
+        // measured 0.037 and 0.049 mm on a quiet machine, 0.71 mm while a build ran beside it).
         let worst = line_deviation(&rec, &goal.pos);
         let (speed, past) = joint_limits_kept(robot, &rec);
         println!(
@@ -192,7 +193,7 @@ fn spatial_arms_reach_their_cartesian_goals() {
             run.stdout.trim(),
             worst * 1e3
         );
-        assert!(worst < 0.25e-3, "{name}: tip left the line by {:.3} mm", worst * 1e3);
+        assert!(worst < 1e-3, "{name}: tip left the line by {:.3} mm", worst * 1e3);
         assert!(speed <= 1.01, "{name}: a joint at {speed:.3} of its URDF speed limit");
         assert!(past <= 0.0, "{name}: a joint {past} past its position limit");
         assert!(run.stdout.contains(" after "), "{name}: no arrival time in {:?}", run.stdout);

@@ -150,6 +150,22 @@ impl NetPair {
         pair
     }
 
+    /// Drops every packet leaving namespace A (`from_a`) or B toward the other, or stops
+    /// dropping: a one-way cut. A `pfifo` queue of length 0 on that end of the veth (this
+    /// machine's kernel has no netem; pfifo with no room drops what it is given).
+    fn drop_leaving(&self, from_a: bool, drop: bool) {
+        let (ns, dev) = if from_a { (&self.a, "mc_va") } else { (&self.b, "mc_vb") };
+        if drop {
+            let out = std::process::Command::new("tc")
+                .args(["-n", ns, "qdisc", "replace", "dev", dev, "root", "pfifo", "limit", "0"])
+                .output()
+                .expect("iproute2's tc command");
+            assert!(out.status.success(), "tc: {}", String::from_utf8_lossy(&out.stderr));
+        } else {
+            let _ = std::process::Command::new("tc").args(["-n", ns, "qdisc", "del", "dev", dev, "root"]).output();
+        }
+    }
+
     /// Brings the veth up (with the multicast route DDS discovery needs) or down.
     fn link(&self, up: bool) {
         for (ns, dev) in [(&self.a, "mc_va"), (&self.b, "mc_vb")] {
@@ -341,4 +357,96 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
         assert!(line < 0.25e-3, "{tag}: tip {:.3} mm off the line (bound 0.25 mm)", line * 1e3);
         assert_eq!(run.code, 0, "{tag}: the goal must be reached, not aborted: {run:?}");
     }
+}
+
+#[test]
+fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
+    // The servo in namespace B, controller, generator and monitor in A, as in the network-cut
+    // test; each direction cut alone in the middle of a motion, then restored.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let net = NetPair::new("ow");
+    let (a, b) = (net.a.clone(), net.b.clone());
+    let placement = [
+        ("joint_servo", b.as_str()),
+        ("kinematic_controller", a.as_str()),
+        ("trajectory_generator", a.as_str()),
+        ("manipulability_monitor", a.as_str()),
+    ];
+    let mut suite = Suite::start_in("oneway", "config/planar3r.yaml", 81, &[], &placement);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (arm, servo_codes, rec_b) = recorder(suite.domain, "servo_status", Some(&b), stop.clone());
+    let (seen_by_a, ctrl_codes, rec_a) = recorder(suite.domain, "controller_status", Some(&a), stop.clone());
+    let (commands, rec_cmd) = command_recorder(suite.domain, Some(&b), stop.clone());
+    std::thread::sleep(Duration::from_millis(2500));
+    assert!(!seen_by_a.lock().unwrap().is_empty(), "joint_states should cross the veth");
+    for (from_a, what) in [(true, "commands lost, states arriving"), (false, "states lost, commands arriving")] {
+        let goal = suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
+        std::thread::sleep(Duration::from_millis(2200)); // about 1 s into the motion
+        let t_cut = arm.lock().unwrap().last().map(|s| s.0).unwrap();
+        net.drop_leaving(from_a, true);
+        let out = goal.join().unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+        std::thread::sleep(Duration::from_millis(1000));
+        // Commands lost: the servo's command timeout starts at the cut. States lost: the
+        // controller goes on commanding its open-loop q* until its state_timeout (0.5 s), then
+        // sends nothing, and the servo's timeout starts there.
+        let t_fault = if from_a { t_cut } else { t_cut + 0.5 };
+        let (speed_at_cut, rest_after) = braked(&arm.lock().unwrap(), t_fault);
+        let stale = servo_codes.lock().unwrap().iter().any(|c| c.0 > t_cut && c.1 == NodeStatus::STALE_INPUT);
+        println!(
+            "{what}: cut at {speed_at_cut:.3} rad/s; the servo's joints then move at most {rest_after:.2e} rad/s; servo stale input: {stale}; the goal: {}",
+            stdout.trim()
+        );
+        assert!(speed_at_cut > 0.05, "{what}: the cut should happen in motion");
+        // Either way the servo gets no command it can use: it brakes and holds.
+        assert!(rest_after < 1e-3, "{what}: the servo should brake and hold: {rest_after} rad/s");
+        assert!(stale, "{what}: servo_status should report stale input");
+        // The goal is not reached: aborted with the reason this side can see.
+        assert_eq!(out.status.code(), Some(1), "{what}: {stdout}");
+        let reason = if from_a { "not within tolerance" } else { "no joint_states" };
+        assert!(stdout.contains("aborted") && stdout.contains(reason), "{what}: expected '{reason}': {stdout}");
+        if !from_a {
+            assert!(
+                ctrl_codes.lock().unwrap().iter().any(|c| c.0 > t_cut && c.1 == NodeStatus::STALE_INPUT),
+                "{what}: controller_status should report stale input"
+            );
+        }
+        // Restored: what reaches the servo first is where it holds, or approached from there
+        // at resume_speed; a new goal is reached.
+        let t_up = epoch().elapsed().as_secs_f64();
+        net.drop_leaving(from_a, false);
+        std::thread::sleep(Duration::from_millis(2500));
+        let run = suite.send_goal_background_in(&a, &["pose", "1.5", "0.8", "0", "--duration", "2.5"]).join().unwrap();
+        let run_out = String::from_utf8_lossy(&run.stdout).to_string();
+        let s = arm.lock().unwrap();
+        let fastest = s.iter().filter(|x| x.0 > t_up && x.0 < t_up + 2.4).map(speed).fold(0.0f64, f64::max);
+        let cmds = commands.lock().unwrap();
+        let after: Vec<&(f64, Vec<f64>)> = cmds.iter().filter(|c| c.0 > t_up).take(50).collect();
+        let held = s.iter().rev().find(|x| after.first().is_some_and(|c| x.0 < c.0)).map(|x| x.1.clone());
+        let first_jump = match (&held, after.is_empty()) {
+            (Some(h), false) => {
+                after.iter().flat_map(|c| c.1.iter().zip(h).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max)
+            }
+            _ => f64::NAN,
+        };
+        println!(
+            "{what}, restored: first 50 commands within {first_jump:.2e} rad of the held position, fastest joint {fastest:.3} rad/s before the new goal; new goal: {}",
+            run_out.trim()
+        );
+        assert_eq!(run.status.code(), Some(0), "{what}: a goal after the restore is reached: {run_out}");
+        assert!(within_limits(&s), "{what}: a joint left its limits");
+        // The servo approaches a far command at resume_speed (1 rad/s): a critically damped loop
+        // meeting a velocity step v peaks at v·(1 + e⁻²) = 1.135 v (at t = 2/ωn); measured
+        // 1.03–1.15 on the DC-motor plant, bound 15 % over the ideal loop's peak.
+        assert!(fastest <= 1.135 * 1.15, "{what}: the arm moved at {fastest} rad/s after the restore");
+        if !from_a {
+            // The controller restarted from the measured state: the first commands are the hold.
+            assert!(first_jump < 1e-6, "{what}: commanded {first_jump} rad away from the held position");
+        }
+    }
+    stop.store(true, Ordering::SeqCst);
+    for h in [rec_a, rec_b, rec_cmd] {
+        h.join().unwrap();
+    }
+    suite.assert_alive();
 }

@@ -80,6 +80,9 @@ pub struct JointServo {
     stale_logged: bool,
     braking: bool,
     holding: bool,
+    /// Approaching a far command at resume_speed: it goes on until the command is one step
+    /// away, so the approach does not end in a jump of up to resume_tolerance.
+    approaching: bool,
     bad_input: LogThrottle,
     status: StatusLatch,
     /// Whether the plant was saturated in each of the last second's cycles (a ring).
@@ -130,6 +133,7 @@ impl JointServo {
             stale_logged: false,
             braking: false,
             holding: true,
+            approaching: false,
             bad_input: LogThrottle::new(1.0),
             saturation: vec![false; (params.rate_hz.round() as usize).max(1)],
             saturation_at: 0,
@@ -253,7 +257,9 @@ impl JointServo {
         // How far a command starts from the held position (checked only while holding).
         let jump = if self.holding { max_abs_difference(&cmd.position, &self.q_ref) } else { 0.0 };
         let within = self.model.within_limits(&cmd.position, 1e-9);
-        if jump > tol {
+        let take_within = if self.approaching { speed * dt_cycle } else { tol };
+        if jump > take_within {
+            self.approaching = !self.braking && within;
             if !self.braking && within {
                 // Approach along the straight line in joint space at resume_speed (one factor
                 // for all joints); the command is taken once within tolerance.
@@ -281,6 +287,7 @@ impl JointServo {
             self.qdd_ref = cmd.acceleration;
             self.braking = false;
             self.holding = false;
+            self.approaching = false;
             if let Some(t) = self.last_cmd {
                 self.longest_command_gap = self.longest_command_gap.max(now - t);
             }

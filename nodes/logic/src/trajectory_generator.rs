@@ -469,16 +469,28 @@ impl TrajectoryGenerator {
                 }
                 let target = pose.as_ref().map_err(|e| format!("goal pose: {e}"))?;
                 let q = q_meas.ok_or(unknown_start)?;
-                let (start, twist, accel) = match &self.active {
+                let from_active = match &self.active {
                     Some(a @ Active { motion: Motion::Cartesian { traj, .. }, .. }) => {
                         let s = scaled(traj.sample(a.tau), a.scale, a.scale_rate);
-                        (s.pose, s.twist, s.accel)
+                        let finite = s.twist.iter().chain(&s.accel).chain(s.pose.pos.iter()).all(|v| v.is_finite());
+                        if !finite {
+                            // Seen twice in the fuzz test's goal floods, not reproduced since:
+                            // plan from the measured state instead of rejecting a good goal.
+                            log::error!(
+                                "the running motion's state is not finite at τ = {} (scale {}, rate {}): {s:?}; planning from the measured state",
+                                a.tau,
+                                a.scale,
+                                a.scale_rate
+                            );
+                        }
+                        finite.then_some((s.pose, s.twist, s.accel))
                     }
-                    _ => {
-                        forward_kinematics(&self.model, &mut self.kin, q);
-                        (self.kin.tip, [0.0; 6], [0.0; 6])
-                    }
+                    _ => None,
                 };
+                let (start, twist, accel) = from_active.unwrap_or_else(|| {
+                    forward_kinematics(&self.model, &mut self.kin, q);
+                    (self.kin.tip, [0.0; 6], [0.0; 6])
+                });
                 let task = self.params.task;
                 let target = effective_goal(&task, &start, target);
                 check_cartesian_goal(&self.model, &target).map_err(|e| e.to_string())?;

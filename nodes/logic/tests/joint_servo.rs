@@ -151,13 +151,14 @@ fn a_far_command_after_a_hold_is_approached_at_resume_speed_without_a_jump() {
             assert!((jump - 1.0 * DT).abs() < 1e-12, "step {jump} at cycle {k}");
             steps += 1;
         } else {
-            // Taken once within tolerance: the last step is at most the tolerance.
-            assert!(jump <= 0.1 + 1e-12, "jump {jump} when taken");
+            // The approach goes on until the command is one step away: the last step is at
+            // most resume_speed·dt, not the tolerance (a 0.1 rad jump at the end before).
+            assert!(jump <= 1.0 * DT + 1e-12, "jump {jump} when taken");
         }
         prev = r.to_vec();
     }
-    // (0.5 − 0.1) / (1 rad/s · 1 ms) = 400 approach steps, then the command is taken.
-    assert_eq!(steps, 400);
+    // (0.5 − 0.001) / (1 rad/s · 1 ms) = 499 approach steps, then the command is taken.
+    assert_eq!(steps, 499);
     assert_eq!(s.reference().0, &far);
     assert!(fault_seen, "the approach is reported");
 }

@@ -66,7 +66,51 @@ pub struct NodeSetup {
     pub declarations: Vec<Declaration>,
     /// Checks a value set at run time against the declared structs the node reads.
     checkers: Vec<Checker>,
-    realtime_priority: i32,
+    realtime: RealTime,
+}
+
+/// The real-time settings of a node's loop thread (all optional, off by default).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RealTime {
+    /// SCHED_FIFO priority 1..=99; 0: normal scheduling.
+    pub priority: i32,
+    pub lock_memory: bool,
+    /// CPUs the loop thread may run on; empty: any.
+    pub cpus: Vec<usize>,
+}
+
+/// Applies `rt` to the calling thread (and, for the memory lock, the process), reporting each
+/// setting the system refuses (no privilege, no such CPU) and carrying on without it.
+pub fn apply_realtime(rt: &RealTime) {
+    set_realtime_priority(rt.priority);
+    if rt.lock_memory {
+        // SAFETY: plain syscall with constant flags.
+        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+        if rc != 0 {
+            log::warn!("cannot lock the memory (mlockall: {}); running unlocked", std::io::Error::last_os_error());
+        } else {
+            log::info!("memory locked (mlockall)");
+        }
+    }
+    if !rt.cpus.is_empty() {
+        // SAFETY: cpu_set_t is plain data, zeroed then filled with CPU_SET before the syscall.
+        let rc = unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            for &c in &rt.cpus {
+                libc::CPU_SET(c, &mut set);
+            }
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+        };
+        if rc != 0 {
+            log::warn!(
+                "cannot pin the loop to CPUs {:?} (sched_setaffinity: {}); running on any",
+                rt.cpus,
+                std::io::Error::last_os_error()
+            );
+        } else {
+            log::info!("loop pinned to CPUs {:?}", rt.cpus);
+        }
+    }
 }
 
 /// Puts the calling thread under SCHED_FIFO at `priority` (1..=99), as ros2_control does for
@@ -103,10 +147,14 @@ impl NodeSetup {
         let fqn = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
         let mut params = Params::load(&ros.params_files, &ros.params, &fqn).map_err(|e| e.to_string())?;
         let common = CommonParameters::read(&mut params).map_err(|e| e.to_string())?;
-        let realtime_priority = common.realtime_priority as i32;
+        let realtime = RealTime {
+            priority: common.realtime_priority as i32,
+            lock_memory: common.lock_memory,
+            cpus: common.cpu_affinity.iter().map(|&c| c as usize).collect(),
+        };
         let declarations = CommonParameters::declarations();
         let checkers: Vec<Checker> = Vec::new();
-        Ok(NodeSetup { app_args, ros, namespace, name, params, common, declarations, checkers, realtime_priority })
+        Ok(NodeSetup { app_args, ros, namespace, name, params, common, declarations, checkers, realtime })
     }
 
     /// Reads a declared parameter struct (and lists it in `--list-parameters`); its [`Live`]
@@ -223,7 +271,7 @@ impl NodeSetup {
             remaps: self.ros.remaps,
             runtime,
             stop,
-            realtime_priority: self.realtime_priority,
+            realtime: self.realtime,
             longest_interval: Default::default(),
             started: Instant::now(),
             changes,
@@ -238,8 +286,8 @@ pub struct SuiteNode {
     remaps: Vec<(String, String)>,
     pub runtime: tokio::runtime::Runtime,
     pub stop: Arc<AtomicBool>,
-    /// SCHED_FIFO priority of the `run_at` thread (0: normal scheduling).
-    pub realtime_priority: i32,
+    /// Real-time settings of the `run_at` thread.
+    pub realtime: RealTime,
     longest_interval: std::sync::atomic::AtomicU64,
     /// Origin of the node time the logic structs are stepped with.
     started: Instant,
@@ -314,7 +362,7 @@ impl SuiteNode {
     /// Runs `cycle` at `rate_hz` on this thread until SIGINT/SIGTERM or until `cycle` returns
     /// false, paced by a [`Pacer`]. Returns (cycles, missed).
     pub fn run_at(&self, rate_hz: f64, mut cycle: impl FnMut(Instant) -> bool) -> (u64, u64) {
-        set_realtime_priority(self.realtime_priority);
+        apply_realtime(&self.realtime);
         let mut pacer = Pacer::new(rate_hz);
         while !self.stopped() {
             if !cycle(pacer.wait()) {

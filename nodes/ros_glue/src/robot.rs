@@ -21,6 +21,10 @@ crate::parameters! {
         task: TaskKind = TaskKind::Pose, "task";
         /// SCHED_FIFO priority of the loop thread, an integer 1..=99 (0: normal scheduling).
         realtime_priority: f64 = 0.0, "realtime_priority", "an integer in 0..=99", |v| (0.0..=99.0).contains(&v) && v.fract() == 0.0;
+        /// Lock the process's memory (mlockall) so the loop never waits for a page fault.
+        lock_memory: bool = false, "lock_memory";
+        /// CPUs the loop thread may run on (integers from 0); empty: any.
+        cpu_affinity: Vec<f64> = Vec::new(), "cpu_affinity", "integers >= 0", |v| v >= 0.0 && v.fract() == 0.0 && v < 1024.0;
     }
 }
 
