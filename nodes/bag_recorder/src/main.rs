@@ -100,6 +100,7 @@ fn metadata(file: &str, channels: &[Channel], start: u64, end: u64) -> String {
 
 fn main() {
     let mut setup = NodeSetup::from_env("bag_recorder").unwrap_or_else(|e| fail(e));
+    setup.not_mine::<suite_ros::actuator::ActuatorParameters>();
     let p = &mut setup.params;
     let cfg = (|| -> Result<_, suite_ros::ParamError> {
         let output = p.string("output", "")?;

@@ -209,8 +209,11 @@ impl KinematicController {
         self.take_inputs(now, input);
         let period = 1.0 / self.params.rate_hz;
         // Integrate over the time that really passed (a stalled cycle must not slow q* down
-        // against the real-time reference), bounded to five periods.
-        let dt = self.last_cycle.map_or(period, |t| (now - t).clamp(0.0, 5.0 * period)).max(1e-6);
+        // against the real-time reference), bounded to five periods, and at least half a
+        // period: the cycle after a late one can start a fraction of a period later, and over
+        // such a sliver the acceleration bound leaves no room (the bounded q̇* then jumped and
+        // its difference quotient gave the servo q̈* spikes: millimetres off the line).
+        let dt = self.last_cycle.map_or(period, |t| (now - t).clamp(0.5 * period, 5.0 * period));
         self.last_cycle = Some(now);
         let mut q = self.q_star.take()?;
         let (state_timeout, max_tracking) = (self.params.state_timeout, self.params.max_tracking_error);

@@ -177,6 +177,14 @@ impl NodeSetup {
         }
     }
 
+    /// The parameters of `T`, set under `/**` for the nodes that use them, are not this node's:
+    /// not read, not declared, not reported as unused (the drive parameters in the monitor).
+    pub fn not_mine<T: Declared>(&mut self) {
+        for d in T::declarations() {
+            self.params.forget(&d.name);
+        }
+    }
+
     /// Creates the node, declaring every parameter the program read.
     pub fn create_node(self) -> Result<SuiteNode, String> {
         if self.app_args.iter().any(|a| a == "--list-parameters") {

@@ -131,6 +131,12 @@ impl Params {
         self.values.keys().filter(|k| !self.declared.contains_key(*k)).map(String::as_str).collect()
     }
 
+    /// Forgets `name` if it was given: a parameter under `/**` meant for other nodes of the
+    /// suite, neither used nor a typo here.
+    pub fn forget(&mut self, name: &str) {
+        self.values.remove(name);
+    }
+
     fn take(&mut self, name: &str, default: ParameterValue) -> ParameterValue {
         let v = self.values.get(name).cloned().unwrap_or(default);
         self.declared.insert(name.to_string(), v.clone());

@@ -70,6 +70,7 @@ enum GoalArg {
 
 fn main() {
     let mut setup = NodeSetup::from_env("send_goal").unwrap_or_else(|e| fail(e));
+    setup.not_mine::<suite_ros::actuator::ActuatorParameters>();
     let cli = Cli::parse_from(std::iter::once("send_goal".to_string()).chain(plain_numbers(&setup.app_args)));
     let p = &mut setup.params;
     let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
