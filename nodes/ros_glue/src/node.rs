@@ -181,7 +181,7 @@ impl NodeSetup {
     /// not read, not declared, not reported as unused (the drive parameters in the monitor).
     pub fn not_mine<T: Declared>(&mut self) {
         for d in T::declarations() {
-            self.params.forget(&d.name);
+            self.params.forget(d.name);
         }
     }
 
