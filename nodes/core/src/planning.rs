@@ -109,21 +109,19 @@ pub fn plan_cartesian(
     };
     let dp = (goal.pos - start.pos).norm();
     let dth = orientation_error(&goal.rot, &start.rot).norm();
+    // The duration a rest-to-rest quintic over the same distances needs for each limit, and
+    // the limit that needs the longest: the least any motion needs.
+    let least = [
+        ("linear speed (m/s)", QUINTIC_PEAK_RATIO * dp / limits.max_linear_speed),
+        ("angular speed (rad/s)", QUINTIC_PEAK_RATIO * dth / limits.max_angular_speed),
+        ("linear acceleration (m/s²)", (QUINTIC_PEAK_ACCEL_RATIO * dp / limits.max_linear_acceleration).sqrt()),
+        ("angular acceleration (rad/s²)", (QUINTIC_PEAK_ACCEL_RATIO * dth / limits.max_angular_acceleration).sqrt()),
+    ]
+    .into_iter()
+    .fold(("", 0.0), |a, b| if b.1 > a.1 { b } else { a });
     if limits.duration > 0.0 {
-        // A rest-to-rest quintic over the same distances is the least any motion needs: a fixed
-        // duration far below that is too fast before anything is built (a microsecond goal
-        // would overflow the coefficients and read as a non-finite boundary condition).
-        let least = [
-            ("linear speed (m/s)", QUINTIC_PEAK_RATIO * dp / limits.max_linear_speed),
-            ("angular speed (rad/s)", QUINTIC_PEAK_RATIO * dth / limits.max_angular_speed),
-            ("linear acceleration (m/s²)", (QUINTIC_PEAK_ACCEL_RATIO * dp / limits.max_linear_acceleration).sqrt()),
-            (
-                "angular acceleration (rad/s²)",
-                (QUINTIC_PEAK_ACCEL_RATIO * dth / limits.max_angular_acceleration).sqrt(),
-            ),
-        ]
-        .into_iter()
-        .fold(("", 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        // A fixed duration far below that is too fast before anything is built (a microsecond
+        // goal would overflow the coefficients and read as a non-finite boundary condition).
         if limits.duration * 1e3 < least.1 {
             return Err(PlanError::TooFast { limit: least.0.to_string(), duration: limits.duration, needed: least.1 });
         }
@@ -134,15 +132,7 @@ pub fn plan_cartesian(
         }
         return Ok(traj);
     }
-    let mut t = [
-        limits.min_duration,
-        QUINTIC_PEAK_RATIO * dp / limits.max_linear_speed,
-        QUINTIC_PEAK_RATIO * dth / limits.max_angular_speed,
-        (QUINTIC_PEAK_ACCEL_RATIO * dp / limits.max_linear_acceleration).sqrt(),
-        (QUINTIC_PEAK_ACCEL_RATIO * dth / limits.max_angular_acceleration).sqrt(),
-    ]
-    .into_iter()
-    .fold(0.0, f64::max);
+    let mut t = limits.min_duration.max(least.1);
     stretch(&mut t, build, check)
 }
 
