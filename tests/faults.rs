@@ -21,6 +21,23 @@ fn braked(samples: &[(f64, Vec<f64>, Vec<f64>)], t_fault: f64) -> (f64, f64) {
     (v, samples.iter().skip(k + cycles).map(speed).fold(0.0f64, f64::max))
 }
 
+/// The first 50 commands the servo was sent after `t` against the position it held then (the
+/// last measured state before the first of them): how many there were and their largest
+/// difference from it (NaN when there were none).
+fn first_commands_off_hold(commands: &Commands, states: &[(f64, Vec<f64>, Vec<f64>)], t: f64) -> (usize, f64) {
+    let cmds = commands.lock().unwrap();
+    let after: Vec<&(f64, Vec<f64>)> = cmds.iter().filter(|c| c.0 > t).take(50).collect();
+    let Some(first) = after.first() else { return (0, f64::NAN) };
+    let Some(held) = states.iter().rev().find(|x| x.0 < first.0) else { return (after.len(), f64::NAN) };
+    let jump = after.iter().flat_map(|c| c.1.iter().zip(&held.1).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max);
+    (after.len(), jump)
+}
+
+/// FAULT codes reported after `t`.
+fn faults_after(codes: &StatusCodes, t: f64) -> usize {
+    codes.lock().unwrap().iter().filter(|c| c.0 > t && c.1 == NodeStatus::FAULT).count()
+}
+
 fn within_limits(samples: &[(f64, Vec<f64>, Vec<f64>)]) -> bool {
     let model = embedded("planar3r").unwrap();
     samples.iter().all(|(_, q, _)| model.within_limits(q, 1e-9))
@@ -72,12 +89,10 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     assert!(within_limits(&s));
     // Where a jump would show: the restarted controller's first commands against the position
     // the servo holds (the last measured state before them), and the servo never in fault.
-    let cmds = commands.lock().unwrap();
-    let after: Vec<&(f64, Vec<f64>)> = cmds.iter().filter(|c| c.0 > t_restart).take(50).collect();
-    assert!(after.len() == 50, "the restarted controller sent {} commands", after.len());
-    let held = s.iter().rev().find(|x| x.0 < after[0].0).map(|x| x.1.clone()).expect("a state before the commands");
-    let first_jump = after.iter().flat_map(|c| c.1.iter().zip(&held).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max);
-    let faults = servo_codes.lock().unwrap().iter().filter(|c| c.0 > t_restart && c.1 == NodeStatus::FAULT).count();
+    let (sent, first_jump) = first_commands_off_hold(&commands, &s, t_restart);
+    assert!(sent == 50, "the restarted controller sent {sent} commands");
+    assert!(first_jump.is_finite(), "no state before the commands");
+    let faults = faults_after(&servo_codes, t_restart);
     println!("the restarted controller's first 50 commands are within {first_jump:.2e} rad of the held position; servo faults after the restart: {faults}");
     assert!(first_jump < 1e-6, "the restarted controller commanded {first_jump} rad away from the held position");
     assert_eq!(faults, 0, "servo_status reported a fault after the restart");
@@ -186,27 +201,56 @@ impl Drop for NetPair {
     }
 }
 
+/// The suite split across the two namespaces of `net`: the servo (the robot side) in B, the
+/// controller, generator and monitor in A. B records the arm, servo_status and the commands the
+/// servo is sent; A records controller_status. Returns once joint_states cross the veth.
+struct SplitSuite {
+    suite: Suite,
+    stop: Arc<AtomicBool>,
+    arm: Samples,
+    servo_codes: StatusCodes,
+    ctrl_codes: StatusCodes,
+    commands: Commands,
+    recorders: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl SplitSuite {
+    fn start(tag: &str, net: &NetPair, domain: u16) -> SplitSuite {
+        let (a, b) = (net.a.as_str(), net.b.as_str());
+        let placement = [
+            ("joint_servo", b),
+            ("kinematic_controller", a),
+            ("trajectory_generator", a),
+            ("manipulability_monitor", a),
+        ];
+        let suite = Suite::start_in(tag, "config/planar3r.yaml", domain, &[], &placement);
+        let stop = Arc::new(AtomicBool::new(false));
+        let (arm, servo_codes, rec_b) = recorder(suite.domain, "servo_status", Some(b), stop.clone());
+        let (seen_by_a, ctrl_codes, rec_a) = recorder(suite.domain, "controller_status", Some(a), stop.clone());
+        let (commands, rec_cmd) = command_recorder(suite.domain, Some(b), stop.clone());
+        std::thread::sleep(Duration::from_millis(2500));
+        assert!(!seen_by_a.lock().unwrap().is_empty(), "joint_states should cross the veth");
+        SplitSuite { suite, stop, arm, servo_codes, ctrl_codes, commands, recorders: vec![rec_a, rec_b, rec_cmd] }
+    }
+
+    /// Stops and joins the recorders.
+    fn stop_recording(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        for h in self.recorders.drain(..) {
+            h.join().unwrap();
+        }
+    }
+}
+
 #[test]
 fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let net = NetPair::new("mc");
-    let (a, b) = (net.a.clone(), net.b.clone());
-    // Host B: the servo (the robot side). Host A: controller, generator, monitor.
-    let placement = [
-        ("joint_servo", b.as_str()),
-        ("kinematic_controller", a.as_str()),
-        ("trajectory_generator", a.as_str()),
-        ("manipulability_monitor", a.as_str()),
-    ];
-    let mut suite = Suite::start_in("netcut", "config/planar3r.yaml", 74, &[], &placement);
-    let stop = Arc::new(AtomicBool::new(false));
-    // Each side's view: B records the arm and the servo's status, A the controller's status.
-    let (arm, servo_codes, rec_b) = recorder(suite.domain, "servo_status", Some(&b), stop.clone());
-    let (seen_by_a, ctrl_codes, rec_a) = recorder(suite.domain, "controller_status", Some(&a), stop.clone());
-    let (commands, rec_cmd) = command_recorder(suite.domain, Some(&b), stop.clone());
-    std::thread::sleep(Duration::from_millis(2500));
-    assert!(!seen_by_a.lock().unwrap().is_empty(), "joint_states should cross the veth before the cut");
-    let goal = suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
+    let a = net.a.clone();
+    let mut split = SplitSuite::start("netcut", &net, 74);
+    let (arm, servo_codes, ctrl_codes, commands) =
+        (split.arm.clone(), split.servo_codes.clone(), split.ctrl_codes.clone(), split.commands.clone());
+    let goal = split.suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
     std::thread::sleep(Duration::from_millis(2200)); // about 1 s into the motion
     let t_cut = arm.lock().unwrap().last().map(|s| s.0).unwrap();
     net.link(false);
@@ -236,13 +280,11 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     let t_up = epoch().elapsed().as_secs_f64();
     net.link(true);
     std::thread::sleep(Duration::from_millis(2500));
-    let run = suite.send_goal_background_in(&a, &["pose", "1.5", "0.8", "0", "--duration", "2.5"]).join().unwrap();
+    let run =
+        split.suite.send_goal_background_in(&a, &["pose", "1.5", "0.8", "0", "--duration", "2.5"]).join().unwrap();
     let run_out = String::from_utf8_lossy(&run.stdout).to_string();
-    stop.store(true, Ordering::SeqCst);
-    for h in [rec_a, rec_b, rec_cmd] {
-        h.join().unwrap();
-    }
-    suite.assert_alive();
+    split.stop_recording();
+    split.suite.assert_alive();
     let s = arm.lock().unwrap();
     let step = worst_step(&s[n_cut..]);
     println!(
@@ -253,12 +295,10 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     assert!(within_limits(&s), "a joint left its limits");
     // Where a jump would show: the first commands that reach the servo after the link returns,
     // against the position it holds, and the servo never in fault then.
-    let cmds = commands.lock().unwrap();
-    let after: Vec<&(f64, Vec<f64>)> = cmds.iter().filter(|c| c.0 > t_up).take(50).collect();
-    assert!(after.len() == 50, "{} commands reached the servo after the link returned", after.len());
-    let held = s.iter().rev().find(|x| x.0 < after[0].0).map(|x| x.1.clone()).expect("a state before the commands");
-    let first_jump = after.iter().flat_map(|c| c.1.iter().zip(&held).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max);
-    let faults = servo_codes.lock().unwrap().iter().filter(|c| c.0 > t_up && c.1 == NodeStatus::FAULT).count();
+    let (sent, first_jump) = first_commands_off_hold(&commands, &s, t_up);
+    assert!(sent == 50, "{sent} commands reached the servo after the link returned");
+    assert!(first_jump.is_finite(), "no state before the commands");
+    let faults = faults_after(&servo_codes, t_up);
     println!("the first 50 commands after the link returned are within {first_jump:.2e} rad of the held position; servo faults: {faults}");
     assert!(first_jump < 1e-6, "the controller commanded {first_jump} rad away from the held position");
     assert_eq!(faults, 0, "servo_status reported a fault after the link returned");
@@ -365,22 +405,12 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
     // test; each direction cut alone in the middle of a motion, then restored.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let net = NetPair::new("ow");
-    let (a, b) = (net.a.clone(), net.b.clone());
-    let placement = [
-        ("joint_servo", b.as_str()),
-        ("kinematic_controller", a.as_str()),
-        ("trajectory_generator", a.as_str()),
-        ("manipulability_monitor", a.as_str()),
-    ];
-    let mut suite = Suite::start_in("oneway", "config/planar3r.yaml", 81, &[], &placement);
-    let stop = Arc::new(AtomicBool::new(false));
-    let (arm, servo_codes, rec_b) = recorder(suite.domain, "servo_status", Some(&b), stop.clone());
-    let (seen_by_a, ctrl_codes, rec_a) = recorder(suite.domain, "controller_status", Some(&a), stop.clone());
-    let (commands, rec_cmd) = command_recorder(suite.domain, Some(&b), stop.clone());
-    std::thread::sleep(Duration::from_millis(2500));
-    assert!(!seen_by_a.lock().unwrap().is_empty(), "joint_states should cross the veth");
+    let a = net.a.clone();
+    let mut split = SplitSuite::start("oneway", &net, 81);
+    let (arm, servo_codes, ctrl_codes, commands) =
+        (split.arm.clone(), split.servo_codes.clone(), split.ctrl_codes.clone(), split.commands.clone());
     for (from_a, what) in [(true, "commands lost, states arriving"), (false, "states lost, commands arriving")] {
-        let goal = suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
+        let goal = split.suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
         std::thread::sleep(Duration::from_millis(2200)); // about 1 s into the motion
         let t_cut = arm.lock().unwrap().last().map(|s| s.0).unwrap();
         net.drop_leaving(from_a, true);
@@ -416,19 +446,12 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
         let t_up = epoch().elapsed().as_secs_f64();
         net.drop_leaving(from_a, false);
         std::thread::sleep(Duration::from_millis(2500));
-        let run = suite.send_goal_background_in(&a, &["pose", "1.5", "0.8", "0", "--duration", "2.5"]).join().unwrap();
+        let run =
+            split.suite.send_goal_background_in(&a, &["pose", "1.5", "0.8", "0", "--duration", "2.5"]).join().unwrap();
         let run_out = String::from_utf8_lossy(&run.stdout).to_string();
         let s = arm.lock().unwrap();
         let fastest = s.iter().filter(|x| x.0 > t_up && x.0 < t_up + 2.4).map(speed).fold(0.0f64, f64::max);
-        let cmds = commands.lock().unwrap();
-        let after: Vec<&(f64, Vec<f64>)> = cmds.iter().filter(|c| c.0 > t_up).take(50).collect();
-        let held = s.iter().rev().find(|x| after.first().is_some_and(|c| x.0 < c.0)).map(|x| x.1.clone());
-        let first_jump = match (&held, after.is_empty()) {
-            (Some(h), false) => {
-                after.iter().flat_map(|c| c.1.iter().zip(h).map(|(a, b)| (a - b).abs())).fold(0.0, f64::max)
-            }
-            _ => f64::NAN,
-        };
+        let (_, first_jump) = first_commands_off_hold(&commands, &s, t_up);
         println!(
             "{what}, restored: first 50 commands within {first_jump:.2e} rad of the held position, fastest joint {fastest:.3} rad/s before the new goal; new goal: {}",
             run_out.trim()
@@ -444,9 +467,6 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
             assert!(first_jump < 1e-6, "{what}: commanded {first_jump} rad away from the held position");
         }
     }
-    stop.store(true, Ordering::SeqCst);
-    for h in [rec_a, rec_b, rec_cmd] {
-        h.join().unwrap();
-    }
-    suite.assert_alive();
+    split.stop_recording();
+    split.suite.assert_alive();
 }

@@ -13,15 +13,7 @@ const RATE: f64 = 1000.0;
 const DT: f64 = 1.0 / RATE;
 
 fn params() -> ServoParams {
-    ServoParams {
-        rate_hz: RATE,
-        substeps: 10,
-        command_timeout: 0.05,
-        stop_deceleration: 10.0,
-        resume_tolerance: 0.1,
-        resume_speed: 1.0,
-        status_rate_hz: 10.0,
-    }
+    common::chain::servo_params()
 }
 
 fn servo(q0: &[f64]) -> (RobotModel, JointServo) {

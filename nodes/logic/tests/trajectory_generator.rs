@@ -20,20 +20,8 @@ const DT: f64 = 1e-3;
 const Q0: [f64; 3] = [0.3, 0.5, 0.3];
 
 fn params() -> GeneratorParams {
-    GeneratorParams {
-        task: TaskSpace::of_kind(TaskKind::PlanarPosition),
-        limits: MotionLimits { max_linear_speed: 1.0, max_linear_acceleration: 3.0, ..Default::default() },
-        position_tolerance: 0.001,
-        orientation_tolerance: 0.01,
-        joint_tolerance: 0.001,
-        settle_timeout: 3.0,
-        state_timeout: 0.5,
-        controller_timeout: 0.5,
-        check_reachability: true,
-        status_rate_hz: 10.0,
-        feedback_period: 0.05,
-        time_scale_rate: 5.0,
-    }
+    let limits = MotionLimits { max_linear_speed: 1.0, max_linear_acceleration: 3.0, ..Default::default() };
+    common::chain::generator_params(TaskSpace::of_kind(TaskKind::PlanarPosition), limits)
 }
 
 fn generator() -> (RobotModel, TrajectoryGenerator) {

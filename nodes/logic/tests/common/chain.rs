@@ -9,7 +9,8 @@ use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::motor::MotorParams;
 use manipulator_core::planning::MotionLimits;
 use manipulator_core::plant::{DcMotorConfig, PlantConfig};
-use manipulator_core::redundancy::{RedundancyResolver, ResolverConfig};
+use manipulator_core::redundancy::RedundancyResolver;
+use manipulator_core::task::TaskSpace;
 use manipulator_core::RobotModel;
 use node_logic::joint_servo::{JointCommand, JointServo, ServoParams};
 use node_logic::kinematic_controller::{
@@ -79,9 +80,10 @@ pub fn controller_params() -> ControllerParams {
     }
 }
 
-pub fn generator_params(resolver: &ResolverConfig, limits: MotionLimits) -> GeneratorParams {
+/// The generator's parameters of config/planar3r.yaml's tolerances and timeouts.
+pub fn generator_params(task: TaskSpace, limits: MotionLimits) -> GeneratorParams {
     GeneratorParams {
-        task: resolver.task,
+        task,
         limits,
         position_tolerance: 0.001,
         orientation_tolerance: 0.01,
@@ -164,7 +166,7 @@ pub fn run_goal(
         PlantConfig::DcMotor(c) => tightened(model, &actuator_limits(model, &c.motors)),
         _ => model.clone(),
     };
-    let mut gen = TrajectoryGenerator::new(&tight, generator_params(&resolver.config, limits), 0.0);
+    let mut gen = TrajectoryGenerator::new(&tight, generator_params(resolver.config.task, limits), 0.0);
     let mut ctrl = KinematicController::new(&tight, controller_params(), resolver);
     let (mut servo, _) = JointServo::new(model, servo_params(), plant, q0).expect("servo");
     let mut kin = KinematicsData::new(model);

@@ -5,7 +5,7 @@ use manipulator_core::redundancy::{RedundancyResolver, ResolverConfig};
 use manipulator_core::robots::embedded;
 use manipulator_core::task::{TaskKind, TaskSpace};
 use manipulator_core::RobotModel;
-use node_logic::kinematic_controller::{ControllerParams, KinematicController};
+use node_logic::kinematic_controller::KinematicController;
 
 /// The controller's acceleration bound in these tests (rad/s²).
 pub const A_MAX: f64 = 50.0;
@@ -17,14 +17,7 @@ pub fn controller() -> (RobotModel, KinematicController) {
     c.pose_gain = 20.0;
     c.max_acceleration = vec![A_MAX; 3];
     let resolver = RedundancyResolver::new(&model, c).unwrap();
-    let p = ControllerParams {
-        rate_hz: 1000.0,
-        reference_timeout: 0.05,
-        jog_timeout: 0.1,
-        state_timeout: 0.5,
-        max_tracking_error: 0.2,
-        status_rate_hz: 10.0,
-    };
+    let p = chain::controller_params();
     let k = KinematicController::new(&model, p, resolver);
     (model, k)
 }
