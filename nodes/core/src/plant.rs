@@ -34,6 +34,12 @@ pub trait JointPlant: Send {
     fn saturated(&self) -> bool {
         false
     }
+    /// Whether the plant is a simulation that advances only when stepped (the servo then steps
+    /// it by the wall-clock time that passed, so a late cycle does not leave the simulated arm
+    /// behind the time its commands were computed for); a real driver's time passes on its own.
+    fn simulated(&self) -> bool {
+        true
+    }
 }
 
 /// Each joint an ideal second-order servo, ë = −2ξωn ė − ωn² e about the reference (the closed

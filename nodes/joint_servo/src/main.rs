@@ -59,9 +59,11 @@ fn main() {
         !out.diverged
     });
     log::info!(
-        "stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms; longest gap between joint commands {:.1} ms",
+        "stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms; longest gap between joint commands {:.1} ms; plant periods caught up {}, time not caught up {:.3} s",
         node.longest_interval_us() as f64 / 1e3,
-        servo.longest_command_gap * 1e3
+        servo.longest_command_gap * 1e3,
+        servo.caught_up_periods,
+        servo.dropped_time
     );
 }
 

@@ -10,6 +10,13 @@
 //!   with a reference elsewhere cannot make the arm jump, and an arm held off a running joint
 //!   trajectory rejoins it.
 //! - Commands outside the joint limits, or that could not be decoded, are ignored and reported.
+//! - A cycle without a new command continues the reference at its velocity (a first-order hold,
+//!   as drives in cyclic synchronous position mode interpolate) for up to
+//!   [`FIRST_ORDER_HOLD_PERIODS`], then brakes it at `stop_deceleration`; a late command then
+//!   continues the motion instead of arriving as a jump.
+//! - A simulated plant is advanced by the time that passed on the node's clock (the control law
+//!   runs once per period, up to [`CATCH_UP_PERIODS`] at once): when the process is starved the
+//!   simulated arm still moves in real time, as a real one would.
 
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::motor::GainDesign;
@@ -17,6 +24,12 @@ use manipulator_core::plant::{build_plant, JointPlant, PlantConfig};
 use manipulator_core::RobotModel;
 
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
+
+/// Cycles without a new command over which the reference continues at its velocity.
+pub const FIRST_ORDER_HOLD_PERIODS: usize = 10;
+/// Periods a late cycle catches up on a simulated plant; a longer pause (a stopped process) is
+/// not replayed, the time is dropped and counted in [`JointServo::dropped_time`].
+pub const CATCH_UP_PERIODS: usize = 50;
 
 /// The servo's own parameters (the plant has its own, see `manipulator_core::plant`).
 #[derive(Debug, Clone, PartialEq)]
@@ -92,6 +105,13 @@ pub struct JointServo {
     saturation_log: LogThrottle,
     /// Longest interval between two commands taken (s), for the node's closing log line.
     pub longest_command_gap: f64,
+    /// Cycles since the last command was taken (first-order hold, then braking).
+    since_command: usize,
+    /// Node time up to which a simulated plant has been advanced.
+    plant_time: Option<f64>,
+    /// Periods run beyond one per call (catching up late cycles), and time not caught up (s).
+    pub caught_up_periods: u64,
+    pub dropped_time: f64,
 }
 
 impl JointServo {
@@ -140,6 +160,10 @@ impl JointServo {
             saturated_cycles: 0,
             saturation_log: LogThrottle::new(5.0),
             longest_command_gap: 0.0,
+            since_command: 0,
+            plant_time: None,
+            caught_up_periods: 0,
+            dropped_time: 0.0,
         })
     }
 
@@ -161,11 +185,63 @@ impl JointServo {
     }
 
     /// One output period at node time `now` (s), with the command that arrived since the last.
+    /// A simulated plant is advanced by every period that passed since the last call.
     pub fn step(&mut self, now: f64, command: Option<Result<JointCommand, String>>) -> ServoOutput<'_> {
         let dt_cycle = 1.0 / self.params.rate_hz;
-        if let Some(cmd) = command {
-            self.take_command(now, cmd, dt_cycle);
+        let periods = self.periods_due(now, dt_cycle);
+        let mut command = command;
+        if periods == 0 {
+            // Ahead of the clock (a catch-up cycle came early): take the command for the next.
+            if let Some(cmd) = command.take() {
+                self.since_command += usize::from(!self.take_command(now, cmd, dt_cycle));
+            }
         }
+        // The newest command belongs to now: the periods caught up before it hold the last one.
+        let mut diverged = false;
+        for k in 0..periods {
+            let t = now - (periods - 1 - k) as f64 * dt_cycle;
+            diverged |= self.period(t, if k + 1 == periods { command.take() } else { None }, dt_cycle);
+        }
+        let plant = self.plant.as_ref();
+        ServoOutput {
+            position: plant.positions(),
+            velocity: plant.velocities(),
+            effort: plant.efforts(),
+            voltage: plant.voltages(),
+            current: plant.currents(),
+            status: self.status.due(now),
+            diverged,
+        }
+    }
+
+    /// Control periods to run at `now`: one per period of the node's clock since the plant was
+    /// last advanced (at most [`CATCH_UP_PERIODS`]); always one for a real driver.
+    fn periods_due(&mut self, now: f64, dt: f64) -> usize {
+        if !self.plant.simulated() {
+            return 1;
+        }
+        let t = *self.plant_time.get_or_insert(now - dt);
+        let due = ((now - t) / dt).round();
+        if due.is_nan() || due < 0.0 {
+            self.plant_time = Some(now); // a clock that went back
+            return 0;
+        }
+        let n = (due as usize).min(CATCH_UP_PERIODS);
+        if n < due as usize {
+            self.dropped_time += (due - n as f64) * dt;
+        }
+        // The plant's periods stay in phase with the calls: after a pacer re-phased (a missed
+        // deadline) the calls would sit half a period off the grid, where the rounding flips
+        // between 0 and 2 periods per call.
+        let t_new = t + n as f64 * dt;
+        self.plant_time = Some(if (now - t_new).abs() > 0.25 * dt { now } else { t_new });
+        self.caught_up_periods += n.saturating_sub(1) as u64;
+        n
+    }
+
+    /// One control period ending at `now`; true when the plant diverged.
+    fn period(&mut self, now: f64, command: Option<Result<JointCommand, String>>, dt_cycle: f64) -> bool {
+        let taken = command.is_some_and(|cmd| self.take_command(now, cmd, dt_cycle));
         let p = &self.params;
         if self.last_cmd.is_some_and(|t| now - t > p.command_timeout) {
             if !self.stale_logged {
@@ -194,6 +270,14 @@ impl JointServo {
             self.status
                 .report(StatusCode::StaleInput, || format!("no joint_command for {timeout} s: braking at {decel}"));
         }
+        if taken {
+            self.since_command = 0;
+        } else {
+            self.since_command += 1;
+            if !self.braking && !self.holding {
+                self.hold_between_commands(dt_cycle);
+            }
+        }
         if self.braking {
             self.brake(dt_cycle);
         }
@@ -208,15 +292,23 @@ impl JointServo {
             self.status.report(StatusCode::Fault, || "the simulated plant diverged".into());
         }
         self.report_tracking(now);
-        let plant = self.plant.as_ref();
-        ServoOutput {
-            position: plant.positions(),
-            velocity: plant.velocities(),
-            effort: plant.efforts(),
-            voltage: plant.voltages(),
-            current: plant.currents(),
-            status: self.status.due(now),
-            diverged,
+        diverged
+    }
+
+    /// A period without a new command while tracking: the reference goes on at its velocity
+    /// (never past a position limit) for [`FIRST_ORDER_HOLD_PERIODS`], then decelerates at
+    /// `stop_deceleration` until a command comes or the timeout makes it a hold.
+    fn hold_between_commands(&mut self, dt: f64) {
+        if self.since_command > FIRST_ORDER_HOLD_PERIODS {
+            self.brake(dt);
+            return;
+        }
+        for (j, jm) in self.model.joints.iter().enumerate() {
+            self.q_ref[j] = (self.q_ref[j] + self.qd_ref[j] * dt).clamp(jm.lower, jm.upper);
+            if self.q_ref[j] == jm.lower || self.q_ref[j] == jm.upper {
+                self.qd_ref[j] = 0.0;
+            }
+            self.qdd_ref[j] = 0.0;
         }
     }
 
@@ -242,7 +334,8 @@ impl JointServo {
         }
     }
 
-    fn take_command(&mut self, now: f64, cmd: Result<JointCommand, String>, dt_cycle: f64) {
+    /// Takes a command into the reference; true when it moved the reference (taken or approached).
+    fn take_command(&mut self, now: f64, cmd: Result<JointCommand, String>, dt_cycle: f64) -> bool {
         let (tol, speed) = (self.params.resume_tolerance, self.params.resume_speed);
         let cmd = match cmd {
             Ok(c) => c,
@@ -251,7 +344,7 @@ impl JointServo {
                     log::error!("{e}: ignored");
                 }
                 self.status.report(StatusCode::Fault, || format!("{e}: ignored"));
-                return;
+                return false;
             }
         };
         // How far a command starts from the held position (checked only while holding).
@@ -259,8 +352,9 @@ impl JointServo {
         let within = self.model.within_limits(&cmd.position, 1e-9);
         let take_within = if self.approaching { speed * dt_cycle } else { tol };
         if jump > take_within {
-            self.approaching = !self.braking && within;
-            if !self.braking && within {
+            let approach = !self.braking && within;
+            self.approaching = approach;
+            if approach {
                 // Approach along the straight line in joint space at resume_speed (one factor
                 // for all joints); the command is taken once within tolerance.
                 let s = (speed * dt_cycle / jump).min(1.0);
@@ -281,6 +375,7 @@ impl JointServo {
             if self.bad_input.ready(now) {
                 log::warn!("joint_command starts {jump:.3} from the held position (more than resume_tolerance {tol}): approaching it at {speed}");
             }
+            approach
         } else if within {
             self.q_ref = cmd.position;
             self.qd_ref = cmd.velocity;
@@ -293,11 +388,13 @@ impl JointServo {
             }
             self.last_cmd = Some(now);
             self.stale_logged = false;
+            true
         } else {
             self.status.report(StatusCode::JointLimit, || "joint_command outside the joint limits: ignored".into());
             if self.bad_input.ready(now) {
                 log::error!("joint_command outside the joint limits: ignored");
             }
+            false
         }
     }
 

@@ -4,7 +4,7 @@
 use manipulator_core::plant::{JointPlant, PlantConfig, SecondOrderServo};
 use manipulator_core::robots::embedded;
 use manipulator_core::RobotModel;
-use node_logic::joint_servo::{JointCommand, JointServo, ServoMode, ServoParams};
+use node_logic::joint_servo::{JointCommand, JointServo, ServoMode, ServoParams, FIRST_ORDER_HOLD_PERIODS};
 use node_logic::StatusCode;
 
 mod common;
@@ -68,8 +68,10 @@ fn stale_commands_brake_within_the_deceleration_bound_then_hold() {
         s.step(k as f64 * DT, cmd(&q, &[v, 0.0, 0.0]));
     }
     let last_cmd = k;
-    // Silence: nothing changes before command_timeout (50 ms).
+    // Silence: the reference goes on at its velocity for FIRST_ORDER_HOLD_PERIODS cycles (a late
+    // command continues the motion), then decelerates at the bound; stale after 50 ms.
     let mut prev_v = s.reference().1[0];
+    let mut held_travel = Vec::new();
     let mut brake_start = None;
     let mut statuses = Vec::new();
     for _ in 0..200 {
@@ -85,17 +87,24 @@ fn stale_commands_brake_within_the_deceleration_bound_then_hold() {
         if vr < prev_v && brake_start.is_none() {
             brake_start = Some(k);
         }
+        if brake_start.is_none() {
+            held_travel.push(s.reference().0[0] - q[0]);
+        }
         prev_v = vr;
     }
     let start = brake_start.expect("it braked");
-    // Braking starts on the first cycle more than 50 ms after the last command.
-    assert_eq!(start - last_cmd, 51, "cycles from the last command to braking");
+    assert_eq!(start - last_cmd, FIRST_ORDER_HOLD_PERIODS as u64 + 1, "cycles from the last command to braking");
+    for (i, d) in held_travel.iter().enumerate() {
+        assert!((d - v * DT * (i + 1) as f64).abs() < 1e-12, "held cycle {i}: {d} past the last command");
+    }
     assert_eq!(s.mode(), ServoMode::Holding);
     assert_eq!(s.reference().1, &[0.0; 3], "at rest");
     assert_eq!(s.reference().2, &[0.0; 3], "no feedforward while holding");
-    // v²/(2a) = 0.0125 rad of braking distance past the last commanded position (to one cycle).
+    // 10 held cycles (0.005 rad) and v²/(2a) = 0.0125 rad of braking past the last commanded
+    // position (to one cycle).
     let travel = s.reference().0[0] - q[0];
-    assert!((travel - v * v / 20.0).abs() < v * DT, "braking distance {travel}");
+    let expected = v * DT * FIRST_ORDER_HOLD_PERIODS as f64 + v * v / 20.0;
+    assert!((travel - expected).abs() < v * DT, "braking distance {travel}, expected {expected}");
     assert!(model.within_limits(s.reference().0, 0.0));
     let codes: Vec<_> = statuses.iter().map(|s| s.0).collect();
     assert!(codes.contains(&StatusCode::StaleInput), "{statuses:?}");
@@ -274,4 +283,48 @@ fn tracking_error_and_drive_saturation_are_reported() {
     println!("after 3 s: tracking {:.2e}, saturation {:.3}", last.tracking_error, last.saturation);
     assert_eq!(last.saturation, 0.0);
     assert!(last.tracking_error < 1e-4, "settled error {}", last.tracking_error);
+}
+
+#[test]
+fn a_late_cycle_keeps_the_simulated_arm_on_the_clock() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (_, mut every) = servo(&q0);
+    let (_, mut late) = servo(&q0);
+    // A ramp at 0.5 rad/s on joint 1; one servo is stepped every cycle, the other only every
+    // fifth (a starved process) and given the newest command each time.
+    let v = 0.5;
+    for k in 1..=400u64 {
+        let q = [q0[0] + v * DT * k as f64, 0.5, 0.3];
+        let t = k as f64 * DT;
+        every.step(t, cmd(&q, &[v, 0.0, 0.0]));
+        if k % 5 == 0 {
+            late.step(t, cmd(&q, &[v, 0.0, 0.0]));
+        }
+    }
+    let (a, b) = (every.plant().positions()[0], late.plant().positions()[0]);
+    println!("after 0.4 s: every cycle {a:.6}, every fifth {b:.6} (commanded {:.6})", q0[0] + 0.2);
+    // The four periods in between are run (held at first order, then the newest command): the
+    // late servo's arm is where the punctual one's is, not 4/5 of the ramp behind.
+    assert_eq!(late.caught_up_periods, 4 * 79, "periods caught up");
+    assert!((a - b).abs() < 1e-4, "the late servo's arm is {:.2e} rad off", (a - b).abs());
+    // A pause longer than CATCH_UP_PERIODS is not replayed: the rest of it is dropped, counted.
+    late.step(1.4, cmd(&[q0[0] + 0.2, 0.5, 0.3], &[0.0; 3]));
+    let dropped = late.dropped_time;
+    assert!((dropped - (1.0 - 0.05)).abs() < 1e-9, "dropped {dropped} s");
+}
+
+#[test]
+fn a_pacer_that_re_phases_gets_one_period_per_call() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (_, mut s) = servo(&q0);
+    for k in 0..100 {
+        s.step(k as f64 * DT, cmd(&q0, &[0.0; 3]));
+    }
+    // After a missed deadline the calls come half a period off the old grid (plus jitter of
+    // ±0.1 period): one period per call, not alternately none and two.
+    for k in 0..100 {
+        let jitter = if k % 2 == 0 { 0.1 } else { -0.1 } * DT;
+        s.step((100.5 + k as f64) * DT + jitter, cmd(&q0, &[0.0; 3]));
+    }
+    assert!(s.caught_up_periods <= 1, "{} periods caught up on punctual calls", s.caught_up_periods);
 }
