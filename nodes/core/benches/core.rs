@@ -1,12 +1,16 @@
 //! Criterion benchmarks of the hot path, ids `<group>/<robot>`: fk, jacobian, manipulability
 //! (w and its analytic gradient), controller_step (FK + Jacobian + Hessian + ∂w/∂q + regularised
-//! null-space solve, one 1 kHz cycle). `chain30` is a synthetic 30-joint spatial chain to show
+//! null-space solve, one 1 kHz cycle), force/impedance_step and force/hybrid_step (seed §5.4's force laws on
+//! the Cartesian dynamic model, one cycle). `chain30` is a synthetic 30-joint spatial chain to show
 //! how each grows with the number of joints.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
 use manipulator_core::dynamics::{crba, forward_dynamics, rnea, DynamicsData, Friction};
+use manipulator_core::force::{
+    impedance_torque, ForceData, ForceInput, HybridForcePosition, HybridGains, ImpedanceGains, ImpedanceLaw, Selection,
+};
 use manipulator_core::kinematics::*;
 use manipulator_core::manipulability::{manipulability_gradient, ManipulabilityWorkspace};
 use manipulator_core::motor::{DcMotorArm, MotorParams};
@@ -140,6 +144,57 @@ fn benches(c: &mut Criterion) {
         }
         g.finish();
     }
+    // Seed §5.4: the full impedance law (Cartesian dynamic model: RNEA, CRBA, J, J̇, M_X, J̄ᵀ)
+    // and the hybrid force/position law, one 1 kHz cycle each.
+    let mut g = c.benchmark_group("force");
+    for (name, model, task) in robots.iter().take(3) {
+        let (n, m) = (model.nq(), task.dim());
+        let (q, qd) = (config(model), vec![0.2; model.nq()]);
+        let (mut dd, mut fd) = (DynamicsData::new(model), ForceData::new(model, task));
+        let gains = ImpedanceGains::diagonal(&vec![2.0; m], &vec![40.0; m], &vec![500.0; m], &vec![1.0; m]).unwrap();
+        let (e, tau0) = (vec![0.01; m], vec![0.1; n]);
+        let input = ForceInput {
+            q: &q,
+            qd: &qd,
+            error: &e,
+            error_rate: &e,
+            reference_acceleration: &e,
+            wrench: &e,
+            null_torque: (n > m).then_some(tau0.as_slice()),
+        };
+        g.bench_function(format!("impedance_step/{name}"), |b| {
+            b.iter(|| impedance_torque(model, &mut dd, &mut fd, task, &gains, ImpedanceLaw::Full, black_box(&input)))
+        });
+    }
+    for (name, model, _) in robots.iter().skip(1).take(2) {
+        let task = TaskSpace::full();
+        let (q, qd) = (config(model), vec![0.2; model.nq()]);
+        let (mut dd, mut fd) = (DynamicsData::new(model), ForceData::new(model, &task));
+        let sel = Selection::new([true, true, false, true, true, true], nalgebra::Matrix3::identity()).unwrap();
+        let hg = HybridGains {
+            kp: [400.0; 6],
+            kd: [40.0; 6],
+            kf: [1.0; 6],
+            ki: [5.0; 6],
+            damping: [30.0; 6],
+            mass: [1.5; 6],
+        };
+        let mut law = HybridForcePosition::new(sel, hg).unwrap();
+        let six = [0.01; 6];
+        let input = ForceInput {
+            q: &q,
+            qd: &qd,
+            error: &six,
+            error_rate: &six,
+            reference_acceleration: &six,
+            wrench: &six,
+            null_torque: None,
+        };
+        g.bench_function(format!("hybrid_step/{name}"), |b| {
+            b.iter(|| law.step(model, &mut dd, &mut fd, black_box(&input), &six, &six, 1e-3))
+        });
+    }
+    g.finish();
     // One 10 kHz step of the DC-motor plant coupled to the arm's dynamics.
     let mut g = c.benchmark_group("plant_step");
     for (name, model, _) in robots.iter().take(3) {

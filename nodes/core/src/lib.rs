@@ -11,6 +11,7 @@
 pub mod actuator;
 pub mod dynamics;
 pub mod error;
+pub mod force;
 pub mod joint_control;
 pub mod kinematics;
 pub mod linalg;

@@ -211,3 +211,46 @@ fn the_counter_sees_an_allocation() {
     });
     assert_eq!(n, 1);
 }
+
+#[test]
+fn force_laws_do_not_allocate() {
+    use manipulator_core::dynamics::DynamicsData;
+    use manipulator_core::force::*;
+    // Every law on the redundant panda with a null-space torque (the widest path).
+    let model = embedded("panda").unwrap();
+    let task = TaskSpace::full();
+    let mut dd = DynamicsData::new(&model);
+    let mut fd = ForceData::new(&model, &task);
+    let q = [0.1, -0.5, 0.2, -2.0, 0.3, 1.5, 0.6];
+    let qd = [0.2; 7];
+    let six = [0.01, -0.02, 0.01, 0.05, 0.0, -0.03];
+    let gains = ImpedanceGains::diagonal(&[2.0; 6], &[40.0; 6], &[500.0; 6], &[1.0; 6]).unwrap();
+    let sel = Selection::new([true, true, false, true, true, true], nalgebra::Matrix3::identity()).unwrap();
+    let hg =
+        HybridGains { kp: [400.0; 6], kd: [40.0; 6], kf: [1.0; 6], ki: [5.0; 6], damping: [30.0; 6], mass: [1.5; 6] };
+    let mut hybrid = HybridForcePosition::new(sel, hg).unwrap();
+    let mut adm = Admittance::new(&[2.0; 6], &[40.0; 6], &[500.0; 6], 1e-3).unwrap();
+    let k = nalgebra::DMatrix::from_diagonal_element(6, 6, 500.0);
+    let input = ForceInput {
+        q: &q,
+        qd: &qd,
+        error: &six,
+        error_rate: &six,
+        reference_acceleration: &six,
+        wrench: &six,
+        null_torque: Some(&qd),
+    };
+    let mut ok = true;
+    let count = allocations_in(|| {
+        for _ in 0..200 {
+            for law in [ImpedanceLaw::Full, ImpedanceLaw::Simplified, ImpedanceLaw::LowSpeed] {
+                ok &= impedance_torque(&model, &mut dd, &mut fd, &task, &gains, law, &input).is_ok();
+            }
+            ok &= hybrid.step(&model, &mut dd, &mut fd, &input, &six, &six, 1e-3).is_ok();
+            ok &= stiffness_torque(&model, &mut dd, &mut fd, &task, &k, &q, &qd).is_ok();
+            adm.step(&six);
+        }
+    });
+    assert!(ok, "a force law failed on a regular configuration");
+    assert_eq!(count, 0, "{count} heap allocations in 200 cycles of the force laws");
+}
