@@ -9,7 +9,8 @@ use std::hint::black_box;
 
 use manipulator_core::dynamics::{crba, forward_dynamics, rnea, DynamicsData, Friction};
 use manipulator_core::force::{
-    impedance_torque, ForceData, ForceInput, HybridForcePosition, HybridGains, ImpedanceGains, ImpedanceLaw, Selection,
+    impedance_torque, operational_space, ForceData, ForceInput, HybridForcePosition, HybridGains, ImpedanceGains,
+    ImpedanceLaw, Selection,
 };
 use manipulator_core::kinematics::*;
 use manipulator_core::manipulability::{manipulability_gradient, ManipulabilityWorkspace};
@@ -162,6 +163,9 @@ fn benches(c: &mut Criterion) {
             wrench: &e,
             null_torque: (n > m).then_some(tau0.as_slice()),
         };
+        g.bench_function(format!("operational_space/{name}"), |b| {
+            b.iter(|| operational_space(model, &mut dd, &mut fd, task, black_box(&q), &qd, 0.0))
+        });
         g.bench_function(format!("impedance_step/{name}"), |b| {
             b.iter(|| impedance_torque(model, &mut dd, &mut fd, task, &gains, ImpedanceLaw::Full, black_box(&input)))
         });

@@ -4,7 +4,7 @@
 //! Cholesky solve of M, joint friction, and the mechanical energy. All in the base frame, in a
 //! preallocated workspace.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3, Vector6};
 
 use crate::kinematics::{forward_kinematics, KinematicsData};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
@@ -47,8 +47,8 @@ pub struct DynamicsData {
     a: Vec<Vector3<f64>>,
     f: Vec<Vector3<f64>>,
     n: Vec<Vector3<f64>>,
-    /// Composite spatial inertias about the base origin.
-    composite: Vec<Matrix6<f64>>,
+    /// The composite body of bodies i…n−1 moved by joint i's motion S_i (a spatial force).
+    composite_force: Vec<Vector6<f64>>,
     /// Joint motion subspaces [ω; v at the base origin].
     s: Vec<Vector6<f64>>,
     /// Output of [`rnea`].
@@ -72,7 +72,7 @@ impl DynamicsData {
             a: vec![Vector3::zeros(); n],
             f: vec![Vector3::zeros(); n],
             n: vec![Vector3::zeros(); n],
-            composite: vec![Matrix6::zeros(); n],
+            composite_force: vec![Vector6::zeros(); n],
             s: vec![Vector6::zeros(); n],
             tau: DVector::zeros(n),
             mass_matrix: DMatrix::zeros(n, n),
@@ -104,10 +104,20 @@ pub fn bias_torque(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: &
 
 /// RNEA with `None` standing for a zero q̇ or q̈, so no caller needs a buffer of zeros.
 fn newton_euler(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: Option<&[f64]>, qdd: Option<&[f64]>) {
+    forward_kinematics(model, &mut data.kin, q);
+    newton_euler_at_frames(model, data, qd, qdd);
+}
+
+/// The bias C(q, q̇)·q̇ + g(q) into `data.tau` at the frames already in `data.kin` (computed by
+/// [`forward_kinematics`] for this q): for callers that need several algorithms at one q.
+pub fn bias_torque_at_frames(model: &RobotModel, data: &mut DynamicsData, qd: &[f64]) {
+    newton_euler_at_frames(model, data, Some(qd), None);
+}
+
+fn newton_euler_at_frames(model: &RobotModel, data: &mut DynamicsData, qd: Option<&[f64]>, qdd: Option<&[f64]>) {
     let nq = model.nq();
     let qd_at = |i: usize| qd.map_or(0.0, |v| v[i]);
     let qdd_at = |i: usize| qdd.map_or(0.0, |v| v[i]);
-    forward_kinematics(model, &mut data.kin, q);
     let k = &data.kin;
     let (mut w, mut wd, mut a) = (Vector3::zeros(), Vector3::zeros(), -data.gravity); // gravity as base acceleration
     let mut o_prev = Vector3::zeros();
@@ -150,40 +160,44 @@ fn newton_euler(model: &RobotModel, data: &mut DynamicsData, q: &[f64], qd: Opti
     }
 }
 
-/// Spatial inertia about the base origin of a body with mass m, COM c and inertia ic about c.
-#[inline]
-fn spatial_inertia(m: f64, c: &Vector3<f64>, ic: &Matrix3<f64>) -> Matrix6<f64> {
-    let cx = c.cross_matrix();
-    let mut s = Matrix6::zeros();
-    s.fixed_view_mut::<3, 3>(0, 0).copy_from(&(ic + cx * cx.transpose() * m));
-    s.fixed_view_mut::<3, 3>(0, 3).copy_from(&(cx * m));
-    s.fixed_view_mut::<3, 3>(3, 0).copy_from(&(cx.transpose() * m));
-    s.fixed_view_mut::<3, 3>(3, 3).copy_from(&(Matrix3::identity() * m));
-    s
-}
-
 /// Joint-space inertia matrix M(q) into `data.mass_matrix` by the composite rigid body
 /// algorithm: M_ij = S_jᵀ (I^c_i S_i) for j ≤ i, with I^c_i the spatial inertia of bodies
 /// i…n−1 and S the joint motion vectors, all about the base origin.
 pub fn crba(model: &RobotModel, data: &mut DynamicsData, q: &[f64]) {
-    let nq = model.nq();
     forward_kinematics(model, &mut data.kin, q);
+    crba_at_frames(model, data);
+}
+
+/// [`crba`] at the frames already in `data.kin` (computed by [`forward_kinematics`] for this q).
+///
+/// The composite body is kept as mass m, first moment h = Σ m·c and rotational inertia I_o about
+/// the base origin (13 numbers, not a 6 x 6 matrix); a motion S = [ω; v] (v of the point at the
+/// origin) meets it as the force [I_o·ω + h × v; m·v + ω × h], and M_ij = S_jᵀ of that force.
+pub fn crba_at_frames(model: &RobotModel, data: &mut DynamicsData) {
+    let nq = model.nq();
     let k = &data.kin;
-    let mut acc = Matrix6::zeros();
+    let (mut m_c, mut h_c, mut i_c) = (0.0, Vector3::zeros(), Matrix3::zeros());
     for i in (0..nq).rev() {
         let (m, c, ic) = body_in_base(model, k, i);
-        acc += spatial_inertia(m, &c, &ic);
-        data.composite[i] = acc;
+        // Parallel axis: I_o = I_c + m·(|c|²·I − c·cᵀ).
+        let cc = c.norm_squared();
+        let mut io = ic - c * c.transpose() * m;
+        for d in 0..3 {
+            io[(d, d)] += m * cc;
+        }
+        m_c += m;
+        h_c += c * m;
+        i_c += io;
         let z = k.axes[i];
-        data.s[i] = if model.joints[i].kind.is_rotational() {
-            let v = k.frames[i].pos.cross(&z);
-            Vector6::new(z.x, z.y, z.z, v.x, v.y, v.z)
-        } else {
-            Vector6::new(0.0, 0.0, 0.0, z.x, z.y, z.z)
-        };
+        let (w, v) =
+            if model.joints[i].kind.is_rotational() { (z, k.frames[i].pos.cross(&z)) } else { (Vector3::zeros(), z) };
+        data.s[i] = Vector6::new(w.x, w.y, w.z, v.x, v.y, v.z);
+        let ang = i_c * w + h_c.cross(&v);
+        let lin = v * m_c + w.cross(&h_c);
+        data.composite_force[i] = Vector6::new(ang.x, ang.y, ang.z, lin.x, lin.y, lin.z);
     }
     for i in 0..nq {
-        let fi = data.composite[i] * data.s[i];
+        let fi = data.composite_force[i];
         for j in 0..=i {
             let mij = data.s[j].dot(&fi);
             data.mass_matrix[(i, j)] = mij;

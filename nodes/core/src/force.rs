@@ -20,9 +20,9 @@ use std::fmt;
 
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3};
 
-use crate::dynamics::{bias_torque, crba, gravity_torque, DynamicsData};
-use crate::kinematics::{compute_hessian, compute_jacobian, fk_and_jacobian, jacobian_derivative};
-use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
+use crate::dynamics::{bias_torque_at_frames, crba_at_frames, gravity_torque, DynamicsData};
+use crate::kinematics::{compute_jacobian, fk_and_jacobian, forward_kinematics, jacobian_dot_times_velocity};
+use crate::linalg::{cholesky_in_place, cholesky_solve_many_in_place};
 use crate::{ConfigError, RobotModel, TaskSpace};
 
 /// Relative size of the smallest Cholesky pivot² of J·M⁻¹·Jᵀ below which it counts as singular.
@@ -172,20 +172,20 @@ pub struct ForceInput<'a> {
 #[derive(Debug, Clone)]
 pub struct ForceData {
     m: usize,
-    /// Task rows of J and J̇ (m x n).
+    /// Task rows of J (m x n).
     pub jacobian: DMatrix<f64>,
-    jacobian_dot: DMatrix<f64>,
     chol_m: DMatrix<f64>,
     minv_jt: DMatrix<f64>,
     chol_x: DMatrix<f64>,
     /// M_X = (J·M⁻¹·Jᵀ)⁻¹ (m x m).
     pub task_inertia: DMatrix<f64>,
-    /// J̄ᵀ = M_X·J·M⁻¹ (m x n).
-    pub jbar_t: DMatrix<f64>,
+    /// The dynamically consistent inverse J̄ = M⁻¹·Jᵀ·M_X (n x m; J̄ᵀ maps joint to task forces).
+    pub jbar: DMatrix<f64>,
+    /// Jᵀ (n x m), the task rows as contiguous columns.
+    jt: DMatrix<f64>,
     /// μ = J̄ᵀ·τ_R − M_X·J̇·q̇, the seed's τ_RX (m).
     pub task_bias: DVector<f64>,
     h: DVector<f64>,
-    col: DVector<f64>,
     vm: DVector<f64>,
     wm: DVector<f64>,
     /// The commanded task force (m) and the joint torque (n) of the last law evaluated.
@@ -199,20 +199,36 @@ impl ForceData {
         ForceData {
             m,
             jacobian: DMatrix::zeros(m, n),
-            jacobian_dot: DMatrix::zeros(m, n),
             chol_m: DMatrix::zeros(n, n),
             minv_jt: DMatrix::zeros(n, m),
             chol_x: DMatrix::zeros(m, m),
             task_inertia: DMatrix::zeros(m, m),
-            jbar_t: DMatrix::zeros(m, n),
+            jbar: DMatrix::zeros(n, m),
+            jt: DMatrix::zeros(n, m),
             task_bias: DVector::zeros(m),
             h: DVector::zeros(n),
-            col: DVector::zeros(n.max(m)),
             vm: DVector::zeros(m),
             wm: DVector::zeros(m),
             force: DVector::zeros(m),
             tau: DVector::zeros(n),
         }
+    }
+}
+
+/// Column `c` of a column-major matrix as a slice (nalgebra's generic views cost more than the
+/// arithmetic at these sizes).
+fn col(a: &DMatrix<f64>, c: usize) -> &[f64] {
+    let r = a.nrows();
+    &a.as_slice()[c * r..(c + 1) * r]
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
     }
 }
 
@@ -238,7 +254,7 @@ fn check_input(model: &RobotModel, fd: &ForceData, x: &ForceInput) -> Result<(),
     Ok(())
 }
 
-/// The Cartesian dynamic model at (q, q̇) into `fd`: the task rows of J and J̇, M_X, J̄ᵀ and
+/// The Cartesian dynamic model at (q, q̇) into `fd`: the task rows of J, M_X, J̄ᵀ and
 /// μ = J̄ᵀ·(C·q̇ + g) − M_X·J̇·q̇. `regularization` is added to the diagonal of J·M⁻¹·Jᵀ.
 pub fn operational_space(
     model: &RobotModel,
@@ -250,35 +266,30 @@ pub fn operational_space(
     regularization: f64,
 ) -> Result<(), ForceError> {
     let (n, m) = (model.nq(), fd.m);
-    bias_torque(model, dd, q, qd);
+    // One forward kinematics for the bias, M(q), J and J̇·q̇ (O(n), no Hessian).
+    forward_kinematics(model, &mut dd.kin, q);
+    bias_torque_at_frames(model, dd, qd);
     fd.h.copy_from(&dd.tau);
-    crba(model, dd, q);
+    crba_at_frames(model, dd);
     compute_jacobian(model, &mut dd.kin);
-    compute_hessian(model, &mut dd.kin);
-    jacobian_derivative(model, &mut dd.kin, qd);
+    let jdqd = jacobian_dot_times_velocity(model, &dd.kin, qd);
     task.select_rows(&dd.kin.jacobian, &mut fd.jacobian);
-    task.select_rows(&dd.kin.jacobian_dot, &mut fd.jacobian_dot);
+    for (r, &row) in task.rows().iter().enumerate() {
+        fd.vm[r] = jdqd[row];
+    }
+    // Column-major buffers, so every product below is a dot or axpy of contiguous columns.
+    fd.jacobian.transpose_to(&mut fd.jt);
     fd.chol_m.copy_from(&dd.mass_matrix);
     if !cholesky_in_place(&mut fd.chol_m, n) {
         return Err(ForceError::MassMatrix);
     }
-    // M⁻¹·Jᵀ, one task row at a time.
-    for r in 0..m {
-        for c in 0..n {
-            fd.col[c] = fd.jacobian[(r, c)];
-        }
-        cholesky_solve_in_place(&fd.chol_m, n, &mut fd.col.as_mut_slice()[..n]);
-        for c in 0..n {
-            fd.minv_jt[(c, r)] = fd.col[c];
-        }
-    }
+    // M⁻¹·Jᵀ, one column (task row) at a time.
+    fd.minv_jt.copy_from(&fd.jt);
+    cholesky_solve_many_in_place(&fd.chol_m, n, fd.minv_jt.as_mut_slice(), n, m);
     // J·M⁻¹·Jᵀ (+ regularisation), factored, inverted column by column into M_X.
     for i in 0..m {
         for k in 0..=i {
-            let mut s = 0.0;
-            for c in 0..n {
-                s += fd.jacobian[(i, c)] * fd.minv_jt[(c, k)];
-            }
+            let s = dot(col(&fd.jt, i), col(&fd.minv_jt, k));
             fd.chol_x[(i, k)] = s;
             fd.chol_x[(k, i)] = s;
         }
@@ -290,37 +301,19 @@ pub fn operational_space(
     if !cholesky_in_place(&mut fd.chol_x, m) || (0..m).any(|j| fd.chol_x[(j, j)].powi(2) <= SINGULAR_PIVOT * largest) {
         return Err(ForceError::Singular);
     }
-    for j in 0..m {
-        fd.col.fill(0.0);
-        fd.col[j] = 1.0;
-        cholesky_solve_in_place(&fd.chol_x, m, &mut fd.col.as_mut_slice()[..m]);
-        for i in 0..m {
-            fd.task_inertia[(i, j)] = fd.col[i];
-        }
-    }
-    // J̄ᵀ = M_X·(M⁻¹·Jᵀ)ᵀ.
+    fd.task_inertia.fill_with_identity();
+    cholesky_solve_many_in_place(&fd.chol_x, m, fd.task_inertia.as_mut_slice(), m, m);
+    // J̄ = M⁻¹·Jᵀ·M_X (n x m): column i = Σ_k column k of M⁻¹·Jᵀ times M_X[k, i].
+    fd.jbar.fill(0.0);
     for i in 0..m {
-        for c in 0..n {
-            let mut s = 0.0;
-            for k in 0..m {
-                s += fd.task_inertia[(i, k)] * fd.minv_jt[(c, k)];
-            }
-            fd.jbar_t[(i, c)] = s;
+        for k in 0..m {
+            let w = fd.task_inertia[(k, i)];
+            axpy(&mut fd.jbar.as_mut_slice()[i * n..(i + 1) * n], w, col(&fd.minv_jt, k));
         }
     }
-    // μ = J̄ᵀ·h − M_X·J̇·q̇.
-    for r in 0..m {
-        let mut s = 0.0;
-        for c in 0..n {
-            s += fd.jacobian_dot[(r, c)] * qd[c];
-        }
-        fd.vm[r] = s;
-    }
+    // μ = J̄ᵀ·h − M_X·J̇·q̇ (J̇·q̇ in vm).
     for i in 0..m {
-        let mut s = 0.0;
-        for c in 0..n {
-            s += fd.jbar_t[(i, c)] * fd.h[c];
-        }
+        let mut s = dot(col(&fd.jbar, i), fd.h.as_slice());
         for k in 0..m {
             s -= fd.task_inertia[(i, k)] * fd.vm[k];
         }
@@ -329,30 +322,22 @@ pub fn operational_space(
     Ok(())
 }
 
-/// τ = Jᵀ·force + (I − Jᵀ·J̄ᵀ)·τ₀ (+ `extra`, n values) into `fd.tau`.
+/// τ = Jᵀ·force + (I − Jᵀ·J̄ᵀ)·τ₀ into `fd.tau` (`fd.jt` and, with τ₀, `fd.jbar` current).
 fn joint_torque(fd: &mut ForceData, null_torque: Option<&[f64]>) {
-    let (m, n) = (fd.m, fd.tau.len());
-    for c in 0..n {
-        let mut s = 0.0;
-        for r in 0..m {
-            s += fd.jacobian[(r, c)] * fd.force[r];
-        }
-        fd.tau[c] = s;
+    let m = fd.m;
+    fd.tau.fill(0.0);
+    for r in 0..m {
+        axpy(fd.tau.as_mut_slice(), fd.force[r], col(&fd.jt, r));
     }
     if let Some(t0) = null_torque {
         for r in 0..m {
-            let mut s = 0.0;
-            for c in 0..n {
-                s += fd.jbar_t[(r, c)] * t0[c];
-            }
-            fd.vm[r] = s;
+            fd.vm[r] = dot(col(&fd.jbar, r), t0);
         }
-        for c in 0..n {
-            let mut s = t0[c];
-            for r in 0..m {
-                s -= fd.jacobian[(r, c)] * fd.vm[r];
-            }
-            fd.tau[c] += s;
+        for (t, &t0c) in fd.tau.iter_mut().zip(t0) {
+            *t += t0c;
+        }
+        for r in 0..m {
+            axpy(fd.tau.as_mut_slice(), -fd.vm[r], col(&fd.jt, r));
         }
     }
 }
@@ -387,6 +372,7 @@ pub fn impedance_torque(
         // Only J and g(q): no inertia, no velocity terms.
         fk_and_jacobian(model, &mut dd.kin, x.q);
         task.select_rows(&dd.kin.jacobian, &mut fd.jacobian);
+        fd.jacobian.transpose_to(&mut fd.jt);
     } else {
         operational_space(model, dd, fd, task, x.q, x.qd, gains.regularization)?;
     }
@@ -457,6 +443,7 @@ pub fn stiffness_torque(
     }
     fk_and_jacobian(model, &mut dd.kin, q);
     task.select_rows(&dd.kin.jacobian, &mut fd.jacobian);
+    fd.jacobian.transpose_to(&mut fd.jt);
     for r in 0..m {
         let mut s = 0.0;
         for c in 0..n {

@@ -121,6 +121,35 @@ pub fn compute_hessian(model: &RobotModel, data: &mut KinematicsData) {
     }
 }
 
+/// J̇·q̇ (the tip's acceleration at q̈ = 0, rows `[v; w]`) in O(n), without the Hessian (needs
+/// [`compute_jacobian`] first). Summing the Hessian terms of [`compute_hessian`] over q̇:
+/// column i contributes q̇_i·[ω_<i × v_i + w_i × V_≥i; ω_<i × w_i] (revolute) or
+/// q̇_i·[ω_<i × v_i; 0] (prismatic), with ω_<i = Σ_{k<i} q̇_k·w_k and V_≥i = Σ_{k≥i} q̇_k·v_k.
+pub fn jacobian_dot_times_velocity(model: &RobotModel, data: &KinematicsData, qd: &[f64]) -> [f64; 6] {
+    let n = model.nq();
+    let jac = &data.jacobian;
+    let col = |i: usize| -> (Vector3<f64>, Vector3<f64>) {
+        (jac.fixed_view::<3, 1>(0, i).into(), jac.fixed_view::<3, 1>(3, i).into())
+    };
+    let mut v_suffix = Vector3::zeros();
+    for (i, &qdi) in qd.iter().enumerate().take(n) {
+        v_suffix += col(i).0 * qdi;
+    }
+    let (mut w_prefix, mut lin, mut ang) = (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+    for (i, &qdi) in qd.iter().enumerate().take(n) {
+        let (vi, wi) = col(i);
+        if model.joints[i].kind.is_rotational() {
+            lin += (w_prefix.cross(&vi) + wi.cross(&v_suffix)) * qdi;
+            ang += w_prefix.cross(&wi) * qdi;
+        } else {
+            lin += w_prefix.cross(&vi) * qdi;
+        }
+        v_suffix -= vi * qdi;
+        w_prefix += wi * qdi;
+    }
+    [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z]
+}
+
 /// dJ/dt = sum_k dJ/dq_k q̇_k (needs [`compute_hessian`] first).
 pub fn jacobian_derivative(model: &RobotModel, data: &mut KinematicsData, qd: &[f64]) {
     let n = model.nq();

@@ -50,6 +50,36 @@ pub fn cholesky_solve_in_place(l: &DMatrix<f64>, m: usize, b: &mut [f64]) {
     }
 }
 
+/// Solves L Lᵀ X = B in place for the first `cols` columns of `b` (column-major, `ld` values per
+/// column, the first `m` of each used). One reciprocal per pivot serves every column and the
+/// columns are independent chains: for several right-hand sides it is several times faster than
+/// [`cholesky_solve_in_place`] per column, whose divisions form one dependent chain.
+pub fn cholesky_solve_many_in_place(l: &DMatrix<f64>, m: usize, b: &mut [f64], ld: usize, cols: usize) {
+    let r = l.nrows();
+    let s = l.as_slice();
+    for k in 0..m {
+        let ck = &s[k * r..k * r + m];
+        let inv = 1.0 / ck[k];
+        for c in 0..cols {
+            let bc = &mut b[c * ld..c * ld + m];
+            let yk = bc[k] * inv;
+            bc[k] = yk;
+            for (x, &lik) in bc[k + 1..].iter_mut().zip(&ck[k + 1..]) {
+                *x -= lik * yk;
+            }
+        }
+    }
+    for i in (0..m).rev() {
+        let ci = &s[i * r..i * r + m];
+        let inv = 1.0 / ci[i];
+        for c in 0..cols {
+            let bc = &mut b[c * ld..c * ld + m];
+            let t: f64 = ci[i + 1..].iter().zip(&bc[i + 1..]).map(|(a, x)| a * x).sum();
+            bc[i] = (bc[i] - t) * inv;
+        }
+    }
+}
+
 /// Thin SVD `A = U diag(s) Vᵀ` of an `r x c` matrix, with every buffer sized at construction.
 /// With k = min(r, c): U is r x k, V is c x k, singular values sorted in decreasing order.
 #[derive(Debug, Clone)]

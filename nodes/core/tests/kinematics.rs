@@ -221,3 +221,49 @@ fn loader_handles_prismatic_fixed_and_continuous_joints_and_names_errors() {
     let e = RobotModel::from_urdf_file(std::path::Path::new("/nonexistent.urdf"), "a", "b").unwrap_err();
     assert!(e.to_string().contains("/nonexistent.urdf"), "{e}");
 }
+
+#[test]
+fn jacobian_dot_times_velocity_is_the_tip_acceleration_bias_in_linear_time() {
+    // A chain mixing revolute and prismatic joints, beside the shipped arms.
+    let urdf = r#"<robot name="rprpr"><link name="l0"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/><link name="l5"/>
+      <joint name="j1" type="revolute"><parent link="l0"/><child link="l1"/><origin xyz="0 0 0.3"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" velocity="2" effort="10"/></joint>
+      <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/><origin xyz="0.1 0 0" rpy="0.4 0 0"/><axis xyz="1 0 0"/><limit lower="-0.5" upper="0.5" velocity="1" effort="10"/></joint>
+      <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.2 0.1 0"/><axis xyz="0 1 0"/><limit lower="-3" upper="3" velocity="2" effort="10"/></joint>
+      <joint name="j4" type="prismatic"><parent link="l3"/><child link="l4"/><origin xyz="0 0 0.2" rpy="0 0.3 0.2"/><axis xyz="0 0.6 0.8"/><limit lower="-0.5" upper="0.5" velocity="1" effort="10"/></joint>
+      <joint name="j5" type="revolute"><parent link="l4"/><child link="l5"/><origin xyz="0.1 0 0.1"/><axis xyz="1 0 0"/><limit lower="-3" upper="3" velocity="2" effort="10"/></joint>
+    </robot>"#;
+    let mut models: Vec<(&str, RobotModel)> = robots();
+    models.push(("rprpr", RobotModel::from_urdf_str(urdf, "l0", "l5").unwrap()));
+    let mut rng = Rng::new(29);
+    let h = 1e-6;
+    let mut worst: f64 = 0.0;
+    for (name, model) in models {
+        let n = model.nq();
+        let mut d = KinematicsData::new(&model);
+        for _ in 0..30 {
+            let q = rng.config(&model);
+            let qd: Vec<f64> = (0..n).map(|_| rng.range(-1.5, 1.5)).collect();
+            fk_and_jacobian(&model, &mut d, &q);
+            compute_hessian(&model, &mut d);
+            jacobian_derivative(&model, &mut d, &qd);
+            let fast = jacobian_dot_times_velocity(&model, &d, &qd);
+            let slow = &d.jacobian_dot * nalgebra::DVector::from_column_slice(&qd);
+            // And independently: d/dt (J(q + t q̇)·q̇) at t = 0 by central differences.
+            let qp: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + h * b).collect();
+            let qm: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a - h * b).collect();
+            let v = nalgebra::DVector::from_column_slice(&qd);
+            let numeric = (jac(&model, &qp) * &v - jac(&model, &qm) * &v) / (2.0 * h);
+            for r in 0..6 {
+                worst = worst.max((fast[r] - slow[r]).abs());
+                assert!((fast[r] - slow[r]).abs() < 1e-12, "{name} row {r}: {} vs J̇·q̇ {}", fast[r], slow[r]);
+                assert!(
+                    (fast[r] - numeric[r]).abs() < 1e-6,
+                    "{name} row {r}: {} vs finite differences {}",
+                    fast[r],
+                    numeric[r]
+                );
+            }
+        }
+    }
+    println!("J̇·q̇ in O(n) against the Hessian's J̇·q̇: largest difference {worst:.2e}");
+}
