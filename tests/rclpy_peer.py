@@ -2,8 +2,8 @@
 """Jazzy peer test: real rclpy of ROS 2 Jazzy on Fast DDS (rmw_fastrtps_cpp, the Jazzy default
 middleware; the ros-jazzy-* wheels of tests/requirements.txt, no ROS install) beside the running
 suite, as a Jazzy user's tools would be: the graph, the topics with their Jazzy types and QoS,
-the latched URDF, the parameter services, /rosout, and goals and jogging from rclpy, every
-motion judged from the measured /joint_states with this file's own kinematics."""
+the latched URDF, the parameter services, /rosout, goals, jogging and a push on the tool from
+rclpy with the wrist sensor's /wrench, every motion judged from the measured /joint_states with this file's own kinematics."""
 import math, os, re, sys, threading, time
 
 import numpy as np
@@ -12,7 +12,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from geometry_msgs.msg import PoseStamped, Twist
+from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from rcl_interfaces.msg import Log, Parameter, ParameterEvent, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from sensor_msgs.msg import JointState
@@ -60,6 +60,10 @@ class Probe(Node):
         self.goal_pose = self.create_publisher(PoseStamped, "/goal_pose", 10, event_callbacks=pevents)
         self.goal_joints = self.create_publisher(JointState, "/goal_joints", 10, event_callbacks=pevents)
         self.cmd_vel = self.create_publisher(Twist, "/cmd_vel", 10, event_callbacks=pevents)
+        self.push = self.create_publisher(WrenchStamped, "/external_wrench", 10, event_callbacks=pevents)
+        self.wrenches = []
+        self.create_subscription(WrenchStamped, "/wrench", lambda m: self.wrenches.append((time.monotonic(), m)), 1000,
+                                 event_callbacks=events)
 
     def on_state(self, m):
         with self.lock:
@@ -96,6 +100,11 @@ class Probe(Node):
                 still_since = None
             time.sleep(0.01)
         return self.q()
+
+
+def probe_q_at(states, t):
+    """The measured joints of the sample nearest to time t."""
+    return min(states, key=lambda s: abs(s[0] - t))[2]
 
 
 def call(node, srv_type, name, request, timeout=5.0):
@@ -150,7 +159,8 @@ def run(start):
     want = {"/joint_states": "sensor_msgs/msg/JointState", "/manipulability": "std_msgs/msg/Float64",
             "/robot_description": "std_msgs/msg/String", "/manipulability/ellipsoid": "visualization_msgs/msg/Marker",
             "/goal_pose": "geometry_msgs/msg/PoseStamped", "/cmd_vel": "geometry_msgs/msg/Twist",
-            "/goal_joints": "sensor_msgs/msg/JointState"}
+            "/goal_joints": "sensor_msgs/msg/JointState", "/wrench": "geometry_msgs/msg/WrenchStamped",
+            "/external_wrench": "geometry_msgs/msg/WrenchStamped"}
     types = {}
     end = time.monotonic() + 10
     while time.monotonic() < end:
@@ -250,6 +260,55 @@ def run(start):
     want = 0.05 * (sent + 0.1)
     check("Twist on /cmd_vel jogs the tip along +y", abs(d[1] - want) < 0.2 * want and abs(d[0]) < 0.05 * want,
           f"moved ({d[0] * 1e3:.2f}, {d[1] * 1e3:.2f}) mm, expected (0, {want * 1e3:.1f}) mm")
+
+    # The wrist sensor and a push on the tool: geometry_msgs/WrenchStamped at 50 Hz for 0.5 s,
+    # 5 N along the base +y. The servo's /wrench (tool frame, frame_id the tip link) reads the
+    # push, rotated by the tool's angle q1 + q2 + q3 (this file's kinematics); the measured tip
+    # yields to it (positive work) and returns when it ends.
+    def push_for(seconds, fy, frame):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < seconds:
+            m = WrenchStamped()
+            m.header.frame_id = frame
+            m.wrench.force.y = fy
+            probe.push.publish(m)
+            time.sleep(0.02)
+
+    q_rest = probe.wait_still(5.0)
+    p_rest = tip(q_rest)
+    with probe.lock:
+        n_push = len(probe.states)
+    t_push = time.monotonic()
+    push_for(0.5, 5.0, "base_link")
+    t_end = time.monotonic()
+    q_back = probe.wait_still(5.0)
+    time.sleep(0.3)
+    with probe.lock:
+        pushed = probe.states[n_push:]
+    during = [(t, m) for t, m in probe.wrenches if t_push + 0.1 < t < t_end - 0.05]
+    after = [m for t, m in probe.wrenches if t > t_end + 0.3]
+
+    def base_force(m, q):
+        a = float(np.sum(q))
+        fx, fy = m.wrench.force.x, m.wrench.force.y
+        return np.array([math.cos(a) * fx - math.sin(a) * fy, math.sin(a) * fx + math.cos(a) * fy, m.wrench.force.z])
+
+    errs = [np.abs(base_force(m, np.array(probe_q_at(pushed, t))) - [0, 5, 0]).max() for t, m in during[::10]]
+    check("/wrench reads the push in the tool frame (frame_id tool)", during and all(m.header.frame_id == "tool" for _, m in during)
+          and max(errs) < 0.05, f"{len(during)} readings, largest error in the base frame {max(errs) if errs else float('nan'):.4f} N")
+    work = max(5.0 * (tip(np.array(s[2])) - p_rest)[1] for s in pushed) if pushed else 0.0
+    check("the measured tip yields to the push (F·Δp > 0) and returns after it", work > 5.0 * 1e-4 and
+          np.linalg.norm(tip(q_back) - p_rest) < 5e-4,
+          f"largest F·Δp {work * 1e3:.3f} mJ, back within {np.linalg.norm(tip(q_back) - p_rest) * 1e3:.3f} mm")
+    check("/wrench is zero once the push stops", after and all(m.wrench.force.y == 0.0 and m.wrench.force.x == 0.0 for m in after),
+          f"{len(after)} readings after")
+    q_before = probe.q()
+    push_for(0.3, 5.0, "world")
+    time.sleep(0.3)
+    moved = np.abs(probe.q() - q_before).max()
+    hit = [m.msg for m in probe.rosout if "external_wrench in frame 'world'" in m.msg]
+    check("a push in a foreign frame is refused with the reason and moves nothing", moved < 1e-5 and bool(hit),
+          f"largest change {moved:.2e} rad; {hit[0] if hit else 'not logged'}")
 
     # Live parameters: set, refused values, read-only ones, and a change of behaviour.
     def set_double(name, value):

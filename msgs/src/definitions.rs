@@ -21,6 +21,8 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
     ("geometry_msgs/PoseStamped", "std_msgs/Header header\nPose pose\n"),
     ("geometry_msgs/Twist", "Vector3 linear\nVector3 angular\n"),
     ("geometry_msgs/Accel", "Vector3 linear\nVector3 angular\n"),
+    ("geometry_msgs/Wrench", "Vector3 force\nVector3 torque\n"),
+    ("geometry_msgs/WrenchStamped", "std_msgs/Header header\nWrench wrench\n"),
     (
         "sensor_msgs/JointState",
         "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n",

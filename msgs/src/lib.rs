@@ -188,6 +188,20 @@ pub mod geometry_msgs {
         pub angular: Vector3,
     }
     ros_message!("geometry_msgs", Accel);
+
+    #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+    pub struct Wrench {
+        pub force: Vector3,
+        pub torque: Vector3,
+    }
+    ros_message!("geometry_msgs", Wrench);
+
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct WrenchStamped {
+        pub header: Header,
+        pub wrench: Wrench,
+    }
+    ros_message!("geometry_msgs", WrenchStamped);
 }
 
 pub mod sensor_msgs {

@@ -438,6 +438,8 @@ fn bag_schemas_mirror_the_rust_types_and_carry_every_dependency() {
         ("geometry_msgs/PoseStamped", rust_fields::<gm::PoseStamped>()),
         ("geometry_msgs/Twist", rust_fields::<gm::Twist>()),
         ("geometry_msgs/Accel", rust_fields::<gm::Accel>()),
+        ("geometry_msgs/Wrench", rust_fields::<gm::Wrench>()),
+        ("geometry_msgs/WrenchStamped", rust_fields::<gm::WrenchStamped>()),
         ("sensor_msgs/JointState", rust_fields::<sm::JointState>()),
         ("manipulator_msgs/CartesianReference", rust_fields::<CartesianReference>()),
         ("manipulator_msgs/JointReference", rust_fields::<JointReference>()),

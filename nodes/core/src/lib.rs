@@ -9,6 +9,7 @@
 //! linear part taken at the tip origin (the seeds' geometric Jacobian).
 
 pub mod actuator;
+pub mod contact;
 pub mod dynamics;
 pub mod error;
 pub mod force;

@@ -4,9 +4,13 @@
 
 use std::fmt;
 
+use nalgebra::Vector3;
+
+use crate::contact::ContactWorld;
 use crate::dynamics::{crba, DynamicsData, Friction};
 use crate::error::ConfigError;
 use crate::joint_control::{ControlLaw, JointControlConfig, JointController, NominalModel};
+use crate::kinematics::{fk_and_jacobian, KinematicsData};
 use crate::motor::{design_pd_voltage, DcMotorArm, GainDesign, MotorParams};
 use crate::RobotModel;
 
@@ -39,6 +43,14 @@ pub trait JointPlant: Send {
     /// behind the time its commands were computed for); a real driver's time passes on its own.
     fn simulated(&self) -> bool {
         true
+    }
+    /// A wrench `[f; m]` (base frame, at the tool point) pushing on the tool from outside, held
+    /// until changed (a person pushing the arm). Plants without arm dynamics ignore it.
+    fn set_external_wrench(&mut self, _wrench: &[f64; 6]) {}
+    /// The wrist force/torque sensor: the wrench the world (contacts and external pushes) exerts
+    /// on the tool, base frame, at the tool point; `None` for a plant without one.
+    fn wrench(&self) -> Option<[f64; 6]> {
+        None
     }
 }
 
@@ -143,6 +155,10 @@ pub struct DcMotorServo {
     qd_meas: Vec<f64>,
     control_due: bool,
     control_dt: f64,
+    contact: ContactWorld,
+    external: [f64; 6],
+    sensed: [f64; 6],
+    kin: KinematicsData,
 }
 
 impl DcMotorServo {
@@ -161,6 +177,40 @@ impl DcMotorServo {
             controller,
             control_due: true,
             control_dt,
+            contact: ContactWorld::default(),
+            external: [0.0; 6],
+            sensed: [0.0; 6],
+            kin: KinematicsData::new(model),
+        }
+    }
+
+    /// The surfaces the tool can touch.
+    pub fn with_contact(mut self, contact: ContactWorld) -> Self {
+        self.contact = contact;
+        self
+    }
+
+    /// The world's wrench on the tool at the arm's state, applied to the dynamics as Jᵀ·F.
+    fn apply_world_wrench(&mut self) {
+        if self.contact.is_empty() && self.external.iter().all(|v| *v == 0.0) {
+            if self.sensed.iter().any(|v| *v != 0.0) {
+                self.sensed = [0.0; 6];
+                self.arm.disturbance.iter_mut().for_each(|t| *t = 0.0);
+            }
+            return;
+        }
+        fk_and_jacobian(&self.model, &mut self.kin, &self.arm.q);
+        let j = &self.kin.jacobian;
+        let mut v = Vector3::zeros();
+        for (c, qd) in self.arm.qd.iter().enumerate() {
+            v += j.fixed_view::<3, 1>(0, c) * *qd;
+        }
+        let f = self.contact.wrench(&self.kin.tip.pos, &v);
+        for r in 0..6 {
+            self.sensed[r] = f[r] + self.external[r];
+        }
+        for (c, t) in self.arm.disturbance.iter_mut().enumerate() {
+            *t = (0..6).map(|r| j[(r, c)] * self.sensed[r]).sum();
         }
     }
 }
@@ -194,7 +244,16 @@ impl JointPlant for DcMotorServo {
             );
             self.control_due = false;
         }
+        self.apply_world_wrench();
         self.arm.step(&self.model, &self.va, dt);
+    }
+
+    fn set_external_wrench(&mut self, wrench: &[f64; 6]) {
+        self.external = *wrench;
+    }
+
+    fn wrench(&self) -> Option<[f64; 6]> {
+        Some(self.sensed)
     }
 
     fn positions(&self) -> &[f64] {
@@ -254,6 +313,8 @@ pub struct DcMotorConfig {
     pub nominal_mass_scale: f64,
     /// Whether the nominal model knows the plant's friction.
     pub nominal_friction: bool,
+    /// Surfaces the tool can press into (none: free space).
+    pub contact: ContactWorld,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -347,7 +408,8 @@ pub fn build_plant(
             let nominal = NominalModel::scaled(model, &c.motors, nominal_friction, c.nominal_mass_scale);
             let controller = JointController::new(cfg, nominal).map_err(PlantError::Config)?;
             let arm = DcMotorArm::new(model, c.motors.clone(), friction, q0).map_err(PlantError::Config)?;
-            Ok(BuiltPlant { plant: Box::new(DcMotorServo::new(model, arm, controller, control_dt)), design })
+            let plant = DcMotorServo::new(model, arm, controller, control_dt).with_contact(c.contact.clone());
+            Ok(BuiltPlant { plant: Box::new(plant), design })
         }
     }
 }

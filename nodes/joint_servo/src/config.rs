@@ -2,10 +2,12 @@
 //! plant's; `validate` turns them into the logic's and the plant factory's types.
 
 use manipulator_core::actuator::{ActuatorLimit, TRACKING_MARGIN};
+use manipulator_core::contact::{ContactPlane, ContactWorld};
 use manipulator_core::joint_control::ControlLaw;
 use manipulator_core::motor::{GainDesign, MotorParams};
 use manipulator_core::plant::{DcMotorConfig, PlantConfig};
 use manipulator_core::RobotModel;
+use nalgebra::Vector3;
 use node_logic::joint_servo::ServoParams;
 use suite_ros::actuator::{log_limits, ActuatorParameters};
 use suite_ros::node::NodeSetup;
@@ -28,6 +30,8 @@ suite_ros::parameters! {
         resume_tolerance: f64 = 0.1, "resume_tolerance", "> 0 (rad or m)", |v| v > 0.0;
         /// A farther command is approached at this speed until it is that close (rad/s or m/s).
         resume_speed: f64 = 1.0, "resume_speed", "> 0 (rad/s or m/s)", |v| v > 0.0;
+        /// How long one external_wrench message pushes on the tool of a simulated arm (s): stream it to push longer.
+        external_wrench_duration: f64 = 0.1, "external_wrench_duration", "> 0 (s)", |v| v > 0.0;
     }
 }
 
@@ -67,6 +71,54 @@ suite_ros::parameters! {
         viscous: PerJoint = 0.0, "friction.viscous", ">= 0 (N·m·s/rad)", |v| v >= 0.0;
         /// Joint Coulomb friction of the plant (N·m), per joint; 0: the URDF's <dynamics friction>.
         coulomb: PerJoint = 0.0, "friction.coulomb", ">= 0 (N·m)", |v| v >= 0.0;
+        /// Contact surfaces of the simulated world, planes: a point of each (x, y, z in m, base frame), three values per surface; empty: free space.
+        contact_points: Vec<f64> = Vec::new(), "contact.points";
+        /// Outward normal of each surface (three values per surface, need not be unit).
+        contact_normals: Vec<f64> = Vec::new(), "contact.normals";
+        /// Normal stiffness of each surface (N/m).
+        contact_stiffness: Vec<f64> = Vec::new(), "contact.stiffness";
+        /// Normal damping of each surface (N·s/m); empty: none.
+        contact_damping: Vec<f64> = Vec::new(), "contact.damping";
+        /// Coulomb friction coefficient of each surface; empty: frictionless.
+        contact_friction: Vec<f64> = Vec::new(), "contact.friction";
+    }
+}
+
+impl DcMotorParameters {
+    /// The contact world: one plane per stiffness value, every list of that length (three
+    /// values per plane for points and normals); damping and friction may be left empty.
+    fn contact(&self) -> Result<ContactWorld, ParamError> {
+        let k = self.contact_stiffness.len();
+        let need = |name: &str, v: &[f64], per: usize, optional: bool| -> Result<(), ParamError> {
+            if v.len() == per * k || (optional && v.is_empty()) {
+                Ok(())
+            } else {
+                Err(ParamError(format!(
+                    "parameter '{name}' needs {} values ({per} per contact surface, {k} surfaces from contact.stiffness), got {}",
+                    per * k,
+                    v.len()
+                )))
+            }
+        };
+        need("contact.points", &self.contact_points, 3, false)?;
+        need("contact.normals", &self.contact_normals, 3, false)?;
+        need("contact.damping", &self.contact_damping, 1, true)?;
+        need("contact.friction", &self.contact_friction, 1, true)?;
+        let v3 = |v: &[f64], i: usize| Vector3::new(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+        let or0 = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(0.0);
+        let planes = (0..k)
+            .map(|i| {
+                ContactPlane::new(
+                    v3(&self.contact_points, i),
+                    v3(&self.contact_normals, i),
+                    self.contact_stiffness[i],
+                    or0(&self.contact_damping, i),
+                    or0(&self.contact_friction, i),
+                )
+                .map_err(|e| ParamError(format!("contact surface {i}: {e}")))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(ContactWorld { planes })
     }
 }
 
@@ -81,7 +133,9 @@ pub struct Config {
 impl DcMotorParameters {
     fn into_config(self, motors: Vec<MotorParams>, n: usize) -> Result<DcMotorConfig, ParamError> {
         let r = |v: &PerJoint, name: &str| v.resolve(name, n);
+        let contact = self.contact()?;
         Ok(DcMotorConfig {
+            contact,
             motors,
             law: self.law,
             natural_frequency: self.natural_frequency,
@@ -137,6 +191,7 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
         resume_tolerance: s.resume_tolerance,
         resume_speed: s.resume_speed,
         status_rate_hz: 10.0,
+        external_wrench_duration: s.external_wrench_duration,
     };
     Ok(Config { servo, plant, initial_positions, limits })
 }

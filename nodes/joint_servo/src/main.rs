@@ -5,16 +5,20 @@
 //!
 //! Topics: sub `joint_command` (manipulator_msgs/JointReference); pub `joint_states` (names from
 //! the URDF, effort = the joint torque the drive delivers), `motor/voltage` and `motor/current`
-//! (std_msgs/Float64MultiArray, joint order), `servo_status` (manipulator_msgs/NodeStatus).
+//! (std_msgs/Float64MultiArray, joint order), `servo_status` (manipulator_msgs/NodeStatus),
+//! `wrench` (geometry_msgs/WrenchStamped, the wrist F/T sensor of the DC-motor plant: the world's
+//! wrench on the tool in the tip link's frame); sub `external_wrench` (WrenchStamped in the base or
+//! the tip link's frame: a push on the simulated tool for `external_wrench_duration`).
 //! `joint_servo --design --ros-args --params-file F` prints the gain design and exits.
 
 mod config;
 
 use manipulator_msgs::builtin_interfaces::Time;
+use manipulator_msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
 use manipulator_msgs::manipulator_msgs::JointReference;
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
-use node_logic::joint_servo::{JointCommand, JointServo};
+use node_logic::joint_servo::{ExternalWrench, JointCommand, JointServo};
 use suite_ros::convert::by_joint_name;
 use suite_ros::fail;
 use suite_ros::node::{stream_pub_qos, stream_qos, take_latest, NodeSetup};
@@ -37,13 +41,22 @@ fn main() {
     let volt_pub = node.publisher("motor/voltage", stream_pub_qos()).unwrap_or_else(|e| fail(e));
     let curr_pub = node.publisher("motor/current", stream_pub_qos()).unwrap_or_else(|e| fail(e));
     let status_pub = StatusPublisher::new(&mut node, "servo_status").unwrap_or_else(|e| fail(e));
+    let wrench_pub = node.publisher::<WrenchStamped>("wrench", stream_pub_qos()).unwrap_or_else(|e| fail(e));
+    let push_sub = node.subscription::<WrenchStamped>("external_wrench", stream_qos()).unwrap_or_else(|e| fail(e));
+    let (base, tip) = (model.base_link.clone(), model.tip_link.clone());
     log::info!("{} joints, {rate} Hz out, plant {} Hz ({substeps} substeps)", names.len(), rate * substeps as f64);
 
     let name_refs: Vec<&str> = model.joint_names().collect();
     let labels = names.join(",");
     let (cycles, missed) = node.run_at(rate, |now| {
         let command = take_latest(&cmd_sub).map(|c| decode(&name_refs, c));
-        let out = servo.step(node.seconds(now), command);
+        let t = node.seconds(now);
+        if let Some(push) = take_latest(&push_sub) {
+            if let Err(e) = decode_push(&base, &tip, &push).and_then(|p| servo.push_external_wrench(t, p)) {
+                log::error!("{e}");
+            }
+        }
+        let out = servo.step(t, command);
         let header = Header { stamp: Time::now(), frame_id: String::new() };
         let (position, velocity, effort) = (out.position.to_vec(), out.velocity.to_vec(), out.effort.to_vec());
         if let Err(e) = state_pub.publish(JointState { header, name: names.clone(), position, velocity, effort }) {
@@ -52,6 +65,10 @@ fn main() {
         if let (Some(v), Some(c)) = (out.voltage, out.current) {
             let _ = volt_pub.publish(array(&labels, v));
             let _ = curr_pub.publish(array(&labels, c));
+        }
+        if let Some(w) = out.wrench {
+            let header = Header { stamp: Time::now(), frame_id: tip.clone() };
+            let _ = wrench_pub.publish(WrenchStamped { header, wrench: to_wrench(&w) });
         }
         if let Some(s) = out.status {
             status_pub.publish(s);
@@ -77,6 +94,25 @@ fn decode(names: &[&str], c: JointReference) -> Result<JointCommand, String> {
         by_joint_name(names, &c.name, &c.acceleration, "joint_command acceleration")?
     };
     Ok(JointCommand { position, velocity, acceleration })
+}
+
+/// A push in the base frame ('' or the base link) or the tool's (the tip link).
+fn decode_push(base: &str, tip: &str, m: &WrenchStamped) -> Result<ExternalWrench, String> {
+    let (f, t) = (m.wrench.force, m.wrench.torque);
+    let wrench = [f.x, f.y, f.z, t.x, t.y, t.z];
+    match m.header.frame_id.as_str() {
+        "" => Ok(ExternalWrench { wrench, in_tool_frame: false }),
+        id if id == base => Ok(ExternalWrench { wrench, in_tool_frame: false }),
+        id if id == tip => Ok(ExternalWrench { wrench, in_tool_frame: true }),
+        id => Err(format!(
+            "external_wrench in frame '{id}': only the base link '{base}' or the tip link '{tip}' (ignored)"
+        )),
+    }
+}
+
+fn to_wrench(w: &[f64; 6]) -> Wrench {
+    let v = |a: f64, b: f64, c: f64| Vector3 { x: a, y: b, z: c };
+    Wrench { force: v(w[0], w[1], w[2]), torque: v(w[3], w[4], w[5]) }
 }
 
 fn array(labels: &str, data: &[f64]) -> Float64MultiArray {

@@ -18,10 +18,12 @@
 //!   runs once per period, up to [`CATCH_UP_PERIODS`] at once): when the process is starved the
 //!   simulated arm still moves in real time, as a real one would.
 
+use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::motor::GainDesign;
 use manipulator_core::plant::{build_plant, JointPlant, PlantConfig};
 use manipulator_core::RobotModel;
+use nalgebra::Vector3;
 
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
 
@@ -48,6 +50,17 @@ pub struct ServoParams {
     pub resume_speed: f64,
     /// Status messages per second.
     pub status_rate_hz: f64,
+    /// How long one external_wrench message pushes on the tool (s).
+    pub external_wrench_duration: f64,
+}
+
+/// A push on the tool from outside (a person, a test), as it arrived.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExternalWrench {
+    /// `[f; m]` (N, N·m) at the tool point.
+    pub wrench: [f64; 6],
+    /// Expressed in the tool (tip link) frame; otherwise the base frame.
+    pub in_tool_frame: bool,
 }
 
 /// A joint command in the model's joint order (q̈* zeros when the message carried none).
@@ -67,6 +80,9 @@ pub struct ServoOutput<'a> {
     pub voltage: Option<&'a [f64]>,
     pub current: Option<&'a [f64]>,
     pub status: Option<Status>,
+    /// The plant's wrist force/torque sensor: the world's wrench on the tool `[f; m]`, in the
+    /// tool (tip link) frame at the tool point; `None` for a plant without one.
+    pub wrench: Option<[f64; 6]>,
     /// The plant's state is no longer finite: the node must stop.
     pub diverged: bool,
 }
@@ -112,6 +128,9 @@ pub struct JointServo {
     /// Periods run beyond one per call (catching up late cycles), and time not caught up (s).
     pub caught_up_periods: u64,
     pub dropped_time: f64,
+    /// The external push in the base frame and the node time it ends.
+    external: ([f64; 6], f64),
+    kin: KinematicsData,
 }
 
 impl JointServo {
@@ -164,6 +183,8 @@ impl JointServo {
             plant_time: None,
             caught_up_periods: 0,
             dropped_time: 0.0,
+            external: ([0.0; 6], f64::NEG_INFINITY),
+            kin: KinematicsData::new(model),
         })
     }
 
@@ -202,8 +223,10 @@ impl JointServo {
             let t = now - (periods - 1 - k) as f64 * dt_cycle;
             diverged |= self.period(t, if k + 1 == periods { command.take() } else { None }, dt_cycle);
         }
+        let wrench = self.plant.wrench().map(|w| self.in_tool_frame(&w, true));
         let plant = self.plant.as_ref();
         ServoOutput {
+            wrench,
             position: plant.positions(),
             velocity: plant.velocities(),
             effort: plant.efforts(),
@@ -212,6 +235,26 @@ impl JointServo {
             status: self.status.due(now),
             diverged,
         }
+    }
+
+    /// A push on the tool, applied from `now` for `external_wrench_duration`; a non-finite one
+    /// is refused with the reason and changes nothing.
+    pub fn push_external_wrench(&mut self, now: f64, push: ExternalWrench) -> Result<(), String> {
+        if push.wrench.iter().any(|v| !v.is_finite()) {
+            return Err(format!("external_wrench {:?} is not finite: ignored", push.wrench));
+        }
+        let w = if push.in_tool_frame { self.in_tool_frame(&push.wrench, false) } else { push.wrench };
+        self.external = (w, now + self.params.external_wrench_duration);
+        Ok(())
+    }
+
+    /// A wrench between the base frame and the tool frame at the measured configuration:
+    /// `to_tool` rotates base → tool (Rᵀ), otherwise tool → base (R).
+    fn in_tool_frame(&mut self, w: &[f64; 6], to_tool: bool) -> [f64; 6] {
+        forward_kinematics(&self.model, &mut self.kin, self.plant.positions());
+        let r = if to_tool { self.kin.tip.rot.transpose() } else { self.kin.tip.rot };
+        let (f, m) = (r * Vector3::new(w[0], w[1], w[2]), r * Vector3::new(w[3], w[4], w[5]));
+        [f.x, f.y, f.z, m.x, m.y, m.z]
     }
 
     /// Control periods to run at `now`: one per period of the node's clock since the plant was
@@ -282,6 +325,8 @@ impl JointServo {
             self.brake(dt_cycle);
         }
         self.plant.set_reference(&self.q_ref, &self.qd_ref, &self.qdd_ref);
+        let push = if now < self.external.1 { self.external.0 } else { [0.0; 6] };
+        self.plant.set_external_wrench(&push);
         let dt = dt_cycle / self.params.substeps as f64;
         for _ in 0..self.params.substeps {
             self.plant.step(dt);

@@ -54,6 +54,7 @@ pub fn dc_motor_plant(n: usize, motor: MotorParams) -> PlantConfig {
         coulomb_friction: vec![0.0; n],
         nominal_mass_scale: 1.0,
         nominal_friction: true,
+        contact: Default::default(),
     }))
 }
 
@@ -66,6 +67,7 @@ pub fn servo_params() -> ServoParams {
         resume_tolerance: 0.1,
         resume_speed: 1.0,
         status_rate_hz: 10.0,
+        external_wrench_duration: 0.1,
     }
 }
 

@@ -1,0 +1,172 @@
+//! The servo's contact world and wrist sensor on a fake clock, with the core's DC-motor plant of
+//! the planar 3R: a wall the held tool is pressed into, an external push on the tool in free
+//! space, and what the sensor reports of both.
+
+use manipulator_core::contact::{ContactPlane, ContactWorld};
+use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
+use manipulator_core::plant::PlantConfig;
+use manipulator_core::robots::embedded;
+use manipulator_core::RobotModel;
+use nalgebra::{Matrix3, Vector3};
+use node_logic::joint_servo::{ExternalWrench, JointCommand, JointServo};
+
+mod common;
+
+const DT: f64 = 1e-3;
+const Q0: [f64; 3] = [0.3, 0.9, 0.6];
+
+fn servo(contact: ContactWorld) -> (RobotModel, JointServo) {
+    let model = embedded("planar3r").unwrap();
+    let mut plant = common::chain::dc_motor_plant(3, common::chain::planar3r_motor());
+    if let PlantConfig::DcMotor(c) = &mut plant {
+        c.contact = contact;
+    }
+    let (s, _) = JointServo::new(&model, common::chain::servo_params(), &plant, &Q0).unwrap();
+    (model, s)
+}
+
+fn hold() -> Option<Result<JointCommand, String>> {
+    Some(Ok(JointCommand { position: Q0.to_vec(), velocity: vec![0.0; 3], acceleration: vec![0.0; 3] }))
+}
+
+fn tip(model: &RobotModel, q: &[f64]) -> (Vector3<f64>, Matrix3<f64>, KinematicsData) {
+    let mut k = KinematicsData::new(model);
+    fk_and_jacobian(model, &mut k, q);
+    (k.tip.pos, k.tip.rot, k)
+}
+
+/// The sensor's tool-frame reading back in the base frame.
+fn in_base(rot: &Matrix3<f64>, w: &[f64; 6]) -> ([f64; 3], [f64; 3]) {
+    let (f, m) = (rot * Vector3::new(w[0], w[1], w[2]), rot * Vector3::new(w[3], w[4], w[5]));
+    ([f.x, f.y, f.z], [m.x, m.y, m.z])
+}
+
+#[test]
+fn a_held_tool_pressed_into_a_wall_is_balanced_by_the_drives_through_the_jacobian() {
+    let model = embedded("planar3r").unwrap();
+    let (p0, _, _) = tip(&model, &Q0);
+    // The wall's solid lies beyond x = p0.x − 5 mm: the held tool starts 5 mm inside it.
+    let k = 2e4;
+    let wall =
+        ContactPlane::new(p0 - Vector3::new(0.005, 0.0, 0.0), Vector3::new(-1.0, 0.0, 0.0), k, 200.0, 0.0).unwrap();
+    let (model, mut s) = servo(ContactWorld { planes: vec![wall] });
+    let mut last = None;
+    for c in 0..1500 {
+        let out = s.step(c as f64 * DT, hold());
+        last = Some((out.position.to_vec(), out.velocity.to_vec(), out.effort.to_vec(), out.wrench.unwrap()));
+    }
+    let (q, qd, effort, w) = last.unwrap();
+    assert!(qd.iter().all(|v| v.abs() < 1e-4), "not at rest: q̇ {qd:?}");
+    let (p, rot, kin) = tip(&model, &q);
+    let depth = wall.penetration(&p);
+    let (f, m) = in_base(&rot, &w);
+    println!("wall: penetration {:.3} mm, sensed force ({:.3}, {:.3}, {:.3}) N", depth * 1e3, f[0], f[1], f[2]);
+    // The position loop gave way a little, not all: the tool stays in the wall.
+    assert!(depth > 0.0 && depth < 0.005, "penetration {depth}");
+    // The sensor reads the spring: k·d along the normal, nothing else.
+    assert!((f[0] + k * depth).abs() < 1e-6 * k * depth && f[1].abs() < 1e-9 && m.iter().all(|v| v.abs() < 1e-12));
+    // At rest the drives' torques hold the wall's push: τ_drive + Jᵀ·F = g(q) = 0 (the planar
+    // arm's gravity is along its joint axes and does no work).
+    for (c, e) in effort.iter().enumerate() {
+        let jtf: f64 = (0..3).map(|r| kin.jacobian[(r, c)] * f[r]).sum();
+        assert!((e + jtf).abs() < 1e-3 * jtf.abs().max(1.0), "joint {c}: drive {e:.4} N·m against Jᵀ·F {jtf:.4}");
+    }
+}
+
+#[test]
+fn an_external_push_moves_the_tool_along_it_for_its_duration_and_the_sensor_reads_it() {
+    let (model, mut s) = servo(ContactWorld::default());
+    let (p0, rot0, _) = tip(&model, &Q0);
+    for c in 0..50 {
+        s.step(c as f64 * DT, hold());
+    }
+    let push = [0.0, 5.0, 0.0, 0.0, 0.0, 0.0];
+    s.push_external_wrench(0.05, ExternalWrench { wrench: push, in_tool_frame: false }).unwrap();
+    let mut peak = Vector3::zeros();
+    let mut sensed_during = None;
+    let mut sensed_after = None;
+    for c in 50..1500 {
+        let out = s.step(c as f64 * DT, hold());
+        let w = out.wrench.unwrap();
+        let q = out.position.to_vec();
+        let (p, rot, _) = tip(&model, &q);
+        if (p - p0).norm() > peak.norm() {
+            peak = p - p0;
+        }
+        if c == 100 {
+            sensed_during = Some(in_base(&rot, &w));
+        }
+        if c == 200 {
+            sensed_after = Some(w);
+        }
+    }
+    let (f, _) = sensed_during.unwrap();
+    assert!((f[1] - 5.0).abs() < 1e-12 && f[0].abs() < 1e-12, "during the push the sensor read {f:?}");
+    assert_eq!(sensed_after.unwrap(), [0.0; 6], "the push lasts external_wrench_duration (0.1 s)");
+    println!("push: largest tip displacement ({:.3}, {:.3}) mm", peak.x * 1e3, peak.y * 1e3);
+    // A position loop is stiffer in some directions than in others (its compliance is
+    // (J·M⁻¹·Jᵀ)/KP, not isotropic), so the tool yields with positive work F·Δp, not parallel.
+    assert!(peak.y * 5.0 > 5.0 * 1e-4, "the tool did not yield to the push: {peak:?}");
+    // The position loop brings it back once the push is over.
+    let q = s.plant().positions().to_vec();
+    let (p, _, _) = tip(&model, &q);
+    assert!((p - p0).norm() < 1e-5, "not back after the push: {:.2e} m", (p - p0).norm());
+    // A push given in the tool frame is the same push.
+    let (_, mut s2) = servo(ContactWorld::default());
+    s2.step(0.0, hold());
+    let f_tool = rot0.transpose() * Vector3::new(0.0, 5.0, 0.0);
+    s2.push_external_wrench(
+        0.0,
+        ExternalWrench { wrench: [f_tool.x, f_tool.y, f_tool.z, 0.0, 0.0, 0.0], in_tool_frame: true },
+    )
+    .unwrap();
+    let out = s2.step(DT, hold());
+    let w = out.wrench.unwrap();
+    let q = out.position.to_vec();
+    let (_, rot, _) = tip(&model, &q);
+    let (f, _) = in_base(&rot, &w);
+    assert!((f[1] - 5.0).abs() < 1e-6 && f[0].abs() < 1e-6, "tool-frame push sensed as {f:?}");
+}
+
+#[test]
+fn a_non_finite_push_is_refused_and_moves_nothing() {
+    let (_, mut s) = servo(ContactWorld::default());
+    for c in 0..20 {
+        s.step(c as f64 * DT, hold());
+    }
+    let before = s.plant().positions().to_vec();
+    let err = s.push_external_wrench(
+        0.02,
+        ExternalWrench { wrench: [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0], in_tool_frame: false },
+    );
+    assert!(err.unwrap_err().contains("not finite"));
+    for c in 20..200 {
+        let out = s.step(c as f64 * DT, hold());
+        assert_eq!(out.wrench.unwrap(), [0.0; 6]);
+    }
+    let after = s.plant().positions().to_vec();
+    let moved = before.iter().zip(&after).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(moved < 1e-9, "moved {moved:.2e} rad");
+}
+
+#[test]
+fn contact_surfaces_are_checked_and_push_only() {
+    assert!(ContactPlane::new(Vector3::zeros(), Vector3::zeros(), 1e4, 0.0, 0.0).is_err());
+    assert!(ContactPlane::new(Vector3::zeros(), Vector3::z(), 0.0, 0.0, 0.0).is_err());
+    assert!(ContactPlane::new(Vector3::zeros(), Vector3::z(), 1e4, -1.0, 0.0).is_err());
+    assert!(ContactPlane::new(Vector3::zeros(), Vector3::z(), 1e4, 0.0, -0.1).is_err());
+    assert!(ContactPlane::new(Vector3::new(f64::NAN, 0.0, 0.0), Vector3::z(), 1e4, 0.0, 0.0).is_err());
+    let table = ContactPlane::new(Vector3::zeros(), Vector3::new(0.0, 0.0, 2.0), 1e4, 100.0, 0.5).unwrap();
+    assert_eq!(table.normal, Vector3::z());
+    // Above the table: nothing. 2 mm in, at rest: k·d up.
+    assert_eq!(table.force(&Vector3::new(0.0, 0.0, 0.001), &Vector3::zeros()), Vector3::zeros());
+    let f = table.force(&Vector3::new(0.0, 0.0, -0.002), &Vector3::zeros());
+    assert!((f - Vector3::new(0.0, 0.0, 20.0)).norm() < 1e-12);
+    // Leaving fast: the damper would pull, the surface does not.
+    assert_eq!(table.force(&Vector3::new(0.0, 0.0, -0.002), &Vector3::new(0.0, 0.0, 1.0)).z, 0.0);
+    // Sliding at 0.1 m/s along x: friction μ·f_n against the slip (to the regularisation).
+    let f = table.force(&Vector3::new(0.0, 0.0, -0.002), &Vector3::new(0.1, 0.0, 0.0));
+    assert!((f.x + 0.5 * 20.0).abs() < 0.5 * 20.0 * 1e-4 && (f.z - 20.0).abs() < 1e-12, "{f:?}");
+    let world = ContactWorld { planes: vec![table] };
+    assert_eq!(world.wrench(&Vector3::new(0.0, 0.0, -0.002), &Vector3::zeros()), [0.0, 0.0, 20.0, 0.0, 0.0, 0.0]);
+}
