@@ -18,8 +18,8 @@ use manipulator_msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
 use manipulator_msgs::manipulator_msgs::JointReference;
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
-use node_logic::joint_servo::{ExternalWrench, JointCommand, JointServo};
-use suite_ros::convert::by_joint_name;
+use node_logic::joint_servo::{JointCommand, JointServo};
+use suite_ros::convert::{by_joint_name, frame_wrench};
 use suite_ros::fail;
 use suite_ros::node::{stream_pub_qos, stream_qos, take_latest, NodeSetup};
 use suite_ros::status::StatusPublisher;
@@ -52,7 +52,8 @@ fn main() {
         let command = take_latest(&cmd_sub).map(|c| decode(&name_refs, c));
         let t = node.seconds(now);
         if let Some(push) = take_latest(&push_sub) {
-            if let Err(e) = decode_push(&base, &tip, &push).and_then(|p| servo.push_external_wrench(t, p)) {
+            let push = frame_wrench(&base, &tip, &push, "external_wrench");
+            if let Err(e) = push.and_then(|p| servo.push_external_wrench(t, p)) {
                 log::error!("{e}");
             }
         }
@@ -94,20 +95,6 @@ fn decode(names: &[&str], c: JointReference) -> Result<JointCommand, String> {
         by_joint_name(names, &c.name, &c.acceleration, "joint_command acceleration")?
     };
     Ok(JointCommand { position, velocity, acceleration })
-}
-
-/// A push in the base frame ('' or the base link) or the tool's (the tip link).
-fn decode_push(base: &str, tip: &str, m: &WrenchStamped) -> Result<ExternalWrench, String> {
-    let (f, t) = (m.wrench.force, m.wrench.torque);
-    let wrench = [f.x, f.y, f.z, t.x, t.y, t.z];
-    match m.header.frame_id.as_str() {
-        "" => Ok(ExternalWrench { wrench, in_tool_frame: false }),
-        id if id == base => Ok(ExternalWrench { wrench, in_tool_frame: false }),
-        id if id == tip => Ok(ExternalWrench { wrench, in_tool_frame: true }),
-        id => Err(format!(
-            "external_wrench in frame '{id}': only the base link '{base}' or the tip link '{tip}' (ignored)"
-        )),
-    }
 }
 
 fn to_wrench(w: &[f64; 6]) -> Wrench {

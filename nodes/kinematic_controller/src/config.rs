@@ -2,6 +2,7 @@
 //! the logic's types with the rules across parameters.
 
 use manipulator_core::actuator::ActuatorLimit;
+use manipulator_core::force::Admittance;
 use manipulator_core::redundancy::{CriterionGains, Regularisation, ResolverConfig, SecondaryTask, SingularityScaling};
 use manipulator_core::RobotModel;
 use node_logic::kinematic_controller::{ControllerParams, KinematicController};
@@ -66,6 +67,12 @@ suite_ros::parameters! {
         output: OutputKind = OutputKind::JointReference, "output";
         /// Topic of the output (empty: joint_command, or the ros2_controllers controller's command topic).
         output_topic: String = "", "output_topic";
+        /// Admittance M* on the base frame's x, y, z, rx, ry, rz (kg, kg·m²; six values, > 0): the measured wrench on `wrench` offsets the reference by M*·ẍ + D*·ẋ + K*·x = F. Empty: no admittance.
+        admittance_mass: Vec<f64> = Vec::new(), "admittance.mass";
+        /// Admittance D* (N·s/m, N·m·s/rad; six values, >= 0).
+        admittance_damping: Vec<f64> = Vec::new(), "admittance.damping";
+        /// Admittance K* (N/m, N·m/rad; six values, >= 0; 0: the tool drifts with the push).
+        admittance_stiffness: Vec<f64> = Vec::new(), "admittance.stiffness";
     }
 }
 
@@ -98,6 +105,8 @@ pub struct Config {
     pub reference_sync_wait: f64,
     pub output: OutputKind,
     pub output_topic: String,
+    /// The admittance on the measured wrench, if configured.
+    pub admittance: Option<Admittance>,
 }
 
 impl ControllerParameters {
@@ -164,6 +173,7 @@ impl ControllerParameters {
             )));
         }
         let controller = self.controller_params();
+        let admittance = self.admittance(1.0 / self.rate_hz)?;
         let output_topic = if !self.output_topic.is_empty() {
             self.output_topic.clone()
         } else {
@@ -182,6 +192,24 @@ impl ControllerParameters {
             reference_sync_wait: self.reference_sync_wait,
             output: self.output,
             output_topic,
+            admittance,
         })
+    }
+
+    /// The admittance from admittance.mass, .damping, .stiffness: all empty (none) or six each.
+    fn admittance(&self, dt: f64) -> Result<Option<Admittance>, ParamError> {
+        let (m, d, k) = (&self.admittance_mass, &self.admittance_damping, &self.admittance_stiffness);
+        if m.is_empty() && d.is_empty() && k.is_empty() {
+            return Ok(None);
+        }
+        for (name, v) in [("admittance.mass", m), ("admittance.damping", d), ("admittance.stiffness", k)] {
+            if v.len() != 6 {
+                return Err(ParamError(format!(
+                    "parameter '{name}' needs 6 values (x, y, z, rx, ry, rz of the base frame) when an admittance is set, got {}",
+                    v.len()
+                )));
+            }
+        }
+        Admittance::new(m, d, k, dt).map(Some).map_err(|e| ParamError(format!("admittance: {e}")))
     }
 }

@@ -7,20 +7,22 @@
 //! `cmd_vel_stamped` (TwistStamped) for jogging; pub the joint reference on `output_topic` as
 //! `output` says, `controller_status` (manipulator_msgs/NodeStatus) and, while a Cartesian
 //! reference drives it, `time_scale` (std_msgs/Float64: the share of the reference's speed it
-//! follows, for the generator).
+//! follows, for the generator); with `admittance.*` set, sub `wrench` (geometry_msgs/WrenchStamped,
+//! the wrist sensor, in the tip link's or the base frame) offsets the reference by the admittance.
 
 mod config;
 mod messages;
 mod output;
 
 use manipulator_core::redundancy::RedundancyResolver;
-use manipulator_msgs::geometry_msgs::{Twist, TwistStamped};
+use manipulator_msgs::geometry_msgs::{Twist, TwistStamped, WrenchStamped};
 use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Float64;
 use node_logic::kinematic_controller::{ControllerInput, KinematicController, Source};
 use node_logic::LogThrottle;
 use suite_ros::actuator::{log_limits, ActuatorParameters};
+use suite_ros::convert::frame_wrench;
 use suite_ros::declare::Declared;
 use suite_ros::fail;
 use suite_ros::node::{stream_pub_qos, stream_qos, take_latest, NodeSetup};
@@ -42,6 +44,10 @@ fn main() {
     }
     let rate = cfg.controller.rate_hz;
     let mut logic = KinematicController::new(&model, cfg.controller, resolver);
+    if let Some(a) = cfg.admittance {
+        logic = logic.with_admittance(a);
+    }
+    let (base, tip) = (model.base_link.clone(), model.tip_link.clone());
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
@@ -49,6 +55,7 @@ fn main() {
     let joint_sub = node.subscription::<JointReference>("reference/joint", stream_qos()).unwrap_or_else(|e| fail(e));
     let jog_sub = node.subscription::<Twist>("cmd_vel", stream_qos()).unwrap_or_else(|e| fail(e));
     let jog_st_sub = node.subscription::<TwistStamped>("cmd_vel_stamped", stream_qos()).unwrap_or_else(|e| fail(e));
+    let wrench_sub = node.subscription::<WrenchStamped>("wrench", stream_qos()).unwrap_or_else(|e| fail(e));
     let status_pub = StatusPublisher::new(&mut node, "controller_status").unwrap_or_else(|e| fail(e));
     let scale_pub = node.publisher::<Float64>("time_scale", stream_pub_qos()).unwrap_or_else(|e| fail(e));
     let names: Vec<String> = model.joint_names().map(String::from).collect();
@@ -80,6 +87,7 @@ fn main() {
                 .map(|t| t.twist)
                 .or_else(|| take_latest(&jog_sub))
                 .map(|t| messages::finite_twist(&t)),
+            wrench: take_latest(&wrench_sub).map(|w| frame_wrench(&base, &tip, &w, "wrench")),
         };
         if let Some(o) = logic.step(t, input) {
             if o.command && !out.publish(&o) && unsent.ready(t) {

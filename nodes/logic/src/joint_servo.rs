@@ -18,14 +18,14 @@
 //!   runs once per period, up to [`CATCH_UP_PERIODS`] at once): when the process is starved the
 //!   simulated arm still moves in real time, as a real one would.
 
-use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::kinematics::KinematicsData;
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::motor::GainDesign;
 use manipulator_core::plant::{build_plant, JointPlant, PlantConfig};
 use manipulator_core::RobotModel;
-use nalgebra::Vector3;
 
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
+use crate::wrench::{rotate, FrameWrench};
 
 /// Cycles without a new command over which the reference continues at its velocity.
 pub const FIRST_ORDER_HOLD_PERIODS: usize = 10;
@@ -55,13 +55,7 @@ pub struct ServoParams {
 }
 
 /// A push on the tool from outside (a person, a test), as it arrived.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ExternalWrench {
-    /// `[f; m]` (N, N·m) at the tool point.
-    pub wrench: [f64; 6],
-    /// Expressed in the tool (tip link) frame; otherwise the base frame.
-    pub in_tool_frame: bool,
-}
+pub type ExternalWrench = FrameWrench;
 
 /// A joint command in the model's joint order (q̈* zeros when the message carried none).
 #[derive(Debug, Clone, PartialEq)]
@@ -223,7 +217,7 @@ impl JointServo {
             let t = now - (periods - 1 - k) as f64 * dt_cycle;
             diverged |= self.period(t, if k + 1 == periods { command.take() } else { None }, dt_cycle);
         }
-        let wrench = self.plant.wrench().map(|w| self.in_tool_frame(&w, true));
+        let wrench = self.plant.wrench().map(|w| rotate(&self.model, &mut self.kin, self.plant.positions(), &w, true));
         let plant = self.plant.as_ref();
         ServoOutput {
             wrench,
@@ -240,21 +234,10 @@ impl JointServo {
     /// A push on the tool, applied from `now` for `external_wrench_duration`; a non-finite one
     /// is refused with the reason and changes nothing.
     pub fn push_external_wrench(&mut self, now: f64, push: ExternalWrench) -> Result<(), String> {
-        if push.wrench.iter().any(|v| !v.is_finite()) {
-            return Err(format!("external_wrench {:?} is not finite: ignored", push.wrench));
-        }
-        let w = if push.in_tool_frame { self.in_tool_frame(&push.wrench, false) } else { push.wrench };
+        push.check("external_wrench")?;
+        let w = push.in_base(&self.model, &mut self.kin, self.plant.positions());
         self.external = (w, now + self.params.external_wrench_duration);
         Ok(())
-    }
-
-    /// A wrench between the base frame and the tool frame at the measured configuration:
-    /// `to_tool` rotates base → tool (Rᵀ), otherwise tool → base (R).
-    fn in_tool_frame(&mut self, w: &[f64; 6], to_tool: bool) -> [f64; 6] {
-        forward_kinematics(&self.model, &mut self.kin, self.plant.positions());
-        let r = if to_tool { self.kin.tip.rot.transpose() } else { self.kin.tip.rot };
-        let (f, m) = (r * Vector3::new(w[0], w[1], w[2]), r * Vector3::new(w[3], w[4], w[5]));
-        [f.x, f.y, f.z, m.x, m.y, m.z]
     }
 
     /// Control periods to run at `now`: one per period of the node's clock since the plant was

@@ -12,13 +12,20 @@
 //!   measured state, clamped into the limits, so nothing jumps.
 //! - q̈* for the servo's feedforward is the difference of consecutive dq* (the resolver works at
 //!   velocity level).
+//! - Admittance (seed 000 §5.4 for a position-controlled arm, optional): the measured wrench on
+//!   the tool drives M*·ẍ_c + D*·ẋ_c + K*·x_c = F, and the offset x_c (with its rate) is added to
+//!   the Cartesian reference; with no source, to the pose where the arm came to rest. The tool
+//!   then yields to a push as the chosen impedance would, and K*⁻¹·F is its steady deflection.
 
+use manipulator_core::force::Admittance;
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, ResolverStatus};
+use manipulator_core::spatial::{axis_angle_matrix, Frame};
 use manipulator_core::RobotModel;
 
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
+use crate::wrench::FrameWrench;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerParams {
@@ -56,6 +63,8 @@ pub struct ControllerInput {
     pub joint: Option<Result<JointSample, String>>,
     /// A jog twist `[vx, vy, vz, wx, wy, wz]`.
     pub jog: Option<Result<[f64; 6], String>>,
+    /// The wrist sensor's wrench on the tool (for the admittance).
+    pub wrench: Option<Result<FrameWrench, String>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -104,6 +113,11 @@ pub struct KinematicController {
     time_scale: f64,
     bad_input: LogThrottle,
     status: StatusLatch,
+    admittance: Option<Admittance>,
+    /// The last measured wrench in the base frame and when it came.
+    wrench: Option<(f64, [f64; 6])>,
+    /// Where the arm came to rest without a source (the admittance's reference then).
+    anchor: Option<Frame>,
 }
 
 impl KinematicController {
@@ -130,7 +144,29 @@ impl KinematicController {
             manipulability: 0.0,
             time_scale: 1.0,
             bad_input: LogThrottle::new(1.0),
+            admittance: None,
+            wrench: None,
+            anchor: None,
         }
+    }
+
+    /// With an admittance on the measured wrench (its rows `[x, y, z, rx, ry, rz]` of the base
+    /// frame, stepped once per cycle).
+    pub fn with_admittance(mut self, admittance: Admittance) -> Self {
+        self.admittance = Some(admittance);
+        self
+    }
+
+    /// The admittance's offset x_c and rate ẋ_c (zeros without one).
+    pub fn admittance_offset(&self) -> ([f64; 6], [f64; 6]) {
+        let mut out = ([0.0; 6], [0.0; 6]);
+        if let Some(a) = &self.admittance {
+            for i in 0..6 {
+                out.0[i] = a.offset[i];
+                out.1[i] = a.rate[i];
+            }
+        }
+        out
     }
 
     /// A Cartesian reference arrived within the last two periods: the node may wait briefly
@@ -183,6 +219,46 @@ impl KinematicController {
             Some(Err(e)) => self.log_error(now, &format!("cmd_vel: {e}")),
             None => {}
         }
+        match input.wrench.map(|w| w.and_then(|w| w.check("wrench").map(|_| w))) {
+            Some(Ok(w)) => {
+                let base = w.in_base(&self.model, &mut self.kin, &self.q_meas);
+                self.wrench = Some((now, base));
+            }
+            Some(Err(e)) => self.log_error(now, &e),
+            None => {}
+        }
+    }
+
+    /// Steps the admittance on the fresh wrench (zero when it is older than state_timeout).
+    fn step_admittance(&mut self, now: f64) {
+        let timeout = self.params.state_timeout;
+        if let Some(a) = self.admittance.as_mut() {
+            let w = match self.wrench {
+                Some((t, w)) if now - t <= timeout => w,
+                _ => [0.0; 6],
+            };
+            a.step(&w);
+        }
+    }
+
+    /// A reference with the admittance's offset added: position + x_c, orientation turned by
+    /// the rotation vector x_c (base frame), twist + ẋ_c.
+    fn offset_reference(&self, r: CartesianReference) -> CartesianReference {
+        let Some(a) = &self.admittance else { return r };
+        let (x, v) = (&a.offset, &a.rate);
+        let mut out = r;
+        for i in 0..3 {
+            out.pose.pos[i] += x[i];
+        }
+        let turn = nalgebra::Vector3::new(x[3], x[4], x[5]);
+        let angle = turn.norm();
+        if angle > 0.0 {
+            out.pose.rot = axis_angle_matrix(&(turn / angle), angle) * r.pose.rot;
+        }
+        for i in 0..6 {
+            out.twist[i] += v[i];
+        }
+        out
     }
 
     /// The newest fresh source at `now`.
@@ -249,7 +325,9 @@ impl KinematicController {
                 self.resolver.reset_motion();
                 self.dq_prev.fill(0.0);
                 self.was_stale = false;
+                self.anchor = None;
             }
+            self.step_admittance(now);
             code = self.drive(&mut q, source, dt);
         }
         for i in 0..self.dq.len() {
@@ -296,8 +374,9 @@ impl KinematicController {
         let model = &self.model;
         match source {
             Some(s @ (Source::Cartesian | Source::Jog)) => {
+                self.anchor = None;
                 let reference = match (s, &self.cart, &self.jog) {
-                    (Source::Cartesian, Some(c), _) => c.1.reference,
+                    (Source::Cartesian, Some(c), _) => self.offset_reference(c.1.reference),
                     (_, _, Some(j)) => {
                         forward_kinematics(model, &mut self.kin, q);
                         CartesianReference { pose: self.kin.tip, twist: j.1 }
@@ -322,6 +401,7 @@ impl KinematicController {
                 }
             }
             Some(Source::Joint) => {
+                self.anchor = None;
                 if let Some((_, qr, qdr)) = &self.joint {
                     for (i, j) in model.joints.iter().enumerate() {
                         q[i] = qr[i].clamp(j.lower, j.upper);
@@ -334,9 +414,23 @@ impl KinematicController {
             None => {
                 // No reference (a jog released, a stream ended): come to rest within the
                 // acceleration bound instead of stopping in one cycle.
-                if self.resolver.decelerate(model, q, dt) {
+                let moving = self.anchor.is_none() && self.resolver.decelerate(model, q, dt);
+                if moving {
                     q.copy_from_slice(self.resolver.q_next.as_slice());
                     self.dq.copy_from_slice(self.resolver.dq.as_slice());
+                } else if self.admittance.is_some() {
+                    // At rest: hold the pose where it stopped, offset by the admittance.
+                    let anchor = *self.anchor.get_or_insert_with(|| {
+                        forward_kinematics(model, &mut self.kin, q);
+                        self.kin.tip
+                    });
+                    let reference = self.offset_reference(CartesianReference { pose: anchor, twist: [0.0; 6] });
+                    let rep = self.resolver.step(model, q, &reference, dt);
+                    self.manipulability = rep.manipulability;
+                    if rep.status != ResolverStatus::InvalidInput {
+                        q.copy_from_slice(self.resolver.q_next.as_slice());
+                        self.dq.copy_from_slice(self.resolver.dq.as_slice());
+                    }
                 }
                 StatusCode::Ok
             }

@@ -12,5 +12,6 @@ pub mod kinematic_controller;
 pub mod manipulability_monitor;
 pub mod status;
 pub mod trajectory_generator;
+pub mod wrench;
 
 pub use status::{LogThrottle, Status, StatusCode, StatusLatch};

@@ -261,9 +261,65 @@ fn undecodable_inputs_change_nothing() {
         cartesian: Some(Err("quaternion not unit".into())),
         joint: Some(Err("reference/joint: unknown joint 'x'".into())),
         jog: Some(Err("non-finite twist ignored".into())),
+        wrench: Some(Err("wrench in frame 'x'".into())),
     };
     let out = c.step(0.001, input).unwrap();
     assert_eq!(out.source, None);
     assert_eq!(out.position, &Q0);
     assert_eq!(out.velocity, &[0.0; 3]);
+}
+
+#[test]
+fn admittance_yields_to_a_measured_wrench_as_the_chosen_impedance_and_returns() {
+    use manipulator_core::force::Admittance;
+    use node_logic::wrench::FrameWrench;
+    let (model, c) = controller();
+    // M* 2 kg, K* 500 N/m, critically damped on x, y (the planar task's rows).
+    let (m, k): (f64, f64) = (2.0, 500.0);
+    let d = 2.0 * (k * m).sqrt();
+    let adm = Admittance::new(&[m; 6], &[d; 6], &[k; 6], DT).unwrap();
+    let mut c = c.with_admittance(adm);
+    c.step(0.0, state(&Q0));
+    let start = tip(&model, &Q0).pose.pos;
+    let mut q = Q0.to_vec();
+    let mut t = 0.0;
+    let push = FrameWrench { wrench: [0.0, 5.0, 0.0, 0.0, 0.0, 0.0], in_tool_frame: false };
+    let mut peak: f64 = 0.0;
+    for _ in 0..2000 {
+        t += DT;
+        let input = ControllerInput { joint_state: Some(Ok(q.clone())), wrench: Some(Ok(push)), ..Default::default() };
+        q = c.step(t, input).unwrap().position.to_vec();
+        peak = peak.max(tip(&model, &q).pose.pos.y - start.y);
+    }
+    let moved = tip(&model, &q).pose.pos - start;
+    let (offset, _) = c.admittance_offset();
+    println!(
+        "admittance: moved ({:.4}, {:.4}) mm for F/K* = 10 mm, peak {:.4} mm",
+        moved.x * 1e3,
+        moved.y * 1e3,
+        peak * 1e3
+    );
+    // The offset is the discrete impedance's (F/K* after 2 s, 10 time constants) and the tip
+    // follows it through the resolver's loop: no overshoot for a critically damped M*, D*, K*.
+    assert!((offset[1] - 5.0 / k).abs() < 1e-6, "offset {:.6}", offset[1]);
+    assert!((moved.y - 5.0 / k).abs() < 1e-5 && moved.x.abs() < 1e-5, "moved {moved:?}");
+    assert!(peak <= 5.0 / k * 1.001, "overshoot: peak {peak:.6} m");
+    // The wrench stops (no new readings): after state_timeout it counts as zero, and the tool
+    // returns to where it rested.
+    for _ in 0..3000 {
+        t += DT;
+        q = c.step(t, state(&q)).unwrap().position.to_vec();
+    }
+    let back = tip(&model, &q).pose.pos - start;
+    assert!(back.norm() < 1e-5, "not back: {back:?}");
+    // A non-finite reading is refused and moves nothing.
+    let before = q.clone();
+    let bad = FrameWrench { wrench: [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0], in_tool_frame: false };
+    for _ in 0..100 {
+        t += DT;
+        let input = ControllerInput { joint_state: Some(Ok(q.clone())), wrench: Some(Ok(bad)), ..Default::default() };
+        q = c.step(t, input).unwrap().position.to_vec();
+    }
+    let moved = q.iter().zip(&before).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(moved < 1e-9, "moved {moved:.2e} rad on a non-finite wrench");
 }

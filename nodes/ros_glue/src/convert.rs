@@ -85,6 +85,29 @@ pub fn plausible(model: &manipulator_core::RobotModel, q: Vec<f64>) -> Result<Ve
     }
 }
 
+/// A WrenchStamped as a wrench in the base frame (frame_id '' or the base link) or the tool's
+/// (the tip link); another frame is refused with the reason, naming the topic.
+pub fn frame_wrench(
+    base: &str,
+    tip: &str,
+    m: &manipulator_msgs::geometry_msgs::WrenchStamped,
+    topic: &str,
+) -> Result<node_logic::wrench::FrameWrench, String> {
+    let (f, t) = (m.wrench.force, m.wrench.torque);
+    let wrench = [f.x, f.y, f.z, t.x, t.y, t.z];
+    let in_tool_frame = match m.header.frame_id.as_str() {
+        "" => false,
+        id if id == base => false,
+        id if id == tip => true,
+        id => {
+            return Err(format!(
+                "{topic} in frame '{id}': only the base link '{base}' or the tip link '{tip}' (ignored)"
+            ))
+        }
+    };
+    Ok(node_logic::wrench::FrameWrench { wrench, in_tool_frame })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,19 @@
+# Seed 000 §5.4, active impedance on a position-controlled arm (admittance): the planar 3R at
+# rest at q = [20°, 30°, 20°] on the DC-motor plant; a 5 N push on the tool (external_wrench,
+# streamed by the test) is measured by the servo's wrist sensor (wrench) and turned by the
+# controller's admittance M*·ẍ + D*·ẋ + K*·x = F (M* 2 kg, K* 500 N/m, critically damped:
+# D* = 2·√(K*·M*) = 63.2456 N·s/m) into an offset of the held pose: F/K* = 10 mm at rest.
+/**:
+  ros__parameters:
+    robot: planar3r
+    task: planar_position
+joint_servo:
+  ros__parameters:
+    initial_positions: [0.3490658504, 0.5235987756, 0.3490658504]
+kinematic_controller:
+  ros__parameters:
+    pose_gain: 20.0
+    admittance:
+      mass: [2.0, 2.0, 2.0, 0.05, 0.05, 0.05]
+      damping: [63.2456, 63.2456, 63.2456, 1.0, 1.0, 1.0]
+      stiffness: [500.0, 500.0, 500.0, 5.0, 5.0, 5.0]

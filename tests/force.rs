@@ -1,0 +1,141 @@
+//! Force control through the real processes over DDS (seed 000 §5.4, issue 13): a push on the
+//! tool of the simulated planar 3R published on `external_wrench`, read back on the servo's
+//! wrist sensor `wrench`, and the controller's admittance yielding to it; judged from the
+//! recorded joint_states and joint_command with this file's own kinematics.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::robots::embedded;
+use manipulator_msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
+use manipulator_msgs::std_msgs::Header;
+use manipulator_msgs::RosMessage;
+use suite_tests::*;
+
+fn tip_y(q: &[f64]) -> (f64, f64) {
+    let model = embedded("planar3r").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    forward_kinematics(&model, &mut kin, q);
+    (kin.tip.pos.x, kin.tip.pos.y)
+}
+
+/// Streams `force_y` N along the base +y on external_wrench at 100 Hz for `seconds`, and records
+/// the wrist sensor's readings (time on [`epoch`], force).
+fn push(domain: u16, force_y: f64, seconds: f64) -> Vec<(f64, [f64; 3])> {
+    let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
+    let mut node =
+        ctx.new_node(ros2_client::NodeName::new("/", "test_pusher").unwrap(), ros2_client::NodeOptions::new()).unwrap();
+    let qos = ros2_client::QosProfile::publisher_default();
+    let t_push = node
+        .create_topic(&ros2_client::Name::new("/", "external_wrench").unwrap(), WrenchStamped::type_name(), &qos)
+        .unwrap();
+    let t_sense =
+        node.create_topic(&ros2_client::Name::new("/", "wrench").unwrap(), WrenchStamped::type_name(), &qos).unwrap();
+    let publisher = node.create_publisher::<WrenchStamped>(&t_push, None).unwrap();
+    let sensor = node
+        .create_subscription::<WrenchStamped>(&t_sense, Some(ros2_client::QosProfile::subscription_default()))
+        .unwrap();
+    let mut readings = Vec::new();
+    let drain = |readings: &mut Vec<(f64, [f64; 3])>| {
+        while let Ok(Some((m, _))) = sensor.take() {
+            let f = m.wrench.force;
+            readings.push((epoch().elapsed().as_secs_f64(), [f.x, f.y, f.z]));
+        }
+    };
+    // Discovery first: readings must flow before the push starts.
+    let until = Instant::now() + Duration::from_secs(5);
+    while readings.is_empty() && Instant::now() < until {
+        drain(&mut readings);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let start = Instant::now();
+    let mut sent = 0;
+    while start.elapsed().as_secs_f64() < seconds {
+        let v = Vector3 { x: 0.0, y: force_y, z: 0.0 };
+        let m = WrenchStamped {
+            header: Header { frame_id: "base_link".into(), ..Default::default() },
+            wrench: Wrench { force: v, torque: Vector3::default() },
+        };
+        if publisher.publish(m).is_ok() {
+            sent += 1;
+        }
+        drain(&mut readings);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(sent > 0, "no push published");
+    // And after it, until the arm has settled back.
+    let end = Instant::now() + Duration::from_secs(3);
+    while Instant::now() < end {
+        drain(&mut readings);
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    readings
+}
+
+#[test]
+fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_by_the_compliance() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let domain = 89;
+    let suite = Suite::start("impedance_push", "config/scenarios/seed_impedance_push.yaml", domain, &[]);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
+    let (commands, h_cmd) = command_recorder(domain, None, stop.clone());
+    std::thread::sleep(Duration::from_millis(1500));
+    let t_push = epoch().elapsed().as_secs_f64();
+    let readings = push(domain, 5.0, 3.0);
+    stop.store(true, Ordering::SeqCst);
+    let _ = (h_states.join(), h_cmd.join());
+    drop(suite);
+    let (states, commands) = (states.lock().unwrap().clone(), commands.lock().unwrap().clone());
+    assert!(states.len() > 1000 && commands.len() > 1000, "{} states, {} commands", states.len(), commands.len());
+
+    // Rest before the push: where the arm is held.
+    let before = |s: &[(f64, Vec<f64>)]| s.iter().rev().find(|(t, _)| *t < t_push).map(|(_, q)| q.clone()).unwrap();
+    let states_q: Vec<(f64, Vec<f64>)> = states.iter().map(|(t, q, _)| (*t, q.clone())).collect();
+    let (x0, y0) = tip_y(&before(&states_q));
+    let (cx0, cy0) = tip_y(&before(&commands));
+    // The sensor read the push (5 N along +y, rotated into the tool frame: its norm) while it lasted.
+    let pushed: Vec<_> = readings.iter().filter(|(_, f)| (f[0] * f[0] + f[1] * f[1]).sqrt() > 1e-9).collect();
+    let norm_err = pushed.iter().map(|(_, f)| ((f[0] * f[0] + f[1] * f[1]).sqrt() - 5.0).abs()).fold(0.0, f64::max);
+    let push_end = pushed.last().map(|p| p.0).unwrap_or(t_push);
+    println!("sensor: {} readings with the push, |f| within {norm_err:.2e} N of 5 N", pushed.len());
+    assert!(pushed.len() > 1000 && norm_err < 1e-6, "{} readings, norm error {norm_err}", pushed.len());
+
+    // Steady state over the last 0.5 s of the push (the admittance's time constant is
+    // 1/√(K*/M*) = 63 ms: settled to 1e-6 after 1.5 s).
+    let window = |s: &[(f64, Vec<f64>)]| -> (f64, f64, f64) {
+        let w: Vec<(f64, f64)> =
+            s.iter().filter(|(t, _)| *t > push_end - 0.5 && *t < push_end - 0.05).map(|(_, q)| tip_y(q)).collect();
+        let n = w.len() as f64;
+        let (mx, my) = (w.iter().map(|p| p.0).sum::<f64>() / n, w.iter().map(|p| p.1).sum::<f64>() / n);
+        (mx, my, n)
+    };
+    let (cx, cy, nc) = window(&commands);
+    let (mx, my, ns) = window(&states_q);
+    let expected = 5.0 / 500.0;
+    let (dc, dm) = (cy - cy0, my - y0);
+    let peak_c = commands.iter().filter(|(t, _)| *t > t_push).map(|(_, q)| tip_y(q).1 - cy0).fold(f64::MIN, f64::max);
+    println!(
+        "admittance: reference moved {:.3} mm along the push ({nc} samples; x {:.3} mm), peak {:.3} mm; measured tip {:.3} mm ({ns} samples; x {:.3} mm); F/K* = {:.1} mm",
+        dc * 1e3,
+        (cx - cx0) * 1e3,
+        peak_c * 1e3,
+        dm * 1e3,
+        (mx - x0) * 1e3,
+        expected * 1e3
+    );
+    // The controller's reference yields by F/K* (2 %), without overshoot (critically damped).
+    assert!((dc - expected).abs() < 0.02 * expected, "reference moved {dc:.5} m, F/K* {expected}");
+    assert!(peak_c < expected * 1.02, "reference overshoot: {peak_c:.5} m");
+    // The measured tip yields at least that much: the servo's own compliance (a position loop
+    // of ωn = 40 rad/s against the push) adds to it.
+    assert!(dm > 0.98 * expected && dm < 1.5 * expected, "measured tip moved {dm:.5} m");
+    // Once the push is over the tool returns where it was held.
+    let (_, q_end, _) = states.last().unwrap();
+    let (xe, ye) = tip_y(q_end);
+    let back = ((xe - x0).powi(2) + (ye - y0).powi(2)).sqrt();
+    println!("after the push: back within {:.4} mm", back * 1e3);
+    assert!(back < 5e-4, "not back after the push: {back:.5} m");
+}
