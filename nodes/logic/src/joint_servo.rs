@@ -10,10 +10,12 @@
 //!   with a reference elsewhere cannot make the arm jump, and an arm held off a running joint
 //!   trajectory rejoins it.
 //! - Commands outside the joint limits, or that could not be decoded, are ignored and reported.
-//! - A cycle without a new command continues the reference at its velocity (a first-order hold,
-//!   as drives in cyclic synchronous position mode interpolate) for up to
-//!   [`FIRST_ORDER_HOLD_PERIODS`], then brakes it at `stop_deceleration`; a late command then
-//!   continues the motion instead of arriving as a jump.
+//! - A cycle without a new command continues the reference along its velocity and acceleration
+//!   (a second-order hold, as drives in cyclic synchronous position mode interpolate; a joint
+//!   near its speed limit is not sped up) for up to [`HOLD_PERIODS`], then brakes it at
+//!   `stop_deceleration`; a late command then continues the motion instead of arriving as a
+//!   jump, and a curved joint path stays on its curve (a first-order hold left the tip of the
+//!   seed's obstacle run up to 3.6 mm off its line when commands came 5–8 ms apart).
 //! - A simulated plant is advanced by the time that passed on the node's clock (the control law
 //!   runs once per period, up to [`CATCH_UP_PERIODS`] at once): when the process is starved the
 //!   simulated arm still moves in real time, as a real one would.
@@ -27,8 +29,12 @@ use manipulator_core::RobotModel;
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
 use crate::wrench::{rotate, FrameWrench};
 
-/// Cycles without a new command over which the reference continues at its velocity.
-pub const FIRST_ORDER_HOLD_PERIODS: usize = 10;
+/// Cycles without a new command over which the reference continues along its velocity and
+/// acceleration.
+pub const HOLD_PERIODS: usize = 10;
+
+/// A held reference is not accelerated beyond this share of the joint's URDF speed.
+const HOLD_SPEED_SHARE: f64 = 0.95;
 /// Periods a late cycle catches up on a simulated plant; a longer pause (a stopped process) is
 /// not replayed, the time is dropped and counted in [`JointServo::dropped_time`].
 pub const CATCH_UP_PERIODS: usize = 50;
@@ -115,7 +121,7 @@ pub struct JointServo {
     saturation_log: LogThrottle,
     /// Longest interval between two commands taken (s), for the node's closing log line.
     pub longest_command_gap: f64,
-    /// Cycles since the last command was taken (first-order hold, then braking).
+    /// Cycles since the last command was taken (second-order hold, then braking).
     since_command: usize,
     /// Node time up to which a simulated plant has been advanced.
     plant_time: Option<f64>,
@@ -323,20 +329,27 @@ impl JointServo {
         diverged
     }
 
-    /// A period without a new command while tracking: the reference goes on at its velocity
-    /// (never past a position limit) for [`FIRST_ORDER_HOLD_PERIODS`], then decelerates at
+    /// A period without a new command while tracking: the reference goes on along its velocity
+    /// and acceleration (never past a position limit) for [`HOLD_PERIODS`], then decelerates at
     /// `stop_deceleration` until a command comes or the timeout makes it a hold.
     fn hold_between_commands(&mut self, dt: f64) {
-        if self.since_command > FIRST_ORDER_HOLD_PERIODS {
+        if self.since_command > HOLD_PERIODS {
             self.brake(dt);
             return;
         }
         for (j, jm) in self.model.joints.iter().enumerate() {
-            self.q_ref[j] = (self.q_ref[j] + self.qd_ref[j] * dt).clamp(jm.lower, jm.upper);
+            // Second order along the commanded q̈* (a curved joint path stays on its curve, and
+            // the tip on its Cartesian path), but never speeding a joint up near its limit.
+            let (v, a) = (self.qd_ref[j], self.qdd_ref[j]);
+            let v_next = v + a * dt;
+            let a = if v_next.abs() > v.abs() && v_next.abs() > HOLD_SPEED_SHARE * jm.max_velocity { 0.0 } else { a };
+            self.q_ref[j] = (self.q_ref[j] + v * dt + 0.5 * a * dt * dt).clamp(jm.lower, jm.upper);
+            self.qd_ref[j] = v + a * dt;
+            self.qdd_ref[j] = a;
             if self.q_ref[j] == jm.lower || self.q_ref[j] == jm.upper {
                 self.qd_ref[j] = 0.0;
+                self.qdd_ref[j] = 0.0;
             }
-            self.qdd_ref[j] = 0.0;
         }
     }
 

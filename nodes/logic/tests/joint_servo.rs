@@ -4,7 +4,7 @@
 use manipulator_core::plant::{JointPlant, PlantConfig, SecondOrderServo};
 use manipulator_core::robots::embedded;
 use manipulator_core::RobotModel;
-use node_logic::joint_servo::{JointCommand, JointServo, ServoMode, ServoParams, FIRST_ORDER_HOLD_PERIODS};
+use node_logic::joint_servo::{JointCommand, JointServo, ServoMode, ServoParams, HOLD_PERIODS};
 use node_logic::StatusCode;
 
 mod common;
@@ -68,7 +68,7 @@ fn stale_commands_brake_within_the_deceleration_bound_then_hold() {
         s.step(k as f64 * DT, cmd(&q, &[v, 0.0, 0.0]));
     }
     let last_cmd = k;
-    // Silence: the reference goes on at its velocity for FIRST_ORDER_HOLD_PERIODS cycles (a late
+    // Silence: the reference goes on at its velocity for HOLD_PERIODS cycles (a late
     // command continues the motion), then decelerates at the bound; stale after 50 ms.
     let mut prev_v = s.reference().1[0];
     let mut held_travel = Vec::new();
@@ -93,7 +93,7 @@ fn stale_commands_brake_within_the_deceleration_bound_then_hold() {
         prev_v = vr;
     }
     let start = brake_start.expect("it braked");
-    assert_eq!(start - last_cmd, FIRST_ORDER_HOLD_PERIODS as u64 + 1, "cycles from the last command to braking");
+    assert_eq!(start - last_cmd, HOLD_PERIODS as u64 + 1, "cycles from the last command to braking");
     for (i, d) in held_travel.iter().enumerate() {
         assert!((d - v * DT * (i + 1) as f64).abs() < 1e-12, "held cycle {i}: {d} past the last command");
     }
@@ -103,7 +103,7 @@ fn stale_commands_brake_within_the_deceleration_bound_then_hold() {
     // 10 held cycles (0.005 rad) and v²/(2a) = 0.0125 rad of braking past the last commanded
     // position (to one cycle).
     let travel = s.reference().0[0] - q[0];
-    let expected = v * DT * FIRST_ORDER_HOLD_PERIODS as f64 + v * v / 20.0;
+    let expected = v * DT * HOLD_PERIODS as f64 + v * v / 20.0;
     assert!((travel - expected).abs() < v * DT, "braking distance {travel}, expected {expected}");
     assert!(model.within_limits(s.reference().0, 0.0));
     let codes: Vec<_> = statuses.iter().map(|s| s.0).collect();
@@ -327,4 +327,40 @@ fn a_pacer_that_re_phases_gets_one_period_per_call() {
         s.step((100.5 + k as f64) * DT + jitter, cmd(&q0, &[0.0; 3]));
     }
     assert!(s.caught_up_periods <= 1, "{} periods caught up on punctual calls", s.caught_up_periods);
+}
+
+#[test]
+fn a_held_reference_stays_on_the_commanded_curve_and_is_not_sped_up_at_the_limit() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (model, mut s) = servo(&q0);
+    // Joint 1 on a parabola q = q0 + ½·a·t², joint 2 at 0.96 of its URDF speed and still
+    // accelerating (the controller's q̈* at a speed bound can say so for a cycle).
+    let (a, k_cmd) = (20.0, 100u64);
+    let v2 = 0.96 * model.joints[1].max_velocity;
+    let mut k = 0u64;
+    let at = |k: u64| {
+        let t = k as f64 * DT;
+        ([q0[0] + 0.5 * a * t * t, q0[1] + v2 * t, q0[2]], [a * t, v2, 0.0])
+    };
+    s.step(0.0, cmd(&q0, &[0.0; 3]));
+    while k < k_cmd {
+        k += 1;
+        let (q, v) = at(k);
+        s.step(
+            k as f64 * DT,
+            Some(Ok(JointCommand { position: q.to_vec(), velocity: v.to_vec(), acceleration: vec![a, 5.0, 0.0] })),
+        );
+    }
+    let (q_last, _) = at(k_cmd);
+    for h in 1..=HOLD_PERIODS as u64 {
+        k += 1;
+        s.step(k as f64 * DT, None);
+        let (q_curve, _) = at(k_cmd + h);
+        let r = s.reference();
+        assert!((r.0[0] - q_curve[0]).abs() < 1e-12, "held cycle {h}: {} off the parabola {}", r.0[0], q_curve[0]);
+        assert!((r.1[0] - a * (k_cmd + h) as f64 * DT).abs() < 1e-12, "held cycle {h}: velocity {}", r.1[0]);
+        // At 0.96 of its speed limit the held joint goes on at its speed, not faster.
+        assert_eq!(r.1[1], v2, "held cycle {h}: joint 2 sped up to {}", r.1[1]);
+        assert!((r.0[1] - (q_last[1] + v2 * h as f64 * DT)).abs() < 1e-12);
+    }
 }
