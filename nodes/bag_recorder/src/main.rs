@@ -8,7 +8,8 @@
 //! Parameters: `output` (folder to create; it must not exist), `duration` (s; 0 records until
 //! SIGINT/SIGTERM). Records /joint_states, /joint_command, /reference/cartesian,
 //! /reference/joint, /goal, /goal_pose, /goal_status, /manipulability, the four *_status topics
-//! and /motor/voltage, /motor/current, subscribing reliably (the suite publishes them reliably).
+//! and /motor/voltage, /motor/current, /wrench (the wrist sensor), subscribing reliably (the
+//! suite publishes them reliably).
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -17,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use manipulator_msgs::definitions::ros2msg_schema;
-use manipulator_msgs::geometry_msgs::PoseStamped;
+use manipulator_msgs::geometry_msgs::{PoseStamped, WrenchStamped};
 use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, JointReference, NodeStatus};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64, Float64MultiArray};
@@ -143,6 +144,7 @@ fn main() {
             channel::<NodeStatus>(&mut node, w, "monitor_status")?,
             channel::<Float64MultiArray>(&mut node, w, "motor/voltage")?,
             channel::<Float64MultiArray>(&mut node, w, "motor/current")?,
+            channel::<WrenchStamped>(&mut node, w, "wrench")?,
         ])
     })();
     let mut channels = made.unwrap_or_else(|e| fail(e));
