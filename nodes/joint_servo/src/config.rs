@@ -32,6 +32,8 @@ suite_ros::parameters! {
         resume_speed: f64 = 1.0, "resume_speed", "> 0 (rad/s or m/s)", |v| v > 0.0;
         /// How long one external_wrench message pushes on the tool of a simulated arm (s): stream it to push longer.
         external_wrench_duration: f64 = 0.1, "external_wrench_duration", "> 0 (s)", |v| v > 0.0;
+        /// Contact force on the wrist sensor (N) past which the servo backs off to where the force was below half of it and holds, taking then only commands that do not press further into the contact; 0: no bound.
+        max_contact_force: f64 = 0.0, "max_contact_force", ">= 0 (N)", |v| v >= 0.0;
     }
 }
 
@@ -192,6 +194,7 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
         resume_speed: s.resume_speed,
         status_rate_hz: 10.0,
         external_wrench_duration: s.external_wrench_duration,
+        max_contact_force: s.max_contact_force,
     };
     Ok(Config { servo, plant, initial_positions, limits })
 }

@@ -20,7 +20,7 @@
 //!   runs once per period, up to [`CATCH_UP_PERIODS`] at once): when the process is starved the
 //!   simulated arm still moves in real time, as a real one would.
 
-use manipulator_core::kinematics::KinematicsData;
+use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::motor::GainDesign;
 use manipulator_core::plant::{build_plant, JointPlant, PlantConfig};
@@ -58,6 +58,9 @@ pub struct ServoParams {
     pub status_rate_hz: f64,
     /// How long one external_wrench message pushes on the tool (s).
     pub external_wrench_duration: f64,
+    /// Contact force (N) at which the servo backs off to where the force was below half of it
+    /// and holds; 0: no bound.
+    pub max_contact_force: f64,
 }
 
 /// A push on the tool from outside (a person, a test), as it arrived.
@@ -131,6 +134,11 @@ pub struct JointServo {
     /// The external push in the base frame and the node time it ends.
     external: ([f64; 6], f64),
     kin: KinematicsData,
+    /// The last reference at which the contact force was below half of max_contact_force.
+    safe_ref: Vec<f64>,
+    /// After a back-off: the force's direction (base frame), until a command that does not
+    /// press further along it is taken.
+    backed_off: Option<[f64; 3]>,
 }
 
 impl JointServo {
@@ -185,6 +193,8 @@ impl JointServo {
             dropped_time: 0.0,
             external: ([0.0; 6], f64::NEG_INFINITY),
             kin: KinematicsData::new(model),
+            safe_ref: q0.to_vec(),
+            backed_off: None,
         })
     }
 
@@ -320,6 +330,7 @@ impl JointServo {
         for _ in 0..self.params.substeps {
             self.plant.step(dt);
         }
+        self.guard_contact();
         let diverged = !self.plant.positions().iter().all(|v| v.is_finite());
         if diverged {
             log::error!("the simulated plant diverged: stopping");
@@ -375,6 +386,44 @@ impl JointServo {
         }
     }
 
+    /// max_contact_force: past it, the reference goes back to the last one where the force was
+    /// below half of it, and the servo holds there; while it holds, it reports a fault.
+    fn guard_contact(&mut self) {
+        let max = self.params.max_contact_force;
+        let Some(w) = (max > 0.0).then(|| self.plant.wrench()).flatten() else { return };
+        let f = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        if f <= 0.5 * max && self.backed_off.is_none() {
+            self.safe_ref.copy_from_slice(&self.q_ref);
+        }
+        if f > max && self.backed_off.is_none() {
+            log::error!("contact force {f:.1} N over max_contact_force {max} N: backing off to where it was below {:.1} N and holding", 0.5 * max);
+            self.q_ref.copy_from_slice(&self.safe_ref);
+            self.qd_ref.fill(0.0);
+            self.qdd_ref.fill(0.0);
+            self.holding = true;
+            self.braking = false;
+            self.approaching = false;
+            self.backed_off = Some([w[0] / f, w[1] / f, w[2] / f]);
+        }
+        if self.backed_off.is_some() {
+            self.status.report(StatusCode::Fault, || {
+                format!("contact force passed max_contact_force {max} N: backed off, holding ({f:.1} N now)")
+            });
+        }
+    }
+
+    /// After a back-off, whether `q` would press the tool further into the contact (by more
+    /// than 0.1 mm along the force it backed off from) than the held reference does.
+    fn presses_further(&mut self, q: &[f64]) -> bool {
+        let Some(dir) = self.backed_off else { return false };
+        forward_kinematics(&self.model, &mut self.kin, &self.q_ref);
+        let held = self.kin.tip.pos;
+        forward_kinematics(&self.model, &mut self.kin, q);
+        let d = self.kin.tip.pos - held;
+        // The force points out of the surface: pressing further is moving against it.
+        d.x * dir[0] + d.y * dir[1] + d.z * dir[2] < -1e-4
+    }
+
     /// Takes a command into the reference; true when it moved the reference (taken or approached).
     fn take_command(&mut self, now: f64, cmd: Result<JointCommand, String>, dt_cycle: f64) -> bool {
         let (tol, speed) = (self.params.resume_tolerance, self.params.resume_speed);
@@ -388,6 +437,14 @@ impl JointServo {
                 return false;
             }
         };
+        if self.presses_further(&cmd.position) {
+            if self.bad_input.ready(now) {
+                log::warn!("joint_command would press further into the contact the servo backed off from: ignored");
+            }
+            self.last_cmd = Some(now);
+            return false;
+        }
+        self.backed_off = None;
         // How far a command starts from the held position (checked only while holding).
         let jump = if self.holding { max_abs_difference(&cmd.position, &self.q_ref) } else { 0.0 };
         let within = self.model.within_limits(&cmd.position, 1e-9);

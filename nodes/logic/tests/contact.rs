@@ -170,3 +170,58 @@ fn contact_surfaces_are_checked_and_push_only() {
     let world = ContactWorld { planes: vec![table] };
     assert_eq!(world.wrench(&Vector3::new(0.0, 0.0, -0.002), &Vector3::zeros()), [0.0, 0.0, 20.0, 0.0, 0.0, 0.0]);
 }
+
+#[test]
+fn past_max_contact_force_the_servo_backs_off_holds_and_takes_only_commands_away_from_the_contact() {
+    use node_logic::StatusCode;
+    let model = embedded("planar3r").unwrap();
+    let (p0, _, kin0) = tip(&model, &Q0);
+    // A wall 2 mm ahead of the tool along +x (its solid beyond), 20 kN/m.
+    let wall =
+        ContactPlane::new(p0 + Vector3::new(0.002, 0.0, 0.0), Vector3::new(-1.0, 0.0, 0.0), 2e4, 200.0, 0.0).unwrap();
+    let mut params = common::chain::servo_params();
+    params.max_contact_force = 20.0;
+    let mut plant = common::chain::dc_motor_plant(3, common::chain::planar3r_motor());
+    if let PlantConfig::DcMotor(c) = &mut plant {
+        c.contact = ContactWorld { planes: vec![wall] };
+    }
+    let (mut s, _) = JointServo::new(&model, params, &plant, &Q0).unwrap();
+    // The joint direction that moves the tip along +x (minimum norm, at Q0), at 2 cm/s.
+    let j = kin0.jacobian.rows(0, 2).into_owned();
+    let dir = j.pseudo_inverse(1e-12).unwrap() * nalgebra::Vector2::new(1.0, 0.0);
+    let at = |k: i64| -> Vec<f64> { (0..3).map(|i| Q0[i] + dir[i] * 0.02 * k as f64 * DT).collect() };
+    let command =
+        |q: Vec<f64>| Some(Ok(JointCommand { position: q, velocity: vec![0.0; 3], acceleration: vec![0.0; 3] }));
+    let (mut peak, mut faults, mut backed_at) = (0.0f64, 0, None);
+    let mut k = 0i64;
+    while k < 1500 {
+        k += 1;
+        let out = s.step(k as f64 * DT, command(at(k)));
+        let w = out.wrench.unwrap();
+        let f = (w[0] * w[0] + w[1] * w[1]).sqrt();
+        peak = peak.max(f);
+        if let Some(st) = out.status {
+            if st.code == StatusCode::Fault && st.message.contains("max_contact_force") {
+                faults += 1;
+                backed_at.get_or_insert(k);
+            }
+        }
+    }
+    let f_end = {
+        let w = s.step((k + 1) as f64 * DT, command(at(k + 1))).wrench.unwrap();
+        (w[0] * w[0] + w[1] * w[1]).sqrt()
+    };
+    k += 1;
+    println!("max_contact_force 20 N: peak {peak:.2} N, backed off at cycle {backed_at:?}, {f_end:.2} N after holding");
+    assert!(backed_at.is_some() && faults > 3, "no back-off reported ({faults} fault statuses)");
+    // It acted within a cycle of passing the bound: the peak is the bound plus at most one
+    // cycle's rise.
+    assert!(peak < 20.1, "peak contact force {peak:.2} N (measured 20.01)");
+    // Held where the force had been below half of it; commands still pressing in are ignored.
+    assert!(f_end < 10.5, "still {f_end:.2} N after backing off (measured 10.05)");
+    // A command backing away from the wall is taken, and tracking goes on.
+    let held = s.reference().0.to_vec();
+    let away: Vec<f64> = (0..3).map(|i| held[i] - dir[i] * 0.001).collect();
+    s.step((k + 1) as f64 * DT, command(away.clone()));
+    assert_eq!(s.reference().0, &away[..], "the command away from the contact was not taken");
+}

@@ -68,6 +68,7 @@ pub fn servo_params() -> ServoParams {
         resume_speed: 1.0,
         status_rate_hz: 10.0,
         external_wrench_duration: 0.1,
+        max_contact_force: 0.0,
     }
 }
 
