@@ -75,7 +75,7 @@ fn push(domain: u16, force_y: f64, seconds: f64) -> Vec<(f64, [f64; 3])> {
 }
 
 #[test]
-fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_by_the_compliance() {
+fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predicts() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 89;
     let suite = Suite::start("impedance_push", "config/scenarios/seed_impedance_push.yaml", domain, &[]);
@@ -129,9 +129,43 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_by_the_compliance() {
     // The controller's reference yields by F/K* (2 %), without overshoot (critically damped).
     assert!((dc - expected).abs() < 0.02 * expected, "reference moved {dc:.5} m, F/K* {expected}");
     assert!(peak_c < expected * 1.02, "reference overshoot: {peak_c:.5} m");
-    // The measured tip yields at least that much: the servo's own compliance (a position loop
-    // of ωn = 40 rad/s against the push) adds to it.
-    assert!(dm > 0.98 * expected && dm < 1.5 * expected, "measured tip moved {dm:.5} m");
+    // The measured tip yields the same (the servo's PID leaves no steady error of its own):
+    // measured 10.000 mm.
+    assert!(
+        (dm - expected).abs() < 0.02 * expected && (mx - x0).abs() < 0.02 * expected,
+        "measured tip moved {dm:.5} m"
+    );
+    // Its 2 % settling time against the critically damped M*, D*, K*: 1 − e^(−ωt)(1 + ωt) = 0.98
+    // at ω·t = 5.8335, ω = √(K*/M*), counted from the first sensor reading of the push.
+    let t_sensed = pushed.first().unwrap().0;
+    let settling = |s: &[(f64, Vec<f64>)], final_y: f64| {
+        let last_out = s
+            .iter()
+            .filter(|(t, _)| *t > t_sensed && *t < push_end - 0.05)
+            .filter(|(_, q)| (tip_y(q).1 - final_y).abs() > 0.02 * expected)
+            .map(|(t, _)| *t)
+            .fold(t_sensed, f64::max);
+        last_out - t_sensed
+    };
+    let predicted = 5.8335 / (500.0f64 / 2.0).sqrt();
+    let (settle_c, settle_m) = (settling(&commands, cy), settling(&states_q, my));
+    let peak_m = states_q.iter().filter(|(t, _)| *t > t_push).map(|(_, q)| tip_y(q).1 - y0).fold(f64::MIN, f64::max);
+    println!(
+        "settling (2 %): reference {settle_c:.4} s, measured tip {settle_m:.4} s, predicted {predicted:.4} s; measured peak {:.3} mm",
+        peak_m * 1e3
+    );
+    // The reference is the admittance's own response (5 %); the measured tip also yields
+    // through the position loop's compliance at once, before the admittance acts, so it
+    // settles a little sooner (measured −6.5 %; bound 15 %).
+    assert!(
+        (settle_c - predicted).abs() < 0.05 * predicted,
+        "reference settling {settle_c:.4} s, predicted {predicted:.4} s"
+    );
+    assert!(
+        (settle_m - predicted).abs() < 0.15 * predicted,
+        "measured settling {settle_m:.4} s, predicted {predicted:.4} s"
+    );
+    assert!(peak_m < expected * 1.02, "measured overshoot: {peak_m:.5} m");
     // Once the push is over the tool returns where it was held.
     let (_, q_end, _) = states.last().unwrap();
     let (xe, ye) = tip_y(q_end);
