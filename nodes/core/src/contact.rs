@@ -92,3 +92,68 @@ impl ContactWorld {
         [f.x, f.y, f.z, 0.0, 0.0, 0.0]
     }
 }
+
+/// The wrist force/torque sensor's imperfections: white noise of standard deviation `noise` on
+/// each of its six readings (N, N·m) and a constant `bias`, as a strain-gauge sensor shows them
+/// before it is tared.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SensorModel {
+    pub noise: f64,
+    pub bias: [f64; 6],
+}
+
+impl SensorModel {
+    pub fn new(noise: f64, bias: [f64; 6]) -> Result<SensorModel, ConfigError> {
+        if !(noise.is_finite() && noise >= 0.0) {
+            return Err(ConfigError::range("sensor noise", "finite and >= 0 (N, N·m)", noise));
+        }
+        if bias.iter().any(|b| !b.is_finite()) {
+            return Err(ConfigError::range("sensor bias", "finite", bias));
+        }
+        Ok(SensorModel { noise, bias })
+    }
+}
+
+/// Reproducible Gaussian samples for the sensor noise (xorshift64* and Box–Muller), without a
+/// dependency and without allocation.
+#[derive(Debug, Clone)]
+pub struct NoiseSource {
+    state: u64,
+    spare: Option<f64>,
+}
+
+impl NoiseSource {
+    pub fn new(seed: u64) -> NoiseSource {
+        NoiseSource { state: seed.max(1), spare: None }
+    }
+
+    fn uniform(&mut self) -> f64 {
+        self.state ^= self.state >> 12;
+        self.state ^= self.state << 25;
+        self.state ^= self.state >> 27;
+        // In (0, 1]: the logarithm below needs it above 0.
+        ((self.state.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+    }
+
+    /// A standard normal sample.
+    pub fn gaussian(&mut self) -> f64 {
+        if let Some(z) = self.spare.take() {
+            return z;
+        }
+        let (u, v) = (self.uniform(), self.uniform());
+        let r = (-2.0 * u.ln()).sqrt();
+        let a = std::f64::consts::TAU * v;
+        self.spare = Some(r * a.sin());
+        r * a.cos()
+    }
+
+    /// `sensed` as the sensor reads it.
+    pub fn read(&mut self, model: &SensorModel, sensed: &[f64; 6]) -> [f64; 6] {
+        let mut out = [0.0; 6];
+        for i in 0..6 {
+            let n = if model.noise > 0.0 { model.noise * self.gaussian() } else { 0.0 };
+            out[i] = sensed[i] + model.bias[i] + n;
+        }
+        out
+    }
+}

@@ -6,11 +6,11 @@ use std::fmt;
 
 use nalgebra::Vector3;
 
-use crate::contact::ContactWorld;
+use crate::contact::{ContactWorld, NoiseSource, SensorModel};
 use crate::dynamics::{crba, DynamicsData, Friction};
 use crate::error::ConfigError;
 use crate::joint_control::{ControlLaw, JointControlConfig, JointController, NominalModel};
-use crate::kinematics::{fk_and_jacobian, KinematicsData};
+use crate::kinematics::{fk_and_jacobian, forward_kinematics, KinematicsData};
 use crate::motor::{design_pd_voltage, DcMotorArm, GainDesign, MotorParams};
 use crate::RobotModel;
 
@@ -159,6 +159,9 @@ pub struct DcMotorServo {
     external: [f64; 6],
     sensed: [f64; 6],
     kin: KinematicsData,
+    sensor: SensorModel,
+    noise: NoiseSource,
+    reading: [f64; 6],
 }
 
 impl DcMotorServo {
@@ -181,13 +184,41 @@ impl DcMotorServo {
             external: [0.0; 6],
             sensed: [0.0; 6],
             kin: KinematicsData::new(model),
+            sensor: SensorModel::default(),
+            noise: NoiseSource::new(0x5EED),
+            reading: [0.0; 6],
         }
+    }
+
+    /// The wrist sensor's noise and bias.
+    pub fn with_sensor(mut self, sensor: SensorModel) -> Self {
+        self.sensor = sensor;
+        self.read_sensor();
+        self
     }
 
     /// The surfaces the tool can touch.
     pub fn with_contact(mut self, contact: ContactWorld) -> Self {
         self.contact = contact;
         self
+    }
+
+    /// The sensor's reading of the world's wrench: its bias is fixed in the tool frame, so it is
+    /// turned into the base frame at the arm's pose; then the noise.
+    fn read_sensor(&mut self) {
+        let mut w = self.sensed;
+        if self.sensor.bias.iter().any(|b| *b != 0.0) {
+            forward_kinematics(&self.model, &mut self.kin, &self.arm.q);
+            let r = self.kin.tip.rot;
+            let b = &self.sensor.bias;
+            let (f, m) = (r * Vector3::new(b[0], b[1], b[2]), r * Vector3::new(b[3], b[4], b[5]));
+            for i in 0..3 {
+                w[i] += f[i];
+                w[3 + i] += m[i];
+            }
+        }
+        let noise_only = SensorModel { bias: [0.0; 6], ..self.sensor };
+        self.reading = self.noise.read(&noise_only, &w);
     }
 
     /// The world's wrench on the tool at the arm's state, applied to the dynamics as Jᵀ·F.
@@ -246,6 +277,7 @@ impl JointPlant for DcMotorServo {
         }
         self.apply_world_wrench();
         self.arm.step(&self.model, &self.va, dt);
+        self.read_sensor();
     }
 
     fn set_external_wrench(&mut self, wrench: &[f64; 6]) {
@@ -253,7 +285,7 @@ impl JointPlant for DcMotorServo {
     }
 
     fn wrench(&self) -> Option<[f64; 6]> {
-        Some(self.sensed)
+        Some(self.reading)
     }
 
     fn positions(&self) -> &[f64] {
@@ -315,6 +347,8 @@ pub struct DcMotorConfig {
     pub nominal_friction: bool,
     /// Surfaces the tool can press into (none: free space).
     pub contact: ContactWorld,
+    /// The wrist sensor's noise and bias.
+    pub sensor: SensorModel,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -408,7 +442,9 @@ pub fn build_plant(
             let nominal = NominalModel::scaled(model, &c.motors, nominal_friction, c.nominal_mass_scale);
             let controller = JointController::new(cfg, nominal).map_err(PlantError::Config)?;
             let arm = DcMotorArm::new(model, c.motors.clone(), friction, q0).map_err(PlantError::Config)?;
-            let plant = DcMotorServo::new(model, arm, controller, control_dt).with_contact(c.contact.clone());
+            let plant = DcMotorServo::new(model, arm, controller, control_dt)
+                .with_contact(c.contact.clone())
+                .with_sensor(c.sensor);
             Ok(BuiltPlant { plant: Box::new(plant), design })
         }
     }

@@ -2,7 +2,7 @@
 //! plant's; `validate` turns them into the logic's and the plant factory's types.
 
 use manipulator_core::actuator::{ActuatorLimit, TRACKING_MARGIN};
-use manipulator_core::contact::{ContactPlane, ContactWorld};
+use manipulator_core::contact::{ContactPlane, ContactWorld, SensorModel};
 use manipulator_core::joint_control::ControlLaw;
 use manipulator_core::motor::{GainDesign, MotorParams};
 use manipulator_core::plant::{DcMotorConfig, PlantConfig};
@@ -34,6 +34,8 @@ suite_ros::parameters! {
         external_wrench_duration: f64 = 0.1, "external_wrench_duration", "> 0 (s)", |v| v > 0.0;
         /// Contact force on the wrist sensor (N) past which the servo backs off to where the force was below half of it and holds, taking then only commands that do not press further into the contact; 0: no bound.
         max_contact_force: f64 = 0.0, "max_contact_force", ">= 0 (N)", |v| v >= 0.0;
+        /// Wrist-sensor readings averaged at start-up into its tare, subtracted from every later reading (the tool must be free then); 0: none.
+        wrench_tare_samples: f64 = 0.0, "wrench_tare_samples", "an integer >= 0", |v| v >= 0.0 && v.fract() == 0.0;
     }
 }
 
@@ -83,6 +85,10 @@ suite_ros::parameters! {
         contact_damping: Vec<f64> = Vec::new(), "contact.damping";
         /// Coulomb friction coefficient of each surface; empty: frictionless.
         contact_friction: Vec<f64> = Vec::new(), "contact.friction";
+        /// Standard deviation of the wrist sensor's white noise on each reading (N, N·m).
+        sensor_noise: f64 = 0.0, "sensor.noise", ">= 0 (N, N·m)", |v| v >= 0.0;
+        /// The wrist sensor's constant bias (fx, fy, fz, tx, ty, tz in N and N·m, tool frame); empty: none.
+        sensor_bias: Vec<f64> = Vec::new(), "sensor.bias";
     }
 }
 
@@ -136,8 +142,15 @@ impl DcMotorParameters {
     fn into_config(self, motors: Vec<MotorParams>, n: usize) -> Result<DcMotorConfig, ParamError> {
         let r = |v: &PerJoint, name: &str| v.resolve(name, n);
         let contact = self.contact()?;
+        let bias: [f64; 6] = match self.sensor_bias.len() {
+            0 => [0.0; 6],
+            6 => std::array::from_fn(|i| self.sensor_bias[i]),
+            got => return Err(ParamError(format!("parameter 'sensor.bias' needs 6 values or none, got {got}"))),
+        };
+        let sensor = SensorModel::new(self.sensor_noise, bias).map_err(|e| ParamError(e.to_string()))?;
         Ok(DcMotorConfig {
             contact,
+            sensor,
             motors,
             law: self.law,
             natural_frequency: self.natural_frequency,
@@ -195,6 +208,7 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
         status_rate_hz: 10.0,
         external_wrench_duration: s.external_wrench_duration,
         max_contact_force: s.max_contact_force,
+        wrench_tare_samples: s.wrench_tare_samples as usize,
     };
     Ok(Config { servo, plant, initial_positions, limits })
 }

@@ -61,6 +61,9 @@ pub struct ServoParams {
     /// Contact force (N) at which the servo backs off to where the force was below half of it
     /// and holds; 0: no bound.
     pub max_contact_force: f64,
+    /// Readings of the wrist sensor averaged at start-up into its tare (subtracted from every
+    /// later reading; the tool must be free then); 0: none.
+    pub wrench_tare_samples: usize,
 }
 
 /// A push on the tool from outside (a person, a test), as it arrived.
@@ -139,6 +142,11 @@ pub struct JointServo {
     /// After a back-off: the force's direction (base frame), until a command that does not
     /// press further along it is taken.
     backed_off: Option<[f64; 3]>,
+    /// This period's sensor reading in the tool frame, less the tare.
+    sensed: Option<[f64; 6]>,
+    /// The tare's running sum and count, and the tare once taken.
+    tare_sum: ([f64; 6], usize),
+    tare: [f64; 6],
 }
 
 impl JointServo {
@@ -195,6 +203,9 @@ impl JointServo {
             kin: KinematicsData::new(model),
             safe_ref: q0.to_vec(),
             backed_off: None,
+            sensed: None,
+            tare_sum: ([0.0; 6], 0),
+            tare: [0.0; 6],
         })
     }
 
@@ -233,7 +244,7 @@ impl JointServo {
             let t = now - (periods - 1 - k) as f64 * dt_cycle;
             diverged |= self.period(t, if k + 1 == periods { command.take() } else { None }, dt_cycle);
         }
-        let wrench = self.plant.wrench().map(|w| rotate(&self.model, &mut self.kin, self.plant.positions(), &w, true));
+        let wrench = self.sensed;
         let plant = self.plant.as_ref();
         ServoOutput {
             wrench,
@@ -330,6 +341,7 @@ impl JointServo {
         for _ in 0..self.params.substeps {
             self.plant.step(dt);
         }
+        self.read_sensor();
         self.guard_contact();
         let diverged = !self.plant.positions().iter().all(|v| v.is_finite());
         if diverged {
@@ -388,9 +400,34 @@ impl JointServo {
 
     /// max_contact_force: past it, the reference goes back to the last one where the force was
     /// below half of it, and the servo holds there; while it holds, it reports a fault.
+    /// The plant's sensor reading in the tool frame, tared: the first `wrench_tare_samples`
+    /// readings are averaged into the tare (and reported untared meanwhile).
+    fn read_sensor(&mut self) {
+        let Some(w) = self.plant.wrench() else { return };
+        let mut w = rotate(&self.model, &mut self.kin, self.plant.positions(), &w, true);
+        let want = self.params.wrench_tare_samples;
+        let (sum, n) = &mut self.tare_sum;
+        if *n < want {
+            for i in 0..6 {
+                sum[i] += w[i];
+            }
+            *n += 1;
+            if *n == want {
+                self.tare = sum.map(|v| v / want as f64);
+                log::info!("wrist sensor tared over {want} readings: {:?}", self.tare);
+            }
+        }
+        for i in 0..6 {
+            w[i] -= self.tare[i];
+        }
+        self.sensed = Some(w);
+    }
+
     fn guard_contact(&mut self) {
         let max = self.params.max_contact_force;
-        let Some(w) = (max > 0.0).then(|| self.plant.wrench()).flatten() else { return };
+        let Some(wt) = (max > 0.0).then_some(self.sensed).flatten() else { return };
+        // The force in the base frame (its norm is the tool frame's).
+        let w = rotate(&self.model, &mut self.kin, self.plant.positions(), &wt, false);
         let f = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
         if f <= 0.5 * max && self.backed_off.is_none() {
             self.safe_ref.copy_from_slice(&self.q_ref);

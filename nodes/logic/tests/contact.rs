@@ -225,3 +225,48 @@ fn past_max_contact_force_the_servo_backs_off_holds_and_takes_only_commands_away
     s.step((k + 1) as f64 * DT, command(away.clone()));
     assert_eq!(s.reference().0, &away[..], "the command away from the contact was not taken");
 }
+
+#[test]
+fn the_sensor_has_its_noise_and_bias_in_the_tool_frame_and_a_tare_removes_the_bias() {
+    use manipulator_core::contact::SensorModel;
+    let model = embedded("planar3r").unwrap();
+    let (sigma, bias) = (0.5, [1.0, -2.0, 0.5, 0.1, 0.0, -0.05]);
+    let run = |tare: usize| -> (Vec<[f64; 6]>, Vec<f64>) {
+        let mut plant = common::chain::dc_motor_plant(3, common::chain::planar3r_motor());
+        if let PlantConfig::DcMotor(c) = &mut plant {
+            c.sensor = SensorModel::new(sigma, bias).unwrap();
+        }
+        let mut params = common::chain::servo_params();
+        params.wrench_tare_samples = tare;
+        let (mut s, _) = JointServo::new(&model, params, &plant, &Q0).unwrap();
+        let readings: Vec<[f64; 6]> = (0..3000).map(|c| s.step(c as f64 * DT, hold()).wrench.unwrap()).collect();
+        (readings, s.plant().positions().to_vec())
+    };
+    let stats = |r: &[[f64; 6]], i: usize| {
+        let n = r.len() as f64;
+        let mean = r.iter().map(|w| w[i]).sum::<f64>() / n;
+        let sd = (r.iter().map(|w| (w[i] - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        (mean, sd)
+    };
+    let (raw, q_after) = run(0);
+    let raw = &raw[500..];
+    let worst_mean = (0..6).map(|i| (stats(raw, i).0 - bias[i]).abs()).fold(0.0, f64::max);
+    let worst_sd = (0..6).map(|i| (stats(raw, i).1 / sigma - 1.0).abs()).fold(0.0, f64::max);
+    println!("sensor: mean within {worst_mean:.4} of the bias, σ within {:.2} % of {sigma}", worst_sd * 100.0);
+    // 2500 readings: the mean's standard error is σ/50 = 0.01, the σ estimate's about 1.4 %.
+    assert!(worst_mean < 0.04 && worst_sd < 0.06, "mean off by {worst_mean}, σ off by {worst_sd}");
+    // A noisy reading moves nothing: the arm held still (no force acts on it).
+    let moved = q_after.iter().zip(&Q0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(moved < 1e-9, "moved {moved:.2e} rad");
+    // Tared over its first 500 readings: what remains is the noise about zero.
+    let (tared, _) = run(500);
+    let tared = &tared[500..];
+    let worst = (0..6).map(|i| stats(tared, i).0.abs()).fold(0.0, f64::max);
+    println!("tared: mean within {worst:.4} of zero");
+    // The tare's own error is σ/√500 = 0.022 and the mean's 0.01: bound about 3 of both.
+    assert!(worst < 0.08, "tared mean {worst}");
+    assert!(
+        SensorModel::new(-0.1, [0.0; 6]).is_err()
+            && SensorModel::new(0.1, [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]).is_err()
+    );
+}

@@ -55,6 +55,7 @@ pub fn dc_motor_plant(n: usize, motor: MotorParams) -> PlantConfig {
         nominal_mass_scale: 1.0,
         nominal_friction: true,
         contact: Default::default(),
+        sensor: Default::default(),
     }))
 }
 
@@ -69,6 +70,7 @@ pub fn servo_params() -> ServoParams {
         status_rate_hz: 10.0,
         external_wrench_duration: 0.1,
         max_contact_force: 0.0,
+        wrench_tare_samples: 0,
     }
 }
 
