@@ -175,14 +175,7 @@ fn benches(c: &mut Criterion) {
         let (q, qd) = (config(model), vec![0.2; model.nq()]);
         let (mut dd, mut fd) = (DynamicsData::new(model), ForceData::new(model, &task));
         let sel = Selection::new([true, true, false, true, true, true], nalgebra::Matrix3::identity()).unwrap();
-        let hg = HybridGains {
-            kp: [400.0; 6],
-            kd: [40.0; 6],
-            kf: [1.0; 6],
-            ki: [5.0; 6],
-            damping: [30.0; 6],
-            mass: [1.5; 6],
-        };
+        let hg = HybridGains::uniform(400.0, 40.0, 1.0, 5.0, 30.0, 1.5);
         let mut law = HybridForcePosition::new(sel, hg).unwrap();
         let six = [0.01; 6];
         let input = ForceInput {

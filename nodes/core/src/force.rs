@@ -556,6 +556,13 @@ pub struct HybridGains {
     pub mass: [f64; 6],
 }
 
+impl HybridGains {
+    /// The same gains on every axis of {T}.
+    pub fn uniform(kp: f64, kd: f64, kf: f64, ki: f64, damping: f64, mass: f64) -> HybridGains {
+        HybridGains { kp: [kp; 6], kd: [kd; 6], kf: [kf; 6], ki: [ki; 6], damping: [damping; 6], mass: [mass; 6] }
+    }
+}
+
 /// Hybrid force/position control on the full pose (6 task rows) with the Cartesian dynamic
 /// model, decoupled per axis of {T}: force = μ − F + M_X·(S·a_p + (I − S)·a_f), so that the
 /// tool's acceleration is exactly Ẍ = S·a_p + (I − S)·a_f, with

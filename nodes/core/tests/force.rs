@@ -14,8 +14,8 @@ use manipulator_core::task::{TaskKind, TaskSpace};
 use manipulator_core::{ConfigError, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3};
 
-// Bounds (relative, deterministic seeds): about ten times the worst figure measured on the
-// shipped models, printed by each test (README "Tests").
+// Bounds (relative, deterministic seeds): five to fifteen times the worst figure measured on
+// the shipped models (3.7e-12, 7.6e-13, 2.0e-11), printed by each test (README "Tests").
 const FULL_BOUND: f64 = 5e-11;
 const SIMPLIFIED_BOUND: f64 = 5e-12;
 const HYBRID_BOUND: f64 = 1e-10;
@@ -90,6 +90,25 @@ fn regular_config(rng: &mut Rng, model: &RobotModel, task: &TaskSpace) -> Vec<f6
     }
 }
 
+/// A random regular state with a random error, error rate, reference acceleration and
+/// external wrench in the task rows.
+struct Case {
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    e: Vec<f64>,
+    ed: Vec<f64>,
+    xdd_ref: Vec<f64>,
+    f: Vec<f64>,
+}
+
+fn random_case(rng: &mut Rng, model: &RobotModel, task: &TaskSpace) -> Case {
+    let (n, m) = (model.nq(), task.dim());
+    let q = regular_config(rng, model, task);
+    let qd = vec(rng, n, 1.0);
+    let (e, ed, xdd_ref, f) = (vec(rng, m, 0.05), vec(rng, m, 0.3), vec(rng, m, 2.0), vec(rng, m, 20.0));
+    Case { q, qd, e, ed, xdd_ref, f }
+}
+
 fn norm(v: &DVector<f64>) -> f64 {
     v.amax()
 }
@@ -103,10 +122,7 @@ fn full_impedance_imposes_the_desired_mass_damping_and_stiffness() {
         let mut dd = DynamicsData::new(&model);
         let mut fd = ForceData::new(&model, &task);
         for trial in 0..20 {
-            let q = regular_config(&mut rng, &model, &task);
-            let qd = vec(&mut rng, n, 1.0);
-            let (e, ed, xdd_ref, f) =
-                (vec(&mut rng, m, 0.05), vec(&mut rng, m, 0.3), vec(&mut rng, m, 2.0), vec(&mut rng, m, 20.0));
+            let Case { q, qd, e, ed, xdd_ref, f } = random_case(&mut rng, &model, &task);
             let null = vec(&mut rng, n, 5.0);
             let gains = ImpedanceGains::new(
                 spd(&mut rng, m, 0.5, 5.0),
@@ -156,14 +172,11 @@ fn simplified_impedance_keeps_the_arm_inertia_and_scales_the_force() {
     let mut rng = Rng::new(7);
     let mut worst: f64 = 0.0;
     for (name, model, task) in cases() {
-        let (n, m) = (model.nq(), task.dim());
+        let m = task.dim();
         let mut dd = DynamicsData::new(&model);
         let mut fd = ForceData::new(&model, &task);
         for _ in 0..10 {
-            let q = regular_config(&mut rng, &model, &task);
-            let qd = vec(&mut rng, n, 1.0);
-            let (e, ed, xdd_ref, f) =
-                (vec(&mut rng, m, 0.05), vec(&mut rng, m, 0.3), vec(&mut rng, m, 2.0), vec(&mut rng, m, 20.0));
+            let Case { q, qd, e, ed, xdd_ref, f } = random_case(&mut rng, &model, &task);
             let kfd: Vec<f64> = (0..m).map(|_| rng.range(0.2, 3.0)).collect();
             let gains = ImpedanceGains::new(
                 DMatrix::identity(m, m),
@@ -348,14 +361,7 @@ fn hybrid_control_decouples_position_and_force_axes_of_the_task_frame() {
             let axis = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)).normalize();
             let frame = manipulator_core::kinematics::axis_angle_matrix(&axis, rng.range(-3.0, 3.0));
             let axes = [rng.uniform() < 0.5, rng.uniform() < 0.5, false, true, rng.uniform() < 0.5, true];
-            let gains = HybridGains {
-                kp: [400.0; 6],
-                kd: [40.0; 6],
-                kf: [1.0; 6],
-                ki: [5.0; 6],
-                damping: [30.0; 6],
-                mass: [1.5; 6],
-            };
+            let gains = HybridGains::uniform(400.0, 40.0, 1.0, 5.0, 30.0, 1.5);
             let mut law = HybridForcePosition::new(Selection::new(axes, frame).unwrap(), gains).unwrap();
             let (e, ed, xdd_ref, f) =
                 (vec(&mut rng, 6, 0.05), vec(&mut rng, 6, 0.3), vec(&mut rng, 6, 2.0), vec(&mut rng, 6, 20.0));
@@ -489,8 +495,7 @@ fn bad_gains_and_inputs_are_refused_with_the_reason() {
     assert_eq!(Selection::from_matrix(&s, Matrix3::identity()).unwrap().axes, [true, true, false, true, true, true]);
 
     let sel = Selection::new([true, true, false, true, true, true], Matrix3::identity()).unwrap();
-    let good =
-        HybridGains { kp: [1.0; 6], kd: [1.0; 6], kf: [1.0; 6], ki: [0.0; 6], damping: [1.0; 6], mass: [1.0; 6] };
+    let good = HybridGains::uniform(1.0, 1.0, 1.0, 0.0, 1.0, 1.0);
     assert!(HybridForcePosition::new(sel, HybridGains { mass: [1.0, 1.0, 0.0, 1.0, 1.0, 1.0], ..good }).is_err());
     assert!(HybridForcePosition::new(sel, HybridGains { kp: [-1.0; 6], ..good }).is_err());
     assert!(Admittance::new(&[1.0], &[-1.0], &[1.0], 1e-3).is_err());

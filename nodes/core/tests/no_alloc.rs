@@ -226,8 +226,7 @@ fn force_laws_do_not_allocate() {
     let six = [0.01, -0.02, 0.01, 0.05, 0.0, -0.03];
     let gains = ImpedanceGains::diagonal(&[2.0; 6], &[40.0; 6], &[500.0; 6], &[1.0; 6]).unwrap();
     let sel = Selection::new([true, true, false, true, true, true], nalgebra::Matrix3::identity()).unwrap();
-    let hg =
-        HybridGains { kp: [400.0; 6], kd: [40.0; 6], kf: [1.0; 6], ki: [5.0; 6], damping: [30.0; 6], mass: [1.5; 6] };
+    let hg = HybridGains::uniform(400.0, 40.0, 1.0, 5.0, 30.0, 1.5);
     let mut hybrid = HybridForcePosition::new(sel, hg).unwrap();
     let mut adm = Admittance::new(&[2.0; 6], &[40.0; 6], &[500.0; 6], 1e-3).unwrap();
     let k = nalgebra::DMatrix::from_diagonal_element(6, 6, 500.0);

@@ -398,8 +398,6 @@ impl JointServo {
         }
     }
 
-    /// max_contact_force: past it, the reference goes back to the last one where the force was
-    /// below half of it, and the servo holds there; while it holds, it reports a fault.
     /// The plant's sensor reading in the tool frame, tared: the first `wrench_tare_samples`
     /// readings are averaged into the tare (and reported untared meanwhile).
     fn read_sensor(&mut self) {
@@ -423,12 +421,14 @@ impl JointServo {
         self.sensed = Some(w);
     }
 
+    /// max_contact_force: past it, the reference goes back to the last one where the force was
+    /// below half of it, and the servo holds there; while it holds, it reports a fault.
     fn guard_contact(&mut self) {
         let max = self.params.max_contact_force;
         let Some(wt) = (max > 0.0).then_some(self.sensed).flatten() else { return };
-        // The force in the base frame (its norm is the tool frame's).
-        let w = rotate(&self.model, &mut self.kin, self.plant.positions(), &wt, false);
-        let f = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        // The norm is the same in either frame: the base frame is needed only for the direction
+        // remembered at a back-off.
+        let f = (wt[0] * wt[0] + wt[1] * wt[1] + wt[2] * wt[2]).sqrt();
         if f <= 0.5 * max && self.backed_off.is_none() {
             self.safe_ref.copy_from_slice(&self.q_ref);
         }
@@ -440,6 +440,7 @@ impl JointServo {
             self.holding = true;
             self.braking = false;
             self.approaching = false;
+            let w = rotate(&self.model, &mut self.kin, self.plant.positions(), &wt, false);
             self.backed_off = Some([w[0] / f, w[1] / f, w[2] / f]);
         }
         if self.backed_off.is_some() {
