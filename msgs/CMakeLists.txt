@@ -13,6 +13,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GoalStatus.msg"
   "msg/NodeStatus.msg"
   "msg/Goal.msg"
+  "msg/ForceGoal.msg"
+  "msg/ForceStatus.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

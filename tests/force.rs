@@ -173,3 +173,122 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     println!("after the push: back within {:.4} mm", back * 1e3);
     assert!(back < 5e-4, "not back after the push: {back:.5} m");
 }
+
+/// (time on [`epoch`], message) of every sample of a topic.
+type Timed<M> = Arc<std::sync::Mutex<Vec<(f64, M)>>>;
+
+/// Records every sample on `topic` until `stop`.
+fn topic_recorder<M: RosMessage>(
+    domain: u16,
+    topic: &'static str,
+    stop: Arc<AtomicBool>,
+) -> (Timed<M>, std::thread::JoinHandle<()>) {
+    let out: Timed<M> = Default::default();
+    let o2 = out.clone();
+    let h = std::thread::spawn(move || {
+        let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
+        let name = format!("test_rec_{}", topic.replace('/', "_"));
+        let mut node =
+            ctx.new_node(ros2_client::NodeName::new("/", &name).unwrap(), ros2_client::NodeOptions::new()).unwrap();
+        let qos =
+            ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 });
+        let t =
+            node.create_topic(&ros2_client::Name::parse(&format!("/{topic}")).unwrap(), M::type_name(), &qos).unwrap();
+        let sub = node.create_subscription::<M>(&t, Some(qos)).unwrap();
+        while !stop.load(Ordering::SeqCst) {
+            while let Ok(Some((m, _))) = sub.take() {
+                o2.lock().unwrap().push((epoch().elapsed().as_secs_f64(), m));
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    });
+    (out, h)
+}
+
+#[test]
+fn the_vp6242_presses_10_n_on_a_table_while_sliding_10_cm_and_holds_force_and_path() {
+    // Measured here (2 vCPU): |F − 10 N| ≤ 0.16 N, lowest 9.84 N, |x − x*| ≤ 0.18 mm; the
+    // bounds are the (±5 % of 10 N, 1 mm), about 3 and 5 times those. Sliding away from
+    // the base instead (+x) ends near the stretched-arm singularity (w 0.001), where the force
+    // wavered by 0.33-0.41 N: the scenario slides towards the base.
+    use manipulator_msgs::manipulator_msgs::CartesianReference;
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let domain = 94;
+    let suite = Suite::start("hybrid_polish", "config/scenarios/seed_hybrid_polish.yaml", domain, &[]);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
+    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
+    let (refs, h_r) = topic_recorder::<CartesianReference>(domain, "reference/cartesian", stop.clone());
+    std::thread::sleep(Duration::from_millis(1000));
+    let run =
+        suite.send_goal(&["press", "--force", "10", "--along", "-z", "--slide", "-0.1", "0", "0", "--duration", "5"]);
+    std::thread::sleep(Duration::from_millis(300));
+    stop.store(true, Ordering::SeqCst);
+    let _ = (h_states.join(), h_w.join(), h_r.join());
+    drop(suite);
+    println!("send_goal press: {} {}", run.stdout.trim(), run.stderr.trim());
+    assert_eq!(run.code, 0, "{run:?}");
+    let states = states.lock().unwrap().clone();
+    let wrenches = wrenches.lock().unwrap();
+    let refs = refs.lock().unwrap();
+    assert!(
+        states.len() > 5000 && wrenches.len() > 5000 && refs.len() > 4000,
+        "{} {} {}",
+        states.len(),
+        wrenches.len(),
+        refs.len()
+    );
+
+    let model = embedded("vp6242").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    let mut tip = |q: &[f64]| {
+        forward_kinematics(&model, &mut kin, q);
+        kin.tip
+    };
+    // The measured pose at a time: the newest joint state not after it.
+    let at = |t: f64| -> &Vec<f64> {
+        let i = states.partition_point(|s| s.0 <= t).saturating_sub(1);
+        &states[i].1
+    };
+    // The normal force the tool exerts on the table: the sensor's force on the tool, turned into
+    // the base frame at the measured pose, z (the table pushes back up).
+    let normal: Vec<(f64, f64)> = wrenches
+        .iter()
+        .map(|(t, w)| {
+            let r = tip(at(*t)).rot;
+            let f = &w.wrench.force;
+            (*t, (r * nalgebra::Vector3::new(f.x, f.y, f.z)).z)
+        })
+        .collect();
+    let contact = normal.iter().find(|(_, f)| *f > 0.0).expect("never in contact").0;
+    let (slide_start, slide_end) = (refs.first().unwrap().0, refs.last().unwrap().0);
+    println!("contact at {:.3} s, slide {:.3}..{:.3} s (on the recorders' clock)", contact, slide_start, slide_end);
+    assert!(slide_start > contact + 0.5, "the slide started before the force settled");
+    // From 0.5 s after contact to the end of the slide: 10 N ± 5 %, never losing contact.
+    let window: Vec<f64> = normal.iter().filter(|(t, _)| *t > contact + 0.5 && *t <= slide_end).map(|s| s.1).collect();
+    let worst = window.iter().map(|f| (f - 10.0).abs()).fold(0.0, f64::max);
+
+    let lowest = window.iter().cloned().fold(f64::INFINITY, f64::min);
+    println!("normal force from contact + 0.5 s to the slide's end: {} samples, |F − 10| ≤ {worst:.3} N, lowest {lowest:.3} N", window.len());
+    assert!(window.len() > 4000 && worst < 0.5, "normal force off by {worst} N");
+    assert!(lowest > 9.5, "contact weakened to {lowest} N");
+    // The tangential position against the reference at the same time (a reference sample
+    // reaches the measured state about two periods later: at most 3.75 cm/s · 3 ms = 0.11 mm).
+    let mut worst_x: f64 = 0.0;
+    let mut worst_y: f64 = 0.0;
+    for (t, r) in refs.iter() {
+        let p = tip(at(*t)).pos;
+        worst_x = worst_x.max((p.x - r.pose.position.x).abs());
+        worst_y = worst_y.max((p.y - r.pose.position.y).abs());
+    }
+    let (p0, p1) = (tip(at(slide_start)).pos, tip(at(slide_end + 0.2)).pos);
+    println!(
+        "tangential: |x − x*| ≤ {:.3} mm, |y − y*| ≤ {:.3} mm; moved {:.2} mm along x, z {:.3} mm (sinking into the table)",
+        worst_x * 1e3,
+        worst_y * 1e3,
+        (p1.x - p0.x) * 1e3,
+        (p1.z - p0.z) * 1e3
+    );
+    assert!(worst_x < 1e-3 && worst_y < 1e-3, "off the path: x {worst_x} m, y {worst_y} m");
+    assert!((p1.x - p0.x + 0.1).abs() < 1e-3, "slid {} m", p1.x - p0.x);
+}

@@ -1,4 +1,4 @@
-# Joint reference: q*, dq*/dt and d2q*/dt2 by joint name (acceleration may be empty).
+# Joint reference: q*, its first and second time derivatives, by joint name (acceleration may be empty).
 std_msgs/Header header
 string[] name
 float64[] position

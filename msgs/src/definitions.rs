@@ -32,6 +32,8 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
     ("manipulator_msgs/GoalStatus", include_str!("../msg/GoalStatus.msg")),
     ("manipulator_msgs/NodeStatus", include_str!("../msg/NodeStatus.msg")),
     ("manipulator_msgs/Goal", include_str!("../msg/Goal.msg")),
+    ("manipulator_msgs/ForceGoal", include_str!("../msg/ForceGoal.msg")),
+    ("manipulator_msgs/ForceStatus", include_str!("../msg/ForceStatus.msg")),
 ];
 
 pub fn definition(name: &str) -> Option<&'static str> {

@@ -306,7 +306,7 @@ pub mod trajectory_msgs {
 /// The suite's own messages: `msg/*.msg` in this folder.
 pub mod manipulator_msgs {
     use super::builtin_interfaces::Time;
-    use super::geometry_msgs::{Accel, Pose, Twist};
+    use super::geometry_msgs::{Accel, Pose, Quaternion, Twist, Wrench};
     use super::std_msgs::Header;
     use super::*;
 
@@ -400,5 +400,51 @@ pub mod manipulator_msgs {
         pub const JOINT_LIMIT: u8 = 3;
         pub const STALE_INPUT: u8 = 4;
         pub const FAULT: u8 = 5;
+    }
+
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct ForceGoal {
+        pub header: Header,
+        pub command: u8,
+        pub frame_orientation: Quaternion,
+        pub position_axes: Vec<bool>,
+        pub wrench: Wrench,
+        pub contact_timeout: f64,
+    }
+    ros_message!("manipulator_msgs", ForceGoal);
+
+    impl ForceGoal {
+        pub const PRESS: u8 = 0;
+        pub const RELEASE: u8 = 1;
+    }
+
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct ForceStatus {
+        pub header: Header,
+        pub goal_stamp: Time,
+        pub state: u8,
+        pub wrench: Wrench,
+        pub force_error: f64,
+        pub reason: String,
+    }
+    ros_message!("manipulator_msgs", ForceStatus);
+
+    impl ForceStatus {
+        pub const SEEKING: u8 = 1;
+        pub const IN_CONTACT: u8 = 2;
+        pub const RELEASED: u8 = 3;
+        pub const ABORTED: u8 = 4;
+        pub const REJECTED: u8 = 5;
+
+        pub fn state_name(state: u8) -> &'static str {
+            match state {
+                Self::SEEKING => "seeking contact",
+                Self::IN_CONTACT => "in contact",
+                Self::RELEASED => "released",
+                Self::ABORTED => "aborted",
+                Self::REJECTED => "rejected",
+                _ => "unknown",
+            }
+        }
     }
 }

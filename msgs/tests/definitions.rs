@@ -370,12 +370,15 @@ fn text_fields(text: &str) -> Vec<(String, String)> {
 
 #[test]
 fn rust_types_mirror_the_msg_files() {
+    let e_path = |name: &str| format!("{}/msg/{name}", env!("CARGO_MANIFEST_DIR"));
     let cases: Vec<(&str, Vec<(String, String)>)> = vec![
         ("CartesianReference.msg", rust_fields::<CartesianReference>()),
         ("JointReference.msg", rust_fields::<JointReference>()),
         ("GoalStatus.msg", rust_fields::<GoalStatus>()),
         ("NodeStatus.msg", rust_fields::<NodeStatus>()),
         ("Goal.msg", rust_fields::<Goal>()),
+        ("ForceGoal.msg", rust_fields::<ForceGoal>()),
+        ("ForceStatus.msg", rust_fields::<ForceStatus>()),
     ];
     for (file, rust) in cases {
         let msg = msg_fields(file);
@@ -388,9 +391,16 @@ fn rust_types_mirror_the_msg_files() {
     for e in std::fs::read_dir(dir).unwrap() {
         let name = e.unwrap().file_name().to_string_lossy().to_string();
         assert!(cmake.contains(&format!("\"msg/{name}\"")), "CMakeLists.txt does not generate {name}");
+        // rosidl copies comments into C comments of the generated headers: a `*/` there ends
+        // the comment and the package no longer compiles (issue 16 found it in JointReference).
+        let text = std::fs::read_to_string(e_path(&name)).unwrap();
+        assert!(
+            !text.contains("*/") && !text.contains("/*"),
+            "{name}: a comment with */ or /* breaks rosidl's C headers"
+        );
         n += 1;
     }
-    assert_eq!(n, 5);
+    assert_eq!(n, 7);
 }
 
 #[test]
@@ -415,6 +425,20 @@ fn constants_match_the_msg_files() {
         ("FAULT", NodeStatus::FAULT),
     ] {
         assert!(text.contains(&format!("uint8 {name}={v}")), "NodeStatus.{name}");
+    }
+    let text = std::fs::read_to_string(format!("{}/msg/ForceGoal.msg", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    for (name, v) in [("PRESS", ForceGoal::PRESS), ("RELEASE", ForceGoal::RELEASE)] {
+        assert!(text.contains(&format!("uint8 {name}={v}")), "ForceGoal.{name}");
+    }
+    let text = std::fs::read_to_string(format!("{}/msg/ForceStatus.msg", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    for (name, v) in [
+        ("SEEKING", ForceStatus::SEEKING),
+        ("IN_CONTACT", ForceStatus::IN_CONTACT),
+        ("RELEASED", ForceStatus::RELEASED),
+        ("ABORTED", ForceStatus::ABORTED),
+        ("REJECTED", ForceStatus::REJECTED),
+    ] {
+        assert!(text.contains(&format!("uint8 {name}={v}")), "ForceStatus.{name}");
     }
 }
 
@@ -446,6 +470,8 @@ fn bag_schemas_mirror_the_rust_types_and_carry_every_dependency() {
         ("manipulator_msgs/GoalStatus", rust_fields::<GoalStatus>()),
         ("manipulator_msgs/NodeStatus", rust_fields::<NodeStatus>()),
         ("manipulator_msgs/Goal", rust_fields::<Goal>()),
+        ("manipulator_msgs/ForceGoal", rust_fields::<ForceGoal>()),
+        ("manipulator_msgs/ForceStatus", rust_fields::<ForceStatus>()),
     ];
     assert_eq!(rust.len(), DEFINITIONS.len(), "every definition has its Rust mirror checked");
     for (name, fields) in rust {

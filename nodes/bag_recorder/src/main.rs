@@ -19,7 +19,9 @@ use std::time::{Instant, SystemTime, UNIX_EPOCH};
 
 use manipulator_msgs::definitions::ros2msg_schema;
 use manipulator_msgs::geometry_msgs::{PoseStamped, WrenchStamped};
-use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, JointReference, NodeStatus};
+use manipulator_msgs::manipulator_msgs::{
+    CartesianReference, ForceGoal, ForceStatus, Goal, GoalStatus, JointReference, NodeStatus,
+};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64, Float64MultiArray};
 use manipulator_msgs::RosMessage;
@@ -145,6 +147,9 @@ fn main() {
             channel::<Float64MultiArray>(&mut node, w, "motor/voltage")?,
             channel::<Float64MultiArray>(&mut node, w, "motor/current")?,
             channel::<WrenchStamped>(&mut node, w, "wrench")?,
+            channel::<ForceGoal>(&mut node, w, "force_goal")?,
+            channel::<WrenchStamped>(&mut node, w, "goal_wrench")?,
+            channel::<ForceStatus>(&mut node, w, "force_status")?,
         ])
     })();
     let mut channels = made.unwrap_or_else(|e| fail(e));

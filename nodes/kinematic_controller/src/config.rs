@@ -5,6 +5,7 @@ use manipulator_core::actuator::ActuatorLimit;
 use manipulator_core::force::Admittance;
 use manipulator_core::redundancy::{CriterionGains, Regularisation, ResolverConfig, SecondaryTask, SingularityScaling};
 use manipulator_core::RobotModel;
+use node_logic::hybrid_force::ForceParams;
 use node_logic::kinematic_controller::{ControllerParams, KinematicController};
 use serde::{Deserialize, Serialize};
 use suite_ros::declare::Live;
@@ -73,6 +74,18 @@ suite_ros::parameters! {
         admittance_damping: Vec<f64> = Vec::new(), "admittance.damping";
         /// Admittance K* (N/m, N·m/rad; six values, >= 0; 0: the tool drifts with the push).
         admittance_stiffness: Vec<f64> = Vec::new(), "admittance.stiffness";
+        /// Force goals (force_goal): K_f, the tool's speed along a force axis per newton of force error (m/s/N); against a surface of stiffness k the force settles with the time constant 1/(k·K_f).
+        force_gain: Live<f64> = 0.0005, "force.gain", "> 0 (m/s/N)", |v| v > 0.0;
+        /// K_i, the speed per newton-second of integrated force error (m/s/(N·s)); 0: none (the loop already integrates the position).
+        force_integral_gain: Live<f64> = 0.0, "force.integral_gain", ">= 0 (m/s/(N·s))", |v| v >= 0.0;
+        /// The largest speed along a force axis, also the approach speed before contact (m/s).
+        force_max_speed: Live<f64> = 0.01, "force.max_speed", "> 0 (m/s)", |v| v > 0.0;
+        /// The exerted force along the setpoint that counts as contact (N).
+        force_contact_force: Live<f64> = 1.0, "force.contact_force", "> 0 (N)", |v| v > 0.0;
+        /// A force goal that has touched nothing this long is aborted and holds (s), unless the goal gives its own.
+        force_contact_timeout: Live<f64> = 5.0, "force.contact_timeout", "> 0 (s)", |v| v > 0.0;
+        /// The largest force setpoint accepted (N).
+        force_max_force: Live<f64> = 50.0, "force.max_force", "> 0 (N)", |v| v > 0.0;
     }
 }
 
@@ -95,6 +108,9 @@ pub fn apply_live(p: &ControllerParameters, logic: &mut KinematicController) {
         }
     }
     logic.set_params(p.controller_params());
+    if let Some(f) = logic.force_mut() {
+        f.set_params(p.force_params());
+    }
 }
 
 pub struct Config {
@@ -118,6 +134,21 @@ impl ControllerParameters {
             state_timeout: self.state_timeout.0,
             max_tracking_error: self.max_tracking_error.0,
             status_rate_hz: 10.0,
+        }
+    }
+
+    /// The force loop's parameters (the wrench counts as silent after state_timeout, as the
+    /// joint states do).
+    pub fn force_params(&self) -> ForceParams {
+        ForceParams {
+            gain: self.force_gain.0,
+            integral_gain: self.force_integral_gain.0,
+            max_speed: self.force_max_speed.0,
+            contact_force: self.force_contact_force.0,
+            contact_timeout: self.force_contact_timeout.0,
+            max_force: self.force_max_force.0,
+            wrench_timeout: self.state_timeout.0,
+            feedback_period: 0.05,
         }
     }
 

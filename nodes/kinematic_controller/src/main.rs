@@ -8,7 +8,9 @@
 //! `output` says, `controller_status` (manipulator_msgs/NodeStatus) and, while a Cartesian
 //! reference drives it, `time_scale` (std_msgs/Float64: the share of the reference's speed it
 //! follows, for the generator); with `admittance.*` set, sub `wrench` (geometry_msgs/WrenchStamped,
-//! the wrist sensor, in the tip link's or the base frame) offsets the reference by the admittance.
+//! the wrist sensor, in the tip link's or the base frame) offsets the reference by the admittance
+//! and feeds the force goals: sub `force_goal` (manipulator_msgs/ForceGoal) and `goal_wrench`
+//! (WrenchStamped, a new setpoint), pub `force_status` (manipulator_msgs/ForceStatus).
 
 mod config;
 mod messages;
@@ -16,16 +18,17 @@ mod output;
 
 use manipulator_core::redundancy::RedundancyResolver;
 use manipulator_msgs::geometry_msgs::{Twist, TwistStamped, WrenchStamped};
-use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, JointReference};
+use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, ForceGoal, ForceStatus, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Float64;
+use node_logic::hybrid_force::HybridForce;
 use node_logic::kinematic_controller::{ControllerInput, KinematicController, Source};
 use node_logic::LogThrottle;
 use suite_ros::actuator::{log_limits, ActuatorParameters};
 use suite_ros::convert::frame_wrench;
 use suite_ros::declare::Declared;
 use suite_ros::fail;
-use suite_ros::node::{stream_pub_qos, stream_qos, take_latest, NodeSetup};
+use suite_ros::node::{reliable_qos, stream_pub_qos, stream_qos, take_latest, NodeSetup};
 use suite_ros::status::StatusPublisher;
 
 fn main() {
@@ -47,6 +50,7 @@ fn main() {
     if let Some(a) = cfg.admittance {
         logic = logic.with_admittance(a);
     }
+    logic = logic.with_force(HybridForce::new(declared.force_params()));
     let (base, tip) = (model.base_link.clone(), model.tip_link.clone());
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
@@ -56,6 +60,9 @@ fn main() {
     let jog_sub = node.subscription::<Twist>("cmd_vel", stream_qos()).unwrap_or_else(|e| fail(e));
     let jog_st_sub = node.subscription::<TwistStamped>("cmd_vel_stamped", stream_qos()).unwrap_or_else(|e| fail(e));
     let wrench_sub = node.subscription::<WrenchStamped>("wrench", stream_qos()).unwrap_or_else(|e| fail(e));
+    let force_sub = node.subscription::<ForceGoal>("force_goal", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let goal_wrench_sub = node.subscription::<WrenchStamped>("goal_wrench", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let force_pub = node.publisher::<ForceStatus>("force_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     let status_pub = StatusPublisher::new(&mut node, "controller_status").unwrap_or_else(|e| fail(e));
     let scale_pub = node.publisher::<Float64>("time_scale", stream_pub_qos()).unwrap_or_else(|e| fail(e));
     let names: Vec<String> = model.joint_names().map(String::from).collect();
@@ -88,6 +95,8 @@ fn main() {
                 .or_else(|| take_latest(&jog_sub))
                 .map(|t| messages::finite_twist(&t)),
             wrench: take_latest(&wrench_sub).map(|w| frame_wrench(&base, &tip, &w, "wrench")),
+            force_goal: take_latest(&force_sub).map(|g| messages::force_goal(&g)),
+            goal_wrench: take_latest(&goal_wrench_sub).map(|w| messages::goal_wrench(&base, &w)),
         };
         if let Some(o) = logic.step(t, input) {
             if o.command && !out.publish(&o) && unsent.ready(t) {
@@ -98,6 +107,9 @@ fn main() {
             }
             if let Some(s) = o.status {
                 status_pub.publish(s);
+            }
+            for a in &o.force {
+                let _ = force_pub.publish(messages::force_status(a));
             }
         }
         true

@@ -4,10 +4,12 @@
 use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::RobotModel;
 use manipulator_msgs::geometry_msgs::Twist;
-use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, JointReference};
+use manipulator_msgs::geometry_msgs::{Wrench, WrenchStamped};
+use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, ForceGoal, ForceStatus, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
+use node_logic::hybrid_force::{ForceAnswer, ForceRequest, ForceState};
 use node_logic::kinematic_controller::{CartesianSample, JointSample};
-use suite_ros::convert::{by_joint_name, frame_from_pose, plausible, twist_to_array};
+use suite_ros::convert::{by_joint_name, frame_from_pose, plausible, rotation_from_msg, twist_to_array};
 
 /// Measured positions in joint order, inside the limits up to the plausibility margin.
 pub fn joint_state(model: &RobotModel, names: &[&str], js: &JointState) -> Result<Vec<f64>, String> {
@@ -33,4 +35,55 @@ pub fn cartesian(r: &RefMsg) -> Result<CartesianSample, String> {
     let twist = finite_twist(&r.twist)?;
     let stamp = (r.header.stamp.sec, r.header.stamp.nanosec);
     Ok(CartesianSample { reference: CartesianReference { pose, twist }, stamp, goal_id: r.goal_id })
+}
+
+fn wrench_array(w: &Wrench) -> [f64; 6] {
+    [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]
+}
+
+pub fn force_goal(g: &ForceGoal) -> ForceRequest {
+    ForceRequest {
+        stamp: (g.header.stamp.sec, g.header.stamp.nanosec),
+        release: g.command == ForceGoal::RELEASE,
+        frame: if g.command == ForceGoal::PRESS || g.command == ForceGoal::RELEASE {
+            rotation_from_msg(&g.frame_orientation).map_err(|e| format!("frame_orientation: {e}"))
+        } else {
+            Err(format!("command {} is neither PRESS (0) nor RELEASE (1)", g.command))
+        },
+        position_axes: g.position_axes.clone(),
+        wrench: wrench_array(&g.wrench),
+        contact_timeout: g.contact_timeout,
+    }
+}
+
+/// A goal_wrench in the goal's task frame (frame_id empty or "task") or in the base frame.
+pub fn goal_wrench(base: &str, w: &WrenchStamped) -> Result<([f64; 6], bool), String> {
+    let id = w.header.frame_id.trim_start_matches('/');
+    match id {
+        "" | "task" => Ok((wrench_array(&w.wrench), false)),
+        _ if id == base => Ok((wrench_array(&w.wrench), true)),
+        _ => Err(format!("frame_id '{}' is neither empty, 'task', nor the base link '{base}'", w.header.frame_id)),
+    }
+}
+
+pub fn force_status(a: &ForceAnswer) -> ForceStatus {
+    use manipulator_msgs::geometry_msgs::Vector3;
+    let e = &a.exerted;
+    ForceStatus {
+        header: manipulator_msgs::std_msgs::Header {
+            stamp: manipulator_msgs::builtin_interfaces::Time::now(),
+            frame_id: String::new(),
+        },
+        goal_stamp: manipulator_msgs::builtin_interfaces::Time { sec: a.stamp.0, nanosec: a.stamp.1 },
+        state: match a.state {
+            ForceState::Seeking => ForceStatus::SEEKING,
+            ForceState::InContact => ForceStatus::IN_CONTACT,
+            ForceState::Released => ForceStatus::RELEASED,
+            ForceState::Aborted => ForceStatus::ABORTED,
+            ForceState::Rejected => ForceStatus::REJECTED,
+        },
+        wrench: Wrench { force: Vector3 { x: e[0], y: e[1], z: e[2] }, torque: Vector3 { x: e[3], y: e[4], z: e[5] } },
+        force_error: a.force_error,
+        reason: a.reason.clone(),
+    }
 }

@@ -24,6 +24,7 @@ use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, Resol
 use manipulator_core::spatial::{axis_angle_matrix, Frame};
 use manipulator_core::RobotModel;
 
+use crate::hybrid_force::{ForceAnswer, ForceRequest, HybridForce};
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
 use crate::wrench::FrameWrench;
 
@@ -63,8 +64,13 @@ pub struct ControllerInput {
     pub joint: Option<Result<JointSample, String>>,
     /// A jog twist `[vx, vy, vz, wx, wy, wz]`.
     pub jog: Option<Result<[f64; 6], String>>,
-    /// The wrist sensor's wrench on the tool (for the admittance).
+    /// The wrist sensor's wrench on the tool (for the admittance and the force goals).
     pub wrench: Option<Result<FrameWrench, String>>,
+    /// A hybrid force/position goal.
+    pub force_goal: Option<ForceRequest>,
+    /// A new setpoint for the running force goal: the wrench, and whether it is in the base
+    /// frame (otherwise the goal's task frame).
+    pub goal_wrench: Option<Result<([f64; 6], bool), String>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -91,6 +97,8 @@ pub struct ControllerOutput<'a> {
     /// reach the servo before the restarted one (the servo brakes and holds on its own).
     pub command: bool,
     pub status: Option<Status>,
+    /// The force goals' answers of this cycle.
+    pub force: Vec<ForceAnswer>,
 }
 
 pub struct KinematicController {
@@ -118,6 +126,8 @@ pub struct KinematicController {
     wrench: Option<(f64, [f64; 6])>,
     /// Where the arm came to rest without a source (the admittance's reference then).
     anchor: Option<Frame>,
+    /// Hybrid force/position goals (none without [`KinematicController::with_force`]).
+    force: Option<HybridForce>,
 }
 
 impl KinematicController {
@@ -147,7 +157,19 @@ impl KinematicController {
             admittance: None,
             wrench: None,
             anchor: None,
+            force: None,
         }
+    }
+
+    /// Taking hybrid force/position goals.
+    pub fn with_force(mut self, force: HybridForce) -> Self {
+        self.force = Some(force);
+        self
+    }
+
+    /// For a change of the force loop's gains at run time.
+    pub fn force_mut(&mut self) -> Option<&mut HybridForce> {
+        self.force.as_mut()
     }
 
     /// With an admittance on the measured wrench (its rows `[x, y, z, rx, ry, rz]` of the base
@@ -226,6 +248,34 @@ impl KinematicController {
             }
             Some(Err(e)) => self.log_error(now, &e),
             None => {}
+        }
+        if let Some(req) = input.force_goal {
+            self.take_force_goal(now, req);
+        }
+        match (input.goal_wrench, self.force.as_mut()) {
+            (Some(Ok((w, in_base))), Some(f)) => {
+                if let Err(e) = f.set_setpoint(&w, in_base) {
+                    self.log_error(now, &e);
+                }
+            }
+            (Some(Err(e)), _) => self.log_error(now, &format!("goal_wrench: {e}")),
+            (Some(Ok(_)), None) => self.log_error(now, "goal_wrench: force goals are off"),
+            (None, _) => {}
+        }
+    }
+
+    fn take_force_goal(&mut self, now: f64, req: ForceRequest) {
+        let goal = match (&self.cart, self.source(now)) {
+            (Some(c), Some(Source::Cartesian)) => Some(c.1.goal_id),
+            _ => None,
+        };
+        let Some(force) = self.force.as_mut() else { return };
+        match self.q_star.as_ref() {
+            Some(q) => {
+                forward_kinematics(&self.model, &mut self.kin, q);
+                force.request(now, req, &self.kin.tip, goal);
+            }
+            None => force.refuse(now, req.stamp, "no joint_states yet: the tool's pose is unknown"),
         }
     }
 
@@ -328,7 +378,10 @@ impl KinematicController {
                 self.anchor = None;
             }
             self.step_admittance(now);
-            code = self.drive(&mut q, source, dt);
+            if let Some(f) = self.force.as_mut() {
+                f.step(now, dt, self.wrench.map(|(t, w)| (now - t, w)));
+            }
+            code = self.drive(now, &mut q, source, dt);
         }
         for i in 0..self.dq.len() {
             self.ddq[i] = (self.dq[i] - self.dq_prev[i]) / dt;
@@ -366,18 +419,28 @@ impl KinematicController {
             time_scale: self.time_scale,
             command: state_fresh,
             status: self.status.due(now),
+            force: self.force.as_mut().map(|f| f.take_answers().collect()).unwrap_or_default(),
         })
     }
 
     /// This cycle's q* and dq* from the chosen source; returns the resolver's status.
-    fn drive(&mut self, q: &mut [f64], source: Option<Source>, dt: f64) -> StatusCode {
+    fn drive(&mut self, now: f64, q: &mut [f64], source: Option<Source>, dt: f64) -> StatusCode {
         let model = &self.model;
         match source {
             Some(s @ (Source::Cartesian | Source::Jog)) => {
                 self.anchor = None;
                 let reference = match (s, &self.cart, &self.jog) {
-                    (Source::Cartesian, Some(c), _) => self.offset_reference(c.1.reference),
+                    (Source::Cartesian, Some(c), _) => {
+                        let mut r = self.offset_reference(c.1.reference);
+                        if let Some(f) = self.force.as_mut() {
+                            f.apply(&mut r, Some(c.1.goal_id));
+                        }
+                        r
+                    }
                     (_, _, Some(j)) => {
+                        if let Some(f) = self.force.as_mut() {
+                            f.drop_for(now, "a jog twist");
+                        }
                         forward_kinematics(model, &mut self.kin, q);
                         CartesianReference { pose: self.kin.tip, twist: j.1 }
                     }
@@ -402,6 +465,9 @@ impl KinematicController {
             }
             Some(Source::Joint) => {
                 self.anchor = None;
+                if let Some(f) = self.force.as_mut() {
+                    f.drop_for(now, "a joint reference");
+                }
                 if let Some((_, qr, qdr)) = &self.joint {
                     for (i, j) in model.joints.iter().enumerate() {
                         q[i] = qr[i].clamp(j.lower, j.upper);
@@ -418,13 +484,17 @@ impl KinematicController {
                 if moving {
                     q.copy_from_slice(self.resolver.q_next.as_slice());
                     self.dq.copy_from_slice(self.resolver.dq.as_slice());
-                } else if self.admittance.is_some() {
-                    // At rest: hold the pose where it stopped, offset by the admittance.
+                } else if self.admittance.is_some() || self.force.as_ref().is_some_and(|f| f.holds_pose()) {
+                    // At rest: hold the pose where it stopped, offset by the admittance, its
+                    // force axes moved by a force goal.
                     let anchor = *self.anchor.get_or_insert_with(|| {
                         forward_kinematics(model, &mut self.kin, q);
                         self.kin.tip
                     });
-                    let reference = self.offset_reference(CartesianReference { pose: anchor, twist: [0.0; 6] });
+                    let mut reference = self.offset_reference(CartesianReference { pose: anchor, twist: [0.0; 6] });
+                    if let Some(f) = self.force.as_mut() {
+                        f.apply(&mut reference, None);
+                    }
                     let rep = self.resolver.step(model, q, &reference, dt);
                     self.manipulability = rep.manipulability;
                     if rep.status != ResolverStatus::InvalidInput {

@@ -7,6 +7,7 @@
 //! could not be decoded arrives as `Err(reason)`, so the logic reports it); outputs are plain
 //! slices and a [`status::Status`] when one is due.
 
+pub mod hybrid_force;
 pub mod joint_servo;
 pub mod kinematic_controller;
 pub mod manipulability_monitor;

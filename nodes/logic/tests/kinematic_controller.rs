@@ -262,6 +262,8 @@ fn undecodable_inputs_change_nothing() {
         joint: Some(Err("reference/joint: unknown joint 'x'".into())),
         jog: Some(Err("non-finite twist ignored".into())),
         wrench: Some(Err("wrench in frame 'x'".into())),
+        force_goal: None,
+        goal_wrench: Some(Err("frame_id 'x'".into())),
     };
     let out = c.step(0.001, input).unwrap();
     assert_eq!(out.source, None);

@@ -5,6 +5,12 @@
 //!   send_goal pose 0.4 0.0 0.5 --rpy 3.14159 0 0 --duration 2
 //!   send_goal joints 0.1 -0.3 0.2 --names joint1,joint2,joint3
 //!   send_goal scenario --ros-args --params-file config/scenarios/seed_obstacle_nullspace.yaml
+//!   send_goal press --force 10 --along -z --slide 0.1 0 0 --duration 5
+//!
+//! `press` sends a hybrid force/position goal to kinematic_controller (`force_goal`): once the
+//! tool is in contact (`force_status`) and `--settle` s later, it sends the slide as a pose goal
+//! from the measured pose, orientation held, and exits 0 when the slide is reached still in
+//! contact (1 when the force goal or the slide is rejected or aborted).
 
 use std::io::Write;
 use std::time::{Duration, Instant};
@@ -22,6 +28,8 @@ use nalgebra::Vector3;
 use suite_ros::convert::{by_joint_name, pose_from_frame};
 use suite_ros::fail;
 use suite_ros::node::{goal_qos, stream_qos, take_all, NodeSetup};
+
+mod press;
 
 #[derive(Parser)]
 #[command(about = "Send a goal to trajectory_generator and wait for its end")]
@@ -66,6 +74,40 @@ enum GoalArg {
     /// The goal in the parameters: goal.kind (pose|joints), goal.position, goal.rpy,
     /// goal.joints, goal.duration.
     Scenario,
+    /// Press with --force newtons along --along (x, y, z, -x, -y or -z of the task frame: the
+    /// base frame turned by --frame-rpy) and, in contact, slide by --slide dx dy dz (m, base frame).
+    Press {
+        #[arg(long)]
+        force: f64,
+        #[arg(long, default_value = "-z", allow_hyphen_values = true)]
+        along: String,
+        #[arg(long, num_args = 3, allow_negative_numbers = true)]
+        slide: Option<Vec<f64>>,
+        #[arg(long, num_args = 3, allow_negative_numbers = true)]
+        frame_rpy: Option<Vec<f64>>,
+        /// Seconds to find contact (0: the controller's force.contact_timeout).
+        #[arg(long, default_value_t = 0.0)]
+        contact_timeout: f64,
+        /// Seconds in contact before the slide starts (the force settles).
+        #[arg(long, default_value_t = 0.5)]
+        settle: f64,
+        /// Release the force goal at the end (the tool then holds where it is).
+        #[arg(long)]
+        release: bool,
+    },
+}
+
+/// The force-controlled axis of `press --along` and its sign.
+fn force_axis(along: &str) -> Result<(usize, f64), String> {
+    let (sign, axis) = match along.strip_prefix('-') {
+        Some(a) => (-1.0, a),
+        None => (1.0, along.strip_prefix('+').unwrap_or(along)),
+    };
+    let i = ["x", "y", "z"]
+        .iter()
+        .position(|a| *a == axis)
+        .ok_or_else(|| format!("--along '{along}': x, y, z, -x, -y or -z"))?;
+    Ok((i, sign))
 }
 
 fn main() {
@@ -97,6 +139,7 @@ fn main() {
             goal.joint_names = names.clone().unwrap_or_else(|| model_names.clone());
             goal.joint_positions = positions.clone();
         }
+        GoalArg::Press { .. } => {}
         GoalArg::Scenario => {
             let read = (|| -> Result<(), suite_ros::ParamError> {
                 let kind = p.choice("goal.kind", "pose", &["pose", "joints"])?;
@@ -122,6 +165,26 @@ fn main() {
     }
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
+    if let GoalArg::Press { force, along, slide, frame_rpy, contact_timeout, settle, release } = &cli.goal {
+        let rot = frame_rpy.as_ref().map(|r| rot_rpy(r)).unwrap_or_else(nalgebra::Matrix3::identity);
+        let (axis, sign) = force_axis(along).unwrap_or_else(|e| fail(e));
+        let press = press::Press {
+            force: *force,
+            axis,
+            sign,
+            frame: rot,
+            slide: slide.clone(),
+            contact_timeout: *contact_timeout,
+            settle: *settle,
+            release: *release,
+            duration: cli.duration,
+            timeout: cli.timeout,
+            quiet: cli.quiet,
+        };
+        let (code, msg) = press::run(&mut node, &model, press);
+        println!("{msg}");
+        std::process::exit(code);
+    }
     let goal_pub = node.publisher::<Goal>("goal", goal_qos()).unwrap_or_else(|e| fail(e));
     let status_sub = node.subscription::<GoalStatus>("goal_status", goal_qos()).unwrap_or_else(|e| fail(e));
     let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));

@@ -208,6 +208,7 @@ pub fn run_goal(
             joint: joint.take().map(Ok),
             jog: None,
             wrench: None,
+            ..Default::default()
         };
         // A stalled controller process: no cycle for three periods (the other nodes run on).
         let stalled = options.controller_stall_every.is_some_and(|every| k % every < 3);

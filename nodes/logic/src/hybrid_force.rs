@@ -1,0 +1,377 @@
+//! Hybrid force/position control for a position-controlled arm (seed 000 §5.4), in the
+//! kinematic controller. A force goal names a task frame {T} and, per axis of it, whether the
+//! axis is position controlled (it follows the Cartesian reference) or force controlled. Along
+//! a force axis the reference is replaced by a position the force loop moves:
+//!
+//!   ṗᵢ = sat(K_f·(F_d,i − F_c,i) + K_i·∫(F_d,i − F_c,i) dt, ±v_max),
+//!
+//! F_c = −F the force the tool exerts (F, the wrist sensor's, acts on the tool), F_d the
+//! setpoint. Against a surface of stiffness k the exerted force obeys Ḟ_c = k·ṗ, so the loop is
+//! first order with the rate k·K_f (its time constant 1/(k·K_f)) as long as the position loop
+//! under it is faster; before contact the tool approaches at v_max. Only translations can be
+//! force controlled for now (a torque-controlled rotation is refused with that reason).
+//!
+//! A goal ends released (on request) or aborted (no contact within its timeout, or the wrist
+//! sensor silent); either way the force axes then hold where they were, until a new Cartesian
+//! goal (a new goal id, planned by the generator from the measured pose) or a joint or jog
+//! source takes over, so nothing moves when force control stops.
+
+use manipulator_core::force::Selection;
+use manipulator_core::redundancy::CartesianReference;
+use manipulator_core::spatial::Frame;
+use nalgebra::{Matrix3, Vector3};
+
+use crate::kinematic_controller::Stamp;
+
+/// The force loop's parameters (the same for every force axis).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForceParams {
+    /// K_f: speed along a force axis per newton of force error (m/s/N).
+    pub gain: f64,
+    /// K_i: speed per newton-second of integrated force error (m/s/(N·s)).
+    pub integral_gain: f64,
+    /// v_max: the largest speed along a force axis (m/s), the approach speed before contact.
+    pub max_speed: f64,
+    /// The exerted force along the setpoint that counts as contact (N).
+    pub contact_force: f64,
+    /// A goal's contact timeout when it gives none (s).
+    pub contact_timeout: f64,
+    /// The largest setpoint accepted (N).
+    pub max_force: f64,
+    /// A force goal is aborted when the wrist sensor has been silent this long (s).
+    pub wrench_timeout: f64,
+    /// Interval between two status answers of the running goal (s).
+    pub feedback_period: f64,
+}
+
+/// A force goal as the node decoded it (a part it could not decode is `Err(reason)`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForceRequest {
+    pub stamp: Stamp,
+    /// End the running goal and hold.
+    pub release: bool,
+    /// Orientation of {T} in the base frame.
+    pub frame: Result<Matrix3<f64>, String>,
+    /// Six values: true = position, false = force controlled.
+    pub position_axes: Vec<bool>,
+    /// What the tool should exert, in {T} (N, N·m).
+    pub wrench: [f64; 6],
+    /// Seconds; 0: the parameter's.
+    pub contact_timeout: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ForceState {
+    Seeking,
+    InContact,
+    Released,
+    Aborted,
+    Rejected,
+}
+
+/// One answer to a force goal: a change of state or the running goal's feedback.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForceAnswer {
+    pub stamp: Stamp,
+    pub state: ForceState,
+    /// The wrench the tool exerts, in {T}.
+    pub exerted: [f64; 6],
+    /// max |F_d,i − F_c,i| over the force axes.
+    pub force_error: f64,
+    pub reason: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Idle,
+    Active {
+        contact: bool,
+        since: f64,
+        timeout: f64,
+    },
+    /// Ended; the force axes hold while the Cartesian source's goal id is this one (`None`: no
+    /// source).
+    Held {
+        goal: Option<Option<u32>>,
+    },
+}
+
+pub struct HybridForce {
+    params: ForceParams,
+    phase: Phase,
+    selection: Selection,
+    setpoint: [f64; 6],
+    stamp: Stamp,
+    /// The tip position in {T} when the goal started, and the force loop's offset from it.
+    origin: Vector3<f64>,
+    offset: Vector3<f64>,
+    rate: Vector3<f64>,
+    integral: Vector3<f64>,
+    exerted: [f64; 6],
+    error: f64,
+    last_feedback: f64,
+    answers: Vec<ForceAnswer>,
+}
+
+impl HybridForce {
+    pub fn new(params: ForceParams) -> Self {
+        HybridForce {
+            params,
+            phase: Phase::Idle,
+            selection: Selection { axes: [true; 6], frame: Matrix3::identity() },
+            setpoint: [0.0; 6],
+            stamp: (0, 0),
+            origin: Vector3::zeros(),
+            offset: Vector3::zeros(),
+            rate: Vector3::zeros(),
+            integral: Vector3::zeros(),
+            exerted: [0.0; 6],
+            error: 0.0,
+            last_feedback: f64::NEG_INFINITY,
+            answers: Vec::new(),
+        }
+    }
+
+    pub fn set_params(&mut self, params: ForceParams) {
+        self.params = params;
+    }
+
+    /// A goal runs.
+    pub fn active(&self) -> bool {
+        matches!(self.phase, Phase::Active { .. })
+    }
+
+    /// A goal runs or holds its axes: without a source the controller must hold the pose.
+    pub fn holds_pose(&self) -> bool {
+        !matches!(self.phase, Phase::Idle)
+    }
+
+    /// The answers due since the last call, oldest first.
+    pub fn take_answers(&mut self) -> std::vec::Drain<'_, ForceAnswer> {
+        self.answers.drain(..)
+    }
+
+    fn answer(&mut self, now: f64, stamp: Stamp, state: ForceState, reason: String) {
+        self.last_feedback = now;
+        let (exerted, force_error) = (self.exerted, self.error);
+        self.answers.push(ForceAnswer { stamp, state, exerted, force_error, reason });
+    }
+
+    /// Why a setpoint cannot be taken for `axes`, if it cannot.
+    fn check_setpoint(&self, axes: &[bool; 6], w: &[f64; 6]) -> Result<(), String> {
+        if !w.iter().all(|v| v.is_finite()) {
+            return Err(format!("wrench {w:?} is not finite"));
+        }
+        if let Some(i) = (0..6).find(|&i| axes[i] && w[i] != 0.0) {
+            return Err(format!(
+                "wrench component {} = {} on a position-controlled axis (it must be 0 there)",
+                AXIS_NAMES[i], w[i]
+            ));
+        }
+        let f = Vector3::new(w[0], w[1], w[2]).norm();
+        if f > self.params.max_force {
+            return Err(format!("force setpoint {f:.3} N over force.max_force {} N", self.params.max_force));
+        }
+        Ok(())
+    }
+
+    /// Refuses a goal the caller could not take.
+    pub fn refuse(&mut self, now: f64, stamp: Stamp, reason: &str) {
+        log::warn!("force goal rejected: {reason}");
+        let last = self.last_feedback;
+        self.answer(now, stamp, ForceState::Rejected, reason.into());
+        self.last_feedback = last;
+    }
+
+    /// Takes a goal at `now`; `tip` is the commanded tip pose, `goal` the Cartesian source's goal
+    /// id now (`None`: no Cartesian source).
+    pub fn request(&mut self, now: f64, req: ForceRequest, tip: &Frame, goal: Option<u32>) {
+        if req.release {
+            if self.active() {
+                self.hold(goal);
+                self.answer(now, req.stamp, ForceState::Released, String::new());
+            } else {
+                self.answer(now, req.stamp, ForceState::Rejected, "release: no force goal is running".into());
+            }
+            return;
+        }
+        match self.accept(&req) {
+            Ok(selection) => {
+                if self.active() {
+                    let (stamp, err) = (self.stamp, "replaced by a new force goal".to_string());
+                    self.answer(now, stamp, ForceState::Released, err);
+                }
+                self.selection = selection;
+                self.setpoint = req.wrench;
+                self.stamp = req.stamp;
+                self.origin = selection.frame.transpose() * tip.pos;
+                self.offset.fill(0.0);
+                self.rate.fill(0.0);
+                self.integral.fill(0.0);
+                let timeout = if req.contact_timeout > 0.0 { req.contact_timeout } else { self.params.contact_timeout };
+                // A zero setpoint (comply, as across a peg's hole) needs no contact.
+                let contact = self.setpoint[..3].iter().all(|v| *v == 0.0);
+                self.phase = Phase::Active { contact, since: now, timeout };
+                let state = if contact { ForceState::InContact } else { ForceState::Seeking };
+                self.answer(now, req.stamp, state, String::new());
+            }
+            Err(reason) => {
+                log::warn!("force goal rejected: {reason}");
+                self.answer(now, req.stamp, ForceState::Rejected, reason);
+            }
+        }
+    }
+
+    fn accept(&self, req: &ForceRequest) -> Result<Selection, String> {
+        let frame = req.frame.clone()?;
+        let axes: [bool; 6] =
+            req.position_axes.as_slice().try_into().map_err(|_| {
+                format!("position_axes needs 6 values (x y z rx ry rz), got {}", req.position_axes.len())
+            })?;
+        if axes.iter().all(|a| *a) {
+            return Err("no axis is force controlled (position_axes all true)".into());
+        }
+        if let Some(i) = (3..6).find(|&i| !axes[i]) {
+            return Err(format!(
+                "axis {} force controlled: only translations can be force controlled (torque control is not built)",
+                AXIS_NAMES[i]
+            ));
+        }
+        if !(req.contact_timeout.is_finite() && req.contact_timeout >= 0.0) {
+            return Err(format!("contact_timeout {} is not a time >= 0", req.contact_timeout));
+        }
+        self.check_setpoint(&axes, &req.wrench)?;
+        Selection::new(axes, frame).map_err(|e| e.to_string())
+    }
+
+    /// A new setpoint for the running goal (the standard `goal_wrench`), in {T} or, with
+    /// `in_base`, in the base frame.
+    pub fn set_setpoint(&mut self, w: &[f64; 6], in_base: bool) -> Result<(), String> {
+        if !self.active() {
+            return Err("goal_wrench: no force goal is running".into());
+        }
+        let mut w = *w;
+        if in_base {
+            let rt = self.selection.frame.transpose();
+            let (f, m) = (rt * Vector3::new(w[0], w[1], w[2]), rt * Vector3::new(w[3], w[4], w[5]));
+            w = [f.x, f.y, f.z, m.x, m.y, m.z];
+            // Rounding leaves residues on the position axes of a frame not aligned with the base.
+            for i in 0..6 {
+                if self.selection.axes[i] && w[i].abs() < 1e-9 {
+                    w[i] = 0.0;
+                }
+            }
+        }
+        self.check_setpoint(&self.selection.axes, &w).map_err(|e| format!("goal_wrench: {e}"))?;
+        self.setpoint = w;
+        Ok(())
+    }
+
+    fn hold(&mut self, goal: Option<u32>) {
+        self.rate.fill(0.0);
+        self.phase = Phase::Held { goal: Some(goal) };
+    }
+
+    /// Held, bound to the source of the next [`HybridForce::apply`].
+    fn hold_unbound(&mut self) {
+        self.rate.fill(0.0);
+        self.phase = Phase::Held { goal: None };
+    }
+
+    /// Joint or jog sources ended Cartesian control: force control ends with it.
+    pub fn drop_for(&mut self, now: f64, what: &str) {
+        if self.active() {
+            let stamp = self.stamp;
+            self.answer(now, stamp, ForceState::Aborted, format!("{what} took over the arm"));
+        }
+        self.phase = Phase::Idle;
+    }
+
+    /// One cycle of `dt` s: `wrench` is the newest measured wrench on the tool in the base frame
+    /// and its age (s), if any arrived.
+    pub fn step(&mut self, now: f64, dt: f64, wrench: Option<(f64, [f64; 6])>) {
+        let Phase::Active { contact, since, timeout } = self.phase else { return };
+        let stamp = self.stamp;
+        let p = self.params.clone();
+        let r = self.selection.frame;
+        let w = match wrench {
+            Some((age, w)) if age <= p.wrench_timeout => w,
+            _ => {
+                self.hold_unbound();
+                let why = format!("no wrench from the wrist sensor for {} s: holding", p.wrench_timeout);
+                log::warn!("force goal aborted: {why}");
+                return self.answer(now, stamp, ForceState::Aborted, why);
+            }
+        };
+        let f = -(r.transpose() * Vector3::new(w[0], w[1], w[2]));
+        let m = -(r.transpose() * Vector3::new(w[3], w[4], w[5]));
+        self.exerted = [f.x, f.y, f.z, m.x, m.y, m.z];
+        let fd = Vector3::new(self.setpoint[0], self.setpoint[1], self.setpoint[2]);
+        self.error = 0.0;
+        for i in 0..3 {
+            if self.selection.axes[i] {
+                continue;
+            }
+            let e = fd[i] - f[i];
+            self.error = self.error.max(e.abs());
+            let v = p.gain * e + p.integral_gain * self.integral[i];
+            let sat = v.clamp(-p.max_speed, p.max_speed);
+            // Integrate only while unsaturated, or when the error pulls out of saturation.
+            if sat == v || e * v < 0.0 {
+                self.integral[i] += e * dt;
+            }
+            self.rate[i] = sat;
+            self.offset[i] += sat * dt;
+        }
+        let along = if fd.norm() > 0.0 { f.dot(&fd) / fd.norm() } else { 0.0 };
+        if !contact && fd.norm() > 0.0 && along >= p.contact_force {
+            self.phase = Phase::Active { contact: true, since, timeout };
+            self.answer(now, stamp, ForceState::InContact, String::new());
+        } else if contact && fd.norm() > 0.0 && along < 0.5 * p.contact_force {
+            self.phase = Phase::Active { contact: false, since: now, timeout };
+            log::warn!("force goal: contact lost ({along:.2} N along the setpoint)");
+            self.answer(now, stamp, ForceState::Seeking, format!("contact lost ({along:.2} N along the setpoint)"));
+        } else if !contact && now - since > timeout {
+            self.hold_unbound();
+            let why = format!(
+                "no contact within {timeout} s (exerted {along:.2} N along the setpoint, contact at {} N): holding",
+                p.contact_force
+            );
+            log::warn!("force goal aborted: {why}");
+            self.answer(now, stamp, ForceState::Aborted, why);
+        } else if now - self.last_feedback >= p.feedback_period {
+            let state = if contact { ForceState::InContact } else { ForceState::Seeking };
+            self.answer(now, stamp, state, String::new());
+        }
+    }
+
+    /// Replaces the force axes of `reference` (its Cartesian goal id `goal`, `None` for the
+    /// controller's own hold) by the force loop's position and speed.
+    pub fn apply(&mut self, reference: &mut CartesianReference, goal: Option<u32>) {
+        match self.phase {
+            // A new goal (planned by the generator from where the arm is) or the end of the
+            // held one's stream (q* then stays where it is): the hold ends.
+            Phase::Held { goal: Some(held) } if held != goal => self.phase = Phase::Idle,
+            Phase::Held { goal: None } => self.phase = Phase::Held { goal: Some(goal) },
+            _ => {}
+        }
+        if matches!(self.phase, Phase::Idle) {
+            return;
+        }
+        let r = self.selection.frame;
+        let mut pos = r.transpose() * reference.pose.pos;
+        let t = &mut reference.twist;
+        let mut vel = r.transpose() * Vector3::new(t[0], t[1], t[2]);
+        for i in 0..3 {
+            if !self.selection.axes[i] {
+                pos[i] = self.origin[i] + self.offset[i];
+                vel[i] = self.rate[i];
+            }
+        }
+        reference.pose.pos = r * pos;
+        let v = r * vel;
+        t[..3].copy_from_slice(v.as_slice());
+    }
+}
+
+const AXIS_NAMES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];

@@ -1,0 +1,280 @@
+//! Hybrid force/position goals (seed 000 §5.4) in the kinematic controller, closed through the
+//! servo's DC-motor plant of the VP6242 with a table in its contact world, on a fake clock
+//! (each hop one cycle late, as over DDS at 1 kHz). Judged from the plant: its joint positions
+//! and its wrist sensor.
+
+use manipulator_core::contact::{ContactPlane, ContactWorld};
+use manipulator_core::joint_control::ControlLaw;
+use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::plant::PlantConfig;
+use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, Regularisation, ResolverConfig};
+use manipulator_core::robots::embedded;
+use manipulator_core::spatial::Frame;
+use manipulator_core::task::{TaskKind, TaskSpace};
+use manipulator_core::RobotModel;
+use nalgebra::{Matrix3, Vector3};
+use node_logic::hybrid_force::{ForceAnswer, ForceParams, ForceRequest, ForceState, HybridForce};
+use node_logic::joint_servo::{JointCommand, JointServo};
+use node_logic::kinematic_controller::{CartesianSample, ControllerInput, KinematicController};
+use node_logic::wrench::FrameWrench;
+
+mod common;
+
+const DT: f64 = 1e-3;
+/// config/vp6242.yaml's start with the wrist turned so that the tool points straight down
+/// (q2 + q3 + q5 = π).
+const Q0: [f64; 6] = [0.0, 0.3, 1.6, 0.0, std::f64::consts::PI - 1.9, 0.0];
+/// The table: 5 mm under the tool, 20 kN/m, 100 N·s/m, Coulomb friction 0.2.
+const GAP: f64 = 0.005;
+const K_TABLE: f64 = 2e4;
+
+fn params() -> ForceParams {
+    ForceParams {
+        gain: 5e-4,
+        integral_gain: 0.0,
+        max_speed: 0.01,
+        contact_force: 1.0,
+        contact_timeout: 2.0,
+        max_force: 50.0,
+        wrench_timeout: 0.5,
+        feedback_period: 0.05,
+    }
+}
+
+fn tip(model: &RobotModel, q: &[f64]) -> Frame {
+    let mut k = KinematicsData::new(model);
+    forward_kinematics(model, &mut k, q);
+    k.tip
+}
+
+struct Rig {
+    model: RobotModel,
+    servo: JointServo,
+    ctrl: KinematicController,
+    t: f64,
+    command: Option<JointCommand>,
+    q: Vec<f64>,
+    wrench: [f64; 6],
+    answers: Vec<(f64, ForceAnswer)>,
+}
+
+impl Rig {
+    fn new(table: bool) -> Rig {
+        let model = embedded("vp6242").unwrap();
+        let p0 = tip(&model, &Q0).pos;
+        let mut plant = common::chain::dc_motor_plant(6, common::chain::planar3r_motor());
+        if let PlantConfig::DcMotor(c) = &mut plant {
+            // The seed's PID on voltage (as config/scenarios/seed_hybrid_polish.yaml): its
+            // integral makes the arm stiff under the contact force, so the force loop sees the
+            // table's stiffness, not the position loop's compliance.
+            c.law = ControlLaw::PidVoltage;
+            c.natural_frequency = 80.0;
+            c.ki = 400.0;
+            if table {
+                let top =
+                    ContactPlane::new(p0 - Vector3::new(0.0, 0.0, GAP), Vector3::z(), K_TABLE, 100.0, 0.2).unwrap();
+                c.contact = ContactWorld { planes: vec![top] };
+            }
+        }
+        let (servo, _) = JointServo::new(&model, common::chain::servo_params(), &plant, &Q0).unwrap();
+        let mut c = ResolverConfig::new(TaskSpace::of_kind(TaskKind::Pose));
+        c.pose_gain = 20.0;
+        c.regularisation = Regularisation { delta0: 1e-4, w0: 2e-3 };
+        c.max_acceleration = vec![50.0; 6];
+        let resolver = RedundancyResolver::new(&model, c).unwrap();
+        let ctrl = KinematicController::new(&model, common::chain::controller_params(), resolver)
+            .with_force(HybridForce::new(params()));
+        Rig { model, servo, ctrl, t: 0.0, command: None, q: Q0.to_vec(), wrench: [0.0; 6], answers: Vec::new() }
+    }
+
+    /// One period: the servo takes the last command, the controller the last measurement.
+    fn step(&mut self, cart: Option<CartesianSample>, force_goal: Option<ForceRequest>) {
+        let out = self.servo.step(self.t, self.command.take().map(Ok));
+        let (q_meas, w) = (self.q.clone(), self.wrench);
+        self.q = out.position.to_vec();
+        self.wrench = out.wrench.unwrap();
+        let input = ControllerInput {
+            joint_state: Some(Ok(q_meas)),
+            cartesian: cart.map(Ok),
+            wrench: Some(Ok(FrameWrench { wrench: w, in_tool_frame: true })),
+            force_goal,
+            ..Default::default()
+        };
+        if let Some(o) = self.ctrl.step(self.t, input) {
+            self.answers.extend(o.force.iter().map(|a| (self.t, a.clone())));
+            self.command = Some(JointCommand {
+                position: o.position.to_vec(),
+                velocity: o.velocity.to_vec(),
+                acceleration: o.acceleration.to_vec(),
+            });
+        }
+        self.t += DT;
+    }
+
+    /// The normal force the tool exerts on the table (N): the table pushes the tool up by as
+    /// much, F_z of the sensor's wrench on the tool in the base frame.
+    fn pressing(&self) -> f64 {
+        let r = tip(&self.model, &self.q).rot;
+        (r * Vector3::new(self.wrench[0], self.wrench[1], self.wrench[2])).z
+    }
+
+    fn states(&self) -> Vec<ForceState> {
+        self.answers.iter().map(|a| a.1.state).collect()
+    }
+}
+
+fn press_down(newtons: f64) -> ForceRequest {
+    ForceRequest {
+        stamp: (1, 0),
+        release: false,
+        frame: Ok(Matrix3::identity()),
+        position_axes: vec![true, true, false, true, true, true],
+        wrench: [0.0, 0.0, -newtons, 0.0, 0.0, 0.0],
+        contact_timeout: 0.0,
+    }
+}
+
+/// A 10 cm quintic slide along −x (towards the base, away from the stretched arm's
+/// singularity) from `start` in 5 s (mean 2 cm/s), orientation held.
+fn slide(start: &Frame, t: f64) -> CartesianSample {
+    let (d, period) = (-0.1, 5.0);
+    let s = (t / period).clamp(0.0, 1.0);
+    let pos = 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+    let vel = (30.0 * s.powi(2) - 60.0 * s.powi(3) + 30.0 * s.powi(4)) / period;
+    let mut pose = *start;
+    pose.pos.x += d * pos;
+    let twist = [d * vel, 0.0, 0.0, 0.0, 0.0, 0.0];
+    CartesianSample { reference: CartesianReference { pose, twist }, stamp: (2, 0), goal_id: 7 }
+}
+
+#[test]
+fn pressing_10_n_on_a_table_while_sliding_10_cm_holds_the_force_and_the_path() {
+    let mut rig = Rig::new(true);
+    for _ in 0..100 {
+        rig.step(None, None);
+    }
+    rig.step(None, Some(press_down(10.0)));
+    // Approach at K_f·F_d = 5 mm/s (under force.max_speed) over the 5 mm gap, then the loop settles.
+    let mut contact = None;
+    while rig.t < 2.0 {
+        rig.step(None, None);
+        if contact.is_none() && rig.pressing() > 0.0 {
+            contact = Some(rig.t);
+        }
+    }
+    let contact = contact.expect("the tool never touched the table");
+    println!("contact at {contact:.3} s (gap {GAP} m at 5 mm/s from 0.1 s), force {:.3} N at 2 s", rig.pressing());
+    assert!((contact - 0.1 - GAP / 0.005).abs() < 0.05, "contact at {contact}");
+    assert!(rig.states().contains(&ForceState::InContact), "{:?}", rig.states());
+    // Slide along x: the force axis (z) stays under force control, so the path may as well be
+    // planned 5 mm above the table.
+    let mut start = tip(&rig.model, &rig.q);
+    start.pos.z += GAP;
+    let t0 = rig.t;
+    let (mut worst_force, mut worst_path, mut worst_y, mut lowest) = (0.0f64, 0.0f64, 0.0f64, f64::INFINITY);
+    while rig.t < t0 + 5.5 {
+        let r = slide(&start, rig.t - t0);
+        let want = r.reference.pose.pos;
+        rig.step(Some(r), None);
+        let at = tip(&rig.model, &rig.q);
+        let f = rig.pressing();
+        worst_force = worst_force.max((f - 10.0).abs());
+        lowest = lowest.min(f);
+        // The reference is one cycle older than the measurement at each hop: compare with the
+        // sample two cycles back along the path (at most 2 ms · 3.75 cm/s = 0.075 mm apart).
+        let back = slide(&start, rig.t - t0 - 3.0 * DT).reference.pose.pos;
+        worst_path = worst_path.max((at.pos.x - back.x).abs());
+        worst_y = worst_y.max((at.pos.y - want.y).abs());
+    }
+    let end = tip(&rig.model, &rig.q);
+    println!(
+        "slide: |F − 10 N| ≤ {worst_force:.3} N (lowest {lowest:.3} N), |x − x*| ≤ {:.3} mm, |y| ≤ {:.4} mm, moved {:.2} mm",
+        worst_path * 1e3,
+        worst_y * 1e3,
+        (end.pos.x - start.pos.x) * 1e3
+    );
+    // Measured 0.011 N, 9.994 N and 0.113 mm on this fake clock (deterministic); the issue asks
+    // ±5 % and 1 mm of the real processes (tests/force.rs), this bounds the loop itself.
+    assert!(worst_force < 0.05, "normal force off by {worst_force} N");
+    assert!(lowest > 9.95, "contact weakened to {lowest} N");
+    assert!(worst_path < 4e-4, "tangential position {worst_path} m off its reference");
+    assert!((end.pos.x - start.pos.x + 0.1).abs() < 1e-3);
+    // Feedback every 50 ms while in contact, each with the exerted force in {T}.
+    let last = &rig.answers.last().unwrap().1;
+    assert_eq!(last.state, ForceState::InContact);
+    assert!((last.exerted[2] + 10.0).abs() < 0.5 && last.force_error < 0.5, "{last:?}");
+    // Release while the slide's stream goes on (its last sample, 5 mm above the table): the
+    // force axis holds where it was instead of following the path's z.
+    let z = tip(&rig.model, &rig.q).pos.z;
+    rig.step(Some(slide(&start, 5.0)), Some(ForceRequest { release: true, ..press_down(0.0) }));
+    for _ in 0..500 {
+        rig.step(Some(slide(&start, 5.0)), None);
+    }
+    let dz = tip(&rig.model, &rig.q).pos.z - z;
+    println!("released: z moved {dz:.2e} m in 0.5 s, force {:.3} N", rig.pressing());
+    assert!(rig.states().contains(&ForceState::Released));
+    // Measured 1e-10 m; without the hold the tool rises by the 5 mm to the path.
+    assert!(dz.abs() < 1e-6, "z moved {dz} after the release");
+}
+
+#[test]
+fn a_force_goal_that_touches_nothing_is_aborted_at_its_timeout_and_holds() {
+    let mut rig = Rig::new(false);
+    for _ in 0..100 {
+        rig.step(None, None);
+    }
+    let z0 = tip(&rig.model, &rig.q).pos.z;
+    rig.step(None, Some(ForceRequest { contact_timeout: 0.5, ..press_down(10.0) }));
+    for _ in 0..1500 {
+        rig.step(None, None);
+    }
+    let abort = rig.answers.iter().find(|a| a.1.state == ForceState::Aborted).expect("not aborted");
+    let z = tip(&rig.model, &rig.q).pos.z;
+    println!("aborted at {:.3} s: {}; descended {:.2} mm", abort.0, abort.1.reason, (z0 - z) * 1e3);
+    assert!((abort.0 - 0.6).abs() < 0.01, "aborted at {}", abort.0);
+    assert!(abort.1.reason.contains("no contact within 0.5 s"), "{}", abort.1.reason);
+    // It went down at K_f·F_d = 5 mm/s for 0.5 s and stopped there: 2.5 mm, not more.
+    assert!((z0 - z - 0.0025).abs() < 2.5e-4, "descended {} m", z0 - z);
+    let z_later = z;
+    for _ in 0..500 {
+        rig.step(None, None);
+    }
+    assert!((tip(&rig.model, &rig.q).pos.z - z_later).abs() < 1e-5);
+}
+
+#[test]
+fn bad_force_goals_are_rejected_with_their_reason_and_move_nothing() {
+    let mut rig = Rig::new(true);
+    // The drives settle under gravity first (about 2e-5 rad in the first 50 ms).
+    for _ in 0..500 {
+        rig.step(None, None);
+    }
+    let q0 = rig.q.clone();
+    let bad = [
+        (ForceRequest { position_axes: vec![true; 5], ..press_down(10.0) }, "needs 6 values"),
+        (ForceRequest { position_axes: vec![true; 6], ..press_down(0.0) }, "no axis is force controlled"),
+        (
+            ForceRequest { position_axes: vec![true, true, true, false, true, true], ..press_down(0.0) },
+            "only translations",
+        ),
+        (ForceRequest { wrench: [1.0, 0.0, -10.0, 0.0, 0.0, 0.0], ..press_down(10.0) }, "position-controlled axis"),
+        (press_down(80.0), "over force.max_force"),
+        (ForceRequest { frame: Ok(Matrix3::identity() * 2.0), ..press_down(10.0) }, "rotation matrix"),
+        (ForceRequest { frame: Err("frame_orientation: not a unit quaternion".into()), ..press_down(10.0) }, "unit"),
+        (ForceRequest { wrench: [0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0], ..press_down(10.0) }, "not finite"),
+        (ForceRequest { contact_timeout: -1.0, ..press_down(10.0) }, "contact_timeout"),
+        (ForceRequest { release: true, ..press_down(0.0) }, "no force goal is running"),
+    ];
+    for (req, why) in bad {
+        rig.answers.clear();
+        rig.step(None, Some(req));
+        let a = &rig.answers.first().expect("no answer").1;
+        assert_eq!(a.state, ForceState::Rejected, "{why}: {a:?}");
+        assert!(a.reason.contains(why), "expected '{why}' in '{}'", a.reason);
+    }
+    for _ in 0..200 {
+        rig.step(None, None);
+    }
+    let moved = rig.q.iter().zip(&q0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(moved < 1e-6, "moved {moved} rad");
+}

@@ -1,0 +1,209 @@
+//! `send_goal press`: a hybrid force/position goal (manipulator_msgs/ForceGoal to
+//! kinematic_controller), then, in contact, the slide along the position-controlled axes as a
+//! pose goal for trajectory_generator, planned from the measured pose.
+
+use std::time::{Duration, Instant};
+
+use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::RobotModel;
+use manipulator_msgs::builtin_interfaces::Time;
+use manipulator_msgs::geometry_msgs::{Vector3 as V3, Wrench};
+use manipulator_msgs::manipulator_msgs::{ForceGoal, ForceStatus, Goal, GoalStatus};
+use manipulator_msgs::sensor_msgs::JointState;
+use manipulator_msgs::std_msgs::Header;
+use nalgebra::{Matrix3, Vector3};
+use suite_ros::convert::{by_joint_name, pose_from_frame, quaternion_to_msg};
+use suite_ros::node::{goal_qos, reliable_qos, stream_qos, take_all, SuiteNode};
+
+pub struct Press {
+    pub force: f64,
+    /// The force-controlled axis of the task frame (0, 1, 2) and the sign of the push along it.
+    pub axis: usize,
+    pub sign: f64,
+    /// The task frame's orientation in the base frame.
+    pub frame: Matrix3<f64>,
+    pub slide: Option<Vec<f64>>,
+    pub contact_timeout: f64,
+    pub settle: f64,
+    pub release: bool,
+    pub duration: f64,
+    pub timeout: f64,
+    pub quiet: bool,
+}
+
+enum Phase {
+    Seeking,
+    Settling(Instant),
+    Sliding(Time),
+}
+
+/// Runs the press; returns the exit code and the line to print.
+pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press) -> (i32, String) {
+    if !(p.force.is_finite() && p.force > 0.0) {
+        return (2, format!("error: --force {} must be a force > 0 (N)", p.force));
+    }
+    if let Some(s) = &p.slide {
+        let along = (p.frame.transpose() * Vector3::new(s[0], s[1], s[2]))[p.axis];
+        if along.abs() > 1e-9 {
+            return (2, format!("error: --slide {s:?} moves {along} m along the force axis: it must be across it"));
+        }
+    }
+    let fail = |e: String| -> (i32, String) { (2, format!("error: {e}")) };
+    let force_pub = match node.publisher::<ForceGoal>("force_goal", reliable_qos()) {
+        Ok(x) => x,
+        Err(e) => return fail(e.to_string()),
+    };
+    let force_sub = match node.subscription::<ForceStatus>("force_status", reliable_qos()) {
+        Ok(x) => x,
+        Err(e) => return fail(e.to_string()),
+    };
+    let goal_pub = match node.publisher::<Goal>("goal", goal_qos()) {
+        Ok(x) => x,
+        Err(e) => return fail(e.to_string()),
+    };
+    let goal_sub = match node.subscription::<GoalStatus>("goal_status", goal_qos()) {
+        Ok(x) => x,
+        Err(e) => return fail(e.to_string()),
+    };
+    let js_sub = match node.subscription::<JointState>("joint_states", stream_qos()) {
+        Ok(x) => x,
+        Err(e) => return fail(e.to_string()),
+    };
+    let t_wait = Instant::now();
+    let needs_goal = p.slide.is_some();
+    while force_pub.get_subscription_count(&node.node) == 0
+        || force_sub.get_publisher_count(&node.node) == 0
+        || needs_goal
+            && (goal_pub.get_subscription_count(&node.node) == 0 || goal_sub.get_publisher_count(&node.node) == 0)
+    {
+        if t_wait.elapsed().as_secs_f64() > p.timeout.min(15.0) || node.stopped() {
+            return (
+                3,
+                format!(
+                    "error: no kinematic_controller (and trajectory_generator) answering on {}",
+                    node.resolve("force_goal")
+                ),
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300)); // let the reliable handshake settle
+
+    let mut axes = vec![true; 6];
+    axes[p.axis] = false;
+    let mut f = [0.0; 3];
+    f[p.axis] = p.sign * p.force;
+    let stamp = Time::now();
+    let goal = ForceGoal {
+        header: Header { stamp, frame_id: String::new() },
+        command: ForceGoal::PRESS,
+        frame_orientation: quaternion_to_msg(&p.frame),
+        position_axes: axes.clone(),
+        wrench: Wrench { force: V3 { x: f[0], y: f[1], z: f[2] }, torque: V3::default() },
+        contact_timeout: p.contact_timeout,
+    };
+    if let Err(e) = force_pub.publish(goal.clone()) {
+        return fail(format!("force goal not sent: {e:?}"));
+    }
+    let names: Vec<&str> = model.joint_names().collect();
+    let mut kin = KinematicsData::new(model);
+    let (mut q, mut statuses, mut answers, mut states) = (None, Vec::new(), Vec::new(), Vec::new());
+    let t0 = Instant::now();
+    let mut phase = Phase::Seeking;
+    let mut outcome: Option<(i32, String)> = None;
+    let mut contact_after = 0.0;
+    let mut last_force = 0.0;
+    node.run_at(200.0, |now| {
+        states.clear();
+        take_all(&js_sub, &mut states, 1000);
+        if let Some(js) = states.last() {
+            q = by_joint_name(&names, &js.name, &js.position, "joint_states").ok().or(q.take());
+        }
+        statuses.clear();
+        take_all(&force_sub, &mut statuses, 1000);
+        for s in statuses.iter().filter(|s| s.goal_stamp == stamp) {
+            let w = &s.wrench.force;
+            last_force = [w.x, w.y, w.z][p.axis] * p.sign;
+            match s.state {
+                ForceStatus::IN_CONTACT if matches!(phase, Phase::Seeking) => {
+                    contact_after = now.duration_since(t0).as_secs_f64();
+                    phase = Phase::Settling(now);
+                }
+                ForceStatus::ABORTED | ForceStatus::REJECTED | ForceStatus::RELEASED => {
+                    let name = ForceStatus::state_name(s.state);
+                    outcome = Some((1, format!("force goal {name}: {}", s.reason)));
+                }
+                _ => {}
+            }
+        }
+        if !p.quiet && !statuses.is_empty() {
+            let axis = ["x", "y", "z"][p.axis];
+            eprint!("\r[press] {last_force:7.3} N along {}{axis}   ", if p.sign < 0.0 { "-" } else { "" });
+        }
+        match phase {
+            Phase::Settling(since) if now.duration_since(since).as_secs_f64() >= p.settle => match (&p.slide, &q) {
+                (None, _) => {
+                    outcome = Some((0, format!("pressing {last_force:.3} N, in contact after {contact_after:.3} s")));
+                }
+                (Some(d), Some(q)) => {
+                    forward_kinematics(model, &mut kin, q);
+                    let mut target = kin.tip;
+                    target.pos += Vector3::new(d[0], d[1], d[2]);
+                    let gs = Time::now();
+                    let g = Goal {
+                        header: Header { stamp: gs, frame_id: String::new() },
+                        kind: Goal::POSE,
+                        pose: pose_from_frame(&target),
+                        duration: p.duration,
+                        ..Default::default()
+                    };
+                    match goal_pub.publish(g) {
+                        Ok(()) => phase = Phase::Sliding(gs),
+                        Err(e) => outcome = Some((2, format!("error: slide goal not sent: {e:?}"))),
+                    }
+                }
+                (Some(_), None) => outcome = Some((1, "no joint_states: the tool's pose is unknown".into())),
+            },
+            Phase::Sliding(gs) => {
+                answers.clear();
+                take_all(&goal_sub, &mut answers, 1000);
+                for a in answers.iter().filter(|a| a.goal_stamp == gs) {
+                    match a.state {
+                        GoalStatus::REACHED => {
+                            outcome = Some((
+                                0,
+                                format!(
+                                    "slide (goal {}) reached (error {:.5} m) pressing {last_force:.3} N, in contact after {contact_after:.3} s",
+                                    a.goal_id, a.position_error
+                                ),
+                            ))
+                        }
+                        GoalStatus::REJECTED | GoalStatus::ABORTED => {
+                            let name = GoalStatus::state_name(a.state);
+                            outcome = Some((1, format!("slide (goal {}) {name}: {}", a.goal_id, a.reason)))
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            _ => {}
+        }
+        if outcome.is_none() && t0.elapsed().as_secs_f64() > p.timeout {
+            outcome = Some((3, format!("no end within {} s", p.timeout)));
+        }
+        outcome.is_none()
+    });
+    if !p.quiet {
+        eprintln!();
+    }
+    if p.release {
+        let release = ForceGoal {
+            header: Header { stamp: Time::now(), frame_id: String::new() },
+            command: ForceGoal::RELEASE,
+            ..goal
+        };
+        let _ = force_pub.publish(release);
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    outcome.unwrap_or((3, "interrupted".into()))
+}
