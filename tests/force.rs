@@ -292,3 +292,64 @@ fn the_vp6242_presses_10_n_on_a_table_while_sliding_10_cm_and_holds_force_and_pa
     assert!(worst_x < 1e-3 && worst_y < 1e-3, "off the path: x {worst_x} m, y {worst_y} m");
     assert!((p1.x - p0.x + 0.1).abs() < 1e-3, "slid {} m", p1.x - p0.x);
 }
+
+#[test]
+fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the_depth() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let domain = 96;
+    let config = "config/scenarios/seed_stiffness_wall.yaml";
+    let suite = Suite::start("stiffness_wall", config, domain, &[]);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
+    let (commands, h_cmd) = command_recorder(domain, None, stop.clone());
+    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
+    std::thread::sleep(Duration::from_millis(1000));
+    let run = suite.send_goal(&["scenario"]);
+    std::thread::sleep(Duration::from_millis(2500));
+    stop.store(true, Ordering::SeqCst);
+    let _ = (h_states.join(), h_cmd.join(), h_w.join());
+    drop(suite);
+    println!("send_goal scenario: {}", run.stdout.trim());
+    assert_eq!(run.code, 0, "{run:?}");
+    let (states, commands, wrenches) =
+        (states.lock().unwrap().clone(), commands.lock().unwrap().clone(), wrenches.lock().unwrap());
+    let model = embedded("vp6242").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    let mut tip = |q: &[f64]| {
+        forward_kinematics(&model, &mut kin, q);
+        kin.tip
+    };
+    // The wall (the scenario's table): its surface z, stiffness k; K* along z.
+    let (surface, k, k_star) = (0.40870, 2e5, 1000.0);
+    // The reference at rest: where the last q* puts the tool.
+    let z_ref = tip(&commands.last().unwrap().1).pos.z;
+    let depth = surface - z_ref;
+    // The force over the last 0.5 s (the sensor's, turned into the base frame at the measured pose).
+    let t_end = states.last().unwrap().0;
+    let at = |t: f64| -> &Vec<f64> { &states[states.partition_point(|s| s.0 <= t).saturating_sub(1)].1 };
+    let window: Vec<f64> = wrenches
+        .iter()
+        .filter(|(t, _)| *t > t_end - 0.5)
+        .map(|(t, w)| {
+            let r = tip(at(*t)).rot;
+            let f = &w.wrench.force;
+            (r * nalgebra::Vector3::new(f.x, f.y, f.z)).z
+        })
+        .collect();
+    let f = window.iter().sum::<f64>() / window.len() as f64;
+    let spread = window.iter().map(|v| (v - f).abs()).fold(0.0, f64::max);
+    let (ideal, series) = (k_star * depth, k_star * k / (k_star + k) * depth);
+    let z_tool = tip(&states.last().unwrap().1).pos.z;
+    println!(
+        "reference {:.3} mm into the wall, tool {:.4} mm; force {f:.4} N (±{spread:.4} over {} samples): K*·d {ideal:.4} N ({:+.2} %), in series with the wall {series:.4} N ({:+.3} %)",
+        depth * 1e3,
+        (surface - z_tool) * 1e3,
+        window.len(),
+        100.0 * (f / ideal - 1.0),
+        100.0 * (f / series - 1.0)
+    );
+    assert!((depth - 0.01).abs() < 2e-4, "the reference went {depth} m into the wall");
+    // The bound: K*·(the reference's penetration) within 2 %.
+    assert!(window.len() > 400 && (f - ideal).abs() < 0.02 * ideal, "pressing {f} N, K*·d {ideal} N");
+    assert!((f - series).abs() < 0.005 * series, "pressing {f} N, in series {series} N");
+}

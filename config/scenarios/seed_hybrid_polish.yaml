@@ -56,3 +56,11 @@ trajectory_generator:
 manipulability_monitor:
   ros__parameters:
     warn_threshold: 0.001
+send_goal:
+  ros__parameters:
+    goal:
+      kind: press
+      force: 10.0
+      along: "-z"
+      slide: [-0.1, 0.0, 0.0]
+      duration: 5.0

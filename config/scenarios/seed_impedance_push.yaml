@@ -25,3 +25,11 @@ kinematic_controller:
       mass: [2.0, 2.0, 2.0, 0.05, 0.05, 0.05]
       damping: [63.2456, 63.2456, 63.2456, 1.0, 1.0, 1.0]
       stiffness: [500.0, 500.0, 500.0, 5.0, 5.0, 5.0]
+send_goal:
+  ros__parameters:
+    # scenario.sh: a 5 N push along +y of the base for 3 s (streamed on external_wrench), then
+    # 2 s of recording while the tool returns.
+    goal:
+      kind: push
+      wrench: [0.0, 5.0, 0.0, 0.0, 0.0, 0.0]
+      duration: 3.0

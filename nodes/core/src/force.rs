@@ -191,6 +191,11 @@ pub struct ForceData {
     /// The commanded task force (m) and the joint torque (n) of the last law evaluated.
     pub force: DVector<f64>,
     pub tau: DVector<f64>,
+    /// Added to M's diagonal and as a viscous torque to τ_R (n each; zero unless set): the
+    /// drives' reflected rotor inertias and viscous friction, which a joint controller driving
+    /// geared motors has to include in the arm's dynamics.
+    pub drive_inertia: DVector<f64>,
+    pub drive_viscous: DVector<f64>,
 }
 
 impl ForceData {
@@ -211,6 +216,8 @@ impl ForceData {
             wm: DVector::zeros(m),
             force: DVector::zeros(m),
             tau: DVector::zeros(n),
+            drive_inertia: DVector::zeros(n),
+            drive_viscous: DVector::zeros(n),
         }
     }
 }
@@ -270,6 +277,9 @@ pub fn operational_space(
     forward_kinematics(model, &mut dd.kin, q);
     bias_torque_at_frames(model, dd, qd);
     fd.h.copy_from(&dd.tau);
+    for i in 0..n {
+        fd.h[i] += fd.drive_viscous[i] * qd[i];
+    }
     crba_at_frames(model, dd);
     compute_jacobian(model, &mut dd.kin);
     let jdqd = jacobian_dot_times_velocity(model, &dd.kin, qd);
@@ -280,6 +290,9 @@ pub fn operational_space(
     // Column-major buffers, so every product below is a dot or axpy of contiguous columns.
     fd.jacobian.transpose_to(&mut fd.jt);
     fd.chol_m.copy_from(&dd.mass_matrix);
+    for i in 0..n {
+        fd.chol_m[(i, i)] += fd.drive_inertia[i];
+    }
     if !cholesky_in_place(&mut fd.chol_m, n) {
         return Err(ForceError::MassMatrix);
     }

@@ -3,13 +3,24 @@
 //! τ = M*(q)[q̈* + KD ė + KP e] + τR*(q, q̇) with M* = I, diag M, full M (± gravity) or the full
 //! nominal model. Torque laws reach the motor through Va = Ra·(K·τ/Kt) + Ke·θ̇m (the drive's
 //! inverse with La neglected, as the seed allows for the design, not for the plant).
+//!
+//! Two laws of §5.4 act in task space, where the joint torque is computed: `stiffness`, the
+//! seed's stiffness (compliance) control τ = Jᵀ·K*·ΔX + g(q) with a damping D* on the task
+//! velocity error (the seed's law has none; the arm would ring on its springs), ΔX = X(q*) − X(q)
+//! the pose error (the seed's J·Δq to first order); and `impedance`, the seed's full active
+//! impedance law with M*, D*, K* and the wrist sensor's wrench. The reference pose is where q*
+//! puts the tool, so both take the same joint reference stream as every other law.
 
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{bias_torque, crba, gravity_torque, DynamicsData, Friction};
 use crate::error::ConfigError;
+use crate::force::{impedance_torque, ForceData, ForceInput, ImpedanceGains, ImpedanceLaw};
+use crate::kinematics::{fk_and_jacobian, forward_kinematics, KinematicsData};
 use crate::model::RobotModel;
 use crate::motor::MotorParams;
+use crate::spatial::pose_error;
+use crate::task::TaskSpace;
 use nalgebra::DVector;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -27,6 +38,32 @@ pub enum ControlLaw {
     InertiaDecoupling,
     /// M* = M(q), τR* = C q̇ + g + friction, the full nominal model.
     ComputedTorque,
+    /// τ = Jᵀ·(K*·ΔX + D*·ΔẊ) + g(q) (seed 000 §5.4, stiffness control).
+    Stiffness,
+    /// The full impedance law on the Cartesian dynamic model and the measured wrench: the tool
+    /// behaves as M*·(Ẍ − Ẍ*) + D*·(Ẋ − Ẋ*) + K*·(X − X*) = F (seed 000 §5.4).
+    Impedance,
+}
+
+/// The task-space gains of the stiffness and impedance laws.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CartesianGains {
+    pub task: TaskSpace,
+    /// M*, D*, K* on the task rows (K_fd unused: 1).
+    pub gains: ImpedanceGains,
+}
+
+/// Buffers of the task-space laws.
+struct CartesianState {
+    task: TaskSpace,
+    gains: ImpedanceGains,
+    fd: ForceData,
+    kin: KinematicsData,
+    error: Vec<f64>,
+    error_rate: Vec<f64>,
+    zero: Vec<f64>,
+    wrench: Vec<f64>,
+    failed: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -45,6 +82,8 @@ pub struct JointControlConfig {
     pub model_at_reference: bool,
     /// Recompute the model every N control cycles (the seed's dual-rate scheme); 1 = always.
     pub model_update_every: usize,
+    /// The stiffness and impedance laws' gains (required by those laws).
+    pub cartesian: Option<CartesianGains>,
 }
 
 /// The nominal model the controller believes in: it may differ from the plant.
@@ -77,6 +116,7 @@ pub struct JointController {
     cmd: Vec<f64>,
     tau: Vec<f64>,
     cycle: usize,
+    cart: Option<CartesianState>,
 }
 
 impl JointController {
@@ -101,7 +141,44 @@ impl JointController {
         if config.model_update_every == 0 {
             return Err(ConfigError::range("model_update_every", ">= 1", 0));
         }
+        let cartesian_law = matches!(config.law, ControlLaw::Stiffness | ControlLaw::Impedance);
+        let cart = match (&config.cartesian, cartesian_law) {
+            (Some(c), true) => {
+                let m = c.task.dim();
+                if c.gains.dim() != m {
+                    let what = "stiffness/impedance gains (task rows)".into();
+                    return Err(ConfigError::WrongLength { what, expected: m, got: c.gains.dim() });
+                }
+                let mut fd = ForceData::new(&nominal.model, &c.task);
+                // The drives as the computed-torque law counts them: the rotor inertia seen
+                // through the gear (Im/K², K the reduction) and the viscous friction of both sides.
+                for (j, mo) in nominal.motors.iter().enumerate() {
+                    fd.drive_inertia[j] = mo.im / (mo.gear * mo.gear);
+                    fd.drive_viscous[j] = mo.kal + mo.kam / (mo.gear * mo.gear);
+                }
+                Some(CartesianState {
+                    task: c.task,
+                    gains: c.gains.clone(),
+                    fd,
+                    kin: KinematicsData::new(&nominal.model),
+                    error: vec![0.0; m],
+                    error_rate: vec![0.0; m],
+                    zero: vec![0.0; m],
+                    wrench: vec![0.0; m],
+                    failed: false,
+                })
+            }
+            (None, true) => {
+                return Err(ConfigError::range(
+                    "the stiffness and impedance laws",
+                    "need their K*, D* (and M*)",
+                    "none",
+                ))
+            }
+            _ => None,
+        };
         Ok(JointController {
+            cart,
             data: DynamicsData::new(&nominal.model),
             m_star: nalgebra::DMatrix::zeros(n, n),
             tau_r: DVector::zeros(n),
@@ -117,6 +194,57 @@ impl JointController {
     /// The joint torques of the last torque-law cycle (zero for voltage laws).
     pub fn torque(&self) -> &[f64] {
         &self.tau
+    }
+
+    /// The wrist sensor's wrench on the tool `[f; m]`, base frame, for the impedance law.
+    pub fn set_wrench(&mut self, w: &[f64; 6]) {
+        if let Some(c) = self.cart.as_mut() {
+            for (k, &r) in c.task.rows().iter().enumerate() {
+                c.wrench[k] = w[r];
+            }
+        }
+    }
+
+    /// τ of the stiffness or impedance law at (q, q̇) for the reference (q*, q̇*) into `self.tau`.
+    fn task_space_torque(&mut self, q: &[f64], qd: &[f64], q_ref: &[f64], qd_ref: &[f64]) {
+        let model = &self.nominal.model;
+        let Some(c) = self.cart.as_mut() else { return };
+        forward_kinematics(model, &mut c.kin, q_ref);
+        let goal = c.kin.tip;
+        fk_and_jacobian(model, &mut c.kin, q);
+        let e = pose_error(&goal, &c.kin.tip);
+        for (k, &r) in c.task.rows().iter().enumerate() {
+            c.error[k] = e[r];
+            // ΔẊ = J(q)·(q̇* − q̇): the task velocity error to first order.
+            c.error_rate[k] = (0..q.len()).map(|j| c.kin.jacobian[(r, j)] * (qd_ref[j] - qd[j])).sum();
+        }
+        let law = if self.config.law == ControlLaw::Impedance { ImpedanceLaw::Full } else { ImpedanceLaw::LowSpeed };
+        // The stiffness law is the low-speed law with K_fd = I: the wrench term vanishes.
+        let wrench = if law == ImpedanceLaw::Full { &c.wrench } else { &c.zero };
+        let input = ForceInput {
+            q,
+            qd,
+            error: &c.error,
+            error_rate: &c.error_rate,
+            reference_acceleration: &c.zero,
+            wrench,
+            null_torque: None,
+        };
+        match impedance_torque(model, &mut self.data, &mut c.fd, &c.task, &c.gains, law, &input) {
+            Ok(()) => {
+                self.tau.copy_from_slice(c.fd.tau.as_slice());
+                c.failed = false;
+            }
+            Err(e) => {
+                // A singular J·M⁻¹·Jᵀ: hold against gravity only until the arm leaves it.
+                if !c.failed {
+                    log::warn!("{:?} law: {e}: gravity compensation only", self.config.law);
+                    c.failed = true;
+                }
+                gravity_torque(model, &mut self.data, q);
+                self.tau.copy_from_slice(self.data.tau.as_slice());
+            }
+        }
     }
 
     /// Armature voltages for the measured state (q, q̇) and the reference (q*, q̇*, q̈*).
@@ -144,6 +272,11 @@ impl JointController {
                     va[j] = (c.kp[j] * e + c.kd[j] * (qd_ref[j] - qd[j]) + c.ki[j] * self.integral[j]) / motors[j].gear;
                     self.tau[j] = 0.0;
                 }
+                return;
+            }
+            ControlLaw::Stiffness | ControlLaw::Impedance => {
+                self.task_space_torque(q, qd, q_ref, qd_ref);
+                self.drive_voltages(qd, va);
                 return;
             }
             _ => {}
@@ -186,8 +319,12 @@ impl JointController {
                 _ => (0..n).map(|k| self.m_star[(i, k)] * self.cmd[k]).sum::<f64>() + self.tau_r[i],
             };
         }
-        for j in 0..n {
-            let m = &motors[j];
+        self.drive_voltages(qd, va);
+    }
+
+    /// The drive's inverse for `self.tau`: Va = Ra·(K·τ/Kt) + Ke·θ̇m.
+    fn drive_voltages(&self, qd: &[f64], va: &mut [f64]) {
+        for (j, m) in self.nominal.motors.iter().enumerate() {
             let i_star = m.gear * self.tau[j] / m.kt;
             va[j] = m.ra * i_star + m.ke * qd[j] / m.gear;
         }

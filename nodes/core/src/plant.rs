@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use crate::contact::{ContactWorld, NoiseSource, SensorModel};
 use crate::dynamics::{crba, DynamicsData, Friction};
 use crate::error::ConfigError;
-use crate::joint_control::{ControlLaw, JointControlConfig, JointController, NominalModel};
+use crate::joint_control::{CartesianGains, ControlLaw, JointControlConfig, JointController, NominalModel};
 use crate::kinematics::{fk_and_jacobian, forward_kinematics, KinematicsData};
 use crate::motor::{design_pd_voltage, DcMotorArm, GainDesign, MotorParams};
 use crate::RobotModel;
@@ -264,6 +264,7 @@ impl JointPlant for DcMotorServo {
                 self.q_meas[j] = self.arm.encoder_position(j);
                 self.qd_meas[j] = self.arm.encoder_velocity(j);
             }
+            self.controller.set_wrench(&self.reading);
             self.controller.compute(
                 &self.q_meas,
                 &self.qd_meas,
@@ -349,6 +350,8 @@ pub struct DcMotorConfig {
     pub contact: ContactWorld,
     /// The wrist sensor's noise and bias.
     pub sensor: SensorModel,
+    /// The stiffness and impedance laws' task-space gains.
+    pub cartesian: Option<CartesianGains>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -438,6 +441,7 @@ pub fn build_plant(
                 gravity_compensation: c.gravity_compensation,
                 model_at_reference: c.model_at_reference,
                 model_update_every: c.model_update_every,
+                cartesian: c.cartesian.clone(),
             };
             let nominal = NominalModel::scaled(model, &c.motors, nominal_friction, c.nominal_mass_scale);
             let controller = JointController::new(cfg, nominal).map_err(PlantError::Config)?;

@@ -79,6 +79,7 @@ fn step_joint(wn: f64, xi: f64, disturbance: f64, plant_hz: f64) -> (Measured, G
         gravity_compensation: false,
         model_at_reference: false,
         model_update_every: 1,
+        cartesian: None,
     };
     let mut ctl =
         JointController::new(cfg, NominalModel { model: model.clone(), motors, friction: Friction::none(3) }).unwrap();
@@ -177,6 +178,7 @@ fn track_panda(law: ControlLaw, mass_scale: f64, q0: [f64; 7]) -> f64 {
         gravity_compensation: false,
         model_at_reference: false,
         model_update_every: 1,
+        cartesian: None,
     };
     let mut ctl = JointController::new(cfg, nominal).unwrap();
     // Start at rest in equilibrium: hold the first reference for 0.5 s before the motion.
@@ -321,6 +323,7 @@ fn flexible_tracking(rate_hz: f64) -> (f64, f64) {
         gravity_compensation: false,
         model_at_reference: false,
         model_update_every: 1,
+        cartesian: None,
     };
     let mut ctl =
         JointController::new(cfg, NominalModel { model: model.clone(), motors, friction: Friction::none(3) }).unwrap();

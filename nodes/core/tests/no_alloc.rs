@@ -181,6 +181,7 @@ fn dynamics_plant_and_joint_control_do_not_allocate() {
             gravity_compensation: false,
             model_at_reference: false,
             model_update_every: 1,
+            cartesian: None,
         },
         NominalModel { model: model.clone(), motors: vec![motor; n], friction: fr.clone() },
     )
@@ -201,6 +202,25 @@ fn dynamics_plant_and_joint_control_do_not_allocate() {
     });
     assert!(ok);
     assert_eq!(count, 0, "{count} heap allocations in 1000 dynamics/plant/control cycles");
+    // The servo's task-space laws (seed 000 §5.4) too.
+    for law in [ControlLaw::Stiffness, ControlLaw::Impedance] {
+        let task = manipulator_core::TaskSpace::of_kind(manipulator_core::task::TaskKind::Pose);
+        let gains =
+            manipulator_core::force::ImpedanceGains::diagonal(&[2.0; 6], &[60.0; 6], &[500.0; 6], &[1.0; 6]).unwrap();
+        let cartesian = Some(manipulator_core::joint_control::CartesianGains { task, gains });
+        let cfg = JointControlConfig { law, cartesian, ..ctl.config.clone() };
+        let mut c = JointController::new(cfg, ctl.nominal.clone()).unwrap();
+        let (q_ref, w) = ([0.1; 7], [1.0, 2.0, 3.0, 0.1, 0.2, 0.3]);
+        c.compute(&q, &qd, &q_ref, &zeros, &zeros, 1e-3, &mut va);
+        let count = allocations_in(|| {
+            for _ in 0..1000 {
+                c.set_wrench(&w);
+                c.compute(&q, &qd, &q_ref, &zeros, &zeros, 1e-3, &mut va);
+            }
+        });
+        assert!(va.iter().all(|v| v.is_finite() && *v != 0.0), "{law:?}: {va:?}");
+        assert_eq!(count, 0, "{law:?}: {count} heap allocations in 1000 cycles");
+    }
 }
 
 #[test]

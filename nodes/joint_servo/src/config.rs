@@ -3,9 +3,11 @@
 
 use manipulator_core::actuator::{ActuatorLimit, TRACKING_MARGIN};
 use manipulator_core::contact::{ContactPlane, ContactWorld, SensorModel};
-use manipulator_core::joint_control::ControlLaw;
+use manipulator_core::force::ImpedanceGains;
+use manipulator_core::joint_control::{CartesianGains, ControlLaw};
 use manipulator_core::motor::{GainDesign, MotorParams};
 use manipulator_core::plant::{DcMotorConfig, PlantConfig};
+use manipulator_core::task::TaskSpace;
 use manipulator_core::RobotModel;
 use nalgebra::Vector3;
 use node_logic::joint_servo::ServoParams;
@@ -53,7 +55,7 @@ suite_ros::parameters! {
     /// The DC-motor plant (`plant: dc_motor`): the control law and friction (the motors are
     /// `suite_ros::actuator::ActuatorParameters`).
     pub struct DcMotorParameters {
-        /// pd_voltage, pid_voltage, independent, effective_inertia, inertia_decoupling or computed_torque (seed 000 §5.3).
+        /// pd_voltage, pid_voltage, independent, effective_inertia, inertia_decoupling or computed_torque (seed 000 §5.3); stiffness or impedance (§5.4, task space, with cartesian.*).
         law: ControlLaw = ControlLaw::ComputedTorque, "control.law";
         /// ωn of the design (rad/s): KP = ωn², KD = 2ξωn for the torque laws; the seed's KP, KD design for the voltage laws.
         natural_frequency: f64 = 40.0, "control.natural_frequency", "> 0 (rad/s)", |v| v > 0.0;
@@ -89,6 +91,12 @@ suite_ros::parameters! {
         sensor_noise: f64 = 0.0, "sensor.noise", ">= 0 (N, N·m)", |v| v >= 0.0;
         /// The wrist sensor's constant bias (fx, fy, fz, tx, ty, tz in N and N·m, tool frame); empty: none.
         sensor_bias: Vec<f64> = Vec::new(), "sensor.bias";
+        /// K* of the stiffness and impedance laws on the base frame's x, y, z, rx, ry, rz (N/m, N·m/rad; six values >= 0, the task's rows are used).
+        cartesian_stiffness: Vec<f64> = Vec::new(), "cartesian.stiffness";
+        /// D* of those laws on the task velocity error (N·s/m, N·m·s/rad; six values >= 0).
+        cartesian_damping: Vec<f64> = Vec::new(), "cartesian.damping";
+        /// M* of the impedance law (kg, kg·m²; six values > 0); empty for the stiffness law.
+        cartesian_mass: Vec<f64> = Vec::new(), "cartesian.mass";
     }
 }
 
@@ -139,7 +147,43 @@ pub struct Config {
 }
 
 impl DcMotorParameters {
-    fn into_config(self, motors: Vec<MotorParams>, n: usize) -> Result<DcMotorConfig, ParamError> {
+    /// The task-space gains of the stiffness and impedance laws on the task's rows (none for the
+    /// joint-space laws, which must not be given them).
+    fn cartesian(&self, task: &TaskSpace) -> Result<Option<CartesianGains>, ParamError> {
+        let (k, d, m) = (&self.cartesian_stiffness, &self.cartesian_damping, &self.cartesian_mass);
+        let needs_mass = self.law == ControlLaw::Impedance;
+        if !matches!(self.law, ControlLaw::Stiffness | ControlLaw::Impedance) {
+            if k.is_empty() && d.is_empty() && m.is_empty() {
+                return Ok(None);
+            }
+            return Err(ParamError(format!(
+                "parameters 'cartesian.*' are for control.law stiffness or impedance, not {:?}",
+                self.law
+            )));
+        }
+        let mut lists = vec![("cartesian.stiffness", k), ("cartesian.damping", d)];
+        if needs_mass {
+            lists.push(("cartesian.mass", m));
+        } else if !m.is_empty() {
+            return Err(ParamError("parameter 'cartesian.mass' is for control.law impedance only".into()));
+        }
+        for (name, v) in lists {
+            if v.len() != 6 {
+                return Err(ParamError(format!(
+                    "parameter '{name}' needs 6 values (x, y, z, rx, ry, rz of the base frame), got {}",
+                    v.len()
+                )));
+            }
+        }
+        let rows = |v: &[f64]| -> Vec<f64> { task.rows().iter().map(|&r| v[r]).collect() };
+        let ones = vec![1.0; task.dim()];
+        let mass = if needs_mass { rows(m) } else { ones.clone() };
+        let gains = ImpedanceGains::diagonal(&mass, &rows(d), &rows(k), &ones)
+            .map_err(|e| ParamError(format!("cartesian.*: {e}")))?;
+        Ok(Some(CartesianGains { task: *task, gains }))
+    }
+
+    fn into_config(self, motors: Vec<MotorParams>, n: usize, task: &TaskSpace) -> Result<DcMotorConfig, ParamError> {
         let r = |v: &PerJoint, name: &str| v.resolve(name, n);
         let contact = self.contact()?;
         let bias: [f64; 6] = match self.sensor_bias.len() {
@@ -148,7 +192,9 @@ impl DcMotorParameters {
             got => return Err(ParamError(format!("parameter 'sensor.bias' needs 6 values or none, got {got}"))),
         };
         let sensor = SensorModel::new(self.sensor_noise, bias).map_err(|e| ParamError(e.to_string()))?;
+        let cartesian = self.cartesian(task)?;
         Ok(DcMotorConfig {
+            cartesian,
             contact,
             sensor,
             motors,
@@ -195,7 +241,7 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
         Some(motors) => {
             let p: DcMotorParameters = setup.parameters()?;
             setup.declare::<SecondOrderParameters>();
-            PlantConfig::DcMotor(Box::new(p.into_config(motors, n)?))
+            PlantConfig::DcMotor(Box::new(p.into_config(motors, n, &setup.common.task_space())?))
         }
     };
     let servo = ServoParams {

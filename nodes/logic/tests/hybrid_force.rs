@@ -1,126 +1,26 @@
 //! Hybrid force/position goals (seed 000 §5.4) in the kinematic controller, closed through the
 //! servo's DC-motor plant of the VP6242 with a table in its contact world, on a fake clock
-//! (each hop one cycle late, as over DDS at 1 kHz). Judged from the plant: its joint positions
-//! and its wrist sensor.
+//! (`common::table`).
 
-use manipulator_core::contact::{ContactPlane, ContactWorld};
 use manipulator_core::joint_control::ControlLaw;
-use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
-use manipulator_core::plant::PlantConfig;
-use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, Regularisation, ResolverConfig};
-use manipulator_core::robots::embedded;
+use manipulator_core::plant::DcMotorConfig;
+use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::spatial::Frame;
-use manipulator_core::task::{TaskKind, TaskSpace};
-use manipulator_core::RobotModel;
-use nalgebra::{Matrix3, Vector3};
-use node_logic::hybrid_force::{ForceAnswer, ForceParams, ForceRequest, ForceState, HybridForce};
-use node_logic::joint_servo::{JointCommand, JointServo};
-use node_logic::kinematic_controller::{CartesianSample, ControllerInput, KinematicController};
-use node_logic::wrench::FrameWrench;
+use nalgebra::Matrix3;
+use node_logic::hybrid_force::{ForceRequest, ForceState};
+use node_logic::kinematic_controller::CartesianSample;
 
 mod common;
 
-const DT: f64 = 1e-3;
-/// config/vp6242.yaml's start with the wrist turned so that the tool points straight down
-/// (q2 + q3 + q5 = π).
-const Q0: [f64; 6] = [0.0, 0.3, 1.6, 0.0, std::f64::consts::PI - 1.9, 0.0];
-/// The table: 5 mm under the tool, 20 kN/m, 100 N·s/m, Coulomb friction 0.2.
-const GAP: f64 = 0.005;
-const K_TABLE: f64 = 2e4;
+use common::table::{tip, Rig, DT, GAP, K_TABLE};
 
-fn params() -> ForceParams {
-    ForceParams {
-        gain: 5e-4,
-        integral_gain: 0.0,
-        max_speed: 0.01,
-        contact_force: 1.0,
-        contact_timeout: 2.0,
-        max_force: 50.0,
-        wrench_timeout: 0.5,
-        feedback_period: 0.05,
-    }
-}
-
-fn tip(model: &RobotModel, q: &[f64]) -> Frame {
-    let mut k = KinematicsData::new(model);
-    forward_kinematics(model, &mut k, q);
-    k.tip
-}
-
-struct Rig {
-    model: RobotModel,
-    servo: JointServo,
-    ctrl: KinematicController,
-    t: f64,
-    command: Option<JointCommand>,
-    q: Vec<f64>,
-    wrench: [f64; 6],
-    answers: Vec<(f64, ForceAnswer)>,
-}
-
-impl Rig {
-    fn new(table: bool) -> Rig {
-        let model = embedded("vp6242").unwrap();
-        let p0 = tip(&model, &Q0).pos;
-        let mut plant = common::chain::dc_motor_plant(6, common::chain::planar3r_motor());
-        if let PlantConfig::DcMotor(c) = &mut plant {
-            // The seed's PID on voltage (as config/scenarios/seed_hybrid_polish.yaml): its
-            // integral makes the arm stiff under the contact force, so the force loop sees the
-            // table's stiffness, not the position loop's compliance.
-            c.law = ControlLaw::PidVoltage;
-            c.natural_frequency = 80.0;
-            c.ki = 400.0;
-            if table {
-                let top =
-                    ContactPlane::new(p0 - Vector3::new(0.0, 0.0, GAP), Vector3::z(), K_TABLE, 100.0, 0.2).unwrap();
-                c.contact = ContactWorld { planes: vec![top] };
-            }
-        }
-        let (servo, _) = JointServo::new(&model, common::chain::servo_params(), &plant, &Q0).unwrap();
-        let mut c = ResolverConfig::new(TaskSpace::of_kind(TaskKind::Pose));
-        c.pose_gain = 20.0;
-        c.regularisation = Regularisation { delta0: 1e-4, w0: 2e-3 };
-        c.max_acceleration = vec![50.0; 6];
-        let resolver = RedundancyResolver::new(&model, c).unwrap();
-        let ctrl = KinematicController::new(&model, common::chain::controller_params(), resolver)
-            .with_force(HybridForce::new(params()));
-        Rig { model, servo, ctrl, t: 0.0, command: None, q: Q0.to_vec(), wrench: [0.0; 6], answers: Vec::new() }
-    }
-
-    /// One period: the servo takes the last command, the controller the last measurement.
-    fn step(&mut self, cart: Option<CartesianSample>, force_goal: Option<ForceRequest>) {
-        let out = self.servo.step(self.t, self.command.take().map(Ok));
-        let (q_meas, w) = (self.q.clone(), self.wrench);
-        self.q = out.position.to_vec();
-        self.wrench = out.wrench.unwrap();
-        let input = ControllerInput {
-            joint_state: Some(Ok(q_meas)),
-            cartesian: cart.map(Ok),
-            wrench: Some(Ok(FrameWrench { wrench: w, in_tool_frame: true })),
-            force_goal,
-            ..Default::default()
-        };
-        if let Some(o) = self.ctrl.step(self.t, input) {
-            self.answers.extend(o.force.iter().map(|a| (self.t, a.clone())));
-            self.command = Some(JointCommand {
-                position: o.position.to_vec(),
-                velocity: o.velocity.to_vec(),
-                acceleration: o.acceleration.to_vec(),
-            });
-        }
-        self.t += DT;
-    }
-
-    /// The normal force the tool exerts on the table (N): the table pushes the tool up by as
-    /// much, F_z of the sensor's wrench on the tool in the base frame.
-    fn pressing(&self) -> f64 {
-        let r = tip(&self.model, &self.q).rot;
-        (r * Vector3::new(self.wrench[0], self.wrench[1], self.wrench[2])).z
-    }
-
-    fn states(&self) -> Vec<ForceState> {
-        self.answers.iter().map(|a| a.1.state).collect()
-    }
+/// The servo of config/scenarios/seed_hybrid_polish.yaml: the seed's PID on voltage, whose
+/// integral keeps the arm stiff under the contact force, so the force loop sees the table's
+/// stiffness, not the position loop's compliance.
+fn pid_voltage(c: &mut DcMotorConfig) {
+    c.law = ControlLaw::PidVoltage;
+    c.natural_frequency = 80.0;
+    c.ki = 400.0;
 }
 
 fn press_down(newtons: f64) -> ForceRequest {
@@ -149,7 +49,7 @@ fn slide(start: &Frame, t: f64) -> CartesianSample {
 
 #[test]
 fn pressing_10_n_on_a_table_while_sliding_10_cm_holds_the_force_and_the_path() {
-    let mut rig = Rig::new(true);
+    let mut rig = Rig::new(pid_voltage, Some(K_TABLE));
     for _ in 0..100 {
         rig.step(None, None);
     }
@@ -219,7 +119,7 @@ fn pressing_10_n_on_a_table_while_sliding_10_cm_holds_the_force_and_the_path() {
 
 #[test]
 fn a_force_goal_that_touches_nothing_is_aborted_at_its_timeout_and_holds() {
-    let mut rig = Rig::new(false);
+    let mut rig = Rig::new(pid_voltage, None);
     for _ in 0..100 {
         rig.step(None, None);
     }
@@ -244,7 +144,7 @@ fn a_force_goal_that_touches_nothing_is_aborted_at_its_timeout_and_holds() {
 
 #[test]
 fn bad_force_goals_are_rejected_with_their_reason_and_move_nothing() {
-    let mut rig = Rig::new(true);
+    let mut rig = Rig::new(pid_voltage, Some(K_TABLE));
     // The drives settle under gravity first (about 2e-5 rad in the first 50 ms).
     for _ in 0..500 {
         rig.step(None, None);

@@ -54,11 +54,13 @@ fn fail(msg: impl std::fmt::Display) -> ! {
     std::process::exit(2)
 }
 
-/// One recorded run: time, joint positions and speeds.
+/// One recorded run: time, joint positions and speeds, and the wrist sensor's force (base
+/// frame; empty for a recording without the columns, NaN before the first reading).
 struct Run {
     t: Vec<f64>,
     q: Vec<Vec<f64>>,
     qd: Vec<Vec<f64>>,
+    force: Vec<[f64; 3]>,
 }
 
 fn read_run(path: &Path, model: &RobotModel) -> Result<Run, String> {
@@ -73,7 +75,8 @@ fn read_run(path: &Path, model: &RobotModel) -> Result<Run, String> {
     let ti = col("t")?;
     let qi: Vec<usize> = model.joints.iter().map(|j| col(&format!("q_{}", j.name))).collect::<Result<_, _>>()?;
     let qdi: Vec<usize> = model.joints.iter().map(|j| col(&format!("qd_{}", j.name))).collect::<Result<_, _>>()?;
-    let mut run = Run { t: Vec::new(), q: Vec::new(), qd: Vec::new() };
+    let fi: Option<Vec<usize>> = ["f_x", "f_y", "f_z"].iter().map(|c| col(c).ok()).collect();
+    let mut run = Run { t: Vec::new(), q: Vec::new(), qd: Vec::new(), force: Vec::new() };
     for (k, line) in lines.enumerate() {
         let v: Vec<f64> = line
             .split(',')
@@ -85,6 +88,9 @@ fn read_run(path: &Path, model: &RobotModel) -> Result<Run, String> {
         run.t.push(v[ti]);
         run.q.push(qi.iter().map(|&i| v[i]).collect());
         run.qd.push(qdi.iter().map(|&i| v[i]).collect());
+        if let Some(fi) = &fi {
+            run.force.push([v[fi[0]], v[fi[1]], v[fi[2]]]);
+        }
     }
     if run.t.len() < 2 {
         return Err(format!("{}: fewer than two samples", path.display()));
@@ -263,7 +269,10 @@ fn draw_lines<DB: DrawingBackend>(
     for (k, (name, v)) in series.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
         chart
-            .draw_series(LineSeries::new(t.iter().copied().zip(v.iter().copied()), color.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                t.iter().copied().zip(v.iter().copied()).filter(|p| p.1.is_finite()),
+                color.stroke_width(2),
+            ))
             .map_err(err)?
             .label(name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2)));
@@ -363,5 +372,21 @@ fn figures(cli: &Cli, model: &RobotModel, task: TaskSpace, run: &Run) -> Result<
         a.fill(&WHITE).map_err(err)?;
         draw_lines(a, "tip position error", "mm", &run.t, &err_series, &[])
     });
+    // Force control (seed 000 §5.4): the sensed force, and the tip along each base axis — the
+    // free axes follow their reference, the constrained one is held by the contact.
+    if run.force.iter().any(|f| f.iter().any(|v| v.is_finite())) {
+        let axis = |k: usize| run.force.iter().map(|f| f[k]).collect::<Vec<f64>>();
+        let forces = vec![("F_x".to_string(), axis(0)), ("F_y".to_string(), axis(1)), ("F_z".to_string(), axis(2))];
+        let p0 = tip[0];
+        let along = |k: usize| tip.iter().map(|p| (p[k] - p0[k]) * 1e3).collect::<Vec<f64>>();
+        let moved = vec![("x".to_string(), along(0)), ("y".to_string(), along(1)), ("z".to_string(), along(2))];
+        svg_and_png!(&cli.out.join("force"), 900, 900, |a: &DrawingArea<_, Shift>| -> Drawn {
+            a.fill(&WHITE).map_err(err)?;
+            let halves = a.split_evenly((2, 1));
+            let title = "wrist sensor: the world's force on the tool (base frame)";
+            draw_lines(&halves[0], title, "N", &run.t, &forces, &[])?;
+            draw_lines(&halves[1], "tip position from its start (base frame)", "mm", &run.t, &moved, &[])
+        });
+    }
     Ok(())
 }

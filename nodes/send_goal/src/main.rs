@@ -12,24 +12,30 @@
 //! from the measured pose, orientation held, and exits 0 when the slide is reached still in
 //! contact (1 when the force goal or the slide is rejected or aborted).
 
-use std::io::Write;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand};
-use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
-use manipulator_core::manipulability::ManipulabilityWorkspace;
 use manipulator_core::Frame;
 use manipulator_msgs::builtin_interfaces::Time;
 use manipulator_msgs::geometry_msgs::Quaternion;
+use manipulator_msgs::geometry_msgs::WrenchStamped;
 use manipulator_msgs::manipulator_msgs::{Goal, GoalStatus};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use nalgebra::Vector3;
-use suite_ros::convert::{by_joint_name, pose_from_frame};
+use suite_ros::convert::pose_from_frame;
 use suite_ros::fail;
-use suite_ros::node::{goal_qos, stream_qos, take_all, NodeSetup};
+use suite_ros::node::{goal_qos, stream_qos, take_all, take_latest, NodeSetup};
 
 mod press;
+mod push;
+mod record;
+
+/// The goals that are not trajectory_generator's.
+enum Special {
+    Press(press::Press),
+    Push(push::Push),
+}
 
 #[derive(Parser)]
 #[command(about = "Send a goal to trajectory_generator and wait for its end")]
@@ -74,6 +80,14 @@ enum GoalArg {
     /// The goal in the parameters: goal.kind (pose|joints), goal.position, goal.rpy,
     /// goal.joints, goal.duration.
     Scenario,
+    /// Push the simulated tool with --wrench fx fy fz tx ty tz (N, N·m, base frame) for --duration s.
+    Push {
+        #[arg(long, num_args = 6, allow_negative_numbers = true)]
+        wrench: Vec<f64>,
+        /// Seconds of recording after the push.
+        #[arg(long, default_value_t = 2.0)]
+        settle: f64,
+    },
     /// Press with --force newtons along --along (x, y, z, -x, -y or -z of the task frame: the
     /// base frame turned by --frame-rpy) and, in contact, slide by --slide dx dy dz (m, base frame).
     Press {
@@ -124,6 +138,7 @@ fn main() {
         ..Default::default()
     };
     let rot_rpy = |v: &[f64]| nalgebra::Rotation3::from_euler_angles(v[0], v[1], v[2]).into_inner();
+    let mut special: Option<Special> = None;
     match &cli.goal {
         GoalArg::Pose { xyz, rpy, quat } => {
             goal.kind = Goal::POSE;
@@ -139,12 +154,70 @@ fn main() {
             goal.joint_names = names.clone().unwrap_or_else(|| model_names.clone());
             goal.joint_positions = positions.clone();
         }
-        GoalArg::Press { .. } => {}
+        GoalArg::Press { force, along, slide, frame_rpy, contact_timeout, settle, release } => {
+            let rot = frame_rpy.as_ref().map(|r| rot_rpy(r)).unwrap_or_else(nalgebra::Matrix3::identity);
+            let (axis, sign) = force_axis(along).unwrap_or_else(|e| fail(e));
+            special = Some(Special::Press(press::Press {
+                force: *force,
+                axis,
+                sign,
+                frame: rot,
+                slide: slide.clone(),
+                contact_timeout: *contact_timeout,
+                settle: *settle,
+                release: *release,
+                duration: cli.duration,
+                timeout: cli.timeout,
+                quiet: cli.quiet,
+            }));
+        }
+        GoalArg::Push { wrench, settle } => {
+            let wrench: [f64; 6] = std::array::from_fn(|i| wrench[i]);
+            let (seconds, settle, timeout) = (cli.duration, *settle, cli.timeout);
+            special = Some(Special::Push(push::Push { wrench, seconds, settle, timeout }));
+        }
         GoalArg::Scenario => {
             let read = (|| -> Result<(), suite_ros::ParamError> {
-                let kind = p.choice("goal.kind", "pose", &["pose", "joints"])?;
+                let kind = p.choice("goal.kind", "pose", &["pose", "joints", "press", "push"])?;
                 goal.duration = p.f64_where("goal.duration", 0.0, ">= 0", |v| v >= 0.0)?;
-                if kind == "pose" {
+                if kind == "press" {
+                    let along = p.string("goal.along", "-z")?;
+                    let (axis, sign) = force_axis(&along).map_err(suite_ros::ParamError)?;
+                    let slide = p.f64_array("goal.slide", &[])?;
+                    let rpy = p.f64_array("goal.frame_rpy", &[0.0, 0.0, 0.0])?;
+                    if !(slide.is_empty() || slide.len() == 3) || rpy.len() != 3 {
+                        return Err(suite_ros::ParamError(
+                            "goal.slide needs 3 values or none, goal.frame_rpy 3".into(),
+                        ));
+                    }
+                    special = Some(Special::Press(press::Press {
+                        force: p.f64_where("goal.force", 0.0, "> 0 (N)", |v| v > 0.0)?,
+                        axis,
+                        sign,
+                        frame: rot_rpy(&rpy),
+                        slide: (!slide.is_empty()).then_some(slide),
+                        contact_timeout: p.f64_where("goal.contact_timeout", 0.0, ">= 0 (s)", |v| v >= 0.0)?,
+                        settle: p.f64_where("goal.settle", 0.5, ">= 0 (s)", |v| v >= 0.0)?,
+                        release: p.bool("goal.release", false)?,
+                        duration: goal.duration,
+                        timeout: cli.timeout,
+                        quiet: cli.quiet,
+                    }));
+                } else if kind == "push" {
+                    let w = p.f64_array("goal.wrench", &[])?;
+                    if w.len() != 6 {
+                        return Err(suite_ros::ParamError(format!(
+                            "goal.wrench needs 6 values (fx fy fz tx ty tz, base frame), got {}",
+                            w.len()
+                        )));
+                    }
+                    special = Some(Special::Push(push::Push {
+                        wrench: std::array::from_fn(|i| w[i]),
+                        seconds: goal.duration,
+                        settle: p.f64_where("goal.settle", 2.0, ">= 0 (s)", |v| v >= 0.0)?,
+                        timeout: cli.timeout,
+                    }));
+                } else if kind == "pose" {
                     goal.kind = Goal::POSE;
                     let pos = p.f64_array("goal.position", &[])?;
                     let rpy = p.f64_array("goal.rpy", &[0.0, 0.0, 0.0])?;
@@ -165,23 +238,12 @@ fn main() {
     }
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
-    if let GoalArg::Press { force, along, slide, frame_rpy, contact_timeout, settle, release } = &cli.goal {
-        let rot = frame_rpy.as_ref().map(|r| rot_rpy(r)).unwrap_or_else(nalgebra::Matrix3::identity);
-        let (axis, sign) = force_axis(along).unwrap_or_else(|e| fail(e));
-        let press = press::Press {
-            force: *force,
-            axis,
-            sign,
-            frame: rot,
-            slide: slide.clone(),
-            contact_timeout: *contact_timeout,
-            settle: *settle,
-            release: *release,
-            duration: cli.duration,
-            timeout: cli.timeout,
-            quiet: cli.quiet,
+    let mut csv = cli.record.as_ref().map(|f| record::Recorder::create(f, &model, task).unwrap_or_else(|e| fail(e)));
+    if let Some(special) = special {
+        let (code, msg) = match special {
+            Special::Press(p) => press::run(&mut node, &model, p, csv.as_mut()),
+            Special::Push(p) => push::run(&mut node, &model.base_link, p, csv.as_mut()),
         };
-        let (code, msg) = press::run(&mut node, &model, press);
         println!("{msg}");
         std::process::exit(code);
     }
@@ -203,20 +265,7 @@ fn main() {
     }
     std::thread::sleep(Duration::from_millis(300)); // let the reliable handshake settle
 
-    let mut csv = cli.record.as_ref().map(|f| {
-        let mut w = std::io::BufWriter::new(
-            std::fs::File::create(f).unwrap_or_else(|e| fail(format!("cannot write {f}: {e}"))),
-        );
-        let mut head = vec!["t".to_string()];
-        head.extend(model_names.iter().map(|n| format!("q_{n}")));
-        head.extend(model_names.iter().map(|n| format!("qd_{n}")));
-        head.extend(["tip_x", "tip_y", "tip_z", "tip_qx", "tip_qy", "tip_qz", "tip_qw", "w"].map(String::from));
-        let _ = writeln!(w, "{}", head.join(","));
-        w
-    });
-    let mut kin = KinematicsData::new(&model);
-    let mut ws = ManipulabilityWorkspace::new(&model, task);
-    let refs: Vec<&str> = model.joint_names().collect();
+    let wrench_sub = node.subscription::<WrenchStamped>("wrench", stream_qos()).unwrap_or_else(|e| fail(e));
 
     goal.header.stamp = Time::now();
     let stamp = goal.header.stamp;
@@ -233,24 +282,10 @@ fn main() {
         states.clear();
         take_all(&js_sub, &mut states, 1000);
         if let Some(w) = csv.as_mut() {
-            for js in &states {
-                let (Ok(q), Ok(qd)) = (
-                    by_joint_name(&refs, &js.name, &js.position, "joint_states"),
-                    by_joint_name(&refs, &js.name, &js.velocity, "joint_states"),
-                ) else {
-                    continue;
-                };
-                fk_and_jacobian(&model, &mut kin, &q);
-                ws.load_task_jacobian(&kin);
-                let pose = pose_from_frame(&kin.tip);
-                let o = pose.orientation;
-                let mut row = vec![now.duration_since(t_send).as_secs_f64()];
-                row.extend(&q);
-                row.extend(&qd);
-                row.extend([pose.position.x, pose.position.y, pose.position.z, o.x, o.y, o.z, o.w, ws.yoshikawa()]);
-                let line: Vec<String> = row.iter().map(|v| format!("{v:.9}")).collect();
-                let _ = writeln!(w, "{}", line.join(","));
+            if let Some(m) = take_latest(&wrench_sub) {
+                w.wrench(&m);
             }
+            w.joint_states(&states, now, t_send);
         }
         statuses.clear();
         take_all(&status_sub, &mut statuses, 1000);
@@ -297,7 +332,7 @@ fn main() {
         outcome.is_none()
     });
     if let Some(w) = csv.as_mut() {
-        let _ = w.flush();
+        w.flush();
     }
     let (code, msg) = outcome.unwrap_or((3, "interrupted".into()));
     if !cli.quiet {

@@ -7,13 +7,15 @@ use std::time::{Duration, Instant};
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::RobotModel;
 use manipulator_msgs::builtin_interfaces::Time;
-use manipulator_msgs::geometry_msgs::{Vector3 as V3, Wrench};
+use manipulator_msgs::geometry_msgs::{Vector3 as V3, Wrench, WrenchStamped};
 use manipulator_msgs::manipulator_msgs::{ForceGoal, ForceStatus, Goal, GoalStatus};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use nalgebra::{Matrix3, Vector3};
 use suite_ros::convert::{by_joint_name, pose_from_frame, quaternion_to_msg};
-use suite_ros::node::{goal_qos, reliable_qos, stream_qos, take_all, SuiteNode};
+use suite_ros::node::{goal_qos, reliable_qos, stream_qos, take_all, take_latest, SuiteNode};
+
+use crate::record::Recorder;
 
 pub struct Press {
     pub force: f64,
@@ -38,7 +40,7 @@ enum Phase {
 }
 
 /// Runs the press; returns the exit code and the line to print.
-pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press) -> (i32, String) {
+pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Option<&mut Recorder>) -> (i32, String) {
     if !(p.force.is_finite() && p.force > 0.0) {
         return (2, format!("error: --force {} must be a force > 0 (N)", p.force));
     }
@@ -66,6 +68,10 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press) -> (i32, String) 
         Err(e) => return fail(e.to_string()),
     };
     let js_sub = match node.subscription::<JointState>("joint_states", stream_qos()) {
+        Ok(x) => x,
+        Err(e) => return fail(e.to_string()),
+    };
+    let wrench_sub = match node.subscription::<WrenchStamped>("wrench", stream_qos()) {
         Ok(x) => x,
         Err(e) => return fail(e.to_string()),
     };
@@ -118,6 +124,12 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press) -> (i32, String) 
         take_all(&js_sub, &mut states, 1000);
         if let Some(js) = states.last() {
             q = by_joint_name(&names, &js.name, &js.position, "joint_states").ok().or(q.take());
+        }
+        if let Some(r) = record.as_deref_mut() {
+            if let Some(m) = take_latest(&wrench_sub) {
+                r.wrench(&m);
+            }
+            r.joint_states(&states, now, t0);
         }
         statuses.clear();
         take_all(&force_sub, &mut statuses, 1000);
@@ -195,6 +207,9 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press) -> (i32, String) 
     });
     if !p.quiet {
         eprintln!();
+    }
+    if let Some(r) = record {
+        r.flush();
     }
     if p.release {
         let release = ForceGoal {

@@ -22,3 +22,4 @@ pub fn controller() -> (RobotModel, KinematicController) {
     (model, k)
 }
 pub mod chain;
+pub mod table;

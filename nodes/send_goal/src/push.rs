@@ -1,0 +1,77 @@
+//! `send_goal push`: a push on the simulated tool, streamed on `external_wrench` (base frame)
+//! at 100 Hz for `--duration` seconds (each message pushes for the servo's
+//! external_wrench_duration), then `--settle` seconds more of recording while the arm returns.
+
+use std::time::{Duration, Instant};
+
+use manipulator_msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
+use manipulator_msgs::sensor_msgs::JointState;
+use manipulator_msgs::std_msgs::Header;
+use suite_ros::node::{reliable_qos, stream_qos, take_all, take_latest, SuiteNode};
+
+use crate::record::Recorder;
+
+pub struct Push {
+    /// `[f; m]` in the base frame (N, N·m).
+    pub wrench: [f64; 6],
+    pub seconds: f64,
+    pub settle: f64,
+    pub timeout: f64,
+}
+
+/// Runs the push; returns the exit code and the line to print.
+pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Recorder>) -> (i32, String) {
+    if !(p.wrench.iter().all(|v| v.is_finite()) && p.seconds.is_finite() && p.seconds > 0.0) {
+        return (2, format!("error: push {:?} for {} s: a finite wrench for a duration > 0", p.wrench, p.seconds));
+    }
+    let fail = |e: String| -> (i32, String) { (2, format!("error: {e}")) };
+    let push_pub = match node.publisher::<WrenchStamped>("external_wrench", reliable_qos()) {
+        Ok(x) => x,
+        Err(e) => return fail(e.to_string()),
+    };
+    let js_sub = match node.subscription::<JointState>("joint_states", stream_qos()) {
+        Ok(x) => x,
+        Err(e) => return fail(e.to_string()),
+    };
+    let wrench_sub = match node.subscription::<WrenchStamped>("wrench", stream_qos()) {
+        Ok(x) => x,
+        Err(e) => return fail(e.to_string()),
+    };
+    let t_wait = Instant::now();
+    while push_pub.get_subscription_count(&node.node) == 0 {
+        if t_wait.elapsed().as_secs_f64() > p.timeout.min(15.0) || node.stopped() {
+            return (3, format!("error: no joint_servo reading {}", node.resolve("external_wrench")));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let w = p.wrench;
+    let msg = WrenchStamped {
+        header: Header { frame_id: base.to_string(), ..Default::default() },
+        wrench: Wrench { force: Vector3 { x: w[0], y: w[1], z: w[2] }, torque: Vector3 { x: w[3], y: w[4], z: w[5] } },
+    };
+    let t0 = Instant::now();
+    let (mut states, mut sent, mut last_sent) = (Vec::new(), 0u64, None::<Instant>);
+    node.run_at(1000.0, |now| {
+        let t = now.duration_since(t0).as_secs_f64();
+        if t < p.seconds && last_sent.is_none_or(|l| now.duration_since(l) >= Duration::from_millis(10)) {
+            if push_pub.publish(msg.clone()).is_ok() {
+                sent += 1;
+            }
+            last_sent = Some(now);
+        }
+        states.clear();
+        take_all(&js_sub, &mut states, 1000);
+        if let Some(r) = record.as_deref_mut() {
+            if let Some(m) = take_latest(&wrench_sub) {
+                r.wrench(&m);
+            }
+            r.joint_states(&states, now, t0);
+        }
+        t < p.seconds + p.settle
+    });
+    if let Some(r) = record {
+        r.flush();
+    }
+    (0, format!("pushed {w:?} (base frame) for {} s: {sent} messages on external_wrench", p.seconds))
+}

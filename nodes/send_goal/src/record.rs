@@ -1,0 +1,91 @@
+//! `--record FILE.csv`: t, q, q̇, the tip pose, w and the wrist sensor's wrench (base frame; NaN
+//! until a `wrench` arrives) of every `joint_states` sample, for plot_run.
+
+use std::io::Write;
+use std::time::Instant;
+
+use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
+use manipulator_core::manipulability::ManipulabilityWorkspace;
+use manipulator_core::{RobotModel, TaskSpace};
+use manipulator_msgs::geometry_msgs::WrenchStamped;
+use manipulator_msgs::sensor_msgs::JointState;
+use nalgebra::Vector3;
+use suite_ros::convert::{by_joint_name, pose_from_frame};
+
+pub struct Recorder<'a> {
+    model: &'a RobotModel,
+    out: std::io::BufWriter<std::fs::File>,
+    kin: KinematicsData,
+    ws: ManipulabilityWorkspace,
+    /// The newest wrench `[f; m]` and whether it is in the tool (tip link) frame.
+    wrench: Option<([f64; 6], bool)>,
+}
+
+impl<'a> Recorder<'a> {
+    pub fn create(path: &str, model: &'a RobotModel, task: TaskSpace) -> Result<Recorder<'a>, String> {
+        let f = std::fs::File::create(path).map_err(|e| format!("cannot write {path}: {e}"))?;
+        let mut out = std::io::BufWriter::new(f);
+        let names: Vec<&str> = model.joint_names().collect();
+        let mut head = vec!["t".to_string()];
+        head.extend(names.iter().map(|n| format!("q_{n}")));
+        head.extend(names.iter().map(|n| format!("qd_{n}")));
+        head.extend(
+            [
+                "tip_x", "tip_y", "tip_z", "tip_qx", "tip_qy", "tip_qz", "tip_qw", "w", "f_x", "f_y", "f_z", "m_x",
+                "m_y", "m_z",
+            ]
+            .map(String::from),
+        );
+        writeln!(out, "{}", head.join(",")).map_err(|e| format!("cannot write {path}: {e}"))?;
+        Ok(Recorder {
+            model,
+            out,
+            kin: KinematicsData::new(model),
+            ws: ManipulabilityWorkspace::new(model, task),
+            wrench: None,
+        })
+    }
+
+    /// The newest wrench from the wrist sensor (its frame_id the tip link or the base).
+    pub fn wrench(&mut self, w: &WrenchStamped) {
+        let (f, m) = (&w.wrench.force, &w.wrench.torque);
+        let in_tool = w.header.frame_id.trim_start_matches('/') == self.model.tip_link;
+        self.wrench = Some(([f.x, f.y, f.z, m.x, m.y, m.z], in_tool));
+    }
+
+    /// One row per joint state, stamped with the time since `t0`.
+    pub fn joint_states(&mut self, states: &[JointState], now: Instant, t0: Instant) {
+        let refs: Vec<&str> = self.model.joint_names().collect();
+        for js in states {
+            let (Ok(q), Ok(qd)) = (
+                by_joint_name(&refs, &js.name, &js.position, "joint_states"),
+                by_joint_name(&refs, &js.name, &js.velocity, "joint_states"),
+            ) else {
+                continue;
+            };
+            fk_and_jacobian(self.model, &mut self.kin, &q);
+            self.ws.load_task_jacobian(&self.kin);
+            let pose = pose_from_frame(&self.kin.tip);
+            let o = pose.orientation;
+            let mut row = vec![now.duration_since(t0).as_secs_f64()];
+            row.extend(&q);
+            row.extend(&qd);
+            row.extend([pose.position.x, pose.position.y, pose.position.z, o.x, o.y, o.z, o.w, self.ws.yoshikawa()]);
+            let w = match self.wrench {
+                Some((w, in_tool)) => {
+                    let r = if in_tool { self.kin.tip.rot } else { nalgebra::Matrix3::identity() };
+                    let (f, m) = (r * Vector3::new(w[0], w[1], w[2]), r * Vector3::new(w[3], w[4], w[5]));
+                    [f.x, f.y, f.z, m.x, m.y, m.z]
+                }
+                None => [f64::NAN; 6],
+            };
+            row.extend(w);
+            let line: Vec<String> = row.iter().map(|v| format!("{v:.9}")).collect();
+            let _ = writeln!(self.out, "{}", line.join(","));
+        }
+    }
+
+    pub fn flush(&mut self) {
+        let _ = self.out.flush();
+    }
+}
