@@ -1,11 +1,47 @@
 //! The contact world of the simulated plant: rigid surfaces the tool point can press into, each
 //! a spring and damper along its normal with Coulomb friction along it (the passive environment
-//! of seed 000 §5.4's tasks: a table to polish, a wall to push). The plant applies the wrench
-//! to the arm's dynamics as Jᵀ·F and reports it as its wrist force/torque sensor would.
+//! of seed 000 §5.4's tasks: a table to polish, a wall to push, a plate with a hole). The plant
+//! applies the wrench to the arm's dynamics as Jᵀ·F and reports it as its wrist force/torque
+//! sensor would ([`ContactSim`], shared by both simulated plants).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::error::ConfigError;
+use crate::kinematics::{fk_and_jacobian, KinematicsData};
+use crate::RobotModel;
+
+/// The seed's passive environment at one contact: k·d − c·ḋ along the outward normal `n` at
+/// depth `d` (never pulling), −μ·f_n along the slip.
+fn spring_force(
+    depth: f64,
+    n: &Vector3<f64>,
+    stiffness: f64,
+    damping: f64,
+    friction: f64,
+    v: &Vector3<f64>,
+) -> Vector3<f64> {
+    if depth <= 0.0 {
+        return Vector3::zeros();
+    }
+    let vn = v.dot(n);
+    let fn_ = (stiffness * depth - damping * vn).max(0.0);
+    let vt = v - n * vn;
+    let slip = (vt.norm_squared() + STICTION_SPEED * STICTION_SPEED).sqrt();
+    n * fn_ - vt * (friction * fn_ / slip)
+}
+
+fn check_surface(stiffness: f64, damping: f64, friction: f64) -> Result<(), ConfigError> {
+    if !(stiffness.is_finite() && stiffness > 0.0) {
+        return Err(ConfigError::range("contact stiffness", "> 0 (N/m)", stiffness));
+    }
+    if !(damping.is_finite() && damping >= 0.0) {
+        return Err(ConfigError::range("contact damping", ">= 0 (N·s/m)", damping));
+    }
+    if !(friction.is_finite() && friction >= 0.0) {
+        return Err(ConfigError::range("contact friction coefficient", ">= 0", friction));
+    }
+    Ok(())
+}
 
 /// A half-space bounded by a plane: the solid is on the side opposite the normal.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,15 +77,7 @@ impl ContactPlane {
         if len < 1e-9 {
             return Err(ConfigError::range("contact surface normal", "a non-zero vector", normal.as_slice()));
         }
-        if !(stiffness.is_finite() && stiffness > 0.0) {
-            return Err(ConfigError::range("contact stiffness", "> 0 (N/m)", stiffness));
-        }
-        if !(damping.is_finite() && damping >= 0.0) {
-            return Err(ConfigError::range("contact damping", ">= 0 (N·s/m)", damping));
-        }
-        if !(friction.is_finite() && friction >= 0.0) {
-            return Err(ConfigError::range("contact friction coefficient", ">= 0", friction));
-        }
+        check_surface(stiffness, damping, friction)?;
         Ok(ContactPlane { point, normal: normal / len, stiffness, damping, friction })
     }
 
@@ -62,15 +90,67 @@ impl ContactPlane {
     /// normal while in contact (never pulling: the surface pushes only), and −μ·f_n along the
     /// slip.
     pub fn force(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-        let depth = self.penetration(p);
-        if depth <= 0.0 {
-            return Vector3::zeros();
+        spring_force(self.penetration(p), &self.normal, self.stiffness, self.damping, self.friction, v)
+    }
+}
+
+/// A solid box: centre, orientation, half-extents along its own axes. A tool point inside it is
+/// pushed out through the nearest face (the face's outward normal, the depth below it), so a box
+/// turned about an axis gives a sloped face (a chamfer) and a few boxes make a plate with a hole.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactBox {
+    pub center: Vector3<f64>,
+    /// The box's axes in the base frame (columns).
+    pub rotation: Matrix3<f64>,
+    pub half_extents: Vector3<f64>,
+    pub stiffness: f64,
+    pub damping: f64,
+    pub friction: f64,
+}
+
+impl ContactBox {
+    /// Checks the data; `size` are the full edge lengths (m), `rotation` a rotation matrix.
+    pub fn new(
+        center: Vector3<f64>,
+        rotation: Matrix3<f64>,
+        size: Vector3<f64>,
+        stiffness: f64,
+        damping: f64,
+        friction: f64,
+    ) -> Result<ContactBox, ConfigError> {
+        if center.iter().chain(size.iter()).chain(rotation.iter()).any(|v| !v.is_finite()) {
+            return Err(ConfigError::range("contact box centre, orientation and size", "finite", center.as_slice()));
         }
-        let vn = v.dot(&self.normal);
-        let fn_ = (self.stiffness * depth - self.damping * vn).max(0.0);
-        let vt = v - self.normal * vn;
-        let slip = (vt.norm_squared() + STICTION_SPEED * STICTION_SPEED).sqrt();
-        self.normal * fn_ - vt * (self.friction * fn_ / slip)
+        if size.iter().any(|s| *s <= 0.0) {
+            return Err(ConfigError::range("contact box size", "> 0 along every edge (m)", size.as_slice()));
+        }
+        let err = (rotation.transpose() * rotation - Matrix3::identity()).amax();
+        if !(err < 1e-9 && (rotation.determinant() - 1.0).abs() < 1e-9) {
+            return Err(ConfigError::range("contact box orientation", "a rotation matrix", rotation.as_slice()));
+        }
+        check_surface(stiffness, damping, friction)?;
+        Ok(ContactBox { center, rotation, half_extents: size / 2.0, stiffness, damping, friction })
+    }
+
+    /// The depth under the nearest face (≤ 0 outside) and that face's outward normal.
+    pub fn penetration(&self, p: &Vector3<f64>) -> (f64, Vector3<f64>) {
+        let local = self.rotation.transpose() * (p - self.center);
+        let mut best = (f64::INFINITY, Vector3::zeros());
+        for i in 0..3 {
+            let depth = self.half_extents[i] - local[i].abs();
+            if depth < best.0 {
+                let sign = if local[i] >= 0.0 { 1.0 } else { -1.0 };
+                best = (depth, self.rotation.column(i) * sign);
+            }
+        }
+        best
+    }
+
+    /// The force on a tool point at `p` moving at `v`, as [`ContactPlane::force`] through the
+    /// nearest face.
+    pub fn force(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+        let (depth, n) = self.penetration(p);
+        spring_force(depth, &n, self.stiffness, self.damping, self.friction, v)
     }
 }
 
@@ -78,18 +158,91 @@ impl ContactPlane {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct ContactWorld {
     pub planes: Vec<ContactPlane>,
+    pub boxes: Vec<ContactBox>,
 }
 
 impl ContactWorld {
     pub fn is_empty(&self) -> bool {
-        self.planes.is_empty()
+        self.planes.is_empty() && self.boxes.is_empty()
     }
 
     /// The wrench `[f; m]` the surfaces exert on the tool point at `p` moving at `v` (the moment
     /// about the tool point is zero: each contact acts at it). Allocation-free.
     pub fn wrench(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> [f64; 6] {
-        let f: Vector3<f64> = self.planes.iter().map(|s| s.force(p, v)).sum();
+        let f: Vector3<f64> = self.planes.iter().map(|s| s.force(p, v)).sum::<Vector3<f64>>()
+            + self.boxes.iter().map(|b| b.force(p, v)).sum::<Vector3<f64>>();
         [f.x, f.y, f.z, 0.0, 0.0, 0.0]
+    }
+}
+
+/// What a simulated plant needs for contact: the world, the external push, the wrench both exert
+/// on the tool (base frame, at the tool point) and the wrist sensor's reading of it.
+#[derive(Debug, Clone)]
+pub struct ContactSim {
+    pub world: ContactWorld,
+    pub sensor: SensorModel,
+    /// The push from outside (`external_wrench`), held until changed.
+    pub external: [f64; 6],
+    /// The world's and the push's wrench at the last state, and the sensor's reading of it.
+    pub sensed: [f64; 6],
+    pub reading: [f64; 6],
+    kin: KinematicsData,
+    noise: NoiseSource,
+}
+
+impl ContactSim {
+    pub fn new(model: &RobotModel, world: ContactWorld, sensor: SensorModel) -> ContactSim {
+        ContactSim {
+            world,
+            sensor,
+            external: [0.0; 6],
+            sensed: [0.0; 6],
+            reading: [0.0; 6],
+            kin: KinematicsData::new(model),
+            noise: NoiseSource::new(0x5EED),
+        }
+    }
+
+    /// The wrench on the tool at (q, q̇) into `sensed`, and its joint torque Jᵀ·F into `tau`.
+    /// Returns false (and zeros) when nothing touches or pushes, without computing J.
+    pub fn joint_torque(&mut self, model: &RobotModel, q: &[f64], qd: &[f64], tau: &mut [f64]) -> bool {
+        if self.world.is_empty() && self.external.iter().all(|v| *v == 0.0) {
+            self.sensed = [0.0; 6];
+            tau.iter_mut().for_each(|t| *t = 0.0);
+            return false;
+        }
+        fk_and_jacobian(model, &mut self.kin, q);
+        let j = &self.kin.jacobian;
+        let mut v = Vector3::zeros();
+        for (c, qd) in qd.iter().enumerate() {
+            v += j.fixed_view::<3, 1>(0, c) * *qd;
+        }
+        let f = self.world.wrench(&self.kin.tip.pos, &v);
+        for r in 0..6 {
+            self.sensed[r] = f[r] + self.external[r];
+        }
+        for (c, t) in tau.iter_mut().enumerate() {
+            *t = (0..6).map(|r| j[(r, c)] * self.sensed[r]).sum();
+        }
+        true
+    }
+
+    /// The sensor's reading of `sensed` at `q`: its bias is fixed in the tool frame, so it is
+    /// turned into the base frame at the arm's pose; then the noise.
+    pub fn read(&mut self, model: &RobotModel, q: &[f64]) {
+        let mut w = self.sensed;
+        if self.sensor.bias.iter().any(|b| *b != 0.0) {
+            crate::kinematics::forward_kinematics(model, &mut self.kin, q);
+            let r = self.kin.tip.rot;
+            let b = &self.sensor.bias;
+            let (f, m) = (r * Vector3::new(b[0], b[1], b[2]), r * Vector3::new(b[3], b[4], b[5]));
+            for i in 0..3 {
+                w[i] += f[i];
+                w[3 + i] += m[i];
+            }
+        }
+        let noise_only = SensorModel { bias: [0.0; 6], ..self.sensor };
+        self.reading = self.noise.read(&noise_only, &w);
     }
 }
 

@@ -4,13 +4,11 @@
 
 use std::fmt;
 
-use nalgebra::Vector3;
-
-use crate::contact::{ContactWorld, NoiseSource, SensorModel};
+use crate::contact::{ContactSim, ContactWorld, SensorModel};
 use crate::dynamics::{crba, DynamicsData, Friction};
 use crate::error::ConfigError;
 use crate::joint_control::{CartesianGains, ControlLaw, JointControlConfig, JointController, NominalModel};
-use crate::kinematics::{fk_and_jacobian, forward_kinematics, KinematicsData};
+use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
 use crate::motor::{design_pd_voltage, DcMotorArm, GainDesign, MotorParams};
 use crate::RobotModel;
 
@@ -56,9 +54,18 @@ pub trait JointPlant: Send {
 
 /// Each joint an ideal second-order servo, ë = −2ξωn ė − ωn² e about the reference (the closed
 /// loop the seed designs for, e = q* − q), with the URDF velocity and position limits enforced.
-/// A stand-in until the DC-motor plant: it has no dynamics of the arm and reports no effort.
+/// It reports no effort. A wrench on the tool (contact, a push) adds M(q)⁻¹·Jᵀ·F to q̈: the
+/// arm then yields as one under perfect computed torque with these gains would.
 #[derive(Debug, Clone)]
 pub struct SecondOrderServo {
+    model: RobotModel,
+    contact: ContactSim,
+    /// Whether the tool has had anything to sense (a surface configured, a push received):
+    /// only then does the plant report its wrist sensor.
+    sensing: bool,
+    dd: DynamicsData,
+    chol: nalgebra::DMatrix<f64>,
+    tau: Vec<f64>,
     q: Vec<f64>,
     qd: Vec<f64>,
     q_ref: Vec<f64>,
@@ -88,6 +95,12 @@ impl SecondOrderServo {
             return Err(ConfigError::range("natural frequency and damping", "> 0", (wn, zeta)));
         }
         Ok(SecondOrderServo {
+            model: model.clone(),
+            contact: ContactSim::new(model, ContactWorld::default(), SensorModel::default()),
+            sensing: false,
+            dd: DynamicsData::new(model),
+            chol: nalgebra::DMatrix::zeros(n, n),
+            tau: vec![0.0; n],
             q: q0.to_vec(),
             qd: vec![0.0; n],
             q_ref: q0.to_vec(),
@@ -99,6 +112,29 @@ impl SecondOrderServo {
             lower: model.joints.iter().map(|j| j.lower).collect(),
             upper: model.joints.iter().map(|j| j.upper).collect(),
         })
+    }
+
+    /// The surfaces the tool can touch, and the wrist sensor's imperfections.
+    pub fn with_contact(mut self, world: ContactWorld, sensor: SensorModel) -> Self {
+        self.sensing = !world.is_empty();
+        self.contact.world = world;
+        self.contact.sensor = sensor;
+        self
+    }
+
+    /// M(q)⁻¹·Jᵀ·F for the wrench at the current state into `self.tau` (false: none).
+    fn contact_acceleration(&mut self) -> bool {
+        let n = self.q.len();
+        if !self.contact.joint_torque(&self.model, &self.q, &self.qd, &mut self.tau) {
+            return false;
+        }
+        crba(&self.model, &mut self.dd, &self.q);
+        self.chol.copy_from(&self.dd.mass_matrix);
+        if !cholesky_in_place(&mut self.chol, n) {
+            return false;
+        }
+        cholesky_solve_in_place(&self.chol, n, &mut self.tau);
+        true
     }
 }
 
@@ -115,8 +151,12 @@ impl JointPlant for SecondOrderServo {
 
     fn step(&mut self, dt: f64) {
         let (k, d) = (self.wn * self.wn, 2.0 * self.zeta * self.wn);
+        let pushed = self.contact_acceleration();
         for i in 0..self.q.len() {
-            let acc = self.qdd_ref[i] + d * (self.qd_ref[i] - self.qd[i]) + k * (self.q_ref[i] - self.q[i]);
+            let mut acc = self.qdd_ref[i] + d * (self.qd_ref[i] - self.qd[i]) + k * (self.q_ref[i] - self.q[i]);
+            if pushed {
+                acc += self.tau[i];
+            }
             // Semi-implicit Euler: stable for ωn·dt < 2, here ωn·dt is about 0.01.
             self.qd[i] = (self.qd[i] + acc * dt).clamp(-self.vmax[i], self.vmax[i]);
             self.q[i] += self.qd[i] * dt;
@@ -125,6 +165,18 @@ impl JointPlant for SecondOrderServo {
                 self.qd[i] = 0.0;
             }
         }
+        if self.sensing {
+            self.contact.read(&self.model, &self.q);
+        }
+    }
+
+    fn set_external_wrench(&mut self, wrench: &[f64; 6]) {
+        self.sensing |= wrench.iter().any(|v| *v != 0.0);
+        self.contact.external = *wrench;
+    }
+
+    fn wrench(&self) -> Option<[f64; 6]> {
+        self.sensing.then_some(self.contact.reading)
     }
 
     fn positions(&self) -> &[f64] {
@@ -155,13 +207,7 @@ pub struct DcMotorServo {
     qd_meas: Vec<f64>,
     control_due: bool,
     control_dt: f64,
-    contact: ContactWorld,
-    external: [f64; 6],
-    sensed: [f64; 6],
-    kin: KinematicsData,
-    sensor: SensorModel,
-    noise: NoiseSource,
-    reading: [f64; 6],
+    contact: ContactSim,
 }
 
 impl DcMotorServo {
@@ -180,69 +226,21 @@ impl DcMotorServo {
             controller,
             control_due: true,
             control_dt,
-            contact: ContactWorld::default(),
-            external: [0.0; 6],
-            sensed: [0.0; 6],
-            kin: KinematicsData::new(model),
-            sensor: SensorModel::default(),
-            noise: NoiseSource::new(0x5EED),
-            reading: [0.0; 6],
+            contact: ContactSim::new(model, ContactWorld::default(), SensorModel::default()),
         }
     }
 
     /// The wrist sensor's noise and bias.
     pub fn with_sensor(mut self, sensor: SensorModel) -> Self {
-        self.sensor = sensor;
-        self.read_sensor();
+        self.contact.sensor = sensor;
+        self.contact.read(&self.model, &self.arm.q);
         self
     }
 
     /// The surfaces the tool can touch.
     pub fn with_contact(mut self, contact: ContactWorld) -> Self {
-        self.contact = contact;
+        self.contact.world = contact;
         self
-    }
-
-    /// The sensor's reading of the world's wrench: its bias is fixed in the tool frame, so it is
-    /// turned into the base frame at the arm's pose; then the noise.
-    fn read_sensor(&mut self) {
-        let mut w = self.sensed;
-        if self.sensor.bias.iter().any(|b| *b != 0.0) {
-            forward_kinematics(&self.model, &mut self.kin, &self.arm.q);
-            let r = self.kin.tip.rot;
-            let b = &self.sensor.bias;
-            let (f, m) = (r * Vector3::new(b[0], b[1], b[2]), r * Vector3::new(b[3], b[4], b[5]));
-            for i in 0..3 {
-                w[i] += f[i];
-                w[3 + i] += m[i];
-            }
-        }
-        let noise_only = SensorModel { bias: [0.0; 6], ..self.sensor };
-        self.reading = self.noise.read(&noise_only, &w);
-    }
-
-    /// The world's wrench on the tool at the arm's state, applied to the dynamics as Jᵀ·F.
-    fn apply_world_wrench(&mut self) {
-        if self.contact.is_empty() && self.external.iter().all(|v| *v == 0.0) {
-            if self.sensed.iter().any(|v| *v != 0.0) {
-                self.sensed = [0.0; 6];
-                self.arm.disturbance.iter_mut().for_each(|t| *t = 0.0);
-            }
-            return;
-        }
-        fk_and_jacobian(&self.model, &mut self.kin, &self.arm.q);
-        let j = &self.kin.jacobian;
-        let mut v = Vector3::zeros();
-        for (c, qd) in self.arm.qd.iter().enumerate() {
-            v += j.fixed_view::<3, 1>(0, c) * *qd;
-        }
-        let f = self.contact.wrench(&self.kin.tip.pos, &v);
-        for r in 0..6 {
-            self.sensed[r] = f[r] + self.external[r];
-        }
-        for (c, t) in self.arm.disturbance.iter_mut().enumerate() {
-            *t = (0..6).map(|r| j[(r, c)] * self.sensed[r]).sum();
-        }
     }
 }
 
@@ -264,7 +262,7 @@ impl JointPlant for DcMotorServo {
                 self.q_meas[j] = self.arm.encoder_position(j);
                 self.qd_meas[j] = self.arm.encoder_velocity(j);
             }
-            self.controller.set_wrench(&self.reading);
+            self.controller.set_wrench(&self.contact.reading);
             self.controller.compute(
                 &self.q_meas,
                 &self.qd_meas,
@@ -276,17 +274,18 @@ impl JointPlant for DcMotorServo {
             );
             self.control_due = false;
         }
-        self.apply_world_wrench();
+        // The world's wrench at the arm's state, applied to the dynamics as Jᵀ·F.
+        self.contact.joint_torque(&self.model, &self.arm.q, &self.arm.qd, &mut self.arm.disturbance);
         self.arm.step(&self.model, &self.va, dt);
-        self.read_sensor();
+        self.contact.read(&self.model, &self.arm.q);
     }
 
     fn set_external_wrench(&mut self, wrench: &[f64; 6]) {
-        self.external = *wrench;
+        self.contact.external = *wrench;
     }
 
     fn wrench(&self) -> Option<[f64; 6]> {
-        Some(self.reading)
+        Some(self.contact.reading)
     }
 
     fn positions(&self) -> &[f64] {
@@ -320,8 +319,8 @@ impl JointPlant for DcMotorServo {
 /// Which plant the servo drives, with its data (chosen by the `plant` parameter).
 #[derive(Debug, Clone)]
 pub enum PlantConfig {
-    /// An ideal second-order loop per joint.
-    SecondOrder { natural_frequency: f64, damping_ratio: f64 },
+    /// An ideal second-order loop per joint, feeling the contact world through M(q)⁻¹·Jᵀ·F.
+    SecondOrder { natural_frequency: f64, damping_ratio: f64, contact: ContactWorld, sensor: SensorModel },
     /// A DC motor and gearbox per joint on the arm's rigid-body dynamics, with the seed's laws.
     DcMotor(Box<DcMotorConfig>),
 }
@@ -408,9 +407,11 @@ pub fn build_plant(
 ) -> Result<BuiltPlant, PlantError> {
     let n = model.nq();
     match config {
-        PlantConfig::SecondOrder { natural_frequency, damping_ratio } => Ok(BuiltPlant {
+        PlantConfig::SecondOrder { natural_frequency, damping_ratio, contact, sensor } => Ok(BuiltPlant {
             plant: Box::new(
-                SecondOrderServo::new(model, q0, *natural_frequency, *damping_ratio).map_err(PlantError::Config)?,
+                SecondOrderServo::new(model, q0, *natural_frequency, *damping_ratio)
+                    .map_err(PlantError::Config)?
+                    .with_contact(contact.clone(), *sensor),
             ),
             design: Vec::new(),
         }),

@@ -2,7 +2,7 @@
 //! plant's; `validate` turns them into the logic's and the plant factory's types.
 
 use manipulator_core::actuator::{ActuatorLimit, TRACKING_MARGIN};
-use manipulator_core::contact::{ContactPlane, ContactWorld, SensorModel};
+use manipulator_core::contact::{ContactBox, ContactPlane, ContactWorld, SensorModel};
 use manipulator_core::force::ImpedanceGains;
 use manipulator_core::joint_control::{CartesianGains, ControlLaw};
 use manipulator_core::motor::{GainDesign, MotorParams};
@@ -52,6 +52,39 @@ suite_ros::parameters! {
 }
 
 suite_ros::parameters! {
+    /// The simulated world the tool can touch and the wrist sensor that feels it, for either
+    /// simulated plant.
+    pub struct ContactParameters {
+        /// Contact surfaces of the simulated world, planes: a point of each (x, y, z in m, base frame), three values per surface; empty: free space.
+        contact_points: Vec<f64> = Vec::new(), "contact.points";
+        /// Outward normal of each surface (three values per surface, need not be unit).
+        contact_normals: Vec<f64> = Vec::new(), "contact.normals";
+        /// Normal stiffness of each surface (N/m).
+        contact_stiffness: Vec<f64> = Vec::new(), "contact.stiffness";
+        /// Normal damping of each surface (N·s/m); empty: none.
+        contact_damping: Vec<f64> = Vec::new(), "contact.damping";
+        /// Coulomb friction coefficient of each surface; empty: frictionless.
+        contact_friction: Vec<f64> = Vec::new(), "contact.friction";
+        /// Standard deviation of the wrist sensor's white noise on each reading (N, N·m).
+        sensor_noise: f64 = 0.0, "sensor.noise", ">= 0 (N, N·m)", |v| v >= 0.0;
+        /// The wrist sensor's constant bias (fx, fy, fz, tx, ty, tz in N and N·m, tool frame); empty: none.
+        sensor_bias: Vec<f64> = Vec::new(), "sensor.bias";
+        /// Solid boxes of the simulated world: the centre of each (x, y, z in m, base frame), three values per box; empty: none.
+        box_centers: Vec<f64> = Vec::new(), "contact.box_centers";
+        /// Orientation of each box (roll, pitch, yaw in rad, base frame), three values per box; empty: aligned with the base.
+        box_rpy: Vec<f64> = Vec::new(), "contact.box_rpy";
+        /// Edge lengths of each box along its own x, y, z (m), three values per box.
+        box_sizes: Vec<f64> = Vec::new(), "contact.box_sizes";
+        /// Normal stiffness of each box's faces (N/m), one value per box.
+        box_stiffness: Vec<f64> = Vec::new(), "contact.box_stiffness";
+        /// Normal damping of each box (N·s/m); empty: none.
+        box_damping: Vec<f64> = Vec::new(), "contact.box_damping";
+        /// Coulomb friction coefficient of each box; empty: frictionless.
+        box_friction: Vec<f64> = Vec::new(), "contact.box_friction";
+    }
+}
+
+suite_ros::parameters! {
     /// The DC-motor plant (`plant: dc_motor`): the control law and friction (the motors are
     /// `suite_ros::actuator::ActuatorParameters`).
     pub struct DcMotorParameters {
@@ -77,20 +110,6 @@ suite_ros::parameters! {
         viscous: PerJoint = 0.0, "friction.viscous", ">= 0 (N·m·s/rad)", |v| v >= 0.0;
         /// Joint Coulomb friction of the plant (N·m), per joint; 0: the URDF's <dynamics friction>.
         coulomb: PerJoint = 0.0, "friction.coulomb", ">= 0 (N·m)", |v| v >= 0.0;
-        /// Contact surfaces of the simulated world, planes: a point of each (x, y, z in m, base frame), three values per surface; empty: free space.
-        contact_points: Vec<f64> = Vec::new(), "contact.points";
-        /// Outward normal of each surface (three values per surface, need not be unit).
-        contact_normals: Vec<f64> = Vec::new(), "contact.normals";
-        /// Normal stiffness of each surface (N/m).
-        contact_stiffness: Vec<f64> = Vec::new(), "contact.stiffness";
-        /// Normal damping of each surface (N·s/m); empty: none.
-        contact_damping: Vec<f64> = Vec::new(), "contact.damping";
-        /// Coulomb friction coefficient of each surface; empty: frictionless.
-        contact_friction: Vec<f64> = Vec::new(), "contact.friction";
-        /// Standard deviation of the wrist sensor's white noise on each reading (N, N·m).
-        sensor_noise: f64 = 0.0, "sensor.noise", ">= 0 (N, N·m)", |v| v >= 0.0;
-        /// The wrist sensor's constant bias (fx, fy, fz, tx, ty, tz in N and N·m, tool frame); empty: none.
-        sensor_bias: Vec<f64> = Vec::new(), "sensor.bias";
         /// K* of the stiffness and impedance laws on the base frame's x, y, z, rx, ry, rz (N/m, N·m/rad; six values >= 0, the task's rows are used).
         cartesian_stiffness: Vec<f64> = Vec::new(), "cartesian.stiffness";
         /// D* of those laws on the task velocity error (N·s/m, N·m·s/rad; six values >= 0).
@@ -100,7 +119,7 @@ suite_ros::parameters! {
     }
 }
 
-impl DcMotorParameters {
+impl ContactParameters {
     /// The contact world: one plane per stiffness value, every list of that length (three
     /// values per plane for points and normals); damping and friction may be left empty.
     fn contact(&self) -> Result<ContactWorld, ParamError> {
@@ -134,7 +153,59 @@ impl DcMotorParameters {
                 .map_err(|e| ParamError(format!("contact surface {i}: {e}")))
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(ContactWorld { planes })
+        Ok(ContactWorld { planes, boxes: self.boxes()? })
+    }
+
+    /// The boxes: one per contact.box_stiffness value, three values per box for the centres,
+    /// orientations (or none) and sizes; damping and friction may be left empty.
+    fn boxes(&self) -> Result<Vec<ContactBox>, ParamError> {
+        let k = self.box_stiffness.len();
+        let lists: [(&str, &Vec<f64>, usize, bool); 5] = [
+            ("contact.box_centers", &self.box_centers, 3, false),
+            ("contact.box_rpy", &self.box_rpy, 3, true),
+            ("contact.box_sizes", &self.box_sizes, 3, false),
+            ("contact.box_damping", &self.box_damping, 1, true),
+            ("contact.box_friction", &self.box_friction, 1, true),
+        ];
+        for (name, v, per, optional) in lists {
+            if v.len() != per * k && !(optional && v.is_empty()) {
+                return Err(ParamError(format!(
+                    "parameter '{name}' needs {} values ({per} per box, {k} boxes from contact.box_stiffness), got {}",
+                    per * k,
+                    v.len()
+                )));
+            }
+        }
+        let v3 = |v: &[f64], i: usize| Vector3::new(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+        let or0 = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(0.0);
+        (0..k)
+            .map(|i| {
+                let rot = if self.box_rpy.is_empty() {
+                    nalgebra::Matrix3::identity()
+                } else {
+                    let r = v3(&self.box_rpy, i);
+                    nalgebra::Rotation3::from_euler_angles(r.x, r.y, r.z).into_inner()
+                };
+                ContactBox::new(
+                    v3(&self.box_centers, i),
+                    rot,
+                    v3(&self.box_sizes, i),
+                    self.box_stiffness[i],
+                    or0(&self.box_damping, i),
+                    or0(&self.box_friction, i),
+                )
+                .map_err(|e| ParamError(format!("contact box {i}: {e}")))
+            })
+            .collect()
+    }
+
+    fn sensor(&self) -> Result<SensorModel, ParamError> {
+        let bias: [f64; 6] = match self.sensor_bias.len() {
+            0 => [0.0; 6],
+            6 => std::array::from_fn(|i| self.sensor_bias[i]),
+            got => return Err(ParamError(format!("parameter 'sensor.bias' needs 6 values or none, got {got}"))),
+        };
+        SensorModel::new(self.sensor_noise, bias).map_err(|e| ParamError(e.to_string()))
     }
 }
 
@@ -183,15 +254,14 @@ impl DcMotorParameters {
         Ok(Some(CartesianGains { task: *task, gains }))
     }
 
-    fn into_config(self, motors: Vec<MotorParams>, n: usize, task: &TaskSpace) -> Result<DcMotorConfig, ParamError> {
+    fn into_config(
+        self,
+        motors: Vec<MotorParams>,
+        n: usize,
+        task: &TaskSpace,
+        (contact, sensor): (ContactWorld, SensorModel),
+    ) -> Result<DcMotorConfig, ParamError> {
         let r = |v: &PerJoint, name: &str| v.resolve(name, n);
-        let contact = self.contact()?;
-        let bias: [f64; 6] = match self.sensor_bias.len() {
-            0 => [0.0; 6],
-            6 => std::array::from_fn(|i| self.sensor_bias[i]),
-            got => return Err(ParamError(format!("parameter 'sensor.bias' needs 6 values or none, got {got}"))),
-        };
-        let sensor = SensorModel::new(self.sensor_noise, bias).map_err(|e| ParamError(e.to_string()))?;
         let cartesian = self.cartesian(task)?;
         Ok(DcMotorConfig {
             cartesian,
@@ -232,16 +302,20 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
     };
     let actuators: ActuatorParameters = setup.parameters()?;
     let (limits, _) = actuators.limits(model)?;
+    let world: ContactParameters = setup.parameters()?;
+    let (contact, sensor) = (world.contact()?, world.sensor()?);
     let plant = match actuators.motors(n)? {
         None => {
             setup.declare::<DcMotorParameters>();
             let p: SecondOrderParameters = setup.parameters()?;
-            PlantConfig::SecondOrder { natural_frequency: p.natural_frequency, damping_ratio: p.damping_ratio }
+            let (natural_frequency, damping_ratio) = (p.natural_frequency, p.damping_ratio);
+            PlantConfig::SecondOrder { natural_frequency, damping_ratio, contact, sensor }
         }
         Some(motors) => {
             let p: DcMotorParameters = setup.parameters()?;
             setup.declare::<SecondOrderParameters>();
-            PlantConfig::DcMotor(Box::new(p.into_config(motors, n, &setup.common.task_space())?))
+            let task = setup.common.task_space();
+            PlantConfig::DcMotor(Box::new(p.into_config(motors, n, &task, (contact, sensor))?))
         }
     };
     let servo = ServoParams {

@@ -2,7 +2,7 @@
 //! the planar 3R: a wall the held tool is pressed into, an external push on the tool in free
 //! space, and what the sensor reports of both.
 
-use manipulator_core::contact::{ContactPlane, ContactWorld};
+use manipulator_core::contact::{ContactBox, ContactPlane, ContactWorld};
 use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
 use manipulator_core::plant::PlantConfig;
 use manipulator_core::robots::embedded;
@@ -49,7 +49,7 @@ fn a_held_tool_pressed_into_a_wall_is_balanced_by_the_drives_through_the_jacobia
     let k = 2e4;
     let wall =
         ContactPlane::new(p0 - Vector3::new(0.005, 0.0, 0.0), Vector3::new(-1.0, 0.0, 0.0), k, 200.0, 0.0).unwrap();
-    let (model, mut s) = servo(ContactWorld { planes: vec![wall] });
+    let (model, mut s) = servo(ContactWorld { planes: vec![wall], ..Default::default() });
     let mut last = None;
     for c in 0..1500 {
         let out = s.step(c as f64 * DT, hold());
@@ -167,8 +167,91 @@ fn contact_surfaces_are_checked_and_push_only() {
     // Sliding at 0.1 m/s along x: friction μ·f_n against the slip (to the regularisation).
     let f = table.force(&Vector3::new(0.0, 0.0, -0.002), &Vector3::new(0.1, 0.0, 0.0));
     assert!((f.x + 0.5 * 20.0).abs() < 0.5 * 20.0 * 1e-4 && (f.z - 20.0).abs() < 1e-12, "{f:?}");
-    let world = ContactWorld { planes: vec![table] };
+    let world = ContactWorld { planes: vec![table], ..Default::default() };
     assert_eq!(world.wrench(&Vector3::new(0.0, 0.0, -0.002), &Vector3::zeros()), [0.0, 0.0, 20.0, 0.0, 0.0, 0.0]);
+}
+
+#[test]
+fn a_box_pushes_out_through_its_nearest_face_and_a_turned_box_makes_a_slope() {
+    let bad = |c: Vector3<f64>, r: Matrix3<f64>, size: Vector3<f64>, k: f64| ContactBox::new(c, r, size, k, 0.0, 0.0);
+    assert!(bad(Vector3::zeros(), Matrix3::identity(), Vector3::new(0.1, 0.0, 0.1), 1e4).is_err());
+    assert!(bad(Vector3::zeros(), Matrix3::identity() * 2.0, Vector3::repeat(0.1), 1e4).is_err());
+    assert!(bad(Vector3::zeros(), Matrix3::identity(), Vector3::repeat(0.1), 0.0).is_err());
+    assert!(bad(Vector3::new(f64::NAN, 0.0, 0.0), Matrix3::identity(), Vector3::repeat(0.1), 1e4).is_err());
+    // A 10 cm cube at the origin, 1e4 N/m: 2 mm under its top face, up by k·d; 2 mm inside its
+    // +x face near that face, out along +x; outside, nothing.
+    let cube = ContactBox::new(Vector3::zeros(), Matrix3::identity(), Vector3::repeat(0.1), 1e4, 0.0, 0.0).unwrap();
+    let f = cube.force(&Vector3::new(0.01, -0.02, 0.048), &Vector3::zeros());
+    assert!((f - Vector3::new(0.0, 0.0, 20.0)).norm() < 1e-9, "{f:?}");
+    let f = cube.force(&Vector3::new(0.048, 0.01, 0.0), &Vector3::zeros());
+    assert!((f - Vector3::new(20.0, 0.0, 0.0)).norm() < 1e-9, "{f:?}");
+    assert_eq!(cube.force(&Vector3::new(0.0, 0.0, 0.051), &Vector3::zeros()), Vector3::zeros());
+    // Turned −45° about y: its top face is a slope, normal R·z = (−1, 0, 1)/√2.
+    let r = nalgebra::Rotation3::from_euler_angles(0.0, -std::f64::consts::FRAC_PI_4, 0.0).into_inner();
+    let slope = ContactBox::new(Vector3::zeros(), r, Vector3::repeat(0.1), 1e4, 0.0, 0.0).unwrap();
+    let n = r.column(2).into_owned();
+    let f = slope.force(&(n * 0.048), &Vector3::zeros());
+    let expected_n = Vector3::new(-1.0, 0.0, 1.0) / 2f64.sqrt();
+    assert!((f - n * 20.0).norm() < 1e-9 && (n - expected_n).norm() < 1e-12, "{f:?} along {n:?}");
+    let world = ContactWorld { boxes: vec![cube], ..Default::default() };
+    let w = world.wrench(&Vector3::new(0.0, 0.0, 0.048), &Vector3::zeros());
+    assert!((w[2] - 20.0).abs() < 1e-9 && w.iter().enumerate().all(|(i, v)| i == 2 || *v == 0.0), "{w:?}");
+}
+
+#[test]
+fn the_ideal_plant_feels_a_wall_as_an_arm_under_computed_torque_would() {
+    // The planar 3R on the ideal plant (ωn 60, ξ 1), held at Q0 with the wall 5 mm inside the
+    // tool, as in the DC-motor test above: at rest the wrench balances the loop's stiffness,
+    // Jᵀ·F = M(q)·ωn²·(q − q*) (the ideal loop is an arm under perfect computed torque).
+    use manipulator_core::dynamics::{crba, DynamicsData};
+    let model = embedded("planar3r").unwrap();
+    let (p0, _, _) = tip(&model, &Q0);
+    let k = 2e4;
+    let wall =
+        ContactPlane::new(p0 - Vector3::new(0.005, 0.0, 0.0), Vector3::new(-1.0, 0.0, 0.0), k, 200.0, 0.0).unwrap();
+    let world = ContactWorld { planes: vec![wall], ..Default::default() };
+    let plant = PlantConfig::SecondOrder {
+        natural_frequency: 60.0,
+        damping_ratio: 1.0,
+        contact: world,
+        sensor: Default::default(),
+    };
+    let (mut s, _) = JointServo::new(&model, common::chain::servo_params(), &plant, &Q0).unwrap();
+    let mut last = None;
+    for c in 0..1500 {
+        let out = s.step(c as f64 * DT, hold());
+        last = Some((out.position.to_vec(), out.velocity.to_vec(), out.wrench.expect("a wrist sensor")));
+    }
+    let (q, qd, w) = last.unwrap();
+    assert!(qd.iter().all(|v| v.abs() < 1e-6), "not at rest: {qd:?}");
+    let (p, rot, kin) = tip(&model, &q);
+    let depth = wall.penetration(&p);
+    let (f, _) = in_base(&rot, &w);
+    let mut dd = DynamicsData::new(&model);
+    crba(&model, &mut dd, &q);
+    let mut worst: f64 = 0.0;
+    for c in 0..3 {
+        let jtf: f64 = (0..3).map(|r| kin.jacobian[(r, c)] * f[r]).sum();
+        let spring: f64 = (0..3).map(|k| dd.mass_matrix[(c, k)] * 3600.0 * (q[k] - Q0[k])).sum();
+        worst = worst.max((jtf - spring).abs());
+    }
+    println!(
+        "ideal plant at the wall: penetration {:.3} mm, force {:.3} N, |Jᵀ·F − M·ωn²·Δq| ≤ {worst:.2e} N·m",
+        depth * 1e3,
+        f[0]
+    );
+    assert!(depth > 0.0 && depth < 0.005 && (f[0] + k * depth).abs() < 1e-6 * k * depth, "depth {depth}, force {f:?}");
+    // Measured 7.6e-11 N·m (the loop at rest to the integration's precision).
+    assert!(worst < 1e-9, "{worst}");
+    // Without a surface it reports no sensor, as before.
+    let free = PlantConfig::SecondOrder {
+        natural_frequency: 60.0,
+        damping_ratio: 1.0,
+        contact: Default::default(),
+        sensor: Default::default(),
+    };
+    let (mut s, _) = JointServo::new(&model, common::chain::servo_params(), &free, &Q0).unwrap();
+    assert!(s.step(0.0, hold()).wrench.is_none());
 }
 
 #[test]
@@ -183,7 +266,7 @@ fn past_max_contact_force_the_servo_backs_off_holds_and_takes_only_commands_away
     params.max_contact_force = 20.0;
     let mut plant = common::chain::dc_motor_plant(3, common::chain::planar3r_motor());
     if let PlantConfig::DcMotor(c) = &mut plant {
-        c.contact = ContactWorld { planes: vec![wall] };
+        c.contact = ContactWorld { planes: vec![wall], ..Default::default() };
     }
     let (mut s, _) = JointServo::new(&model, params, &plant, &Q0).unwrap();
     // The joint direction that moves the tip along +x (minimum norm, at Q0), at 2 cm/s.

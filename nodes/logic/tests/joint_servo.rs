@@ -18,7 +18,12 @@ fn params() -> ServoParams {
 
 fn servo(q0: &[f64]) -> (RobotModel, JointServo) {
     let model = embedded("planar3r").unwrap();
-    let plant = PlantConfig::SecondOrder { natural_frequency: 60.0, damping_ratio: 1.0 };
+    let plant = PlantConfig::SecondOrder {
+        natural_frequency: 60.0,
+        damping_ratio: 1.0,
+        contact: Default::default(),
+        sensor: Default::default(),
+    };
     let (s, design) = JointServo::new(&model, params(), &plant, q0).unwrap();
     assert!(design.is_empty());
     (model, s)
@@ -245,7 +250,12 @@ fn bad_configuration_is_refused() {
         .err()
         .unwrap()
         .contains("inside the joint limits"));
-    let ideal = PlantConfig::SecondOrder { natural_frequency: -1.0, damping_ratio: 1.0 };
+    let ideal = PlantConfig::SecondOrder {
+        natural_frequency: -1.0,
+        damping_ratio: 1.0,
+        contact: Default::default(),
+        sensor: Default::default(),
+    };
     assert!(JointServo::new(&model, params(), &ideal, &[0.0; 3]).err().unwrap().contains("natural frequency"));
 }
 

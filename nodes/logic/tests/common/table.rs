@@ -67,7 +67,7 @@ impl Rig {
             law(c);
             if let Some(k) = table {
                 let top = ContactPlane::new(p0 - Vector3::new(0.0, 0.0, GAP), Vector3::z(), k, 100.0, 0.2).unwrap();
-                c.contact = ContactWorld { planes: vec![top] };
+                c.contact = ContactWorld { planes: vec![top], ..Default::default() };
             }
         }
         let (servo, _) = JointServo::new(&model, super::chain::servo_params(), &plant, &Q0).unwrap();
