@@ -353,3 +353,66 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
     assert!(window.len() > 400 && (f - ideal).abs() < 0.02 * ideal, "pressing {f} N, K*·d {ideal} N");
     assert!((f - series).abs() < 0.005 * series, "pressing {f} N, in series {series} N");
 }
+
+#[test]
+fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let domain = 98;
+    let suite = Suite::start("peg_in_hole", "config/scenarios/seed_peg_in_hole.yaml", domain, &[]);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
+    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
+    std::thread::sleep(Duration::from_millis(1000));
+    let run = suite.send_goal(&["scenario"]);
+    std::thread::sleep(Duration::from_millis(300));
+    stop.store(true, Ordering::SeqCst);
+    let _ = (h_states.join(), h_w.join());
+    drop(suite);
+    println!("send_goal scenario: {}", run.stdout.trim());
+    assert_eq!(run.code, 0, "{run:?}");
+    let states = states.lock().unwrap().clone();
+    let wrenches = wrenches.lock().unwrap();
+    let model = embedded("vp6242").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    let mut tip = |q: &[f64]| {
+        forward_kinematics(&model, &mut kin, q);
+        kin.tip
+    };
+    // The scenario's hole: axis (x, y), the plate's top, the chamfer's depth, the clearance.
+    let (xh, yh, top, chamfer, clearance) = (0.287029, 0.0, 0.408702, 0.003, 0.0005);
+    let at = |t: f64| -> &Vec<f64> { &states[states.partition_point(|s| s.0 <= t).saturating_sub(1)].1 };
+    let samples: Vec<(f64, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> = wrenches
+        .iter()
+        .map(|(t, w)| {
+            let pose = tip(at(*t));
+            let f = &w.wrench.force;
+            (*t, pose.pos, pose.rot * nalgebra::Vector3::new(f.x, f.y, f.z))
+        })
+        .collect();
+    let lateral = |f: &nalgebra::Vector3<f64>| (f.x * f.x + f.y * f.y).sqrt();
+    let worst = samples.iter().map(|s| lateral(&s.2)).fold(0.0, f64::max);
+    let touched = samples.iter().find(|s| s.2.norm() > 0.0).map(|s| s.1).expect("the peg never touched the plate");
+    let in_hole: Vec<&(f64, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> =
+        samples.iter().filter(|s| s.1.z < top - chamfer - 0.001).collect();
+    let worst_in_hole = in_hole.iter().map(|s| lateral(&s.2)).fold(0.0, f64::max);
+    let end = tip(&states.last().unwrap().1).pos;
+    println!(
+        "touched at ({:.3}, {:.3}) mm from the axis, {:.3} mm under the top; lateral force ≤ {worst:.2} N, in the hole ≤ {worst_in_hole:.3} N; end {:.3} mm into the hole, {:.3} mm off its axis",
+        (touched.x - xh) * 1e3,
+        (touched.y - yh) * 1e3,
+        (top - touched.z) * 1e3,
+        (top - chamfer - end.z) * 1e3,
+        ((end.x - xh).powi(2) + (end.y - yh).powi(2)).sqrt() * 1e3
+    );
+    // It landed on the chamfer (1.5 mm down it, 2 mm off the axis) and went in: 10 mm deep,
+    // within the clearance.
+    assert!((touched.x - xh + 0.002).abs() < 2e-4 && top - touched.z > 0.001, "touched at {touched:?}");
+    assert!(top - chamfer - end.z > 0.009, "only {} m into the hole", top - chamfer - end.z);
+    assert!((end.x - xh).abs() <= clearance && (end.y - yh).abs() <= clearance, "end {end:?}");
+    // Across the chamfer the loop moves the peg at the descent speed, v/K_f = 2.8 mm/s / 5e-4
+    // = 5.6 N at the quintic's peak speed; measured 8.06-8.15 N with the loop's transient at the
+    // chamfer's ends (bound 15 N; the servo's max_contact_force is 30 N).
+    assert!(worst < 15.0, "lateral force {worst} N");
+    // In the hole it complies: no force across it.
+    assert!(in_hole.len() > 2000 && worst_in_hole < 1.0, "{} samples, {worst_in_hole} N", in_hole.len());
+}

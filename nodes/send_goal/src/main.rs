@@ -91,10 +91,13 @@ enum GoalArg {
     /// Press with --force newtons along --along (x, y, z, -x, -y or -z of the task frame: the
     /// base frame turned by --frame-rpy) and, in contact, slide by --slide dx dy dz (m, base frame).
     Press {
-        #[arg(long)]
+        #[arg(long, default_value_t = 0.0)]
         force: f64,
-        #[arg(long, default_value = "-z", allow_hyphen_values = true)]
-        along: String,
+        #[arg(long, allow_hyphen_values = true)]
+        along: Option<String>,
+        /// Axes that comply instead (force controlled at 0 N), e.g. x,y across a hole.
+        #[arg(long, value_delimiter = ',')]
+        comply: Vec<String>,
         #[arg(long, num_args = 3, allow_negative_numbers = true)]
         slide: Option<Vec<f64>>,
         #[arg(long, num_args = 3, allow_negative_numbers = true)]
@@ -109,6 +112,16 @@ enum GoalArg {
         #[arg(long)]
         release: bool,
     },
+}
+
+/// The complying axes of `press --comply`.
+fn comply_axes(names: &[String]) -> Result<Vec<usize>, String> {
+    names
+        .iter()
+        .map(|a| {
+            ["x", "y", "z"].iter().position(|n| n == a).ok_or_else(|| format!("--comply '{a}': a list of x, y, z"))
+        })
+        .collect()
 }
 
 /// The force-controlled axis of `press --along` and its sign.
@@ -154,13 +167,16 @@ fn main() {
             goal.joint_names = names.clone().unwrap_or_else(|| model_names.clone());
             goal.joint_positions = positions.clone();
         }
-        GoalArg::Press { force, along, slide, frame_rpy, contact_timeout, settle, release } => {
+        GoalArg::Press { force, along, comply, slide, frame_rpy, contact_timeout, settle, release } => {
             let rot = frame_rpy.as_ref().map(|r| rot_rpy(r)).unwrap_or_else(nalgebra::Matrix3::identity);
-            let (axis, sign) = force_axis(along).unwrap_or_else(|e| fail(e));
+            // --force alone pushes along -z.
+            let along = along.clone().or_else(|| (*force != 0.0 || comply.is_empty()).then(|| "-z".to_string()));
+            let axis = along.map(|a| force_axis(&a).unwrap_or_else(|e| fail(e)));
+            let comply = comply_axes(comply).unwrap_or_else(|e| fail(e));
             special = Some(Special::Press(press::Press {
                 force: *force,
                 axis,
-                sign,
+                comply,
                 frame: rot,
                 slide: slide.clone(),
                 contact_timeout: *contact_timeout,
@@ -181,8 +197,14 @@ fn main() {
                 let kind = p.choice("goal.kind", "pose", &["pose", "joints", "press", "push"])?;
                 goal.duration = p.f64_where("goal.duration", 0.0, ">= 0", |v| v >= 0.0)?;
                 if kind == "press" {
-                    let along = p.string("goal.along", "-z")?;
-                    let (axis, sign) = force_axis(&along).map_err(suite_ros::ParamError)?;
+                    let force = p.f64_where("goal.force", 0.0, ">= 0 (N)", |v| v >= 0.0)?;
+                    let along = p.string("goal.along", if force > 0.0 { "-z" } else { "" })?;
+                    let axis =
+                        if along.is_empty() { None } else { Some(force_axis(&along).map_err(suite_ros::ParamError)?) };
+                    let comply = p.string("goal.comply", "")?;
+                    let comply: Vec<String> =
+                        comply.split(',').map(|a| a.trim().to_string()).filter(|a| !a.is_empty()).collect();
+                    let comply = comply_axes(&comply).map_err(suite_ros::ParamError)?;
                     let slide = p.f64_array("goal.slide", &[])?;
                     let rpy = p.f64_array("goal.frame_rpy", &[0.0, 0.0, 0.0])?;
                     if !(slide.is_empty() || slide.len() == 3) || rpy.len() != 3 {
@@ -191,9 +213,9 @@ fn main() {
                         ));
                     }
                     special = Some(Special::Press(press::Press {
-                        force: p.f64_where("goal.force", 0.0, "> 0 (N)", |v| v > 0.0)?,
+                        force,
                         axis,
-                        sign,
+                        comply,
                         frame: rot_rpy(&rpy),
                         slide: (!slide.is_empty()).then_some(slide),
                         contact_timeout: p.f64_where("goal.contact_timeout", 0.0, ">= 0 (s)", |v| v >= 0.0)?,

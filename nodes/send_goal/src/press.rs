@@ -19,9 +19,11 @@ use crate::record::Recorder;
 
 pub struct Press {
     pub force: f64,
-    /// The force-controlled axis of the task frame (0, 1, 2) and the sign of the push along it.
-    pub axis: usize,
-    pub sign: f64,
+    /// The pushing axis of the task frame (0, 1, 2) and the sign of the push along it; `None`:
+    /// only complying axes.
+    pub axis: Option<(usize, f64)>,
+    /// Axes of the task frame that comply (force controlled at 0 N: across a peg's hole).
+    pub comply: Vec<usize>,
     /// The task frame's orientation in the base frame.
     pub frame: Matrix3<f64>,
     pub slide: Option<Vec<f64>>,
@@ -41,13 +43,21 @@ enum Phase {
 
 /// Runs the press; returns the exit code and the line to print.
 pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Option<&mut Recorder>) -> (i32, String) {
-    if !(p.force.is_finite() && p.force > 0.0) {
+    if p.axis.is_some() && !(p.force.is_finite() && p.force > 0.0) {
         return (2, format!("error: --force {} must be a force > 0 (N)", p.force));
     }
+    if p.axis.is_none() && p.comply.is_empty() {
+        return (2, "error: press needs --force with --along, or --comply AXES, or both".into());
+    }
+    if let Some((i, _)) = p.axis.filter(|(i, _)| p.comply.contains(i)) {
+        return (2, format!("error: axis {} both pushes (--along) and complies (--comply)", ["x", "y", "z"][i]));
+    }
+    let force_axes: Vec<usize> = p.axis.iter().map(|a| a.0).chain(p.comply.iter().copied()).collect();
     if let Some(s) = &p.slide {
-        let along = (p.frame.transpose() * Vector3::new(s[0], s[1], s[2]))[p.axis];
-        if along.abs() > 1e-9 {
-            return (2, format!("error: --slide {s:?} moves {along} m along the force axis: it must be across it"));
+        let local = p.frame.transpose() * Vector3::new(s[0], s[1], s[2]);
+        if let Some(&i) = force_axes.iter().find(|&&i| local[i].abs() > 1e-9) {
+            let along = local[i];
+            return (2, format!("error: --slide {s:?} moves {along} m along a force axis: it must be across them"));
         }
     }
     let fail = |e: String| -> (i32, String) { (2, format!("error: {e}")) };
@@ -96,9 +106,13 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
     std::thread::sleep(Duration::from_millis(300)); // let the reliable handshake settle
 
     let mut axes = vec![true; 6];
-    axes[p.axis] = false;
     let mut f = [0.0; 3];
-    f[p.axis] = p.sign * p.force;
+    for &i in &force_axes {
+        axes[i] = false;
+    }
+    if let Some((i, sign)) = p.axis {
+        f[i] = sign * p.force;
+    }
     let stamp = Time::now();
     let goal = ForceGoal {
         header: Header { stamp, frame_id: String::new() },
@@ -135,7 +149,7 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
         take_all(&force_sub, &mut statuses, 1000);
         for s in statuses.iter().filter(|s| s.goal_stamp == stamp) {
             let w = &s.wrench.force;
-            last_force = [w.x, w.y, w.z][p.axis] * p.sign;
+            last_force = p.axis.map_or(0.0, |(i, sign)| [w.x, w.y, w.z][i] * sign);
             match s.state {
                 ForceStatus::IN_CONTACT if matches!(phase, Phase::Seeking) => {
                     contact_after = now.duration_since(t0).as_secs_f64();
@@ -149,8 +163,10 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
             }
         }
         if !p.quiet && !statuses.is_empty() {
-            let axis = ["x", "y", "z"][p.axis];
-            eprint!("\r[press] {last_force:7.3} N along {}{axis}   ", if p.sign < 0.0 { "-" } else { "" });
+            if let Some((i, sign)) = p.axis {
+                let axis = ["x", "y", "z"][i];
+                eprint!("\r[press] {last_force:7.3} N along {}{axis}   ", if sign < 0.0 { "-" } else { "" });
+            }
         }
         match phase {
             Phase::Settling(since) if now.duration_since(since).as_secs_f64() >= p.settle => match (&p.slide, &q) {
