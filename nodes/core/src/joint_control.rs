@@ -7,9 +7,11 @@
 //! Two laws of §5.4 act in task space, where the joint torque is computed: `stiffness`, the
 //! seed's stiffness (compliance) control τ = Jᵀ·K*·ΔX + g(q) with a damping D* on the task
 //! velocity error (the seed's law has none; the arm would ring on its springs), ΔX = X(q*) − X(q)
-//! the pose error (the seed's J·Δq to first order); and `impedance`, the seed's full active
-//! impedance law with M*, D*, K* and the wrist sensor's wrench. The reference pose is where q*
-//! puts the tool, so both take the same joint reference stream as every other law.
+//! the pose error (the seed's J·Δq to first order), and with a force gain K_fd ≠ I the seed's
+//! low-speed impedance law; and `impedance`, the seed's full active impedance law with M*, D*,
+//! K* and the wrist sensor's wrench, or without M* its simplified law (M* = M_X, K_fd). The
+//! reference pose is where q* puts the tool, so both take the same joint reference stream as
+//! every other law.
 
 use serde::{Deserialize, Serialize};
 
@@ -49,14 +51,18 @@ pub enum ControlLaw {
 #[derive(Debug, Clone, PartialEq)]
 pub struct CartesianGains {
     pub task: TaskSpace,
-    /// M*, D*, K* on the task rows (K_fd unused: 1).
+    /// M*, D*, K* and K_fd on the task rows.
     pub gains: ImpedanceGains,
+    /// Which of the seed's laws the impedance law is: `Full` (M* given) or `Simplified`
+    /// (M* = M_X, with K_fd); the stiffness law is always the low-speed one.
+    pub impedance: ImpedanceLaw,
 }
 
 /// Buffers of the task-space laws.
 struct CartesianState {
     task: TaskSpace,
     gains: ImpedanceGains,
+    impedance: ImpedanceLaw,
     fd: ForceData,
     kin: KinematicsData,
     error: Vec<f64>,
@@ -159,6 +165,7 @@ impl JointController {
                 Some(CartesianState {
                     task: c.task,
                     gains: c.gains.clone(),
+                    impedance: c.impedance,
                     fd,
                     kin: KinematicsData::new(&nominal.model),
                     error: vec![0.0; m],
@@ -218,16 +225,16 @@ impl JointController {
             // ΔẊ = J(q)·(q̇* − q̇): the task velocity error to first order.
             c.error_rate[k] = (0..q.len()).map(|j| c.kin.jacobian[(r, j)] * (qd_ref[j] - qd[j])).sum();
         }
-        let law = if self.config.law == ControlLaw::Impedance { ImpedanceLaw::Full } else { ImpedanceLaw::LowSpeed };
-        // The stiffness law is the low-speed law with K_fd = I: the wrench term vanishes.
-        let wrench = if law == ImpedanceLaw::Full { &c.wrench } else { &c.zero };
+        // The stiffness law is the low-speed law: with K_fd = I (the default) its wrench term
+        // vanishes and it is the seed's stiffness control; otherwise the low-speed impedance law.
+        let law = if self.config.law == ControlLaw::Impedance { c.impedance } else { ImpedanceLaw::LowSpeed };
         let input = ForceInput {
             q,
             qd,
             error: &c.error,
             error_rate: &c.error_rate,
             reference_acceleration: &c.zero,
-            wrench,
+            wrench: &c.wrench,
             null_torque: None,
         };
         match impedance_torque(model, &mut self.data, &mut c.fd, &c.task, &c.gains, law, &input) {

@@ -203,11 +203,16 @@ fn dynamics_plant_and_joint_control_do_not_allocate() {
     assert!(ok);
     assert_eq!(count, 0, "{count} heap allocations in 1000 dynamics/plant/control cycles");
     // The servo's task-space laws (seed 000 §5.4) too.
-    for law in [ControlLaw::Stiffness, ControlLaw::Impedance] {
+    use manipulator_core::force::ImpedanceLaw;
+    for (law, impedance) in [
+        (ControlLaw::Stiffness, ImpedanceLaw::LowSpeed),
+        (ControlLaw::Impedance, ImpedanceLaw::Full),
+        (ControlLaw::Impedance, ImpedanceLaw::Simplified),
+    ] {
         let task = manipulator_core::TaskSpace::of_kind(manipulator_core::task::TaskKind::Pose);
         let gains =
             manipulator_core::force::ImpedanceGains::diagonal(&[2.0; 6], &[60.0; 6], &[500.0; 6], &[1.0; 6]).unwrap();
-        let cartesian = Some(manipulator_core::joint_control::CartesianGains { task, gains });
+        let cartesian = Some(manipulator_core::joint_control::CartesianGains { task, gains, impedance });
         let cfg = JointControlConfig { law, cartesian, ..ctl.config.clone() };
         let mut c = JointController::new(cfg, ctl.nominal.clone()).unwrap();
         let (q_ref, w) = ([0.1; 7], [1.0, 2.0, 3.0, 0.1, 0.2, 0.3]);

@@ -3,7 +3,7 @@
 
 use manipulator_core::actuator::{ActuatorLimit, TRACKING_MARGIN};
 use manipulator_core::contact::{ContactBox, ContactPlane, ContactWorld, SensorModel};
-use manipulator_core::force::ImpedanceGains;
+use manipulator_core::force::{ImpedanceGains, ImpedanceLaw};
 use manipulator_core::joint_control::{CartesianGains, ControlLaw};
 use manipulator_core::motor::{GainDesign, MotorParams};
 use manipulator_core::plant::{DcMotorConfig, PlantConfig};
@@ -114,8 +114,10 @@ suite_ros::parameters! {
         cartesian_stiffness: Vec<f64> = Vec::new(), "cartesian.stiffness";
         /// D* of those laws on the task velocity error (N·s/m, N·m·s/rad; six values >= 0).
         cartesian_damping: Vec<f64> = Vec::new(), "cartesian.damping";
-        /// M* of the impedance law (kg, kg·m²; six values > 0); empty for the stiffness law.
+        /// M* of the impedance law (kg, kg·m²; six values > 0); empty: the simplified law M* = M_X (and for the stiffness law).
         cartesian_mass: Vec<f64> = Vec::new(), "cartesian.mass";
+        /// K_fd, the force gain of the simplified and low-speed laws (six values > 0); empty: 1 (with the stiffness law, the seed's stiffness control).
+        cartesian_force_gain: Vec<f64> = Vec::new(), "cartesian.force_gain";
     }
 }
 
@@ -221,10 +223,10 @@ impl DcMotorParameters {
     /// The task-space gains of the stiffness and impedance laws on the task's rows (none for the
     /// joint-space laws, which must not be given them).
     fn cartesian(&self, task: &TaskSpace) -> Result<Option<CartesianGains>, ParamError> {
-        let (k, d, m) = (&self.cartesian_stiffness, &self.cartesian_damping, &self.cartesian_mass);
-        let needs_mass = self.law == ControlLaw::Impedance;
+        let (k, d, m, kf) =
+            (&self.cartesian_stiffness, &self.cartesian_damping, &self.cartesian_mass, &self.cartesian_force_gain);
         if !matches!(self.law, ControlLaw::Stiffness | ControlLaw::Impedance) {
-            if k.is_empty() && d.is_empty() && m.is_empty() {
+            if k.is_empty() && d.is_empty() && m.is_empty() && kf.is_empty() {
                 return Ok(None);
             }
             return Err(ParamError(format!(
@@ -232,11 +234,16 @@ impl DcMotorParameters {
                 self.law
             )));
         }
-        let mut lists = vec![("cartesian.stiffness", k), ("cartesian.damping", d)];
-        if needs_mass {
-            lists.push(("cartesian.mass", m));
-        } else if !m.is_empty() {
+        if self.law == ControlLaw::Stiffness && !m.is_empty() {
             return Err(ParamError("parameter 'cartesian.mass' is for control.law impedance only".into()));
+        }
+        let full = self.law == ControlLaw::Impedance && !m.is_empty();
+        let mut lists = vec![("cartesian.stiffness", k), ("cartesian.damping", d)];
+        if full {
+            lists.push(("cartesian.mass", m));
+        }
+        if !kf.is_empty() {
+            lists.push(("cartesian.force_gain", kf));
         }
         for (name, v) in lists {
             if v.len() != 6 {
@@ -248,10 +255,12 @@ impl DcMotorParameters {
         }
         let rows = |v: &[f64]| -> Vec<f64> { task.rows().iter().map(|&r| v[r]).collect() };
         let ones = vec![1.0; task.dim()];
-        let mass = if needs_mass { rows(m) } else { ones.clone() };
-        let gains = ImpedanceGains::diagonal(&mass, &rows(d), &rows(k), &ones)
+        let mass = if full { rows(m) } else { ones.clone() };
+        let force_gain = if kf.is_empty() { ones } else { rows(kf) };
+        let gains = ImpedanceGains::diagonal(&mass, &rows(d), &rows(k), &force_gain)
             .map_err(|e| ParamError(format!("cartesian.*: {e}")))?;
-        Ok(Some(CartesianGains { task: *task, gains }))
+        let impedance = if full { ImpedanceLaw::Full } else { ImpedanceLaw::Simplified };
+        Ok(Some(CartesianGains { task: *task, gains, impedance }))
     }
 
     fn into_config(

@@ -2,7 +2,7 @@
 //! stiffness control pressing its reference into a table, and the full impedance law yielding to
 //! a push as M*, D*, K* prescribe. Judged from the plant's joints and wrist sensor.
 
-use manipulator_core::force::ImpedanceGains;
+use manipulator_core::force::{ImpedanceGains, ImpedanceLaw};
 use manipulator_core::joint_control::{CartesianGains, ControlLaw};
 use manipulator_core::plant::DcMotorConfig;
 use manipulator_core::redundancy::CartesianReference;
@@ -16,11 +16,41 @@ use common::table::{tip, Rig, GAP};
 const K_STAR: f64 = 1000.0;
 
 fn law(law: ControlLaw, mass: [f64; 6], damping: [f64; 6], stiffness: [f64; 6]) -> impl FnOnce(&mut DcMotorConfig) {
+    with_force_gain(law, ImpedanceLaw::Full, mass, damping, stiffness, [1.0; 6])
+}
+
+fn with_force_gain(
+    law: ControlLaw,
+    impedance: ImpedanceLaw,
+    mass: [f64; 6],
+    damping: [f64; 6],
+    stiffness: [f64; 6],
+    force_gain: [f64; 6],
+) -> impl FnOnce(&mut DcMotorConfig) {
     move |c| {
         c.law = law;
-        let gains = ImpedanceGains::diagonal(&mass, &damping, &stiffness, &[1.0; 6]).unwrap();
-        c.cartesian = Some(CartesianGains { task: TaskSpace::of_kind(TaskKind::Pose), gains });
+        let gains = ImpedanceGains::diagonal(&mass, &damping, &stiffness, &force_gain).unwrap();
+        c.cartesian = Some(CartesianGains { task: TaskSpace::of_kind(TaskKind::Pose), gains, impedance });
     }
+}
+
+/// Pushes the tool with `push` N along +y of the base for `seconds` from rest; returns the
+/// samples (t, Δy) from the push's start.
+fn push_y(rig: &mut Rig, push: f64, seconds: f64) -> Vec<(f64, f64)> {
+    use node_logic::joint_servo::ExternalWrench;
+    for _ in 0..300 {
+        rig.step(None, None);
+    }
+    let p0 = tip(&rig.model, &rig.q).pos;
+    let t0 = rig.t;
+    let mut ys = Vec::new();
+    while rig.t < t0 + seconds {
+        let w = ExternalWrench { wrench: [0.0, push, 0.0, 0.0, 0.0, 0.0], in_tool_frame: false };
+        rig.servo.push_external_wrench(rig.t, w).unwrap();
+        rig.step(None, None);
+        ys.push((rig.t - t0, tip(&rig.model, &rig.q).pos.y - p0.y));
+    }
+    ys
 }
 
 #[test]
@@ -69,7 +99,6 @@ fn stiffness_control_presses_its_reference_into_a_wall_with_k_star_times_the_pen
 
 #[test]
 fn the_impedance_law_yields_to_a_push_as_m_d_k_star_prescribe() {
-    use node_logic::joint_servo::ExternalWrench;
     // M* 2 kg, K* 500 N/m, critically damped (D* = 2·√(K*·M*)) on the translations; stiff
     // rotations. A 5 N push along +y in free space for 2 s: the tool gives F/K* = 10 mm along
     // the critically damped step, 2 % settled at ω·t = 5.8335, ω = √(K*/M*).
@@ -78,19 +107,8 @@ fn the_impedance_law_yields_to_a_push_as_m_d_k_star_prescribe() {
     let impedance =
         law(ControlLaw::Impedance, [m, m, m, 0.05, 0.05, 0.05], [d, d, d, 2.0, 2.0, 2.0], [k, k, k, 50.0, 50.0, 50.0]);
     let mut rig = Rig::new(impedance, None);
-    for _ in 0..300 {
-        rig.step(None, None);
-    }
-    let p0 = tip(&rig.model, &rig.q).pos;
-    let (t0, push) = (rig.t, 5.0);
-    let mut ys = Vec::new();
-    while rig.t < t0 + 2.0 {
-        let w = ExternalWrench { wrench: [0.0, push, 0.0, 0.0, 0.0, 0.0], in_tool_frame: false };
-        rig.servo.push_external_wrench(rig.t, w).unwrap();
-        rig.step(None, None);
-        let p = tip(&rig.model, &rig.q).pos;
-        ys.push((rig.t - t0, p.y - p0.y, (p - p0).norm()));
-    }
+    let push = 5.0;
+    let ys: Vec<(f64, f64, f64)> = push_y(&mut rig, push, 2.0).into_iter().map(|(t, y)| (t, y, 0.0)).collect();
     let expected = push / k;
     let (_, y_end, _) = *ys.last().unwrap();
     let peak = ys.iter().map(|s| s.1).fold(f64::MIN, f64::max);
@@ -114,4 +132,33 @@ fn the_impedance_law_yields_to_a_push_as_m_d_k_star_prescribe() {
     assert!((last_out - predicted).abs() < 0.05 * predicted, "settled after {last_out} s");
     // Measured 0.05 mm (the push reaches the plant a cycle after the law's sample, and La).
     assert!(worst < 2e-4, "{worst} m from the closed form");
+}
+
+#[test]
+fn the_simplified_and_low_speed_laws_yield_k_fd_times_f_over_k_star() {
+    // Without M* the impedance law is the seed's simplified law M_X·ë + D*·ė + K*·e = K_fd·F,
+    // and the stiffness law with K_fd is the low-speed law: at rest both give K_fd·F/K*. M_X
+    // here carries the drives' rotor inertias (tens of kg at the tool), so D* is large.
+    let (k, kfd, push): (f64, f64, f64) = (500.0, 0.5, 5.0);
+    for (law, imp) in [(ControlLaw::Impedance, ImpedanceLaw::Simplified), (ControlLaw::Stiffness, ImpedanceLaw::Full)] {
+        let l = with_force_gain(
+            law,
+            imp,
+            [1.0; 6],
+            [60.0, 60.0, 60.0, 2.0, 2.0, 2.0],
+            [k, k, k, 50.0, 50.0, 50.0],
+            [kfd; 6],
+        );
+        let mut rig = Rig::new(l, None);
+        let ys = push_y(&mut rig, push, 4.0);
+        let y = ys.last().unwrap().1;
+        let expected = kfd * push / k;
+        println!(
+            "{law:?}: yielded {:.4} mm, K_fd·F/K* = {:.4} mm ({:+.2} %)",
+            y * 1e3,
+            expected * 1e3,
+            100.0 * (y / expected - 1.0)
+        );
+        assert!((y - expected).abs() < 0.02 * expected, "{law:?}: yielded {y} m");
+    }
 }
