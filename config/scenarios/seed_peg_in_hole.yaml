@@ -9,8 +9,9 @@
 # controlled at 0 N), z and the orientation are position controlled; the peg goes down 18 mm in
 # 12 s (a quintic, at most 2.8 mm/s), 10 mm into the hole. On the 45° chamfer the force loop
 # moves it across at the descent speed, which takes a lateral force of v/force.gain, at most
-# 2.8 mm/s / 5e-4 m/s/N = 5.6 N; the servo's max_contact_force (30 N) is the safety bound. The
-# generator's tolerance (3 mm) admits the 1.5-2 mm the peg moves across its path to the hole.
+# 2.8 mm/s / 5e-4 m/s/N = 5.6 N; the servo's max_contact_force (30 N) is the safety bound. While
+# the force goal runs, the generator judges the insertion on z only (force_status tells it the
+# force-controlled axes), so the peg's move across its path to the hole does not count.
 /**:
   ros__parameters:
     robot: vp6242
@@ -53,7 +54,6 @@ kinematic_controller:
 trajectory_generator:
   ros__parameters:
     max_linear_speed: 0.2
-    position_tolerance: 0.003
 manipulability_monitor:
   ros__parameters:
     warn_threshold: 0.001

@@ -16,3 +16,8 @@ geometry_msgs/Wrench wrench
 float64 force_error
 # Why a goal was rejected or aborted; empty otherwise.
 string reason
+# The answered goal's task frame and selection (six values, true = position controlled), so
+# that trajectory_generator judges its goals on the position-controlled axes only while the
+# force goal runs.
+geometry_msgs/Quaternion frame_orientation
+bool[] position_axes

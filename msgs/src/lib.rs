@@ -426,6 +426,8 @@ pub mod manipulator_msgs {
         pub wrench: Wrench,
         pub force_error: f64,
         pub reason: String,
+        pub frame_orientation: Quaternion,
+        pub position_axes: Vec<bool>,
     }
     ros_message!("manipulator_msgs", ForceStatus);
 

@@ -9,7 +9,9 @@ use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, ForceGoal
 use manipulator_msgs::sensor_msgs::JointState;
 use node_logic::hybrid_force::{ForceAnswer, ForceRequest, ForceState};
 use node_logic::kinematic_controller::{CartesianSample, JointSample};
-use suite_ros::convert::{by_joint_name, frame_from_pose, plausible, rotation_from_msg, twist_to_array};
+use suite_ros::convert::{
+    by_joint_name, frame_from_pose, plausible, quaternion_to_msg, rotation_from_msg, twist_to_array,
+};
 
 /// Measured positions in joint order, inside the limits up to the plausibility margin.
 pub fn joint_state(model: &RobotModel, names: &[&str], js: &JointState) -> Result<Vec<f64>, String> {
@@ -85,5 +87,7 @@ pub fn force_status(a: &ForceAnswer) -> ForceStatus {
         wrench: Wrench { force: Vector3 { x: e[0], y: e[1], z: e[2] }, torque: Vector3 { x: e[3], y: e[4], z: e[5] } },
         force_error: a.force_error,
         reason: a.reason.clone(),
+        frame_orientation: quaternion_to_msg(&a.selection.frame),
+        position_axes: a.selection.axes.to_vec(),
     }
 }

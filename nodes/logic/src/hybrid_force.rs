@@ -79,6 +79,8 @@ pub struct ForceAnswer {
     /// max |F_d,i − F_c,i| over the force axes.
     pub force_error: f64,
     pub reason: String,
+    /// The running (or last) goal's task frame and selection.
+    pub selection: Selection,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -153,8 +155,8 @@ impl HybridForce {
 
     fn answer(&mut self, now: f64, stamp: Stamp, state: ForceState, reason: String) {
         self.last_feedback = now;
-        let (exerted, force_error) = (self.exerted, self.error);
-        self.answers.push(ForceAnswer { stamp, state, exerted, force_error, reason });
+        let (exerted, force_error, selection) = (self.exerted, self.error, self.selection);
+        self.answers.push(ForceAnswer { stamp, state, exerted, force_error, reason, selection });
     }
 
     /// Why a setpoint cannot be taken for `axes`, if it cannot.

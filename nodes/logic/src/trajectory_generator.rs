@@ -132,6 +132,21 @@ pub struct GeneratorInput {
     pub goals: Vec<GoalRequest>,
     /// The controller's time scale, when one arrived since the last cycle.
     pub time_scale: Option<f64>,
+    /// The controller's force goal, when a force_status arrived since the last cycle.
+    pub force_axes: Option<ForceAxes>,
+}
+
+/// What the controller's force_status says of its force goal: while one runs, a Cartesian goal
+/// is judged on the position-controlled axes of its task frame only (the force loop moves the
+/// tool along the others, off the planned path by design).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceAxes {
+    /// The task frame {T} in the base frame.
+    pub frame: nalgebra::Matrix3<f64>,
+    /// x, y, z, rx, ry, rz of {T}: true = position controlled.
+    pub position_axes: [bool; 6],
+    /// Whether a force goal runs (seeking contact or in contact).
+    pub running: bool,
 }
 
 enum Motion {
@@ -176,6 +191,8 @@ pub struct TrajectoryGenerator {
     last_controller: f64,
     /// The controller's last time scale and when it arrived.
     controller_scale: (f64, f64),
+    /// The controller's last force_status and when it came.
+    force_axes: Option<(f64, ForceAxes)>,
     answers: Vec<GoalAnswer>,
     cart_sample: CartesianSample,
     joint_sample: [Vec<f64>; 3],
@@ -202,6 +219,7 @@ impl TrajectoryGenerator {
             last_state: None,
             last_controller: now,
             controller_scale: (1.0, f64::NEG_INFINITY),
+            force_axes: None,
             answers: Vec::new(),
             cart_sample: CartesianSample { pose: Frame::identity(), twist: [0.0; 6], accel: [0.0; 6] },
             joint_sample: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
@@ -257,6 +275,12 @@ impl TrajectoryGenerator {
         if let Some(sc) = input.time_scale.filter(|v| v.is_finite()) {
             self.controller_scale = (sc.clamp(0.0, 1.0), now);
         }
+        if let Some(f) = input.force_axes {
+            self.force_axes = Some((now, f));
+        }
+        // The controller reports a running force goal every 50 ms: silent for state_timeout, it
+        // is not counted on.
+        let force = self.force_axes.filter(|(t, f)| f.running && now - t <= p.state_timeout).map(|f| f.1);
         let controller_silent = p.controller_timeout > 0.0 && now - self.last_controller > p.controller_timeout;
         if !state_fresh {
             self.status.report(StatusCode::StaleInput, || format!("no joint_states for {} s", p.state_timeout));
@@ -343,7 +367,11 @@ impl TrajectoryGenerator {
                 self.cart_sample = scaled(traj.sample(t), scale, rate);
                 let err = self.q_meas.as_ref().map_or(NO_ERROR, |q| {
                     forward_kinematics(&self.model, &mut self.kin, q);
-                    p.task.error_norms(&pose_error(goal, &self.kin.tip))
+                    let mut e = pose_error(goal, &self.kin.tip);
+                    if let Some(f) = &force {
+                        position_axes_only(&mut e, f);
+                    }
+                    p.task.error_norms(&e)
                 });
                 (traj.duration(), err)
             }
@@ -526,6 +554,22 @@ impl TrajectoryGenerator {
 
 /// The sample of a motion run at time scale s with ds/dt = r: the same pose, twist·s and
 /// acceleration·s² + twist·r (the chain rule on x(τ(t)) with dτ/dt = s).
+/// The pose error `e` (base frame) without its components along the force-controlled axes of
+/// the force goal's task frame.
+fn position_axes_only(e: &mut [f64; 6], f: &ForceAxes) {
+    for b in 0..2 {
+        let v = nalgebra::Vector3::new(e[3 * b], e[3 * b + 1], e[3 * b + 2]);
+        let mut local = f.frame.transpose() * v;
+        for i in 0..3 {
+            if !f.position_axes[3 * b + i] {
+                local[i] = 0.0;
+            }
+        }
+        let v = f.frame * local;
+        e[3 * b..3 * b + 3].copy_from_slice(v.as_slice());
+    }
+}
+
 fn scaled(mut c: CartesianSample, s: f64, r: f64) -> CartesianSample {
     for i in 0..6 {
         c.accel[i] = c.accel[i] * s * s + c.twist[i] * r;

@@ -39,7 +39,7 @@ fn pose(frame: &str, f: Frame, duration: f64) -> GoalRequest {
 }
 
 fn input(q: &[f64], goals: Vec<GoalRequest>) -> GeneratorInput {
-    GeneratorInput { joint_state: Some(Ok(q.to_vec())), controller_heard: true, goals, time_scale: None }
+    GeneratorInput { joint_state: Some(Ok(q.to_vec())), controller_heard: true, goals, ..Default::default() }
 }
 
 /// Steps with `make()`'s input from `t` until the running goal ends (at most until `limit` s);
@@ -217,6 +217,45 @@ fn a_goal_not_within_tolerance_after_the_settle_timeout_is_aborted() {
     assert_eq!(a.state, GoalState::Aborted);
     assert!(a.reason.starts_with("not within tolerance 3 s after the planned end (error 0.2000 m"), "{a:?}");
     assert!((t - 4.0).abs() <= 1.5 * DT, "aborted at {t}");
+}
+
+#[test]
+fn while_a_force_goal_runs_a_pose_goal_is_judged_on_its_position_axes_only() {
+    use node_logic::trajectory_generator::ForceAxes;
+    // The arm never moves and the goal is 5 mm away along y of the base: with y force
+    // controlled in a running force goal the goal is reached at its planned end; with the force
+    // goal ended (or silent for state_timeout), it is aborted as before.
+    let (model, _) = generator();
+    let mut kin = KinematicsData::new(&model);
+    forward_kinematics(&model, &mut kin, &Q0);
+    let mut goal = kin.tip;
+    goal.pos.y -= 0.005;
+    let axes = |running| ForceAxes {
+        frame: nalgebra::Matrix3::identity(),
+        position_axes: [true, false, true, true, true, true],
+        running,
+    };
+    for running in [true, false] {
+        let (_, mut g) = generator();
+        g.step(0.0, input(&Q0, vec![pose("", goal, 0.5)]));
+        let mut t = 0.0;
+        let a =
+            until_end(&mut g, &mut t, 6.0, || GeneratorInput { force_axes: Some(axes(running)), ..input(&Q0, vec![]) });
+        println!("force goal running {running}: {:?} at {t:.3} s, error {:.4} m", a.state, a.error.0);
+        if running {
+            assert_eq!(a.state, GoalState::Reached, "{a:?}");
+            assert!((t - 0.5).abs() <= 1.5 * DT && a.error.0 < 1e-12, "at {t}: {a:?}");
+        } else {
+            assert_eq!(a.state, GoalState::Aborted, "{a:?}");
+            assert!((a.error.0 - 0.005).abs() < 1e-9, "{a:?}");
+        }
+    }
+    // A force_status heard once, then silent: after state_timeout (0.5 s) it no longer counts.
+    let (_, mut g) = generator();
+    g.step(0.0, GeneratorInput { force_axes: Some(axes(true)), ..input(&Q0, vec![pose("", goal, 1.0)]) });
+    let mut t = 0.0;
+    let a = until_end(&mut g, &mut t, 6.0, || input(&Q0, vec![]));
+    assert_eq!(a.state, GoalState::Aborted, "{a:?}");
 }
 
 #[test]

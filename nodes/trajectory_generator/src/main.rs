@@ -13,7 +13,9 @@ mod config;
 mod messages;
 
 use manipulator_msgs::geometry_msgs::PoseStamped;
-use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, JointReference, NodeStatus};
+use manipulator_msgs::manipulator_msgs::{
+    CartesianReference, ForceStatus, Goal, GoalStatus, JointReference, NodeStatus,
+};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Float64;
 use node_logic::trajectory_generator::{GeneratorInput, GoalRequest, Reference, TrajectoryGenerator};
@@ -46,6 +48,7 @@ fn main() {
     let controller_sub =
         node.subscription::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     let scale_sub = node.subscription::<Float64>("time_scale", stream_qos()).unwrap_or_else(|e| fail(e));
+    let force_sub = node.subscription::<ForceStatus>("force_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     let cart_pub =
         node.publisher::<CartesianReference>("reference/cartesian", reliable_qos()).unwrap_or_else(|e| fail(e));
     let joint_pub = node.publisher::<JointReference>("reference/joint", reliable_qos()).unwrap_or_else(|e| fail(e));
@@ -71,7 +74,8 @@ fn main() {
         requests.extend(poses.drain(..).map(|p| messages::goal(&name_refs, messages::pose_goal(p))));
         requests.extend(joints.drain(..).map(|j| messages::goal(&name_refs, messages::joints_goal(j))));
         let time_scale = take_latest(&scale_sub).map(|m| m.data);
-        let input = GeneratorInput { joint_state, controller_heard, goals: requests, time_scale };
+        let force_axes = take_latest(&force_sub).and_then(|f| messages::force_axes(&f));
+        let input = GeneratorInput { joint_state, controller_heard, goals: requests, time_scale, force_axes };
         let out = gen.step(node.seconds(now), input);
         if let Some(s) = out.status {
             status_pub.publish(s);

@@ -4,9 +4,10 @@
 use manipulator_core::trajectory::CartesianSample;
 use manipulator_msgs::builtin_interfaces::Time;
 use manipulator_msgs::geometry_msgs::{Accel, PoseStamped, Vector3};
-use manipulator_msgs::manipulator_msgs::{CartesianReference, Goal, GoalStatus, JointReference};
+use manipulator_msgs::manipulator_msgs::{CartesianReference, ForceStatus, Goal, GoalStatus, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
+use node_logic::trajectory_generator::ForceAxes;
 use node_logic::trajectory_generator::{GoalAnswer, GoalRequest, GoalState, GoalTarget};
 use suite_ros::convert::{array_to_twist, by_joint_name, frame_from_pose, pose_from_frame};
 
@@ -77,4 +78,12 @@ pub fn joint(names: &[String], q: &[f64], qd: &[f64], qdd: &[f64], goal_id: u32,
         goal_id,
         reference_stamp: Time::default(),
     }
+}
+
+/// The force goal a force_status describes; `None` when it cannot be read (then not counted on).
+pub fn force_axes(f: &ForceStatus) -> Option<ForceAxes> {
+    let frame = suite_ros::convert::rotation_from_msg(&f.frame_orientation).ok()?;
+    let position_axes: [bool; 6] = f.position_axes.as_slice().try_into().ok()?;
+    let running = matches!(f.state, ForceStatus::SEEKING | ForceStatus::IN_CONTACT);
+    Some(ForceAxes { frame, position_axes, running })
 }

@@ -230,6 +230,7 @@ pub fn run_goal(
                 controller_heard: true,
                 goals: std::mem::take(&mut goals),
                 time_scale: time_scale.take(),
+                force_axes: None,
             },
         );
         for a in g.answers {
