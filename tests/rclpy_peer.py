@@ -14,7 +14,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from geometry_msgs.msg import PoseStamped, Twist, WrenchStamped
 from rcl_interfaces.msg import Log, Parameter, ParameterEvent, ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters, SetParametersAtomically
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 from visualization_msgs.msg import Marker
@@ -205,6 +205,14 @@ def run(start):
     check("get_parameters: pose_gain 20.0 and task planar_position from config/planar3r.yaml",
           len(vals) == 2 and vals[0][1] == 20.0 and vals[1][2] == "planar_position", vals or "no answer")
 
+    desc = call(probe, DescribeParameters, "/kinematic_controller/describe_parameters",
+                DescribeParameters.Request(names=["pose_gain", "rate_hz"]))
+    d = list(desc.descriptors) if desc else []
+    check("describe_parameters: each parameter's declared description, range and access",
+          len(d) == 2 and d[0].description.startswith("Kp of the closed loop") and d[0].additional_constraints == ">= 0 (1/s)"
+          and not d[0].read_only and d[0].type == ParameterType.PARAMETER_DOUBLE and d[1].read_only,
+          [(x.name, x.description[:30], x.additional_constraints, x.read_only, x.type) for x in d] or "no answer")
+
     # /rosout: every node logs there, as rqt_console shows.
     time.sleep(0.5)
     loggers = {l.name for l in probe.rosout}
@@ -330,6 +338,11 @@ def run(start):
           f"{ok} '{reason}'")
     ok, reason = set_double("rate_hz", 500.0)
     check("a read-only parameter refused", ok is False and "read-only" in reason, f"{ok} '{reason}'")
+    dbl = lambda name, v: Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v))
+    res = call(probe, SetParametersAtomically, "/kinematic_controller/set_parameters_atomically",
+               SetParametersAtomically.Request(parameters=[dbl("pose_gain", 6.0), dbl("regularisation.w0", -1.0)]))
+    check("set_parameters_atomically with one bad value sets none of them", res is not None and not res.result.successful
+          and get_double("pose_gain") == 5.0, (res.result.successful, res.result.reason, get_double("pose_gain")) if res else "no answer")
 
     # The same Cartesian goal from the same start, without and then with the manipulability
     # gradient in the null space (criterion.manipulability set live): the redundant joint ends

@@ -8,6 +8,7 @@ pub mod convert;
 pub mod declare;
 pub mod logging;
 pub mod node;
+pub mod param_services;
 pub mod params;
 pub mod robot;
 pub mod status;

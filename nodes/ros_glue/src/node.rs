@@ -209,7 +209,8 @@ impl NodeSetup {
         };
         let context = Context::with_options(ros2_client::ContextOptions::new().domain_id(domain))
             .map_err(|e| format!("cannot start DDS on domain {domain}: {e:?}"))?;
-        let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(true);
+        // The parameter services are ours (crate::param_services): ros2-client's describe none.
+        let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
         for (k, v) in self.params.declared() {
             options = options.declare_parameter(k, v.clone());
         }
@@ -245,8 +246,10 @@ impl NodeSetup {
         options = options.parameter_validator(Box::new(validator)).parameter_set_action(Box::new(set_action));
         let node_name = NodeName::new(&self.namespace, &self.name)
             .map_err(|e| format!("invalid node name '{}' in '{}': {e:?}", self.name, self.namespace))?;
+        let fqn = node_name.fully_qualified_name();
         let mut node = context.new_node(node_name, options).map_err(|e| format!("cannot create node: {e:?}"))?;
         created.store(true, Ordering::SeqCst);
+        let param_services = crate::param_services::ParameterServices::new(&mut node, &fqn, self.declarations)?;
         crate::logging::attach_rosout(node.logging_handle());
         let runtime = tokio::runtime::Builder::new_multi_thread()
             .worker_threads(1)
@@ -283,6 +286,7 @@ impl NodeSetup {
             longest_interval: Default::default(),
             started: Instant::now(),
             changes,
+            param_services,
             _context: context,
         })
     }
@@ -301,6 +305,7 @@ pub struct SuiteNode {
     started: Instant,
     /// Parameters set at run time, waiting for the loop.
     changes: Arc<Mutex<Vec<(String, ros2_client::ParameterValue)>>>,
+    param_services: crate::param_services::ParameterServices,
     _context: Context,
 }
 
@@ -372,8 +377,15 @@ impl SuiteNode {
     pub fn run_at(&self, rate_hz: f64, mut cycle: impl FnMut(Instant) -> bool) -> (u64, u64) {
         apply_realtime(&self.realtime);
         let mut pacer = Pacer::new(rate_hz);
+        let mut served = Instant::now();
         while !self.stopped() {
-            if !cycle(pacer.wait()) {
+            let now = pacer.wait();
+            // Parameter requests are answered between cycles, every 10 ms at most.
+            if now.duration_since(served) >= std::time::Duration::from_millis(10) {
+                self.param_services.serve(&self.node);
+                served = now;
+            }
+            if !cycle(now) {
                 break;
             }
         }
