@@ -4,7 +4,7 @@ middleware; the ros-jazzy-* wheels of tests/requirements.txt, no ROS install) be
 suite, as a Jazzy user's tools would be: the graph, the topics with their Jazzy types and QoS,
 the latched URDF, the parameter services, /rosout, goals, jogging and a push on the tool from
 rclpy with the wrist sensor's /wrench, every motion judged from the measured /joint_states with this file's own kinematics."""
-import math, os, re, sys, threading, time
+import math, os, re, sys, tempfile, threading, time
 
 import numpy as np
 import rclpy
@@ -118,8 +118,23 @@ def call(node, srv_type, name, request, timeout=5.0):
     return future.result() if future.done() else None
 
 
+def capture_native_output():
+    """Points this process's file descriptors 1 and 2 at a temporary file, so that what rcl,
+    rclpy and Fast DDS print themselves (warnings on discovery, type or QoS mismatches) can be
+    checked; Python's own output goes on to the original stdout. Returns the file."""
+    sys.stdout.flush()
+    original = os.dup(1)
+    captured = tempfile.TemporaryFile(mode="w+b")
+    os.dup2(captured.fileno(), 1)
+    os.dup2(captured.fileno(), 2)
+    sys.stdout = os.fdopen(original, "w", buffering=1)
+    sys.stderr = sys.stdout
+    return captured
+
+
 def main():
     os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)  # read by rclpy.init
+    native = capture_native_output()
     rclpy.init(args=["--ros-args", "--log-level", "warn"])
     try:
         with running_suite(DOMAIN, "rclpy_peer_suite.log") as (suite, _):
@@ -131,6 +146,11 @@ def main():
             run(time.monotonic())
     finally:
         rclpy.try_shutdown()
+    native.seek(0)
+    lines = [l for l in native.read().decode(errors="replace").splitlines() if l.strip()]
+    noisy = [l for l in lines if re.search(r"warn|error|incompatib|mismatch", l, re.IGNORECASE)]
+    check("rcl, rclpy and Fast DDS printed no warning or error about the suite's endpoints", not noisy,
+          f"{len(lines)} lines, none of them a warning" if not noisy else noisy[:5])
     failed = results.count(False)
     print(f"rclpy_peer: {len(results) - failed} passed, {failed} failed")
     return 1 if failed or not results else 0
