@@ -52,7 +52,7 @@ fn main() {
         let command = take_latest(&cmd_sub).map(|c| decode(&name_refs, c));
         let t = node.seconds(now);
         if let Some(push) = take_latest(&push_sub) {
-            let push = frame_wrench(&base, &tip, &push, "external_wrench");
+            let push = frame_wrench(&base, &tip, None, &push, "external_wrench");
             if let Err(e) = push.and_then(|p| servo.push_external_wrench(t, p)) {
                 log::error!("{e}");
             }

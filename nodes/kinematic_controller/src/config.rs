@@ -8,6 +8,7 @@ use manipulator_core::RobotModel;
 use node_logic::hybrid_force::ForceParams;
 use node_logic::kinematic_controller::{ControllerParams, KinematicController};
 use serde::{Deserialize, Serialize};
+use suite_ros::convert::SensorMount;
 use suite_ros::declare::Live;
 use suite_ros::robot::CommonParameters;
 use suite_ros::{ParamError, PerJoint};
@@ -86,6 +87,12 @@ suite_ros::parameters! {
         force_contact_timeout: Live<f64> = 5.0, "force.contact_timeout", "> 0 (s)", |v| v > 0.0;
         /// The largest force setpoint accepted (N).
         force_max_force: Live<f64> = 50.0, "force.max_force", "> 0 (N)", |v| v > 0.0;
+        /// The frame_id of a force/torque sensor mounted on the tool, as its driver reports wrenches (force_torque_sensor_broadcaster); empty: the wrench comes in the tip link's or the base frame.
+        sensor_frame: String = "", "sensor.frame";
+        /// Origin of that sensor frame in the tip link's frame (x, y, z in m).
+        sensor_xyz: Vec<f64> = vec![0.0, 0.0, 0.0], "sensor.xyz";
+        /// Orientation of that sensor frame in the tip link's frame (roll, pitch, yaw in rad).
+        sensor_rpy: Vec<f64> = vec![0.0, 0.0, 0.0], "sensor.rpy";
     }
 }
 
@@ -123,6 +130,8 @@ pub struct Config {
     pub output_topic: String,
     /// The admittance on the measured wrench, if configured.
     pub admittance: Option<Admittance>,
+    /// A force/torque sensor's mount on the tool, if its frame is named.
+    pub sensor: Option<SensorMount>,
 }
 
 impl ControllerParameters {
@@ -205,6 +214,7 @@ impl ControllerParameters {
         }
         let controller = self.controller_params();
         let admittance = self.admittance(1.0 / self.rate_hz)?;
+        let sensor = self.sensor_mount()?;
         let output_topic = if !self.output_topic.is_empty() {
             self.output_topic.clone()
         } else {
@@ -224,7 +234,26 @@ impl ControllerParameters {
             output: self.output,
             output_topic,
             admittance,
+            sensor,
         })
+    }
+
+    /// sensor.frame with sensor.xyz and sensor.rpy (three finite values each).
+    fn sensor_mount(&self) -> Result<Option<SensorMount>, ParamError> {
+        for (name, v) in [("sensor.xyz", &self.sensor_xyz), ("sensor.rpy", &self.sensor_rpy)] {
+            if v.len() != 3 || !v.iter().all(|x| x.is_finite()) {
+                return Err(ParamError(format!("parameter '{name}' needs 3 finite values, got {v:?}")));
+            }
+        }
+        if self.sensor_frame.is_empty() {
+            return Ok(None);
+        }
+        let (p, r) = (&self.sensor_xyz, &self.sensor_rpy);
+        Ok(Some(SensorMount {
+            frame: self.sensor_frame.trim_start_matches('/').to_string(),
+            rotation: nalgebra::Rotation3::from_euler_angles(r[0], r[1], r[2]).into_inner(),
+            offset: nalgebra::Vector3::new(p[0], p[1], p[2]),
+        }))
     }
 
     /// The admittance from admittance.mass, .damping, .stiffness: all empty (none) or six each.

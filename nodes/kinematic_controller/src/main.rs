@@ -94,7 +94,7 @@ fn main() {
                 .map(|t| t.twist)
                 .or_else(|| take_latest(&jog_sub))
                 .map(|t| messages::finite_twist(&t)),
-            wrench: take_latest(&wrench_sub).map(|w| frame_wrench(&base, &tip, &w, "wrench")),
+            wrench: take_latest(&wrench_sub).map(|w| frame_wrench(&base, &tip, cfg.sensor.as_ref(), &w, "wrench")),
             force_goal: take_latest(&force_sub).map(|g| messages::force_goal(&g)),
             goal_wrench: take_latest(&goal_wrench_sub).map(|w| messages::goal_wrench(&base, &w)),
         };

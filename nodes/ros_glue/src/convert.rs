@@ -85,24 +85,51 @@ pub fn plausible(model: &manipulator_core::RobotModel, q: Vec<f64>) -> Result<Ve
     }
 }
 
+/// Where a force/torque sensor sits on the tool: its frame's name, orientation and origin in the
+/// tip link's frame (a real sensor reports in its own frame, at its own origin).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorMount {
+    pub frame: String,
+    pub rotation: nalgebra::Matrix3<f64>,
+    pub offset: nalgebra::Vector3<f64>,
+}
+
+impl SensorMount {
+    /// The wrench `[f; m]` the sensor reports (its frame, about its origin) as the same wrench
+    /// in the tip link's frame about the tool point: f_t = R·f_s, m_t = R·m_s + p × f_t.
+    pub fn to_tool(&self, w: &[f64; 6]) -> [f64; 6] {
+        use nalgebra::Vector3;
+        let f = self.rotation * Vector3::new(w[0], w[1], w[2]);
+        let m = self.rotation * Vector3::new(w[3], w[4], w[5]) + self.offset.cross(&f);
+        [f.x, f.y, f.z, m.x, m.y, m.z]
+    }
+}
+
 /// A WrenchStamped as a wrench in the base frame (frame_id '' or the base link) or the tool's
-/// (the tip link); another frame is refused with the reason, naming the topic.
+/// (the tip link, or a `sensor` mounted on it, turned into the tip link's frame); another frame
+/// is refused with the reason, naming the topic.
 pub fn frame_wrench(
     base: &str,
     tip: &str,
+    sensor: Option<&SensorMount>,
     m: &manipulator_msgs::geometry_msgs::WrenchStamped,
     topic: &str,
 ) -> Result<node_logic::wrench::FrameWrench, String> {
     let (f, t) = (m.wrench.force, m.wrench.torque);
-    let wrench = [f.x, f.y, f.z, t.x, t.y, t.z];
-    let in_tool_frame = match m.header.frame_id.as_str() {
+    let mut wrench = [f.x, f.y, f.z, t.x, t.y, t.z];
+    let in_tool_frame = match m.header.frame_id.trim_start_matches('/') {
         "" => false,
         id if id == base => false,
         id if id == tip => true,
+        id if sensor.is_some_and(|s| s.frame == id) => {
+            wrench = sensor.map_or(wrench, |s| s.to_tool(&wrench));
+            true
+        }
         id => {
+            let also = sensor.map_or(String::new(), |s| format!(" or the sensor frame '{}'", s.frame));
             return Err(format!(
-                "{topic} in frame '{id}': only the base link '{base}' or the tip link '{tip}' (ignored)"
-            ))
+                "{topic} in frame '{id}': only the base link '{base}', the tip link '{tip}'{also} (ignored)"
+            ));
         }
     };
     Ok(node_logic::wrench::FrameWrench { wrench, in_tool_frame })
@@ -120,6 +147,32 @@ mod tests {
         assert!(rotation_from_msg(&Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 }).unwrap_err().contains("zero"));
         assert!(rotation_from_msg(&Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 2.0 }).unwrap_err().contains("not unit"));
         assert!(rotation_from_msg(&Quaternion { x: f64::NAN, y: 0.0, z: 0.0, w: 1.0 }).is_err());
+    }
+
+    #[test]
+    fn a_wrench_in_a_mounted_sensors_frame_is_the_same_wrench_at_the_tool() {
+        use manipulator_msgs::geometry_msgs::{Vector3 as V, Wrench, WrenchStamped};
+        // The sensor turned 90° about the tool's z, its origin 5 cm behind the tool point along
+        // the tool's z: 10 N along its x is 10 N along the tool's y, and about the tool point
+        // it has the moment p × f = (0, 0, −0.05) × (0, 10, 0) = (0.5, 0, 0) N·m.
+        let mount = SensorMount {
+            frame: "ft_sensor".into(),
+            rotation: nalgebra::Rotation3::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_2).into_inner(),
+            offset: nalgebra::Vector3::new(0.0, 0.0, -0.05),
+        };
+        let mut m = WrenchStamped {
+            wrench: Wrench { force: V { x: 10.0, y: 0.0, z: 0.0 }, torque: V { x: 0.0, y: 0.0, z: 0.2 } },
+            ..Default::default()
+        };
+        m.header.frame_id = "ft_sensor".into();
+        let w = frame_wrench("base_link", "tool0", Some(&mount), &m, "wrench").unwrap();
+        let expected = [0.0, 10.0, 0.0, 0.5, 0.0, 0.2];
+        assert!(w.in_tool_frame && w.wrench.iter().zip(&expected).all(|(a, b)| (a - b).abs() < 1e-12), "{w:?}");
+        m.header.frame_id = "world".into();
+        let e = frame_wrench("base_link", "tool0", Some(&mount), &m, "wrench").unwrap_err();
+        assert!(e.contains("'world'") && e.contains("'ft_sensor'"), "{e}");
+        m.header.frame_id = "ft_sensor".into();
+        assert!(frame_wrench("base_link", "tool0", None, &m, "wrench").is_err());
     }
 
     #[test]
