@@ -410,7 +410,7 @@ fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
     assert!(top - chamfer - end.z > 0.009, "only {} m into the hole", top - chamfer - end.z);
     assert!((end.x - xh).abs() <= clearance && (end.y - yh).abs() <= clearance, "end {end:?}");
     // Across the chamfer the loop moves the peg at the descent speed, v/K_f = 2.8 mm/s / 5e-4
-    // = 5.6 N at the quintic's peak speed; measured 8.06-8.15 N with the loop's transient at the
+    // = 5.6 N at the quintic's peak speed; measured 8.06-8.24 N with the loop's transient at the
     // chamfer's ends (bound 15 N; the servo's max_contact_force is 30 N).
     assert!(worst < 15.0, "lateral force {worst} N");
     // In the hole it complies: no force across it.
