@@ -18,14 +18,13 @@ use clap::{Parser, Subcommand};
 use manipulator_core::Frame;
 use manipulator_msgs::builtin_interfaces::Time;
 use manipulator_msgs::geometry_msgs::Quaternion;
-use manipulator_msgs::geometry_msgs::WrenchStamped;
 use manipulator_msgs::manipulator_msgs::{Goal, GoalStatus};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use nalgebra::Vector3;
 use suite_ros::convert::pose_from_frame;
 use suite_ros::fail;
-use suite_ros::node::{goal_qos, stream_qos, take_all, take_latest, NodeSetup};
+use suite_ros::node::{goal_qos, stream_qos, take_all, NodeSetup};
 
 mod press;
 mod push;
@@ -260,7 +259,8 @@ fn main() {
     }
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
-    let mut csv = cli.record.as_ref().map(|f| record::Recorder::create(f, &model, task).unwrap_or_else(|e| fail(e)));
+    let mut csv =
+        cli.record.as_ref().map(|f| record::Recorder::create(f, &model, task, &mut node).unwrap_or_else(|e| fail(e)));
     if let Some(special) = special {
         let (code, msg) = match special {
             Special::Press(p) => press::run(&mut node, &model, p, csv.as_mut()),
@@ -287,8 +287,6 @@ fn main() {
     }
     std::thread::sleep(Duration::from_millis(300)); // let the reliable handshake settle
 
-    let wrench_sub = node.subscription::<WrenchStamped>("wrench", stream_qos()).unwrap_or_else(|e| fail(e));
-
     goal.header.stamp = Time::now();
     let stamp = goal.header.stamp;
     let t_send = Instant::now();
@@ -304,9 +302,6 @@ fn main() {
         states.clear();
         take_all(&js_sub, &mut states, 1000);
         if let Some(w) = csv.as_mut() {
-            if let Some(m) = take_latest(&wrench_sub) {
-                w.wrench(&m);
-            }
             w.joint_states(&states, now, t_send);
         }
         statuses.clear();

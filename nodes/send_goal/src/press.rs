@@ -7,13 +7,13 @@ use std::time::{Duration, Instant};
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::RobotModel;
 use manipulator_msgs::builtin_interfaces::Time;
-use manipulator_msgs::geometry_msgs::{Vector3 as V3, Wrench, WrenchStamped};
+use manipulator_msgs::geometry_msgs::{Vector3 as V3, Wrench};
 use manipulator_msgs::manipulator_msgs::{ForceGoal, ForceStatus, Goal, GoalStatus};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use nalgebra::{Matrix3, Vector3};
 use suite_ros::convert::{by_joint_name, pose_from_frame, quaternion_to_msg};
-use suite_ros::node::{goal_qos, reliable_qos, stream_qos, take_all, take_latest, SuiteNode};
+use suite_ros::node::{goal_qos, reliable_qos, stream_qos, take_all, SuiteNode};
 
 use crate::record::Recorder;
 
@@ -61,29 +61,19 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
         }
     }
     let fail = |e: String| -> (i32, String) { (2, format!("error: {e}")) };
-    let force_pub = match node.publisher::<ForceGoal>("force_goal", reliable_qos()) {
-        Ok(x) => x,
-        Err(e) => return fail(e.to_string()),
-    };
-    let force_sub = match node.subscription::<ForceStatus>("force_status", reliable_qos()) {
-        Ok(x) => x,
-        Err(e) => return fail(e.to_string()),
-    };
-    let goal_pub = match node.publisher::<Goal>("goal", goal_qos()) {
-        Ok(x) => x,
-        Err(e) => return fail(e.to_string()),
-    };
-    let goal_sub = match node.subscription::<GoalStatus>("goal_status", goal_qos()) {
-        Ok(x) => x,
-        Err(e) => return fail(e.to_string()),
-    };
-    let js_sub = match node.subscription::<JointState>("joint_states", stream_qos()) {
-        Ok(x) => x,
-        Err(e) => return fail(e.to_string()),
-    };
-    let wrench_sub = match node.subscription::<WrenchStamped>("wrench", stream_qos()) {
-        Ok(x) => x,
-        Err(e) => return fail(e.to_string()),
+    // Every endpoint or none, the error named.
+    let made = (|| -> Result<_, String> {
+        Ok((
+            node.publisher::<ForceGoal>("force_goal", reliable_qos())?,
+            node.subscription::<ForceStatus>("force_status", reliable_qos())?,
+            node.publisher::<Goal>("goal", goal_qos())?,
+            node.subscription::<GoalStatus>("goal_status", goal_qos())?,
+            node.subscription::<JointState>("joint_states", stream_qos())?,
+        ))
+    })();
+    let (force_pub, force_sub, goal_pub, goal_sub, js_sub) = match made {
+        Ok(e) => e,
+        Err(e) => return fail(e),
     };
     let t_wait = Instant::now();
     let needs_goal = p.slide.is_some();
@@ -140,9 +130,6 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
             q = by_joint_name(&names, &js.name, &js.position, "joint_states").ok().or(q.take());
         }
         if let Some(r) = record.as_deref_mut() {
-            if let Some(m) = take_latest(&wrench_sub) {
-                r.wrench(&m);
-            }
             r.joint_states(&states, now, t0);
         }
         statuses.clear();

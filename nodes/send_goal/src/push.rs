@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 use manipulator_msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
-use suite_ros::node::{reliable_qos, stream_qos, take_all, take_latest, SuiteNode};
+use suite_ros::node::{reliable_qos, stream_qos, take_all, SuiteNode};
 
 use crate::record::Recorder;
 
@@ -25,17 +25,16 @@ pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Re
         return (2, format!("error: push {:?} for {} s: a finite wrench for a duration > 0", p.wrench, p.seconds));
     }
     let fail = |e: String| -> (i32, String) { (2, format!("error: {e}")) };
-    let push_pub = match node.publisher::<WrenchStamped>("external_wrench", reliable_qos()) {
-        Ok(x) => x,
-        Err(e) => return fail(e.to_string()),
-    };
-    let js_sub = match node.subscription::<JointState>("joint_states", stream_qos()) {
-        Ok(x) => x,
-        Err(e) => return fail(e.to_string()),
-    };
-    let wrench_sub = match node.subscription::<WrenchStamped>("wrench", stream_qos()) {
-        Ok(x) => x,
-        Err(e) => return fail(e.to_string()),
+    // Every endpoint or none, the error named.
+    let made = (|| -> Result<_, String> {
+        Ok((
+            node.publisher::<WrenchStamped>("external_wrench", reliable_qos())?,
+            node.subscription::<JointState>("joint_states", stream_qos())?,
+        ))
+    })();
+    let (push_pub, js_sub) = match made {
+        Ok(e) => e,
+        Err(e) => return fail(e),
     };
     let t_wait = Instant::now();
     while push_pub.get_subscription_count(&node.node) == 0 {
@@ -63,9 +62,6 @@ pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Re
         states.clear();
         take_all(&js_sub, &mut states, 1000);
         if let Some(r) = record.as_deref_mut() {
-            if let Some(m) = take_latest(&wrench_sub) {
-                r.wrench(&m);
-            }
             r.joint_states(&states, now, t0);
         }
         t < p.seconds + p.settle

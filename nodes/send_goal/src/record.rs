@@ -10,19 +10,30 @@ use manipulator_core::{RobotModel, TaskSpace};
 use manipulator_msgs::geometry_msgs::WrenchStamped;
 use manipulator_msgs::sensor_msgs::JointState;
 use nalgebra::Vector3;
+use ros2_client::Subscription;
 use suite_ros::convert::{by_joint_name, pose_from_frame};
+use suite_ros::node::{stream_qos, take_latest, SuiteNode};
 
 pub struct Recorder<'a> {
     model: &'a RobotModel,
     out: std::io::BufWriter<std::fs::File>,
     kin: KinematicsData,
     ws: ManipulabilityWorkspace,
-    /// The newest wrench `[f; m]` and whether it is in the tool (tip link) frame.
+    /// The wrist sensor's topic, and its newest wrench `[f; m]` with whether it is in the tool
+    /// (tip link) frame.
+    wrench_sub: Subscription<WrenchStamped>,
     wrench: Option<([f64; 6], bool)>,
 }
 
 impl<'a> Recorder<'a> {
-    pub fn create(path: &str, model: &'a RobotModel, task: TaskSpace) -> Result<Recorder<'a>, String> {
+    /// Writes `path`'s header and subscribes to `wrench` on `node`.
+    pub fn create(
+        path: &str,
+        model: &'a RobotModel,
+        task: TaskSpace,
+        node: &mut SuiteNode,
+    ) -> Result<Recorder<'a>, String> {
+        let wrench_sub = node.subscription::<WrenchStamped>("wrench", stream_qos())?;
         let f = std::fs::File::create(path).map_err(|e| format!("cannot write {path}: {e}"))?;
         let mut out = std::io::BufWriter::new(f);
         let names: Vec<&str> = model.joint_names().collect();
@@ -42,19 +53,19 @@ impl<'a> Recorder<'a> {
             out,
             kin: KinematicsData::new(model),
             ws: ManipulabilityWorkspace::new(model, task),
+            wrench_sub,
             wrench: None,
         })
     }
 
-    /// The newest wrench from the wrist sensor (its frame_id the tip link or the base).
-    pub fn wrench(&mut self, w: &WrenchStamped) {
-        let (f, m) = (&w.wrench.force, &w.wrench.torque);
-        let in_tool = w.header.frame_id.trim_start_matches('/') == self.model.tip_link;
-        self.wrench = Some(([f.x, f.y, f.z, m.x, m.y, m.z], in_tool));
-    }
-
-    /// One row per joint state, stamped with the time since `t0`.
+    /// One row per joint state, stamped with the time since `t0`, with the newest wrench from
+    /// the wrist sensor (its frame_id the tip link or the base).
     pub fn joint_states(&mut self, states: &[JointState], now: Instant, t0: Instant) {
+        if let Some(w) = take_latest(&self.wrench_sub) {
+            let (f, m) = (&w.wrench.force, &w.wrench.torque);
+            let in_tool = w.header.frame_id.trim_start_matches('/') == self.model.tip_link;
+            self.wrench = Some(([f.x, f.y, f.z, m.x, m.y, m.z], in_tool));
+        }
         let refs: Vec<&str> = self.model.joint_names().collect();
         for js in states {
             let (Ok(q), Ok(qd)) = (
