@@ -3,7 +3,7 @@
 <package format="3">
   <name>manipulator_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of the manipulator suite: Cartesian and joint references, goal status, node status.</description>
+  <description>Messages of the manipulator suite: Cartesian and joint references, goals and their status, force goals, node status; the MoveTo action.</description>
   <maintainer email="dev@example.org">manipulator suite developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -12,6 +12,7 @@
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>action_msgs</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
 

@@ -4,6 +4,8 @@ uint8 EXECUTING=2
 uint8 REACHED=3
 uint8 ABORTED=4
 uint8 REJECTED=5
+# Canceled through the MoveTo action: stopped on its path and held.
+uint8 CANCELED=6
 
 std_msgs/Header header
 # header.stamp of the goal message this status answers, so a sender can find its own goal.

@@ -352,6 +352,7 @@ pub mod manipulator_msgs {
         pub const REACHED: u8 = 3;
         pub const ABORTED: u8 = 4;
         pub const REJECTED: u8 = 5;
+        pub const CANCELED: u8 = 6;
 
         pub fn state_name(state: u8) -> &'static str {
             match state {
@@ -360,6 +361,7 @@ pub mod manipulator_msgs {
                 Self::REACHED => "reached",
                 Self::ABORTED => "aborted",
                 Self::REJECTED => "rejected",
+                Self::CANCELED => "canceled",
                 _ => "unknown",
             }
         }
@@ -448,5 +450,56 @@ pub mod manipulator_msgs {
                 _ => "unknown",
             }
         }
+    }
+
+    /// The goal part of `action/MoveTo.action`.
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct MoveToGoal {
+        pub kind: u8,
+        pub pose: super::geometry_msgs::PoseStamped,
+        pub joint_names: Vec<String>,
+        pub joint_positions: Vec<f64>,
+        pub duration: f64,
+    }
+    impl ros2_client::Message for MoveToGoal {}
+
+    impl MoveToGoal {
+        pub const POSE: u8 = 0;
+        pub const JOINTS: u8 = 1;
+    }
+
+    /// The result part of `action/MoveTo.action`.
+    #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+    pub struct MoveToResult {
+        pub outcome: u8,
+        pub goal_id: u32,
+        pub position_error: f64,
+        pub orientation_error: f64,
+        pub elapsed: f64,
+        pub reason: String,
+    }
+    impl ros2_client::Message for MoveToResult {}
+
+    impl MoveToResult {
+        pub const REACHED: u8 = 3;
+        pub const ABORTED: u8 = 4;
+        pub const REJECTED: u8 = 5;
+        pub const CANCELED: u8 = 6;
+    }
+
+    /// The feedback part of `action/MoveTo.action`.
+    #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+    pub struct MoveToFeedback {
+        pub progress: f64,
+        pub time_scale: f64,
+        pub position_error: f64,
+        pub orientation_error: f64,
+        pub manipulability: f64,
+    }
+    impl ros2_client::Message for MoveToFeedback {}
+
+    /// `manipulator_msgs/action/MoveTo`.
+    pub fn move_to_type() -> ros2_client::ActionTypeName {
+        ros2_client::ActionTypeName::new("manipulator_msgs", "MoveTo")
     }
 }

@@ -404,6 +404,36 @@ fn rust_types_mirror_the_msg_files() {
 }
 
 #[test]
+fn rust_types_mirror_the_action_file() {
+    let path = format!("{}/action/MoveTo.action", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let parts: Vec<&str> = text.split("\n---\n").collect();
+    assert_eq!(parts.len(), 3, "goal, result and feedback separated by ---");
+    assert_eq!(rust_fields::<MoveToGoal>(), text_fields(parts[0]), "MoveTo goal");
+    assert_eq!(rust_fields::<MoveToResult>(), text_fields(parts[1]), "MoveTo result");
+    assert_eq!(rust_fields::<MoveToFeedback>(), text_fields(parts[2]), "MoveTo feedback");
+    for (name, v) in [("POSE", MoveToGoal::POSE), ("JOINTS", MoveToGoal::JOINTS)] {
+        assert!(parts[0].contains(&format!("uint8 {name}={v}\n")), "MoveTo goal {name}");
+    }
+    for (name, v) in [
+        ("REACHED", MoveToResult::REACHED),
+        ("ABORTED", MoveToResult::ABORTED),
+        ("REJECTED", MoveToResult::REJECTED),
+        ("CANCELED", MoveToResult::CANCELED),
+    ] {
+        assert!(parts[1].contains(&format!("uint8 {name}={v}\n")), "MoveTo result {name}");
+        // The outcome codes are goal_status's states.
+        assert_eq!(GoalStatus::state_name(v), name.to_lowercase());
+    }
+    let cmake = std::fs::read_to_string(format!("{}/CMakeLists.txt", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    assert!(cmake.contains("\"action/MoveTo.action\""), "CMakeLists.txt does not generate MoveTo");
+    assert!(
+        !text.contains("*/") && !text.contains("/*"),
+        "MoveTo.action: a comment with */ or /* breaks rosidl's C headers"
+    );
+}
+
+#[test]
 fn constants_match_the_msg_files() {
     let text = std::fs::read_to_string(format!("{}/msg/GoalStatus.msg", env!("CARGO_MANIFEST_DIR"))).unwrap();
     for (name, v) in [
@@ -412,6 +442,7 @@ fn constants_match_the_msg_files() {
         ("REACHED", GoalStatus::REACHED),
         ("ABORTED", GoalStatus::ABORTED),
         ("REJECTED", GoalStatus::REJECTED),
+        ("CANCELED", GoalStatus::CANCELED),
     ] {
         assert!(text.contains(&format!("uint8 {name}={v}")), "GoalStatus.{name}");
     }

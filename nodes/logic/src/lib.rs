@@ -11,6 +11,7 @@ pub mod hybrid_force;
 pub mod joint_servo;
 pub mod kinematic_controller;
 pub mod manipulability_monitor;
+pub mod move_to;
 pub mod status;
 pub mod trajectory_generator;
 pub mod wrench;

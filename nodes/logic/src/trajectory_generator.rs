@@ -12,9 +12,12 @@
 //! - A goal in motion is aborted when the joint states or the kinematic controller go silent,
 //!   and no goal is accepted then. It is reached when the planned time is over and the measured
 //!   arm is within tolerance, aborted when it is not `settle_timeout` later.
+//! - A cancel (the MoveTo action's) ramps the time scale to 0 at `time_scale_rate`: the arm slows
+//!   to rest on its planned path, the goal ends canceled, and the last reference (at rest) holds.
 
-use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::kinematics::{compute_jacobian, forward_kinematics, KinematicsData};
 use manipulator_core::linalg::max_abs_difference;
+use manipulator_core::manipulability::ManipulabilityWorkspace;
 use manipulator_core::planning::{
     check_cartesian_goal, effective_goal, plan_cartesian, plan_joint, reachable_within_limits, MotionLimits,
 };
@@ -64,6 +67,9 @@ pub enum GoalTarget {
 #[derive(Debug, Clone, PartialEq)]
 pub struct GoalRequest {
     pub stamp: Stamp,
+    /// The sender's own key, echoed in every answer (0 for the goal topics; the action server
+    /// numbers its goals with it).
+    pub tag: u64,
     pub target: GoalTarget,
     /// Seconds; 0 derives the duration from the limits.
     pub duration: f64,
@@ -76,6 +82,7 @@ pub enum GoalState {
     Reached,
     Aborted,
     Rejected,
+    Canceled,
 }
 
 impl GoalState {
@@ -86,6 +93,7 @@ impl GoalState {
             GoalState::Reached => "reached",
             GoalState::Aborted => "aborted",
             GoalState::Rejected => "rejected",
+            GoalState::Canceled => "canceled",
         }
     }
 }
@@ -97,12 +105,17 @@ impl GoalState {
 pub struct GoalAnswer {
     pub id: u32,
     pub stamp: Stamp,
+    /// The request's tag.
+    pub tag: u64,
     pub state: GoalState,
     pub progress: f64,
     pub error: (f64, f64),
     /// The motion's time scale when answered (1: on its planned timeline).
     pub time_scale: f64,
     pub reason: String,
+    /// Yoshikawa w of the task Jacobian at the measured configuration (NaN on the answers that
+    /// start or refuse a goal).
+    pub manipulability: f64,
 }
 
 /// This cycle's reference sample.
@@ -134,6 +147,8 @@ pub struct GeneratorInput {
     pub time_scale: Option<f64>,
     /// The controller's force goal, when a force_status arrived since the last cycle.
     pub force_axes: Option<ForceAxes>,
+    /// Cancel this goal (an id of [`GoalAnswer`]) if it is the running one.
+    pub cancel: Option<u32>,
 }
 
 /// What the controller's force_status says of its force goal: while one runs, a Cartesian goal
@@ -158,6 +173,10 @@ enum Motion {
 struct Active {
     id: u32,
     stamp: Stamp,
+    tag: u64,
+    /// A cancel came: the time scale ramps to 0 at this rate (1/s) and the goal ends canceled
+    /// at rest.
+    canceling: Option<f64>,
     motion: Motion,
     last_feedback: f64,
     /// The motion's own time τ (s): it advances by scale·dt, so a slowed motion stays on its
@@ -184,6 +203,7 @@ pub struct TrajectoryGenerator {
     params: GeneratorParams,
     model: RobotModel,
     kin: KinematicsData,
+    manip: ManipulabilityWorkspace,
     next_id: u32,
     active: Option<Active>,
     q_meas: Option<Vec<f64>>,
@@ -210,6 +230,7 @@ impl TrajectoryGenerator {
         let n = model.nq();
         TrajectoryGenerator {
             status: StatusLatch::new(params.status_rate_hz),
+            manip: ManipulabilityWorkspace::new(model, params.task),
             params,
             model: model.clone(),
             kin: KinematicsData::new(model),
@@ -309,11 +330,13 @@ impl TrajectoryGenerator {
                             GoalAnswer {
                                 id: old.id,
                                 stamp: old.stamp,
+                                tag: old.tag,
                                 state: GoalState::Aborted,
                                 progress: 0.0,
                                 error: NO_ERROR,
                                 time_scale: old.scale,
                                 reason: format!("preempted by goal {id}"),
+                                manipulability: f64::NAN,
                             },
                         );
                     }
@@ -322,16 +345,20 @@ impl TrajectoryGenerator {
                         GoalAnswer {
                             id,
                             stamp: goal.stamp,
+                            tag: goal.tag,
                             state: GoalState::Accepted,
                             progress: 0.0,
                             error: NO_ERROR,
                             time_scale: 1.0,
                             reason: String::new(),
+                            manipulability: f64::NAN,
                         },
                     );
                     self.active = Some(Active {
                         id,
                         stamp: goal.stamp,
+                        tag: goal.tag,
+                        canceling: None,
                         motion,
                         last_feedback: now,
                         tau: 0.0,
@@ -347,11 +374,13 @@ impl TrajectoryGenerator {
                     GoalAnswer {
                         id,
                         stamp: goal.stamp,
+                        tag: goal.tag,
                         state: GoalState::Rejected,
                         progress: 0.0,
                         error: NO_ERROR,
                         time_scale: 1.0,
                         reason,
+                        manipulability: f64::NAN,
                     },
                 ),
             }
@@ -359,6 +388,11 @@ impl TrajectoryGenerator {
         let Some(mut a) = self.active.take() else {
             return GeneratorOutput { answers: &self.answers, reference: None, time_scale: 1.0, status };
         };
+        if input.cancel == Some(a.id) && a.canceling.is_none() {
+            let rate = self.cancel_rate(&a);
+            log::info!("goal {} canceling: slowing to rest on its path in {:.3} s", a.id, a.scale / rate);
+            a.canceling = Some(rate);
+        }
         self.advance_time(&mut a, now);
         let t = a.tau;
         let (scale, rate) = (a.scale, a.scale_rate);
@@ -395,7 +429,7 @@ impl TrajectoryGenerator {
             Motion::Cartesian { .. } => err.0 <= p.position_tolerance && err.1 <= p.orientation_tolerance,
             Motion::Joint { .. } => err.0 <= p.joint_tolerance,
         };
-        let (id, stamp) = (a.id, a.stamp);
+        let (id, stamp, tag) = (a.id, a.stamp, a.tag);
         let end = if !state_fresh {
             Some((
                 GoalState::Aborted,
@@ -413,7 +447,9 @@ impl TrajectoryGenerator {
             ))
         } else if t >= duration && within {
             Some((GoalState::Reached, 1.0, String::new()))
-        } else if let Some(since) = a.halted_since.filter(|s| now - s >= p.settle_timeout) {
+        } else if a.canceling.is_some() && scale == 0.0 {
+            Some((GoalState::Canceled, progress, format!("canceled: at rest on the path at progress {progress:.3}")))
+        } else if let Some(since) = a.halted_since.filter(|s| a.canceling.is_none() && now - s >= p.settle_timeout) {
             let reason = format!(
                 "halted: the controller's time scale has been 0 for {:.1} s (joint limits or a singularity in the way)",
                 now - since
@@ -431,21 +467,36 @@ impl TrajectoryGenerator {
         let is_cartesian = matches!(a.motion, Motion::Cartesian { .. });
         match end {
             Some((state, progress, reason)) => {
-                self.answer(now, GoalAnswer { id, stamp, state, progress, error: err, time_scale: scale, reason })
+                let manipulability = self.measured_manipulability();
+                let answer = GoalAnswer {
+                    id,
+                    stamp,
+                    tag,
+                    state,
+                    progress,
+                    error: err,
+                    time_scale: scale,
+                    reason,
+                    manipulability,
+                };
+                self.answer(now, answer)
             }
             None => {
                 if now - a.last_feedback >= p.feedback_period {
                     a.last_feedback = now;
+                    let manipulability = self.measured_manipulability();
                     self.answer(
                         now,
                         GoalAnswer {
                             id,
                             stamp,
+                            tag,
                             state: GoalState::Executing,
                             progress,
                             error: err,
                             time_scale: scale,
                             reason: String::new(),
+                            manipulability,
                         },
                     );
                 }
@@ -474,11 +525,51 @@ impl TrajectoryGenerator {
         // First order toward the target (time constant 1/TIME_SCALE_GAIN), rate-bounded: the
         // change follows the size of the controller's shortfall instead of always the bound.
         let step = self.params.time_scale_rate * dt;
-        let change = ((target - a.scale) * (TIME_SCALE_GAIN * dt).min(1.0)).clamp(-step, step);
+        let change = if let Some(rate) = a.canceling {
+            // A cancel ramps straight down, so the arm is at rest within scale / rate seconds.
+            -rate * dt
+        } else {
+            ((target - a.scale) * (TIME_SCALE_GAIN * dt).min(1.0)).clamp(-step, step)
+        };
         let next = (a.scale + change).clamp(0.0, 1.0);
         a.scale_rate = if dt > 0.0 { (next - a.scale) / dt } else { 0.0 };
         a.scale = next;
         a.tau += next * dt;
+    }
+
+    /// The cancel's ramp rate of the time scale: `time_scale_rate`, or slower where the stop's
+    /// added deceleration ṡ·(planned speed) would pass the motion's acceleration limit (per joint
+    /// for joint motions, linear and angular for Cartesian ones), from this cycle's speeds. The
+    /// reference's acceleration during the stop is then at most the plan's own plus that limit.
+    fn cancel_rate(&self, a: &Active) -> f64 {
+        let l = &self.params.limits;
+        let s = a.scale.max(1e-3);
+        let need = match a.motion {
+            Motion::Joint { .. } => {
+                self.joint_sample[1].iter().map(|v| v.abs() / s).fold(0.0, f64::max) / l.max_joint_acceleration
+            }
+            Motion::Cartesian { .. } => {
+                let t = &self.cart_sample.twist;
+                let (v, w) =
+                    (nalgebra::Vector3::new(t[0], t[1], t[2]).norm(), nalgebra::Vector3::new(t[3], t[4], t[5]).norm());
+                (v / s / l.max_linear_acceleration).max(w / s / l.max_angular_acceleration)
+            }
+        };
+        // need: seconds the stop takes at the limit from a scale of 1.
+        if need * self.params.time_scale_rate > 1.0 {
+            1.0 / need
+        } else {
+            self.params.time_scale_rate
+        }
+    }
+
+    /// w at the measured configuration (NaN before any joint state).
+    fn measured_manipulability(&mut self) -> f64 {
+        let Some(q) = &self.q_meas else { return f64::NAN };
+        forward_kinematics(&self.model, &mut self.kin, q);
+        compute_jacobian(&self.model, &mut self.kin);
+        self.manip.load_task_jacobian(&self.kin);
+        self.manip.yoshikawa()
     }
 
     /// Plans `goal` from the current state; `Err` is the rejection reason.

@@ -43,6 +43,7 @@ fn obstacle_run(null_space: bool, options: ChainOptions) -> (common::chain::Run,
     let limits = MotionLimits { max_linear_speed: 3.0, max_linear_acceleration: 10.0, ..Default::default() };
     let goal = GoalRequest {
         stamp: (0, 0),
+        tag: 0,
         target: GoalTarget::Pose {
             frame_id: String::new(),
             pose: Ok(Frame { pos: Vector3::new(LINE_X, 0.0, 0.0), ..Frame::identity() }),
@@ -100,6 +101,7 @@ fn a_line_too_fast_for_the_joints_is_slowed_in_time_and_stays_on_its_path() {
     let limits = MotionLimits { max_linear_speed: 20.0, max_linear_acceleration: 500.0, ..Default::default() };
     let goal = GoalRequest {
         stamp: (0, 0),
+        tag: 0,
         target: GoalTarget::Pose {
             frame_id: String::new(),
             pose: Ok(Frame { pos: Vector3::new(LINE_X, 0.0, 0.0), ..Frame::identity() }),

@@ -31,11 +31,11 @@ fn generator() -> (RobotModel, TrajectoryGenerator) {
 }
 
 fn joints(q: &[f64], duration: f64) -> GoalRequest {
-    GoalRequest { stamp: (5, 6), target: GoalTarget::Joints(Ok(q.to_vec())), duration }
+    GoalRequest { stamp: (5, 6), tag: 0, target: GoalTarget::Joints(Ok(q.to_vec())), duration }
 }
 
 fn pose(frame: &str, f: Frame, duration: f64) -> GoalRequest {
-    GoalRequest { stamp: (1, 2), target: GoalTarget::Pose { frame_id: frame.into(), pose: Ok(f) }, duration }
+    GoalRequest { stamp: (1, 2), tag: 0, target: GoalTarget::Pose { frame_id: frame.into(), pose: Ok(f) }, duration }
 }
 
 fn input(q: &[f64], goals: Vec<GoalRequest>) -> GeneratorInput {
@@ -109,6 +109,7 @@ fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
         (
             GoalRequest {
                 stamp: (0, 0),
+                tag: 0,
                 target: GoalTarget::Pose { frame_id: String::new(), pose: Err("quaternion not unit".into()) },
                 duration: 0.0,
             },
@@ -118,12 +119,13 @@ fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
         (
             GoalRequest {
                 stamp: (0, 0),
+                tag: 0,
                 target: GoalTarget::Joints(Err("joint goal: unknown joint 'x'".into())),
                 duration: 0.0,
             },
             "joint goal: unknown joint 'x'",
         ),
-        (GoalRequest { stamp: (0, 0), target: GoalTarget::Unknown(7), duration: 0.0 }, "unknown goal kind 7"),
+        (GoalRequest { stamp: (0, 0), tag: 0, target: GoalTarget::Unknown(7), duration: 0.0 }, "unknown goal kind 7"),
         (joints(&[3.0, -3.0, 3.0], 0.1), "too fast for the limits"),
     ];
     let n = cases.len();
@@ -350,4 +352,79 @@ fn the_time_scale_follows_the_controller_continuously_and_the_goal_arrives_late(
     // 0.4 s at about 0.3 loses about 0.28 s of motion time (less the ramps).
     assert!(t_end > 1.2 && t_end < 1.35, "reached at {t_end}");
     assert_eq!(progress, 1.0);
+}
+
+/// (t, q, q̇, q̈) of one cycle's reference.
+type Sample = (f64, Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// The joint goal's reference each cycle with an ideal servo, cancelled at `cancel_at` (s) if
+/// given: (t, q, q̇, q̈) per cycle and every answer, until the goal ends.
+fn joint_run_with_cancel(params: &GeneratorParams, cancel_at: Option<f64>) -> (Vec<Sample>, Vec<GoalAnswer>) {
+    let mut g = TrajectoryGenerator::new(&embedded("planar3r").unwrap(), params.clone(), 0.0);
+    let mut t = 0.0;
+    let id = g.step(t, input(&Q0, vec![joints(&[0.5, 0.4, 0.2], 1.0)])).answers[0].id;
+    let (mut q, mut samples, mut answers) = (Q0.to_vec(), Vec::new(), Vec::new());
+    while g.active_goal().is_some() && t < 3.0 {
+        t += DT;
+        let cancel = cancel_at.filter(|c| t >= *c).map(|_| id);
+        let out = g.step(t, GeneratorInput { cancel, ..input(&q, vec![]) });
+        answers.extend(out.answers.iter().cloned());
+        if let Some((Reference::Joint { position, velocity, acceleration }, _)) = out.reference {
+            samples.push((t, position.to_vec(), velocity.to_vec(), acceleration.to_vec()));
+            q = position.to_vec();
+        }
+    }
+    (samples, answers)
+}
+
+fn peak(samples: &[Sample], f: impl Fn(&Sample) -> &Vec<f64>) -> f64 {
+    samples.iter().flat_map(|s| f(s).iter().map(|v| v.abs())).fold(0.0, f64::max)
+}
+
+#[test]
+fn a_cancelled_goal_slows_to_rest_on_its_path_within_the_bounds_and_holds() {
+    // time_scale_rate 5/s binds with the default 5 rad/s² limit; a 1.2 rad/s² limit binds instead
+    // (the plan's peak is 1.15 rad/s², its speed at the cancel 0.346 rad/s).
+    for a_max in [5.0, 1.2] {
+        let mut p = params();
+        p.limits.max_joint_acceleration = a_max;
+        cancelled_run(&p);
+    }
+    // A cancel of another goal is a no-op.
+    let (_, mut g) = generator();
+    g.step(0.0, input(&Q0, vec![joints(&[0.5, 0.4, 0.2], 1.0)]));
+    let out = g.step(DT, GeneratorInput { cancel: Some(99), ..input(&Q0, vec![]) });
+    assert!(out.answers.iter().all(|a| a.state != GoalState::Canceled) && g.active_goal() == Some(1));
+}
+
+fn cancelled_run(p: &GeneratorParams) {
+    let (planned, _) = joint_run_with_cancel(p, None);
+    let (a_plan, v_plan) = (peak(&planned, |s| &s.3), peak(&planned, |s| &s.2));
+    let cancel_at = 0.4;
+    let (samples, answers) = joint_run_with_cancel(p, Some(cancel_at));
+    let before: Vec<Sample> = samples.iter().rfind(|s| s.0 < cancel_at).cloned().into_iter().collect();
+    let v_cancel = peak(&before, |s| &s.2);
+    let stop_time = (1.0 / p.time_scale_rate).max(v_cancel / p.limits.max_joint_acceleration);
+    let end = answers.last().unwrap();
+    assert_eq!(end.state, GoalState::Canceled, "{end:?}");
+    assert!(end.reason.starts_with("canceled: at rest on the path"), "{}", end.reason);
+    assert!(end.progress > 0.3 && end.progress < 0.9, "progress {}", end.progress);
+    assert!(end.manipulability.is_finite() && end.manipulability > 0.0, "{end:?}");
+    // The time scale ramps 1 -> 0 linearly, at 5/s or slower where v·ṡ would pass a_max: at rest
+    // max(0.2 s, v/a_max) after the cancel (to two cycles), the last reference still (q̇ = 0).
+    let (t_end, last) = (samples.last().unwrap().0, samples.last().unwrap());
+    assert!((t_end - cancel_at - stop_time).abs() <= 2.0 * DT, "at rest {:.4} s after the cancel", t_end - cancel_at);
+    assert!(last.2.iter().all(|v| *v == 0.0), "still moving: {:?}", last.2);
+    // q̈ = s²·q̈_plan + ṡ·q̇_plan with s ≤ 1 and |ṡ·q̇_plan| ≤ min(5·v_plan, a_max): the derived
+    // bound (measured: 1.87 against 3.03, and 1.32 against 2.35 rad/s²).
+    let stop: Vec<_> = samples.iter().filter(|s| s.0 >= cancel_at).cloned().collect();
+    let a_stop = peak(&stop, |s| &s.3);
+    let bound = a_plan + (5.0 * v_plan).min(p.limits.max_joint_acceleration);
+    assert!(a_stop <= bound + 1e-9, "stop {a_stop:.3} > {bound:.3} rad/s²");
+    // On the planned path: a joint quintic moves every joint in proportion, so the stop lies on
+    // the segment from Q0 to the goal.
+    let (dir, d) = ([0.5 - Q0[0], 0.4 - Q0[1], 0.2 - Q0[2]], |i: usize| last.1[i] - Q0[i]);
+    let s = (0..3).map(|i| d(i) * dir[i]).sum::<f64>() / dir.iter().map(|v| v * v).sum::<f64>();
+    let off = (0..3).map(|i| (d(i) - s * dir[i]).abs()).fold(0.0, f64::max);
+    assert!(off < 1e-12 && s > 0.0 && s < 1.0, "{off:e} off the path at s = {s}");
 }

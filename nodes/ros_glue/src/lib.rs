@@ -2,6 +2,7 @@
 //! line, ROS 2 parameter files, remapping and namespaces, `ROS_DOMAIN_ID`, logging to stderr and
 //! `/rosout`, and a fixed-rate loop. ros2-client does not parse any of these itself.
 
+pub mod action;
 pub mod actuator;
 pub mod args;
 pub mod convert;

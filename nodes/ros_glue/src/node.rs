@@ -330,12 +330,17 @@ impl SuiteNode {
         full
     }
 
-    fn topic<M: RosMessage>(&self, name: &str, qos: &QosProfile) -> Result<ros2_client::dds::rustdds::Topic, String> {
+    /// A default (relative) topic, service or action name resolved as a ROS 2 name.
+    pub fn name(&self, name: &str) -> Result<Name, String> {
         let full = self.resolve(name);
         let (ns, base) = full.rsplit_once('/').unwrap_or(("", &full));
         let ns = if ns.is_empty() { "/" } else { ns };
-        let n = Name::new(ns, base).map_err(|e| format!("invalid topic name '{full}': {e:?}"))?;
-        self.node.create_topic(&n, M::type_name(), qos).map_err(|e| format!("cannot create topic '{full}': {e:?}"))
+        Name::new(ns, base).map_err(|e| format!("invalid name '{full}': {e:?}"))
+    }
+
+    fn topic<M: RosMessage>(&self, name: &str, qos: &QosProfile) -> Result<ros2_client::dds::rustdds::Topic, String> {
+        let n = self.name(name)?;
+        self.node.create_topic(&n, M::type_name(), qos).map_err(|e| format!("cannot create topic '{name}': {e:?}"))
     }
 
     pub fn publisher<M: RosMessage + serde::Serialize>(

@@ -7,8 +7,10 @@
 //! (std_msgs/Float64, the controller's share of the reference it follows: the motion's time
 //! is slowed by it); pub
 //! `reference/cartesian`, `reference/joint`, `goal_status` (manipulator_msgs/GoalStatus),
-//! `generator_status` (manipulator_msgs/NodeStatus).
+//! `generator_status` (manipulator_msgs/NodeStatus). Action: `move_to`
+//! (manipulator_msgs/action/MoveTo): the same goals with feedback, cancel and a result.
 
+mod action;
 mod config;
 mod messages;
 
@@ -54,6 +56,9 @@ fn main() {
     let joint_pub = node.publisher::<JointReference>("reference/joint", reliable_qos()).unwrap_or_else(|e| fail(e));
     let answer_pub = node.publisher::<GoalStatus>("goal_status", answer_qos()).unwrap_or_else(|e| fail(e));
     let status_pub = StatusPublisher::new(&mut node, "generator_status").unwrap_or_else(|e| fail(e));
+    let mut move_to = action::MoveToAction::new(
+        suite_ros::action::server(&mut node, suite_ros::action::MOVE_TO).unwrap_or_else(|e| fail(e)),
+    );
     log::info!("{} joints, {rate} Hz, task rows {task_rows:?}", model.nq());
 
     let names: Vec<String> = model.joint_names().map(String::from).collect();
@@ -73,10 +78,13 @@ fn main() {
         let mut requests: Vec<GoalRequest> = goals.drain(..).map(|g| messages::goal(&name_refs, g)).collect();
         requests.extend(poses.drain(..).map(|p| messages::goal(&name_refs, messages::pose_goal(p))));
         requests.extend(joints.drain(..).map(|j| messages::goal(&name_refs, messages::joints_goal(j))));
+        let t = node.seconds(now);
+        let cancel = move_to.take(t, &name_refs, gen.active_goal(), &mut requests);
         let time_scale = take_latest(&scale_sub).map(|m| m.data);
         let force_axes = take_latest(&force_sub).and_then(|f| messages::force_axes(&f));
-        let input = GeneratorInput { joint_state, controller_heard, goals: requests, time_scale, force_axes };
-        let out = gen.step(node.seconds(now), input);
+        let input = GeneratorInput { joint_state, controller_heard, goals: requests, time_scale, force_axes, cancel };
+        let out = gen.step(t, input);
+        move_to.answered(t, out.answers);
         if let Some(s) = out.status {
             status_pub.publish(s);
         }

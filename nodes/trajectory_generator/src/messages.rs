@@ -33,7 +33,7 @@ pub fn goal(names: &[&str], g: Goal) -> GoalRequest {
         Goal::JOINTS => GoalTarget::Joints(by_joint_name(names, &g.joint_names, &g.joint_positions, "joint goal")),
         k => GoalTarget::Unknown(k),
     };
-    GoalRequest { stamp: (g.header.stamp.sec, g.header.stamp.nanosec), target, duration: g.duration }
+    GoalRequest { stamp: (g.header.stamp.sec, g.header.stamp.nanosec), tag: 0, target, duration: g.duration }
 }
 
 pub fn answer(a: &GoalAnswer) -> GoalStatus {
@@ -43,6 +43,7 @@ pub fn answer(a: &GoalAnswer) -> GoalStatus {
         GoalState::Reached => GoalStatus::REACHED,
         GoalState::Aborted => GoalStatus::ABORTED,
         GoalState::Rejected => GoalStatus::REJECTED,
+        GoalState::Canceled => GoalStatus::CANCELED,
     };
     GoalStatus {
         header: Header { stamp: Time::now(), frame_id: String::new() },

@@ -231,6 +231,7 @@ pub fn run_goal(
                 goals: std::mem::take(&mut goals),
                 time_scale: time_scale.take(),
                 force_axes: None,
+                cancel: None,
             },
         );
         for a in g.answers {
