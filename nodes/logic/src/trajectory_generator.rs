@@ -448,7 +448,7 @@ impl TrajectoryGenerator {
         } else if t >= duration && within {
             Some((GoalState::Reached, 1.0, String::new()))
         } else if a.canceling.is_some() && scale == 0.0 {
-            Some((GoalState::Canceled, progress, format!("canceled: at rest on the path at progress {progress:.3}")))
+            Some((GoalState::Canceled, progress, format!("at rest on the path at progress {progress:.3}")))
         } else if let Some(since) = a.halted_since.filter(|s| a.canceling.is_none() && now - s >= p.settle_timeout) {
             let reason = format!(
                 "halted: the controller's time scale has been 0 for {:.1} s (joint limits or a singularity in the way)",

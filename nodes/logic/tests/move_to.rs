@@ -84,7 +84,7 @@ fn cancel_follows_the_protocols_selection_and_return_codes() {
     // Asked again while canceling: still listed, no new cancel for the generator.
     let c = t.cancel(&[0; 16], None, Some(2));
     assert_eq!((c.code, c.cancel_id, c.canceling.len()), (CANCEL_ERROR_NONE, None, 1));
-    t.on_answer(1.2, &answer(b, 2, GoalState::Canceled, "canceled: at rest on the path at progress 0.4"));
+    t.on_answer(1.2, &answer(b, 2, GoalState::Canceled, "at rest on the path at progress 0.4"));
     let ResultAnswer::Ready(status, o) = t.result(&uuid(2)) else { panic!() };
     assert_eq!((status, o.state), (ActionStatus::Canceled, GoalState::Canceled));
     assert_eq!(t.cancel(&[0; 16], None, None).code, CANCEL_ERROR_REJECTED, "nothing left running");

@@ -407,7 +407,7 @@ fn cancelled_run(p: &GeneratorParams) {
     let stop_time = (1.0 / p.time_scale_rate).max(v_cancel / p.limits.max_joint_acceleration);
     let end = answers.last().unwrap();
     assert_eq!(end.state, GoalState::Canceled, "{end:?}");
-    assert!(end.reason.starts_with("canceled: at rest on the path"), "{}", end.reason);
+    assert!(end.reason.starts_with("at rest on the path at progress"), "{}", end.reason);
     assert!(end.progress > 0.3 && end.progress < 0.9, "progress {}", end.progress);
     assert!(end.manipulability.is_finite() && end.manipulability > 0.0, "{end:?}");
     // The time scale ramps 1 -> 0 linearly, at 5/s or slower where v·ṡ would pass a_max: at rest

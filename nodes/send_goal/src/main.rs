@@ -1,6 +1,7 @@
-//! send_goal: sends one goal to trajectory_generator, shows its progress on one line, and exits
-//! 0 when it is reached, 1 when it is rejected or aborted (printing the reason), 3 when nobody
-//! answers. `--record FILE.csv` writes t, q, q̇, the tip pose and w from `joint_states`.
+//! send_goal: sends one goal to trajectory_generator through its MoveTo action (`move_to`),
+//! shows the feedback on one line, and exits 0 when it is reached, 1 when it is rejected, aborted
+//! or canceled (printing the reason), 3 when nobody answers; Ctrl-C cancels the goal. `--record
+//! FILE.csv` writes t, q, q̇, the tip pose and w from `joint_states`.
 //!
 //!   send_goal pose 0.4 0.0 0.5 --rpy 3.14159 0 0 --duration 2
 //!   send_goal joints 0.1 -0.3 0.2 --names joint1,joint2,joint3
@@ -12,20 +13,18 @@
 //! from the measured pose, orientation held, and exits 0 when the slide is reached still in
 //! contact (1 when the force goal or the slide is rejected or aborted).
 
-use std::time::{Duration, Instant};
-
 use clap::{Parser, Subcommand};
 use manipulator_core::Frame;
 use manipulator_msgs::builtin_interfaces::Time;
 use manipulator_msgs::geometry_msgs::Quaternion;
-use manipulator_msgs::manipulator_msgs::{Goal, GoalStatus};
-use manipulator_msgs::sensor_msgs::JointState;
+use manipulator_msgs::manipulator_msgs::Goal;
 use manipulator_msgs::std_msgs::Header;
 use nalgebra::Vector3;
 use suite_ros::convert::pose_from_frame;
 use suite_ros::fail;
-use suite_ros::node::{goal_qos, stream_qos, take_all, NodeSetup};
+use suite_ros::node::NodeSetup;
 
+mod move_to;
 mod press;
 mod push;
 mod record;
@@ -269,92 +268,8 @@ fn main() {
         println!("{msg}");
         std::process::exit(code);
     }
-    let goal_pub = node.publisher::<Goal>("goal", goal_qos()).unwrap_or_else(|e| fail(e));
-    let status_sub = node.subscription::<GoalStatus>("goal_status", goal_qos()).unwrap_or_else(|e| fail(e));
-    let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
-
-    // Discovery: wait until trajectory_generator reads our goals and we read its status.
-    let t_wait = Instant::now();
-    while goal_pub.get_subscription_count(&node.node) == 0 || status_sub.get_publisher_count(&node.node) == 0 {
-        if t_wait.elapsed().as_secs_f64() > cli.timeout.min(15.0) || node.stopped() {
-            eprintln!(
-                "error: no trajectory_generator answering on {} (is the suite running, same ROS_DOMAIN_ID?)",
-                node.resolve("goal")
-            );
-            std::process::exit(3);
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    std::thread::sleep(Duration::from_millis(300)); // let the reliable handshake settle
-
-    goal.header.stamp = Time::now();
-    let stamp = goal.header.stamp;
-    let t_send = Instant::now();
-    if let Err(e) = goal_pub.publish(goal) {
-        fail(format!("goal not sent: {e:?}"));
-    }
-    let mut statuses = Vec::new();
-    let mut states = Vec::new();
-    let mut outcome: Option<(i32, String)> = None;
-    // The slowest time scale the generator reported for the goal (1: never slowed).
-    let mut slowest: f64 = 1.0;
-    node.run_at(1000.0, |now| {
-        states.clear();
-        take_all(&js_sub, &mut states, 1000);
-        if let Some(w) = csv.as_mut() {
-            w.joint_states(&states, now, t_send);
-        }
-        statuses.clear();
-        take_all(&status_sub, &mut statuses, 1000);
-        for s in statuses.iter().filter(|s| s.goal_stamp == stamp) {
-            let name = GoalStatus::state_name(s.state);
-            if s.time_scale.is_finite() {
-                slowest = slowest.min(s.time_scale);
-            }
-            let elapsed = now.duration_since(t_send).as_secs_f64();
-            match s.state {
-                GoalStatus::REACHED => {
-                    let slowed = if slowest < 0.995 {
-                        format!(", slowed to time scale {slowest:.3} on the way")
-                    } else {
-                        String::new()
-                    };
-                    outcome = Some((
-                        0,
-                        format!(
-                            "goal {} reached (error {:.5} m, {:.5} rad) after {elapsed:.3} s{slowed}",
-                            s.goal_id, s.position_error, s.orientation_error
-                        ),
-                    ))
-                }
-                GoalStatus::REJECTED | GoalStatus::ABORTED => {
-                    outcome = Some((1, format!("goal {} {name}: {}", s.goal_id, s.reason)))
-                }
-                _ if !cli.quiet => {
-                    eprint!(
-                        "\r[goal {}] {name} {:5.1}%  error {:.4} m {:.4} rad  time scale {:.2}   ",
-                        s.goal_id,
-                        100.0 * s.progress,
-                        s.position_error,
-                        s.orientation_error,
-                        s.time_scale
-                    );
-                }
-                _ => {}
-            }
-        }
-        if outcome.is_none() && now.duration_since(t_send).as_secs_f64() > cli.timeout {
-            outcome = Some((3, format!("no end reported within {} s", cli.timeout)));
-        }
-        outcome.is_none()
-    });
-    if let Some(w) = csv.as_mut() {
-        w.flush();
-    }
-    let (code, msg) = outcome.unwrap_or((3, "interrupted".into()));
-    if !cli.quiet {
-        eprintln!();
-    }
+    let (code, msg) =
+        move_to::run(&mut node, goal, move_to::Options { timeout: cli.timeout, quiet: cli.quiet }, csv.as_mut());
     println!("{msg}");
     std::process::exit(code);
 }

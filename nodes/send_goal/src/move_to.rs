@@ -1,0 +1,172 @@
+//! A pose or joint goal through trajectory_generator's MoveTo action: send it, show its
+//! feedback on one line, and wait for its result. Ctrl-C cancels the goal (the arm slows to rest
+//! on its path) and waits for the canceled result, as `ros2 action send_goal` does.
+
+use std::time::{Duration, Instant};
+
+use manipulator_msgs::geometry_msgs::PoseStamped;
+use manipulator_msgs::manipulator_msgs::{Goal, MoveToGoal, MoveToResult};
+use manipulator_msgs::sensor_msgs::JointState;
+use ros2_client::action_msgs::GoalStatusEnum;
+use suite_ros::action::{client, MOVE_TO};
+use suite_ros::node::{stream_qos, take_all};
+use suite_ros::SuiteNode;
+
+use crate::record::Recorder;
+
+pub struct Options {
+    pub timeout: f64,
+    pub quiet: bool,
+}
+
+/// The error on the progress line: the tip's (m, rad) for a pose, the largest joint error for
+/// joints.
+fn error_text(joints: bool, position: f64, orientation: f64) -> String {
+    if joints {
+        format!("joint error {position:.4}")
+    } else {
+        format!("error {position:.4} m {orientation:.4} rad")
+    }
+}
+
+fn action_goal(g: Goal) -> MoveToGoal {
+    MoveToGoal {
+        kind: g.kind,
+        pose: PoseStamped { header: g.header, pose: g.pose },
+        joint_names: g.joint_names,
+        joint_positions: g.joint_positions,
+        duration: g.duration,
+    }
+}
+
+fn outcome_name(o: u8) -> &'static str {
+    manipulator_msgs::manipulator_msgs::GoalStatus::state_name(o)
+}
+
+/// (exit code, message): 0 reached; 1 rejected, aborted or canceled; 3 nobody answered.
+pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Recorder>) -> (i32, String) {
+    let name = node.resolve(MOVE_TO);
+    let c = match client(node, MOVE_TO) {
+        Ok(c) => c,
+        Err(e) => return (2, format!("error: {e}")),
+    };
+    let js_sub = match node.subscription::<JointState>("joint_states", stream_qos()) {
+        Ok(s) => s,
+        Err(e) => return (2, format!("error: {e}")),
+    };
+    // Discovery: the goal and result services matched both ways, and the feedback publisher.
+    // Each wait is retried in short slices: ros2-client's wait resolves on a match event, and
+    // with many endpoints appearing at once (a bag recorder, a whole suite) an event can be
+    // missed; a new wait reads the match state afresh.
+    let deadline = Instant::now() + Duration::from_secs_f64(o.timeout.clamp(0.1, 15.0));
+    let slice = Duration::from_millis(250);
+    let ready = node.runtime.block_on(async {
+        while tokio::time::timeout(slice, c.goal_client().wait_for_service(&node.node)).await.is_err() {
+            if Instant::now() > deadline {
+                return false;
+            }
+        }
+        while tokio::time::timeout(slice, c.result_client().wait_for_service(&node.node)).await.is_err() {
+            if Instant::now() > deadline {
+                return false;
+            }
+        }
+        while c.feedback_subscription().get_publisher_count(&node.node) == 0 {
+            if Instant::now() > deadline {
+                return false;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        true
+    });
+    if !ready || node.stopped() {
+        return (
+            3,
+            format!(
+                "error: no trajectory_generator serving the action {name} (is the suite running, same ROS_DOMAIN_ID?)"
+            ),
+        );
+    }
+    let t_send = Instant::now();
+    let joints = goal.kind == Goal::JOINTS;
+    let (goal_req, goal_id) = match c.send_goal(action_goal(goal)) {
+        Ok(ids) => ids,
+        Err(e) => return (2, format!("error: goal not sent: {e:?}")),
+    };
+    let mut accepted: Option<bool> = None;
+    let mut result_req = None;
+    let mut result: Option<(GoalStatusEnum, MoveToResult)> = None;
+    let mut states = Vec::new();
+    // The slowest time scale in the feedback (1: never slowed).
+    let mut slowest: f64 = 1.0;
+    node.run_at(1000.0, |now| {
+        states.clear();
+        take_all(&js_sub, &mut states, 1000);
+        if let Some(w) = csv.as_deref_mut() {
+            w.joint_states(&states, now, t_send);
+        }
+        if accepted.is_none() {
+            if let Ok(Some(resp)) = c.receive_goal_response(goal_req) {
+                accepted = Some(resp.accepted);
+                // Also for a refused goal: the generator serves its result with the reason.
+                result_req = c.request_result(goal_id).ok();
+            }
+        }
+        while let Ok(Some(f)) = c.receive_feedback(goal_id) {
+            if f.time_scale.is_finite() {
+                slowest = slowest.min(f.time_scale);
+            }
+            if !o.quiet {
+                eprint!(
+                    "\r[{name}] {:5.1}%  {}  time scale {:.2}  w {:.4}   ",
+                    100.0 * f.progress,
+                    error_text(joints, f.position_error, f.orientation_error),
+                    f.time_scale,
+                    f.manipulability
+                );
+            }
+        }
+        if let Some(r) = result_req {
+            if let Ok(Some(res)) = c.receive_result(r) {
+                result = Some(res);
+            }
+        }
+        result.is_none() && now.duration_since(t_send).as_secs_f64() <= o.timeout
+    });
+    if result.is_none() && node.stopped() && accepted == Some(true) {
+        // Interrupted: cancel, and wait (2 s at most) for the canceled result.
+        let _ = c.cancel_goal(goal_id);
+        let t = Instant::now();
+        while result.is_none() && t.elapsed() < Duration::from_secs(2) {
+            if let Some(r) = result_req {
+                if let Ok(Some(res)) = c.receive_result(r) {
+                    result = Some(res);
+                }
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    if let Some(w) = csv {
+        w.flush();
+    }
+    if !o.quiet {
+        eprintln!();
+    }
+    match result {
+        Some((_, r)) if r.outcome == MoveToResult::REACHED => {
+            let slowed =
+                if slowest < 0.995 { format!(", slowed to time scale {slowest:.3} on the way") } else { String::new() };
+            let msg = format!(
+                "goal {} reached (error {:.5} m, {:.5} rad) after {:.3} s{slowed}",
+                r.goal_id, r.position_error, r.orientation_error, r.elapsed
+            );
+            (0, msg)
+        }
+        Some((_, r)) => (1, format!("goal {} {}: {}", r.goal_id, outcome_name(r.outcome), r.reason)),
+        None if node.stopped() => (3, "interrupted".into()),
+        None => match accepted {
+            None => (3, format!("no answer to the goal within {} s", o.timeout)),
+            Some(_) => (3, format!("no end reported within {} s", o.timeout)),
+        },
+    }
+}
