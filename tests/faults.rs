@@ -411,7 +411,14 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
         (split.arm.clone(), split.servo_codes.clone(), split.ctrl_codes.clone(), split.commands.clone());
     for (from_a, what) in [(true, "commands lost, states arriving"), (false, "states lost, commands arriving")] {
         let goal = split.suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
-        std::thread::sleep(Duration::from_millis(2200)); // about 1 s into the motion
+        // Cut 1.5 s into the 3 s motion (from its measured start, not from send_goal's launch),
+        // so the controller's reference then ends far (> resume_tolerance) from where the servo
+        // brakes.
+        let t_launch = Instant::now();
+        while arm.lock().unwrap().last().map_or(0.0, speed) < 0.01 && t_launch.elapsed() < Duration::from_secs(5) {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        std::thread::sleep(Duration::from_millis(1500));
         let t_cut = arm.lock().unwrap().last().map(|s| s.0).unwrap();
         net.drop_leaving(from_a, true);
         let out = goal.join().unwrap();
@@ -433,8 +440,17 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
         assert!(stale, "{what}: servo_status should report stale input");
         // The goal is not reached: aborted with the reason this side can see.
         assert_eq!(out.status.code(), Some(1), "{what}: {stdout}");
-        let reason = if from_a { "not within tolerance" } else { "no joint_states" };
-        assert!(stdout.contains("aborted") && stdout.contains(reason), "{what}: expected '{reason}': {stdout}");
+        // Commands lost: the arm stops while the reference goes on, so the generator sees it fall
+        // behind until the controller's time scale stays 0 (halted), or miss the goal at the
+        // planned end; and once the servo's participant has heard nothing from side A for its
+        // lease, it stops sending there too (no joint_states). Which comes first depends on
+        // where in the motion the cut falls (all three seen). States lost: the states.
+        let reasons: &[&str] =
+            if from_a { &["not within tolerance", "halted", "no joint_states"] } else { &["no joint_states"] };
+        assert!(
+            stdout.contains("aborted") && reasons.iter().any(|r| stdout.contains(r)),
+            "{what}: expected one of {reasons:?}: {stdout}"
+        );
         if !from_a {
             assert!(
                 ctrl_codes.lock().unwrap().iter().any(|c| c.0 > t_cut && c.1 == NodeStatus::STALE_INPUT),

@@ -17,8 +17,11 @@ use ros2_client::action_msgs::{
 use ros2_client::service::request_id::RmwRequestId;
 use suite_ros::action::{cancel_target, goal_id, stamp, time, uuid, MoveToServer};
 
-/// Requests of each kind taken per cycle, so a flood cannot stall the loop.
+/// Requests of each kind taken per poll, so a flood cannot stall the loop.
 const PER_CYCLE: usize = 50;
+/// The action's requests are read every this many cycles (100 Hz at 1 kHz): an action client
+/// waits for a response anyway, and three empty reads a cycle cost the 1 kHz loop CPU.
+const POLL_EVERY: u32 = 10;
 /// Seconds an ended goal's result stays available (rcl_action's default result_timeout is 900 s).
 const RESULT_TIMEOUT: f64 = 900.0;
 
@@ -29,6 +32,7 @@ pub struct MoveToAction {
     responses: Vec<(u64, RmwRequestId, Stamp)>,
     /// Result requests waiting for their goal to end.
     results: Vec<(GoalUuid, RmwRequestId)>,
+    cycle: u32,
 }
 
 fn status_enum(s: ActionStatus) -> GoalStatusEnum {
@@ -75,12 +79,22 @@ fn as_goal(g: MoveToGoal) -> Goal {
 
 impl MoveToAction {
     pub fn new(server: MoveToServer) -> Self {
-        MoveToAction { server, goals: MoveToGoals::new(RESULT_TIMEOUT), responses: Vec::new(), results: Vec::new() }
+        MoveToAction {
+            server,
+            goals: MoveToGoals::new(RESULT_TIMEOUT),
+            responses: Vec::new(),
+            results: Vec::new(),
+            cycle: 0,
+        }
     }
 
     /// New goals as the generator's requests (appended to `out`); cancel requests answered; the
     /// goal to cancel, if one is running. `active` is the generator's running goal.
     pub fn take(&mut self, now: f64, names: &[&str], active: Option<u32>, out: &mut Vec<GoalRequest>) -> Option<u32> {
+        self.cycle = self.cycle.wrapping_add(1);
+        if self.cycle % POLL_EVERY != 0 {
+            return None;
+        }
         for _ in 0..PER_CYCLE {
             let Ok(Some((req_id, req))) = self.server.receive_goal() else { break };
             let wall = stamp(ros2_client::builtin_interfaces::Time::now());
@@ -177,7 +191,9 @@ impl MoveToAction {
                 None => {}
             }
         }
-        self.goals.expire(now);
+        if self.cycle % POLL_EVERY == 0 {
+            self.goals.expire(now);
+        }
         if self.goals.take_changed() {
             let status_list = self
                 .goals
