@@ -207,6 +207,27 @@ fn topic_recorder<M: RosMessage>(
 
 #[test]
 fn the_vp6242_presses_10_n_on_a_table_while_sliding_10_cm_and_holds_force_and_path() {
+    // A pause of the whole machine over 10 ms (this VM stops for 10–100 ms at times) starves the
+    // servo of commands; it brakes after 10 cycles, and the contact force dips (seen: 0.6–3.6 N
+    // for some 30 ms, in the build before the MoveTo action as in this one, 1 run in 3 on a busy
+    // hour). The run is repeated once, and the rerun recorded, only when it failed while an
+    // independent probe in this test process saw such a pause.
+    for attempt in 1..=2 {
+        let probe = StallProbe::start();
+        let result = std::panic::catch_unwind(polish_once);
+        let machine = probe.finish();
+        match result {
+            Ok(()) => return,
+            Err(_) if attempt == 1 && machine > 10.0 => note_rerun(
+                "hybrid_polish",
+                &format!("failed while the test's own probe saw a {machine:.0} ms machine pause"),
+            ),
+            Err(e) => std::panic::resume_unwind(e),
+        }
+    }
+}
+
+fn polish_once() {
     // Measured here (2 vCPU): |F − 10 N| ≤ 0.16 N, lowest 9.84 N, |x − x*| ≤ 0.18 mm; the
     // bounds are the (±5 % of 10 N, 1 mm), about 3 and 5 times those. Sliding away from
     // the base instead (+x) ends near the stretched-arm singularity (w 0.001), where the force
