@@ -3,8 +3,9 @@
 # colcon with colcon-ros-cargo, which runs cargo-ament-build per package.xml — in a fresh
 # workspace outside the tree, and checks the install tree: each executable under
 # lib/<package>/ where `ros2 run <package> <executable>` looks, the ament index marker, the
-# package.xml, and that the installed program runs. The interface package msgs/ needs ament_cmake
-# and rosidl from a ROS installation, so it is skipped here (it is an ordinary ament_cmake package).
+# package.xml, and that the installed program runs; then the interface package msgs/ with its
+# ament_cmake and rosidl from the same environment (the ros-jazzy-* wheels), and that rclpy loads
+# its generated types and typesupport from the install tree.
 # Ends with "colcon: N passed, N failed".
 set -uo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -34,6 +35,16 @@ for p in "${packages[@]}"; do ln -s shared "$ws/build/$p"; done
 rc=$?
 check "colcon build of ${#packages[@]} packages exits 0 ($(( $(date +%s) - start )) s)" test "$rc" -eq 0
 [ "$rc" -eq 0 ] || tail -30 "$ws/build.log"
+# The interface package, as a Jazzy workspace builds it: ament_cmake, rosidl and the typesupports
+# found on AMENT_PREFIX_PATH (here the environment's prefix, where the wheels install them).
+. "$here/tests/wheel_exports.sh" || exit 2
+start=$(date +%s)
+(cd "$ws" && AMENT_PREFIX_PATH="$VIRTUAL_ENV" CMAKE_PREFIX_PATH="$VIRTUAL_ENV" colcon build --base-paths "$here" \
+  --packages-select manipulator_msgs --cmake-args -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python3" -DBUILD_TESTING=OFF \
+  >"$ws/build_msgs.log" 2>&1)
+rc=$?
+check "colcon build of the interface package manipulator_msgs exits 0 ($(( $(date +%s) - start )) s)" test "$rc" -eq 0
+[ "$rc" -eq 0 ] || tail -30 "$ws/build_msgs.log"
 # What `ros2 run` does: find the package prefix on AMENT_PREFIX_PATH by its ament index marker,
 # then run <prefix>/lib/<package>/<executable>.
 set +u  # colcon's setup.sh reads unset variables
@@ -47,6 +58,18 @@ for p in "${packages[@]}"; do
   check "$p: executable lib/$p/$p" test -x "$prefix/lib/$p/$p"
   check "$p: share/$p/package.xml" grep -q "<name>$p</name>" "$prefix/share/$p/package.xml"
 done
+# The interface package's install tree, as rclpy on a sourced workspace uses it: the ament index
+# lists its interfaces, and rclpy imports the generated types and loads their typesupport.
+msgs_prefix="$ws/install/manipulator_msgs"
+check "manipulator_msgs: ament index lists action/MoveTo.action" \
+  grep -q "action/MoveTo.action" "$msgs_prefix/share/ament_index/resource_index/rosidl_interfaces/manipulator_msgs"
+check "manipulator_msgs: rclpy imports MoveTo, GoalStatus, NodeStatus, CartesianReference and loads their typesupport" \
+  env AMENT_PREFIX_PATH="$AMENT_PREFIX_PATH:$VIRTUAL_ENV" python3 -c "
+from rclpy.type_support import check_for_type_support as c
+from manipulator_msgs.action import MoveTo
+from manipulator_msgs.msg import GoalStatus, NodeStatus, CartesianReference
+for t in (MoveTo, GoalStatus, NodeStatus, CartesianReference): c(t)
+assert MoveTo.Result.CANCELED == GoalStatus.CANCELED == 6"
 # The installed programs run: plot_run answers --help; a node refuses a bad ROS_DOMAIN_ID with exit 2.
 check "installed plot_run --help" "$ws/install/plot_run/lib/plot_run/plot_run" --help
 out=$(ROS_DOMAIN_ID=999 "$ws/install/joint_servo/lib/joint_servo/joint_servo" 2>&1); rc=$?

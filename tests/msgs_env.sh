@@ -8,17 +8,11 @@ msgs_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 msgs_ws="$msgs_root/target/msgs-ws"
 msgs_stamp="$msgs_ws/.inputs.sha256"
 [ -n "${VIRTUAL_ENV:-}" ] || { echo "error: source tests/python_env.sh before tests/msgs_env.sh" >&2; return 2; }
-msgs_inputs=$(cd "$msgs_root" && cat msgs/CMakeLists.txt msgs/package.xml msgs/msg/*.msg msgs/action/*.action tests/requirements.txt tests/msgs_env.sh | sha256sum)
+msgs_inputs=$(cd "$msgs_root" && cat msgs/CMakeLists.txt msgs/package.xml msgs/msg/*.msg msgs/action/*.action tests/requirements.txt tests/msgs_env.sh tests/wheel_exports.sh | sha256sum)
 if [ ! -d "$msgs_ws/install/lib" ] || [ "$msgs_inputs" != "$(cat "$msgs_stamp" 2>/dev/null)" ]; then
   echo "msgs_env: building msgs/ with rosidl into $msgs_ws/install" >&2
   rm -rf "$msgs_ws" && mkdir -p "$msgs_ws/build"
-  # The wheels' CMake exports name the include folders of the machine that built them
-  # (/opt/python/cp311-cp311/...); point them at this environment's Python and numpy headers.
-  msgs_py_inc=$(python3 -c "import sysconfig; print(sysconfig.get_paths()['include'])")
-  msgs_np_inc=$(python3 -c "import numpy; print(numpy.get_include())")
-  grep -rl "/opt/python/cp311-cp311" "$VIRTUAL_ENV/share" --include='*.cmake' 2>/dev/null | xargs -r sed -i \
-    -e "s#/opt/python/cp311-cp311/include/python3.11#$msgs_py_inc#g" \
-    -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#$msgs_np_inc#g"
+  . "$msgs_root/tests/wheel_exports.sh" || return 2
   if ! (cd "$msgs_ws/build" && AMENT_PREFIX_PATH="$VIRTUAL_ENV" CMAKE_PREFIX_PATH="$VIRTUAL_ENV" \
         cmake "$msgs_root/msgs" -DCMAKE_INSTALL_PREFIX="$msgs_ws/install" -DPython3_EXECUTABLE="$VIRTUAL_ENV/bin/python3" \
           -DBUILD_TESTING=OFF -Wno-dev >"$msgs_ws/build.log" 2>&1 \
