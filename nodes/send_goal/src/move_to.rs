@@ -50,9 +50,11 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
         Ok(c) => c,
         Err(e) => return (2, format!("error: {e}")),
     };
-    let js_sub = match node.subscription::<JointState>("joint_states", stream_qos()) {
-        Ok(s) => s,
-        Err(e) => return (2, format!("error: {e}")),
+    // joint_states only for --record: a subscriber costs the servo a 1 kHz stream to it.
+    let js_sub = match csv.is_some().then(|| node.subscription::<JointState>("joint_states", stream_qos())) {
+        Some(Ok(s)) => Some(s),
+        Some(Err(e)) => return (2, format!("error: {e}")),
+        None => None,
     };
     // Discovery: the goal and result services matched both ways, and the feedback publisher.
     // Each wait is retried in short slices: ros2-client's wait resolves on a match event, and
@@ -100,9 +102,9 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
     // The slowest time scale in the feedback (1: never slowed).
     let mut slowest: f64 = 1.0;
     node.run_at(1000.0, |now| {
-        states.clear();
-        take_all(&js_sub, &mut states, 1000);
-        if let Some(w) = csv.as_deref_mut() {
+        if let (Some(sub), Some(w)) = (&js_sub, csv.as_deref_mut()) {
+            states.clear();
+            take_all(sub, &mut states, 1000);
             w.joint_states(&states, now, t_send);
         }
         if accepted.is_none() {
