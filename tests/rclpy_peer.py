@@ -506,7 +506,7 @@ def move_to_checks(probe):
           and res.status == ActionGoalStatus.STATUS_CANCELED and res.result.outcome == MoveTo.Result.CANCELED,
           f"code {cancel.return_code}, status {res.status}, '{res.result.reason}'" if ok else "no answer")
     # The time scale ramps to 0 in 0.2 s (5/s) and the servo follows closely (measured: at rest
-    # 0.19 s after the cancel); the bound is three times that.
+    # 0.19 and 0.20 s after the cancel); the bound is three times that.
     check("after the cancel the measured arm is at rest within 0.6 s and holds (0.5 s later within 1e-5 rad)",
           t_rest <= 0.6 and held < 1e-5, f"last |q̇| > 0.01 rad/s {t_rest:.3f} s after the cancel, drift {held:.1e} rad")
 

@@ -18,7 +18,8 @@ float64 progress
 float64 position_error
 float64 orientation_error
 # The time scale of the motion (1: on its planned timeline; below 1: slowed to stay within
-# the joint limits; progress counts the slowed time).
+# the joint limits; progress counts the slowed time); on EXECUTING, the smallest since the
+# previous answer.
 float64 time_scale
 # Why a goal was rejected or aborted; empty otherwise.
 string reason

@@ -110,7 +110,8 @@ pub struct GoalAnswer {
     pub state: GoalState,
     pub progress: f64,
     pub error: (f64, f64),
-    /// The motion's time scale when answered (1: on its planned timeline).
+    /// The motion's time scale when answered (1: on its planned timeline); on an executing
+    /// answer the smallest since the previous one.
     pub time_scale: f64,
     pub reason: String,
     /// Yoshikawa w of the task Jacobian at the measured configuration (NaN on the answers that
@@ -177,6 +178,9 @@ struct Active {
     /// A cancel came: the time scale ramps to 0 at this rate (1/s) and the goal ends canceled
     /// at rest.
     canceling: Option<f64>,
+    /// The smallest time scale since the last executing answer (which reports it, so a short
+    /// slow-down between two answers is not missed).
+    slowest: f64,
     motion: Motion,
     last_feedback: f64,
     /// The motion's own time τ (s): it advances by scale·dt, so a slowed motion stays on its
@@ -359,6 +363,7 @@ impl TrajectoryGenerator {
                         stamp: goal.stamp,
                         tag: goal.tag,
                         canceling: None,
+                        slowest: 1.0,
                         motion,
                         last_feedback: now,
                         tau: 0.0,
@@ -424,6 +429,7 @@ impl TrajectoryGenerator {
             a.planned_end = Some(now);
         }
         a.halted_since = if scale < HALTED { a.halted_since.or(Some(now)) } else { None };
+        a.slowest = a.slowest.min(scale);
         let progress = (t / duration).min(1.0);
         let within = match a.motion {
             Motion::Cartesian { .. } => err.0 <= p.position_tolerance && err.1 <= p.orientation_tolerance,
@@ -484,6 +490,7 @@ impl TrajectoryGenerator {
             None => {
                 if now - a.last_feedback >= p.feedback_period {
                     a.last_feedback = now;
+                    let slowest = std::mem::replace(&mut a.slowest, scale);
                     let manipulability = self.measured_manipulability();
                     self.answer(
                         now,
@@ -494,7 +501,7 @@ impl TrajectoryGenerator {
                             state: GoalState::Executing,
                             progress,
                             error: err,
-                            time_scale: scale,
+                            time_scale: slowest,
                             reason: String::new(),
                             manipulability,
                         },

@@ -313,7 +313,7 @@ fn the_time_scale_follows_the_controller_continuously_and_the_goal_arrives_late(
     g.step(t, input(&Q0, vec![joints(&[0.9, 0.1, 0.5], 1.0)]));
     let mut q = Q0.to_vec();
     let (mut last_v, mut worst_dv, mut worst_ds, mut slowest) = (0.0, 0.0f64, 0.0f64, 1.0f64);
-    let (mut end, mut scale_now) = (None, 1.0f64);
+    let (mut end, mut scale_now, mut true_min) = (None, 1.0f64, 1.0f64);
     for _ in 0..4000 {
         t += DT;
         let reported = if (0.2..0.6).contains(&t) { Some((0.3 / scale_now).min(1.0)) } else { None };
@@ -322,6 +322,7 @@ fn the_time_scale_follows_the_controller_continuously_and_the_goal_arrives_late(
         let out = g.step(t, inp);
         worst_ds = worst_ds.max((out.time_scale - scale_now).abs());
         scale_now = out.time_scale;
+        true_min = true_min.min(scale_now);
         for a in out.answers {
             if a.state == GoalState::Executing {
                 slowest = slowest.min(a.time_scale);
@@ -344,6 +345,9 @@ fn the_time_scale_follows_the_controller_continuously_and_the_goal_arrives_late(
     );
     // The controller's 0.3 held for 0.4 s: the scale settles near 0.3 (first order, 20 ms).
     assert!(slowest < 0.32 && slowest > 0.28, "slowest {slowest}");
+    // The executing answers (every 50 ms) report the smallest scale since the previous one: the
+    // slowest they report is the slowest cycle's.
+    assert_eq!(slowest, true_min, "the answers missed the slowest cycle");
     // At most time_scale_rate·dt = 5/s × 1 ms per cycle.
     assert!(worst_ds <= 5e-3 + 1e-12, "time scale jumped by {worst_ds}");
     // Joint 1 moves 0.6 rad in 1 s: peak |q̈| 5.77·0.6 = 3.5 rad/s², plus q̇·ṡ ≤ 1.1·5: a
