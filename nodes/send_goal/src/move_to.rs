@@ -62,22 +62,18 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
     // missed; a new wait reads the match state afresh.
     let deadline = Instant::now() + Duration::from_secs_f64(o.timeout.clamp(0.1, 15.0));
     let slice = Duration::from_millis(250);
-    let ready = node.runtime.block_on(async {
-        while tokio::time::timeout(slice, c.goal_client().wait_for_service(&node.node)).await.is_err() {
-            if Instant::now() > deadline {
-                return false;
-            }
-        }
-        while tokio::time::timeout(slice, c.result_client().wait_for_service(&node.node)).await.is_err() {
-            if Instant::now() > deadline {
-                return false;
-            }
-        }
+    let matched = || async {
+        c.goal_client().wait_for_service(&node.node).await;
+        c.result_client().wait_for_service(&node.node).await;
         while c.feedback_subscription().get_publisher_count(&node.node) == 0 {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    };
+    let ready = node.runtime.block_on(async {
+        while tokio::time::timeout(slice, matched()).await.is_err() {
             if Instant::now() > deadline {
                 return false;
             }
-            tokio::time::sleep(Duration::from_millis(20)).await;
         }
         true
     });
@@ -98,6 +94,7 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
     let mut accepted: Option<bool> = None;
     let mut result_req = None;
     let mut result: Option<(GoalStatusEnum, MoveToResult)> = None;
+    let poll_result = |r: Option<_>| r.and_then(|r| c.receive_result(r).ok().flatten());
     let mut states = Vec::new();
     // The slowest time scale in the feedback (1: never slowed).
     let mut slowest: f64 = 1.0;
@@ -128,11 +125,7 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
                 );
             }
         }
-        if let Some(r) = result_req {
-            if let Ok(Some(res)) = c.receive_result(r) {
-                result = Some(res);
-            }
-        }
+        result = result.take().or_else(|| poll_result(result_req));
         result.is_none() && now.duration_since(t_send).as_secs_f64() <= o.timeout
     });
     if result.is_none() && node.stopped() && accepted == Some(true) {
@@ -140,11 +133,7 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
         let _ = c.cancel_goal(goal_id);
         let t = Instant::now();
         while result.is_none() && t.elapsed() < Duration::from_secs(2) {
-            if let Some(r) = result_req {
-                if let Ok(Some(res)) = c.receive_result(r) {
-                    result = Some(res);
-                }
-            }
+            result = poll_result(result_req);
             std::thread::sleep(Duration::from_millis(5));
         }
     }

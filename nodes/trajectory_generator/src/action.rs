@@ -47,15 +47,10 @@ fn status_enum(s: ActionStatus) -> GoalStatusEnum {
     }
 }
 
+/// An ended goal's result; its outcome codes are goal_status's (msgs/tests checks they agree).
 fn result(o: &Outcome) -> MoveToResult {
-    let outcome = match o.state {
-        GoalState::Reached => MoveToResult::REACHED,
-        GoalState::Canceled => MoveToResult::CANCELED,
-        GoalState::Rejected => MoveToResult::REJECTED,
-        _ => MoveToResult::ABORTED,
-    };
     MoveToResult {
-        outcome,
+        outcome: crate::messages::state_code(o.state),
         goal_id: o.goal_id,
         position_error: o.error.0,
         orientation_error: o.error.1,

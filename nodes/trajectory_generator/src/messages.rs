@@ -36,15 +36,20 @@ pub fn goal(names: &[&str], g: Goal) -> GoalRequest {
     GoalRequest { stamp: (g.header.stamp.sec, g.header.stamp.nanosec), tag: 0, target, duration: g.duration }
 }
 
-pub fn answer(a: &GoalAnswer) -> GoalStatus {
-    let state = match a.state {
+/// A goal state's code on goal_status (also the MoveTo result's outcome: the same values).
+pub fn state_code(state: GoalState) -> u8 {
+    match state {
         GoalState::Accepted => GoalStatus::ACCEPTED,
         GoalState::Executing => GoalStatus::EXECUTING,
         GoalState::Reached => GoalStatus::REACHED,
         GoalState::Aborted => GoalStatus::ABORTED,
         GoalState::Rejected => GoalStatus::REJECTED,
         GoalState::Canceled => GoalStatus::CANCELED,
-    };
+    }
+}
+
+pub fn answer(a: &GoalAnswer) -> GoalStatus {
+    let state = state_code(a.state);
     GoalStatus {
         header: Header { stamp: Time::now(), frame_id: String::new() },
         goal_stamp: Time { sec: a.stamp.0, nanosec: a.stamp.1 },
