@@ -74,8 +74,6 @@ class Probe(Node):
                                  event_callbacks=events)
         self.goal_status, self.references, self.node_status = [], [], {}
         self.create_subscription(GoalStatus, "/goal_status", lambda m: self.goal_status.append(m), 1000, event_callbacks=events)
-        self.create_subscription(CartesianReference, "/reference/cartesian", lambda m: self.references.append(m), 1000,
-                                 event_callbacks=events)
         for topic in ("servo_status", "controller_status", "generator_status", "monitor_status"):
             self.create_subscription(NodeStatus, "/" + topic, lambda m, t=topic: self.node_status.setdefault(t, []).append(m), 100,
                                      event_callbacks=events)
@@ -261,8 +259,12 @@ def run(start):
     goal.pose.position.x, goal.pose.position.y = 1.2, 1.0
     goal.pose.orientation.w = 1.0
     n_before = len(probe.states)
+    # The 1 kHz reference only while this goal runs: one more 1 kHz stream in this Python
+    # executor for the whole test (with joint_states and /wrench) let it fall a second behind.
+    ref_sub = probe.create_subscription(CartesianReference, "/reference/cartesian", lambda m: probe.references.append(m), 1000)
     probe.goal_pose.publish(goal)
     q = probe.wait_still(10.0, moving_from=probe.q())
+    probe.destroy_subscription(ref_sub)
     err = np.linalg.norm(tip(q) - [1.2, 1.0])
     check("PoseStamped goal from rclpy reached (measured tip)", err < 1e-3, f"{err * 1e3:.3f} mm from (1.2, 1.0)")
 
