@@ -1,7 +1,8 @@
 //! Latency benchmark of the running chain (not a timed test): the suite at 1 kHz on the planar
 //! 3R for `--seconds` (default 60) with Cartesian goals back to back, measuring for every joint
-//! reference the controller sends the time since the Cartesian reference sample it was derived
-//! from left the generator (JointReference.header.stamp − reference_stamp, one host clock).
+//! reference the controller sends the time from the start of the generator cycle that sampled
+//! the Cartesian reference it was derived from (the reference's stamp) to the command leaving
+//! the controller (JointReference.header.stamp − reference_stamp, one host clock).
 //! Beside it, in the same run, a bare ros2-client ping-pong between two participants.
 //! Also reports each node's missed cycles (from its shutdown line) and resident memory.
 //!

@@ -121,6 +121,15 @@ def probe_q_at(states, t):
     return min(states, key=lambda s: abs(s[0] - t))[2]
 
 
+def w_outside_window(states, t, w, before=0.5, after=0.1):
+    """How far w lies outside the range of w_planar_position over the samples that arrived in
+    [t - before, t + after]; 1.0 when no sample arrived then."""
+    ws = [w_planar_position(np.array(s[2])) for s in states if t - before <= s[0] <= t + after]
+    if not ws:
+        return 1.0
+    return max(0.0, min(ws) - w, w - max(ws))
+
+
 def call(node, srv_type, name, request, timeout=5.0):
     client = node.create_client(srv_type, name)
     if not client.wait_for_service(timeout_sec=timeout):
@@ -194,7 +203,10 @@ def run(start):
             "/robot_description": "std_msgs/msg/String", "/manipulability/ellipsoid": "visualization_msgs/msg/Marker",
             "/goal_pose": "geometry_msgs/msg/PoseStamped", "/cmd_vel": "geometry_msgs/msg/Twist",
             "/goal_joints": "sensor_msgs/msg/JointState", "/wrench": "geometry_msgs/msg/WrenchStamped",
-            "/external_wrench": "geometry_msgs/msg/WrenchStamped"}
+            "/external_wrench": "geometry_msgs/msg/WrenchStamped",
+            # Every node reads /clock (for use_sim_time); ros2-client 0.12.1 typed it
+            # builtin_interfaces/msg/Time, fixed in vendor/ros2-client.
+            "/clock": "rosgraph_msgs/msg/Clock"}
     types = {}
     end = time.monotonic() + 10
     while time.monotonic() < end:
@@ -202,8 +214,8 @@ def run(start):
         if all(t in types for t in want):
             break
         time.sleep(0.1)
-    wrong = {t: types.get(t) for t, ty in want.items() if ty not in (types.get(t) or [])}
-    check("topic types as Jazzy names them (ros2 topic list -t)", not wrong, wrong or f"{len(want)} topics")
+    wrong = {t: types.get(t) for t, ty in want.items() if types.get(t) != [ty]}
+    check("topic types as Jazzy names them, one type per topic (ros2 topic list -t)", not wrong, wrong or f"{len(want)} topics")
 
     # /joint_states: names, start state, rate, with rclpy's default (reliable) QoS and best effort.
     time.sleep(2.0)
@@ -483,12 +495,16 @@ def move_to_checks(probe):
           f"status {res.status}, outcome {res.result.outcome}, elapsed {res.result.elapsed:.3f} s, joints {q.round(5).tolist()}" if ok else "no answer")
     span = fb[-1][0] - fb[0][0] if len(fb) > 1 else 0.0
     rate = (len(fb) - 1) / span if span > 0 else 0.0
-    # The manipulability in the feedback is the suite's w at its measured q; this file's own w at
-    # the q rclpy measured when the feedback arrived differs by the motion between the two.
-    w_err = max((abs(f.manipulability - w_planar_position(np.array(probe_q_at(probe.states, t)))) for t, f in fb), default=1.0)
-    check("MoveTo feedback at 20 Hz (15 to 25), progress rising, w equal to this file's at the measured q (1e-2)",
-          15 <= rate <= 25 and all(b[1].progress >= a[1].progress for a, b in zip(fb, fb[1:])) and w_err < 1e-2,
-          f"{len(fb)} feedback messages at {rate:.1f} Hz, largest w difference {w_err:.2e}")
+    # The manipulability in the feedback is the suite's w at its measured q at some instant before
+    # the message arrived. rclpy's callbacks for joint_states and feedback run in one executor and
+    # can lag each other by a tenth of a second on a loaded machine, so the check is that each
+    # feedback w lies within the range of this file's w over the joint_states that arrived in the
+    # 0.5 s before it and 0.1 s after it (widened by 1e-6): a wrong formula, or w of another q,
+    # lands outside it.
+    w_err = max((w_outside_window(probe.states, t, f.manipulability) for t, f in fb), default=1.0)
+    check("MoveTo feedback at 20 Hz (15 to 25), progress rising, w within this file's w over the measured q around it (1e-6)",
+          15 <= rate <= 25 and all(b[1].progress >= a[1].progress for a, b in zip(fb, fb[1:])) and w_err < 1e-6,
+          f"{len(fb)} feedback messages at {rate:.1f} Hz, largest w outside the window {w_err:.2e}")
 
     # Cancel: the arm slows to rest on its path and holds; judged from joint_states.
     handle, result = send([-0.4, 0.9, 0.5], 3.0)

@@ -37,12 +37,14 @@ fuzz_rc=${PIPESTATUS[0]}
 # The rclpy test uses the interface package msgs/ as rosidl builds it (tests/msgs_env.sh).
 (. tests/msgs_env.sh && timeout 300 python3 tests/rclpy_peer.py) 2>&1 | tee -a "$log"
 rclpy_rc=${PIPESTATUS[0]}
+(. tests/msgs_env.sh && timeout 300 python3 tests/rclpy_sim_time.py) 2>&1 | tee -a "$log"
+sim_rc=${PIPESTATUS[0]}
 timeout 1800 bash tests/colcon_build.sh 2>&1 | tee -a "$log"
 colcon_rc=${PIPESTATUS[0]}
 sed 's/^/rerun: /' "$reruns"
 r=$(wc -l < "$reruns")
 awk -v r="$r" '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
-     /^((foreign|fuzz|rclpy)_peer|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
+     /^((foreign|fuzz|rclpy)_peer|rclpy_sim_time|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      END { printf "all: %d passed, %d failed, %d reruns\n", p, f, r; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
-[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
+[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]

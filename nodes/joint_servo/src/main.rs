@@ -13,7 +13,6 @@
 
 mod config;
 
-use manipulator_msgs::builtin_interfaces::Time;
 use manipulator_msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
 use manipulator_msgs::manipulator_msgs::JointReference;
 use manipulator_msgs::sensor_msgs::JointState;
@@ -48,9 +47,9 @@ fn main() {
 
     let name_refs: Vec<&str> = model.joint_names().collect();
     let labels = names.join(",");
-    let (cycles, missed) = node.run_at(rate, |now| {
+    let (cycles, missed) = node.run_at(rate, |tick| {
         let command = take_latest(&cmd_sub).map(|c| decode(&name_refs, c));
-        let t = node.seconds(now);
+        let t = tick.t;
         if let Some(push) = take_latest(&push_sub) {
             let push = frame_wrench(&base, &tip, None, &push, "external_wrench");
             if let Err(e) = push.and_then(|p| servo.push_external_wrench(t, p)) {
@@ -58,7 +57,7 @@ fn main() {
             }
         }
         let out = servo.step(t, command);
-        let header = Header { stamp: Time::now(), frame_id: String::new() };
+        let header = Header { stamp: tick.stamp, frame_id: String::new() };
         let (position, velocity, effort) = (out.position.to_vec(), out.velocity.to_vec(), out.effort.to_vec());
         if let Err(e) = state_pub.publish(JointState { header, name: names.clone(), position, velocity, effort }) {
             log::warn!("joint_states not published: {e:?}");
@@ -68,11 +67,11 @@ fn main() {
             let _ = curr_pub.publish(array(&labels, c));
         }
         if let Some(w) = out.wrench {
-            let header = Header { stamp: Time::now(), frame_id: tip.clone() };
+            let header = Header { stamp: tick.stamp, frame_id: tip.clone() };
             let _ = wrench_pub.publish(WrenchStamped { header, wrench: to_wrench(&w) });
         }
         if let Some(s) = out.status {
-            status_pub.publish(s);
+            status_pub.publish(s, tick.stamp);
         }
         !out.diverged
     });

@@ -71,8 +71,8 @@ fn main() {
 
     let name_refs: Vec<&str> = model.joint_names().collect();
     let mut unsent = LogThrottle::new(1.0);
-    let (cycles, missed) = node.run_at(rate, |now| {
-        let t = node.seconds(now);
+    let (cycles, missed) = node.run_at(rate, |tick| {
+        let t = tick.t;
         if declared.apply_changes(node.parameter_changes()) {
             config::apply_live(&declared, &mut logic);
         }
@@ -99,17 +99,17 @@ fn main() {
             goal_wrench: take_latest(&goal_wrench_sub).map(|w| messages::goal_wrench(&base, &w)),
         };
         if let Some(o) = logic.step(t, input) {
-            if o.command && !out.publish(&o) && unsent.ready(t) {
+            if o.command && !out.publish(&o, tick.now_stamp()) && unsent.ready(t) {
                 log::warn!("joint reference not published");
             }
             if o.command && o.source == Some(Source::Cartesian) {
                 let _ = scale_pub.publish(Float64 { data: o.time_scale });
             }
             if let Some(s) = o.status {
-                status_pub.publish(s);
+                status_pub.publish(s, tick.stamp);
             }
             for a in &o.force {
-                let _ = force_pub.publish(messages::force_status(a));
+                let _ = force_pub.publish(messages::force_status(a, tick.stamp));
             }
         }
         true

@@ -68,14 +68,11 @@ pub fn goal_wrench(base: &str, w: &WrenchStamped) -> Result<([f64; 6], bool), St
     }
 }
 
-pub fn force_status(a: &ForceAnswer) -> ForceStatus {
+pub fn force_status(a: &ForceAnswer, stamp: manipulator_msgs::builtin_interfaces::Time) -> ForceStatus {
     use manipulator_msgs::geometry_msgs::Vector3;
     let e = &a.exerted;
     ForceStatus {
-        header: manipulator_msgs::std_msgs::Header {
-            stamp: manipulator_msgs::builtin_interfaces::Time::now(),
-            frame_id: String::new(),
-        },
+        header: manipulator_msgs::std_msgs::Header { stamp, frame_id: String::new() },
         goal_stamp: manipulator_msgs::builtin_interfaces::Time { sec: a.stamp.0, nanosec: a.stamp.1 },
         state: match a.state {
             ForceState::Seeking => ForceStatus::SEEKING,

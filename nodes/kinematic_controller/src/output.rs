@@ -41,9 +41,10 @@ impl Output {
         Ok(Output { sink, names, period: 1.0 / rate })
     }
 
-    /// Publishes one cycle's joint reference; false if the middleware refused it.
-    pub fn publish(&self, o: &ControllerOutput<'_>) -> bool {
-        let header = Header { stamp: Time::now(), frame_id: String::new() };
+    /// Publishes one cycle's joint reference stamped `stamp` (when it leaves: the latency
+    /// benchmark measures to it); false if the middleware refused it.
+    pub fn publish(&self, o: &ControllerOutput<'_>, stamp: Time) -> bool {
+        let header = Header { stamp, frame_id: String::new() };
         let (q, dq, ddq) = (o.position.to_vec(), o.velocity.to_vec(), o.acceleration.to_vec());
         match &self.sink {
             Sink::Reference(p) => {

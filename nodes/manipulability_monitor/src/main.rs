@@ -50,22 +50,22 @@ fn main() {
     let marker_pub = node.publisher::<Marker>("manipulability/ellipsoid", stream_pub_qos()).unwrap_or_else(|e| fail(e));
     let status_pub = StatusPublisher::new(&mut node, "monitor_status").unwrap_or_else(|e| fail(e));
     let names: Vec<&str> = model.joint_names().collect();
-    node.run_at(rate, |now| {
+    node.run_at(rate, |tick| {
         if declared.apply_changes(node.parameter_changes()) {
             monitor.set_warn_threshold(declared.warn_threshold.0);
         }
         let state = take_latest(&js_sub)
             .map(|js| by_joint_name(&names, &js.name, &js.position, "joint_states").and_then(|q| plausible(&model, q)));
-        let out = monitor.step(node.seconds(now), state);
+        let out = monitor.step(tick.t, state);
         if let Some(s) = out.status {
-            status_pub.publish(s);
+            status_pub.publish(s, tick.stamp);
         }
         if let Some(m) = out.measured {
             let v = &m.measures;
             for (pb, v) in pubs.iter().zip([v.w, v.sigma_ratio, v.sigma_min, v.geometric_mean]) {
                 let _ = pb.publish(Float64 { data: v });
             }
-            let _ = marker_pub.publish(messages::ellipsoid_marker(&m, &model.base_link));
+            let _ = marker_pub.publish(messages::ellipsoid_marker(&m, &model.base_link, tick.stamp));
         }
         true
     });

@@ -9,12 +9,12 @@ use suite_ros::convert::{pose_from_frame, quaternion_to_msg};
 
 /// RViz draws a sphere of diameters `scale` in the frame of `pose`: the frame's axes on the Ui
 /// and the diameters at 2σi (a floor keeps a degenerate axis visible).
-pub fn ellipsoid_marker(m: &Measured, base_link: &str) -> Marker {
+pub fn ellipsoid_marker(m: &Measured, base_link: &str, stamp: Time) -> Marker {
     let mut pose = pose_from_frame(&m.tip);
     pose.orientation = quaternion_to_msg(&m.axes);
     let d = |s: f64| (2.0 * s).max(1e-3);
     Marker {
-        header: Header { stamp: Time::now(), frame_id: base_link.to_string() },
+        header: Header { stamp, frame_id: base_link.to_string() },
         ns: "velocity_ellipsoid".into(),
         id: 0,
         r#type: Marker::SPHERE,

@@ -5,6 +5,7 @@
 pub mod action;
 pub mod actuator;
 pub mod args;
+pub mod clock;
 pub mod convert;
 pub mod declare;
 pub mod logging;

@@ -9,7 +9,10 @@ use std::time::{Duration, Instant};
 use manipulator_msgs::RosMessage;
 use ros2_client::{Context, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription};
 
+use manipulator_msgs::builtin_interfaces::Time;
+
 use crate::args::{split, RosArgs};
+pub use crate::clock::Tick;
 use crate::declare::{Declaration, Declared};
 use crate::params::{ParamError, Params};
 use crate::robot::CommonParameters;
@@ -275,6 +278,7 @@ impl NodeSetup {
                 stop.store(true, Ordering::SeqCst);
             });
         }
+        let use_sim_time = self.common.use_sim_time;
         log::info!("started on ROS_DOMAIN_ID {domain}");
         Ok(SuiteNode {
             node,
@@ -285,6 +289,7 @@ impl NodeSetup {
             realtime: self.realtime,
             longest_interval: Default::default(),
             started: Instant::now(),
+            use_sim_time,
             changes,
             param_services,
             _context: context,
@@ -303,6 +308,8 @@ pub struct SuiteNode {
     longest_interval: std::sync::atomic::AtomicU64,
     /// Origin of the node time the logic structs are stepped with.
     started: Instant,
+    /// The loop runs on /clock (the `use_sim_time` parameter).
+    use_sim_time: bool,
     /// Parameters set at run time, waiting for the loop.
     changes: Arc<Mutex<Vec<(String, ros2_client::ParameterValue)>>>,
     param_services: crate::param_services::ParameterServices,
@@ -378,19 +385,26 @@ impl SuiteNode {
     }
 
     /// Runs `cycle` at `rate_hz` on this thread until SIGINT/SIGTERM or until `cycle` returns
-    /// false, paced by a [`Pacer`]. Returns (cycles, missed).
-    pub fn run_at(&self, rate_hz: f64, mut cycle: impl FnMut(Instant) -> bool) -> (u64, u64) {
+    /// false, paced by a [`Pacer`] on the host's monotonic clock, or under `use_sim_time` by
+    /// /clock (see [`crate::clock`]). Returns (cycles, missed).
+    pub fn run_at(&self, rate_hz: f64, mut cycle: impl FnMut(Tick) -> bool) -> (u64, u64) {
         apply_realtime(&self.realtime);
+        if self.use_sim_time {
+            return self.run_on_sim_time(rate_hz, cycle);
+        }
         let mut pacer = Pacer::new(rate_hz);
         let mut served = Instant::now();
         while !self.stopped() {
             let now = pacer.wait();
+            // The stamp is read with the cycle's start, not when a message is built, so a
+            // sample's stamp is the time its value was computed for.
+            let tick = Tick { instant: now, t: self.seconds(now), stamp: Time::now(), sim: false };
             // Parameter requests are answered between cycles, every 10 ms at most.
             if now.duration_since(served) >= std::time::Duration::from_millis(10) {
                 self.param_services.serve(&self.node);
                 served = now;
             }
-            if !cycle(now) {
+            if !cycle(tick) {
                 break;
             }
         }
@@ -402,6 +416,44 @@ impl SuiteNode {
         );
         self.longest_interval.store(pacer.longest.as_micros() as u64, Ordering::Relaxed);
         (pacer.cycles, pacer.missed)
+    }
+
+    /// The loop under `use_sim_time`: a cycle whenever /clock passes the next deadline, polled
+    /// every half millisecond of host time; parameters are served on host time meanwhile, so a
+    /// node waiting for its first /clock still answers `ros2 param`. Missed cycles are not
+    /// counted here (a coarse /clock skips periods by design); the skips are logged at the end.
+    fn run_on_sim_time(&self, rate_hz: f64, mut cycle: impl FnMut(Tick) -> bool) -> (u64, u64) {
+        let mut schedule = crate::clock::SimSchedule::new(rate_hz);
+        let (mut cycles, mut served, started) = (0u64, Instant::now(), Instant::now());
+        let mut waiting_logged = false;
+        log::info!("use_sim_time: the loop runs on /clock ({rate_hz} Hz of clock time)");
+        while !self.stopped() {
+            let now = Instant::now();
+            if now.duration_since(served) >= std::time::Duration::from_millis(10) {
+                self.param_services.serve(&self.node);
+                served = now;
+            }
+            let ns = self.node.time_now().to_nanos();
+            if !schedule.due(ns) {
+                if ns <= 0 && !waiting_logged && started.elapsed() >= Duration::from_secs(2) {
+                    log::warn!("use_sim_time: no /clock received yet; the loop waits for it");
+                    waiting_logged = true;
+                }
+                std::thread::sleep(Duration::from_micros(500));
+                continue;
+            }
+            cycles += 1;
+            let tick = Tick { instant: now, t: ns as f64 * 1e-9, stamp: crate::clock::time_of_nanos(ns), sim: true };
+            if !cycle(tick) {
+                break;
+            }
+        }
+        log::info!(
+            "sim-time loop: {cycles} cycles, {} clock steps longer than a period, clock went back {} times",
+            schedule.skipped,
+            schedule.went_back
+        );
+        (cycles, 0)
     }
 
     /// Longest interval between two cycle starts of the last [`Self::run_at`], in µs.

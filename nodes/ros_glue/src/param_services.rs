@@ -72,7 +72,7 @@ impl ParameterServices {
                 .into_iter()
                 .map(|p| {
                     let p = ros2_client::Parameter::from(p);
-                    raw::SetParametersResult::from(node.set_parameter(&p.name, p.value))
+                    raw::SetParametersResult::from(set_one(node, &p.name, p.value))
                 })
                 .collect();
             let _ = self.set.send_response(id, rcl::SetParametersResponse { results });
@@ -109,6 +109,16 @@ fn value_of(node: &Node, name: &str) -> ParameterValue {
     node.get_parameter(name).unwrap_or(ParameterValue::NotSet)
 }
 
+/// One set through the node's store. ros2-client's store takes any Boolean for its built-in
+/// `use_sim_time` without asking our validator; the suite reads it at start-up only (a clock
+/// switched mid-motion would be a jump of every watchdog's time), so a change is refused here.
+fn set_one(node: &Node, name: &str, value: ParameterValue) -> Result<(), String> {
+    if name == "use_sim_time" && node.get_parameter(name).as_ref() != Some(&value) {
+        return Err(format!("parameter '{name}' is read-only: it is taken at start-up only"));
+    }
+    node.set_parameter(name, value)
+}
+
 /// All of `params` or none: each is set in turn, and on the first refusal the ones already set
 /// get their old values back (their events then show the change and its undoing).
 fn set_all(node: &Node, params: Vec<raw::Parameter>) -> Result<(), String> {
@@ -116,7 +126,7 @@ fn set_all(node: &Node, params: Vec<raw::Parameter>) -> Result<(), String> {
     for p in params {
         let p = ros2_client::Parameter::from(p);
         let old = value_of(node, &p.name);
-        if let Err(e) = node.set_parameter(&p.name, p.value) {
+        if let Err(e) = set_one(node, &p.name, p.value) {
             for (name, v) in done.into_iter().rev() {
                 let _ = node.set_parameter(&name, v);
             }

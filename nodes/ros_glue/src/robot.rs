@@ -19,6 +19,8 @@ crate::parameters! {
         tip_link: String = "", "tip_link";
         /// Rows of the tip twist the primary task controls: pose, position, planar (vx, vy, wz) or planar_position (vx, vy).
         task: TaskKind = TaskKind::Pose, "task";
+        /// Run the loop, its timeouts and the stamps on /clock (rosgraph_msgs/Clock, as a simulator publishes it) instead of the host clock; set at start-up.
+        use_sim_time: bool = false, "use_sim_time";
         /// SCHED_FIFO priority of the loop thread, an integer 1..=99 (0: normal scheduling).
         realtime_priority: f64 = 0.0, "realtime_priority", "an integer in 0..=99", |v| (0.0..=99.0).contains(&v) && v.fract() == 0.0;
         /// Lock the process's memory (mlockall) so the loop never waits for a page fault.

@@ -33,7 +33,8 @@ impl StatusPublisher {
         Ok(StatusPublisher { publisher: node.publisher(topic, reliable_qos())? })
     }
 
-    pub fn publish(&self, status: Status) {
+    /// Publishes `status` stamped `stamp` (the cycle's, see [`crate::clock::Tick`]).
+    pub fn publish(&self, status: Status, stamp: Time) {
         if status.changed {
             let text = if status.message.is_empty() { String::new() } else { format!(": {}", status.message) };
             if status.code == StatusCode::Ok {
@@ -43,7 +44,7 @@ impl StatusPublisher {
             }
         }
         let msg = NodeStatus {
-            header: Header { stamp: Time::now(), frame_id: String::new() },
+            header: Header { stamp, frame_id: String::new() },
             code: node_status_code(status.code),
             message: status.message,
             manipulability: status.measures.manipulability,

@@ -98,7 +98,11 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
     let mut states = Vec::new();
     // The slowest time scale in the feedback (1: never slowed).
     let mut slowest: f64 = 1.0;
-    node.run_at(1000.0, |now| {
+    // The timeout runs on the node's clock (under use_sim_time, /clock's), from the first cycle.
+    let mut sent_at: Option<f64> = None;
+    node.run_at(1000.0, |tick| {
+        let now = tick.instant;
+        let since_sent = tick.t - *sent_at.get_or_insert(tick.t);
         if let (Some(sub), Some(w)) = (&js_sub, csv.as_deref_mut()) {
             states.clear();
             take_all(sub, &mut states, 1000);
@@ -126,7 +130,7 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
             }
         }
         result = result.take().or_else(|| poll_result(result_req));
-        result.is_none() && now.duration_since(t_send).as_secs_f64() <= o.timeout
+        result.is_none() && since_sent <= o.timeout
     });
     if result.is_none() && node.stopped() && accepted == Some(true) {
         // Interrupted: cancel, and wait (2 s at most) for the canceled result.

@@ -123,7 +123,8 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
     let mut outcome: Option<(i32, String)> = None;
     let mut contact_after = 0.0;
     let mut last_force = 0.0;
-    node.run_at(200.0, |now| {
+    node.run_at(200.0, |tick| {
+        let now = tick.instant;
         states.clear();
         take_all(&js_sub, &mut states, 1000);
         if let Some(js) = states.last() {

@@ -51,7 +51,8 @@ pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Re
     };
     let t0 = Instant::now();
     let (mut states, mut sent, mut last_sent) = (Vec::new(), 0u64, None::<Instant>);
-    node.run_at(1000.0, |now| {
+    node.run_at(1000.0, |tick| {
+        let now = tick.instant;
         let t = now.duration_since(t0).as_secs_f64();
         if t < p.seconds && last_sent.is_none_or(|l| now.duration_since(l) >= Duration::from_millis(10)) {
             if push_pub.publish(msg.clone()).is_ok() {

@@ -15,7 +15,7 @@ use ros2_client::action_msgs::{
     CancelGoalResponse, CancelGoalResponseEnum, GoalInfo, GoalStatus, GoalStatusArray, GoalStatusEnum,
 };
 use ros2_client::service::request_id::RmwRequestId;
-use suite_ros::action::{cancel_target, goal_id, stamp, time, uuid, MoveToServer};
+use suite_ros::action::{cancel_target, goal_id, time, uuid, MoveToServer};
 
 /// Requests of each kind taken per poll, so a flood cannot stall the loop.
 const PER_CYCLE: usize = 50;
@@ -84,15 +84,22 @@ impl MoveToAction {
     }
 
     /// New goals as the generator's requests (appended to `out`); cancel requests answered; the
-    /// goal to cancel, if one is running. `active` is the generator's running goal.
-    pub fn take(&mut self, now: f64, names: &[&str], active: Option<u32>, out: &mut Vec<GoalRequest>) -> Option<u32> {
+    /// goal to cancel, if one is running. `active` is the generator's running goal; `wall` is
+    /// the cycle's stamp, which the goals accepted now carry.
+    pub fn take(
+        &mut self,
+        now: f64,
+        wall: Stamp,
+        names: &[&str],
+        active: Option<u32>,
+        out: &mut Vec<GoalRequest>,
+    ) -> Option<u32> {
         self.cycle = self.cycle.wrapping_add(1);
         if self.cycle % POLL_EVERY != 0 {
             return None;
         }
         for _ in 0..PER_CYCLE {
             let Ok(Some((req_id, req))) = self.server.receive_goal() else { break };
-            let wall = stamp(ros2_client::builtin_interfaces::Time::now());
             match self.goals.new_goal(uuid(&req.goal_id), now, wall) {
                 Some(tag) => {
                     let mut r = crate::messages::goal(names, as_goal(req.goal));

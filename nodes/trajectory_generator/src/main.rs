@@ -64,7 +64,7 @@ fn main() {
     let names: Vec<String> = model.joint_names().map(String::from).collect();
     let name_refs: Vec<&str> = model.joint_names().collect();
     let (mut goals, mut poses, mut joints) = (Vec::new(), Vec::new(), Vec::new());
-    let (cycles, missed) = node.run_at(rate, |now| {
+    let (cycles, missed) = node.run_at(rate, |tick| {
         if declared.apply_changes(node.parameter_changes()) {
             gen.set_params(declared.logic(&common));
         }
@@ -78,25 +78,36 @@ fn main() {
         let mut requests: Vec<GoalRequest> = goals.drain(..).map(|g| messages::goal(&name_refs, g)).collect();
         requests.extend(poses.drain(..).map(|p| messages::goal(&name_refs, messages::pose_goal(p))));
         requests.extend(joints.drain(..).map(|j| messages::goal(&name_refs, messages::joints_goal(j))));
-        let t = node.seconds(now);
-        let cancel = move_to.take(t, &name_refs, gen.active_goal(), &mut requests);
+        let t = tick.t;
+        let cancel =
+            move_to.take(t, (tick.stamp.sec, tick.stamp.nanosec), &name_refs, gen.active_goal(), &mut requests);
         let time_scale = take_latest(&scale_sub).map(|m| m.data);
         let force_axes = take_latest(&force_sub).and_then(|f| messages::force_axes(&f));
         let input = GeneratorInput { joint_state, controller_heard, goals: requests, time_scale, force_axes, cancel };
         let out = gen.step(t, input);
         move_to.answered(t, out.answers);
         if let Some(s) = out.status {
-            status_pub.publish(s);
+            status_pub.publish(s, tick.stamp);
         }
         match out.reference {
-            Some((Reference::Cartesian(r), id)) => _ = cart_pub.publish(messages::cartesian(r, id, &model.base_link)),
+            Some((Reference::Cartesian(r), id)) => {
+                _ = cart_pub.publish(messages::cartesian(r, id, &model.base_link, tick.stamp))
+            }
             Some((Reference::Joint { position, velocity, acceleration }, id)) => {
-                _ = joint_pub.publish(messages::joint(&names, position, velocity, acceleration, id, &model.base_link))
+                _ = joint_pub.publish(messages::joint(
+                    &names,
+                    position,
+                    velocity,
+                    acceleration,
+                    id,
+                    &model.base_link,
+                    tick.stamp,
+                ))
             }
             None => {}
         }
         for a in out.answers {
-            let _ = answer_pub.publish(messages::answer(a));
+            let _ = answer_pub.publish(messages::answer(a, tick.stamp));
         }
         true
     });

@@ -48,10 +48,10 @@ pub fn state_code(state: GoalState) -> u8 {
     }
 }
 
-pub fn answer(a: &GoalAnswer) -> GoalStatus {
+pub fn answer(a: &GoalAnswer, stamp: Time) -> GoalStatus {
     let state = state_code(a.state);
     GoalStatus {
-        header: Header { stamp: Time::now(), frame_id: String::new() },
+        header: Header { stamp, frame_id: String::new() },
         goal_stamp: Time { sec: a.stamp.0, nanosec: a.stamp.1 },
         goal_id: a.id,
         state,
@@ -63,10 +63,10 @@ pub fn answer(a: &GoalAnswer) -> GoalStatus {
     }
 }
 
-pub fn cartesian(s: &CartesianSample, goal_id: u32, base_link: &str) -> CartesianReference {
+pub fn cartesian(s: &CartesianSample, goal_id: u32, base_link: &str, stamp: Time) -> CartesianReference {
     let (l, a) = (&s.accel[..3], &s.accel[3..]);
     CartesianReference {
-        header: Header { stamp: Time::now(), frame_id: base_link.to_string() },
+        header: Header { stamp, frame_id: base_link.to_string() },
         pose: pose_from_frame(&s.pose),
         twist: array_to_twist(&s.twist),
         accel: Accel { linear: Vector3 { x: l[0], y: l[1], z: l[2] }, angular: Vector3 { x: a[0], y: a[1], z: a[2] } },
@@ -74,9 +74,18 @@ pub fn cartesian(s: &CartesianSample, goal_id: u32, base_link: &str) -> Cartesia
     }
 }
 
-pub fn joint(names: &[String], q: &[f64], qd: &[f64], qdd: &[f64], goal_id: u32, base_link: &str) -> JointReference {
+/// A joint reference; `stamp` is the cycle's (the time it was sampled for).
+pub fn joint(
+    names: &[String],
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    goal_id: u32,
+    base_link: &str,
+    stamp: Time,
+) -> JointReference {
     JointReference {
-        header: Header { stamp: Time::now(), frame_id: base_link.to_string() },
+        header: Header { stamp, frame_id: base_link.to_string() },
         name: names.to_vec(),
         position: q.to_vec(),
         velocity: qd.to_vec(),
