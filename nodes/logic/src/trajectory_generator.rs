@@ -73,6 +73,40 @@ pub struct GoalRequest {
     pub target: GoalTarget,
     /// Seconds; 0 derives the duration from the limits.
     pub duration: f64,
+    /// The reachability check's verdict when it ran off the loop ([`check_reachability`] on a
+    /// worker thread); `None`: the generator runs the check itself when it plans the goal.
+    pub reachability: Option<Result<(), String>>,
+}
+
+/// The expensive part of accepting a Cartesian goal, as a pure function for a worker thread:
+/// whether some configuration inside the joint limits reaches the goal on the task rows (damped
+/// least squares, up to hundreds of iterations: milliseconds on a 7-joint arm), from the
+/// measured `q`. `None` when the goal has no such check (a joint goal, a malformed or foreign
+/// pose, the check switched off, no measured state yet): the generator's own checks then decide.
+/// The rows outside the task do not enter the check, so its verdict holds for whichever start
+/// state the goal is planned from.
+pub fn check_reachability(
+    model: &RobotModel,
+    params: &GeneratorParams,
+    q: Option<&[f64]>,
+    goal: &GoalRequest,
+) -> Option<Result<(), String>> {
+    let (GoalTarget::Pose { pose: Ok(target), .. }, true, Some(q)) = (&goal.target, params.check_reachability, q)
+    else {
+        return None;
+    };
+    let mut kin = KinematicsData::new(model);
+    forward_kinematics(model, &mut kin, q);
+    let target = effective_goal(&params.task, &kin.tip, target);
+    check_cartesian_goal(model, &target).ok()?;
+    Some(reachability_verdict(model, params, q, &target))
+}
+
+fn reachability_verdict(model: &RobotModel, params: &GeneratorParams, q: &[f64], target: &Frame) -> Result<(), String> {
+    let tol = params.position_tolerance.min(params.orientation_tolerance);
+    reachable_within_limits(model, &params.task, q, target, tol)
+        .map(|_| ())
+        .map_err(|e| format!("not reachable with every joint inside its limits (closest {e:.4} on the task rows)"))
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -259,6 +293,11 @@ impl TrajectoryGenerator {
     /// the running one judged by them from the next step.
     pub fn set_params(&mut self, params: GeneratorParams) {
         self.params = params;
+    }
+
+    /// The last measured configuration (for [`check_reachability`] off the loop).
+    pub fn measured(&self) -> Option<&[f64]> {
+        self.q_meas.as_deref()
     }
 
     /// Is a goal running?
@@ -621,10 +660,10 @@ impl TrajectoryGenerator {
                 let target = effective_goal(&task, &start, target);
                 check_cartesian_goal(&self.model, &target).map_err(|e| e.to_string())?;
                 if self.params.check_reachability {
-                    let tol = self.params.position_tolerance.min(self.params.orientation_tolerance);
-                    reachable_within_limits(&self.model, &task, q, &target, tol).map_err(|e| {
-                        format!("not reachable with every joint inside its limits (closest {e:.4} on the task rows)")
-                    })?;
+                    match &goal.reachability {
+                        Some(verdict) => verdict.clone()?,
+                        None => reachability_verdict(&self.model, &self.params, q, &target)?,
+                    }
                 }
                 let traj = plan_cartesian(&limits, &start, &twist, &accel, &target).map_err(|e| e.to_string())?;
                 Ok(Motion::Cartesian { traj: Box::new(traj), goal: target })

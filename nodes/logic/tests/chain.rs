@@ -49,6 +49,7 @@ fn obstacle_run(null_space: bool, options: ChainOptions) -> (common::chain::Run,
             pose: Ok(Frame { pos: Vector3::new(LINE_X, 0.0, 0.0), ..Frame::identity() }),
         },
         duration: 1.0,
+        reachability: None,
     };
     let mut r = RedundancyResolver::new(&model, obstacle_config(null_space)).unwrap();
     if null_space {
@@ -107,6 +108,7 @@ fn a_line_too_fast_for_the_joints_is_slowed_in_time_and_stays_on_its_path() {
             pose: Ok(Frame { pos: Vector3::new(LINE_X, 0.0, 0.0), ..Frame::identity() }),
         },
         duration: 0.2,
+        reachability: None,
     };
     let r = RedundancyResolver::new(&model, obstacle_config(false)).unwrap();
     let options = ChainOptions { controller_stall_every: None, time_limit: 8.0 };

@@ -10,7 +10,8 @@ use manipulator_core::task::{TaskKind, TaskSpace};
 use manipulator_core::RobotModel;
 use node_logic::kinematic_controller::{CartesianSample, ControllerInput};
 use node_logic::trajectory_generator::{
-    GeneratorInput, GeneratorParams, GoalAnswer, GoalRequest, GoalState, GoalTarget, Reference, TrajectoryGenerator,
+    check_reachability, GeneratorInput, GeneratorParams, GoalAnswer, GoalRequest, GoalState, GoalTarget, Reference,
+    TrajectoryGenerator,
 };
 use node_logic::StatusCode;
 
@@ -31,11 +32,17 @@ fn generator() -> (RobotModel, TrajectoryGenerator) {
 }
 
 fn joints(q: &[f64], duration: f64) -> GoalRequest {
-    GoalRequest { stamp: (5, 6), tag: 0, target: GoalTarget::Joints(Ok(q.to_vec())), duration }
+    GoalRequest { stamp: (5, 6), tag: 0, target: GoalTarget::Joints(Ok(q.to_vec())), duration, reachability: None }
 }
 
 fn pose(frame: &str, f: Frame, duration: f64) -> GoalRequest {
-    GoalRequest { stamp: (1, 2), tag: 0, target: GoalTarget::Pose { frame_id: frame.into(), pose: Ok(f) }, duration }
+    GoalRequest {
+        stamp: (1, 2),
+        tag: 0,
+        target: GoalTarget::Pose { frame_id: frame.into(), pose: Ok(f) },
+        duration,
+        reachability: None,
+    }
 }
 
 fn input(q: &[f64], goals: Vec<GoalRequest>) -> GeneratorInput {
@@ -112,6 +119,7 @@ fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
                 tag: 0,
                 target: GoalTarget::Pose { frame_id: String::new(), pose: Err("quaternion not unit".into()) },
                 duration: 0.0,
+                reachability: None,
             },
             "goal pose: quaternion not unit",
         ),
@@ -122,10 +130,14 @@ fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
                 tag: 0,
                 target: GoalTarget::Joints(Err("joint goal: unknown joint 'x'".into())),
                 duration: 0.0,
+                reachability: None,
             },
             "joint goal: unknown joint 'x'",
         ),
-        (GoalRequest { stamp: (0, 0), tag: 0, target: GoalTarget::Unknown(7), duration: 0.0 }, "unknown goal kind 7"),
+        (
+            GoalRequest { stamp: (0, 0), tag: 0, target: GoalTarget::Unknown(7), duration: 0.0, reachability: None },
+            "unknown goal kind 7",
+        ),
         (joints(&[3.0, -3.0, 3.0], 0.1), "too fast for the limits"),
     ];
     let n = cases.len();
@@ -148,6 +160,45 @@ fn without_a_start_state_goals_are_rejected() {
         g.step(0.0, GeneratorInput { goals: vec![joints(&Q0, 0.0)], controller_heard: true, ..Default::default() });
     assert_eq!(out.answers[0].state, GoalState::Rejected);
     assert!(out.answers[0].reason.contains("no joint_states received yet"), "{:?}", out.answers[0]);
+}
+
+#[test]
+fn a_reachability_verdict_from_off_the_loop_decides_as_the_inline_check_would() {
+    // The VP6242 on the full pose task: its joint limits leave poses inside the reach unreachable.
+    let model = embedded("vp6242").unwrap();
+    let limits = MotionLimits { max_linear_speed: 1.0, max_linear_acceleration: 3.0, ..Default::default() };
+    let p = common::chain::generator_params(TaskSpace::of_kind(TaskKind::Pose), limits);
+    let make = || TrajectoryGenerator::new(&model, p.clone(), 0.0);
+    let q0 = [0.0, 0.3, 1.6, 0.0, 0.9, 0.0]; // config/vp6242.yaml
+    let mut kin = KinematicsData::new(&model);
+    forward_kinematics(&model, &mut kin, &q0);
+    let mut near = kin.tip;
+    near.pos.z -= 0.05;
+    // Below the base with the tool pointing down: inside the reach sphere, outside the limits.
+    let mut below = kin.tip;
+    below.pos = nalgebra::Vector3::new(0.0, 0.0, -0.2);
+    below.rot = nalgebra::Rotation3::from_euler_angles(std::f64::consts::PI, 0.0, std::f64::consts::PI).into();
+    let (ok, bad) = (pose("", near, 0.0), pose("", below, 0.0));
+    for goal in [ok.clone(), bad.clone()] {
+        // The worker's verdict is the generator's own: the same answer either way.
+        let a = make().step(0.0, input(&q0, vec![goal.clone()])).answers[0].clone();
+        let verdict = check_reachability(&model, &p, Some(&q0), &goal);
+        assert!(verdict.is_some(), "a pose goal gets a verdict");
+        let b = make().step(0.0, input(&q0, vec![GoalRequest { reachability: verdict, ..goal }])).answers[0].clone();
+        assert_eq!((a.state, &a.reason), (b.state, &b.reason));
+    }
+    assert_eq!(make().step(0.0, input(&q0, vec![ok.clone()])).answers[0].state, GoalState::Accepted);
+    let a = make().step(0.0, input(&q0, vec![bad.clone()])).answers[0].clone();
+    assert_eq!(a.state, GoalState::Rejected);
+    assert!(a.reason.starts_with("not reachable with every joint inside its limits"), "{a:?}");
+    // A verdict given is not checked again: it decides (here against the search's own answer).
+    let forced = GoalRequest { reachability: Some(Err("checked off the loop: no".into())), ..ok };
+    let a = make().step(0.0, input(&q0, vec![forced])).answers[0].clone();
+    assert_eq!((a.state, a.reason.as_str()), (GoalState::Rejected, "checked off the loop: no"));
+    let a = make().step(0.0, input(&q0, vec![GoalRequest { reachability: Some(Ok(())), ..bad }])).answers[0].clone();
+    assert_eq!(a.state, GoalState::Accepted, "{a:?}");
+    // A joint goal has no reachability verdict.
+    assert_eq!(check_reachability(&model, &p, Some(&q0), &joints(&q0, 1.0)), None);
 }
 
 #[test]

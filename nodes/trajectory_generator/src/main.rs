@@ -13,6 +13,7 @@
 mod action;
 mod config;
 mod messages;
+mod planner;
 
 use manipulator_msgs::geometry_msgs::PoseStamped;
 use manipulator_msgs::manipulator_msgs::{
@@ -64,6 +65,7 @@ fn main() {
     let names: Vec<String> = model.joint_names().map(String::from).collect();
     let name_refs: Vec<&str> = model.joint_names().collect();
     let (mut goals, mut poses, mut joints) = (Vec::new(), Vec::new(), Vec::new());
+    let mut planner = planner::Planner::new(&model).unwrap_or_else(|e| fail(e));
     let (cycles, missed) = node.run_at(rate, |tick| {
         if declared.apply_changes(node.parameter_changes()) {
             gen.set_params(declared.logic(&common));
@@ -81,6 +83,11 @@ fn main() {
         let t = tick.t;
         let cancel =
             move_to.take(t, (tick.stamp.sec, tick.stamp.nanosec), &name_refs, gen.active_goal(), &mut requests);
+        // New goals go to the planner thread; those it has checked come back here, in order.
+        if !requests.is_empty() {
+            planner.submit(&mut requests, gen.measured(), &declared.logic(&common));
+        }
+        planner.take_ready(&mut requests);
         let time_scale = take_latest(&scale_sub).map(|m| m.data);
         let force_axes = take_latest(&force_sub).and_then(|f| messages::force_axes(&f));
         let input = GeneratorInput { joint_state, controller_heard, goals: requests, time_scale, force_axes, cancel };

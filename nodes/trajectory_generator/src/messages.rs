@@ -33,7 +33,13 @@ pub fn goal(names: &[&str], g: Goal) -> GoalRequest {
         Goal::JOINTS => GoalTarget::Joints(by_joint_name(names, &g.joint_names, &g.joint_positions, "joint goal")),
         k => GoalTarget::Unknown(k),
     };
-    GoalRequest { stamp: (g.header.stamp.sec, g.header.stamp.nanosec), tag: 0, target, duration: g.duration }
+    GoalRequest {
+        stamp: (g.header.stamp.sec, g.header.stamp.nanosec),
+        tag: 0,
+        target,
+        duration: g.duration,
+        reachability: None,
+    }
 }
 
 /// A goal state's code on goal_status (also the MoveTo result's outcome: the same values).
