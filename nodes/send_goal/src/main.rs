@@ -265,12 +265,21 @@ fn main() {
             Special::Press(p) => press::run(&mut node, &model, p, csv.as_mut()),
             Special::Push(p) => push::run(&mut node, &model.base_link, p, csv.as_mut()),
         };
-        println!("{msg}");
-        std::process::exit(code);
+        leave(node, csv, code, &msg);
     }
     let (code, msg) =
         move_to::run(&mut node, goal, move_to::Options { timeout: cli.timeout, quiet: cli.quiet }, csv.as_mut());
+    leave(node, csv, code, &msg);
+}
+
+/// Prints the outcome and exits with its code after dropping the node, so the DDS participant
+/// announces that it leaves: the suite's nodes then forget it at once instead of keeping its
+/// endpoints until its lease runs out (and RustDDS keeps a timed-out participant's endpoints for
+/// ten minutes in case it comes back).
+fn leave(node: suite_ros::SuiteNode, csv: Option<record::Recorder>, code: i32, msg: &str) -> ! {
     println!("{msg}");
+    drop(csv);
+    drop(node);
     std::process::exit(code);
 }
 
