@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Participant churn (issue 17): the planar 3R suite, 30 warm-up goals, then N send_goal runs
+# (each a DDS participant that joins, sends a joint goal through the action, and leaves); prints
+# every node's resident memory after the warm-up and at the end, and fails when a node grew by
+# more than CHURN_MAX_GROWTH_KIB (default 1024). Not part of the test command (about 3 s a run).
+#   bash tests/churn.sh [N=80] [DOMAIN=76]
+set -uo pipefail
+here="$(cd "$(dirname "$0")/.." && pwd)"
+n_runs="${1:-80}"
+export ROS_DOMAIN_ID="${2:-76}"
+max_growth="${CHURN_MAX_GROWTH_KIB:-1024}"
+bin="${CHURN_BIN:-$here/target/release}"  # CHURN_BIN: another build's binaries, for an A/B
+cfg="$here/config/planar3r.yaml"
+nodes=(joint_servo kinematic_controller trajectory_generator manipulability_monitor)
+[ -n "${CHURN_BIN:-}" ] || (cd "$here" && cargo build --release --quiet -p joint_servo -p kinematic_controller -p trajectory_generator -p manipulability_monitor -p send_goal) || exit 2
+pids=()
+for n in "${nodes[@]}"; do
+  "$bin/$n" --ros-args --params-file "$cfg" >"$here/target/churn_$n.$ROS_DOMAIN_ID.log" 2>&1 &
+  pids+=($!)
+done
+trap 'kill -INT "${pids[@]}" 2>/dev/null; wait' EXIT
+sleep 3
+rss() { for i in "${!nodes[@]}"; do awk '/VmRSS/{printf "%s ", $2}' "/proc/${pids[$i]}/status"; done; }
+goal() {
+  local q=(0.3 0.6 0.2); [ $(( $1 % 2 )) = 1 ] && q=(1.0 -0.5 0.8)
+  "$bin/send_goal" joints "${q[@]}" --ros-args --params-file "$cfg" >"$here/target/churn_goal.$ROS_DOMAIN_ID.log" 2>&1
+}
+failed=0
+# 30 warm-up goals fill the bounded histories (goal_status keeps its last 1000 answers, about
+# 40 a goal), so what grows after them is what does not stop growing.
+for i in $(seq 1 30); do goal "$i" || failed=$((failed + 1)); done
+sleep 2
+before=($(rss))
+for i in $(seq 1 "$n_runs"); do goal "$i" || failed=$((failed + 1)); done
+sleep 12  # the last participants' leave is processed
+after=($(rss))
+ok=1
+[ "$failed" = 0 ] || { echo "churn: $failed goals not reached"; ok=0; }
+for i in "${!nodes[@]}"; do
+  growth=$(( after[i] - before[i] ))
+  echo "churn: ${nodes[$i]} ${before[$i]} KiB after the warm-up, ${after[$i]} KiB after $n_runs participants (${growth} KiB)"
+  [ "$growth" -le "$max_growth" ] || ok=0
+done
+echo "churn: $([ $ok = 1 ] && echo PASS || echo FAIL) (every goal reached, every node grew by at most $max_growth KiB)"
+[ $ok = 1 ]
