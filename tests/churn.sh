@@ -3,6 +3,8 @@
 # (each a DDS participant that joins, sends a joint goal through the action, and leaves); prints
 # every node's resident memory after the warm-up and at the end, and fails when a node grew by
 # more than CHURN_MAX_GROWTH_KIB (default 1024). Not part of the test command (about 3 s a run).
+# CHURN_RCLPY=K adds K rclpy (Fast DDS) participants after them, each subscribing to
+# /joint_states for 0.5 s and leaving, as `ros2 topic echo` does (the tests' Python environment).
 #   bash tests/churn.sh [N=80] [DOMAIN=76]
 set -uo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -15,7 +17,9 @@ nodes=(joint_servo kinematic_controller trajectory_generator manipulability_moni
 [ -n "${CHURN_BIN:-}" ] || (cd "$here" && cargo build --release --quiet -p joint_servo -p kinematic_controller -p trajectory_generator -p manipulability_monitor -p send_goal) || exit 2
 pids=()
 for n in "${nodes[@]}"; do
-  "$bin/$n" --ros-args --params-file "$cfg" >"$here/target/churn_$n.$ROS_DOMAIN_ID.log" 2>&1 &
+  # CHURN_WRAP="heaptrack -o F" CHURN_WRAP_NODE=joint_servo: one node under a profiler.
+  wrap=(); [ "$n" = "${CHURN_WRAP_NODE:-}" ] && read -ra wrap <<<"${CHURN_WRAP:-}"
+  "${wrap[@]}" "$bin/$n" --ros-args --params-file "$cfg" >"$here/target/churn_$n.$ROS_DOMAIN_ID.log" 2>&1 &
   pids+=($!)
 done
 trap 'kill -INT "${pids[@]}" 2>/dev/null; wait' EXIT
@@ -32,13 +36,33 @@ for i in $(seq 1 30); do goal "$i" || failed=$((failed + 1)); done
 sleep 2
 before=($(rss))
 for i in $(seq 1 "$n_runs"); do goal "$i" || failed=$((failed + 1)); done
+n_rclpy="${CHURN_RCLPY:-0}"
+if [ "$n_rclpy" -gt 0 ]; then
+  # shellcheck source=/dev/null
+  . "$here/tests/python_env.sh" || exit 2
+  for i in $(seq 1 "$n_rclpy"); do
+    python3 - <<'PY' || failed=$((failed + 1))
+import time, rclpy
+from sensor_msgs.msg import JointState
+rclpy.init()
+node = rclpy.create_node("churn_probe")
+got = []
+node.create_subscription(JointState, "/joint_states", got.append, 10)
+end = time.monotonic() + 0.5
+while time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+node.destroy_node()
+rclpy.shutdown()
+PY
+  done
+fi
 sleep 12  # the last participants' leave is processed
 after=($(rss))
 ok=1
 [ "$failed" = 0 ] || { echo "churn: $failed goals not reached"; ok=0; }
 for i in "${!nodes[@]}"; do
   growth=$(( after[i] - before[i] ))
-  echo "churn: ${nodes[$i]} ${before[$i]} KiB after the warm-up, ${after[$i]} KiB after $n_runs participants (${growth} KiB)"
+  echo "churn: ${nodes[$i]} ${before[$i]} KiB after the warm-up, ${after[$i]} KiB after $n_runs send_goal and $n_rclpy rclpy participants (${growth} KiB)"
   [ "$growth" -le "$max_growth" ] || ok=0
 done
 echo "churn: $([ $ok = 1 ] && echo PASS || echo FAIL) (every goal reached, every node grew by at most $max_growth KiB)"
