@@ -1,8 +1,8 @@
 """What the peers of the tests share: starting the suite (launch_scripts/suite.sh on
 config/planar3r.yaml) in its own process group and stopping it however the peer ends, the planar
-3R's kinematics written out independently, and the reliable XCDR1 QoS the Cyclone DDS peers read
-and write with."""
-import contextlib, math, os, signal, subprocess, sys
+3R's kinematics written out independently, the reliable XCDR1 QoS the Cyclone DDS peers read
+and write with, and the rclpy peers' service call."""
+import contextlib, math, os, signal, subprocess, sys, time
 
 import numpy as np
 from cyclonedds.core import Policy, Qos
@@ -54,3 +54,16 @@ def running_suite(domain, log_name, extra_args=()):
             suite.wait(timeout=10)
         except subprocess.TimeoutExpired:
             os.killpg(suite.pid, signal.SIGKILL)
+
+
+def call(node, srv_type, name, request, timeout=5.0):
+    """An rclpy service call from a node spun by another thread: the response, or None when the
+    service is not there or does not answer within `timeout` s."""
+    client = node.create_client(srv_type, name)
+    if not client.wait_for_service(timeout_sec=timeout):
+        return None
+    future = client.call_async(request)
+    end = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < end:
+        time.sleep(0.01)
+    return future.result() if future.done() else None

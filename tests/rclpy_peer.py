@@ -28,7 +28,7 @@ from manipulator_msgs.action import MoveTo
 from manipulator_msgs.msg import CartesianReference, GoalStatus, NodeStatus
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_suite import ROOT, running_suite, tip, w_planar_position  # noqa: E402
+from peer_suite import ROOT, call, running_suite, tip, w_planar_position  # noqa: E402
 
 DOMAIN = int(os.environ.get("RCLPY_PEER_DOMAIN", "91"))  # no other test uses 91
 NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
@@ -128,17 +128,6 @@ def w_outside_window(states, t, w, before=0.5, after=0.1):
     if not ws:
         return 1.0
     return max(0.0, min(ws) - w, w - max(ws))
-
-
-def call(node, srv_type, name, request, timeout=5.0):
-    client = node.create_client(srv_type, name)
-    if not client.wait_for_service(timeout_sec=timeout):
-        return None
-    future = client.call_async(request)
-    end = time.monotonic() + timeout
-    while not future.done() and time.monotonic() < end:
-        time.sleep(0.01)
-    return future.result() if future.done() else None
 
 
 def capture_native_output():

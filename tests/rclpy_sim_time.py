@@ -20,7 +20,7 @@ from manipulator_msgs.action import MoveTo
 from manipulator_msgs.msg import NodeStatus
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_suite import running_suite  # noqa: E402
+from peer_suite import call, running_suite  # noqa: E402
 
 DOMAIN = int(os.environ.get("RCLPY_SIM_DOMAIN", "83"))  # no other test uses 83
 NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
@@ -92,17 +92,6 @@ class Probe(Node):
         """The last measured joints that arrived after t (NaN when none did)."""
         after = self.since(t)
         return after[-1][2] if after else np.full(3, np.nan)
-
-
-def call(node, srv_type, name, request, timeout=5.0):
-    client = node.create_client(srv_type, name)
-    if not client.wait_for_service(timeout_sec=timeout):
-        return None
-    future = client.call_async(request)
-    end = time.monotonic() + timeout
-    while not future.done() and time.monotonic() < end:
-        time.sleep(0.01)
-    return future.result() if future.done() else None
 
 
 def wait_future(future, timeout):
