@@ -76,6 +76,26 @@ fn push(domain: u16, force_y: f64, seconds: f64) -> Vec<(f64, [f64; 3])> {
 
 #[test]
 fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predicts() {
+    // As for the polish test below: a machine pause starves the servo of commands, it brakes and
+    // holds, and the settling time stretches (seen once in a fresh-clone CI run: a 115 ms pause
+    // in every node's longest cycle, the servo's stale-command hold, settling 1.44 s against
+    // 0.36 s). Repeated once, and the rerun recorded, only when the test's own probe saw a pause.
+    for attempt in 1..=2 {
+        let probe = StallProbe::start();
+        let result = std::panic::catch_unwind(push_once);
+        let machine = probe.finish();
+        match result {
+            Ok(()) => return,
+            Err(_) if attempt == 1 && machine > 10.0 => note_rerun(
+                "impedance_push",
+                &format!("failed while the test's own probe saw a {machine:.0} ms machine pause"),
+            ),
+            Err(e) => std::panic::resume_unwind(e),
+        }
+    }
+}
+
+fn push_once() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 89;
     let suite = Suite::start("impedance_push", "config/scenarios/seed_impedance_push.yaml", domain, &[]);
