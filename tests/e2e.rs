@@ -92,6 +92,26 @@ fn colliding_samples(rec: &Recording) -> usize {
 
 #[test]
 fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
+    // A machine pause shorter than scenario()'s 40 ms rule can still push the tip off its line:
+    // a fresh-clone CI run measured 2.25 mm (bound 2) 40 ms after an 18 ms stall that every node
+    // logged. Repeated once, and the rerun recorded, only when it failed while the test's own
+    // probe saw a pause over 10 ms, as the force tests are.
+    for attempt in 1..=2 {
+        let probe = StallProbe::start();
+        let result = std::panic::catch_unwind(obstacle_once);
+        let machine = probe.finish();
+        match result {
+            Ok(()) => return,
+            Err(_) if attempt == 1 && machine > 10.0 => note_rerun(
+                "obstacle",
+                &format!("failed while the test's own probe saw a {machine:.0} ms machine pause"),
+            ),
+            Err(e) => std::panic::resume_unwind(e),
+        }
+    }
+}
+
+fn obstacle_once() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (on, rec_on) = scenario("obstacle_nullspace", "seed_obstacle_nullspace", 61);
     assert_eq!(on.code, 0, "goal not reached: {on:?}");
