@@ -96,19 +96,7 @@ fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
     // a fresh-clone CI run measured 2.25 mm (bound 2) 40 ms after an 18 ms stall that every node
     // logged. Repeated once, and the rerun recorded, only when it failed while the test's own
     // probe saw a pause over 10 ms, as the force tests are.
-    for attempt in 1..=2 {
-        let probe = StallProbe::start();
-        let result = std::panic::catch_unwind(obstacle_once);
-        let machine = probe.finish();
-        match result {
-            Ok(()) => return,
-            Err(_) if attempt == 1 && machine > 10.0 => note_rerun(
-                "obstacle",
-                &format!("failed while the test's own probe saw a {machine:.0} ms machine pause"),
-            ),
-            Err(e) => std::panic::resume_unwind(e),
-        }
-    }
+    rerun_once_after_a_pause("obstacle", obstacle_once);
 }
 
 fn obstacle_once() {

@@ -80,19 +80,7 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     // holds, and the settling time stretches (seen once in a fresh-clone CI run: a 115 ms pause
     // in every node's longest cycle, the servo's stale-command hold, settling 1.44 s against
     // 0.36 s). Repeated once, and the rerun recorded, only when the test's own probe saw a pause.
-    for attempt in 1..=2 {
-        let probe = StallProbe::start();
-        let result = std::panic::catch_unwind(push_once);
-        let machine = probe.finish();
-        match result {
-            Ok(()) => return,
-            Err(_) if attempt == 1 && machine > 10.0 => note_rerun(
-                "impedance_push",
-                &format!("failed while the test's own probe saw a {machine:.0} ms machine pause"),
-            ),
-            Err(e) => std::panic::resume_unwind(e),
-        }
-    }
+    rerun_once_after_a_pause("impedance_push", push_once);
 }
 
 fn push_once() {
@@ -232,19 +220,7 @@ fn the_vp6242_presses_10_n_on_a_table_while_sliding_10_cm_and_holds_force_and_pa
     // for some 30 ms, in the build before the MoveTo action as in this one, 1 run in 3 on a busy
     // hour). The run is repeated once, and the rerun recorded, only when it failed while an
     // independent probe in this test process saw such a pause.
-    for attempt in 1..=2 {
-        let probe = StallProbe::start();
-        let result = std::panic::catch_unwind(polish_once);
-        let machine = probe.finish();
-        match result {
-            Ok(()) => return,
-            Err(_) if attempt == 1 && machine > 10.0 => note_rerun(
-                "hybrid_polish",
-                &format!("failed while the test's own probe saw a {machine:.0} ms machine pause"),
-            ),
-            Err(e) => std::panic::resume_unwind(e),
-        }
-    }
+    rerun_once_after_a_pause("hybrid_polish", polish_once);
 }
 
 fn polish_once() {

@@ -408,6 +408,23 @@ impl StallProbe {
     }
 }
 
+/// Runs `test`; when it fails while an independent probe in this process saw a machine pause
+/// over 10 ms, records a rerun under `tag` and runs it once more, whose result stands.
+pub fn rerun_once_after_a_pause(tag: &str, test: fn()) {
+    for attempt in 1..=2 {
+        let probe = StallProbe::start();
+        let result = std::panic::catch_unwind(test);
+        let machine = probe.finish();
+        match result {
+            Ok(()) => return,
+            Err(_) if attempt == 1 && machine > 10.0 => {
+                note_rerun(tag, &format!("failed while the test's own probe saw a {machine:.0} ms machine pause"))
+            }
+            Err(e) => std::panic::resume_unwind(e),
+        }
+    }
+}
+
 /// Records a rerun in target/e2e-logs/reruns.txt, which tests/run.sh counts in its closing line
 /// (a passing test's output is captured, so a printed line would be lost).
 pub fn note_rerun(tag: &str, why: &str) {
