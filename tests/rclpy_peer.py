@@ -56,8 +56,8 @@ class Probe(Node):
         self.incompatible = []
         events = SubscriptionEventCallbacks(incompatible_qos=lambda e: self.incompatible.append(("sub", e.last_policy_kind)))
         pevents = PublisherEventCallbacks(incompatible_qos=lambda e: self.incompatible.append(("pub", e.last_policy_kind)))
+        self.events = events
         self.create_subscription(JointState, "/joint_states", self.on_state, 1000, event_callbacks=events)
-        self.create_subscription(JointState, "/joint_states", self.on_best_effort, qos_profile_sensor_data, event_callbacks=events)
         self.create_subscription(Float64, "/manipulability", lambda m: self.w.append(m.data), 100, event_callbacks=events)
         self.create_subscription(Marker, "/manipulability/ellipsoid", lambda m: self.markers.append(m), 10, event_callbacks=events)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -70,8 +70,6 @@ class Probe(Node):
         self.cmd_vel = self.create_publisher(Twist, "/cmd_vel", 10, event_callbacks=pevents)
         self.push = self.create_publisher(WrenchStamped, "/external_wrench", 10, event_callbacks=pevents)
         self.wrenches = []
-        self.create_subscription(WrenchStamped, "/wrench", lambda m: self.wrenches.append((time.monotonic(), m)), 1000,
-                                 event_callbacks=events)
         self.goal_status, self.references, self.node_status = [], [], {}
         self.create_subscription(GoalStatus, "/goal_status", lambda m: self.goal_status.append(m), 1000, event_callbacks=events)
         for topic in ("servo_status", "controller_status", "generator_status", "monitor_status"):
@@ -80,8 +78,11 @@ class Probe(Node):
         self.move_to = ActionClient(self, MoveTo, "/move_to")
 
     def on_state(self, m):
+        # Kept by the sample's stamp (the servo's clock, this host's system time), not by when
+        # rclpy's executor got to it: on a slow machine the executor lags the 1 kHz stream, and
+        # the stamp is when the arm was where the sample says.
         with self.lock:
-            self.states.append((time.monotonic(), list(m.name), list(m.position), list(m.velocity)))
+            self.states.append((stamp_s(m.header.stamp), list(m.name), list(m.position), list(m.velocity)))
 
     def on_best_effort(self, _m):
         self.best_effort += 1
@@ -89,31 +90,47 @@ class Probe(Node):
     def on_description(self, m):
         self.description = m.data
 
+    def stamped_between(self, t0, t1, timeout=5.0):
+        """The joint_states stamped in [t0, t1], once one stamped after t1 has arrived (or after
+        `timeout` s, with what has)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self.lock:
+                if self.states and self.states[-1][0] > t1:
+                    break
+            time.sleep(0.01)
+        with self.lock:
+            return [s for s in self.states if t0 <= s[0] <= t1]
+
     def q(self):
         with self.lock:
             return np.array(self.states[-1][2]) if self.states else None
 
-    def wait_still(self, timeout, moving_from=None):
+    def wait_still(self, timeout, moving_from=None, since=None):
         """Waits until the measured joints are at rest (|q̇| < 1e-3 for 0.2 s); returns q. With
         `moving_from`, first until they have left that configuration (a goal that was sent must
-        have started: on a loaded machine the samples can lag the goal)."""
-        end, still_since = time.monotonic() + timeout, None
+        have started: on a loaded machine the samples can lag the goal); with `since` (a time
+        on the stamps' clock), at rest in samples stamped after it."""
+        end = time.monotonic() + timeout
         while moving_from is not None and time.monotonic() < end:
             q = self.q()
             if q is not None and np.abs(q - moving_from).max() > 1e-3:
                 break
             time.sleep(0.01)
         while time.monotonic() < end:
+            # At rest: the newest samples, over 0.2 s of their stamps, all below 1e-3 rad/s.
             with self.lock:
-                last = self.states[-1] if self.states else None
-            if last and max(abs(v) for v in last[3]) < 1e-3:
-                still_since = still_since or time.monotonic()
-                if time.monotonic() - still_since > 0.2:
-                    return np.array(last[2])
-            else:
-                still_since = None
+                for s in reversed(self.states):
+                    if max(abs(v) for v in s[3]) >= 1e-3 or (since is not None and s[0] < since):
+                        break
+                    if self.states[-1][0] - s[0] > 0.2:
+                        return np.array(self.states[-1][2])
             time.sleep(0.01)
         return self.q()
+
+
+def stamp_s(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def probe_q_at(states, t):
@@ -122,8 +139,8 @@ def probe_q_at(states, t):
 
 
 def w_outside_window(states, t, w, before=0.5, after=0.1):
-    """How far w lies outside the range of w_planar_position over the samples that arrived in
-    [t - before, t + after]; 1.0 when no sample arrived then."""
+    """How far w lies outside the range of w_planar_position over the samples stamped in
+    [t - before, t + after]; 1.0 when there is none."""
     ws = [w_planar_position(np.array(s[2])) for s in states if t - before <= s[0] <= t + after]
     if not ws:
         return 1.0
@@ -207,7 +224,10 @@ def run(start):
     check("topic types as Jazzy names them, one type per topic (ros2 topic list -t)", not wrong, wrong or f"{len(want)} topics")
 
     # /joint_states: names, start state, rate, with rclpy's default (reliable) QoS and best effort.
+    best_effort = probe.create_subscription(JointState, "/joint_states", probe.on_best_effort, qos_profile_sensor_data,
+                                            event_callbacks=probe.events)
     time.sleep(2.0)
+    probe.destroy_subscription(best_effort)  # one 1 kHz stream less for this executor from here on
     with probe.lock:
         states = list(probe.states)
     check("joint_states received by a reliable rclpy subscription", len(states) > 100, f"{len(states)} samples")
@@ -217,7 +237,7 @@ def run(start):
     q0 = np.array(states[-1][2])
     check("initial configuration of config/planar3r.yaml", np.abs(q0 - Q0).max() < 1e-6, q0.round(6).tolist())
     recent = [s for s in states if s[0] > states[-1][0] - 1.0]
-    check("joint_states at 1 kHz (samples in the last second)", 900 <= len(recent) <= 1100, len(recent))
+    check("joint_states at 1 kHz (samples stamped in the last second)", 900 <= len(recent) <= 1100, len(recent))
     check("joint_states also reach a best-effort (sensor data QoS) subscription", probe.best_effort > 100, probe.best_effort)
     w = probe.w[-1] if probe.w else None
     check("/manipulability equals w of the (x, y) Jacobian at the measured q", w is not None and abs(w - w_planar_position(q0)) < 1e-9,
@@ -265,6 +285,11 @@ def run(start):
     ref_sub = probe.create_subscription(CartesianReference, "/reference/cartesian", lambda m: probe.references.append(m), 1000)
     probe.goal_pose.publish(goal)
     q = probe.wait_still(10.0, moving_from=probe.q())
+    # The references this executor has not yet reached are read before the subscription goes:
+    # up to one stamped after the measured rest.
+    end, rest = time.monotonic() + 5.0, probe.states[-1][0]
+    while time.monotonic() < end and not (probe.references and stamp_s(probe.references[-1].header.stamp) > rest):
+        time.sleep(0.01)
     probe.destroy_subscription(ref_sub)
     err = np.linalg.norm(tip(q) - [1.2, 1.0])
     check("PoseStamped goal from rclpy reached (measured tip)", err < 1e-3, f"{err * 1e3:.3f} mm from (1.2, 1.0)")
@@ -338,17 +363,19 @@ def run(start):
             probe.push.publish(m)
             time.sleep(0.02)
 
+    # /wrench (1 kHz) only for the push checks, as /reference/cartesian above.
+    wrench_sub = probe.create_subscription(WrenchStamped, "/wrench", lambda m: probe.wrenches.append((stamp_s(m.header.stamp), m)),
+                                           1000, event_callbacks=probe.events)
     q_rest = probe.wait_still(5.0)
     p_rest = tip(q_rest)
-    with probe.lock:
-        n_push = len(probe.states)
-    t_push = time.monotonic()
+    t_push = time.time()
     push_for(0.5, 5.0, "base_link")
-    t_end = time.monotonic()
-    q_back = probe.wait_still(5.0)
-    time.sleep(0.3)
-    with probe.lock:
-        pushed = probe.states[n_push:]
+    t_end = time.time()
+    q_back = probe.wait_still(5.0, since=t_end)
+    pushed = probe.stamped_between(t_push, t_end + 0.5)
+    end = time.monotonic() + 5.0
+    while time.monotonic() < end and not (probe.wrenches and probe.wrenches[-1][0] > t_end + 0.5):
+        time.sleep(0.01)
     during = [(t, m) for t, m in probe.wrenches if t_push + 0.1 < t < t_end - 0.05]
     after = [m for t, m in probe.wrenches if t > t_end + 0.3]
 
@@ -366,10 +393,11 @@ def run(start):
           f"largest F·Δp {work * 1e3:.3f} mJ, back within {np.linalg.norm(tip(q_back) - p_rest) * 1e3:.3f} mm")
     check("/wrench is zero once the push stops", after and all(m.wrench.force.y == 0.0 and m.wrench.force.x == 0.0 for m in after),
           f"{len(after)} readings after")
-    q_before = probe.q()
+    t_foreign = time.time()
     push_for(0.3, 5.0, "world")
-    time.sleep(0.3)
-    moved = np.abs(probe.q() - q_before).max()
+    probe.destroy_subscription(wrench_sub)
+    window = probe.stamped_between(t_foreign, t_foreign + 0.6)
+    moved = max((np.abs(np.array(s[2]) - window[0][2]).max() for s in window), default=1.0)
     hit = [m.msg for m in probe.rosout if "external_wrench in frame 'world'" in m.msg]
     check("a push in a foreign frame is refused with the reason and moves nothing", moved < 1e-5 and bool(hit),
           f"largest change {moved:.2e} rad; {hit[0] if hit else 'not logged'}")
@@ -474,7 +502,7 @@ def move_to_checks(probe):
     # Accept, feedback at the generator's feedback period (50 ms), the result.
     fb = []
     target = [0.2, 0.6, 0.3]
-    handle, result = send(target, 2.0, lambda m: fb.append((time.monotonic(), m.feedback)))
+    handle, result = send(target, 2.0, lambda m: fb.append((time.time(), m.feedback)))
     res = wait_future(result, 10.0) if result else None
     q = probe.wait_still(5.0)
     ok = handle is not None and handle.accepted and res is not None
@@ -485,11 +513,9 @@ def move_to_checks(probe):
     span = fb[-1][0] - fb[0][0] if len(fb) > 1 else 0.0
     rate = (len(fb) - 1) / span if span > 0 else 0.0
     # The manipulability in the feedback is the suite's w at its measured q at some instant before
-    # the message arrived. rclpy's callbacks for joint_states and feedback run in one executor and
-    # can lag each other by a tenth of a second on a loaded machine, so the check is that each
-    # feedback w lies within the range of this file's w over the joint_states that arrived in the
-    # 0.5 s before it and 0.1 s after it (widened by 1e-6): a wrong formula, or w of another q,
-    # lands outside it.
+    # the message arrived, so the check is that each feedback w lies within the range of this
+    # file's w over the joint_states stamped in the 0.5 s before its arrival and 0.1 s after it
+    # (widened by 1e-6): a wrong formula, or w of another q, lands outside it.
     w_err = max((w_outside_window(probe.states, t, f.manipulability) for t, f in fb), default=1.0)
     check("MoveTo feedback at 20 Hz (15 to 25), progress rising, w within this file's w over the measured q around it (1e-6)",
           15 <= rate <= 25 and all(b[1].progress >= a[1].progress for a, b in zip(fb, fb[1:])) and w_err < 1e-6,
@@ -498,15 +524,15 @@ def move_to_checks(probe):
     # Cancel: the arm slows to rest on its path and holds; judged from joint_states.
     handle, result = send([-0.4, 0.9, 0.5], 3.0)
     time.sleep(1.0)
-    t_cancel = time.monotonic()
+    t_cancel = time.time()
     cancel = wait_future(handle.cancel_goal_async(), 5.0) if handle else None
     res = wait_future(result, 5.0) if result else None
-    time.sleep(1.0)
-    with probe.lock:
-        after = [s for s in probe.states if s[0] >= t_cancel]
+    # The samples stamped in the 1.5 s after the cancel was sent (waiting for them to arrive).
+    after = probe.stamped_between(t_cancel, t_cancel + 1.5)
     moving = [s[0] for s in after if max(abs(v) for v in s[3]) > 0.01]
     t_rest = (moving[-1] - t_cancel) if moving else 0.0
-    held = np.abs(np.array(after[-1][2]) - np.array([s for s in after if s[0] >= after[-1][0] - 0.5][0][2])).max() if after else 1.0
+    late = [s for s in after if s[0] >= t_cancel + 1.0]
+    held = np.abs(np.array(late[-1][2]) - np.array(late[0][2])).max() if late else 1.0
     ok = cancel is not None and res is not None
     check("MoveTo cancel accepted (ERROR_NONE, one goal canceling), the result CANCELED with its reason",
           ok and cancel.return_code == CancelGoal.Response.ERROR_NONE and len(cancel.goals_canceling) == 1
@@ -514,7 +540,7 @@ def move_to_checks(probe):
           f"code {cancel.return_code}, status {res.status}, '{res.result.reason}'" if ok else "no answer")
     # The time scale ramps to 0 in 0.2 s (5/s) and the servo follows closely (measured: at rest
     # 0.19 and 0.20 s after the cancel); the bound is three times that.
-    check("after the cancel the measured arm is at rest within 0.6 s and holds (0.5 s later within 1e-5 rad)",
+    check("after the cancel the measured arm is at rest within 0.6 s and holds (from 1.0 to 1.5 s after it within 1e-5 rad)",
           t_rest <= 0.6 and held < 1e-5, f"last |q̇| > 0.01 rad/s {t_rest:.3f} s after the cancel, drift {held:.1e} rad")
 
     # Preempt: a second goal while the first runs; the first ends ABORTED naming the second.
