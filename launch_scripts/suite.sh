@@ -7,7 +7,7 @@ here="$(cd "$(dirname "$0")/.." && pwd)"
 config="${1:?usage: suite.sh CONFIG.yaml [ros-args...]}"
 shift
 [ -f "$config" ] || { echo "error: no parameter file '$config'" >&2; exit 2; }
-bin="$here/target/release"
+bin="${SUITE_BIN:-$here/target/release}"  # SUITE_BIN: another build's binaries
 nodes=(joint_servo kinematic_controller trajectory_generator manipulability_monitor)
 for n in "${nodes[@]}" send_goal; do
   if [ ! -x "$bin/$n" ]; then

@@ -5,8 +5,11 @@
 //! the controller (JointReference.header.stamp − reference_stamp, one host clock).
 //! Beside it, in the same run, a bare ros2-client ping-pong between two participants.
 //! Also reports each node's missed cycles (from its shutdown line) and resident memory.
+//! `--load N` runs N busy processes (a shell loop each) beside the chain for the whole run;
+//! `--realtime` starts the nodes with their real-time settings (SCHED_FIFO priority 80 for the
+//! loop, memory locked); `launch_scripts/latency_load.sh` alternates the two under load.
 //!
-//!   cargo bench -p suite_tests --bench latency -- --seconds 60
+//!   cargo bench -p suite_tests --bench latency -- --seconds 60 [--load 2] [--realtime]
 
 use std::time::{Duration, Instant};
 
@@ -88,9 +91,23 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse().ok())
         .unwrap_or(60.0);
+    let load: usize =
+        args.iter().position(|a| a == "--load").and_then(|i| args.get(i + 1)).and_then(|s| s.parse().ok()).unwrap_or(0);
+    let realtime = args.iter().any(|a| a == "--realtime");
     let domain = 71;
-    println!("latency benchmark: {seconds} s at 1 kHz on the planar 3R, ROS_DOMAIN_ID {domain}");
-    let mut suite = Suite::start("latency", "config/planar3r.yaml", domain, &[]);
+    println!(
+        "latency benchmark: {seconds} s at 1 kHz on the planar 3R, ROS_DOMAIN_ID {domain}, {load} busy processes beside it, real-time settings {}",
+        if realtime { "on" } else { "off" }
+    );
+    // The load: busy shell loops, in their own process group so that all of them stop with us.
+    let busy: Vec<std::process::Child> = (0..load)
+        .map(|_| {
+            use std::os::unix::process::CommandExt;
+            std::process::Command::new("sh").args(["-c", "while :; do :; done"]).process_group(0).spawn().unwrap()
+        })
+        .collect();
+    let rt_args: &[&str] = if realtime { &["-p", "realtime_priority:=80.0", "-p", "lock_memory:=true"] } else { &[] };
+    let mut suite = Suite::start("latency", "config/planar3r.yaml", domain, rt_args);
     let pids = suite.pids();
 
     // Goals back to back between two points, 2 s each, for the whole run.
@@ -153,6 +170,10 @@ fn main() {
     }
     let goals = driver.join().unwrap();
     suite.stop();
+    for mut b in busy {
+        let _ = b.kill();
+        let _ = b.wait();
+    }
     println!("goals sent: {goals}");
     if lat.is_empty() {
         println!("no joint references derived from a Cartesian reference were received");

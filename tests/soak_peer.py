@@ -1,9 +1,14 @@
 #!/usr/bin/env python3
-"""Soak (issue 5): runs the suite and sends goals back to back for SOAK_MINUTES (default 10) from
-one long-lived Cyclone DDS participant, alternating joint goals and Cartesian goals on the
-planar 3R. Every goal must be reached; each node's resident memory is sampled every 10 s and
-must not grow by more than SOAK_RSS_GROWTH (default 10 %) from the first minute to the end.
-Not part of the default test run (launch_scripts/soak.sh starts it)."""
+"""Soak (issues 5 and 17): runs the suite and sends goals back to back for SOAK_MINUTES (default
+10) from one long-lived Cyclone DDS participant, alternating joint goals and Cartesian goals on
+the planar 3R, while SOAK_PARTICIPANTS other participants (default 5 a minute) join and leave:
+each a process of its own, by turns a Cyclone DDS and an rclpy (Fast DDS) participant that reads
+/joint_states for a second, as `ros2 topic echo` does. Every goal must be answered and reached.
+Each node's resident memory is read once a minute; after SOAK_WARMUP_MIN minutes (default 5) a
+least-squares line through those samples gives each node's growth in KiB a minute, printed with
+the residual, and must stay under SOAK_MAX_SLOPE (default 5 KiB a minute, issue 17's bound).
+SOAK_BIN runs another build's binaries (an A/B on two domains). Not part of the default test run
+(launch_scripts/soak.sh starts it)."""
 import os, subprocess, sys, time
 from collections import Counter
 
@@ -18,17 +23,54 @@ from ros_types import GoalStatus, Header, JointState, Point, Pose, PoseStamped, 
 
 DOMAIN = int(os.environ.get("SOAK_DOMAIN", "77"))
 MINUTES = float(os.environ.get("SOAK_MINUTES", "10"))
-GROWTH = float(os.environ.get("SOAK_RSS_GROWTH", "0.10"))
+WARMUP = float(os.environ.get("SOAK_WARMUP_MIN", "5"))
+MAX_SLOPE = float(os.environ.get("SOAK_MAX_SLOPE", "5"))
+PARTICIPANTS = int(os.environ.get("SOAK_PARTICIPANTS", str(round(5 * MINUTES))))
 NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
-POSES = [(1.2, 1.0), (1.6, 0.4), (0.9, 1.5), (1.8, 0.9)]
-JOINTS = [[0.3, 0.6, 0.2], [1.0, -0.5, 0.8], [-0.2, 1.2, -0.6]]
+# Goals close to each other (moves of 0.1-0.2 m or rad), so that a goal with its answer lasts
+# under a second and an hour holds more than 3600 of them.
+POSES = [(1.5, 1.0), (1.6, 0.9), (1.5, 0.85), (1.6, 1.0)]
+JOINTS = [[0.4, 0.5, 0.35], [0.5, 0.4, 0.45], [0.35, 0.55, 0.3]]
+
+CYCLONE_PROBE = """
+import sys, time
+sys.path.insert(0, sys.argv[1])
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from peer_suite import reliable
+from ros_types import JointState
+dp = DomainParticipant(int(sys.argv[2]))
+r = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=reliable(10))
+n, end = 0, time.time() + 1.0
+while time.time() < end:
+    n += len(r.take(N=100)); time.sleep(0.01)
+sys.exit(0 if n > 0 else 1)
+"""
+RCLPY_PROBE = """
+import time, rclpy
+from sensor_msgs.msg import JointState
+rclpy.init()
+node = rclpy.create_node("soak_probe")
+got = []
+node.create_subscription(JointState, "/joint_states", got.append, 10)
+end = time.monotonic() + 1.0
+while time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+node.destroy_node()
+rclpy.shutdown()
+raise SystemExit(0 if got else 1)
+"""
 
 
 def rss_kib(pid):
-    with open(f"/proc/{pid}/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1])
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+    except FileNotFoundError:
+        pass
     return 0
 
 
@@ -43,8 +85,22 @@ def node_pids(suite_pid):
     return pids
 
 
+def fit(points):
+    """Least-squares line through (minute, KiB): (slope KiB/min, RMS residual KiB)."""
+    n = len(points)
+    mt = sum(t for t, _ in points) / n
+    mr = sum(r for _, r in points) / n
+    sxx = sum((t - mt) ** 2 for t, _ in points)
+    slope = sum((t - mt) * (r - mr) for t, r in points) / sxx
+    res = (sum((r - mr - slope * (t - mt)) ** 2 for t, r in points) / n) ** 0.5
+    return slope, res
+
+
 def main():
-    with running_suite(DOMAIN, "soak_suite.log") as (suite, _):
+    env_bin = os.environ.get("SOAK_BIN")
+    if env_bin:
+        os.environ["SUITE_BIN"] = env_bin
+    with running_suite(DOMAIN, f"soak_suite.{DOMAIN}.log") as (suite, _):
         return run(suite)
 
 
@@ -62,13 +118,28 @@ def run(suite):
     if len(pids) != len(NODES):
         print(f"error: found node processes {pids}", file=sys.stderr)
         return 2
+    here = os.path.dirname(os.path.abspath(__file__))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
     t0 = time.time()
-    outcomes, reasons, samples = Counter(), Counter(), []
-    next_sample, i = t0, 0
+    outcomes, samples, probes = Counter(), [], Counter()
+    next_sample, next_probe, i, k, running = t0, t0 + 5, 0, 0, []
+    probe_every = MINUTES * 60 / max(PARTICIPANTS, 1)
     while time.time() - t0 < MINUTES * 60:
-        if time.time() >= next_sample:
-            samples.append((time.time() - t0, {n: rss_kib(p) for n, p in pids.items()}))
-            next_sample += 10
+        now = time.time()
+        if now >= next_sample:
+            samples.append(((now - t0) / 60, {n: rss_kib(p) for n, p in pids.items()}))
+            print(f"  {(now - t0) / 60:5.1f} min  goals {i}  participants {k}  RSS KiB "
+                  + " ".join(f"{samples[-1][1][n]}" for n in NODES), flush=True)
+            next_sample += 60
+        if now >= next_probe and k < PARTICIPANTS:
+            code = CYCLONE_PROBE if k % 2 == 0 else RCLPY_PROBE
+            args = [sys.executable, "-c", code, here, str(DOMAIN)] if k % 2 == 0 else [sys.executable, "-c", code]
+            running.append((k % 2, subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)))
+            k += 1
+            next_probe += probe_every
+        for kind, p in [r for r in running if r[1].poll() is not None]:
+            probes[("cyclone", "rclpy")[kind] + (" saw joint_states" if p.returncode == 0 else " saw nothing")] += 1
+            running.remove((kind, p))
         stamp = Time(sec=3_000_000 + i, nanosec=0)
         hdr = Header(stamp=stamp, frame_id="base_link")
         if i % 2 == 0:
@@ -81,29 +152,32 @@ def run(suite):
             for s in status.take(N=1000):
                 if s.goal_stamp.sec == stamp.sec and s.state in (3, 4, 5):
                     answer = s
-            time.sleep(0.005)
+            time.sleep(0.002)
         state = {3: "reached", 4: "aborted", 5: "rejected", None: "no answer"}[answer.state if answer else None]
         outcomes[state] += 1
         if state != "reached":
-            reasons[answer.reason if answer else "timeout"] += 1
             print(f"goal {i}: {state} {answer.reason if answer else ''}", flush=True)
         if suite.poll() is not None:
             print(f"error: suite exited with {suite.returncode}", file=sys.stderr)
             break
         i += 1
-    samples.append((time.time() - t0, {n: rss_kib(p) for n, p in pids.items() if os.path.exists(f"/proc/{p}")}))
-    print(f"{i} goals in {(time.time() - t0) / 60:.1f} min: {dict(outcomes)}")
-    print("RSS (KiB) every 10 s:", "  ".join(NODES))
-    for t, r in samples:
-        print(f"  {t:6.0f} s  " + "  ".join(f"{r.get(n, 0):8d}" for n in NODES))
+    for kind, p in running:
+        p.wait(timeout=30)
+        probes[("cyclone", "rclpy")[kind] + (" saw joint_states" if p.returncode == 0 else " saw nothing")] += 1
+    samples.append(((time.time() - t0) / 60, {n: rss_kib(p) for n, p in pids.items()}))
+    print(f"{i} goals in {(time.time() - t0) / 60:.1f} min: {dict(outcomes)}; {k} participants joined and left: {dict(probes)}")
     ok = outcomes["reached"] == i and i > 0 and suite.poll() is None
-    base = next((r for t, r in samples if t >= 60), samples[0][1])
-    last = samples[-1][1]
+    after = [(t, r) for t, r in samples if t >= WARMUP]
+    if len(after) < 3:
+        print(f"soak: too short for a slope after the {WARMUP:g}-minute warm-up ({len(after)} samples)")
+        return 1
     for n in NODES:
-        g = (last.get(n, 0) - base[n]) / base[n]
-        print(f"{n}: {base[n]} KiB after the first minute, {last.get(n, 0)} KiB at the end ({100 * g:+.1f} %)")
-        ok &= g <= GROWTH
-    print("soak:", "PASS" if ok else "FAIL", f"(every goal reached and RSS growth <= {100 * GROWTH:.0f} %)")
+        slope, res = fit([(t, r[n]) for t, r in after])
+        print(f"{n}: {after[0][1][n]} KiB at {after[0][0]:.1f} min, {after[-1][1][n]} KiB at {after[-1][0]:.1f} min; "
+              f"slope {slope:+.2f} KiB/min over {len(after)} samples, residual {res:.1f} KiB")
+        ok &= slope < MAX_SLOPE
+    print("soak:", "PASS" if ok else "FAIL",
+          f"(every goal reached; after {WARMUP:g} min every node's RSS slope < {MAX_SLOPE:g} KiB/min)")
     return 0 if ok else 1
 
 

@@ -1,0 +1,192 @@
+#!/usr/bin/env python3
+"""Ten arms on one domain (issue 17): FLEET_ARMS (default 10) planar 3R suites, each in its own
+namespace /armK (`-r __ns:=/armK` on every node), on one DDS domain, judged by one outside Cyclone
+DDS participant:
+- discovery: seconds from the start until the peer has the arm's servo_status and the arm's
+  generator has matched the peer's goal writer;
+- idle cost: each node's CPU (utime + stime from /proc over FLEET_IDLE_S seconds, default 20) and
+  resident memory, with nothing outside reading the 1 kHz streams;
+- goals: one joint goal to every arm at once, each arm its own target; every goal must end
+  reached and every arm's measured joint_states must end at its own target (within 5 mrad);
+- cross-talk: zero goal_status samples on one arm's topic that answer another arm's goal, and
+  zero samples on the un-namespaced /joint_states.
+FLEET_BEFORE_BIN=DIR first measures one idle arm of that build and one of this build, by turns,
+twice (an A/B of the idle cost in one run). Not part of the default test run."""
+import os, signal, subprocess, sys, time
+
+from cyclonedds.core import Policy, Qos
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from peer_suite import ROOT, reliable  # noqa: E402
+from ros_types import GoalStatus, Header, JointState, NodeStatus, Time  # noqa: E402
+
+DOMAIN = int(os.environ.get("FLEET_DOMAIN", "79"))
+ARMS = int(os.environ.get("FLEET_ARMS", "10"))
+IDLE_S = float(os.environ.get("FLEET_IDLE_S", "20"))
+NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
+TICK = os.sysconf("SC_CLK_TCK")
+
+
+def start_arm(ns, bin_dir, domain, log_name):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), SUITE_BIN=bin_dir)
+    with open(os.path.join(ROOT, "target", log_name), "w") as log:
+        return subprocess.Popen(["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"),
+                                 os.path.join(ROOT, "config", "planar3r.yaml"), "-r", f"__ns:={ns}"],
+                                env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def stop(suites):
+    for s in suites:
+        try:
+            os.killpg(s.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+    for s in suites:
+        try:
+            s.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(s.pid, signal.SIGKILL)
+
+
+def node_pids(suite_pid):
+    out = subprocess.run(["pgrep", "-P", str(suite_pid), "-a"], capture_output=True, text=True).stdout
+    pids = {}
+    for line in out.splitlines():
+        pid, cmd = line.split(" ", 1)
+        for n in NODES:
+            if cmd.split()[0].endswith("/" + n):
+                pids[n] = int(pid)
+    return pids
+
+
+def cpu_ticks(pid):
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return int(fields[11]) + int(fields[12])  # utime, stime
+
+
+def rss_kib(pid):
+    with open(f"/proc/{pid}/status") as f:
+        return next(int(l.split()[1]) for l in f if l.startswith("VmRSS:"))
+
+
+def idle_cost(pid_sets, seconds):
+    """% of one core per node over `seconds`, for each {node: pid} in pid_sets."""
+    before = [{n: cpu_ticks(p) for n, p in pids.items()} for pids in pid_sets]
+    time.sleep(seconds)
+    after = [{n: cpu_ticks(p) for n, p in pids.items()} for pids in pid_sets]
+    return [{n: 100.0 * (a[n] - b[n]) / TICK / seconds for n in a} for a, b in zip(after, before)]
+
+
+def wait_for_nodes(suite, timeout=20):
+    end = time.time() + timeout
+    while time.time() < end:
+        pids = node_pids(suite.pid)
+        if len(pids) == len(NODES):
+            return pids
+        time.sleep(0.1)
+    return node_pids(suite.pid)
+
+
+def ab_idle(before_bin, after_bin):
+    """One idle arm of each build by turns, twice: % of a core per arm."""
+    rows = []
+    for rnd in range(2):
+        for label, b in (("before", before_bin), ("after", after_bin)):
+            s = start_arm("/ab", b, DOMAIN + 1, f"fleet_ab_{label}.log")
+            try:
+                pids = wait_for_nodes(s)
+                time.sleep(5)
+                cost = idle_cost([pids], IDLE_S)[0]
+                rows.append((label, rnd, cost))
+                print(f"  idle arm, {label} build, round {rnd + 1}: " + "  ".join(f"{n} {cost[n]:.1f} %" for n in NODES)
+                      + f"  total {sum(cost.values()):.1f} % of a core", flush=True)
+            finally:
+                stop([s])
+    for label in ("before", "after"):
+        tot = sorted(sum(c.values()) for l, _, c in rows if l == label)
+        print(f"A/B idle arm: {label} {', '.join(f'{t:.1f}' for t in tot)} % of a core")
+    return rows
+
+
+def main():
+    here_bin = os.path.join(ROOT, "target", "release")
+    if os.environ.get("FLEET_BEFORE_BIN"):
+        ab_idle(os.environ["FLEET_BEFORE_BIN"], here_bin)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    t0 = time.time()
+    suites = [start_arm(f"/arm{k}", here_bin, DOMAIN, f"fleet_arm{k}.log") for k in range(ARMS)]
+    try:
+        return run(suites, t0)
+    finally:
+        stop(suites)
+
+
+def run(suites, t0):
+    dp = DomainParticipant(DOMAIN)
+    rel = reliable(50)
+    fast = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1),
+               Policy.DataRepresentation(use_cdrv0_representation=True))
+    status = [DataReader(dp, Topic(dp, f"rt/arm{k}/servo_status", NodeStatus), qos=rel) for k in range(ARMS)]
+    goals = [DataWriter(dp, Topic(dp, f"rt/arm{k}/goal_joints", JointState), qos=reliable(100)) for k in range(ARMS)]
+    answers = [DataReader(dp, Topic(dp, f"rt/arm{k}/goal_status", GoalStatus), qos=reliable(1000)) for k in range(ARMS)]
+    found = [None] * ARMS
+    end = time.time() + 60
+    while time.time() < end and None in found:
+        for k in range(ARMS):
+            if found[k] is None and status[k].take(N=100) and goals[k].get_matched_subscriptions():
+                found[k] = time.time() - t0
+        time.sleep(0.02)
+    for k in range(ARMS):
+        print(f"arm{k}: discovered in {found[k]:.2f} s" if found[k] is not None else f"arm{k}: NOT discovered in 60 s")
+    pids = [node_pids(s.pid) for s in suites]
+    time.sleep(3)
+    cost = idle_cost(pids, IDLE_S)
+    rss = [{n: rss_kib(p) for n, p in ps.items()} for ps in pids]
+    print(f"idle cost over {IDLE_S:g} s (% of one core; RSS MiB):")
+    for k in range(ARMS):
+        print(f"  arm{k}: " + "  ".join(f"{n} {cost[k].get(n, 0):.1f}" for n in NODES)
+              + f"  total {sum(cost[k].values()):.1f} %  RSS {sum(rss[k].values()) / 1024:.1f} MiB")
+    per_arm = [sum(c.values()) for c in cost]
+    print(f"idle: {sum(per_arm):.1f} % of one core for {ARMS} arms, {sum(per_arm) / ARMS:.1f} % an arm "
+          f"(min {min(per_arm):.1f}, max {max(per_arm):.1f}); machine has {os.cpu_count()} cores")
+    states = [DataReader(dp, Topic(dp, f"rt/arm{k}/joint_states", JointState), qos=fast) for k in range(ARMS)]
+    stray = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=fast)
+    time.sleep(2)
+    targets = [[0.3 + 0.08 * k, 0.6 - 0.05 * k, 0.2 + 0.03 * k] for k in range(ARMS)]
+    sent = time.time()
+    for k in range(ARMS):
+        hdr = Header(stamp=Time(sec=5_000_000 + k, nanosec=0), frame_id="")
+        goals[k].write(JointState(header=hdr, name=["joint1", "joint2", "joint3"], position=targets[k], velocity=[], effort=[]))
+    result, cross, ok = [None] * ARMS, 0, True
+    end = time.time() + 60
+    while time.time() < end and None in result:
+        for k in range(ARMS):
+            for s in answers[k].take(N=1000):
+                if s.goal_stamp.sec != 5_000_000 + k:
+                    cross += 1
+                elif s.state in (3, 4, 5) and result[k] is None:
+                    result[k] = ({3: "reached", 4: "aborted", 5: "rejected"}[s.state], s.reason, time.time() - sent)
+        time.sleep(0.01)
+    time.sleep(0.5)
+    for k in range(ARMS):
+        last = states[k].take(N=100)
+        q = list(last[-1].position) if last else None
+        err = max(abs(a - b) for a, b in zip(q, targets[k])) if q else float("inf")
+        r = result[k] or ("no answer", "", 0.0)
+        print(f"arm{k}: goal {r[0]} {r[1]} after {r[2]:.2f} s; measured q {['%.4f' % v for v in q] if q else None}, "
+              f"largest error to its own target {err * 1e3:.2f} mrad")
+        ok &= r[0] == "reached" and err < 5e-3 and found[k] is not None
+    n_stray = len(stray.take(N=1000))
+    print(f"cross-talk: {cross} goal_status samples answering another arm's goal, {n_stray} samples on /joint_states")
+    ok &= cross == 0 and n_stray == 0 and all(s.poll() is None for s in suites)
+    print("fleet:", "PASS" if ok else "FAIL", f"({ARMS} arms: every arm discovered and its goal reached at its own target, no cross-talk)")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
