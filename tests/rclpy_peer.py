@@ -12,6 +12,7 @@ import numpy as np
 import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
+from rclpy._rclpy_pybind11 import InvalidHandle
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
@@ -190,7 +191,19 @@ def run(start):
     # One executor thread: rclpy's multi-threaded executor cannot keep up with 1 kHz here.
     executor = SingleThreadedExecutor()
     executor.add_node(probe)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+    # Destroying a subscription while this thread spins can raise InvalidHandle inside spin()
+    # (seen once in CI), which would end the thread; spin() is entered again then.
+    spinning = [True]
+
+    def spin():
+        while spinning[0]:
+            try:
+                executor.spin()
+                return
+            except InvalidHandle:
+                continue
+
+    spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
 
     # The graph: every node of the suite visible, as `ros2 node list` shows it.
@@ -467,6 +480,7 @@ def run(start):
     check(f"measured joint speeds within the URDF limit ({VMAX} rad/s, 1 %) throughout", vpeak <= VMAX * 1.01, f"peak {vpeak:.3f} rad/s")
     check("no joint past its position limit", qpeak <= QMAX, f"largest |q| {qpeak:.4f}")
     check("no QoS incompatibility reported to rclpy", not probe.incompatible, probe.incompatible or "none")
+    spinning[0] = False
     executor.shutdown(timeout_sec=2.0)
     spinner.join(timeout=2.0)
     probe.destroy_node()
