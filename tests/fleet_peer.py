@@ -21,13 +21,12 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_suite import ROOT, reliable  # noqa: E402
+from peer_suite import NODES, ROOT, node_pids, reliable  # noqa: E402
 from ros_types import GoalStatus, Header, JointState, NodeStatus, Time  # noqa: E402
 
 DOMAIN = int(os.environ.get("FLEET_DOMAIN", "79"))
 ARMS = int(os.environ.get("FLEET_ARMS", "10"))
 IDLE_S = float(os.environ.get("FLEET_IDLE_S", "20"))
-NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
 TICK = os.sysconf("SC_CLK_TCK")
 
 
@@ -50,17 +49,6 @@ def stop(suites):
             s.wait(timeout=10)
         except subprocess.TimeoutExpired:
             os.killpg(s.pid, signal.SIGKILL)
-
-
-def node_pids(suite_pid):
-    out = subprocess.run(["pgrep", "-P", str(suite_pid), "-a"], capture_output=True, text=True).stdout
-    pids = {}
-    for line in out.splitlines():
-        pid, cmd = line.split(" ", 1)
-        for n in NODES:
-            if cmd.split()[0].endswith("/" + n):
-                pids[n] = int(pid)
-    return pids
 
 
 def cpu_ticks(pid):

@@ -56,6 +56,21 @@ def running_suite(domain, log_name, extra_args=()):
             os.killpg(suite.pid, signal.SIGKILL)
 
 
+NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
+
+
+def node_pids(suite_pid):
+    """{node name: pid} of the suite's node processes, the children of suite.sh's `suite_pid`."""
+    out = subprocess.run(["pgrep", "-P", str(suite_pid), "-a"], capture_output=True, text=True).stdout
+    pids = {}
+    for line in out.splitlines():
+        pid, cmd = line.split(" ", 1)
+        for n in NODES:
+            if cmd.split()[0].endswith("/" + n):
+                pids[n] = int(pid)
+    return pids
+
+
 def call(node, srv_type, name, request, timeout=5.0):
     """An rclpy service call from a node spun by another thread: the response, or None when the
     service is not there or does not answer within `timeout` s."""

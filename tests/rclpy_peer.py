@@ -94,12 +94,7 @@ class Probe(Node):
     def stamped_between(self, t0, t1, timeout=5.0):
         """The joint_states stamped in [t0, t1], once one stamped after t1 has arrived (or after
         `timeout` s, with what has)."""
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            with self.lock:
-                if self.states and self.states[-1][0] > t1:
-                    break
-            time.sleep(0.01)
+        wait_for(lambda: self.states and self.states[-1][0] > t1, timeout)
         with self.lock:
             return [s for s in self.states if t0 <= s[0] <= t1]
 
@@ -128,6 +123,13 @@ class Probe(Node):
                         return np.array(self.states[-1][2])
             time.sleep(0.01)
         return self.q()
+
+
+def wait_for(condition, timeout=5.0):
+    """Polls `condition` every 10 ms until it holds or `timeout` s have passed."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not condition():
+        time.sleep(0.01)
 
 
 def stamp_s(stamp):
@@ -300,9 +302,8 @@ def run(start):
     q = probe.wait_still(10.0, moving_from=probe.q())
     # The references this executor has not yet reached are read before the subscription goes:
     # up to one stamped after the measured rest.
-    end, rest = time.monotonic() + 5.0, probe.states[-1][0]
-    while time.monotonic() < end and not (probe.references and stamp_s(probe.references[-1].header.stamp) > rest):
-        time.sleep(0.01)
+    rest = probe.states[-1][0]
+    wait_for(lambda: probe.references and stamp_s(probe.references[-1].header.stamp) > rest)
     probe.destroy_subscription(ref_sub)
     err = np.linalg.norm(tip(q) - [1.2, 1.0])
     check("PoseStamped goal from rclpy reached (measured tip)", err < 1e-3, f"{err * 1e3:.3f} mm from (1.2, 1.0)")
@@ -386,9 +387,7 @@ def run(start):
     t_end = time.time()
     q_back = probe.wait_still(5.0, since=t_end)
     pushed = probe.stamped_between(t_push, t_end + 0.5)
-    end = time.monotonic() + 5.0
-    while time.monotonic() < end and not (probe.wrenches and probe.wrenches[-1][0] > t_end + 0.5):
-        time.sleep(0.01)
+    wait_for(lambda: probe.wrenches and probe.wrenches[-1][0] > t_end + 0.5)
     during = [(t, m) for t, m in probe.wrenches if t_push + 0.1 < t < t_end - 0.05]
     after = [m for t, m in probe.wrenches if t > t_end + 0.3]
 

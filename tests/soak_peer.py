@@ -18,7 +18,7 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_suite import reliable, running_suite  # noqa: E402
+from peer_suite import NODES, node_pids, reliable, running_suite  # noqa: E402
 from ros_types import GoalStatus, Header, JointState, Point, Pose, PoseStamped, Quaternion, Time  # noqa: E402
 
 DOMAIN = int(os.environ.get("SOAK_DOMAIN", "77"))
@@ -26,7 +26,6 @@ MINUTES = float(os.environ.get("SOAK_MINUTES", "10"))
 WARMUP = float(os.environ.get("SOAK_WARMUP_MIN", "5"))
 MAX_SLOPE = float(os.environ.get("SOAK_MAX_SLOPE", "5"))
 PARTICIPANTS = int(os.environ.get("SOAK_PARTICIPANTS", str(round(5 * MINUTES))))
-NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
 # Goals close to each other (moves of 0.1-0.2 m or rad), so that a goal with its answer lasts
 # under a second and an hour holds more than 3600 of them.
 POSES = [(1.5, 1.0), (1.6, 0.9), (1.5, 0.85), (1.6, 1.0)]
@@ -72,17 +71,6 @@ def rss_kib(pid):
     except FileNotFoundError:
         pass
     return 0
-
-
-def node_pids(suite_pid):
-    out = subprocess.run(["pgrep", "-P", str(suite_pid), "-a"], capture_output=True, text=True).stdout
-    pids = {}
-    for line in out.splitlines():
-        pid, cmd = line.split(" ", 1)
-        for n in NODES:
-            if cmd.split()[0].endswith("/" + n):
-                pids[n] = int(pid)
-    return pids
 
 
 def fit(points):
