@@ -20,7 +20,7 @@ use manipulator_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension,
 use node_logic::joint_servo::{JointCommand, JointServo};
 use suite_ros::convert::{by_joint_name, frame_wrench};
 use suite_ros::fail;
-use suite_ros::node::{stream_pub_qos, stream_qos, take_latest, NodeSetup};
+use suite_ros::node::{stream_pub_qos, stream_qos, take_latest, NodeSetup, OnDemandPublisher};
 use suite_ros::status::StatusPublisher;
 
 fn main() {
@@ -37,8 +37,11 @@ fn main() {
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let cmd_sub = node.subscription::<JointReference>("joint_command", stream_qos()).unwrap_or_else(|e| fail(e));
     let state_pub = node.publisher::<JointState>("joint_states", stream_pub_qos()).unwrap_or_else(|e| fail(e));
-    let volt_pub = node.publisher("motor/voltage", stream_pub_qos()).unwrap_or_else(|e| fail(e));
-    let curr_pub = node.publisher("motor/current", stream_pub_qos()).unwrap_or_else(|e| fail(e));
+    // Diagnostics, mostly unread: sent only while something subscribes.
+    let mut volt_pub =
+        OnDemandPublisher::new(node.publisher("motor/voltage", stream_pub_qos()).unwrap_or_else(|e| fail(e)));
+    let mut curr_pub =
+        OnDemandPublisher::new(node.publisher("motor/current", stream_pub_qos()).unwrap_or_else(|e| fail(e)));
     let status_pub = StatusPublisher::new(&mut node, "servo_status").unwrap_or_else(|e| fail(e));
     let wrench_pub = node.publisher::<WrenchStamped>("wrench", stream_pub_qos()).unwrap_or_else(|e| fail(e));
     let push_sub = node.subscription::<WrenchStamped>("external_wrench", stream_qos()).unwrap_or_else(|e| fail(e));
@@ -48,7 +51,7 @@ fn main() {
     let name_refs: Vec<&str> = model.joint_names().collect();
     let labels = names.join(",");
     let (cycles, missed) = node.run_at(rate, |tick| {
-        let command = take_latest(&cmd_sub).map(|c| decode(&name_refs, c));
+        let command = take_latest(&cmd_sub).map(|c| decode(&name_refs, c, tick.stamp.seconds()));
         let t = tick.t;
         if let Some(push) = take_latest(&push_sub) {
             let push = frame_wrench(&base, &tip, None, &push, "external_wrench");
@@ -63,8 +66,8 @@ fn main() {
             log::warn!("joint_states not published: {e:?}");
         }
         if let (Some(v), Some(c)) = (out.voltage, out.current) {
-            let _ = volt_pub.publish(array(&labels, v));
-            let _ = curr_pub.publish(array(&labels, c));
+            volt_pub.publish(&node, || array(&labels, v));
+            curr_pub.publish(&node, || array(&labels, c));
         }
         if let Some(w) = out.wrench {
             let header = Header { stamp: tick.stamp, frame_id: tip.clone() };
@@ -84,8 +87,9 @@ fn main() {
     );
 }
 
-/// A JointReference in the model's joint order; q̈* is optional (empty: feedforward zero).
-fn decode(names: &[&str], c: JointReference) -> Result<JointCommand, String> {
+/// A JointReference in the model's joint order, with its age at the cycle stamped `now` (s);
+/// q̈* is optional (empty: feedforward zero).
+fn decode(names: &[&str], c: JointReference, now: f64) -> Result<JointCommand, String> {
     let position = by_joint_name(names, &c.name, &c.position, "joint_command position")?;
     let velocity = by_joint_name(names, &c.name, &c.velocity, "joint_command velocity")?;
     let acceleration = if c.acceleration.is_empty() {
@@ -93,7 +97,7 @@ fn decode(names: &[&str], c: JointReference) -> Result<JointCommand, String> {
     } else {
         by_joint_name(names, &c.name, &c.acceleration, "joint_command acceleration")?
     };
-    Ok(JointCommand { position, velocity, acceleration })
+    Ok(JointCommand { position, velocity, acceleration, age: now - c.header.stamp.seconds() })
 }
 
 fn to_wrench(w: &[f64; 6]) -> Wrench {

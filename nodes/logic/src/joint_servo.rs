@@ -35,6 +35,15 @@ pub const HOLD_PERIODS: usize = 10;
 
 /// A held reference is not accelerated beyond this share of the joint's URDF speed.
 const HOLD_SPEED_SHARE: f64 = 0.95;
+/// The oldest command age (in periods) the reference is moved on by. The servo's and the
+/// controller's 1 kHz loops run at independent phases, so the newest command a cycle finds is
+/// sometimes one period older than the last one's; taken as it is, q* then jumps back or
+/// forward by q̇*·T (3 mrad at 3 rad/s), and the servo's velocity overshoots: a fresh-clone CI
+/// run on a loaded 2-vCPU VM measured a joint at 1.049 of its URDF speed against 0.99 on a quiet
+/// one. An age beyond this bound (or below 0) is an unset stamp or a skewed clock rather than a
+/// late sample: such a command is taken as it is.
+pub const MAX_COMMAND_AGE_PERIODS: f64 = 5.0;
+
 /// Periods a late cycle catches up on a simulated plant; a longer pause (a stopped process) is
 /// not replayed, the time is dropped and counted in [`JointServo::dropped_time`].
 pub const CATCH_UP_PERIODS: usize = 50;
@@ -75,6 +84,9 @@ pub struct JointCommand {
     pub position: Vec<f64>,
     pub velocity: Vec<f64>,
     pub acceleration: Vec<f64>,
+    /// Seconds from the command's stamp to the servo's cycle (0 when unknown): the reference is
+    /// moved on along q̇* and q̈* by it when it lies within [`MAX_COMMAND_AGE_PERIODS`].
+    pub age: f64,
 }
 
 /// What one cycle produced.
@@ -513,9 +525,17 @@ impl JointServo {
             }
             approach
         } else if within {
+            // An unset stamp (a tool's zero) or a skewed clock gives an age outside the bound.
+            let age = if (0.0..=MAX_COMMAND_AGE_PERIODS * dt_cycle).contains(&cmd.age) { cmd.age } else { 0.0 };
             self.q_ref = cmd.position;
             self.qd_ref = cmd.velocity;
             self.qdd_ref = cmd.acceleration;
+            // Where the command's trajectory is at this cycle, never past a position limit.
+            for (j, jm) in self.model.joints.iter().enumerate() {
+                let (v, a) = (self.qd_ref[j], self.qdd_ref[j]);
+                self.q_ref[j] = (self.q_ref[j] + v * age + 0.5 * a * age * age).clamp(jm.lower, jm.upper);
+                self.qd_ref[j] = v + a * age;
+            }
             self.braking = false;
             self.holding = false;
             self.approaching = false;

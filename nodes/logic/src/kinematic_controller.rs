@@ -431,7 +431,7 @@ impl KinematicController {
                 self.anchor = None;
                 let reference = match (s, &self.cart, &self.jog) {
                     (Source::Cartesian, Some(c), _) => {
-                        let mut r = self.offset_reference(c.1.reference);
+                        let mut r = self.offset_reference(extrapolated(c.1.reference, now - c.0));
                         if let Some(f) = self.force.as_mut() {
                             f.apply(&mut r, Some(c.1.goal_id));
                         }
@@ -506,4 +506,25 @@ impl KinematicController {
             }
         }
     }
+}
+
+/// A reference `age` s after the cycle that took it, moved on along its twist (first-order
+/// hold). Cycles without a new sample happen when the generator or its sample is late (a loaded
+/// 2-vCPU VM: 1 % of the cycles found a sample 6 to 22 ms old); held still, the pose error
+/// grows by v·age and the pose gain turns it into a velocity jump when the next sample comes
+/// (a joint's q̇* stepped by 0.6 rad/s in one period, past its acceleration bound).
+pub fn extrapolated(r: CartesianReference, age: f64) -> CartesianReference {
+    if age <= 0.0 {
+        return r;
+    }
+    let mut out = r;
+    for i in 0..3 {
+        out.pose.pos[i] += r.twist[i] * age;
+    }
+    let w = nalgebra::Vector3::new(r.twist[3], r.twist[4], r.twist[5]);
+    let angle = w.norm() * age;
+    if angle > 0.0 {
+        out.pose.rot = axis_angle_matrix(&w.normalize(), angle) * r.pose.rot;
+    }
+    out
 }

@@ -26,7 +26,7 @@ fn servo(contact: ContactWorld) -> (RobotModel, JointServo) {
 }
 
 fn hold() -> Option<Result<JointCommand, String>> {
-    Some(Ok(JointCommand { position: Q0.to_vec(), velocity: vec![0.0; 3], acceleration: vec![0.0; 3] }))
+    Some(Ok(JointCommand { position: Q0.to_vec(), velocity: vec![0.0; 3], acceleration: vec![0.0; 3], age: 0.0 }))
 }
 
 fn tip(model: &RobotModel, q: &[f64]) -> (Vector3<f64>, Matrix3<f64>, KinematicsData) {
@@ -273,8 +273,9 @@ fn past_max_contact_force_the_servo_backs_off_holds_and_takes_only_commands_away
     let j = kin0.jacobian.rows(0, 2).into_owned();
     let dir = j.pseudo_inverse(1e-12).unwrap() * nalgebra::Vector2::new(1.0, 0.0);
     let at = |k: i64| -> Vec<f64> { (0..3).map(|i| Q0[i] + dir[i] * 0.02 * k as f64 * DT).collect() };
-    let command =
-        |q: Vec<f64>| Some(Ok(JointCommand { position: q, velocity: vec![0.0; 3], acceleration: vec![0.0; 3] }));
+    let command = |q: Vec<f64>| {
+        Some(Ok(JointCommand { position: q, velocity: vec![0.0; 3], acceleration: vec![0.0; 3], age: 0.0 }))
+    };
     let (mut peak, mut faults, mut backed_at) = (0.0f64, 0, None);
     let mut k = 0i64;
     while k < 1500 {

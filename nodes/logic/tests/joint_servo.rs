@@ -30,7 +30,7 @@ fn servo(q0: &[f64]) -> (RobotModel, JointServo) {
 }
 
 fn cmd(q: &[f64], qd: &[f64]) -> Option<Result<JointCommand, String>> {
-    Some(Ok(JointCommand { position: q.to_vec(), velocity: qd.to_vec(), acceleration: vec![0.0; q.len()] }))
+    Some(Ok(JointCommand { position: q.to_vec(), velocity: qd.to_vec(), acceleration: vec![0.0; q.len()], age: 0.0 }))
 }
 
 /// Steps the servo with no command for `cycles` cycles from cycle `k`; returns the statuses seen.
@@ -358,7 +358,12 @@ fn a_held_reference_stays_on_the_commanded_curve_and_is_not_sped_up_at_the_limit
         let (q, v) = at(k);
         s.step(
             k as f64 * DT,
-            Some(Ok(JointCommand { position: q.to_vec(), velocity: v.to_vec(), acceleration: vec![a, 5.0, 0.0] })),
+            Some(Ok(JointCommand {
+                position: q.to_vec(),
+                velocity: v.to_vec(),
+                acceleration: vec![a, 5.0, 0.0],
+                age: 0.0,
+            })),
         );
     }
     let (q_last, _) = at(k_cmd);
@@ -373,4 +378,61 @@ fn a_held_reference_stays_on_the_commanded_curve_and_is_not_sped_up_at_the_limit
         assert_eq!(r.1[1], v2, "held cycle {h}: joint 2 sped up to {}", r.1[1]);
         assert!((r.0[1] - (q_last[1] + v2 * h as f64 * DT)).abs() < 1e-12);
     }
+}
+
+/// The reference at each cycle when joint 1's commands (q0 + v·t at 2 rad/s, computed at
+/// `t_k − age`) arrive with ages alternating between 0.1 and 1.1 ms, as when two 1 kHz loops
+/// run nearly in phase on a loaded machine; `stamped` says whether the servo is told the age.
+fn jittered_reference(stamped: bool) -> Vec<(f64, f64)> {
+    let q0 = [0.3, 0.5, 0.3];
+    let v = 2.0;
+    let (_, mut s) = servo(&q0);
+    s.step(0.0, cmd(&q0, &[0.0; 3]));
+    let mut out = Vec::new();
+    let mut seed = 12345u32;
+    for k in 1..300u32 {
+        seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
+        let age = if (seed >> 16) & 1 == 0 { 0.1e-3 } else { 1.1e-3 };
+        let now = k as f64 * DT;
+        let tc = now - age;
+        let c = JointCommand {
+            position: vec![q0[0] + v * tc, q0[1], q0[2]],
+            velocity: vec![v, 0.0, 0.0],
+            acceleration: vec![0.0; 3],
+            age: if stamped { age } else { 0.0 },
+        };
+        s.step(now, Some(Ok(c)));
+        out.push((now, s.reference().0[0] - (q0[0] + v * now)));
+    }
+    out
+}
+
+#[test]
+fn a_command_is_moved_on_by_its_age_so_loop_phase_jitter_leaves_the_reference_smooth() {
+    let worst = |r: &[(f64, f64)]| r.iter().map(|e| e.1.abs()).fold(0.0, f64::max);
+    // Told the age, the reference is where the commanded trajectory is at each cycle.
+    let stamped = worst(&jittered_reference(true));
+    assert!(stamped < 1e-12, "reference off the command's trajectory by {stamped:e} rad");
+    // Without it, the reference jumps back and forth by v·T = 2 mrad: the jitter this removes.
+    let unstamped = jittered_reference(false);
+    let jumps = unstamped.windows(2).map(|w| (w[1].1 - w[0].1).abs()).fold(0.0, f64::max);
+    assert!(jumps > 1.9e-3, "the premise: unstamped jitter {jumps:e} rad");
+}
+
+#[test]
+fn a_command_with_an_implausible_age_is_taken_as_it_is() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (_, mut s) = servo(&q0);
+    s.step(0.0, cmd(&q0, &[0.0; 3]));
+    // A zero stamp from a tool (an age of decades), a stamp from the future, a NaN.
+    for (k, age) in [(1, 1.8e9), (2, -0.5), (3, f64::NAN), (4, 6e-3)] {
+        let c = JointCommand { position: q0.to_vec(), velocity: vec![1.0, 0.0, 0.0], acceleration: vec![0.0; 3], age };
+        s.step(k as f64 * DT, Some(Ok(c)));
+        assert_eq!(s.reference().0, &q0, "age {age}");
+    }
+    // Within the bound (5 periods): moved on.
+    let c =
+        JointCommand { position: q0.to_vec(), velocity: vec![1.0, 0.0, 0.0], acceleration: vec![0.0; 3], age: 4e-3 };
+    s.step(5.0 * DT, Some(Ok(c)));
+    assert!((s.reference().0[0] - (q0[0] + 4e-3)).abs() < 1e-12);
 }

@@ -2,6 +2,7 @@
 //! core's real redundancy resolver on the planar 3R.
 
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::RobotModel;
 use node_logic::kinematic_controller::{CartesianSample, ControllerInput, KinematicController, Source};
@@ -324,4 +325,58 @@ fn admittance_yields_to_a_measured_wrench_as_the_chosen_impedance_and_returns() 
     }
     let moved = q.iter().zip(&before).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(moved < 1e-9, "moved {moved:.2e} rad on a non-finite wrench");
+}
+
+/// q̇* of every cycle for a line along x at 0.3 m/s from the tip at Q0, with an ideal servo;
+/// with `gaps`, cycles 10 to 17 of every 25 get no sample (a late generator).
+fn line_with_gaps(gaps: bool) -> Vec<Vec<f64>> {
+    let (model, mut c) = controller();
+    c.step(0.0, state(&Q0));
+    let start = tip(&model, &Q0);
+    let mut q = Q0.to_vec();
+    let mut out = Vec::new();
+    for k in 1..=400u32 {
+        let t = k as f64 * DT;
+        let mut r = start;
+        r.pose.pos.x += 0.3 * t;
+        r.twist[0] = 0.3;
+        let late = gaps && (10..18).contains(&(k % 25));
+        let input = ControllerInput {
+            joint_state: Some(Ok(q.clone())),
+            cartesian: (!late).then_some(Ok(CartesianSample { reference: r, stamp: (k as i32, 0), goal_id: 1 })),
+            ..Default::default()
+        };
+        let o = c.step(t, input).unwrap();
+        assert_eq!(o.source, Some(Source::Cartesian), "cycle {k}");
+        q = o.position.to_vec();
+        out.push(o.velocity.to_vec());
+    }
+    out
+}
+
+#[test]
+fn cycles_without_a_new_sample_move_the_reference_on_along_its_twist() {
+    // On a straight line at constant speed the held sample moved on by its age is the sample that
+    // did not come: q̇* is the same as with every sample there.
+    let (full, gaps) = (line_with_gaps(false), line_with_gaps(true));
+    let diff = full.iter().zip(&gaps).map(|(a, b)| max_abs_difference(a, b)).fold(0.0, f64::max);
+    assert!(diff < 1e-9, "q̇* differs by {diff:e} rad/s with the gaps");
+    // The line does move the joints (the comparison is not of zeros).
+    assert!(full[200].iter().any(|v| v.abs() > 0.1), "{:?}", full[200]);
+}
+
+#[test]
+fn the_orientation_is_moved_on_by_the_angular_velocity_in_the_base_frame() {
+    use manipulator_core::spatial::axis_angle_matrix;
+    use node_logic::kinematic_controller::extrapolated;
+    let (model, _) = controller();
+    let mut r = tip(&model, &Q0);
+    r.pose.rot = axis_angle_matrix(&nalgebra::Vector3::x(), 0.4);
+    r.twist = [0.1, -0.2, 0.0, 0.0, 0.0, 2.0];
+    let e = extrapolated(r, 0.05);
+    let want = axis_angle_matrix(&nalgebra::Vector3::z(), 0.1) * r.pose.rot;
+    assert!((e.pose.rot - want).norm() < 1e-12, "{}", e.pose.rot);
+    assert!((e.pose.pos - r.pose.pos - nalgebra::Vector3::new(0.005, -0.01, 0.0)).norm() < 1e-15);
+    // A sample taken this cycle is used as it is.
+    assert_eq!(extrapolated(r, 0.0).pose, r.pose);
 }

@@ -551,3 +551,35 @@ where
         }
     }
 }
+
+/// A diagnostic stream published only while a subscription reads it (as rclcpp nodes do with
+/// `get_subscription_count`): serialising and sending an unread 1 kHz topic cost an idle servo
+/// about 4 % of a core on a 2-vCPU VM. The matched readers are looked up every
+/// [`ON_DEMAND_CHECK_PERIODS`] publishes, so a reader that joins waits at most that many periods.
+pub struct OnDemandPublisher<M: serde::Serialize> {
+    publisher: Publisher<M>,
+    until_check: u32,
+    read: bool,
+}
+
+/// Publishes between two lookups of an [`OnDemandPublisher`]'s readers (0.1 s at 1 kHz).
+pub const ON_DEMAND_CHECK_PERIODS: u32 = 100;
+
+impl<M: serde::Serialize> OnDemandPublisher<M> {
+    pub fn new(publisher: Publisher<M>) -> Self {
+        OnDemandPublisher { publisher, until_check: 0, read: false }
+    }
+
+    /// Publishes `make()` when the topic has a reader; `make` is not called otherwise.
+    pub fn publish(&mut self, node: &SuiteNode, make: impl FnOnce() -> M) {
+        if self.until_check == 0 {
+            self.read = self.publisher.get_subscription_count(&node.node) > 0;
+            self.until_check = ON_DEMAND_CHECK_PERIODS;
+        }
+        self.until_check -= 1;
+        if self.read {
+            // As the other diagnostics: a full writer history drops this sample, not the loop.
+            let _ = self.publisher.publish(make());
+        }
+    }
+}

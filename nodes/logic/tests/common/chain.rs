@@ -221,6 +221,7 @@ pub fn run_goal(
                 position: o.position.to_vec(),
                 velocity: o.velocity.to_vec(),
                 acceleration: o.acceleration.to_vec(),
+                age: 0.0,
             });
         }
         let g = gen.step(

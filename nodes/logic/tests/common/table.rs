@@ -100,6 +100,7 @@ impl Rig {
                 position: o.position.to_vec(),
                 velocity: o.velocity.to_vec(),
                 acceleration: o.acceleration.to_vec(),
+                age: 0.0,
             });
         }
         self.t += DT;
