@@ -350,7 +350,12 @@ def run(start):
     # the speed times the time the twists were sent plus the controller's jog_timeout (0.1 s),
     # within 20 %: the acceleration ramps take about 2 %, and a gap of more than jog_timeout
     # between two twists from this Python loop on a loaded machine pauses the jog (seen: 12 %).
-    p0 = tip(probe.q())
+    # Start and end are read by the samples' stamps: on a slow machine this executor can be
+    # a second behind the stream, and its newest sample then still shows the arm before the jog
+    # (a fresh-clone CI run measured "moved 0" and the next check's rest 55 mm off).
+    t_wall = time.time()
+    before = probe.stamped_between(t_wall - 0.2, t_wall, timeout=10.0)
+    p0 = tip(np.array(before[-1][2]) if before else probe.q())
     t0 = time.monotonic()
     while time.monotonic() - t0 < 1.0:
         t = Twist()
@@ -358,7 +363,7 @@ def run(start):
         probe.cmd_vel.publish(t)
         time.sleep(0.02)
     sent = time.monotonic() - t0
-    q = probe.wait_still(5.0)
+    q = probe.wait_still(10.0, since=time.time())
     d = tip(q) - p0
     want = 0.05 * (sent + 0.1)
     check("Twist on /cmd_vel jogs the tip along +y", abs(d[1] - want) < 0.2 * want and abs(d[0]) < 0.05 * want,
@@ -380,7 +385,7 @@ def run(start):
     # /wrench (1 kHz) only for the push checks, as /reference/cartesian above.
     wrench_sub = probe.create_subscription(WrenchStamped, "/wrench", lambda m: probe.wrenches.append((stamp_s(m.header.stamp), m)),
                                            1000, event_callbacks=probe.events)
-    q_rest = probe.wait_still(5.0)
+    q_rest = probe.wait_still(10.0, since=time.time())
     p_rest = tip(q_rest)
     t_push = time.time()
     push_for(0.5, 5.0, "base_link")
@@ -517,7 +522,7 @@ def move_to_checks(probe):
     target = [0.2, 0.6, 0.3]
     handle, result = send(target, 2.0, lambda m: fb.append((time.time(), m.feedback)))
     res = wait_future(result, 10.0) if result else None
-    q = probe.wait_still(5.0)
+    q = probe.wait_still(10.0, since=time.time())
     ok = handle is not None and handle.accepted and res is not None
     check("MoveTo joint goal accepted and SUCCEEDED with outcome REACHED, the measured joints at the goal",
           ok and res.status == ActionGoalStatus.STATUS_SUCCEEDED and res.result.outcome == MoveTo.Result.REACHED
@@ -561,7 +566,7 @@ def move_to_checks(probe):
     time.sleep(0.5)
     h2, r2 = send([0.3, 0.5, 0.3], 1.5)
     res1, res2 = (wait_future(r, 10.0) if r else None for r in (r1, r2))
-    q = probe.wait_still(5.0)
+    q = probe.wait_still(10.0, since=time.time())
     ok = res1 is not None and res2 is not None
     check("a new MoveTo goal preempts the running one: ABORTED 'preempted by goal N', the new one SUCCEEDED at its joints",
           ok and res1.status == ActionGoalStatus.STATUS_ABORTED and res1.result.reason == f"preempted by goal {res2.result.goal_id}"
