@@ -1,10 +1,18 @@
 #!/usr/bin/env bash
 # Starts the whole suite for CONFIG.yaml as four separate processes in the foreground and stops
 # them all on Ctrl-C or SIGTERM. Extra arguments go to every node's --ros-args.
-#   launch_scripts/suite.sh config/planar3r.yaml [-p name:=value ...]
+#   launch_scripts/suite.sh [--secure KEYSTORE] config/planar3r.yaml [-p name:=value ...]
+# --secure: SROS2 with the keystore of launch_scripts/keystore.sh, enforced (each node in its own
+# enclave, its fully qualified name); EXPERIMENTAL, see the README's "Security" section.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
-config="${1:?usage: suite.sh CONFIG.yaml [ros-args...]}"
+if [ "${1:-}" = "--secure" ]; then
+  keystore="${2:?--secure needs a keystore directory (launch_scripts/keystore.sh DIR makes one)}"
+  [ -d "$keystore/enclaves" ] || { echo "error: '$keystore' is not a keystore (no enclaves/)" >&2; exit 2; }
+  export ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce ROS_SECURITY_KEYSTORE="$(cd "$keystore" && pwd)"
+  shift 2
+fi
+config="${1:?usage: suite.sh [--secure KEYSTORE] CONFIG.yaml [ros-args...]}"
 shift
 [ -f "$config" ] || { echo "error: no parameter file '$config'" >&2; exit 2; }
 bin="${SUITE_BIN:-$here/target/release}"  # SUITE_BIN: another build's binaries

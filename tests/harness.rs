@@ -50,6 +50,8 @@ pub struct Suite {
     extra: Vec<String>,
     /// Network namespace per node (started with `ip netns exec`); absent: the test's own.
     netns: Vec<(String, String)>,
+    /// Environment of the nodes and of send_goal (the SROS2 variables of tests/security.rs).
+    env: Vec<(String, String)>,
 }
 
 pub const NODES: [&str; 4] = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"];
@@ -62,7 +64,24 @@ impl Suite {
 
     /// As [`Self::start`], with some nodes inside network namespaces: (node, namespace).
     pub fn start_in(tag: &str, config: &str, domain: u16, extra: &[&str], netns: &[(&str, &str)]) -> Suite {
+        Self::start_full(tag, config, domain, extra, netns, &[])
+    }
+
+    /// As [`Self::start`], with `env` set for the nodes and for this suite's send_goal runs.
+    pub fn start_env(tag: &str, config: &str, domain: u16, extra: &[&str], env: &[(&str, String)]) -> Suite {
+        Self::start_full(tag, config, domain, extra, &[], env)
+    }
+
+    fn start_full(
+        tag: &str,
+        config: &str,
+        domain: u16,
+        extra: &[&str],
+        netns: &[(&str, &str)],
+        env: &[(&str, String)],
+    ) -> Suite {
         let config = root().join(config);
+        let env = env.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
         let netns = netns.iter().map(|(n, ns)| (n.to_string(), ns.to_string())).collect();
         let mut s = Suite {
             children: Vec::new(),
@@ -71,6 +90,7 @@ impl Suite {
             tag: tag.to_string(),
             extra: extra.iter().map(|e| e.to_string()).collect(),
             netns,
+            env,
         };
         // Fresh logs for this run; a restart within the run appends to them.
         for n in NODES {
@@ -104,6 +124,7 @@ impl Suite {
             .arg("--params-file")
             .arg(&self.config)
             .args(&self.extra)
+            .envs(self.env.iter().map(|(k, v)| (k, v)))
             .env("ROS_DOMAIN_ID", self.domain.to_string())
             .stdout(Stdio::null())
             .stderr(log);
@@ -193,6 +214,7 @@ impl Suite {
             .arg("--params-file")
             .arg(&self.config)
             .args(ros_extra)
+            .envs(self.env.iter().map(|(k, v)| (k, v)))
             .env("ROS_DOMAIN_ID", self.domain.to_string())
             .output()
             .unwrap();

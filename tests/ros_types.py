@@ -141,3 +141,14 @@ class NodeStatus(IdlStruct, typename="manipulator_msgs::msg::dds_::NodeStatus_")
     time_scale: t.float64
     tracking_error: t.float64
     saturation: t.float64
+
+
+@dataclass
+class JointReference(IdlStruct, typename="manipulator_msgs::msg::dds_::JointReference_"):
+    header: Header
+    name: t.sequence[str]
+    position: t.sequence[t.float64]
+    velocity: t.sequence[t.float64]
+    acceleration: t.sequence[t.float64]
+    goal_id: t.uint32
+    reference_stamp: Time

@@ -19,6 +19,10 @@ python3 -c "import cyclonedds, numpy, pinocchio, rosbags, rclpy" || { echo "erro
 font=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
 [ -f "$font" ] || { apt-get install -y -qq fonts-dejavu-core >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq fonts-dejavu-core >/dev/null; }; }
 [ -f "$font" ] || { echo "error: no $font after installing fonts-dejavu-core" >&2; exit 2; }
+# DDS Security (SROS2) links OpenSSL through the openssl crate: Debian's libssl-dev if missing.
+pkg-config --exists openssl 2>/dev/null || { apt-get install -y -qq libssl-dev pkg-config >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq libssl-dev pkg-config >/dev/null; }; }
+pkg-config --exists openssl || { echo "error: no OpenSSL development files (pkg-config openssl) after installing libssl-dev" >&2; exit 2; }
+command -v openssl >/dev/null || { echo "error: the openssl command (tests/security.rs makes its keystores with launch_scripts/keystore.sh) is missing" >&2; exit 2; }
 # Formatting and lints first (CI's rules: rustfmt.toml, clippy with warnings as errors).
 lint_pass=0 lint_fail=0
 if cargo fmt --all --check >/dev/null; then lint_pass=$((lint_pass + 1)); else echo "FAIL cargo fmt --all --check (run cargo fmt --all)"; lint_fail=$((lint_fail + 1)); fi

@@ -1,5 +1,5 @@
 //! `--ros-args` handling: `--params-file F`, `-p name:=value`, `-r from:=to`, `-r __ns:=/ns`,
-//! `-r __node:=name`, `--log-level L`; everything before `--ros-args` (or after `--`) is the
+//! `-r __node:=name`, `--log-level L`, `--enclave E`; everything before `--ros-args` (or after `--`) is the
 //! program's own arguments.
 
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -12,6 +12,8 @@ pub struct RosArgs {
     pub namespace: Option<String>,
     pub node_name: Option<String>,
     pub log_level: Option<String>,
+    /// `--enclave /name`: the SROS2 enclave (see `crate::security`).
+    pub enclave: Option<String>,
 }
 
 /// Splits `argv` (without the program name) into the program's arguments and the ROS ones.
@@ -50,6 +52,7 @@ pub fn split(argv: impl IntoIterator<Item = String>) -> Result<(Vec<String>, Ros
                 }
             }
             "--log-level" => ros.log_level = Some(value("--log-level")?),
+            "-e" | "--enclave" => ros.enclave = Some(value("--enclave")?),
             "--enable-rosout-logs" | "--disable-rosout-logs" | "--disable-stdout-logs" | "--enable-stdout-logs" => {}
             other => return Err(format!("--ros-args: unknown argument '{other}'")),
         }
@@ -74,6 +77,9 @@ mod tests {
         assert_eq!(ros.namespace.as_deref(), Some("/arm"));
         assert_eq!(ros.node_name.as_deref(), Some("ctl"));
         assert_eq!(ros.log_level.as_deref(), Some("debug"));
+        let (_, ros) = split(["--ros-args", "--enclave", "/operator"].map(String::from)).unwrap();
+        assert_eq!(ros.enclave.as_deref(), Some("/operator"));
+        assert!(split(["--ros-args", "-e"].map(String::from)).unwrap_err().contains("--enclave needs a value"));
         assert!(split(["--ros-args".to_string(), "-p".to_string(), "x".to_string()])
             .unwrap_err()
             .contains("name:=value"));

@@ -13,6 +13,7 @@ pub mod node;
 pub mod param_services;
 pub mod params;
 pub mod robot;
+pub mod security;
 pub mod status;
 
 pub use args::RosArgs;

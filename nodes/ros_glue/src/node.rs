@@ -210,8 +210,10 @@ impl NodeSetup {
                 .ok_or_else(|| format!("ROS_DOMAIN_ID must be 0..=232, got '{s}'"))?,
             _ => 0,
         };
-        let context = Context::with_options(ros2_client::ContextOptions::new().domain_id(domain))
-            .map_err(|e| format!("cannot start DDS on domain {domain}: {e:?}"))?;
+        // The default enclave: the node's fully qualified name.
+        let own =
+            if self.namespace == "/" { format!("/{}", self.name) } else { format!("{}/{}", self.namespace, self.name) };
+        let context = secure_context(domain, &own, self.ros.enclave.as_deref())?;
         // The parameter services are ours (crate::param_services): ros2-client's describe none.
         let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
         for (k, v) in self.params.declared() {
@@ -517,6 +519,41 @@ fn malformed(e: &dyn std::fmt::Debug) {
     if last.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
         *last = Some(Instant::now());
         log::warn!("dropped a malformed message ({count} so far): {e:?}");
+    }
+}
+
+/// The DDS context on `domain`, secured when the environment asks for it (see
+/// [`crate::security`]): under Enforce every failure is an error naming the enclave's file,
+/// under permissive a warning and an unsecured context.
+fn secure_context(domain: u16, fqn: &str, enclave: Option<&str>) -> Result<Context, String> {
+    let plain = || {
+        Context::with_options(ros2_client::ContextOptions::new().domain_id(domain))
+            .map_err(|e| format!("cannot start DDS on domain {domain}: {e:?}"))
+    };
+    let env = crate::security::SecurityEnv::from_process();
+    let Some(e) = crate::security::resolve(&env, enclave, fqn).map_err(|e| e.to_string())? else {
+        return plain();
+    };
+    let options = ros2_client::ContextOptions::new().domain_id(domain).enable_security(&e.dir, String::new());
+    match Context::with_options(options) {
+        Ok(c) => {
+            log::info!("security: enclave '{}' ({})", e.name, e.dir.display());
+            Ok(c)
+        }
+        Err(err) => {
+            let why = format!(
+                "security: enclave '{}': '{}' refused: {err:?}",
+                e.name,
+                crate::security::file_of(&e, &format!("{err:?}")).display()
+            );
+            match e.strategy {
+                crate::security::Strategy::Enforce => Err(format!("{why} (ROS_SECURITY_STRATEGY=Enforce)")),
+                crate::security::Strategy::Permissive => {
+                    log::warn!("{why}; running WITHOUT security (permissive)");
+                    plain()
+                }
+            }
+        }
     }
 }
 
