@@ -286,7 +286,6 @@ pub fn recorder(
 ) -> (Samples, StatusCodes, std::thread::JoinHandle<()>) {
     use manipulator_msgs::manipulator_msgs::NodeStatus;
     use manipulator_msgs::sensor_msgs::JointState;
-    use manipulator_msgs::RosMessage;
     use std::sync::atomic::Ordering;
     let samples: Samples = Default::default();
     let codes: std::sync::Arc<Mutex<Vec<(f64, u8)>>> = Default::default();
@@ -303,13 +302,8 @@ pub fn recorder(
             .unwrap();
         let qos =
             ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 });
-        let t_js = node
-            .create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos)
-            .unwrap();
-        let t_st =
-            node.create_topic(&ros2_client::Name::new("/", &topic).unwrap(), NodeStatus::type_name(), &qos).unwrap();
-        let js = node.create_subscription::<JointState>(&t_js, Some(qos.clone())).unwrap();
-        let st = node.create_subscription::<NodeStatus>(&t_st, Some(qos)).unwrap();
+        let js = subscribe::<JointState>(&mut node, "joint_states", &qos);
+        let st = subscribe::<NodeStatus>(&mut node, &topic, &qos);
         let t0 = epoch();
         while !stop.load(Ordering::SeqCst) {
             while let Ok(Some((m, _))) = js.take() {
@@ -341,7 +335,6 @@ pub fn command_recorder(
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
 ) -> (Commands, std::thread::JoinHandle<()>) {
     use manipulator_msgs::manipulator_msgs::JointReference;
-    use manipulator_msgs::RosMessage;
     let commands: Commands = Default::default();
     let c2 = commands.clone();
     let netns = netns.map(String::from);
@@ -358,11 +351,8 @@ pub fn command_recorder(
             .unwrap();
         // The servo's QoS (suite_ros::node::stream_qos, best effort): what the servo is sent,
         // not the reliable writer's backlog a reliable reader would be given after a cut.
-        let qos = ros2_client::QosProfile::subscription_default();
-        let topic = node
-            .create_topic(&ros2_client::Name::new("/", "joint_command").unwrap(), JointReference::type_name(), &qos)
-            .unwrap();
-        let sub = node.create_subscription::<JointReference>(&topic, Some(qos)).unwrap();
+        let sub =
+            subscribe::<JointReference>(&mut node, "joint_command", &ros2_client::QosProfile::subscription_default());
         while !stop.load(std::sync::atomic::Ordering::SeqCst) {
             while let Ok(Some((m, _))) = sub.take() {
                 c2.lock().unwrap().push((epoch().elapsed().as_secs_f64(), m.position));
@@ -391,6 +381,19 @@ pub fn speed(sample: &(f64, Vec<f64>, Vec<f64>)) -> f64 {
 /// Largest change of any joint between consecutive samples.
 pub fn worst_step(samples: &[(f64, Vec<f64>, Vec<f64>)]) -> f64 {
     samples.windows(2).map(|w| manipulator_core::linalg::max_abs_difference(&w[0].1, &w[1].1)).fold(0.0f64, f64::max)
+}
+
+/// A subscription of a test participant's `node` to `topic` of the root namespace.
+pub fn subscribe<M>(
+    node: &mut ros2_client::Node,
+    topic: &str,
+    qos: &ros2_client::QosProfile,
+) -> ros2_client::Subscription<M>
+where
+    M: manipulator_msgs::RosMessage + serde::de::DeserializeOwned + 'static,
+{
+    let t = node.create_topic(&ros2_client::Name::new("/", topic).unwrap(), M::type_name(), qos).unwrap();
+    node.create_subscription::<M>(&t, Some(qos.clone())).unwrap()
 }
 
 /// An independent probe of machine stalls: a thread of the test process that sleeps 1 ms at a

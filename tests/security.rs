@@ -53,11 +53,7 @@ fn secured_listener(
         let mut node = ctx
             .new_node(ros2_client::NodeName::new("/", "security_check").unwrap(), ros2_client::NodeOptions::new())
             .unwrap();
-        let qos = ros2_client::QosProfile::publisher_default();
-        let t = node
-            .create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos)
-            .unwrap();
-        let sub = node.create_subscription::<JointState>(&t, Some(qos)).unwrap();
+        let sub = subscribe::<JointState>(&mut node, "joint_states", &ros2_client::QosProfile::publisher_default());
         while !stop.load(Ordering::SeqCst) {
             while let Ok(Some((m, _))) = sub.take() {
                 seen2.lock().unwrap().push((Instant::now(), m.position));
