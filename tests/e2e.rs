@@ -251,6 +251,9 @@ fn a_goal_during_motion_replans_smoothly() {
     let suite = Suite::start("replan", "config/planar3r.yaml", 68, &[]);
     // Listen to the reference stream with our own node.
     let domain = suite.domain;
+    // When the first goal's reference began streaming (its first sample's arrival).
+    let began: std::sync::Arc<std::sync::Mutex<Option<Instant>>> = Default::default();
+    let began2 = began.clone();
     let listener = std::thread::spawn(move || {
         let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
         let mut node = ctx
@@ -270,6 +273,9 @@ fn a_goal_during_motion_replans_smoothly() {
         let t = Instant::now();
         while t.elapsed() < Duration::from_secs(9) {
             while let Ok(Some((m, _))) = sub.take() {
+                if m.goal_id != 0 {
+                    began2.lock().unwrap().get_or_insert_with(Instant::now);
+                }
                 samples.push(m);
             }
             std::thread::sleep(Duration::from_millis(1));
@@ -278,7 +284,16 @@ fn a_goal_during_motion_replans_smoothly() {
     });
     std::thread::sleep(Duration::from_millis(1500));
     let first = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3"]);
-    std::thread::sleep(Duration::from_millis(2300)); // mid-motion of the first goal
+    // Mid-motion of the first goal: 1.2 s after its reference began (the second send_goal
+    // needs a few tenths of a second to join), near the quintic's peak speed. A fixed wait from
+    // starting the first send_goal let both tools' start-up times decide, and a CI run switched
+    // at 0.095 m/s, near the end.
+    let t0 = Instant::now();
+    while began.lock().unwrap().is_none_or(|b| b.elapsed() < Duration::from_millis(1200))
+        && t0.elapsed() < Duration::from_secs(10)
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
     let second = suite.send_goal(&["pose", "1.5", "0.6", "0", "--duration", "2"]);
     let first = first.join().unwrap();
     let first_out = String::from_utf8_lossy(&first.stdout).to_string();
