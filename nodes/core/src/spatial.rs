@@ -52,6 +52,18 @@ pub fn axis_angle_matrix(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     )
 }
 
+/// Rotation of the rotation vector θ·k (the exp map, inverse of [`rotation_log`]); the identity
+/// for the zero vector.
+#[inline]
+pub fn rotation_exp(v: &Vector3<f64>) -> Matrix3<f64> {
+    let angle = v.norm();
+    if angle > 0.0 {
+        axis_angle_matrix(&(v / angle), angle)
+    } else {
+        Matrix3::identity()
+    }
+}
+
 /// Rotation vector θ·k of a rotation matrix (the log map), accurate over the whole range
 /// 0 ≤ θ ≤ π: the angle from atan2 of the skew and symmetric parts, and near θ = π the axis from
 /// the symmetric part R + Rᵀ = 2 cos θ I + 2 (1 − cos θ) k kᵀ, where the skew part vanishes.

@@ -5,7 +5,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::spatial::{axis_angle_matrix, rotation_log, Frame};
+use crate::spatial::{rotation_exp, rotation_log, Frame};
 
 /// Position, velocity and acceleration of one coordinate.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -261,8 +261,7 @@ impl CartesianTrajectory {
         let s = [self.rotation[0].sample(t), self.rotation[1].sample(t), self.rotation[2].sample(t)];
         let r = Vector3::new(s[0].p, s[1].p, s[2].p);
         let rd = Vector3::new(s[0].v, s[1].v, s[2].v);
-        let th = r.norm();
-        let rot = if th > 0.0 { self.r0 * axis_angle_matrix(&(r / th), th) } else { self.r0 };
+        let rot = self.r0 * rotation_exp(&r);
         (rot, self.r0 * (left_jacobian(&r) * rd))
     }
 

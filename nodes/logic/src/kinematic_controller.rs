@@ -21,7 +21,7 @@ use manipulator_core::force::Admittance;
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, ResolverStatus};
-use manipulator_core::spatial::{axis_angle_matrix, Frame};
+use manipulator_core::spatial::{rotation_exp, Frame};
 use manipulator_core::RobotModel;
 
 use crate::hybrid_force::{ForceAnswer, ForceRequest, HybridForce};
@@ -300,11 +300,7 @@ impl KinematicController {
         for i in 0..3 {
             out.pose.pos[i] += x[i];
         }
-        let turn = nalgebra::Vector3::new(x[3], x[4], x[5]);
-        let angle = turn.norm();
-        if angle > 0.0 {
-            out.pose.rot = axis_angle_matrix(&(turn / angle), angle) * r.pose.rot;
-        }
+        out.pose.rot = rotation_exp(&nalgebra::Vector3::new(x[3], x[4], x[5])) * r.pose.rot;
         for i in 0..6 {
             out.twist[i] += v[i];
         }
@@ -521,10 +517,6 @@ pub fn extrapolated(r: CartesianReference, age: f64) -> CartesianReference {
     for i in 0..3 {
         out.pose.pos[i] += r.twist[i] * age;
     }
-    let w = nalgebra::Vector3::new(r.twist[3], r.twist[4], r.twist[5]);
-    let angle = w.norm() * age;
-    if angle > 0.0 {
-        out.pose.rot = axis_angle_matrix(&w.normalize(), angle) * r.pose.rot;
-    }
+    out.pose.rot = rotation_exp(&(nalgebra::Vector3::new(r.twist[3], r.twist[4], r.twist[5]) * age)) * r.pose.rot;
     out
 }
