@@ -62,6 +62,8 @@ pub struct NodeSetup {
     pub ros: RosArgs,
     pub namespace: String,
     pub name: String,
+    /// The node's fully qualified name (its parameter-file key and default enclave).
+    pub fqn: String,
     pub params: Params,
     /// The parameters every node reads (robot, task, ...).
     pub common: CommonParameters,
@@ -157,7 +159,7 @@ impl NodeSetup {
         };
         let declarations = CommonParameters::declarations();
         let checkers: Vec<Checker> = Vec::new();
-        Ok(NodeSetup { app_args, ros, namespace, name, params, common, declarations, checkers, realtime })
+        Ok(NodeSetup { app_args, ros, namespace, name, fqn, params, common, declarations, checkers, realtime })
     }
 
     /// Reads a declared parameter struct (and lists it in `--list-parameters`); its [`Live`]
@@ -210,10 +212,7 @@ impl NodeSetup {
                 .ok_or_else(|| format!("ROS_DOMAIN_ID must be 0..=232, got '{s}'"))?,
             _ => 0,
         };
-        // The default enclave: the node's fully qualified name.
-        let own =
-            if self.namespace == "/" { format!("/{}", self.name) } else { format!("{}/{}", self.namespace, self.name) };
-        let context = secure_context(domain, &own, self.ros.enclave.as_deref())?;
+        let context = secure_context(domain, &self.fqn, self.ros.enclave.as_deref())?;
         // The parameter services are ours (crate::param_services): ros2-client's describe none.
         let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
         for (k, v) in self.params.declared() {
@@ -541,18 +540,10 @@ fn secure_context(domain: u16, fqn: &str, enclave: Option<&str>) -> Result<Conte
             Ok(c)
         }
         Err(err) => {
-            let why = format!(
-                "security: enclave '{}': '{}' refused: {err:?}",
-                e.name,
-                crate::security::file_of(&e, &format!("{err:?}")).display()
-            );
-            match e.strategy {
-                crate::security::Strategy::Enforce => Err(format!("{why} (ROS_SECURITY_STRATEGY=Enforce)")),
-                crate::security::Strategy::Permissive => {
-                    log::warn!("{why}; running WITHOUT security (permissive)");
-                    plain()
-                }
-            }
+            let file = crate::security::file_of(&e, &format!("{err:?}"));
+            let why = format!("enclave '{}': '{}' refused: {err:?}", e.name, file.display());
+            crate::security::refuse(e.strategy, why).map_err(|e| e.to_string())?;
+            plain()
         }
     }
 }

@@ -70,6 +70,18 @@ impl std::fmt::Display for SecurityError {
     }
 }
 
+/// A security set-up that failed for `why`: under Enforce the error, under permissive a warning
+/// (then `Ok`: the caller runs without security).
+pub fn refuse(strategy: Strategy, why: String) -> Result<(), SecurityError> {
+    match strategy {
+        Strategy::Enforce => Err(SecurityError(format!("{why} (ROS_SECURITY_STRATEGY=Enforce)"))),
+        Strategy::Permissive => {
+            log::warn!("security: {why}; running WITHOUT security (permissive)");
+            Ok(())
+        }
+    }
+}
+
 /// `Ok(None)`: run without security (off, or permissive after a warning logged here);
 /// `Ok(Some)`: the enclave whose six files exist; `Err`: enforce and something is missing.
 pub fn resolve(env: &SecurityEnv, enclave_arg: Option<&str>, fqn: &str) -> Result<Option<Enclave>, SecurityError> {
@@ -77,13 +89,7 @@ pub fn resolve(env: &SecurityEnv, enclave_arg: Option<&str>, fqn: &str) -> Resul
         return Ok(None);
     }
     let strategy = env.strategy();
-    let refuse = |why: String| match strategy {
-        Strategy::Enforce => Err(SecurityError(format!("{why} (ROS_SECURITY_STRATEGY=Enforce)"))),
-        Strategy::Permissive => {
-            log::warn!("security: {why}; running WITHOUT security (permissive)");
-            Ok(None)
-        }
-    };
+    let refuse = |why: String| refuse(strategy, why).map(|()| None);
     let Some(keystore) = env.keystore.as_deref().filter(|k| !k.is_empty()) else {
         return refuse("ROS_SECURITY_ENABLE is true but ROS_SECURITY_KEYSTORE is not set".into());
     };
