@@ -12,6 +12,9 @@ pub struct RosArgs {
     pub namespace: Option<String>,
     pub node_name: Option<String>,
     pub log_level: Option<String>,
+    /// `--log-level name:=level`, as rcl takes it: `rustdds` (or `ros2_client`) for the DDS
+    /// libraries' own messages, which are not shown otherwise; the node's name for its own.
+    pub named_log_levels: Vec<(String, String)>,
     /// `--enclave /name`: the SROS2 enclave (see `crate::security`).
     pub enclave: Option<String>,
 }
@@ -51,7 +54,13 @@ pub fn split(argv: impl IntoIterator<Item = String>) -> Result<(Vec<String>, Ros
                     _ => ros.remaps.push((from.to_string(), to.to_string())),
                 }
             }
-            "--log-level" => ros.log_level = Some(value("--log-level")?),
+            "--log-level" => {
+                let v = value("--log-level")?;
+                match v.split_once(":=") {
+                    Some((n, l)) => ros.named_log_levels.push((n.trim().to_string(), l.trim().to_string())),
+                    None => ros.log_level = Some(v),
+                }
+            }
             "-e" | "--enclave" => ros.enclave = Some(value("--enclave")?),
             "--enable-rosout-logs" | "--disable-rosout-logs" | "--disable-stdout-logs" | "--enable-stdout-logs" => {}
             other => return Err(format!("--ros-args: unknown argument '{other}'")),
@@ -77,6 +86,8 @@ mod tests {
         assert_eq!(ros.namespace.as_deref(), Some("/arm"));
         assert_eq!(ros.node_name.as_deref(), Some("ctl"));
         assert_eq!(ros.log_level.as_deref(), Some("debug"));
+        let (_, ros) = split(["--ros-args", "--log-level", "rustdds:=warn"].map(String::from)).unwrap();
+        assert_eq!((ros.log_level, ros.named_log_levels), (None, vec![("rustdds".into(), "warn".into())]));
         let (_, ros) = split(["--ros-args", "--enclave", "/operator"].map(String::from)).unwrap();
         assert_eq!(ros.enclave.as_deref(), Some("/operator"));
         assert!(split(["--ros-args", "-e"].map(String::from)).unwrap_err().contains("--enclave needs a value"));

@@ -10,14 +10,21 @@ use ros2_client::rosout::{NodeLoggingHandle, RosoutRaw};
 struct SuiteLogger {
     name: String,
     level: log::LevelFilter,
+    /// For the DDS libraries (rustdds, ros2_client): off unless asked for; their lines go to
+    /// stderr only, since sending them on /rosout would go through the library itself.
+    dds_level: log::LevelFilter,
     rosout: OnceLock<NodeLoggingHandle>,
+}
+
+fn is_dds(target: &str) -> bool {
+    target.starts_with("rustdds") || target.starts_with("ros2_client")
 }
 
 static LOGGER: OnceLock<SuiteLogger> = OnceLock::new();
 
 impl log::Log for SuiteLogger {
     fn enabled(&self, m: &log::Metadata) -> bool {
-        m.level() <= self.level && !m.target().starts_with("rustdds") && !m.target().starts_with("ros2_client")
+        m.level() <= if is_dds(m.target()) { self.dds_level } else { self.level }
     }
 
     fn log(&self, r: &log::Record) {
@@ -25,6 +32,18 @@ impl log::Log for SuiteLogger {
             return;
         }
         let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+        if is_dds(r.target()) {
+            let _ = writeln!(
+                std::io::stderr(),
+                "[{}] [{:.6}] [{}] [{}]: {}",
+                r.level(),
+                t.as_secs_f64(),
+                self.name,
+                r.target(),
+                r.args()
+            );
+            return;
+        }
         let _ = writeln!(std::io::stderr(), "[{}] [{:.6}] [{}]: {}", r.level(), t.as_secs_f64(), self.name, r.args());
         if let Some(h) = self.rosout.get() {
             let level = match r.level() {
@@ -50,21 +69,26 @@ impl log::Log for SuiteLogger {
     }
 }
 
-/// Installs the logger (`level`: debug, info, warn, error; default info).
-pub fn init(node_name: &str, level: Option<&str>) {
-    let level = match level.map(str::to_ascii_lowercase).as_deref() {
+/// Installs the logger: `level` for the node's own lines, `dds_level` for the DDS libraries'
+/// (debug, info, warn, error; default info for the node's, off for the libraries').
+pub fn init(node_name: &str, level: Option<&str>, dds_level: Option<&str>) {
+    let parse = |l: Option<&str>, default| match l.map(str::to_ascii_lowercase).as_deref() {
         Some("debug") => log::LevelFilter::Debug,
+        Some("info") => log::LevelFilter::Info,
         Some("warn") => log::LevelFilter::Warn,
         Some("error") | Some("fatal") => log::LevelFilter::Error,
-        _ => log::LevelFilter::Info,
+        _ => default,
     };
+    let level = parse(level, log::LevelFilter::Info);
+    let dds_level = parse(dds_level, log::LevelFilter::Off);
     let logger = LOGGER.get_or_init(|| SuiteLogger {
         name: node_name.trim_start_matches('/').replace('/', "."),
         level,
+        dds_level,
         rosout: OnceLock::new(),
     });
     if log::set_logger(logger).is_ok() {
-        log::set_max_level(level);
+        log::set_max_level(level.max(dds_level));
     }
 }
 

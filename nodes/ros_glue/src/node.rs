@@ -148,7 +148,20 @@ impl NodeSetup {
             Some(ns) => format!("/{}", ns.trim_end_matches('/')),
         };
         let name = ros.node_name.clone().unwrap_or_else(|| default_name.to_string());
-        crate::logging::init(&name, ros.log_level.as_deref());
+        let mut log_level = ros.log_level.clone();
+        let mut dds_log_level = None;
+        for (logger, level) in &ros.named_log_levels {
+            match logger.as_str() {
+                "rustdds" | "ros2_client" => dds_log_level = Some(level.clone()),
+                l if l == name => log_level = Some(level.clone()),
+                l => {
+                    return Err(format!(
+                        "--log-level {l}:={level}: no logger '{l}' (this node logs as '{name}', the DDS libraries as 'rustdds')"
+                    ))
+                }
+            }
+        }
+        crate::logging::init(&name, log_level.as_deref(), dds_log_level.as_deref());
         let fqn = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
         let mut params = Params::load(&ros.params_files, &ros.params, &fqn).map_err(|e| e.to_string())?;
         let common = CommonParameters::read(&mut params).map_err(|e| e.to_string())?;
