@@ -6,15 +6,10 @@ use std::time::{Duration, Instant};
 
 use manipulator_core::kinematics::{forward_kinematics, orientation_error, KinematicsData};
 use manipulator_core::robots::embedded;
-use manipulator_core::seed_examples::{obstacle_geometry, PENETRATION_TOLERANCE};
 use manipulator_core::Frame;
 use manipulator_msgs::manipulator_msgs::CartesianReference;
 use suite_ros::convert::frame_from_pose;
 use suite_tests::*;
-
-fn record_path(tag: &str) -> String {
-    log_dir().join(format!("{tag}.csv")).to_string_lossy().to_string()
-}
 
 /// The longest interval between two cycle starts any node of run `tag` reported at shutdown (ms).
 fn longest_stall_ms(tag: &str) -> f64 {
@@ -55,21 +50,6 @@ fn scenario(tag: &str, name: &str, domain: u16) -> (GoalRun, Recording) {
     unreachable!()
 }
 
-/// The largest measured |q̇ᵢ| over its URDF limit and the largest distance past a position
-/// limit, over every sample of `rec` (the servo's reported velocities).
-fn joint_limits_kept(robot: &str, rec: &Recording) -> (f64, f64) {
-    let model = embedded(robot).unwrap();
-    let (mut speed, mut past) = (0.0f64, 0.0f64);
-    for row in &rec.rows {
-        for j in &model.joints {
-            let (q, v) = (row[rec.col(&format!("q_{}", j.name))], row[rec.col(&format!("qd_{}", j.name))]);
-            speed = speed.max(v.abs() / j.max_velocity);
-            past = past.max(q - j.upper).max(j.lower - q);
-        }
-    }
-    (speed, past)
-}
-
 /// The largest distance of the recorded tip from the segment from its first sample to `goal`.
 fn line_deviation(rec: &Recording, goal: &nalgebra::Vector3<f64>) -> f64 {
     let tip = |r: &Vec<f64>| nalgebra::Vector3::new(r[rec.col("tip_x")], r[rec.col("tip_y")], r[rec.col("tip_z")]);
@@ -82,12 +62,6 @@ fn line_deviation(rec: &Recording, goal: &nalgebra::Vector3<f64>) -> f64 {
             (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm()
         })
         .fold(0.0, f64::max)
-}
-
-fn colliding_samples(rec: &Recording) -> usize {
-    let model = embedded("planar3r").unwrap();
-    let mut kin = KinematicsData::new(&model);
-    rec.q().iter().filter(|q| obstacle_geometry(&model, &mut kin, q).0 > PENETRATION_TOLERANCE).count()
 }
 
 #[test]

@@ -6,6 +6,10 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
+use manipulator_core::kinematics::KinematicsData;
+use manipulator_core::robots::embedded;
+use manipulator_core::seed_examples::{obstacle_geometry, PENETRATION_TOLERANCE};
+
 /// End-to-end tests share two cores: one suite at a time.
 pub static SERIAL: Mutex<()> = Mutex::new(());
 
@@ -458,4 +462,31 @@ pub fn note_rerun(tag: &str, why: &str) {
     if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(log_dir().join("reruns.txt")) {
         let _ = writeln!(f, "{tag}: {why}");
     }
+}
+
+/// Where a test's send_goal --record CSV goes.
+pub fn record_path(tag: &str) -> String {
+    log_dir().join(format!("{tag}.csv")).to_string_lossy().to_string()
+}
+
+/// The largest measured |q̇ᵢ| over its URDF limit and the largest distance past a position
+/// limit, over every sample of `rec` (the servo's reported velocities).
+pub fn joint_limits_kept(robot: &str, rec: &Recording) -> (f64, f64) {
+    let model = embedded(robot).unwrap();
+    let (mut speed, mut past) = (0.0f64, 0.0f64);
+    for row in &rec.rows {
+        for j in &model.joints {
+            let (q, v) = (row[rec.col(&format!("q_{}", j.name))], row[rec.col(&format!("qd_{}", j.name))]);
+            speed = speed.max(v.abs() / j.max_velocity);
+            past = past.max(q - j.upper).max(j.lower - q);
+        }
+    }
+    (speed, past)
+}
+
+/// Samples of `rec` with a link of the planar 3R inside the seed's obstacle.
+pub fn colliding_samples(rec: &Recording) -> usize {
+    let model = embedded("planar3r").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    rec.q().iter().filter(|q| obstacle_geometry(&model, &mut kin, q).0 > PENETRATION_TOLERANCE).count()
 }

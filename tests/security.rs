@@ -263,3 +263,50 @@ fn a_valid_identity_without_the_permission_cannot_publish_joint_command() {
     let granted = writer("manipulability", manipulator_msgs::std_msgs::Float64::type_name());
     assert!(granted.is_ok(), "its own topic refused: {granted:?}");
 }
+
+/// The seed obstacle scenario (seed 000 §5.2) on the secured suite, send_goal in /operator: the
+/// same result as unsecured, judged from the measured joint_states with tests/e2e.rs's bounds,
+/// and the MoveTo result answered. (Before the fix of vendor/rustdds's payload decoding, every
+/// encrypted payload whose length is not a multiple of 4 failed its MAC at the reader, so the
+/// result and /goal_status-like arrays never arrived and send_goal waited until its timeout.)
+#[test]
+fn the_secured_suite_runs_the_seed_obstacle_scenario_as_unsecured() {
+    let ks = keystore("secure_obstacle", 30);
+    let env = secure_env(&ks, "Enforce");
+    let suite = Suite::start_env("secure_obstacle", "config/scenarios/seed_obstacle_nullspace.yaml", 106, &[], &env);
+    // The handshakes take longer than an unsecured start: the goal goes once the generator
+    // hears the servo and the controller (its status ok), as an operator would wait.
+    let log = log_dir().join("secure_obstacle-trajectory_generator.log");
+    let t = Instant::now();
+    while !std::fs::read_to_string(&log).unwrap_or_default().contains("status ok") {
+        assert!(t.elapsed() < Duration::from_secs(20), "the secured generator never reported status ok");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    println!("secured suite ready after {:.2} s", t.elapsed().as_secs_f64() + 0.8);
+    let csv = record_path("secure_obstacle");
+    let run = suite.send_goal_with(&["scenario", "--record", &csv], &["--enclave", "/operator"]);
+    drop(suite);
+    assert_eq!(run.code, 0, "the secured scenario's goal: {run:?}");
+    let rec = Recording::read(Path::new(&csv));
+    let last = rec.rows.last().unwrap();
+    let (x, y) = (last[rec.col("tip_x")], last[rec.col("tip_y")]);
+    let off_line = rec.rows.iter().map(|r| (r[rec.col("tip_x")] - 1.685086).abs()).fold(0.0, f64::max);
+    let (speed, past) = joint_limits_kept("planar3r", &rec);
+    let colliding = colliding_samples(&rec);
+    let stale = std::fs::read_to_string(log_dir().join("secure_obstacle-joint_servo.log"))
+        .unwrap_or_default()
+        .matches("joint_command stale")
+        .count();
+    println!(
+        "secured: {} | {} samples, {colliding} inside the obstacle, final tip ({x:.6}, {y:.6}), within {:.2} mm of the line, fastest joint at {speed:.3} of its URDF speed, {past:.1e} past a limit; servo logged joint_command stale {stale} times",
+        run.stdout.trim(),
+        rec.rows.len(),
+        off_line * 1e3
+    );
+    assert!(rec.rows.len() > 500, "too few joint_states recorded: {}", rec.rows.len());
+    assert_eq!(colliding, 0, "a link entered the obstacle");
+    assert!((x - 1.685086).abs() < 1e-3 && y.abs() < 1e-3, "final tip ({x}, {y})");
+    assert!(off_line < 2e-3, "the tip left the line by {:.2} mm", off_line * 1e3);
+    assert!(speed <= 1.01, "a joint at {speed:.3} of its URDF speed limit");
+    assert!(past <= 0.0, "a joint {past} past its position limit");
+}
