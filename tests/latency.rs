@@ -8,8 +8,10 @@
 //! `--load N` runs N busy processes (a shell loop each) beside the chain for the whole run;
 //! `--realtime` starts the nodes with their real-time settings (SCHED_FIFO priority 80 for the
 //! loop, memory locked); `launch_scripts/latency_load.sh` alternates the two under load.
+//! `--secure` runs the chain secured (SROS2, a fresh keystore of launch_scripts/keystore.sh,
+//! Enforce; the goals and this probe in the /operator enclave).
 //!
-//!   cargo bench -p suite_tests --bench latency -- --seconds 60 [--load 2] [--realtime]
+//!   cargo bench -p suite_tests --bench latency -- --seconds 60 [--load 2] [--realtime] [--secure]
 
 use std::time::{Duration, Instant};
 
@@ -26,8 +28,12 @@ fn percentiles(mut v: Vec<f64>) -> (f64, f64, f64, usize) {
     (at(0.5), at(0.99), *v.last().unwrap(), v.len())
 }
 
-fn node(domain: u16, name: &str) -> (Context, ros2_client::Node) {
-    let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();
+fn node(domain: u16, name: &str, enclave: Option<&std::path::Path>) -> (Context, ros2_client::Node) {
+    let mut opts = ContextOptions::new().domain_id(domain);
+    if let Some(dir) = enclave {
+        opts = opts.enable_security(dir, String::new());
+    }
+    let ctx = Context::with_options(opts).unwrap();
     let node = ctx.new_node(NodeName::new("/", name).unwrap(), NodeOptions::new()).unwrap();
     (ctx, node)
 }
@@ -38,7 +44,7 @@ fn ping_pong(domain: u16, seconds: f64) -> Vec<f64> {
     let s2 = stop.clone();
     let qos = QosProfile::subscription_default();
     let pong = std::thread::spawn(move || {
-        let (_c, mut n) = node(domain, "pong");
+        let (_c, mut n) = node(domain, "pong", None);
         let t_in = n.create_topic(&Name::new("/", "ping").unwrap(), Header::type_name(), &qos).unwrap();
         let t_out = n.create_topic(&Name::new("/", "pong").unwrap(), Header::type_name(), &qos).unwrap();
         let sub = n.create_subscription::<Header>(&t_in, None).unwrap();
@@ -50,7 +56,7 @@ fn ping_pong(domain: u16, seconds: f64) -> Vec<f64> {
             std::thread::sleep(Duration::from_micros(50));
         }
     });
-    let (_c, mut n) = node(domain, "ping");
+    let (_c, mut n) = node(domain, "ping", None);
     let t_out = n
         .create_topic(&Name::new("/", "ping").unwrap(), Header::type_name(), &QosProfile::subscription_default())
         .unwrap();
@@ -94,11 +100,35 @@ fn main() {
     let load: usize =
         args.iter().position(|a| a == "--load").and_then(|i| args.get(i + 1)).and_then(|s| s.parse().ok()).unwrap_or(0);
     let realtime = args.iter().any(|a| a == "--realtime");
+    let secure = args.iter().any(|a| a == "--secure");
     let domain = 71;
     println!(
-        "latency benchmark: {seconds} s at 1 kHz on the planar 3R, ROS_DOMAIN_ID {domain}, {load} busy processes beside it, real-time settings {}",
-        if realtime { "on" } else { "off" }
+        "latency benchmark: {seconds} s at 1 kHz on the planar 3R, ROS_DOMAIN_ID {domain}, {load} busy processes beside it, real-time settings {}, security {}",
+        if realtime { "on" } else { "off" },
+        if secure { "on (SROS2, Enforce)" } else { "off" }
     );
+    let keystore = secure.then(|| {
+        let dir = log_dir().join("latency-keystore");
+        let _ = std::fs::remove_dir_all(&dir);
+        let ok = std::process::Command::new("bash")
+            .arg(root().join("launch_scripts/keystore.sh"))
+            .arg(&dir)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "keystore.sh failed");
+        dir
+    });
+    let env: Vec<(&str, String)> = match &keystore {
+        Some(k) => vec![
+            ("ROS_SECURITY_ENABLE", "true".into()),
+            ("ROS_SECURITY_STRATEGY", "Enforce".into()),
+            ("ROS_SECURITY_KEYSTORE", k.display().to_string()),
+        ],
+        None => vec![],
+    };
+    let operator = keystore.as_ref().map(|k| k.join("enclaves/operator"));
     // The load: busy shell loops, in their own process group so that all of them stop with us.
     let busy: Vec<std::process::Child> = (0..load)
         .map(|_| {
@@ -107,7 +137,9 @@ fn main() {
         })
         .collect();
     let rt_args: &[&str] = if realtime { &["-p", "realtime_priority:=80.0", "-p", "lock_memory:=true"] } else { &[] };
-    let mut suite = Suite::start("latency", "config/planar3r.yaml", domain, rt_args);
+    let mut suite = Suite::start_env("latency", "config/planar3r.yaml", domain, rt_args, &env);
+    let goal_env: Vec<(String, String)> = env.iter().map(|(k, v)| (k.to_string(), v.clone())).collect();
+    let goal_enclave: &[&str] = if secure { &["--enclave", "/operator"] } else { &[] };
     let pids = suite.pids();
 
     // Goals back to back between two points, 2 s each, for the whole run.
@@ -120,6 +152,8 @@ fn main() {
             let _ = std::process::Command::new(bin("send_goal"))
                 .args(["pose", "1.4", y, "0", "--duration", "2", "--quiet", "--ros-args", "--params-file"])
                 .arg(&cfg)
+                .args(goal_enclave)
+                .envs(goal_env.iter().map(|(k, v)| (k, v)))
                 .env("ROS_DOMAIN_ID", domain.to_string())
                 .output();
             k += 1;
@@ -127,7 +161,7 @@ fn main() {
         k
     });
 
-    let (_c, mut n) = node(domain, "latency_probe");
+    let (_c, mut n) = node(domain, "latency_probe", operator.as_deref());
     let topic = n
         .create_topic(
             &Name::new("/", "joint_command").unwrap(),
