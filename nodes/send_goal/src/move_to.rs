@@ -68,6 +68,14 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
         while c.feedback_subscription().get_publisher_count(&node.node) == 0 {
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
+        // --record: joint_states flowing before the goal, so the recording has the whole
+        // motion (a secured reader gets samples only once its key exchange is done, which can
+        // take longer than the action's matching).
+        if let Some(sub) = &js_sub {
+            while !matches!(sub.take(), Ok(Some(_))) {
+                tokio::time::sleep(Duration::from_millis(5)).await;
+            }
+        }
     };
     let ready = node.runtime.block_on(async {
         while tokio::time::timeout(slice, matched()).await.is_err() {
