@@ -1,7 +1,7 @@
 //! Test harness: starts the suite's real processes (release binaries) on a private
 //! ROS_DOMAIN_ID, runs send_goal, reads its CSV recordings, and stops everything on drop.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
@@ -489,4 +489,27 @@ pub fn colliding_samples(rec: &Recording) -> usize {
     let model = embedded("planar3r").unwrap();
     let mut kin = KinematicsData::new(&model);
     rec.q().iter().filter(|q| obstacle_geometry(&model, &mut kin, q).0 > PENETRATION_TOLERANCE).count()
+}
+
+/// A fresh keystore for `tag` (certificates valid for `days`).
+pub fn keystore(tag: &str, days: u32) -> PathBuf {
+    let dir = log_dir().join(format!("{tag}-keystore"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::new("bash")
+        .arg(root().join("launch_scripts/keystore.sh"))
+        .arg(&dir)
+        .arg(days.to_string())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "keystore.sh: {}", String::from_utf8_lossy(&out.stderr));
+    dir
+}
+
+/// The SROS2 environment for a suite secured by `keystore` under `strategy`.
+pub fn secure_env(keystore: &Path, strategy: &str) -> Vec<(&'static str, String)> {
+    vec![
+        ("ROS_SECURITY_ENABLE", "true".into()),
+        ("ROS_SECURITY_STRATEGY", strategy.into()),
+        ("ROS_SECURITY_KEYSTORE", keystore.display().to_string()),
+    ]
 }

@@ -107,27 +107,8 @@ fn main() {
         if realtime { "on" } else { "off" },
         if secure { "on (SROS2, Enforce)" } else { "off" }
     );
-    let keystore = secure.then(|| {
-        let dir = log_dir().join("latency-keystore");
-        let _ = std::fs::remove_dir_all(&dir);
-        let ok = std::process::Command::new("bash")
-            .arg(root().join("launch_scripts/keystore.sh"))
-            .arg(&dir)
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success());
-        assert!(ok, "keystore.sh failed");
-        dir
-    });
-    let env: Vec<(&str, String)> = match &keystore {
-        Some(k) => vec![
-            ("ROS_SECURITY_ENABLE", "true".into()),
-            ("ROS_SECURITY_STRATEGY", "Enforce".into()),
-            ("ROS_SECURITY_KEYSTORE", k.display().to_string()),
-        ],
-        None => vec![],
-    };
+    let keystore = secure.then(|| suite_tests::keystore("latency", 3650));
+    let env = keystore.as_deref().map(|k| secure_env(k, "Enforce")).unwrap_or_default();
     let operator = keystore.as_ref().map(|k| k.join("enclaves/operator"));
     // The load: busy shell loops, in their own process group so that all of them stop with us.
     let busy: Vec<std::process::Child> = (0..load)

@@ -2,7 +2,7 @@
 //! real processes, an unsecured Eclipse Cyclone DDS peer beside it (tests/intruder_peer.py), and
 //! the arm's motion judged from a secured reader of /joint_states in the /operator enclave.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -11,28 +11,6 @@ use std::time::{Duration, Instant};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::RosMessage;
 use suite_tests::*;
-
-/// A fresh keystore for `tag` (certificates valid for `days`).
-fn keystore(tag: &str, days: u32) -> PathBuf {
-    let dir = log_dir().join(format!("{tag}-keystore"));
-    let _ = std::fs::remove_dir_all(&dir);
-    let out = Command::new("bash")
-        .arg(root().join("launch_scripts/keystore.sh"))
-        .arg(&dir)
-        .arg(days.to_string())
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "keystore.sh: {}", String::from_utf8_lossy(&out.stderr));
-    dir
-}
-
-fn secure_env(keystore: &Path, strategy: &str) -> Vec<(&'static str, String)> {
-    vec![
-        ("ROS_SECURITY_ENABLE", "true".into()),
-        ("ROS_SECURITY_STRATEGY", strategy.into()),
-        ("ROS_SECURITY_KEYSTORE", keystore.display().to_string()),
-    ]
-}
 
 /// What a listener received: (receipt time, positions) per /joint_states sample.
 type Heard = Arc<Mutex<Vec<(Instant, Vec<f64>)>>>;
