@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use manipulator_msgs::geometry_msgs::Twist;
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::RosMessage;
 use suite_tests::*;
@@ -287,4 +288,63 @@ fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
     assert!((x - 1.685086).abs() < 1e-3 && y.abs() < 1e-3, "final tip ({x}, {y})");
     assert!(speed <= 1.01, "a joint at {speed:.3} of its URDF speed limit");
     assert!(past <= 0.0, "a joint {past} past its position limit");
+}
+
+/// Two threads of one secured participant making entities at once finish (RustDDS took its
+/// SecurityPlugins lock and then, for the domain id, the participant's; creating a topic takes
+/// them the other way round: send_goal's main thread making the action client's topics and
+/// ros2-client's spin task making its reader deadlocked one run in about ten).
+#[test]
+fn a_secured_participant_making_topics_and_readers_from_two_threads_does_not_deadlock() {
+    let ks = keystore("secure_threads", 30);
+    let dir = ks.join("enclaves/operator");
+    let opts = ros2_client::ContextOptions::new().domain_id(107).enable_security(&dir, String::new());
+    let ctx = ros2_client::Context::with_options(opts).expect("the operator's identity is valid");
+    // Secured traffic of the same participant takes the plugins' lock for every sample; a
+    // maker that finds it taken sleeps holding the participant's lock, which opens the window.
+    let stop = Arc::new(AtomicBool::new(false));
+    let (ctx3, stop2) = (ctx.clone(), stop.clone());
+    std::thread::spawn(move || {
+        let name = ros2_client::NodeName::new("/", "threads_traffic").unwrap();
+        let mut node = ctx3.new_node(name, ros2_client::NodeOptions::new()).unwrap();
+        let qos = ros2_client::QosProfile::publisher_default();
+        let name = ros2_client::Name::new("/", "cmd_vel").unwrap();
+        let t = node.create_topic(&name, Twist::type_name(), &qos).expect("the operator's cmd_vel");
+        let publisher = node.create_publisher::<Twist>(&t, None).expect("the operator writes cmd_vel");
+        while !stop2.load(Ordering::SeqCst) {
+            let _ = publisher.publish(Default::default());
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    });
+    // Ten rounds of two makers. Without the event loop's backlog, 7 of 8 runs of five rounds
+    // deadlocked (both channels full); without the domain id taken first, 1 of 6.
+    for round in 0..10 {
+        let (done, finished) = std::sync::mpsc::channel();
+        for k in 0..2 {
+            let (ctx, done) = (ctx.clone(), done.clone());
+            std::thread::spawn(move || {
+                let name = ros2_client::NodeName::new("/", &format!("threads{round}_{k}")).unwrap();
+                let mut node = ctx.new_node(name, ros2_client::NodeOptions::new()).unwrap();
+                let qos = ros2_client::QosProfile::publisher_default();
+                let topic = ros2_client::Name::new("/", "cmd_vel").unwrap();
+                let mut subs = Vec::new();
+                let made = (0..20).try_for_each(|_| {
+                    let t = node.create_topic(&topic, Twist::type_name(), &qos).map_err(|e| format!("{e:?}"))?;
+                    subs.push(node.create_subscription::<Twist>(&t, Some(qos.clone())).map_err(|e| format!("{e:?}"))?);
+                    Ok::<_, String>(())
+                });
+                let _ = done.send(made.map(|_| subs.len()));
+            });
+        }
+        let t = Instant::now();
+        let made: Vec<_> = (0..2).filter_map(|_| finished.recv_timeout(Duration::from_secs(20)).ok()).collect();
+        println!("round {round}: readers made by each thread: {made:?} in {:.2} s", t.elapsed().as_secs_f64());
+        if made != [Ok(20), Ok(20)] {
+            stop.store(true, Ordering::SeqCst);
+            panic!("round {round}: a thread stuck making its entities (deadlock) or failed: {made:?}");
+        }
+        // RustDDS's event loop takes at most 100 new readers queued at once.
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    stop.store(true, Ordering::SeqCst);
 }
