@@ -9,6 +9,11 @@
 //!   line in joint space at `resume_speed` until it is that close. A controller that comes back
 //!   with a reference elsewhere cannot make the arm jump, and an arm held off a running joint
 //!   trajectory rejoins it.
+//! - A command taken after a hold or after braking (a stall of the controller, however short)
+//!   is rejoined, not jumped to: the reference pursues the command's trajectory, changing speed
+//!   at most at `stop_deceleration` (or as hard as the command does), until it is on it. And q*
+//!   never moves faster than a joint's URDF speed. Taken at once, the moving command was a step
+//!   in q̇* that the drive's PD overshot past the limit.
 //! - Commands outside the joint limits, or that could not be decoded, are ignored and reported.
 //! - A cycle without a new command continues the reference along its velocity and acceleration
 //!   (a second-order hold, as drives in cyclic synchronous position mode interpolate; a joint
@@ -32,6 +37,11 @@ use crate::wrench::{rotate, FrameWrench};
 /// Cycles without a new command over which the reference continues along its velocity and
 /// acceleration.
 pub const HOLD_PERIODS: usize = 10;
+
+/// Rejoining ends once every joint is within this share of its URDF speed of the command's
+/// speed (and within that over one period of its position): the drive's PD overshoots a step in
+/// speed by about 14 % of it (ξ = 1), 0.7 % of the limit here.
+const REJOIN_SPEED_SHARE: f64 = 0.05;
 
 /// A held reference is not accelerated beyond this share of the joint's URDF speed.
 const HOLD_SPEED_SHARE: f64 = 0.95;
@@ -123,6 +133,12 @@ pub struct JointServo {
     q_ref: Vec<f64>,
     qd_ref: Vec<f64>,
     qdd_ref: Vec<f64>,
+    /// The reference last given to the plant: the next moves from it at most at the URDF speed.
+    q_sent: Vec<f64>,
+    /// Rejoining a command after the reference was braked or held: the command (q, q̇, q̈) moved
+    /// on with time, which the reference pursues within the speed limit and stop_deceleration.
+    rejoining: bool,
+    target: [Vec<f64>; 3],
     last_cmd: Option<f64>,
     stale_logged: bool,
     braking: bool,
@@ -196,6 +212,9 @@ impl JointServo {
             q_ref: q0.to_vec(),
             qd_ref: vec![0.0; n],
             qdd_ref: vec![0.0; n],
+            q_sent: q0.to_vec(),
+            rejoining: false,
+            target: [q0.to_vec(), vec![0.0; n], vec![0.0; n]],
             last_cmd: None,
             stale_logged: false,
             braking: false,
@@ -319,6 +338,7 @@ impl JointServo {
             }
             self.braking = true;
             self.holding = true;
+            self.rejoining = false;
             self.last_cmd = None;
         }
         let (timeout, decel) = (p.command_timeout, p.stop_deceleration);
@@ -339,13 +359,19 @@ impl JointServo {
             self.since_command = 0;
         } else {
             self.since_command += 1;
-            if !self.braking && !self.holding {
+            if self.rejoining {
+                self.move_target_on(dt_cycle);
+            } else if !self.braking && !self.holding {
                 self.hold_between_commands(dt_cycle);
             }
+        }
+        if self.rejoining {
+            self.rejoin(dt_cycle);
         }
         if self.braking {
             self.brake(dt_cycle);
         }
+        self.limit_reference_speed(dt_cycle);
         self.plant.set_reference(&self.q_ref, &self.qd_ref, &self.qdd_ref);
         let push = if now < self.external.1 { self.external.0 } else { [0.0; 6] };
         self.plant.set_external_wrench(&push);
@@ -385,6 +411,74 @@ impl JointServo {
                 self.qd_ref[j] = 0.0;
                 self.qdd_ref[j] = 0.0;
             }
+        }
+    }
+
+    /// A period without a command while rejoining: the target goes on along its q̇ and q̈.
+    fn move_target_on(&mut self, dt: f64) {
+        let [q, v, a] = &mut self.target;
+        for (j, jm) in self.model.joints.iter().enumerate() {
+            q[j] = (q[j] + v[j] * dt + 0.5 * a[j] * dt * dt).clamp(jm.lower, jm.upper);
+            v[j] += a[j] * dt;
+        }
+    }
+
+    /// One step of the pursuit of the target: each joint's speed goes toward the target's plus
+    /// what still lets it stop on the target at stop_deceleration, changing by at most
+    /// stop_deceleration and staying within the speed limit; the command is taken again once
+    /// every joint is on it. Taking a moving command at once after a stall was a step in q̇*,
+    /// which the drive's PD overshot past the joint's limit (1.19 of it after 100 ms).
+    fn rejoin(&mut self, dt: f64) {
+        let [q, v, acc] = &self.target;
+        let mut joined = true;
+        for (j, jm) in self.model.joints.iter().enumerate() {
+            // As hard as the command itself changes speed, and at least stop_deceleration.
+            let a_max = self.params.stop_deceleration.max(acc[j].abs());
+            let e = q[j] - self.q_ref[j];
+            let bound = v[j].abs().max(HOLD_SPEED_SHARE * jm.max_velocity).min(jm.max_velocity);
+            // The stopping speed for 0.8 of stop_deceleration (braking a little early), and
+            // near the target the speed that closes half the error in a period: the discrete
+            // pursuit then settles instead of cycling around the target.
+            let closing = (1.6 * a_max * e.abs()).sqrt().min(0.5 * e.abs() / dt);
+            let wanted = (v[j] + e.signum() * closing).clamp(-bound, bound);
+            let old = self.qd_ref[j];
+            let new = old + (wanted - old).clamp(-a_max * dt, a_max * dt);
+            self.q_ref[j] = (self.q_ref[j] + new * dt).clamp(jm.lower, jm.upper);
+            self.qd_ref[j] = new;
+            self.qdd_ref[j] = (new - old) / dt;
+            // On it: a step in speed of REJOIN_SPEED_SHARE of the limit is overshot by a
+            // fraction of that, and a step in position of it over one period likewise.
+            let dv = REJOIN_SPEED_SHARE * jm.max_velocity;
+            joined &= (q[j] - self.q_ref[j]).abs() <= dv * dt && (v[j] - new).abs() <= dv;
+        }
+        if joined {
+            let [q, v, a] = &self.target;
+            self.q_ref.copy_from_slice(q);
+            self.qd_ref.copy_from_slice(v);
+            self.qdd_ref.copy_from_slice(a);
+            self.rejoining = false;
+        }
+    }
+
+    /// q* moves from the last one given to the plant at most at each joint's URDF speed, and q̇*
+    /// stays within it: a command that arrives after a stall ahead of the braked reference (or
+    /// any jump) is caught up at the limit instead of as a step, which the drive's PD turned into
+    /// a burst past the limit (1.063 of it measured with a secured suite's stalls).
+    fn limit_reference_speed(&mut self, dt: f64) {
+        for (j, jm) in self.model.joints.iter().enumerate() {
+            // Catching up, at most the reference's own speed or 0.95 of the limit: the drive's
+            // PD overshoots a step in speed (by about 14 % of it at ξ = 1).
+            let speed = self.qd_ref[j].abs().max(HOLD_SPEED_SHARE * jm.max_velocity).min(jm.max_velocity);
+            let step = speed * dt;
+            let q = self.q_ref[j].clamp(self.q_sent[j] - step, self.q_sent[j] + step);
+            if q != self.q_ref[j] {
+                // Behind the command: at the limit toward it, not accelerating further.
+                self.qd_ref[j] = (q - self.q_sent[j]) / dt;
+                self.qdd_ref[j] = 0.0;
+                self.q_ref[j] = q;
+            }
+            self.qd_ref[j] = self.qd_ref[j].clamp(-jm.max_velocity, jm.max_velocity);
+            self.q_sent[j] = self.q_ref[j];
         }
     }
 
@@ -447,6 +541,9 @@ impl JointServo {
         if f > max && self.backed_off.is_none() {
             log::error!("contact force {f:.1} N over max_contact_force {max} N: backing off to where it was below {:.1} N and holding", 0.5 * max);
             self.q_ref.copy_from_slice(&self.safe_ref);
+            // The back-off is a jump on purpose (a few mm back), not slewed at the speed limit.
+            self.q_sent.copy_from_slice(&self.safe_ref);
+            self.rejoining = false;
             self.qd_ref.fill(0.0);
             self.qdd_ref.fill(0.0);
             self.holding = true;
@@ -527,14 +624,21 @@ impl JointServo {
         } else if within {
             // An unset stamp (a tool's zero) or a skewed clock gives an age outside the bound.
             let age = if (0.0..=MAX_COMMAND_AGE_PERIODS * dt_cycle).contains(&cmd.age) { cmd.age } else { 0.0 };
-            self.q_ref = cmd.position;
-            self.qd_ref = cmd.velocity;
-            self.qdd_ref = cmd.acceleration;
+            // After a hold or braking (or while rejoining) the command is pursued, not jumped to.
+            // The end of an approach at resume_speed is taken as it is: it is one step away.
+            self.rejoining |= !self.approaching && (self.holding || self.braking || self.since_command > HOLD_PERIODS);
+            let [q, v, a] = &mut self.target;
             // Where the command's trajectory is at this cycle, never past a position limit.
             for (j, jm) in self.model.joints.iter().enumerate() {
-                let (v, a) = (self.qd_ref[j], self.qdd_ref[j]);
-                self.q_ref[j] = (self.q_ref[j] + v * age + 0.5 * a * age * age).clamp(jm.lower, jm.upper);
-                self.qd_ref[j] = v + a * age;
+                let (vj, aj) = (cmd.velocity[j], cmd.acceleration[j]);
+                q[j] = (cmd.position[j] + vj * age + 0.5 * aj * age * age).clamp(jm.lower, jm.upper);
+                v[j] = vj + aj * age;
+                a[j] = aj;
+            }
+            if !self.rejoining {
+                self.q_ref.copy_from_slice(q);
+                self.qd_ref.copy_from_slice(v);
+                self.qdd_ref.copy_from_slice(a);
             }
             self.braking = false;
             self.holding = false;

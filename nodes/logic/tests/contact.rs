@@ -303,11 +303,19 @@ fn past_max_contact_force_the_servo_backs_off_holds_and_takes_only_commands_away
     assert!(peak < 20.1, "peak contact force {peak:.2} N (measured 20.01)");
     // Held where the force had been below half of it; commands still pressing in are ignored.
     assert!(f_end < 10.5, "still {f_end:.2} N after backing off (measured 10.05)");
-    // A command backing away from the wall is taken, and tracking goes on.
+    // A command backing away from the wall is taken (pursued from the hold, within the speed
+    // limit and stop_deceleration, then tracked: measured in 11 periods).
     let held = s.reference().0.to_vec();
     let away: Vec<f64> = (0..3).map(|i| held[i] - dir[i] * 0.001).collect();
-    s.step((k + 1) as f64 * DT, command(away.clone()));
-    assert_eq!(s.reference().0, &away[..], "the command away from the contact was not taken");
+    let on = (1..=50).find(|n| {
+        s.step((k + n) as f64 * DT, command(away.clone()));
+        if *n < 15 {
+            println!("{n} {:?} {:?} {:?}", s.reference().0, s.reference().1, s.mode());
+        }
+        s.reference().0 == &away[..]
+    });
+    println!("the command away from the contact taken after {on:?} periods");
+    assert!(on.is_some(), "the command away from the contact was not taken: {:?}", s.reference().0);
 }
 
 #[test]

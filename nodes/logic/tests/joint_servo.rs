@@ -53,10 +53,26 @@ fn holds_at_start_until_a_command_near_the_held_position() {
     let st = out.status.expect("the first status is due at once");
     assert_eq!((st.code, st.message.as_str()), (StatusCode::StaleInput, "waiting for joint_command: holding"));
     assert_eq!(s.mode(), ServoMode::Holding);
-    // Within resume_tolerance (0.1): taken at once.
-    s.step(DT, cmd(&[0.35, 0.5, 0.3], &[0.0; 3]));
+    // Within resume_tolerance (0.1): taken at once, and joined without a step in q̇* (within
+    // stop_deceleration, 10 rad/s²: 0.05 rad in about 2·√(0.05/10) = 141 ms).
+    let target = [0.35, 0.5, 0.3];
+    let mut k = 1;
+    s.step(DT, cmd(&target, &[0.0; 3]));
     assert_eq!(s.mode(), ServoMode::Tracking);
-    assert_eq!(s.reference().0, &[0.35, 0.5, 0.3]);
+    let mut prev = s.reference().1[0];
+    while s.reference().0 != target {
+        k += 1;
+        assert!(k < 400, "not joined after {k} periods: {:?}", s.reference());
+        s.step(k as f64 * DT, cmd(&target, &[0.0; 3]));
+        let v = s.reference().1[0];
+        // The joining period may step q̇* by 0.05 of the URDF speed (5 rad/s), the others by
+        // stop_deceleration·dt.
+        let bound = if s.reference().0 == target { 0.05 * 5.0 } else { 10.0 * DT + 1e-9 };
+        assert!((v - prev).abs() <= bound, "q̇* changed by {} in period {k}", v - prev);
+        prev = v;
+    }
+    println!("joined after {k} periods");
+    assert!((100..200).contains(&k), "joined after {k} periods");
 }
 
 #[test]
@@ -270,6 +286,8 @@ fn tracking_error_and_drive_saturation_are_reported() {
     let (mut s, _) = JointServo::new(&model, params(), &plant, &q0).unwrap();
     let target = [0.39, 0.5, 0.3];
     let (mut first, mut last, mut most) = (None, None, 0.0f64);
+    // Tracking first (a command at the held position), so the step is taken as it is.
+    s.step(0.0, cmd(&q0, &[0.0; 3]));
     for k in 1..=3000u64 {
         if let Some(st) = s.step(k as f64 * DT, cmd(&target, &[0.0; 3])).status {
             most = most.max(st.measures.saturation);
@@ -435,4 +453,54 @@ fn a_command_with_an_implausible_age_is_taken_as_it_is() {
         JointCommand { position: q0.to_vec(), velocity: vec![1.0, 0.0, 0.0], acceleration: vec![0.0; 3], age: 4e-3 };
     s.step(5.0 * DT, Some(Ok(c)));
     assert!((s.reference().0[0] - (q0[0] + 4e-3)).abs() < 1e-12);
+}
+
+/// The command of joint 1 of the planar 3R at `t`: from rest up to 0.98 of its URDF speed (5
+/// rad/s) in 0.2 s, on at that speed to 0.5 s, down to rest at 0.7 s, held.
+fn fast_command(t: f64) -> (f64, f64, f64) {
+    let (v, ta) = (0.98 * 5.0, 0.2);
+    let a = v / ta;
+    match t {
+        t if t < ta => (0.5 * a * t * t, a * t, a),
+        t if t < 0.5 => (0.5 * v * ta + v * (t - ta), v, 0.0),
+        t if t < 0.5 + ta => {
+            let d = t - 0.5;
+            (0.5 * v * ta + v * 0.3 + v * d - 0.5 * a * d * d, v - a * d, -a)
+        }
+        _ => (v * ta + v * 0.3, 0.0, 0.0),
+    }
+}
+
+#[test]
+fn a_stall_near_the_speed_limit_is_rejoined_without_passing_it() {
+    // Commands stop for `gap` ms at 0.3 s, while joint 1 moves at 0.98 of its speed limit on
+    // the DC-motor plant. Before the reference pursued the command after a hold or braking,
+    // taking it at once stepped q̇* and the drive's PD overshot: measured 1.014, 1.022, 1.051
+    // and 1.189 of the limit after 45, 49, 60 and 100 ms.
+    let model = embedded("planar3r").unwrap();
+    let plant = common::chain::dc_motor_plant(3, common::chain::planar3r_motor());
+    for gap in [0u64, 12, 30, 45, 49, 60, 100, 200] {
+        let (mut s, _) = JointServo::new(&model, params(), &plant, &[0.0; 3]).unwrap();
+        let (mut fastest, mut q_end, mut q_cmd) = (0.0f64, 0.0, 0.0);
+        for k in 0..1500u64 {
+            let t = k as f64 * DT;
+            let (q, qd, qdd) = fast_command(t);
+            let c = JointCommand {
+                position: vec![q, 0.0, 0.0],
+                velocity: vec![qd, 0.0, 0.0],
+                acceleration: vec![qdd, 0.0, 0.0],
+                age: 0.0,
+            };
+            let out = s.step(t, (!(300..300 + gap).contains(&k)).then_some(Ok(c)));
+            fastest = fastest.max(out.velocity[0].abs() / 5.0);
+            (q_end, q_cmd) = (out.position[0], q);
+        }
+        println!(
+            "stall of {gap} ms: fastest joint at {fastest:.3} of its limit, {:.1e} rad from the command at 1.5 s",
+            (q_end - q_cmd).abs()
+        );
+        assert!(fastest <= 1.0, "stall of {gap} ms: a joint at {fastest:.3} of its speed limit");
+        assert!((q_end - q_cmd).abs() < 1e-3, "stall of {gap} ms: {} rad off the command at rest", q_end - q_cmd);
+        assert_eq!(s.mode(), ServoMode::Tracking);
+    }
 }
