@@ -304,7 +304,7 @@ fn past_max_contact_force_the_servo_backs_off_holds_and_takes_only_commands_away
     // Held where the force had been below half of it; commands still pressing in are ignored.
     assert!(f_end < 10.5, "still {f_end:.2} N after backing off (measured 10.05)");
     // A command backing away from the wall is taken (pursued from the hold, within the speed
-    // limit and stop_deceleration, then tracked: measured in 11 periods).
+    // limit and stop_deceleration, then tracked: measured in 13 periods).
     let held = s.reference().0.to_vec();
     let away: Vec<f64> = (0..3).map(|i| held[i] - dir[i] * 0.001).collect();
     let on = (1..=50).find(|n| {
