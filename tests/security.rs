@@ -246,10 +246,11 @@ fn a_valid_identity_without_the_permission_cannot_publish_joint_command() {
 /// The seed obstacle scenario (seed 000 §5.2) on the secured suite, send_goal in /operator: the
 /// MoveTo result answered (before the fix of vendor/rustdds's payload decoding, every encrypted
 /// payload whose length is not a multiple of 4 failed its MAC at the reader, so the result never
-/// arrived and send_goal ran into its timeout), the tip at the goal and the limits kept, judged
-/// from the measured joint_states. NOT asserted, printed: the obstacle and the line, which the
-/// secured suite does not yet keep (README, "Security"): a participant joining stalls the
-/// 1 kHz streams, the servo brakes, and one run put a link inside the obstacle in 528 samples.
+/// arrived and send_goal ran into its timeout), the tip at the goal, no link inside the obstacle,
+/// the tip near the seed's line and the limits kept, judged from the measured joint_states.
+/// Before RustDDS's plugins lock waited instead of sleeping 100 ms when taken, a participant
+/// joining stalled the 1 kHz streams (the servo braked 4-10 times a run) and one run in three
+/// put a link inside the obstacle.
 #[test]
 fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
     let ks = keystore("secure_obstacle", 30);
@@ -285,6 +286,10 @@ fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
         off_line * 1e3
     );
     assert!(rec.rows.len() > 500, "too few joint_states recorded: {}", rec.rows.len());
+    // Measured in 11 runs: 0 samples inside, 1.58-3.23 mm off the line (unsecured: 0.96-1.83
+    // mm); the bound is twice the largest.
+    assert_eq!(colliding, 0, "samples with a link inside the obstacle");
+    assert!(off_line < 6.5e-3, "the tip left the line by {:.2} mm", off_line * 1e3);
     assert!((x - 1.685086).abs() < 1e-3 && y.abs() < 1e-3, "final tip ({x}, {y})");
     assert!(speed <= 1.01, "a joint at {speed:.3} of its URDF speed limit");
     assert!(past <= 0.0, "a joint {past} past its position limit");
