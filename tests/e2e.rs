@@ -2,6 +2,7 @@
 //! ROS_DOMAIN_ID, goals sent with the real send_goal tool, outcomes judged from the recorded
 //! /joint_states with the core's geometry.
 
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use manipulator_core::kinematics::{forward_kinematics, orientation_error, KinematicsData};
@@ -755,4 +756,37 @@ fn a_run_recorded_to_mcap_reads_back_with_rosbags() {
     assert!(matched as f64 >= 0.95 * bag_js as f64, "only {matched} of {bag_js} matched");
     assert_eq!(differ, 0, "decoded positions differ from the sent ones");
     assert_eq!(reached, 1);
+}
+
+/// send_goal --record with a generator serving the action but no servo publishing joint_states:
+/// it names the missing state, not the action (a silent servo was reported as "no
+/// trajectory_generator serving the action"), exits 3 and sends no goal.
+#[test]
+fn record_without_joint_states_names_the_missing_state() {
+    let domain = "108";
+    let config = root().join("config/planar3r.yaml");
+    let log = std::fs::File::create(log_dir().join("record_no_states-trajectory_generator.log")).unwrap();
+    let mut generator = Command::new(bin("trajectory_generator"))
+        .args(["--ros-args", "--params-file"])
+        .arg(&config)
+        .env("ROS_DOMAIN_ID", domain)
+        .stderr(log)
+        .spawn()
+        .unwrap();
+    let out = Command::new(bin("send_goal"))
+        .args(["joints", "0.2", "0.6", "0.3", "--record"])
+        .arg(record_path("record_no_states"))
+        .args(["--timeout", "3", "--quiet", "--ros-args", "--params-file"])
+        .arg(&config)
+        .env("ROS_DOMAIN_ID", domain)
+        .output()
+        .unwrap();
+    let _ = generator.kill();
+    let _ = generator.wait();
+    let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    println!("send_goal --record without joint_states: {:?} {}", out.status.code(), text.trim());
+    assert_eq!(out.status.code(), Some(3), "{text}");
+    assert!(text.contains("--record: no samples on /joint_states"), "{text}");
+    let gen_log = std::fs::read_to_string(log_dir().join("record_no_states-trajectory_generator.log")).unwrap();
+    assert!(!gen_log.contains("goal 1"), "a goal reached the generator: {gen_log}");
 }

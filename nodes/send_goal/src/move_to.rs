@@ -68,22 +68,25 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
         while c.feedback_subscription().get_publisher_count(&node.node) == 0 {
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
-        // --record: joint_states flowing before the goal, so the recording has the whole
-        // motion (a secured reader gets samples only once its key exchange is done, which can
-        // take longer than the action's matching).
+    };
+    // --record: joint_states flowing before the goal, so the recording has the whole motion (a
+    // secured reader gets samples only once its key exchange is done, which can take longer
+    // than the action's matching).
+    let flowing = || async {
         if let Some(sub) = &js_sub {
             while !matches!(sub.take(), Ok(Some(_))) {
                 tokio::time::sleep(Duration::from_millis(5)).await;
             }
         }
     };
-    let ready = node.runtime.block_on(async {
+    let (ready, flows) = node.runtime.block_on(async {
         while tokio::time::timeout(slice, matched()).await.is_err() {
             if Instant::now() > deadline {
-                return false;
+                return (false, false);
             }
         }
-        true
+        let left = deadline.saturating_duration_since(Instant::now());
+        (true, tokio::time::timeout(left.max(slice), flowing()).await.is_ok())
     });
     if !ready || node.stopped() {
         return (
@@ -92,6 +95,10 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
                 "error: no trajectory_generator serving the action {name} (is the suite running, same ROS_DOMAIN_ID?)"
             ),
         );
+    }
+    if !flows {
+        let js = node.resolve("joint_states");
+        return (3, format!("error: --record: no samples on {js} (is the joint servo or driver running?)"));
     }
     let t_send = Instant::now();
     let joints = goal.kind == Goal::JOINTS;
