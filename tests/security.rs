@@ -286,10 +286,10 @@ fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
         off_line * 1e3
     );
     assert!(rec.rows.len() > 500, "too few joint_states recorded: {}", rec.rows.len());
-    // Measured in 11 runs: 0 samples inside, 1.58-3.23 mm off the line (unsecured: 0.96-1.83
-    // mm); the bound is twice the largest.
+    // Measured in 6 runs: 0 samples inside, 0.86-1.27 mm off the line (unsecured 0.94-0.97);
+    // the bound is e2e's for the unsecured suite, 2 mm: the same result as unsecured.
     assert_eq!(colliding, 0, "samples with a link inside the obstacle");
-    assert!(off_line < 6.5e-3, "the tip left the line by {:.2} mm", off_line * 1e3);
+    assert!(off_line < 2e-3, "the tip left the line by {:.2} mm", off_line * 1e3);
     assert!((x - 1.685086).abs() < 1e-3 && y.abs() < 1e-3, "final tip ({x}, {y})");
     assert!(speed <= 1.01, "a joint at {speed:.3} of its URDF speed limit");
     assert!(past <= 0.0, "a joint {past} past its position limit");

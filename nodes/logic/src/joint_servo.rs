@@ -9,11 +9,12 @@
 //!   line in joint space at `resume_speed` until it is that close. A controller that comes back
 //!   with a reference elsewhere cannot make the arm jump, and an arm held off a running joint
 //!   trajectory rejoins it.
-//! - A command taken after a hold or after braking (a stall of the controller, however short)
+//! - A command taken after a hold, after braking or after more than [`HOLD_PERIODS`] without one
 //!   is rejoined, not jumped to: the reference pursues the command's trajectory, changing speed
-//!   at most at `stop_deceleration` (or as hard as the command does), until it is on it. And q*
-//!   never moves faster than a joint's URDF speed. Taken at once, the moving command was a step
-//!   in q̇* that the drive's PD overshot past the limit.
+//!   at most at `stop_deceleration` (or as hard as the command does) and within the URDF speed,
+//!   until it is on it. Taken at once, the moving command was a step in q̇* that the drive's PD
+//!   overshot past the limit. (A limit on q*'s own speed, tried as well, clipped the commands'
+//!   loop-phase jitter near full speed and left the seed's line 2.2–3.2 mm off, bound 2.)
 //! - Commands outside the joint limits, or that could not be decoded, are ignored and reported.
 //! - A cycle without a new command continues the reference along its velocity and acceleration
 //!   (a second-order hold, as drives in cyclic synchronous position mode interpolate; a joint
@@ -133,8 +134,6 @@ pub struct JointServo {
     q_ref: Vec<f64>,
     qd_ref: Vec<f64>,
     qdd_ref: Vec<f64>,
-    /// The reference last given to the plant: the next moves from it at most at the URDF speed.
-    q_sent: Vec<f64>,
     /// Rejoining a command after the reference was braked or held: the command (q, q̇, q̈) moved
     /// on with time, which the reference pursues within the speed limit and stop_deceleration.
     rejoining: bool,
@@ -212,7 +211,6 @@ impl JointServo {
             q_ref: q0.to_vec(),
             qd_ref: vec![0.0; n],
             qdd_ref: vec![0.0; n],
-            q_sent: q0.to_vec(),
             rejoining: false,
             target: [q0.to_vec(), vec![0.0; n], vec![0.0; n]],
             last_cmd: None,
@@ -371,7 +369,6 @@ impl JointServo {
         if self.braking {
             self.brake(dt_cycle);
         }
-        self.limit_reference_speed(dt_cycle);
         self.plant.set_reference(&self.q_ref, &self.qd_ref, &self.qdd_ref);
         let push = if now < self.external.1 { self.external.0 } else { [0.0; 6] };
         self.plant.set_external_wrench(&push);
@@ -460,28 +457,6 @@ impl JointServo {
         }
     }
 
-    /// q* moves from the last one given to the plant at most at each joint's URDF speed, and q̇*
-    /// stays within it: a command that arrives after a stall ahead of the braked reference (or
-    /// any jump) is caught up at the limit instead of as a step, which the drive's PD turned into
-    /// a burst past the limit (1.063 of it measured with a secured suite's stalls).
-    fn limit_reference_speed(&mut self, dt: f64) {
-        for (j, jm) in self.model.joints.iter().enumerate() {
-            // Catching up, at most the reference's own speed or 0.95 of the limit: the drive's
-            // PD overshoots a step in speed (by about 14 % of it at ξ = 1).
-            let speed = self.qd_ref[j].abs().max(HOLD_SPEED_SHARE * jm.max_velocity).min(jm.max_velocity);
-            let step = speed * dt;
-            let q = self.q_ref[j].clamp(self.q_sent[j] - step, self.q_sent[j] + step);
-            if q != self.q_ref[j] {
-                // Behind the command: at the limit toward it, not accelerating further.
-                self.qd_ref[j] = (q - self.q_sent[j]) / dt;
-                self.qdd_ref[j] = 0.0;
-                self.q_ref[j] = q;
-            }
-            self.qd_ref[j] = self.qd_ref[j].clamp(-jm.max_velocity, jm.max_velocity);
-            self.q_sent[j] = self.q_ref[j];
-        }
-    }
-
     /// Tracking error |q* − q| and the share of the last second at a drive limit, into the
     /// status; a warning (at most every 5 s) while the drives saturate.
     fn report_tracking(&mut self, now: f64) {
@@ -541,8 +516,6 @@ impl JointServo {
         if f > max && self.backed_off.is_none() {
             log::error!("contact force {f:.1} N over max_contact_force {max} N: backing off to where it was below {:.1} N and holding", 0.5 * max);
             self.q_ref.copy_from_slice(&self.safe_ref);
-            // The back-off is a jump on purpose (a few mm back), not slewed at the speed limit.
-            self.q_sent.copy_from_slice(&self.safe_ref);
             self.rejoining = false;
             self.qd_ref.fill(0.0);
             self.qdd_ref.fill(0.0);
@@ -624,8 +597,9 @@ impl JointServo {
         } else if within {
             // An unset stamp (a tool's zero) or a skewed clock gives an age outside the bound.
             let age = if (0.0..=MAX_COMMAND_AGE_PERIODS * dt_cycle).contains(&cmd.age) { cmd.age } else { 0.0 };
-            // After a hold or braking (or while rejoining) the command is pursued, not jumped to.
-            // The end of an approach at resume_speed is taken as it is: it is one step away.
+            // After a hold, braking or a gap of more than HOLD_PERIODS (or while rejoining) the
+            // command is pursued, not jumped to. The end of an approach at resume_speed is taken
+            // as it is: it is one step away.
             self.rejoining |= !self.approaching && (self.holding || self.braking || self.since_command > HOLD_PERIODS);
             let [q, v, a] = &mut self.target;
             // Where the command's trajectory is at this cycle, never past a position limit.
