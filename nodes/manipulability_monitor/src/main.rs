@@ -38,7 +38,9 @@ fn main() {
     log::info!("task rows {:?}, warning below w = {}, {rate} Hz", params.task.rows(), params.warn_threshold);
     let mut monitor = ManipulabilityMonitor::new(&model, params);
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
-    let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
+    let js_sub = node
+        .subscription_sampled::<JointState>("joint_states", stream_qos(), declared.state_sample_period)
+        .unwrap_or_else(|e| fail(e));
     let topics =
         ["manipulability", "manipulability/sigma_ratio", "manipulability/sigma_min", "manipulability/geometric_mean"];
     let pubs: Vec<_> =

@@ -382,6 +382,26 @@ impl SuiteNode {
         self.node.create_subscription(&t, Some(qos)).map_err(|e| format!("cannot subscribe '{name}': {e:?}"))
     }
 
+    /// As [`Self::subscription`], asking the writers for at most one sample per `period` s (DDS
+    /// TIME_BASED_FILTER; 0: every sample). For a node that reads a 1 kHz stream at a lower
+    /// rate: a RustDDS writer, as the servo's, then sends it only those samples, which saves
+    /// both processes a datagram each for the others. A writer that ignores the filter (Fast
+    /// DDS) sends everything, and the node takes the newest as before.
+    pub fn subscription_sampled<M: RosMessage + serde::de::DeserializeOwned>(
+        &mut self,
+        name: &str,
+        qos: QosProfile,
+        period: f64,
+    ) -> Result<Subscription<M>, String> {
+        if period <= 0.0 {
+            return self.subscription(name, qos);
+        }
+        let t = self.topic::<M>(name, &qos)?;
+        self.node
+            .create_subscription_time_filtered(&t, Some(qos), Duration::from_secs_f64(period))
+            .map_err(|e| format!("cannot subscribe '{name}': {e:?}"))
+    }
+
     /// `t` as the node's time in seconds (monotonic, from the node's creation): the `now` the
     /// node logic is stepped with.
     pub fn seconds(&self, t: Instant) -> f64 {

@@ -36,6 +36,8 @@ suite_ros::parameters! {
         settle_timeout: Live<f64> = 3.0, "settle_timeout", "> 0 (s)", |v| v > 0.0;
         /// Seconds without joint_states before a goal is aborted.
         state_timeout: Live<f64> = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
+        /// joint_states are asked for at most once per this (s): the generator needs the measured arm for starts, settling and watchdogs, not each servo period (DDS TIME_BASED_FILTER, which the suite's servo honours; 0: every sample).
+        state_sample_period: f64 = 0.01, "state_sample_period", "in [0, 0.1] (s)", |v| (0.0..=0.1).contains(&v);
         /// Seconds without controller_status before a goal is aborted and new ones rejected; 0: do not watch.
         controller_timeout: Live<f64> = 0.5, "controller_timeout", ">= 0 (s)", |v| v >= 0.0;
         /// Reject Cartesian goals that no configuration inside the joint limits reaches.

@@ -47,7 +47,9 @@ fn main() {
     let goal_sub = node.subscription::<Goal>("goal", goal_qos()).unwrap_or_else(|e| fail(e));
     let pose_sub = node.subscription::<PoseStamped>("goal_pose", goal_qos()).unwrap_or_else(|e| fail(e));
     let joints_sub = node.subscription::<JointState>("goal_joints", goal_qos()).unwrap_or_else(|e| fail(e));
-    let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
+    let js_sub = node
+        .subscription_sampled::<JointState>("joint_states", stream_qos(), declared.state_sample_period)
+        .unwrap_or_else(|e| fail(e));
     let controller_sub =
         node.subscription::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     let scale_sub = node.subscription::<Float64>("time_scale", stream_qos()).unwrap_or_else(|e| fail(e));
