@@ -54,12 +54,20 @@ fn main() {
     let (base, tip) = (model.base_link.clone(), model.tip_link.clone());
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
-    let js_sub = node.subscription::<JointState>("joint_states", stream_qos()).unwrap_or_else(|e| fail(e));
+    let js_sub = node
+        .subscription_sampled::<JointState>("joint_states", stream_qos(), declared.state_sample_period)
+        .unwrap_or_else(|e| fail(e));
     let cart_sub = node.subscription::<RefMsg>("reference/cartesian", stream_qos()).unwrap_or_else(|e| fail(e));
     let joint_sub = node.subscription::<JointReference>("reference/joint", stream_qos()).unwrap_or_else(|e| fail(e));
     let jog_sub = node.subscription::<Twist>("cmd_vel", stream_qos()).unwrap_or_else(|e| fail(e));
     let jog_st_sub = node.subscription::<TwistStamped>("cmd_vel_stamped", stream_qos()).unwrap_or_else(|e| fail(e));
-    let wrench_sub = node.subscription::<WrenchStamped>("wrench", stream_qos()).unwrap_or_else(|e| fail(e));
+    let wrench_sub = node
+        .subscription_sampled::<WrenchStamped>("wrench", stream_qos(), declared.wrench_sample_period)
+        .unwrap_or_else(|e| fail(e));
+    // While force control wants every sample: a second, unfiltered reader. The servo then sends
+    // every sample to this participant, whose readers of a topic share one cache, so the first
+    // reader gets them all too.
+    let mut wrench_every: Option<ros2_client::Subscription<WrenchStamped>> = None;
     let force_sub = node.subscription::<ForceGoal>("force_goal", reliable_qos()).unwrap_or_else(|e| fail(e));
     let goal_wrench_sub = node.subscription::<WrenchStamped>("goal_wrench", reliable_qos()).unwrap_or_else(|e| fail(e));
     let force_pub = node.publisher::<ForceStatus>("force_status", reliable_qos()).unwrap_or_else(|e| fail(e));
@@ -94,10 +102,24 @@ fn main() {
                 .map(|t| t.twist)
                 .or_else(|| take_latest(&jog_sub))
                 .map(|t| messages::finite_twist(&t)),
-            wrench: take_latest(&wrench_sub).map(|w| frame_wrench(&base, &tip, cfg.sensor.as_ref(), &w, "wrench")),
+            wrench: wrench_every
+                .as_ref()
+                .and_then(take_latest)
+                .or_else(|| take_latest(&wrench_sub))
+                .map(|w| frame_wrench(&base, &tip, cfg.sensor.as_ref(), &w, "wrench")),
             force_goal: take_latest(&force_sub).map(|g| messages::force_goal(&g)),
             goal_wrench: take_latest(&goal_wrench_sub).map(|w| messages::goal_wrench(&base, &w)),
         };
+        match (logic.wants_every_wrench(t), wrench_every.is_some()) {
+            (true, false) if declared.wrench_sample_period > 0.0 => {
+                wrench_every = node
+                    .extra_subscription("wrench", stream_qos())
+                    .map_err(|e| log::warn!("{e}: the force loop gets the sampled wrench"))
+                    .ok();
+            }
+            (false, true) => wrench_every = None,
+            _ => {}
+        }
         if let Some(o) = logic.step(t, input) {
             if o.command && !out.publish(&o, tick.now_stamp()) && unsent.ready(t) {
                 log::warn!("joint reference not published");

@@ -12,6 +12,11 @@
 //!   measured state, clamped into the limits, so nothing jumps.
 //! - q̈* for the servo's feedforward is the difference of consecutive dq* (the resolver works at
 //!   velocity level).
+//! - At rest with no source the command goes out at `idle_command_rate_hz`, not every cycle:
+//!   the servo holds between commands (as MoveIt Servo stops publishing when its commands end).
+//!   The measured state and the wrench are sampled likewise (the node asks the servo for one
+//!   sample per few periods), except the wrench while force control needs every sample
+//!   ([`KinematicController::wants_every_wrench`]).
 //! - Admittance (seed 000 §5.4 for a position-controlled arm, optional): the measured wrench on
 //!   the tool drives M*·ẍ_c + D*·ẋ_c + K*·x_c = F, and the offset x_c (with its rate) is added to
 //!   the Cartesian reference; with no source, to the pose where the arm came to rest. The tool
@@ -40,6 +45,10 @@ pub struct ControllerParams {
     /// Restart from the measured state when it is farther than this from q* (rad or m).
     pub max_tracking_error: f64,
     pub status_rate_hz: f64,
+    /// While q* is at rest with no source, the command is sent at this rate, not every cycle
+    /// (Hz; 0: every cycle). The servo holds between commands, so a rest command repeated
+    /// 1000 times a second told it nothing new; what it saves is most of an idle arm's traffic.
+    pub idle_command_rate_hz: f64,
 }
 
 /// A reference time stamp as (sec, nanosec), carried through to the output.
@@ -128,7 +137,15 @@ pub struct KinematicController {
     anchor: Option<Frame>,
     /// Hybrid force/position goals (none without [`KinematicController::with_force`]).
     force: Option<HybridForce>,
+    /// When the last command at rest was sent (`None` while q* moves).
+    rest_sent: Option<f64>,
+    /// When a force goal last ran.
+    force_seen: Option<f64>,
 }
+
+/// Seconds the wrench stays at full rate after a force goal ends: goals come in series, and
+/// each switch costs a DDS reader's discovery.
+pub const WRENCH_FULL_RATE_LINGER: f64 = 5.0;
 
 impl KinematicController {
     /// The parameters are the declared ones, already checked against their ranges.
@@ -158,6 +175,8 @@ impl KinematicController {
             wrench: None,
             anchor: None,
             force: None,
+            rest_sent: None,
+            force_seen: None,
         }
     }
 
@@ -195,6 +214,21 @@ impl KinematicController {
     /// for this period's sample (aligning its cycle with the generator's).
     pub fn cartesian_streaming(&self, now: f64) -> bool {
         self.cart.as_ref().is_some_and(|c| now - c.0 < 2.0 / self.params.rate_hz)
+    }
+
+    /// Whether every sample of the wrist sensor is wanted at `now`: always with an admittance,
+    /// and while a force goal runs and [`WRENCH_FULL_RATE_LINGER`] s after (a goal that ended
+    /// holds its axes still, without the wrench).
+    /// Otherwise a sampled wrench serves (the watchdog, the frame of a new goal's first cycles),
+    /// and an idle arm's sensor stream costs both processes a tenth as much.
+    pub fn wants_every_wrench(&mut self, now: f64) -> bool {
+        if self.admittance.is_some() {
+            return true;
+        }
+        if self.force.as_ref().is_some_and(|f| f.active()) {
+            self.force_seen = Some(now);
+        }
+        self.force_seen.is_some_and(|t| now - t <= WRENCH_FULL_RATE_LINGER)
     }
 
     /// For a change of gains at run time (taken on the next step).
@@ -406,6 +440,8 @@ impl KinematicController {
             _ => None,
         };
         self.q_star = Some(q);
+        let at_rest = source.is_none() && self.dq.iter().chain(&self.ddq).all(|v| *v == 0.0);
+        let command = state_fresh && self.command_due(now, at_rest);
         Some(ControllerOutput {
             position: self.q_star.as_deref().unwrap_or_default(),
             velocity: &self.dq,
@@ -413,10 +449,25 @@ impl KinematicController {
             reference,
             source,
             time_scale: self.time_scale,
-            command: state_fresh,
+            command,
             status: self.status.due(now),
             force: self.force.as_mut().map(|f| f.take_answers().collect()).unwrap_or_default(),
         })
+    }
+
+    /// Whether this cycle's command is sent: always while q* moves; at rest, on the first
+    /// cycle at rest and then at `idle_command_rate_hz` (within half a period: the cycles jitter).
+    fn command_due(&mut self, now: f64, at_rest: bool) -> bool {
+        let rate = self.params.idle_command_rate_hz;
+        if !at_rest || rate <= 0.0 {
+            self.rest_sent = None;
+            return true;
+        }
+        let due = self.rest_sent.is_none_or(|t| now - t >= 1.0 / rate - 0.5 / self.params.rate_hz);
+        if due {
+            self.rest_sent = Some(now);
+        }
+        due
     }
 
     /// This cycle's q* and dq* from the chosen source; returns the resolver's status.

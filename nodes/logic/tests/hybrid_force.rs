@@ -178,3 +178,34 @@ fn bad_force_goals_are_rejected_with_their_reason_and_move_nothing() {
     let moved = rig.q.iter().zip(&q0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(moved < 1e-6, "moved {moved} rad");
 }
+
+// The node asks the servo for every wrench sample only while force control needs them: from the
+// cycle a force goal is taken, while it runs, and WRENCH_FULL_RATE_LINGER s after its release.
+#[test]
+fn every_wrench_sample_is_wanted_while_a_force_goal_runs_and_for_a_while_after() {
+    use node_logic::kinematic_controller::WRENCH_FULL_RATE_LINGER;
+    let mut rig = Rig::new(pid_voltage, Some(K_TABLE));
+    for _ in 0..100 {
+        rig.step(None, None);
+        assert!(!rig.ctrl.wants_every_wrench(rig.t), "no force goal at {}", rig.t);
+    }
+    rig.step(None, Some(press_down(10.0)));
+    assert!(rig.ctrl.wants_every_wrench(rig.t), "the goal's first cycle");
+    while rig.t < 1.0 {
+        rig.step(None, None);
+        assert!(rig.ctrl.wants_every_wrench(rig.t), "a running goal at {}", rig.t);
+    }
+    rig.step(None, Some(ForceRequest { release: true, ..press_down(0.0) }));
+    let released = rig.t;
+    assert!(rig.states().contains(&ForceState::Released));
+    // Within a cycle of the linger's end either way (the release is taken inside a step).
+    while rig.t < released + WRENCH_FULL_RATE_LINGER + 0.01 {
+        let (wanted, since) = (rig.ctrl.wants_every_wrench(rig.t), rig.t - released);
+        if since <= WRENCH_FULL_RATE_LINGER - 2.0 * DT {
+            assert!(wanted, "not wanted {since} s after the release");
+        } else if since > WRENCH_FULL_RATE_LINGER + 2.0 * DT {
+            assert!(!wanted, "still wanted {since} s after the release");
+        }
+        rig.step(None, None);
+    }
+}

@@ -504,3 +504,30 @@ fn a_stall_near_the_speed_limit_is_rejoined_without_passing_it() {
         assert_eq!(s.mode(), ServoMode::Tracking);
     }
 }
+
+// The controller at rest sends its command at idle_command_rate_hz (100 Hz), not every period:
+// between them the servo keeps the reference where it is, and it neither brakes, nor holds, nor
+// reports anything, nor moves the arm.
+#[test]
+fn a_rest_command_every_ten_periods_keeps_the_servo_tracking_without_motion() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (_, mut s) = servo(&q0);
+    let mut k = 0;
+    s.step(0.0, cmd(&q0, &[0.0; 3]));
+    assert_eq!(s.mode(), ServoMode::Tracking);
+    let mut seen = Vec::new();
+    for _ in 0..3000 {
+        k += 1;
+        let c = if k % 10 == 0 { cmd(&q0, &[0.0; 3]) } else { None };
+        let out = s.step(k as f64 * DT, c);
+        if let Some(st) = out.status {
+            seen.push((st.code, st.message));
+        }
+        assert_eq!(s.mode(), ServoMode::Tracking, "period {k}");
+        assert_eq!(s.reference().0, &q0, "period {k}");
+        assert!(s.reference().1.iter().all(|v| *v == 0.0), "period {k}");
+    }
+    let off = s.plant().positions().iter().zip(&q0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(off < 1e-12, "the arm moved by {off}");
+    assert!(seen.iter().all(|(c, _)| *c == StatusCode::Ok), "{seen:?}");
+}

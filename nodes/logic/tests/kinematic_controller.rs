@@ -380,3 +380,55 @@ fn the_orientation_is_moved_on_by_the_angular_velocity_in_the_base_frame() {
     // A sample taken this cycle is used as it is.
     assert_eq!(extrapolated(r, 0.0).pose, r.pose);
 }
+
+/// Runs `cycles` at rest on `qr` with no source; (sent, moving) per cycle.
+fn rest(c: &mut KinematicController, t: &mut f64, qr: &[f64], cycles: usize) -> Vec<(bool, bool)> {
+    (0..cycles)
+        .map(|_| {
+            *t += DT;
+            let out = c.step(*t, state(qr)).unwrap();
+            let moving = out.source.is_some() || out.velocity.iter().chain(out.acceleration).any(|v| *v != 0.0);
+            (out.command, moving)
+        })
+        .collect()
+}
+
+#[test]
+fn at_rest_without_a_source_the_command_goes_at_the_idle_rate_and_at_once_when_motion_starts() {
+    let (_, mut c) = controller();
+    let mut t = 0.0;
+    let mut qr = Q0;
+    joint_stream(&mut c, &mut t, &mut qr, 100);
+    // Released: the stale stream, then the deceleration, are sent every cycle; then rest.
+    let run = rest(&mut c, &mut t, &qr, 1500);
+    let first_rest = run.iter().position(|(_, moving)| !moving).expect("came to rest");
+    assert!(first_rest > 50, "at rest after {first_rest} cycles: the deceleration is missing");
+    assert!(run[..first_rest].iter().all(|(sent, _)| *sent), "a cycle in motion was not sent");
+    assert!(run[first_rest..].iter().all(|(_, moving)| !moving), "moved again at rest");
+    assert!(run[first_rest].0, "the first cycle at rest is sent");
+    // The last second at rest: 100 Hz, no gap over 10 cycles.
+    let last: Vec<usize> = (run.len() - 1000..run.len()).filter(|&k| run[k].0).collect();
+    let gap = last.windows(2).map(|w| w[1] - w[0]).max().unwrap();
+    println!("at rest: {} commands in the last 1000 cycles, longest gap {gap} cycles", last.len());
+    assert!((99..=101).contains(&last.len()) && gap <= 10, "{} commands, gap {gap}", last.len());
+    // A stream starts again: sent on its first cycle.
+    t += DT;
+    let input = ControllerInput {
+        joint_state: Some(Ok(qr.to_vec())),
+        joint: Some(Ok((qr.to_vec(), vec![0.0, 0.0, 0.0]))),
+        ..Default::default()
+    };
+    assert!(c.step(t, input).unwrap().command, "the first cycle with a source is sent");
+}
+
+#[test]
+fn an_idle_command_rate_of_zero_sends_every_cycle_at_rest() {
+    let params = node_logic::kinematic_controller::ControllerParams {
+        idle_command_rate_hz: 0.0,
+        ..common::chain::controller_params()
+    };
+    let (_, mut c) = common::controller_with(params);
+    let mut t = 0.0;
+    let run = rest(&mut c, &mut t, &Q0, 200);
+    assert!(run.iter().all(|(sent, moving)| *sent && !moving));
+}

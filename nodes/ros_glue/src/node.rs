@@ -382,6 +382,17 @@ impl SuiteNode {
         self.node.create_subscription(&t, Some(qos)).map_err(|e| format!("cannot subscribe '{name}': {e:?}"))
     }
 
+    /// As [`Self::subscription`], while the node runs (`&self`): a reader wanted only for a
+    /// while. Graph tools do not list it (it is not in the node's ros_discovery_info entry).
+    pub fn extra_subscription<M: RosMessage + serde::de::DeserializeOwned>(
+        &self,
+        name: &str,
+        qos: QosProfile,
+    ) -> Result<Subscription<M>, String> {
+        let t = self.topic::<M>(name, &qos)?;
+        self.node.create_extra_subscription(&t, Some(qos)).map_err(|e| format!("cannot subscribe '{name}': {e:?}"))
+    }
+
     /// As [`Self::subscription`], asking the writers for at most one sample per `period` s (DDS
     /// TIME_BASED_FILTER; 0: every sample). For a node that reads a 1 kHz stream at a lower
     /// rate: a RustDDS writer, as the servo's, then sends it only those samples, which saves

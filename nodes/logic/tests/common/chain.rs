@@ -83,6 +83,7 @@ pub fn controller_params() -> ControllerParams {
         state_timeout: 0.5,
         max_tracking_error: 0.2,
         status_rate_hz: 10.0,
+        idle_command_rate_hz: 100.0,
     }
 }
 
@@ -217,7 +218,8 @@ pub fn run_goal(
             cart = None;
         } else if let Some(o) = ctrl.step(now, input) {
             time_scale = (o.source == Some(Source::Cartesian)).then_some(o.time_scale);
-            command = Some(JointCommand {
+            // As the node: only the commands the controller sends (at rest, a few a second).
+            command = o.command.then(|| JointCommand {
                 position: o.position.to_vec(),
                 velocity: o.velocity.to_vec(),
                 acceleration: o.acceleration.to_vec(),

@@ -12,12 +12,16 @@ pub const A_MAX: f64 = 50.0;
 
 /// The planar 3R controller of config/planar3r.yaml: (x, y) task, pose gain 20/s, 1 kHz.
 pub fn controller() -> (RobotModel, KinematicController) {
+    controller_with(chain::controller_params())
+}
+
+/// As [`controller`], with these parameters.
+pub fn controller_with(p: node_logic::kinematic_controller::ControllerParams) -> (RobotModel, KinematicController) {
     let model = embedded("planar3r").unwrap();
     let mut c = ResolverConfig::new(TaskSpace::of_kind(TaskKind::PlanarPosition));
     c.pose_gain = 20.0;
     c.max_acceleration = vec![A_MAX; 3];
     let resolver = RedundancyResolver::new(&model, c).unwrap();
-    let p = chain::controller_params();
     let k = KinematicController::new(&model, p, resolver);
     (model, k)
 }
