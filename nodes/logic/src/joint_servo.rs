@@ -401,8 +401,7 @@ impl JointServo {
             let (v, a) = (self.qd_ref[j], self.qdd_ref[j]);
             let v_next = v + a * dt;
             let a = if v_next.abs() > v.abs() && v_next.abs() > HOLD_SPEED_SHARE * jm.max_velocity { 0.0 } else { a };
-            self.q_ref[j] = (self.q_ref[j] + v * dt + 0.5 * a * dt * dt).clamp(jm.lower, jm.upper);
-            self.qd_ref[j] = v + a * dt;
+            (self.q_ref[j], self.qd_ref[j]) = second_order(self.q_ref[j], v, a, dt, jm.lower, jm.upper);
             self.qdd_ref[j] = a;
             if self.q_ref[j] == jm.lower || self.q_ref[j] == jm.upper {
                 self.qd_ref[j] = 0.0;
@@ -415,15 +414,14 @@ impl JointServo {
     fn move_target_on(&mut self, dt: f64) {
         let [q, v, a] = &mut self.target;
         for (j, jm) in self.model.joints.iter().enumerate() {
-            q[j] = (q[j] + v[j] * dt + 0.5 * a[j] * dt * dt).clamp(jm.lower, jm.upper);
-            v[j] += a[j] * dt;
+            (q[j], v[j]) = second_order(q[j], v[j], a[j], dt, jm.lower, jm.upper);
         }
     }
 
     /// One step of the pursuit of the target: each joint's speed goes toward the target's plus
-    /// what still lets it stop on the target at stop_deceleration, changing by at most
-    /// stop_deceleration and staying within the speed limit; the command is taken again once
-    /// every joint is on it. Taking a moving command at once after a stall was a step in q̇*,
+    /// what still lets it stop on the target at 0.8 of a_max = max(stop_deceleration, |q̈| of the
+    /// command), changing by at most a_max·dt and staying within the speed limit; the command
+    /// is taken again once every joint is on it. Taking a moving command at once after a stall was a step in q̇*,
     /// which the drive's PD overshot past the joint's limit (1.19 of it after 100 ms).
     fn rejoin(&mut self, dt: f64) {
         let [q, v, acc] = &self.target;
@@ -604,9 +602,8 @@ impl JointServo {
             let [q, v, a] = &mut self.target;
             // Where the command's trajectory is at this cycle, never past a position limit.
             for (j, jm) in self.model.joints.iter().enumerate() {
-                let (vj, aj) = (cmd.velocity[j], cmd.acceleration[j]);
-                q[j] = (cmd.position[j] + vj * age + 0.5 * aj * age * age).clamp(jm.lower, jm.upper);
-                v[j] = vj + aj * age;
+                let aj = cmd.acceleration[j];
+                (q[j], v[j]) = second_order(cmd.position[j], cmd.velocity[j], aj, age, jm.lower, jm.upper);
                 a[j] = aj;
             }
             if !self.rejoining {
@@ -662,4 +659,10 @@ fn check_initial(model: &RobotModel, q0: &[f64]) -> Result<(), String> {
         return Err(format!("parameter 'initial_positions' needs {n} values inside the joint limits, got {q0:?}"));
     }
     Ok(())
+}
+
+/// (q, q̇) after `dt` along q̈ = `a` from (q, v), q kept within [lower, upper]: the servo's
+/// second-order hold, the command moved on by its age, and the rejoin target moved on.
+fn second_order(q: f64, v: f64, a: f64, dt: f64, lower: f64, upper: f64) -> (f64, f64) {
+    ((q + v * dt + 0.5 * a * dt * dt).clamp(lower, upper), v + a * dt)
 }
