@@ -379,7 +379,7 @@ impl SuiteNode {
         qos: QosProfile,
     ) -> Result<Subscription<M>, String> {
         let t = self.topic::<M>(name, &qos)?;
-        self.node.create_subscription(&t, Some(qos)).map_err(|e| format!("cannot subscribe '{name}': {e:?}"))
+        self.node.create_subscription(&t, Some(qos)).map_err(|e| cannot_subscribe(name, e))
     }
 
     /// As [`Self::subscription`], while the node runs (`&self`): a reader wanted only for a
@@ -390,7 +390,7 @@ impl SuiteNode {
         qos: QosProfile,
     ) -> Result<Subscription<M>, String> {
         let t = self.topic::<M>(name, &qos)?;
-        self.node.create_extra_subscription(&t, Some(qos)).map_err(|e| format!("cannot subscribe '{name}': {e:?}"))
+        self.node.create_extra_subscription(&t, Some(qos)).map_err(|e| cannot_subscribe(name, e))
     }
 
     /// As [`Self::subscription`], asking the writers for at most one sample per `period` s (DDS
@@ -410,7 +410,7 @@ impl SuiteNode {
         let t = self.topic::<M>(name, &qos)?;
         self.node
             .create_subscription_time_filtered(&t, Some(qos), Duration::from_secs_f64(period))
-            .map_err(|e| format!("cannot subscribe '{name}': {e:?}"))
+            .map_err(|e| cannot_subscribe(name, e))
     }
 
     /// `t` as the node's time in seconds (monotonic, from the node's creation): the `now` the
@@ -590,6 +590,10 @@ fn secure_context(domain: u16, fqn: &str, enclave: Option<&str>) -> Result<Conte
             plain()
         }
     }
+}
+
+fn cannot_subscribe(name: &str, e: impl std::fmt::Debug) -> String {
+    format!("cannot subscribe '{name}': {e:?}")
 }
 
 /// Takes every pending sample of `sub`, keeping the newest valid one; counts read errors.
