@@ -7,7 +7,9 @@ and adversarial messages at about FUZZ_RATE (default 4000) per second on /goal, 
 Goals are identified by a unique header stamp. Checks: no process dies; every goal message that
 decodes gets exactly one final answer on /goal_status, every bad one "rejected" with a reason and
 every well-formed one not rejected; the servo's /joint_states stay inside the URDF limits and
-keep coming; after the flood a well-formed goal is reached. Prints the counts."""
+keep coming; after the flood a well-formed goal is reached. The flood starts once a probe goal
+is reached (the generator rejects goals until it has heard the controller); on a failure of that
+or of a well-formed goal, the suite log's start and status lines are printed. Prints the counts."""
 import math, os, random, re, sys, time
 from collections import Counter
 
@@ -201,6 +203,12 @@ class Fuzzer:
         return "garbage", GoalGarbage(junk=[self.r.randrange(256) for _ in range(self.r.randrange(0, 300))]), "noise:undecodable"
 
 
+def show_log(log_path):
+    """The suite log's start and status lines: what a failure here needs first."""
+    lines = [ln for ln in open(log_path, errors="replace") if "status" in ln or "first joint_states" in ln or "started" in ln]
+    print("suite log, its start and status lines:\n  " + "  ".join(lines[:40]), flush=True)
+
+
 def main():
     with running_suite(DOMAIN, "fuzz_peer_suite.log") as (suite, log_path):
         run(suite, log_path)
@@ -234,7 +242,32 @@ def run(suite, log_path):
     end = time.time() + 10
     while time.time() < end and not all(w.get_matched_subscriptions() for k, w in writers.items() if k not in ("cmd_vel",)):
         time.sleep(0.05)
-    time.sleep(0.5)
+    # Ready means a well-formed goal is reached, not rejected for a node still missing (the
+    # generator rejects goals while it has not heard the controller): the flood starts then.
+    # A probe goal to the arm's start (no motion), again 0.5 s after each rejection, for 30 s.
+    t_ready, probe_answer, k = time.time(), None, 0
+    while time.time() < t_ready + 30:
+        stamp = Time(sec=1_999_000 + k, nanosec=0)
+        k += 1
+        writers["goal_joints"].write(JointState(header=Header(stamp=stamp, frame_id="base_link"), name=JOINTS,
+                                                position=[0.3490658504, 0.5235987756, 0.3490658504], velocity=[], effort=[]))
+        probe_answer, end = None, time.time() + 5
+        while probe_answer is None and time.time() < end:
+            probe_answer = next((s for s in status.take(N=1000) if (s.goal_stamp.sec, s.goal_stamp.nanosec) == (stamp.sec, 0) and s.state in FINAL), None)
+            time.sleep(0.01)
+        if probe_answer is not None and probe_answer.state == 3:
+            break
+        time.sleep(0.5)
+    waited = time.time() - t_ready
+    ready = probe_answer is not None and probe_answer.state == 3
+    check("the suite answers a well-formed goal before the flood", ready,
+          f"after {waited:.2f} s ({k} probe goals)" if ready else f"not within {waited:.0f} s: last answer "
+          + ("none" if probe_answer is None else f"state {probe_answer.state}, '{probe_answer.reason}'"))
+    if not ready:
+        show_log(log_path)
+        return
+    time.sleep(0.2)
+    status.take(N=100_000)
 
     fz = Fuzzer(seed=int(os.environ.get("FUZZ_SEED", "5")))
     sent, kinds = Counter(), {}
@@ -293,6 +326,8 @@ def run(suite, log_path):
     check("no well-formed goal rejected", not rejected_good,
           f"{len(good)} well-formed: reached {states[3]}, aborted {states[4]} (preempted by the next), rejected {states[5]}"
           + (f"; e.g. {rejected_good[0]}" if rejected_good else ""))
+    if rejected_good:
+        show_log(log_path)
     # A well-formed goal may end aborted only because the next goal preempted it.
     aborted_good = [answers[s][0][1] for s in good if s in answers and answers[s][0][0] == 4]
     other = [r for r in aborted_good if not r.startswith("preempted by goal")]
