@@ -19,6 +19,7 @@ from cyclonedds.domain import DomainParticipant
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
+from cyclonedds.util import duration
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from peer_suite import NODES, ROOT, node_pids, reliable  # noqa: E402
@@ -142,7 +143,12 @@ def run(suites, t0):
     per_arm = [sum(c.values()) for c in cost]
     print(f"idle: {sum(per_arm):.1f} % of one core for {ARMS} arms, {sum(per_arm) / ARMS:.1f} % an arm "
           f"(min {min(per_arm):.1f}, max {max(per_arm):.1f}); machine has {os.cpu_count()} cores")
-    states = [DataReader(dp, Topic(dp, f"rt/arm{k}/joint_states", JointState), qos=fast) for k in range(ARMS)]
+    # The judge needs each arm's last state only: it asks for one sample per 100 ms
+    # (TIME_BASED_FILTER), which the servos' writers honour, as a fleet dashboard would. At
+    # 1 kHz, ten arms would send this process 10 000 datagrams a second.
+    sampled = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1), Policy.TimeBasedFilter(filter_time=duration(milliseconds=100)),
+                  Policy.DataRepresentation(use_cdrv0_representation=True))
+    states = [DataReader(dp, Topic(dp, f"rt/arm{k}/joint_states", JointState), qos=sampled) for k in range(ARMS)]
     stray = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=fast)
     time.sleep(2)
     targets = [[0.3 + 0.08 * k, 0.6 - 0.05 * k, 0.2 + 0.03 * k] for k in range(ARMS)]
