@@ -157,9 +157,11 @@ def run(suites, t0):
         hdr = Header(stamp=Time(sec=5_000_000 + k, nanosec=0), frame_id="")
         goals[k].write(JointState(header=hdr, name=["joint1", "joint2", "joint3"], position=targets[k], velocity=[], effort=[]))
     result, cross, ok = [None] * ARMS, 0, True
+    track = [[] for _ in range(ARMS)]  # (s since the goals, q) at 10 Hz: how an arm that fails moved
     end = time.time() + 60
     while time.time() < end and None in result:
         for k in range(ARMS):
+            track[k] += [(time.time() - sent, list(m.position)) for m in states[k].take(N=100)]
             for s in answers[k].take(N=1000):
                 if s.goal_stamp.sec != 5_000_000 + k:
                     cross += 1
@@ -175,6 +177,8 @@ def run(suites, t0):
         print(f"arm{k}: goal {r[0]} {r[1]} after {r[2]:.2f} s; measured q {['%.4f' % v for v in q] if q else None}, "
               f"largest error to its own target {err * 1e3:.2f} mrad")
         ok &= r[0] == "reached" and err < 5e-3 and found[k] is not None
+        if r[0] != "reached" or err >= 5e-3:
+            print(f"  arm{k} measured at 10 Hz: " + ", ".join(f"{t:.1f} s {['%.3f' % v for v in q]}" for t, q in track[k][:40]))
     n_stray = len(stray.take(N=1000))
     print(f"cross-talk: {cross} goal_status samples answering another arm's goal, {n_stray} samples on /joint_states")
     ok &= cross == 0 and n_stray == 0 and all(s.poll() is None for s in suites)
