@@ -378,6 +378,7 @@ impl KinematicController {
         self.dq.fill(0.0);
         self.time_scale = 1.0;
         let mut code = StatusCode::Ok;
+        let mut restarted = false;
         if !state_fresh {
             // Without measurements the arm's state is unknown: hold q*.
             self.status.report(StatusCode::StaleInput, || format!("no joint_states for {state_timeout} s: holding"));
@@ -405,6 +406,7 @@ impl KinematicController {
                 self.resolver.reset_motion();
                 self.dq_prev.fill(0.0);
                 self.was_stale = false;
+                restarted = true;
                 self.anchor = None;
             }
             self.step_admittance(now);
@@ -413,8 +415,11 @@ impl KinematicController {
             }
             code = self.drive(now, &mut q, source, dt);
         }
+        // No q̈* on the cycle of a restart: the difference from the zeroed dq_prev to a joint
+        // reference's velocity was a spike of qdr/dt (2000 rad/s² at 2 rad/s), which the servo
+        // pursued as feedforward and then braked from near the speed limit, 1 rad past.
         for i in 0..self.dq.len() {
-            self.ddq[i] = (self.dq[i] - self.dq_prev[i]) / dt;
+            self.ddq[i] = if restarted { 0.0 } else { (self.dq[i] - self.dq_prev[i]) / dt };
             self.dq_prev[i] = self.dq[i];
         }
         let (w, s) = (self.manipulability, self.time_scale);

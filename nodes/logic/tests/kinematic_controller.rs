@@ -432,3 +432,38 @@ fn an_idle_command_rate_of_zero_sends_every_cycle_at_rest() {
     let run = rest(&mut c, &mut t, &Q0, 200);
     assert!(run.iter().all(|(sent, moving)| *sent && !moving));
 }
+
+#[test]
+fn a_restart_under_a_moving_joint_reference_keeps_the_acceleration_bound() {
+    // A joint reference at 2 rad/s; the states stop for 0.6 s while it goes on, then come back
+    // where the arm stopped, 1 rad behind q*: the controller restarts from them (twice: stale,
+    // then tracking). The servo takes q̈* as feedforward, so no cycle may pass the bound (the
+    // difference quotient after a restart was 2000 rad/s²).
+    let (_, mut c) = controller();
+    let (mut t, mut qr, mut v) = (0.0, Q0, 0.0);
+    c.step(t, state(&Q0));
+    let mut worst: f64 = 0.0;
+    for k in 0..1000 {
+        t += DT;
+        // Up to 2 rad/s at 20 rad/s², as a planned reference would, then on.
+        v = f64::min(v + 20.0 * DT, 2.0);
+        qr[0] += v * DT;
+        let measured = if k < 100 {
+            Some(Ok(qr.to_vec()))
+        } else if k < 700 {
+            None
+        } else {
+            Some(Ok(vec![Q0[0] + 0.2, Q0[1], Q0[2]]))
+        };
+        let input = ControllerInput {
+            joint_state: measured,
+            joint: Some(Ok((qr.to_vec(), vec![v, 0.0, 0.0]))),
+            ..Default::default()
+        };
+        // The commands sent: the servo gets only these (none while the states are stale).
+        if let Some(out) = c.step(t, input).filter(|o| o.command) {
+            worst = out.acceleration.iter().fold(worst, |m, a| m.max(a.abs()));
+        }
+    }
+    assert!(worst <= A_MAX + 1e-9, "largest |q̈*| sent {worst:.1} rad/s² over the bound {A_MAX}");
+}
