@@ -338,6 +338,14 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
         external_wrench_duration: s.external_wrench_duration,
         max_contact_force: s.max_contact_force,
         wrench_tare_samples: s.wrench_tare_samples as usize,
+        // Twice what the motors keep with half their torque left, about what full torque gives:
+        // a command beyond it cannot be followed, and one within it is not changed. Every
+        // joint's, or none: the bound is per joint by index.
+        max_acceleration: if limits.iter().all(|l| l.acceleration.is_finite() && l.acceleration > 0.0) {
+            limits.iter().map(|l| 2.0 * l.acceleration).collect()
+        } else {
+            Vec::new()
+        },
     };
     Ok(Config { servo, plant, initial_positions, limits })
 }

@@ -84,6 +84,10 @@ pub struct ServoParams {
     /// Readings of the wrist sensor averaged at start-up into its tare (subtracted from every
     /// later reading; the tool must be free then); 0: none.
     pub wrench_tare_samples: usize,
+    /// Per joint bound on a command's acceleration (rad/s² or m/s², what the motors can keep);
+    /// empty: none. The command's q̈* is feedforward and extrapolates it; a spike of it was
+    /// pursued near the speed limit and braked from there, 1 rad past the target.
+    pub max_acceleration: Vec<f64>,
 }
 
 /// A push on the tool from outside (a person, a test), as it arrived.
@@ -602,7 +606,11 @@ impl JointServo {
             let [q, v, a] = &mut self.target;
             // Where the command's trajectory is at this cycle, never past a position limit.
             for (j, jm) in self.model.joints.iter().enumerate() {
-                let aj = cmd.acceleration[j];
+                let aj = self
+                    .params
+                    .max_acceleration
+                    .get(j)
+                    .map_or(cmd.acceleration[j], |&m| cmd.acceleration[j].clamp(-m, m));
                 (q[j], v[j]) = second_order(cmd.position[j], cmd.velocity[j], aj, age, jm.lower, jm.upper);
                 a[j] = aj;
             }

@@ -1,6 +1,7 @@
 //! The joint servo's hold / brake / resume state machine on a fake clock (time passed in), with
 //! the real ideal second-order plant of the core: what only process tests covered before.
 
+use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::plant::{JointPlant, PlantConfig, SecondOrderServo};
 use manipulator_core::robots::embedded;
 use manipulator_core::RobotModel;
@@ -530,4 +531,55 @@ fn a_rest_command_every_ten_periods_keeps_the_servo_tracking_without_motion() {
     let off = s.plant().positions().iter().zip(&q0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     assert!(off < 1e-12, "the arm moved by {off}");
     assert!(seen.iter().all(|(c, _)| *c == StatusCode::Ok), "{seen:?}");
+}
+
+/// The farthest the plant gets from `rest` in 1 s after this: a command stream at 2 rad/s on
+/// joint 1 for 0.1 s, 0.1 s without commands (braking), then five commands at `rest` that carry
+/// an acceleration spike of 2000 rad/s² (what the controller sent after a restart), then none.
+fn excursion_after_an_acceleration_spike(max_acceleration: Vec<f64>) -> f64 {
+    let q0 = [0.3, 0.5, 0.3];
+    let model = embedded("planar3r").unwrap();
+    let plant = PlantConfig::SecondOrder {
+        natural_frequency: 60.0,
+        damping_ratio: 1.0,
+        contact: Default::default(),
+        sensor: Default::default(),
+    };
+    let (mut s, _) = JointServo::new(&model, ServoParams { max_acceleration, ..params() }, &plant, &q0).unwrap();
+    let mut q = q0;
+    let mut k = 0u64;
+    for _ in 0..100 {
+        k += 1;
+        q[0] += 2.0 * DT;
+        s.step(k as f64 * DT, cmd(&q, &[2.0, 0.0, 0.0]));
+    }
+    idle(&mut s, &mut k, 100);
+    let rest = q;
+    for _ in 0..5 {
+        k += 1;
+        let spike = JointCommand {
+            position: rest.to_vec(),
+            velocity: vec![2.0, 0.0, 0.0],
+            acceleration: vec![2000.0, 0.0, 0.0],
+            age: 0.0,
+        };
+        s.step(k as f64 * DT, Some(Ok(spike)));
+    }
+    let mut worst: f64 = 0.0;
+    for _ in 0..1000 {
+        k += 1;
+        let out = s.step(k as f64 * DT, None);
+        worst = worst.max(max_abs_difference(out.position, &rest));
+    }
+    worst
+}
+
+#[test]
+fn a_command_acceleration_spike_is_bounded_by_what_the_motors_keep() {
+    // Bounded at 10 rad/s² (the planar 3R's motors keep 9.3-66): the command's own 2 rad/s then
+    // braked at 10 rad/s² are 0.2 rad (v²/2a), and the spike adds at most a·t² over the 5 ms.
+    let bounded = excursion_after_an_acceleration_spike(vec![10.0; 3]);
+    let unbounded = excursion_after_an_acceleration_spike(Vec::new());
+    println!("excursion after the spike: {bounded:.3} rad bounded, {unbounded:.3} rad without a bound");
+    assert!(bounded <= 0.3, "{bounded:.3} rad from where the commands stopped");
 }

@@ -72,6 +72,7 @@ pub fn servo_params() -> ServoParams {
         external_wrench_duration: 0.1,
         max_contact_force: 0.0,
         wrench_tare_samples: 0,
+        max_acceleration: Vec::new(),
     }
 }
 
