@@ -18,6 +18,11 @@ fn params() -> ServoParams {
 }
 
 fn servo(q0: &[f64]) -> (RobotModel, JointServo) {
+    servo_with(params(), q0)
+}
+
+/// The planar 3R's servo with these parameters, on a second-order plant.
+fn servo_with(p: ServoParams, q0: &[f64]) -> (RobotModel, JointServo) {
     let model = embedded("planar3r").unwrap();
     let plant = PlantConfig::SecondOrder {
         natural_frequency: 60.0,
@@ -25,7 +30,7 @@ fn servo(q0: &[f64]) -> (RobotModel, JointServo) {
         contact: Default::default(),
         sensor: Default::default(),
     };
-    let (s, design) = JointServo::new(&model, params(), &plant, q0).unwrap();
+    let (s, design) = JointServo::new(&model, p, &plant, q0).unwrap();
     assert!(design.is_empty());
     (model, s)
 }
@@ -538,14 +543,7 @@ fn a_rest_command_every_ten_periods_keeps_the_servo_tracking_without_motion() {
 /// an acceleration spike of 2000 rad/s² (what the controller sent after a restart), then none.
 fn excursion_after_an_acceleration_spike(max_acceleration: Vec<f64>) -> f64 {
     let q0 = [0.3, 0.5, 0.3];
-    let model = embedded("planar3r").unwrap();
-    let plant = PlantConfig::SecondOrder {
-        natural_frequency: 60.0,
-        damping_ratio: 1.0,
-        contact: Default::default(),
-        sensor: Default::default(),
-    };
-    let (mut s, _) = JointServo::new(&model, ServoParams { max_acceleration, ..params() }, &plant, &q0).unwrap();
+    let (_, mut s) = servo_with(ServoParams { max_acceleration, ..params() }, &q0);
     let mut q = q0;
     let mut k = 0u64;
     for _ in 0..100 {
