@@ -2,8 +2,9 @@
 """Ten arms on one domain (issue 17): FLEET_ARMS (default 10) planar 3R suites, each in its own
 namespace /armK (`-r __ns:=/armK` on every node), on one DDS domain, judged by one outside Cyclone
 DDS participant:
-- discovery: seconds from the start until the peer has the arm's servo_status and the arm's
-  generator has matched the peer's goal writer;
+- discovery: seconds from the start until the peer has the arm's servo_status, the arm's
+  generator has matched the peer's goal writer and the peer's answer reader has matched the
+  generator's goal_status writer;
 - idle cost: each node's CPU (utime + stime from /proc over FLEET_IDLE_S seconds, default 20) and
   resident memory, with nothing outside reading the 1 kHz streams;
 - goals: one joint goal to every arm at once, each arm its own target; every goal must end
@@ -127,7 +128,9 @@ def run(suites, t0):
     end = time.time() + 60
     while time.time() < end and None in found:
         for k in range(ARMS):
-            if found[k] is None and status[k].take(N=100) and goals[k].get_matched_subscriptions():
+            # Discovered: the arm's status arrives, its generator reads the goals and the judge
+            # reads its answers (written before that match, a volatile answer is lost).
+            if found[k] is None and status[k].take(N=100) and goals[k].get_matched_subscriptions() and answers[k].get_matched_publications():
                 found[k] = time.time() - t0
         time.sleep(0.02)
     for k in range(ARMS):
