@@ -15,6 +15,8 @@
 //!   until it is on it. Taken at once, the moving command was a step in q̇* that the drive's PD
 //!   overshot past the limit. (A limit on q*'s own speed, tried as well, clipped the commands'
 //!   loop-phase jitter near full speed and left the seed's line 2.2–3.2 mm off, bound 2.)
+//!   A stream that jumps by more than `resume_tolerance` (its source stalled and resumed
+//!   further on its timeline) is rejoined likewise.
 //! - Commands outside the joint limits, or that could not be decoded, are ignored and reported.
 //! - A cycle without a new command continues the reference along its velocity and acceleration
 //!   (a second-order hold, as drives in cyclic synchronous position mode interpolate; a joint
@@ -599,10 +601,6 @@ impl JointServo {
         } else if within {
             // An unset stamp (a tool's zero) or a skewed clock gives an age outside the bound.
             let age = if (0.0..=MAX_COMMAND_AGE_PERIODS * dt_cycle).contains(&cmd.age) { cmd.age } else { 0.0 };
-            // After a hold, braking or a gap of more than HOLD_PERIODS (or while rejoining) the
-            // command is pursued, not jumped to. The end of an approach at resume_speed is taken
-            // as it is: it is one step away.
-            self.rejoining |= !self.approaching && (self.holding || self.braking || self.since_command > HOLD_PERIODS);
             let [q, v, a] = &mut self.target;
             // Where the command's trajectory is at this cycle, never past a position limit.
             for (j, jm) in self.model.joints.iter().enumerate() {
@@ -614,6 +612,14 @@ impl JointServo {
                 (q[j], v[j]) = second_order(cmd.position[j], cmd.velocity[j], aj, age, jm.lower, jm.upper);
                 a[j] = aj;
             }
+            // After a hold, braking or a gap of more than HOLD_PERIODS (or while rejoining) the
+            // command is pursued, not jumped to; so is a stream that jumps by more than
+            // resume_tolerance (a source that stalled and resumed further on its timeline: a
+            // stream's own steps are a few mrad). The end of an approach at resume_speed is
+            // taken as it is: it is one step away.
+            let jumped = max_abs_difference(q, &self.q_ref) > tol;
+            self.rejoining |=
+                !self.approaching && (self.holding || self.braking || self.since_command > HOLD_PERIODS || jumped);
             if !self.rejoining {
                 self.q_ref.copy_from_slice(q);
                 self.qd_ref.copy_from_slice(v);

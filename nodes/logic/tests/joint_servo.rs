@@ -581,3 +581,52 @@ fn a_command_acceleration_spike_is_bounded_by_what_the_motors_keep() {
     println!("excursion after the spike: {bounded:.3} rad bounded, {unbounded:.3} rad without a bound");
     assert!(bounded <= 0.3, "{bounded:.3} rad from where the commands stopped");
 }
+
+/// The largest step of the servo's reference q* in one period while a 2 rad/s command stream
+/// on joint 1 jumps `jump` ahead once (its source stalled and resumed further on its timeline)
+/// and goes on.
+fn largest_reference_step_after_a_jump(jump: f64) -> f64 {
+    let q0 = [0.3, 0.5, 0.3];
+    let (_, mut s) = servo(&q0);
+    let (mut q, mut v) = (q0, 0.0);
+    let mut largest: f64 = 0.0;
+    let mut last = q0.to_vec();
+    for k in 1..=800u64 {
+        // Up to 2 rad/s at 10 rad/s², as a planned trajectory starts: the servo is on it
+        // before the jump (checked below).
+        v = f64::min(v + 10.0 * DT, 2.0);
+        q[0] += v * DT + if k == 400 { jump } else { 0.0 };
+        s.step(
+            k as f64 * DT,
+            Some(Ok(JointCommand {
+                position: q.to_vec(),
+                velocity: vec![v, 0.0, 0.0],
+                acceleration: vec![0.0; 3],
+                age: 0.0,
+            })),
+        );
+        let now = s.reference().0.to_vec();
+        if k == 399 {
+            assert!(max_abs_difference(&now, &q) < 1e-9, "on the stream before the jump: q* {now:?}, command {q:?}");
+        }
+        if k > 300 {
+            largest = largest.max(max_abs_difference(&now, &last));
+        }
+        last = now;
+    }
+    largest
+}
+
+#[test]
+fn a_stream_that_jumps_is_rejoined_within_the_speed_limit() {
+    // planar3r.urdf: 5 rad/s on every joint, 5 mrad a period. A jump of 0.3 rad was taken at
+    // once, a step of q* into the drive's PD (measured 0.302 rad in one period); rejoined, q*
+    // catches up within the limit (measured 3.6 mrad a period). A jump of 20 mrad (within
+    // resume_tolerance, 0.1) is taken at once as before (22 mrad).
+    let step_max = 5.0 * DT;
+    let jumped = largest_reference_step_after_a_jump(0.3);
+    let small = largest_reference_step_after_a_jump(0.02);
+    println!("largest step of q* in a period: {jumped:.4} rad after a 0.3 rad jump, {small:.4} after 0.02");
+    assert!(jumped <= step_max + 1e-9, "{jumped:.4} rad in one period, over 5 rad/s");
+    assert!(small > 0.02, "a small jump is taken at once: {small:.4} rad");
+}
