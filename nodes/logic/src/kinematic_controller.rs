@@ -404,7 +404,6 @@ impl KinematicController {
                     *qi = m.clamp(j.lower, j.upper);
                 }
                 self.resolver.reset_motion();
-                self.dq_prev.fill(0.0);
                 self.was_stale = false;
                 restarted = true;
                 self.anchor = None;
@@ -415,9 +414,9 @@ impl KinematicController {
             }
             code = self.drive(now, &mut q, source, dt);
         }
-        // No q̈* on the cycle of a restart: the difference from the zeroed dq_prev to a joint
-        // reference's velocity was a spike of qdr/dt (2000 rad/s² at 2 rad/s), which the servo
-        // pursued as feedforward and then braked from near the speed limit, 1 rad past.
+        // No q̈* on the cycle of a restart: the difference from rest to a joint reference's
+        // velocity was a spike of qdr/dt (2000 rad/s² at 2 rad/s), which the servo pursued as
+        // feedforward and then braked from near the speed limit, 1 rad past.
         for i in 0..self.dq.len() {
             self.ddq[i] = if restarted { 0.0 } else { (self.dq[i] - self.dq_prev[i]) / dt };
             self.dq_prev[i] = self.dq[i];

@@ -596,15 +596,7 @@ fn largest_reference_step_after_a_jump(jump: f64) -> f64 {
         // before the jump (checked below).
         v = f64::min(v + 10.0 * DT, 2.0);
         q[0] += v * DT + if k == 400 { jump } else { 0.0 };
-        s.step(
-            k as f64 * DT,
-            Some(Ok(JointCommand {
-                position: q.to_vec(),
-                velocity: vec![v, 0.0, 0.0],
-                acceleration: vec![0.0; 3],
-                age: 0.0,
-            })),
-        );
+        s.step(k as f64 * DT, cmd(&q, &[v, 0.0, 0.0]));
         let now = s.reference().0.to_vec();
         if k == 399 {
             assert!(max_abs_difference(&now, &q) < 1e-9, "on the stream before the jump: q* {now:?}, command {q:?}");
