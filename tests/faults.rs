@@ -131,6 +131,41 @@ fn killed_servo_the_controller_holds_the_goal_is_aborted_and_a_restarted_servo_s
     assert!(within_limits(&samples.lock().unwrap()));
 }
 
+#[test]
+fn every_node_stopped_and_continued_talks_again_and_the_next_goal_is_reached() {
+    // SIGSTOP then SIGCONT, as Ctrl-Z and `fg` in the node's terminal or a debugger's attach:
+    // epoll_wait returns EINTR on the continue, and RustDDS's event loop and discovery thread
+    // took that for a fatal error and ended, leaving the node running but deaf and mute for
+    // good (the vendored fix polls again).
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut suite = Suite::start("stop_continue", "config/planar3r.yaml", 109, &[]);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (samples, _codes, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
+    std::thread::sleep(Duration::from_millis(1500));
+    for node in NODES {
+        suite.signal(node, libc::SIGSTOP);
+        std::thread::sleep(Duration::from_millis(300));
+        suite.signal(node, libc::SIGCONT);
+        std::thread::sleep(Duration::from_millis(300));
+    }
+    // The watchdogs that fired while a node was stopped (stale commands, stale states) clear.
+    std::thread::sleep(Duration::from_millis(1500));
+    suite.assert_alive();
+    let target = [0.9, 0.2, -0.3];
+    let run = suite.send_goal(&["joints", "0.9", "0.2", "-0.3", "--duration", "1"]);
+    std::thread::sleep(Duration::from_millis(300));
+    stop.store(true, Ordering::SeqCst);
+    rec.join().unwrap();
+    let s = samples.lock().unwrap();
+    let last = &s.last().expect("joint_states recorded").1;
+    let err = last.iter().zip(target).map(|(q, t)| (q - t).abs()).fold(0.0, f64::max);
+    println!("after SIGSTOP/SIGCONT of every node: {} (measured {err:.2e} rad from the target)", run.stdout.trim());
+    assert_eq!(run.code, 0, "the goal after the stops: {run:?}");
+    // The generator's joint_tolerance is 1 mrad; the arm settles further within it.
+    assert!(err < 2e-3, "measured {err} rad from the target: {last:?}");
+    assert!(within_limits(&s));
+}
+
 /// Two network namespaces joined by a veth pair, made by the test and removed on drop.
 ///
 /// Addresses: RFC 2544's benchmarking block 198.18.0.0/15, inside namespaces whose only link is
