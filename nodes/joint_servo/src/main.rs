@@ -39,9 +39,9 @@ fn main() {
     let state_pub = node.publisher::<JointState>("joint_states", stream_pub_qos()).unwrap_or_else(|e| fail(e));
     // Diagnostics, mostly unread: sent only while something subscribes.
     let mut volt_pub =
-        OnDemandPublisher::new(node.publisher("motor/voltage", stream_pub_qos()).unwrap_or_else(|e| fail(e)));
+        OnDemandPublisher::new(node.publisher("motor/voltage", stream_pub_qos()).unwrap_or_else(|e| fail(e)), rate);
     let mut curr_pub =
-        OnDemandPublisher::new(node.publisher("motor/current", stream_pub_qos()).unwrap_or_else(|e| fail(e)));
+        OnDemandPublisher::new(node.publisher("motor/current", stream_pub_qos()).unwrap_or_else(|e| fail(e)), rate);
     let status_pub = StatusPublisher::new(&mut node, "servo_status").unwrap_or_else(|e| fail(e));
     let wrench_pub = node.publisher::<WrenchStamped>("wrench", stream_pub_qos()).unwrap_or_else(|e| fail(e));
     let push_sub = node.subscription::<WrenchStamped>("external_wrench", stream_qos()).unwrap_or_else(|e| fail(e));

@@ -28,7 +28,7 @@ use suite_ros::actuator::{log_limits, ActuatorParameters};
 use suite_ros::convert::frame_wrench;
 use suite_ros::declare::Declared;
 use suite_ros::fail;
-use suite_ros::node::{reliable_qos, stream_pub_qos, stream_qos, take_latest, NodeSetup};
+use suite_ros::node::{idle_stride, reliable_qos, stream_pub_qos, stream_qos, take_latest, Flow, NodeSetup};
 use suite_ros::status::StatusPublisher;
 
 fn main() {
@@ -79,6 +79,7 @@ fn main() {
 
     let name_refs: Vec<&str> = model.joint_names().collect();
     let mut unsent = LogThrottle::new(1.0);
+    let idle_stride = idle_stride(rate, declared.idle_command_rate_hz);
     let (cycles, missed) = node.run_at(rate, |tick| {
         let t = tick.t;
         if declared.apply_changes(node.parameter_changes()) {
@@ -133,8 +134,11 @@ fn main() {
             for a in &o.force {
                 let _ = force_pub.publish(messages::force_status(a, tick.stamp));
             }
+            if o.idle {
+                return Flow::Idle(idle_stride);
+            }
         }
-        true
+        Flow::Continue
     });
     log::info!(
         "stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms",

@@ -108,6 +108,11 @@ pub struct ControllerOutput<'a> {
     pub status: Option<Status>,
     /// The force goals' answers of this cycle.
     pub force: Vec<ForceAnswer>,
+    /// At rest with no source and no force control (no admittance, no force goal in the last
+    /// [`WRENCH_FULL_RATE_LINGER`] s), with an idle command rate: nothing changes until an
+    /// input arrives, so the node may cycle at `idle_command_rate_hz`. The watchdogs are in
+    /// seconds; a new source waits at most one idle period.
+    pub idle: bool,
 }
 
 pub struct KinematicController {
@@ -137,8 +142,8 @@ pub struct KinematicController {
     anchor: Option<Frame>,
     /// Hybrid force/position goals (none without [`KinematicController::with_force`]).
     force: Option<HybridForce>,
-    /// When the last command at rest was sent (`None` while q* moves).
-    rest_sent: Option<f64>,
+    /// When the next command at rest is due (`None` while q* moves).
+    rest_due: Option<f64>,
     /// When a force goal last ran.
     force_seen: Option<f64>,
 }
@@ -175,7 +180,7 @@ impl KinematicController {
             wrench: None,
             anchor: None,
             force: None,
-            rest_sent: None,
+            rest_due: None,
             force_seen: None,
         }
     }
@@ -222,13 +227,17 @@ impl KinematicController {
     /// Otherwise a sampled wrench serves (the watchdog, the frame of a new goal's first cycles),
     /// and an idle arm's sensor stream costs both processes a tenth as much.
     pub fn wants_every_wrench(&mut self, now: f64) -> bool {
-        if self.admittance.is_some() {
-            return true;
-        }
         if self.force.as_ref().is_some_and(|f| f.active()) {
             self.force_seen = Some(now);
         }
-        self.force_seen.is_some_and(|t| now - t <= WRENCH_FULL_RATE_LINGER)
+        self.force_engaged(now)
+    }
+
+    /// An admittance, or a force goal that ran within [`WRENCH_FULL_RATE_LINGER`] s.
+    fn force_engaged(&self, now: f64) -> bool {
+        self.admittance.is_some()
+            || self.force.as_ref().is_some_and(|f| f.active())
+            || self.force_seen.is_some_and(|t| now - t <= WRENCH_FULL_RATE_LINGER)
     }
 
     /// For a change of gains at run time (taken on the next step).
@@ -446,6 +455,7 @@ impl KinematicController {
         self.q_star = Some(q);
         let at_rest = source.is_none() && self.dq.iter().chain(&self.ddq).all(|v| *v == 0.0);
         let command = state_fresh && self.command_due(now, at_rest);
+        let idle = at_rest && self.params.idle_command_rate_hz > 0.0 && !self.force_engaged(now);
         Some(ControllerOutput {
             position: self.q_star.as_deref().unwrap_or_default(),
             velocity: &self.dq,
@@ -456,22 +466,36 @@ impl KinematicController {
             command,
             status: self.status.due(now),
             force: self.force.as_mut().map(|f| f.take_answers().collect()).unwrap_or_default(),
+            idle,
         })
     }
 
     /// Whether this cycle's command is sent: always while q* moves; at rest, on the first
-    /// cycle at rest and then at `idle_command_rate_hz` (within half a period: the cycles jitter).
+    /// cycle at rest and then at `idle_command_rate_hz`, on a grid of due times (within half a
+    /// period) so that a late cycle does not push the next command a whole idle period back.
     fn command_due(&mut self, now: f64, at_rest: bool) -> bool {
         let rate = self.params.idle_command_rate_hz;
         if !at_rest || rate <= 0.0 {
-            self.rest_sent = None;
+            self.rest_due = None;
             return true;
         }
-        let due = self.rest_sent.is_none_or(|t| now - t >= 1.0 / rate - 0.5 / self.params.rate_hz);
-        if due {
-            self.rest_sent = Some(now);
+        let period = 1.0 / rate;
+        match self.rest_due {
+            Some(due) if now < due - 0.5 / self.params.rate_hz => false,
+            // Far behind (cycles were missed): a new grid from now.
+            Some(due) if now - due > period => {
+                self.rest_due = Some(now + period);
+                true
+            }
+            Some(due) => {
+                self.rest_due = Some(due + period);
+                true
+            }
+            None => {
+                self.rest_due = Some(now + period);
+                true
+            }
         }
-        due
     }
 
     /// This cycle's q* and dq* from the chosen source; returns the resolver's status.

@@ -169,6 +169,9 @@ pub struct GeneratorOutput<'a> {
     /// The running motion's time scale (1 without one).
     pub time_scale: f64,
     pub status: Option<Status>,
+    /// No goal runs: nothing is streamed until a goal arrives, so the node may cycle at its
+    /// idle rate (the watchdogs and the status are in seconds, not cycles).
+    pub idle: bool,
 }
 
 #[derive(Debug, Default)]
@@ -430,7 +433,7 @@ impl TrajectoryGenerator {
             }
         }
         let Some(mut a) = self.active.take() else {
-            return GeneratorOutput { answers: &self.answers, reference: None, time_scale: 1.0, status };
+            return GeneratorOutput { answers: &self.answers, reference: None, time_scale: 1.0, status, idle: true };
         };
         if input.cancel == Some(a.id) && a.canceling.is_none() {
             let rate = self.cancel_rate(&a);
@@ -557,7 +560,13 @@ impl TrajectoryGenerator {
             let [q, qd, qdd] = &self.joint_sample;
             Reference::Joint { position: q, velocity: qd, acceleration: qdd }
         };
-        GeneratorOutput { answers: &self.answers, reference: Some((reference, id)), time_scale: scale, status }
+        GeneratorOutput {
+            answers: &self.answers,
+            reference: Some((reference, id)),
+            time_scale: scale,
+            status,
+            idle: false,
+        }
     }
 
     /// Advances the motion's time: the scale follows the controller's (slowed to scale ×

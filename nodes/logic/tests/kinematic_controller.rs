@@ -422,6 +422,57 @@ fn at_rest_without_a_source_the_command_goes_at_the_idle_rate_and_at_once_when_m
 }
 
 #[test]
+fn at_rest_the_controller_is_idle_and_its_strided_cycles_each_send_despite_jitter() {
+    let (_, mut c) = controller();
+    let mut t = 0.0;
+    let mut qr = Q0;
+    joint_stream(&mut c, &mut t, &mut qr, 100);
+    let mut idle_while_moving = 0;
+    for _ in 0..1500 {
+        t += DT;
+        let out = c.step(t, state(&qr)).unwrap();
+        let moving = out.source.is_some() || out.velocity.iter().chain(out.acceleration).any(|v| *v != 0.0);
+        idle_while_moving += (out.idle && moving) as usize;
+    }
+    assert_eq!(idle_while_moving, 0, "idle cycles while q* moved");
+    assert!(c.step(t + DT, state(&qr)).unwrap().idle, "at rest with no source");
+    t += DT;
+    // The node then cycles every 10 ms (the idle command period); a cycle that starts late
+    // (0.7 ms, more than the half-period slack) must not push the next command a period back.
+    let mut sent = 0;
+    for k in 0..200 {
+        let jitter = if k % 2 == 0 { 0.7e-3 } else { 0.0 };
+        let out = c.step(t + 0.01 * (k + 1) as f64 + jitter, state(&qr)).unwrap();
+        sent += out.command as usize;
+        assert!(out.idle);
+    }
+    assert_eq!(sent, 200, "{sent} of 200 strided cycles sent their command");
+    // A source ends the idling on its first cycle.
+    let t = t + 2.1;
+    let input = ControllerInput {
+        joint_state: Some(Ok(qr.to_vec())),
+        joint: Some(Ok((qr.to_vec(), vec![0.5, 0.0, 0.0]))),
+        ..Default::default()
+    };
+    let out = c.step(t, input).unwrap();
+    assert!(out.command && !out.idle);
+}
+
+#[test]
+fn with_an_admittance_the_controller_is_never_idle() {
+    use manipulator_core::force::Admittance;
+    let (_, c) = controller();
+    let adm = Admittance::new(&[2.0; 6], &[63.0; 6], &[500.0; 6], DT).unwrap();
+    let mut c = c.with_admittance(adm);
+    let mut t = 0.0;
+    for _ in 0..500 {
+        t += DT;
+        let out = c.step(t, state(&Q0)).unwrap();
+        assert!(!out.idle, "idle at {t} with an admittance: a push would wait an idle period");
+    }
+}
+
+#[test]
 fn an_idle_command_rate_of_zero_sends_every_cycle_at_rest() {
     let params = node_logic::kinematic_controller::ControllerParams {
         idle_command_rate_hz: 0.0,

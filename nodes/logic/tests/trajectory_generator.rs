@@ -102,6 +102,42 @@ fn a_joint_goal_is_accepted_fed_back_and_reached() {
 }
 
 #[test]
+fn the_generator_is_idle_only_while_no_goal_runs() {
+    let (_, mut g) = generator();
+    let mut t = 0.0;
+    assert!(g.step(t, input(&Q0, vec![])).idle, "at rest without a goal");
+    // A rejected goal leaves it idle; an accepted one streams from its first cycle on.
+    t += DT;
+    let out = g.step(t, input(&Q0, vec![joints(&[9.0, 0.4, 0.2], 1.0)]));
+    assert_eq!(out.answers[0].state, GoalState::Rejected);
+    assert!(out.idle);
+    t += DT;
+    let out = g.step(t, input(&Q0, vec![joints(&[0.5, 0.4, 0.2], 1.0)]));
+    assert_eq!(out.answers[0].state, GoalState::Accepted, "{:?}", out.answers);
+    assert!(!out.idle && out.reference.is_some());
+    let mut q = Q0.to_vec();
+    let mut idle_cycles_while_moving = 0;
+    loop {
+        t += DT;
+        let out = g.step(t, input(&q, vec![]));
+        idle_cycles_while_moving += out.idle as usize;
+        let ended = out.answers.iter().any(|a| a.state == GoalState::Reached);
+        if let Some((Reference::Joint { position, .. }, _)) = out.reference {
+            q = position.to_vec();
+        }
+        // The cycle that reaches the goal still sends its last sample, so it is not idle.
+        if ended {
+            assert!(!out.idle);
+            break;
+        }
+        assert!(t < 2.0, "the goal did not end");
+    }
+    assert_eq!(idle_cycles_while_moving, 0);
+    t += DT;
+    assert!(g.step(t, input(&q, vec![])).idle, "idle again after the goal");
+}
+
+#[test]
 fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
     let (model, mut g) = generator();
     let mut kin = KinematicsData::new(&model);

@@ -19,7 +19,7 @@ use node_logic::manipulability_monitor::{ManipulabilityMonitor, MonitorParams};
 use suite_ros::convert::{by_joint_name, plausible};
 use suite_ros::declare::Declared;
 use suite_ros::fail;
-use suite_ros::node::{latched_qos, stream_pub_qos, stream_qos, take_latest, NodeSetup};
+use suite_ros::node::{latched_qos, stream_pub_qos, stream_qos, take_latest, NodeSetup, OnDemandPublisher};
 use suite_ros::status::StatusPublisher;
 
 mod config;
@@ -43,13 +43,22 @@ fn main() {
         .unwrap_or_else(|e| fail(e));
     let topics =
         ["manipulability", "manipulability/sigma_ratio", "manipulability/sigma_min", "manipulability/geometric_mean"];
-    let pubs: Vec<_> =
-        topics.iter().map(|t| node.publisher::<Float64>(t, stream_pub_qos()).unwrap_or_else(|e| fail(e))).collect();
+    // Sent only while read: unread, the five streams were most of an idle monitor's CPU (its
+    // DDS thread woke 500 times a second for them).
+    let mut pubs: Vec<_> = topics
+        .iter()
+        .map(|t| {
+            OnDemandPublisher::new(node.publisher::<Float64>(t, stream_pub_qos()).unwrap_or_else(|e| fail(e)), rate)
+        })
+        .collect();
     let description_pub = node.publisher::<StringMsg>("/robot_description", latched_qos()).unwrap_or_else(|e| fail(e));
     if let Err(e) = description_pub.publish(StringMsg { data: urdf }) {
         log::warn!("robot_description not published: {e:?}");
     }
-    let marker_pub = node.publisher::<Marker>("manipulability/ellipsoid", stream_pub_qos()).unwrap_or_else(|e| fail(e));
+    let mut marker_pub = OnDemandPublisher::new(
+        node.publisher::<Marker>("manipulability/ellipsoid", stream_pub_qos()).unwrap_or_else(|e| fail(e)),
+        rate,
+    );
     let status_pub = StatusPublisher::new(&mut node, "monitor_status").unwrap_or_else(|e| fail(e));
     let names: Vec<&str> = model.joint_names().collect();
     node.run_at(rate, |tick| {
@@ -64,10 +73,10 @@ fn main() {
         }
         if let Some(m) = out.measured {
             let v = &m.measures;
-            for (pb, v) in pubs.iter().zip([v.w, v.sigma_ratio, v.sigma_min, v.geometric_mean]) {
-                let _ = pb.publish(Float64 { data: v });
+            for (pb, v) in pubs.iter_mut().zip([v.w, v.sigma_ratio, v.sigma_min, v.geometric_mean]) {
+                pb.publish(&node, || Float64 { data: v });
             }
-            let _ = marker_pub.publish(messages::ellipsoid_marker(&m, &model.base_link, tick.stamp));
+            marker_pub.publish(&node, || messages::ellipsoid_marker(&m, &model.base_link, tick.stamp));
         }
         true
     });

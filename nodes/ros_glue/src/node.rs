@@ -430,9 +430,10 @@ impl SuiteNode {
     }
 
     /// Runs `cycle` at `rate_hz` on this thread until SIGINT/SIGTERM or until `cycle` returns
-    /// false, paced by a [`Pacer`] on the host's monotonic clock, or under `use_sim_time` by
-    /// /clock (see [`crate::clock`]). Returns (cycles, missed).
-    pub fn run_at(&self, rate_hz: f64, mut cycle: impl FnMut(Tick) -> bool) -> (u64, u64) {
+    /// false or [`Flow::Stop`], paced by a [`Pacer`] on the host's monotonic clock, or under
+    /// `use_sim_time` by /clock (see [`crate::clock`]). A cycle that returns
+    /// [`Flow::Idle`]`(n)` is followed by the next one n periods on. Returns (cycles, missed).
+    pub fn run_at<F: Into<Flow>>(&self, rate_hz: f64, mut cycle: impl FnMut(Tick) -> F) -> (u64, u64) {
         apply_realtime(&self.realtime);
         if self.use_sim_time {
             return self.run_on_sim_time(rate_hz, cycle);
@@ -449,8 +450,10 @@ impl SuiteNode {
                 self.param_services.serve(&self.node);
                 served = now;
             }
-            if !cycle(tick) {
-                break;
+            match cycle(tick).into() {
+                Flow::Continue => {}
+                Flow::Idle(periods) => pacer.idle(periods),
+                Flow::Stop => break,
             }
         }
         log::debug!(
@@ -467,7 +470,7 @@ impl SuiteNode {
     /// every half millisecond of host time; parameters are served on host time meanwhile, so a
     /// node waiting for its first /clock still answers `ros2 param`. Missed cycles are not
     /// counted here (a coarse /clock skips periods by design); the skips are logged at the end.
-    fn run_on_sim_time(&self, rate_hz: f64, mut cycle: impl FnMut(Tick) -> bool) -> (u64, u64) {
+    fn run_on_sim_time<F: Into<Flow>>(&self, rate_hz: f64, mut cycle: impl FnMut(Tick) -> F) -> (u64, u64) {
         let mut schedule = crate::clock::SimSchedule::new(rate_hz);
         let (mut cycles, mut served, started) = (0u64, Instant::now(), Instant::now());
         let mut waiting_logged = false;
@@ -489,7 +492,8 @@ impl SuiteNode {
             }
             cycles += 1;
             let tick = Tick { instant: now, t: ns as f64 * 1e-9, stamp: crate::clock::time_of_nanos(ns), sim: true };
-            if !cycle(tick) {
+            // Idle strides are not taken on /clock: a coarse clock already sets the pace.
+            if matches!(cycle(tick).into(), Flow::Stop) {
                 break;
             }
         }
@@ -507,12 +511,45 @@ impl SuiteNode {
     }
 }
 
+/// What a cycle asks of the loop that runs it ([`SuiteNode::run_at`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// The next cycle one period on.
+    Continue,
+    /// Nothing changes until an input arrives: the next cycle this many periods on, on the same
+    /// grid of deadlines. An idle 1 kHz loop spent about half its CPU waking up (perf on the
+    /// generator at rest, 2-vCPU VM), so a node at rest wakes a tenth as often.
+    Idle(u32),
+    Stop,
+}
+
+impl From<bool> for Flow {
+    fn from(go_on: bool) -> Flow {
+        if go_on {
+            Flow::Continue
+        } else {
+            Flow::Stop
+        }
+    }
+}
+
+/// Periods per cycle at `idle_rate_hz` for a loop at `rate_hz` (at least 1; 0 Hz: 1, every
+/// cycle).
+pub fn idle_stride(rate_hz: f64, idle_rate_hz: f64) -> u32 {
+    if idle_rate_hz <= 0.0 {
+        return 1;
+    }
+    (rate_hz / idle_rate_hz).round().clamp(1.0, 1000.0) as u32
+}
+
 /// Fixed-rate pacing against absolute deadlines: a cycle that starts more than one period late
 /// counts as missed and the schedule skips ahead instead of bursting to catch up.
 pub struct Pacer {
     period: Duration,
     next: Instant,
     last_start: Option<Instant>,
+    /// Periods the last cycle asked to skip (not counted in `longest`).
+    skipped: Duration,
     pub cycles: u64,
     pub missed: u64,
     /// Longest interval between two cycle starts.
@@ -525,6 +562,7 @@ impl Pacer {
             period: Duration::from_secs_f64(1.0 / rate_hz),
             next: Instant::now(),
             last_start: None,
+            skipped: Duration::ZERO,
             cycles: 0,
             missed: 0,
             longest: Duration::ZERO,
@@ -542,12 +580,22 @@ impl Pacer {
         }
         let start = Instant::now();
         if let Some(l) = self.last_start {
-            self.longest = self.longest.max(start - l);
+            self.longest = self.longest.max((start - l).saturating_sub(self.skipped));
         }
+        self.skipped = Duration::ZERO;
         self.last_start = Some(start);
         self.cycles += 1;
         self.next += self.period;
         start
+    }
+
+    /// The cycle just run asks for the next one `periods` periods on instead of one (an idle
+    /// stride): the deadlines stay on the grid, and the longer interval is neither a missed
+    /// cycle nor the longest.
+    pub fn idle(&mut self, periods: u32) {
+        let extra = self.period * periods.saturating_sub(1);
+        self.next += extra;
+        self.skipped += extra;
     }
 }
 
@@ -628,34 +676,60 @@ where
     }
 }
 
-/// A diagnostic stream published only while a subscription reads it (as rclcpp nodes do with
+/// A stream published only while a subscription reads it (as rclcpp nodes do with
 /// `get_subscription_count`): serialising and sending an unread 1 kHz topic cost an idle servo
 /// about 4 % of a core on a 2-vCPU VM. The matched readers are looked up every
-/// [`ON_DEMAND_CHECK_PERIODS`] publishes, so a reader that joins waits at most that many periods.
+/// [`ON_DEMAND_CHECK_SECONDS`] of publishes at the given rate, so a reader that joins waits at
+/// most that long for its first sample.
 pub struct OnDemandPublisher<M: serde::Serialize> {
     publisher: Publisher<M>,
+    check_every: u32,
     until_check: u32,
     read: bool,
 }
 
-/// Publishes between two lookups of an [`OnDemandPublisher`]'s readers (0.1 s at 1 kHz).
-pub const ON_DEMAND_CHECK_PERIODS: u32 = 100;
+/// Time between two lookups of an [`OnDemandPublisher`]'s readers (s).
+pub const ON_DEMAND_CHECK_SECONDS: f64 = 0.1;
 
 impl<M: serde::Serialize> OnDemandPublisher<M> {
-    pub fn new(publisher: Publisher<M>) -> Self {
-        OnDemandPublisher { publisher, until_check: 0, read: false }
+    /// For a stream published at `rate_hz`.
+    pub fn new(publisher: Publisher<M>, rate_hz: f64) -> Self {
+        let check_every = (ON_DEMAND_CHECK_SECONDS * rate_hz).round().max(1.0) as u32;
+        OnDemandPublisher { publisher, check_every, until_check: 0, read: false }
     }
 
     /// Publishes `make()` when the topic has a reader; `make` is not called otherwise.
     pub fn publish(&mut self, node: &SuiteNode, make: impl FnOnce() -> M) {
         if self.until_check == 0 {
             self.read = self.publisher.get_subscription_count(&node.node) > 0;
-            self.until_check = ON_DEMAND_CHECK_PERIODS;
+            self.until_check = self.check_every;
         }
         self.until_check -= 1;
         if self.read {
             // As the other diagnostics: a full writer history drops this sample, not the loop.
             let _ = self.publisher.publish(make());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_idle_stride_keeps_the_grid_and_is_neither_missed_nor_the_longest_interval() {
+        let mut p = Pacer::new(1000.0);
+        p.wait();
+        let next = p.next;
+        p.idle(10);
+        assert_eq!(p.next, next + Duration::from_millis(9), "the next deadline is nine periods further");
+        p.idle(1);
+        assert_eq!(p.next, next + Duration::from_millis(9), "a stride of one changes nothing");
+        p.wait();
+        assert_eq!(p.missed, 0);
+        // The interval was about ten periods; less the nine skipped it is about one.
+        assert!(p.longest < Duration::from_millis(5), "longest {:?}", p.longest);
+        assert_eq!(p.next, next + Duration::from_millis(10));
+        assert_eq!((idle_stride(1000.0, 100.0), idle_stride(1000.0, 0.0), idle_stride(1000.0, 5000.0)), (10, 1, 1));
     }
 }

@@ -10,6 +10,8 @@ suite_ros::parameters! {
     pub struct GeneratorParameters {
         /// Reference rate (Hz).
         rate_hz: f64 = 1000.0, "rate_hz", "in (0, 10000]", |v| v > 0.0 && v <= 10000.0;
+        /// Loop rate while no goal runs and none is being planned (Hz; 0 or rate_hz and above: every cycle). A goal then waits at most one such period before it is planned.
+        idle_rate_hz: f64 = 100.0, "idle_rate_hz", ">= 0 (Hz)", |v| v >= 0.0;
         /// Fixed duration of every goal that gives none (s); 0 derives it from the limits.
         duration: Live<f64> = 0.0, "duration", ">= 0 (s)", |v| v >= 0.0;
         /// Shortest derived duration (s).

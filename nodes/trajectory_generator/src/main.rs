@@ -26,7 +26,9 @@ use suite_ros::actuator::ActuatorParameters;
 use suite_ros::convert::{by_joint_name, plausible};
 use suite_ros::declare::Declared;
 use suite_ros::fail;
-use suite_ros::node::{answer_qos, goal_qos, reliable_qos, stream_qos, take_all, take_latest, NodeSetup};
+use suite_ros::node::{
+    answer_qos, goal_qos, idle_stride, reliable_qos, stream_qos, take_all, take_latest, Flow, NodeSetup,
+};
 use suite_ros::status::StatusPublisher;
 
 /// Goals taken per topic and cycle, so a flood cannot stall the loop.
@@ -41,6 +43,7 @@ fn main() {
     let (_, model) = actuators.limits(&urdf_model).unwrap_or_else(|e| fail(e));
     let common = setup.common.clone();
     let (params, rate) = (declared.logic(&setup.common), declared.rate_hz);
+    let idle_stride = idle_stride(rate, declared.idle_rate_hz);
     let task_rows = params.task.rows().to_vec();
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let mut gen = TrajectoryGenerator::new(&model, params, 0.0);
@@ -85,8 +88,9 @@ fn main() {
         let t = tick.t;
         let cancel =
             move_to.take(t, (tick.stamp.sec, tick.stamp.nanosec), &name_refs, gen.active_goal(), &mut requests);
+        let goals_arrived = !requests.is_empty();
         // New goals go to the planner thread; those it has checked come back here, in order.
-        if !requests.is_empty() {
+        if goals_arrived {
             planner.submit(&mut requests, gen.measured(), &declared.logic(&common));
         }
         planner.take_ready(&mut requests);
@@ -118,7 +122,11 @@ fn main() {
         for a in out.answers {
             let _ = answer_pub.publish(messages::answer(a, tick.stamp));
         }
-        true
+        if out.idle && !goals_arrived && planner.pending == 0 {
+            Flow::Idle(idle_stride)
+        } else {
+            Flow::Continue
+        }
     });
     log::info!(
         "stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms",
