@@ -66,7 +66,7 @@ suite_ros::parameters! {
         /// While q* is at rest with no reference and no force control, the loop runs and the joint reference is sent at this rate instead of every cycle (Hz; 0: every cycle); a new reference waits at most one such period. Keep it well above 1/command_timeout of the servo, which holds between commands.
         idle_command_rate_hz: f64 = 100.0, "idle_command_rate_hz", ">= 0 (Hz)", |v| v >= 0.0;
         /// joint_states are asked for at most once per this (s): q* is integrated from its own state, and the measured one serves the watchdogs, the restart and the wrench's frame, not the loop (DDS TIME_BASED_FILTER, which the suite's servo honours; 0: every sample).
-        state_sample_period: f64 = 0.005, "state_sample_period", "in [0, 0.1] (s)", |v| (0.0..=0.1).contains(&v);
+        state_sample_period: f64 = 0.01, "state_sample_period", "in [0, 0.1] (s)", |v| (0.0..=0.1).contains(&v);
         /// The wrench (`wrench`) is asked for at most once per this (s; 0: every sample).
         wrench_sample_period: f64 = 0.005, "wrench_sample_period", "in [0, 0.1] (s)", |v| (0.0..=0.1).contains(&v);
         /// Seconds a cycle may wait for the period's Cartesian sample, at most 0.9/rate_hz (0: never).
