@@ -161,16 +161,31 @@ def run(suites, t0):
         goals[k].write(JointState(header=hdr, name=["joint1", "joint2", "joint3"], position=targets[k], velocity=[], effort=[]))
     result, cross, ok = [None] * ARMS, 0, True
     track = [[] for _ in range(ARMS)]  # (s since the goals, q) at 10 Hz: how an arm that fails moved
+    # Diagnosis only (the arm still fails): an arm that answers nothing in 10 s is sent the
+    # same target again with another stamp. If that one is answered, the two participants had
+    # matched and the first sample alone was lost; if not, the generator's reader never matched
+    # the judge's writer although the writer had matched the reader.
+    resent, second = [False] * ARMS, [None] * ARMS
     end = time.time() + 60
-    while time.time() < end and None in result:
+    while time.time() < end and (None in result or any(r and s is None for r, s in zip(resent, second))):
         for k in range(ARMS):
             track[k] += [(time.time() - sent, list(m.position)) for m in states[k].take(N=100)]
             for s in answers[k].take(N=1000):
-                if s.goal_stamp.sec != 5_000_000 + k:
+                if s.goal_stamp.sec == 6_000_000 + k:
+                    second[k] = second[k] or (s.state, time.time() - sent)
+                elif s.goal_stamp.sec != 5_000_000 + k:
                     cross += 1
                 elif s.state in (3, 4, 5) and result[k] is None:
                     result[k] = ({3: "reached", 4: "aborted", 5: "rejected"}[s.state], s.reason, time.time() - sent)
+            if result[k] is None and not resent[k] and time.time() - sent > 10:
+                resent[k] = True
+                hdr = Header(stamp=Time(sec=6_000_000 + k, nanosec=0), frame_id="")
+                goals[k].write(JointState(header=hdr, name=["joint1", "joint2", "joint3"], position=targets[k], velocity=[], effort=[]))
         time.sleep(0.01)
+    for k in range(ARMS):
+        if resent[k]:
+            print(f"arm{k}: no answer in 10 s; the same goal sent again with another stamp: "
+                  + (f"answered (state {second[k][0]}) {second[k][1]:.2f} s after the first" if second[k] else "no answer either"))
     time.sleep(0.5)
     for k in range(ARMS):
         last = states[k].take(N=100)
