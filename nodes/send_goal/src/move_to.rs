@@ -166,10 +166,13 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
         Some((_, r)) if r.outcome == MoveToResult::REACHED => {
             let slowed =
                 if slowest < 0.995 { format!(", slowed to time scale {slowest:.3} on the way") } else { String::new() };
-            let msg = format!(
-                "goal {} reached (error {:.5} m, {:.5} rad) after {:.3} s{slowed}",
-                r.goal_id, r.position_error, r.orientation_error, r.elapsed
-            );
+            // A joint goal's error is the largest joint's (rad or m), with no orientation part.
+            let error = if joints {
+                format!("joint error {:.5}", r.position_error)
+            } else {
+                format!("error {:.5} m, {:.5} rad", r.position_error, r.orientation_error)
+            };
+            let msg = format!("goal {} reached ({error}) after {:.3} s{slowed}", r.goal_id, r.elapsed);
             (0, msg)
         }
         Some((_, r)) => (1, format!("goal {} {}: {}", r.goal_id, outcome_name(r.outcome), r.reason)),
