@@ -482,17 +482,13 @@ impl KinematicController {
         let period = 1.0 / rate;
         match self.rest_due {
             Some(due) if now < due - 0.5 / self.params.rate_hz => false,
-            // Far behind (cycles were missed): a new grid from now.
-            Some(due) if now - due > period => {
-                self.rest_due = Some(now + period);
-                true
-            }
-            Some(due) => {
-                self.rest_due = Some(due + period);
-                true
-            }
-            None => {
-                self.rest_due = Some(now + period);
+            // The next on the grid; the first at rest, or far behind (cycles were missed): a
+            // new grid from now.
+            last => {
+                self.rest_due = Some(match last {
+                    Some(due) if now - due <= period => due + period,
+                    _ => now + period,
+                });
                 true
             }
         }
