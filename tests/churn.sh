@@ -22,7 +22,8 @@ for n in "${nodes[@]}"; do
   "${wrap[@]}" "$bin/$n" --ros-args --params-file "$cfg" >"$here/target/churn_$n.$ROS_DOMAIN_ID.log" 2>&1 &
   pids+=($!)
 done
-trap 'kill -INT "${pids[@]}" 2>/dev/null; wait' EXIT
+# A profiler's wrapper may not pass SIGINT on, so its children get it too.
+trap 'pkill -INT -P "$(IFS=,; echo "${pids[*]}")" 2>/dev/null; kill -INT "${pids[@]}" 2>/dev/null; wait' EXIT
 sleep 3
 rss() { for i in "${!nodes[@]}"; do awk '/VmRSS/{printf "%s ", $2}' "/proc/${pids[$i]}/status"; done; }
 goal() {
@@ -37,6 +38,7 @@ sleep 2
 before=($(rss))
 for i in $(seq 1 "$n_runs"); do goal "$i" || failed=$((failed + 1)); done
 n_rclpy="${CHURN_RCLPY:-0}"
+[ "$n_rclpy" -gt 0 ] && echo "churn: after $n_runs send_goal: $(rss)KiB (${nodes[*]})"
 if [ "$n_rclpy" -gt 0 ]; then
   # shellcheck source=/dev/null
   . "$here/tests/python_env.sh" || exit 2
