@@ -22,7 +22,8 @@ const PER_CYCLE: usize = 50;
 /// The action's requests are read every this many cycles (100 Hz at 1 kHz): an action client
 /// waits for a response anyway, and three empty reads a cycle cost the 1 kHz loop CPU.
 const POLL_EVERY: u32 = 10;
-/// Seconds an ended goal's result stays available (rcl_action's default result_timeout is 900 s).
+/// Seconds an ended goal's result stays available: rclpy's long-standing 900 s, not rcl_action's
+/// 10 s since Iron (ros2/rcl#1012), so a slow client still gets it; `MAX_ENDED` bounds the memory.
 const RESULT_TIMEOUT: f64 = 900.0;
 
 pub struct MoveToAction {
