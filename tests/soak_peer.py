@@ -63,14 +63,18 @@ raise SystemExit(0 if got else 1)
 
 
 def rss_kib(pid):
+    """VmRSS, the judged figure, and its parts RssAnon (heap, stacks) and RssFile (the binary's
+    pages read in as code runs for the first time), in KiB."""
+    got = {"VmRSS": 0, "RssAnon": 0, "RssFile": 0}
     try:
         with open(f"/proc/{pid}/status") as f:
             for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1])
+                key = line.split(":")[0]
+                if key in got:
+                    got[key] = int(line.split()[1])
     except FileNotFoundError:
         pass
-    return 0
+    return got
 
 
 def fit(points):
@@ -117,7 +121,8 @@ def run(suite):
         if now >= next_sample:
             samples.append(((now - t0) / 60, {n: rss_kib(p) for n, p in pids.items()}))
             print(f"  {(now - t0) / 60:5.1f} min  goals {i}  participants {k}  RSS KiB "
-                  + " ".join(f"{samples[-1][1][n]}" for n in NODES), flush=True)
+                  + " ".join(f"{samples[-1][1][n]['VmRSS']}" for n in NODES)
+                  + "  (anon " + " ".join(f"{samples[-1][1][n]['RssAnon']}" for n in NODES) + ")", flush=True)
             next_sample += 60
         if now >= next_probe and k < PARTICIPANTS:
             code = CYCLONE_PROBE if k % 2 == 0 else RCLPY_PROBE
@@ -160,9 +165,11 @@ def run(suite):
         print(f"soak: too short for a slope after the {WARMUP:g}-minute warm-up ({len(after)} samples)")
         return 1
     for n in NODES:
-        slope, res = fit([(t, r[n]) for t, r in after])
-        print(f"{n}: {after[0][1][n]} KiB at {after[0][0]:.1f} min, {after[-1][1][n]} KiB at {after[-1][0]:.1f} min; "
-              f"slope {slope:+.2f} KiB/min over {len(after)} samples, residual {res:.1f} KiB")
+        slope, res = fit([(t, r[n]["VmRSS"]) for t, r in after])
+        parts = [fit([(t, r[n][k]) for t, r in after]) for k in ("RssAnon", "RssFile")]
+        print(f"{n}: {after[0][1][n]['VmRSS']} KiB at {after[0][0]:.1f} min, {after[-1][1][n]['VmRSS']} KiB at {after[-1][0]:.1f} min; "
+              f"slope {slope:+.2f} KiB/min over {len(after)} samples, residual {res:.1f} KiB "
+              f"(of it RssAnon {parts[0][0]:+.2f}, RssFile {parts[1][0]:+.2f})")
         ok &= slope < MAX_SLOPE
     print("soak:", "PASS" if ok else "FAIL",
           f"(every goal reached; after {WARMUP:g} min every node's RSS slope < {MAX_SLOPE:g} KiB/min)")

@@ -9,6 +9,7 @@ pub mod clock;
 pub mod convert;
 pub mod declare;
 pub mod logging;
+pub mod memory;
 pub mod node;
 pub mod param_services;
 pub mod params;

@@ -141,6 +141,8 @@ pub fn set_realtime_priority(priority: i32) {
 impl NodeSetup {
     /// Reads the process arguments and the parameter files for a node called `default_name`.
     pub fn from_env(default_name: &str) -> Result<NodeSetup, String> {
+        // Before the DDS threads and their buffers exist (crate::memory says why).
+        let retention = crate::memory::bound_allocator_retention();
         let (app_args, ros) = split(std::env::args().skip(1))?;
         let namespace = match ros.namespace.as_deref() {
             None | Some("") | Some("/") => String::from("/"),
@@ -162,6 +164,7 @@ impl NodeSetup {
             }
         }
         crate::logging::init(&name, log_level.as_deref(), dds_log_level.as_deref());
+        log::debug!("allocator: {retention:?}");
         let fqn = if namespace == "/" { format!("/{name}") } else { format!("{namespace}/{name}") };
         let mut params = Params::load(&ros.params_files, &ros.params, &fqn).map_err(|e| e.to_string())?;
         let common = CommonParameters::read(&mut params).map_err(|e| e.to_string())?;
