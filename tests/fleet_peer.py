@@ -11,7 +11,9 @@ DDS participant:
   reached and every arm's measured joint_states must end at its own target (within 5 mrad);
 - cross-talk: zero goal_status samples on one arm's topic that answer another arm's goal, and
   zero samples on the un-namespaced /joint_states.
-FLEET_BEFORE_BIN=DIR first measures one idle arm of that build and one of this build, by turns,
+FLEET_NETNS=1 runs the fleet across two network namespaces joined by a veth pair (198.18.0.0/24,
+the addresses of the fault test), the first half of the arms and the judge in one, the rest in
+the other, so that half the arms reach the judge only over the link. FLEET_BEFORE_BIN=DIR first measures one idle arm of that build and one of this build, by turns,
 twice (an A/B of the idle cost in one run). Not part of the default test run."""
 import os, signal, subprocess, sys, time
 
@@ -32,10 +34,39 @@ IDLE_S = float(os.environ.get("FLEET_IDLE_S", "20"))
 TICK = os.sysconf("SC_CLK_TCK")
 
 
-def start_arm(ns, bin_dir, domain, log_name):
+NETNS = ("fleet_a", "fleet_b") if os.environ.get("FLEET_NETNS") == "1" else None
+
+
+def ip(*args):
+    out = subprocess.run(["ip", *args], capture_output=True, text=True)
+    if out.returncode != 0:
+        raise SystemExit(f"error: ip {' '.join(args)}: {out.stderr.strip()}")
+
+
+def make_netns():
+    """Two namespaces whose only link is a veth pair, with the multicast route discovery needs."""
+    for ns in NETNS:
+        subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+        ip("netns", "add", ns)
+    ip("link", "add", "fl_va", "netns", NETNS[0], "type", "veth", "peer", "name", "fl_vb", "netns", NETNS[1])
+    for ns, dev, addr in ((NETNS[0], "fl_va", "198.18.0.1/24"), (NETNS[1], "fl_vb", "198.18.0.2/24")):
+        ip("-n", ns, "link", "set", "lo", "up")
+        ip("-n", ns, "addr", "add", addr, "dev", dev)
+        ip("-n", ns, "link", "set", dev, "up")
+        ip("-n", ns, "route", "replace", "224.0.0.0/4", "dev", dev)
+
+
+def arm_netns(k):
+    """The network namespace of arm k, or None."""
+    return None if NETNS is None else NETNS[0 if k < ARMS // 2 else 1]
+
+
+def start_arm(ns, bin_dir, domain, log_name, netns=None):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), SUITE_BIN=bin_dir)
+    # `ip netns exec` execs bash, so the child's pid is still the suite script's.
+    prefix = ["ip", "netns", "exec", netns] if netns else []
     with open(os.path.join(ROOT, "target", log_name), "w") as log:
-        return subprocess.Popen(["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"),
+        return subprocess.Popen(prefix + ["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"),
                                  os.path.join(ROOT, "config", "planar3r.yaml"), "-r", f"__ns:={ns}"],
                                 env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
@@ -104,12 +135,23 @@ def ab_idle(before_bin, after_bin):
 
 
 def main():
+    if NETNS and os.environ.get("FLEET_IN_NETNS") != "1":
+        # The judge runs in the first namespace: this script again, inside it.
+        make_netns()
+        try:
+            env = dict(os.environ, FLEET_IN_NETNS="1")
+            return subprocess.run(["ip", "netns", "exec", NETNS[0], sys.executable, os.path.abspath(__file__)], env=env).returncode
+        finally:
+            for ns in NETNS:
+                subprocess.run(["ip", "netns", "del", ns], capture_output=True)
     here_bin = os.path.join(ROOT, "target", "release")
     if os.environ.get("FLEET_BEFORE_BIN"):
         ab_idle(os.environ["FLEET_BEFORE_BIN"], here_bin)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     t0 = time.time()
-    suites = [start_arm(f"/arm{k}", here_bin, DOMAIN, f"fleet_arm{k}.log") for k in range(ARMS)]
+    suites = [start_arm(f"/arm{k}", here_bin, DOMAIN, f"fleet_arm{k}.log", arm_netns(k)) for k in range(ARMS)]
+    if NETNS:
+        print(f"arms 0-{ARMS // 2 - 1} and the judge in netns {NETNS[0]}, arms {ARMS // 2}-{ARMS - 1} in {NETNS[1]}, joined by a veth pair")
     try:
         return run(suites, t0)
     finally:
@@ -134,7 +176,8 @@ def run(suites, t0):
                 found[k] = time.time() - t0
         time.sleep(0.02)
     for k in range(ARMS):
-        print(f"arm{k}: discovered in {found[k]:.2f} s" if found[k] is not None else f"arm{k}: NOT discovered in 60 s")
+        where = f" (netns {arm_netns(k)})" if NETNS else ""
+        print(f"arm{k}{where}: discovered in {found[k]:.2f} s" if found[k] is not None else f"arm{k}{where}: NOT discovered in 60 s")
     pids = [node_pids(s.pid) for s in suites]
     time.sleep(3)
     cost = idle_cost(pids, IDLE_S)
