@@ -13,8 +13,9 @@ DDS participant:
   zero samples on the un-namespaced /joint_states.
 FLEET_NETNS=1 runs the fleet across two network namespaces joined by a veth pair (198.18.0.0/24,
 the addresses of the fault test), the first half of the arms and the judge in one, the rest in
-the other, so that half the arms reach the judge only over the link. FLEET_BEFORE_BIN=DIR first measures one idle arm of that build and one of this build, by turns,
-twice (an A/B of the idle cost in one run). Not part of the default test run."""
+the other, so that half the arms reach the judge only over the link. FLEET_BEFORE_BIN=DIR first
+measures one idle arm of that build and one of this build, by turns, twice (an A/B of the idle
+cost in one run). Not part of the default test run."""
 import os, signal, subprocess, sys, time
 
 from cyclonedds.core import Policy, Qos
