@@ -24,7 +24,7 @@ suite_ros::parameters! {
         plant_rate_hz: f64 = 10000.0, "plant_rate_hz", "in (0, 100000]", |v| v > 0.0 && v <= 1e5;
         /// Start configuration (rad or m), inside the joint limits; empty: the middle of each joint's range.
         initial_positions: Vec<f64> = Vec::new(), "initial_positions";
-        /// Seconds without joint_command before the servo reports stale input and holds (it brakes after 10 periods without one).
+        /// Seconds without joint_command before the servo reports stale input and holds (it brakes along its path after 25 periods without one).
         command_timeout: f64 = 0.05, "command_timeout", "> 0 (s)", |v| v > 0.0;
         /// Deceleration of that braking from the last reference (rad/s² or m/s²).
         stop_deceleration: f64 = 10.0, "stop_deceleration", "> 0 (rad/s² or m/s²)", |v| v > 0.0;

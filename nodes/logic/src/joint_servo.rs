@@ -1,9 +1,9 @@
 //! The joint servo's behaviour (seed 000 §5.3 at the joint level): track the newest joint
 //! command with the configured plant, and fail safe when commands stop.
 //!
-//! - A command older than `command_timeout` is replaced by braking every joint to rest at
-//!   `stop_deceleration` (never past a position limit) and holding there: a vanished controller
-//!   never leaves the arm moving.
+//! - A command older than `command_timeout` is replaced by braking to rest along the path (every
+//!   joint slowed by one factor, the fastest at `stop_deceleration`, never past a position
+//!   limit) and holding there: a vanished controller never leaves the arm moving.
 //! - While holding (and at start-up) a command is taken only if it starts within
 //!   `resume_tolerance` of the held position; a farther one is approached along the straight
 //!   line in joint space at `resume_speed` until it is that close. A controller that comes back
@@ -20,9 +20,8 @@
 //! - Commands outside the joint limits, or that could not be decoded, are ignored and reported.
 //! - A cycle without a new command continues the reference along its velocity and acceleration
 //!   (a second-order hold, as drives in cyclic synchronous position mode interpolate; a joint
-//!   near its speed limit is not sped up) for up to [`HOLD_PERIODS`], then brakes it at
-//!   `stop_deceleration`; a late command then continues the motion instead of arriving as a
-//!   jump, and a curved joint path stays on its curve (a first-order hold left the tip of the
+//!   near its speed limit is not sped up) for up to [`HOLD_PERIODS`], then brakes it along its
+//!   path; a late command then continues the motion instead of arriving as a jump, and a curved joint path stays on its curve (a first-order hold left the tip of the
 //!   seed's obstacle run up to 3.6 mm off its line when commands came 5–8 ms apart).
 //! - A simulated plant is advanced by the time that passed on the node's clock (the control law
 //!   runs once per period, up to [`CATCH_UP_PERIODS`] at once): when the process is starved the
@@ -38,8 +37,12 @@ use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
 use crate::wrench::{rotate, FrameWrench};
 
 /// Cycles without a new command over which the reference continues along its velocity and
-/// acceleration.
-pub const HOLD_PERIODS: usize = 10;
+/// acceleration. Half the default `command_timeout`: on a loaded 2-vCPU VM the commands of a
+/// healthy controller came up to 12–15 ms apart (a machine pause delays both loops in turn), and
+/// with 10 such a gap ended in a brake and a rejoin that took the tip of the seed's lines 1.0–1.3
+/// mm off them (bound 1). A controller that died moves the reference on by at most
+/// 25·dt·v before the brake (75 mrad at 3 rad/s), against v²/2a (0.45 rad) of the brake itself.
+pub const HOLD_PERIODS: usize = 25;
 
 /// Rejoining ends once every joint is within this share of its URDF speed of the command's
 /// speed (and within that over one period of its position): the drive's PD overshoots a step in
@@ -435,7 +438,12 @@ impl JointServo {
         for (j, jm) in self.model.joints.iter().enumerate() {
             // As hard as the command itself changes speed, and at least stop_deceleration.
             let a_max = self.params.stop_deceleration.max(acc[j].abs());
-            let e = q[j] - self.q_ref[j];
+            // The target is where the command is at this cycle, the reference where it was one
+            // period ago: the error counts from the reference moved on at the target's speed.
+            // Counted from the reference itself, the pursuit settled one period ahead of the
+            // target (q̇·dt), outside the joined check above 5 % of the speed limit, and a
+            // rejoin in motion never ended.
+            let e = q[j] - (self.q_ref[j] + v[j] * dt);
             let bound = v[j].abs().max(HOLD_SPEED_SHARE * jm.max_velocity).min(jm.max_velocity);
             // The stopping speed for 0.8 of stop_deceleration (braking a little early), and
             // near the target the speed that closes half the error in a period: the discrete
@@ -643,17 +651,22 @@ impl JointServo {
         }
     }
 
-    /// Every joint toward rest with bounded deceleration from the last reference, never past a
-    /// position limit; at rest the reference is held.
+    /// Every joint toward rest from the last reference, never past a position limit; at rest the
+    /// reference is held. A path-maintaining stop (stop category 1 of IEC 60204-1 as robot
+    /// controllers brake on their path): every joint's speed shrinks by the same factor, the
+    /// fastest at `stop_deceleration`, so all stop in the same cycle along the direction they
+    /// had, and the tip stays on its path to first order. Braked at one deceleration each, a
+    /// slow joint stopped first and the tip swerved off the line.
     fn brake(&mut self, dt: f64) {
         let decel = self.params.stop_deceleration;
+        let fastest = self.qd_ref.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let scale = if fastest <= decel * dt { 0.0 } else { 1.0 - decel * dt / fastest };
         let mut moving = false;
         for (j, jm) in self.model.joints.iter().enumerate() {
             let v = self.qd_ref[j];
-            let dv = decel * dt;
-            let (v_new, a) = if v.abs() <= dv { (0.0, -v / dt) } else { (v - dv * v.signum(), -decel * v.signum()) };
+            let v_new = v * scale;
             self.qd_ref[j] = v_new;
-            self.qdd_ref[j] = a;
+            self.qdd_ref[j] = (v_new - v) / dt;
             self.q_ref[j] = (self.q_ref[j] + v_new * dt).clamp(jm.lower, jm.upper);
             if self.q_ref[j] == jm.lower || self.q_ref[j] == jm.upper {
                 self.qd_ref[j] = 0.0;

@@ -144,6 +144,54 @@ fn stale_commands_brake_within_the_deceleration_bound_then_hold() {
     assert!((plant.positions()[0] - s.reference().0[0]).abs() < 1e-6);
 }
 
+/// Three joints at 0.6, −0.3 and 0.15 rad/s go silent: the brake keeps their ratio in every
+/// cycle, all reach rest in the same cycle, and the held position lies on the line the joints
+/// were moving along (a brake at one deceleration per joint stops the slow joints first).
+#[test]
+fn a_stale_command_is_braked_along_the_joint_path() {
+    let q0 = [0.3, 0.5, 0.3];
+    let v = [0.6, -0.3, 0.15];
+    let (model, mut s) = servo(&q0);
+    let mut q = q0;
+    let mut k = 0u64;
+    for _ in 0..500 {
+        k += 1;
+        for j in 0..3 {
+            q[j] += v[j] * DT;
+        }
+        s.step(k as f64 * DT, cmd(&q, &v));
+    }
+    // The rejoin from the start's hold has ended: the reference is the command itself (a
+    // pursuit that settled one period ahead of it never ended, and held the reference off it).
+    assert_eq!(s.reference().0, &q, "still rejoining after 0.5 s");
+    let mut stopped = [None; 3];
+    for _ in 0..300 {
+        k += 1;
+        s.step(k as f64 * DT, None);
+        let r = s.reference().1.to_vec();
+        for j in 1..3 {
+            // The joints' speeds keep the commanded ratio to rounding.
+            assert!((r[j] * v[0] - r[0] * v[j]).abs() < 1e-12, "cycle {k}: speeds {r:?} left the ratio of {v:?}");
+        }
+        for j in 0..3 {
+            if r[j] == 0.0 && stopped[j].is_none() {
+                stopped[j] = Some(k);
+            }
+        }
+    }
+    assert!(stopped[0].is_some() && stopped.iter().all(|c| *c == stopped[0]), "stopped in cycles {stopped:?}");
+    // Held on the line q + v·s through the last command: the same s for every joint.
+    let held = s.reference().0;
+    let along: Vec<f64> = (0..3).map(|j| (held[j] - q[j]) / v[j]).collect();
+    assert!(along[0] > 0.0, "{along:?}");
+    assert!(along.iter().all(|a| (a - along[0]).abs() < 1e-9), "off the joint path: s = {along:?}");
+    // The fastest joint braked at stop_deceleration (10 rad/s²): HOLD_PERIODS·v·dt + v²/2a past
+    // the last command, to one cycle.
+    let expected = v[0] * DT * HOLD_PERIODS as f64 + v[0] * v[0] / 20.0;
+    assert!((held[0] - q[0] - expected).abs() < v[0] * DT, "joint 1 travelled {}, expected {expected}", held[0] - q[0]);
+    assert!(model.within_limits(held, 0.0));
+}
+
 #[test]
 fn braking_stops_at_a_position_limit() {
     let model = embedded("planar3r").unwrap();
