@@ -97,7 +97,7 @@ fn main() {
         }
         let input = ControllerInput {
             joint_state: take_latest(&js_sub).map(|js| messages::joint_state(&model, &name_refs, &js)),
-            cartesian: cart.map(|r| messages::cartesian(&r)),
+            cartesian: cart.map(|r| messages::cartesian(&r, tick.stamp.seconds())),
             joint: take_latest(&joint_sub).map(|r| messages::joint_reference(&name_refs, &r)),
             jog: take_latest(&jog_st_sub)
                 .map(|t| t.twist)

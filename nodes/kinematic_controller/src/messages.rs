@@ -32,11 +32,13 @@ pub fn finite_twist(t: &Twist) -> Result<[f64; 6], String> {
     }
 }
 
-pub fn cartesian(r: &RefMsg) -> Result<CartesianSample, String> {
+/// A Cartesian reference, with its age at the cycle stamped `now` (s).
+pub fn cartesian(r: &RefMsg, now: f64) -> Result<CartesianSample, String> {
     let pose = frame_from_pose(&r.pose)?;
     let twist = finite_twist(&r.twist)?;
     let stamp = (r.header.stamp.sec, r.header.stamp.nanosec);
-    Ok(CartesianSample { reference: CartesianReference { pose, twist }, stamp, goal_id: r.goal_id })
+    let age = now - r.header.stamp.seconds();
+    Ok(CartesianSample { reference: CartesianReference { pose, twist }, stamp, goal_id: r.goal_id, age })
 }
 
 fn wrench_array(w: &Wrench) -> [f64; 6] {

@@ -60,6 +60,10 @@ pub struct CartesianSample {
     pub reference: CartesianReference,
     pub stamp: Stamp,
     pub goal_id: u32,
+    /// Seconds from the sample's stamp to the cycle that took it (0 when unknown). Within
+    /// [0, MAX_STEP_PERIODS] periods the sample counts from its stamp, beyond from the cycle
+    /// that took it (an unset stamp, or another host's clock off by more).
+    pub age: f64,
 }
 
 /// (q*, q̇*) of a joint reference stream, in joint order.
@@ -270,7 +274,14 @@ impl KinematicController {
             None => {}
         }
         match input.cartesian {
-            Some(Ok(c)) => self.cart = Some((now, c)),
+            Some(Ok(c)) => {
+                // From its stamp: after a pause of this process the first sample taken can be
+                // one that waited in the reader for the whole pause (measured 16 ms): counted
+                // from the take, it pulled q* back by that much of the motion.
+                let bound = MAX_STEP_PERIODS / self.params.rate_hz;
+                let age = if (0.0..=bound).contains(&c.age) { c.age } else { 0.0 };
+                self.cart = Some((now - age, c));
+            }
             Some(Err(e)) => self.log_error(now, &format!("reference/cartesian: {e}")),
             None => {}
         }
@@ -374,11 +385,11 @@ impl KinematicController {
         self.take_inputs(now, input);
         let period = 1.0 / self.params.rate_hz;
         // Integrate over the time that really passed (a stalled cycle must not slow q* down
-        // against the real-time reference), bounded to five periods, and at least half a
+        // against the real-time reference), bounded to MAX_STEP_PERIODS, and at least half a
         // period: the cycle after a late one can start a fraction of a period later, and over
         // such a sliver the acceleration bound leaves no room (the bounded q̇* then jumped and
         // its difference quotient gave the servo q̈* spikes: millimetres off the line).
-        let dt = self.last_cycle.map_or(period, |t| (now - t).clamp(0.5 * period, 5.0 * period));
+        let dt = self.last_cycle.map_or(period, |t| (now - t).clamp(0.5 * period, MAX_STEP_PERIODS * period));
         self.last_cycle = Some(now);
         let mut q = self.q_star.take()?;
         let (state_timeout, max_tracking) = (self.params.state_timeout, self.params.max_tracking_error);
@@ -500,32 +511,50 @@ impl KinematicController {
         match source {
             Some(s @ (Source::Cartesian | Source::Jog)) => {
                 self.anchor = None;
-                let reference = match (s, &self.cart, &self.jog) {
-                    (Source::Cartesian, Some(c), _) => {
-                        let mut r = self.offset_reference(extrapolated(c.1.reference, now - c.0));
-                        if let Some(f) = self.force.as_mut() {
-                            f.apply(&mut r, Some(c.1.goal_id));
+                // A late cycle of a Cartesian stream stands for the periods it missed: one step
+                // each, toward the reference of its own time, as if the cycles had run. One
+                // step over all of them took the whole lag through the pose gain: q̇* came out
+                // 40 % above the reference's, a step in speed from where the servo had moved
+                // its reference on to, and the tip left its line by 0.3–0.5 mm after a 15 ms
+                // pause of the controller.
+                let period = 1.0 / self.params.rate_hz;
+                let steps = if s == Source::Cartesian { (dt / period).round().max(1.0) } else { 1.0 };
+                let h = dt / steps;
+                let mut rep = None;
+                for k in (0..steps as usize).rev() {
+                    let reference = match (s, &self.cart, &self.jog) {
+                        (Source::Cartesian, Some(c), _) => {
+                            // Moved back from now for the earlier steps (along the same twist).
+                            let mut r =
+                                self.offset_reference(moved_on(c.1.reference, (now - c.0).max(0.0) - k as f64 * h));
+                            if let Some(f) = self.force.as_mut() {
+                                f.apply(&mut r, Some(c.1.goal_id));
+                            }
+                            r
                         }
-                        r
-                    }
-                    (_, _, Some(j)) => {
-                        if let Some(f) = self.force.as_mut() {
-                            f.drop_for(now, "a jog twist");
+                        (_, _, Some(j)) => {
+                            if let Some(f) = self.force.as_mut() {
+                                f.drop_for(now, "a jog twist");
+                            }
+                            forward_kinematics(model, &mut self.kin, q);
+                            CartesianReference { pose: self.kin.tip, twist: j.1 }
                         }
-                        forward_kinematics(model, &mut self.kin, q);
-                        CartesianReference { pose: self.kin.tip, twist: j.1 }
+                        _ => return StatusCode::Ok,
+                    };
+                    let r = self.resolver.step(model, q, &reference, h);
+                    if r.status == ResolverStatus::InvalidInput {
+                        rep = Some(r);
+                        break;
                     }
-                    _ => return StatusCode::Ok,
-                };
-                let rep = self.resolver.step(model, q, &reference, dt);
-                self.manipulability = rep.manipulability;
-                if s == Source::Cartesian && rep.status != ResolverStatus::InvalidInput {
-                    self.time_scale = rep.task_scale;
-                }
-                if rep.status != ResolverStatus::InvalidInput {
                     q.copy_from_slice(self.resolver.q_next.as_slice());
                     self.dq.copy_from_slice(self.resolver.dq.as_slice());
+                    if s == Source::Cartesian {
+                        self.time_scale = self.time_scale.min(r.task_scale);
+                    }
+                    rep = Some(r);
                 }
+                let Some(rep) = rep else { return StatusCode::Ok };
+                self.manipulability = rep.manipulability;
                 match rep.status {
                     ResolverStatus::Ok => StatusCode::Ok,
                     ResolverStatus::NearSingularity => StatusCode::NearSingularity,
@@ -579,6 +608,12 @@ impl KinematicController {
     }
 }
 
+/// The longest step q* is integrated over after a late cycle (in periods): the servo's hold, so
+/// that after a pause up to that long q* comes back where the servo has moved its reference on
+/// to. Bounded to 5 periods, q* resumed 10 ms behind after a 15 ms pause, the servo stepped back
+/// onto it, and the tip left its line by up to 1 mm.
+pub const MAX_STEP_PERIODS: f64 = crate::joint_servo::HOLD_PERIODS as f64;
+
 /// A reference `age` s after the cycle that took it, moved on along its twist (first-order
 /// hold). Cycles without a new sample happen when the generator or its sample is late (a loaded
 /// 2-vCPU VM: 1 % of the cycles found a sample 6 to 22 ms old); held still, the pose error
@@ -588,10 +623,15 @@ pub fn extrapolated(r: CartesianReference, age: f64) -> CartesianReference {
     if age <= 0.0 {
         return r;
     }
+    moved_on(r, age)
+}
+
+/// The reference `dt` s on along its twist (back for a negative `dt`).
+fn moved_on(r: CartesianReference, dt: f64) -> CartesianReference {
     let mut out = r;
     for i in 0..3 {
-        out.pose.pos[i] += r.twist[i] * age;
+        out.pose.pos[i] += r.twist[i] * dt;
     }
-    out.pose.rot = rotation_exp(&(nalgebra::Vector3::new(r.twist[3], r.twist[4], r.twist[5]) * age)) * r.pose.rot;
+    out.pose.rot = rotation_exp(&(nalgebra::Vector3::new(r.twist[3], r.twist[4], r.twist[5]) * dt)) * r.pose.rot;
     out
 }

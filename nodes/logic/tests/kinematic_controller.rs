@@ -64,7 +64,7 @@ fn a_cartesian_stream_drives_q_star_and_its_stamp_goes_through() {
         let t = k as f64 * DT;
         let input = ControllerInput {
             joint_state: Some(Ok(q.clone())),
-            cartesian: Some(Ok(CartesianSample { reference: goal, stamp: (k, 7), goal_id: 9 })),
+            cartesian: Some(Ok(CartesianSample { reference: goal, stamp: (k, 7), goal_id: 9, age: 0.0 })),
             ..Default::default()
         };
         let out = c.step(t, input).unwrap();
@@ -86,7 +86,7 @@ fn the_newest_fresh_source_wins() {
     joint_stream(&mut c, &mut t, &mut qr, 100);
     // A Cartesian sample arrives later than the last joint sample: it wins.
     t += DT;
-    let sample = CartesianSample { reference: tip(&model, &qr), stamp: (1, 0), goal_id: 3 };
+    let sample = CartesianSample { reference: tip(&model, &qr), stamp: (1, 0), goal_id: 3, age: 0.0 };
     let input =
         ControllerInput { joint_state: Some(Ok(qr.to_vec())), cartesian: Some(Ok(sample)), ..Default::default() };
     assert_eq!(c.step(t, input).unwrap().source, Some(Source::Cartesian));
@@ -174,7 +174,7 @@ fn stale_states_hold_q_star_and_their_return_restarts_from_the_measured_state() 
     let mut t = 0.001;
     for k in 0..600 {
         t += DT;
-        let sample = CartesianSample { reference: goal, stamp: (0, k), goal_id: 1 };
+        let sample = CartesianSample { reference: goal, stamp: (0, k), goal_id: 1, age: 0.0 };
         let out = c.step(t, ControllerInput { cartesian: Some(Ok(sample)), ..Default::default() }).unwrap();
         if t > 0.502 {
             let held = held.get_or_insert_with(|| out.position.to_vec());
@@ -248,7 +248,7 @@ fn the_joint_pass_through_is_clamped_and_the_acceleration_is_the_difference_of_d
     let out = c.step(0.002, input).unwrap();
     assert_eq!(out.position, &[Q0[0], upper, Q0[2]]);
     assert_eq!(out.velocity, &[0.5, 0.0, vmax]);
-    // dt is the time that passed (2 ms), bounded to five periods.
+    // dt is the time that passed (2 ms), bounded to MAX_STEP_PERIODS.
     assert!((out.acceleration[0] - 0.5 / 0.002).abs() < 1e-9, "{:?}", out.acceleration);
     assert!((out.acceleration[2] - vmax / 0.002).abs() < 1e-9);
 }
@@ -343,7 +343,12 @@ fn line_with_gaps(gaps: bool) -> Vec<Vec<f64>> {
         let late = gaps && (10..18).contains(&(k % 25));
         let input = ControllerInput {
             joint_state: Some(Ok(q.clone())),
-            cartesian: (!late).then_some(Ok(CartesianSample { reference: r, stamp: (k as i32, 0), goal_id: 1 })),
+            cartesian: (!late).then_some(Ok(CartesianSample {
+                reference: r,
+                stamp: (k as i32, 0),
+                goal_id: 1,
+                age: 0.0,
+            })),
             ..Default::default()
         };
         let o = c.step(t, input).unwrap();
@@ -363,6 +368,60 @@ fn cycles_without_a_new_sample_move_the_reference_on_along_its_twist() {
     assert!(diff < 1e-9, "q̇* differs by {diff:e} rad/s with the gaps");
     // The line does move the joints (the comparison is not of zeros).
     assert!(full[200].iter().any(|v| v.abs() > 0.1), "{:?}", full[200]);
+}
+
+/// (q*, q̇*) of every cycle for the line of [`line_with_gaps`]; with `pause`, the controller is
+/// not stepped for cycles 101 to 115 (its process stopped for 15 ms) and its first cycle after
+/// takes the sample stamped at cycle 100, which waited in the reader (16 ms old).
+fn line_with_pause(pause: bool) -> Vec<(u32, Vec<f64>, Vec<f64>)> {
+    let (model, mut c) = controller();
+    c.step(0.0, state(&Q0));
+    let start = tip(&model, &Q0);
+    let mut q = Q0.to_vec();
+    let mut out = Vec::new();
+    for k in 1..=300u32 {
+        if pause && (101..=115).contains(&k) {
+            continue;
+        }
+        let t = k as f64 * DT;
+        let stamped = if pause && k == 116 { 100 } else { k };
+        let mut r = start;
+        r.pose.pos.x += 0.3 * stamped as f64 * DT;
+        r.twist[0] = 0.3;
+        let age = (k - stamped) as f64 * DT;
+        let input = ControllerInput {
+            joint_state: Some(Ok(q.clone())),
+            cartesian: Some(Ok(CartesianSample { reference: r, stamp: (stamped as i32, 0), goal_id: 1, age })),
+            ..Default::default()
+        };
+        let o = c.step(t, input).unwrap();
+        q = o.position.to_vec();
+        out.push((k, q.clone(), o.velocity.to_vec()));
+    }
+    out
+}
+
+#[test]
+fn a_paused_controller_resumes_on_the_stream_as_if_its_cycles_had_run() {
+    // After 15 ms stopped, the late cycle steps through the periods it stands for, toward the
+    // reference of each one's time, counting the stale sample's age from its stamp: q* and q̇*
+    // are those of the controller that never stopped (measured: equal bit for bit; the bounds
+    // are rounding's). Taking the sample as fresh left q* 3.5 mrad and q̇* 0.18 rad/s off it,
+    // one step over the 16 ms instead of 16 left 3.4 mrad and 0.20 rad/s: steps the servo
+    // turned into a swerve of the tip.
+    let (full, paused) = (line_with_pause(false), line_with_pause(true));
+    let (mut dq_err, mut q_err) = (0.0_f64, 0.0_f64);
+    for (k, q, dq) in &paused {
+        let (_, qf, dqf) = &full[*k as usize - 1];
+        if *k >= 116 {
+            q_err = q_err.max(max_abs_difference(q, qf));
+            dq_err = dq_err.max(max_abs_difference(dq, dqf));
+        }
+    }
+    println!("after the pause: q* within {q_err:.2e} rad, q̇* within {dq_err:.2e} rad/s of the unpaused run");
+    assert!(q_err < 1e-9, "q* {q_err:.2e} rad off the unpaused run");
+    assert!(dq_err < 1e-6, "q̇* {dq_err:.2e} rad/s off the unpaused run");
+    assert!(full[150].2.iter().any(|v| v.abs() > 0.1), "{:?}", full[150]);
 }
 
 #[test]

@@ -250,6 +250,7 @@ pub fn run_goal(
                     reference: manipulator_core::redundancy::CartesianReference { pose: c.pose, twist: c.twist },
                     stamp: (0, 0),
                     goal_id: id,
+                    age: 0.0,
                 })
             }
             Some((Reference::Joint { position, velocity, .. }, _)) => {
