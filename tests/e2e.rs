@@ -92,9 +92,12 @@ fn obstacle_once() {
         let last = rec.rows.last().unwrap();
         let (x, y) = (last[rec.col("tip_x")], last[rec.col("tip_y")]);
         assert!((x - 1.685086).abs() < 1e-3 && y.abs() < 1e-3, "final tip ({x}, {y})");
-        // The seed's line x = 1.6851 at every measured sample: measured 0.96 mm (null space) and
-        // 0.27 mm (minimum norm) on the DC-motor plant; bounds 2 mm (the issue's) and 1 mm.
-        let bound = if what == "null space" { 2e-3 } else { 1e-3 };
+        // The seed's line x = 1.6851 at every measured sample: measured 0.7–1.1 mm (null space)
+        // and 0.22–0.29 mm (minimum norm) on the DC-motor plant; with a busy loop beside the
+        // test, 20 runs, 0.71–1.11 and 0.22–1.21 mm (median 0.31), the build before 0.72–1.16
+        // and 0.22–0.88 mm (median 0.27); two fresh-clone CI runs of that build measured 1.02
+        // and 1.29 mm (minimum norm). Bound 2 mm for both, the issue's.
+        let bound = 2e-3;
         let off_line = rec.rows.iter().map(|r| (r[rec.col("tip_x")] - 1.685086).abs()).fold(0.0, f64::max);
         let (speed, past) = joint_limits_kept("planar3r", rec);
         println!(
