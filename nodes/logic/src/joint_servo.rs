@@ -427,31 +427,62 @@ impl JointServo {
         }
     }
 
-    /// One step of the pursuit of the target: each joint's speed goes toward the target's plus
-    /// what still lets it stop on the target at 0.8 of a_max = max(stop_deceleration, |q̈| of the
-    /// command), changing by at most a_max·dt and staying within the speed limit; the command
-    /// is taken again once every joint is on it. Taking a moving command at once after a stall was a step in q̇*,
-    /// which the drive's PD overshot past the joint's limit (1.19 of it after 100 ms).
+    /// One step of the pursuit of the target, all joints together: each joint's speed goes
+    /// toward the target's plus a share of its error, the same share for every joint, set by
+    /// the joint that needs longest (stopping on the target at 0.8 of a_max = max(
+    /// stop_deceleration, |q̈| of the command), and near it closing half the error a period);
+    /// the speeds change by one factor, at most a_max·dt for any joint, within the speed limits;
+    /// the command is taken again once every joint is on it. The reference then closes the gap
+    /// along the straight line in joint space to the moving target, which after a stall lies
+    /// along the path, and the tip stays near its line. (Pursued joint by joint, each at its
+    /// own a_max, the joints' speeds lost their ratio: the tip of a Cartesian line swerved
+    /// 45 mm after a 40 ms stall.) Taking a moving command at once after a stall was a step in
+    /// q̇*, which the drive's PD overshot past the joint's limit (1.19 of it after 100 ms).
     fn rejoin(&mut self, dt: f64) {
         let [q, v, acc] = &self.target;
+        let joints = &self.model.joints;
+        let a_max = |j: usize| self.params.stop_deceleration.max(acc[j].abs());
+        // The target is where the command is at this cycle, the reference where it was one
+        // period ago: the error counts from the reference moved on at the target's speed.
+        // Counted from the reference itself, the pursuit settled one period ahead of the target
+        // (q̇·dt), outside the joined check above 5 % of the speed limit, and a rejoin in
+        // motion never ended.
+        let err = |j: usize| q[j] - (self.q_ref[j] + v[j] * dt);
+        let bound = |j: usize| v[j].abs().max(HOLD_SPEED_SHARE * joints[j].max_velocity).min(joints[j].max_velocity);
+        // The time the slowest joint needs to close its error: at the stopping speed for 0.8
+        // of a_max (braking a little early), and near the target at the speed that closes
+        // half the error in a period (the discrete pursuit then settles instead of cycling).
+        let mut horizon = 0.0_f64;
+        for j in 0..joints.len() {
+            let e = err(j).abs();
+            let closing = (1.6 * a_max(j) * e).sqrt().min(0.5 * e / dt);
+            if closing > 0.0 {
+                horizon = horizon.max(e / closing);
+            }
+        }
+        let correction = |j: usize| if horizon > 0.0 { err(j) / horizon } else { 0.0 };
+        // The largest share of the corrections that keeps every joint within its speed bound.
+        let mut share = 1.0_f64;
+        for j in 0..joints.len() {
+            let (c, b) = (correction(j), bound(j));
+            if (v[j] + c).abs() > b && c != 0.0 {
+                share = share.min(((b * c.signum() - v[j]) / c).clamp(0.0, 1.0));
+            }
+        }
+        // One factor on every joint's change of speed, the largest within each one's a_max.
+        let mut rate = 1.0_f64;
+        for j in 0..joints.len() {
+            let change = (v[j] + share * correction(j) - self.qd_ref[j]).abs();
+            if change > a_max(j) * dt {
+                rate = rate.min(a_max(j) * dt / change);
+            }
+        }
         let mut joined = true;
-        for (j, jm) in self.model.joints.iter().enumerate() {
-            // As hard as the command itself changes speed, and at least stop_deceleration.
-            let a_max = self.params.stop_deceleration.max(acc[j].abs());
-            // The target is where the command is at this cycle, the reference where it was one
-            // period ago: the error counts from the reference moved on at the target's speed.
-            // Counted from the reference itself, the pursuit settled one period ahead of the
-            // target (q̇·dt), outside the joined check above 5 % of the speed limit, and a
-            // rejoin in motion never ended.
-            let e = q[j] - (self.q_ref[j] + v[j] * dt);
-            let bound = v[j].abs().max(HOLD_SPEED_SHARE * jm.max_velocity).min(jm.max_velocity);
-            // The stopping speed for 0.8 of stop_deceleration (braking a little early), and
-            // near the target the speed that closes half the error in a period: the discrete
-            // pursuit then settles instead of cycling around the target.
-            let closing = (1.6 * a_max * e.abs()).sqrt().min(0.5 * e.abs() / dt);
-            let wanted = (v[j] + e.signum() * closing).clamp(-bound, bound);
+        for (j, jm) in joints.iter().enumerate() {
             let old = self.qd_ref[j];
-            let new = old + (wanted - old).clamp(-a_max * dt, a_max * dt);
+            let e = q[j] - (self.q_ref[j] + v[j] * dt);
+            let wanted = v[j] + if horizon > 0.0 { share * e / horizon } else { 0.0 };
+            let new = (old + rate * (wanted - old)).clamp(-jm.max_velocity, jm.max_velocity);
             self.q_ref[j] = (self.q_ref[j] + new * dt).clamp(jm.lower, jm.upper);
             self.qd_ref[j] = new;
             self.qdd_ref[j] = (new - old) / dt;

@@ -192,6 +192,45 @@ fn a_stale_command_is_braked_along_the_joint_path() {
     assert!(model.within_limits(held, 0.0));
 }
 
+/// The same three joints, silent for 40 ms (past the hold: braked), then the stream comes back
+/// on its timeline: the rejoin moves every joint by one factor, so the reference stays on the
+/// joint-space line the stream follows while it closes the gap, and ends on the command.
+#[test]
+fn a_rejoin_after_a_stall_keeps_to_the_joint_path() {
+    let q0 = [0.3, 0.5, 0.3];
+    let v = [0.6, -0.3, 0.15];
+    let (_, mut s) = servo(&q0);
+    let at = |k: u64| -> [f64; 3] { std::array::from_fn(|j| q0[j] + v[j] * k as f64 * DT) };
+    let vv: f64 = v.iter().map(|x| x * x).sum();
+    let off_line = |r: &[f64]| -> f64 {
+        let d: Vec<f64> = (0..3).map(|j| r[j] - q0[j]).collect();
+        let along = d.iter().zip(&v).map(|(a, b)| a * b).sum::<f64>() / vv;
+        (0..3).map(|j| (d[j] - along * v[j]).powi(2)).sum::<f64>().sqrt()
+    };
+    let mut k = 0u64;
+    for _ in 0..500 {
+        k += 1;
+        s.step(k as f64 * DT, cmd(&at(k), &v));
+    }
+    k += 40;
+    s.step(k as f64 * DT, None);
+    let (mut worst, mut joined) = (0.0_f64, None);
+    for _ in 0..1000 {
+        k += 1;
+        s.step(k as f64 * DT, cmd(&at(k), &v));
+        worst = worst.max(off_line(s.reference().0));
+        if joined.is_none() && s.reference().0 == at(k) {
+            joined = Some(k);
+        }
+    }
+    println!(
+        "rejoined after {:?} cycles, the reference within {worst:.2e} rad of the joint path",
+        joined.map(|j| j - 541)
+    );
+    assert!(joined.is_some(), "never rejoined");
+    assert!(worst < 1e-9, "the reference left the joint path by {worst:.2e} rad");
+}
+
 #[test]
 fn braking_stops_at_a_position_limit() {
     let model = embedded("planar3r").unwrap();
