@@ -51,20 +51,6 @@ fn scenario(tag: &str, name: &str, domain: u16) -> (GoalRun, Recording) {
     unreachable!()
 }
 
-/// The largest distance of the recorded tip from the segment from its first sample to `goal`.
-fn line_deviation(rec: &Recording, goal: &nalgebra::Vector3<f64>) -> f64 {
-    let tip = |r: &Vec<f64>| nalgebra::Vector3::new(r[rec.col("tip_x")], r[rec.col("tip_y")], r[rec.col("tip_z")]);
-    let start = tip(&rec.rows[0]);
-    let d = goal - start;
-    rec.rows
-        .iter()
-        .map(|r| {
-            let p = tip(r) - start;
-            (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm()
-        })
-        .fold(0.0, f64::max)
-}
-
 #[test]
 fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
     // A machine pause shorter than scenario()'s 40 ms rule can still push the tip off its line:

@@ -426,16 +426,7 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
 
 /// The largest distance of the recorded tip from the segment between its first and last sample.
 fn off_segment(r: &Recording) -> f64 {
-    let tip = |row: &Vec<f64>| nalgebra::Vector3::new(row[r.col("tip_x")], row[r.col("tip_y")], row[r.col("tip_z")]);
-    let (a, b) = (tip(&r.rows[0]), tip(r.rows.last().unwrap()));
-    let d = b - a;
-    r.rows
-        .iter()
-        .map(|row| {
-            let p = tip(row) - a;
-            (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm()
-        })
-        .fold(0.0, f64::max)
+    line_deviation(r, &r.tip(r.rows.last().unwrap()))
 }
 
 #[test]

@@ -265,6 +265,11 @@ impl Recording {
         self.columns.iter().position(|c| c == name).unwrap_or_else(|| panic!("no column {name}"))
     }
 
+    /// The tip position of recorded row `row`.
+    pub fn tip(&self, row: &[f64]) -> nalgebra::Vector3<f64> {
+        nalgebra::Vector3::new(row[self.col("tip_x")], row[self.col("tip_y")], row[self.col("tip_z")])
+    }
+
     /// The joint positions of every row (columns q_*).
     pub fn q(&self) -> Vec<Vec<f64>> {
         let idx: Vec<usize> =
@@ -452,6 +457,19 @@ pub fn rerun_once_after_a_pause(tag: &str, test: fn()) {
             Err(e) => std::panic::resume_unwind(e),
         }
     }
+}
+
+/// The largest distance of the recorded tip from the segment from its first sample to `end`.
+pub fn line_deviation(rec: &Recording, end: &nalgebra::Vector3<f64>) -> f64 {
+    let start = rec.tip(&rec.rows[0]);
+    let d = end - start;
+    rec.rows
+        .iter()
+        .map(|r| {
+            let p = rec.tip(r) - start;
+            (p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm()
+        })
+        .fold(0.0, f64::max)
 }
 
 /// Records a rerun in target/e2e-logs/reruns.txt, which tests/run.sh counts in its closing line
