@@ -432,56 +432,69 @@ fn off_segment(r: &Recording) -> f64 {
 #[test]
 fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
     // A loaded machine delays a healthy controller's commands by 12–19 ms (the servo's longest
-    // gap between joint commands in fresh-clone CI runs and under a busy loop beside the test).
-    // Made here on purpose: the controller stopped for 15 ms (SIGSTOP, SIGCONT) three times in
-    // a 1.5 s Cartesian line. The servo goes on along the last command (HOLD_PERIODS), the
-    // controller steps through the periods it missed and counts the stale sample's age from its
-    // stamp, and the servo takes the next command as it comes. Measured 0.015–0.19 mm off the
-    // line in 20 runs (median 0.03); the build before, whose servo braked after 10 ms and then
-    // pursued the stream joint by joint, and whose controller made one step of at most 5 ms from
-    // the stale sample, 0.91–1.08 mm. Bound 0.5 mm.
+    // gap between joint commands in fresh-clone CI runs and under a busy loop beside the test),
+    // and a stall of the whole machine by 40 ms and more. Made here on purpose: the controller
+    // stopped (SIGSTOP, SIGCONT) three times in a 1.5 s Cartesian line, for 15 ms, then in a
+    // second line for 40 ms.
+    // - 15 ms: the servo goes on along the last command (HOLD_PERIODS), the controller steps
+    //   through the periods it missed and counts the stale sample's age from its stamp, and the
+    //   servo takes the next command as it comes. Measured 0.015–0.23 mm off the line in 33
+    //   runs (median 0.03); the build before, whose servo braked after 10 ms and then pursued
+    //   the stream joint by joint, and whose controller made one step of at most 5 ms from the
+    //   stale sample, 0.91–2.66 mm in 6. Bound 0.5 mm.
+    // - 40 ms: past the hold the servo brakes along the path, then rejoins with all joints
+    //   together. Measured 0.05–0.35 mm in 12 runs; rejoined joint by joint 1.3–7.5 mm in 5, the
+    //   build before 6.1–7.0 mm in 4. Bound 0.75 mm.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start("pause_ctrl", "config/planar3r.yaml", 110, &[]);
-    let stop = Arc::new(AtomicBool::new(false));
-    let (arm, _codes, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
-    std::thread::sleep(Duration::from_millis(1000));
-    let csv = log_dir().join("pause_ctrl.csv").display().to_string();
-    let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "1.5", "--record", &csv]);
-    let t_launch = Instant::now();
-    while arm.lock().unwrap().last().map_or(0.0, speed) < 0.01 && t_launch.elapsed() < Duration::from_secs(5) {
-        std::thread::sleep(Duration::from_millis(2));
+    for (pause_ms, domain, bound) in [(15, 110, 0.5e-3), (40, 111, 0.75e-3)] {
+        let tag = format!("pause_ctrl_{pause_ms}");
+        let mut suite = Suite::start(&tag, "config/planar3r.yaml", domain, &[]);
+        let stop = Arc::new(AtomicBool::new(false));
+        let (arm, _codes, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
+        std::thread::sleep(Duration::from_millis(1000));
+        let csv = log_dir().join(format!("{tag}.csv")).display().to_string();
+        let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "1.5", "--record", &csv]);
+        let t_launch = Instant::now();
+        while arm.lock().unwrap().last().map_or(0.0, speed) < 0.01 && t_launch.elapsed() < Duration::from_secs(5) {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let mut paused = Vec::new();
+        for _ in 0..3 {
+            std::thread::sleep(Duration::from_millis(350));
+            let t = Instant::now();
+            suite.signal("kinematic_controller", libc::SIGSTOP);
+            std::thread::sleep(Duration::from_millis(pause_ms));
+            suite.signal("kinematic_controller", libc::SIGCONT);
+            paused.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        let out = goal.join().unwrap();
+        stop.store(true, Ordering::SeqCst);
+        rec.join().unwrap();
+        drop(suite);
+        let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+        let r = Recording::read(std::path::Path::new(&csv));
+        let line = off_segment(&r);
+        let (speed, past) = joint_limits_kept("planar3r", &r);
+        let gap = std::fs::read_to_string(log_dir().join(format!("{tag}-joint_servo.log")))
+            .unwrap_or_default()
+            .lines()
+            .find_map(|l| Some(l.split("longest gap between joint commands ").nth(1)?.split(' ').next()?.to_string()))
+            .unwrap_or_default();
+        println!(
+            "controller paused {paused:.1?} ms; the servo's longest gap between commands {gap} ms; {} | tip within {:.3} mm of the line, fastest joint at {speed:.3} of its URDF speed",
+            stdout.trim(),
+            line * 1e3
+        );
+        assert!(out.status.success(), "{pause_ms} ms pauses: the goal must be reached: {stdout}");
+        assert!(
+            line < bound,
+            "{pause_ms} ms pauses: the tip left the line by {:.3} mm (bound {} mm)",
+            line * 1e3,
+            bound * 1e3
+        );
+        assert!(speed <= 1.01, "{pause_ms} ms pauses: a joint at {speed:.3} of its URDF speed limit");
+        assert!(past <= 0.0, "{pause_ms} ms pauses: a joint {past} past its position limit");
     }
-    let mut paused = Vec::new();
-    for _ in 0..3 {
-        std::thread::sleep(Duration::from_millis(350));
-        let t = Instant::now();
-        suite.signal("kinematic_controller", libc::SIGSTOP);
-        std::thread::sleep(Duration::from_millis(15));
-        suite.signal("kinematic_controller", libc::SIGCONT);
-        paused.push(t.elapsed().as_secs_f64() * 1e3);
-    }
-    let out = goal.join().unwrap();
-    stop.store(true, Ordering::SeqCst);
-    rec.join().unwrap();
-    drop(suite);
-    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-    let r = Recording::read(std::path::Path::new(&csv));
-    let line = off_segment(&r);
-    let (speed, past) = joint_limits_kept("planar3r", &r);
-    let gap = std::fs::read_to_string(log_dir().join("pause_ctrl-joint_servo.log"))
-        .unwrap_or_default()
-        .lines()
-        .find_map(|l| Some(l.split("longest gap between joint commands ").nth(1)?.split(' ').next()?.to_string()))
-        .unwrap_or_default();
-    println!(
-        "controller paused {paused:.1?} ms; the servo's longest gap between commands {gap} ms; {} | tip within {:.3} mm of the line, fastest joint at {speed:.3} of its URDF speed",
-        stdout.trim(),
-        line * 1e3
-    );
-    assert!(out.status.success(), "the goal must be reached: {stdout}");
-    assert!(line < 0.5e-3, "the tip left the line by {:.3} mm", line * 1e3);
-    assert!(speed <= 1.01, "a joint at {speed:.3} of its URDF speed limit");
-    assert!(past <= 0.0, "a joint {past} past its position limit");
 }
 
 #[test]

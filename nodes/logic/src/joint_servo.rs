@@ -21,8 +21,9 @@
 //! - A cycle without a new command continues the reference along its velocity and acceleration
 //!   (a second-order hold, as drives in cyclic synchronous position mode interpolate; a joint
 //!   near its speed limit is not sped up) for up to [`HOLD_PERIODS`], then brakes it along its
-//!   path; a late command then continues the motion instead of arriving as a jump, and a curved joint path stays on its curve (a first-order hold left the tip of the
-//!   seed's obstacle run up to 3.6 mm off its line when commands came 5–8 ms apart).
+//!   path; a late command then continues the motion instead of arriving as a jump, and a
+//!   curved joint path stays on its curve (a first-order hold left the tip of the seed's
+//!   obstacle run up to 3.6 mm off its line when commands came 5–8 ms apart).
 //! - A simulated plant is advanced by the time that passed on the node's clock (the control law
 //!   runs once per period, up to [`CATCH_UP_PERIODS`] at once): when the process is starved the
 //!   simulated arm still moves in real time, as a real one would.
@@ -38,9 +39,9 @@ use crate::wrench::{rotate, FrameWrench};
 
 /// Cycles without a new command over which the reference continues along its velocity and
 /// acceleration. Half the default `command_timeout`: on a loaded 2-vCPU VM the commands of a
-/// healthy controller came up to 12–15 ms apart (a machine pause delays both loops in turn), and
-/// with 10 such a gap ended in a brake and a rejoin that took the tip of the seed's lines 1.0–1.3
-/// mm off them (bound 1). A controller that died moves the reference on by at most
+/// healthy controller came up to 12–19 ms apart (a machine pause delays both loops in turn), and
+/// with 10 such a gap ended in a brake and a rejoin that took the tip of the seed's lines up to
+/// 1.3 mm off them in fresh-clone CI runs. A controller that died moves the reference on by at most
 /// 25·dt·v before the brake (75 mrad at 3 rad/s), against v²/2a (0.45 rad) of the brake itself.
 pub const HOLD_PERIODS: usize = 25;
 
@@ -683,8 +684,8 @@ impl JointServo {
     }
 
     /// Every joint toward rest from the last reference, never past a position limit; at rest the
-    /// reference is held. A path-maintaining stop (stop category 1 of IEC 60204-1 as robot
-    /// controllers brake on their path): every joint's speed shrinks by the same factor, the
+    /// reference is held. A path-maintaining stop, as industrial robot controllers make their
+    /// controlled stops (IEC 60204-1 category 1): every joint's speed shrinks by the same factor, the
     /// fastest at `stop_deceleration`, so all stop in the same cycle along the direction they
     /// had, and the tip stays on its path to first order. Braked at one deceleration each, a
     /// slow joint stopped first and the tip swerved off the line.
