@@ -176,6 +176,39 @@ fn expire(ks: &Path, enclave: &Path) {
     std::fs::remove_dir_all(&work).unwrap();
 }
 
+/// Changes the last letter of `cert`'s subject "/joint_servo" in its DER, keeping the CA's
+/// signature: a certificate whose signature no longer verifies.
+fn tamper_subject(cert: &Path) {
+    let der = cert.with_extension("der");
+    let openssl = |args: &[&std::ffi::OsStr]| {
+        let out = Command::new("openssl").args(args).output().unwrap();
+        assert!(out.status.success(), "openssl {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    };
+    openssl(&[
+        "x509".as_ref(),
+        "-in".as_ref(),
+        cert.as_os_str(),
+        "-outform".as_ref(),
+        "DER".as_ref(),
+        "-out".as_ref(),
+        der.as_os_str(),
+    ]);
+    let mut bytes = std::fs::read(&der).unwrap();
+    let at = bytes.windows(12).position(|w| w == b"/joint_servo").expect("the servo's subject in its certificate");
+    bytes[at + 11] = b'p';
+    std::fs::write(&der, bytes).unwrap();
+    openssl(&[
+        "x509".as_ref(),
+        "-inform".as_ref(),
+        "DER".as_ref(),
+        "-in".as_ref(),
+        der.as_os_str(),
+        "-out".as_ref(),
+        cert.as_os_str(),
+    ]);
+    std::fs::remove_file(der).unwrap();
+}
+
 #[test]
 fn broken_keystores_stop_a_node_under_enforce_naming_the_file_and_warn_under_permissive() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -209,6 +242,21 @@ fn broken_keystores_stop_a_node_under_enforce_naming_the_file_and_warn_under_per
     let (code, err) = servo_start(&secure_env(&ks, "Enforce"), "secure_expired");
     println!("expired certificate: {code:?} {}", err.lines().find(|l| l.starts_with("error")).unwrap_or(""));
     assert!(code == Some(2) && err.contains("enclaves/joint_servo/cert.pem"), "{code:?} {err}");
+    std::fs::write(&cert, &good).unwrap();
+    // A tampered certificate: one letter of its subject changed, so the CA's signature no
+    // longer matches (the file still parses; `openssl verify` says "certificate signature
+    // failure").
+    tamper_subject(&cert);
+    let (code, err) = servo_start(&secure_env(&ks, "Enforce"), "secure_forged");
+    println!("tampered certificate: {code:?} {}", err.lines().find(|l| l.starts_with("error")).unwrap_or(""));
+    let named = |err: &str| err.contains("enclaves/joint_servo/cert.pem") && err.contains("does not verify");
+    assert!(code == Some(2) && named(&err), "{code:?} {err}");
+    let (code, err) = servo_start(&secure_env(&ks, "Permissive"), "secure_forged_permissive");
+    println!(
+        "tampered certificate, permissive: {code:?} {}",
+        err.lines().find(|l| l.contains("WITHOUT")).unwrap_or("")
+    );
+    assert!(code.is_none() && named(&err) && err.contains("WITHOUT security"), "{code:?} {err}");
     std::fs::write(&cert, good).unwrap();
     // The repaired keystore starts.
     let (code, err) = servo_start(&secure_env(&ks, "Enforce"), "secure_repaired");
@@ -352,4 +400,275 @@ fn a_secured_participant_making_topics_and_readers_from_two_threads_does_not_dea
         std::thread::sleep(Duration::from_millis(500));
     }
     stop.store(true, Ordering::SeqCst);
+}
+
+/// RustDDS's built-in access control with the local checks skipped: a participant that creates
+/// whatever topics, writers and readers it likes, as a peer built from modified DDS Security
+/// plugins (or from a library without the local checks) would. Everything it presents to others
+/// (its identity, its signed permissions) is the built-in plugin's, so only the remote side's
+/// checks can refuse it.
+struct SkipsLocalChecks(rustdds::security::AccessControlBuiltin);
+
+mod rogue_access {
+    use super::SkipsLocalChecks;
+    use rustdds::discovery::{SpdpDiscoveredParticipantData, TopicBuiltinTopicData};
+    use rustdds::security::access_control::*;
+    use rustdds::security::authentication::{AuthenticatedPeerCredentialToken, IdentityHandle};
+    use rustdds::security::{
+        Authentication, PublicationBuiltinTopicDataSecure, SecurityResult, SubscriptionBuiltinTopicDataSecure,
+    };
+    use rustdds::QosPolicies;
+
+    impl AccessControl for SkipsLocalChecks {}
+
+    impl LocalEntityAccessControl for SkipsLocalChecks {
+        fn check_create_datawriter(
+            &self,
+            _: PermissionsHandle,
+            _: u16,
+            _: String,
+            _: &QosPolicies,
+        ) -> SecurityResult<bool> {
+            Ok(true)
+        }
+        fn check_create_datareader(
+            &self,
+            _: PermissionsHandle,
+            _: u16,
+            _: String,
+            _: &QosPolicies,
+        ) -> SecurityResult<bool> {
+            Ok(true)
+        }
+        fn check_create_topic(&self, _: PermissionsHandle, _: u16, _: String, _: &QosPolicies) -> SecurityResult<bool> {
+            Ok(true)
+        }
+        fn get_topic_sec_attributes(
+            &self,
+            h: PermissionsHandle,
+            topic: &str,
+        ) -> SecurityResult<TopicSecurityAttributes> {
+            self.0.get_topic_sec_attributes(h, topic)
+        }
+        fn get_datawriter_sec_attributes(
+            &self,
+            h: PermissionsHandle,
+            topic: String,
+        ) -> SecurityResult<EndpointSecurityAttributes> {
+            self.0.get_datawriter_sec_attributes(h, topic)
+        }
+        fn get_datareader_sec_attributes(
+            &self,
+            h: PermissionsHandle,
+            topic: String,
+        ) -> SecurityResult<EndpointSecurityAttributes> {
+            self.0.get_datareader_sec_attributes(h, topic)
+        }
+    }
+
+    impl ParticipantAccessControl for SkipsLocalChecks {
+        fn validate_local_permissions(
+            &mut self,
+            auth: &dyn Authentication,
+            identity: IdentityHandle,
+            domain_id: u16,
+            qos: &QosPolicies,
+        ) -> SecurityResult<PermissionsHandle> {
+            self.0.validate_local_permissions(auth, identity, domain_id, qos)
+        }
+        fn validate_remote_permissions(
+            &mut self,
+            auth: &dyn Authentication,
+            local: IdentityHandle,
+            remote: IdentityHandle,
+            token: &PermissionsToken,
+            credential: &AuthenticatedPeerCredentialToken,
+        ) -> SecurityResult<PermissionsHandle> {
+            self.0.validate_remote_permissions(auth, local, remote, token, credential)
+        }
+        fn check_create_participant(
+            &self,
+            h: PermissionsHandle,
+            domain_id: u16,
+            qos: &QosPolicies,
+        ) -> SecurityResult<bool> {
+            self.0.check_create_participant(h, domain_id, qos)
+        }
+        fn check_remote_participant(
+            &self,
+            h: PermissionsHandle,
+            domain_id: u16,
+            data: Option<&SpdpDiscoveredParticipantData>,
+        ) -> SecurityResult<bool> {
+            self.0.check_remote_participant(h, domain_id, data)
+        }
+        fn get_permissions_token(&self, h: PermissionsHandle) -> SecurityResult<PermissionsToken> {
+            self.0.get_permissions_token(h)
+        }
+        fn get_permissions_credential_token(&self, h: PermissionsHandle) -> SecurityResult<PermissionsCredentialToken> {
+            self.0.get_permissions_credential_token(h)
+        }
+        fn set_listener(&self) -> SecurityResult<()> {
+            self.0.set_listener()
+        }
+        fn get_participant_sec_attributes(
+            &self,
+            h: PermissionsHandle,
+        ) -> SecurityResult<ParticipantSecurityAttributes> {
+            self.0.get_participant_sec_attributes(h)
+        }
+    }
+
+    impl RemoteEntityAccessControl for SkipsLocalChecks {
+        fn check_remote_datawriter(
+            &self,
+            h: PermissionsHandle,
+            domain_id: u16,
+            data: &PublicationBuiltinTopicDataSecure,
+        ) -> SecurityResult<bool> {
+            self.0.check_remote_datawriter(h, domain_id, data)
+        }
+        fn check_remote_datareader(
+            &self,
+            h: PermissionsHandle,
+            domain_id: u16,
+            data: &SubscriptionBuiltinTopicDataSecure,
+        ) -> SecurityResult<(bool, bool)> {
+            self.0.check_remote_datareader(h, domain_id, data)
+        }
+        fn check_remote_topic(
+            &self,
+            h: PermissionsHandle,
+            domain_id: u16,
+            data: &TopicBuiltinTopicData,
+        ) -> SecurityResult<bool> {
+            self.0.check_remote_topic(h, domain_id, data)
+        }
+    }
+}
+
+/// What a rogue participant of `enclave`'s identity did in `seconds` at 100 Hz: it published the
+/// goal, a joint command 0.05 rad from the arm and a fake joint state, on writers its own
+/// permissions do not need to grant (SkipsLocalChecks). Returns how many of each it sent.
+fn rogue_publishes(domain: u16, keystore: &Path, enclave: &str, seconds: f64) -> usize {
+    use manipulator_msgs::builtin_interfaces::Time;
+    use manipulator_msgs::geometry_msgs::{Point, Pose, PoseStamped, Quaternion};
+    use manipulator_msgs::manipulator_msgs::JointReference;
+    use manipulator_msgs::std_msgs::Header;
+    let dir = keystore.join("enclaves").join(enclave.trim_start_matches('/'));
+    let files = rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(&dir, String::new());
+    let mut builder = rustdds::DomainParticipantBuilder::new(domain);
+    builder.security(
+        Box::new(rustdds::security::AuthenticationBuiltin::new()),
+        Box::new(SkipsLocalChecks(rustdds::security::AccessControlBuiltin::new())),
+        Box::new(rustdds::security::CryptographicBuiltin::new()),
+        files.into_property_policy(),
+    );
+    let dp = builder.build().expect("the rogue's identity and permissions are valid");
+    let ctx = ros2_client::Context::from_domain_participant(dp).unwrap();
+    let mut node =
+        ctx.new_node(ros2_client::NodeName::new("/", "rogue").unwrap(), ros2_client::NodeOptions::new()).unwrap();
+    let qos = ros2_client::QosProfile::publisher_default();
+    let topic = |node: &mut ros2_client::Node, name: &str, type_name| {
+        node.create_topic(&ros2_client::Name::new("/", name).unwrap(), type_name, &qos).unwrap()
+    };
+    let goal_t = topic(&mut node, "goal_pose", PoseStamped::type_name());
+    let command_t = topic(&mut node, "joint_command", JointReference::type_name());
+    let state_t = topic(&mut node, "joint_states", JointState::type_name());
+    let goal = node.create_publisher::<PoseStamped>(&goal_t, None).expect("no local check refuses it");
+    let command = node.create_publisher::<JointReference>(&command_t, None).expect("no local check refuses it");
+    let state = node.create_publisher::<JointState>(&state_t, None).expect("no local check refuses it");
+    let names: Vec<String> = ["joint1", "joint2", "joint3"].map(String::from).to_vec();
+    let (end, mut sent) = (Instant::now() + Duration::from_secs_f64(seconds), 0);
+    while Instant::now() < end {
+        let header = Header { stamp: Time::now(), frame_id: "base_link".into() };
+        // The goal tests/intruder_peer.py sends (reachable: tests/rclpy_peer.py reaches it), a
+        // command 0.05 rad from the initial configuration (inside resume_tolerance), a state 0.3
+        // rad off.
+        let pose = Pose {
+            position: Point { x: 1.2, y: 1.0, z: 0.0 },
+            orientation: Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 },
+        };
+        let _ = goal.publish(PoseStamped { header: header.clone(), pose });
+        let _ = command.publish(JointReference {
+            header: header.clone(),
+            name: names.clone(),
+            position: vec![0.399, 0.5736, 0.399],
+            velocity: vec![0.0; 3],
+            acceleration: vec![0.0; 3],
+            goal_id: 0,
+            reference_stamp: header.stamp,
+        });
+        let _ = state.publish(JointState {
+            header: header.clone(),
+            name: names.clone(),
+            position: vec![0.65, 0.82, 0.65],
+            velocity: vec![0.0; 3],
+            effort: vec![0.0; 3],
+        });
+        sent += 1;
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    sent
+}
+
+/// A peer with a valid identity, the monitor's, that skips its own permission checks
+/// (SkipsLocalChecks) and publishes /goal_pose, /joint_command and /joint_states, none of which
+/// its signed permissions grant: the suite's participants check its writers against those
+/// permissions when they discover them (DDS Security check_remote_datawriter), refuse them, and
+/// the arm does not move. The same peer with the operator's identity, which may send goals, is
+/// obeyed: the refusal comes from the permissions, not from the peer not being heard.
+#[test]
+fn a_peer_that_skips_its_own_permission_checks_is_refused_by_the_suite() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let ks = keystore("secure_rogue", 30);
+    let domain = 205;
+    let suite = Suite::start_env("secure_rogue", "config/planar3r.yaml", domain, &[], &secure_env(&ks, "Enforce"));
+    let stop = Arc::new(AtomicBool::new(false));
+    let (seen, listener) = secured_listener(domain, &ks, "/operator", stop.clone());
+    let t0 = Instant::now();
+    while seen.lock().unwrap().is_empty() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(!seen.lock().unwrap().is_empty(), "the secured reader got no joint_states in 20 s");
+    let largest_change = |from: Instant, to: Instant| {
+        let seen = seen.lock().unwrap();
+        let during: Vec<&Vec<f64>> = seen.iter().filter(|(t, _)| *t >= from && *t < to).map(|(_, q)| q).collect();
+        let moved = during
+            .iter()
+            .map(|q| q.iter().zip(during[0].iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max);
+        (during.len(), moved)
+    };
+    let start = Instant::now();
+    let sent = rogue_publishes(domain, &ks, "/manipulability_monitor", 4.0);
+    std::thread::sleep(Duration::from_millis(1000)); // what a goal taken at the end would do
+    let refused_end = Instant::now();
+    let (samples, moved) = largest_change(start, refused_end);
+    let gen_log = log_dir().join("secure_rogue-trajectory_generator.log");
+    let gen = std::fs::read_to_string(&gen_log).unwrap();
+    println!(
+        "the monitor's identity, local checks skipped: sent {sent} goals, commands and states; secured reader: {samples} joint_states, largest change {moved:.2e} rad"
+    );
+    // The operator's identity: the same peer's goal is taken and the arm moves.
+    let sent_ok = rogue_publishes(domain, &ks, "/operator", 2.0);
+    std::thread::sleep(Duration::from_millis(500));
+    let (samples_ok, moved_ok) = largest_change(refused_end, Instant::now());
+    stop.store(true, Ordering::SeqCst);
+    listener.join().unwrap();
+    let mut suite = suite;
+    suite.assert_alive();
+    drop(suite);
+    println!(
+        "the operator's identity, local checks skipped: sent {sent_ok}; secured reader: {samples_ok} joint_states, largest change {moved_ok:.3} rad"
+    );
+    // 4 s of publishing and 1 s after, at 1 kHz: at least half of it, so "nothing moved" is measured.
+    assert!(samples > 2500, "the secured reader heard only {samples} samples");
+    assert!(sent > 200, "the rogue sent only {sent}");
+    // The goal moves joints by 0.4 rad, the command by 0.05 rad; the bound is the unsecured
+    // intruder test's, 1e-4 rad.
+    assert!(moved < 1e-4, "the arm moved {moved} rad while a peer without the permissions published");
+    assert!(!gen.contains("goal 1"), "the generator took a goal from a peer without the permission:\n{gen}");
+    // Control: permitted, the same peer moves the arm (its goal is 0.4 rad away).
+    assert!(moved_ok > 0.05, "the operator's goal moved the arm by only {moved_ok} rad");
 }
