@@ -4,7 +4,8 @@ every suite node must be in rclpy's graph, with /joint_states arriving, within 5
 time until all four are visible for each start and their median.
 
 A reproduction of the README's known defect (RustDDS and Fast DDS discovering each other when
-they start together), not part of tests/run.sh: about one start in ten fails here. Run it in
+they start together), not part of tests/run.sh: one start in ten failed here on 2026-12-15,
+six to nine in ten on 2026-12-21 (README, known defect). Run it in
 the tests' environment: `. tests/python_env.sh && python3 tests/graph_peer.py`."""
 import os, signal, statistics, subprocess, sys, time
 
