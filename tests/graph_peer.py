@@ -3,10 +3,11 @@ suite and a fresh rclpy participant start together, as `ros2 launch` and a user'
 every suite node must be in rclpy's graph, with /joint_states arriving, within 5 s. Prints the
 time until all four are visible for each start and their median.
 
-A reproduction of the README's known defect (RustDDS and Fast DDS discovering each other when
-they start together), not part of tests/run.sh: one start in ten failed here on 2026-12-15,
-six to nine in ten on 2026-12-21 (README, known defect). Run it in
-the tests' environment: `. tests/python_env.sh && python3 tests/graph_peer.py`."""
+It was the reproduction of a defect (RustDDS and Fast DDS discovering each other when they
+start together: one start in ten failed here on 2026-12-15, seven to nine in ten on 2026-12-21) until
+vendor/rustdds's discovery writers stopped pushing to readers that are behind (vendor/README.md);
+now part of tests/run.sh. Run it alone in the tests' environment:
+`. tests/python_env.sh && python3 tests/graph_peer.py`."""
 import os, signal, statistics, subprocess, sys, time
 
 HERE = os.path.dirname(os.path.abspath(__file__))

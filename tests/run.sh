@@ -6,7 +6,8 @@
 # the release binaries the end-to-end tests start, runs every cargo test of the workspace and the
 # vendored RustDDS fixes' unit tests, the
 # Cyclone DDS foreign-peer and fuzz tests, the rclpy (Jazzy, Fast DDS) peer test with msgs/ built
-# by rosidl (tests/msgs_env.sh) and the colcon build test, and ends with one "N passed, N failed,
+# by rosidl (tests/msgs_env.sh), the sim-time and cold-start graph tests with rclpy, and the
+# colcon build test, and ends with one "N passed, N failed,
 # N reruns" line over all of them (a rerun: a scenario repeated once because the machine paused;
 # each is listed before that line).
 set -uo pipefail
@@ -37,7 +38,7 @@ cargo test --release --workspace 2>&1 | tee -a "$log"
 cargo_rc=${PIPESTATUS[0]}
 # The vendored RustDDS fixes' unit tests, with the library's own tests of the modules they touch
 # (vendor/README.md); rustdds is not a workspace member, so it has its own lock file and target.
-(cd vendor/rustdds && CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples) 2>&1 | tee -a "$log"
+(cd vendor/rustdds && CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples discovery_writer) 2>&1 | tee -a "$log"
 vendor_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
 peer_rc=${PIPESTATUS[0]}
@@ -48,12 +49,15 @@ fuzz_rc=${PIPESTATUS[0]}
 rclpy_rc=${PIPESTATUS[0]}
 (. tests/msgs_env.sh && timeout 300 python3 tests/rclpy_sim_time.py) 2>&1 | tee -a "$log"
 sim_rc=${PIPESTATUS[0]}
+# Ten cold starts of the suite together with a fresh rclpy participant: every node in its graph.
+timeout 300 python3 tests/graph_peer.py 2>&1 | tee -a "$log"
+graph_rc=${PIPESTATUS[0]}
 timeout 1800 bash tests/colcon_build.sh 2>&1 | tee -a "$log"
 colcon_rc=${PIPESTATUS[0]}
 sed 's/^/rerun: /' "$reruns"
 r=$(wc -l < "$reruns")
 awk -v r="$r" '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
-     /^((foreign|fuzz|rclpy)_peer|rclpy_sim_time|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
+     /^((foreign|fuzz|rclpy|graph)_peer|rclpy_sim_time|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      END { printf "all: %d passed, %d failed, %d reruns\n", p, f, r; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
-[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
+[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
