@@ -301,6 +301,9 @@ fn a_valid_identity_without_the_permission_cannot_publish_joint_command() {
 /// put a link inside the obstacle.
 #[test]
 fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
+    // Alone: the scenario's timing is judged, and a second suite beside it on two cores (the
+    // rogue-peer test's) once put a joint at 1.027 of its speed.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let ks = keystore("secure_obstacle", 30);
     let env = secure_env(&ks, "Enforce");
     let suite = Suite::start_env("secure_obstacle", "config/scenarios/seed_obstacle_nullspace.yaml", 106, &[], &env);
@@ -349,6 +352,7 @@ fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
 /// ros2-client's spin task making its reader deadlocked one run in about ten).
 #[test]
 fn a_secured_participant_making_topics_and_readers_from_two_threads_does_not_deadlock() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let ks = keystore("secure_threads", 30);
     let dir = ks.join("enclaves/operator");
     let opts = ros2_client::ContextOptions::new().domain_id(107).enable_security(&dir, String::new());
