@@ -43,20 +43,57 @@ fn secured_listener(
     (seen, h)
 }
 
+/// A secured planar 3R suite (Enforce) on `domain` with a fresh keystore, and a secured
+/// listener in /operator that already has the arm's state (authentication and discovery take a
+/// while); the listener runs until `stop`.
+struct SecuredArm {
+    suite: Suite,
+    keystore: std::path::PathBuf,
+    heard: Heard,
+    stop: Arc<AtomicBool>,
+    listener: std::thread::JoinHandle<()>,
+}
+
+impl SecuredArm {
+    fn start(tag: &str, domain: u16) -> SecuredArm {
+        let keystore = keystore(tag, 30);
+        let suite = Suite::start_env(tag, "config/planar3r.yaml", domain, &[], &secure_env(&keystore, "Enforce"));
+        let stop = Arc::new(AtomicBool::new(false));
+        let (heard, listener) = secured_listener(domain, &keystore, "/operator", stop.clone());
+        let t0 = Instant::now();
+        while heard.lock().unwrap().is_empty() && t0.elapsed() < Duration::from_secs(20) {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        assert!(!heard.lock().unwrap().is_empty(), "the secured reader got no joint_states in 20 s");
+        SecuredArm { suite, keystore, heard, stop, listener }
+    }
+
+    /// The joint_states heard from `from` on (before `to`, if given): how many, and the largest
+    /// change of any joint from the first of them.
+    fn largest_change(&self, from: Instant, to: Option<Instant>) -> (usize, f64) {
+        let heard = self.heard.lock().unwrap();
+        let during: Vec<&Vec<f64>> =
+            heard.iter().filter(|(t, _)| *t >= from && to.is_none_or(|to| *t < to)).map(|(_, q)| q).collect();
+        let moved = during
+            .iter()
+            .map(|q| q.iter().zip(during[0].iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max);
+        (during.len(), moved)
+    }
+
+    /// Stops the listener and the suite, which must still be running.
+    fn finish(mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        self.listener.join().unwrap();
+        self.suite.assert_alive();
+    }
+}
+
 #[test]
 fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let ks = keystore("secure_intruder", 30);
     let domain = 100;
-    let suite = Suite::start_env("secure_intruder", "config/planar3r.yaml", domain, &[], &secure_env(&ks, "Enforce"));
-    let stop = Arc::new(AtomicBool::new(false));
-    let (seen, listener) = secured_listener(domain, &ks, "/operator", stop.clone());
-    // The secured reader first has the arm's state (authentication and discovery take a while).
-    let t0 = Instant::now();
-    while seen.lock().unwrap().is_empty() && t0.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    assert!(!seen.lock().unwrap().is_empty(), "the secured reader got no joint_states in 20 s");
+    let arm = SecuredArm::start("secure_intruder", domain);
     let start = Instant::now();
     let out = Command::new(python())
         .arg(root().join("tests/intruder_peer.py"))
@@ -66,26 +103,16 @@ fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
         .output()
         .unwrap();
     std::thread::sleep(Duration::from_millis(1000)); // what a goal taken at the end would do
-    stop.store(true, Ordering::SeqCst);
-    listener.join().unwrap();
-    let mut suite = suite;
-    suite.assert_alive();
-    drop(suite);
+    let (samples, moved) = arm.largest_change(start, None);
+    arm.finish();
     let text = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(out.status.success(), "intruder_peer.py: {}{}", text, String::from_utf8_lossy(&out.stderr));
-    let seen = seen.lock().unwrap();
-    let during: Vec<&Vec<f64>> = seen.iter().filter(|(t, _)| *t >= start).map(|(_, q)| q).collect();
-    let moved = during
-        .iter()
-        .map(|q| q.iter().zip(during[0].iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
-        .fold(0.0, f64::max);
     println!(
-        "{text}secured reader: {} joint_states during and after the intrusion, largest change {moved:.2e} rad",
-        during.len()
+        "{text}secured reader: {samples} joint_states during and after the intrusion, largest change {moved:.2e} rad"
     );
     // The secured reader kept hearing the servo (so "nothing moved" is measured, not assumed):
     // 5 s at 1 kHz, at least half of it.
-    assert!(during.len() > 2500, "the secured reader heard only {} samples", during.len());
+    assert!(samples > 2500, "the secured reader heard only {samples} samples");
     // The goal would move joints by 0.4 rad, the command by 0.05 rad; the DC-motor plant at rest
     // drifts by µrad; the bound is 1e-4 rad, what tests/rclpy_peer.py uses for "moves nothing".
     assert!(moved < 1e-4, "the arm moved {moved} rad while the unsecured peer published");
@@ -625,44 +652,23 @@ fn rogue_publishes(domain: u16, keystore: &Path, enclave: &str, seconds: f64) ->
 #[test]
 fn a_peer_that_skips_its_own_permission_checks_is_refused_by_the_suite() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let ks = keystore("secure_rogue", 30);
     let domain = 205;
-    let suite = Suite::start_env("secure_rogue", "config/planar3r.yaml", domain, &[], &secure_env(&ks, "Enforce"));
-    let stop = Arc::new(AtomicBool::new(false));
-    let (seen, listener) = secured_listener(domain, &ks, "/operator", stop.clone());
-    let t0 = Instant::now();
-    while seen.lock().unwrap().is_empty() && t0.elapsed() < Duration::from_secs(20) {
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    assert!(!seen.lock().unwrap().is_empty(), "the secured reader got no joint_states in 20 s");
-    let largest_change = |from: Instant, to: Instant| {
-        let seen = seen.lock().unwrap();
-        let during: Vec<&Vec<f64>> = seen.iter().filter(|(t, _)| *t >= from && *t < to).map(|(_, q)| q).collect();
-        let moved = during
-            .iter()
-            .map(|q| q.iter().zip(during[0].iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
-            .fold(0.0, f64::max);
-        (during.len(), moved)
-    };
+    let arm = SecuredArm::start("secure_rogue", domain);
     let start = Instant::now();
-    let sent = rogue_publishes(domain, &ks, "/manipulability_monitor", 4.0);
+    let sent = rogue_publishes(domain, &arm.keystore, "/manipulability_monitor", 4.0);
     std::thread::sleep(Duration::from_millis(1000)); // what a goal taken at the end would do
     let refused_end = Instant::now();
-    let (samples, moved) = largest_change(start, refused_end);
+    let (samples, moved) = arm.largest_change(start, Some(refused_end));
     let gen_log = log_dir().join("secure_rogue-trajectory_generator.log");
     let gen = std::fs::read_to_string(&gen_log).unwrap();
     println!(
         "the monitor's identity, local checks skipped: sent {sent} goals, commands and states; secured reader: {samples} joint_states, largest change {moved:.2e} rad"
     );
     // The operator's identity: the same peer's goal is taken and the arm moves.
-    let sent_ok = rogue_publishes(domain, &ks, "/operator", 2.0);
+    let sent_ok = rogue_publishes(domain, &arm.keystore, "/operator", 2.0);
     std::thread::sleep(Duration::from_millis(500));
-    let (samples_ok, moved_ok) = largest_change(refused_end, Instant::now());
-    stop.store(true, Ordering::SeqCst);
-    listener.join().unwrap();
-    let mut suite = suite;
-    suite.assert_alive();
-    drop(suite);
+    let (samples_ok, moved_ok) = arm.largest_change(refused_end, None);
+    arm.finish();
     println!(
         "the operator's identity, local checks skipped: sent {sent_ok}; secured reader: {samples_ok} joint_states, largest change {moved_ok:.3} rad"
     );
