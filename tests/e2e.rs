@@ -382,6 +382,25 @@ fn bad_parameters_stop_a_node_at_start_up_with_the_parameter_named() {
     );
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID must be 0..=232"));
+    // The same with stderr a pipe nobody reads any more (a launcher that went away): still exit
+    // 2, not a panic on the failed write of the error (101).
+    use std::os::fd::FromRawFd;
+    let mut fds = [0; 2];
+    // SAFETY: pipe fills two new descriptors; the read end is closed at once and the write end
+    // is owned by the OwnedFd that becomes the child's stderr.
+    let closed = unsafe {
+        assert_eq!(libc::pipe(fds.as_mut_ptr()), 0);
+        libc::close(fds[0]);
+        std::os::fd::OwnedFd::from_raw_fd(fds[1])
+    };
+    let status = std::process::Command::new(bin("joint_servo"))
+        .args(["--ros-args", "--params-file", cfg])
+        .env("ROS_DOMAIN_ID", "999")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::from(closed))
+        .status()
+        .unwrap();
+    assert_eq!(status.code(), Some(2), "a start-up error with stderr closed");
 }
 
 /// Runs a command that should exit by itself; kills it after `seconds` so a test cannot hang.

@@ -23,8 +23,10 @@ pub use node::SuiteNode;
 pub use params::{ParamError, Params};
 
 /// Prints a start-up error naming its cause and exits non-zero (ROS tools read exit codes).
+/// A stderr nobody reads any more does not change the exit code (eprintln! would panic: 101).
 pub fn fail(msg: impl std::fmt::Display) -> ! {
-    eprintln!("error: {msg}");
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "error: {msg}");
     log::logger().flush();
     std::process::exit(2)
 }
