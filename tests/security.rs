@@ -154,6 +154,12 @@ fn servo_start(env: &[(&str, String)], tag: &str) -> (Option<i32>, String) {
     (code, std::fs::read_to_string(&log).unwrap_or_default())
 }
 
+/// Runs `openssl` with `args`; the test fails with its stderr if it does.
+fn openssl<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) {
+    let out = Command::new("openssl").args(args).output().unwrap();
+    assert!(out.status.success(), "openssl {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+}
+
 /// Replaces `enclave`'s cert.pem by one for the same key and name, signed by the keystore's CA,
 /// valid only in 2020 (openssl ca, which takes explicit dates).
 fn expire(ks: &Path, enclave: &Path) {
@@ -166,12 +172,8 @@ fn expire(ks: &Path, enclave: &Path) {
         w = work.display()
     );
     std::fs::write(work.join("ca.cnf"), cnf).unwrap();
-    let run = |args: &[&str]| {
-        let out = Command::new("openssl").args(args).output().unwrap();
-        assert!(out.status.success(), "openssl {args:?}: {}", String::from_utf8_lossy(&out.stderr));
-    };
     let (w, e, k) = (work.display().to_string(), enclave.display().to_string(), ks.display().to_string());
-    run(&[
+    openssl(&[
         "req",
         "-new",
         "-key",
@@ -181,7 +183,7 @@ fn expire(ks: &Path, enclave: &Path) {
         "-out",
         &format!("{w}/req.csr"),
     ]);
-    run(&[
+    openssl(&[
         "ca",
         "-batch",
         "-config",
@@ -207,10 +209,6 @@ fn expire(ks: &Path, enclave: &Path) {
 /// signature: a certificate whose signature no longer verifies.
 fn tamper_subject(cert: &Path) {
     let der = cert.with_extension("der");
-    let openssl = |args: &[&std::ffi::OsStr]| {
-        let out = Command::new("openssl").args(args).output().unwrap();
-        assert!(out.status.success(), "openssl {args:?}: {}", String::from_utf8_lossy(&out.stderr));
-    };
     openssl(&[
         "x509".as_ref(),
         "-in".as_ref(),
