@@ -454,10 +454,7 @@ fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
         std::thread::sleep(Duration::from_millis(1000));
         let csv = log_dir().join(format!("{tag}.csv")).display().to_string();
         let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "1.5", "--record", &csv]);
-        let t_launch = Instant::now();
-        while arm.lock().unwrap().last().map_or(0.0, speed) < 0.01 && t_launch.elapsed() < Duration::from_secs(5) {
-            std::thread::sleep(Duration::from_millis(2));
-        }
+        wait_until_moving(&arm, Duration::from_secs(5));
         let mut paused = Vec::new();
         for _ in 0..3 {
             std::thread::sleep(Duration::from_millis(350));
@@ -512,10 +509,7 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
         // Cut 1.5 s into the 3 s motion (from its measured start, not from send_goal's launch),
         // so the controller's reference then ends far (> resume_tolerance) from where the servo
         // brakes.
-        let t_launch = Instant::now();
-        while arm.lock().unwrap().last().map_or(0.0, speed) < 0.01 && t_launch.elapsed() < Duration::from_secs(5) {
-            std::thread::sleep(Duration::from_millis(5));
-        }
+        wait_until_moving(&arm, Duration::from_secs(5));
         std::thread::sleep(Duration::from_millis(1500));
         let t_cut = arm.lock().unwrap().last().map(|s| s.0).unwrap();
         net.drop_leaving(from_a, true);

@@ -387,6 +387,15 @@ pub fn speed(sample: &(f64, Vec<f64>, Vec<f64>)) -> f64 {
     sample.2.iter().fold(0.0f64, |a, v| a.max(v.abs()))
 }
 
+/// Waits until the arm's last measured sample moves faster than 0.01 rad/s (the start of a
+/// motion, judged from joint_states rather than from the command's launch), or `timeout` passes.
+pub fn wait_until_moving(arm: &Samples, timeout: Duration) {
+    let t = Instant::now();
+    while arm.lock().unwrap().last().map_or(0.0, speed) < 0.01 && t.elapsed() < timeout {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
 /// Largest change of any joint between consecutive samples.
 pub fn worst_step(samples: &[(f64, Vec<f64>, Vec<f64>)]) -> f64 {
     samples.windows(2).map(|w| manipulator_core::linalg::max_abs_difference(&w[0].1, &w[1].1)).fold(0.0f64, f64::max)

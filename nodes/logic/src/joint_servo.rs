@@ -639,8 +639,7 @@ impl JointServo {
             }
             approach
         } else if within {
-            // An unset stamp (a tool's zero) or a skewed clock gives an age outside the bound.
-            let age = if (0.0..=MAX_COMMAND_AGE_PERIODS * dt_cycle).contains(&cmd.age) { cmd.age } else { 0.0 };
+            let age = crate::plausible_age(cmd.age, MAX_COMMAND_AGE_PERIODS * dt_cycle);
             let [q, v, a] = &mut self.target;
             // Where the command's trajectory is at this cycle, never past a position limit.
             for (j, jm) in self.model.joints.iter().enumerate() {

@@ -278,8 +278,7 @@ impl KinematicController {
                 // From its stamp: after a pause of this process the first sample taken can be
                 // one that waited in the reader for the whole pause (measured 16 ms): counted
                 // from the take, it pulled q* back by that much of the motion.
-                let bound = MAX_STEP_PERIODS / self.params.rate_hz;
-                let age = if (0.0..=bound).contains(&c.age) { c.age } else { 0.0 };
+                let age = crate::plausible_age(c.age, MAX_STEP_PERIODS / self.params.rate_hz);
                 self.cart = Some((now - age, c));
             }
             Some(Err(e)) => self.log_error(now, &format!("reference/cartesian: {e}")),
@@ -432,7 +431,7 @@ impl KinematicController {
             if let Some(f) = self.force.as_mut() {
                 f.step(now, dt, self.wrench.map(|(t, w)| (now - t, w)));
             }
-            code = self.drive(now, &mut q, source, dt);
+            code = self.drive(now, &mut q, source, dt, period);
         }
         // No q̈* on the cycle of a restart: the difference from rest to a joint reference's
         // velocity was a spike of qdr/dt (2000 rad/s² at 2 rad/s), which the servo pursued as
@@ -505,8 +504,9 @@ impl KinematicController {
         }
     }
 
-    /// This cycle's q* and dq* from the chosen source; returns the resolver's status.
-    fn drive(&mut self, now: f64, q: &mut [f64], source: Option<Source>, dt: f64) -> StatusCode {
+    /// This cycle's q* and dq* from the chosen source, over `dt` s (the time since the last cycle,
+    /// bounded) of nominal `period`s; returns the resolver's status.
+    fn drive(&mut self, now: f64, q: &mut [f64], source: Option<Source>, dt: f64, period: f64) -> StatusCode {
         let model = &self.model;
         match source {
             Some(s @ (Source::Cartesian | Source::Jog)) => {
@@ -517,7 +517,6 @@ impl KinematicController {
                 // 40 % above the reference's, a step in speed from where the servo had moved
                 // its reference on to, and the tip left its line by 0.3–0.5 mm after a 15 ms
                 // pause of the controller.
-                let period = 1.0 / self.params.rate_hz;
                 let steps = if s == Source::Cartesian { (dt / period).round().max(1.0) } else { 1.0 };
                 let h = dt / steps;
                 let mut rep = None;
