@@ -16,14 +16,16 @@ use manipulator_core::redundancy::{
 };
 use manipulator_core::robots::embedded;
 use manipulator_core::task::{TaskKind, TaskSpace};
-use node_logic::kinematic_controller::{
-    CartesianSample, ControllerInput, ControllerParams, KinematicController, MAX_STEP_PERIODS,
-};
+use node_logic::kinematic_controller::{CartesianSample, ControllerInput, KinematicController, MAX_STEP_PERIODS};
 
-const RATE: f64 = 1000.0;
+// The suite's parameters as the logic tests set them up (config/planar3r.yaml's).
+#[path = "../tests/common/chain.rs"]
+mod chain;
+use chain::RATE;
 
-/// The controller as config/*.yaml sets it up: 1 kHz, pose gain 20/s, regularised near
-/// singularities, manipulability in the null space, acceleration bound 50 rad/s².
+/// The controller as config/planar3r.yaml sets it up (1 kHz, its timeouts), with pose gain
+/// 20/s, regularised near singularities, manipulability in the null space, and an acceleration
+/// bound of 50 rad/s².
 fn controller(robot: &str, task: TaskSpace) -> (manipulator_core::RobotModel, KinematicController) {
     let model = embedded(robot).unwrap();
     let mut c = ResolverConfig::new(task);
@@ -32,16 +34,7 @@ fn controller(robot: &str, task: TaskSpace) -> (manipulator_core::RobotModel, Ki
     c.criterion = CriterionGains { manipulability: 1.0, joint_limits: 0.0 };
     c.max_acceleration = vec![50.0; model.nq()];
     let resolver = RedundancyResolver::new(&model, c).unwrap();
-    let params = ControllerParams {
-        rate_hz: RATE,
-        reference_timeout: 0.05,
-        jog_timeout: 0.1,
-        state_timeout: 0.5,
-        max_tracking_error: 0.2,
-        status_rate_hz: 10.0,
-        idle_command_rate_hz: 100.0,
-    };
-    let k = KinematicController::new(&model, params, resolver);
+    let k = KinematicController::new(&model, chain::controller_params(), resolver);
     (model, k)
 }
 
