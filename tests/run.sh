@@ -38,7 +38,7 @@ cargo test --release --workspace 2>&1 | tee -a "$log"
 cargo_rc=${PIPESTATUS[0]}
 # The vendored RustDDS fixes' unit tests, with the library's own tests of the modules they touch
 # (vendor/README.md); rustdds is not a workspace member, so it has its own lock file and target.
-(cd vendor/rustdds && CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples discovery_writer) 2>&1 | tee -a "$log"
+(cd vendor/rustdds && CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples discovery_writer liveness_any) 2>&1 | tee -a "$log"
 vendor_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
 peer_rc=${PIPESTATUS[0]}
