@@ -15,7 +15,9 @@ FLEET_NETNS=1 runs the fleet across two network namespaces joined by a veth pair
 the addresses of the fault test), the first half of the arms and the judge in one, the rest in
 the other, so that half the arms reach the judge only over the link. FLEET_BEFORE_BIN=DIR first
 measures one idle arm of that build and one of this build, by turns, twice (an A/B of the idle
-cost in one run). Not part of the default test run."""
+cost in one run). FLEET_BIN=DIR runs the fleet on another build's binaries (default
+target/release); FLEET_ARGS adds ROS arguments to every node (e.g. `--log-level rustdds:=info`).
+Not part of the default test run."""
 import os, signal, subprocess, sys, time
 
 from cyclonedds.core import Policy, Qos
@@ -68,7 +70,7 @@ def start_arm(ns, bin_dir, domain, log_name, netns=None):
     prefix = ["ip", "netns", "exec", netns] if netns else []
     with open(os.path.join(ROOT, "target", log_name), "w") as log:
         return subprocess.Popen(prefix + ["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"),
-                                 os.path.join(ROOT, "config", "planar3r.yaml"), "-r", f"__ns:={ns}"],
+                                 os.path.join(ROOT, "config", "planar3r.yaml"), "-r", f"__ns:={ns}", *os.environ.get("FLEET_ARGS", "").split()],
                                 env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
 
@@ -145,7 +147,7 @@ def main():
         finally:
             for ns in NETNS:
                 subprocess.run(["ip", "netns", "del", ns], capture_output=True)
-    here_bin = os.path.join(ROOT, "target", "release")
+    here_bin = os.environ.get("FLEET_BIN", os.path.join(ROOT, "target", "release"))
     if os.environ.get("FLEET_BEFORE_BIN"):
         ab_idle(os.environ["FLEET_BEFORE_BIN"], here_bin)
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
@@ -230,6 +232,9 @@ def run(suites, t0):
         if resent[k]:
             print(f"arm{k}: no answer in 10 s; the same goal sent again with another stamp: "
                   + (f"answered (state {second[k][0]}) {second[k][1]:.2f} s after the first" if second[k] else "no answer either"))
+            for h in goals[k].get_matched_subscriptions():
+                d = goals[k].get_matched_subscription_data(h)
+                print(f"arm{k}: the judge's goal writer {goals[k].guid} is matched with reader {d.key} (participant {d.participant_key})")
     time.sleep(0.5)
     for k in range(ARMS):
         last = states[k].take(N=100)
