@@ -31,8 +31,14 @@ stop() {
 }
 trap 'stop; exit 0' INT TERM
 trap stop EXIT
+# SUITE_AS_LIMIT_MB: each node under that address-space limit (ulimit -v), so that a runaway
+# allocation fails that node alone, not the machine (tests/flood_peer.py).
 for n in "${nodes[@]}"; do
-  "$bin/$n" --ros-args --params-file "$config" "$@" &
+  if [ -n "${SUITE_AS_LIMIT_MB:-}" ]; then
+    (ulimit -v $((SUITE_AS_LIMIT_MB * 1024)) && exec "$bin/$n" --ros-args --params-file "$config" "$@") &
+  else
+    "$bin/$n" --ros-args --params-file "$config" "$@" &
+  fi
   pids+=($!)
 done
 # If any node dies, stop the rest and report it.

@@ -34,16 +34,23 @@ bash launch_scripts/demo.sh >/dev/null || { echo "error: the README's main comma
 export ROS_DOMAIN_ID=59  # the e2e tests set their own; this keeps stray nodes off domain 0
 reruns=target/e2e-logs/reruns.txt
 mkdir -p target/e2e-logs && : > "$reruns"  # tests/harness.rs note_rerun appends one line per rerun
-cargo test --release --workspace 2>&1 | tee -a "$log"
+# SUITE_FUZZ_SECONDS: the CDR fuzz target's fixed-time run (msgs/tests/fuzz_cdr.rs, docs/fuzzing.md).
+SUITE_FUZZ_SECONDS=20 cargo test --release --workspace 2>&1 | tee -a "$log"
 cargo_rc=${PIPESTATUS[0]}
 # The vendored RustDDS fixes' unit tests, with the library's own tests of the modules they touch
 # (vendor/README.md); rustdds is not a workspace member, so it has its own lock file and target.
-(cd vendor/rustdds && CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples discovery_writer liveness_any) 2>&1 | tee -a "$log"
+# With them the fixes for malformed traffic (issue 31) and the RTPS fuzz target: corpus replay
+# and a 30 s fixed-time run (src/fuzz_rtps.rs, docs/fuzzing.md).
+(cd vendor/rustdds && RUSTDDS_FUZZ_SECONDS=30 CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples discovery_writer liveness_any \
+  fuzz_rtps replay_the_rtps_corpus a_heartbeat_spanning a_forged_ a_fragmented_sample a_nack_frag a_request_below a_sample_a_forged changes_map fragment) 2>&1 | tee -a "$log"
 vendor_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
 peer_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/fuzz_peer.py 2>&1 | tee -a "$log"
 fuzz_rc=${PIPESTATUS[0]}
+# 105 000 malformed RTPS datagrams on the running suite's ports (issue 31; needs root).
+timeout 300 python3 tests/flood_peer.py 2>&1 | tee -a "$log"
+flood_rc=${PIPESTATUS[0]}
 # The rclpy test uses the interface package msgs/ as rosidl builds it (tests/msgs_env.sh).
 (. tests/msgs_env.sh && timeout 300 python3 tests/rclpy_peer.py) 2>&1 | tee -a "$log"
 rclpy_rc=${PIPESTATUS[0]}
@@ -57,7 +64,7 @@ colcon_rc=${PIPESTATUS[0]}
 sed 's/^/rerun: /' "$reruns"
 r=$(wc -l < "$reruns")
 awk -v r="$r" '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
-     /^((foreign|fuzz|rclpy|graph)_peer|rclpy_sim_time|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
+     /^((foreign|fuzz|rclpy|graph|flood)_peer|rclpy_sim_time|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      END { printf "all: %d passed, %d failed, %d reruns\n", p, f, r; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
-[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
+[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]

@@ -228,6 +228,7 @@ impl NodeSetup {
                 .ok_or_else(|| format!("ROS_DOMAIN_ID must be 0..=232, got '{s}'"))?,
             _ => 0,
         };
+        ros2_client::dds::rustdds::set_wire_limits(self.common.wire_limits());
         let context = secure_context(domain, &self.fqn, self.ros.enclave.as_deref())?;
         // The parameter services are ours (crate::param_services): ros2-client's describe none.
         let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
