@@ -232,7 +232,20 @@ def send_goal(env):
     return subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
 
 
+def flood_only(pids):
+    """FLOOD_PIDS=p1,p2,...: floods the ports of those processes (a suite another test started,
+    tests/security.rs for the secured one) and checks nothing itself."""
+    ports = udp_ports(pids)
+    captured = capture(ports, 4.0)
+    check("traffic captured", len(captured) > 1000, f"{len(captured)} RTPS datagrams to {len(ports)} ports in 4 s")
+    if captured:
+        sent, took = flood(captured, ports, TOTAL, SECONDS)
+        print(f"flood: {sent} malformed datagrams in {took:.1f} s ({sent / took:.0f}/s)", flush=True)
+
+
 def main():
+    if os.environ.get("FLOOD_PIDS"):
+        return flood_only([int(p) for p in os.environ["FLOOD_PIDS"].split(",")])
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), SUITE_AS_LIMIT_MB=AS_LIMIT_MB)
     os.environ.update(SUITE_AS_LIMIT_MB=AS_LIMIT_MB)
     startup = None

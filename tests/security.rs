@@ -126,6 +126,58 @@ fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
     assert!(!gen.contains("goal 1"), "the generator saw a goal:\n{gen}");
 }
 
+/// The secured suite under tests/flood_peer.py's flood (issue 31): 105 000 of its own datagrams,
+/// captured and mutated, over 32 s on its ports, each node under a 1 GiB address-space limit. None
+/// authenticates, so nothing reaches a reader: the arm at rest does not move (measured by the
+/// secured /operator listener), no node stops or grows by more than 32 MiB, and a goal sent in
+/// /operator afterwards is reached.
+#[test]
+fn the_secured_suite_does_not_move_under_a_flood_of_malformed_datagrams() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let arm = SecuredArm::start("secure_flood", 109);
+    let pids = arm.suite.pids();
+    let limit = libc::rlimit { rlim_cur: 1 << 30, rlim_max: 1 << 30 };
+    for &p in &pids {
+        let rc = unsafe { libc::prlimit(p as i32, libc::RLIMIT_AS, &limit, std::ptr::null_mut()) };
+        assert_eq!(rc, 0, "prlimit of {p}");
+    }
+    let rss = |p: u32| -> f64 {
+        let s = std::fs::read_to_string(format!("/proc/{p}/status")).unwrap_or_default();
+        let kb =
+            s.lines().find(|l| l.starts_with("VmRSS:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok());
+        kb.unwrap_or(f64::NAN) / 1024.0
+    };
+    let before: Vec<f64> = pids.iter().map(|&p| rss(p)).collect();
+    let list = pids.iter().map(|p| p.to_string()).collect::<Vec<_>>().join(",");
+    let start = Instant::now();
+    let out = Command::new(python()).arg(root().join("tests/flood_peer.py")).env("FLOOD_PIDS", &list).output().unwrap();
+    let end = Instant::now();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "flood_peer.py: {text}{}", String::from_utf8_lossy(&out.stderr));
+    let grown: Vec<f64> = pids.iter().zip(&before).map(|(&p, b)| rss(p) - b).collect();
+    let (samples, moved) = arm.largest_change(start, Some(end));
+    let mut arm = arm;
+    arm.suite.assert_alive();
+    let run = arm.suite.send_goal_with(&["joints", "0.5", "0.4", "0.2"], &["--enclave", "/operator"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let last = arm.heard.lock().unwrap().last().map(|(_, q)| q.clone()).unwrap_or_default();
+    let err = last.iter().zip([0.5, 0.4, 0.2]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    arm.finish();
+    println!(
+        "{}secured: {samples} joint_states during the flood, largest change {moved:.2e} rad; RSS growth {:?} MiB; goal after: exit {}, |q - goal| {err:.1e} rad",
+        text,
+        grown.iter().map(|g| (g * 10.0).round() / 10.0).collect::<Vec<_>>(),
+        run.code
+    );
+    // 32 s at 1 kHz; at least half of it heard, so "did not move" is measured.
+    assert!(samples > 16_000, "the secured reader heard only {samples} samples during the flood");
+    // The issue's bound: at rest within 1e-6 rad (the DC-motor plant at rest drifts by less).
+    assert!(moved < 1e-6, "the arm moved {moved} rad during the flood");
+    assert!(grown.iter().all(|g| *g <= 32.0), "RSS growth {grown:?} MiB");
+    assert_eq!(run.code, 0, "the goal after the flood: {run:?}");
+    assert!(err < 2e-3, "the goal after the flood ended {err} rad away");
+}
+
 /// Starts joint_servo alone with `env` on an otherwise empty domain; (exit code or None if still
 /// running after 3 s, its stderr).
 fn servo_start(env: &[(&str, String)], tag: &str) -> (Option<i32>, String) {
