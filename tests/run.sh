@@ -42,7 +42,7 @@ cargo_rc=${PIPESTATUS[0]}
 # With them the fixes for malformed traffic (issue 31) and the RTPS fuzz target: corpus replay
 # and a 30 s fixed-time run (src/fuzz_rtps.rs, docs/fuzzing.md).
 (cd vendor/rustdds && RUSTDDS_FUZZ_SECONDS=30 CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples discovery_writer liveness_any \
-  fuzz_rtps replay_the_rtps_corpus a_heartbeat_spanning a_forged_ a_fragmented_sample a_nack_frag a_request_below a_sample_a_forged changes_map fragment) 2>&1 | tee -a "$log"
+  fuzz_rtps replay_the_rtps_corpus a_heartbeat_spanning a_forged_ a_fragmented_sample a_nack_frag a_request_below a_sample_a_forged changes_map fragment info_source_or) 2>&1 | tee -a "$log"
 vendor_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
 peer_rc=${PIPESTATUS[0]}
