@@ -228,7 +228,7 @@ impl NodeSetup {
                 .ok_or_else(|| format!("ROS_DOMAIN_ID must be 0..=232, got '{s}'"))?,
             _ => 0,
         };
-        ros2_client::dds::rustdds::set_wire_limits(self.common.wire_limits());
+        ros2_client::dds::rustdds::set_wire_limits(wire_limits_from_env()?);
         let context = secure_context(domain, &self.fqn, self.ros.enclave.as_deref())?;
         // The parameter services are ours (crate::param_services): ros2-client's describe none.
         let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
@@ -620,6 +620,30 @@ fn malformed(e: &dyn std::fmt::Debug) {
 /// The DDS context on `domain`, secured when the environment asks for it (see
 /// [`crate::security`]): under Enforce every failure is an error naming the enclave's file,
 /// under permissive a warning and an unsecured context.
+/// What remote DDS peers can make this process hold: RustDDS's defaults, each replaceable by
+/// an environment variable (docs/wire_limits.md). Environment, not ROS parameters: a parameter
+/// more made the controller's list_parameters response too large for rclpy (see that page).
+pub fn wire_limits_from_env() -> Result<ros2_client::dds::rustdds::WireLimits, String> {
+    let mut limits = ros2_client::dds::rustdds::WireLimits::DEFAULT;
+    let fields: [(&str, &mut usize, usize, usize); 4] = [
+        ("DDS_MAX_SAMPLE_BYTES", &mut limits.max_sample_bytes, 1 << 16, 1 << 30),
+        ("DDS_MAX_REASSEMBLY_BYTES", &mut limits.max_reassembly_bytes, 1 << 16, 1 << 32),
+        ("DDS_MAX_REMOTE_PARTICIPANTS", &mut limits.max_remote_participants, 1, 100_000),
+        ("DDS_MAX_ENDPOINTS_PER_PARTICIPANT", &mut limits.max_endpoints_per_participant, 1, 100_000),
+    ];
+    for (name, field, lo, hi) in fields {
+        if let Ok(text) = std::env::var(name) {
+            *field = text
+                .trim()
+                .parse::<usize>()
+                .ok()
+                .filter(|v| (lo..=hi).contains(v))
+                .ok_or_else(|| format!("{name} must be an integer in {lo}..={hi}, got '{text}'"))?;
+        }
+    }
+    Ok(limits)
+}
+
 fn secure_context(domain: u16, fqn: &str, enclave: Option<&str>) -> Result<Context, String> {
     let plain = || {
         Context::with_options(ros2_client::ContextOptions::new().domain_id(domain))

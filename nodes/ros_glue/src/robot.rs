@@ -27,32 +27,10 @@ crate::parameters! {
         lock_memory: bool = false, "lock_memory";
         /// CPUs the loop thread may run on (integers from 0); empty: any.
         cpu_affinity: Vec<f64> = Vec::new(), "cpu_affinity", "integers >= 0", |v| v >= 0.0 && v.fract() == 0.0 && v < 1024.0;
-        /// Largest sample (bytes) reassembled from DDS fragments; a larger one is dropped with a warning (docs/wire_limits.md).
-        dds_max_sample_bytes: f64 = 1048576.0, "dds.max_sample_bytes", "an integer in 65536..=1073741824", |v| whole_in(v, 65536.0, 1073741824.0);
-        /// Bytes of all unfinished fragment reassemblies of the node; a fragmented sample that does not fit is dropped until others finish or expire.
-        dds_max_reassembly_bytes: f64 = 8388608.0, "dds.max_reassembly_bytes", "an integer in 65536..=4294967296", |v| whole_in(v, 65536.0, 4294967296.0);
-        /// Remote DDS participants the node keeps; an announcement of one more is ignored (logged once a second) until one leaves.
-        dds_max_remote_participants: f64 = 256.0, "dds.max_remote_participants", "an integer in 1..=100000", |v| whole_in(v, 1.0, 100000.0);
-        /// Readers and writers kept of one remote participant; a further announcement of it is ignored.
-        dds_max_endpoints_per_participant: f64 = 1024.0, "dds.max_endpoints_per_participant", "an integer in 1..=100000", |v| whole_in(v, 1.0, 100000.0);
     }
-}
-
-fn whole_in(v: f64, lo: f64, hi: f64) -> bool {
-    (lo..=hi).contains(&v) && v.fract() == 0.0
 }
 
 impl CommonParameters {
-    /// What remote DDS peers can make this node hold (set before its participant is made).
-    pub fn wire_limits(&self) -> ros2_client::dds::rustdds::WireLimits {
-        ros2_client::dds::rustdds::WireLimits {
-            max_sample_bytes: self.dds_max_sample_bytes as usize,
-            max_reassembly_bytes: self.dds_max_reassembly_bytes as usize,
-            max_remote_participants: self.dds_max_remote_participants as usize,
-            max_endpoints_per_participant: self.dds_max_endpoints_per_participant as usize,
-        }
-    }
-
     pub fn task_space(&self) -> TaskSpace {
         TaskSpace::of_kind(self.task)
     }
