@@ -39,10 +39,12 @@ SUITE_FUZZ_SECONDS=20 cargo test --release --workspace 2>&1 | tee -a "$log"
 cargo_rc=${PIPESTATUS[0]}
 # The vendored RustDDS fixes' unit tests, with the library's own tests of the modules they touch
 # (vendor/README.md); rustdds is not a workspace member, so it has its own lock file and target.
-# With them the fixes for malformed traffic (issue 31) and the RTPS fuzz target: corpus replay
-# and a 30 s fixed-time run (src/fuzz_rtps.rs, docs/fuzzing.md).
-(cd vendor/rustdds && RUSTDDS_FUZZ_SECONDS=30 CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples discovery_writer liveness_any \
-  fuzz_rtps replay_the_rtps_corpus a_heartbeat_spanning a_forged_ a_fragmented_sample a_nack_frag a_request_below a_sample_a_forged changes_map fragment info_source_or) 2>&1 | tee -a "$log"
+# With them the fixes for malformed traffic (issue 31) and the RTPS fuzz target's corpus replay;
+# then, alone (it takes a core: beside it the time-filter test, which times a 1 kHz stream,
+# failed in CI), its 30 s fixed-time run (src/fuzz_rtps.rs, docs/wire_limits.md).
+(cd vendor/rustdds && CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples discovery_writer liveness_any \
+  replay_the_rtps_corpus a_heartbeat_spanning a_forged_ a_fragmented_sample a_nack_frag a_request_below a_sample_a_forged changes_map fragment info_source_or \
+  && RUSTDDS_FUZZ_SECONDS=30 CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- fuzz_rtps_for_a_while) 2>&1 | tee -a "$log"
 vendor_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
 peer_rc=${PIPESTATUS[0]}
