@@ -270,6 +270,14 @@ def run(start):
     names = list(lst.result.names) if lst else []
     check("list_parameters of /kinematic_controller", {"pose_gain", "regularisation.delta0", "task"} <= set(names),
           f"{len(names)} names" if names else "no answer")
+    # `ros2 param list` asks every node; joint_servo's answer (59 names) is fragmented, and
+    # Fast DDS dropped each fragment while RustDDS wrote a stray byte before their inline QoS.
+    counts = {}
+    for node in NODES:
+        answer = call(probe, ListParameters, f"/{node}/list_parameters", ListParameters.Request())
+        counts[node] = len(answer.result.names) if answer else "no answer"
+    check("list_parameters of every node, fragmented answers too (ros2 param list)",
+          all(isinstance(n, int) and n > 10 for n in counts.values()), counts)
     got = call(probe, GetParameters, "/kinematic_controller/get_parameters", GetParameters.Request(names=["pose_gain", "task"]))
     vals = [(v.type, v.double_value, v.string_value) for v in got.values] if got else []
     check("get_parameters: pose_gain 20.0 and task planar_position from config/planar3r.yaml",
