@@ -169,7 +169,9 @@ def main():
     native = capture_native_output()
     rclpy.init(args=["--ros-args", "--log-level", "warn"])
     try:
-        with running_suite(DOMAIN, "rclpy_peer_suite.log") as (suite, _):
+        # rustdds at info, as the README suggests for diagnosing discovery and security: four
+        # processes log at once into one stderr, and each line must stay whole.
+        with running_suite(DOMAIN, "rclpy_peer_suite.log", ["--log-level", "rustdds:=info"]) as (suite, suite_log):
             # rclpy joins the running suite, as a user's tools do. Known defect, not fixed: when
             # rclpy's participant starts within the same second as the suite's, some suite nodes
             # may stay missing from rclpy's graph and send it nothing (2 of 3 simultaneous starts
@@ -178,6 +180,13 @@ def main():
             run(time.monotonic())
     finally:
         rclpy.try_shutdown()
+    with open(suite_log, "rb") as f:
+        logged = [l for l in f.read().split(b"\n") if l]
+    line = re.compile(rb"^\[(DEBUG|INFO|WARN|ERROR)\] \[\d+\.\d{6}\] \[[a-z_.]+\]( \[[a-z0-9_:]+\])?: ")
+    torn = [l[:120] for l in logged if not line.match(l) and not l.startswith(b"suite.sh")]
+    dds = sum(b"] [rustdds" in l for l in logged)
+    check("the suite's log lines are whole (one write each, four nodes on one stderr)", logged and not torn,
+          f"{len(logged)} lines, {dds} of them rustdds's" if not torn else f"{len(torn)} torn, e.g. {torn[:3]}")
     native.seek(0)
     lines = [l for l in native.read().decode(errors="replace").splitlines() if l.strip()]
     noisy = [l for l in lines if re.search(r"warn|error|incompatib|mismatch", l, re.IGNORECASE)]

@@ -32,19 +32,14 @@ impl log::Log for SuiteLogger {
             return;
         }
         let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+        let (level, secs, name) = (r.level(), t.as_secs_f64(), &self.name);
         if is_dds(r.target()) {
-            let _ = writeln!(
-                std::io::stderr(),
-                "[{}] [{:.6}] [{}] [{}]: {}",
-                r.level(),
-                t.as_secs_f64(),
-                self.name,
-                r.target(),
-                r.args()
-            );
+            // The libraries' multi-line dumps folded into one line, so that a line is a record.
+            let text = r.args().to_string().replace('\n', " ");
+            emit(&mut std::io::stderr(), format!("[{level}] [{secs:.6}] [{name}] [{}]: {text}\n", r.target()));
             return;
         }
-        let _ = writeln!(std::io::stderr(), "[{}] [{:.6}] [{}]: {}", r.level(), t.as_secs_f64(), self.name, r.args());
+        emit(&mut std::io::stderr(), format!("[{level}] [{secs:.6}] [{name}]: {}\n", r.args()));
         if let Some(h) = self.rosout.get() {
             let level = match r.level() {
                 log::Level::Error => LogLevel::Error,
@@ -67,6 +62,12 @@ impl log::Log for SuiteLogger {
     fn flush(&self) {
         let _ = std::io::stderr().flush();
     }
+}
+
+/// One write per line: the nodes of suite.sh share one stderr, where a line written in pieces
+/// interleaves with another process's (a write of up to PIPE_BUF bytes to a pipe is atomic).
+fn emit(out: &mut impl Write, line: String) {
+    let _ = out.write_all(line.as_bytes());
 }
 
 /// Installs the logger: `level` for the node's own lines, `dds_level` for the DDS libraries'
@@ -96,5 +97,33 @@ pub fn init(node_name: &str, level: Option<&str>, dds_level: Option<&str>) {
 pub fn attach_rosout(handle: NodeLoggingHandle) {
     if let Some(l) = LOGGER.get() {
         let _ = l.rosout.set(handle);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Counts the writes it is given, as the kernel would see them.
+    #[derive(Default)]
+    struct Writes(Vec<Vec<u8>>);
+
+    impl Write for Writes {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            self.0.push(buf.to_vec());
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_log_line_is_one_write() {
+        let mut out = Writes::default();
+        let (level, secs) = (log::Level::Info, 1798052182.375717);
+        emit(&mut out, format!("[{level}] [{secs:.6}] [trajectory_generator]: goal {} accepted\n", 3));
+        assert_eq!(out.0.len(), 1, "written in pieces: {:?}", out.0);
+        assert_eq!(out.0[0], b"[INFO] [1798052182.375717] [trajectory_generator]: goal 3 accepted\n");
     }
 }
