@@ -43,7 +43,7 @@ cargo_rc=${PIPESTATUS[0]}
 # then, alone (it takes a core: beside it the time-filter test, which times a 1 kHz stream,
 # failed in CI), its 30 s fixed-time run (src/fuzz_rtps.rs, docs/wire_limits.md).
 (cd vendor/rustdds && CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples discovery_writer liveness_any \
-  replay_the_rtps_corpus a_heartbeat_spanning a_forged_ a_fragmented_sample a_nack_frag a_request_below a_sample_a_forged a_reliable_read changes_map fragment info_source_or inline_qos_of \
+  replay_the_rtps_corpus a_heartbeat_spanning a_forged_ a_fragmented_sample a_nack_frag a_request_below a_sample_a_forged a_reliable_read changes_map fragment info_source_or inline_qos_of entity_name_and \
   && RUSTDDS_FUZZ_SECONDS=30 CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- fuzz_rtps_for_a_while) 2>&1 | tee -a "$log"
 vendor_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
