@@ -227,6 +227,11 @@ def run(start):
         time.sleep(0.05)
     check("every suite node in the ROS graph within 1 s of rclpy joining",
           t_all is not None and t_all < 1.0, f"after {t_all:.2f} s" if t_all else f"only {sorted(seen)} after 30 s")
+    # rmw reads a participant's enclave from its USER_DATA "enclave=<name>;" (`ros2 node info`
+    # and sros2 tools); an unsecured node's is "/", as rcl's default.
+    enclaves = {n: e for n, ns, e in probe.get_node_names_and_namespaces_with_enclaves() if ns == "/" and n in NODES}
+    check("every suite node announces its enclave, '/' when unsecured", len(enclaves) == len(NODES)
+          and set(enclaves.values()) == {"/"}, enclaves)
 
     # Topics with the types a Jazzy user's tools look up.
     want = {"/joint_states": "sensor_msgs/msg/JointState", "/manipulability": "std_msgs/msg/Float64",

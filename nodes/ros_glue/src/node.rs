@@ -645,15 +645,19 @@ pub fn wire_limits_from_env() -> Result<ros2_client::dds::rustdds::WireLimits, S
 }
 
 fn secure_context(domain: u16, fqn: &str, enclave: Option<&str>) -> Result<Context, String> {
+    // Announced as rmw does ("/" unless --enclave, as rcl), so Jazzy tools show the enclave.
     let plain = || {
-        Context::with_options(ros2_client::ContextOptions::new().domain_id(domain))
+        Context::with_options(ros2_client::ContextOptions::new().domain_id(domain).enclave(enclave.unwrap_or("/")))
             .map_err(|e| format!("cannot start DDS on domain {domain}: {e:?}"))
     };
     let env = crate::security::SecurityEnv::from_process();
     let Some(e) = crate::security::resolve(&env, enclave, fqn).map_err(|e| e.to_string())? else {
         return plain();
     };
-    let options = ros2_client::ContextOptions::new().domain_id(domain).enable_security(&e.dir, String::new());
+    let options = ros2_client::ContextOptions::new()
+        .domain_id(domain)
+        .enclave(e.name.as_str())
+        .enable_security(&e.dir, String::new());
     match Context::with_options(options) {
         Ok(c) => {
             log::info!("security: enclave '{}' ({})", e.name, e.dir.display());
