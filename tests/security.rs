@@ -376,6 +376,22 @@ fn a_valid_identity_without_the_permission_cannot_publish_joint_command() {
 /// Before RustDDS's plugins lock waited instead of sleeping 100 ms when taken, a participant
 /// joining stalled the 1 kHz streams (the servo braked 4-10 times a run) and one run in three
 /// put a link inside the obstacle.
+/// A joint goal sent 0.8 s after the secured suite starts, while the nodes' handshakes run
+/// (about 2.5 s): send_goal waits for the generator's status to leave stale input, so the goal
+/// is reached, not rejected for "no joint_states received yet" (issue 34).
+#[test]
+fn a_goal_sent_as_the_secured_suite_starts_is_reached() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let ks = keystore("secure_early_goal", 30);
+    let suite = Suite::start_env("secure_early_goal", "config/planar3r.yaml", 117, &[], &secure_env(&ks, "Enforce"));
+    let run = suite.send_goal_with(&["joints", "0.5", "0.4", "0.2"], &["--enclave", "/operator"]);
+    let log = std::fs::read_to_string(log_dir().join("secure_early_goal-trajectory_generator.log")).unwrap_or_default();
+    let answered = log.lines().find(|l| l.contains("goal 1 ")).unwrap_or("no answer logged");
+    println!("early goal: exit {} after {:.2} s; generator: {answered}", run.code, run.seconds);
+    assert_eq!(run.code, 0, "{run:?}\n{log}");
+    assert!(!log.contains("rejected"), "{log}");
+}
+
 #[test]
 fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
     // Alone: the scenario's timing is judged, and a second suite beside it on two cores (the
@@ -384,17 +400,12 @@ fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
     let ks = keystore("secure_obstacle", 30);
     let env = secure_env(&ks, "Enforce");
     let suite = Suite::start_env("secure_obstacle", "config/scenarios/seed_obstacle_nullspace.yaml", 106, &[], &env);
-    // The handshakes take longer than an unsecured start: the goal goes once the generator
-    // hears the servo and the controller (its status ok), as an operator would wait.
-    let log = log_dir().join("secure_obstacle-trajectory_generator.log");
-    let t = Instant::now();
-    while !std::fs::read_to_string(&log).unwrap_or_default().contains("status ok") {
-        assert!(t.elapsed() < Duration::from_secs(20), "the secured generator never reported status ok");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    println!("secured suite ready after {:.2} s", t.elapsed().as_secs_f64() + 0.8);
+    // Sent right at the start, while the nodes' handshakes run (seconds): send_goal waits for
+    // the generator's status to say it hears its inputs, so the goal is not rejected.
     let csv = record_path("secure_obstacle");
     let run = suite.send_goal_with(&["scenario", "--record", &csv], &["--enclave", "/operator"]);
+    let log = std::fs::read_to_string(log_dir().join("secure_obstacle-trajectory_generator.log")).unwrap_or_default();
+    assert!(!log.contains("rejected"), "a goal sent at the start was rejected: {log}");
     drop(suite);
     assert_eq!(run.code, 0, "the secured scenario's goal: {run:?}");
     let rec = Recording::read(Path::new(&csv));

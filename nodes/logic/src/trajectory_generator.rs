@@ -634,7 +634,9 @@ impl TrajectoryGenerator {
             return Err(format!("duration must be finite and >= 0 (0: from the speed limits), got {d}"));
         }
         let limits = MotionLimits { duration: d, ..self.params.limits };
-        let unknown_start = "no joint_states received yet: the start state is unknown";
+        let unknown_start =
+            "no joint_states received yet: the start state is unknown (the servo or driver not started, \
+                             or a secured suite's handshakes still running: send_goal waits for this node's status)";
         match &goal.target {
             GoalTarget::Pose { frame_id, pose } => {
                 let base = self.model.base_link.as_str();

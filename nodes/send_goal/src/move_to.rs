@@ -5,11 +5,11 @@
 use std::time::{Duration, Instant};
 
 use manipulator_msgs::geometry_msgs::PoseStamped;
-use manipulator_msgs::manipulator_msgs::{Goal, MoveToGoal, MoveToResult};
+use manipulator_msgs::manipulator_msgs::{Goal, MoveToGoal, MoveToResult, NodeStatus};
 use manipulator_msgs::sensor_msgs::JointState;
 use ros2_client::action_msgs::GoalStatusEnum;
 use suite_ros::action::{client, MOVE_TO};
-use suite_ros::node::{stream_qos, take_all};
+use suite_ros::node::{reliable_qos, stream_qos, take_all, take_latest};
 use suite_ros::SuiteNode;
 
 use crate::record::Recorder;
@@ -43,6 +43,37 @@ fn outcome_name(o: u8) -> &'static str {
     manipulator_msgs::manipulator_msgs::GoalStatus::state_name(o)
 }
 
+/// Waits until trajectory_generator's status says it hears its inputs (not STALE_INPUT), so a
+/// goal sent while the suite starts (a secured one's handshakes take seconds) is not rejected
+/// for "no joint_states received yet". Bounded by `deadline`; a generator without a status
+/// publisher (none matched within STATUS_WAIT) is not waited for. Either way the goal goes, and
+/// a generator still not ready answers it with its reason.
+async fn generator_ready(
+    status: &ros2_client::Subscription<NodeStatus>,
+    node: &ros2_client::Node,
+    deadline: Instant,
+    quiet: bool,
+) {
+    const STATUS_WAIT: Duration = Duration::from_secs(1);
+    let no_publisher_by = Instant::now() + STATUS_WAIT;
+    let mut told = false;
+    loop {
+        match take_latest(status) {
+            Some(s) if s.code != NodeStatus::STALE_INPUT => return,
+            Some(s) if !told && !quiet => {
+                eprintln!("waiting for trajectory_generator: {}", s.message);
+                told = true;
+            }
+            None if Instant::now() > no_publisher_by && status.get_publisher_count(node) == 0 => return,
+            _ => {}
+        }
+        if Instant::now() > deadline {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
 /// (exit code, message): 0 reached; 1 rejected, aborted or canceled; 3 nobody answered.
 pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Recorder>) -> (i32, String) {
     let name = node.resolve(MOVE_TO);
@@ -55,6 +86,10 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
         Some(Ok(s)) => Some(s),
         Some(Err(e)) => return (2, format!("error: {e}")),
         None => None,
+    };
+    let status = match node.subscription::<NodeStatus>("generator_status", reliable_qos()) {
+        Ok(s) => s,
+        Err(e) => return (2, format!("error: {e}")),
     };
     // Discovery: the goal and result services matched both ways, and the feedback publisher.
     // Each wait is retried in short slices: ros2-client's wait resolves on a match event, and
@@ -88,6 +123,9 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
         let left = deadline.saturating_duration_since(Instant::now());
         (true, tokio::time::timeout(left.max(slice), flowing()).await.is_ok())
     });
+    if ready && !node.stopped() {
+        node.runtime.block_on(generator_ready(&status, &node.node, deadline, o.quiet));
+    }
     if !ready || node.stopped() {
         return (
             3,
