@@ -5,7 +5,8 @@
 # of Jazzy with ament_cmake, rosidl and cmake; from PyPI), checks formatting and lints, builds
 # the release binaries the end-to-end tests start, runs every cargo test of the workspace and the
 # vendored RustDDS fixes' unit tests, the
-# Cyclone DDS foreign-peer and fuzz tests, the rclpy (Jazzy, Fast DDS) peer test with msgs/ built
+# Cyclone DDS foreign-peer and fuzz tests, the secured Fast DDS peer (Debian libfastrtps-dev), the
+# rclpy (Jazzy, Fast DDS) peer test with msgs/ built
 # by rosidl (tests/msgs_env.sh), the sim-time and cold-start graph tests with rclpy, and the
 # colcon build test, and ends with one "N passed, N failed,
 # N reruns" line over all of them (a rerun: a scenario repeated once because the machine paused;
@@ -23,6 +24,10 @@ font=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
 # DDS Security (SROS2) links OpenSSL through the openssl crate: Debian's libssl-dev if missing.
 pkg-config --exists openssl 2>/dev/null || { apt-get install -y -qq libssl-dev pkg-config >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq libssl-dev pkg-config >/dev/null; }; }
 pkg-config --exists openssl || { echo "error: no OpenSSL development files (pkg-config openssl) after installing libssl-dev" >&2; exit 2; }
+# The secured Fast DDS peer (tests/fastdds_peer.py) builds against Debian's Fast DDS, which has
+# DDS Security; g++ from build-essential if missing.
+{ [ -f /usr/include/fastdds/dds/domain/DomainParticipant.hpp ] && command -v g++ >/dev/null; } || { apt-get install -y -qq libfastrtps-dev g++ >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq libfastrtps-dev g++ >/dev/null; }; }
+[ -f /usr/include/fastdds/dds/domain/DomainParticipant.hpp ] || { echo "error: no Fast DDS headers after installing libfastrtps-dev" >&2; exit 2; }
 command -v openssl >/dev/null || { echo "error: the openssl command (tests/security.rs makes its keystores with launch_scripts/keystore.sh) is missing" >&2; exit 2; }
 # Formatting and lints first (CI's rules: rustfmt.toml, clippy with warnings as errors).
 lint_pass=0 lint_fail=0
@@ -43,7 +48,7 @@ cargo_rc=${PIPESTATUS[0]}
 # then, alone (it takes a core: beside it the time-filter test, which times a 1 kHz stream,
 # failed in CI), its 30 s fixed-time run (src/fuzz_rtps.rs, docs/wire_limits.md).
 (cd vendor/rustdds && CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- discdb sedp_ dsc_ datasample simpledatareader gap encrypted_payload mio_source time_filtered keep_last taken_samples discovery_writer liveness_any \
-  replay_the_rtps_corpus a_heartbeat_spanning a_forged_ a_fragmented_sample a_nack_frag a_request_below a_sample_a_forged a_reliable_read changes_map fragment info_source_or inline_qos_of entity_name_and \
+  replay_the_rtps_corpus a_heartbeat_spanning a_forged_ a_fragmented_sample a_nack_frag a_request_below a_sample_a_forged a_reliable_read changes_map fragment info_source_or inline_qos_of entity_name_and spdp_and_stateless \
   && RUSTDDS_FUZZ_SECONDS=30 CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- fuzz_rtps_for_a_while) 2>&1 | tee -a "$log"
 vendor_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
@@ -53,6 +58,9 @@ fuzz_rc=${PIPESTATUS[0]}
 # 105 000 malformed RTPS datagrams on the running suite's ports (issue 31; needs root).
 timeout 300 python3 tests/flood_peer.py 2>&1 | tee -a "$log"
 flood_rc=${PIPESTATUS[0]}
+# A secured Fast DDS participant (C++, Debian's libfastrtps) beside the secured suite (issue 34).
+timeout 300 python3 tests/fastdds_peer.py 2>&1 | tee -a "$log"
+fastdds_rc=${PIPESTATUS[0]}
 # The rclpy test uses the interface package msgs/ as rosidl builds it (tests/msgs_env.sh).
 (. tests/msgs_env.sh && timeout 300 python3 tests/rclpy_peer.py) 2>&1 | tee -a "$log"
 rclpy_rc=${PIPESTATUS[0]}
@@ -66,7 +74,7 @@ colcon_rc=${PIPESTATUS[0]}
 sed 's/^/rerun: /' "$reruns"
 r=$(wc -l < "$reruns")
 awk -v r="$r" '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
-     /^((foreign|fuzz|rclpy|graph|flood)_peer|rclpy_sim_time|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
+     /^((foreign|fuzz|rclpy|graph|flood|fastdds)_peer|rclpy_sim_time|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      END { printf "all: %d passed, %d failed, %d reruns\n", p, f, r; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
-[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
+[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$fastdds_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
