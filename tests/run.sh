@@ -40,7 +40,7 @@ export ROS_DOMAIN_ID=59  # the e2e tests set their own; this keeps stray nodes o
 reruns=target/e2e-logs/reruns.txt
 mkdir -p target/e2e-logs && : > "$reruns"  # tests/harness.rs note_rerun appends one line per rerun
 # SUITE_FUZZ_SECONDS: the CDR fuzz target's fixed-time run (msgs/tests/fuzz_cdr.rs, docs/fuzzing.md).
-SUITE_FUZZ_SECONDS=20 cargo test --release --workspace 2>&1 | tee -a "$log"
+SUITE_FUZZ_SECONDS=20 cargo test --release --workspace --no-fail-fast 2>&1 | tee -a "$log"
 cargo_rc=${PIPESTATUS[0]}
 # The vendored RustDDS fixes' unit tests, with the library's own tests of the modules they touch
 # (vendor/README.md); rustdds is not a workspace member, so it has its own lock file and target.

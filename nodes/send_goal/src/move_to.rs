@@ -95,7 +95,7 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
     // Each wait is retried in short slices: ros2-client's wait resolves on a match event, and
     // with many endpoints appearing at once (a bag recorder, a whole suite) an event can be
     // missed; a new wait reads the match state afresh.
-    let deadline = Instant::now() + Duration::from_secs_f64(o.timeout.clamp(0.1, 15.0));
+    let deadline = Instant::now() + Duration::from_secs_f64(o.timeout.max(0.1));
     let slice = Duration::from_millis(250);
     let matched = || async {
         c.goal_client().wait_for_service(&node.node).await;
@@ -123,7 +123,7 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
         let left = deadline.saturating_duration_since(Instant::now());
         (true, tokio::time::timeout(left.max(slice), flowing()).await.is_ok())
     });
-    if ready && !node.stopped() {
+    if ready && flows && !node.stopped() {
         node.runtime.block_on(generator_ready(&status, &node.node, deadline, o.quiet));
     }
     if !ready || node.stopped() {

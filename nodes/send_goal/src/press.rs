@@ -82,7 +82,7 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
         || needs_goal
             && (goal_pub.get_subscription_count(&node.node) == 0 || goal_sub.get_publisher_count(&node.node) == 0)
     {
-        if t_wait.elapsed().as_secs_f64() > p.timeout.min(15.0) || node.stopped() {
+        if t_wait.elapsed().as_secs_f64() > p.timeout || node.stopped() {
             return (
                 3,
                 format!(

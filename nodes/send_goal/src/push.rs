@@ -38,7 +38,7 @@ pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Re
     };
     let t_wait = Instant::now();
     while push_pub.get_subscription_count(&node.node) == 0 {
-        if t_wait.elapsed().as_secs_f64() > p.timeout.min(15.0) || node.stopped() {
+        if t_wait.elapsed().as_secs_f64() > p.timeout || node.stopped() {
             return (3, format!("error: no joint_servo reading {}", node.resolve("external_wrench")));
         }
         std::thread::sleep(Duration::from_millis(20));
