@@ -12,14 +12,14 @@ suite of `suite.sh --secure` (config/planar3r.yaml):
   unknown writer (RustDDS sent its SPDP and first handshake messages fragmented, which Fast DDS
   drops) or undecodable submessages.
 Prints one "fastdds_peer: N passed, N failed" line."""
-import collections, os, re, signal, subprocess, sys, tempfile, time
+import collections, os, re, subprocess, sys, tempfile, time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_suite import ROOT, tip  # noqa: E402
+from peer_suite import ROOT, running_suite, tip  # noqa: E402
 
 DOMAIN = int(os.environ.get("FASTDDS_DOMAIN", "123"))
 GOAL = (1.2, 1.0)
-TIP_BOUND_MM = 0.05  # measured 0.011-0.013 mm (docs/testing.md)
+TIP_BOUND_MM = 0.05  # measured 0.013-0.016 mm (docs/security.md)
 PEER = os.path.join(ROOT, "target", "fastdds_secure_peer")
 results = []
 
@@ -77,12 +77,7 @@ def main():
     os.rmdir(keystore)
     subprocess.run(["bash", os.path.join(ROOT, "launch_scripts", "keystore.sh"), keystore, "30"], check=True,
                    capture_output=True)
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
-    log = open(os.path.join(ROOT, "target", "fastdds_peer_suite.log"), "w")
-    suite = subprocess.Popen(["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"), "--secure", keystore,
-                              os.path.join(ROOT, "config", "planar3r.yaml")], env=env, stdout=log,
-                             stderr=subprocess.STDOUT, start_new_session=True)
-    try:
+    with running_suite(DOMAIN, "fastdds_peer_suite.log", keystore=keystore):
         time.sleep(1.0)
         enclaves = os.path.join(keystore, "enclaves")
         lines, kinds = peer([os.path.join(enclaves, "operator"), "/operator", f"{GOAL[0]}", f"{GOAL[1]}", "5"], 10)
@@ -107,13 +102,6 @@ def main():
         lines, kinds = peer(["-", "/", "0.5", "0.5", "1"], 5)
         n, _ = heard(lines)
         check("unsecured: hears nothing", n == 0, f"{n} joint_states")
-    finally:
-        os.killpg(suite.pid, signal.SIGTERM)
-        try:
-            suite.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(suite.pid, signal.SIGKILL)
-        log.close()
 
 
 if __name__ == "__main__":
