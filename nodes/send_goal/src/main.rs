@@ -61,18 +61,23 @@ struct Cli {
 enum GoalArg {
     /// A tip pose: x y z in metres, orientation as --rpy (rad) or --quat x y z w.
     Pose {
-        #[arg(num_args = 3, allow_negative_numbers = true)]
+        /// The tip's position x y z (m, in --frame).
+        #[arg(num_args = 3, allow_negative_numbers = true, value_names = ["X", "Y", "Z"])]
         xyz: Vec<f64>,
-        #[arg(long, num_args = 3, allow_negative_numbers = true)]
+        /// Orientation as roll pitch yaw (rad).
+        #[arg(long, num_args = 3, allow_negative_numbers = true, value_names = ["ROLL", "PITCH", "YAW"])]
         rpy: Option<Vec<f64>>,
-        #[arg(long, num_args = 4, allow_negative_numbers = true)]
+        /// Orientation as a unit quaternion x y z w.
+        #[arg(long, num_args = 4, allow_negative_numbers = true, value_names = ["X", "Y", "Z", "W"])]
         quat: Option<Vec<f64>>,
     },
     /// A joint configuration (rad or m), in the order of --names (default: the model's joints).
     Joints {
-        #[arg(allow_negative_numbers = true, required = true)]
+        /// One position per joint (rad, or m for a prismatic joint).
+        #[arg(allow_negative_numbers = true, required = true, value_name = "POSITION")]
         positions: Vec<f64>,
-        #[arg(long, value_delimiter = ',')]
+        /// The joints the positions are for, comma-separated (default: the model's, in order).
+        #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
         names: Option<Vec<String>>,
     },
     /// The goal in the parameters: goal.kind (pose|joints), goal.position, goal.rpy,
@@ -80,7 +85,8 @@ enum GoalArg {
     Scenario,
     /// Push the simulated tool with --wrench fx fy fz tx ty tz (N, N·m, base frame) for --duration s.
     Push {
-        #[arg(long, num_args = 6, allow_negative_numbers = true)]
+        /// The wrench fx fy fz tx ty tz (N, N·m, base frame).
+        #[arg(long, num_args = 6, allow_negative_numbers = true, value_names = ["FX", "FY", "FZ", "TX", "TY", "TZ"])]
         wrench: Vec<f64>,
         /// Seconds of recording after the push.
         #[arg(long, default_value_t = 2.0)]
@@ -89,16 +95,20 @@ enum GoalArg {
     /// Press with --force newtons along --along (x, y, z, -x, -y or -z of the task frame: the
     /// base frame turned by --frame-rpy) and, in contact, slide by --slide dx dy dz (m, base frame).
     Press {
+        /// The force to hold (N).
         #[arg(long, default_value_t = 0.0)]
         force: f64,
-        #[arg(long, allow_hyphen_values = true)]
+        /// The force-controlled axis of the task frame: x, y, z, -x, -y or -z.
+        #[arg(long, allow_hyphen_values = true, value_name = "AXIS")]
         along: Option<String>,
         /// Axes that comply instead (force controlled at 0 N), e.g. x,y across a hole.
-        #[arg(long, value_delimiter = ',')]
+        #[arg(long, value_delimiter = ',', value_name = "AXIS,...")]
         comply: Vec<String>,
-        #[arg(long, num_args = 3, allow_negative_numbers = true)]
+        /// Once in contact, slide by dx dy dz (m, base frame).
+        #[arg(long, num_args = 3, allow_negative_numbers = true, value_names = ["DX", "DY", "DZ"])]
         slide: Option<Vec<f64>>,
-        #[arg(long, num_args = 3, allow_negative_numbers = true)]
+        /// The task frame's orientation in the base frame, roll pitch yaw (rad).
+        #[arg(long, num_args = 3, allow_negative_numbers = true, value_names = ["ROLL", "PITCH", "YAW"])]
         frame_rpy: Option<Vec<f64>>,
         /// Seconds to find contact (0: the controller's force.contact_timeout).
         #[arg(long, default_value_t = 0.0)]
@@ -302,6 +312,22 @@ mod tests {
     fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
         let args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
         Cli::try_parse_from(std::iter::once("send_goal".to_string()).chain(plain_numbers(&args)))
+    }
+
+    /// `send_goal SUBCOMMAND --help` explains every argument (issue 33 item 5): none without help.
+    #[test]
+    fn every_argument_has_help_text() {
+        use clap::CommandFactory;
+        let cli = Cli::command();
+        let mut bare = Vec::new();
+        for sub in cli.get_subcommands() {
+            for arg in sub.get_arguments().chain(cli.get_arguments()) {
+                if arg.get_help().is_none() && arg.get_id() != "help" {
+                    bare.push(format!("{} {}", sub.get_name(), arg.get_id()));
+                }
+            }
+        }
+        assert!(bare.is_empty(), "arguments without help: {bare:?}");
     }
 
     #[test]
