@@ -10,7 +10,11 @@ suite of `suite.sh --secure` (config/planar3r.yaml):
 - unsecured it hears nothing;
 - its own log: warnings and errors counted by kind; none may be about fragments from an
   unknown writer (RustDDS sent its SPDP and first handshake messages fragmented, which Fast DDS
-  drops) or undecodable submessages.
+  drops) or undecodable submessages;
+- the same peer beside a second Fast DDS participant and no suite (domain FASTDDS_DOMAIN + 1) is
+  the baseline: against the suite's four participants its log may hold no kind of warning that
+  Fast DDS does not log beside itself, and at most KEY_MATERIAL_RATIO times its count of "No
+  key material yet" (Fast DDS's note about its own readers not yet paired, docs/security.md).
 Prints one "fastdds_peer: N passed, N failed" line."""
 import collections, os, re, subprocess, sys, tempfile, time
 
@@ -20,6 +24,8 @@ from peer_suite import ROOT, running_suite, tip  # noqa: E402
 DOMAIN = int(os.environ.get("FASTDDS_DOMAIN", "123"))
 GOAL = (1.2, 1.0)
 TIP_BOUND_MM = 0.05  # measured 0.013-0.016 mm (docs/security.md)
+KEY_MATERIAL = "SECURITY_CRYPTO Warning: No key material yet"
+KEY_MATERIAL_RATIO = 2.0  # measured 43-71 against the suite, 68 beside Fast DDS (docs/security.md)
 PEER = os.path.join(ROOT, "target", "fastdds_secure_peer")
 results = []
 
@@ -39,10 +45,10 @@ def build():
     return r.returncode == 0
 
 
-def peer(args, seconds):
+def peer(args, seconds, domain=DOMAIN):
     """Runs the peer; (its 'peer:' lines, its Fast DDS warnings and errors by kind)."""
     with tempfile.NamedTemporaryFile("r", suffix=".report") as report:
-        r = subprocess.run([PEER, str(DOMAIN), *args[:2], str(seconds), *args[2:]], capture_output=True, text=True,
+        r = subprocess.run([PEER, str(domain), *args[:2], str(seconds), *args[2:]], capture_output=True, text=True,
                            timeout=seconds + 30, env=dict(os.environ, PEER_REPORT=report.name))
         lines = report.read().splitlines()
     text = re.sub(r"\x1b\[[0-9;]*m", "", r.stdout + r.stderr)
@@ -63,11 +69,32 @@ def heard(lines):
     return 0, []
 
 
-def judge_log(who, kinds):
-    """The warnings a fixed defect made must stay away; the rest are counted and printed."""
+def judge_log(who, kinds, baseline):
+    """The warnings a fixed defect made must stay away; the others Fast DDS logs beside itself too."""
     fixed = {k: n for k, n in kinds.items() if "DATA_FRAG from unknown writer" in k or "decode" in k.lower()}
     check(f"{who}: no fragment or decode warning about the suite in Fast DDS's log", not fixed,
           dict(kinds) if kinds else "no warning or error at all")
+    new = {k: n for k, n in kinds.items() if k not in baseline}
+    check(f"{who}: no kind of warning that Fast DDS does not log beside Fast DDS", not new,
+          new or f"{sum(kinds.values())} warnings, all of kinds in the baseline {dict(baseline)}")
+    n, n0 = kinds.get(KEY_MATERIAL, 0), baseline.get(KEY_MATERIAL, 0)
+    check(f"{who}: 'No key material yet' at most {KEY_MATERIAL_RATIO}x the baseline's",
+          n <= KEY_MATERIAL_RATIO * max(n0, 1), f"{n} against the suite's four participants, {n0} beside one Fast DDS")
+
+
+def baseline(enclaves):
+    """The /operator peer's warnings beside a second Fast DDS participant, with no suite."""
+    other = subprocess.Popen([PEER, str(DOMAIN + 1), os.path.join(enclaves, "manipulability_monitor"),
+                              "/manipulability_monitor", "8"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(0.3)
+        lines, kinds = peer([os.path.join(enclaves, "operator"), "/operator"], 5, DOMAIN + 1)
+    finally:
+        other.wait(timeout=30)
+    check("baseline: /operator authenticates with a second Fast DDS participant",
+          "peer: authorized" in lines, lines[:2])
+    print(f"baseline: Fast DDS beside Fast DDS logs {dict(kinds)}", flush=True)
+    return kinds
 
 
 def main():
@@ -77,9 +104,10 @@ def main():
     os.rmdir(keystore)
     subprocess.run(["bash", os.path.join(ROOT, "launch_scripts", "keystore.sh"), keystore, "30"], check=True,
                    capture_output=True)
+    enclaves = os.path.join(keystore, "enclaves")
+    base = baseline(enclaves)
     with running_suite(DOMAIN, "fastdds_peer_suite.log", keystore=keystore):
         time.sleep(1.0)
-        enclaves = os.path.join(keystore, "enclaves")
         lines, kinds = peer([os.path.join(enclaves, "operator"), "/operator", f"{GOAL[0]}", f"{GOAL[1]}", "5"], 10)
         n, q = heard(lines)
         authorized = sum(l == "peer: authorized" for l in lines)
@@ -88,7 +116,7 @@ def main():
         err = 1e3 * float(((tip(q) - GOAL) ** 2).sum() ** 0.5) if len(q) == 3 else float("inf")
         check("/operator: its goal_pose moves the arm there (measured joint_states, own kinematics)",
               "peer: goal sent" in lines and err <= TIP_BOUND_MM, f"tip {err:.4f} mm from {GOAL} (bound {TIP_BOUND_MM})")
-        judge_log("/operator", kinds)
+        judge_log("/operator", kinds, base)
 
         lines, kinds = peer([os.path.join(enclaves, "manipulability_monitor"), "/manipulability_monitor",
                              "0.5", "0.5", "1"], 5)
