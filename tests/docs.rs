@@ -107,3 +107,48 @@ fn the_listing_is_the_same_whichever_plant_is_configured() {
         assert_eq!(n, listed(node).len(), "{node} {args:?} lists the same {n} declarations");
     }
 }
+
+/// Every `send_goal ... --params-file FILE` command of the README and docs/ (issue 35 item 6):
+/// the file exists and send_goal takes the command and the file without one warning. No suite
+/// runs on the domain, so each ends with "nobody answers" (exit 3) after its --timeout.
+#[test]
+fn the_send_goal_commands_of_the_docs_run_without_warnings() {
+    let mut docs = vec![root().join("README.md")];
+    for e in std::fs::read_dir(root().join("docs")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "md") {
+            docs.push(p);
+        }
+    }
+    let mut commands = Vec::new();
+    for doc in &docs {
+        let text = std::fs::read_to_string(doc).unwrap();
+        for line in text.lines().filter(|l| l.contains("--params-file")) {
+            if let Some(at) = line.find("send_goal ") {
+                let cmd: Vec<String> =
+                    line[at..].split('`').next().unwrap().split_whitespace().map(String::from).collect();
+                commands.push(cmd);
+            }
+        }
+    }
+    assert!(commands.len() >= 4, "found {commands:?}");
+    for cmd in &commands {
+        let file = cmd.iter().skip_while(|a| *a != "--params-file").nth(1).expect("a file after --params-file");
+        assert!(root().join(file).exists(), "{cmd:?}: no {file}");
+        let ros_args = cmd.iter().position(|a| a == "--ros-args").unwrap();
+        let out = std::process::Command::new("timeout")
+            .arg("60")
+            .arg(bin("send_goal"))
+            .args(&cmd[1..ros_args])
+            .args(["--timeout", "0.5"])
+            .args(&cmd[ros_args..])
+            .current_dir(root())
+            .env("ROS_DOMAIN_ID", "141")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(3), "{cmd:?}: {err}");
+        assert!(!err.contains("WARN") && !err.contains("ERROR"), "{cmd:?} warned: {err}");
+    }
+    println!("{} send_goal commands run without warnings", commands.len());
+}

@@ -137,6 +137,16 @@ impl Params {
         self.values.remove(name);
     }
 
+    /// Forgets every given parameter under `prefix` (e.g. "goal."); returns their names.
+    pub fn forget_under(&mut self, prefix: &str) -> Vec<String> {
+        let mut names: Vec<String> = self.values.keys().filter(|k| k.starts_with(prefix)).cloned().collect();
+        names.sort();
+        for n in &names {
+            self.values.remove(n);
+        }
+        names
+    }
+
     fn take(&mut self, name: &str, default: ParameterValue) -> ParameterValue {
         let v = self.values.get(name).cloned().unwrap_or(default);
         self.declared.insert(name.to_string(), v.clone());

@@ -10,7 +10,7 @@
 //!
 //! `press` sends a hybrid force/position goal to kinematic_controller (`force_goal`): once the
 //! tool is in contact (`force_status`) and `--settle` s later, it sends the slide as a pose goal
-//! from the measured pose, orientation held, and exits 0 when the slide is reached still in
+//! from the pose the controller holds (its orientation kept), and exits 0 when the slide is reached still in
 //! contact (1 when the force goal or the slide is rejected or aborted).
 
 use clap::{Parser, Subcommand};
@@ -160,6 +160,13 @@ fn main() {
     };
     let rot_rpy = |v: &[f64]| nalgebra::Rotation3::from_euler_angles(v[0], v[1], v[2]).into_inner();
     let mut special: Option<Special> = None;
+    if !matches!(cli.goal, GoalArg::Scenario) {
+        // A scenario file's goal is for `send_goal scenario`; the command line's goal wins.
+        let file_goal = p.forget_under("goal.");
+        if !file_goal.is_empty() {
+            log::info!("the goal on the command line is sent; the file's {} are not used", file_goal.join(", "));
+        }
+    }
     match &cli.goal {
         GoalArg::Pose { xyz, rpy, quat } => {
             goal.kind = Goal::POSE;
