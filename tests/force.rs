@@ -228,7 +228,7 @@ fn polish_once() {
     // bounds are the (±5 % of 10 N, 1 mm), about 3 and 5 times those. Sliding away from
     // the base instead (+x) ends near the stretched-arm singularity (w 0.001), where the force
     // wavered by 0.33-0.41 N: the scenario slides towards the base.
-    use manipulator_msgs::manipulator_msgs::CartesianReference;
+    use manipulator_msgs::manipulator_msgs::{CartesianReference, ForceStatus};
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 94;
     let suite = Suite::start("hybrid_polish", "config/scenarios/seed_hybrid_polish.yaml", domain, &[]);
@@ -236,12 +236,13 @@ fn polish_once() {
     let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
     let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
     let (refs, h_r) = topic_recorder::<CartesianReference>(domain, "reference/cartesian", stop.clone());
+    let (force_statuses, h_f) = topic_recorder::<ForceStatus>(domain, "force_status", stop.clone());
     std::thread::sleep(Duration::from_millis(1000));
     let run =
         suite.send_goal(&["press", "--force", "10", "--along", "-z", "--slide", "-0.1", "0", "0", "--duration", "5"]);
     std::thread::sleep(Duration::from_millis(300));
     stop.store(true, Ordering::SeqCst);
-    let _ = (h_states.join(), h_w.join(), h_r.join());
+    let _ = (h_states.join(), h_w.join(), h_r.join(), h_f.join());
     drop(suite);
     println!("send_goal press: {} {}", run.stdout.trim(), run.stderr.trim());
     assert_eq!(run.code, 0, "{run:?}");
@@ -308,6 +309,33 @@ fn polish_once() {
     );
     assert!(worst_x < 1e-3 && worst_y < 1e-3, "off the path: x {worst_x} m, y {worst_y} m");
     assert!((p1.x - p0.x + 0.1).abs() < 1e-3, "slid {} m", p1.x - p0.x);
+    // The slide ends in the orientation the press held (the controller's reference pose in its
+    // last force_status before the slide), not in the servo's tilt under the load.
+    let rot = |o: &manipulator_msgs::geometry_msgs::Quaternion| {
+        *nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(o.w, o.x, o.y, o.z))
+            .to_rotation_matrix()
+            .matrix()
+    };
+    let statuses = force_statuses.lock().unwrap();
+    let held = statuses.iter().rev().find(|(t, _)| *t < slide_start).map(|(_, s)| rot(&s.reference_pose.orientation));
+    let held = held.expect("no force_status before the slide");
+    let angle = |r: &nalgebra::Matrix3<f64>| {
+        nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+            held.transpose() * r,
+        ))
+        .angle()
+    };
+    let initial = angle(&tip(&[0.0, 0.3, 1.6, 0.0, 1.2415926536, 0.0]).rot);
+    let goal_off = angle(&rot(&refs.last().unwrap().1.pose.orientation));
+    let tilt = angle(&tip(at(slide_start)).rot);
+    println!(
+        "orientation: the slide's end {:.3} µrad from the held one; the measured one {:.3} µrad at its start; the initial pose {:.3} µrad",
+        goal_off * 1e6,
+        tilt * 1e6,
+        initial * 1e6
+    );
+    // Measured: 0 (the held pose is copied) against a tilt of 1.2-1.4 µrad on this plant.
+    assert!(goal_off < 1e-7, "the slide ends {goal_off} rad from the held orientation (measured tilt {tilt} rad)");
 }
 
 #[test]

@@ -21,3 +21,7 @@ string reason
 # force goal runs.
 geometry_msgs/Quaternion frame_orientation
 bool[] position_axes
+# The pose the controller holds the tool to (base frame), with the force loop's position along
+# the force axes: what a following pose goal starts from (a slide keeps its orientation). All
+# zeros until the controller has applied the goal once.
+geometry_msgs/Pose reference_pose

@@ -430,6 +430,7 @@ pub mod manipulator_msgs {
         pub reason: String,
         pub frame_orientation: Quaternion,
         pub position_axes: Vec<bool>,
+        pub reference_pose: super::geometry_msgs::Pose,
     }
     ros_message!("manipulator_msgs", ForceStatus);
 

@@ -10,7 +10,7 @@ use manipulator_msgs::sensor_msgs::JointState;
 use node_logic::hybrid_force::{ForceAnswer, ForceRequest, ForceState};
 use node_logic::kinematic_controller::{CartesianSample, JointSample};
 use suite_ros::convert::{
-    by_joint_name, frame_from_pose, plausible, quaternion_to_msg, rotation_from_msg, twist_to_array,
+    by_joint_name, frame_from_pose, plausible, pose_from_frame, quaternion_to_msg, rotation_from_msg, twist_to_array,
 };
 
 /// Measured positions in joint order, inside the limits up to the plausibility margin.
@@ -88,5 +88,6 @@ pub fn force_status(a: &ForceAnswer, stamp: manipulator_msgs::builtin_interfaces
         reason: a.reason.clone(),
         frame_orientation: quaternion_to_msg(&a.selection.frame),
         position_axes: a.selection.axes.to_vec(),
+        reference_pose: a.reference.as_ref().map(pose_from_frame).unwrap_or_default(),
     }
 }

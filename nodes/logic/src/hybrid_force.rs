@@ -81,6 +81,8 @@ pub struct ForceAnswer {
     pub reason: String,
     /// The running (or last) goal's task frame and selection.
     pub selection: Selection,
+    /// The pose the goal holds the tool to, force axes included (`None` before `apply` ran).
+    pub reference: Option<Frame>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,6 +114,8 @@ pub struct HybridForce {
     exerted: [f64; 6],
     error: f64,
     last_feedback: f64,
+    /// The reference pose of the last `apply` of this goal.
+    reference: Option<Frame>,
     answers: Vec<ForceAnswer>,
 }
 
@@ -130,6 +134,7 @@ impl HybridForce {
             exerted: [0.0; 6],
             error: 0.0,
             last_feedback: f64::NEG_INFINITY,
+            reference: None,
             answers: Vec::new(),
         }
     }
@@ -155,8 +160,8 @@ impl HybridForce {
 
     fn answer(&mut self, now: f64, stamp: Stamp, state: ForceState, reason: String) {
         self.last_feedback = now;
-        let (exerted, force_error, selection) = (self.exerted, self.error, self.selection);
-        self.answers.push(ForceAnswer { stamp, state, exerted, force_error, reason, selection });
+        let (exerted, force_error, selection, reference) = (self.exerted, self.error, self.selection, self.reference);
+        self.answers.push(ForceAnswer { stamp, state, exerted, force_error, reason, selection, reference });
     }
 
     /// Why a setpoint cannot be taken for `axes`, if it cannot.
@@ -207,6 +212,7 @@ impl HybridForce {
                 self.setpoint = req.wrench;
                 self.stamp = req.stamp;
                 self.origin = selection.frame.transpose() * tip.pos;
+                self.reference = None;
                 self.offset.fill(0.0);
                 self.rate.fill(0.0);
                 self.integral.fill(0.0);
@@ -373,6 +379,7 @@ impl HybridForce {
         reference.pose.pos = r * pos;
         let v = r * vel;
         t[..3].copy_from_slice(v.as_slice());
+        self.reference = Some(reference.pose);
     }
 }
 

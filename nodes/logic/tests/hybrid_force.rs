@@ -209,3 +209,33 @@ fn every_wrench_sample_is_wanted_while_a_force_goal_runs_and_for_a_while_after()
         rig.step(None, None);
     }
 }
+
+/// In contact, each answer carries the pose the goal holds the tool to: the commanded pose at
+/// rest before the goal across the force axis and in orientation (what a slide starts from),
+/// the force loop's position along it.
+#[test]
+fn the_answers_carry_the_held_pose_with_the_force_loops_depth() {
+    let mut rig = Rig::new(pid_voltage, Some(K_TABLE));
+    for _ in 0..100 {
+        rig.step(None, None);
+    }
+    let commanded = tip(&rig.model, &rig.command.as_ref().unwrap().position);
+    rig.step(None, Some(press_down(10.0)));
+    while rig.t < 2.0 {
+        rig.step(None, None);
+    }
+    let (_, last) = rig.answers.last().unwrap();
+    assert_eq!(last.state, ForceState::InContact);
+    let held = last.reference.expect("no reference pose once the goal was applied");
+    let turned = nalgebra::UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+        commanded.rot.transpose() * held.rot,
+    ));
+    let across = (held.pos.xy() - commanded.pos.xy()).norm();
+    let depth = commanded.pos.z - held.pos.z;
+    println!(
+        "held pose: {:.2e} rad, {across:.2e} m across the force axis from the commanded one, {depth:.5} m lower",
+        turned.angle()
+    );
+    assert!(turned.angle() < 1e-9 && across < 1e-9, "held {held:?}, commanded {commanded:?}");
+    assert!(depth > GAP, "the force loop's position {depth} m below the start, the table {GAP} m");
+}

@@ -1,6 +1,7 @@
 //! `send_goal press`: a hybrid force/position goal (manipulator_msgs/ForceGoal to
 //! kinematic_controller), then, in contact, the slide along the position-controlled axes as a
-//! pose goal for trajectory_generator, planned from the measured pose.
+//! pose goal for trajectory_generator: from the pose the controller holds (its force_status), so
+//! that the slide keeps the commanded orientation, not the servo's tilt under the load.
 
 use std::time::{Duration, Instant};
 
@@ -12,7 +13,7 @@ use manipulator_msgs::manipulator_msgs::{ForceGoal, ForceStatus, Goal, GoalStatu
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use nalgebra::{Matrix3, Vector3};
-use suite_ros::convert::{by_joint_name, pose_from_frame, quaternion_to_msg};
+use suite_ros::convert::{by_joint_name, frame_from_pose, pose_from_frame, quaternion_to_msg};
 use suite_ros::node::{goal_qos, reliable_qos, stream_qos, take_all, SuiteNode};
 
 use crate::record::Recorder;
@@ -123,6 +124,7 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
     let mut outcome: Option<(i32, String)> = None;
     let mut contact_after = 0.0;
     let mut last_force = 0.0;
+    let mut held = None;
     node.run_at(200.0, |tick| {
         let now = tick.instant;
         states.clear();
@@ -138,6 +140,7 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
         for s in statuses.iter().filter(|s| s.goal_stamp == stamp) {
             let w = &s.wrench.force;
             last_force = p.axis.map_or(0.0, |(i, sign)| [w.x, w.y, w.z][i] * sign);
+            held = frame_from_pose(&s.reference_pose).ok().or(held);
             match s.state {
                 ForceStatus::IN_CONTACT if matches!(phase, Phase::Seeking) => {
                     contact_after = now.duration_since(t0).as_secs_f64();
@@ -162,8 +165,11 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
                     outcome = Some((0, format!("pressing {last_force:.3} N, in contact after {contact_after:.3} s")));
                 }
                 (Some(d), Some(q)) => {
-                    forward_kinematics(model, &mut kin, q);
-                    let mut target = kin.tip;
+                    // A controller that sends no reference pose: the measured one.
+                    let mut target = held.unwrap_or_else(|| {
+                        forward_kinematics(model, &mut kin, q);
+                        kin.tip
+                    });
                     target.pos += Vector3::new(d[0], d[1], d[2]);
                     let gs = Time::now();
                     let g = Goal {
