@@ -798,3 +798,90 @@ fn record_without_joint_states_names_the_missing_state() {
     let gen_log = std::fs::read_to_string(log_dir().join("record_no_states-trajectory_generator.log")).unwrap();
     assert!(!gen_log.contains("goal 1"), "a goal reached the generator: {gen_log}");
 }
+
+/// The planar 3R's tip from its joints (L = 1.0, 1.0, 0.3 m, robots/planar3r*.urdf), written
+/// out here rather than taken from the core under test.
+fn planar3r_tip(q: &[f64]) -> (f64, f64) {
+    let (a1, a2, a3) = (q[0], q[0] + q[1], q[0] + q[1] + q[2]);
+    (a1.cos() + a2.cos() + 0.3 * a3.cos(), a1.sin() + a2.sin() + 0.3 * a3.sin())
+}
+
+/// The position limits of a URDF file, read from its `<limit lower= upper=>` elements as text.
+fn urdf_position_limits(path: &str) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(root().join(path)).unwrap();
+    let attr = |s: &str, name: &str| -> f64 {
+        let at = s.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+        s[at..at + s[at..].find('"').unwrap()].parse().unwrap()
+    };
+    text.split("<limit ").skip(1).map(|s| (attr(s, "lower"), attr(s, "upper"))).collect()
+}
+
+#[test]
+fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
+    // The planar 3R with ±2.6 rad limits (config/scenarios/planar3r_joint_limits.yaml). The line
+    // from the start (1.685, 1.390) to (-1.587, -0.435) passes 0.4 m from the base: the fold
+    // needs q2 past 2.6 rad unless q3 takes its share, which the null space gives it. Measured
+    // (6 runs, issue 32 item 4): q2 past its limit by 0.27-0.31 mrad (3.7 mrad when q* braked
+    // at the motors' full acceleration), the tip 0.15-0.16 mm off its line (once 0.30), 0.6-2.4
+    // µm from the goal at the end; 4 joint-limit statuses.
+    use manipulator_msgs::manipulator_msgs::NodeStatus;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (config, domain) = ("config/scenarios/planar3r_joint_limits.yaml", 143);
+    let limits = urdf_position_limits("robots/planar3r_limited.urdf");
+    assert_eq!(limits, vec![(-2.6, 2.6); 3]);
+    let suite = Suite::start("joint_limit", config, domain, &[]);
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let (_, codes, h) = recorder(domain, "controller_status", None, stop.clone());
+    let (csv, csv_far) = (record_path("joint_limit"), record_path("joint_limit_far"));
+    let goal = (-1.587, -0.435);
+    let run = suite.send_goal(&["pose", "-1.587", "-0.435", "0", "--record", &csv]);
+    let far = suite.send_goal(&["pose", "-2.2", "-0.3", "0", "--record", &csv_far]);
+    stop.store(true, Ordering::SeqCst);
+    let _ = h.join();
+    drop(suite);
+    assert_eq!(run.code, 0, "{run:?}");
+    let rec = Recording::read(std::path::Path::new(&csv));
+    let cols: Vec<usize> = (1..=3).map(|j| rec.col(&format!("q_joint{j}"))).collect();
+    let q: Vec<Vec<f64>> = rec.rows.iter().map(|r| cols.iter().map(|&c| r[c]).collect()).collect();
+    let past = q
+        .iter()
+        .flat_map(|q| q.iter().zip(&limits).map(|(v, (lo, hi))| (v - hi).max(lo - v)))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let (p0, p1) = (planar3r_tip(&q[0]), planar3r_tip(q.last().unwrap()));
+    let (dx, dy) = (goal.0 - p0.0, goal.1 - p0.1);
+    let off_line = q
+        .iter()
+        .map(|q| {
+            let p = planar3r_tip(q);
+            ((p.0 - p0.0) * dy - (p.1 - p0.1) * dx).abs() / dx.hypot(dy)
+        })
+        .fold(0.0, f64::max);
+    let end_error = (p1.0 - goal.0).hypot(p1.1 - goal.1);
+    let codes = codes.lock().unwrap();
+    let at_limit = codes.iter().filter(|c| c.1 == NodeStatus::JOINT_LIMIT).count();
+    println!(
+        "{} | largest q2 {:.5} rad: {:.3} mrad past its limit; tip {:.3} mm off its line, {:.4} mm from the goal at the end; {at_limit} joint-limit statuses",
+        run.stdout.trim(),
+        q.iter().map(|q| q[1]).fold(f64::NEG_INFINITY, f64::max),
+        past * 1e3,
+        off_line * 1e3,
+        end_error * 1e3
+    );
+    assert!(past > -1e-3, "no joint came within 1 mrad of its limit ({past} rad): the scenario tests nothing");
+    assert!(past < 1e-3, "a joint {:.3} mrad past its limit", past * 1e3);
+    assert!(at_limit > 0, "controller_status never said joint limit: {:?}", &codes[..codes.len().min(20)]);
+    assert!(off_line < 0.5e-3, "the tip left its line by {:.3} mm", off_line * 1e3);
+    assert!(end_error < 1e-5, "the tip ended {:.4} mm from the goal", end_error * 1e3);
+
+    // A goal no configuration inside the limits reaches: refused with the reason, nothing moves.
+    assert_eq!(far.code, 1, "{far:?}");
+    assert!(far.stdout.contains("not reachable with every joint inside its limits"), "{far:?}");
+    let rec_far = Recording::read(std::path::Path::new(&csv_far));
+    let first = &rec_far.rows[0];
+    let moved =
+        rec_far.rows.iter().flat_map(|r| cols.iter().map(move |&c| (r[c] - first[c]).abs())).fold(0.0, f64::max);
+    println!("{} | moved {moved:.2e} rad", far.stdout.trim());
+    // Measured 3-13 nrad: the first goal's last settling (the CSV's resolution is 1 nrad).
+    assert!(moved < 1e-7, "the refused goal moved a joint by {moved} rad");
+}

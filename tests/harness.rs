@@ -124,7 +124,9 @@ impl Suite {
             }
             None => Command::new(bin(n)),
         };
-        cmd.arg("--ros-args")
+        // From the repository's root, where a configuration's relative paths start (urdf_file).
+        cmd.current_dir(root())
+            .arg("--ros-args")
             .arg("--params-file")
             .arg(&self.config)
             .args(&self.extra)
@@ -186,6 +188,7 @@ impl Suite {
             .arg("--ros-args")
             .arg("--params-file")
             .arg(&self.config)
+            .current_dir(root())
             .env("ROS_DOMAIN_ID", self.domain.to_string());
         std::thread::spawn(move || cmd.output().unwrap())
     }
@@ -200,6 +203,7 @@ impl Suite {
             .arg("--ros-args")
             .arg("--params-file")
             .arg(&self.config)
+            .current_dir(root())
             .env("ROS_DOMAIN_ID", self.domain.to_string());
         std::thread::spawn(move || cmd.output().unwrap())
     }
@@ -218,6 +222,7 @@ impl Suite {
             .arg("--params-file")
             .arg(&self.config)
             .args(ros_extra)
+            .current_dir(root())
             .envs(self.env.iter().map(|(k, v)| (k, v)))
             .env("ROS_DOMAIN_ID", self.domain.to_string())
             .output()

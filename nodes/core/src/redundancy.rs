@@ -106,6 +106,9 @@ pub struct ResolverConfig {
     pub limit_position: bool,
     /// Per joint |q̈*| bound (rad/s² or m/s²) on the change of dq* between steps; empty: none.
     pub max_acceleration: Vec<f64>,
+    /// The share of `max_acceleration` that brakes q* before a position limit, in (0, 1]: the
+    /// rest is the servo's headroom, so that the arm itself stops at the limit, not past it.
+    pub limit_braking_share: f64,
     pub singularity: SingularityScaling,
 }
 
@@ -120,6 +123,7 @@ impl ResolverConfig {
             limit_velocity: true,
             limit_position: true,
             max_acceleration: Vec::new(),
+            limit_braking_share: 1.0,
             singularity: SingularityScaling::OFF,
         }
     }
@@ -275,6 +279,9 @@ impl RedundancyResolver {
                 "finite and > 0, or empty",
                 &g.max_acceleration,
             ));
+        }
+        if !(g.limit_braking_share > 0.0 && g.limit_braking_share <= 1.0) {
+            return Err(ConfigError::range("limit_braking_share", "in (0, 1]", g.limit_braking_share));
         }
         if g.singularity.lower > 0.0 && g.singularity.hard >= g.singularity.lower {
             return Err(ConfigError::range(
@@ -731,7 +738,7 @@ impl RedundancyResolver {
             if cfg.limit_position {
                 let (up, down) = ((j.upper - q[i]).max(0.0), (q[i] - j.lower).max(0.0));
                 let (mut ph, mut pl) = (up / dt, -down / dt);
-                if let Some(a) = acc {
+                if let Some(a) = acc.map(|a| a * cfg.limit_braking_share) {
                     ph = ph.min((2.0 * a * up).sqrt());
                     pl = pl.max(-(2.0 * a * down).sqrt());
                 }

@@ -51,6 +51,8 @@ suite_ros::parameters! {
         limit_velocity: Live<bool> = true, "limit_velocity";
         /// Bound on the change of dq* per second (rad/s²), tightened to what the motors keep; 0 for every joint: the motors' bound only (none without motors).
         max_joint_acceleration: PerJoint = 50.0, "max_joint_acceleration", ">= 0 (rad/s²)", |v| v >= 0.0;
+        /// The share of that bound that brakes q* before a position limit; the rest is the servo's headroom, so that the measured joint stops at the limit, not past it.
+        limit_braking_share: Live<f64> = 0.25, "limit_braking_share", "in (0, 1]", |v| v > 0.0 && v <= 1.0;
         /// Yoshikawa w below which the reference is slowed near a singularity (unless the motion raises w); 0: off.
         singularity_lower: Live<f64> = 0.0, "singularity.lower", ">= 0", |v| v >= 0.0;
         /// w at which the reference halts (below singularity.lower).
@@ -110,6 +112,7 @@ pub fn apply_live(p: &ControllerParameters, logic: &mut KinematicController) {
     r.regularisation = Regularisation { delta0: p.delta0.0, w0: p.w0.0 };
     r.criterion = CriterionGains { manipulability: p.manipulability.0, joint_limits: p.joint_limits.0 };
     r.limit_velocity = p.limit_velocity.0;
+    r.limit_braking_share = p.limit_braking_share.0;
     if p.singularity_lower.0 == 0.0 || p.singularity_hard.0 < p.singularity_lower.0 {
         r.singularity = SingularityScaling { lower: p.singularity_lower.0, hard: p.singularity_hard.0 };
     } else {
@@ -204,6 +207,7 @@ impl ControllerParameters {
         let acc: Vec<f64> =
             acc.iter().enumerate().map(|(i, &a)| limits.get(i).map_or(a, |l| a.min(l.acceleration))).collect();
         c.max_acceleration = if acc.iter().all(|a| a.is_finite()) { acc } else { Vec::new() };
+        c.limit_braking_share = self.limit_braking_share.0;
         if !self.joint_target.is_empty() {
             if self.joint_target.len() != n {
                 return Err(ParamError(format!(
