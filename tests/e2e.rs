@@ -885,3 +885,76 @@ fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     // Measured 3-13 nrad: the first goal's last settling (the CSV's resolution is 1 nrad).
     assert!(moved < 1e-7, "the refused goal moved a joint by {moved} rad");
 }
+
+/// Jogs `config`'s arm with `twist` (linear x y z, angular x y z) at 50 Hz for `seconds`; the
+/// joint_states and controller_status recorded meanwhile.
+fn jog_recorded(tag: &str, config: &str, domain: u16, twist: [f64; 6], seconds: f64) -> (Samples, StatusCodes) {
+    use manipulator_msgs::geometry_msgs::{Twist, Vector3};
+    use manipulator_msgs::RosMessage;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let suite = Suite::start(tag, config, domain, &[]);
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let (states, codes, h) = recorder(domain, "controller_status", None, stop.clone());
+    let (_c, mut node) = probe_node(domain, "jog_probe");
+    let qos = ros2_client::QosProfile::publisher_default();
+    let t_cmd = node.create_topic(&ros2_client::Name::new("/", "cmd_vel").unwrap(), Twist::type_name(), &qos).unwrap();
+    let pb = node.create_publisher::<Twist>(&t_cmd, None).unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let v = |a: &[f64]| Vector3 { x: a[0], y: a[1], z: a[2] };
+    let t0 = Instant::now();
+    while t0.elapsed().as_secs_f64() < seconds {
+        let _ = pb.publish(Twist { linear: v(&twist[..3]), angular: v(&twist[3..]) });
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    stop.store(true, Ordering::SeqCst);
+    let _ = h.join();
+    drop(suite);
+    (states, codes)
+}
+
+#[test]
+fn jogging_the_spatial_arms_into_a_joint_limit_stops_them_there() {
+    // Rotating the tool about the base's z at 1 rad/s for 8 s: the VP6242 (6-D task, no
+    // redundancy) turns joint 6 to its limit at -2π; the Panda spreads the turn over its joints
+    // (criterion.joint_limits) until joints 2 and 7 stand at theirs. Measured (issue 32 item 4):
+    // 0.56-0.61 mrad past the limit (5 runs); the tip's position held within 0.29 mm (Panda) and
+    // 0.021 mm (VP6242) while the tool turned.
+    use manipulator_msgs::manipulator_msgs::NodeStatus;
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    for (robot, domain, drift_bound) in [("panda", 144u16, 1e-3), ("vp6242", 145, 0.1e-3)] {
+        let limits = urdf_position_limits(&format!("robots/{robot}.urdf"));
+        let twist = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+        let (states, codes) =
+            jog_recorded(&format!("jog_limit_{robot}"), &format!("config/{robot}.yaml"), domain, twist, 8.0);
+        let states = states.lock().unwrap();
+        let (mut past, mut joint) = (f64::NEG_INFINITY, 0);
+        for (_, q, _) in states.iter() {
+            for (i, (v, (lo, hi))) in q.iter().zip(&limits).enumerate() {
+                if (v - hi).max(lo - v) > past {
+                    (past, joint) = ((v - hi).max(lo - v), i + 1);
+                }
+            }
+        }
+        let model = embedded(robot).unwrap();
+        let mut kin = KinematicsData::new(&model);
+        forward_kinematics(&model, &mut kin, &states[0].1);
+        let p0 = kin.tip.pos;
+        let drift = states.iter().fold(0.0f64, |d, (_, q, _)| {
+            forward_kinematics(&model, &mut kin, q);
+            d.max((kin.tip.pos - p0).norm())
+        });
+        let at_limit = codes.lock().unwrap().iter().filter(|c| c.1 == NodeStatus::JOINT_LIMIT).count();
+        let rest = states.last().unwrap().2.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        println!(
+            "{robot}: joint {joint} {:.3} mrad past its limit, tip position within {:.4} mm, {at_limit} joint-limit statuses, at rest {rest:.1e} rad/s",
+            past * 1e3,
+            drift * 1e3
+        );
+        assert!(past > -1e-3, "{robot}: no joint came within 1 mrad of its limit ({past} rad)");
+        assert!(past < 1e-3, "{robot}: joint {joint} {:.3} mrad past its limit", past * 1e3);
+        assert!(at_limit > 0, "{robot}: controller_status never said joint limit");
+        assert!(rest < 1e-6, "{robot}: still moving at {rest} rad/s after the jog");
+        assert!(drift < drift_bound, "{robot}: the tip's position moved {:.3} mm while the tool turned", drift * 1e3);
+    }
+}
