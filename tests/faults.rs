@@ -388,7 +388,10 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
     // 3R to the edge of its workspace (all links nearly aligned, w = 0.03 at the goal). The
     // seed's fold (q2 = 180°) is not a singularity of the 2x3 position Jacobian: joint 3 still
     // moves the tip (w stays above 0.09 there), so it is not one of these cases.
-    type Case<'a> = (&'a str, &'a str, u16, Vec<&'a str>, Vec<&'a str>);
+    // Each case must reach the region the regularisation treats as singular (w below the
+    // config's regularisation.w0), or it drove through nothing: measured min w 3.1e-6, 3.4e-4
+    // and 0.028 against w0 = 0.002, 0.002 and 0.05.
+    type Case<'a> = (&'a str, &'a str, u16, Vec<&'a str>, Vec<&'a str>, f64);
     let cases: [Case; 3] = [
         (
             "sing_wrist",
@@ -396,6 +399,7 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
             75,
             vec!["-p", "initial_positions:=[0.0, 0.3, 1.6, 0.0, 0.3, 0.0]"],
             vec!["pose", "0.354999", "0.0", "0.481658", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"],
+            0.002,
         ),
         (
             "sing_elbow",
@@ -403,6 +407,7 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
             76,
             vec!["-p", "initial_positions:=[0.0, 0.3, 1.0, 0.0, 0.9, 0.0]"],
             vec!["pose", "0.209952", "0.0", "0.687510", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"],
+            0.002,
         ),
         (
             "sing_stretch",
@@ -410,14 +415,16 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
             78,
             vec![],
             vec!["pose", "2.285281", "0.258436", "0", "--duration", "3"],
+            0.05,
         ),
     ];
-    for (tag, config, domain, extra, goal) in cases {
+    for (tag, config, domain, extra, goal, w0) in cases {
         let (speed, line, w_min, codes, run) = drive_through(tag, config, domain, &extra, &goal);
         let near = codes.iter().filter(|&&c| c == NodeStatus::NEAR_SINGULARITY).count();
         println!("{tag}: outcome {}, min w {w_min:.2e}, peak |q̇|/limit {speed:.3}, tip off the line by at most {:.3} mm, {near} of {} controller_status messages near singularity", run.stdout.trim(), line * 1e3, codes.len());
         assert!(speed <= 1.01, "{tag}: a joint exceeded its velocity limit ({speed:.3} of it)");
         assert!(near > 0, "{tag}: controller_status never reported the singularity: {codes:?}");
+        assert!(w_min < w0, "{tag}: min w {w_min:.2e} never went below w0 = {w0}: no singular region was crossed");
         // Measured 0.002, 0.047 and 0.032 mm (README); 0.25 mm is about five times the largest.
         assert!(line < 0.25e-3, "{tag}: tip {:.3} mm off the line (bound 0.25 mm)", line * 1e3);
         assert_eq!(run.code, 0, "{tag}: the goal must be reached, not aborted: {run:?}");
@@ -475,13 +482,16 @@ fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
         let gap = std::fs::read_to_string(log_dir().join(format!("{tag}-joint_servo.log")))
             .unwrap_or_default()
             .lines()
-            .find_map(|l| Some(l.split("longest gap between joint commands ").nth(1)?.split(' ').next()?.to_string()))
-            .unwrap_or_default();
+            .find_map(|l| l.split("longest gap between joint commands ").nth(1)?.split(' ').next()?.parse::<f64>().ok())
+            .unwrap_or(0.0);
         println!(
             "controller paused {paused:.1?} ms; the servo's longest gap between commands {gap} ms; {} | tip within {:.3} mm of the line, fastest joint at {speed:.3} of its URDF speed",
             stdout.trim(),
             line * 1e3
         );
+        // The fault happened: the servo saw a gap at least as long as the pause (measured 17.0
+        // and 42.0 ms for 15 and 40).
+        assert!(gap >= pause_ms as f64, "{pause_ms} ms pauses: the servo's longest gap was {gap} ms");
         assert!(out.status.success(), "{pause_ms} ms pauses: the goal must be reached: {stdout}");
         assert!(
             line < bound,
