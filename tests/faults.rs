@@ -151,6 +151,30 @@ fn every_node_stopped_and_continued_talks_again_and_the_next_goal_is_reached() {
     // The watchdogs that fired while a node was stopped (stale commands, stale states) clear.
     std::thread::sleep(Duration::from_millis(1500));
     suite.assert_alive();
+    // Each node's own status topic talks again (10 Hz each): counted from a new reader made after
+    // the stops, over its first 2 s (measured 17-19 each).
+    let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(suite.domain)).unwrap();
+    let mut probe = ctx
+        .new_node(ros2_client::NodeName::new("/", "status_probe").unwrap(), ros2_client::NodeOptions::new())
+        .unwrap();
+    let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 100 });
+    let topics = ["servo_status", "controller_status", "generator_status", "monitor_status"];
+    let subs: Vec<_> = topics.iter().map(|t| subscribe::<NodeStatus>(&mut probe, t, &qos)).collect();
+    std::thread::sleep(Duration::from_millis(1000));
+    let mut heard = [0usize; 4];
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_millis(1000) {
+        for (n, sub) in heard.iter_mut().zip(&subs) {
+            while let Ok(Some(_)) = sub.take() {
+                *n += 1;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    println!("status messages in 2 s after the stops: {:?}", topics.iter().zip(heard).collect::<Vec<_>>());
+    for (topic, n) in topics.iter().zip(heard) {
+        assert!(n >= 5, "{topic}: {n} messages in 2 s after SIGSTOP/SIGCONT (10 Hz expected)");
+    }
     let target = [0.9, 0.2, -0.3];
     let run = suite.send_goal(&["joints", "0.9", "0.2", "-0.3", "--duration", "1"]);
     std::thread::sleep(Duration::from_millis(300));
