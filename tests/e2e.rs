@@ -601,7 +601,7 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
     use manipulator_core::manipulability::ManipulabilityWorkspace;
     use manipulator_core::task::{TaskKind, TaskSpace};
     use manipulator_msgs::sensor_msgs::JointState;
-    use manipulator_msgs::std_msgs::StringMsg;
+    use manipulator_msgs::std_msgs::{Float64, StringMsg};
     use manipulator_msgs::visualization_msgs::Marker;
     use manipulator_msgs::RosMessage;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -627,10 +627,27 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
         .unwrap();
     let desc = node.create_subscription::<StringMsg>(&t_desc, Some(latched)).unwrap();
     let marks = node.create_subscription::<Marker>(&t_mark, Some(qos.clone())).unwrap();
-    let js = node.create_subscription::<JointState>(&t_js, Some(qos)).unwrap();
+    let js = node.create_subscription::<JointState>(&t_js, Some(qos.clone())).unwrap();
+    let volumes: Vec<_> = ["volume", "force_volume"]
+        .iter()
+        .map(|t| {
+            let topic = node
+                .create_topic(&ros2_client::Name::new("/manipulability", t).unwrap(), Float64::type_name(), &qos)
+                .unwrap();
+            node.create_subscription::<Float64>(&topic, Some(qos.clone())).unwrap()
+        })
+        .collect();
     let (mut urdf, mut marker, mut state) = (None, None, None);
+    let mut volume = [None, None];
     let t = Instant::now();
-    while t.elapsed() < Duration::from_secs(10) && (urdf.is_none() || marker.is_none() || state.is_none()) {
+    while t.elapsed() < Duration::from_secs(10)
+        && (urdf.is_none() || marker.is_none() || state.is_none() || volume.iter().any(|v| v.is_none()))
+    {
+        for (v, sub) in volume.iter_mut().zip(&volumes) {
+            if let Ok(Some((m, _))) = sub.take() {
+                *v = Some(m.data);
+            }
+        }
         if let Ok(Some((m, _))) = desc.take() {
             urdf = Some(m.data);
         }
@@ -675,6 +692,21 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
     // The arm rests at its start (the servo holds it to about 1e-6 rad), so the two agree to that.
     // Measured 4.1e-16 and 0 (the same formula on the same sample, rounding apart): 2e-15.
     assert!(worst < 2e-15 && centre < 2e-15, "marker {worst}, centre {centre}");
+    // The two ellipsoids' volumes (seed 000 §5.2) for the monitor's task, the full pose (m = 6):
+    // c(6)·w and c(6)/w, c(6) = π³/6, with w = sqrt(det(J·Jᵀ)) of the 6×6 Jacobian here.
+    let j = &kin.jacobian;
+    let w = (j * j.transpose()).determinant().sqrt();
+    let c6 = std::f64::consts::PI.powi(3) / 6.0;
+    let (vel, force) =
+        (volume[0].expect("no manipulability/volume"), volume[1].expect("no manipulability/force_volume"));
+    let rel = ((vel - c6 * w).abs() / (c6 * w)).max((force - c6 / w).abs() / (c6 / w));
+    println!(
+        "volumes: velocity {vel:.6e} (c(6)·w = {:.6e}), force {force:.6e} (c(6)/w = {:.6e}), relative {rel:.1e}",
+        c6 * w,
+        c6 / w
+    );
+    // Measured 4.4e-16 and 1.2e-15 (the same sample, rounding apart).
+    assert!(rel < 1e-14, "volumes {vel}, {force}: {rel:.1e} off");
 }
 
 #[test]

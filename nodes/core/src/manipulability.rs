@@ -21,6 +21,8 @@ pub struct Measures {
     pub geometric_mean: f64,
     /// Ellipsoid volume c(m)·w.
     pub volume: f64,
+    /// Volume c(m)/w of the force ellipsoid Fᵀ·J·Jᵀ·F ≤ 1 (axes σi⁻¹·Ui; infinite at a singularity).
+    pub force_volume: f64,
 }
 
 /// c(m) of the ellipsoid volume Vol = c(m)·w: the volume of the unit ball in m dimensions,
@@ -120,6 +122,7 @@ impl ManipulabilityWorkspace {
             sigma_min: smin,
             geometric_mean: w.powf(1.0 / m as f64),
             volume: ellipsoid_volume_constant(m) * w,
+            force_volume: ellipsoid_volume_constant(m) / w,
         }
     }
 

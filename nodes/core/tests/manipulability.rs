@@ -130,6 +130,10 @@ fn measures_and_ellipsoid_axes_come_from_the_svd() {
             assert!((meas.sigma_ratio - s[m - 1] / s[0]).abs() < 1e-14);
             assert!((meas.geometric_mean - meas.w.powf(1.0 / m as f64)).abs() < 1e-14);
             assert!((meas.volume - ellipsoid_volume_constant(m) * meas.w).abs() < 1e-14);
+            // The force ellipsoid Fᵀ·(J·Jᵀ)·F ≤ 1 has the volume c(m)/sqrt(det(J·Jᵀ)) (the seed's
+            // c(m)/w), from the determinant here, not the SVD.
+            let force = ellipsoid_volume_constant(m) / det.sqrt();
+            assert!((meas.force_volume - force).abs() <= 1e-9 * force, "{name}: force volume");
             // Axis σi Ui: J Jᵀ (σi Ui) = σi² (σi Ui), and the axes are mutually orthogonal.
             let jjt = &j * j.transpose();
             let axes: Vec<DMatrix<f64>> = (0..m).map(|i| DMatrix::from_iterator(m, 1, ws.velocity_axis(i))).collect();

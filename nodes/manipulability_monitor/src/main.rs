@@ -41,8 +41,14 @@ fn main() {
     let js_sub = node
         .subscription_sampled::<JointState>("joint_states", stream_qos(), declared.state_sample_period)
         .unwrap_or_else(|e| fail(e));
-    let topics =
-        ["manipulability", "manipulability/sigma_ratio", "manipulability/sigma_min", "manipulability/geometric_mean"];
+    let topics = [
+        "manipulability",
+        "manipulability/sigma_ratio",
+        "manipulability/sigma_min",
+        "manipulability/geometric_mean",
+        "manipulability/volume",
+        "manipulability/force_volume",
+    ];
     // Sent only while read: unread, the five streams were most of an idle monitor's CPU (its
     // DDS thread woke 500 times a second for them).
     let mut pubs: Vec<_> = topics
@@ -73,7 +79,9 @@ fn main() {
         }
         if let Some(m) = out.measured {
             let v = &m.measures;
-            for (pb, v) in pubs.iter_mut().zip([v.w, v.sigma_ratio, v.sigma_min, v.geometric_mean]) {
+            for (pb, v) in
+                pubs.iter_mut().zip([v.w, v.sigma_ratio, v.sigma_min, v.geometric_mean, v.volume, v.force_volume])
+            {
                 pb.publish(&node, || Float64 { data: v });
             }
             marker_pub.publish(&node, || messages::ellipsoid_marker(&m, &model.base_link, tick.stamp));
