@@ -7,7 +7,10 @@ and adversarial messages at about FUZZ_RATE (default 4000) per second on /goal, 
 Goals are identified by a unique header stamp. Checks: no process dies; every goal message that
 decodes gets exactly one final answer on /goal_status, every bad one "rejected" with a reason and
 every well-formed one not rejected; the servo's /joint_states stay inside the URDF limits and
-keep coming; after the flood a well-formed goal is reached. The flood starts once a probe goal
+keep coming; after the flood a well-formed goal is reached. Before the flood, with the arm at
+rest, AT_REST_MESSAGES of only what must move nothing (malformed states, non-finite twists,
+undecodable bytes, bad goals, states 6 mrad past a limit): the servo's q and the controller's q*
+on /joint_command unchanged (1e-9), every bad goal rejected. The flood starts once a probe goal
 is reached (the generator rejects goals until it has heard the controller); on a failure of that
 or of a well-formed goal, the suite log's start and status lines are printed. Prints the counts."""
 import math, os, random, re, sys, time
@@ -20,11 +23,12 @@ from cyclonedds.topic import Topic
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from peer_suite import reliable, running_suite  # noqa: E402
-from ros_types import Goal, GoalGarbage, GoalStatus, Header, JointState, Point, Pose, PoseStamped, Quaternion, Time, Twist, Vector3  # noqa: E402
+from ros_types import Goal, GoalGarbage, GoalStatus, Header, JointReference, JointState, Point, Pose, PoseStamped, Quaternion, Time, Twist, Vector3  # noqa: E402
 
 DOMAIN = int(os.environ.get("FUZZ_DOMAIN", "71"))
 TOTAL = int(os.environ.get("FUZZ_MESSAGES", "12000"))
 RATE = float(os.environ.get("FUZZ_RATE", "4000"))
+AT_REST = int(os.environ.get("AT_REST_MESSAGES", "4000"))
 JOINTS = ["joint1", "joint2", "joint3"]
 LIMIT = 6.283185307  # robots/planar3r.urdf, every joint
 L = (1.0, 1.0, 0.3)
@@ -209,6 +213,68 @@ def show_log(log_path):
     print("suite log, its start and status lines:\n  " + "  ".join(lines[:40]), flush=True)
 
 
+def at_rest(writers, status, arm, commands):
+    """Noise and bad goals only, the arm at rest: nothing may move, every bad goal is rejected."""
+    fz = Fuzzer(seed=int(os.environ.get("FUZZ_SEED", "5")) + 1000)
+    time.sleep(0.5)
+    q0 = [m for m in arm.take(N=100_000) if m.header.frame_id != "fuzz"]
+    c0 = commands.take(N=100_000)
+    if not q0 or not c0:
+        check("at rest: the servo's joint_states and the controller's joint_command heard", False, f"{len(q0)} states, {len(c0)} commands")
+        return
+    q_ref, c_ref = list(q0[-1].position), list(c0[-1].position)
+    sent, bad = Counter(), {}
+    q_moved = c_moved = 0.0
+    n_q = n_c = 0
+    t0, i = time.time(), 0
+    while i < AT_REST:
+        key, msg, kind = fz.message(2_000_000 + i)
+        if kind == "good":
+            continue  # at rest: nothing that should move
+        if kind.startswith("noise:state") and fz.r.random() < 0.2:
+            # A well-formed state 6 mrad past a limit: past the plausibility margin (5 mrad).
+            q = list(q_ref)
+            q[fz.r.randrange(3)] = fz.r.choice([1, -1]) * (LIMIT + 0.006)
+            msg = JointState(header=Header(stamp=msg.header.stamp, frame_id="fuzz"), name=JOINTS, position=q, velocity=[], effort=[])
+            kind = "noise:state 6 mrad past a limit"
+        writers[key].write(msg)
+        sent[kind.split(" ")[0] if kind.startswith("bad") else kind] += 1
+        if kind.startswith("bad"):
+            bad[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = kind
+        i += 1
+        if i % 200 == 0:
+            for m in arm.take(N=100_000):
+                if m.header.frame_id != "fuzz":
+                    n_q += 1
+                    q_moved = max(q_moved, max(abs(a - b) for a, b in zip(m.position, q_ref)))
+            for m in commands.take(N=100_000):
+                n_c += 1
+                c_moved = max(c_moved, max(abs(a - b) for a, b in zip(m.position, c_ref)))
+        lag = t0 + i / RATE - time.time()
+        if lag > 0:
+            time.sleep(lag)
+    answers, end = {}, time.time() + 10
+    while time.time() < end and not all(k in answers for k in bad):
+        for st in status.take(N=100_000):
+            if st.state in FINAL:
+                answers[(st.goal_stamp.sec, st.goal_stamp.nanosec)] = st.state
+        time.sleep(0.05)
+    for m in arm.take(N=100_000):
+        if m.header.frame_id != "fuzz":
+            n_q += 1
+            q_moved = max(q_moved, max(abs(a - b) for a, b in zip(m.position, q_ref)))
+    for m in commands.take(N=100_000):
+        n_c += 1
+        c_moved = max(c_moved, max(abs(a - b) for a, b in zip(m.position, c_ref)))
+    print(f"at rest: sent {AT_REST} in {time.time() - t0:.1f} s:", ", ".join(f"{k} {n}" for k, n in sorted(sent.items())), flush=True)
+    check("at rest: the servo's q unchanged under noise and bad goals", n_q > 500 and q_moved <= 1e-9,
+          f"{n_q} joint_states, largest change {q_moved:.1e} rad (bound 1e-9)")
+    check("at rest: the controller's q* unchanged", n_c > 50 and c_moved <= 1e-9,
+          f"{n_c} joint_command messages, largest change {c_moved:.1e} rad (bound 1e-9)")
+    rejected = sum(1 for k in bad if answers.get(k) == 5)
+    check("at rest: every bad goal rejected", rejected == len(bad), f"{rejected} of {len(bad)}")
+
+
 def main():
     with running_suite(DOMAIN, "fuzz_peer_suite.log") as (suite, log_path):
         run(suite, log_path)
@@ -267,6 +333,8 @@ def run(suite, log_path):
         show_log(log_path)
         return
     time.sleep(0.2)
+    status.take(N=100_000)
+    at_rest(writers, status, arm, DataReader(dp, Topic(dp, "rt/joint_command", JointReference), qos=qos))
     status.take(N=100_000)
 
     fz = Fuzzer(seed=int(os.environ.get("FUZZ_SEED", "5")))

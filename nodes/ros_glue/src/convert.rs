@@ -139,6 +139,30 @@ pub fn frame_wrench(
 mod tests {
     use super::*;
 
+    /// The plausibility margin (issue 32 item 7): 4 mrad past a limit is a measurement, 6 mrad a
+    /// fault, on either side of every joint of every embedded robot; NaN never.
+    #[test]
+    fn a_measurement_past_a_limit_is_plausible_within_the_margin_only() {
+        for (name, ..) in manipulator_core::robots::ROBOTS {
+            let model = manipulator_core::robots::embedded(name).unwrap();
+            let mid: Vec<f64> = model.joints.iter().map(|j| 0.5 * (j.lower + j.upper)).collect();
+            assert!(plausible(&model, mid.clone()).is_ok(), "{name}: the middle of the ranges");
+            for (i, j) in model.joints.iter().enumerate() {
+                for (at, ok) in [
+                    (j.upper + 0.004, true),
+                    (j.upper + 0.006, false),
+                    (j.lower - 0.004, true),
+                    (j.lower - 0.006, false),
+                    (f64::NAN, false),
+                ] {
+                    let mut q = mid.clone();
+                    q[i] = at;
+                    assert_eq!(plausible(&model, q).is_ok(), ok, "{name} joint {i} at {at}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn quaternion_validation_and_round_trip() {
         let r = manipulator_core::kinematics::axis_angle_matrix(&nalgebra::Vector3::new(0.0, 0.6, 0.8), 1.1);
