@@ -494,65 +494,76 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
     );
 }
 
-#[test]
-#[allow(clippy::approx_constant)] // the goal orientation as the fk tool printed it (6 digits)
-fn controller_can_feed_a_ros2_control_forward_position_controller() {
+/// The generator and the controller with `output`, and in place of a ros2_control stack a
+/// stand-in driver in this test: an ideal position (forward_position, joint_trajectory: the
+/// point's positions) or velocity interface (forward_velocity: integrated over the driver's own
+/// 1 ms steps) that publishes its joints on joint_states. The vp6242_line scenario's pose is
+/// sent; returns (the driver's final q, commands taken, the first command, send_goal's output).
+fn through_ros2_control(output: &str, domain: u16) -> (Vec<f64>, usize, Option<Vec<f64>>, std::process::Output) {
     use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::std_msgs::Float64MultiArray;
+    use manipulator_msgs::trajectory_msgs::JointTrajectory;
     use manipulator_msgs::RosMessage;
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    // The generator and the controller with output forward_position, and in place of a
-    // ros2_control stack a stand-in driver in this test: an ideal position interface that
-    // takes every command on /forward_position_controller/commands as the joints' position and
-    // publishes it on joint_states. A real goal (the vp6242_line scenario's pose) must be reached
-    // through it, along its straight line.
     let cfg = root().join("config/vp6242.yaml");
-    let domain = "70";
     let spawn = |name: &str, extra: &[&str]| {
-        let log = std::fs::File::create(log_dir().join(format!("forward-{name}.log"))).unwrap();
+        let log = std::fs::File::create(log_dir().join(format!("{output}-{name}.log"))).unwrap();
         std::process::Command::new(bin(name))
             .args(["--ros-args", "--params-file"])
             .arg(&cfg)
             .args(extra)
-            .env("ROS_DOMAIN_ID", domain)
+            .env("ROS_DOMAIN_ID", domain.to_string())
             .stderr(log)
             .spawn()
             .unwrap()
     };
-    let mut ctl = spawn("kinematic_controller", &["-p", "output:=forward_position"]);
+    let mut ctl = spawn("kinematic_controller", &["-p", &format!("output:={output}")]);
     let mut gen = spawn("trajectory_generator", &[]);
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let stop2 = stop.clone();
+    let kind = output.to_string();
     let driver = std::thread::spawn(move || {
-        let (_c, mut node) = probe_node(70, "driver_stand_in");
+        let (_c, mut node) = probe_node(domain, "driver_stand_in");
         let qos = ros2_client::QosProfile::publisher_default();
-        let t_js = node
-            .create_topic(&ros2_client::Name::new("/", "joint_states").unwrap(), JointState::type_name(), &qos)
-            .unwrap();
-        let t_fw = node
-            .create_topic(
-                &ros2_client::Name::new("/forward_position_controller", "commands").unwrap(),
-                Float64MultiArray::type_name(),
-                &qos,
-            )
-            .unwrap();
+        let topic = |ns: &str, name: &str, ty: ros2_client::MessageTypeName| {
+            node.create_topic(&ros2_client::Name::new(ns, name).unwrap(), ty, &qos).unwrap()
+        };
+        let t_js = topic("/", "joint_states", JointState::type_name());
+        let t_fw = topic(&format!("/{kind}_controller"), "commands", Float64MultiArray::type_name());
+        let t_tr = topic("/joint_trajectory_controller", "joint_trajectory", JointTrajectory::type_name());
         let js = node.create_publisher::<JointState>(&t_js, None).unwrap();
-        let sub = node.create_subscription::<Float64MultiArray>(&t_fw, None).unwrap();
+        let forward = node.create_subscription::<Float64MultiArray>(&t_fw, None).unwrap();
+        let trajectory = node.create_subscription::<JointTrajectory>(&t_tr, None).unwrap();
         let names: Vec<String> = (1..=6).map(|i| format!("joint{i}")).collect();
         let mut q = vec![0.0, 0.3, 1.6, 0.0, 0.9, 0.0];
-        let (mut commands, mut first) = (0usize, None);
+        let (mut v, mut commands, mut first) = (vec![0.0; 6], 0usize, None);
+        let mut last = Instant::now();
         while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
-            while let Ok(Some((m, _))) = sub.take() {
-                if m.data.len() == 6 {
-                    first.get_or_insert_with(|| m.data.clone());
-                    q = m.data;
+            let mut take = |data: Vec<f64>| {
+                if data.len() == 6 {
+                    first.get_or_insert_with(|| data.clone());
                     commands += 1;
+                    if kind == "forward_velocity" {
+                        v = data;
+                    } else {
+                        q = data;
+                    }
+                }
+            };
+            while let Ok(Some((m, _))) = forward.take() {
+                take(m.data);
+            }
+            while let Ok(Some((m, _))) = trajectory.take() {
+                if let Some(p) = m.points.into_iter().next() {
+                    take(p.positions);
                 }
             }
+            let dt = last.elapsed().as_secs_f64();
+            last = Instant::now();
+            q.iter_mut().zip(&v).for_each(|(q, v)| *q += v * dt);
             let _ = js.publish(JointState {
                 name: names.clone(),
                 position: q.clone(),
-                velocity: vec![0.0; 6],
+                velocity: v.clone(),
                 ..Default::default()
             });
             std::thread::sleep(Duration::from_millis(1));
@@ -567,7 +578,7 @@ fn controller_can_feed_a_ros2_control_forward_position_controller() {
         .args(goal)
         .args(["--quiet", "--ros-args", "--params-file"])
         .arg(&cfg)
-        .env("ROS_DOMAIN_ID", domain)
+        .env("ROS_DOMAIN_ID", domain.to_string())
         .output()
         .unwrap();
     std::thread::sleep(Duration::from_millis(200));
@@ -577,22 +588,43 @@ fn controller_can_feed_a_ros2_control_forward_position_controller() {
         unsafe { libc::kill(p.id() as i32, libc::SIGTERM) };
         let _ = p.wait();
     }
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    println!("forward_position: {} commands taken; send_goal: {}", commands, stdout.trim());
-    assert_eq!(out.status.code(), Some(0), "goal not reached through the forward_position output: {stdout}");
-    // Before the goal the controller held the measured state (its first command).
-    let first = first.expect("no command on /forward_position_controller/commands");
-    let q0 = [0.0, 0.3, 1.6, 0.0, 0.9, 0.0];
-    assert!(first.iter().zip(q0).all(|(a, b)| (a - b).abs() < 1e-9), "first command {first:?}");
-    // The joints where the last command put them are at the goal (the generator's 1 mm).
-    let model = embedded("vp6242").unwrap();
-    let mut kin = KinematicsData::new(&model);
-    forward_kinematics(&model, &mut kin, &q);
-    let goal = Frame { rot: rpy(3.141593, 0.341593, 3.141593), pos: nalgebra::Vector3::new(0.308478, -0.1, 0.367747) };
-    let (ep, eo) = ((kin.tip.pos - goal.pos).norm(), orientation_error(&goal.rot, &kin.tip.rot).norm());
-    println!("forward_position: final error {:.3} mm, {eo:.2e} rad", ep * 1e3);
-    assert!(ep < 1e-3 && eo < 0.01, "final error {ep} m, {eo} rad");
-    assert!(commands > 1400, "a 1.5 s goal at 1 kHz: {commands} commands");
+    (q, commands, first, out)
+}
+
+#[test]
+#[allow(clippy::approx_constant)] // the goal orientation as the fk tool printed it (6 digits)
+fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // Final errors measured (3 runs): forward_position and joint_trajectory 1-2 µm and 2.9e-9 rad
+    // (the last command is the joints); forward_velocity 6-17 µm and 2.6-5.6 µrad (the driver
+    // integrates the speeds over its own steps, the controller q* over its own).
+    let outputs = [
+        ("forward_position", 70u16, 0.01e-3, 2e-8),
+        ("forward_velocity", 146, 0.1e-3, 3e-5),
+        ("joint_trajectory", 147, 0.01e-3, 2e-8),
+    ];
+    for (output, domain, position_bound, orientation_bound) in outputs {
+        let (q, commands, first, out) = through_ros2_control(output, domain);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        println!("{output}: {commands} commands taken; send_goal: {}", stdout.trim());
+        assert_eq!(out.status.code(), Some(0), "goal not reached through the {output} output: {stdout}");
+        // Before the goal the controller held the measured state: its first command is that
+        // state, or no speed.
+        let first = first.unwrap_or_else(|| panic!("no command on the {output} topic"));
+        let rest = if output == "forward_velocity" { [0.0; 6] } else { [0.0, 0.3, 1.6, 0.0, 0.9, 0.0] };
+        assert!(first.iter().zip(rest).all(|(a, b)| (a - b).abs() < 1e-9), "{output}: first command {first:?}");
+        // The joints where the commands put them are at the goal, judged tighter than the
+        // generator's 1 mm.
+        let model = embedded("vp6242").unwrap();
+        let mut kin = KinematicsData::new(&model);
+        forward_kinematics(&model, &mut kin, &q);
+        let goal =
+            Frame { rot: rpy(3.141593, 0.341593, 3.141593), pos: nalgebra::Vector3::new(0.308478, -0.1, 0.367747) };
+        let (ep, eo) = ((kin.tip.pos - goal.pos).norm(), orientation_error(&goal.rot, &kin.tip.rot).norm());
+        println!("{output}: final error {:.3} mm, {eo:.2e} rad", ep * 1e3);
+        assert!(ep < position_bound && eo < orientation_bound, "{output}: final error {ep} m, {eo} rad");
+        assert!(commands > 1400, "{output}: a 1.5 s goal at 1 kHz: {commands} commands");
+    }
 }
 
 #[test]
