@@ -1022,3 +1022,61 @@ fn jogging_the_spatial_arms_into_a_joint_limit_stops_them_there() {
         assert!(drift < drift_bound, "{robot}: the tip's position moved {:.3} mm while the tool turned", drift * 1e3);
     }
 }
+
+#[test]
+fn ctrl_c_on_send_goal_cancels_the_goal_and_the_arm_comes_to_rest_on_its_line() {
+    // Issue 32 item 8: "Ctrl-C cancels the goal (the arm slows to rest on its path) and waits
+    // for the canceled result". SIGINT to send_goal 1 s into a 4 s line of the planar 3R.
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let suite = Suite::start("ctrl_c", "config/planar3r.yaml", 148, &[]);
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let (arm, _codes, h) = recorder(148, "controller_status", None, stop.clone());
+    std::thread::sleep(Duration::from_millis(1000));
+    let child = Command::new(bin("send_goal"))
+        .args(["pose", "1.2", "1.2", "0", "--duration", "4", "--quiet", "--ros-args", "--params-file"])
+        .arg(root().join("config/planar3r.yaml"))
+        .env("ROS_DOMAIN_ID", "148")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_until_moving(&arm, Duration::from_secs(10));
+    std::thread::sleep(Duration::from_millis(1000));
+    let t_int = epoch().elapsed().as_secs_f64();
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let out = child.wait_with_output().unwrap();
+    let answered = epoch().elapsed().as_secs_f64() - t_int;
+    std::thread::sleep(Duration::from_millis(1500));
+    stop.store(true, Ordering::SeqCst);
+    let _ = h.join();
+    drop(suite);
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    let s = arm.lock().unwrap();
+    let (p0, p1) = (planar3r_tip(&s[0].1), planar3r_tip(&s.last().unwrap().1));
+    let (dx, dy) = (1.2 - p0.0, 1.2 - p0.1);
+    let off_line = s
+        .iter()
+        .map(|(_, q, _)| {
+            let p = planar3r_tip(q);
+            ((p.0 - p0.0) * dy - (p.1 - p0.1) * dx).abs() / dx.hypot(dy)
+        })
+        .fold(0.0, f64::max);
+    let short = (p1.0 - 1.2).hypot(p1.1 - 1.2);
+    let at_int = s.iter().find(|x| x.0 >= t_int).map(speed).unwrap_or(0.0);
+    let rest = speed(s.last().unwrap());
+    println!(
+        "send_goal after SIGINT ({answered:.2} s, exit {:?}): {} | joints at {at_int:.3} rad/s then, at rest {rest:.1e} rad/s; tip {:.1} mm short of the goal, {:.3} mm off its line",
+        out.status.code(),
+        stdout.trim(),
+        short * 1e3,
+        off_line * 1e3
+    );
+    assert_eq!(out.status.code(), Some(1), "{stdout}");
+    assert!(stdout.contains("canceled"), "{stdout}");
+    assert!(at_int > 0.05, "SIGINT was not sent in motion ({at_int} rad/s)");
+    assert!(rest < 1e-3, "the arm still moves at {rest} rad/s 1.5 s after the cancel");
+    assert!(short > 0.05, "the arm went on to the goal ({} mm short)", short * 1e3);
+    // Measured (4 runs): answered in 0.22-0.23 s, at rest at progress 0.312, 0.005 mm off the line.
+    assert!(off_line < 0.025e-3, "the tip left its line by {:.3} mm while stopping", off_line * 1e3);
+}
