@@ -612,3 +612,54 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
     split.stop_recording();
     split.suite.assert_alive();
 }
+
+#[test]
+fn killed_generator_and_monitor_the_arm_rests_and_restarted_ones_serve_again() {
+    // Issue 32 item 8: the generator's and the monitor's restarts had no test. The generator
+    // killed 1 s into a 3 s line: its Cartesian stream ends, the controller brings q* to rest
+    // (reference_timeout, within its acceleration bound), send_goal hears no end (exit 3 at its
+    // --timeout); a restarted generator serves the next goal. The monitor killed and restarted:
+    // its status topic talks again.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut suite = Suite::start("kill_generator", "config/planar3r.yaml", 149, &[]);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (samples, _, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
+    let (_, monitor_codes, rec_monitor) = recorder(suite.domain, "monitor_status", None, stop.clone());
+    std::thread::sleep(Duration::from_millis(1500));
+    let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3", "--timeout", "4"]);
+    wait_until_moving(&samples, Duration::from_secs(10));
+    std::thread::sleep(Duration::from_millis(1000));
+    let t_kill = samples.lock().unwrap().last().map(|s| s.0).unwrap();
+    suite.signal("trajectory_generator", libc::SIGKILL);
+    let out = goal.join().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    let (speed_at_kill, rest_after) = braked(&samples.lock().unwrap(), t_kill);
+    println!(
+        "generator killed at {speed_at_kill:.3} rad/s: the joints then move at most {rest_after:.2e} rad/s; send_goal: {} (exit {:?})",
+        stdout.trim(),
+        out.status.code()
+    );
+    assert!(speed_at_kill > 0.05, "the kill should happen in motion");
+    // Measured 4.3e-6 to 1.2e-5 rad/s (the settling tail), 3 runs.
+    assert!(rest_after < 1e-4, "the arm should come to rest without its reference: {rest_after} rad/s");
+    assert_eq!(out.status.code(), Some(3), "{stdout}");
+    suite.restart("trajectory_generator");
+    std::thread::sleep(Duration::from_millis(1500));
+    let run = suite.send_goal(&["pose", "1.5", "0.8", "0", "--duration", "1.5"]);
+    println!("restarted generator: {}", run.stdout.trim());
+    assert_eq!(run.code, 0, "a restarted generator serves a new goal: {run:?}");
+
+    suite.signal("manipulability_monitor", libc::SIGKILL);
+    std::thread::sleep(Duration::from_millis(500));
+    let t_restart = epoch().elapsed().as_secs_f64();
+    suite.restart("manipulability_monitor");
+    std::thread::sleep(Duration::from_millis(2000));
+    stop.store(true, Ordering::SeqCst);
+    for h in [rec, rec_monitor] {
+        h.join().unwrap();
+    }
+    let heard = monitor_codes.lock().unwrap().iter().filter(|c| c.0 > t_restart).count();
+    println!("restarted monitor: {heard} monitor_status messages in its first 2 s");
+    assert!(heard >= 5, "the restarted monitor's status: {heard} messages in 2 s (10 Hz expected)");
+    assert!(within_limits(&samples.lock().unwrap()));
+}
