@@ -724,8 +724,9 @@ impl RedundancyResolver {
     }
 
     /// The box every joint's q̇ must stay in this step: its velocity limit, the change the
-    /// acceleration bound allows from the last q̇, and what keeps it inside its position limits
-    /// (this step, and the braking distance v²/2a when an acceleration bound is given).
+    /// acceleration bound allows from the last q̇ (`with_acceleration`), and what keeps it inside
+    /// its position limits (this step, and the braking distance v²/2a whenever an acceleration
+    /// bound is configured).
     fn joint_bounds(&mut self, model: &RobotModel, q: &[f64], dt: f64, with_acceleration: bool) {
         let cfg = &self.config;
         let sns = &mut self.sns;
@@ -738,7 +739,10 @@ impl RedundancyResolver {
             if cfg.limit_position {
                 let (up, down) = ((j.upper - q[i]).max(0.0), (q[i] - j.lower).max(0.0));
                 let (mut ph, mut pl) = (up / dt, -down / dt);
-                if let Some(a) = acc.map(|a| a * cfg.limit_braking_share) {
+                // The braking distance is part of the position limit: it stays when the
+                // acceleration bound is relaxed for a cycle (else q* ran into the limit at speed).
+                let braking = cfg.max_acceleration.get(i).copied();
+                if let Some(a) = braking.map(|a| a * cfg.limit_braking_share) {
                     ph = ph.min((2.0 * a * up).sqrt());
                     pl = pl.max(-(2.0 * a * down).sqrt());
                 }
