@@ -224,8 +224,14 @@ def at_rest(writers, status, arm, commands):
         return
     q_ref, c_ref = list(q0[-1].position), list(c0[-1].position)
     sent, bad = Counter(), {}
-    q_moved = c_moved = 0.0
-    n_q = n_c = 0
+    seen = {"q": [0, 0.0], "c": [0, 0.0]}  # samples and the largest change, servo's q and q*
+
+    def watch():
+        for key, reader, ref in (("q", arm, q_ref), ("c", commands, c_ref)):
+            for m in reader.take(N=100_000):
+                if getattr(m.header, "frame_id", "") != "fuzz":
+                    seen[key][0] += 1
+                    seen[key][1] = max(seen[key][1], max(abs(a - b) for a, b in zip(m.position, ref)))
     t0, i = time.time(), 0
     while i < AT_REST:
         key, msg, kind = fz.message(2_000_000 + i)
@@ -243,13 +249,7 @@ def at_rest(writers, status, arm, commands):
             bad[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = kind
         i += 1
         if i % 200 == 0:
-            for m in arm.take(N=100_000):
-                if m.header.frame_id != "fuzz":
-                    n_q += 1
-                    q_moved = max(q_moved, max(abs(a - b) for a, b in zip(m.position, q_ref)))
-            for m in commands.take(N=100_000):
-                n_c += 1
-                c_moved = max(c_moved, max(abs(a - b) for a, b in zip(m.position, c_ref)))
+            watch()
         lag = t0 + i / RATE - time.time()
         if lag > 0:
             time.sleep(lag)
@@ -259,13 +259,8 @@ def at_rest(writers, status, arm, commands):
             if st.state in FINAL:
                 answers[(st.goal_stamp.sec, st.goal_stamp.nanosec)] = st.state
         time.sleep(0.05)
-    for m in arm.take(N=100_000):
-        if m.header.frame_id != "fuzz":
-            n_q += 1
-            q_moved = max(q_moved, max(abs(a - b) for a, b in zip(m.position, q_ref)))
-    for m in commands.take(N=100_000):
-        n_c += 1
-        c_moved = max(c_moved, max(abs(a - b) for a, b in zip(m.position, c_ref)))
+    watch()
+    n_q, q_moved, n_c, c_moved = seen["q"][0], seen["q"][1], seen["c"][0], seen["c"][1]
     print(f"at rest: sent {AT_REST} in {time.time() - t0:.1f} s:", ", ".join(f"{k} {n}" for k, n in sorted(sent.items())), flush=True)
     check("at rest: the servo's q unchanged under noise and bad goals", n_q > 500 and q_moved <= 1e-9,
           f"{n_q} joint_states, largest change {q_moved:.1e} rad (bound 1e-9)")
