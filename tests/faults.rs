@@ -474,8 +474,9 @@ fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
     //   the stream joint by joint, and whose controller made one step of at most 5 ms from the
     //   stale sample, 0.91–2.66 mm in 6. Bound 0.5 mm.
     // - 40 ms: past the hold the servo brakes along the path, then rejoins with all joints
-    //   together. Measured 0.05–0.35 mm in 12 runs; rejoined joint by joint 1.3–7.5 mm in 5, the
-    //   build before 6.1–7.0 mm in 4. Bound 0.75 mm.
+    //   together. Measured 0.058–0.086 mm in 3 quiet runs, 0.19–0.41 mm beside two busy loops;
+    //   with ages believed only up to 25 ms (the sample that waited in the reader through the
+    //   pause taken as fresh) 0.14–0.29 quiet and 1.346 in a CI run. Bound 0.75 mm.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (pause_ms, domain, bound) in [(15, 110, 0.5e-3), (40, 111, 0.75e-3)] {
         let tag = format!("pause_ctrl_{pause_ms}");

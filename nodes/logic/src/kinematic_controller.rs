@@ -276,9 +276,11 @@ impl KinematicController {
         match input.cartesian {
             Some(Ok(c)) => {
                 // From its stamp: after a pause of this process the first sample taken can be
-                // one that waited in the reader for the whole pause (measured 16 ms): counted
-                // from the take, it pulled q* back by that much of the motion.
-                let age = crate::plausible_age(c.age, MAX_STEP_PERIODS / self.params.rate_hz);
+                // one that waited in the reader for the whole pause: counted from the take, it
+                // pulled q* back by that much of the motion. Believed up to reference_timeout
+                // (past it the sample would be stale): bounded to the 25 ms of a late step, a
+                // 40 ms pause's sample counted as fresh and the tip left its line by 0.3 mm.
+                let age = crate::plausible_age(c.age, self.params.reference_timeout);
                 self.cart = Some((now - age, c));
             }
             Some(Err(e)) => self.log_error(now, &format!("reference/cartesian: {e}")),

@@ -16,7 +16,7 @@ use nalgebra::Vector3;
 use node_logic::trajectory_generator::{GoalRequest, GoalState, GoalTarget};
 
 mod common;
-use common::chain::{dc_motor_plant, planar3r_motor, run_goal, ChainOptions};
+use common::chain::{dc_motor_plant, planar3r_motor, run_goal, ChainOptions, Pauses};
 
 /// The seed's vertical line x = x0 of the obstacle example (the start's tip x).
 const LINE_X: f64 = 1.685086;
@@ -67,7 +67,7 @@ fn obstacle_run(null_space: bool, options: ChainOptions) -> (common::chain::Run,
 fn the_obstacle_example_keeps_the_tip_on_its_line_with_every_joint_within_its_speed() {
     let model = embedded("planar3r").unwrap();
     for stall_every in [None, Some(101), Some(37)] {
-        let options = ChainOptions { controller_stall_every: stall_every, time_limit: 6.0 };
+        let options = ChainOptions { controller_stall_every: stall_every, controller_pauses: None, time_limit: 6.0 };
         for null_space in [true, false] {
             let (run, deviation, inside) = obstacle_run(null_space, options);
             let speed = run.worst_speed_ratio(&model);
@@ -111,7 +111,7 @@ fn a_line_too_fast_for_the_joints_is_slowed_in_time_and_stays_on_its_path() {
         reachability: None,
     };
     let r = RedundancyResolver::new(&model, obstacle_config(false)).unwrap();
-    let options = ChainOptions { controller_stall_every: None, time_limit: 8.0 };
+    let options = ChainOptions { controller_stall_every: None, controller_pauses: None, time_limit: 8.0 };
     let run = run_goal(&model, r, limits, &plant, &deg(OBSTACLE_START_DEG), goal, options);
     let deviation = run.samples.iter().map(|s| (s.tip[0] - LINE_X).abs()).fold(0.0, f64::max);
     let speed = run.worst_speed_ratio(&model);
@@ -134,4 +134,53 @@ fn a_line_too_fast_for_the_joints_is_slowed_in_time_and_stays_on_its_path() {
     // Within the motors' acceleration the servo is almost never at its voltage limit (2
     // samples measured; 180 when the acceleration bound was dropped on every infeasible cycle).
     assert!(saturated < 20, "{saturated} samples at the voltage limit");
+}
+
+/// tests/faults.rs's line of config/planar3r.yaml, (1.2, 1.2) in 1.5 s from the seed's start,
+/// with the controller paused three times for `cycles` cycles from cycle `first`: the largest
+/// distance of the measured tip from the segment between its first and last sample, and the run.
+fn line_with_controller_pauses(cycles: u64, first: u64) -> (f64, common::chain::Run) {
+    let model = embedded("planar3r").unwrap();
+    let plant = dc_motor_plant(3, planar3r_motor());
+    let limits = MotionLimits { max_linear_speed: 1.0, max_linear_acceleration: 3.0, ..Default::default() };
+    let goal = GoalRequest {
+        stamp: (0, 0),
+        tag: 0,
+        target: GoalTarget::Pose {
+            frame_id: String::new(),
+            pose: Ok(Frame { pos: Vector3::new(1.2, 1.2, 0.0), ..Frame::identity() }),
+        },
+        duration: 1.5,
+        reachability: None,
+    };
+    let r = RedundancyResolver::new(&model, obstacle_config(false)).unwrap();
+    let pauses = Pauses { first, every: 350 + cycles, count: 3, cycles };
+    let options = ChainOptions { controller_stall_every: None, controller_pauses: Some(pauses), time_limit: 6.0 };
+    let run = run_goal(&model, r, limits, &plant, &deg(OBSTACLE_START_DEG), goal, options);
+    let (a, b) = (run.samples[0].tip, run.samples.last().unwrap().tip);
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let off = |s: &common::chain::Sample| (((s.tip[0] - a[0]) * dy - (s.tip[1] - a[1]) * dx) / dx.hypot(dy)).abs();
+    (run.samples.iter().map(off).fold(0.0, f64::max), run)
+}
+
+#[test]
+fn a_paused_controller_takes_the_sample_that_waited_by_its_stamp_and_the_tip_stays_on_its_line() {
+    // After a pause the controller's first cycle can find the sample that reached its reader
+    // just before the stop, as old as the pause; the newest comes a cycle later. Measured over
+    // pauses at 10 phases of the motion: 15 ms 0.019–0.021 mm, 40 ms 0.056–0.072 mm (slowest
+    // time scale 0.973); with a 40 ms sample counted as fresh (its age believed only up to 25
+    // ms) 0.24–0.34 mm and 0.89, as in the process test. Bounds about three times the largest.
+    for (cycles, bound) in [(15, 0.06e-3), (40, 0.2e-3)] {
+        for first in (100..500).step_by(40) {
+            let (off, run) = line_with_controller_pauses(cycles, first);
+            println!("{cycles} ms pauses from cycle {first}: {:?}, slowest time scale {:.3}, tip within {:.3} mm of the line", run.end, run.slowest, off * 1e3);
+            assert_eq!(run.end, GoalState::Reached, "{}", run.reason);
+            assert!(
+                off < bound,
+                "{cycles} ms pauses from cycle {first}: the tip {:.3} mm off its line (bound {} mm)",
+                off * 1e3,
+                bound * 1e3
+            );
+        }
+    }
 }

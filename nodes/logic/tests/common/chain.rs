@@ -110,8 +110,25 @@ pub fn generator_params(task: TaskSpace, limits: MotionLimits) -> GeneratorParam
 pub struct ChainOptions {
     /// The controller skips three cycles out of every this many (a stalled process).
     pub controller_stall_every: Option<u64>,
+    /// The controller stopped for longer: `count` pauses of `cycles` cycles each, `every`
+    /// cycles apart from cycle `first` (a SIGSTOP, or a stall of the whole machine).
+    pub controller_pauses: Option<Pauses>,
     /// The run ends here (s) if the goal has not.
     pub time_limit: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct Pauses {
+    pub first: u64,
+    pub every: u64,
+    pub count: u64,
+    pub cycles: u64,
+}
+
+impl Pauses {
+    fn covers(&self, k: u64) -> bool {
+        k >= self.first && (k - self.first) / self.every < self.count && (k - self.first) % self.every < self.cycles
+    }
 }
 
 /// One sample of the measured arm.
@@ -184,6 +201,9 @@ pub fn run_goal(
     let mut joint: Option<(Vec<f64>, Vec<f64>)> = None;
     let mut command: Option<JointCommand> = None;
     let mut time_scale: Option<f64> = None;
+    // A paused controller's stale sample, and the newest one held back for the next cycle.
+    let mut waiting: Option<(u64, CartesianSample)> = None;
+    let mut cart_next: Option<CartesianSample> = None;
     let mut slowest: f64 = 1.0;
     let mut goals = vec![goal];
     let mut samples = Vec::new();
@@ -207,7 +227,7 @@ pub fn run_goal(
         samples.push(Sample { t: now, q: q_new.clone(), qd: qd_new, tip, voltage, q_ref, tip_ref });
         let input = ControllerInput {
             joint_state: Some(Ok(q_meas.clone())),
-            cartesian: cart.take().map(Ok),
+            cartesian: cart.take().or(cart_next.take()).map(Ok),
             joint: joint.take().map(Ok),
             jog: None,
             wrench: None,
@@ -215,9 +235,25 @@ pub fn run_goal(
         };
         // A stalled controller process: no cycle for three periods (the other nodes run on).
         let stalled = options.controller_stall_every.is_some_and(|every| k % every < 3);
-        if stalled {
+        let paused = options.controller_pauses.is_some_and(|p| p.covers(k));
+        if paused {
+            // The process stopped, its reader too: the first cycle after takes the sample
+            // that arrived before the stop, stamped then (the newest arrives a cycle later).
+            if waiting.is_none() {
+                waiting = input.cartesian.and_then(Result::ok).map(|c| (k, c));
+            }
             cart = None;
-        } else if let Some(o) = ctrl.step(now, input) {
+        } else if stalled {
+            cart = None;
+        } else if let Some(o) = ctrl.step(now, {
+            let mut input = input;
+            if let Some((sent, mut c)) = waiting.take() {
+                c.age = (k - sent) as f64 * dt;
+                input.cartesian = Some(Ok(c));
+                cart_next = cart.take();
+            }
+            input
+        }) {
             time_scale = (o.source == Some(Source::Cartesian)).then_some(o.time_scale);
             // As the node: only the commands the controller sends (at rest, a few a second).
             command = o.command.then(|| JointCommand {
