@@ -52,15 +52,6 @@ const REJOIN_SPEED_SHARE: f64 = 0.05;
 
 /// A held reference is not accelerated beyond this share of the joint's URDF speed.
 const HOLD_SPEED_SHARE: f64 = 0.95;
-/// The oldest command age (in periods) the reference is moved on by. The servo's and the
-/// controller's 1 kHz loops run at independent phases, so the newest command a cycle finds is
-/// sometimes one period older than the last one's; taken as it is, q* then jumps back or
-/// forward by q̇*·T (3 mrad at 3 rad/s), and the servo's velocity overshoots: a fresh-clone CI
-/// run on a loaded 2-vCPU VM measured a joint at 1.049 of its URDF speed against 0.99 on a quiet
-/// one. An age beyond this bound (or below 0) is an unset stamp or a skewed clock rather than a
-/// late sample: such a command is taken as it is.
-pub const MAX_COMMAND_AGE_PERIODS: f64 = 5.0;
-
 /// Periods a late cycle catches up on a simulated plant; a longer pause (a stopped process) is
 /// not replayed, the time is dropped and counted in [`JointServo::dropped_time`].
 pub const CATCH_UP_PERIODS: usize = 50;
@@ -106,7 +97,12 @@ pub struct JointCommand {
     pub velocity: Vec<f64>,
     pub acceleration: Vec<f64>,
     /// Seconds from the command's stamp to the servo's cycle (0 when unknown): the reference is
-    /// moved on along q̇* and q̈* by it when it lies within [`MAX_COMMAND_AGE_PERIODS`].
+    /// moved on along q̇* and q̈* by it when it lies within `command_timeout`. The servo's and
+    /// the controller's loops run at independent phases, so the newest command a cycle finds
+    /// is sometimes a period older than the last one's; taken as it is, q* jumped back by q̇*·T
+    /// and a joint overshot to 1.049 of its URDF speed in a CI run. After a pause of the servo,
+    /// the first command found can be as old as the pause. Beyond the timeout (or below 0) the
+    /// age is an unset stamp or a skewed clock: such a command is taken as it is.
     pub age: f64,
 }
 
@@ -639,7 +635,7 @@ impl JointServo {
             }
             approach
         } else if within {
-            let age = crate::plausible_age(cmd.age, MAX_COMMAND_AGE_PERIODS * dt_cycle);
+            let age = crate::plausible_age(cmd.age, self.params.command_timeout);
             let [q, v, a] = &mut self.target;
             // Where the command's trajectory is at this cycle, never past a position limit.
             for (j, jm) in self.model.joints.iter().enumerate() {

@@ -536,16 +536,16 @@ fn a_command_with_an_implausible_age_is_taken_as_it_is() {
     let (_, mut s) = servo(&q0);
     s.step(0.0, cmd(&q0, &[0.0; 3]));
     // A zero stamp from a tool (an age of decades), a stamp from the future, a NaN.
-    for (k, age) in [(1, 1.8e9), (2, -0.5), (3, f64::NAN), (4, 6e-3)] {
+    for (k, age) in [(1, 1.8e9), (2, -0.5), (3, f64::NAN), (4, 0.051)] {
         let c = JointCommand { position: q0.to_vec(), velocity: vec![1.0, 0.0, 0.0], acceleration: vec![0.0; 3], age };
         s.step(k as f64 * DT, Some(Ok(c)));
         assert_eq!(s.reference().0, &q0, "age {age}");
     }
-    // Within the bound (5 periods): moved on.
+    // Within the bound (command_timeout, 50 ms): moved on.
     let c =
-        JointCommand { position: q0.to_vec(), velocity: vec![1.0, 0.0, 0.0], acceleration: vec![0.0; 3], age: 4e-3 };
+        JointCommand { position: q0.to_vec(), velocity: vec![1.0, 0.0, 0.0], acceleration: vec![0.0; 3], age: 0.04 };
     s.step(5.0 * DT, Some(Ok(c)));
-    assert!((s.reference().0[0] - (q0[0] + 4e-3)).abs() < 1e-12);
+    assert!((s.reference().0[0] - (q0[0] + 0.04)).abs() < 1e-12);
 }
 
 /// The command of joint 1 of the planar 3R at `t`: from rest up to 0.98 of its URDF speed (5
