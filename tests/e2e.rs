@@ -12,51 +12,20 @@ use manipulator_msgs::manipulator_msgs::CartesianReference;
 use suite_ros::convert::frame_from_pose;
 use suite_tests::*;
 
-/// The longest interval between two cycle starts any node of run `tag` reported at shutdown (ms).
-fn longest_stall_ms(tag: &str) -> f64 {
-    NODES
-        .iter()
-        .filter_map(|n| std::fs::read_to_string(log_dir().join(format!("{tag}-{n}.log"))).ok())
-        .flat_map(|log| {
-            log.lines()
-                .filter_map(|l| l.split("longest cycle interval ").nth(1)?.split(' ').next()?.parse::<f64>().ok())
-                .collect::<Vec<_>>()
-        })
-        .fold(0.0, f64::max)
-}
-
 /// Runs a shipped scenario and returns the recording. These are 1 s motions at the joint
 /// speed limit: a pause of the whole machine (this VM stops for 50–200 ms at times) lets the
-/// real-time reference run ahead of the stopped loops. The run is repeated once, and the rerun
-/// recorded (tests/run.sh counts it), only when both the nodes (their longest cycle interval)
-/// and an independent probe in this test process saw a gap over 40 ms: a stall the suite's code
-/// causes shows in the nodes alone and fails the test.
+/// real-time reference run ahead of the stopped loops; the tests that call this are repeated
+/// once by [`rerun_once_after_a_pause`] when they fail during such a pause.
 fn scenario(tag: &str, name: &str, domain: u16) -> (GoalRun, Recording) {
-    for attempt in 1..=2 {
-        let probe = StallProbe::start();
-        let suite = Suite::start(tag, &format!("config/scenarios/{name}.yaml"), domain, &[]);
-        let csv = record_path(tag);
-        let run = suite.send_goal(&["scenario", "--record", &csv]);
-        drop(suite);
-        let machine = probe.finish();
-        let stall = longest_stall_ms(tag);
-        if attempt == 2 || stall <= 40.0 || machine <= 40.0 {
-            return (run, Recording::read(std::path::Path::new(&csv)));
-        }
-        note_rerun(
-            tag,
-            &format!("nodes saw a {stall:.0} ms gap, the test's own probe {machine:.0} ms (machine pause)"),
-        );
-    }
-    unreachable!()
+    let suite = Suite::start(tag, &format!("config/scenarios/{name}.yaml"), domain, &[]);
+    let csv = record_path(tag);
+    let run = suite.send_goal(&["scenario", "--record", &csv]);
+    drop(suite);
+    (run, Recording::read(std::path::Path::new(&csv)))
 }
 
 #[test]
 fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
-    // A machine pause shorter than scenario()'s 40 ms rule can still push the tip off its line:
-    // a fresh-clone CI run measured 2.25 mm (bound 2) 40 ms after an 18 ms stall that every node
-    // logged. Repeated once, and the rerun recorded, only when it failed while the test's own
-    // probe saw a pause over 10 ms, as the force tests are.
     rerun_once_after_a_pause("obstacle", obstacle_once);
 }
 
@@ -101,6 +70,10 @@ fn obstacle_once() {
 
 #[test]
 fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
+    rerun_once_after_a_pause("singularity", singularity_once);
+}
+
+fn singularity_once() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (on, rec_on) = scenario("singularity_manipulability", "seed_singularity_manipulability", 63);
     assert_eq!(on.code, 0, "{on:?}");
@@ -144,6 +117,11 @@ fn rpy(r: f64, p: f64, y: f64) -> nalgebra::Matrix3<f64> {
 #[test]
 #[allow(clippy::approx_constant)] // the goal orientations as the fk tool printed them (6 digits)
 fn spatial_arms_reach_their_cartesian_goals() {
+    rerun_once_after_a_pause("spatial_arms", spatial_arms_once);
+}
+
+#[allow(clippy::approx_constant)] // the goal orientations as the fk tool printed them (6 digits)
+fn spatial_arms_once() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (robot, name, domain, pos, ori) in [
         ("vp6242", "vp6242_line", 65u16, [0.308478, -0.1, 0.367747], rpy(3.141593, 0.341593, 3.141593)),

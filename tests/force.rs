@@ -79,7 +79,8 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     // As for the polish test below: a machine pause starves the servo of commands, it brakes and
     // holds, and the settling time stretches (seen once in a fresh-clone CI run: a 115 ms pause
     // in every node's longest cycle, the servo's stale-command hold, settling 1.44 s against
-    // 0.36 s). Repeated once, and the rerun recorded, only when the test's own probe saw a pause.
+    // 0.36 s). Repeated once, and the rerun recorded, only when it failed while the test's own
+    // probe saw a pause of at least 25 ms.
     rerun_once_after_a_pause("impedance_push", push_once);
 }
 
@@ -219,7 +220,7 @@ fn the_vp6242_presses_10_n_on_a_table_while_sliding_10_cm_and_holds_force_and_pa
     // servo of commands; it brakes after 10 cycles, and the contact force dips (seen: 0.6–3.6 N
     // for some 30 ms, in the build before the MoveTo action as in this one, 1 run in 3 on a busy
     // hour). The run is repeated once, and the rerun recorded, only when it failed while an
-    // independent probe in this test process saw such a pause.
+    // independent probe in this test process saw a pause of at least 25 ms.
     rerun_once_after_a_pause("hybrid_polish", polish_once);
 }
 

@@ -456,8 +456,13 @@ impl StallProbe {
     }
 }
 
+/// The shortest machine pause, seen by the test's own probe, that lets a real-time test run
+/// again (ms): the servo's hold (HOLD_PERIODS at 1 kHz); the suite is built to ride out less.
+pub const RERUN_MIN_PAUSE_MS: f64 = node_logic::joint_servo::HOLD_PERIODS as f64;
+
 /// Runs `test`; when it fails while an independent probe in this process saw a machine pause
-/// over 10 ms, records a rerun under `tag` and runs it once more, whose result stands.
+/// of at least [`RERUN_MIN_PAUSE_MS`], prints and records the failure and the pause (tests/run.sh
+/// counts reruns and fails on more than one), then runs it once more, whose result stands.
 pub fn rerun_once_after_a_pause(tag: &str, test: fn()) {
     for attempt in 1..=2 {
         let probe = StallProbe::start();
@@ -465,12 +470,22 @@ pub fn rerun_once_after_a_pause(tag: &str, test: fn()) {
         let machine = probe.finish();
         match result {
             Ok(()) => return,
-            Err(_) if attempt == 1 && machine > 10.0 => {
-                note_rerun(tag, &format!("failed while the test's own probe saw a {machine:.0} ms machine pause"))
+            Err(e) if attempt == 1 && machine >= RERUN_MIN_PAUSE_MS => {
+                let first = panic_text(&e);
+                note_rerun(
+                    tag,
+                    &format!("failed while the test's own probe saw a {machine:.0} ms machine pause: {first}"),
+                )
             }
             Err(e) => std::panic::resume_unwind(e),
         }
     }
+}
+
+/// A panic's message (its first line), for the rerun record.
+fn panic_text(e: &Box<dyn std::any::Any + Send>) -> String {
+    let text = e.downcast_ref::<String>().map(String::as_str).or_else(|| e.downcast_ref::<&str>().copied());
+    text.unwrap_or("(no message)").lines().next().unwrap_or_default().to_string()
 }
 
 /// The largest distance of the recorded tip from the segment from its first sample to `end`.
@@ -491,10 +506,13 @@ pub fn line_deviation(rec: &Recording, end: &nalgebra::Vector3<f64>) -> f64 {
 pub fn note_rerun(tag: &str, why: &str) {
     use std::io::Write;
     println!("rerun: {tag}: {why}");
-    if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(log_dir().join("reruns.txt")) {
+    if let Ok(mut f) = std::fs::OpenOptions::new().create(true).append(true).open(log_dir().join(RERUNS_FILE)) {
         let _ = writeln!(f, "{tag}: {why}");
     }
 }
+
+/// The reruns' record in [`log_dir`]; the harness's own tests keep theirs apart.
+const RERUNS_FILE: &str = if cfg!(test) { "reruns-harness-test.txt" } else { "reruns.txt" };
 
 /// Where a test's send_goal --record CSV goes.
 pub fn record_path(tag: &str) -> String {
@@ -544,4 +562,46 @@ pub fn secure_env(keystore: &Path, strategy: &str) -> Vec<(&'static str, String)
         ("ROS_SECURITY_STRATEGY", strategy.into()),
         ("ROS_SECURITY_KEYSTORE", keystore.display().to_string()),
     ]
+}
+
+#[cfg(test)]
+mod rerun_tests {
+    use super::*;
+    use std::sync::atomic::{AtomicU32, Ordering};
+
+    static CALLS: AtomicU32 = AtomicU32::new(0);
+
+    /// Stops this whole process for about 60 ms (a helper sends SIGCONT), as a machine pause.
+    fn machine_pause() {
+        let pid = std::process::id();
+        let mut helper = Command::new("sh").args(["-c", &format!("sleep 0.06; kill -CONT {pid}")]).spawn().unwrap();
+        unsafe { libc::raise(libc::SIGSTOP) };
+        let _ = helper.wait();
+    }
+
+    fn fails_once_during_a_pause() {
+        if CALLS.fetch_add(1, Ordering::SeqCst) == 0 {
+            machine_pause();
+            panic!("the first attempt's own failure");
+        }
+    }
+
+    fn fails_without_a_pause() {
+        panic!("a failure with no pause");
+    }
+
+    #[test]
+    fn a_failure_during_a_pause_runs_once_more_and_is_recorded_with_its_message() {
+        let file = log_dir().join(RERUNS_FILE);
+        let _ = std::fs::remove_file(&file);
+        rerun_once_after_a_pause("harness_self_test", fails_once_during_a_pause);
+        assert_eq!(CALLS.load(Ordering::SeqCst), 2, "run once more after the failure");
+        let record = std::fs::read_to_string(&file).unwrap();
+        assert!(record.contains("harness_self_test: failed while the test's own probe saw a"), "{record}");
+        assert!(record.contains("the first attempt's own failure"), "{record}");
+        // A failure without a pause of the machine stands.
+        let r = std::panic::catch_unwind(|| rerun_once_after_a_pause("harness_self_test", fails_without_a_pause));
+        assert!(r.is_err(), "a failure with no machine pause must not be rerun");
+        assert_eq!(std::fs::read_to_string(&file).unwrap().lines().count(), 1, "no second record");
+    }
 }

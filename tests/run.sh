@@ -9,8 +9,9 @@
 # rclpy (Jazzy, Fast DDS) peer test with msgs/ built
 # by rosidl (tests/msgs_env.sh), the sim-time and cold-start graph tests with rclpy, and the
 # colcon build test, and ends with one "N passed, N failed,
-# N reruns" line over all of them (a rerun: a scenario repeated once because the machine paused;
-# each is listed before that line).
+# N reruns" line over all of them (a rerun: a real-time test repeated once because it failed
+# while its own probe saw a machine pause of at least 25 ms; each is listed before that line with
+# its first failure, and more than one rerun fails the command).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 log=$(mktemp)
@@ -77,4 +78,6 @@ awk -v r="$r" '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?
      /^((foreign|fuzz|rclpy|graph|flood|fastdds)_peer|rclpy_sim_time|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      END { printf "all: %d passed, %d failed, %d reruns\n", p, f, r; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
-[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$fastdds_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ]
+rerun_rc=0
+[ "$r" -le 1 ] || { echo "error: $r reruns (at most one is allowed: a machine that paused more than once in a run hides defects)" >&2; rerun_rc=1; }
+[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$fastdds_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ] && [ "$rerun_rc" -eq 0 ]
