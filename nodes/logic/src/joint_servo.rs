@@ -122,15 +122,31 @@ pub struct ServoOutput<'a> {
     pub diverged: bool,
 }
 
-/// Where the servo is in its hold / brake / resume cycle.
+/// Where the servo is in its hold / brake / resume cycle: its one state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ServoMode {
-    /// Following commands.
+    /// Following commands; between two, the second-order hold, past [`HOLD_PERIODS`] braking
+    /// along the path until the next one or the timeout.
     Tracking,
-    /// Commands went stale: decelerating to rest.
+    /// Pursuing a command's trajectory (the target, moved on every cycle) after a hold, braking,
+    /// a gap of more than [`HOLD_PERIODS`] or a jump, until the reference is on it.
+    Rejoining,
+    /// Commands went stale (`command_timeout`): decelerating to rest along the path.
     Braking,
-    /// At rest at the held reference, waiting for a command close to it.
-    Holding,
+    /// At rest at the held reference, waiting for a command within `resume_tolerance`;
+    /// `stale`: since a timeout (else since start-up or a contact back-off).
+    Holding { stale: bool },
+    /// Moving toward a far command along the straight line in joint space at `resume_speed`,
+    /// until it is one step away.
+    Approaching,
+}
+
+impl ServoMode {
+    /// The reference rests on a held position (or is on its way back to rest or to a command
+    /// from one): a command is measured against it before it is taken.
+    fn held(self) -> bool {
+        matches!(self, ServoMode::Holding { .. } | ServoMode::Approaching | ServoMode::Braking)
+    }
 }
 
 pub struct JointServo {
@@ -140,17 +156,11 @@ pub struct JointServo {
     q_ref: Vec<f64>,
     qd_ref: Vec<f64>,
     qdd_ref: Vec<f64>,
-    /// Rejoining a command after the reference was braked or held: the command (q, q̇, q̈) moved
-    /// on with time, which the reference pursues within the speed limit and stop_deceleration.
-    rejoining: bool,
+    mode: ServoMode,
+    /// While rejoining: the command (q, q̇, q̈) moved on with time, which the reference pursues
+    /// within the speed limit and stop_deceleration (preallocated, kept in every mode).
     target: [Vec<f64>; 3],
     last_cmd: Option<f64>,
-    stale_logged: bool,
-    braking: bool,
-    holding: bool,
-    /// Approaching a far command at resume_speed: it goes on until the command is one step
-    /// away, so the approach does not end in a jump of up to resume_tolerance.
-    approaching: bool,
     bad_input: LogThrottle,
     status: StatusLatch,
     /// Whether the plant was saturated in each of the last second's cycles (a ring).
@@ -217,13 +227,9 @@ impl JointServo {
             q_ref: q0.to_vec(),
             qd_ref: vec![0.0; n],
             qdd_ref: vec![0.0; n],
-            rejoining: false,
+            mode: ServoMode::Holding { stale: false },
             target: [q0.to_vec(), vec![0.0; n], vec![0.0; n]],
             last_cmd: None,
-            stale_logged: false,
-            braking: false,
-            holding: true,
-            approaching: false,
             bad_input: LogThrottle::new(1.0),
             saturation: vec![false; (params.rate_hz.round() as usize).max(1)],
             saturation_at: 0,
@@ -245,11 +251,7 @@ impl JointServo {
     }
 
     pub fn mode(&self) -> ServoMode {
-        match (self.braking, self.holding) {
-            (true, _) => ServoMode::Braking,
-            (false, true) => ServoMode::Holding,
-            _ => ServoMode::Tracking,
-        }
+        self.mode
     }
 
     /// The reference the plant is given this cycle (q*, q̇*, q̈*).
@@ -330,50 +332,24 @@ impl JointServo {
     /// One control period ending at `now`; true when the plant diverged.
     fn period(&mut self, now: f64, command: Option<Result<JointCommand, String>>, dt_cycle: f64) -> bool {
         let taken = command.is_some_and(|cmd| self.take_command(now, cmd, dt_cycle));
-        let p = &self.params;
-        if self.last_cmd.is_some_and(|t| now - t > p.command_timeout) {
-            if !self.stale_logged {
-                log::warn!(
-                    "joint_command stale for {} s: braking at {} rad/s² and holding",
-                    p.command_timeout,
-                    p.stop_deceleration
-                );
-                self.stale_logged = true;
-            }
-            self.braking = true;
-            self.holding = true;
-            self.rejoining = false;
-            self.last_cmd = None;
+        if self.last_cmd.is_some_and(|t| now - t > self.params.command_timeout) {
+            self.time_out();
         }
-        let (timeout, decel) = (p.command_timeout, p.stop_deceleration);
-        if self.holding && !self.braking {
-            let stale = self.last_cmd.is_none() && self.stale_logged;
-            self.status.report(StatusCode::StaleInput, || {
-                if stale {
-                    format!("no joint_command for {timeout} s: holding")
-                } else {
-                    "waiting for joint_command: holding".into()
-                }
-            });
-        } else if self.braking {
-            self.status
-                .report(StatusCode::StaleInput, || format!("no joint_command for {timeout} s: braking at {decel}"));
-        }
+        self.report_mode();
         if taken {
             self.since_command = 0;
         } else {
             self.since_command += 1;
-            if self.rejoining {
-                self.move_target_on(dt_cycle);
-            } else if !self.braking && !self.holding {
-                self.hold_between_commands(dt_cycle);
+            match self.mode {
+                ServoMode::Rejoining => self.move_target_on(dt_cycle),
+                ServoMode::Tracking => self.hold_between_commands(dt_cycle),
+                _ => {}
             }
         }
-        if self.rejoining {
+        if self.mode == ServoMode::Rejoining {
             self.rejoin(dt_cycle);
-        }
-        if self.braking {
-            self.brake(dt_cycle);
+        } else if self.mode == ServoMode::Braking && !self.brake(dt_cycle) {
+            self.mode = ServoMode::Holding { stale: true };
         }
         self.plant.set_reference(&self.q_ref, &self.qd_ref, &self.qdd_ref);
         let push = if now < self.external.1 { self.external.0 } else { [0.0; 6] };
@@ -391,6 +367,36 @@ impl JointServo {
         }
         self.report_tracking(now);
         diverged
+    }
+
+    /// Braking → the commands stopped for `command_timeout`: brake to rest, then hold (logged
+    /// once: the transition happens once per timeout, as it forgets the last command).
+    fn time_out(&mut self) {
+        let p = &self.params;
+        log::warn!(
+            "joint_command stale for {} s: braking at {} rad/s² and holding",
+            p.command_timeout,
+            p.stop_deceleration
+        );
+        self.mode = ServoMode::Braking;
+        self.last_cmd = None;
+    }
+
+    /// The status of a mode without commands (holding or approaching from a hold, braking).
+    fn report_mode(&mut self) {
+        let (timeout, decel) = (self.params.command_timeout, self.params.stop_deceleration);
+        match self.mode {
+            ServoMode::Holding { stale: true } => {
+                self.status.report(StatusCode::StaleInput, || format!("no joint_command for {timeout} s: holding"))
+            }
+            ServoMode::Holding { stale: false } | ServoMode::Approaching => {
+                self.status.report(StatusCode::StaleInput, || "waiting for joint_command: holding".into())
+            }
+            ServoMode::Braking => self
+                .status
+                .report(StatusCode::StaleInput, || format!("no joint_command for {timeout} s: braking at {decel}")),
+            ServoMode::Tracking | ServoMode::Rejoining => {}
+        }
     }
 
     /// A period without a new command while tracking: the reference goes on along its velocity
@@ -493,7 +499,7 @@ impl JointServo {
             self.q_ref.copy_from_slice(q);
             self.qd_ref.copy_from_slice(v);
             self.qdd_ref.copy_from_slice(a);
-            self.rejoining = false;
+            self.mode = ServoMode::Tracking;
         }
     }
 
@@ -556,12 +562,9 @@ impl JointServo {
         if f > max && self.backed_off.is_none() {
             log::error!("contact force {f:.1} N over max_contact_force {max} N: backing off to where it was below {:.1} N and holding", 0.5 * max);
             self.q_ref.copy_from_slice(&self.safe_ref);
-            self.rejoining = false;
             self.qd_ref.fill(0.0);
             self.qdd_ref.fill(0.0);
-            self.holding = true;
-            self.braking = false;
-            self.approaching = false;
+            self.mode = ServoMode::Holding { stale: false };
             let w = rotate(&self.model, &mut self.kin, self.plant.positions(), &wt, false);
             self.backed_off = Some([w[0] / f, w[1] / f, w[2] / f]);
         }
@@ -605,13 +608,17 @@ impl JointServo {
             return false;
         }
         self.backed_off = None;
-        // How far a command starts from the held position (checked only while holding).
-        let jump = if self.holding { max_abs_difference(&cmd.position, &self.q_ref) } else { 0.0 };
+        // How far a command starts from the held position (checked only from a hold).
+        let jump = if self.mode.held() { max_abs_difference(&cmd.position, &self.q_ref) } else { 0.0 };
         let within = self.model.within_limits(&cmd.position, 1e-9);
-        let take_within = if self.approaching { speed * dt_cycle } else { tol };
+        let take_within = if self.mode == ServoMode::Approaching { speed * dt_cycle } else { tol };
         if jump > take_within {
-            let approach = !self.braking && within;
-            self.approaching = approach;
+            let approach = self.mode != ServoMode::Braking && within;
+            if approach {
+                self.mode = ServoMode::Approaching;
+            } else if self.mode == ServoMode::Approaching {
+                self.mode = ServoMode::Holding { stale: false };
+            }
             if approach {
                 // Approach along the straight line in joint space at resume_speed (one factor
                 // for all joints); the command is taken once within tolerance.
@@ -623,7 +630,6 @@ impl JointServo {
                     self.qdd_ref[j] = 0.0;
                 }
                 self.last_cmd = Some(now);
-                self.stale_logged = false;
             }
             self.status.report(StatusCode::Fault, || {
                 format!(
@@ -653,21 +659,23 @@ impl JointServo {
             // stream's own steps are a few mrad). The end of an approach at resume_speed is
             // taken as it is: it is one step away.
             let jumped = max_abs_difference(q, &self.q_ref) > tol;
-            self.rejoining |=
-                !self.approaching && (self.holding || self.braking || self.since_command > HOLD_PERIODS || jumped);
-            if !self.rejoining {
+            let rejoin = match self.mode {
+                ServoMode::Approaching => false,
+                ServoMode::Rejoining | ServoMode::Braking | ServoMode::Holding { .. } => true,
+                ServoMode::Tracking => self.since_command > HOLD_PERIODS || jumped,
+            };
+            if rejoin {
+                self.mode = ServoMode::Rejoining;
+            } else {
                 self.q_ref.copy_from_slice(q);
                 self.qd_ref.copy_from_slice(v);
                 self.qdd_ref.copy_from_slice(a);
+                self.mode = ServoMode::Tracking;
             }
-            self.braking = false;
-            self.holding = false;
-            self.approaching = false;
             if let Some(t) = self.last_cmd {
                 self.longest_command_gap = self.longest_command_gap.max(now - t);
             }
             self.last_cmd = Some(now);
-            self.stale_logged = false;
             true
         } else {
             self.status.report(StatusCode::JointLimit, || "joint_command outside the joint limits: ignored".into());
@@ -683,8 +691,8 @@ impl JointServo {
     /// controlled stops (IEC 60204-1 category 1): every joint's speed shrinks by the same factor, the
     /// fastest at `stop_deceleration`, so all stop in the same cycle along the direction they
     /// had, and the tip stays on its path to first order. Braked at one deceleration each, a
-    /// slow joint stopped first and the tip swerved off the line.
-    fn brake(&mut self, dt: f64) {
+    /// slow joint stopped first and the tip swerved off the line. False once at rest.
+    fn brake(&mut self, dt: f64) -> bool {
         let decel = self.params.stop_deceleration;
         let fastest = self.qd_ref.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         let scale = if fastest <= decel * dt { 0.0 } else { 1.0 - decel * dt / fastest };
@@ -702,8 +710,8 @@ impl JointServo {
         }
         if !moving {
             self.qdd_ref.iter_mut().for_each(|v| *v = 0.0);
-            self.braking = false;
         }
+        moving
     }
 }
 

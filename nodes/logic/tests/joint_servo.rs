@@ -58,13 +58,13 @@ fn holds_at_start_until_a_command_near_the_held_position() {
     let out = s.step(0.0, None);
     let st = out.status.expect("the first status is due at once");
     assert_eq!((st.code, st.message.as_str()), (StatusCode::StaleInput, "waiting for joint_command: holding"));
-    assert_eq!(s.mode(), ServoMode::Holding);
+    assert_eq!(s.mode(), ServoMode::Holding { stale: false });
     // Within resume_tolerance (0.1): taken at once, and joined without a step in q̇* (within
     // stop_deceleration, 10 rad/s²: 0.05 rad in about 2·√(0.05/10) = 141 ms).
     let target = [0.35, 0.5, 0.3];
     let mut k = 1;
     s.step(DT, cmd(&target, &[0.0; 3]));
-    assert_eq!(s.mode(), ServoMode::Tracking);
+    assert_eq!(s.mode(), ServoMode::Rejoining);
     let mut prev = s.reference().1[0];
     while s.reference().0 != target {
         k += 1;
@@ -79,6 +79,7 @@ fn holds_at_start_until_a_command_near_the_held_position() {
     }
     println!("joined after {k} periods");
     assert!((100..200).contains(&k), "joined after {k} periods");
+    assert_eq!(s.mode(), ServoMode::Tracking);
 }
 
 #[test]
@@ -124,7 +125,7 @@ fn stale_commands_brake_within_the_deceleration_bound_then_hold() {
     for (i, d) in held_travel.iter().enumerate() {
         assert!((d - v * DT * (i + 1) as f64).abs() < 1e-12, "held cycle {i}: {d} past the last command");
     }
-    assert_eq!(s.mode(), ServoMode::Holding);
+    assert_eq!(s.mode(), ServoMode::Holding { stale: true });
     assert_eq!(s.reference().1, &[0.0; 3], "at rest");
     assert_eq!(s.reference().2, &[0.0; 3], "no feedforward while holding");
     // 10 held cycles (0.005 rad) and v²/(2a) = 0.0125 rad of braking past the last commanded
@@ -242,7 +243,7 @@ fn braking_stops_at_a_position_limit() {
     idle(&mut s, &mut k, 500);
     assert_eq!(s.reference().0[0], upper, "clamped at the limit");
     assert_eq!(s.reference().1[0], 0.0);
-    assert_eq!(s.mode(), ServoMode::Holding);
+    assert_eq!(s.mode(), ServoMode::Holding { stale: true });
 }
 
 #[test]
@@ -708,4 +709,51 @@ fn a_stream_that_jumps_is_rejoined_within_the_speed_limit() {
     println!("largest step of q* in a period: {jumped:.4} rad after a 0.3 rad jump, {small:.4} after 0.02");
     assert!(jumped <= step_max + 1e-9, "{jumped:.4} rad in one period, over 5 rad/s");
     assert!(small > 0.02, "a small jump is taken at once: {small:.4} rad");
+}
+
+/// Every transition of the servo's state in one run: start-up hold, an approach given up when
+/// its command leaves the limits, an approach that ends on its command, a jump in the stream
+/// rejoined, a timeout in motion braked, a command within tolerance while braking rejoined,
+/// and the hold a timeout leaves.
+#[test]
+fn every_transition_of_the_servo_state() {
+    let q0 = [0.3, 0.5, 0.3];
+    let (_, mut s) = servo(&q0);
+    let mut k = 0u64;
+    let mut at = |s: &mut JointServo, c: Option<Result<JointCommand, String>>| {
+        k += 1;
+        s.step(k as f64 * DT, c);
+        k
+    };
+    assert_eq!(s.mode(), ServoMode::Holding { stale: false });
+    let far = [0.8, 0.5, 0.3];
+    at(&mut s, cmd(&far, &[0.0; 3]));
+    assert_eq!(s.mode(), ServoMode::Approaching);
+    at(&mut s, cmd(&[100.0, 0.5, 0.3], &[0.0; 3]));
+    assert_eq!(s.mode(), ServoMode::Holding { stale: false }, "an approach to a command past the limits");
+    while s.mode() != ServoMode::Tracking {
+        assert!(at(&mut s, cmd(&far, &[0.0; 3])) < 2000, "the approach never ended: {:?}", s.mode());
+    }
+    assert_eq!(s.reference().0, &far, "ended on its command");
+    // A stream at 2 rad/s on joint 1 that jumps by 0.15 rad (over resume_tolerance 0.1).
+    let mut q = far;
+    for i in 0..700 {
+        q[0] += 2.0 * DT + if i == 100 { 0.15 } else { 0.0 };
+        at(&mut s, cmd(&q, &[2.0, 0.0, 0.0]));
+        if i == 100 {
+            assert_eq!(s.mode(), ServoMode::Rejoining, "a jump in the stream");
+        }
+    }
+    assert_eq!(s.mode(), ServoMode::Tracking, "rejoined the stream");
+    for _ in 0..51 {
+        at(&mut s, None);
+    }
+    assert_eq!(s.mode(), ServoMode::Braking, "a timeout in motion");
+    let near = s.reference().0.to_vec();
+    at(&mut s, cmd(&near, &[0.0; 3]));
+    assert_eq!(s.mode(), ServoMode::Rejoining, "a command within tolerance while braking");
+    for _ in 0..500 {
+        at(&mut s, None);
+    }
+    assert_eq!(s.mode(), ServoMode::Holding { stale: true }, "the hold a timeout leaves");
 }
