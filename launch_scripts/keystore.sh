@@ -10,7 +10,7 @@
 # Enclaves: /joint_servo, /kinematic_controller, /trajectory_generator, /manipulability_monitor
 # (each node's default enclave is its fully qualified name) and /operator (send_goal and a
 # user's tools: `--ros-args --enclave /operator`). Permissions are least privilege, DENY by
-# default; see the README's "Security" section for the table. Certificates are valid for DAYS
+# default; see docs/security.md for the table. Certificates are valid for DAYS
 # (default 3650). Rerunning on an existing DIR refuses rather than replacing keys.
 set -euo pipefail
 dir="${1:?usage: keystore.sh DIR [DAYS]}"
@@ -132,7 +132,7 @@ EOF
 
 # Least privilege: only the servo (or the real driver's enclave, which takes its place) writes the
 # measured state, only the controller the joint reference, only the generator the references and
-# goal answers, goals only from /operator. Topic names as in the README's topic table.
+# goal answers, goals only from /operator. Topic names as in docs/interfaces.md's topic table.
 enclave joint_servo \
   "rt/joint_states rt/motor/voltage rt/motor/current rt/wrench rt/servo_status" \
   "rt/joint_command rt/external_wrench"

@@ -3,7 +3,7 @@
 # them all on Ctrl-C or SIGTERM. Extra arguments go to every node's --ros-args.
 #   launch_scripts/suite.sh [--secure KEYSTORE] config/planar3r.yaml [-p name:=value ...]
 # --secure: SROS2 with the keystore of launch_scripts/keystore.sh, enforced (each node in its own
-# enclave, its fully qualified name); EXPERIMENTAL, see the README's "Security" section.
+# enclave, its fully qualified name); EXPERIMENTAL, see docs/security.md.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 if [ "${1:-}" = "--secure" ]; then

@@ -23,7 +23,7 @@ use manipulator_msgs::RosMessage;
 use ros2_client::{Context, ContextOptions, Name, NodeName, NodeOptions, QosProfile};
 use suite_tests::*;
 
-/// Roll π, pitch 0, yaw π: the tool pointing down, as the README's VP6242 goals.
+/// Roll π, pitch 0, yaw π: the tool pointing down, as docs/running.md's VP6242 goals.
 const DOWN: Quaternion = Quaternion { x: 0.0, y: 1.0, z: 0.0, w: 0.0 };
 
 /// A pose goal of `duration` s on the `goal` topic.

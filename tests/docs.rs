@@ -1,7 +1,7 @@
-//! The README's parameter tables come from the nodes' declarations: every node prints its
+//! docs/parameters.md's tables come from the nodes' declarations: every node prints its
 //! declared parameters (`--list-parameters`: name, type, default, range, description), and the
-//! README's block between the `parameters` markers must be exactly the tables made from that.
-//! `UPDATE_README=1 cargo test --release --test docs` rewrites the block; without it a
+//! block between the `parameters` markers must be exactly the tables made from that.
+//! `UPDATE_DOCS=1 cargo test --release --test docs` rewrites the block; without it a
 //! difference fails with the expected text. The tables cannot drift from the code unnoticed.
 
 use suite_tests::{bin, root};
@@ -68,12 +68,12 @@ fn tables() -> String {
 }
 
 #[test]
-fn readme_parameter_tables_are_the_declarations() {
-    let path = root().join("README.md");
+fn the_parameter_tables_of_the_docs_are_the_declarations() {
+    let path = root().join("docs/parameters.md");
     let text = std::fs::read_to_string(&path).unwrap();
     let want = tables();
     let (Some(b), Some(e)) = (text.find(BEGIN), text.find(END)) else {
-        panic!("README.md has no block between '{BEGIN}' and '{END}'");
+        panic!("docs/parameters.md has no block between '{BEGIN}' and '{END}'");
     };
     let have = &text[b..e + END.len()];
     let rows = want
@@ -82,11 +82,11 @@ fn readme_parameter_tables_are_the_declarations() {
         .count();
     println!("{rows} parameter rows generated from the declarations of {} nodes", NODES.len());
     if have != want {
-        if std::env::var_os("UPDATE_README").is_some() {
+        if std::env::var_os("UPDATE_DOCS").is_some() {
             std::fs::write(&path, format!("{}{want}{}", &text[..b], &text[e + END.len()..])).unwrap();
-            println!("README.md: parameter tables rewritten");
+            println!("docs/parameters.md: parameter tables rewritten");
         } else {
-            panic!("README.md's parameter tables differ from the declarations; run UPDATE_README=1 cargo test --release --test docs, or write:\n{want}");
+            panic!("docs/parameters.md's tables differ from the declarations; run UPDATE_DOCS=1 cargo test --release --test docs, or write:\n{want}");
         }
     }
 }
@@ -113,16 +113,8 @@ fn the_listing_is_the_same_whichever_plant_is_configured() {
 /// runs on the domain, so each ends with "nobody answers" (exit 3) after its --timeout.
 #[test]
 fn the_send_goal_commands_of_the_docs_run_without_warnings() {
-    let mut docs = vec![root().join("README.md")];
-    for e in std::fs::read_dir(root().join("docs")).unwrap() {
-        let p = e.unwrap().path();
-        if p.extension().is_some_and(|x| x == "md") {
-            docs.push(p);
-        }
-    }
     let mut commands = Vec::new();
-    for doc in &docs {
-        let text = std::fs::read_to_string(doc).unwrap();
+    for (_, text) in documents() {
         for line in text.lines().filter(|l| l.contains("--params-file")) {
             if let Some(at) = line.find("send_goal ") {
                 let cmd: Vec<String> =
@@ -135,6 +127,13 @@ fn the_send_goal_commands_of_the_docs_run_without_warnings() {
     for cmd in &commands {
         let file = cmd.iter().skip_while(|a| *a != "--params-file").nth(1).expect("a file after --params-file");
         assert!(root().join(file).exists(), "{cmd:?}: no {file}");
+        // A recording goes to the test's log folder, not into the repository.
+        let record = suite_tests::log_dir().join("docs-command.csv").display().to_string();
+        let cmd: Vec<String> = cmd
+            .iter()
+            .enumerate()
+            .map(|(i, a)| if i > 0 && cmd[i - 1] == "--record" { record.clone() } else { a.clone() })
+            .collect();
         let ros_args = cmd.iter().position(|a| a == "--ros-args").unwrap();
         let out = std::process::Command::new("timeout")
             .arg("60")
@@ -151,4 +150,68 @@ fn the_send_goal_commands_of_the_docs_run_without_warnings() {
         assert!(!err.contains("WARN") && !err.contains("ERROR"), "{cmd:?} warned: {err}");
     }
     println!("{} send_goal commands run without warnings", commands.len());
+}
+
+/// The README and docs/*.md, each with its text.
+fn documents() -> Vec<(std::path::PathBuf, String)> {
+    let mut docs = vec![root().join("README.md"), root().join("CHANGELOG.md")];
+    for e in std::fs::read_dir(root().join("docs")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "md") {
+            docs.push(p);
+        }
+    }
+    docs.into_iter().map(|p| (p.clone(), std::fs::read_to_string(&p).unwrap())).collect()
+}
+
+/// Every file the documents' commands and links name exists: config/, robots/ and
+/// launch_scripts/ paths, the release binaries they run (built by the test command), and
+/// relative Markdown links.
+#[test]
+fn what_the_docs_name_exists() {
+    let bins: Vec<String> = std::fs::read_dir(root().join("nodes"))
+        .unwrap()
+        .filter_map(|e| Some(e.ok()?.file_name().to_string_lossy().to_string()))
+        .collect();
+    let (mut named, mut missing) = (0, Vec::new());
+    for (doc, text) in documents() {
+        let dir = doc.parent().unwrap().to_path_buf();
+        for word in text.split(|c: char| c.is_whitespace() || "`()[],;'\"".contains(c)) {
+            let word = word.trim_end_matches(['.', ':']);
+            let path = if let Some(b) = word.strip_prefix("./target/release/") {
+                // A binary of the workspace: one of the node folders, or a tool of the core.
+                if bins.iter().any(|n| n == b) || ["seed_examples", "fk"].contains(&b) {
+                    named += 1;
+                    continue;
+                }
+                missing.push(format!("{}: no binary {b}", doc.display()));
+                continue;
+            } else if ["config/", "robots/", "launch_scripts/"].iter().any(|p| word.starts_with(p))
+                && word.contains('.')
+                && !word.contains('*')
+            {
+                root().join(word)
+            } else {
+                continue;
+            };
+            named += 1;
+            if !path.exists() {
+                missing.push(format!("{}: {word}", doc.display()));
+            }
+        }
+        // Relative links: [text](target), without a scheme.
+        for part in text.split("](").skip(1) {
+            let target = part.split(')').next().unwrap_or_default().split('#').next().unwrap_or_default();
+            if target.is_empty() || target.contains("://") {
+                continue;
+            }
+            named += 1;
+            if !dir.join(target).exists() {
+                missing.push(format!("{}: link {target}", doc.display()));
+            }
+        }
+    }
+    println!("{named} files, binaries and links named in the docs");
+    assert!(named > 50, "only {named} names found");
+    assert!(missing.is_empty(), "named in the docs but missing:\n{}", missing.join("\n"));
 }

@@ -449,7 +449,7 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
         assert!(speed <= 1.01, "{tag}: a joint exceeded its velocity limit ({speed:.3} of it)");
         assert!(near > 0, "{tag}: controller_status never reported the singularity: {codes:?}");
         assert!(w_min < w0, "{tag}: min w {w_min:.2e} never went below w0 = {w0}: no singular region was crossed");
-        // Measured 0.002, 0.047 and 0.032 mm (README); 0.25 mm is about five times the largest.
+        // Measured 0.002, 0.047 and 0.032 mm (docs/testing.md); 0.25 mm is about five times the largest.
         assert!(line < 0.25e-3, "{tag}: tip {:.3} mm off the line (bound 0.25 mm)", line * 1e3);
         assert_eq!(run.code, 0, "{tag}: the goal must be reached, not aborted: {run:?}");
     }

@@ -169,7 +169,7 @@ def main():
     native = capture_native_output()
     rclpy.init(args=["--ros-args", "--log-level", "warn"])
     try:
-        # rustdds at info, as the README suggests for diagnosing discovery and security: four
+        # rustdds at info, as docs/running.md suggests for diagnosing discovery and security: four
         # processes log at once into one stderr, and each line must stay whole.
         with running_suite(DOMAIN, "rclpy_peer_suite.log", ["--log-level", "rustdds:=info"]) as (suite, suite_log):
             # rclpy joins the running suite, as a user's tools do. Known defect, not fixed: when

@@ -432,7 +432,7 @@ fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
     assert!((x - 1.685086).abs() < 1e-3 && y.abs() < 1e-3, "final tip ({x}, {y})");
     assert!(speed <= 1.01, "a joint at {speed:.3} of its URDF speed limit");
     assert!(past <= 0.0, "a joint {past} past its position limit");
-    // The README's "the servo never stale" (issue 32 item 6): 0 in the runs measured.
+    // docs/security.md's "the servo never stale" (issue 32 item 6): 0 in the runs measured.
     assert_eq!(stale, 0, "the secured servo went without joint commands {stale} times");
 }
 

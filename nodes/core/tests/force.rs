@@ -15,7 +15,7 @@ use manipulator_core::{ConfigError, RobotModel};
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3};
 
 // Bounds (relative, deterministic seeds): five to fifteen times the worst figure measured on
-// the shipped models (3.7e-12, 7.6e-13, 2.0e-11), printed by each test (README "Tests").
+// the shipped models (3.7e-12, 7.6e-13, 2.0e-11), printed by each test (docs/testing.md).
 const FULL_BOUND: f64 = 5e-11;
 const SIMPLIFIED_BOUND: f64 = 5e-12;
 const HYBRID_BOUND: f64 = 1e-10;

@@ -1,7 +1,7 @@
 //! Parameters declared once, as generate_parameter_library does for rclcpp: a typed struct
 //! whose fields carry the ROS name, the default, the description (the field's doc comment) and
 //! the valid range. From the one declaration come the reading and checking of parameter files
-//! and `-p` overrides, `--list-parameters`, the README's parameter table (tests/docs.rs), and
+//! and `-p` overrides, `--list-parameters`, the parameter tables of docs/parameters.md (tests/docs.rs), and
 //! the values declared to ROS. Rules across fields go in a `validate` method beside it.
 //!
 //! ```ignore
@@ -96,7 +96,7 @@ pub fn read_one<T: ParamType>(
     Ok(v)
 }
 
-/// What one parameter is, for `--list-parameters`, the README table and ROS.
+/// What one parameter is, for `--list-parameters`, the docs' tables and ROS.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Declaration {
     /// The ROS name (dotted for nested YAML maps, as rclcpp flattens them).

@@ -210,7 +210,7 @@ impl NodeSetup {
     pub fn create_node(self) -> Result<SuiteNode, String> {
         if self.app_args.iter().any(|a| a == "--list-parameters") {
             // Every declared parameter: name, type, default, range and description, tab
-            // separated (the README's table is generated from and tested against this).
+            // separated (docs/parameters.md's tables are generated from and tested against this).
             for d in &self.declarations {
                 println!("{}", d.line());
             }
