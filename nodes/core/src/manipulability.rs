@@ -68,9 +68,10 @@ impl ManipulabilityWorkspace {
         }
     }
 
-    /// Copies the task rows of `data.jacobian` (call after computing the Jacobian).
+    /// Copies the task rows of `data.jacobian`, in the task's frame (call after computing the
+    /// Jacobian).
     pub fn load_task_jacobian(&mut self, data: &KinematicsData) {
-        self.task.select_rows(&data.jacobian, &mut self.jt);
+        self.task.select_jacobian(data, &mut self.jt);
     }
 
     /// Cholesky of J Jᵀ; returns w = prod(L_ii) when J Jᵀ is comfortably positive definite.
@@ -166,9 +167,8 @@ pub fn manipulability_gradient(model: &RobotModel, data: &KinematicsData, ws: &m
         for k in 0..n {
             let mut acc = 0.0;
             for i in 0..n {
-                let h = data.hessian.column(k * n + i);
                 for (r, &src) in rows.rows().iter().enumerate() {
-                    acc += ws.b[(r, i)] * h[src];
+                    acc += ws.b[(r, i)] * task_row_derivative(&rows, data, src, k, i);
                 }
             }
             ws.gradient[k] = w * acc;
@@ -187,10 +187,9 @@ pub fn manipulability_gradient(model: &RobotModel, data: &KinematicsData, ws: &m
             // u_iᵀ H_k v_i
             let mut acc = 0.0;
             for c in 0..n {
-                let h = data.hessian.column(k * n + c);
                 let mut uh = 0.0;
                 for (r, &src) in rows.rows().iter().enumerate() {
-                    uh += ws.svd.u[(r, i)] * h[src];
+                    uh += ws.svd.u[(r, i)] * task_row_derivative(&rows, data, src, k, c);
                 }
                 acc += uh * ws.svd.v[(c, i)];
             }
@@ -198,6 +197,22 @@ pub fn manipulability_gradient(model: &RobotModel, data: &KinematicsData, ws: &m
         }
     }
     w
+}
+
+/// ∂J_task[row, i]/∂q_k: the Hessian's entry, and for a tool-axis task's angular rows (about
+/// the tool's axis s = R·e_a, which turns with the tip: ∂s/∂q_k = ω_k × s) also (ω_k × s)·J_ω,i.
+fn task_row_derivative(task: &TaskSpace, data: &KinematicsData, src: usize, k: usize, i: usize) -> f64 {
+    let n = data.jacobian.ncols();
+    let h = data.hessian.column(k * n + i);
+    if !task.is_tool_axis() || src < 3 {
+        return h[src];
+    }
+    let s = data.tip.rot.column(src - 3);
+    let j = &data.jacobian;
+    let wk = nalgebra::Vector3::new(j[(3, k)], j[(4, k)], j[(5, k)]);
+    let wi = nalgebra::Vector3::new(j[(3, i)], j[(4, i)], j[(5, i)]);
+    let hw = nalgebra::Vector3::new(h[3], h[4], h[5]);
+    s.dot(&hw) + wk.cross(&s).dot(&wi)
 }
 
 /// Joint-limit distance index of seed 001 eq. 2.61,

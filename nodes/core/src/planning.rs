@@ -231,8 +231,27 @@ pub fn effective_goal(task: &TaskSpace, start: &Frame, goal: &Frame) -> Frame {
     }
     if !rows.iter().any(|&r| r >= 3) {
         g.rot = start.rot;
+    } else if task.is_tool_axis() {
+        // The goal's axis with the start's rotation about it: the shortest turn of the start's
+        // z axis onto the goal's, so no roll about the axis is planned.
+        g.rot = axis_turn(&start.rot.column(2).into_owned(), &goal.rot.column(2).into_owned()) * start.rot;
     }
     g
+}
+
+/// The rotation by the smallest angle that turns unit vector `a` onto unit vector `b`.
+fn axis_turn(a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>) -> nalgebra::Matrix3<f64> {
+    let c = a.cross(b);
+    let angle = c.norm().atan2(a.dot(b));
+    let axis = if c.norm() > 1e-12 {
+        c / c.norm()
+    } else {
+        // Parallel (angle 0, any axis) or opposite (any axis perpendicular to a).
+        a.cross(&nalgebra::Vector3::x())
+            .try_normalize(1e-6)
+            .unwrap_or_else(|| a.cross(&nalgebra::Vector3::y()).normalize())
+    };
+    crate::spatial::axis_angle_matrix(&axis, angle)
 }
 
 /// Crude reach bound: the sum of every joint offset and the tip offset.
@@ -277,16 +296,15 @@ pub fn reachable_within_limits(
         let mut q = start.to_vec();
         for _ in 0..300 {
             fk_and_jacobian(model, &mut kin, &q);
-            let ep = goal.pos - kin.tip.pos;
-            let eo = orientation_error(&goal.rot, &kin.tip.rot);
-            let e_full = [ep.x, ep.y, ep.z, eo.x, eo.y, eo.z];
+            let e_full = task.error(goal, &kin.tip);
             let e = nalgebra::DVector::from_iterator(m, rows.iter().map(|&r| e_full[r]));
             let err = e.norm();
             best = best.min(err);
             if err <= tolerance {
                 return Ok(q);
             }
-            let mut j = nalgebra::DMatrix::from_fn(m, n, |i, c| kin.jacobian[(rows[i], c)]);
+            let mut j = nalgebra::DMatrix::zeros(m, n);
+            task.select_jacobian(&kin, &mut j);
             // Joints at a limit and pushed outward by the gradient step are frozen.
             let g = j.transpose() * &e;
             for (c, jm) in model.joints.iter().enumerate() {

@@ -13,7 +13,7 @@ use crate::kinematics::{compute_hessian, fk_and_jacobian, frame_jacobian, jacobi
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, gemm_into, gram_rows, JacobiSvd, PINV_RTOL};
 use crate::manipulability::{joint_limit_distance_gradient, manipulability_gradient, ManipulabilityWorkspace};
 use crate::model::RobotModel;
-use crate::spatial::{pose_error, Frame};
+use crate::spatial::Frame;
 use crate::task::TaskSpace;
 
 /// δ = δ0 (1 − w/w0)² for w < w0, 0 otherwise (seed 000, figure 5.9).
@@ -484,11 +484,13 @@ impl RedundancyResolver {
         };
         let delta = self.config.regularisation.delta(w);
 
-        // Closed-loop primary reference V1 = V* + Kp (X* − X), on the task rows.
-        let err = pose_error(&r.pose, &self.kin.tip);
+        // Closed-loop primary reference V1 = V* + Kp (X* − X), on the task rows (in the task's
+        // frame: a tool-axis task's angular rows are about the tool's own x and y).
         let task = self.config.task;
+        let err = task.error(&r.pose, &self.kin.tip);
+        let twist = task.in_task_frame(&r.twist, &self.kin.tip.rot);
         for (i, &row) in task.rows().iter().enumerate() {
-            self.v1[i] = r.twist[row] + self.config.pose_gain * err[row];
+            self.v1[i] = twist[row] + self.config.pose_gain * err[row];
         }
         let (position_error, orientation_error) = task.error_norms(&err);
 
@@ -1061,6 +1063,10 @@ impl RedundancyResolver {
         accel: &[f64; 6],
     ) -> Result<(), ConfigError> {
         let n = model.nq();
+        if self.config.task.is_tool_axis() {
+            // Its rows turn with the tool: J̇ would need the rotation's term too.
+            return Err(ConfigError::range("computed_acceleration: the task", "not tool_axis", "tool_axis"));
+        }
         if q.len() != n || qd.len() != n {
             return Err(ConfigError::WrongLength {
                 what: "computed_acceleration: q and q̇".into(),

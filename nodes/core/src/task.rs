@@ -1,13 +1,18 @@
 //! Task selection: which rows of the 6-row tip twist the primary task controls.
 
-use nalgebra::{DMatrix, Matrix6xX};
+use nalgebra::{DMatrix, Matrix3, Matrix6xX, Vector3};
 use serde::{Deserialize, Serialize};
 
-/// Row indices into `[vx, vy, vz, wx, wy, wz]`, in increasing order.
+use crate::kinematics::KinematicsData;
+use crate::spatial::{pose_error, Frame};
+
+/// Row indices into `[vx, vy, vz, wx, wy, wz]`, in increasing order. The angular rows are in
+/// the base frame, or for a tool-axis task in the tool's own frame (its x and y axes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TaskSpace {
     rows: [usize; 6],
     m: usize,
+    tool_axis: bool,
 }
 
 /// The named task spaces a parameter file can ask for.
@@ -22,6 +27,10 @@ pub enum TaskKind {
     Planar,
     /// Planar arm, tip position only: vx, vy (the seed 000 examples).
     PlanarPosition,
+    /// An axisymmetric tool (a drill, a spray nozzle, a welding torch): the tip position and
+    /// the direction of the tool's z axis, 5 rows; the rotation about that axis is left to the
+    /// null space. The angular rows are the rotations about the tool's own x and y axes.
+    ToolAxis,
 }
 
 impl TaskSpace {
@@ -35,7 +44,7 @@ impl TaskSpace {
                 m += 1;
             }
         }
-        (m > 0).then_some(TaskSpace { rows, m })
+        (m > 0).then_some(TaskSpace { rows, m, tool_axis: false })
     }
 
     pub fn of_kind(kind: TaskKind) -> TaskSpace {
@@ -44,8 +53,60 @@ impl TaskSpace {
             TaskKind::Position => [true, true, true, false, false, false],
             TaskKind::Planar => [true, true, false, false, false, true],
             TaskKind::PlanarPosition => [true, true, false, false, false, false],
+            TaskKind::ToolAxis => [true, true, true, true, true, false],
         };
-        TaskSpace::from_mask(mask).expect("non-empty mask")
+        let t = TaskSpace::from_mask(mask).expect("non-empty mask");
+        TaskSpace { tool_axis: kind == TaskKind::ToolAxis, ..t }
+    }
+
+    /// Whether the angular rows are about the tool's x and y axes (a [`TaskKind::ToolAxis`]).
+    pub fn is_tool_axis(&self) -> bool {
+        self.tool_axis
+    }
+
+    /// A 6-vector of the base frame (a twist, a Jacobian column) in the task's frame: for a
+    /// tool-axis task the angular part in the tool's frame `tool` (the tip's rotation), else
+    /// as it is.
+    pub fn in_task_frame(&self, v: &[f64; 6], tool: &Matrix3<f64>) -> [f64; 6] {
+        if !self.tool_axis {
+            return *v;
+        }
+        let w = tool.transpose() * Vector3::new(v[3], v[4], v[5]);
+        [v[0], v[1], v[2], w.x, w.y, w.z]
+    }
+
+    /// The error of `actual` against `goal` on this task, rows as [`pose_error`]'s: for a
+    /// tool-axis task the angular part is the rotation (its angle, about z × z*) that turns the
+    /// tool's z axis onto the goal's, in the tool's frame, so a rotation about the axis is no
+    /// error; else the pose error in the base frame.
+    pub fn error(&self, goal: &Frame, actual: &Frame) -> [f64; 6] {
+        let mut e = pose_error(goal, actual);
+        if self.tool_axis {
+            let (z, z_goal) = (actual.rot.column(2).into_owned(), goal.rot.column(2).into_owned());
+            let c = z.cross(&z_goal);
+            let angle = c.norm().atan2(z.dot(&z_goal));
+            let axis = if c.norm() > 1e-12 { c / c.norm() } else { Vector3::zeros() };
+            let w = actual.rot.transpose() * (axis * angle);
+            e[3..].copy_from_slice(w.as_slice());
+        }
+        e
+    }
+
+    /// The task rows of the tip Jacobian in `data` into `out` (m x n), in the task's frame.
+    pub fn select_jacobian(&self, data: &KinematicsData, out: &mut DMatrix<f64>) {
+        if !self.tool_axis {
+            return self.select_rows(&data.jacobian, out);
+        }
+        let r = &data.tip.rot;
+        for (k, &src) in self.rows().iter().enumerate() {
+            for c in 0..data.jacobian.ncols() {
+                out[(k, c)] = if src < 3 {
+                    data.jacobian[(src, c)]
+                } else {
+                    (0..3).map(|a| r[(a, src - 3)] * data.jacobian[(3 + a, c)]).sum()
+                };
+            }
+        }
     }
 
     pub fn full() -> TaskSpace {
@@ -61,7 +122,8 @@ impl TaskSpace {
         &self.rows[..self.m]
     }
 
-    /// Copies the selected rows of a 6-row matrix into `out` (m x cols), without allocating.
+    /// Copies the selected rows of a 6-row matrix of the base frame into `out` (m x cols),
+    /// without allocating (a tool-axis task's rows need the tool's frame: [`Self::select_jacobian`]).
     pub fn select_rows(&self, full: &Matrix6xX<f64>, out: &mut DMatrix<f64>) {
         debug_assert_eq!(out.nrows(), self.m);
         for (r, &src) in self.rows().iter().enumerate() {

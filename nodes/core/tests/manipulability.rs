@@ -16,7 +16,7 @@ fn task_for(name: &str) -> Vec<TaskSpace> {
     if name == "planar3r" {
         vec![TaskSpace::of_kind(TaskKind::PlanarPosition), TaskSpace::of_kind(TaskKind::Planar)]
     } else {
-        vec![TaskSpace::full(), TaskSpace::of_kind(TaskKind::Position)]
+        vec![TaskSpace::full(), TaskSpace::of_kind(TaskKind::Position), TaskSpace::of_kind(TaskKind::ToolAxis)]
     }
 }
 

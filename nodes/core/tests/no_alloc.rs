@@ -55,6 +55,7 @@ fn controller_step_does_not_allocate() {
     for (name, task) in [
         ("panda", TaskSpace::full()),
         ("vp6242", TaskSpace::full()),
+        ("vp6242", TaskSpace::of_kind(TaskKind::ToolAxis)),
         ("planar3r", TaskSpace::of_kind(TaskKind::PlanarPosition)),
     ] {
         let model = embedded(name).unwrap();
@@ -90,7 +91,7 @@ fn controller_step_does_not_allocate() {
                     let rep = res.step(&model, &q, &r, 1e-3);
                     invalid += (rep.status == ResolverStatus::InvalidInput) as usize;
                     q.copy_from_slice(res.q_next.as_slice());
-                    if k == 500 {
+                    if k == 500 && !task.is_tool_axis() {
                         res.computed_acceleration(&model, &q, &[0.1; 7][..n], &[0.0; 6]).unwrap();
                     }
                 }
@@ -110,6 +111,7 @@ fn bounded_steps_do_not_allocate() {
     for (name, task) in [
         ("panda", TaskSpace::full()),
         ("panda", TaskSpace::of_kind(TaskKind::Position)),
+        ("panda", TaskSpace::of_kind(TaskKind::ToolAxis)),
         ("vp6242", TaskSpace::full()),
         ("planar3r", TaskSpace::of_kind(TaskKind::PlanarPosition)),
     ] {

@@ -576,3 +576,47 @@ fn the_singularity_scale_is_monotone_in_w_and_one_when_leaving() {
     assert!(scales[0].1 < 1.0 && (scales[0].1 - expect).abs() < 1e-12, "outward: {:?}", scales[0]);
     assert_eq!(scales[1].1, 1.0, "inward raises w: not slowed");
 }
+
+/// The angle between the tool z axes of two rotations.
+fn axis_angle_between(a: &Matrix3<f64>, b: &Matrix3<f64>) -> f64 {
+    a.column(2).dot(&b.column(2)).clamp(-1.0, 1.0).acos()
+}
+
+#[test]
+fn a_tool_axis_task_reaches_the_position_and_the_axis_and_leaves_the_roll_free() {
+    // Goals of the VP6242 and the Panda as a tool pose turned 1 rad about its own z axis: the
+    // full pose is another configuration's, the position and the axis are the same. From a
+    // nearby start, closed loop on a static reference at 1 kHz, pose gain 20, for 2 s.
+    for (robot, q0, qg) in [
+        ("vp6242", vec![0.1, 0.3, 1.4, 0.2, 1.0, 0.3], vec![0.3, 0.5, 1.2, -0.1, 0.9, 0.0]),
+        ("panda", vec![0.1, -0.4, 0.2, -2.0, 0.3, 1.6, 0.5], vec![0.3, -0.2, 0.0, -1.8, 0.1, 1.8, 0.2]),
+    ] {
+        let model = embedded(robot).unwrap();
+        let mut d = KinematicsData::new(&model);
+        forward_kinematics(&model, &mut d, &qg);
+        let roll = manipulator_core::spatial::axis_angle_matrix(&Vector3::z(), 1.0);
+        let goal = Frame { rot: d.tip.rot * roll, pos: d.tip.pos };
+        let task = TaskSpace::of_kind(TaskKind::ToolAxis);
+        let mut cfg = ResolverConfig::new(task);
+        cfg.pose_gain = 20.0;
+        let mut res = RedundancyResolver::new(&model, cfg).unwrap();
+        let r = CartesianReference { pose: goal, twist: [0.0; 6] };
+        let mut q = q0.clone();
+        for _ in 0..2000 {
+            res.step(&model, &q, &r, 1e-3);
+            q.copy_from_slice(res.q_next.as_slice());
+        }
+        forward_kinematics(&model, &mut d, &q);
+        let (ep, ea) = ((goal.pos - d.tip.pos).norm(), axis_angle_between(&goal.rot, &d.tip.rot));
+        let full = manipulator_core::kinematics::orientation_error(&goal.rot, &d.tip.rot).norm();
+        println!("{robot}: position {ep:.2e} m, axis {ea:.2e} rad off; the full orientation {full:.3} rad off");
+        assert!(ep < 1e-6 && ea < 1e-6, "{robot}: {ep:e} m, {ea:e} rad");
+        // The roll was left where the arm had it: the full pose is not reached.
+        assert!(full > 0.1, "{robot}: the roll was driven too ({full} rad)");
+        // A rotation about the tool axis alone is no error: nothing moves.
+        forward_kinematics(&model, &mut d, &q);
+        let rolled = CartesianReference { pose: Frame { rot: d.tip.rot * roll, pos: d.tip.pos }, twist: [0.0; 6] };
+        res.step(&model, &q, &rolled, 1e-3);
+        assert!(res.dq.amax() < 1e-9, "{robot}: a roll moved the arm: {}", res.dq.amax());
+    }
+}

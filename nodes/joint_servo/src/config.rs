@@ -234,6 +234,12 @@ impl DcMotorParameters {
                 self.law
             )));
         }
+        if task.is_tool_axis() {
+            return Err(ParamError(format!(
+                "control.law {:?} needs a task in the base frame (pose, position, planar or planar_position), not tool_axis",
+                self.law
+            )));
+        }
         if self.law == ControlLaw::Stiffness && !m.is_empty() {
             return Err(ParamError("parameter 'cartesian.mass' is for control.law impedance only".into()));
         }

@@ -325,6 +325,11 @@ impl KinematicController {
             _ => None,
         };
         let Some(force) = self.force.as_mut() else { return };
+        if self.resolver.config.task.is_tool_axis() {
+            // Its selection and wrench are in the base or a task frame; the tool-axis task's
+            // angular rows turn with the tool.
+            return force.refuse(now, req.stamp, "force goals need a task in the base frame, not tool_axis");
+        }
         match self.q_star.as_ref() {
             Some(q) => {
                 forward_kinematics(&self.model, &mut self.kin, q);

@@ -21,7 +21,7 @@ use manipulator_core::manipulability::ManipulabilityWorkspace;
 use manipulator_core::planning::{
     check_cartesian_goal, effective_goal, plan_cartesian, plan_joint, reachable_within_limits, MotionLimits,
 };
-use manipulator_core::spatial::{pose_error, Frame};
+use manipulator_core::spatial::Frame;
 use manipulator_core::task::TaskSpace;
 use manipulator_core::trajectory::{CartesianSample, CartesianTrajectory, JointTrajectory, Sample};
 use manipulator_core::RobotModel;
@@ -448,7 +448,7 @@ impl TrajectoryGenerator {
                 self.cart_sample = scaled(traj.sample(t), scale, rate);
                 let err = self.q_meas.as_ref().map_or(NO_ERROR, |q| {
                     forward_kinematics(&self.model, &mut self.kin, q);
-                    let mut e = pose_error(goal, &self.kin.tip);
+                    let mut e = p.task.error(goal, &self.kin.tip);
                     if let Some(f) = &force {
                         position_axes_only(&mut e, f);
                     }

@@ -29,7 +29,7 @@ struct Cli {
     /// Embedded robot of the run: planar3r, vp6242, panda.
     #[arg(long, default_value = "planar3r")]
     robot: String,
-    /// Task of the manipulability measures: pose, position, planar, planar_position.
+    /// Task of the manipulability measures: pose, position, planar, planar_position, tool_axis.
     #[arg(long, default_value = "planar_position")]
     task: String,
     /// Obstacle rectangle xmin,xmax,ymin,ymax (m) in the drawing plane.
@@ -300,6 +300,7 @@ fn main() {
         "position" => TaskKind::Position,
         "planar" => TaskKind::Planar,
         "planar_position" => TaskKind::PlanarPosition,
+        "tool_axis" => TaskKind::ToolAxis,
         t => fail(format!("unknown task '{t}'")),
     };
     if cli.obstacle.as_ref().is_some_and(|o| o.len() != 4 || !(o[0] < o[1] && o[2] < o[3])) {

@@ -17,7 +17,7 @@ crate::parameters! {
         base_link: String = "", "base_link";
         /// Tip link of the chain (empty: the robot's own, for example tool0 or panda_link8).
         tip_link: String = "", "tip_link";
-        /// Rows of the tip twist the primary task controls: pose, position, planar (vx, vy, wz) or planar_position (vx, vy).
+        /// Rows of the tip twist the primary task controls: pose, position, planar (vx, vy, wz), planar_position (vx, vy) or tool_axis (the position and the tool z axis, for an axisymmetric tool; the roll about it is left to the null space).
         task: TaskKind = TaskKind::Pose, "task";
         /// Run the loop, its timeouts and the stamps on /clock (rosgraph_msgs/Clock, as a simulator publishes it) instead of the host clock; set at start-up.
         use_sim_time: bool = false, "use_sim_time";
