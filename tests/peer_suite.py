@@ -36,17 +36,18 @@ def reliable(depth, max_blocking_ns=1_000_000_000):
 
 
 @contextlib.contextmanager
-def running_suite(domain, log_name, extra_args=(), keystore=None):
+def running_suite(domain, log_name, extra_args=(), keystore=None, config="config/planar3r.yaml"):
     """Yields (suite process, log path); the suite is stopped on leaving, also after SIGTERM.
     `extra_args` go to every node's --ros-args (for example `-p use_sim_time:=true`); with a
-    `keystore` (launch_scripts/keystore.sh) the suite runs secured, `suite.sh --secure`."""
+    `keystore` (launch_scripts/keystore.sh) the suite runs secured, `suite.sh --secure`;
+    `config` is the parameter file, relative to the repository."""
     # SIGTERM (from `timeout`) must still run the clean-up below, or the suite outlives us.
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     log_path = os.path.join(ROOT, "target", log_name)
     with open(log_path, "w") as log:
         secure = ["--secure", keystore] if keystore else []
-        suite = subprocess.Popen(["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"), *secure, os.path.join(ROOT, "config", "planar3r.yaml"), *extra_args],
+        suite = subprocess.Popen(["bash", os.path.join(ROOT, "launch_scripts", "suite.sh"), *secure, os.path.join(ROOT, config), *extra_args],
                                  env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
         yield suite, log_path
