@@ -51,6 +51,12 @@ def w_tool_axis(q):
     return math.sqrt(max(np.linalg.det(jt @ jt.T), 0.0))
 
 
+def w_position(q):
+    """Yoshikawa w of the 3 linear rows (the position-only task)."""
+    j = pin.computeFrameJacobian(MODEL, DATA, np.asarray(q), TIP, pin.LOCAL_WORLD_ALIGNED)[:3]
+    return math.sqrt(max(np.linalg.det(j @ j.T), 0.0))
+
+
 def limit_distance(q):
     """Seed 001 eq. 2.61, H(q) = −1/(2n) Σ ((q_i − q̄_i)/(q_iM − q_im))², 0 at the middle of every range."""
     lo, hi = MODEL.lowerPositionLimit, MODEL.upperPositionLimit
@@ -113,7 +119,7 @@ def run(label, config):
             axis = math.acos(max(-1.0, min(1.0, float(rot[:, 2] @ goal_z))))
             reason = "no answer" if answer is None else f"state {answer.state} {answer.reason}"
             outcome.append((answer is not None and answer.state == 3, float(np.linalg.norm(pos - p)), axis, limit_distance(q), reason,
-                            w_tool_axis(q)))
+                            w_tool_axis(q), w_position(q)))
         return outcome, w_min, past
 
 
@@ -124,18 +130,29 @@ def main():
     minnorm = os.path.join("target", "vp6242_tool_axis_minnorm.yaml")
     with open(os.path.join(ROOT, minnorm), "w") as f:
         f.write(text.replace("joint_limits: 1000.0", "joint_limits: 0.0"))
+    # The position-only task (3 rows, 3 joints of freedom) with the manipulability gradient
+    # and without: there the null space can raise w.
+    variants = {}
+    for label, criterion in [("position_gradient", "manipulability: 200.0"), ("position_minnorm", "manipulability: 0.0")]:
+        variants[label] = os.path.join("target", f"vp6242_{label}.yaml")
+        with open(os.path.join(ROOT, variants[label]), "w") as f:
+            f.write(text.replace("task: tool_axis", "task: position").replace("joint_limits: 1000.0", criterion))
     runs = {}
-    for label, config in [("criterion", CONFIG), ("minnorm", minnorm)]:
+    for label, config in [("criterion", CONFIG), ("minnorm", minnorm), *variants.items()]:
         outcome, w_min, past = run(label, config)
         runs[label] = outcome
         reached = sum(o[0] for o in outcome)
         ep, ea = max(o[1] for o in outcome), max(o[2] for o in outcome)
         print(f"{label}: {reached} of {len(outcome)} reached, position within {ep * 1e3:.3f} mm, axis within {ea:.5f} rad, "
-              f"H at the goals {[round(o[3], 4) for o in outcome]}, w at the goals {[round(o[5], 5) for o in outcome]}, smallest w on the way {w_min:.5f}, "
+              f"H at the goals {[round(o[3], 4) for o in outcome]}, w at the goals {[round(o[5], 5) for o in outcome]} "
+              f"(position rows {[round(o[6], 4) for o in outcome]}), smallest w on the way {w_min:.5f}, "
               f"past a limit {past:.2e} rad")
         check(f"{label}: every goal reached", reached == len(outcome), [o[4] for o in outcome if not o[0]])
-        check(f"{label}: position within {POSITION_BOUND * 1e3} mm and axis within {AXIS_BOUND} rad (Pinocchio)",
-              ep < POSITION_BOUND and ea < AXIS_BOUND, f"{ep * 1e3:.3f} mm, {ea:.5f} rad")
+        if label.startswith("position"):
+            check(f"{label}: position within {POSITION_BOUND * 1e3} mm (Pinocchio)", ep < POSITION_BOUND, f"{ep * 1e3:.3f} mm")
+        else:
+            check(f"{label}: position within {POSITION_BOUND * 1e3} mm and axis within {AXIS_BOUND} rad (Pinocchio)",
+                  ep < POSITION_BOUND and ea < AXIS_BOUND, f"{ep * 1e3:.3f} mm, {ea:.5f} rad")
         check(f"{label}: no joint past its URDF limit", past <= 0.0, f"{past:.2e} rad")
     g, m = [o[3] for o in runs["criterion"]], [o[3] for o in runs["minnorm"]]
     better = sum(a > b for a, b in zip(g, m))
@@ -143,6 +160,14 @@ def main():
     print(f"the joint-limit distance H at the goals against minimum norm: mean {np.mean(g):.5f} vs {np.mean(m):.5f} "
           f"(the criterion's H is x{ratio:.2f} of minimum norm's; 0 is the middle of every range), closer to 0 at {better} of {len(g)}")
     check("the joint-limit criterion ends nearer the middle of the ranges than minimum norm, on average", ratio < 1.0, f"x{ratio:.3f}")
+    g, m = [o[6] for o in runs["position_gradient"]], [o[6] for o in runs["position_minnorm"]]
+    ratio = float(np.mean(g) / np.mean(m))
+    print(f"position task: w at the goals with the manipulability gradient {np.mean(g):.5f} against {np.mean(m):.5f} with minimum norm "
+          f"(x{ratio:.2f}), higher at {sum(a > b for a, b in zip(g, m))} of {len(g)}")
+    # Measured x1.039, higher at 6 of 6 (gain 200; x1.003 with gain 5): the position rows' w
+    # depends mostly on joints 2 and 3, which the null space hardly moves.
+    check("the manipulability gradient ends with a w at least 1 % higher than minimum norm's on average (position task)",
+          ratio > 1.01, f"x{ratio:.3f}")
     failed = results.count(False)
     print(f"tool_axis_peer: {len(results) - failed} passed, {failed} failed")
     return 1 if failed or not results else 0
