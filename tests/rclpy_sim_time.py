@@ -3,7 +3,7 @@
 and a /clock (rosgraph_msgs/msg/Clock) published here at half real speed, as a simulator would.
 Judged from the measured /joint_states: the loops wait for the first /clock, their stamps are
 /clock's, a 1 s MoveTo goal takes 1 s of clock time and about 2 s of wall time, and a paused
-clock holds the arm with no watchdog firing."""
+clock holds the arm with no watchdog firing; /rosout keeps the host's time, as rcl's logging does."""
 import os, sys, threading, time
 
 import numpy as np
@@ -11,7 +11,7 @@ import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.msg import Log, Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -28,6 +28,7 @@ SIM_START = 1000.0  # the clock starts here (s), far from the host's time
 STEP, PERIOD = 0.001, 0.002  # 1 ms of clock every 2 ms of wall time: half real speed
 
 results = []
+STARTED = time.time()  # host time at the start of the run
 
 
 def check(name, ok, detail):
@@ -78,6 +79,13 @@ class Probe(Node):
         for topic in ("servo_status", "controller_status", "generator_status", "monitor_status"):
             self.create_subscription(NodeStatus, "/" + topic, lambda m, t=topic: self.status.append((t, m)), 100)
         self.move_to = ActionClient(self, MoveTo, "/move_to")
+        # /rosout: (host time at arrival, the message's stamp, the logger's name).
+        self.logs = []
+        self.create_subscription(Log, "/rosout", self.on_log, 1000)
+
+    def on_log(self, m):
+        with self.lock:
+            self.logs.append((time.time(), m.stamp.sec + m.stamp.nanosec * 1e-9, m.name))
 
     def on_state(self, m):
         stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
@@ -212,6 +220,20 @@ def run(log_path):
           and abs(res.result.elapsed - 2.0) < 0.05 and np.abs(q - [-0.2, 0.9, 0.4]).max() < 1e-3,
           f"{len(during)} joint_states stamped after the pause at {c_pause:.3f} s, stale or fault statuses {bad or 'none'}, "
           f"status {res.status}, elapsed {res.result.elapsed:.3f} s" if ok else "no answer")
+
+    # /rosout under sim time: stamped with the host's time (rcl's logging does not follow
+    # /clock), so a log line lines up with the machine's other logs; a clock-time stamp would be
+    # near SIM_START.
+    # (/rosout is transient local: lines logged before this probe joined arrive late, so a stamp
+    # is judged against the run's host-time span, not against its arrival.)
+    with probe.lock:
+        suite_logs = [(t, stamp, name) for t, stamp, name in probe.logs if name in NODES]
+    stamps = [stamp for _, stamp, _ in suite_logs]
+    ok = bool(stamps) and STARTED - 1.0 <= min(stamps) and max(stamps) <= time.time() + 1.0
+    check("/rosout of the suite's nodes under sim time: stamped in host time (within the run's), not clock time",
+          ok, f"{len(suite_logs)} log messages from {sorted({n for _, _, n in suite_logs})}, stamps "
+          f"{min(stamps) - STARTED:.3f}..{max(stamps) - STARTED:.3f} s after the run started (host time), clock now {clock.now():.3f} s"
+          if stamps else "none")
 
     # use_sim_time is taken at start-up only.
     req = SetParameters.Request(parameters=[Parameter(name="use_sim_time",
