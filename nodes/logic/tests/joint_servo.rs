@@ -369,8 +369,34 @@ fn bad_configuration_is_refused() {
     assert!(JointServo::new(&model, params(), &ideal, &[0.0; 3]).err().unwrap().contains("natural frequency"));
 }
 
+/// Log records of this test binary with the thread that logged them (tests run in parallel),
+/// for the warnings a behaviour promises.
+struct Captured(std::sync::Mutex<Vec<(std::thread::ThreadId, log::Level, String)>>);
+
+impl log::Log for Captured {
+    fn enabled(&self, _: &log::Metadata) -> bool {
+        true
+    }
+    fn log(&self, r: &log::Record) {
+        self.0.lock().unwrap().push((std::thread::current().id(), r.level(), r.args().to_string()));
+    }
+    fn flush(&self) {}
+}
+
+static CAPTURED: Captured = Captured(std::sync::Mutex::new(Vec::new()));
+
+/// Installs the capturing logger (once per binary); the records this thread logged so far.
+fn captured() -> Vec<(log::Level, String)> {
+    if log::set_logger(&CAPTURED).is_ok() {
+        log::set_max_level(log::LevelFilter::Trace);
+    }
+    let me = std::thread::current().id();
+    CAPTURED.0.lock().unwrap().iter().filter(|(t, _, _)| *t == me).map(|(_, l, m)| (*l, m.clone())).collect()
+}
+
 #[test]
 fn tracking_error_and_drive_saturation_are_reported() {
+    captured();
     // A 0.09 rad step (inside resume_tolerance) on the DC-motor plant: the computed-torque law
     // asks for more voltage than the 48 V supply, the status says so with the share of the last
     // second, then the arm settles and both measures return to (almost) zero.
@@ -398,6 +424,14 @@ fn tracking_error_and_drive_saturation_are_reported() {
         first.code, first.message, m.tracking_error, m.saturation
     );
     assert!(first.message.contains("voltage or current limit"));
+    // The log says it too, as a warning (at most every 5 s: once in this 3 s run).
+    let warned: Vec<String> = captured()
+        .into_iter()
+        .filter(|(l, m)| *l == log::Level::Warn && m.starts_with("a drive is at its voltage or current limit"))
+        .map(|(_, m)| m)
+        .collect();
+    println!("warned: {warned:?}");
+    assert_eq!(warned.len(), 1, "the saturation warning: {warned:?}");
     println!("largest share reported: {most:.3}");
     assert!(m.saturation > 0.0 && most > 0.005 && most < 0.2, "share {} then {most}", m.saturation);
     assert!(m.tracking_error > 0.05, "the step's error: {}", m.tracking_error);
