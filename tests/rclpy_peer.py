@@ -6,7 +6,7 @@ the latched URDF, the parameter services, /rosout, goals, jogging and a push on 
 rclpy with the wrist sensor's /wrench, the suite's own messages and the MoveTo action through the
 Python types rosidl generated from msgs/ (tests/msgs_env.sh builds them), every motion judged
 from the measured /joint_states with this file's own kinematics."""
-import math, os, re, sys, tempfile, threading, time
+import math, os, re, signal, sys, tempfile, threading, time
 
 import numpy as np
 import rclpy
@@ -29,7 +29,7 @@ from manipulator_msgs.action import MoveTo
 from manipulator_msgs.msg import CartesianReference, GoalStatus, NodeStatus
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_suite import ROOT, call, running_suite, tip, w_planar_position  # noqa: E402
+from peer_suite import ROOT, call, node_pids, running_suite, tip, w_planar_position  # noqa: E402
 
 DOMAIN = int(os.environ.get("RCLPY_PEER_DOMAIN", "91"))  # no other test uses 91
 NODES = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"]
@@ -177,7 +177,7 @@ def main():
             # may stay missing from rclpy's graph and send it nothing (2 of 3 simultaneous starts
             # here); RCLPY_PEER_DELAY=0 shows it.
             time.sleep(float(os.environ.get("RCLPY_PEER_DELAY", "3")))
-            run(time.monotonic())
+            run(time.monotonic(), suite)
     finally:
         rclpy.try_shutdown()
     with open(suite_log, "rb") as f:
@@ -197,7 +197,7 @@ def main():
     return 1 if failed or not results else 0
 
 
-def run(start):
+def run(start, suite):
     probe = Probe()
     # One executor thread: rclpy's multi-threaded executor cannot keep up with 1 kHz here.
     executor = SingleThreadedExecutor()
@@ -506,10 +506,30 @@ def run(start):
     check(f"measured joint speeds within the URDF limit ({VMAX} rad/s, 1 %) throughout", vpeak <= VMAX * 1.01, f"peak {vpeak:.3f} rad/s")
     check("no joint past its position limit", qpeak <= QMAX, f"largest |q| {qpeak:.4f}")
     check("no QoS incompatibility reported to rclpy", not probe.incompatible, probe.incompatible or "none")
+    stop_continue_checks(probe, suite)
     spinning[0] = False
     executor.shutdown(timeout_sec=2.0)
     spinner.join(timeout=2.0)
     probe.destroy_node()
+
+
+def stop_continue_checks(probe, suite):
+    """Each node stopped (SIGSTOP) for 300 ms and continued, as Ctrl-Z and fg or a debugger's
+    attach do: its parameter service answers rclpy again (issue 32 item 6; faults.rs judges its
+    status topic and the next goal)."""
+    pids = node_pids(suite.pid)
+    for node in NODES:
+        os.kill(pids[node], signal.SIGSTOP)
+        time.sleep(0.3)
+        os.kill(pids[node], signal.SIGCONT)
+        time.sleep(0.2)
+    time.sleep(1.0)
+    answers = {}
+    for node in NODES:
+        got = call(probe, GetParameters, f"/{node}/get_parameters", GetParameters.Request(names=["robot"]))
+        answers[node] = got.values[0].string_value if got and got.values else "no answer"
+    check("after SIGSTOP/SIGCONT of each node, every node's get_parameters answers (robot planar3r)",
+          all(v == "planar3r" for v in answers.values()) and set(answers) == set(NODES), answers)
 
 
 def wait_future(future, timeout):
