@@ -567,17 +567,12 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
         assert!(stale, "{what}: servo_status should report stale input");
         // The goal is not reached: aborted with the reason this side can see.
         assert_eq!(out.status.code(), Some(1), "{what}: {stdout}");
-        // Commands lost: the arm stops while the reference goes on, so the generator sees it fall
-        // behind until the controller's time scale stays 0 (halted), or miss the goal at the
-        // planned end; and once the servo's participant has heard nothing from side A for its
-        // lease, it stops sending there too (no joint_states). Which comes first depends on
-        // where in the motion the cut falls (all three seen). States lost: the states.
-        let reasons: &[&str] =
-            if from_a { &["not within tolerance", "halted", "no joint_states"] } else { &["no joint_states"] };
-        assert!(
-            stdout.contains("aborted") && reasons.iter().any(|r| stdout.contains(r)),
-            "{what}: expected one of {reasons:?}: {stdout}"
-        );
+        // Commands lost: servo_status says stale input for state_timeout while its joint_states
+        // still arrive (before, the arm was seen falling behind: halted, not within tolerance at
+        // the planned end, or no joint_states after the servo's lease, whichever came first).
+        // States lost: the states.
+        let reason = if from_a { "joint_servo without joint_command for 0.5 s" } else { "no joint_states for 0.5 s" };
+        assert!(stdout.contains("aborted") && stdout.contains(reason), "{what}: expected '{reason}': {stdout}");
         if !from_a {
             assert!(
                 ctrl_codes.lock().unwrap().iter().any(|c| c.0 > t_cut && c.1 == NodeStatus::STALE_INPUT),

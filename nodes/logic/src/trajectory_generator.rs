@@ -179,6 +179,9 @@ pub struct GeneratorInput {
     pub joint_state: Option<Result<Vec<f64>, String>>,
     /// A controller_status message arrived since the last cycle.
     pub controller_heard: bool,
+    /// The newest servo_status since the last cycle: whether it says stale input, and its text
+    /// (none from a real driver, which publishes no servo_status).
+    pub servo_status: Option<(bool, String)>,
     /// Goals in arrival order.
     pub goals: Vec<GoalRequest>,
     /// The controller's time scale, when one arrived since the last cycle.
@@ -250,6 +253,8 @@ pub struct TrajectoryGenerator {
     q_meas: Option<Vec<f64>>,
     last_state: Option<f64>,
     last_controller: f64,
+    /// Since when servo_status has said stale input, with its text (None once it says otherwise).
+    servo_stale: Option<(f64, String)>,
     /// The controller's last time scale and when it arrived.
     controller_scale: (f64, f64),
     /// The controller's last force_status and when it came.
@@ -280,6 +285,7 @@ impl TrajectoryGenerator {
             q_meas: None,
             last_state: None,
             last_controller: now,
+            servo_stale: None,
             controller_scale: (1.0, f64::NEG_INFINITY),
             force_axes: None,
             answers: Vec::new(),
@@ -338,6 +344,13 @@ impl TrajectoryGenerator {
         let state_fresh = self.last_state.is_some_and(|t| now - t <= p.state_timeout);
         if input.controller_heard {
             self.last_controller = now;
+        }
+        match input.servo_status {
+            Some((true, text)) => {
+                self.servo_stale.get_or_insert((now, text));
+            }
+            Some((false, _)) => self.servo_stale = None,
+            None => {}
         }
         if let Some(sc) = input.time_scale.filter(|v| v.is_finite()) {
             self.controller_scale = (sc.clamp(0.0, 1.0), now);
@@ -491,6 +504,18 @@ impl TrajectoryGenerator {
                 format!(
                     "kinematic_controller silent for {} s (no controller_status): controller or network gone",
                     p.controller_timeout
+                ),
+            ))
+        } else if let Some((since, text)) = self.servo_stale.as_ref().filter(|(t, _)| now - t >= p.state_timeout) {
+            // Commands lost on their way to the servo while its joint_states still arrive: said
+            // at once, instead of as the arm falling behind (halted, or not within tolerance at
+            // the planned end) seconds later.
+            Some((
+                GoalState::Aborted,
+                progress,
+                format!(
+                    "joint_servo without joint_command for {:.1} s ('{text}'): the controller's output or the link to the servo is gone",
+                    now - since
                 ),
             ))
         } else if t >= duration && within {

@@ -297,6 +297,48 @@ fn a_goal_is_aborted_when_joint_states_stop_and_when_the_controller_goes_silent(
 }
 
 #[test]
+fn a_goal_is_aborted_when_the_servo_has_had_no_commands_for_the_state_timeout() {
+    // servo_status says stale input 0.2 s into a 2 s goal (10 Hz, as the servo publishes it),
+    // while joint_states and the controller are heard: aborted 0.5 s after the first such status.
+    let stale = |t: f64| -> GeneratorInput {
+        let servo = ((t * 1e3).round() as u64 % 100 == 0)
+            .then(|| (t >= 0.2, if t >= 0.2 { "no joint_command for 0.05 s: holding" } else { "" }.to_string()));
+        GeneratorInput { servo_status: servo, ..input(&Q0, vec![]) }
+    };
+    let (_, mut g) = generator();
+    g.step(0.0, input(&Q0, vec![joints(&[0.8, 0.5, 0.3], 2.0)]));
+    let mut t = 0.0;
+    let a = loop {
+        t += DT;
+        if let Some(a) = g.step(t, stale(t)).answers.iter().find(|a| a.state != GoalState::Executing).cloned() {
+            break a;
+        }
+        assert!(t < 3.0, "never aborted");
+    };
+    println!("{:?} at {t:.3} s: {}", a.state, a.reason);
+    assert_eq!(a.state, GoalState::Aborted);
+    assert!(
+        a.reason.starts_with("joint_servo without joint_command for 0.5 s ('no joint_command for 0.05 s: holding')"),
+        "{a:?}"
+    );
+    assert!((t - 0.7).abs() <= 1.5 * DT, "aborted at {t}");
+    // A stale status that clears within the timeout (a machine pause the servo rode out) does
+    // not end the goal.
+    let brief = |t: f64| -> GeneratorInput {
+        let servo = ((t * 1e3).round() as u64 % 100 == 0).then(|| ((0.2..0.6).contains(&t), String::new()));
+        GeneratorInput { servo_status: servo, ..input(&Q0, vec![]) }
+    };
+    let (_, mut g) = generator();
+    g.step(0.0, input(&Q0, vec![joints(&[0.8, 0.5, 0.3], 2.0)]));
+    let mut t = 0.0;
+    while t < 1.5 {
+        t += DT;
+        let out = g.step(t, brief(t));
+        assert!(out.answers.iter().all(|a| a.state == GoalState::Executing), "{:?}", out.answers);
+    }
+}
+
+#[test]
 fn a_goal_not_within_tolerance_after_the_settle_timeout_is_aborted() {
     let (_, mut g) = generator();
     // The arm never moves (a servo that does not follow).

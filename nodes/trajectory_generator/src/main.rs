@@ -3,7 +3,8 @@
 //! `node_logic::trajectory_generator`; this file is wiring.
 //!
 //! Topics: sub `goal` (manipulator_msgs/Goal), `goal_pose` (geometry_msgs/PoseStamped),
-//! `goal_joints` (sensor_msgs/JointState), `joint_states`, `controller_status`, `time_scale`
+//! `goal_joints` (sensor_msgs/JointState), `joint_states`, `controller_status`, `servo_status`
+//! (a servo without commands aborts the goal), `time_scale`
 //! (std_msgs/Float64, the controller's share of the reference it follows: the motion's time
 //! is slowed by it); pub
 //! `reference/cartesian`, `reference/joint`, `goal_status` (manipulator_msgs/GoalStatus),
@@ -55,6 +56,7 @@ fn main() {
         .unwrap_or_else(|e| fail(e));
     let controller_sub =
         node.subscription::<NodeStatus>("controller_status", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let servo_sub = node.subscription::<NodeStatus>("servo_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     let scale_sub = node.subscription::<Float64>("time_scale", stream_qos()).unwrap_or_else(|e| fail(e));
     let force_sub = node.subscription::<ForceStatus>("force_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     let cart_pub =
@@ -79,6 +81,7 @@ fn main() {
             by_joint_name(&name_refs, &js.name, &js.position, "joint_states").and_then(|q| plausible(&model, q))
         });
         let controller_heard = take_latest(&controller_sub).is_some();
+        let servo_status = take_latest(&servo_sub).map(|m| (m.code == NodeStatus::STALE_INPUT, m.message));
         take_all(&goal_sub, &mut goals, GOALS_PER_CYCLE);
         take_all(&pose_sub, &mut poses, GOALS_PER_CYCLE);
         take_all(&joints_sub, &mut joints, GOALS_PER_CYCLE);
@@ -96,7 +99,15 @@ fn main() {
         planner.take_ready(&mut requests);
         let time_scale = take_latest(&scale_sub).map(|m| m.data);
         let force_axes = take_latest(&force_sub).and_then(|f| messages::force_axes(&f));
-        let input = GeneratorInput { joint_state, controller_heard, goals: requests, time_scale, force_axes, cancel };
+        let input = GeneratorInput {
+            joint_state,
+            controller_heard,
+            servo_status,
+            goals: requests,
+            time_scale,
+            force_axes,
+            cancel,
+        };
         let out = gen.step(t, input);
         move_to.answered(t, out.answers);
         if let Some(s) = out.status {

@@ -268,6 +268,7 @@ pub fn run_goal(
             GeneratorInput {
                 joint_state: Some(Ok(q_meas.clone())),
                 controller_heard: true,
+                servo_status: None,
                 goals: std::mem::take(&mut goals),
                 time_scale: time_scale.take(),
                 force_axes: None,
