@@ -36,21 +36,23 @@ fn obstacle_config(null_space: bool) -> ResolverConfig {
     c
 }
 
+/// A pose goal for the planar 3R's tip at `pos`, in `duration` s (0: from the limits).
+fn planar_goal(pos: Vector3<f64>, duration: f64) -> GoalRequest {
+    GoalRequest {
+        stamp: (0, 0),
+        tag: 0,
+        target: GoalTarget::Pose { frame_id: String::new(), pose: Ok(Frame { pos, ..Frame::identity() }) },
+        duration,
+        reachability: None,
+    }
+}
+
 /// config/scenarios/seed_obstacle_{nullspace,minnorm}.yaml through the chain.
 fn obstacle_run(null_space: bool, options: ChainOptions) -> (common::chain::Run, f64, usize) {
     let model = embedded("planar3r").unwrap();
     let plant = dc_motor_plant(3, planar3r_motor());
     let limits = MotionLimits { max_linear_speed: 3.0, max_linear_acceleration: 10.0, ..Default::default() };
-    let goal = GoalRequest {
-        stamp: (0, 0),
-        tag: 0,
-        target: GoalTarget::Pose {
-            frame_id: String::new(),
-            pose: Ok(Frame { pos: Vector3::new(LINE_X, 0.0, 0.0), ..Frame::identity() }),
-        },
-        duration: 1.0,
-        reachability: None,
-    };
+    let goal = planar_goal(Vector3::new(LINE_X, 0.0, 0.0), 1.0);
     let mut r = RedundancyResolver::new(&model, obstacle_config(null_space)).unwrap();
     if null_space {
         r.set_secondary_target(0, &deg(OBSTACLE_NULL_TARGET_DEG), &[0.0; 3]).unwrap();
@@ -100,16 +102,7 @@ fn a_line_too_fast_for_the_joints_is_slowed_in_time_and_stays_on_its_path() {
     let model = embedded("planar3r").unwrap();
     let plant = dc_motor_plant(3, planar3r_motor());
     let limits = MotionLimits { max_linear_speed: 20.0, max_linear_acceleration: 500.0, ..Default::default() };
-    let goal = GoalRequest {
-        stamp: (0, 0),
-        tag: 0,
-        target: GoalTarget::Pose {
-            frame_id: String::new(),
-            pose: Ok(Frame { pos: Vector3::new(LINE_X, 0.0, 0.0), ..Frame::identity() }),
-        },
-        duration: 0.2,
-        reachability: None,
-    };
+    let goal = planar_goal(Vector3::new(LINE_X, 0.0, 0.0), 0.2);
     let r = RedundancyResolver::new(&model, obstacle_config(false)).unwrap();
     let options = ChainOptions { controller_stall_every: None, controller_pauses: None, time_limit: 8.0 };
     let run = run_goal(&model, r, limits, &plant, &deg(OBSTACLE_START_DEG), goal, options);
@@ -143,16 +136,7 @@ fn line_with_controller_pauses(cycles: u64, first: u64) -> (f64, common::chain::
     let model = embedded("planar3r").unwrap();
     let plant = dc_motor_plant(3, planar3r_motor());
     let limits = MotionLimits { max_linear_speed: 1.0, max_linear_acceleration: 3.0, ..Default::default() };
-    let goal = GoalRequest {
-        stamp: (0, 0),
-        tag: 0,
-        target: GoalTarget::Pose {
-            frame_id: String::new(),
-            pose: Ok(Frame { pos: Vector3::new(1.2, 1.2, 0.0), ..Frame::identity() }),
-        },
-        duration: 1.5,
-        reachability: None,
-    };
+    let goal = planar_goal(Vector3::new(1.2, 1.2, 0.0), 1.5);
     let r = RedundancyResolver::new(&model, obstacle_config(false)).unwrap();
     let pauses = Pauses { first, every: 350 + cycles, count: 3, cycles };
     let options = ChainOptions { controller_stall_every: None, controller_pauses: Some(pauses), time_limit: 6.0 };
