@@ -313,6 +313,23 @@ fn bad_parameters_stop_a_node_at_start_up_with_the_parameter_named() {
             "'natural_frequency'",
         ),
         ("joint_servo", vec!["--params-file", cfg, "-p", "motor.gear:=2.0"], "'motor.gear'"),
+        ("joint_servo", vec!["--params-file", cfg, "-p", "hold_time:=0.08"], "'hold_time' (0.08 s) must be at most"),
+        (
+            "joint_servo",
+            vec![
+                "--params-file",
+                cfg,
+                "-p",
+                "task:=tool_axis",
+                "-p",
+                "control.law:=stiffness",
+                "-p",
+                "cartesian.stiffness:=[1.0, 1.0, 1.0, 1.0, 1.0, 1.0]",
+                "-p",
+                "cartesian.damping:=[1.0, 1.0, 1.0, 1.0, 1.0, 1.0]",
+            ],
+            "not tool_axis",
+        ),
         ("joint_servo", vec!["--params-file", cfg, "-p", "motor.ra:=[1.0, 2.0]"], "'motor.ra' needs 1 or 3 values"),
         ("joint_servo", vec!["--params-file", cfg, "-p", "control.law:=magic"], "'control.law'"),
         (

@@ -457,8 +457,8 @@ impl StallProbe {
 }
 
 /// The shortest machine pause, seen by the test's own probe, that lets a real-time test run
-/// again (ms): the servo's hold (HOLD_PERIODS at 1 kHz); the suite is built to ride out less.
-pub const RERUN_MIN_PAUSE_MS: f64 = node_logic::joint_servo::HOLD_PERIODS as f64;
+/// again (ms): the servo's default hold_time; the suite is built to ride out less.
+pub const RERUN_MIN_PAUSE_MS: f64 = 25.0;
 
 /// Runs `test`; when it fails while an independent probe in this process saw a machine pause
 /// of at least [`RERUN_MIN_PAUSE_MS`], prints and records the failure and the pause (tests/run.sh

@@ -24,8 +24,10 @@ suite_ros::parameters! {
         plant_rate_hz: f64 = 10000.0, "plant_rate_hz", "in (0, 100000]", |v| v > 0.0 && v <= 1e5;
         /// Start configuration (rad or m), inside the joint limits; empty: the middle of each joint's range.
         initial_positions: Vec<f64> = Vec::new(), "initial_positions";
-        /// Seconds without joint_command before the servo reports stale input and holds (it brakes along its path after 25 periods without one).
+        /// Seconds without joint_command before the servo reports stale input and holds (it brakes along its path after hold_time without one).
         command_timeout: f64 = 0.05, "command_timeout", "> 0 (s)", |v| v > 0.0;
+        /// Seconds the reference goes on along the last command's velocity and acceleration before it brakes (a late command then continues the motion; a loaded 2-vCPU VM delays a healthy controller's commands by up to 19 ms); at most command_timeout.
+        hold_time: f64 = 0.025, "hold_time", ">= 0 (s)", |v| v >= 0.0;
         /// Deceleration of that braking from the last reference (rad/s² or m/s²).
         stop_deceleration: f64 = 10.0, "stop_deceleration", "> 0 (rad/s² or m/s²)", |v| v > 0.0;
         /// While holding (start-up, after a stale command) a command is taken only if it starts this close to the held position (rad or m).
@@ -310,6 +312,12 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
             s.plant_rate_hz, s.rate_hz
         )));
     }
+    if s.hold_time > s.command_timeout {
+        return Err(ParamError(format!(
+            "parameter 'hold_time' ({} s) must be at most command_timeout ({} s): the servo brakes by then",
+            s.hold_time, s.command_timeout
+        )));
+    }
     let initial_positions = if s.initial_positions.is_empty() {
         model.joints.iter().map(|j| if j.lower.is_finite() { 0.5 * (j.lower + j.upper) } else { 0.0 }).collect()
     } else {
@@ -337,6 +345,7 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
         rate_hz: s.rate_hz,
         substeps,
         command_timeout: s.command_timeout,
+        hold_periods: (s.hold_time * s.rate_hz).round() as usize,
         stop_deceleration: s.stop_deceleration,
         resume_tolerance: s.resume_tolerance,
         resume_speed: s.resume_speed,

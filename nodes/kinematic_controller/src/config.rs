@@ -65,6 +65,8 @@ suite_ros::parameters! {
         state_timeout: Live<f64> = 0.5, "state_timeout", "> 0 (s)", |v| v > 0.0;
         /// When the measured arm is this far from q* (the servo stopped following), q* restarts from the measured state (rad or m).
         max_tracking_error: Live<f64> = 0.2, "max_tracking_error", "> 0 (rad or m)", |v| v > 0.0;
+        /// The longest time a late cycle integrates q* over, one resolver step per missed period (s): after a pause up to this long q* is where it would have been; keep it at the servo's hold_time, which moves its reference on for as long.
+        max_catch_up: Live<f64> = 0.025, "max_catch_up", ">= 0 (s)", |v| v >= 0.0;
         /// While q* is at rest with no reference and no force control, the loop runs and the joint reference is sent at this rate instead of every cycle (Hz; 0: every cycle); a new reference waits at most one such period. Keep it well above 1/command_timeout of the servo, which holds between commands.
         idle_command_rate_hz: f64 = 100.0, "idle_command_rate_hz", ">= 0 (Hz)", |v| v >= 0.0;
         /// joint_states are asked for at most once per this (s): q* is integrated from its own state, and the measured one serves the watchdogs, the restart and the wrench's frame, not the loop (DDS TIME_BASED_FILTER, which the suite's servo honours; 0: every sample).
@@ -153,6 +155,7 @@ impl ControllerParameters {
             max_tracking_error: self.max_tracking_error.0,
             status_rate_hz: 10.0,
             idle_command_rate_hz: self.idle_command_rate_hz,
+            max_catch_up: self.max_catch_up.0,
         }
     }
 

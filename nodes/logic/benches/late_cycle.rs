@@ -16,7 +16,7 @@ use manipulator_core::redundancy::{
 };
 use manipulator_core::robots::embedded;
 use manipulator_core::task::{TaskKind, TaskSpace};
-use node_logic::kinematic_controller::{CartesianSample, ControllerInput, KinematicController, MAX_STEP_PERIODS};
+use node_logic::kinematic_controller::{CartesianSample, ControllerInput, KinematicController};
 
 // The suite's parameters as the logic tests set them up (config/planar3r.yaml's).
 #[path = "../tests/common/chain.rs"]
@@ -44,7 +44,8 @@ fn benches(c: &mut Criterion) {
         ("planar3r", TaskSpace::of_kind(TaskKind::PlanarPosition), vec![0.3, 0.5, 0.3]),
         ("panda", TaskSpace::full(), vec![0.0, -0.4, 0.0, -2.0, 0.0, 1.6, 0.8]),
     ] {
-        for late in [1, 5, MAX_STEP_PERIODS as usize] {
+        let p = chain::controller_params();
+        for late in [1, 5, (p.max_catch_up * p.rate_hz).round() as usize] {
             let (model, mut ctrl) = controller(robot, task);
             let mut kin = KinematicsData::new(&model);
             forward_kinematics(&model, &mut kin, &q0);

@@ -9,7 +9,7 @@
 //!   line in joint space at `resume_speed` until it is that close. A controller that comes back
 //!   with a reference elsewhere cannot make the arm jump, and an arm held off a running joint
 //!   trajectory rejoins it.
-//! - A command taken after a hold, after braking or after more than [`HOLD_PERIODS`] without one
+//! - A command taken after a hold, after braking or after more than `hold_periods` without one
 //!   is rejoined, not jumped to: the reference pursues the command's trajectory, changing speed
 //!   at most at `stop_deceleration` (or as hard as the command does) and within the URDF speed,
 //!   until it is on it. Taken at once, the moving command was a step in q̇* that the drive's PD
@@ -20,7 +20,7 @@
 //! - Commands outside the joint limits, or that could not be decoded, are ignored and reported.
 //! - A cycle without a new command continues the reference along its velocity and acceleration
 //!   (a second-order hold, as drives in cyclic synchronous position mode interpolate; a joint
-//!   near its speed limit is not sped up) for up to [`HOLD_PERIODS`], then brakes it along its
+//!   near its speed limit is not sped up) for up to `hold_periods`, then brakes it along its
 //!   path; a late command then continues the motion instead of arriving as a jump, and a
 //!   curved joint path stays on its curve (a first-order hold left the tip of the seed's
 //!   obstacle run up to 3.6 mm off its line when commands came 5–8 ms apart).
@@ -36,14 +36,6 @@ use manipulator_core::RobotModel;
 
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
 use crate::wrench::{rotate, FrameWrench};
-
-/// Cycles without a new command over which the reference continues along its velocity and
-/// acceleration. Half the default `command_timeout`: on a loaded 2-vCPU VM the commands of a
-/// healthy controller came up to 12–19 ms apart (a machine pause delays both loops in turn), and
-/// with 10 such a gap ended in a brake and a rejoin that took the tip of the seed's lines up to
-/// 1.3 mm off them in fresh-clone CI runs. A controller that died moves the reference on by at most
-/// 25·dt·v before the brake (75 mrad at 3 rad/s), against v²/2a (0.45 rad) of the brake itself.
-pub const HOLD_PERIODS: usize = 25;
 
 /// Rejoining ends once every joint is within this share of its URDF speed of the command's
 /// speed (and within that over one period of its position): the drive's PD overshoots a step in
@@ -65,6 +57,10 @@ pub struct ServoParams {
     pub substeps: usize,
     /// A command older than this (s) is stale.
     pub command_timeout: f64,
+    /// Cycles without a new command over which the reference continues along its velocity and
+    /// acceleration before it brakes (the node's `hold_time`). A controller that died moves the
+    /// reference on by at most hold·v before the brake, against v²/2a of the brake itself.
+    pub hold_periods: usize,
     /// Braking deceleration on a stale command (rad/s² or m/s²).
     pub stop_deceleration: f64,
     /// Largest distance from the held position at which a command is taken at once (rad or m).
@@ -125,11 +121,11 @@ pub struct ServoOutput<'a> {
 /// Where the servo is in its hold / brake / resume cycle: its one state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ServoMode {
-    /// Following commands; between two, the second-order hold, past [`HOLD_PERIODS`] braking
+    /// Following commands; between two, the second-order hold, past `hold_periods` braking
     /// along the path until the next one or the timeout.
     Tracking,
     /// Pursuing a command's trajectory (the target, moved on every cycle) after a hold, braking,
-    /// a gap of more than [`HOLD_PERIODS`] or a jump, until the reference is on it.
+    /// a gap of more than `hold_periods` or a jump, until the reference is on it.
     Rejoining,
     /// Commands went stale (`command_timeout`): decelerating to rest along the path.
     Braking,
@@ -400,10 +396,10 @@ impl JointServo {
     }
 
     /// A period without a new command while tracking: the reference goes on along its velocity
-    /// and acceleration (never past a position limit) for [`HOLD_PERIODS`], then decelerates at
+    /// and acceleration (never past a position limit) for `hold_periods`, then decelerates at
     /// `stop_deceleration` until a command comes or the timeout makes it a hold.
     fn hold_between_commands(&mut self, dt: f64) {
-        if self.since_command > HOLD_PERIODS {
+        if self.since_command > self.params.hold_periods {
             self.brake(dt);
             return;
         }
@@ -653,7 +649,7 @@ impl JointServo {
                 (q[j], v[j]) = second_order(cmd.position[j], cmd.velocity[j], aj, age, jm.lower, jm.upper);
                 a[j] = aj;
             }
-            // After a hold, braking or a gap of more than HOLD_PERIODS (or while rejoining) the
+            // After a hold, braking or a gap of more than hold_periods (or while rejoining) the
             // command is pursued, not jumped to; so is a stream that jumps by more than
             // resume_tolerance (a source that stalled and resumed further on its timeline: a
             // stream's own steps are a few mrad). The end of an approach at resume_speed is
@@ -662,7 +658,7 @@ impl JointServo {
             let rejoin = match self.mode {
                 ServoMode::Approaching => false,
                 ServoMode::Rejoining | ServoMode::Braking | ServoMode::Holding { .. } => true,
-                ServoMode::Tracking => self.since_command > HOLD_PERIODS || jumped,
+                ServoMode::Tracking => self.since_command > self.params.hold_periods || jumped,
             };
             if rejoin {
                 self.mode = ServoMode::Rejoining;

@@ -44,6 +44,11 @@ pub struct ControllerParams {
     pub state_timeout: f64,
     /// Restart from the measured state when it is farther than this from q* (rad or m).
     pub max_tracking_error: f64,
+    /// The longest time a late cycle integrates q* over (s, the node's `max_catch_up`): set to
+    /// the servo's hold, so that after a pause up to that long q* comes back where the servo has
+    /// moved its reference on to. Bounded to 5 ms, q* resumed 10 ms behind after a 15 ms pause,
+    /// the servo stepped back onto it, and the tip left its line by up to 1 mm.
+    pub max_catch_up: f64,
     pub status_rate_hz: f64,
     /// While q* is at rest with no source, the command is sent at this rate, not every cycle
     /// (Hz; 0: every cycle). The servo holds between commands, so a rest command repeated
@@ -61,8 +66,8 @@ pub struct CartesianSample {
     pub stamp: Stamp,
     pub goal_id: u32,
     /// Seconds from the sample's stamp to the cycle that took it (0 when unknown). Within
-    /// [0, MAX_STEP_PERIODS] periods the sample counts from its stamp, beyond from the cycle
-    /// that took it (an unset stamp, or another host's clock off by more).
+    /// [0, reference_timeout] the sample counts from its stamp, beyond from the cycle that took
+    /// it (an unset stamp, or another host's clock off by more).
     pub age: f64,
 }
 
@@ -391,11 +396,12 @@ impl KinematicController {
         self.take_inputs(now, input);
         let period = 1.0 / self.params.rate_hz;
         // Integrate over the time that really passed (a stalled cycle must not slow q* down
-        // against the real-time reference), bounded to MAX_STEP_PERIODS, and at least half a
+        // against the real-time reference), bounded to max_catch_up, and at least half a
         // period: the cycle after a late one can start a fraction of a period later, and over
         // such a sliver the acceleration bound leaves no room (the bounded q̇* then jumped and
         // its difference quotient gave the servo q̈* spikes: millimetres off the line).
-        let dt = self.last_cycle.map_or(period, |t| (now - t).clamp(0.5 * period, MAX_STEP_PERIODS * period));
+        let dt =
+            self.last_cycle.map_or(period, |t| (now - t).clamp(0.5 * period, self.params.max_catch_up.max(period)));
         self.last_cycle = Some(now);
         let mut q = self.q_star.take()?;
         let (state_timeout, max_tracking) = (self.params.state_timeout, self.params.max_tracking_error);
@@ -613,12 +619,6 @@ impl KinematicController {
         }
     }
 }
-
-/// The longest step q* is integrated over after a late cycle (in periods): the servo's hold, so
-/// that after a pause up to that long q* comes back where the servo has moved its reference on
-/// to. Bounded to 5 periods, q* resumed 10 ms behind after a 15 ms pause, the servo stepped back
-/// onto it, and the tip left its line by up to 1 mm.
-pub const MAX_STEP_PERIODS: f64 = crate::joint_servo::HOLD_PERIODS as f64;
 
 /// A reference `age` s after the cycle that took it, moved on along its twist (first-order
 /// hold). Cycles without a new sample happen when the generator or its sample is late (a loaded

@@ -5,7 +5,10 @@ use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::plant::{JointPlant, PlantConfig, SecondOrderServo};
 use manipulator_core::robots::embedded;
 use manipulator_core::RobotModel;
-use node_logic::joint_servo::{JointCommand, JointServo, ServoMode, ServoParams, HOLD_PERIODS};
+use node_logic::joint_servo::{JointCommand, JointServo, ServoMode, ServoParams};
+
+/// The servo's hold of these tests (cycles), as config/planar3r.yaml's default hold_time.
+const HOLD_PERIODS: usize = 25;
 use node_logic::StatusCode;
 
 mod common;

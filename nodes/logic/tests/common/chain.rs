@@ -65,6 +65,7 @@ pub fn servo_params() -> ServoParams {
         rate_hz: RATE,
         substeps: 10,
         command_timeout: 0.05,
+        hold_periods: 25,
         stop_deceleration: 10.0,
         resume_tolerance: 0.1,
         resume_speed: 1.0,
@@ -85,6 +86,7 @@ pub fn controller_params() -> ControllerParams {
         max_tracking_error: 0.2,
         status_rate_hz: 10.0,
         idle_command_rate_hz: 100.0,
+        max_catch_up: 0.025,
     }
 }
 
