@@ -46,7 +46,11 @@ fn obstacle_once() {
     for (what, run, rec) in [("null space", &on, &rec_on), ("minimum norm", &off, &rec_off)] {
         let last = rec.rows.last().unwrap();
         let (x, y) = (last[rec.col("tip_x")], last[rec.col("tip_y")]);
-        assert!((x - 1.685086).abs() < 1e-3 && y.abs() < 1e-3, "final tip ({x}, {y})");
+        let end = (x - 1.685086).hypot(y);
+        println!("{what}: final tip {:.4} mm from the goal", end * 1e3);
+        // At the answer (the recording ends there), tighter than the generator's 1 mm: measured
+        // 0.11–0.13 mm (null space) and 0.035–0.049 mm (minimum norm) in 2 runs.
+        assert!(end < 0.4e-3, "{what}: final tip ({x}, {y}), {:.3} mm from the goal (bound 0.4 mm)", end * 1e3);
         // The seed's line x = 1.6851 at every measured sample: measured 0.7–1.1 mm (null space)
         // and 0.22–0.29 mm (minimum norm) on the DC-motor plant; with a busy loop beside the
         // test, 20 runs, 0.71–1.11 and 0.22–1.21 mm (median 0.31), the build before 0.72–1.16
@@ -132,7 +136,9 @@ fn spatial_arms_once() {
         let goal = Frame { rot: ori, pos: nalgebra::Vector3::new(pos[0], pos[1], pos[2]) };
         let (ep, eo) = final_pose_error(robot, &rec, &goal);
         println!("{name}: final error {ep:.6} m, {eo:.6} rad");
-        assert!(ep < 1e-3 && eo < 0.01, "{name}: final error {ep} m, {eo} rad");
+        // At the answer, tighter than the generator's 1 mm and 0.01 rad: measured 0.030–0.057 mm
+        // and 1.3e-5–2.7e-5 rad in 2 runs of each arm.
+        assert!(ep < 0.15e-3 && eo < 1e-4, "{name}: final error {ep} m, {eo} rad (bounds 0.15 mm, 1e-4 rad)");
         // Straight line in a third of the time these scenarios had (0.667 s for 11 and 18 cm):
         // every measured tip position within 1 mm of the segment start–goal (the bound;
         // measured 0.037 and 0.049 mm on a quiet machine, 0.71 mm while a build ran beside it).

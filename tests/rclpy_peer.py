@@ -328,7 +328,8 @@ def run(start, suite):
     wait_for(lambda: probe.references and stamp_s(probe.references[-1].header.stamp) > rest)
     probe.destroy_subscription(ref_sub)
     err = np.linalg.norm(tip(q) - [1.2, 1.0])
-    check("PoseStamped goal from rclpy reached (measured tip)", err < 1e-3, f"{err * 1e3:.3f} mm from (1.2, 1.0)")
+    # Tighter than the generator's 1 mm: measured 0.013 mm.
+    check("PoseStamped goal from rclpy reached (measured tip, within 0.1 mm)", err < 1e-4, f"{err * 1e3:.3f} mm from (1.2, 1.0)")
 
     # The suite's own messages, decoded with the types rosidl generated from msgs/.
     mine = [m for m in probe.goal_status if (m.goal_stamp.sec, m.goal_stamp.nanosec) == (goal.header.stamp.sec, goal.header.stamp.nanosec)]
