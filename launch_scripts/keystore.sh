@@ -141,7 +141,7 @@ enclave kinematic_controller \
   "rt/joint_states rt/reference/cartesian rt/reference/joint rt/cmd_vel rt/cmd_vel_stamped rt/wrench rt/force_goal rt/goal_wrench"
 enclave trajectory_generator \
   "rt/reference/cartesian rt/reference/joint rt/goal_status rt/generator_status rr/move_to/* rt/move_to/*" \
-  "rt/joint_states rt/goal rt/goal_pose rt/goal_joints rt/time_scale rt/controller_status rt/force_status rq/move_to/*"
+  "rt/joint_states rt/goal rt/goal_pose rt/goal_joints rt/time_scale rt/controller_status rt/servo_status rt/force_status rq/move_to/*"
 enclave manipulability_monitor \
   "rt/manipulability rt/manipulability/* rt/robot_description rt/monitor_status" \
   "rt/joint_states"

@@ -500,7 +500,11 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
 /// point's positions) or velocity interface (forward_velocity: integrated over the driver's own
 /// 1 ms steps) that publishes its joints on joint_states. The vp6242_line scenario's pose is
 /// sent; returns (the driver's final q, commands taken, the first command, send_goal's output).
-fn through_ros2_control(output: &str, domain: u16) -> (Vec<f64>, usize, Option<Vec<f64>>, std::process::Output) {
+fn through_ros2_control(
+    output: &str,
+    domain: u16,
+    task: &str,
+) -> (Vec<f64>, usize, Option<Vec<f64>>, std::process::Output) {
     use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::std_msgs::Float64MultiArray;
     use manipulator_msgs::trajectory_msgs::JointTrajectory;
@@ -517,8 +521,9 @@ fn through_ros2_control(output: &str, domain: u16) -> (Vec<f64>, usize, Option<V
             .spawn()
             .unwrap()
     };
-    let mut ctl = spawn("kinematic_controller", &["-p", &format!("output:={output}")]);
-    let mut gen = spawn("trajectory_generator", &[]);
+    let task = format!("task:={task}");
+    let mut ctl = spawn("kinematic_controller", &["-p", &format!("output:={output}"), "-p", &task]);
+    let mut gen = spawn("trajectory_generator", &["-p", &task]);
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let stop2 = stop.clone();
     let kind = output.to_string();
@@ -601,13 +606,16 @@ fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers
     // mm and 3.8e-5 rad in a fresh-clone CI run: the driver integrates the speeds over its own
     // steps, the controller q* over its own, and this output feeds no measured position back,
     // so timing jitter stays as position error; judged at the generator's tolerance.
+    // The tool-axis task through forward_position too (issue 37 item 2): judged on the
+    // position and the tool axis, its roll left free.
     let outputs = [
-        ("forward_position", 70u16, 0.01e-3, 2e-8),
-        ("forward_velocity", 146, 1e-3, 0.01),
-        ("joint_trajectory", 147, 0.01e-3, 2e-8),
+        ("forward_position", "pose", 70u16, 0.01e-3, 2e-8),
+        ("forward_velocity", "pose", 146, 1e-3, 0.01),
+        ("joint_trajectory", "pose", 147, 0.01e-3, 2e-8),
+        ("forward_position", "tool_axis", 148, 0.01e-3, 2e-8),
     ];
-    for (output, domain, position_bound, orientation_bound) in outputs {
-        let (q, commands, first, out) = through_ros2_control(output, domain);
+    for (output, task, domain, position_bound, orientation_bound) in outputs {
+        let (q, commands, first, out) = through_ros2_control(output, domain, task);
         let stdout = String::from_utf8_lossy(&out.stdout);
         println!("{output}: {commands} commands taken; send_goal: {}", stdout.trim());
         assert_eq!(out.status.code(), Some(0), "goal not reached through the {output} output: {stdout}");
@@ -623,9 +631,14 @@ fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers
         forward_kinematics(&model, &mut kin, &q);
         let goal =
             Frame { rot: rpy(3.141593, 0.341593, 3.141593), pos: nalgebra::Vector3::new(0.308478, -0.1, 0.367747) };
-        let (ep, eo) = ((kin.tip.pos - goal.pos).norm(), orientation_error(&goal.rot, &kin.tip.rot).norm());
-        println!("{output}: final error {:.3} mm, {eo:.2e} rad", ep * 1e3);
-        assert!(ep < position_bound && eo < orientation_bound, "{output}: final error {ep} m, {eo} rad");
+        let ep = (kin.tip.pos - goal.pos).norm();
+        let eo = if task == "tool_axis" {
+            goal.rot.column(2).dot(&kin.tip.rot.column(2)).clamp(-1.0, 1.0).acos()
+        } else {
+            orientation_error(&goal.rot, &kin.tip.rot).norm()
+        };
+        println!("{output}, task {task}: final error {:.3} mm, {eo:.2e} rad", ep * 1e3);
+        assert!(ep < position_bound && eo < orientation_bound, "{output}, {task}: final error {ep} m, {eo} rad");
         assert!(commands > 1400, "{output}: a 1.5 s goal at 1 kHz: {commands} commands");
     }
 }

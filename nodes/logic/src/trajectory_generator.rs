@@ -253,8 +253,11 @@ pub struct TrajectoryGenerator {
     q_meas: Option<Vec<f64>>,
     last_state: Option<f64>,
     last_controller: f64,
-    /// Since when servo_status has said stale input, with its text (None once it says otherwise).
+    /// Since when servo_status has said stale input, with its text (None once it says otherwise),
+    /// counted only once the servo has said otherwise: a servo that has not yet had a command
+    /// (a secured start's handshakes take seconds) has lost none.
     servo_stale: Option<(f64, String)>,
+    servo_was_fed: bool,
     /// The controller's last time scale and when it arrived.
     controller_scale: (f64, f64),
     /// The controller's last force_status and when it came.
@@ -286,6 +289,7 @@ impl TrajectoryGenerator {
             last_state: None,
             last_controller: now,
             servo_stale: None,
+            servo_was_fed: false,
             controller_scale: (1.0, f64::NEG_INFINITY),
             force_axes: None,
             answers: Vec::new(),
@@ -346,11 +350,14 @@ impl TrajectoryGenerator {
             self.last_controller = now;
         }
         match input.servo_status {
-            Some((true, text)) => {
+            Some((true, text)) if self.servo_was_fed => {
                 self.servo_stale.get_or_insert((now, text));
             }
-            Some((false, _)) => self.servo_stale = None,
-            None => {}
+            Some((false, _)) => {
+                self.servo_stale = None;
+                self.servo_was_fed = true;
+            }
+            _ => {}
         }
         if let Some(sc) = input.time_scale.filter(|v| v.is_finite()) {
             self.controller_scale = (sc.clamp(0.0, 1.0), now);

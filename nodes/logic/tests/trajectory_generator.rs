@@ -308,6 +308,20 @@ fn a_goal_is_aborted_when_the_servo_has_had_no_commands_for_the_state_timeout() 
     let (_, mut g) = generator();
     g.step(0.0, input(&Q0, vec![joints(&[0.8, 0.5, 0.3], 2.0)]));
     let mut t = 0.0;
+    // A servo that has not had a command yet (stale from the start) ends nothing.
+    let unfed = |t: f64| -> GeneratorInput {
+        let servo =
+            ((t * 1e3).round() as u64 % 100 == 0).then(|| (true, "waiting for joint_command: holding".to_string()));
+        GeneratorInput { servo_status: servo, ..input(&Q0, vec![]) }
+    };
+    while t < 1.0 {
+        t += DT;
+        let out = g.step(t, unfed(t));
+        assert!(out.answers.iter().all(|a| a.state == GoalState::Executing), "{:?}", out.answers);
+    }
+    let (_, mut g) = generator();
+    g.step(0.0, input(&Q0, vec![joints(&[0.8, 0.5, 0.3], 2.0)]));
+    let mut t = 0.0;
     let a = loop {
         t += DT;
         if let Some(a) = g.step(t, stale(t)).answers.iter().find(|a| a.state != GoalState::Executing).cloned() {
