@@ -234,24 +234,10 @@ pub fn effective_goal(task: &TaskSpace, start: &Frame, goal: &Frame) -> Frame {
     } else if task.is_tool_axis() {
         // The goal's axis with the start's rotation about it: the shortest turn of the start's
         // z axis onto the goal's, so no roll about the axis is planned.
-        g.rot = axis_turn(&start.rot.column(2).into_owned(), &goal.rot.column(2).into_owned()) * start.rot;
+        let turn = crate::spatial::turn_between(&start.rot.column(2).into_owned(), &goal.rot.column(2).into_owned());
+        g.rot = crate::spatial::rotation_exp(&turn) * start.rot;
     }
     g
-}
-
-/// The rotation by the smallest angle that turns unit vector `a` onto unit vector `b`.
-fn axis_turn(a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>) -> nalgebra::Matrix3<f64> {
-    let c = a.cross(b);
-    let angle = c.norm().atan2(a.dot(b));
-    let axis = if c.norm() > 1e-12 {
-        c / c.norm()
-    } else {
-        // Parallel (angle 0, any axis) or opposite (any axis perpendicular to a).
-        a.cross(&nalgebra::Vector3::x())
-            .try_normalize(1e-6)
-            .unwrap_or_else(|| a.cross(&nalgebra::Vector3::y()).normalize())
-    };
-    crate::spatial::axis_angle_matrix(&axis, angle)
 }
 
 /// Crude reach bound: the sum of every joint offset and the tip offset.

@@ -55,6 +55,19 @@ pub fn axis_angle_matrix(axis: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
 /// Rotation of the rotation vector θ·k (the exp map, inverse of [`rotation_log`]); the identity
 /// for the zero vector.
 #[inline]
+/// The rotation vector (angle times unit axis) of the smallest rotation that turns unit vector
+/// `a` onto unit vector `b`; for opposite vectors, π about an axis perpendicular to `a`.
+pub fn turn_between(a: &Vector3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
+    let c = a.cross(b);
+    let angle = c.norm().atan2(a.dot(b));
+    let axis = if c.norm() > 1e-12 {
+        c / c.norm()
+    } else {
+        a.cross(&Vector3::x()).try_normalize(1e-6).unwrap_or_else(|| a.cross(&Vector3::y()).normalize())
+    };
+    axis * angle
+}
+
 pub fn rotation_exp(v: &Vector3<f64>) -> Matrix3<f64> {
     let angle = v.norm();
     if angle > 0.0 {

@@ -97,14 +97,10 @@ impl TaskSpace {
         if !self.tool_axis {
             return self.select_rows(&data.jacobian, out);
         }
-        let r = &data.tip.rot;
-        for (k, &src) in self.rows().iter().enumerate() {
-            for c in 0..data.jacobian.ncols() {
-                out[(k, c)] = if src < 3 {
-                    data.jacobian[(src, c)]
-                } else {
-                    (0..3).map(|a| r[(a, src - 3)] * data.jacobian[(3 + a, c)]).sum()
-                };
+        for (c, col) in data.jacobian.column_iter().enumerate() {
+            let col = self.in_task_frame(&std::array::from_fn(|i| col[i]), &data.tip.rot);
+            for (k, &src) in self.rows().iter().enumerate() {
+                out[(k, c)] = col[src];
             }
         }
     }

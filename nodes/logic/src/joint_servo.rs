@@ -612,10 +612,6 @@ impl JointServo {
             let approach = self.mode != ServoMode::Braking && within;
             if approach {
                 self.mode = ServoMode::Approaching;
-            } else if self.mode == ServoMode::Approaching {
-                self.mode = ServoMode::Holding { stale: false };
-            }
-            if approach {
                 // Approach along the straight line in joint space at resume_speed (one factor
                 // for all joints); the command is taken once within tolerance.
                 let s = (speed * dt_cycle / jump).min(1.0);
@@ -626,6 +622,8 @@ impl JointServo {
                     self.qdd_ref[j] = 0.0;
                 }
                 self.last_cmd = Some(now);
+            } else if self.mode == ServoMode::Approaching {
+                self.mode = ServoMode::Holding { stale: false };
             }
             self.status.report(StatusCode::Fault, || {
                 format!(

@@ -236,6 +236,29 @@ struct Active {
     halted_since: Option<f64>,
 }
 
+/// What servo_status has said of the servo's commands.
+enum ServoFeed {
+    /// Not yet had one: a servo that has not (a secured start's handshakes take seconds) has
+    /// lost none.
+    Unfed,
+    Fed,
+    /// Stale input since `since`, after it had been fed, with the servo's text.
+    Stale {
+        since: f64,
+        text: String,
+    },
+}
+
+impl ServoFeed {
+    /// (since, text) once the servo has been stale for at least `timeout` s.
+    fn stale_for(&self, now: f64, timeout: f64) -> Option<(f64, &str)> {
+        match self {
+            ServoFeed::Stale { since, text } if now - since >= timeout => Some((*since, text)),
+            _ => None,
+        }
+    }
+}
+
 /// 1/s: how fast the time scale approaches the controller's (within `time_scale_rate`).
 const TIME_SCALE_GAIN: f64 = 50.0;
 /// The time scale below which a motion counts as halted.
@@ -253,11 +276,7 @@ pub struct TrajectoryGenerator {
     q_meas: Option<Vec<f64>>,
     last_state: Option<f64>,
     last_controller: f64,
-    /// Since when servo_status has said stale input, with its text (None once it says otherwise),
-    /// counted only once the servo has said otherwise: a servo that has not yet had a command
-    /// (a secured start's handshakes take seconds) has lost none.
-    servo_stale: Option<(f64, String)>,
-    servo_was_fed: bool,
+    servo: ServoFeed,
     /// The controller's last time scale and when it arrived.
     controller_scale: (f64, f64),
     /// The controller's last force_status and when it came.
@@ -288,8 +307,7 @@ impl TrajectoryGenerator {
             q_meas: None,
             last_state: None,
             last_controller: now,
-            servo_stale: None,
-            servo_was_fed: false,
+            servo: ServoFeed::Unfed,
             controller_scale: (1.0, f64::NEG_INFINITY),
             force_axes: None,
             answers: Vec::new(),
@@ -349,14 +367,9 @@ impl TrajectoryGenerator {
         if input.controller_heard {
             self.last_controller = now;
         }
-        match input.servo_status {
-            Some((true, text)) if self.servo_was_fed => {
-                self.servo_stale.get_or_insert((now, text));
-            }
-            Some((false, _)) => {
-                self.servo_stale = None;
-                self.servo_was_fed = true;
-            }
+        match (input.servo_status, &self.servo) {
+            (Some((false, _)), _) => self.servo = ServoFeed::Fed,
+            (Some((true, text)), ServoFeed::Fed) => self.servo = ServoFeed::Stale { since: now, text },
             _ => {}
         }
         if let Some(sc) = input.time_scale.filter(|v| v.is_finite()) {
@@ -513,7 +526,7 @@ impl TrajectoryGenerator {
                     p.controller_timeout
                 ),
             ))
-        } else if let Some((since, text)) = self.servo_stale.as_ref().filter(|(t, _)| now - t >= p.state_timeout) {
+        } else if let Some((since, text)) = self.servo.stale_for(now, p.state_timeout) {
             // Commands lost on their way to the servo while its joint_states still arrive: said
             // at once, instead of as the arm falling behind (halted, or not within tolerance at
             // the planned end) seconds later.
