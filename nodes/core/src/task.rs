@@ -4,7 +4,7 @@ use nalgebra::{DMatrix, Matrix3, Matrix6xX, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::kinematics::KinematicsData;
-use crate::spatial::{pose_error, Frame};
+use crate::spatial::{pose_error, turn_between, Frame};
 
 /// Row indices into `[vx, vy, vz, wx, wy, wz]`, in increasing order. The angular rows are in
 /// the base frame, or for a tool-axis task in the tool's own frame (its x and y axes).
@@ -83,10 +83,7 @@ impl TaskSpace {
         let mut e = pose_error(goal, actual);
         if self.tool_axis {
             let (z, z_goal) = (actual.rot.column(2).into_owned(), goal.rot.column(2).into_owned());
-            let c = z.cross(&z_goal);
-            let angle = c.norm().atan2(z.dot(&z_goal));
-            let axis = if c.norm() > 1e-12 { c / c.norm() } else { Vector3::zeros() };
-            let w = actual.rot.transpose() * (axis * angle);
+            let w = actual.rot.transpose() * turn_between(&z, &z_goal);
             e[3..].copy_from_slice(w.as_slice());
         }
         e

@@ -620,3 +620,18 @@ fn a_tool_axis_task_reaches_the_position_and_the_axis_and_leaves_the_roll_free()
         assert!(res.dq.amax() < 1e-9, "{robot}: a roll moved the arm: {}", res.dq.amax());
     }
 }
+
+#[test]
+fn a_tool_axis_pointing_the_opposite_way_is_an_error_of_pi() {
+    // The tool's z axis exactly opposite the goal's: no cross product to turn about, but the
+    // axis is as far off as it can be (an error of 0 would call the goal reached).
+    let task = TaskSpace::of_kind(TaskKind::ToolAxis);
+    let actual = Frame::identity();
+    let flipped = manipulator_core::spatial::axis_angle_matrix(&Vector3::x(), std::f64::consts::PI);
+    let goal = Frame { rot: flipped, pos: actual.pos };
+    let e = task.error(&goal, &actual);
+    let angular = Vector3::new(e[3], e[4], e[5]);
+    println!("opposite axis: angular error {angular:?}");
+    assert!((angular.norm() - std::f64::consts::PI).abs() < 1e-12, "{angular:?}");
+    assert!(angular.z.abs() < 1e-12, "about an axis across the tool's z: {angular:?}");
+}
