@@ -165,27 +165,18 @@ fn documents() -> Vec<(std::path::PathBuf, String)> {
 }
 
 /// Every file the documents' commands and links name exists: config/, robots/ and
-/// launch_scripts/ paths, the release binaries they run (built by the test command), and
+/// launch_scripts/ paths, the release binaries they run (built by the test command first), and
 /// relative Markdown links.
 #[test]
 fn what_the_docs_name_exists() {
-    let bins: Vec<String> = std::fs::read_dir(root().join("nodes"))
-        .unwrap()
-        .filter_map(|e| Some(e.ok()?.file_name().to_string_lossy().to_string()))
-        .collect();
     let (mut named, mut missing) = (0, Vec::new());
     for (doc, text) in documents() {
         let dir = doc.parent().unwrap().to_path_buf();
         for word in text.split(|c: char| c.is_whitespace() || "`()[],;'\"".contains(c)) {
             let word = word.trim_end_matches(['.', ':']);
-            let path = if let Some(b) = word.strip_prefix("./target/release/") {
-                // A binary of the workspace: one of the node folders, or a tool of the core.
-                if bins.iter().any(|n| n == b) || ["seed_examples", "fk"].contains(&b) {
-                    named += 1;
-                    continue;
-                }
-                missing.push(format!("{}: no binary {b}", doc.display()));
-                continue;
+            let path = if word.starts_with("./target/release/") {
+                // A release binary of the workspace (tests/run.sh builds them all first).
+                root().join(word)
             } else if ["config/", "robots/", "launch_scripts/"].iter().any(|p| word.starts_with(p))
                 && word.contains('.')
                 && !word.contains('*')
