@@ -504,6 +504,8 @@ fn through_ros2_control(
     output: &str,
     domain: u16,
     task: &str,
+    pause: Option<Duration>,
+    velocity_scale: f64,
 ) -> (Vec<f64>, usize, Option<Vec<f64>>, std::process::Output) {
     use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::std_msgs::Float64MultiArray;
@@ -565,7 +567,7 @@ fn through_ros2_control(
             }
             let dt = last.elapsed().as_secs_f64();
             last = Instant::now();
-            q.iter_mut().zip(&v).for_each(|(q, v)| *q += v * dt);
+            q.iter_mut().zip(&v).for_each(|(q, v)| *q += velocity_scale * v * dt);
             let _ = js.publish(JointState {
                 name: names.clone(),
                 position: q.clone(),
@@ -577,6 +579,18 @@ fn through_ros2_control(
         (q, commands, first)
     });
     std::thread::sleep(Duration::from_millis(2000));
+    // A pause of the controller mid-line, while the driver goes on with the last command.
+    let pid = ctl.id() as i32;
+    let pauser = pause.map(|p| {
+        std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(700));
+            let t = Instant::now();
+            unsafe { libc::kill(pid, libc::SIGSTOP) };
+            std::thread::sleep(p);
+            unsafe { libc::kill(pid, libc::SIGCONT) };
+            t.elapsed()
+        })
+    });
     // 1.5 s: the 11 cm line within vp6242.yaml's 0.2 m/s (a quintic peaks at 1.875·d/T).
     let goal =
         ["pose", "0.308478", "-0.1", "0.367747", "--rpy", "3.141593", "0.341593", "3.141593", "--duration", "1.5"];
@@ -590,6 +604,10 @@ fn through_ros2_control(
     std::thread::sleep(Duration::from_millis(200));
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     let (q, commands, first) = driver.join().unwrap();
+    if let Some(paused) = pauser.map(|p| p.join().unwrap()) {
+        println!("{output}: the controller paused for {:.1} ms", paused.as_secs_f64() * 1e3);
+        assert!(paused >= pause.unwrap(), "the pause was not injected");
+    }
     for p in [&mut ctl, &mut gen] {
         unsafe { libc::kill(p.id() as i32, libc::SIGTERM) };
         let _ = p.wait();
@@ -602,20 +620,23 @@ fn through_ros2_control(
 fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // Final errors measured (3 runs): forward_position and joint_trajectory 1-2 µm and 2.9e-9 rad
-    // (the last command is the joints). forward_velocity 6-30 µm and 2.6-8.7 µrad quiet, 0.132
-    // mm and 3.8e-5 rad in a fresh-clone CI run: the driver integrates the speeds over its own
-    // steps, the controller q* over its own, and this output feeds no measured position back,
-    // so timing jitter stays as position error; judged at the generator's tolerance.
-    // The tool-axis task through forward_position too (issue 37 item 2): judged on the
-    // position and the tool axis, its roll left free.
+    // (the last command is the joints). forward_velocity 0-4 µm and up to 1.1e-7 rad, also
+    // beside two busy loops (without the position fed back, velocity_feedback_gain 0: 6-30 µm
+    // and up to 7.4e-6 rad: the driver integrates the speeds over its own steps, the
+    // controller q* over its own); with a drive keeping 97 % of the speed and the controller
+    // paused 60 ms, 20-21 µm and 7e-7 rad. The tool-axis task through forward_position too
+    // (issue 37 item 2): judged on the position and the tool axis, its roll left free.
+    // A velocity interface whose drive keeps 97 % of the commanded speed, paused 60 ms mid-line.
+    let pause = Some(Duration::from_millis(60));
     let outputs = [
-        ("forward_position", "pose", 70u16, 0.01e-3, 2e-8),
-        ("forward_velocity", "pose", 146, 1e-3, 0.01),
-        ("joint_trajectory", "pose", 147, 0.01e-3, 2e-8),
-        ("forward_position", "tool_axis", 148, 0.01e-3, 2e-8),
+        ("forward_position", "pose", 70u16, None, 1.0, 0.01e-3, 2e-8),
+        ("forward_velocity", "pose", 146, None, 1.0, 0.01e-3, 5e-7),
+        ("forward_velocity", "pose", 149, pause, 0.97, 0.06e-3, 2e-6),
+        ("joint_trajectory", "pose", 147, None, 1.0, 0.01e-3, 2e-8),
+        ("forward_position", "tool_axis", 148, None, 1.0, 0.01e-3, 1e-8),
     ];
-    for (output, task, domain, position_bound, orientation_bound) in outputs {
-        let (q, commands, first, out) = through_ros2_control(output, domain, task);
+    for (output, task, domain, pause, scale, position_bound, orientation_bound) in outputs {
+        let (q, commands, first, out) = through_ros2_control(output, domain, task, pause, scale);
         let stdout = String::from_utf8_lossy(&out.stdout);
         println!("{output}: {commands} commands taken; send_goal: {}", stdout.trim());
         assert_eq!(out.status.code(), Some(0), "goal not reached through the {output} output: {stdout}");
@@ -633,7 +654,9 @@ fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers
             Frame { rot: rpy(3.141593, 0.341593, 3.141593), pos: nalgebra::Vector3::new(0.308478, -0.1, 0.367747) };
         let ep = (kin.tip.pos - goal.pos).norm();
         let eo = if task == "tool_axis" {
-            goal.rot.column(2).dot(&kin.tip.rot.column(2)).clamp(-1.0, 1.0).acos()
+            // atan2 of |a × b| and a·b: acos of a dot product near 1 moves in steps of 1.5e-8.
+            let (a, b) = (goal.rot.column(2), kin.tip.rot.column(2));
+            a.cross(&b).norm().atan2(a.dot(&b))
         } else {
             orientation_error(&goal.rot, &kin.tip.rot).norm()
         };

@@ -77,6 +77,8 @@ suite_ros::parameters! {
         reference_sync_wait: f64 = 0.0008, "reference_sync_wait", ">= 0 (s)", |v| v >= 0.0;
         /// joint_reference, forward_position, forward_velocity or joint_trajectory.
         output: OutputKind = OutputKind::JointReference, "output";
+        /// forward_velocity: the command is q̇* + gain·(q* − q), q from joint_states, while q* moves (the driver's integration then does not drift from q*; the correction at most a tenth of each joint's speed limit); 0: q̇* alone (1/s).
+        velocity_feedback_gain: Live<f64> = 10.0, "velocity_feedback_gain", ">= 0 (1/s)", |v| v >= 0.0;
         /// Topic of the output (empty: joint_command, or the ros2_controllers controller's command topic).
         output_topic: String = "", "output_topic";
         /// Admittance M* on the base frame's x, y, z, rx, ry, rz (kg, kg·m²; six values, > 0): the measured wrench on `wrench` offsets the reference by M*·ẍ + D*·ẋ + K*·x = F. Empty: no admittance.
@@ -156,6 +158,11 @@ impl ControllerParameters {
             status_rate_hz: 10.0,
             idle_command_rate_hz: self.idle_command_rate_hz,
             max_catch_up: self.max_catch_up.0,
+            velocity_feedback_gain: if self.output == OutputKind::ForwardVelocity {
+                self.velocity_feedback_gain.0
+            } else {
+                0.0
+            },
         }
     }
 

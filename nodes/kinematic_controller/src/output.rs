@@ -61,9 +61,12 @@ impl Output {
                 };
                 p.publish(msg).is_ok()
             }
-            Sink::Forward(p, velocity) => {
-                p.publish(Float64MultiArray { data: if *velocity { dq } else { q }, ..Default::default() }).is_ok()
-            }
+            Sink::Forward(p, velocity) => p
+                .publish(Float64MultiArray {
+                    data: if *velocity { o.velocity_command.to_vec() } else { q },
+                    ..Default::default()
+                })
+                .is_ok(),
             Sink::Trajectory(p) => {
                 let point = JointTrajectoryPoint {
                     positions: q,

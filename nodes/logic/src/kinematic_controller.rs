@@ -54,6 +54,10 @@ pub struct ControllerParams {
     /// (Hz; 0: every cycle). The servo holds between commands, so a rest command repeated
     /// 1000 times a second told it nothing new; what it saves is most of an idle arm's traffic.
     pub idle_command_rate_hz: f64,
+    /// K of the velocity command q̇* + K·(q* − q) for a velocity interface (1/s; 0: q̇* alone).
+    /// Such a driver integrates the speeds over its own steps: without the measured position
+    /// fed back, the timing jitter of two loops stays as position error.
+    pub velocity_feedback_gain: f64,
 }
 
 /// A reference time stamp as (sec, nanosec), carried through to the output.
@@ -104,6 +108,9 @@ pub struct ControllerOutput<'a> {
     pub position: &'a [f64],
     pub velocity: &'a [f64],
     pub acceleration: &'a [f64],
+    /// The command of a velocity interface: q̇* + K·(q* − q) while q* moves, with q the latest
+    /// joint_states and the correction bounded per joint; q̇* at rest.
+    pub velocity_command: &'a [f64],
     /// The Cartesian sample's stamp and goal id when it drove this cycle with a fresh state.
     pub reference: Option<(Stamp, u32)>,
     pub source: Option<Source>,
@@ -134,6 +141,9 @@ pub struct KinematicController {
     dq_prev: Vec<f64>,
     ddq: Vec<f64>,
     q_meas: Vec<f64>,
+    /// q* − q when the latest joint_states came, q* taken at the start of that cycle.
+    q_error: Vec<f64>,
+    velocity_command: Vec<f64>,
     last_cycle: Option<f64>,
     last_state: Option<f64>,
     was_stale: bool,
@@ -176,6 +186,8 @@ impl KinematicController {
             dq_prev: vec![0.0; n],
             ddq: vec![0.0; n],
             q_meas: vec![0.0; n],
+            q_error: vec![0.0; n],
+            velocity_command: vec![0.0; n],
             last_cycle: None,
             last_state: None,
             was_stale: false,
@@ -272,6 +284,9 @@ impl KinematicController {
                 if self.q_star.is_none() {
                     log::info!("first joint_states: starting from {q:?}");
                     self.q_star = Some(q.clone());
+                }
+                if let Some(qs) = &self.q_star {
+                    self.q_error.iter_mut().zip(qs.iter().zip(&q)).for_each(|(e, (s, m))| *e = s - m);
                 }
                 self.q_meas = q;
             }
@@ -436,6 +451,7 @@ impl KinematicController {
                     *qi = m.clamp(j.lower, j.upper);
                 }
                 self.resolver.reset_motion();
+                self.q_error.fill(0.0);
                 self.was_stale = false;
                 restarted = true;
                 self.anchor = None;
@@ -478,11 +494,13 @@ impl KinematicController {
         self.q_star = Some(q);
         let at_rest = source.is_none() && self.dq.iter().chain(&self.ddq).all(|v| *v == 0.0);
         let command = state_fresh && self.command_due(now, at_rest);
+        self.set_velocity_command(at_rest);
         let idle = at_rest && self.params.idle_command_rate_hz > 0.0 && !self.force_engaged(now);
         Some(ControllerOutput {
             position: self.q_star.as_deref().unwrap_or_default(),
             velocity: &self.dq,
             acceleration: &self.ddq,
+            velocity_command: &self.velocity_command,
             reference,
             source,
             time_scale: self.time_scale,
@@ -491,6 +509,18 @@ impl KinematicController {
             force: self.force.as_mut().map(|f| f.take_answers().collect()).unwrap_or_default(),
             idle,
         })
+    }
+
+    /// q̇* with the measured position fed back while q* moves. At rest none: a velocity
+    /// interface keeps its last command, and at the idle command rate the loop would be
+    /// K/idle_command_rate_hz per step, near instability. The correction is bounded to a tenth
+    /// of each joint's speed limit, so a driver that stops following is not chased.
+    fn set_velocity_command(&mut self, at_rest: bool) {
+        let k = if at_rest { 0.0 } else { self.params.velocity_feedback_gain };
+        for (i, j) in self.model.joints.iter().enumerate() {
+            let bound = 0.1 * j.max_velocity;
+            self.velocity_command[i] = self.dq[i] + (k * self.q_error[i]).clamp(-bound, bound);
+        }
     }
 
     /// Whether this cycle's command is sent: always while q* moves; at rest, on the first

@@ -577,3 +577,45 @@ fn a_restart_under_a_moving_joint_reference_keeps_the_acceleration_bound() {
     }
     assert!(worst <= A_MAX + 1e-9, "largest |q̈*| sent {worst:.1} rad/s² over the bound {A_MAX}");
 }
+
+#[test]
+fn a_velocity_interface_gets_the_measured_position_fed_back_while_moving_and_nothing_at_rest() {
+    let k = 10.0;
+    let params = node_logic::kinematic_controller::ControllerParams {
+        velocity_feedback_gain: k,
+        ..common::chain::controller_params()
+    };
+    let (model, mut c) = common::controller_with(params);
+    c.step(0.0, state(&Q0));
+    // The measured arm trails q* by `lag` (the last one past what the bound lets through).
+    let lag = [0.001, -0.002, 0.15];
+    let bound: Vec<f64> = model.joints.iter().map(|j| 0.1 * j.max_velocity).collect();
+    let (mut t, mut qr, mut q_star) = (0.0, Q0, Q0.to_vec());
+    for _ in 0..50 {
+        t += DT;
+        qr[0] += DT;
+        let measured: Vec<f64> = q_star.iter().zip(lag).map(|(q, l)| q - l).collect();
+        let input = ControllerInput {
+            joint_state: Some(Ok(measured)),
+            joint: Some(Ok((qr.to_vec(), vec![1.0, 0.0, 0.0]))),
+            ..Default::default()
+        };
+        let out = c.step(t, input).unwrap();
+        for i in 0..3 {
+            let want = out.velocity[i] + (k * lag[i]).clamp(-bound[i], bound[i]);
+            assert!((out.velocity_command[i] - want).abs() < 1e-12, "joint {i}: {:?}", out.velocity_command);
+        }
+        q_star = out.position.to_vec();
+    }
+    // The reference ends: once q* is at rest the command is q̇* = 0 whatever the lag.
+    let measured: Vec<f64> = q_star.iter().zip(lag).map(|(q, l)| q - l).collect();
+    let mut at_rest = None;
+    for _ in 0..400 {
+        t += DT;
+        let out = c.step(t, ControllerInput { joint_state: Some(Ok(measured.clone())), ..Default::default() }).unwrap();
+        if out.source.is_none() && out.velocity.iter().all(|v| *v == 0.0) {
+            at_rest = Some(out.velocity_command.to_vec());
+        }
+    }
+    assert_eq!(at_rest, Some(vec![0.0; 3]), "at rest a velocity interface must be told to stand still");
+}

@@ -87,6 +87,7 @@ pub fn controller_params() -> ControllerParams {
         status_rate_hz: 10.0,
         idle_command_rate_hz: 100.0,
         max_catch_up: 0.025,
+        velocity_feedback_gain: 0.0,
     }
 }
 
