@@ -264,18 +264,31 @@ pub fn linear_velocity_ellipsoid(data: &crate::kinematics::KinematicsData) -> ([
     (s, u)
 }
 
+/// An ellipse in a plane: semi-axis lengths (larger first) and their unit directions.
+pub type Ellipse2 = ([f64; 2], [[f64; 2]; 2]);
+
 /// The shadow of the linear-velocity ellipsoid on the plane of base axes `plane` (e.g. [0, 1]
 /// for x–y, [0, 2] for x–z): for E = {v : vᵀ(J_v J_vᵀ)⁺ v ≤ 1} and P the 2×3 selection, the
 /// projection is the ellipse of P J_v J_vᵀ Pᵀ (seed 001, figure 2.3, for a planar arm the
 /// ellipse itself). Returns semi-axis lengths (larger first) and their unit directions.
-pub fn projected_velocity_ellipse(
-    data: &crate::kinematics::KinematicsData,
-    plane: [usize; 2],
-) -> ([f64; 2], [[f64; 2]; 2]) {
+pub fn projected_velocity_ellipse(data: &crate::kinematics::KinematicsData, plane: [usize; 2]) -> Ellipse2 {
     let j = &data.jacobian;
     let a = nalgebra::Matrix2::from_fn(|r, c| (0..j.ncols()).map(|k| j[(plane[r], k)] * j[(plane[c], k)]).sum::<f64>());
     let eig = nalgebra::SymmetricEigen::new(a);
     let (i, k) = if eig.eigenvalues[0] >= eig.eigenvalues[1] { (0, 1) } else { (1, 0) };
     let dir = |c: usize| [eig.eigenvectors[(0, c)], eig.eigenvectors[(1, c)]];
     ([eig.eigenvalues[i].max(0.0).sqrt(), eig.eigenvalues[k].max(0.0).sqrt()], [dir(i), dir(k)])
+}
+
+/// The tip forces in the plane of base axes `plane` that joint efforts ‖τ‖ ≤ 1 balance: the
+/// section {F : ‖J_vᵀ F‖ ≤ 1} of the force ellipsoid by that plane (seed 000, "Elipsóide de
+/// Esforços de Manipulação", figure 5.2 b), dual to [`projected_velocity_ellipse`]: semi-axes
+/// 1/σi along the same directions. Larger first; `None` at a singularity in the plane (an
+/// infinite axis).
+pub fn planar_force_ellipse(
+    data: &crate::kinematics::KinematicsData,
+    plane: [usize; 2],
+) -> Option<([f64; 2], [[f64; 2]; 2])> {
+    let (s, d) = projected_velocity_ellipse(data, plane);
+    (s[1] > 1e-12 * s[0].max(1.0)).then(|| ([1.0 / s[1], 1.0 / s[0]], [d[1], d[0]]))
 }

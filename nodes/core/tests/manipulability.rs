@@ -240,3 +240,38 @@ fn projected_ellipse_of_a_planar_arm_is_its_velocity_ellipse() {
         }
     }
 }
+
+#[test]
+fn the_planar_force_ellipse_holds_exactly_the_forces_unit_efforts_balance() {
+    // Along each in-plane direction u the largest force r·u with ‖J_vᵀ r u‖ ≤ 1 is
+    // r = 1/‖J_vᵀ u‖; the ellipse's radius along u must be that, on every arm and plane.
+    let mut rng = Rng::new(21);
+    for (name, model) in robots() {
+        let mut kin = KinematicsData::new(&model);
+        let planes: &[[usize; 2]] = if name == "planar3r" { &[[0, 1]] } else { &[[0, 1], [0, 2], [1, 2]] };
+        for _ in 0..50 {
+            let q: Vec<f64> = model.joints.iter().map(|j| rng.range(j.lower.max(-3.0), j.upper.min(3.0))).collect();
+            fk_and_jacobian(&model, &mut kin, &q);
+            for &plane in planes {
+                let Some((a, d)) = planar_force_ellipse(&kin, plane) else { continue };
+                assert!(a[0] >= a[1]);
+                for k in 0..36 {
+                    let th = k as f64 * std::f64::consts::PI / 36.0;
+                    let u = [th.cos(), th.sin()];
+                    let jt_u: f64 = (0..model.nq())
+                        .map(|c| (u[0] * kin.jacobian[(plane[0], c)] + u[1] * kin.jacobian[(plane[1], c)]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    let inv_r2: f64 = (0..2).map(|i| (u[0] * d[i][0] + u[1] * d[i][1]).powi(2) / (a[i] * a[i])).sum();
+                    let (r, want) = (1.0 / inv_r2.sqrt(), 1.0 / jt_u);
+                    assert!((r - want).abs() <= 1e-9 * want, "{name} {plane:?} q {q:?}: radius {r} against {want}");
+                }
+            }
+        }
+    }
+    // Every joint and the tip on one line: a force along it needs no effort.
+    let planar = embedded("planar3r").unwrap();
+    let mut kin = KinematicsData::new(&planar);
+    fk_and_jacobian(&planar, &mut kin, &[0.0, std::f64::consts::PI, 0.0]);
+    assert!(planar_force_ellipse(&kin, [0, 1]).is_none(), "folded onto one line: an infinite force axis");
+}

@@ -6,15 +6,20 @@
 //!   figure 2.3; the shadow of the linear-velocity ellipsoid on the plane, scaled to be seen);
 //! - `measures`: w, σmin and σmin/σmax of the task Jacobian over time;
 //! - `joints`: each joint's angle and speed against its URDF limits;
-//! - `error`: the tip's distance from the straight line and from the goal over time.
+//! - `error`: the tip's distance from the straight line and from the goal over time;
+//! - with `--seed-figures` (no recording needed), seed 000's figure 5.2 (`seed_fig5_2`: the
+//!   planar 2R's velocity and force ellipses) and figure 5.9 (`seed_fig5_9`: δ(w)).
 //!
 //!   plot_run run.csv --robot planar3r --task planar_position --obstacle 0.5,1,-1,0 --out figs/
+//!   plot_run --seed-figures --out figs/
 
 use std::path::{Path, PathBuf};
 
 use clap::Parser;
 use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
-use manipulator_core::manipulability::{projected_velocity_ellipse, ManipulabilityWorkspace};
+use manipulator_core::manipulability::{
+    planar_force_ellipse, projected_velocity_ellipse, Ellipse2, ManipulabilityWorkspace,
+};
 use manipulator_core::robots::ROBOTS;
 use manipulator_core::task::{TaskKind, TaskSpace};
 use manipulator_core::RobotModel;
@@ -24,8 +29,14 @@ use plotters::prelude::*;
 #[derive(Parser)]
 #[command(about = "Figures (SVG and PNG) of a run recorded with send_goal --record")]
 struct Cli {
-    /// The CSV written by `send_goal --record`.
-    recording: PathBuf,
+    /// The CSV written by `send_goal --record` (optional with --seed-figures).
+    recording: Option<PathBuf>,
+    /// Also write seed 000's figures 5.2 (the 2R's velocity and force ellipses) and 5.9 (δ(w)).
+    #[arg(long)]
+    seed_figures: bool,
+    /// The ellipse drawn at the tip in the arm figures: velocity (σi·Ui) or force (Ui/σi).
+    #[arg(long, default_value = "velocity", value_parser = ["velocity", "force"])]
+    ellipse: String,
     /// Embedded robot of the run: planar3r, vp6242, panda.
     #[arg(long, default_value = "planar3r")]
     robot: String,
@@ -120,6 +131,8 @@ macro_rules! svg_and_png {
 
 type Drawn = Result<(), String>;
 
+mod seed_figures;
+
 fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("{e:?}")
 }
@@ -163,12 +176,18 @@ fn draw_arm<DB: DrawingBackend>(
     };
     let arms: Vec<Vec<(f64, f64)>> = frames.iter().map(|&i| arm_points(model, &mut kin, &run.q[i], plane)).collect();
     let path: Vec<(f64, f64)> = run.q.iter().map(|q| *arm_points(model, &mut kin, q, plane).last().unwrap()).collect();
-    // Ellipses: the largest semi-axis over the run drawn as 15 % of the view.
-    let ellipses: Vec<([f64; 2], [[f64; 2]; 2])> = frames
+    // Ellipses: the largest semi-axis over the run drawn as 15 % of the view; a force ellipse
+    // is not drawn where it is infinite (a singularity in the plane).
+    let force = cli.ellipse == "force";
+    let ellipses: Vec<Option<Ellipse2>> = frames
         .iter()
         .map(|&i| {
             fk_and_jacobian(model, &mut kin, &run.q[i]);
-            projected_velocity_ellipse(&kin, plane)
+            if force {
+                planar_force_ellipse(&kin, plane)
+            } else {
+                Some(projected_velocity_ellipse(&kin, plane))
+            }
         })
         .collect();
     let mut pts: Vec<(f64, f64)> = arms.iter().flatten().copied().collect();
@@ -181,16 +200,16 @@ fn draw_arm<DB: DrawingBackend>(
         ((x1 - x0).max(y1 - y0) * 1.1 + 1e-6, 0.5 * (x0 + x1), 0.5 * (y0 + y1))
     };
     // The ellipse scale comes from the arm's extent; the view then also takes in every ellipse.
-    let smax = ellipses.iter().map(|e| e.0[0]).fold(0.0, f64::max).max(1e-9);
+    let smax = ellipses.iter().flatten().map(|e| e.0[0]).fold(0.0, f64::max).max(1e-9);
     let escale = 0.15 * bounds(&pts).0 / smax;
-    for (arm, (s, _)) in arms.iter().zip(&ellipses) {
+    for (arm, (s, _)) in arms.iter().zip(&ellipses).filter_map(|(a, e)| Some((a, e.as_ref()?))) {
         let (tx, ty) = *arm.last().unwrap();
         let r = s[0] * escale;
         pts.extend([(tx - r, ty - r), (tx + r, ty + r)]);
     }
     let (span, cx, cy) = bounds(&pts);
     // The ellipse's semi-axes are σi in (m/s)/(rad/s); drawn × escale.
-    let caption = format!("{}  [every {} s; tip velocity ellipses × {:.3}]", cli.title, cli.every, escale);
+    let caption = format!("{}  [every {} s; tip {} ellipses × {:.3}]", cli.title, cli.every, cli.ellipse, escale);
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 16))
         .margin(12)
@@ -216,7 +235,7 @@ fn draw_arm<DB: DrawingBackend>(
     chart.draw_series(DashedLineSeries::new(vec![a, b], 6, 4, BLACK.stroke_width(1))).map_err(err)?;
     chart.draw_series(LineSeries::new(path.clone(), RGBColor(30, 120, 30).stroke_width(2))).map_err(err)?;
     let n = arms.len().max(2) as f64;
-    for (k, (arm, (s, d))) in arms.iter().zip(&ellipses).enumerate() {
+    for (k, (arm, ellipse)) in arms.iter().zip(&ellipses).enumerate() {
         // Early instants light, late ones dark.
         let shade = (200.0 * (1.0 - k as f64 / (n - 1.0))) as u8;
         let color = RGBColor(shade, shade, 255u8.saturating_sub(shade / 3));
@@ -226,6 +245,7 @@ fn draw_arm<DB: DrawingBackend>(
             .draw_series(arm.windows(2).map(|l| PathElement::new(vec![l[0], l[1]], color.stroke_width(2))))
             .map_err(err)?;
         chart.draw_series(arm.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(err)?;
+        let Some((s, d)) = ellipse else { continue };
         let tip = *arm.last().unwrap();
         let outline: Vec<(f64, f64)> = (0..=72)
             .map(|i| {
@@ -309,10 +329,20 @@ fn main() {
     if !(cli.every.is_finite() && cli.every > 0.0) {
         fail("--every must be > 0");
     }
-    let run = read_run(&cli.recording, &model).unwrap_or_else(|e| fail(e));
+    if cli.recording.is_none() && !cli.seed_figures {
+        fail("give a recording (send_goal --record FILE.csv) or --seed-figures");
+    }
+    let run = cli.recording.as_ref().map(|r| read_run(r, &model).unwrap_or_else(|e| fail(e)));
     std::fs::create_dir_all(&cli.out).unwrap_or_else(|e| fail(format!("{}: {e}", cli.out.display())));
-    if let Err(e) = figures(&cli, &model, TaskSpace::of_kind(kind), &run) {
-        fail(e);
+    if let Some(run) = &run {
+        if let Err(e) = figures(&cli, &model, TaskSpace::of_kind(kind), run) {
+            fail(e);
+        }
+    }
+    if cli.seed_figures {
+        if let Err(e) = seed_figures::write(&cli.out) {
+            fail(e);
+        }
     }
 }
 

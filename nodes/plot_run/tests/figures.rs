@@ -199,3 +199,87 @@ fn bad_input_is_refused_with_the_cause() {
     }
     assert!(!out.join("arm.png").exists(), "nothing drawn on bad input");
 }
+
+#[test]
+fn seed_figures_need_no_recording_and_draw_the_2r_ellipses_and_the_regularisation() {
+    let dir = tmp("seed");
+    let out = dir.join("figs");
+    let o = plot(&["--seed-figures", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(png_size(&out.join("seed_fig5_2.png")), (1500, 700));
+    assert_eq!(png_size(&out.join("seed_fig5_9.png")), (700, 450));
+    let fig = std::fs::read_to_string(out.join("seed_fig5_2.svg")).unwrap();
+    // Five configurations, each with its velocity ellipse (row a) and its force ellipse (row b).
+    assert_eq!(fig.matches("stroke=\"#E67800\"").count(), 10, "ellipse outlines");
+    for w in ["w = 0.342", "w = 0.766", "w = 1.000"] {
+        assert!(fig.contains(w), "{w} (L1·L2·|sin θ2| for θ2 = 20°, 50°, 90°)");
+    }
+    // δ(w): largest at w = 0, falling, and zero from w0 on (the last third of the axis).
+    let fig = std::fs::read_to_string(out.join("seed_fig5_9.svg")).unwrap();
+    let curve = fig.split("stroke=\"#283CC8\"").nth(1).expect("the curve").split("points=\"").nth(1).unwrap();
+    let pts: Vec<(f64, f64)> = curve
+        .split('"')
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(|p| p.split_once(',').unwrap())
+        .map(|(x, y)| (x.parse().unwrap(), y.parse().unwrap()))
+        .collect();
+    assert!(pts.windows(2).all(|p| p[1].1 >= p[0].1), "δ must fall with w (pixel y grows downwards)");
+    // The curve spans w/w0 from 0 to 1.5: w0 lies two thirds along it.
+    let (x0, x1, zero) = (pts[0].0, pts.last().unwrap().0, pts.last().unwrap().1);
+    let w0 = x0 + (x1 - x0) / 1.5;
+    assert!(pts.iter().filter(|p| p.0 > w0 + 1.0).all(|p| p.1 == zero), "δ = 0 from w0 on");
+    assert!(pts.iter().filter(|p| p.0 < w0 - 40.0).all(|p| p.1 < zero), "δ > 0 below w0");
+}
+
+#[test]
+fn the_arm_figure_draws_the_force_ellipses_on_request() {
+    let dir = tmp("force_ellipse");
+    let csv = recording(&dir, "planar3r", &[0.35, 0.52, 0.35], &[0.8, -1.2, 0.0]);
+    let out = dir.join("figs");
+    let o = plot(&[csv.to_str().unwrap(), "--ellipse", "force", "--every", "0.25", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let arm = std::fs::read_to_string(out.join("arm.svg")).unwrap();
+    assert!(arm.contains("tip force ellipses"), "caption");
+    assert_eq!(arm.matches("stroke=\"#E68C00\"").count(), 5, "one force ellipse per drawn instant");
+    // Dual to the velocity ellipse: its long axis lies along the velocity ellipse's short one.
+    let o = plot(&[csv.to_str().unwrap(), "--every", "0.25", "--out", dir.join("velocity").to_str().unwrap()]);
+    assert!(o.status.success());
+    let velocity = std::fs::read_to_string(dir.join("velocity/arm.svg")).unwrap();
+    for k in 0..5 {
+        let (f, v) = (long_axis(&arm, k), long_axis(&velocity, k));
+        let cos = (f.0 * v.0 + f.1 * v.1).abs();
+        println!("instant {k}: force and velocity long axes at |cos| = {cos:.3}");
+        assert!(cos < 0.05, "instant {k}: the force ellipse's long axis is not across the velocity one's");
+    }
+    let o = plot(&[csv.to_str().unwrap(), "--ellipse", "torque", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = plot(&["--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--seed-figures"));
+}
+
+/// The unit long axis (in pixels) of the `k`-th ellipse outline of an arm figure, from the
+/// covariance of its points.
+fn long_axis(svg: &str, k: usize) -> (f64, f64) {
+    let outline = svg.split("stroke=\"#E68C00\"").nth(k + 1).unwrap().split("points=\"").nth(1).unwrap();
+    let pts: Vec<(f64, f64)> = outline
+        .split('"')
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(|p| p.split_once(',').unwrap())
+        .map(|(x, y)| (x.parse().unwrap(), y.parse().unwrap()))
+        .collect();
+    let n = pts.len() as f64;
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (x, y) in &pts {
+        sxx += (x - mx) * (x - mx);
+        sxy += (x - mx) * (y - my);
+        syy += (y - my) * (y - my);
+    }
+    let th = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    (th.cos(), th.sin())
+}
