@@ -206,3 +206,16 @@ fn what_the_docs_name_exists() {
     assert!(named > 50, "only {named} names found");
     assert!(missing.is_empty(), "named in the docs but missing:\n{}", missing.join("\n"));
 }
+
+/// docs/design.md's tables of the seed examples as printed are what `seed_examples
+/// --as-printed` prints (a deterministic library run), row for row.
+#[test]
+fn the_as_printed_tables_of_the_docs_are_the_library_run() {
+    let out = std::process::Command::new(bin("seed_examples")).arg("--as-printed").output().unwrap();
+    assert!(out.status.success());
+    let design = std::fs::read_to_string(root().join("docs/design.md")).unwrap();
+    let rows: Vec<&str> = std::str::from_utf8(&out.stdout).unwrap().lines().filter(|l| l.starts_with('|')).collect();
+    assert_eq!(rows.len(), 11, "two headers, two rules, seven rows: {rows:?}");
+    let missing: Vec<&&str> = rows.iter().filter(|r| !design.contains(**r)).collect();
+    assert!(missing.is_empty(), "docs/design.md lacks these rows of seed_examples --as-printed: {missing:#?}");
+}

@@ -107,6 +107,75 @@ fn singularity_once() {
     }
 }
 
+#[test]
+fn seed_examples_run_with_the_seeds_own_law_through_the_suite() {
+    rerun_once_after_a_pause("as_printed", as_printed_once);
+}
+
+/// The residual (m) of the tip's y against y0 + (yf − y0)·s(τ) with the best start time, for the
+/// time law `s` over 1 s: which law the measured arm followed.
+fn time_law_residual(rec: &Recording, yf: f64, s: impl Fn(f64) -> f64) -> f64 {
+    let (t, y): (Vec<f64>, Vec<f64>) = rec.rows.iter().map(|r| (r[rec.col("t")], r[rec.col("tip_y")])).unzip();
+    let y0 = y[0];
+    let moved = t[y.iter().position(|v| (v - y0).abs() > 5e-4).expect("the tip never moved")];
+    (0..=60)
+        .map(|k| {
+            let t0 = moved - 0.06 + k as f64 * 1e-3;
+            t.iter()
+                .zip(&y)
+                .filter(|(ti, _)| **ti >= t0 && **ti <= t0 + 1.0)
+                .map(|(ti, yi)| (yi - (y0 + (yf - y0) * s(ti - t0))).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn as_printed_once() {
+    // Seed 000's examples with its own law (open loop, its cubic, its gains): the outcomes of the
+    // library run (`seed_examples --as-printed`), now judged from the measured joints.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let (rad, rec_rad) = scenario("as_printed_radians", "seed_obstacle_as_printed_radians", 150);
+    let (deg, rec_deg) = scenario("as_printed_degrees", "seed_obstacle_as_printed_degrees", 151);
+    let (sing, rec_sing) = scenario("as_printed_singularity", "seed_singularity_as_printed", 152);
+    for run in [&rad, &deg, &sing] {
+        assert_eq!(run.code, 0, "goal not reached: {run:?}");
+    }
+    let off_line =
+        |rec: &Recording, x0: f64| rec.rows.iter().map(|r| (r[rec.col("tip_x")] - x0).abs()).fold(0.0, f64::max);
+    let (c_rad, c_deg) = (colliding_samples(&rec_rad), colliding_samples(&rec_deg));
+    let (l_rad, l_deg) = (off_line(&rec_rad, 1.685086), off_line(&rec_deg, 1.685086));
+    println!(
+        "H = 0.2 (radians): {c_rad} of {} samples colliding, {:.2} mm off the line; H = 0.2 on degrees: {c_deg} of {}, {:.2} mm",
+        rec_rad.rows.len(),
+        l_rad * 1e3,
+        rec_deg.rows.len(),
+        l_deg * 1e3
+    );
+    // Measured 683 of 1119 samples colliding (radians; the library 683 of 1001 steps), 0
+    // (degrees), the tip 0.88 and 3.27 mm off the line (library: 0.87 and 3.22 mm).
+    assert!(c_rad > 500, "the seed's H = 0.2 in radians is too weak to clear the obstacle: {c_rad} samples");
+    assert_eq!(c_deg, 0, "H = 0.2 on degrees (11.46/s) clears the obstacle in the library run");
+    assert!(l_rad < 3e-3 && l_deg < 10e-3, "open loop off the line: {l_rad} m, {l_deg} m");
+    let s_sing = rec_sing.rows.iter().map(|r| r[rec_sing.col("q_joint2")].sin().abs()).fold(f64::INFINITY, f64::min);
+    let l_sing = line_deviation(&rec_sing, &nalgebra::Vector3::new(0.284808, -0.1, 0.0));
+    println!("singularity as printed: min |sin q2| {s_sing:.4}, {:.2} mm off the line", l_sing * 1e3);
+    // Measured 0.1736 (the start's) and 0.25 mm.
+    assert!(s_sing > 0.15, "K_P = 20 keeps the arm off the fold: min |sin q2| {s_sing}");
+    assert!(l_sing < 1e-3, "the tip left the line by {:.2} mm", l_sing * 1e3);
+    // The measured tip followed the seed's cubic, not the suite's quintic (73 mm apart at τ = 0.25).
+    let cubic = |t: f64| {
+        let t = t.clamp(0.0, 1.0);
+        3.0 * t * t - 2.0 * t * t * t
+    };
+    let quintic = |t: f64| {
+        let t = t.clamp(0.0, 1.0);
+        t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
+    };
+    let (rc, rq) = (time_law_residual(&rec_deg, 0.0, cubic), time_law_residual(&rec_deg, 0.0, quintic));
+    println!("tip y against the cubic {:.2} mm, against the quintic {:.2} mm", rc * 1e3, rq * 1e3);
+    assert!(rc < 0.2 * rq, "the arm did not follow the cubic: {rc} m against the quintic's {rq} m");
+}
+
 fn final_pose_error(robot: &str, rec: &Recording, goal: &Frame) -> (f64, f64) {
     let model = embedded(robot).unwrap();
     let mut kin = KinematicsData::new(&model);

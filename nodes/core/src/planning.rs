@@ -9,7 +9,7 @@ use crate::error::PlanError;
 use crate::model::RobotModel;
 use crate::spatial::{orientation_error, Frame};
 use crate::task::TaskSpace;
-use crate::trajectory::{CartesianTrajectory, JointTrajectory, Sample};
+use crate::trajectory::{CartesianTrajectory, JointTrajectory, Profile, Sample};
 
 /// Peak speed of a rest-to-rest quintic over its mean speed.
 pub const QUINTIC_PEAK_RATIO: f64 = 1.875;
@@ -35,6 +35,8 @@ pub struct MotionLimits {
     pub joint_speed_fraction: f64,
     /// |q̈| bound of joint-space motions (URDF has no acceleration limits).
     pub max_joint_acceleration: f64,
+    /// The time law of Cartesian motions.
+    pub profile: Profile,
 }
 
 impl Default for MotionLimits {
@@ -48,6 +50,7 @@ impl Default for MotionLimits {
             max_angular_acceleration: 4.0,
             joint_speed_fraction: 0.5,
             max_joint_acceleration: 5.0,
+            profile: Profile::Quintic,
         }
     }
 }
@@ -97,7 +100,8 @@ pub fn plan_cartesian(
     accel: &[f64; 6],
     goal: &Frame,
 ) -> Result<CartesianTrajectory, PlanError> {
-    let build = |t: f64| CartesianTrajectory::from_state(t, start, twist, accel, goal).map_err(PlanError::from);
+    let build =
+        |t: f64| CartesianTrajectory::from_state(t, start, twist, accel, goal, limits.profile).map_err(PlanError::from);
     let check = |traj: &CartesianTrajectory| {
         let p = cartesian_peaks(traj);
         excess(&[

@@ -17,7 +17,7 @@ use crate::redundancy::{
 };
 use crate::spatial::Frame;
 use crate::task::{TaskKind, TaskSpace};
-use crate::trajectory::{Quintic, Sample};
+use crate::trajectory::Quintic;
 
 /// Axis-aligned rectangle [xmin, xmax] x [ymin, ymax].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -137,11 +137,9 @@ pub const OBSTACLE_START_DEG: [f64; 3] = [20.0, 30.0, 20.0];
 pub const OBSTACLE_NULL_TARGET_DEG: [f64; 3] = [45.0, -70.0, 0.0];
 pub const SINGULARITY_START_DEG: [f64; 3] = [180.0, -170.0, -10.0];
 
-/// The seed's vertical-line reference y(t) = y0 + (yf − y0)(3t² − 2t³) on [0, T], written as the
-/// quintic with boundary accelerations ±6(yf − y0)/T² (which reduces to exactly that cubic).
+/// The seed's vertical-line reference y(t) = y0 + (yf − y0)(3t² − 2t³) on [0, T].
 pub fn seed_line(y0: f64, yf: f64, duration: f64) -> Quintic {
-    let acc = 6.0 * (yf - y0) / (duration * duration);
-    Quintic::new(duration, Sample { p: y0, v: 0.0, a: acc }, Sample { p: yf, v: 0.0, a: -acc }).expect("valid line")
+    Quintic::cubic(duration, y0, 0.0, yf).expect("valid line")
 }
 
 fn run_line(

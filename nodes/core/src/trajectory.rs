@@ -36,6 +36,18 @@ impl std::fmt::Display for TrajectoryError {
 
 impl std::error::Error for TrajectoryError {}
 
+/// The time law of a Cartesian motion's coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Profile {
+    /// Position, speed and acceleration continuous, rest to rest (seed 000 §5.1).
+    #[default]
+    Quintic,
+    /// Position and speed continuous, the acceleration jumping at both ends: the law seed 000
+    /// §5.2's examples print.
+    Cubic,
+}
+
 /// θ(t) = a0 + a1 t + … + a5 t⁵ on [0, T].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Quintic {
@@ -92,6 +104,17 @@ impl Quintic {
     /// Rest-to-rest motion from p0 to pf.
     pub fn rest_to_rest(duration: f64, p0: f64, pf: f64) -> Result<Quintic, TrajectoryError> {
         Quintic::new(duration, Sample { p: p0, ..Default::default() }, Sample { p: pf, ..Default::default() })
+    }
+
+    /// The cubic from p0 moving at v0 to pf at rest (seed 000 §5.2's examples print
+    /// y0·(1 − 3t² + 2t³) from rest): four conditions fix it, and the quintic with its boundary
+    /// accelerations a(0) = 2c2, a(T) = 2c2 + 6c3·T is that cubic. The acceleration jumps from
+    /// and to zero at both ends.
+    pub fn cubic(duration: f64, p0: f64, v0: f64, pf: f64) -> Result<Quintic, TrajectoryError> {
+        let (d, t) = (pf - p0, duration);
+        let c2 = (3.0 * d - 2.0 * v0 * t) / (t * t);
+        let c3 = (v0 * t - 2.0 * d) / (t * t * t);
+        Quintic::new(t, Sample { p: p0, v: v0, a: 2.0 * c2 }, Sample { p: pf, v: 0.0, a: 2.0 * c2 + 6.0 * c3 * t })
     }
 
     /// Sample at t, clamped to [0, T] (before: start state; after: end state, held).
@@ -224,22 +247,27 @@ fn left_jacobian(r: &Vector3<f64>) -> Matrix3<f64> {
 impl CartesianTrajectory {
     /// From pose `start` at rest to `goal` at rest.
     pub fn new(duration: f64, start: &Frame, goal: &Frame) -> Result<Self, TrajectoryError> {
-        Self::from_state(duration, start, &[0.0; 6], &[0.0; 6], goal)
+        Self::from_state(duration, start, &[0.0; 6], &[0.0; 6], goal, Profile::Quintic)
     }
 
-    /// From pose `start` moving with `twist` and `accel` (base frame, `[v; ω]`) to `goal` at rest.
+    /// From pose `start` moving with `twist` and `accel` (base frame, `[v; ω]`) to `goal` at
+    /// rest, each coordinate along `profile` (a cubic ignores `accel`).
     pub fn from_state(
         duration: f64,
         start: &Frame,
         twist: &[f64; 6],
         accel: &[f64; 6],
         goal: &Frame,
+        profile: Profile,
     ) -> Result<Self, TrajectoryError> {
         if !twist.iter().chain(accel).all(|v| v.is_finite()) {
             return Err(TrajectoryError::NotFinite);
         }
-        let q = |p0: f64, v0: f64, a0: f64, pf: f64| {
-            Quintic::new(duration, Sample { p: p0, v: v0, a: a0 }, Sample { p: pf, v: 0.0, a: 0.0 })
+        let q = |p0: f64, v0: f64, a0: f64, pf: f64| match profile {
+            Profile::Quintic => {
+                Quintic::new(duration, Sample { p: p0, v: v0, a: a0 }, Sample { p: pf, v: 0.0, a: 0.0 })
+            }
+            Profile::Cubic => Quintic::cubic(duration, p0, v0, pf),
         };
         let position = [
             q(start.pos.x, twist[0], accel[0], goal.pos.x)?,

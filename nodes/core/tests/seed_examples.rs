@@ -71,3 +71,32 @@ fn open_loop_seed_law_drifts_and_closed_loop_removes_it() {
         closed.run.max_line_deviation
     );
 }
+
+#[test]
+fn as_printed_the_seeds_h_clears_the_obstacle_only_when_read_on_degrees() {
+    // Seed 000's own law: open loop (no Kp on the tip error), its cubic, H = 0.2·I. In radians
+    // (683 of 1001 steps colliding, as with H = 0: 685) it is too weak; applied to the error in
+    // degrees with q̇ in rad/s (H = 0.2·180/π = 11.46/s) it clears the obstacle (0 steps, 0.171 m),
+    // with the tip off its line by 3.2 mm (the joints at their 5 rad/s limit, open loop).
+    let model = embedded("planar3r").unwrap();
+    let radians = obstacle_example(&model, 0.2, 0.0, RATE);
+    let degrees = obstacle_example(&model, 0.2f64.to_degrees(), 0.0, RATE);
+    let none = obstacle_example(&model, 0.0, 0.0, RATE);
+    println!(
+        "colliding steps: H = 0 {}, 0.2 {}, 0.2 on degrees {}; clearance {:.3} m; off the line {:.2} mm",
+        none.colliding_steps,
+        radians.colliding_steps,
+        degrees.colliding_steps,
+        degrees.min_clearance,
+        degrees.run.max_line_deviation * 1e3
+    );
+    assert!(radians.colliding_steps > 600 && none.colliding_steps > 600);
+    assert_eq!(degrees.colliding_steps, 0, "H = 0.2 on degrees should clear the obstacle");
+    assert!(degrees.min_clearance > 0.1);
+    // Open loop, the saturated joints leave the line: 3.2 mm, against 0.34 mm closed loop.
+    assert!(degrees.run.max_line_deviation > 1e-3 && degrees.run.max_line_deviation < 1e-2);
+    // Example B as printed (open loop, K_P = 20 on ∂w/∂q) keeps the arm off the fold.
+    let b = singularity_example(&model, 20.0, 0.0, RATE);
+    assert!(!b.crossed_fold && b.min_abs_sin_q2 > 0.15, "min |sin q2| {}", b.min_abs_sin_q2);
+    assert!(singularity_example(&model, 0.0, 0.0, RATE).crossed_fold);
+}

@@ -185,7 +185,8 @@ fn replanning_from_a_moving_state_is_continuous() {
         };
         let first = CartesianTrajectory::new(2.0, &start, &g1).unwrap();
         let mid = first.sample(rng.range(0.3, 1.5));
-        let second = CartesianTrajectory::from_state(1.7, &mid.pose, &mid.twist, &mid.accel, &g2).unwrap();
+        let second =
+            CartesianTrajectory::from_state(1.7, &mid.pose, &mid.twist, &mid.accel, &g2, Profile::Quintic).unwrap();
         let s0 = second.sample(0.0);
         assert!((s0.pose.pos - mid.pose.pos).norm() < 1e-12 && (s0.pose.rot - mid.pose.rot).amax() < 1e-12);
         for i in 0..6 {
@@ -196,4 +197,28 @@ fn replanning_from_a_moving_state_is_continuous() {
         assert!(orientation_error(&g2.rot, &end.pose.rot).norm() < 1e-9 && (end.pose.pos - g2.pos).norm() < 1e-12);
         assert!(end.twist.iter().all(|v| v.abs() < 1e-9));
     }
+}
+
+#[test]
+fn a_cubic_from_a_moving_start_meets_its_four_conditions_and_has_no_quartic_terms() {
+    let mut rng = Rng::new(77);
+    for _ in 0..50 {
+        let (t, p0, v0, pf) = (rng.range(0.2, 3.0), rng.range(-1.0, 1.0), rng.range(-2.0, 2.0), rng.range(-1.0, 1.0));
+        let q = Quintic::cubic(t, p0, v0, pf).unwrap();
+        let (s0, sf) = (q.sample(0.0), q.sample(t));
+        assert!((s0.p - p0).abs() < 1e-12 && (s0.v - v0).abs() < 1e-12, "start {s0:?}");
+        assert!((sf.p - pf).abs() < 1e-12 && sf.v.abs() < 1e-11, "end {sf:?}");
+        let scale = 1.0 + q.a.iter().take(4).map(|a| a.abs()).fold(0.0, f64::max);
+        assert!(q.a[4].abs() < 1e-10 * scale && q.a[5].abs() < 1e-10 * scale, "not a cubic: {:?}", q.a);
+    }
+    // A Cartesian cubic from rest: every coordinate is the seed's 3τ² − 2τ³.
+    let start = Frame { rot: Matrix3::identity(), pos: Vector3::new(1.69, 1.39, 0.0) };
+    let goal = Frame { rot: Matrix3::identity(), pos: Vector3::new(1.69, 0.0, 0.0) };
+    let tr = CartesianTrajectory::from_state(1.0, &start, &[0.0; 6], &[0.0; 6], &goal, Profile::Cubic).unwrap();
+    for k in 0..=20 {
+        let t = k as f64 / 20.0;
+        let y = tr.sample(t).pose.pos.y;
+        assert!((y - 1.39 * (1.0 - 3.0 * t * t + 2.0 * t * t * t)).abs() < 1e-12, "y({t}) = {y}");
+    }
+    assert!((tr.sample(0.0).accel[1] + 6.0 * 1.39).abs() < 1e-9, "the cubic starts with its acceleration jump");
 }

@@ -341,7 +341,11 @@ macro_rules! parameters {
 }
 
 // The core's enums that parameters choose among.
-crate::choice_parameter!(manipulator_core::task::TaskKind, manipulator_core::joint_control::ControlLaw);
+crate::choice_parameter!(
+    manipulator_core::task::TaskKind,
+    manipulator_core::joint_control::ControlLaw,
+    manipulator_core::trajectory::Profile
+);
 
 #[cfg(test)]
 mod tests {

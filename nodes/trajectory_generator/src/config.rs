@@ -1,6 +1,7 @@
 //! The generator's parameters, declared once.
 
 use manipulator_core::planning::MotionLimits;
+use manipulator_core::trajectory::Profile;
 use node_logic::trajectory_generator::GeneratorParams;
 use suite_ros::declare::Live;
 use suite_ros::robot::CommonParameters;
@@ -44,6 +45,8 @@ suite_ros::parameters! {
         controller_timeout: Live<f64> = 0.5, "controller_timeout", ">= 0 (s)", |v| v >= 0.0;
         /// Reject Cartesian goals that no configuration inside the joint limits reaches.
         check_reachability: Live<bool> = true, "check_reachability";
+        /// The time law of Cartesian goals: quintic (rest to rest, the acceleration continuous) or cubic (seed 000 §5.2's examples, y0·(1 − 3t² + 2t³): the acceleration jumps at both ends); joint goals are quintic.
+        cartesian_profile: Profile = Profile::Quintic, "cartesian_profile";
         /// Largest rate of change of the motion's time scale (1/s) when it follows the controller's time_scale.
         time_scale_rate: Live<f64> = 5.0, "time_scale_rate", "> 0 (1/s)", |v| v > 0.0;
     }
@@ -62,6 +65,7 @@ impl GeneratorParameters {
                 max_angular_acceleration: self.max_angular_acceleration.0,
                 joint_speed_fraction: self.joint_speed_fraction.0,
                 max_joint_acceleration: self.max_joint_acceleration.0,
+                profile: self.cartesian_profile,
             },
             position_tolerance: self.position_tolerance.0,
             orientation_tolerance: self.orientation_tolerance.0,

@@ -39,6 +39,51 @@ fn judge(path: &str) {
     println!("  recorded {n} joint states: {colliding} with a link inside the obstacle, minimum clearance {clearance:.3} m, tip within {:.1} mm of the vertical line", dev * 1e3);
 }
 
+/// `--as-printed`: both examples with the seed's own law (open loop, its cubic, the printed
+/// gains; H = 0.2 also read as applied to an error in degrees), beside the suite's defaults.
+fn as_printed(model: &manipulator_core::RobotModel, rate: f64) {
+    let h_deg = 0.2f64.to_degrees();
+    println!("seed 000 example A as printed (open loop, cubic, 1 kHz) and the suite's default");
+    println!("| example A | H | colliding steps (of 1001) | min clearance (m) | max tip off the line (mm) | end error (mm) | max joint speed (rad/s) |");
+    println!("|---|---|---|---|---|---|---|");
+    let rows_a = [
+        ("as printed, figure 5.5", 0.0, 0.0, "0"),
+        ("as printed, figure 5.6", 0.2, 0.0, "0.2·I (rad)"),
+        ("as printed, H read on degrees", h_deg, 0.0, "11.46·I"),
+        ("suite default (Kp = 20/s, quintic)", 10.0, 20.0, "10·I"),
+    ];
+    for (law, h, kp, shown) in rows_a {
+        let o = obstacle_example(model, h, kp, rate);
+        println!(
+            "| {law} | {shown} | {} | {:.3} | {:.3} | {:.3} | {:.2} |",
+            o.colliding_steps,
+            o.min_clearance,
+            o.run.max_line_deviation * 1e3,
+            o.run.final_error * 1e3,
+            o.run.max_joint_speed
+        );
+    }
+    println!("seed 000 example B as printed (open loop, cubic, 1 kHz) and the suite's default");
+    println!("| example B | K_P on ∂w/∂q | min abs(sin q2) | crossed the fold | min w | max tip off the line (mm) | end error (mm) | max joint speed (rad/s) |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for (law, k, kp) in [
+        ("as printed, figure 5.7", 0.0, 0.0),
+        ("as printed, figure 5.8", 20.0, 0.0),
+        ("suite default (Kp = 20/s)", 20.0, 20.0),
+    ] {
+        let s = singularity_example(model, k, kp, rate);
+        println!(
+            "| {law} | {k} | {:.4} | {} | {:.4} | {:.3} | {:.3} | {:.2} |",
+            s.min_abs_sin_q2,
+            if s.crossed_fold { "yes" } else { "no" },
+            s.min_w,
+            s.run.max_line_deviation * 1e3,
+            s.run.final_error * 1e3,
+            s.run.max_joint_speed
+        );
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(String::as_str) == Some("--judge-obstacle") {
@@ -50,6 +95,10 @@ fn main() {
         std::process::exit(2)
     });
     let rate = 1000.0;
+    if args.get(1).map(String::as_str) == Some("--as-printed") {
+        as_printed(&model, rate);
+        return;
+    }
     // Optional argument: the closed-loop gain Kp of V = V* + Kp (X* - X); 0 is the seed's open-loop law, 20 the default.
     let pose_gain: f64 = match std::env::args().nth(1) {
         None => 20.0,
