@@ -432,6 +432,12 @@ fn bad_parameters_stop_a_node_at_start_up_with_the_parameter_named() {
             "'contact.box_centers' needs 3 values",
         ),
         ("trajectory_generator", vec!["--params-file", cfg, "-p", "robot:=ur5"], "parameter 'robot' must be one of"),
+        (
+            "kinematic_controller",
+            vec!["--params-file", cfg, "-p", "task:=pose"],
+            "'pose', of 6 rows, but the chain has 3 joints",
+        ),
+        ("trajectory_generator", vec!["--params-file", cfg, "-p", "task:=tool_axis"], "of 5 rows, but the chain has 3"),
         ("trajectory_generator", vec!["--params-file", cfg, "-p", "urdf_file:=/no/such.urdf"], "/no/such.urdf"),
         ("manipulability_monitor", vec!["--params-file", bad_yaml.to_str().unwrap()], "not valid YAML"),
         ("manipulability_monitor", vec!["--params-file", "/no/such.yaml"], "cannot read parameter file /no/such.yaml"),
@@ -694,7 +700,8 @@ fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers
     // and up to 7.4e-6 rad: the driver integrates the speeds over its own steps, the
     // controller q* over its own); with a drive keeping 97 % of the speed and the controller
     // paused 60 ms, 20-21 µm and 7e-7 rad. The tool-axis task through forward_position too
-    // (issue 37 item 2): judged on the position and the tool axis, its roll left free.
+    // (issue 37 item 2): judged on the position and the tool axis, its roll left free; and the
+    // position-only task, judged on the position (1-2 µm).
     // A velocity interface whose drive keeps 97 % of the commanded speed, paused 60 ms mid-line.
     let pause = Some(Duration::from_millis(60));
     let outputs = [
@@ -703,6 +710,7 @@ fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers
         ("forward_velocity", "pose", 149, pause, 0.97, 0.06e-3, 2e-6),
         ("joint_trajectory", "pose", 147, None, 1.0, 0.01e-3, 2e-8),
         ("forward_position", "tool_axis", 148, None, 1.0, 0.01e-3, 1e-8),
+        ("forward_position", "position", 153, None, 1.0, 0.01e-3, f64::INFINITY),
     ];
     for (output, task, domain, pause, scale, position_bound, orientation_bound) in outputs {
         let (q, commands, first, out) = through_ros2_control(output, domain, task, pause, scale);
@@ -722,7 +730,9 @@ fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers
         let goal =
             Frame { rot: rpy(3.141593, 0.341593, 3.141593), pos: nalgebra::Vector3::new(0.308478, -0.1, 0.367747) };
         let ep = (kin.tip.pos - goal.pos).norm();
-        let eo = if task == "tool_axis" {
+        let eo = if task == "position" {
+            0.0
+        } else if task == "tool_axis" {
             // atan2 of |a × b| and a·b: acos of a dot product near 1 moves in steps of 1.5e-8.
             let (a, b) = (goal.rot.column(2), kin.tip.rot.column(2));
             a.cross(&b).norm().atan2(a.dot(&b))

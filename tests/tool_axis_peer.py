@@ -1,4 +1,5 @@
 """The VP6242 with an axisymmetric tool (task tool_axis, config/scenarios/vp6242_tool_axis.yaml)
+and with a position-only task (config/scenarios/vp6242_position.yaml)
 judged from outside: goals drawn here (seeded) as the pose of a random configuration turned by a
 random roll about its own tool axis, sent as PoseStamped from Cyclone DDS, and the arm judged
 from /joint_states with Pinocchio's forward kinematics of robots/vp6242.urdf (none of the
@@ -20,6 +21,7 @@ from ros_types import GoalStatus, Header, JointState, Point, Pose, PoseStamped, 
 
 DOMAIN = int(os.environ.get("TOOL_AXIS_DOMAIN", "143"))
 CONFIG = "config/scenarios/vp6242_tool_axis.yaml"
+POSITION_CONFIG = "config/scenarios/vp6242_position.yaml"
 GOALS = 6
 # Measured 0.017-0.035 mm and 3e-5-4e-5 rad (quiet, 2 runs of 6 goals each); the bounds are
 # about 6 and 12 times that, well inside the issue's 2 mm and 0.01 rad (37 item 2).
@@ -130,15 +132,17 @@ def main():
     minnorm = os.path.join("target", "vp6242_tool_axis_minnorm.yaml")
     with open(os.path.join(ROOT, minnorm), "w") as f:
         f.write(text.replace("joint_limits: 1000.0", "joint_limits: 0.0"))
-    # The position-only task (3 rows, 3 joints of freedom) with the manipulability gradient
-    # and without: there the null space can raise w.
-    variants = {}
-    for label, criterion in [("position_gradient", "manipulability: 200.0"), ("position_minnorm", "manipulability: 0.0")]:
-        variants[label] = os.path.join("target", f"vp6242_{label}.yaml")
-        with open(os.path.join(ROOT, variants[label]), "w") as f:
-            f.write(text.replace("task: tool_axis", "task: position").replace("joint_limits: 1000.0", criterion))
+    # The position-only task (config/scenarios/vp6242_position.yaml: 3 rows, 3 joints of
+    # freedom) with the manipulability gradient and without: there the null space can raise w.
+    with open(os.path.join(ROOT, POSITION_CONFIG)) as f:
+        position = f.read()
+    assert "manipulability: 200.0" in position, "the position scenario's criterion gain moved"
+    position_minnorm = os.path.join("target", "vp6242_position_minnorm.yaml")
+    with open(os.path.join(ROOT, position_minnorm), "w") as f:
+        f.write(position.replace("manipulability: 200.0", "manipulability: 0.0"))
     runs = {}
-    for label, config in [("criterion", CONFIG), ("minnorm", minnorm), *variants.items()]:
+    for label, config in [("criterion", CONFIG), ("minnorm", minnorm), ("position_gradient", POSITION_CONFIG),
+                          ("position_minnorm", position_minnorm)]:
         outcome, w_min, past = run(label, config)
         runs[label] = outcome
         reached = sum(o[0] for o in outcome)

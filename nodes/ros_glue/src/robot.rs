@@ -63,6 +63,20 @@ impl CommonParameters {
         model.map_err(|e| ParamError(format!("robot model ({what}): {e}")))
     }
 
+    /// [`Self::load_model`] for a node that resolves the task: a task with more rows than the
+    /// chain has joints has no solution to track (pose on the planar 3R), so it is refused.
+    pub fn load_task_model(&self) -> Result<RobotModel, ParamError> {
+        let model = self.load_model()?;
+        let (m, n) = (self.task_space().dim(), model.nq());
+        if m > n {
+            return Err(ParamError(format!(
+                "parameter 'task' is '{}', of {m} rows, but the chain has {n} joints: choose a task of at most {n} rows",
+                crate::declare::choice_name(&self.task)
+            )));
+        }
+        Ok(model)
+    }
+
     /// The URDF text of the configured robot (for /robot_description).
     pub fn urdf_text(&self) -> Result<String, ParamError> {
         match self.embedded()? {
