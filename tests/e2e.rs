@@ -176,6 +176,37 @@ fn as_printed_once() {
     assert!(rc < 0.2 * rq, "the arm did not follow the cubic: {rc} m against the quintic's {rq} m");
 }
 
+#[test]
+fn a_pose_goal_in_joint_space_is_reached_along_a_joint_quintic() {
+    // `send_goal pose --joint-space` (seed 000 §5.1): the generator solves for a configuration
+    // and plans a joint quintic; judged from the recorded joint_states with the core's FK.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let suite = Suite::start("joint_space", "config/planar3r.yaml", 154, &[]);
+    let csv = record_path("joint_space");
+    let run = suite.send_goal(&["pose", "0.6", "1.5", "0", "--joint-space", "--duration", "2", "--record", &csv]);
+    drop(suite);
+    assert_eq!(run.code, 0, "goal not reached: {run:?}");
+    let rec = Recording::read(std::path::Path::new(&csv));
+    let model = embedded("planar3r").unwrap();
+    let mut kin = KinematicsData::new(&model);
+    let goal = nalgebra::Vector3::new(0.6, 1.5, 0.0);
+    forward_kinematics(&model, &mut kin, rec.q().last().unwrap());
+    let end = (kin.tip.pos - goal).norm();
+    let off_line = line_deviation(&rec, &goal);
+    println!(
+        "{} | tip {:.3} mm from the goal, {:.1} mm off the straight line",
+        run.stdout.trim(),
+        end * 1e3,
+        off_line * 1e3
+    );
+    // Measured 0.205 mm at the answer (the generator's tolerance is 1 mm) and 131 mm off the
+    // line (156 mm in the library test): a joint motion, not a Cartesian one.
+    assert!(end < 1e-3, "the tip ended {:.3} mm from the goal", end * 1e3);
+    assert!(off_line > 0.05, "the tip went straight ({off_line} m): no joint-space motion");
+    let (speed, past) = joint_limits_kept("planar3r", &rec);
+    assert!(speed <= 1.01 && past <= 0.0, "joint limits: speed {speed}, past {past}");
+}
+
 fn final_pose_error(robot: &str, rec: &Recording, goal: &Frame) -> (f64, f64) {
     let model = embedded(robot).unwrap();
     let mut kin = KinematicsData::new(&model);

@@ -3,6 +3,9 @@
 # /goal_joints (sensor_msgs/JointState) carry the same goals for standard tools.
 uint8 POSE=0
 uint8 JOINTS=1
+# The tip pose, reached by a joint-space quintic to a configuration the generator solves for
+# (seed 000 §5.1): the tip's path is no straight line.
+uint8 POSE_JOINT_SPACE=2
 
 # header.stamp identifies the goal in GoalStatus.goal_stamp; header.frame_id as in PoseStamped.
 std_msgs/Header header

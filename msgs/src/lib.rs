@@ -381,6 +381,7 @@ pub mod manipulator_msgs {
     impl Goal {
         pub const POSE: u8 = 0;
         pub const JOINTS: u8 = 1;
+        pub const POSE_JOINT_SPACE: u8 = 2;
     }
 
     #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -467,6 +468,7 @@ pub mod manipulator_msgs {
     impl MoveToGoal {
         pub const POSE: u8 = 0;
         pub const JOINTS: u8 = 1;
+        pub const POSE_JOINT_SPACE: u8 = 2;
     }
 
     /// The result part of `action/MoveTo.action`.

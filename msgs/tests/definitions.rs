@@ -412,7 +412,9 @@ fn rust_types_mirror_the_action_file() {
     assert_eq!(rust_fields::<MoveToGoal>(), text_fields(parts[0]), "MoveTo goal");
     assert_eq!(rust_fields::<MoveToResult>(), text_fields(parts[1]), "MoveTo result");
     assert_eq!(rust_fields::<MoveToFeedback>(), text_fields(parts[2]), "MoveTo feedback");
-    for (name, v) in [("POSE", MoveToGoal::POSE), ("JOINTS", MoveToGoal::JOINTS)] {
+    for (name, v) in
+        [("POSE", MoveToGoal::POSE), ("JOINTS", MoveToGoal::JOINTS), ("POSE_JOINT_SPACE", MoveToGoal::POSE_JOINT_SPACE)]
+    {
         assert!(parts[0].contains(&format!("uint8 {name}={v}\n")), "MoveTo goal {name}");
     }
     for (name, v) in [

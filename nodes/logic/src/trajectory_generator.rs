@@ -56,8 +56,10 @@ pub struct GeneratorParams {
 /// What a goal asks for, decoded by the node (a part it could not decode is `Err(reason)`).
 #[derive(Debug, Clone, PartialEq)]
 pub enum GoalTarget {
-    /// A tip pose in frame `frame_id` (empty, the base link, or "/" + the base link).
-    Pose { frame_id: String, pose: Result<Frame, String> },
+    /// A tip pose in frame `frame_id` (empty, the base link, or "/" + the base link); with
+    /// `joint_space` reached by a joint quintic to a configuration solved for it (seed 000
+    /// §5.1), not along a straight line.
+    Pose { frame_id: String, pose: Result<Frame, String>, joint_space: bool },
     /// A configuration in the model's joint order.
     Joints(Result<Vec<f64>, String>),
     /// A kind the node does not know.
@@ -74,8 +76,9 @@ pub struct GoalRequest {
     /// Seconds; 0 derives the duration from the limits.
     pub duration: f64,
     /// The reachability check's verdict when it ran off the loop ([`check_reachability`] on a
-    /// worker thread); `None`: the generator runs the check itself when it plans the goal.
-    pub reachability: Option<Result<(), String>>,
+    /// worker thread), with the configuration that reaches the pose; `None`: the generator runs
+    /// the check itself when it plans the goal.
+    pub reachability: Option<Result<Vec<f64>, String>>,
 }
 
 /// The expensive part of accepting a Cartesian goal, as a pure function for a worker thread:
@@ -90,11 +93,14 @@ pub fn check_reachability(
     params: &GeneratorParams,
     q: Option<&[f64]>,
     goal: &GoalRequest,
-) -> Option<Result<(), String>> {
-    let (GoalTarget::Pose { pose: Ok(target), .. }, true, Some(q)) = (&goal.target, params.check_reachability, q)
-    else {
+) -> Option<Result<Vec<f64>, String>> {
+    // A joint-space goal needs the configuration whether or not the check is on.
+    let (GoalTarget::Pose { pose: Ok(target), joint_space, .. }, Some(q)) = (&goal.target, q) else {
         return None;
     };
+    if !(params.check_reachability || *joint_space) {
+        return None;
+    }
     let mut kin = KinematicsData::new(model);
     forward_kinematics(model, &mut kin, q);
     let target = effective_goal(&params.task, &kin.tip, target);
@@ -102,10 +108,14 @@ pub fn check_reachability(
     Some(reachability_verdict(model, params, q, &target))
 }
 
-fn reachability_verdict(model: &RobotModel, params: &GeneratorParams, q: &[f64], target: &Frame) -> Result<(), String> {
+fn reachability_verdict(
+    model: &RobotModel,
+    params: &GeneratorParams,
+    q: &[f64],
+    target: &Frame,
+) -> Result<Vec<f64>, String> {
     let tol = params.position_tolerance.min(params.orientation_tolerance);
     reachable_within_limits(model, &params.task, q, target, tol)
-        .map(|_| ())
         .map_err(|e| format!("not reachable with every joint inside its limits (closest {e:.4} on the task rows)"))
 }
 
@@ -207,8 +217,16 @@ pub struct ForceAxes {
 
 enum Motion {
     // Boxed: a Cartesian plan is several times the size of a joint one.
-    Cartesian { traj: Box<CartesianTrajectory>, goal: Frame },
-    Joint { traj: JointTrajectory, goal: Vec<f64> },
+    Cartesian {
+        traj: Box<CartesianTrajectory>,
+        goal: Frame,
+    },
+    /// `pose`: a Cartesian goal reached in joint space, judged on the task rows.
+    Joint {
+        traj: JointTrajectory,
+        goal: Vec<f64>,
+        pose: Option<Frame>,
+    },
 }
 
 struct Active {
@@ -290,6 +308,9 @@ pub struct TrajectoryGenerator {
 }
 
 const NO_ERROR: (f64, f64) = (f64::NAN, f64::NAN);
+
+const UNKNOWN_START: &str = "no joint_states received yet: the start state is unknown (the servo or driver not \
+                             started, or a secured suite's handshakes still running: send_goal waits for this node's status)";
 
 impl TrajectoryGenerator {
     /// `now` is the node time at start-up: the controller counts as heard then, so goals sent
@@ -489,15 +510,22 @@ impl TrajectoryGenerator {
                 });
                 (traj.duration(), err)
             }
-            Motion::Joint { traj, goal } => {
+            Motion::Joint { traj, goal, pose } => {
                 let [q, qd, qdd] = &mut self.joint_sample;
                 traj.sample_into(t, q, qd, qdd);
                 for i in 0..qd.len() {
                     qdd[i] = qdd[i] * scale * scale + qd[i] * rate;
                     qd[i] *= scale;
                 }
-                let err = self.q_meas.as_ref().map_or(f64::NAN, |q| max_abs_difference(q, goal));
-                (traj.duration(), (err, 0.0))
+                let err = match (self.q_meas.as_ref(), pose) {
+                    (None, _) => NO_ERROR,
+                    (Some(q), None) => (max_abs_difference(q, goal), 0.0),
+                    (Some(q), Some(pose)) => {
+                        forward_kinematics(&self.model, &mut self.kin, q);
+                        p.task.error_norms(&p.task.error(pose, &self.kin.tip))
+                    }
+                };
+                (traj.duration(), err)
             }
         };
         if t >= duration && a.planned_end.is_none() {
@@ -508,7 +536,8 @@ impl TrajectoryGenerator {
         let progress = (t / duration).min(1.0);
         let within = match a.motion {
             Motion::Cartesian { .. } => err.0 <= p.position_tolerance && err.1 <= p.orientation_tolerance,
-            Motion::Joint { .. } => err.0 <= p.joint_tolerance,
+            Motion::Joint { pose: None, .. } => err.0 <= p.joint_tolerance,
+            Motion::Joint { pose: Some(_), .. } => err.0 <= p.position_tolerance && err.1 <= p.orientation_tolerance,
         };
         let (id, stamp, tag) = (a.id, a.stamp, a.tag);
         let end = if !state_fresh {
@@ -673,23 +702,42 @@ impl TrajectoryGenerator {
     }
 
     /// Plans `goal` from the current state; `Err` is the rejection reason.
+    /// A joint quintic to `qf` from the running joint motion's state, or from the measured
+    /// state at rest.
+    fn plan_joint_from_now(
+        &self,
+        limits: &MotionLimits,
+        q_meas: Option<&[f64]>,
+        qf: &[f64],
+    ) -> Result<JointTrajectory, String> {
+        let start: Vec<Sample> = match &self.active {
+            Some(a @ Active { motion: Motion::Joint { traj, .. }, .. }) => traj
+                .joints
+                .iter()
+                .map(|j| {
+                    let s = j.sample(a.tau);
+                    Sample { p: s.p, v: s.v * a.scale, a: s.a * a.scale * a.scale + s.v * a.scale_rate }
+                })
+                .collect(),
+            _ => q_meas.ok_or(UNKNOWN_START)?.iter().map(|&p| Sample { p, v: 0.0, a: 0.0 }).collect(),
+        };
+        plan_joint(&self.model, limits, &start, qf).map_err(|e| e.to_string())
+    }
+
     fn plan(&mut self, goal: &GoalRequest, q_meas: Option<&[f64]>) -> Result<Motion, String> {
         let d = goal.duration;
         if !(d.is_finite() && d >= 0.0) {
             return Err(format!("duration must be finite and >= 0 (0: from the speed limits), got {d}"));
         }
         let limits = MotionLimits { duration: d, ..self.params.limits };
-        let unknown_start =
-            "no joint_states received yet: the start state is unknown (the servo or driver not started, \
-                             or a secured suite's handshakes still running: send_goal waits for this node's status)";
         match &goal.target {
-            GoalTarget::Pose { frame_id, pose } => {
+            GoalTarget::Pose { frame_id, pose, joint_space } => {
                 let base = self.model.base_link.as_str();
                 if !(frame_id.is_empty() || frame_id == base || frame_id.strip_prefix('/') == Some(base)) {
                     return Err(format!("frame_id '{frame_id}' is not the base link '{base}' (or empty)"));
                 }
                 let target = pose.as_ref().map_err(|e| format!("goal pose: {e}"))?;
-                let q = q_meas.ok_or(unknown_start)?;
+                let q = q_meas.ok_or(UNKNOWN_START)?;
                 let from_active = match &self.active {
                     Some(a @ Active { motion: Motion::Cartesian { traj, .. }, .. }) => {
                         let s = scaled(traj.sample(a.tau), a.scale, a.scale_rate);
@@ -715,30 +763,25 @@ impl TrajectoryGenerator {
                 let task = self.params.task;
                 let target = effective_goal(&task, &start, target);
                 check_cartesian_goal(&self.model, &target).map_err(|e| e.to_string())?;
-                if self.params.check_reachability {
+                let configuration = if self.params.check_reachability || *joint_space {
                     match &goal.reachability {
-                        Some(verdict) => verdict.clone()?,
-                        None => reachability_verdict(&self.model, &self.params, q, &target)?,
+                        Some(verdict) => Some(verdict.clone()?),
+                        None => Some(reachability_verdict(&self.model, &self.params, q, &target)?),
                     }
+                } else {
+                    None
+                };
+                if let (true, Some(qf)) = (*joint_space, configuration) {
+                    let traj = self.plan_joint_from_now(&limits, q_meas, &qf)?;
+                    return Ok(Motion::Joint { traj, goal: qf, pose: Some(target) });
                 }
                 let traj = plan_cartesian(&limits, &start, &twist, &accel, &target).map_err(|e| e.to_string())?;
                 Ok(Motion::Cartesian { traj: Box::new(traj), goal: target })
             }
             GoalTarget::Joints(qf) => {
                 let qf = qf.clone()?;
-                let start: Vec<Sample> = match &self.active {
-                    Some(a @ Active { motion: Motion::Joint { traj, .. }, .. }) => traj
-                        .joints
-                        .iter()
-                        .map(|j| {
-                            let s = j.sample(a.tau);
-                            Sample { p: s.p, v: s.v * a.scale, a: s.a * a.scale * a.scale + s.v * a.scale_rate }
-                        })
-                        .collect(),
-                    _ => q_meas.ok_or(unknown_start)?.iter().map(|&p| Sample { p, v: 0.0, a: 0.0 }).collect(),
-                };
-                let traj = plan_joint(&self.model, &limits, &start, &qf).map_err(|e| e.to_string())?;
-                Ok(Motion::Joint { traj, goal: qf })
+                let traj = self.plan_joint_from_now(&limits, q_meas, &qf)?;
+                Ok(Motion::Joint { traj, goal: qf, pose: None })
             }
             GoalTarget::Unknown(k) => Err(format!("unknown goal kind {k}")),
         }

@@ -41,7 +41,11 @@ fn planar_goal(pos: Vector3<f64>, duration: f64) -> GoalRequest {
     GoalRequest {
         stamp: (0, 0),
         tag: 0,
-        target: GoalTarget::Pose { frame_id: String::new(), pose: Ok(Frame { pos, ..Frame::identity() }) },
+        target: GoalTarget::Pose {
+            frame_id: String::new(),
+            pose: Ok(Frame { pos, ..Frame::identity() }),
+            joint_space: false,
+        },
         duration,
         reachability: None,
     }

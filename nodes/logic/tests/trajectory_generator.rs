@@ -39,7 +39,7 @@ fn pose(frame: &str, f: Frame, duration: f64) -> GoalRequest {
     GoalRequest {
         stamp: (1, 2),
         tag: 0,
-        target: GoalTarget::Pose { frame_id: frame.into(), pose: Ok(f) },
+        target: GoalTarget::Pose { frame_id: frame.into(), pose: Ok(f), joint_space: false },
         duration,
         reachability: None,
     }
@@ -153,7 +153,11 @@ fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
             GoalRequest {
                 stamp: (0, 0),
                 tag: 0,
-                target: GoalTarget::Pose { frame_id: String::new(), pose: Err("quaternion not unit".into()) },
+                target: GoalTarget::Pose {
+                    frame_id: String::new(),
+                    pose: Err("quaternion not unit".into()),
+                    joint_space: false,
+                },
                 duration: 0.0,
                 reachability: None,
             },
@@ -231,7 +235,8 @@ fn a_reachability_verdict_from_off_the_loop_decides_as_the_inline_check_would() 
     let forced = GoalRequest { reachability: Some(Err("checked off the loop: no".into())), ..ok };
     let a = make().step(0.0, input(&q0, vec![forced])).answers[0].clone();
     assert_eq!((a.state, a.reason.as_str()), (GoalState::Rejected, "checked off the loop: no"));
-    let a = make().step(0.0, input(&q0, vec![GoalRequest { reachability: Some(Ok(())), ..bad }])).answers[0].clone();
+    let a = make().step(0.0, input(&q0, vec![GoalRequest { reachability: Some(Ok(q0.to_vec())), ..bad }])).answers[0]
+        .clone();
     assert_eq!(a.state, GoalState::Accepted, "{a:?}");
     // A joint goal has no reachability verdict.
     assert_eq!(check_reachability(&model, &p, Some(&q0), &joints(&q0, 1.0)), None);
@@ -575,4 +580,49 @@ fn cancelled_run(p: &GeneratorParams) {
     let s = (0..3).map(|i| d(i) * dir[i]).sum::<f64>() / dir.iter().map(|v| v * v).sum::<f64>();
     let off = (0..3).map(|i| (d(i) - s * dir[i]).abs()).fold(0.0, f64::max);
     assert!(off < 1e-12 && s > 0.0 && s < 1.0, "{off:e} off the path at s = {s}");
+}
+
+#[test]
+fn a_pose_goal_in_joint_space_streams_a_joint_quintic_and_is_judged_on_the_pose() {
+    // Seed 000 §5.1: a Cartesian goal reached by a joint-space motion to a configuration solved
+    // for it. The stream is a joint reference, the answer's error the tip's (m), and the tip's
+    // path bends away from the straight line a Cartesian goal would follow.
+    let (model, mut g) = generator();
+    let mut kin = KinematicsData::new(&model);
+    let goal = Frame { pos: nalgebra::Vector3::new(0.6, 1.5, 0.0), ..Frame::identity() };
+    let mut request = pose("", goal, 1.5);
+    request.target = GoalTarget::Pose { frame_id: String::new(), pose: Ok(goal), joint_space: true };
+    let mut t = 0.0;
+    let a = g.step(t, input(&Q0, vec![request])).answers[0].clone();
+    assert_eq!(a.state, GoalState::Accepted, "{a:?}");
+    forward_kinematics(&model, &mut kin, &Q0);
+    let start = kin.tip.pos;
+    let (mut q, mut off_line, mut answers) = (Q0.to_vec(), 0.0f64, Vec::new());
+    for _ in 0..2000 {
+        t += DT;
+        let out = g.step(t, input(&q, vec![]));
+        answers.extend(out.answers.iter().cloned());
+        match out.reference {
+            Some((Reference::Joint { position, .. }, _)) => q = position.to_vec(),
+            Some((Reference::Cartesian(_), _)) => panic!("a joint-space goal streamed a Cartesian reference"),
+            None => {}
+        }
+        forward_kinematics(&model, &mut kin, &q);
+        let (r, d) = (kin.tip.pos - start, goal.pos - start);
+        off_line = off_line.max((r - d * (r.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm());
+        if g.active_goal().is_none() {
+            break;
+        }
+    }
+    let last = answers.last().unwrap();
+    assert_eq!(last.state, GoalState::Reached, "{last:?}");
+    forward_kinematics(&model, &mut kin, &q);
+    let end = (kin.tip.pos - goal.pos).norm();
+    println!(
+        "joint-space goal: tip {:.3} mm from the goal, {:.1} mm off the straight line on the way",
+        end * 1e3,
+        off_line * 1e3
+    );
+    assert!(end <= params().position_tolerance && (last.error.0 - end).abs() < 1e-6, "{last:?}, tip {end} m away");
+    assert!(off_line > 0.01, "the tip went straight ({off_line} m): no joint-space motion");
 }

@@ -70,6 +70,10 @@ enum GoalArg {
         /// Orientation as a unit quaternion x y z w.
         #[arg(long, num_args = 4, allow_negative_numbers = true, value_names = ["X", "Y", "Z", "W"])]
         quat: Option<Vec<f64>>,
+        /// Reach it in joint space (seed 000 §5.1): the generator solves for a configuration and
+        /// plans a joint quintic to it; the tip's path is then no straight line.
+        #[arg(long)]
+        joint_space: bool,
     },
     /// A joint configuration (rad or m), in the order of --names (default: the model's joints).
     Joints {
@@ -168,8 +172,8 @@ fn main() {
         }
     }
     match &cli.goal {
-        GoalArg::Pose { xyz, rpy, quat } => {
-            goal.kind = Goal::POSE;
+        GoalArg::Pose { xyz, rpy, quat, joint_space } => {
+            goal.kind = if *joint_space { Goal::POSE_JOINT_SPACE } else { Goal::POSE };
             let rot = rpy.as_ref().map(|r| rot_rpy(r)).unwrap_or_else(nalgebra::Matrix3::identity);
             goal.pose = pose_from_frame(&Frame { rot, pos: Vector3::new(xyz[0], xyz[1], xyz[2]) });
             if let Some(q) = quat {

@@ -29,7 +29,11 @@ pub fn joints_goal(j: JointState) -> Goal {
 
 pub fn goal(names: &[&str], g: Goal) -> GoalRequest {
     let target = match g.kind {
-        Goal::POSE => GoalTarget::Pose { frame_id: g.header.frame_id, pose: frame_from_pose(&g.pose) },
+        Goal::POSE | Goal::POSE_JOINT_SPACE => GoalTarget::Pose {
+            frame_id: g.header.frame_id,
+            pose: frame_from_pose(&g.pose),
+            joint_space: g.kind == Goal::POSE_JOINT_SPACE,
+        },
         Goal::JOINTS => GoalTarget::Joints(by_joint_name(names, &g.joint_names, &g.joint_positions, "joint goal")),
         k => GoalTarget::Unknown(k),
     };

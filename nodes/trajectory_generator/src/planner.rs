@@ -109,7 +109,7 @@ mod tests {
             GoalRequest {
                 stamp: (0, 0),
                 tag: (x * 10.0) as u64,
-                target: GoalTarget::Pose { frame_id: String::new(), pose: Ok(f) },
+                target: GoalTarget::Pose { frame_id: String::new(), pose: Ok(f), joint_space: false },
                 duration: 1.0,
                 reachability: None,
             }
@@ -135,7 +135,7 @@ mod tests {
             std::thread::sleep(std::time::Duration::from_millis(1));
         }
         assert_eq!(back.iter().map(|g| g.tag).collect::<Vec<_>>(), vec![12, 99, 22]);
-        assert_eq!(back[0].reachability, Some(Ok(())));
+        assert!(matches!(back[0].reachability, Some(Ok(ref q)) if q.len() == 3));
         assert_eq!(back[1].reachability, None, "a joint goal has no reachability check");
         let expected = check_reachability(&model, &params(), Some(&q), &pose(2.2, 0.0));
         assert_eq!(back[2].reachability, expected);
