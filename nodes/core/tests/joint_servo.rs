@@ -159,17 +159,31 @@ fn backward_euler_current_is_stable_at_steps_longer_than_la_over_ra() {
 
 /// Panda on a quintic from q0 to q0 + dq in 2 s, with `law` and a nominal mass scale.
 fn track_panda(law: ControlLaw, mass_scale: f64, q0: [f64; 7]) -> f64 {
-    let model = embedded("panda").unwrap();
-    let n = 7;
-    let motors: Vec<MotorParams> = (0..n).map(|_| motor(0.01)).collect();
-    let mut arm = DcMotorArm::new(&model, motors.clone(), Friction::none(n), &q0).unwrap();
     let dq = [0.4, -0.3, 0.3, 0.4, -0.4, 0.3, 0.5];
+    track("panda", &q0, &dq, 2.0, mass_scale, |c| c.law = law)
+}
+
+/// The peak joint error of `robot` on the DC-motor plant following a rest-to-rest joint quintic
+/// from `q0` by `dq` in `duration` s, the controller configured by `set` (ωn 50, ξ 1 first),
+/// its nominal masses × `mass_scale`: 1 kHz control, the plant in 10 substeps.
+fn track(
+    robot: &str,
+    q0: &[f64],
+    dq: &[f64],
+    duration: f64,
+    mass_scale: f64,
+    set: impl Fn(&mut JointControlConfig),
+) -> f64 {
+    let model = embedded(robot).unwrap();
+    let n = model.nq();
+    let motors: Vec<MotorParams> = (0..n).map(|_| motor(0.01)).collect();
+    let mut arm = DcMotorArm::new(&model, motors.clone(), Friction::none(n), q0).unwrap();
     let start: Vec<Sample> = q0.iter().map(|&p| Sample { p, v: 0.0, a: 0.0 }).collect();
     let goal: Vec<Sample> = q0.iter().zip(dq).map(|(&p, d)| Sample { p: p + d, v: 0.0, a: 0.0 }).collect();
-    let traj = JointTrajectory::new(2.0, &start, &goal).unwrap();
+    let traj = JointTrajectory::new(duration, &start, &goal).unwrap();
     let nominal = NominalModel::scaled(&model, &motors, Friction::none(n), mass_scale);
-    let cfg = JointControlConfig {
-        law,
+    let mut cfg = JointControlConfig {
+        law: ControlLaw::ComputedTorque,
         kp: vec![],
         kd: vec![],
         ki: vec![],
@@ -180,13 +194,15 @@ fn track_panda(law: ControlLaw, mass_scale: f64, q0: [f64; 7]) -> f64 {
         model_update_every: 1,
         cartesian: None,
     };
+    set(&mut cfg);
+    let law = cfg.law;
     let mut ctl = JointController::new(cfg, nominal).unwrap();
     // Start at rest in equilibrium: hold the first reference for 0.5 s before the motion.
     let (ctl_dt, sub) = (1e-3, 10);
-    let (mut qr, mut qdr, mut qddr) = ([0.0; 7], [0.0; 7], [0.0; 7]);
-    let mut va = [0.0; 7];
+    let (mut qr, mut qdr, mut qddr) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut va = vec![0.0; n];
     let mut peak = 0.0f64;
-    let steps = 3000;
+    let steps = ((duration + 1.0) / ctl_dt) as usize;
     for k in 0..steps {
         let t = (k as f64 * ctl_dt - 0.5).max(0.0);
         traj.sample_into(t, &mut qr, &mut qdr, &mut qddr);
@@ -196,7 +212,7 @@ fn track_panda(law: ControlLaw, mass_scale: f64, q0: [f64; 7]) -> f64 {
         }
         if k >= 500 {
             // Error against the reference at the end of the period.
-            let mut qn = [0.0; 7];
+            let mut qn = vec![0.0; n];
             traj.sample_into(((k + 1) as f64 * ctl_dt - 0.5).max(0.0), &mut qn, &mut qdr, &mut qddr);
             for j in 0..n {
                 peak = peak.max((qn[j] - arm.q[j]).abs());
@@ -370,4 +386,58 @@ fn sampling_below_twice_the_resonance_degrades_and_ten_times_does_not() {
     println!("flexible joint, resonance {f_res:.1} Hz: RMS error {slow:.3e} rad sampled at 1.5×, {ten:.3e} at 10×, {fast:.3e} at 100×");
     assert!(slow > 3.0 * ten, "sampling below twice the resonance should degrade the loop visibly ({slow} vs {ten})");
     assert!(ten < 1.2 * fast, "ten times the resonance should be as good as continuous ({ten} vs {fast})");
+}
+
+#[test]
+fn the_model_along_the_reference_at_a_slower_rate_and_decoupling_with_gravity_track_as_the_seed_says() {
+    // Seed 000 §5.3: the model may be evaluated along the reference instead of the measured
+    // state, and recomputed at a slower rate than the servo loop; inertia decoupling may add
+    // g(q). The Panda's quintic of the test above, under gravity.
+    let (q0, dq) = ([0.0, -0.6, 0.0, -2.2, 0.0, 1.6, 0.6], [0.4, -0.3, 0.3, 0.4, -0.4, 0.3, 0.5]);
+    let run = |set: &dyn Fn(&mut JointControlConfig)| track("panda", &q0, &dq, 2.0, 1.0, set);
+    let measured = run(&|_| {});
+    let reference = run(&|c| c.model_at_reference = true);
+    let every_10 = run(&|c| c.model_update_every = 10);
+    let every_50 = run(&|c| c.model_update_every = 50);
+    let decoupling = run(&|c| c.law = ControlLaw::InertiaDecoupling);
+    let with_g = run(&|c| {
+        c.law = ControlLaw::InertiaDecoupling;
+        c.gravity_compensation = true;
+    });
+    println!(
+        "Panda, peak joint error (rad): model at the measured state {measured:.3e}, along the reference {reference:.3e}, \
+         updated every 10 cycles {every_10:.3e}, every 50 {every_50:.3e}; inertia decoupling {decoupling:.3e}, with g(q) {with_g:.3e}"
+    );
+    // Measured: 7.554e-6 at the measured state, 7.546e-6 along the reference (the reference is
+    // where the arm is to within that error: the same model), 1.287e-5 updated every 10 cycles
+    // and 6.595e-5 every 50 (the model moves slowly: 10 ms of staleness costs less than the
+    // error doubling), inertia decoupling 5.712e-3 without g(q) and 1.076e-4 with it (gravity is
+    // most of what decoupling leaves out). Bounds about three times the measured values.
+    assert!(reference < 2.5e-5 && reference != measured, "model along the reference: {reference}");
+    assert!(every_10 < 4.0e-5 && every_10 > measured, "every 10 cycles: {every_10}");
+    assert!(every_50 < 2.0e-4 && every_50 > every_10, "every 50 cycles: {every_50}");
+    assert!(with_g < 3.5e-4 && with_g < 0.1 * decoupling, "decoupling with g(q) {with_g} against {decoupling}");
+}
+
+#[test]
+fn inertia_decoupling_beats_the_effective_inertia_where_the_coupling_acts() {
+    // Seed 000 §5.3 claims M* = M(q) beats M* = diag M(q): the off-diagonal terms carry the
+    // torque one joint's acceleration asks of the others. On the Panda under gravity neither law
+    // compensates g(q), which then decides (decoupling 5.71e-3 against 5.47e-3 above). On the
+    // planar 3R (horizontal: gravity does no work) a fast motion of joints 1 and 2 in opposite
+    // directions loads the coupling M12, with nothing else of h(q, q̇) but the velocity terms.
+    let (q0, dq) = ([0.0, 1.2, 0.3], [1.0, -1.0, 0.5]);
+    let run = |law: ControlLaw, d: f64| track("planar3r", &q0, &dq, d, 1.0, |c| c.law = law);
+    for d in [0.8, 1.5] {
+        let (decoupling, effective) = (run(ControlLaw::InertiaDecoupling, d), run(ControlLaw::EffectiveInertia, d));
+        println!(
+            "planar 3R, {d} s: inertia decoupling {decoupling:.3e}, effective inertia {effective:.3e} (x{:.2})",
+            effective / decoupling
+        );
+        // Measured x7.45 (0.8 s: 5.45e-4 against 4.06e-3 rad) and x7.93 (1.5 s).
+        assert!(
+            3.0 * decoupling < effective,
+            "{d} s: decoupling {decoupling} should beat effective inertia {effective}"
+        );
+    }
 }
