@@ -125,21 +125,22 @@ def run(label, config):
         return outcome, w_min, past
 
 
-def main():
-    with open(os.path.join(ROOT, CONFIG)) as f:
+def minimum_norm(config, criterion):
+    """A copy of scenario `config` (in target/) with the null-space `criterion` line's gain 0."""
+    with open(os.path.join(ROOT, config)) as f:
         text = f.read()
-    assert "joint_limits: 1000.0" in text, "the scenario's criterion gain moved"
-    minnorm = os.path.join("target", "vp6242_tool_axis_minnorm.yaml")
-    with open(os.path.join(ROOT, minnorm), "w") as f:
-        f.write(text.replace("joint_limits: 1000.0", "joint_limits: 0.0"))
+    assert criterion in text, f"{config}: the criterion gain moved ({criterion})"
+    out = os.path.join("target", os.path.basename(config).replace(".yaml", "_minnorm.yaml"))
+    with open(os.path.join(ROOT, out), "w") as f:
+        f.write(text.replace(criterion, criterion.split(":")[0] + ": 0.0"))
+    return out
+
+
+def main():
+    minnorm = minimum_norm(CONFIG, "joint_limits: 1000.0")
     # The position-only task (config/scenarios/vp6242_position.yaml: 3 rows, 3 joints of
     # freedom) with the manipulability gradient and without: there the null space can raise w.
-    with open(os.path.join(ROOT, POSITION_CONFIG)) as f:
-        position = f.read()
-    assert "manipulability: 200.0" in position, "the position scenario's criterion gain moved"
-    position_minnorm = os.path.join("target", "vp6242_position_minnorm.yaml")
-    with open(os.path.join(ROOT, position_minnorm), "w") as f:
-        f.write(position.replace("manipulability: 200.0", "manipulability: 0.0"))
+    position_minnorm = minimum_norm(POSITION_CONFIG, "manipulability: 200.0")
     runs = {}
     for label, config in [("criterion", CONFIG), ("minnorm", minnorm), ("position_gradient", POSITION_CONFIG),
                           ("position_minnorm", position_minnorm)]:

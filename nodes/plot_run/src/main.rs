@@ -245,18 +245,23 @@ fn draw_arm<DB: DrawingBackend>(
             .draw_series(arm.windows(2).map(|l| PathElement::new(vec![l[0], l[1]], color.stroke_width(2))))
             .map_err(err)?;
         chart.draw_series(arm.iter().map(|&p| Circle::new(p, 3, color.filled()))).map_err(err)?;
-        let Some((s, d)) = ellipse else { continue };
-        let tip = *arm.last().unwrap();
-        let outline: Vec<(f64, f64)> = (0..=72)
-            .map(|i| {
-                let th = i as f64 * std::f64::consts::TAU / 72.0;
-                let (u, v) = (s[0] * th.cos() * escale, s[1] * th.sin() * escale);
-                (tip.0 + u * d[0][0] + v * d[1][0], tip.1 + u * d[0][1] + v * d[1][1])
-            })
-            .collect();
+        let Some(e) = ellipse else { continue };
+        let outline = ellipse_outline(*arm.last().unwrap(), e, escale, 72);
         chart.draw_series(LineSeries::new(outline, RGBColor(230, 140, 0).stroke_width(1))).map_err(err)?;
     }
     Ok(())
+}
+
+/// `points` + 1 points around ellipse `e` centred at `c`, its semi-axes × `scale`.
+fn ellipse_outline(c: (f64, f64), e: &Ellipse2, scale: f64, points: usize) -> Vec<(f64, f64)> {
+    let (s, d) = e;
+    (0..=points)
+        .map(|i| {
+            let th = i as f64 * std::f64::consts::TAU / points as f64;
+            let (u, v) = (s[0] * th.cos() * scale, s[1] * th.sin() * scale);
+            (c.0 + u * d[0][0] + v * d[1][0], c.1 + u * d[0][1] + v * d[1][1])
+        })
+        .collect()
 }
 
 /// Draws `series` (name, values) against `t` in one chart of `area`, with optional dashed

@@ -12,7 +12,7 @@ use manipulator_core::RobotModel;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::{arm_points, err, Drawn};
+use crate::{arm_points, ellipse_outline, err, Drawn};
 
 /// The seed's 2R; it gives no lengths: L1 = L2 = 1 m here, as the planar 3R's first links.
 const PLANAR_2R: &str = r#"<robot name="planar2r"><link name="base"/><link name="l1"/><link name="l2"/><link name="tip"/>
@@ -68,15 +68,8 @@ fn draw_2r_row<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, model: &RobotM
             .draw_series(arm.windows(2).map(|l| PathElement::new(vec![l[0], l[1]], blue.stroke_width(3))))
             .map_err(err)?;
         chart.draw_series(arm.iter().map(|&p| Circle::new(p, 4, blue.filled()))).map_err(err)?;
-        if let Some((s, d)) = ellipse {
-            let tip = *arm.last().unwrap();
-            let outline: Vec<(f64, f64)> = (0..=90)
-                .map(|i| {
-                    let th = i as f64 * std::f64::consts::TAU / 90.0;
-                    let (u, v) = (s[0] * th.cos() * scale, s[1] * th.sin() * scale);
-                    (tip.0 + u * d[0][0] + v * d[1][0], tip.1 + u * d[0][1] + v * d[1][1])
-                })
-                .collect();
+        if let Some(e) = ellipse {
+            let outline = ellipse_outline(*arm.last().unwrap(), &e, scale, 90);
             chart.draw_series(LineSeries::new(outline, RGBColor(230, 120, 0).stroke_width(2))).map_err(err)?;
         }
     }

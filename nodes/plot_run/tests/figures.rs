@@ -216,15 +216,7 @@ fn seed_figures_need_no_recording_and_draw_the_2r_ellipses_and_the_regularisatio
     }
     // δ(w): largest at w = 0, falling, and zero from w0 on (the last third of the axis).
     let fig = std::fs::read_to_string(out.join("seed_fig5_9.svg")).unwrap();
-    let curve = fig.split("stroke=\"#283CC8\"").nth(1).expect("the curve").split("points=\"").nth(1).unwrap();
-    let pts: Vec<(f64, f64)> = curve
-        .split('"')
-        .next()
-        .unwrap()
-        .split_whitespace()
-        .map(|p| p.split_once(',').unwrap())
-        .map(|(x, y)| (x.parse().unwrap(), y.parse().unwrap()))
-        .collect();
+    let pts = polyline(&fig, "#283CC8", 0);
     assert!(pts.windows(2).all(|p| p[1].1 >= p[0].1), "δ must fall with w (pixel y grows downwards)");
     // The curve spans w/w0 from 0 to 1.5: w0 lies two thirds along it.
     let (x0, x1, zero) = (pts[0].0, pts.last().unwrap().0, pts.last().unwrap().1);
@@ -263,15 +255,7 @@ fn the_arm_figure_draws_the_force_ellipses_on_request() {
 /// The unit long axis (in pixels) of the `k`-th ellipse outline of an arm figure, from the
 /// covariance of its points.
 fn long_axis(svg: &str, k: usize) -> (f64, f64) {
-    let outline = svg.split("stroke=\"#E68C00\"").nth(k + 1).unwrap().split("points=\"").nth(1).unwrap();
-    let pts: Vec<(f64, f64)> = outline
-        .split('"')
-        .next()
-        .unwrap()
-        .split_whitespace()
-        .map(|p| p.split_once(',').unwrap())
-        .map(|(x, y)| (x.parse().unwrap(), y.parse().unwrap()))
-        .collect();
+    let pts = polyline(svg, "#E68C00", k);
     let n = pts.len() as f64;
     let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
@@ -282,4 +266,19 @@ fn long_axis(svg: &str, k: usize) -> (f64, f64) {
     }
     let th = 0.5 * (2.0 * sxy).atan2(sxx - syy);
     (th.cos(), th.sin())
+}
+
+/// The points of the `k`-th polyline drawn with stroke `color` in `svg`.
+fn polyline(svg: &str, color: &str, k: usize) -> Vec<(f64, f64)> {
+    let line = svg.split(&format!("stroke=\"{color}\"")).nth(k + 1).expect("the polyline");
+    line.split("points=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .split_whitespace()
+        .map(|p| p.split_once(',').unwrap())
+        .map(|(x, y)| (x.parse().unwrap(), y.parse().unwrap()))
+        .collect()
 }
