@@ -6,7 +6,7 @@ use manipulator_core::force::Admittance;
 use manipulator_core::redundancy::{CriterionGains, Regularisation, ResolverConfig, SecondaryTask, SingularityScaling};
 use manipulator_core::RobotModel;
 use node_logic::hybrid_force::ForceParams;
-use node_logic::kinematic_controller::{ControllerParams, KinematicController};
+use node_logic::kinematic_controller::{AccelerationLaw, ControllerParams, KinematicController};
 use serde::{Deserialize, Serialize};
 use suite_ros::convert::SensorMount;
 use suite_ros::declare::Live;
@@ -79,6 +79,8 @@ suite_ros::parameters! {
         output: OutputKind = OutputKind::JointReference, "output";
         /// forward_velocity: the command is q̇* + gain·(q* − q), q from joint_states, while q* moves (the driver's integration then does not drift from q*; the correction at most a tenth of each joint's speed limit); 0: q̇* alone (1/s).
         velocity_feedback_gain: Live<f64> = 10.0, "velocity_feedback_gain", ">= 0 (1/s)", |v| v >= 0.0;
+        /// q̈* sent with q* and q̇*: difference (the change of q̇* over the cycle) or computed (seed 000's J⁺·(V̇ − J̇·q̇*), V̇ = Ẍ* + Kp·(Ẋ* − J·q̇*), while a Cartesian reference drives q* at full speed with no force control; the difference otherwise).
+        acceleration: AccelerationLaw = AccelerationLaw::Difference, "acceleration";
         /// Topic of the output (empty: joint_command, or the ros2_controllers controller's command topic).
         output_topic: String = "", "output_topic";
         /// Admittance M* on the base frame's x, y, z, rx, ry, rz (kg, kg·m²; six values, > 0): the measured wrench on `wrench` offsets the reference by M*·ẍ + D*·ẋ + K*·x = F. Empty: no admittance.
@@ -158,6 +160,7 @@ impl ControllerParameters {
             status_rate_hz: 10.0,
             idle_command_rate_hz: self.idle_command_rate_hz,
             max_catch_up: self.max_catch_up.0,
+            acceleration: self.acceleration,
             velocity_feedback_gain: if self.output == OutputKind::ForwardVelocity {
                 self.velocity_feedback_gain.0
             } else {

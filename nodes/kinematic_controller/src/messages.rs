@@ -38,7 +38,12 @@ pub fn cartesian(r: &RefMsg, now: f64) -> Result<CartesianSample, String> {
     let twist = finite_twist(&r.twist)?;
     let stamp = (r.header.stamp.sec, r.header.stamp.nanosec);
     let age = now - r.header.stamp.seconds();
-    Ok(CartesianSample { reference: CartesianReference { pose, twist }, stamp, goal_id: r.goal_id, age })
+    let a = &r.accel;
+    let accel = [a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z];
+    if !accel.iter().all(|v| v.is_finite()) {
+        return Err(format!("accel not finite: {accel:?}"));
+    }
+    Ok(CartesianSample { reference: CartesianReference { pose, twist }, stamp, goal_id: r.goal_id, accel, age })
 }
 
 fn wrench_array(w: &Wrench) -> [f64; 6] {

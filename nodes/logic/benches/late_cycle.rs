@@ -71,6 +71,7 @@ fn benches(c: &mut Criterion) {
                             reference,
                             stamp: (seq as i32, 0),
                             goal_id: 1,
+                            accel: [0.0; 6],
                             age: 0.0,
                         })),
                         ..Default::default()

@@ -23,7 +23,7 @@
 //!   then yields to a push as the chosen impedance would, and K*⁻¹·F is its steady deflection.
 
 use manipulator_core::force::Admittance;
-use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::kinematics::{fk_and_jacobian, forward_kinematics, KinematicsData};
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, ResolverStatus};
 use manipulator_core::spatial::{rotation_exp, Frame};
@@ -58,6 +58,21 @@ pub struct ControllerParams {
     /// Such a driver integrates the speeds over its own steps: without the measured position
     /// fed back, the timing jitter of two loops stays as position error.
     pub velocity_feedback_gain: f64,
+    /// How q̈*, the servo's feedforward, is made.
+    pub acceleration: AccelerationLaw,
+}
+
+/// The joint acceleration q̈* sent with q* and q̇*.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AccelerationLaw {
+    /// The change of q̇* over the cycle: the derivative of what is sent as q̇*.
+    #[default]
+    Difference,
+    /// Seed 000's computed acceleration q̈* = J⁺·(V̇ − J̇·q̇*), V̇ = Ẍ* + Kp·(Ẋ* − J·q̇*) the
+    /// derivative of the closed loop's V, while a Cartesian reference drives q* at full speed
+    /// with no force control; the difference otherwise.
+    Computed,
 }
 
 /// A reference time stamp as (sec, nanosec), carried through to the output.
@@ -69,6 +84,8 @@ pub struct CartesianSample {
     pub reference: CartesianReference,
     pub stamp: Stamp,
     pub goal_id: u32,
+    /// The reference's acceleration `[v̇; ω̇]` (base frame), for [`AccelerationLaw::Computed`].
+    pub accel: [f64; 6],
     /// Seconds from the sample's stamp to the cycle that took it (0 when unknown). Within
     /// [0, reference_timeout] the sample counts from its stamp, beyond from the cycle that took
     /// it (an unset stamp, or another host's clock off by more).
@@ -465,8 +482,11 @@ impl KinematicController {
         // No q̈* on the cycle of a restart: the difference from rest to a joint reference's
         // velocity was a spike of qdr/dt (2000 rad/s² at 2 rad/s), which the servo pursued as
         // feedforward and then braked from near the speed limit, 1 rad past.
+        let computed = !restarted && state_fresh && source == Some(Source::Cartesian) && self.computed_ddq(now, &q);
         for i in 0..self.dq.len() {
-            self.ddq[i] = if restarted { 0.0 } else { (self.dq[i] - self.dq_prev[i]) / dt };
+            if !computed {
+                self.ddq[i] = if restarted { 0.0 } else { (self.dq[i] - self.dq_prev[i]) / dt };
+            }
             self.dq_prev[i] = self.dq[i];
         }
         let (w, s) = (self.manipulability, self.time_scale);
@@ -509,6 +529,28 @@ impl KinematicController {
             force: self.force.as_mut().map(|f| f.take_answers().collect()).unwrap_or_default(),
             idle,
         })
+    }
+
+    /// [`AccelerationLaw::Computed`] into `self.ddq` at the new q*, q̇*; false (the difference
+    /// is used) when the law is not chosen, the reference was slowed, force control acts, or
+    /// the core refuses (a tool-axis task).
+    fn computed_ddq(&mut self, now: f64, q: &[f64]) -> bool {
+        let Some((_, c)) = self.cart.as_ref() else { return false };
+        if self.params.acceleration != AccelerationLaw::Computed || self.time_scale < 1.0 || self.force_engaged(now) {
+            return false;
+        }
+        let (twist, kp) = (c.reference.twist, self.resolver.config.pose_gain);
+        fk_and_jacobian(&self.model, &mut self.kin, q);
+        let mut v_dot = c.accel;
+        for (r, v) in v_dot.iter_mut().enumerate() {
+            let jdq: f64 = (0..q.len()).map(|k| self.kin.jacobian[(r, k)] * self.dq[k]).sum();
+            *v += kp * (twist[r] - jdq);
+        }
+        if self.resolver.computed_acceleration(&self.model, q, &self.dq, &v_dot).is_err() {
+            return false;
+        }
+        self.ddq.copy_from_slice(self.resolver.ddq.as_slice());
+        true
     }
 
     /// q̇* with the measured position fed back while q* moves. At rest none: a velocity

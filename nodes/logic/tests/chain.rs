@@ -13,6 +13,7 @@ use manipulator_core::seed_examples::{
 use manipulator_core::spatial::Frame;
 use manipulator_core::task::{TaskKind, TaskSpace};
 use nalgebra::Vector3;
+use node_logic::kinematic_controller::AccelerationLaw;
 use node_logic::trajectory_generator::{GoalRequest, GoalState, GoalTarget};
 
 mod common;
@@ -73,7 +74,12 @@ fn obstacle_run(null_space: bool, options: ChainOptions) -> (common::chain::Run,
 fn the_obstacle_example_keeps_the_tip_on_its_line_with_every_joint_within_its_speed() {
     let model = embedded("planar3r").unwrap();
     for stall_every in [None, Some(101), Some(37)] {
-        let options = ChainOptions { controller_stall_every: stall_every, controller_pauses: None, time_limit: 6.0 };
+        let options = ChainOptions {
+            controller_stall_every: stall_every,
+            controller_pauses: None,
+            time_limit: 6.0,
+            ..Default::default()
+        };
         for null_space in [true, false] {
             let (run, deviation, inside) = obstacle_run(null_space, options);
             let speed = run.worst_speed_ratio(&model);
@@ -108,7 +114,8 @@ fn a_line_too_fast_for_the_joints_is_slowed_in_time_and_stays_on_its_path() {
     let limits = MotionLimits { max_linear_speed: 20.0, max_linear_acceleration: 500.0, ..Default::default() };
     let goal = planar_goal(Vector3::new(LINE_X, 0.0, 0.0), 0.2);
     let r = RedundancyResolver::new(&model, obstacle_config(false)).unwrap();
-    let options = ChainOptions { controller_stall_every: None, controller_pauses: None, time_limit: 8.0 };
+    let options =
+        ChainOptions { controller_stall_every: None, controller_pauses: None, time_limit: 8.0, ..Default::default() };
     let run = run_goal(&model, r, limits, &plant, &deg(OBSTACLE_START_DEG), goal, options);
     let deviation = run.samples.iter().map(|s| (s.tip[0] - LINE_X).abs()).fold(0.0, f64::max);
     let speed = run.worst_speed_ratio(&model);
@@ -143,7 +150,12 @@ fn line_with_controller_pauses(cycles: u64, first: u64) -> (f64, common::chain::
     let goal = planar_goal(Vector3::new(1.2, 1.2, 0.0), 1.5);
     let r = RedundancyResolver::new(&model, obstacle_config(false)).unwrap();
     let pauses = Pauses { first, every: 350 + cycles, count: 3, cycles };
-    let options = ChainOptions { controller_stall_every: None, controller_pauses: Some(pauses), time_limit: 6.0 };
+    let options = ChainOptions {
+        controller_stall_every: None,
+        controller_pauses: Some(pauses),
+        time_limit: 6.0,
+        ..Default::default()
+    };
     let run = run_goal(&model, r, limits, &plant, &deg(OBSTACLE_START_DEG), goal, options);
     let (a, b) = (run.samples[0].tip, run.samples.last().unwrap().tip);
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
@@ -170,5 +182,49 @@ fn a_paused_controller_takes_the_sample_that_waited_by_its_stamp_and_the_tip_sta
                 bound * 1e3
             );
         }
+    }
+}
+
+#[test]
+fn the_computed_acceleration_against_the_difference_of_dq_on_a_fast_line() {
+    // Issue 37 item 5: the servo takes q̈* as feedforward; the controller makes it as the change
+    // of q̇* over the cycle, or by seed 000's computed acceleration J⁺·(V̇ − J̇·q̇*). The seed's
+    // line (1.39 m in 1 s, minimum norm) and the same in 0.85 s, on the DC-motor plant.
+    let model = embedded("planar3r").unwrap();
+    let plant = dc_motor_plant(3, planar3r_motor());
+    let limits = MotionLimits { max_linear_speed: 5.0, max_linear_acceleration: 20.0, ..Default::default() };
+    for duration in [1.0, 0.85] {
+        let mut result = Vec::new();
+        for acceleration in [AccelerationLaw::Difference, AccelerationLaw::Computed] {
+            let r = RedundancyResolver::new(&model, obstacle_config(false)).unwrap();
+            let goal = planar_goal(Vector3::new(LINE_X, 0.0, 0.0), duration);
+            let options = ChainOptions { time_limit: 6.0, acceleration, ..Default::default() };
+            let run = run_goal(&model, r, limits, &plant, &deg(OBSTACLE_START_DEG), goal, options);
+            assert_eq!(run.end, GoalState::Reached, "{acceleration:?}: {}", run.reason);
+            let off_line = run.samples.iter().map(|s| (s.tip[0] - LINE_X).abs()).fold(0.0, f64::max);
+            let lag = run
+                .samples
+                .iter()
+                .map(|s| s.tip.iter().zip(&s.tip_ref).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt())
+                .fold(0.0, f64::max);
+            println!(
+                "{duration} s line, {acceleration:?}: tip within {:.3} mm of the line, at most {:.3} mm from q*'s tip, slowest {:.3}",
+                off_line * 1e3,
+                lag * 1e3,
+                run.slowest
+            );
+            result.push((off_line, lag));
+        }
+        let ((d_line, d_lag), (c_line, c_lag)) = (result[0], result[1]);
+        println!(
+            "{duration} s: computed against difference: off the line x{:.2}, behind q* x{:.2}",
+            c_line / d_line,
+            c_lag / d_lag
+        );
+        // Measured (deterministic, fake clock): off the line 0.249 against 0.276 mm (1 s) and
+        // 0.336 against 0.375 mm (0.85 s), x0.90 both; behind q* x1.00 and x0.99. The
+        // difference is a backward one, half a cycle late; the computed law is the instant's.
+        assert!(c_line < 0.95 * d_line, "{duration} s: computed {c_line} against difference {d_line} off the line");
+        assert!((c_lag / d_lag - 1.0).abs() < 0.03, "{duration} s: behind q* x{}", c_lag / d_lag);
     }
 }

@@ -44,7 +44,13 @@ fn slide(start: &Frame, t: f64) -> CartesianSample {
     let mut pose = *start;
     pose.pos.x += d * pos;
     let twist = [d * vel, 0.0, 0.0, 0.0, 0.0, 0.0];
-    CartesianSample { reference: CartesianReference { pose, twist }, stamp: (2, 0), goal_id: 7, age: 0.0 }
+    CartesianSample {
+        reference: CartesianReference { pose, twist },
+        stamp: (2, 0),
+        goal_id: 7,
+        accel: [0.0; 6],
+        age: 0.0,
+    }
 }
 
 #[test]

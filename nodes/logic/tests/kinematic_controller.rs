@@ -64,7 +64,13 @@ fn a_cartesian_stream_drives_q_star_and_its_stamp_goes_through() {
         let t = k as f64 * DT;
         let input = ControllerInput {
             joint_state: Some(Ok(q.clone())),
-            cartesian: Some(Ok(CartesianSample { reference: goal, stamp: (k, 7), goal_id: 9, age: 0.0 })),
+            cartesian: Some(Ok(CartesianSample {
+                reference: goal,
+                stamp: (k, 7),
+                goal_id: 9,
+                accel: [0.0; 6],
+                age: 0.0,
+            })),
             ..Default::default()
         };
         let out = c.step(t, input).unwrap();
@@ -86,7 +92,7 @@ fn the_newest_fresh_source_wins() {
     joint_stream(&mut c, &mut t, &mut qr, 100);
     // A Cartesian sample arrives later than the last joint sample: it wins.
     t += DT;
-    let sample = CartesianSample { reference: tip(&model, &qr), stamp: (1, 0), goal_id: 3, age: 0.0 };
+    let sample = CartesianSample { reference: tip(&model, &qr), stamp: (1, 0), goal_id: 3, accel: [0.0; 6], age: 0.0 };
     let input =
         ControllerInput { joint_state: Some(Ok(qr.to_vec())), cartesian: Some(Ok(sample)), ..Default::default() };
     assert_eq!(c.step(t, input).unwrap().source, Some(Source::Cartesian));
@@ -174,7 +180,7 @@ fn stale_states_hold_q_star_and_their_return_restarts_from_the_measured_state() 
     let mut t = 0.001;
     for k in 0..600 {
         t += DT;
-        let sample = CartesianSample { reference: goal, stamp: (0, k), goal_id: 1, age: 0.0 };
+        let sample = CartesianSample { reference: goal, stamp: (0, k), goal_id: 1, accel: [0.0; 6], age: 0.0 };
         let out = c.step(t, ControllerInput { cartesian: Some(Ok(sample)), ..Default::default() }).unwrap();
         if t > 0.502 {
             let held = held.get_or_insert_with(|| out.position.to_vec());
@@ -347,6 +353,7 @@ fn line_with_gaps(gaps: bool) -> Vec<Vec<f64>> {
                 reference: r,
                 stamp: (k as i32, 0),
                 goal_id: 1,
+                accel: [0.0; 6],
                 age: 0.0,
             })),
             ..Default::default()
@@ -391,7 +398,13 @@ fn line_with_pause(pause: bool) -> Vec<(u32, Vec<f64>, Vec<f64>)> {
         let age = (k - stamped) as f64 * DT;
         let input = ControllerInput {
             joint_state: Some(Ok(q.clone())),
-            cartesian: Some(Ok(CartesianSample { reference: r, stamp: (stamped as i32, 0), goal_id: 1, age })),
+            cartesian: Some(Ok(CartesianSample {
+                reference: r,
+                stamp: (stamped as i32, 0),
+                goal_id: 1,
+                accel: [0.0; 6],
+                age,
+            })),
             ..Default::default()
         };
         let o = c.step(t, input).unwrap();

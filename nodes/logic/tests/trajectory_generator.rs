@@ -432,6 +432,7 @@ fn a_cartesian_goal_reached_through_the_controller_logic() {
                 reference: manipulator_core::redundancy::CartesianReference { pose: s.pose, twist: s.twist },
                 stamp: (0, 0),
                 goal_id: id,
+                accel: s.accel,
                 age: 0.0,
             })),
             _ => None,

@@ -340,11 +340,12 @@ macro_rules! parameters {
     (@range) => { "" };
 }
 
-// The core's enums that parameters choose among.
+// The core's and the logic's enums that parameters choose among.
 crate::choice_parameter!(
     manipulator_core::task::TaskKind,
     manipulator_core::joint_control::ControlLaw,
-    manipulator_core::trajectory::Profile
+    manipulator_core::trajectory::Profile,
+    node_logic::kinematic_controller::AccelerationLaw
 );
 
 #[cfg(test)]

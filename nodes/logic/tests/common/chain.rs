@@ -14,7 +14,7 @@ use manipulator_core::task::TaskSpace;
 use manipulator_core::RobotModel;
 use node_logic::joint_servo::{JointCommand, JointServo, ServoParams};
 use node_logic::kinematic_controller::{
-    CartesianSample, ControllerInput, ControllerParams, KinematicController, Source,
+    AccelerationLaw, CartesianSample, ControllerInput, ControllerParams, KinematicController, Source,
 };
 use node_logic::trajectory_generator::{
     GeneratorInput, GeneratorParams, GoalRequest, GoalState, Reference, TrajectoryGenerator,
@@ -88,6 +88,7 @@ pub fn controller_params() -> ControllerParams {
         idle_command_rate_hz: 100.0,
         max_catch_up: 0.025,
         velocity_feedback_gain: 0.0,
+        acceleration: Default::default(),
     }
 }
 
@@ -109,7 +110,7 @@ pub fn generator_params(task: TaskSpace, limits: MotionLimits) -> GeneratorParam
     }
 }
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct ChainOptions {
     /// The controller skips three cycles out of every this many (a stalled process).
     pub controller_stall_every: Option<u64>,
@@ -118,6 +119,8 @@ pub struct ChainOptions {
     pub controller_pauses: Option<Pauses>,
     /// The run ends here (s) if the goal has not.
     pub time_limit: f64,
+    /// The controller's q̈*.
+    pub acceleration: AccelerationLaw,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -195,7 +198,8 @@ pub fn run_goal(
         _ => model.clone(),
     };
     let mut gen = TrajectoryGenerator::new(&tight, generator_params(resolver.config.task, limits), 0.0);
-    let mut ctrl = KinematicController::new(&tight, controller_params(), resolver);
+    let params = ControllerParams { acceleration: options.acceleration, ..controller_params() };
+    let mut ctrl = KinematicController::new(&tight, params, resolver);
     let (mut servo, _) = JointServo::new(model, servo_params(), plant, q0).expect("servo");
     let mut kin = KinematicsData::new(model);
     // What is "on the wire" between the processes (sent this cycle, taken the next).
@@ -290,6 +294,7 @@ pub fn run_goal(
                     reference: manipulator_core::redundancy::CartesianReference { pose: c.pose, twist: c.twist },
                     stamp: (0, 0),
                     goal_id: id,
+                    accel: c.accel,
                     age: 0.0,
                 })
             }
