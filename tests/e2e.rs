@@ -465,8 +465,8 @@ fn bad_parameters_stop_a_node_at_start_up_with_the_parameter_named() {
         ("trajectory_generator", vec!["--params-file", cfg, "-p", "robot:=ur5"], "parameter 'robot' must be one of"),
         (
             "kinematic_controller",
-            vec!["--params-file", cfg, "-p", "task:=pose"],
-            "'pose', of 6 rows, but the chain has 3 joints",
+            vec!["--params-file", cfg, "-p", "task:=tool_axis"],
+            "'tool_axis', of 5 rows, but the chain has 3 joints",
         ),
         ("trajectory_generator", vec!["--params-file", cfg, "-p", "task:=tool_axis"], "of 5 rows, but the chain has 3"),
         ("trajectory_generator", vec!["--params-file", cfg, "-p", "urdf_file:=/no/such.urdf"], "/no/such.urdf"),

@@ -177,7 +177,8 @@ class Fuzzer:
             pose, frame, dur, what = self.bad_pose()
             hdr.frame_id = frame
             if self.r.random() < 0.6:
-                kind = 0 if self.r.random() < 0.9 else self.r.randrange(2, 256)
+                # 0 POSE, 1 JOINTS, 2 POSE_JOINT_SPACE: the rest is no kind.
+                kind = 0 if self.r.random() < 0.9 else self.r.randrange(3, 256)
                 # The generator checks the duration first, then the kind.
                 if kind != 0 and what not in ("negative duration", "nan duration", "inf duration"):
                     what = "unknown kind"

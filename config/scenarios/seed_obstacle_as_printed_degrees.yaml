@@ -20,9 +20,10 @@ trajectory_generator:
   ros__parameters:
     cartesian_profile: cubic
     # Open loop nothing pulls the tip back to its line: it ends 0.9 mm (radians) and 3.8 mm
-    # (degrees, the joints at their speed limit) from the goal in the library run; past 1 mm
+    # (degrees, the joints at their speed limit) from the goal in the library run, and 1.6 mm
+    # and 4.6-5.0 mm through the suite (the saturated phase depends on the timing); past 1 mm
     # the generator would abort what is the seed's result.
-    position_tolerance: 0.005
+    position_tolerance: 0.01
     # The seed's 1 s motion (1.39 m; the cubic peaks at 2.09 m/s and 8.34 m/s²).
     max_linear_speed: 3.0
     max_linear_acceleration: 10.0

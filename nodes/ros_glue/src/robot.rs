@@ -64,11 +64,15 @@ impl CommonParameters {
     }
 
     /// [`Self::load_model`] for a node that resolves the task: a task with more rows than the
-    /// chain has joints has no solution to track (pose on the planar 3R), so it is refused.
+    /// chain has joints has no solution to track (tool_axis on the planar 3R), so it is refused.
+    /// `pose`, the default, only warns: the defaults (the planar 3R, pose) are such a pair, and a
+    /// node started with no parameters still runs as it did.
     pub fn load_task_model(&self) -> Result<RobotModel, ParamError> {
         let model = self.load_model()?;
         let (m, n) = (self.task_space().dim(), model.nq());
-        if m > n {
+        if m > n && self.task == TaskKind::Pose {
+            log::warn!("task 'pose' has {m} rows but the chain has {n} joints: set 'task' to one of at most {n} rows (planar_position for the planar 3R)");
+        } else if m > n {
             return Err(ParamError(format!(
                 "parameter 'task' is '{}', of {m} rows, but the chain has {n} joints: choose a task of at most {n} rows",
                 crate::declare::choice_name(&self.task)

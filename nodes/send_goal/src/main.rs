@@ -154,7 +154,7 @@ fn main() {
     setup.not_mine::<suite_ros::actuator::ActuatorParameters>();
     let cli = Cli::parse_from(std::iter::once("send_goal".to_string()).chain(plain_numbers(&setup.app_args)));
     let p = &mut setup.params;
-    let model = setup.common.load_task_model().unwrap_or_else(|e| fail(e));
+    let model = setup.common.load_model().unwrap_or_else(|e| fail(e));
     let task = setup.common.task_space();
     let model_names: Vec<String> = model.joint_names().map(String::from).collect();
     let mut goal = Goal {
