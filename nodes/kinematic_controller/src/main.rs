@@ -33,7 +33,7 @@ use suite_ros::status::StatusPublisher;
 
 fn main() {
     let mut setup = NodeSetup::from_env("kinematic_controller").unwrap_or_else(|e| fail(e));
-    let urdf_model = setup.task_model().unwrap_or_else(|e| fail(e));
+    let urdf_model = setup.common.load_task_model().unwrap_or_else(|e| fail(e));
     let mut declared: config::ControllerParameters = setup.parameters().unwrap_or_else(|e| fail(e));
     let actuators: ActuatorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
     // The speed and acceleration bounds the motors keep, derived as the servo derives them.

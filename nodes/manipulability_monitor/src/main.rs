@@ -28,7 +28,7 @@ mod messages;
 fn main() {
     let mut setup = NodeSetup::from_env("manipulability_monitor").unwrap_or_else(|e| fail(e));
     setup.not_mine::<suite_ros::actuator::ActuatorParameters>();
-    let model = setup.task_model().unwrap_or_else(|e| fail(e));
+    let model = setup.common.load_task_model().unwrap_or_else(|e| fail(e));
     let urdf = setup.common.urdf_text().unwrap_or_else(|e| fail(e));
     let mut declared: config::MonitorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
     let (task, warn_threshold, state_timeout) =

@@ -206,16 +206,6 @@ impl NodeSetup {
         }
     }
 
-    /// The robot model for a node that resolves the task, refusing a task wider than the chain
-    /// ([`CommonParameters::load_task_model`]); `--list-parameters` lists whatever the task.
-    pub fn task_model(&self) -> Result<manipulator_core::RobotModel, crate::ParamError> {
-        if self.app_args.iter().any(|a| a == "--list-parameters") {
-            self.common.load_model()
-        } else {
-            self.common.load_task_model()
-        }
-    }
-
     /// Creates the node, declaring every parameter the program read.
     pub fn create_node(self) -> Result<SuiteNode, String> {
         if self.app_args.iter().any(|a| a == "--list-parameters") {

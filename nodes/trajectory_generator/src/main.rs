@@ -37,7 +37,7 @@ const GOALS_PER_CYCLE: usize = 200;
 
 fn main() {
     let mut setup = NodeSetup::from_env("trajectory_generator").unwrap_or_else(|e| fail(e));
-    let urdf_model = setup.task_model().unwrap_or_else(|e| fail(e));
+    let urdf_model = setup.common.load_task_model().unwrap_or_else(|e| fail(e));
     let mut declared: config::GeneratorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
     // Joint goals are planned within the speeds the motors keep, as the servo derives them.
     let actuators: ActuatorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
