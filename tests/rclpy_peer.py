@@ -397,13 +397,16 @@ def run(start, suite):
     # push, rotated by the tool's angle q1 + q2 + q3 (this file's kinematics); the measured tip
     # yields to it (positive work) and returns when it ends.
     def push_for(seconds, fy, frame):
-        t0 = time.monotonic()
+        """Publishes the push every 20 ms; returns the wall times it was published at."""
+        t0, sent_at = time.monotonic(), []
         while time.monotonic() - t0 < seconds:
             m = WrenchStamped()
             m.header.frame_id = frame
             m.wrench.force.y = fy
             probe.push.publish(m)
+            sent_at.append(time.time())
             time.sleep(0.02)
+        return sent_at
 
     # /wrench (1 kHz) only for the push checks, as /reference/cartesian above.
     wrench_sub = probe.create_subscription(WrenchStamped, "/wrench", lambda m: probe.wrenches.append((stamp_s(m.header.stamp), m)),
@@ -411,7 +414,7 @@ def run(start, suite):
     q_rest = probe.wait_still(10.0, since=time.time())
     p_rest = tip(q_rest)
     t_push = time.time()
-    push_for(0.5, 5.0, "base_link")
+    sent_at = push_for(0.5, 5.0, "base_link")
     t_end = time.time()
     q_back = probe.wait_still(5.0, since=t_end)
     pushed = probe.stamped_between(t_push, t_end + 0.5)
@@ -424,9 +427,22 @@ def run(start, suite):
         fx, fy = m.wrench.force.x, m.wrench.force.y
         return np.array([math.cos(a) * fx - math.sin(a) * fy, math.sin(a) * fx + math.cos(a) * fy, m.wrench.force.z])
 
-    errs = [np.abs(base_force(m, np.array(probe_q_at(pushed, t))) - [0, 5, 0]).max() for t, m in during[::10]]
+    # The servo applies each push for external_wrench_duration (0.1 s). A reading is judged
+    # only where this peer had published within 0.08 s before it (20 ms left for delivery):
+    # a loaded machine can stall this script's loop past the duration, and the servo then
+    # rightly reads no push (CI once saw one reading of 0 N so).
+    gaps = np.diff(sent_at) if len(sent_at) > 1 else np.array([0.0])
+
+    def pushed_at(t):
+        last = max((p for p in sent_at if p <= t), default=None)
+        return last is not None and t - last < 0.08
+
+    judged = [(t, m) for t, m in during[::10] if pushed_at(t)]
+    errs = [np.abs(base_force(m, np.array(probe_q_at(pushed, t))) - [0, 5, 0]).max() for t, m in judged]
     check("/wrench reads the push in the tool frame (frame_id tool)", during and all(m.header.frame_id == "tool" for _, m in during)
-          and max(errs) < 0.05, f"{len(during)} readings, largest error in the base frame {max(errs) if errs else float('nan'):.4f} N")
+          and len(judged) >= 0.5 * len(during[::10]) and max(errs) < 0.05,
+          f"{len(during)} readings, {len(judged)} of {len(during[::10])} judged, largest error in the base frame "
+          f"{max(errs) if errs else float('nan'):.4f} N; longest gap between pushes {gaps.max() * 1e3:.0f} ms")
     work = max(5.0 * (tip(np.array(s[2])) - p_rest)[1] for s in pushed) if pushed else 0.0
     check("the measured tip yields to the push (F·Δp > 0) and returns after it", work > 5.0 * 1e-4 and
           np.linalg.norm(tip(q_back) - p_rest) < 5e-4,
