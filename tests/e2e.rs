@@ -12,24 +12,21 @@ use manipulator_msgs::manipulator_msgs::CartesianReference;
 use suite_ros::convert::frame_from_pose;
 use suite_tests::*;
 
-/// Runs a shipped scenario and returns the recording. These are 1 s motions at the joint
-/// speed limit: a pause of the whole machine (this VM stops for 50–200 ms at times) lets the
-/// real-time reference run ahead of the stopped loops; the tests that call this are repeated
-/// once by [`rerun_once_after_a_pause`] when they fail during such a pause.
+/// Runs a shipped scenario on the lockstep clock and returns the recording. These are 1 s
+/// motions at the joint speed limit: on the host's clock a pause of the machine let the
+/// reference run ahead of the stopped loops, and the tests were rerun after one; on the
+/// lockstep clock a pause holds the clock instead.
 fn scenario(tag: &str, name: &str, domain: u16) -> (GoalRun, Recording) {
-    let suite = Suite::start(tag, &format!("config/scenarios/{name}.yaml"), domain, &[]);
+    let mut suite = Suite::start_lockstep(tag, &format!("config/scenarios/{name}.yaml"), domain, &[]);
     let csv = record_path(tag);
     let run = suite.send_goal(&["scenario", "--record", &csv]);
-    drop(suite);
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(clock.servo_timeouts, 0, "{tag}: the servo fell silent on the lockstep clock: {clock:?}");
     (run, Recording::read(std::path::Path::new(&csv)))
 }
 
 #[test]
 fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
-    rerun_once_after_a_pause("obstacle", obstacle_once);
-}
-
-fn obstacle_once() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (on, rec_on) = scenario("obstacle_nullspace", "seed_obstacle_nullspace", 61);
     assert_eq!(on.code, 0, "goal not reached: {on:?}");
@@ -48,15 +45,14 @@ fn obstacle_once() {
         let (x, y) = (last[rec.col("tip_x")], last[rec.col("tip_y")]);
         let end = (x - 1.685086).hypot(y);
         println!("{what}: final tip {:.4} mm from the goal", end * 1e3);
-        // At the answer (the recording ends there), tighter than the generator's 1 mm: measured
-        // 0.11–0.13 mm (null space) and 0.035–0.049 mm (minimum norm) in 2 runs.
+        // At the answer (the recording ends there), tighter than the generator's 1 mm; on the
+        // lockstep clock (docs/testing.md, 5 runs, 3 beside two busy loops) 0.091–0.113 mm
+        // (null space) and 0.042–0.180 mm (minimum norm).
         assert!(end < 0.4e-3, "{what}: final tip ({x}, {y}), {:.3} mm from the goal (bound 0.4 mm)", end * 1e3);
-        // The seed's line x = 1.6851 at every measured sample: measured 0.7–1.1 mm (null space)
-        // and 0.22–0.29 mm (minimum norm) on the DC-motor plant; with a busy loop beside the
-        // test, 20 runs, 0.71–1.11 and 0.22–1.21 mm (median 0.31), the build before 0.72–1.16
-        // and 0.22–0.88 mm (median 0.27); two fresh-clone CI runs of that build measured 1.02
-        // and 1.29 mm (minimum norm). Bound 2 mm for both, the issue's.
-        let bound = 2e-3;
+        // The seed's line x = 1.6851 at every measured sample, in the same runs: 1.01–1.24 mm
+        // (null space: the posture task pulls the elbow while the tip runs at full speed) and
+        // 0.28 mm (minimum norm). The issue's bound of 2 mm for the first, 0.6 mm for the second.
+        let bound = if what == "null space" { 2e-3 } else { 0.6e-3 };
         let off_line = rec.rows.iter().map(|r| (r[rec.col("tip_x")] - 1.685086).abs()).fold(0.0, f64::max);
         let (speed, past) = joint_limits_kept("planar3r", rec);
         println!(
@@ -74,10 +70,6 @@ fn obstacle_once() {
 
 #[test]
 fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
-    rerun_once_after_a_pause("singularity", singularity_once);
-}
-
-fn singularity_once() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (on, rec_on) = scenario("singularity_manipulability", "seed_singularity_manipulability", 63);
     assert_eq!(on.code, 0, "{on:?}");
@@ -89,9 +81,9 @@ fn singularity_once() {
     println!("min |sin q2|: manipulability gradient {s_on:.4}, minimum norm {s_off:.5}");
     assert!(s_on > 0.15, "Kp = 20 should stay off the fold (min |sin q2| = {s_on})");
     assert!(s_off < 0.02, "Kp = 0 should fold through q2 = 180° (min |sin q2| = {s_off})");
-    // Both along the seed's straight line to (0.2848, -0.1) and within the joint limits:
-    // measured 0.07 mm (gradient) and 0.03 mm (minimum norm) on a quiet machine, 2.3 mm while
-    // a build ran beside the test; the bound is the issue's 2 mm.
+    // Both along the seed's straight line to (0.2848, -0.1) and within the joint limits: on
+    // the lockstep clock 0.07–0.08 mm (gradient) and 0.02–0.04 mm (minimum norm) in 5 runs, 3
+    // beside two busy loops (2.3 mm beside a build on the host's clock); bound 0.3 mm.
     let goal = nalgebra::Vector3::new(0.284808, -0.1, 0.0);
     for (what, run, rec) in [("gradient", &on, &rec_on), ("minimum norm", &off, &rec_off)] {
         let dev = line_deviation(rec, &goal);
@@ -101,15 +93,10 @@ fn singularity_once() {
             run.stdout.trim(),
             dev * 1e3
         );
-        assert!(dev < 2e-3, "{what}: the tip left the line by {:.3} mm", dev * 1e3);
+        assert!(dev < 0.3e-3, "{what}: the tip left the line by {:.3} mm", dev * 1e3);
         assert!(speed <= 1.01, "{what}: a joint at {speed:.3} of its URDF speed limit");
         assert!(past <= 0.0, "{what}: a joint {past} past its position limit");
     }
-}
-
-#[test]
-fn seed_examples_run_with_the_seeds_own_law_through_the_suite() {
-    rerun_once_after_a_pause("as_printed", as_printed_once);
 }
 
 /// The residual (m) of the tip's y against y0 + (yf − y0)·s(τ) with the best start time, for the
@@ -130,7 +117,8 @@ fn time_law_residual(rec: &Recording, yf: f64, s: impl Fn(f64) -> f64) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-fn as_printed_once() {
+#[test]
+fn seed_examples_run_with_the_seeds_own_law_through_the_suite() {
     // Seed 000's examples with its own law (open loop, its cubic, its gains): the outcomes of the
     // library run (`seed_examples --as-printed`), now judged from the measured joints.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -221,11 +209,6 @@ fn rpy(r: f64, p: f64, y: f64) -> nalgebra::Matrix3<f64> {
 #[test]
 #[allow(clippy::approx_constant)] // the goal orientations as the fk tool printed them (6 digits)
 fn spatial_arms_reach_their_cartesian_goals() {
-    rerun_once_after_a_pause("spatial_arms", spatial_arms_once);
-}
-
-#[allow(clippy::approx_constant)] // the goal orientations as the fk tool printed them (6 digits)
-fn spatial_arms_once() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (robot, name, domain, pos, ori) in [
         ("vp6242", "vp6242_line", 65u16, [0.308478, -0.1, 0.367747], rpy(3.141593, 0.341593, 3.141593)),
@@ -236,12 +219,13 @@ fn spatial_arms_once() {
         let goal = Frame { rot: ori, pos: nalgebra::Vector3::new(pos[0], pos[1], pos[2]) };
         let (ep, eo) = final_pose_error(robot, &rec, &goal);
         println!("{name}: final error {ep:.6} m, {eo:.6} rad");
-        // At the answer, tighter than the generator's 1 mm and 0.01 rad: measured 0.030–0.057 mm
-        // and 1.3e-5–2.7e-5 rad in 2 runs of each arm.
+        // At the answer, tighter than the generator's 1 mm and 0.01 rad: on the lockstep clock
+        // 0.014–0.060 mm and 1.3e-5–2.7e-5 rad in 5 runs of each arm.
         assert!(ep < 0.15e-3 && eo < 1e-4, "{name}: final error {ep} m, {eo} rad (bounds 0.15 mm, 1e-4 rad)");
         // Straight line in a third of the time these scenarios had (0.667 s for 11 and 18 cm):
-        // every measured tip position within 1 mm of the segment start–goal (the issue's bound;
-        // measured 0.037 and 0.049 mm on a quiet machine, 0.71 mm while a build ran beside it).
+        // every measured tip position near the segment start–goal: on the lockstep clock
+        // 0.022–0.045 mm (VP6242) and 0.042–0.079 mm (Panda) in the same runs (0.71 mm beside a
+        // build on the host's clock); bound 0.3 mm.
         let worst = line_deviation(&rec, &goal.pos);
         let (speed, past) = joint_limits_kept(robot, &rec);
         println!(
@@ -249,7 +233,7 @@ fn spatial_arms_once() {
             run.stdout.trim(),
             worst * 1e3
         );
-        assert!(worst < 1e-3, "{name}: tip left the line by {:.3} mm", worst * 1e3);
+        assert!(worst < 0.3e-3, "{name}: tip left the line by {:.3} mm", worst * 1e3);
         assert!(speed <= 1.01, "{name}: a joint at {speed:.3} of its URDF speed limit");
         assert!(past <= 0.0, "{name}: a joint {past} past its position limit");
         assert!(run.stdout.contains(" after "), "{name}: no arrival time in {:?}", run.stdout);
@@ -1033,26 +1017,31 @@ fn urdf_position_limits(path: &str) -> Vec<(f64, f64)> {
 fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     // The planar 3R with ±2.6 rad limits (config/scenarios/planar3r_joint_limits.yaml). The line
     // from the start (1.685, 1.390) to (-1.587, -0.435) passes 0.4 m from the base: the fold
-    // needs q2 past 2.6 rad unless q3 takes its share, which the null space gives it. Measured
-    // (6 runs, issue 32 item 4): q2 past its limit by 0.27-0.31 mrad (3.7 mrad when q* braked
-    // at the motors' full acceleration), the tip 0.15-0.16 mm off its line (once 0.30), 0.6-2.4
-    // µm from the goal at the end; 4 joint-limit statuses.
+    // needs q2 past 2.6 rad unless q3 takes its share, which the null space gives it. On the
+    // lockstep clock (5 runs, 3 beside two busy loops): q2 past its limit by 0.29-0.31 mrad
+    // (3.7 mrad when q* braked at the motors' full acceleration), the tip 0.153-0.164 mm off its
+    // line (0.30 once on the host's clock, 0.647 once in CI), 0.6-1.4 µm from the goal at the
+    // end; 4 joint-limit statuses.
     use manipulator_msgs::manipulator_msgs::NodeStatus;
     use std::sync::atomic::{AtomicBool, Ordering};
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let (config, domain) = ("config/scenarios/planar3r_joint_limits.yaml", 143);
     let limits = urdf_position_limits("robots/planar3r_limited.urdf");
     assert_eq!(limits, vec![(-2.6, 2.6); 3]);
-    let suite = Suite::start("joint_limit", config, domain, &[]);
+    let mut suite = Suite::start_lockstep("joint_limit", config, domain, &[]);
     let stop = std::sync::Arc::new(AtomicBool::new(false));
     let (_, codes, h) = recorder(domain, "controller_status", None, stop.clone());
     let (csv, csv_far) = (record_path("joint_limit"), record_path("joint_limit_far"));
     let goal = (-1.587, -0.435);
     let run = suite.send_goal(&["pose", "-1.587", "-0.435", "0", "--record", &csv]);
+    // The servo is still settling from the braking at the limit for a while after the answer
+    // (25-123 nrad during the next send_goal, right after it): a second first.
+    std::thread::sleep(std::time::Duration::from_secs(1));
     let far = suite.send_goal(&["pose", "-2.2", "-0.3", "0", "--record", &csv_far]);
     stop.store(true, Ordering::SeqCst);
     let _ = h.join();
-    drop(suite);
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     assert_eq!(run.code, 0, "{run:?}");
     let rec = Recording::read(std::path::Path::new(&csv));
     let cols: Vec<usize> = (1..=3).map(|j| rec.col(&format!("q_joint{j}"))).collect();
@@ -1095,8 +1084,8 @@ fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     let moved =
         rec_far.rows.iter().flat_map(|r| cols.iter().map(move |&c| (r[c] - first[c]).abs())).fold(0.0, f64::max);
     println!("{} | moved {moved:.2e} rad", far.stdout.trim());
-    // Measured 3-13 nrad: the first goal's last settling (the CSV's resolution is 1 nrad).
-    assert!(moved < 1e-7, "the refused goal moved a joint by {moved} rad");
+    // Measured 0 a second after the first goal (the CSV's resolution is 1 nrad).
+    assert!(moved < 1e-8, "the refused goal moved a joint by {moved} rad");
 }
 
 /// Jogs `config`'s arm with `twist` (linear x y z, angular x y z) at 50 Hz for `seconds`; the

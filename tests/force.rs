@@ -216,25 +216,25 @@ fn topic_recorder<M: RosMessage>(
 
 #[test]
 fn the_vp6242_presses_10_n_on_a_table_while_sliding_10_cm_and_holds_force_and_path() {
-    // A pause of the whole machine over 10 ms (this VM stops for 10–100 ms at times) starves the
-    // servo of commands; it brakes after 10 cycles, and the contact force dips (seen: 0.6–3.6 N
-    // for some 30 ms, in the build before the MoveTo action as in this one, 1 run in 3 on a busy
-    // hour). The run is repeated once, and the rerun recorded, only when it failed while an
-    // independent probe in this test process saw a pause of at least 25 ms.
-    rerun_once_after_a_pause("hybrid_polish", polish_once);
+    // On the host's clock a pause of the machine over 10 ms starved the servo of commands and
+    // the contact force dipped (0.6–3.6 N for some 30 ms, 1 run in 3 on a busy hour); on the
+    // lockstep clock a pause only holds the clock, so no rerun.
+    polish_once();
 }
 
 fn polish_once() {
-    // Measured here (2 vCPU): |F − 10 N| ≤ 0.16 N, lowest 9.84 N, |x − x*| ≤ 0.18 mm; the
-    // bounds are the (±5 % of 10 N, 1 mm), about 3 and 5 times those. Sliding away from
+    // On the lockstep clock: the times below are the messages' stamps (clock seconds).
+    // Measured (docs/testing.md, 5 runs quiet and beside two busy loops): |F − 10 N| ≤
+    // 0.057-0.058 N, lowest 9.942 N, |x − x*| ≤ 0.076 mm; bounds 0.2 N and 0.3 mm. Sliding away from
     // the base instead (+x) ends near the stretched-arm singularity (w 0.001), where the force
     // wavered by 0.33-0.41 N: the scenario slides towards the base.
     use manipulator_msgs::manipulator_msgs::{CartesianReference, ForceStatus};
+    use manipulator_msgs::sensor_msgs::JointState;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 94;
-    let suite = Suite::start("hybrid_polish", "config/scenarios/seed_hybrid_polish.yaml", domain, &[]);
+    let mut suite = Suite::start_lockstep("hybrid_polish", "config/scenarios/seed_hybrid_polish.yaml", domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
-    let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
+    let (states, h_states) = topic_recorder::<JointState>(domain, "joint_states", stop.clone());
     let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
     let (refs, h_r) = topic_recorder::<CartesianReference>(domain, "reference/cartesian", stop.clone());
     let (force_statuses, h_f) = topic_recorder::<ForceStatus>(domain, "force_status", stop.clone());
@@ -244,12 +244,17 @@ fn polish_once() {
     std::thread::sleep(Duration::from_millis(300));
     stop.store(true, Ordering::SeqCst);
     let _ = (h_states.join(), h_w.join(), h_r.join(), h_f.join());
+    let clock = suite.finish_clock().unwrap();
     drop(suite);
     println!("send_goal press: {} {}", run.stdout.trim(), run.stderr.trim());
     assert_eq!(run.code, 0, "{run:?}");
-    let states = states.lock().unwrap().clone();
-    let wrenches = wrenches.lock().unwrap();
-    let refs = refs.lock().unwrap();
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    let states: Vec<(f64, Vec<f64>)> =
+        states.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.position.clone())).collect();
+    let wrenches: Vec<(f64, WrenchStamped)> =
+        wrenches.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.clone())).collect();
+    let refs: Vec<(f64, CartesianReference)> =
+        refs.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.clone())).collect();
     assert!(
         states.len() > 5000 && wrenches.len() > 5000 && refs.len() > 4000,
         "{} {} {}",
@@ -281,7 +286,7 @@ fn polish_once() {
         .collect();
     let contact = normal.iter().find(|(_, f)| *f > 0.0).expect("never in contact").0;
     let (slide_start, slide_end) = (refs.first().unwrap().0, refs.last().unwrap().0);
-    println!("contact at {:.3} s, slide {:.3}..{:.3} s (on the recorders' clock)", contact, slide_start, slide_end);
+    println!("contact at {:.3} s, slide {:.3}..{:.3} s (clock time)", contact, slide_start, slide_end);
     assert!(slide_start > contact + 0.5, "the slide started before the force settled");
     // From 0.5 s after contact to the end of the slide: 10 N ± 5 %, never losing contact.
     let window: Vec<f64> = normal.iter().filter(|(t, _)| *t > contact + 0.5 && *t <= slide_end).map(|s| s.1).collect();
@@ -289,8 +294,8 @@ fn polish_once() {
 
     let lowest = window.iter().cloned().fold(f64::INFINITY, f64::min);
     println!("normal force from contact + 0.5 s to the slide's end: {} samples, |F − 10| ≤ {worst:.3} N, lowest {lowest:.3} N", window.len());
-    assert!(window.len() > 4000 && worst < 0.5, "normal force off by {worst} N");
-    assert!(lowest > 9.5, "contact weakened to {lowest} N");
+    assert!(window.len() > 4000 && worst < 0.2, "normal force off by {worst} N");
+    assert!(lowest > 9.8, "contact weakened to {lowest} N");
     // The tangential position against the reference at the same time (a reference sample
     // reaches the measured state about two periods later: at most 3.75 cm/s · 3 ms = 0.11 mm).
     let mut worst_x: f64 = 0.0;
@@ -308,7 +313,7 @@ fn polish_once() {
         (p1.x - p0.x) * 1e3,
         (p1.z - p0.z) * 1e3
     );
-    assert!(worst_x < 1e-3 && worst_y < 1e-3, "off the path: x {worst_x} m, y {worst_y} m");
+    assert!(worst_x < 0.3e-3 && worst_y < 0.3e-3, "off the path: x {worst_x} m, y {worst_y} m");
     assert!((p1.x - p0.x + 0.1).abs() < 1e-3, "slid {} m", p1.x - p0.x);
     // The slide ends in the orientation the press held (the controller's reference pose in its
     // last force_status before the slide), not in the servo's tilt under the load.
@@ -317,7 +322,8 @@ fn polish_once() {
             .to_rotation_matrix()
             .matrix()
     };
-    let statuses = force_statuses.lock().unwrap();
+    let statuses: Vec<(f64, ForceStatus)> =
+        force_statuses.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.clone())).collect();
     let held = statuses.iter().rev().find(|(t, _)| *t < slide_start).map(|(_, s)| rot(&s.reference_pose.orientation));
     let held = held.expect("no force_status before the slide");
     let angle = |r: &nalgebra::Matrix3<f64>| {

@@ -56,6 +56,8 @@ pub struct Suite {
     netns: Vec<(String, String)>,
     /// Environment of the nodes and of send_goal (the SROS2 variables of tests/security.rs).
     env: Vec<(String, String)>,
+    /// The test-owned /clock the nodes and send_goal run on ([`Suite::start_lockstep`]).
+    clock: Option<LockstepClock>,
 }
 
 pub const NODES: [&str; 4] = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"];
@@ -64,6 +66,23 @@ impl Suite {
     /// Starts the four nodes with `config` (relative to the repository) and extra `--ros-args`.
     pub fn start(tag: &str, config: &str, domain: u16, extra: &[&str]) -> Suite {
         Self::start_in(tag, config, domain, extra, &[])
+    }
+
+    /// As [`Self::start`], on a [`LockstepClock`]: every node and send_goal with
+    /// `use_sim_time`, so the machine's load changes how long the run takes, not its motion.
+    pub fn start_lockstep(tag: &str, config: &str, domain: u16, extra: &[&str]) -> Suite {
+        let mut args = vec!["-p", "use_sim_time:=true"];
+        args.extend_from_slice(extra);
+        let mut s = Self::start(tag, config, domain, &args);
+        s.clock = Some(LockstepClock::start(domain));
+        s
+    }
+
+    /// Stops the lockstep clock (after the nodes); what it did. None when the suite runs on
+    /// the host's clock.
+    pub fn finish_clock(&mut self) -> Option<LockstepReport> {
+        self.stop();
+        self.clock.as_mut().map(LockstepClock::finish)
     }
 
     /// As [`Self::start`], with some nodes inside network namespaces: (node, namespace).
@@ -95,6 +114,7 @@ impl Suite {
             extra: extra.iter().map(|e| e.to_string()).collect(),
             netns,
             env,
+            clock: None,
         };
         // Fresh logs for this run; a restart within the run appends to them.
         for n in NODES {
@@ -178,6 +198,7 @@ impl Suite {
             let _ = c.kill();
             let _ = c.wait();
         }
+        self.children.clear();
     }
 
     /// Starts send_goal with `args` on a thread and returns at once; join for its output.
@@ -188,6 +209,7 @@ impl Suite {
             .arg("--ros-args")
             .arg("--params-file")
             .arg(&self.config)
+            .args(if self.clock.is_some() { &["-p", "use_sim_time:=true"][..] } else { &[] })
             .current_dir(root())
             .env("ROS_DOMAIN_ID", self.domain.to_string());
         std::thread::spawn(move || cmd.output().unwrap())
@@ -221,6 +243,7 @@ impl Suite {
             .arg("--ros-args")
             .arg("--params-file")
             .arg(&self.config)
+            .args(if self.clock.is_some() { &["-p", "use_sim_time:=true"][..] } else { &[] })
             .args(ros_extra)
             .current_dir(root())
             .envs(self.env.iter().map(|(k, v)| (k, v)))
@@ -415,7 +438,8 @@ pub fn subscribe<M>(
 where
     M: manipulator_msgs::RosMessage + serde::de::DeserializeOwned + 'static,
 {
-    let t = node.create_topic(&ros2_client::Name::new("/", topic).unwrap(), M::type_name(), qos).unwrap();
+    let name = ros2_client::Name::parse(&format!("/{topic}")).unwrap_or_else(|e| panic!("topic {topic}: {e:?}"));
+    let t = node.create_topic(&name, M::type_name(), qos).unwrap();
     node.create_subscription::<M>(&t, Some(qos.clone())).unwrap()
 }
 
@@ -604,4 +628,174 @@ mod rerun_tests {
         assert!(r.is_err(), "a failure with no machine pause must not be rerun");
         assert_eq!(std::fs::read_to_string(&file).unwrap().lines().count(), 1, "no second record");
     }
+}
+
+/// A /clock this test owns, stepped in lockstep with the suite's 1 kHz loop, so that a loaded
+/// machine slows a run down but cannot change it (issue 32 item 1). Each step publishes the
+/// next millisecond and waits until the servo has published joint_states stamped with it, and
+/// so has each loop stream that published at the step before (the controller's joint_command,
+/// the generator's references): a node starved by the machine holds the clock instead of
+/// missing cycles. What is left to chance is the order of the nodes within one step.
+pub struct LockstepClock {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<LockstepReport>>,
+}
+
+/// What a [`LockstepClock`] did.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LockstepReport {
+    pub steps: u64,
+    /// Steps the servo did not answer within [`LOCKSTEP_SERVO_WAIT`] (the clock went on).
+    pub servo_timeouts: u64,
+    /// Times a stream that was publishing every step stopped (the end of a motion, or a late
+    /// node given up on after [`LOCKSTEP_STREAM_WAIT`]).
+    pub streams_stopped: u64,
+    /// Clock time reached (s).
+    pub clock: f64,
+    /// Wall time per clock time over the run.
+    pub slowdown: f64,
+}
+
+/// The clock's first time (s): far from zero, which rclcpp reads as "no /clock yet".
+pub const LOCKSTEP_START: f64 = 100.0;
+/// Longest wait for the servo's joint_states of a step before the clock goes on anyway.
+pub const LOCKSTEP_SERVO_WAIT: Duration = Duration::from_secs(2);
+/// Longest wait for a stream that published at the previous step.
+pub const LOCKSTEP_STREAM_WAIT: Duration = Duration::from_millis(30);
+
+impl LockstepClock {
+    pub fn start(domain: u16) -> LockstepClock {
+        use std::sync::atomic::AtomicBool;
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        let thread = std::thread::spawn(move || lockstep(domain, &s));
+        LockstepClock { stop, thread: Some(thread) }
+    }
+
+    /// Stops the clock; what it did.
+    pub fn finish(&mut self) -> LockstepReport {
+        self.stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        self.thread.take().map(|t| t.join().expect("the lockstep clock panicked")).unwrap_or_default()
+    }
+}
+
+impl Drop for LockstepClock {
+    fn drop(&mut self) {
+        self.finish();
+    }
+}
+
+/// Newest header stamp (ns) of what has arrived on `sub`.
+fn newest_stamp<M>(sub: &ros2_client::Subscription<M>, stamp: impl Fn(&M) -> i64, newest: &mut i64)
+where
+    M: serde::de::DeserializeOwned + 'static,
+{
+    while let Ok(Some((m, _))) = sub.take() {
+        *newest = (*newest).max(stamp(&m));
+    }
+}
+
+fn ns_of(t: &manipulator_msgs::builtin_interfaces::Time) -> i64 {
+    t.sec as i64 * 1_000_000_000 + t.nanosec as i64
+}
+
+fn lockstep(domain: u16, stop: &std::sync::atomic::AtomicBool) -> LockstepReport {
+    use manipulator_msgs::builtin_interfaces::Time;
+    use manipulator_msgs::manipulator_msgs::{CartesianReference, JointReference};
+    use manipulator_msgs::sensor_msgs::JointState;
+    use std::sync::atomic::Ordering;
+    let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
+    let mut node = ctx
+        .new_node(ros2_client::NodeName::new("/", "test_lockstep_clock").unwrap(), ros2_client::NodeOptions::new())
+        .unwrap();
+    // rosgraph_msgs/Clock's only field is a Time: its CDR is a Time's.
+    let qos = ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 1 });
+    let topic = node
+        .create_topic(
+            &ros2_client::Name::new("/", "clock").unwrap(),
+            ros2_client::MessageTypeName::new("rosgraph_msgs", "Clock"),
+            &qos,
+        )
+        .unwrap();
+    let clock = node.create_publisher::<Time>(&topic, Some(qos)).unwrap();
+    // Reliable (the streams' writers are): a sample lost on the way would hold a step for
+    // LOCKSTEP_SERVO_WAIT.
+    let sub_qos =
+        ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 100 });
+    let states = subscribe::<JointState>(&mut node, "joint_states", &sub_qos);
+    let commands = subscribe::<JointReference>(&mut node, "joint_command", &sub_qos);
+    let cartesian = subscribe::<CartesianReference>(&mut node, "reference/cartesian", &sub_qos);
+    let joint_refs = subscribe::<JointReference>(&mut node, "reference/joint", &sub_qos);
+    let (mut servo, mut streams) = (i64::MIN, [i64::MIN; 3]);
+    let mut report = LockstepReport::default();
+    let period = 1_000_000i64;
+    let mut t = (LOCKSTEP_START * 1e9) as i64;
+    let started = Instant::now();
+    // Until this reader hears the servo (discovery, start-up), the clock runs free at a fifth
+    // of real time: the servo runs one cycle per new time, so a repeated time could pass
+    // unheard while the reader was still being matched, and then never come again.
+    while !stop.load(Ordering::SeqCst) && servo < t {
+        t += period;
+        let _ = clock.publish(time_of_ns(t));
+        std::thread::sleep(Duration::from_millis(5));
+        newest_stamp(&states, |m| ns_of(&m.header.stamp), &mut servo);
+    }
+    let first_answer = Instant::now();
+    while !stop.load(Ordering::SeqCst) {
+        t += period;
+        let _ = clock.publish(time_of_ns(t));
+        report.steps += 1;
+        let active: Vec<bool> = streams.iter().map(|&s| s >= t - period).collect();
+        let step_start = Instant::now();
+        loop {
+            newest_stamp(&states, |m| ns_of(&m.header.stamp), &mut servo);
+            newest_stamp(&commands, |m| ns_of(&m.header.stamp), &mut streams[0]);
+            newest_stamp(&cartesian, |m| ns_of(&m.header.stamp), &mut streams[1]);
+            newest_stamp(&joint_refs, |m| ns_of(&m.header.stamp), &mut streams[2]);
+            let waited = step_start.elapsed();
+            let streams_done = streams.iter().zip(&active).all(|(&s, &a)| !a || s >= t);
+            if servo >= t && (streams_done || waited >= LOCKSTEP_STREAM_WAIT) {
+                report.streams_stopped += (!streams_done) as u64;
+                break;
+            }
+            if stop.load(Ordering::SeqCst) {
+                break;
+            }
+            if waited >= LOCKSTEP_SERVO_WAIT {
+                report.servo_timeouts += 1;
+                break;
+            }
+            std::thread::sleep(Duration::from_micros(50));
+        }
+    }
+    report.clock = t as f64 * 1e-9;
+    let clock_run = (report.steps as f64 * 1e-3).max(1e-3);
+    report.slowdown = first_answer.elapsed().as_secs_f64() / clock_run;
+    log_lockstep(&report, first_answer.duration_since(started));
+    report
+}
+
+fn log_lockstep(r: &LockstepReport, first: Duration) {
+    println!(
+        "lockstep clock: {} steps to {:.3} s, servo first answered after {:.2} s, {:.2} s of wall time per s of clock, {} servo timeouts, {} streams stopped",
+        r.steps,
+        r.clock,
+        first.as_secs_f64(),
+        r.slowdown,
+        r.servo_timeouts,
+        r.streams_stopped
+    );
+}
+
+/// Nanoseconds as a ROS Time.
+pub fn time_of_ns(ns: i64) -> manipulator_msgs::builtin_interfaces::Time {
+    manipulator_msgs::builtin_interfaces::Time {
+        sec: (ns / 1_000_000_000) as i32,
+        nanosec: (ns % 1_000_000_000) as u32,
+    }
+}
+
+/// A ROS Time in seconds.
+pub fn stamp_s(t: &manipulator_msgs::builtin_interfaces::Time) -> f64 {
+    t.sec as f64 + t.nanosec as f64 * 1e-9
 }

@@ -138,7 +138,6 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
         let js = node.resolve("joint_states");
         return (3, format!("error: --record: no samples on {js} (is the joint servo or driver running?)"));
     }
-    let t_send = Instant::now();
     let joints = goal.kind == Goal::JOINTS;
     let (goal_req, goal_id) = match c.send_goal(action_goal(goal)) {
         Ok(ids) => ids,
@@ -153,13 +152,14 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
     let mut slowest: f64 = 1.0;
     // The timeout runs on the node's clock (under use_sim_time, /clock's), from the first cycle.
     let mut sent_at: Option<f64> = None;
+    let mut recorded_from: Option<f64> = None;
     node.run_at(1000.0, |tick| {
-        let now = tick.instant;
         let since_sent = tick.t - *sent_at.get_or_insert(tick.t);
         if let (Some(sub), Some(w)) = (&js_sub, csv.as_deref_mut()) {
             states.clear();
             take_all(sub, &mut states, 1000);
-            w.joint_states(&states, now, t_send);
+            let now = tick.stamp.seconds();
+            w.joint_states(&states, now, *recorded_from.get_or_insert(now));
         }
         if accepted.is_none() {
             if let Ok(Some(resp)) = c.receive_goal_response(goal_req) {

@@ -38,7 +38,8 @@ pub struct Press {
 
 enum Phase {
     Seeking,
-    Settling(Instant),
+    /// Since this time on the node's clock (s).
+    Settling(f64),
     Sliding(Time),
 }
 
@@ -119,21 +120,23 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
     let names: Vec<&str> = model.joint_names().collect();
     let mut kin = KinematicsData::new(model);
     let (mut q, mut statuses, mut answers, mut states) = (None, Vec::new(), Vec::new(), Vec::new());
-    let t0 = Instant::now();
+    // Times on the node's clock (under use_sim_time, /clock's), from the first cycle.
+    let mut t0: Option<f64> = None;
     let mut phase = Phase::Seeking;
     let mut outcome: Option<(i32, String)> = None;
     let mut contact_after = 0.0;
     let mut last_force = 0.0;
     let mut held = None;
     node.run_at(200.0, |tick| {
-        let now = tick.instant;
+        let now = tick.t;
+        let t0 = *t0.get_or_insert(now);
         states.clear();
         take_all(&js_sub, &mut states, 1000);
         if let Some(js) = states.last() {
             q = by_joint_name(&names, &js.name, &js.position, "joint_states").ok().or(q.take());
         }
         if let Some(r) = record.as_deref_mut() {
-            r.joint_states(&states, now, t0);
+            r.joint_states(&states, tick.stamp.seconds(), tick.stamp.seconds() - (now - t0));
         }
         statuses.clear();
         take_all(&force_sub, &mut statuses, 1000);
@@ -143,7 +146,7 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
             held = frame_from_pose(&s.reference_pose).ok().or(held);
             match s.state {
                 ForceStatus::IN_CONTACT if matches!(phase, Phase::Seeking) => {
-                    contact_after = now.duration_since(t0).as_secs_f64();
+                    contact_after = now - t0;
                     phase = Phase::Settling(now);
                 }
                 ForceStatus::ABORTED | ForceStatus::REJECTED | ForceStatus::RELEASED => {
@@ -160,7 +163,7 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
             }
         }
         match phase {
-            Phase::Settling(since) if now.duration_since(since).as_secs_f64() >= p.settle => match (&p.slide, &q) {
+            Phase::Settling(since) if now - since >= p.settle => match (&p.slide, &q) {
                 (None, _) => {
                     outcome = Some((0, format!("pressing {last_force:.3} N, in contact after {contact_after:.3} s")));
                 }
@@ -210,7 +213,7 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
             }
             _ => {}
         }
-        if outcome.is_none() && t0.elapsed().as_secs_f64() > p.timeout {
+        if outcome.is_none() && now - t0 > p.timeout {
             outcome = Some((3, format!("no end within {} s", p.timeout)));
         }
         outcome.is_none()

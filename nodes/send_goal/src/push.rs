@@ -49,12 +49,12 @@ pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Re
         header: Header { frame_id: base.to_string(), ..Default::default() },
         wrench: Wrench { force: Vector3 { x: w[0], y: w[1], z: w[2] }, torque: Vector3 { x: w[3], y: w[4], z: w[5] } },
     };
-    let t0 = Instant::now();
-    let (mut states, mut sent, mut last_sent) = (Vec::new(), 0u64, None::<Instant>);
+    // Times on the node's clock (under use_sim_time, /clock's), from the first cycle.
+    let (mut states, mut sent, mut last_sent, mut t0) = (Vec::new(), 0u64, None::<f64>, None::<f64>);
     node.run_at(1000.0, |tick| {
-        let now = tick.instant;
-        let t = now.duration_since(t0).as_secs_f64();
-        if t < p.seconds && last_sent.is_none_or(|l| now.duration_since(l) >= Duration::from_millis(10)) {
+        let now = tick.t;
+        let t = now - *t0.get_or_insert(now);
+        if t < p.seconds && last_sent.is_none_or(|l| now - l >= 0.01) {
             if push_pub.publish(msg.clone()).is_ok() {
                 sent += 1;
             }
@@ -63,7 +63,7 @@ pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Re
         states.clear();
         take_all(&js_sub, &mut states, 1000);
         if let Some(r) = record.as_deref_mut() {
-            r.joint_states(&states, now, t0);
+            r.joint_states(&states, tick.stamp.seconds(), tick.stamp.seconds() - t);
         }
         t < p.seconds + p.settle
     });

@@ -2,7 +2,6 @@
 //! until a `wrench` arrives) of every `joint_states` sample, for plot_run.
 
 use std::io::Write;
-use std::time::Instant;
 
 use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
 use manipulator_core::manipulability::ManipulabilityWorkspace;
@@ -58,9 +57,10 @@ impl<'a> Recorder<'a> {
         })
     }
 
-    /// One row per joint state, stamped with the time since `t0`, with the newest wrench from
-    /// the wrist sensor (its frame_id the tip link or the base).
-    pub fn joint_states(&mut self, states: &[JointState], now: Instant, t0: Instant) {
+    /// One row per joint state, at its header stamp less `t0` (seconds on the node's clock:
+    /// under use_sim_time /clock's), or at `now` for a state stamped zero; with the newest
+    /// wrench from the wrist sensor (its frame_id the tip link or the base).
+    pub fn joint_states(&mut self, states: &[JointState], now: f64, t0: f64) {
         if let Some(w) = take_latest(&self.wrench_sub) {
             let (f, m) = (&w.wrench.force, &w.wrench.torque);
             let in_tool = w.header.frame_id.trim_start_matches('/') == self.model.tip_link;
@@ -78,7 +78,8 @@ impl<'a> Recorder<'a> {
             self.ws.load_task_jacobian(&self.kin);
             let pose = pose_from_frame(&self.kin.tip);
             let o = pose.orientation;
-            let mut row = vec![now.duration_since(t0).as_secs_f64()];
+            let stamp = js.header.stamp.seconds();
+            let mut row = vec![if stamp > 0.0 { stamp } else { now } - t0];
             row.extend(&q);
             row.extend(&qd);
             row.extend([pose.position.x, pose.position.y, pose.position.z, o.x, o.y, o.z, o.w, self.ws.yoshikawa()]);
