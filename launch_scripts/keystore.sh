@@ -150,4 +150,9 @@ enclave manipulability_monitor \
 enclave operator \
   "rt/goal rt/goal_pose rt/goal_joints rt/cmd_vel rt/cmd_vel_stamped rt/external_wrench rt/force_goal rt/goal_wrench rq/* rr/*" \
   "rt/* rr/* rq/*"
+# A simulator that drives the suite's time (use_sim_time): writes /clock, and reads the loop's
+# streams to step in lockstep with them (tests/harness.rs LockstepClock).
+enclave simulator \
+  "rt/clock" \
+  "rt/joint_states rt/joint_command rt/reference/cartesian rt/reference/joint"
 echo "keystore.sh: keystore in $dir (enclaves: $(cd "$dir/enclaves" && ls -d */ | tr -d / | tr '\n' ' '))"

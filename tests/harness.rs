@@ -78,6 +78,14 @@ impl Suite {
         s
     }
 
+    /// As [`Self::start_env`] (the SROS2 variables), on a [`LockstepClock`] in the keystore's
+    /// `/simulator` enclave.
+    pub fn start_env_lockstep(tag: &str, config: &str, domain: u16, env: &[(&str, String)], keystore: &Path) -> Suite {
+        let mut s = Self::start_env(tag, config, domain, &["-p", "use_sim_time:=true"], env);
+        s.clock = Some(LockstepClock::start_secure(domain, &keystore.join("enclaves/simulator")));
+        s
+    }
+
     /// Stops the lockstep clock (after the nodes); what it did. None when the suite runs on
     /// the host's clock.
     pub fn finish_clock(&mut self) -> Option<LockstepReport> {
@@ -665,10 +673,21 @@ pub const LOCKSTEP_STREAM_WAIT: Duration = Duration::from_millis(30);
 
 impl LockstepClock {
     pub fn start(domain: u16) -> LockstepClock {
+        Self::start_with(ros2_client::ContextOptions::new().domain_id(domain))
+    }
+
+    /// As [`Self::start`], a participant of the DDS Security enclave at `enclave_dir` (the
+    /// keystore's `/simulator`).
+    pub fn start_secure(domain: u16, enclave_dir: &Path) -> LockstepClock {
+        let opts = ros2_client::ContextOptions::new().domain_id(domain).enable_security(enclave_dir, String::new());
+        Self::start_with(opts)
+    }
+
+    fn start_with(opts: ros2_client::ContextOptions) -> LockstepClock {
         use std::sync::atomic::AtomicBool;
         let stop = std::sync::Arc::new(AtomicBool::new(false));
         let s = stop.clone();
-        let thread = std::thread::spawn(move || lockstep(domain, &s));
+        let thread = std::thread::spawn(move || lockstep(opts, &s));
         LockstepClock { stop, thread: Some(thread) }
     }
 
@@ -699,12 +718,12 @@ fn ns_of(t: &manipulator_msgs::builtin_interfaces::Time) -> i64 {
     t.sec as i64 * 1_000_000_000 + t.nanosec as i64
 }
 
-fn lockstep(domain: u16, stop: &std::sync::atomic::AtomicBool) -> LockstepReport {
+fn lockstep(opts: ros2_client::ContextOptions, stop: &std::sync::atomic::AtomicBool) -> LockstepReport {
     use manipulator_msgs::builtin_interfaces::Time;
     use manipulator_msgs::manipulator_msgs::{CartesianReference, JointReference};
     use manipulator_msgs::sensor_msgs::JointState;
     use std::sync::atomic::Ordering;
-    let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
+    let ctx = ros2_client::Context::with_options(opts).expect("the lockstep clock's participant");
     let mut node = ctx
         .new_node(ros2_client::NodeName::new("/", "test_lockstep_clock").unwrap(), ros2_client::NodeOptions::new())
         .unwrap();

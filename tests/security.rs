@@ -399,15 +399,19 @@ fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let ks = keystore("secure_obstacle", 30);
     let env = secure_env(&ks, "Enforce");
-    let suite = Suite::start_env("secure_obstacle", "config/scenarios/seed_obstacle_nullspace.yaml", 106, &[], &env);
+    // On the lockstep clock, its participant in the keystore's /simulator enclave: on the
+    // host's clock a loaded CI machine once put a joint at 1.019 of its speed.
+    let mut suite =
+        Suite::start_env_lockstep("secure_obstacle", "config/scenarios/seed_obstacle_nullspace.yaml", 106, &env, &ks);
     // Sent right at the start, while the nodes' handshakes run (seconds): send_goal waits for
     // the generator's status to say it hears its inputs, so the goal is not rejected.
     let csv = record_path("secure_obstacle");
     let run = suite.send_goal_with(&["scenario", "--record", &csv], &["--enclave", "/operator"]);
     let log = std::fs::read_to_string(log_dir().join("secure_obstacle-trajectory_generator.log")).unwrap_or_default();
     assert!(!log.contains("rejected"), "a goal sent at the start was rejected: {log}");
-    drop(suite);
+    let clock = suite.finish_clock().unwrap();
     assert_eq!(run.code, 0, "the secured scenario's goal: {run:?}");
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     let rec = Recording::read(Path::new(&csv));
     let last = rec.rows.last().unwrap();
     let (x, y) = (last[rec.col("tip_x")], last[rec.col("tip_y")]);
