@@ -40,6 +40,10 @@ struct Cli {
     /// Embedded robot of the run: planar3r, vp6242, panda.
     #[arg(long, default_value = "planar3r")]
     robot: String,
+    /// The run's URDF in place of the embedded robot's (a variant with other limits, such as
+    /// robots/planar3r_limited.urdf), with the embedded robot's base and tip links.
+    #[arg(long)]
+    urdf: Option<PathBuf>,
     /// Task of the manipulability measures: pose, position, planar, planar_position, tool_axis.
     #[arg(long, default_value = "planar_position")]
     task: String,
@@ -319,7 +323,11 @@ fn main() {
     }
     let (_, urdf, base, tip) =
         ROBOTS.iter().find(|r| r.0 == cli.robot).unwrap_or_else(|| fail(format!("unknown robot '{}'", cli.robot)));
-    let model = RobotModel::from_urdf_str(urdf, base, tip).unwrap_or_else(|e| fail(e));
+    let model = match &cli.urdf {
+        Some(path) => RobotModel::from_urdf_file(path, base, tip),
+        None => RobotModel::from_urdf_str(urdf, base, tip),
+    }
+    .unwrap_or_else(|e| fail(e));
     let kind = match cli.task.as_str() {
         "pose" => TaskKind::Pose,
         "position" => TaskKind::Position,

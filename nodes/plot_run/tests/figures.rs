@@ -282,3 +282,31 @@ fn polyline(svg: &str, color: &str, k: usize) -> Vec<(f64, f64)> {
         .map(|(x, y)| (x.parse().unwrap(), y.parse().unwrap()))
         .collect()
 }
+
+/// The numbers among the text elements of an SVG (the axes' tick labels).
+fn numeric_labels(svg: &str) -> Vec<f64> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| t.split_once('>')?.1.split("</text>").next()?.trim().parse().ok())
+        .collect()
+}
+
+#[test]
+fn a_urdf_given_replaces_the_embedded_robots_limits() {
+    // robots/planar3r_limited.urdf: ±2.6 rad where the embedded planar 3R has ±2π, so the
+    // joints figure's position axis spans ±2.6 plus its margin instead of ±6.3.
+    let dir = tmp("urdf");
+    let csv = recording(&dir, "planar3r", &[0.0, 0.5, 0.5], &[0.1, 0.5, 0.5]);
+    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/planar3r_limited.urdf");
+    let top = |args: &[&str], out: &Path| {
+        let o = plot(&[&[csv.to_str().unwrap(), "--out", out.to_str().unwrap()], args].concat());
+        assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+        let svg = std::fs::read_to_string(out.join("joints.svg")).unwrap();
+        numeric_labels(&svg).into_iter().fold(f64::NEG_INFINITY, f64::max)
+    };
+    let (embedded, limited) = (top(&[], &dir.join("a")), top(&["--urdf", urdf.to_str().unwrap()], &dir.join("b")));
+    assert!(embedded >= 6.0 && (2.5..6.0).contains(&limited), "largest tick label {embedded} against {limited}");
+    let o = plot(&[csv.to_str().unwrap(), "--urdf", "/nonexistent.urdf", "--out", dir.join("c").to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.code() == Some(2) && err.contains("/nonexistent.urdf"), "{err}");
+}
