@@ -5,12 +5,11 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::robots::embedded;
-use manipulator_msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
-use manipulator_msgs::std_msgs::Header;
+use manipulator_msgs::geometry_msgs::WrenchStamped;
 use manipulator_msgs::RosMessage;
 use suite_tests::*;
 
@@ -21,88 +20,43 @@ fn tip_y(q: &[f64]) -> (f64, f64) {
     (kin.tip.pos.x, kin.tip.pos.y)
 }
 
-/// Streams `force_y` N along the base +y on external_wrench at 100 Hz for `seconds`, and records
-/// the wrist sensor's readings (time on [`epoch`], force).
-fn push(domain: u16, force_y: f64, seconds: f64) -> Vec<(f64, [f64; 3])> {
-    let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
-    let mut node =
-        ctx.new_node(ros2_client::NodeName::new("/", "test_pusher").unwrap(), ros2_client::NodeOptions::new()).unwrap();
-    let qos = ros2_client::QosProfile::publisher_default();
-    let t_push = node
-        .create_topic(&ros2_client::Name::new("/", "external_wrench").unwrap(), WrenchStamped::type_name(), &qos)
-        .unwrap();
-    let t_sense =
-        node.create_topic(&ros2_client::Name::new("/", "wrench").unwrap(), WrenchStamped::type_name(), &qos).unwrap();
-    let publisher = node.create_publisher::<WrenchStamped>(&t_push, None).unwrap();
-    let sensor = node
-        .create_subscription::<WrenchStamped>(&t_sense, Some(ros2_client::QosProfile::subscription_default()))
-        .unwrap();
-    let mut readings = Vec::new();
-    let drain = |readings: &mut Vec<(f64, [f64; 3])>| {
-        while let Ok(Some((m, _))) = sensor.take() {
-            let f = m.wrench.force;
-            readings.push((epoch().elapsed().as_secs_f64(), [f.x, f.y, f.z]));
-        }
-    };
-    // Discovery first: readings must flow before the push starts.
-    let until = Instant::now() + Duration::from_secs(5);
-    while readings.is_empty() && Instant::now() < until {
-        drain(&mut readings);
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let start = Instant::now();
-    let mut sent = 0;
-    while start.elapsed().as_secs_f64() < seconds {
-        let v = Vector3 { x: 0.0, y: force_y, z: 0.0 };
-        let m = WrenchStamped {
-            header: Header { frame_id: "base_link".into(), ..Default::default() },
-            wrench: Wrench { force: v, torque: Vector3::default() },
-        };
-        if publisher.publish(m).is_ok() {
-            sent += 1;
-        }
-        drain(&mut readings);
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    assert!(sent > 0, "no push published");
-    // And after it, until the arm has settled back.
-    let end = Instant::now() + Duration::from_secs(3);
-    while Instant::now() < end {
-        drain(&mut readings);
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    readings
-}
-
 #[test]
 fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predicts() {
-    // As for the polish test below: a machine pause starves the servo of commands, it brakes and
-    // holds, and the settling time stretches (seen once in a fresh-clone CI run: a 115 ms pause
-    // in every node's longest cycle, the servo's stale-command hold, settling 1.44 s against
-    // 0.36 s). Repeated once, and the rerun recorded, only when it failed while the test's own
-    // probe saw a pause of at least 25 ms.
-    rerun_once_after_a_pause("impedance_push", push_once);
-}
-
-fn push_once() {
+    // On the lockstep clock, the push streamed by `send_goal push` on the same clock: on the
+    // host's clock a machine pause starved the servo of commands and the settling time
+    // stretched (a fresh-clone CI run once: a 115 ms pause, settling 1.44 s against 0.36 s).
+    use manipulator_msgs::manipulator_msgs::JointReference;
+    use manipulator_msgs::sensor_msgs::JointState;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 89;
-    let suite = Suite::start("impedance_push", "config/scenarios/seed_impedance_push.yaml", domain, &[]);
+    let mut suite = Suite::start_lockstep("impedance_push", "config/scenarios/seed_impedance_push.yaml", domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
-    let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
-    let (commands, h_cmd) = command_recorder(domain, None, stop.clone());
+    let (states, h_states) = topic_recorder::<JointState>(domain, "joint_states", stop.clone());
+    let (commands, h_cmd) = topic_recorder::<JointReference>(domain, "joint_command", stop.clone());
+    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
     std::thread::sleep(Duration::from_millis(1500));
-    let t_push = epoch().elapsed().as_secs_f64();
-    let readings = push(domain, 5.0, 3.0);
+    let run = suite.send_goal(&["push", "--wrench", "0", "5", "0", "0", "0", "0", "--duration", "3", "--settle", "3"]);
     stop.store(true, Ordering::SeqCst);
-    let _ = (h_states.join(), h_cmd.join());
-    drop(suite);
-    let (states, commands) = (states.lock().unwrap().clone(), commands.lock().unwrap().clone());
+    let _ = (h_states.join(), h_cmd.join(), h_w.join());
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    let states: Vec<(f64, Vec<f64>)> =
+        states.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.position.clone())).collect();
+    let commands: Vec<(f64, Vec<f64>)> =
+        commands.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.position.clone())).collect();
+    let readings: Vec<(f64, [f64; 3])> = wrenches
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|(_, m)| (stamp_s(&m.header.stamp), [m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]))
+        .collect();
     assert!(states.len() > 1000 && commands.len() > 1000, "{} states, {} commands", states.len(), commands.len());
+    let t_push = readings.iter().find(|(_, f)| f[0].hypot(f[1]) > 1e-9).map(|r| r.0).expect("the push never sensed");
+    let states_q = states.clone();
 
     // Rest before the push: where the arm is held.
     let before = |s: &[(f64, Vec<f64>)]| s.iter().rev().find(|(t, _)| *t < t_push).map(|(_, q)| q.clone()).unwrap();
-    let states_q: Vec<(f64, Vec<f64>)> = states.iter().map(|(t, q, _)| (*t, q.clone())).collect();
     let (x0, y0) = tip_y(&before(&states_q));
     let (cx0, cy0) = tip_y(&before(&commands));
     // The sensor read the push (5 N along +y, rotated into the tool frame: its norm) while it lasted.
@@ -163,11 +117,12 @@ fn push_once() {
         "settling (2 %): reference {settle_c:.4} s, measured tip {settle_m:.4} s, predicted {predicted:.4} s; measured peak {:.3} mm",
         peak_m * 1e3
     );
-    // The reference is the admittance's own response (5 %); the measured tip also yields
-    // through the position loop's compliance at once, before the admittance acts, so it
-    // settles a little sooner (measured −6.5 %; bound 15 %).
+    // The reference is the admittance's own response (on the lockstep clock −0.24 to −0.51 %
+    // in 4 runs, 2 beside two busy loops, at 1 ms resolution; bound 2 %); the measured tip
+    // also yields through the position loop's compliance at once, before the admittance acts,
+    // so it settles a little sooner (−3.8 to −4.0 %; bound 15 %).
     assert!(
-        (settle_c - predicted).abs() < 0.05 * predicted,
+        (settle_c - predicted).abs() < 0.02 * predicted,
         "reference settling {settle_c:.4} s, predicted {predicted:.4} s"
     );
     assert!(
@@ -176,11 +131,12 @@ fn push_once() {
     );
     assert!(peak_m < expected * 1.02, "measured overshoot: {peak_m:.5} m");
     // Once the push is over the tool returns where it was held.
-    let (_, q_end, _) = states.last().unwrap();
+    let (_, q_end) = states.last().unwrap();
     let (xe, ye) = tip_y(q_end);
     let back = ((xe - x0).powi(2) + (ye - y0).powi(2)).sqrt();
     println!("after the push: back within {:.4} mm", back * 1e3);
-    assert!(back < 5e-4, "not back after the push: {back:.5} m");
+    // Measured under 0.05 µm (the 4 runs above); bound 0.01 mm.
+    assert!(back < 1e-5, "not back after the push: {back:.7} m");
 }
 
 /// (time on [`epoch`], message) of every sample of a topic.
