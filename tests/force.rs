@@ -42,22 +42,21 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     assert_eq!(run.code, 0, "{run:?}");
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     let states: Vec<(f64, Vec<f64>)> =
-        states.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.position.clone())).collect();
+        states.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.position.clone())).collect();
     let commands: Vec<(f64, Vec<f64>)> =
-        commands.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.position.clone())).collect();
+        commands.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.position.clone())).collect();
     let readings: Vec<(f64, [f64; 3])> = wrenches
         .lock()
         .unwrap()
         .iter()
-        .map(|(_, m)| (stamp_s(&m.header.stamp), [m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]))
+        .map(|(_, m)| (m.header.stamp.seconds(), [m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]))
         .collect();
     assert!(states.len() > 1000 && commands.len() > 1000, "{} states, {} commands", states.len(), commands.len());
     let t_push = readings.iter().find(|(_, f)| f[0].hypot(f[1]) > 1e-9).map(|r| r.0).expect("the push never sensed");
-    let states_q = states.clone();
 
     // Rest before the push: where the arm is held.
     let before = |s: &[(f64, Vec<f64>)]| s.iter().rev().find(|(t, _)| *t < t_push).map(|(_, q)| q.clone()).unwrap();
-    let (x0, y0) = tip_y(&before(&states_q));
+    let (x0, y0) = tip_y(&before(&states));
     let (cx0, cy0) = tip_y(&before(&commands));
     // The sensor read the push (5 N along +y, rotated into the tool frame: its norm) while it lasted.
     let pushed: Vec<_> = readings.iter().filter(|(_, f)| (f[0] * f[0] + f[1] * f[1]).sqrt() > 1e-9).collect();
@@ -76,7 +75,7 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
         (mx, my, n)
     };
     let (cx, cy, nc) = window(&commands);
-    let (mx, my, ns) = window(&states_q);
+    let (mx, my, ns) = window(&states);
     let expected = 5.0 / 500.0;
     let (dc, dm) = (cy - cy0, my - y0);
     let peak_c = commands.iter().filter(|(t, _)| *t > t_push).map(|(_, q)| tip_y(q).1 - cy0).fold(f64::MIN, f64::max);
@@ -111,8 +110,8 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
         last_out - t_sensed
     };
     let predicted = 5.8335 / (500.0f64 / 2.0).sqrt();
-    let (settle_c, settle_m) = (settling(&commands, cy), settling(&states_q, my));
-    let peak_m = states_q.iter().filter(|(t, _)| *t > t_push).map(|(_, q)| tip_y(q).1 - y0).fold(f64::MIN, f64::max);
+    let (settle_c, settle_m) = (settling(&commands, cy), settling(&states, my));
+    let peak_m = states.iter().filter(|(t, _)| *t > t_push).map(|(_, q)| tip_y(q).1 - y0).fold(f64::MIN, f64::max);
     println!(
         "settling (2 %): reference {settle_c:.4} s, measured tip {settle_m:.4} s, predicted {predicted:.4} s; measured peak {:.3} mm",
         peak_m * 1e3
@@ -206,11 +205,11 @@ fn polish_once() {
     assert_eq!(run.code, 0, "{run:?}");
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     let states: Vec<(f64, Vec<f64>)> =
-        states.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.position.clone())).collect();
+        states.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.position.clone())).collect();
     let wrenches: Vec<(f64, WrenchStamped)> =
-        wrenches.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.clone())).collect();
+        wrenches.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.clone())).collect();
     let refs: Vec<(f64, CartesianReference)> =
-        refs.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.clone())).collect();
+        refs.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.clone())).collect();
     assert!(
         states.len() > 5000 && wrenches.len() > 5000 && refs.len() > 4000,
         "{} {} {}",
@@ -279,7 +278,7 @@ fn polish_once() {
             .matrix()
     };
     let statuses: Vec<(f64, ForceStatus)> =
-        force_statuses.lock().unwrap().iter().map(|(_, m)| (stamp_s(&m.header.stamp), m.clone())).collect();
+        force_statuses.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.clone())).collect();
     let held = statuses.iter().rev().find(|(t, _)| *t < slide_start).map(|(_, s)| rot(&s.reference_pose.orientation));
     let held = held.expect("no force_status before the slide");
     let angle = |r: &nalgebra::Matrix3<f64>| {

@@ -755,14 +755,14 @@ fn lockstep(opts: ros2_client::ContextOptions, stop: &std::sync::atomic::AtomicB
     // unheard while the reader was still being matched, and then never come again.
     while !stop.load(Ordering::SeqCst) && servo < t {
         t += period;
-        let _ = clock.publish(time_of_ns(t));
+        let _ = clock.publish(suite_ros::clock::time_of_nanos(t));
         std::thread::sleep(Duration::from_millis(5));
         newest_stamp(&states, |m| ns_of(&m.header.stamp), &mut servo);
     }
     let first_answer = Instant::now();
     while !stop.load(Ordering::SeqCst) {
         t += period;
-        let _ = clock.publish(time_of_ns(t));
+        let _ = clock.publish(suite_ros::clock::time_of_nanos(t));
         report.steps += 1;
         let active: Vec<bool> = streams.iter().map(|&s| s >= t - period).collect();
         let step_start = Instant::now();
@@ -804,17 +804,4 @@ fn log_lockstep(r: &LockstepReport, first: Duration) {
         r.servo_timeouts,
         r.streams_stopped
     );
-}
-
-/// Nanoseconds as a ROS Time.
-pub fn time_of_ns(ns: i64) -> manipulator_msgs::builtin_interfaces::Time {
-    manipulator_msgs::builtin_interfaces::Time {
-        sec: (ns / 1_000_000_000) as i32,
-        nanosec: (ns % 1_000_000_000) as u32,
-    }
-}
-
-/// A ROS Time in seconds.
-pub fn stamp_s(t: &manipulator_msgs::builtin_interfaces::Time) -> f64 {
-    t.sec as f64 + t.nanosec as f64 * 1e-9
 }

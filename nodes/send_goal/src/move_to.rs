@@ -152,14 +152,12 @@ pub fn run(node: &mut SuiteNode, goal: Goal, o: Options, mut csv: Option<&mut Re
     let mut slowest: f64 = 1.0;
     // The timeout runs on the node's clock (under use_sim_time, /clock's), from the first cycle.
     let mut sent_at: Option<f64> = None;
-    let mut recorded_from: Option<f64> = None;
     node.run_at(1000.0, |tick| {
         let since_sent = tick.t - *sent_at.get_or_insert(tick.t);
         if let (Some(sub), Some(w)) = (&js_sub, csv.as_deref_mut()) {
             states.clear();
             take_all(sub, &mut states, 1000);
-            let now = tick.stamp.seconds();
-            w.joint_states(&states, now, *recorded_from.get_or_insert(now));
+            w.joint_states(&states, tick.stamp.seconds());
         }
         if accepted.is_none() {
             if let Ok(Some(resp)) = c.receive_goal_response(goal_req) {

@@ -136,7 +136,7 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
             q = by_joint_name(&names, &js.name, &js.position, "joint_states").ok().or(q.take());
         }
         if let Some(r) = record.as_deref_mut() {
-            r.joint_states(&states, tick.stamp.seconds(), tick.stamp.seconds() - (now - t0));
+            r.joint_states(&states, tick.stamp.seconds());
         }
         statuses.clear();
         take_all(&force_sub, &mut statuses, 1000);

@@ -63,7 +63,7 @@ pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Re
         states.clear();
         take_all(&js_sub, &mut states, 1000);
         if let Some(r) = record.as_deref_mut() {
-            r.joint_states(&states, tick.stamp.seconds(), tick.stamp.seconds() - t);
+            r.joint_states(&states, tick.stamp.seconds());
         }
         t < p.seconds + p.settle
     });

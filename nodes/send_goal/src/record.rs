@@ -22,6 +22,8 @@ pub struct Recorder<'a> {
     /// (tip link) frame.
     wrench_sub: Subscription<WrenchStamped>,
     wrench: Option<([f64; 6], bool)>,
+    /// The node's time of the first rows, where the recording's t starts.
+    origin: Option<f64>,
 }
 
 impl<'a> Recorder<'a> {
@@ -54,13 +56,15 @@ impl<'a> Recorder<'a> {
             ws: ManipulabilityWorkspace::new(model, task),
             wrench_sub,
             wrench: None,
+            origin: None,
         })
     }
 
-    /// One row per joint state, at its header stamp less `t0` (seconds on the node's clock:
-    /// under use_sim_time /clock's), or at `now` for a state stamped zero; with the newest
-    /// wrench from the wrist sensor (its frame_id the tip link or the base).
-    pub fn joint_states(&mut self, states: &[JointState], now: f64, t0: f64) {
+    /// One row per joint state, at its header stamp, or at `now` for a state stamped zero, less
+    /// the `now` of the first call (seconds on the node's clock: under use_sim_time /clock's);
+    /// with the newest wrench from the wrist sensor (its frame_id the tip link or the base).
+    pub fn joint_states(&mut self, states: &[JointState], now: f64) {
+        let t0 = *self.origin.get_or_insert(now);
         if let Some(w) = take_latest(&self.wrench_sub) {
             let (f, m) = (&w.wrench.force, &w.wrench.torque);
             let in_tool = w.header.frame_id.trim_start_matches('/') == self.model.tip_link;
