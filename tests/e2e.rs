@@ -277,15 +277,23 @@ fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
     }
 }
 
+/// The re-plan test's bounds: the reference's largest |Δv|/Δt over the 200 samples around the
+/// switch (m/s²) and the largest disagreement of |Δp|/Δt with the mean speed (m/s).
+/// Measured 0.429-0.431 m/s² and 1.19e-7 m/s (5 runs, docs/testing.md).
+const REPLAN_ACCELERATION_BOUND: f64 = 1.0;
+const REPLAN_SPEED_MISMATCH_BOUND: f64 = 5e-7;
+
 #[test]
 fn a_goal_during_motion_replans_smoothly() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let suite = Suite::start("replan", "config/planar3r.yaml", 68, &[]);
+    let mut suite = Suite::start_lockstep("replan", "config/planar3r.yaml", 68, &[]);
     // Listen to the reference stream with our own node.
     let domain = suite.domain;
-    // When the first goal's reference began streaming (its first sample's arrival).
-    let began: std::sync::Arc<std::sync::Mutex<Option<Instant>>> = Default::default();
+    // When the first goal's reference began streaming (its first sample's stamp, s).
+    let began: std::sync::Arc<std::sync::Mutex<Option<f64>>> = Default::default();
     let began2 = began.clone();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let stop2 = stop.clone();
     let listener = std::thread::spawn(move || {
         let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(domain)).unwrap();
         let mut node = ctx
@@ -302,11 +310,10 @@ fn a_goal_during_motion_replans_smoothly() {
             ros2_client::QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 1000 });
         let sub = node.create_subscription::<CartesianReference>(&topic, Some(qos)).unwrap();
         let mut samples = Vec::new();
-        let t = Instant::now();
-        while t.elapsed() < Duration::from_secs(9) {
+        while !stop2.load(std::sync::atomic::Ordering::SeqCst) {
             while let Ok(Some((m, _))) = sub.take() {
                 if m.goal_id != 0 {
-                    began2.lock().unwrap().get_or_insert_with(Instant::now);
+                    began2.lock().unwrap().get_or_insert(m.header.stamp.seconds());
                 }
                 samples.push(m);
             }
@@ -316,23 +323,24 @@ fn a_goal_during_motion_replans_smoothly() {
     });
     std::thread::sleep(Duration::from_millis(1500));
     let first = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3"]);
-    // Mid-motion of the first goal: 1.2 s after its reference began (the second send_goal
-    // needs a few tenths of a second to join), near the quintic's peak speed. A fixed wait from
-    // starting the first send_goal let both tools' start-up times decide, and a CI run switched
-    // at 0.095 m/s, near the end.
+    // Mid-motion of the first goal: 1.2 s of clock after its reference began (the second
+    // send_goal needs a few tenths of a second to join), near the quintic's peak speed.
     let t0 = Instant::now();
-    while began.lock().unwrap().is_none_or(|b| b.elapsed() < Duration::from_millis(1200))
-        && t0.elapsed() < Duration::from_secs(10)
-    {
+    while began.lock().unwrap().is_none() && t0.elapsed() < Duration::from_secs(20) {
         std::thread::sleep(Duration::from_millis(5));
     }
+    let start = began.lock().unwrap().expect("the first goal's reference");
+    suite.clock().wait_until(start + 1.2);
     let second = suite.send_goal(&["pose", "1.5", "0.6", "0", "--duration", "2"]);
     let first = first.join().unwrap();
     let first_out = String::from_utf8_lossy(&first.stdout).to_string();
     assert_eq!(first.status.code(), Some(1), "first goal should end aborted: {first_out}");
     assert!(first_out.contains("preempted by goal"), "{first_out}");
     assert_eq!(second.code, 0, "second goal should be reached: {second:?}");
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
     let samples = listener.join().unwrap();
+    let report = suite.finish_clock().expect("lockstep");
+    assert_eq!(report.servo_timeouts, 0, "{report:?}");
     let ids: Vec<u32> = samples.iter().map(|s| s.goal_id).collect();
     let switch = ids.windows(2).position(|w| w[0] != w[1] && w[0] != 0).expect("both goals streamed");
     let (a, b) = (&samples[switch], &samples[switch + 1]);
@@ -357,22 +365,19 @@ fn a_goal_during_motion_replans_smoothly() {
             + (w[0].twist.linear.y - w[1].twist.linear.y).powi(2))
         .sqrt();
         let dp = (frame_from_pose(&w[0].pose).unwrap().pos - frame_from_pose(&w[1].pose).unwrap().pos).norm();
-        worst = (
-            worst.0.max(dv / (dt + 5e-4)),
-            worst.1.max(dp / (speed(&w[0]).max(speed(&w[1])) * (dt + 5e-4)).max(1e-12)),
-        );
-        // The stamps are taken when each message is built, up to a fraction of a millisecond
-        // after the generator sampled its time: 0.5 ms of slack on every interval.
-        let span = dt + 5e-4;
-        assert!(dv <= 3.0 * span, "velocity jumped by {dv} m/s over {dt} s near the switch");
-        assert!(dp <= speed(&w[0]).max(speed(&w[1])) * span, "position jumped by {dp} m over {dt} s");
+        // On the lockstep clock each stamp is the time the generator sampled: the position
+        // advances by the mean speed over each interval.
+        let drift = (dp / dt - 0.5 * (speed(&w[0]) + speed(&w[1]))).abs();
+        worst = (worst.0.max(dv / dt), worst.1.max(drift));
     }
     println!(
-        "over {} samples around it: largest |Δv|/(Δt + 0.5 ms) {:.3} m/s² (bound 3.0), largest |Δp| / (v·(Δt + 0.5 ms)) {:.3} (bound 1)",
+        "over {} samples around it: largest |Δv|/Δt {:.3} m/s², largest ||Δp|/Δt - mean speed| {:.2e} m/s",
         hi - lo + 1,
         worst.0,
         worst.1
     );
+    assert!(worst.0 <= REPLAN_ACCELERATION_BOUND, "the velocity changed at {} m/s² near the switch", worst.0);
+    assert!(worst.1 <= REPLAN_SPEED_MISMATCH_BOUND, "position and speed disagree by {} m/s near the switch", worst.1);
 }
 
 #[test]
@@ -520,7 +525,7 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
     use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::RosMessage;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let suite = Suite::start("jog", "config/planar3r.yaml", 69, &[]);
+    let mut suite = Suite::start_lockstep("jog", "config/planar3r.yaml", 69, &[]);
     let (_c, mut node) = probe_node(suite.domain, "jog_probe");
     let qos = ros2_client::QosProfile::publisher_default();
     let t_cmd = node.create_topic(&ros2_client::Name::new("/", "cmd_vel").unwrap(), Twist::type_name(), &qos).unwrap();
@@ -540,18 +545,20 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
         }
         last.expect("joint_states")
     };
+    // Wall time for this probe's discovery; from here on the clock's.
     std::thread::sleep(Duration::from_millis(1500));
     let model = embedded("planar3r").unwrap();
     let mut kin = KinematicsData::new(&model);
     let q0 = latest(&sub).position;
     forward_kinematics(&model, &mut kin, &q0);
     let p0 = kin.tip.pos;
-    // 0.1 m/s along -x for 1 s at 50 Hz (teleop_twist_keyboard publishes at about that rate),
-    // measuring the tip's speed from the joint states halfway (v = J(q)·q̇).
+    // 0.1 m/s along -x, 50 commands 20 ms of clock apart (teleop_twist_keyboard publishes at
+    // about that rate), measuring the tip's speed from the joint states halfway (v = J(q)·q̇).
     let mut mid_speed = None;
+    let t0 = suite.clock().now();
     for k in 0..50 {
+        suite.clock().wait_until(t0 + 0.02 * k as f64);
         let _ = pb.publish(Twist { linear: Vector3 { x: -0.1, y: 0.0, z: 0.0 }, angular: Vector3::default() });
-        std::thread::sleep(Duration::from_millis(20));
         if k == 25 {
             let js = latest(&sub);
             manipulator_core::kinematics::fk_and_jacobian(&model, &mut kin, &js.position);
@@ -559,27 +566,33 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
             mid_speed = Some((v[0], v[1]));
         }
     }
-    let t_stop = Instant::now();
-    std::thread::sleep(Duration::from_millis(400)); // jog_timeout 0.1 s plus the servo settling
+    let t_stop = suite.clock().now();
+    suite.sleep_clock(0.4); // jog_timeout 0.1 s plus the servo settling
     let q1 = latest(&sub);
+    let waited = suite.clock().now() - t_stop;
+    let report = suite.finish_clock().expect("lockstep");
     forward_kinematics(&model, &mut kin, &q1.position);
     let moved = kin.tip.pos - p0;
     println!(
-        "jog: tip moved {:.4} m in x, {:.4} m in y; joint speeds {:.2e} rad/s {:.0} ms after the last command",
-        moved.x,
-        moved.y,
+        "jog: tip moved {:.3} mm in x, {:.4} mm in y; joint speeds {:.2e} rad/s {:.0} ms after the last command",
+        moved.x * 1e3,
+        moved.y * 1e3,
         q1.velocity.iter().fold(0.0f64, |a, v| a.max(v.abs())),
-        t_stop.elapsed().as_secs_f64() * 1e3
+        waited * 1e3
     );
-    // The twist acts from the first command to jog_timeout (0.1 s) after the last: 1.0–1.1 s of
-    // 0.1 m/s, and the 50 Hz sleeps run a little long; within 10 % of that.
-    assert!(moved.x < -0.09 && moved.x > -0.121, "tip should move 0.10–0.11 m in -x, moved {}", moved.x);
-    assert!(moved.y.abs() < 0.003, "and not in y ({})", moved.y);
+    assert_eq!(report.servo_timeouts, 0, "{report:?}");
+    // The twist acts from the first command to jog_timeout (0.1 s) after the last: 0.98 s +
+    // 0.1 s of 0.1 m/s, the ramps at both ends alike. Measured (5 runs, docs/testing.md):
+    // 107.903-108.103 mm (a command is taken within the step it was sent in or the next),
+    // 0.0091 mm in y, halfway 6e-6 m/s off the twist, at rest 1.0e-7-2.4e-6 rad/s.
+    let expected = -0.1 * (49.0 * 0.02 + 0.1);
+    assert!((moved.x - expected).abs() < 0.5e-3, "tip moved {} m in x, {expected} m expected", moved.x);
+    assert!(moved.y.abs() < 0.03e-3, "and not in y ({})", moved.y);
     let (vx, vy) = mid_speed.expect("a state halfway");
-    println!("jog: tip velocity halfway ({vx:.4}, {vy:.4}) m/s");
-    assert!((vx + 0.1).abs() < 0.01 && vy.abs() < 0.01, "the tip should move at 0.1 m/s along -x: ({vx}, {vy})");
+    println!("jog: tip velocity halfway ({vx:.6}, {vy:.6}) m/s");
+    assert!((vx + 0.1).abs() < 3e-5 && vy.abs() < 3e-5, "the tip should move at 0.1 m/s along -x: ({vx}, {vy})");
     assert!(
-        q1.velocity.iter().all(|v| v.abs() < 1e-3),
+        q1.velocity.iter().all(|v| v.abs() < 1e-5),
         "the arm must stop after the stale-command timeout: {:?}",
         q1.velocity
     );
@@ -588,26 +601,33 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
 /// The generator and the controller with `output`, and in place of a ros2_control stack a
 /// stand-in driver in this test: an ideal position (forward_position, joint_trajectory: the
 /// point's positions) or velocity interface (forward_velocity: integrated over the driver's own
-/// 1 ms steps) that publishes its joints on joint_states. The vp6242_line scenario's pose is
-/// sent; returns (the driver's final q, commands taken, the first command, send_goal's output).
+/// 1 ms steps) that publishes its joints on joint_states. Without a `pause`, on a lockstep
+/// clock whose 1 ms steps the driver takes in the servo's place (each step waits for the
+/// controller's command while commands come every step); with one, on the host's clock, the
+/// controller stopped for `pause` mid-line while the driver goes on with the last command. The
+/// vp6242_line scenario's pose is sent; returns (the driver's q at each of its steps, commands
+/// taken, the first command, send_goal's output).
 fn through_ros2_control(
     output: &str,
     domain: u16,
     task: &str,
     pause: Option<Duration>,
     velocity_scale: f64,
-) -> (Vec<f64>, usize, Option<Vec<f64>>, std::process::Output) {
+) -> (Vec<Vec<f64>>, usize, Option<Vec<f64>>, std::process::Output) {
     use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::std_msgs::Float64MultiArray;
     use manipulator_msgs::trajectory_msgs::JointTrajectory;
     use manipulator_msgs::RosMessage;
     let cfg = root().join("config/vp6242.yaml");
+    let clock = pause.is_none().then(|| std::sync::Arc::new(LockstepClock::start(domain)));
+    let sim_time = if clock.is_some() { "use_sim_time:=true" } else { "use_sim_time:=false" };
     let spawn = |name: &str, extra: &[&str]| {
         let log = std::fs::File::create(log_dir().join(format!("{output}-{name}.log"))).unwrap();
         std::process::Command::new(bin(name))
             .args(["--ros-args", "--params-file"])
             .arg(&cfg)
             .args(extra)
+            .args(["-p", sim_time])
             .env("ROS_DOMAIN_ID", domain.to_string())
             .stderr(log)
             .spawn()
@@ -619,6 +639,7 @@ fn through_ros2_control(
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let stop2 = stop.clone();
     let kind = output.to_string();
+    let driver_clock = clock.clone();
     let driver = std::thread::spawn(move || {
         let (_c, mut node) = probe_node(domain, "driver_stand_in");
         let qos = ros2_client::QosProfile::publisher_default();
@@ -633,40 +654,60 @@ fn through_ros2_control(
         let trajectory = node.create_subscription::<JointTrajectory>(&t_tr, None).unwrap();
         let names: Vec<String> = (1..=6).map(|i| format!("joint{i}")).collect();
         let mut q = vec![0.0, 0.3, 1.6, 0.0, 0.9, 0.0];
-        let (mut v, mut commands, mut first) = (vec![0.0; 6], 0usize, None);
-        let mut last = Instant::now();
+        let (mut v, mut commands, mut first, mut path) = (vec![0.0; 6], 0usize, None, Vec::new());
+        let (mut last, mut clock_last, mut streaming) = (Instant::now(), 0.0, false);
         while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
-            let mut take = |data: Vec<f64>| {
-                if data.len() == 6 {
-                    first.get_or_insert_with(|| data.clone());
-                    commands += 1;
-                    if kind == "forward_velocity" {
-                        v = data;
-                    } else {
-                        q = data;
+            let (mut taken, step_start) = (false, Instant::now());
+            // On the lockstep clock: the next step, and this step's command while they stream.
+            let now = driver_clock.as_ref().map(|c| {
+                c.wait_until(clock_last + 1e-3);
+                c.now()
+            });
+            loop {
+                let mut take = |data: Vec<f64>| {
+                    if data.len() == 6 {
+                        first.get_or_insert_with(|| data.clone());
+                        commands += 1;
+                        taken = true;
+                        if kind == "forward_velocity" {
+                            v = data;
+                        } else {
+                            q = data;
+                        }
+                    }
+                };
+                while let Ok(Some((m, _))) = forward.take() {
+                    take(m.data);
+                }
+                while let Ok(Some((m, _))) = trajectory.take() {
+                    if let Some(p) = m.points.into_iter().next() {
+                        take(p.positions);
                     }
                 }
-            };
-            while let Ok(Some((m, _))) = forward.take() {
-                take(m.data);
-            }
-            while let Ok(Some((m, _))) = trajectory.take() {
-                if let Some(p) = m.points.into_iter().next() {
-                    take(p.positions);
+                if now.is_none() || taken || !streaming || step_start.elapsed() >= LOCKSTEP_STREAM_WAIT {
+                    break;
                 }
+                std::thread::sleep(Duration::from_micros(50));
             }
-            let dt = last.elapsed().as_secs_f64();
+            streaming = taken;
+            let dt = match now {
+                Some(t) => t - std::mem::replace(&mut clock_last, t),
+                None => last.elapsed().as_secs_f64(),
+            };
             last = Instant::now();
-            q.iter_mut().zip(&v).for_each(|(q, v)| *q += velocity_scale * v * dt);
-            let _ = js.publish(JointState {
-                name: names.clone(),
-                position: q.clone(),
-                velocity: v.clone(),
-                ..Default::default()
-            });
-            std::thread::sleep(Duration::from_millis(1));
+            q.iter_mut().zip(&v).for_each(|(q, v)| *q += velocity_scale * v * dt.min(0.1));
+            path.push(q.clone());
+            let mut state =
+                JointState { name: names.clone(), position: q.clone(), velocity: v.clone(), ..Default::default() };
+            if let Some(t) = now {
+                state.header.stamp = suite_ros::clock::time_of_nanos((t * 1e9).round() as i64);
+            }
+            let _ = js.publish(state);
+            if now.is_none() {
+                std::thread::sleep(Duration::from_millis(1));
+            }
         }
-        (q, commands, first)
+        (path, commands, first)
     });
     std::thread::sleep(Duration::from_millis(2000));
     // A pause of the controller mid-line, while the driver goes on with the last command.
@@ -688,12 +729,20 @@ fn through_ros2_control(
         .args(goal)
         .args(["--quiet", "--ros-args", "--params-file"])
         .arg(&cfg)
+        .args(["-p", sim_time])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .output()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(200));
+    match &clock {
+        Some(c) => c.wait_until(c.now() + 0.2),
+        None => std::thread::sleep(Duration::from_millis(200)),
+    }
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
-    let (q, commands, first) = driver.join().unwrap();
+    let (path, commands, first) = driver.join().unwrap();
+    // The driver answers no more steps: the clock stops before it waits for one.
+    if let Some(report) = clock.and_then(std::sync::Arc::into_inner).map(|mut c| c.finish()) {
+        assert_eq!(report.servo_timeouts, 0, "{output}: {report:?}");
+    }
     if let Some(paused) = pauser.map(|p| p.join().unwrap()) {
         println!("{output}: the controller paused for {:.1} ms", paused.as_secs_f64() * 1e3);
         assert!(paused >= pause.unwrap(), "the pause was not injected");
@@ -702,33 +751,32 @@ fn through_ros2_control(
         unsafe { libc::kill(p.id() as i32, libc::SIGTERM) };
         let _ = p.wait();
     }
-    (q, commands, first, out)
+    (path, commands, first, out)
 }
 
 #[test]
 #[allow(clippy::approx_constant)] // the goal orientation as the fk tool printed it (6 digits)
 fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    // Final errors measured (3 runs): forward_position and joint_trajectory 1-2 µm and 2.9e-9 rad
-    // (the last command is the joints). forward_velocity 0-4 µm and up to 1.1e-7 rad, also
-    // beside two busy loops (without the position fed back, velocity_feedback_gain 0: 6-30 µm
-    // and up to 7.4e-6 rad: the driver integrates the speeds over its own steps, the
-    // controller q* over its own); with a drive keeping 97 % of the speed and the controller
-    // paused 60 ms, 20-21 µm and 7e-7 rad. The tool-axis task through forward_position too
-    // (issue 37 item 2): judged on the position and the tool axis, its roll left free; and the
-    // position-only task, judged on the position (1-2 µm).
-    // A velocity interface whose drive keeps 97 % of the commanded speed, paused 60 ms mid-line.
+    // Final errors measured on the lockstep clock (5 runs, docs/testing.md): 0.718-0.733 µm and
+    // 2.52-2.95e-9 rad for every output and task (forward_velocity's speeds integrated over the
+    // same 1 ms steps as the controller's q*, its position fed back). On the host's clock, a
+    // drive keeping 97 % of the speed and the controller paused 60 ms mid-line: 18.7-20.3 µm and
+    // 5.95-6.67e-7 rad. Off the straight line: 2.182 µm on the lockstep clock (the goal's six
+    // digits), 87 µm with the pause. The tool-axis task (issue 37 item 2) is judged on the position and the
+    // tool axis, its roll left free; the position-only task on the position.
     let pause = Some(Duration::from_millis(60));
     let outputs = [
-        ("forward_position", "pose", 70u16, None, 1.0, 0.01e-3, 2e-8),
-        ("forward_velocity", "pose", 146, None, 1.0, 0.01e-3, 5e-7),
-        ("forward_velocity", "pose", 149, pause, 0.97, 0.06e-3, 2e-6),
-        ("joint_trajectory", "pose", 147, None, 1.0, 0.01e-3, 2e-8),
-        ("forward_position", "tool_axis", 148, None, 1.0, 0.01e-3, 1e-8),
-        ("forward_position", "position", 153, None, 1.0, 0.01e-3, f64::INFINITY),
+        ("forward_position", "pose", 70u16, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
+        ("forward_velocity", "pose", 146, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
+        ("forward_velocity", "pose", 149, pause, 0.97, [0.06e-3, 2e-6, 0.3e-3]),
+        ("joint_trajectory", "pose", 147, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
+        ("forward_position", "tool_axis", 148, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
+        ("forward_position", "position", 153, None, 1.0, [3e-6, f64::INFINITY, 10e-6]),
     ];
-    for (output, task, domain, pause, scale, position_bound, orientation_bound) in outputs {
-        let (q, commands, first, out) = through_ros2_control(output, domain, task, pause, scale);
+    for (output, task, domain, pause, scale, [position_bound, orientation_bound, line_bound]) in outputs {
+        let (path, commands, first, out) = through_ros2_control(output, domain, task, pause, scale);
+        let q = path.last().expect("the driver's joints").clone();
         let stdout = String::from_utf8_lossy(&out.stdout);
         println!("{output}: {commands} commands taken; send_goal: {}", stdout.trim());
         assert_eq!(out.status.code(), Some(0), "goal not reached through the {output} output: {stdout}");
@@ -754,8 +802,25 @@ fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers
         } else {
             orientation_error(&goal.rot, &kin.tip.rot).norm()
         };
-        println!("{output}, task {task}: final error {:.3} mm, {eo:.2e} rad", ep * 1e3);
+        // On its line all the way (the driver's joints through the embedded model).
+        let start = {
+            forward_kinematics(&model, &mut kin, &path[0]);
+            kin.tip.pos
+        };
+        let d = goal.pos - start;
+        let off_line = path.iter().fold(0.0f64, |m, q| {
+            forward_kinematics(&model, &mut kin, q);
+            let p = kin.tip.pos - start;
+            m.max((p - d * (p.dot(&d) / d.norm_squared()).clamp(0.0, 1.0)).norm())
+        });
+        forward_kinematics(&model, &mut kin, &q);
+        println!(
+            "{output}, task {task}: final error {:.3} µm, {eo:.2e} rad; {:.3} µm off the line",
+            ep * 1e6,
+            off_line * 1e6
+        );
         assert!(ep < position_bound && eo < orientation_bound, "{output}, {task}: final error {ep} m, {eo} rad");
+        assert!(off_line < line_bound, "{output}, {task}: {off_line} m off the line");
         assert!(commands > 1400, "{output}: a 1.5 s goal at 1 kHz: {commands} commands");
     }
 }

@@ -93,6 +93,16 @@ impl Suite {
         self.clock.as_mut().map(LockstepClock::finish)
     }
 
+    /// The suite's lockstep clock; panics on a suite on the host's clock.
+    pub fn clock(&self) -> &LockstepClock {
+        self.clock.as_ref().expect("a suite started on the lockstep clock")
+    }
+
+    /// Waits `seconds` of the lockstep clock.
+    pub fn sleep_clock(&self, seconds: f64) {
+        self.clock().wait_until(self.clock().now() + seconds);
+    }
+
     /// As [`Self::start`], with some nodes inside network namespaces: (node, namespace).
     pub fn start_in(tag: &str, config: &str, domain: u16, extra: &[&str], netns: &[(&str, &str)]) -> Suite {
         Self::start_full(tag, config, domain, extra, netns, &[])
@@ -646,6 +656,8 @@ mod rerun_tests {
 /// missing cycles. What is left to chance is the order of the nodes within one step.
 pub struct LockstepClock {
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// The last time published (ns), for tests that act at clock times.
+    now_ns: std::sync::Arc<std::sync::atomic::AtomicI64>,
     thread: Option<std::thread::JoinHandle<LockstepReport>>,
 }
 
@@ -684,11 +696,30 @@ impl LockstepClock {
     }
 
     fn start_with(opts: ros2_client::ContextOptions) -> LockstepClock {
-        use std::sync::atomic::AtomicBool;
+        use std::sync::atomic::{AtomicBool, AtomicI64};
         let stop = std::sync::Arc::new(AtomicBool::new(false));
-        let s = stop.clone();
-        let thread = std::thread::spawn(move || lockstep(opts, &s));
-        LockstepClock { stop, thread: Some(thread) }
+        let now_ns = std::sync::Arc::new(AtomicI64::new((LOCKSTEP_START * 1e9) as i64));
+        let (s, n) = (stop.clone(), now_ns.clone());
+        let thread = std::thread::spawn(move || lockstep(opts, &s, &n));
+        LockstepClock { stop, now_ns, thread: Some(thread) }
+    }
+
+    /// The last time published (s).
+    pub fn now(&self) -> f64 {
+        self.now_ns.load(std::sync::atomic::Ordering::SeqCst) as f64 * 1e-9
+    }
+
+    /// Waits until the clock has published `t` (s); panics after `LOCKSTEP_SERVO_WAIT` per
+    /// millisecond of clock, when it has stopped.
+    pub fn wait_until(&self, t: f64) {
+        let (mut last, mut since) = (self.now(), Instant::now());
+        while self.now() < t - 1e-10 {
+            std::thread::sleep(Duration::from_micros(100));
+            if self.now() > last {
+                (last, since) = (self.now(), Instant::now());
+            }
+            assert!(since.elapsed() < LOCKSTEP_SERVO_WAIT * 2, "the lockstep clock stopped at {last} s, before {t} s");
+        }
     }
 
     /// Stops the clock; what it did.
@@ -718,7 +749,11 @@ fn ns_of(t: &manipulator_msgs::builtin_interfaces::Time) -> i64 {
     t.sec as i64 * 1_000_000_000 + t.nanosec as i64
 }
 
-fn lockstep(opts: ros2_client::ContextOptions, stop: &std::sync::atomic::AtomicBool) -> LockstepReport {
+fn lockstep(
+    opts: ros2_client::ContextOptions,
+    stop: &std::sync::atomic::AtomicBool,
+    now_ns: &std::sync::atomic::AtomicI64,
+) -> LockstepReport {
     use manipulator_msgs::builtin_interfaces::Time;
     use manipulator_msgs::manipulator_msgs::{CartesianReference, JointReference};
     use manipulator_msgs::sensor_msgs::JointState;
@@ -756,6 +791,7 @@ fn lockstep(opts: ros2_client::ContextOptions, stop: &std::sync::atomic::AtomicB
     while !stop.load(Ordering::SeqCst) && servo < t {
         t += period;
         let _ = clock.publish(suite_ros::clock::time_of_nanos(t));
+        now_ns.store(t, Ordering::SeqCst);
         std::thread::sleep(Duration::from_millis(5));
         newest_stamp(&states, |m| ns_of(&m.header.stamp), &mut servo);
     }
@@ -763,6 +799,7 @@ fn lockstep(opts: ros2_client::ContextOptions, stop: &std::sync::atomic::AtomicB
     while !stop.load(Ordering::SeqCst) {
         t += period;
         let _ = clock.publish(suite_ros::clock::time_of_nanos(t));
+        now_ns.store(t, Ordering::SeqCst);
         report.steps += 1;
         let active: Vec<bool> = streams.iter().map(|&s| s >= t - period).collect();
         let step_start = Instant::now();

@@ -410,6 +410,14 @@ impl TrajectoryGenerator {
                 .report(StatusCode::StaleInput, || format!("no controller_status for {} s", p.controller_timeout));
         }
         let status = self.status.due(now);
+        // A goal arriving mid-motion is planned from the running reference at this step's time,
+        // not the last step's: else the first sample repeats the last pose at full speed.
+        if !input.goals.is_empty() {
+            if let Some(mut a) = self.active.take() {
+                self.advance_time(&mut a, now);
+                self.active = Some(a);
+            }
+        }
         for goal in input.goals {
             let id = self.next_id;
             self.next_id = self.next_id.wrapping_add(1).max(1);
@@ -648,6 +656,9 @@ impl TrajectoryGenerator {
     /// toward 1 when it can), changing by at most `time_scale_rate`·dt per step.
     fn advance_time(&self, a: &mut Active, now: f64) {
         let dt = (now - a.last_step).max(0.0);
+        if dt == 0.0 {
+            return; // already advanced to now (a goal arrived this step): keep the rate
+        }
         a.last_step = now;
         let (sc, at) = self.controller_scale;
         let target = if now - at <= SCALE_TIMEOUT && sc < 1.0 - 1e-9 { a.scale * sc } else { 1.0 };
@@ -661,7 +672,7 @@ impl TrajectoryGenerator {
             ((target - a.scale) * (TIME_SCALE_GAIN * dt).min(1.0)).clamp(-step, step)
         };
         let next = (a.scale + change).clamp(0.0, 1.0);
-        a.scale_rate = if dt > 0.0 { (next - a.scale) / dt } else { 0.0 };
+        a.scale_rate = (next - a.scale) / dt;
         a.scale = next;
         a.tau += next * dt;
     }

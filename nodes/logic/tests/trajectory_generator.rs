@@ -263,10 +263,12 @@ fn a_new_goal_preempts_the_running_one_and_replans_from_its_reference_state() {
     let states: Vec<_> = out.answers.iter().map(|a| (a.id, a.state, a.reason.clone())).collect();
     assert_eq!(states[0], (1, GoalState::Aborted, "preempted by goal 2".to_string()));
     assert_eq!((states[1].0, states[1].1), (2, GoalState::Accepted));
-    // Re-planned from the running reference: position and velocity continue (no jump).
+    // Re-planned from the running reference at this step's time: position and velocity
+    // continue (the position advances by one step at the speed, not zero: no held sample).
     let Some((Reference::Joint { position, velocity, .. }, id)) = out.reference else { panic!("no reference") };
     assert_eq!(id, 2);
-    assert!((position[0] - q[0]).abs() < 2.0 * v_before.abs() * DT + 1e-9, "{} vs {}", position[0], q[0]);
+    let advance = position[0] - q[0];
+    assert!((advance - v_before * DT).abs() < 0.05 * v_before.abs() * DT, "advanced {advance}, v·Δt {}", v_before * DT);
     assert!((velocity[0] - v_before).abs() < 0.05 * v_before.abs(), "{} vs {v_before}", velocity[0]);
 }
 
