@@ -124,6 +124,28 @@ fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
     // Nothing in the nodes acted on it: no goal taken, no fake state believed.
     let gen = std::fs::read_to_string(log_dir().join("secure_intruder-trajectory_generator.log")).unwrap();
     assert!(!gen.contains("goal 1"), "the generator saw a goal:\n{gen}");
+    // The control run: the same peer beside the suite unsecured hears its streams and its goal
+    // is taken, so the checks above can fail.
+    let domain = 157;
+    let suite = Suite::start("unsecured_intruder", "config/planar3r.yaml", domain, &[]);
+    std::thread::sleep(Duration::from_millis(1000));
+    let out = Command::new(python())
+        .arg(root().join("tests/intruder_peer.py"))
+        .arg(domain.to_string())
+        .arg("2")
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    drop(suite);
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    println!("unsecured control run: {}", text.replace('\n', "; "));
+    let heard = |topic: &str| -> usize {
+        let line = text.lines().find(|l| l.starts_with(&format!("heard {topic} "))).unwrap_or("heard - 0");
+        line.rsplit(' ').next().unwrap().parse().unwrap()
+    };
+    assert!(heard("joint_states") > 500 && heard("manipulability") > 0, "unsecured, the peer heard: {text}");
+    let gen = std::fs::read_to_string(log_dir().join("unsecured_intruder-trajectory_generator.log")).unwrap();
+    assert!(gen.contains("goal 1"), "unsecured, the generator took no goal:\n{gen}");
 }
 
 /// The secured suite under tests/flood_peer.py's flood (issue 31): 105 000 of its own datagrams,
@@ -306,7 +328,10 @@ fn broken_keystores_stop_a_node_under_enforce_naming_the_file_and_warn_under_per
     std::fs::write(&p, signed.replace("rt/joint_states", "rt/joint_stateZ")).unwrap();
     let (code, err) = servo_start(&secure_env(&ks, "Enforce"), "secure_tampered");
     println!("tampered permissions: {code:?} {}", err.lines().find(|l| l.starts_with("error")).unwrap_or(""));
-    assert!(code == Some(2) && err.contains("permissions.p7s"), "{code:?} {err}");
+    assert!(
+        code == Some(2) && err.contains("permissions.p7s") && err.contains("hash in signature does not match"),
+        "{code:?} {err}"
+    );
     // The same under permissive: a warning naming the file, and the node runs without security.
     let (code, err) = servo_start(&secure_env(&ks, "Permissive"), "secure_tampered_permissive");
     println!("tampered, permissive: {code:?} {}", err.lines().find(|l| l.contains("WITHOUT")).unwrap_or(""));
@@ -318,7 +343,8 @@ fn broken_keystores_stop_a_node_under_enforce_naming_the_file_and_warn_under_per
     expire(&ks, &enclave);
     let (code, err) = servo_start(&secure_env(&ks, "Enforce"), "secure_expired");
     println!("expired certificate: {code:?} {}", err.lines().find(|l| l.starts_with("error")).unwrap_or(""));
-    assert!(code == Some(2) && err.contains("enclaves/joint_servo/cert.pem"), "{code:?} {err}");
+    let expired = err.contains("enclaves/joint_servo/cert.pem' expired at 2020-12-31");
+    assert!(code == Some(2) && expired, "{code:?} {err}");
     std::fs::write(&cert, &good).unwrap();
     // A tampered certificate: one letter of its subject changed, so the CA's signature no
     // longer matches (the file still parses; `openssl verify` says "certificate signature
