@@ -2,7 +2,7 @@
 # Participant churn (issue 17): the planar 3R suite, 30 warm-up goals, then N send_goal runs
 # (each a DDS participant that joins, sends a joint goal through the action, and leaves); prints
 # every node's resident memory after the warm-up and at the end, and fails when a node grew by
-# more than CHURN_MAX_GROWTH_KIB (default 1024). Not part of the test command (about 3 s a run).
+# more than CHURN_MAX_GROWTH_KIB (default 1024). tests/run.sh runs it with N=20 (about 2.5 min).
 # CHURN_RCLPY=K adds K rclpy (Fast DDS) participants after them, each subscribing to
 # /joint_states for 0.5 s and leaving, as `ros2 topic echo` does (the tests' Python environment).
 #   bash tests/churn.sh [N=80] [DOMAIN=76]

@@ -17,7 +17,7 @@ the other, so that half the arms reach the judge only over the link. FLEET_BEFOR
 measures one idle arm of that build and one of this build, by turns, twice (an A/B of the idle
 cost in one run). FLEET_BIN=DIR runs the fleet on another build's binaries (default
 target/release); FLEET_ARGS adds ROS arguments to every node (e.g. `--log-level rustdds:=info`).
-Not part of the default test run."""
+tests/run.sh runs three arms (FLEET_ARMS=3 FLEET_IDLE_S=5, about 15 s)."""
 import os, signal, subprocess, sys, time
 
 from cyclonedds.core import Policy, Qos

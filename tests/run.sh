@@ -7,8 +7,8 @@
 # vendored RustDDS fixes' unit tests, the
 # Cyclone DDS foreign-peer and fuzz tests, the secured Fast DDS peer (Debian libfastrtps-dev), the
 # rclpy (Jazzy, Fast DDS) peer test with msgs/ built
-# by rosidl (tests/msgs_env.sh), the sim-time and cold-start graph tests with rclpy, and the
-# colcon build test, and ends with one "N passed, N failed,
+# by rosidl (tests/msgs_env.sh), the sim-time and cold-start graph tests with rclpy, a short
+# participant churn and a three-arm fleet, and the colcon build test, and ends with one "N passed, N failed,
 # N reruns" line over all of them (a rerun: a real-time test repeated once because it failed
 # while its own probe saw a machine pause of at least 25 ms; each is listed before that line with
 # its first failure, and more than one rerun fails the command).
@@ -73,14 +73,21 @@ sim_rc=${PIPESTATUS[0]}
 # Ten cold starts of the suite together with a fresh rclpy participant: every node in its graph.
 timeout 300 python3 tests/graph_peer.py 2>&1 | tee -a "$log"
 graph_rc=${PIPESTATUS[0]}
+# Memory and the fleet (issue 32 item 9): 20 send_goal participants joining and leaving after
+# 30 warm-up goals (every node's growth at most 1 MiB), then three arms on one domain.
+CHURN_MAX_GROWTH_KIB=1024 timeout 600 bash tests/churn.sh 20 78 2>&1 | tee -a "$log"
+churn_rc=${PIPESTATUS[0]}
+FLEET_ARMS=3 FLEET_IDLE_S=5 timeout 300 python3 tests/fleet_peer.py 2>&1 | tee -a "$log"
+fleet_rc=${PIPESTATUS[0]}
 timeout 1800 bash tests/colcon_build.sh 2>&1 | tee -a "$log"
 colcon_rc=${PIPESTATUS[0]}
 sed 's/^/rerun: /' "$reruns"
 r=$(wc -l < "$reruns")
 awk -v r="$r" '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
      /^((foreign|fuzz|rclpy|graph|flood|fastdds|tool_axis)_peer|rclpy_sim_time|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
+     /^(churn|fleet): (PASS|FAIL) / { if ($2 == "PASS") p++; else f++ }
      END { printf "all: %d passed, %d failed, %d reruns\n", p, f, r; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
 rerun_rc=0
 [ "$r" -le 1 ] || { echo "error: $r reruns (at most one is allowed: a machine that paused more than once in a run hides defects)" >&2; rerun_rc=1; }
-[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$tool_axis_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$fastdds_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ] && [ "$rerun_rc" -eq 0 ]
+[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$tool_axis_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$fastdds_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$churn_rc" -eq 0 ] && [ "$fleet_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ] && [ "$rerun_rc" -eq 0 ]
