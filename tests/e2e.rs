@@ -16,51 +16,66 @@ use suite_tests::*;
 /// motions at the joint speed limit: on the host's clock a pause of the machine let the
 /// reference run ahead of the stopped loops, and the tests were rerun after one; on the
 /// lockstep clock a pause holds the clock instead.
-fn scenario(tag: &str, name: &str, domain: u16) -> (GoalRun, Recording) {
+///
+/// Returns send_goal's recording and the independent judge's ([`Judge`]: Cyclone DDS and
+/// Pinocchio), which also holds the samples at rest before and after the goal.
+fn scenario(tag: &str, name: &str, domain: u16) -> (GoalRun, Recording, Recording) {
     let mut suite = Suite::start_lockstep(tag, &format!("config/scenarios/{name}.yaml"), domain, &[]);
+    let robot = ["vp6242", "panda"].into_iter().find(|r| name.starts_with(r)).unwrap_or("planar3r");
+    let judge = Judge::start(tag, domain, robot);
     let csv = record_path(tag);
     let run = suite.send_goal(&["scenario", "--record", &csv]);
+    suite.sleep_clock(0.1);
+    let judged = judge.finish();
     let clock = suite.finish_clock().unwrap();
     assert_eq!(clock.servo_timeouts, 0, "{tag}: the servo fell silent on the lockstep clock: {clock:?}");
-    (run, Recording::read(std::path::Path::new(&csv)))
+    (run, Recording::read(std::path::Path::new(&csv)), judged)
 }
 
 #[test]
 fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let (on, rec_on) = scenario("obstacle_nullspace", "seed_obstacle_nullspace", 61);
+    let (on, rec_on, judged_on) = scenario("obstacle_nullspace", "seed_obstacle_nullspace", 61);
     assert_eq!(on.code, 0, "goal not reached: {on:?}");
-    let (off, rec_off) = scenario("obstacle_minnorm", "seed_obstacle_minnorm", 62);
+    let (off, rec_off, judged_off) = scenario("obstacle_minnorm", "seed_obstacle_minnorm", 62);
     assert_eq!(off.code, 0, "goal not reached: {off:?}");
-    let (c_on, c_off) = (colliding_samples(&rec_on), colliding_samples(&rec_off));
+    let (c_on, c_off) = (colliding_samples(&judged_on), colliding_samples(&judged_off));
     println!(
         "samples with a link inside the obstacle: null space {c_on} of {}, minimum norm {c_off} of {}",
-        rec_on.rows.len(),
-        rec_off.rows.len()
+        judged_on.rows.len(),
+        judged_off.rows.len()
     );
     assert_eq!(c_on, 0, "a link entered the obstacle with the null-space task");
     assert!(c_off > 100, "the minimum-norm run should cross the obstacle ({c_off} samples)");
-    for (what, run, rec) in [("null space", &on, &rec_on), ("minimum norm", &off, &rec_off)] {
-        let last = rec.rows.last().unwrap();
-        let (x, y) = (last[rec.col("tip_x")], last[rec.col("tip_y")]);
+    for (what, run, rec, judged) in
+        [("null space", &on, &rec_on, &judged_on), ("minimum norm", &off, &rec_off, &judged_off)]
+    {
+        // Judged from the independent recording (Cyclone DDS, Pinocchio), which ends 0.1 s of
+        // clock after the answer: 0.0435–0.0673 mm (null space) and 0.0182–0.0259 mm (minimum
+        // norm) in 5 runs, 2 beside two busy loops (docs/testing.md).
+        let last = judged.rows.last().unwrap();
+        let (x, y) = (last[judged.col("tip_x")], last[judged.col("tip_y")]);
         let end = (x - 1.685086).hypot(y);
         println!("{what}: final tip {:.4} mm from the goal", end * 1e3);
-        // At the answer (the recording ends there), tighter than the generator's 1 mm; on the
-        // lockstep clock (docs/testing.md, 5 runs, 3 beside two busy loops) 0.091–0.113 mm
-        // (null space) and 0.042–0.180 mm (minimum norm).
-        assert!(end < 0.4e-3, "{what}: final tip ({x}, {y}), {:.3} mm from the goal (bound 0.4 mm)", end * 1e3);
+        let bound = if what == "null space" { 0.2e-3 } else { 0.1e-3 };
+        assert!(end < bound, "{what}: final tip ({x}, {y}), {:.3} mm from the goal", end * 1e3);
         // The seed's line x = 1.6851 at every measured sample, in the same runs: 1.01–1.24 mm
         // (null space: the posture task pulls the elbow while the tip runs at full speed) and
         // 0.28 mm (minimum norm). The bound of 2 mm for the first, 0.6 mm for the second.
         let bound = if what == "null space" { 2e-3 } else { 0.6e-3 };
-        let off_line = rec.rows.iter().map(|r| (r[rec.col("tip_x")] - 1.685086).abs()).fold(0.0, f64::max);
+        let off_line =
+            |r: &Recording| r.rows.iter().map(|row| (row[r.col("tip_x")] - 1.685086).abs()).fold(0.0, f64::max);
+        let (off_line, core_off_line) = (off_line(judged), off_line(rec));
         let (speed, past) = joint_limits_kept("planar3r", rec);
         println!(
-            "{what}: {} | tip within {:.2} mm of the line, fastest joint at {speed:.3} of its URDF speed, {past:.1e} past a position limit",
+            "{what}: {} | tip within {:.3} mm of the line ({:.3} mm from send_goal's record), fastest joint at {speed:.3} of its URDF speed, {past:.1e} past a position limit",
             run.stdout.trim(),
-            off_line * 1e3
+            off_line * 1e3,
+            core_off_line * 1e3
         );
         assert!(off_line < bound, "{what}: the tip left the line by {:.2} mm", off_line * 1e3);
+        // The core's kinematics (send_goal's record) and Pinocchio's agree.
+        assert!((off_line - core_off_line).abs() < 1e-6, "{what}: judges disagree: {off_line} m, {core_off_line} m");
         // The reference keeps 97 % of the URDF speed; the servo's overshoot stays inside it
         // (measured at most 0.99); 1 % over is the bound.
         assert!(speed <= 1.01, "{what}: a joint at {speed:.3} of its URDF speed limit");
@@ -71,13 +86,13 @@ fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
 #[test]
 fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let (on, rec_on) = scenario("singularity_manipulability", "seed_singularity_manipulability", 63);
+    let (on, rec_on, judged_on) = scenario("singularity_manipulability", "seed_singularity_manipulability", 63);
     assert_eq!(on.code, 0, "{on:?}");
-    let (off, rec_off) = scenario("singularity_minnorm", "seed_singularity_minnorm", 64);
+    let (off, rec_off, judged_off) = scenario("singularity_minnorm", "seed_singularity_minnorm", 64);
     assert_eq!(off.code, 0, "{off:?}");
     let min_sin =
         |r: &Recording| r.rows.iter().map(|row| row[r.col("q_joint2")].sin().abs()).fold(f64::INFINITY, f64::min);
-    let (s_on, s_off) = (min_sin(&rec_on), min_sin(&rec_off));
+    let (s_on, s_off) = (min_sin(&judged_on), min_sin(&judged_off));
     println!("min |sin q2|: manipulability gradient {s_on:.4}, minimum norm {s_off:.5}");
     assert!(s_on > 0.15, "Kp = 20 should stay off the fold (min |sin q2| = {s_on})");
     assert!(s_off < 0.02, "Kp = 0 should fold through q2 = 180° (min |sin q2| = {s_off})");
@@ -85,15 +100,20 @@ fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
     // the lockstep clock 0.07–0.08 mm (gradient) and 0.02–0.04 mm (minimum norm) in 5 runs, 3
     // beside two busy loops (2.3 mm beside a build on the host's clock); bound 0.3 mm.
     let goal = nalgebra::Vector3::new(0.284808, -0.1, 0.0);
-    for (what, run, rec) in [("gradient", &on, &rec_on), ("minimum norm", &off, &rec_off)] {
-        let dev = line_deviation(rec, &goal);
+    for (what, run, rec, judged) in
+        [("gradient", &on, &rec_on, &judged_on), ("minimum norm", &off, &rec_off, &judged_off)]
+    {
+        let dev = line_deviation(judged, &goal);
         let (speed, past) = joint_limits_kept("planar3r", rec);
         println!(
-            "{what}: {} | tip within {:.2} mm of the line, fastest joint at {speed:.3} of its URDF speed",
+            "{what}: {} | tip within {:.3} mm of the line ({:.3} mm from send_goal's record), fastest joint at {speed:.3} of its URDF speed",
             run.stdout.trim(),
-            dev * 1e3
+            dev * 1e3,
+            line_deviation(rec, &goal) * 1e3
         );
         assert!(dev < 0.3e-3, "{what}: the tip left the line by {:.3} mm", dev * 1e3);
+        let core_dev = line_deviation(rec, &goal);
+        assert!((dev - core_dev).abs() < 1e-6, "{what}: judges disagree: {dev} m, {core_dev} m");
         assert!(speed <= 1.01, "{what}: a joint at {speed:.3} of its URDF speed limit");
         assert!(past <= 0.0, "{what}: a joint {past} past its position limit");
     }
@@ -122,9 +142,9 @@ fn seed_examples_run_with_the_seeds_own_law_through_the_suite() {
     // Seed 000's examples with its own law (open loop, its cubic, its gains): the outcomes of the
     // library run (`seed_examples --as-printed`), now judged from the measured joints.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let (rad, rec_rad) = scenario("as_printed_radians", "seed_obstacle_as_printed_radians", 150);
-    let (deg, rec_deg) = scenario("as_printed_degrees", "seed_obstacle_as_printed_degrees", 151);
-    let (sing, rec_sing) = scenario("as_printed_singularity", "seed_singularity_as_printed", 152);
+    let (rad, rec_rad, _) = scenario("as_printed_radians", "seed_obstacle_as_printed_radians", 150);
+    let (deg, rec_deg, _) = scenario("as_printed_degrees", "seed_obstacle_as_printed_degrees", 151);
+    let (sing, rec_sing, _) = scenario("as_printed_singularity", "seed_singularity_as_printed", 152);
     for run in [&rad, &deg, &sing] {
         assert_eq!(run.code, 0, "goal not reached: {run:?}");
     }
@@ -202,6 +222,17 @@ fn final_pose_error(robot: &str, rec: &Recording, goal: &Frame) -> (f64, f64) {
     ((kin.tip.pos - goal.pos).norm(), orientation_error(&goal.rot, &kin.tip.rot).norm())
 }
 
+/// The last sample's position and orientation error (m, rad) from `goal`, both from the judge's
+/// columns (Pinocchio's tip), the angle of the rotation between them by nalgebra.
+fn judged_pose_error(judged: &Recording, goal: &Frame) -> (f64, f64) {
+    let last = judged.rows.last().unwrap();
+    let c = |n: &str| last[judged.col(n)];
+    let q = nalgebra::Quaternion::new(c("tip_qw"), c("tip_qx"), c("tip_qy"), c("tip_qz"));
+    let r = nalgebra::UnitQuaternion::from_quaternion(q).to_rotation_matrix();
+    let goal_rot = nalgebra::Rotation3::from_matrix(&goal.rot);
+    ((judged.tip(last) - goal.pos).norm(), (goal_rot.inverse() * r).angle())
+}
+
 fn rpy(r: f64, p: f64, y: f64) -> nalgebra::Matrix3<f64> {
     nalgebra::Rotation3::from_euler_angles(r, p, y).into_inner()
 }
@@ -214,26 +245,36 @@ fn spatial_arms_reach_their_cartesian_goals() {
         ("vp6242", "vp6242_line", 65u16, [0.308478, -0.1, 0.367747], rpy(3.141593, 0.341593, 3.141593)),
         ("panda", "panda_line", 66, [0.306891, 0.15, 0.690282], rpy(-3.141593, 0.0, -0.785398)),
     ] {
-        let (run, rec) = scenario(name, name, domain);
+        let (run, rec, judged) = scenario(name, name, domain);
         assert_eq!(run.code, 0, "{name}: {run:?}");
         let goal = Frame { rot: ori, pos: nalgebra::Vector3::new(pos[0], pos[1], pos[2]) };
-        let (ep, eo) = final_pose_error(robot, &rec, &goal);
-        println!("{name}: final error {ep:.6} m, {eo:.6} rad");
-        // At the answer, tighter than the generator's 1 mm and 0.01 rad: on the lockstep clock
-        // 0.014–0.060 mm and 1.3e-5–2.7e-5 rad in 5 runs of each arm.
-        assert!(ep < 0.15e-3 && eo < 1e-4, "{name}: final error {ep} m, {eo} rad (bounds 0.15 mm, 1e-4 rad)");
+        let (ep_answer, eo_answer) = final_pose_error(robot, &rec, &goal);
+        let (ep, eo) = judged_pose_error(&judged, &goal);
+        println!(
+            "{name}: final error {:.4} mm, {eo:.2e} rad 0.1 s after the answer (at the answer, send_goal's record: {:.4} mm, {eo_answer:.2e} rad)",
+            ep * 1e3,
+            ep_answer * 1e3
+        );
+        // Judged from the independent recording 0.1 s of clock after the answer, far tighter
+        // than the generator's 1 mm and 0.01 rad: 6–10 µm (VP6242) and 9–18 µm (Panda) in 5 runs,
+        // 2 beside two busy loops; 0.66e-6 and 1.13e-6 rad (mostly the goal's six digits).
+        let bound = if robot == "vp6242" { 0.03e-3 } else { 0.06e-3 };
+        assert!(ep < bound && eo < 5e-6, "{name}: final error {ep} m, {eo} rad (bounds {bound} m, 5e-6 rad)");
         // Straight line in a third of the time these scenarios had (0.667 s for 11 and 18 cm):
         // every measured tip position near the segment start–goal: on the lockstep clock
         // 0.022–0.045 mm (VP6242) and 0.042–0.079 mm (Panda) in the same runs (0.71 mm beside a
         // build on the host's clock); bound 0.3 mm.
-        let worst = line_deviation(&rec, &goal.pos);
+        let worst = line_deviation(&judged, &goal.pos);
         let (speed, past) = joint_limits_kept(robot, &rec);
         println!(
-            "{name}: {} | largest distance from the straight line {:.3} mm, fastest joint at {speed:.3} of its URDF speed",
+            "{name}: {} | largest distance from the straight line {:.3} mm ({:.3} mm from send_goal's record), fastest joint at {speed:.3} of its URDF speed",
             run.stdout.trim(),
-            worst * 1e3
+            worst * 1e3,
+            line_deviation(&rec, &goal.pos) * 1e3
         );
         assert!(worst < 0.3e-3, "{name}: tip left the line by {:.3} mm", worst * 1e3);
+        let core_worst = line_deviation(&rec, &goal.pos);
+        assert!((worst - core_worst).abs() < 1e-6, "{name}: judges disagree: {worst} m, {core_worst} m");
         assert!(speed <= 1.01, "{name}: a joint at {speed:.3} of its URDF speed limit");
         assert!(past <= 0.0, "{name}: a joint {past} past its position limit");
         assert!(run.stdout.contains(" after "), "{name}: no arrival time in {:?}", run.stdout);

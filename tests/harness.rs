@@ -324,6 +324,49 @@ impl Recording {
     }
 }
 
+/// The independent judge of a run (tests/judge_peer.py, issue 32 item 3): /joint_states
+/// recorded through Cyclone DDS, every sample's tip computed by Pinocchio from the robot's URDF;
+/// neither RustDDS nor manipulator_core takes part.
+pub struct Judge {
+    child: Child,
+    out: PathBuf,
+}
+
+impl Judge {
+    /// Starts recording `robot`'s joint_states on `domain`; returns once the first arrived.
+    pub fn start(tag: &str, domain: u16, robot: &str) -> Judge {
+        use std::io::BufRead;
+        let frame = match robot {
+            "vp6242" => "tool0",
+            "panda" => "panda_link8",
+            _ => "tool",
+        };
+        let out = log_dir().join(format!("{tag}-judge.csv"));
+        let mut child = Command::new(python())
+            .arg(root().join("tests/judge_peer.py"))
+            .arg(domain.to_string())
+            .arg(root().join(format!("robots/{robot}.urdf")))
+            .arg(frame)
+            .arg(&out)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("python3 tests/judge_peer.py");
+        let mut line = String::new();
+        let _ = std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut line);
+        assert!(line.contains("recording"), "{tag}: the judge did not start recording: {line:?}");
+        Judge { child, out }
+    }
+
+    /// Stops recording; what the judge recorded, with its tips.
+    pub fn finish(mut self) -> Recording {
+        drop(self.child.stdin.take());
+        let status = self.child.wait().unwrap();
+        assert!(status.success(), "tests/judge_peer.py: {status}");
+        Recording::read(&self.out)
+    }
+}
+
 /// (time since the recorder started, q, q̇) of every /joint_states sample.
 pub type Samples = std::sync::Arc<Mutex<Vec<(f64, Vec<f64>, Vec<f64>)>>>;
 
