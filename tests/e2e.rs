@@ -588,32 +588,29 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
     };
     // Wall time for this probe's discovery; from here on the clock's.
     std::thread::sleep(Duration::from_millis(1500));
-    let model = embedded("planar3r").unwrap();
-    let mut kin = KinematicsData::new(&model);
-    let q0 = latest(&sub).position;
-    forward_kinematics(&model, &mut kin, &q0);
-    let p0 = kin.tip.pos;
+    // Judged from the independent recording (Cyclone DDS, Pinocchio's tips).
+    let judge = Judge::start("jog", suite.domain, "planar3r");
     // 0.1 m/s along -x, 50 commands 20 ms of clock apart (teleop_twist_keyboard publishes at
-    // about that rate), measuring the tip's speed from the joint states halfway (v = J(q)·q̇).
-    let mut mid_speed = None;
+    // about that rate).
     let t0 = suite.clock().now();
     for k in 0..50 {
         suite.clock().wait_until(t0 + 0.02 * k as f64);
         let _ = pb.publish(Twist { linear: Vector3 { x: -0.1, y: 0.0, z: 0.0 }, angular: Vector3::default() });
-        if k == 25 {
-            let js = latest(&sub);
-            manipulator_core::kinematics::fk_and_jacobian(&model, &mut kin, &js.position);
-            let v: Vec<f64> = (0..2).map(|r| (0..3).map(|c| kin.jacobian[(r, c)] * js.velocity[c]).sum()).collect();
-            mid_speed = Some((v[0], v[1]));
-        }
     }
     let t_stop = suite.clock().now();
     suite.sleep_clock(0.4); // jog_timeout 0.1 s plus the servo settling
     let q1 = latest(&sub);
     let waited = suite.clock().now() - t_stop;
+    let judged = judge.finish();
     let report = suite.finish_clock().expect("lockstep");
-    forward_kinematics(&model, &mut kin, &q1.position);
-    let moved = kin.tip.pos - p0;
+    let moved = judged.tip(judged.rows.last().unwrap()) - judged.tip(&judged.rows[0]);
+    // The tip's velocity halfway, over the 10 ms around t0 + 0.5 s.
+    let at = |t: f64| {
+        let row = judged.rows.iter().find(|r| r[judged.col("stamp")] >= t - 1e-6).expect("a sample at that time");
+        (judged.tip(row), row[judged.col("stamp")])
+    };
+    let ((pa, ta), (pb_, tb)) = (at(t0 + 0.495), at(t0 + 0.505));
+    let (vx, vy) = ((pb_.x - pa.x) / (tb - ta), (pb_.y - pa.y) / (tb - ta));
     println!(
         "jog: tip moved {:.3} mm in x, {:.4} mm in y; joint speeds {:.2e} rad/s {:.0} ms after the last command",
         moved.x * 1e3,
@@ -629,7 +626,6 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
     let expected = -0.1 * (49.0 * 0.02 + 0.1);
     assert!((moved.x - expected).abs() < 0.5e-3, "tip moved {} m in x, {expected} m expected", moved.x);
     assert!(moved.y.abs() < 0.03e-3, "and not in y ({})", moved.y);
-    let (vx, vy) = mid_speed.expect("a state halfway");
     println!("jog: tip velocity halfway ({vx:.6}, {vy:.6}) m/s");
     assert!((vx + 0.1).abs() < 3e-5 && vy.abs() < 3e-5, "the tip should move at 0.1 m/s along -x: ({vx}, {vy})");
     assert!(
@@ -1127,7 +1123,7 @@ fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     // lockstep clock (5 runs, 3 beside two busy loops): q2 past its limit by 0.29-0.31 mrad
     // (3.7 mrad when q* braked at the motors' full acceleration), the tip 0.153-0.164 mm off its
     // line (0.30 once on the host's clock, 0.647 once in CI), 0.6-1.4 µm from the goal at the
-    // end; 4 joint-limit statuses.
+    // answer; 4 joint-limit statuses. Judged from the independent recording (Cyclone DDS).
     use manipulator_msgs::manipulator_msgs::NodeStatus;
     use std::sync::atomic::{AtomicBool, Ordering};
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
@@ -1137,6 +1133,7 @@ fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     let mut suite = Suite::start_lockstep("joint_limit", config, domain, &[]);
     let stop = std::sync::Arc::new(AtomicBool::new(false));
     let (_, codes, h) = recorder(domain, "controller_status", None, stop.clone());
+    let judge = Judge::start("joint_limit", domain, "planar3r_limited");
     let (csv, csv_far) = (record_path("joint_limit"), record_path("joint_limit_far"));
     let goal = (-1.587, -0.435);
     let run = suite.send_goal(&["pose", "-1.587", "-0.435", "0", "--record", &csv]);
@@ -1144,14 +1141,16 @@ fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     // (25-123 nrad during the next send_goal, right after it): a second first.
     std::thread::sleep(std::time::Duration::from_secs(1));
     let far = suite.send_goal(&["pose", "-2.2", "-0.3", "0", "--record", &csv_far]);
+    let judged = judge.finish();
     stop.store(true, Ordering::SeqCst);
     let _ = h.join();
     let clock = suite.finish_clock().unwrap();
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     assert_eq!(run.code, 0, "{run:?}");
-    let rec = Recording::read(std::path::Path::new(&csv));
-    let cols: Vec<usize> = (1..=3).map(|j| rec.col(&format!("q_joint{j}"))).collect();
-    let q: Vec<Vec<f64>> = rec.rows.iter().map(|r| cols.iter().map(|&c| r[c]).collect()).collect();
+    // Judged from the independent recording (Cyclone DDS) through both goals, with the test's
+    // own kinematics of the planar 3R.
+    let cols: Vec<usize> = (1..=3).map(|j| judged.col(&format!("q_joint{j}"))).collect();
+    let q: Vec<Vec<f64>> = judged.rows.iter().map(|r| cols.iter().map(|&c| r[c]).collect()).collect();
     let past = q
         .iter()
         .flat_map(|q| q.iter().zip(&limits).map(|(v, (lo, hi))| (v - hi).max(lo - v)))
@@ -1169,7 +1168,7 @@ fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     let codes = codes.lock().unwrap();
     let at_limit = codes.iter().filter(|c| c.1 == NodeStatus::JOINT_LIMIT).count();
     println!(
-        "{} | largest q2 {:.5} rad: {:.3} mrad past its limit; tip {:.3} mm off its line, {:.4} mm from the goal at the end; {at_limit} joint-limit statuses",
+        "{} | largest q2 {:.5} rad: {:.3} mrad past its limit; tip {:.3} mm off its line, {:.5} mm from the goal at the end; {at_limit} joint-limit statuses",
         run.stdout.trim(),
         q.iter().map(|q| q[1]).fold(f64::NEG_INFINITY, f64::max),
         past * 1e3,
@@ -1180,15 +1179,17 @@ fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     assert!(past < 1e-3, "a joint {:.3} mrad past its limit", past * 1e3);
     assert!(at_limit > 0, "controller_status never said joint limit: {:?}", &codes[..codes.len().min(20)]);
     assert!(off_line < 0.5e-3, "the tip left its line by {:.3} mm", off_line * 1e3);
-    assert!(end_error < 1e-5, "the tip ended {:.4} mm from the goal", end_error * 1e3);
+    // 1.5 s of clock after the answer: 0.29-0.39 µm (4 runs).
+    assert!(end_error < 1.5e-6, "the tip ended {:.5} mm from the goal", end_error * 1e3);
 
     // A goal no configuration inside the limits reaches: refused with the reason, nothing moves.
     assert_eq!(far.code, 1, "{far:?}");
     assert!(far.stdout.contains("not reachable with every joint inside its limits"), "{far:?}");
     let rec_far = Recording::read(std::path::Path::new(&csv_far));
+    let far_cols: Vec<usize> = (1..=3).map(|j| rec_far.col(&format!("q_joint{j}"))).collect();
     let first = &rec_far.rows[0];
     let moved =
-        rec_far.rows.iter().flat_map(|r| cols.iter().map(move |&c| (r[c] - first[c]).abs())).fold(0.0, f64::max);
+        rec_far.rows.iter().flat_map(|r| far_cols.iter().map(move |&c| (r[c] - first[c]).abs())).fold(0.0, f64::max);
     println!("{} | moved {moved:.2e} rad", far.stdout.trim());
     // Measured 0 a second after the first goal (the CSV's resolution is 1 nrad).
     assert!(moved < 1e-8, "the refused goal moved a joint by {moved} rad");
