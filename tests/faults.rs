@@ -375,7 +375,8 @@ fn drive_through(
 ) -> (f64, f64, f64, Vec<u8>, GoalRun) {
     let robot = if config.contains("vp6242") { "vp6242" } else { "planar3r" };
     let model = embedded(robot).unwrap();
-    let suite = Suite::start(tag, config, domain, extra);
+    // On the lockstep clock: no machine pause is part of this test.
+    let mut suite = Suite::start_lockstep(tag, config, domain, extra);
     let stop = Arc::new(AtomicBool::new(false));
     let (_, codes, rec) = recorder(domain, "controller_status", None, stop.clone());
     std::thread::sleep(Duration::from_millis(1000));
@@ -384,9 +385,11 @@ fn drive_through(
     let csv_s = csv.display().to_string();
     args.extend(["--record", &csv_s]);
     let run = suite.send_goal_with(&args, extra);
-    std::thread::sleep(Duration::from_millis(300));
+    suite.sleep_clock(0.3);
     stop.store(true, Ordering::SeqCst);
     rec.join().unwrap();
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(clock.servo_timeouts, 0, "{tag}: {clock:?}");
     let r = Recording::read(&csv);
     let speed_ratio = r
         .rows
@@ -416,7 +419,9 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
     // Each case must reach the region the regularisation treats as singular (w below the
     // config's regularisation.w0), or it drove through nothing: measured min w 3.1e-6, 3.4e-4
     // and 0.028 against w0 = 0.002, 0.002 and 0.05.
-    type Case<'a> = (&'a str, &'a str, u16, Vec<&'a str>, Vec<&'a str>, f64);
+    // Off the straight line on the lockstep clock (5 runs, 2 beside two busy loops): 0.0017,
+    // 0.0458-0.0463 and 0.0317-0.0324 mm; the last figure of each case is its bound (m).
+    type Case<'a> = (&'a str, &'a str, u16, Vec<&'a str>, Vec<&'a str>, f64, f64);
     let cases: [Case; 3] = [
         (
             "sing_wrist",
@@ -425,6 +430,7 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
             vec!["-p", "initial_positions:=[0.0, 0.3, 1.6, 0.0, 0.3, 0.0]"],
             vec!["pose", "0.354999", "0.0", "0.481658", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"],
             0.002,
+            0.008e-3,
         ),
         (
             "sing_elbow",
@@ -433,6 +439,7 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
             vec!["-p", "initial_positions:=[0.0, 0.3, 1.0, 0.0, 0.9, 0.0]"],
             vec!["pose", "0.209952", "0.0", "0.687510", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"],
             0.002,
+            0.15e-3,
         ),
         (
             "sing_stretch",
@@ -441,17 +448,17 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
             vec![],
             vec!["pose", "2.285281", "0.258436", "0", "--duration", "3"],
             0.05,
+            0.1e-3,
         ),
     ];
-    for (tag, config, domain, extra, goal, w0) in cases {
+    for (tag, config, domain, extra, goal, w0, line_bound) in cases {
         let (speed, line, w_min, codes, run) = drive_through(tag, config, domain, &extra, &goal);
         let near = codes.iter().filter(|&&c| c == NodeStatus::NEAR_SINGULARITY).count();
-        println!("{tag}: outcome {}, min w {w_min:.2e}, peak |q̇|/limit {speed:.3}, tip off the line by at most {:.3} mm, {near} of {} controller_status messages near singularity", run.stdout.trim(), line * 1e3, codes.len());
+        println!("{tag}: outcome {}, min w {w_min:.2e}, peak |q̇|/limit {speed:.3}, tip off the line by at most {:.4} mm, {near} of {} controller_status messages near singularity", run.stdout.trim(), line * 1e3, codes.len());
         assert!(speed <= 1.01, "{tag}: a joint exceeded its velocity limit ({speed:.3} of it)");
         assert!(near > 0, "{tag}: controller_status never reported the singularity: {codes:?}");
         assert!(w_min < w0, "{tag}: min w {w_min:.2e} never went below w0 = {w0}: no singular region was crossed");
-        // Measured 0.002, 0.047 and 0.032 mm (docs/testing.md); 0.25 mm is about five times the largest.
-        assert!(line < 0.25e-3, "{tag}: tip {:.3} mm off the line (bound 0.25 mm)", line * 1e3);
+        assert!(line < line_bound, "{tag}: tip {:.4} mm off the line (bound {line_bound} m)", line * 1e3);
         assert_eq!(run.code, 0, "{tag}: the goal must be reached, not aborted: {run:?}");
     }
 }
