@@ -305,17 +305,18 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 96;
     let config = "config/scenarios/seed_stiffness_wall.yaml";
-    let suite = Suite::start("stiffness_wall", config, domain, &[]);
+    let mut suite = Suite::start_lockstep("stiffness_wall", config, domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
     let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
     let (commands, h_cmd) = command_recorder(domain, None, stop.clone());
     let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
     std::thread::sleep(Duration::from_millis(1000));
     let run = suite.send_goal(&["scenario"]);
-    std::thread::sleep(Duration::from_millis(2500));
+    suite.sleep_clock(2.5);
     stop.store(true, Ordering::SeqCst);
     let _ = (h_states.join(), h_cmd.join(), h_w.join());
-    drop(suite);
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     println!("send_goal scenario: {}", run.stdout.trim());
     assert_eq!(run.code, 0, "{run:?}");
     let (states, commands, wrenches) =
@@ -331,12 +332,13 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
     // The reference at rest: where the last q* puts the tool.
     let z_ref = tip(&commands.last().unwrap().1).pos.z;
     let depth = surface - z_ref;
-    // The force over the last 0.5 s (the sensor's, turned into the base frame at the measured pose).
-    let t_end = states.last().unwrap().0;
+    // The force over the last 0.5 s of clock (the sensor's, turned into the base frame at the
+    // pose measured when it arrived).
+    let stamp_end = wrenches.last().unwrap().1.header.stamp.seconds();
     let at = |t: f64| -> &Vec<f64> { &states[states.partition_point(|s| s.0 <= t).saturating_sub(1)].1 };
     let window: Vec<f64> = wrenches
         .iter()
-        .filter(|(t, _)| *t > t_end - 0.5)
+        .filter(|(_, w)| w.header.stamp.seconds() > stamp_end - 0.5)
         .map(|(t, w)| {
             let r = tip(at(*t)).rot;
             let f = &w.wrench.force;
@@ -355,7 +357,9 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
         100.0 * (f / ideal - 1.0),
         100.0 * (f / series - 1.0)
     );
-    assert!((depth - 0.01).abs() < 2e-4, "the reference went {depth} m into the wall");
+    // On the lockstep clock (5 runs, 2 beside two busy loops, docs/testing.md): 9.998 mm, the
+    // force 0.39 % under K*·d and 0.105-0.106 % over the series value.
+    assert!((depth - 0.01).abs() < 1e-5, "the reference went {depth} m into the wall");
     // The bound: K*·(the reference's penetration) within 2 %.
     assert!(window.len() > 400 && (f - ideal).abs() < 0.02 * ideal, "pressing {f} N, K*·d {ideal} N");
     assert!((f - series).abs() < 0.005 * series, "pressing {f} N, in series {series} N");
@@ -365,16 +369,17 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
 fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 98;
-    let suite = Suite::start("peg_in_hole", "config/scenarios/seed_peg_in_hole.yaml", domain, &[]);
+    let mut suite = Suite::start_lockstep("peg_in_hole", "config/scenarios/seed_peg_in_hole.yaml", domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
     let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
     let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
     std::thread::sleep(Duration::from_millis(1000));
     let run = suite.send_goal(&["scenario"]);
-    std::thread::sleep(Duration::from_millis(300));
+    suite.sleep_clock(0.3);
     stop.store(true, Ordering::SeqCst);
     let _ = (h_states.join(), h_w.join());
-    drop(suite);
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     println!("send_goal scenario: {}", run.stdout.trim());
     assert_eq!(run.code, 0, "{run:?}");
     let states = states.lock().unwrap().clone();
@@ -413,13 +418,15 @@ fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
     );
     // It landed on the chamfer (1.5 mm down it, 2 mm off the axis) and went in: 10 mm deep,
     // within the clearance.
-    assert!((touched.x - xh + 0.002).abs() < 2e-4 && top - touched.z > 0.001, "touched at {touched:?}");
+    // On the lockstep clock (5 runs, 2 beside two busy loops): touched 2.000 mm off, 1.500-1.502
+    // mm down; lateral force 8.28-8.44 N; in the hole 0.000 N; 10.001 mm deep, 0.498 mm off.
+    assert!((touched.x - xh + 0.002).abs() < 2e-5 && top - touched.z > 0.001, "touched at {touched:?}");
     assert!(top - chamfer - end.z > 0.009, "only {} m into the hole", top - chamfer - end.z);
     assert!((end.x - xh).abs() <= clearance && (end.y - yh).abs() <= clearance, "end {end:?}");
     // Across the chamfer the loop moves the peg at the descent speed, v/K_f = 2.8 mm/s / 5e-4
     // = 5.6 N at the quintic's peak speed; measured 8.06-8.24 N with the loop's transient at the
     // chamfer's ends (bound 15 N; the servo's max_contact_force is 30 N).
     assert!(worst < 15.0, "lateral force {worst} N");
-    // In the hole it complies: no force across it.
-    assert!(in_hole.len() > 2000 && worst_in_hole < 1.0, "{} samples, {worst_in_hole} N", in_hole.len());
+    // In the hole it complies: no force across it (1 mN, the smallest force worth a figure).
+    assert!(in_hole.len() > 2000 && worst_in_hole < 1e-3, "{} samples, {worst_in_hole} N", in_hole.len());
 }
