@@ -189,10 +189,16 @@ fn a_pose_goal_in_joint_space_is_reached_along_a_joint_quintic() {
     // `send_goal pose --joint-space` (seed 000 §5.1): the generator solves for a configuration
     // and plans a joint quintic; judged from the recorded joint_states with the core's FK.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let suite = Suite::start("joint_space", "config/planar3r.yaml", 154, &[]);
+    let mut suite = Suite::start_lockstep("joint_space", "config/planar3r.yaml", 154, &[]);
+    let judge = Judge::start("joint_space", 154, "planar3r");
     let csv = record_path("joint_space");
     let run = suite.send_goal(&["pose", "0.6", "1.5", "0", "--joint-space", "--duration", "2", "--record", &csv]);
-    drop(suite);
+    suite.sleep_clock(0.5);
+    let judged = judge.finish();
+    let clock = suite.finish_clock().unwrap();
+    let settled = (judged.tip(judged.rows.last().unwrap()) - nalgebra::Vector3::new(0.6, 1.5, 0.0)).norm();
+    println!("0.5 s after the answer, by the judge: {:.4} µm from the goal", settled * 1e6);
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     assert_eq!(run.code, 0, "goal not reached: {run:?}");
     let rec = Recording::read(std::path::Path::new(&csv));
     let model = embedded("planar3r").unwrap();
@@ -207,9 +213,12 @@ fn a_pose_goal_in_joint_space_is_reached_along_a_joint_quintic() {
         end * 1e3,
         off_line * 1e3
     );
-    // Measured 0.205 mm at the answer (the generator's tolerance is 1 mm) and 131 mm off the
-    // line (156 mm in the library test): a joint motion, not a Cartesian one.
-    assert!(end < 1e-3, "the tip ended {:.3} mm from the goal", end * 1e3);
+    // Measured 0.205 mm at the answer before the configuration was refined past the
+    // reachability verdict's tolerance (1 mm); now 0.009 mm at the answer and 0.0000 µm 0.5 s
+    // later by the judge (4 runs), 131 mm off the line (156 mm in the library test): a joint
+    // motion, not a Cartesian one.
+    assert!(end < 0.05e-3, "the tip ended {:.3} mm from the goal at the answer", end * 1e3);
+    assert!(settled < 1e-8, "the tip settled {:.4} µm from the goal", settled * 1e6);
     assert!(off_line > 0.05, "the tip went straight ({off_line} m): no joint-space motion");
     let (speed, past) = joint_limits_kept("planar3r", &rec);
     assert!(speed <= 1.01 && past <= 0.0, "joint limits: speed {speed}, past {past}");
@@ -1195,13 +1204,13 @@ fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     assert!(moved < 1e-8, "the refused goal moved a joint by {moved} rad");
 }
 
-/// Jogs `config`'s arm with `twist` (linear x y z, angular x y z) at 50 Hz for `seconds`; the
-/// joint_states and controller_status recorded meanwhile.
+/// Jogs `config`'s arm with `twist` (linear x y z, angular x y z) at 50 Hz for `seconds`, on
+/// the lockstep clock; the joint_states and controller_status recorded meanwhile.
 fn jog_recorded(tag: &str, config: &str, domain: u16, twist: [f64; 6], seconds: f64) -> (Samples, StatusCodes) {
     use manipulator_msgs::geometry_msgs::{Twist, Vector3};
     use manipulator_msgs::RosMessage;
     use std::sync::atomic::{AtomicBool, Ordering};
-    let suite = Suite::start(tag, config, domain, &[]);
+    let mut suite = Suite::start_lockstep(tag, config, domain, &[]);
     let stop = std::sync::Arc::new(AtomicBool::new(false));
     let (states, codes, h) = recorder(domain, "controller_status", None, stop.clone());
     let (_c, mut node) = probe_node(domain, "jog_probe");
@@ -1210,15 +1219,17 @@ fn jog_recorded(tag: &str, config: &str, domain: u16, twist: [f64; 6], seconds: 
     let pb = node.create_publisher::<Twist>(&t_cmd, None).unwrap();
     std::thread::sleep(Duration::from_millis(1500));
     let v = |a: &[f64]| Vector3 { x: a[0], y: a[1], z: a[2] };
-    let t0 = Instant::now();
-    while t0.elapsed().as_secs_f64() < seconds {
+    // 50 Hz of the lockstep clock.
+    let t0 = suite.clock().now();
+    for k in 0..(seconds * 50.0).round() as usize {
+        suite.clock().wait_until(t0 + 0.02 * k as f64);
         let _ = pb.publish(Twist { linear: v(&twist[..3]), angular: v(&twist[3..]) });
-        std::thread::sleep(Duration::from_millis(20));
     }
-    std::thread::sleep(Duration::from_millis(500));
+    suite.sleep_clock(0.5);
     stop.store(true, Ordering::SeqCst);
     let _ = h.join();
-    drop(suite);
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(clock.servo_timeouts, 0, "{tag}: {clock:?}");
     (states, codes)
 }
 

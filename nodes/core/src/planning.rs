@@ -262,8 +262,10 @@ pub fn check_cartesian_goal(model: &RobotModel, goal: &Frame) -> Result<(), Plan
 
 /// Whether some configuration inside the joint limits puts the tip at `goal` on the task rows:
 /// damped least squares from `q0` (and from the middle of the limits if that stalls), with
-/// joints held at a limit they are pushed against. Returns the reached configuration, or the
-/// smallest task-row error found. Runs at planning time (allocates), not in the control loop.
+/// joints held at a limit they are pushed against. Returns the reached configuration, refined
+/// past `tolerance` toward [`REFINED_ERROR`] (a joint-space goal plans to it, so the verdict's
+/// tolerance would otherwise be the goal's error), or the smallest task-row error found. Runs
+/// at planning time (allocates), not in the control loop.
 pub fn reachable_within_limits(
     model: &RobotModel,
     task: &TaskSpace,
@@ -284,6 +286,9 @@ pub fn reachable_within_limits(
     let mut best = f64::INFINITY;
     for start in [q0, &mid] {
         let mut q = start.to_vec();
+        // The best configuration within `tolerance`, and the steps taken since the first.
+        let mut found: Option<(f64, Vec<f64>)> = None;
+        let mut refining = 0;
         for _ in 0..300 {
             fk_and_jacobian(model, &mut kin, &q);
             let e_full = task.error(goal, &kin.tip);
@@ -291,7 +296,13 @@ pub fn reachable_within_limits(
             let err = e.norm();
             best = best.min(err);
             if err <= tolerance {
-                return Ok(q);
+                if found.as_ref().is_none_or(|(f, _)| err < *f) {
+                    found = Some((err, q.clone()));
+                }
+                refining += 1;
+                if err <= REFINED_ERROR || refining > REFINE_STEPS {
+                    break;
+                }
             }
             let mut j = nalgebra::DMatrix::zeros(m, n);
             task.select_jacobian(&kin, &mut j);
@@ -312,6 +323,15 @@ pub fn reachable_within_limits(
                 q[c] = (q[c] + s * dq[c]).clamp(jm.lower, jm.upper);
             }
         }
+        if let Some((_, q)) = found {
+            return Ok(q);
+        }
     }
     Err(best)
 }
+
+/// The task-row error [`reachable_within_limits`] refines a found configuration toward.
+pub const REFINED_ERROR: f64 = 1e-12;
+/// The most steps it takes for that once within the tolerance (each divides the error by about
+/// 1e4 away from singularities).
+const REFINE_STEPS: usize = 10;

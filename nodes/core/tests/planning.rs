@@ -109,13 +109,17 @@ fn reachability_inside_the_joint_limits() {
     let task = TaskSpace::of_kind(TaskKind::PlanarPosition);
     let q0 = [20f64.to_radians(), 30f64.to_radians(), 20f64.to_radians()];
     let mut kin = KinematicsData::new(&model);
-    // Points reached by configurations inside the limits are found (to 0.1 mm).
+    // Points reached by configurations inside the limits are found, and the configuration is
+    // refined past the verdict's tolerance (a joint-space goal plans to it).
     for q in [[0.1, 0.5, -0.3], [1.2, -1.0, 0.8], [-0.5, 1.5, 1.0]] {
         forward_kinematics(&model, &mut kin, &q);
         let goal = kin.tip;
         let found =
-            reachable_within_limits(&model, &task, &q0, &goal, 1e-4).unwrap_or_else(|e| panic!("{q:?}: closest {e}"));
+            reachable_within_limits(&model, &task, &q0, &goal, 1e-3).unwrap_or_else(|e| panic!("{q:?}: closest {e}"));
         assert!(model.within_limits(&found, 0.0));
+        forward_kinematics(&model, &mut kin, &found);
+        let off = (kin.tip.pos - goal.pos).norm();
+        assert!(off < 1e-9, "{q:?}: the configuration puts the tip {off} m from the goal");
     }
     // A point inside the reach circle that only a joint beyond its limit reaches: with joint 2
     // in [-0.2, 0.2] the arm cannot fold enough to bring the tip 0.8 m from the base.
