@@ -47,6 +47,20 @@ fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
     );
     assert_eq!(c_on, 0, "a link entered the obstacle with the null-space task");
     assert!(c_off > 100, "the minimum-norm run should cross the obstacle ({c_off} samples)");
+    // The demo's judge (launch_scripts/demo.sh) on the same recordings: each passes what it
+    // shows and fails the other's expectation.
+    for (tag, expect, code) in [
+        ("obstacle_nullspace", "clear", 0),
+        ("obstacle_nullspace", "cross", 1),
+        ("obstacle_minnorm", "cross", 0),
+        ("obstacle_minnorm", "clear", 1),
+    ] {
+        let out = Command::new(bin("seed_examples"))
+            .args(["--judge-obstacle", &record_path(tag), "--expect", expect])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(code), "{tag} --expect {expect}: {}", String::from_utf8_lossy(&out.stderr));
+    }
     for (what, run, rec, judged) in
         [("null space", &on, &rec_on, &judged_on), ("minimum norm", &off, &rec_off, &judged_off)]
     {

@@ -4,9 +4,19 @@
 use manipulator_core::robots::embedded;
 use manipulator_core::seed_examples::{obstacle_example, singularity_example};
 
-/// `--judge-obstacle FILE.csv`: judges a recording of the obstacle scenario (from
-/// `send_goal --record`) by the same geometry as the library run.
-fn judge(path: &str) {
+/// What a recording of the obstacle scenario must show (`--expect`): the null-space run clears
+/// the obstacle and keeps the tip within 2 mm of the line (tests/e2e.rs's bound); the
+/// minimum-norm run crosses it (at least 100 samples inside) within 1 mm of the line.
+#[derive(Clone, Copy)]
+enum Expect {
+    Clear,
+    Cross,
+}
+
+/// `--judge-obstacle FILE.csv [--expect clear|cross]`: judges a recording of the obstacle
+/// scenario (from `send_goal --record`) by the same geometry as the library run; exits 1 when
+/// it does not show what `--expect` says.
+fn judge(path: &str, expect: Option<Expect>) {
     use manipulator_core::kinematics::KinematicsData;
     use manipulator_core::seed_examples::{obstacle_geometry, PENETRATION_TOLERANCE};
     let model = embedded("planar3r").expect("embedded planar3r");
@@ -37,6 +47,17 @@ fn judge(path: &str) {
         n += 1;
     }
     println!("  recorded {n} joint states: {colliding} with a link inside the obstacle, minimum clearance {clearance:.3} m, tip within {:.1} mm of the vertical line", dev * 1e3);
+    let failed = match expect {
+        Some(Expect::Clear) if colliding > 0 || dev > 2e-3 => Some("to clear the obstacle within 2 mm of the line"),
+        Some(Expect::Cross) if colliding < 100 || dev > 1e-3 => {
+            Some("to cross the obstacle (100 samples or more) within 1 mm of the line")
+        }
+        _ => None,
+    };
+    if let Some(what) = failed {
+        eprintln!("error: {path}: expected the run {what}");
+        std::process::exit(1)
+    }
 }
 
 /// `--as-printed`: both examples with the seed's own law (open loop, its cubic, the printed
@@ -87,7 +108,16 @@ fn as_printed(model: &manipulator_core::RobotModel, rate: f64) {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(String::as_str) == Some("--judge-obstacle") {
-        judge(args.get(2).map(String::as_str).unwrap_or(""));
+        let expect = match (args.get(3).map(String::as_str), args.get(4).map(String::as_str)) {
+            (None, _) => None,
+            (Some("--expect"), Some("clear")) => Some(Expect::Clear),
+            (Some("--expect"), Some("cross")) => Some(Expect::Cross),
+            (a, b) => {
+                eprintln!("error: after the file, only '--expect clear' or '--expect cross', got {a:?} {b:?}");
+                std::process::exit(2)
+            }
+        };
+        judge(args.get(2).map(String::as_str).unwrap_or(""), expect);
         return;
     }
     let model = embedded("planar3r").unwrap_or_else(|e| {
