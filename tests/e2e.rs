@@ -1354,3 +1354,20 @@ fn ctrl_c_on_send_goal_cancels_the_goal_and_the_arm_comes_to_rest_on_its_line() 
     // Measured (4 runs): answered in 0.22-0.23 s, at rest at progress 0.312, 0.005 mm off the line.
     assert!(off_line < 0.025e-3, "the tip left its line by {:.3} mm while stopping", off_line * 1e3);
 }
+
+#[test]
+fn seed_examples_ends_quietly_when_its_reader_goes() {
+    // `seed_examples | head -1`: println! panicked on the closed pipe (exit 101, a backtrace).
+    for args in [&[][..], &["--as-printed"][..]] {
+        let mut child = Command::new(bin("seed_examples"))
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.code() == Some(0) && err.is_empty(), "{args:?}: {:?} {err}", out.status.code());
+    }
+}

@@ -64,8 +64,10 @@ struct Cli {
     font: PathBuf,
 }
 
+/// Prints the error and exits 2; a closed stderr does not turn it into a panic (exit 101).
 fn fail(msg: impl std::fmt::Display) -> ! {
-    eprintln!("error: {msg}");
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "error: {msg}");
     std::process::exit(2)
 }
 

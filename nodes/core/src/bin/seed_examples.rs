@@ -2,6 +2,17 @@
 //! happened, with and without the null-space task.
 
 use manipulator_core::robots::embedded;
+
+/// println! that ends the program quietly when its reader has gone (`seed_examples | head`):
+/// println! would panic and exit 101.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(0)
+        }
+    }};
+}
 use manipulator_core::seed_examples::{obstacle_example, singularity_example};
 
 /// What a recording of the obstacle scenario must show (`--expect`): the null-space run clears
@@ -46,7 +57,7 @@ fn judge(path: &str, expect: Option<Expect>) {
         dev = dev.max((x - *x0.get_or_insert(x)).abs());
         n += 1;
     }
-    println!("  recorded {n} joint states: {colliding} with a link inside the obstacle, minimum clearance {clearance:.3} m, tip within {:.1} mm of the vertical line", dev * 1e3);
+    out!("  recorded {n} joint states: {colliding} with a link inside the obstacle, minimum clearance {clearance:.3} m, tip within {:.1} mm of the vertical line", dev * 1e3);
     let failed = match expect {
         Some(Expect::Clear) if colliding > 0 || dev > 2e-3 => Some("to clear the obstacle within 2 mm of the line"),
         Some(Expect::Cross) if colliding < 100 || dev > 1e-3 => {
@@ -64,9 +75,9 @@ fn judge(path: &str, expect: Option<Expect>) {
 /// gains; H = 0.2 also read as applied to an error in degrees), beside the suite's defaults.
 fn as_printed(model: &manipulator_core::RobotModel, rate: f64) {
     let h_deg = 0.2f64.to_degrees();
-    println!("seed 000 example A as printed (open loop, cubic, 1 kHz) and the suite's default");
-    println!("| example A | H | colliding steps (of 1001) | min clearance (m) | max tip off the line (mm) | end error (mm) | max joint speed (rad/s) |");
-    println!("|---|---|---|---|---|---|---|");
+    out!("seed 000 example A as printed (open loop, cubic, 1 kHz) and the suite's default");
+    out!("| example A | H | colliding steps (of 1001) | min clearance (m) | max tip off the line (mm) | end error (mm) | max joint speed (rad/s) |");
+    out!("|---|---|---|---|---|---|---|");
     let rows_a = [
         ("as printed, figure 5.5", 0.0, 0.0, "0"),
         ("as printed, figure 5.6", 0.2, 0.0, "0.2·I (rad)"),
@@ -75,7 +86,7 @@ fn as_printed(model: &manipulator_core::RobotModel, rate: f64) {
     ];
     for (law, h, kp, shown) in rows_a {
         let o = obstacle_example(model, h, kp, rate);
-        println!(
+        out!(
             "| {law} | {shown} | {} | {:.3} | {:.3} | {:.3} | {:.2} |",
             o.colliding_steps,
             o.min_clearance,
@@ -84,16 +95,16 @@ fn as_printed(model: &manipulator_core::RobotModel, rate: f64) {
             o.run.max_joint_speed
         );
     }
-    println!("seed 000 example B as printed (open loop, cubic, 1 kHz) and the suite's default");
-    println!("| example B | K_P on ∂w/∂q | min abs(sin q2) | crossed the fold | min w | max tip off the line (mm) | end error (mm) | max joint speed (rad/s) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    out!("seed 000 example B as printed (open loop, cubic, 1 kHz) and the suite's default");
+    out!("| example B | K_P on ∂w/∂q | min abs(sin q2) | crossed the fold | min w | max tip off the line (mm) | end error (mm) | max joint speed (rad/s) |");
+    out!("|---|---|---|---|---|---|---|---|");
     for (law, k, kp) in [
         ("as printed, figure 5.7", 0.0, 0.0),
         ("as printed, figure 5.8", 20.0, 0.0),
         ("suite default (Kp = 20/s)", 20.0, 20.0),
     ] {
         let s = singularity_example(model, k, kp, rate);
-        println!(
+        out!(
             "| {law} | {k} | {:.4} | {} | {:.4} | {:.3} | {:.3} | {:.2} |",
             s.min_abs_sin_q2,
             if s.crossed_fold { "yes" } else { "no" },
@@ -140,34 +151,33 @@ fn main() {
             }
         },
     };
-    println!(
-        "seed 000 example A: vertical line past the obstacle [0.5,1]x[-1,0], 1 kHz, closed-loop gain {pose_gain}/s"
-    );
+    out!("seed 000 example A: vertical line past the obstacle [0.5,1]x[-1,0], 1 kHz, closed-loop gain {pose_gain}/s");
     for h in [0.0, 0.2, 5.0, 10.0] {
         let o = obstacle_example(&model, h, pose_gain, rate);
-        println!(
+        out!(
             "  H = {h:>4}·I: colliding steps {:>4}, max link length inside {:.3} m, min clearance {:.3} m, max |x - x0| {:.2e} m, end error {:.2e} m, max |dq| {:.2} rad/s",
             o.colliding_steps, o.max_link_penetration, o.min_clearance, o.run.max_line_deviation, o.run.final_error, o.run.max_joint_speed
         );
     }
     let (off, on) = (obstacle_example(&model, 0.0, pose_gain, rate), obstacle_example(&model, 10.0, pose_gain, rate));
-    println!(
+    out!(
         "  outcome A: without the null-space task a link crosses the obstacle: {}; with H = 10·I it is cleared: {}",
         off.colliding_steps > 0,
         on.colliding_steps == 0
     );
-    println!("seed 000 example B: straight down through the workspace centre, 1 kHz, closed-loop gain {pose_gain}/s");
+    out!("seed 000 example B: straight down through the workspace centre, 1 kHz, closed-loop gain {pose_gain}/s");
     for kp in [0.0, 20.0] {
         let s = singularity_example(&model, kp, pose_gain, rate);
-        println!(
+        out!(
             "  Kp = {kp:>4}: min |sin q2| {:.4}, crossed the fold: {}, min w {:.4}, max |x - x0| {:.2e} m, end error {:.2e} m, max |dq| {:.2} rad/s",
             s.min_abs_sin_q2, s.crossed_fold, s.min_w, s.run.max_line_deviation, s.run.final_error, s.run.max_joint_speed
         );
     }
     let (off, on) =
         (singularity_example(&model, 0.0, pose_gain, rate), singularity_example(&model, 20.0, pose_gain, rate));
-    println!(
+    out!(
         "  outcome B: with Kp = 0 the arm folds through q2 = 180°: {}; with Kp = 20 it stays clear: {}",
-        off.crossed_fold, !on.crossed_fold
+        off.crossed_fold,
+        !on.crossed_fold
     );
 }
