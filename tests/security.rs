@@ -89,19 +89,24 @@ impl SecuredArm {
     }
 }
 
+/// Runs tests/intruder_peer.py (an unsecured Cyclone DDS participant) on `domain` for `seconds`.
+fn intruder(domain: u16, seconds: f64) -> std::process::Output {
+    Command::new(python())
+        .arg(root().join("tests/intruder_peer.py"))
+        .arg(domain.to_string())
+        .arg(seconds.to_string())
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 100;
     let arm = SecuredArm::start("secure_intruder", domain);
     let start = Instant::now();
-    let out = Command::new(python())
-        .arg(root().join("tests/intruder_peer.py"))
-        .arg(domain.to_string())
-        .arg("4")
-        .stderr(Stdio::piped())
-        .output()
-        .unwrap();
+    let out = intruder(domain, 4.0);
     std::thread::sleep(Duration::from_millis(1000)); // what a goal taken at the end would do
     let (samples, moved) = arm.largest_change(start, None);
     arm.finish();
@@ -129,13 +134,7 @@ fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
     let domain = 157;
     let suite = Suite::start("unsecured_intruder", "config/planar3r.yaml", domain, &[]);
     std::thread::sleep(Duration::from_millis(1000));
-    let out = Command::new(python())
-        .arg(root().join("tests/intruder_peer.py"))
-        .arg(domain.to_string())
-        .arg("2")
-        .stderr(Stdio::piped())
-        .output()
-        .unwrap();
+    let out = intruder(domain, 2.0);
     drop(suite);
     let text = String::from_utf8_lossy(&out.stdout).to_string();
     println!("unsecured control run: {}", text.replace('\n', "; "));
