@@ -249,9 +249,7 @@ fn final_pose_error(robot: &str, rec: &Recording, goal: &Frame) -> (f64, f64) {
 /// columns (Pinocchio's tip), the angle of the rotation between them by nalgebra.
 fn judged_pose_error(judged: &Recording, goal: &Frame) -> (f64, f64) {
     let last = judged.rows.last().unwrap();
-    let c = |n: &str| last[judged.col(n)];
-    let q = nalgebra::Quaternion::new(c("tip_qw"), c("tip_qx"), c("tip_qy"), c("tip_qz"));
-    let r = nalgebra::UnitQuaternion::from_quaternion(q).to_rotation_matrix();
+    let r = nalgebra::Rotation3::from_matrix(&judged.tip_rotation(last));
     let goal_rot = nalgebra::Rotation3::from_matrix(&goal.rot);
     ((judged.tip(last) - goal.pos).norm(), (goal_rot.inverse() * r).angle())
 }

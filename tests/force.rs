@@ -371,34 +371,29 @@ fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
     let domain = 98;
     let mut suite = Suite::start_lockstep("peg_in_hole", "config/scenarios/seed_peg_in_hole.yaml", domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
-    let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
     let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
+    // The tool's poses from the independent judge (Cyclone DDS, Pinocchio), matched to each
+    // wrench by its stamp: matching by arrival times put the touch 0.02 mm off under load.
+    let judge = Judge::start("peg_in_hole", domain, "vp6242");
     std::thread::sleep(Duration::from_millis(1000));
     let run = suite.send_goal(&["scenario"]);
     suite.sleep_clock(0.3);
+    let judged = judge.finish();
     stop.store(true, Ordering::SeqCst);
-    let _ = (h_states.join(), h_w.join());
+    let _ = h_w.join();
     let clock = suite.finish_clock().unwrap();
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     println!("send_goal scenario: {}", run.stdout.trim());
     assert_eq!(run.code, 0, "{run:?}");
-    let states = states.lock().unwrap().clone();
     let wrenches = wrenches.lock().unwrap();
-    let model = embedded("vp6242").unwrap();
-    let mut kin = KinematicsData::new(&model);
-    let mut tip = |q: &[f64]| {
-        forward_kinematics(&model, &mut kin, q);
-        kin.tip
-    };
     // The scenario's hole: axis (x, y), the plate's top, the chamfer's depth, the clearance.
     let (xh, yh, top, chamfer, clearance) = (0.287029, 0.0, 0.408702, 0.003, 0.0005);
-    let at = |t: f64| -> &Vec<f64> { &states[states.partition_point(|s| s.0 <= t).saturating_sub(1)].1 };
     let samples: Vec<(f64, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> = wrenches
         .iter()
         .map(|(t, w)| {
-            let pose = tip(at(*t));
+            let row = judged.row_at_stamp(w.header.stamp.seconds());
             let f = &w.wrench.force;
-            (*t, pose.pos, pose.rot * nalgebra::Vector3::new(f.x, f.y, f.z))
+            (*t, judged.tip(row), judged.tip_rotation(row) * nalgebra::Vector3::new(f.x, f.y, f.z))
         })
         .collect();
     let lateral = |f: &nalgebra::Vector3<f64>| (f.x * f.x + f.y * f.y).sqrt();
@@ -407,9 +402,9 @@ fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
     let in_hole: Vec<&(f64, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> =
         samples.iter().filter(|s| s.1.z < top - chamfer - 0.001).collect();
     let worst_in_hole = in_hole.iter().map(|s| lateral(&s.2)).fold(0.0, f64::max);
-    let end = tip(&states.last().unwrap().1).pos;
+    let end = judged.tip(judged.rows.last().unwrap());
     println!(
-        "touched at ({:.3}, {:.3}) mm from the axis, {:.3} mm under the top; lateral force ≤ {worst:.2} N, in the hole ≤ {worst_in_hole:.3} N; end {:.3} mm into the hole, {:.3} mm off its axis",
+        "touched at ({:.4}, {:.4}) mm from the axis, {:.3} mm under the top; lateral force ≤ {worst:.2} N, in the hole ≤ {worst_in_hole:.3} N; end {:.3} mm into the hole, {:.3} mm off its axis",
         (touched.x - xh) * 1e3,
         (touched.y - yh) * 1e3,
         (top - touched.z) * 1e3,
@@ -418,9 +413,10 @@ fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
     );
     // It landed on the chamfer (1.5 mm down it, 2 mm off the axis) and went in: 10 mm deep,
     // within the clearance.
-    // On the lockstep clock (5 runs, 2 beside two busy loops): touched 2.000 mm off, 1.500-1.502
-    // mm down; lateral force 8.28-8.44 N; in the hole 0.000 N; 10.001 mm deep, 0.498 mm off.
-    assert!((touched.x - xh + 0.002).abs() < 2e-5 && top - touched.z > 0.001, "touched at {touched:?}");
+    // On the lockstep clock (docs/testing.md): touched 1.9997 mm off (3 runs, 2 beside two
+    // busy loops), 1.500-1.502 mm down; lateral force 8.22-8.44 N; in the hole 0.000 N; 10.001
+    // mm deep, 0.497-0.498 mm off.
+    assert!((touched.x - xh + 0.002).abs() < 1.5e-6 && top - touched.z > 0.001, "touched at {touched:?}");
     assert!(top - chamfer - end.z > 0.009, "only {} m into the hole", top - chamfer - end.z);
     assert!((end.x - xh).abs() <= clearance && (end.y - yh).abs() <= clearance, "end {end:?}");
     // Across the chamfer the loop moves the peg at the descent speed, v/K_f = 2.8 mm/s / 5e-4

@@ -316,6 +316,19 @@ impl Recording {
         nalgebra::Vector3::new(row[self.col("tip_x")], row[self.col("tip_y")], row[self.col("tip_z")])
     }
 
+    /// The tip orientation of row `row` of a [`Judge`]'s recording (columns tip_qx..tip_qw).
+    pub fn tip_rotation(&self, row: &[f64]) -> nalgebra::Matrix3<f64> {
+        let c = |n: &str| row[self.col(n)];
+        let q = nalgebra::Quaternion::new(c("tip_qw"), c("tip_qx"), c("tip_qy"), c("tip_qz"));
+        nalgebra::UnitQuaternion::from_quaternion(q).to_rotation_matrix().into_inner()
+    }
+
+    /// The row of a [`Judge`]'s recording stamped `stamp` (s), or the last one before it.
+    pub fn row_at_stamp(&self, stamp: f64) -> &[f64] {
+        let c = self.col("stamp");
+        &self.rows[self.rows.partition_point(|r| r[c] <= stamp + 1e-7).saturating_sub(1)]
+    }
+
     /// The joint positions of every row (columns q_*).
     pub fn q(&self) -> Vec<Vec<f64>> {
         let idx: Vec<usize> =
