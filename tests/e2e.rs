@@ -117,16 +117,15 @@ fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
     for (what, run, rec, judged) in
         [("gradient", &on, &rec_on, &judged_on), ("minimum norm", &off, &rec_off, &judged_off)]
     {
-        let dev = line_deviation(judged, &goal);
+        let (dev, core_dev) = (line_deviation(judged, &goal), line_deviation(rec, &goal));
         let (speed, past) = joint_limits_kept("planar3r", rec);
         println!(
             "{what}: {} | tip within {:.3} mm of the line ({:.3} mm from send_goal's record), fastest joint at {speed:.3} of its URDF speed",
             run.stdout.trim(),
             dev * 1e3,
-            line_deviation(rec, &goal) * 1e3
+            core_dev * 1e3
         );
         assert!(dev < 0.3e-3, "{what}: the tip left the line by {:.3} mm", dev * 1e3);
-        let core_dev = line_deviation(rec, &goal);
         assert!((dev - core_dev).abs() < 1e-6, "{what}: judges disagree: {dev} m, {core_dev} m");
         assert!(speed <= 1.01, "{what}: a joint at {speed:.3} of its URDF speed limit");
         assert!(past <= 0.0, "{what}: a joint {past} past its position limit");
@@ -285,16 +284,15 @@ fn spatial_arms_reach_their_cartesian_goals() {
         // every measured tip position near the segment start–goal: on the lockstep clock
         // 0.022–0.045 mm (VP6242) and 0.042–0.079 mm (Panda) in the same runs (0.71 mm beside a
         // build on the host's clock); bound 0.3 mm.
-        let worst = line_deviation(&judged, &goal.pos);
+        let (worst, core_worst) = (line_deviation(&judged, &goal.pos), line_deviation(&rec, &goal.pos));
         let (speed, past) = joint_limits_kept(robot, &rec);
         println!(
             "{name}: {} | largest distance from the straight line {:.3} mm ({:.3} mm from send_goal's record), fastest joint at {speed:.3} of its URDF speed",
             run.stdout.trim(),
             worst * 1e3,
-            line_deviation(&rec, &goal.pos) * 1e3
+            core_worst * 1e3
         );
         assert!(worst < 0.3e-3, "{name}: tip left the line by {:.3} mm", worst * 1e3);
-        let core_worst = line_deviation(&rec, &goal.pos);
         assert!((worst - core_worst).abs() < 1e-6, "{name}: judges disagree: {worst} m, {core_worst} m");
         assert!(speed <= 1.01, "{name}: a joint at {speed:.3} of its URDF speed limit");
         assert!(past <= 0.0, "{name}: a joint {past} past its position limit");
@@ -627,7 +625,7 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
     let moved = judged.tip(judged.rows.last().unwrap()) - judged.tip(&judged.rows[0]);
     // The tip's velocity halfway, over the 10 ms around t0 + 0.5 s.
     let at = |t: f64| {
-        let row = judged.rows.iter().find(|r| r[judged.col("stamp")] >= t - 1e-6).expect("a sample at that time");
+        let row = judged.row_at_stamp(t);
         (judged.tip(row), row[judged.col("stamp")])
     };
     let ((pa, ta), (pb_, tb)) = (at(t0 + 0.495), at(t0 + 0.505));

@@ -346,20 +346,15 @@ pub struct Judge {
 }
 
 impl Judge {
-    /// Starts recording `robot`'s joint_states on `domain`; returns once the first arrived.
-    pub fn start(tag: &str, domain: u16, robot: &str) -> Judge {
+    /// Starts recording the joint_states of the arm of `robots/{urdf}.urdf` on `domain` (its tip:
+    /// the URDF's last link); returns once the first arrived.
+    pub fn start(tag: &str, domain: u16, urdf: &str) -> Judge {
         use std::io::BufRead;
-        let frame = match robot {
-            "vp6242" => "tool0",
-            "panda" => "panda_link8",
-            _ => "tool",
-        };
         let out = log_dir().join(format!("{tag}-judge.csv"));
         let mut child = Command::new(python())
             .arg(root().join("tests/judge_peer.py"))
             .arg(domain.to_string())
-            .arg(root().join(format!("robots/{robot}.urdf")))
-            .arg(frame)
+            .arg(root().join(format!("robots/{urdf}.urdf")))
             .arg(&out)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
@@ -765,8 +760,8 @@ impl LockstepClock {
         self.now_ns.load(std::sync::atomic::Ordering::SeqCst) as f64 * 1e-9
     }
 
-    /// Waits until the clock has published `t` (s); panics after `LOCKSTEP_SERVO_WAIT` per
-    /// millisecond of clock, when it has stopped.
+    /// Waits until the clock has published `t` (s); panics when the clock makes no progress for
+    /// twice [`LOCKSTEP_SERVO_WAIT`] (it has stopped).
     pub fn wait_until(&self, t: f64) {
         let (mut last, mut since) = (self.now(), Instant::now());
         while self.now() < t - 1e-10 {

@@ -4,9 +4,10 @@ through Eclipse Cyclone DDS (not RustDDS) and computes the tip of every sample w
 from the robot's URDF (not manipulator_core). It records until its standard input closes, then
 writes OUT.csv with one row per sample, `stamp,q_<joint>...,tip_x,tip_y,tip_z` (as `send_goal
 --record` names them) and the tip's orientation `tip_qx,tip_qy,tip_qz,tip_qw`, the joints in the
-URDF's order (by name). It prints `judge_peer: recording` once the first sample arrived (at most
-30 s), and at the end, on stderr, how many it wrote.
-  judge_peer.py DOMAIN URDF TIP_FRAME OUT.csv"""
+URDF's order (by name). The tip is TIP_FRAME, by default the URDF's last link. It prints
+`judge_peer: recording` once the first sample arrived (at most 30 s), and at the end, on stderr,
+how many it wrote.
+  judge_peer.py DOMAIN URDF OUT.csv [TIP_FRAME]"""
 import csv, os, sys, threading, time
 
 import numpy as np
@@ -21,9 +22,10 @@ from ros_types import JointState  # noqa: E402
 
 
 def main():
-    domain, urdf, frame, out = int(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4]
+    domain, urdf, out = int(sys.argv[1]), sys.argv[2], sys.argv[3]
     model = pin.buildModelFromUrdf(urdf)
     data = model.createData()
+    frame = sys.argv[4] if len(sys.argv) > 4 else model.frames[len(model.frames) - 1].name
     if not model.existFrame(frame):
         print(f"judge_peer: no frame '{frame}' in {urdf}", file=sys.stderr)
         return 2

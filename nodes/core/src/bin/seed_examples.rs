@@ -2,6 +2,7 @@
 //! happened, with and without the null-space task.
 
 use manipulator_core::robots::embedded;
+use manipulator_core::seed_examples::{obstacle_example, singularity_example};
 
 /// println! that ends the program quietly when its reader has gone (`seed_examples | head`):
 /// println! would panic and exit 101.
@@ -13,7 +14,6 @@ macro_rules! out {
         }
     }};
 }
-use manipulator_core::seed_examples::{obstacle_example, singularity_example};
 
 /// What a recording of the obstacle scenario must show (`--expect`): the null-space run clears
 /// the obstacle and keeps the tip within 2 mm of the line (tests/e2e.rs's bound); the
