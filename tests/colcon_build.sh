@@ -27,11 +27,13 @@ found=$(cd "$ws" && colcon list --base-paths "$here" --names-only 2>/dev/null | 
 check "colcon finds the packages and the interface package: $found" test "$found" = "$(printf '%s\n' "${packages[@]}" manipulator_msgs | sort | tr '\n' ' ')"
 start=$(date +%s)
 # colcon gives every package its own build folder, which cargo-ament-build uses as the target
-# folder: the same dependencies would compile seven times. Pointing the seven folders at one
-# (and building one package at a time) compiles them once.
-mkdir -p "$ws/build/shared"
-for p in "${packages[@]}"; do ln -s shared "$ws/build/$p"; done
-(cd "$ws" && colcon build --base-paths "$here" --packages-skip manipulator_msgs --executor sequential >"$ws/build.log" 2>&1)
+# folder: the same dependencies would compile seven times. The seven folders point at the
+# repository's own target folder, where the test command's release build already compiled them
+# (docs/running.md gives the release build: a debug controller cannot keep 1 kHz).
+mkdir -p "$ws/build"
+for p in "${packages[@]}"; do ln -s "$here/target" "$ws/build/$p"; done
+(cd "$ws" && colcon build --base-paths "$here" --packages-skip manipulator_msgs --executor sequential \
+  --cargo-args --release >"$ws/build.log" 2>&1)
 rc=$?
 check "colcon build of ${#packages[@]} packages exits 0 ($(( $(date +%s) - start )) s)" test "$rc" -eq 0
 [ "$rc" -eq 0 ] || tail -30 "$ws/build.log"

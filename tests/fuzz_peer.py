@@ -13,7 +13,7 @@ undecodable bytes, bad goals, states 6 mrad past a limit): the servo's q and the
 on /joint_command unchanged (1e-9), every bad goal rejected. The flood starts once a probe goal
 is reached (the generator rejects goals until it has heard the controller); on a failure of that
 or of a well-formed goal, the suite log's start and status lines are printed. Prints the counts."""
-import math, os, random, re, sys, time
+import math, os, random, re, subprocess, sys, time
 from collections import Counter
 
 from cyclonedds.domain import DomainParticipant
@@ -22,7 +22,7 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from peer_suite import reliable, running_suite  # noqa: E402
+from peer_suite import ROOT, reliable, running_suite  # noqa: E402
 from ros_types import Goal, GoalGarbage, GoalStatus, Header, JointReference, JointState, Point, Pose, PoseStamped, Quaternion, Time, Twist, Vector3  # noqa: E402
 
 DOMAIN = int(os.environ.get("FUZZ_DOMAIN", "71"))
@@ -269,11 +269,58 @@ def at_rest(writers, status, arm, commands):
           f"{n_c} joint_command messages, largest change {c_moved:.1e} rad (bound 1e-9)")
     rejected = sum(1 for k in bad if answers.get(k) == 5)
     check("at rest: every bad goal rejected", rejected == len(bad), f"{rejected} of {len(bad)}")
+    return sent["noise:undecodable"]
+
+
+def margin():
+    """The plausibility margin through the process (issue 32 item 7): the controller alone on a
+    robot with limits (robots/planar3r_limited.urdf, +-2.6 rad). joint_states 6 mrad past a limit
+    are ignored (no joint_command, the reason logged); 4 mrad past are a measurement (the
+    controller starts from them and its q* stays inside the limits)."""
+    domain, upper = DOMAIN + 1, 2.6
+    log_path = os.path.join(ROOT, "target", "fuzz_peer_margin.log")
+    with open(log_path, "w") as log:
+        proc = subprocess.Popen([os.path.join(ROOT, "target", "release", "kinematic_controller"), "--ros-args", "--params-file",
+                                 "config/scenarios/planar3r_joint_limits.yaml"], cwd=ROOT, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
+                                stdout=log, stderr=subprocess.STDOUT)
+    try:
+        dp = DomainParticipant(domain)
+        states = DataWriter(dp, Topic(dp, "rt/joint_states", JointState), qos=reliable(100))
+        commands = DataReader(dp, Topic(dp, "rt/joint_command", JointReference), qos=reliable(100_000))
+        end = time.time() + 15
+        while not states.get_matched_subscriptions() and time.time() < end:
+            time.sleep(0.05)
+
+        def publish(past, seconds):
+            q = [upper + past, 0.5, 0.3]
+            end = time.time() + seconds
+            while time.time() < end:
+                states.write(JointState(header=Header(stamp=Time(sec=0, nanosec=0), frame_id=""), name=JOINTS, position=q, velocity=[], effort=[]))
+                time.sleep(0.01)
+            return [list(m.position) for m in commands.take(N=100_000)]
+        outside = publish(0.006, 1.5)
+        inside = publish(0.004, 1.5)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    text = open(log_path, errors="replace").read()
+    check("margin: joint_states 6 mrad past a limit ignored by the controller", not outside and "outside the joint limits by more than 0.005" in text,
+          f"{len(outside)} joint_command messages; reason logged: {'outside the joint limits' in text}")
+    worst = max((c[0] for c in inside), default=math.nan)
+    check("margin: joint_states 4 mrad past a limit taken, q* inside the limits", len(inside) > 10 and worst <= upper,
+          f"{len(inside)} joint_command messages, largest q*1 {worst:.6f} (limit {upper})")
 
 
 def main():
+    margin()
     with running_suite(DOMAIN, "fuzz_peer_suite.log") as (suite, log_path):
-        run(suite, log_path)
+        undecodable = run(suite, log_path)
+    if undecodable is not None:
+        # The generator (the only reader of /goal) logs its exact tally when it stops.
+        text = open(log_path, errors="replace").read()
+        tally = re.findall(r"\[trajectory_generator\]: dropped (\d+) malformed messages in all", text)
+        check("every undecodable goal counted by the generator", tally == [str(undecodable)],
+              f"sent {undecodable}, its final tally {tally[0] if tally else 'not logged'}")
     failed = results.count(False)
     print(f"fuzz_peer: {len(results) - failed} passed, {failed} failed")
     return 1 if failed or not results else 0
@@ -330,7 +377,7 @@ def run(suite, log_path):
         return
     time.sleep(0.2)
     status.take(N=100_000)
-    at_rest(writers, status, arm, DataReader(dp, Topic(dp, "rt/joint_command", JointReference), qos=qos))
+    undecodable = at_rest(writers, status, arm, DataReader(dp, Topic(dp, "rt/joint_command", JointReference), qos=qos))
     status.take(N=100_000)
 
     fz = Fuzzer(seed=int(os.environ.get("FUZZ_SEED", "5")))
@@ -426,6 +473,7 @@ def run(suite, log_path):
     dropped = [int(n) for n in re.findall(r"dropped a malformed message \((\d+) so far\)", text)]
     print(f"undecodable messages dropped by the nodes (their last logged count): {max(dropped) if dropped else 0}", flush=True)
     check("every node still running at the end", suite.poll() is None, "suite running" if suite.poll() is None else f"exited {suite.returncode}")
+    return (undecodable or 0) + sum(n for (key, _), n in sent.items() if key == "garbage")
 
 
 if __name__ == "__main__":

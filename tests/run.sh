@@ -14,9 +14,13 @@
 # its first failure, and more than one rerun fails the command).
 set -uo pipefail
 cd "$(dirname "$0")/.."
-log=$(mktemp)
-trap 'rm -f "$log"' EXIT
+log=$(mktemp) times=$(mktemp)
+trap 'rm -f "$log" "$times"' EXIT
+# Each stage's wall time, printed before the closing line (docs/testing.md keeps the figures).
+lap_start=$SECONDS
+lap() { echo "time: $1 $((SECONDS - lap_start)) s" >> "$times"; lap_start=$SECONDS; }
 . tests/python_env.sh || exit 2
+lap "test environment"
 python3 -c "import cyclonedds, numpy, pinocchio, rosbags, rclpy" || { echo "error: cannot import cyclonedds/numpy/pinocchio/rosbags/rclpy from $VIRTUAL_ENV" >&2; exit 2; }
 # plot_run's text needs a TrueType font (its tests draw figures); Debian's DejaVu if missing.
 font=/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf
@@ -35,14 +39,18 @@ lint_pass=0 lint_fail=0
 if cargo fmt --all --check >/dev/null; then lint_pass=$((lint_pass + 1)); else echo "FAIL cargo fmt --all --check (run cargo fmt --all)"; lint_fail=$((lint_fail + 1)); fi
 if cargo clippy --quiet --workspace --all-targets -- -D warnings; then lint_pass=$((lint_pass + 1)); else echo "FAIL cargo clippy --workspace --all-targets -- -D warnings"; lint_fail=$((lint_fail + 1)); fi
 echo "lint: $lint_pass passed, $lint_fail failed" | tee -a "$log"
+lap "fmt and clippy"
 cargo build --release --workspace --all-targets --quiet || exit 2
+lap "release build"
 bash launch_scripts/demo.sh >/dev/null || { echo "error: the README's main command failed" >&2; exit 2; }
+lap "demo"
 export ROS_DOMAIN_ID=59  # the e2e tests set their own; this keeps stray nodes off domain 0
 reruns=target/e2e-logs/reruns.txt
 mkdir -p target/e2e-logs && : > "$reruns"  # tests/harness.rs note_rerun appends one line per rerun
 # SUITE_FUZZ_SECONDS: the CDR fuzz target's fixed-time run (msgs/tests/fuzz_cdr.rs, docs/fuzzing.md).
 SUITE_FUZZ_SECONDS=20 cargo test --release --workspace --no-fail-fast 2>&1 | tee -a "$log"
 cargo_rc=${PIPESTATUS[0]}
+lap "cargo test"
 # The vendored RustDDS fixes' unit tests, with the library's own tests of the modules they touch
 # (vendor/README.md); rustdds is not a workspace member, so it has its own lock file and target.
 # With them the fixes for malformed traffic (issue 31) and the RTPS fuzz target's corpus replay;
@@ -52,6 +60,7 @@ cargo_rc=${PIPESTATUS[0]}
   replay_the_rtps_corpus a_heartbeat_spanning a_forged_ a_fragmented_sample a_nack_frag a_request_below a_sample_a_forged a_reliable_read changes_map fragment info_source_or inline_qos_of entity_name_and spdp_and_stateless \
   && RUSTDDS_FUZZ_SECONDS=30 CARGO_TARGET_DIR="$PWD/../../target/vendor-test" cargo test --locked --quiet --features security --lib -- fuzz_rtps_for_a_while) 2>&1 | tee -a "$log"
 vendor_rc=${PIPESTATUS[0]}
+lap "vendored RustDDS tests"
 timeout 300 python3 tests/foreign_peer.py 2>&1 | tee -a "$log"
 peer_rc=${PIPESTATUS[0]}
 # The VP6242's tool-axis task judged by Pinocchio from Cyclone DDS (issue 37 item 2).
@@ -73,14 +82,19 @@ sim_rc=${PIPESTATUS[0]}
 # Ten cold starts of the suite together with a fresh rclpy participant: every node in its graph.
 timeout 300 python3 tests/graph_peer.py 2>&1 | tee -a "$log"
 graph_rc=${PIPESTATUS[0]}
+lap "Python peers"
 # Memory and the fleet (issue 32 item 9): 20 send_goal participants joining and leaving after
 # 30 warm-up goals (every node's growth at most 1 MiB), then three arms on one domain.
 CHURN_MAX_GROWTH_KIB=1024 timeout 600 bash tests/churn.sh 20 78 2>&1 | tee -a "$log"
 churn_rc=${PIPESTATUS[0]}
 FLEET_ARMS=3 FLEET_IDLE_S=5 timeout 300 python3 tests/fleet_peer.py 2>&1 | tee -a "$log"
 fleet_rc=${PIPESTATUS[0]}
+lap "churn and fleet"
 timeout 1800 bash tests/colcon_build.sh 2>&1 | tee -a "$log"
 colcon_rc=${PIPESTATUS[0]}
+lap "colcon"
+cat "$times"
+echo "time: all $SECONDS s"
 sed 's/^/rerun: /' "$reruns"
 r=$(wc -l < "$reruns")
 awk -v r="$r" '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }

@@ -300,7 +300,9 @@ impl KinematicController {
                 self.last_state = Some(now);
                 if self.q_star.is_none() {
                     log::info!("first joint_states: starting from {q:?}");
-                    self.q_star = Some(q.clone());
+                    let mut start = q.clone();
+                    clamp_into_limits(&self.model, &mut start, &q);
+                    self.q_star = Some(start);
                 }
                 if let Some(qs) = &self.q_star {
                     self.q_error.iter_mut().zip(qs.iter().zip(&q)).for_each(|(e, (s, m))| *e = s - m);
@@ -463,10 +465,7 @@ impl KinematicController {
                         log::warn!("the arm is {tracking:.3} from q* (max_tracking_error {max_tracking}): restarting from the measured state");
                     }
                 }
-                // Into the limits: a measurement may lie up to the plausibility margin outside.
-                for ((qi, &m), j) in q.iter_mut().zip(&self.q_meas).zip(&self.model.joints) {
-                    *qi = m.clamp(j.lower, j.upper);
-                }
+                clamp_into_limits(&self.model, &mut q, &self.q_meas);
                 self.resolver.reset_motion();
                 self.q_error.fill(0.0);
                 self.was_stale = false;
@@ -712,4 +711,12 @@ fn moved_on(r: CartesianReference, dt: f64) -> CartesianReference {
     }
     out.pose.rot = rotation_exp(&(nalgebra::Vector3::new(r.twist[3], r.twist[4], r.twist[5]) * dt)) * r.pose.rot;
     out
+}
+
+/// `q` = the measurement `m` moved into the joint limits: a measurement may lie up to the
+/// plausibility margin outside, a reference may not.
+fn clamp_into_limits(model: &RobotModel, q: &mut [f64], m: &[f64]) {
+    for ((qi, &mi), j) in q.iter_mut().zip(m).zip(&model.joints) {
+        *qi = mi.clamp(j.lower, j.upper);
+    }
 }

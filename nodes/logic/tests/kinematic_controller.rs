@@ -53,6 +53,14 @@ fn nothing_before_the_first_state_then_it_starts_from_it() {
 }
 
 #[test]
+fn a_first_state_past_a_limit_starts_q_star_inside_the_limits() {
+    let (model, mut c) = controller();
+    let upper = model.joints[0].upper;
+    let out = c.step(0.0, state(&[upper + 0.004, Q0[1], Q0[2]])).unwrap();
+    assert_eq!(out.position, &[upper, Q0[1], Q0[2]]);
+}
+
+#[test]
 fn a_cartesian_stream_drives_q_star_and_its_stamp_goes_through() {
     let (model, mut c) = controller();
     c.step(0.0, state(&Q0));

@@ -437,11 +437,23 @@ impl SuiteNode {
     /// false or [`Flow::Stop`], paced by a [`Pacer`] on the host's monotonic clock, or under
     /// `use_sim_time` by /clock (see [`crate::clock`]). A cycle that returns
     /// [`Flow::Idle`]`(n)` is followed by the next one n periods on. Returns (cycles, missed).
-    pub fn run_at<F: Into<Flow>>(&self, rate_hz: f64, mut cycle: impl FnMut(Tick) -> F) -> (u64, u64) {
+    /// Ends by logging how many malformed messages the process dropped, if any (the periodic
+    /// warning is rate-limited, so only this line gives the exact count).
+    pub fn run_at<F: Into<Flow>>(&self, rate_hz: f64, cycle: impl FnMut(Tick) -> F) -> (u64, u64) {
         apply_realtime(&self.realtime);
-        if self.use_sim_time {
-            return self.run_on_sim_time(rate_hz, cycle);
+        let counts = if self.use_sim_time {
+            self.run_on_sim_time(rate_hz, cycle)
+        } else {
+            self.run_on_host_time(rate_hz, cycle)
+        };
+        let dropped = MALFORMED.load(Ordering::Relaxed);
+        if dropped > 0 {
+            log::info!("dropped {dropped} malformed messages in all");
         }
+        counts
+    }
+
+    fn run_on_host_time<F: Into<Flow>>(&self, rate_hz: f64, mut cycle: impl FnMut(Tick) -> F) -> (u64, u64) {
         let mut pacer = Pacer::new(rate_hz);
         let mut served = Instant::now();
         while !self.stopped() {
