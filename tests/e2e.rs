@@ -883,9 +883,6 @@ fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers
 
 #[test]
 fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
-    use manipulator_core::kinematics::fk_and_jacobian;
-    use manipulator_core::manipulability::ManipulabilityWorkspace;
-    use manipulator_core::task::{TaskKind, TaskSpace};
     use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::std_msgs::{Float64, StringMsg};
     use manipulator_msgs::visualization_msgs::Marker;
@@ -951,37 +948,36 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
         std::fs::read_to_string(root().join("robots/vp6242.urdf")).unwrap(),
         "robot_description is not robots/vp6242.urdf"
     );
-    let (m, q) = (marker.expect("no ellipsoid marker"), state.expect("no joint_states").position);
+    let (m, js) = (marker.expect("no ellipsoid marker"), state.expect("no joint_states"));
     assert_eq!((m.r#type, m.action, m.header.frame_id.as_str()), (Marker::SPHERE, Marker::ADD, "base_link"));
-    // The core at the same (resting) configuration: σi·Ui of the position rows.
-    let model = embedded("vp6242").unwrap();
-    let mut kin = KinematicsData::new(&model);
-    fk_and_jacobian(&model, &mut kin, &q);
-    let mut ws = ManipulabilityWorkspace::new(&model, TaskSpace::of_kind(TaskKind::Position));
-    ws.load_task_jacobian(&kin);
-    ws.measures();
+    // Pinocchio at the same (resting) configuration, from the URDF: σi·Ui of the position rows
+    // of the tip's Jacobian, each matched to the nearest marker axis (either sign).
+    let named: Vec<(String, f64)> = js.name.iter().cloned().zip(js.position.iter().copied()).collect();
+    let (tip, j) = pinocchio_tip_jacobian("vp6242", &named);
+    let svd = j.rows(0, 3).clone_owned().svd(true, false);
+    let u = svd.u.unwrap();
+    let reference: Vec<nalgebra::Vector3<f64>> =
+        (0..3).map(|i| nalgebra::Vector3::new(u[(0, i)], u[(1, i)], u[(2, i)]) * svd.singular_values[i]).collect();
     let rot = suite_ros::convert::rotation_from_msg(&m.pose.orientation).unwrap();
     let scale = [m.scale.x, m.scale.y, m.scale.z];
     let mut worst: f64 = 0.0;
     for i in 0..3 {
-        let core: Vec<f64> = ws.velocity_axis(i).collect();
-        let marker_axis = rot.column(i) * (scale[i] / 2.0);
-        let d = (0..3)
-            .map(|r| (core[r] - marker_axis[r]).abs())
-            .fold(0.0, f64::max)
-            .min((0..3).map(|r| (core[r] + marker_axis[r]).abs()).fold(0.0, f64::max));
-        println!("axis {i}: core σU {core:.6?}, marker {:.6?}", marker_axis.as_slice());
+        let marker_axis: nalgebra::Vector3<f64> = rot.column(i) * (scale[i] / 2.0);
+        let d = reference
+            .iter()
+            .map(|r| (r - marker_axis).amax().min((r + marker_axis).amax()))
+            .fold(f64::INFINITY, f64::min);
+        println!("axis {i}: marker {:.6?}, nearest of Pinocchio's σU off by {d:.1e}", marker_axis.as_slice());
         worst = worst.max(d);
     }
-    let centre = (nalgebra::Vector3::new(m.pose.position.x, m.pose.position.y, m.pose.position.z) - kin.tip.pos).norm();
-    println!("marker axes against the core's σi·Ui: worst difference {worst:.2e}; centre {centre:.2e} m from the tip");
-    // The arm rests at its start (the servo holds it to about 1e-6 rad), so the two agree to that.
-    // Measured 4.1e-16 and 0 (the same formula on the same sample, rounding apart): 2e-15.
-    assert!(worst < 2e-15 && centre < 2e-15, "marker {worst}, centre {centre}");
+    let centre = (nalgebra::Vector3::new(m.pose.position.x, m.pose.position.y, m.pose.position.z) - tip).norm();
+    println!("marker axes against Pinocchio's σi·Ui: worst difference {worst:.2e}; centre {centre:.2e} m from the tip");
+    // The arm rests at its start and the marker's sample is the state's: they agree to rounding
+    // (3 runs: 1.6e-16 to 1.9e-16 and 0; bound 8e-16).
+    assert!(worst < 8e-16 && centre < 8e-16, "marker {worst}, centre {centre}");
     // The two ellipsoids' volumes (seed 000 §5.2) for the monitor's task, the full pose (m = 6):
     // c(6)·w and c(6)/w, c(6) = π³/6, with w = sqrt(det(J·Jᵀ)) of the 6×6 Jacobian here.
-    let j = &kin.jacobian;
-    let w = (j * j.transpose()).determinant().sqrt();
+    let w = (&j * j.transpose()).determinant().sqrt();
     let c6 = std::f64::consts::PI.powi(3) / 6.0;
     let (vel, force) =
         (volume[0].expect("no manipulability/volume"), volume[1].expect("no manipulability/force_volume"));
@@ -991,8 +987,8 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
         c6 * w,
         c6 / w
     );
-    // Measured 4.4e-16 and 1.2e-15 (the same sample, rounding apart).
-    assert!(rel < 1e-14, "volumes {vel}, {force}: {rel:.1e} off");
+    // 3 runs: 2.2e-16 to 1.1e-15; bound 4e-15.
+    assert!(rel < 4e-15, "volumes {vel}, {force}: {rel:.1e} off");
 }
 
 #[test]

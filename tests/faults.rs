@@ -1,24 +1,26 @@
 //! Fault injection into the running suite (issue 5, first part): kill -9 of the kinematic
-//! controller and of the joint servo in the middle of a motion, judged from /joint_states
-//! recorded by an independent ros2-client node.
+//! controller and of the joint servo in the middle of a motion, stops, network cuts. What the
+//! arm did is judged from /joint_states recorded by the independent judge (Cyclone DDS,
+//! Pinocchio, the URDF's limits); the ros2-client recorders only say when motion started and
+//! which status codes came.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use manipulator_core::robots::embedded;
 use manipulator_msgs::manipulator_msgs::NodeStatus;
 use suite_tests::*;
 
 /// (|q̇| at the fault, largest |q̇| after the command timeout plus one braking plus 0.2 s of
-/// settling). Counted in servo cycles (one joint_states sample per 1 ms of simulated time), not in
+/// settling, until `until`; NaN when nothing is left to judge). Times are stamps. Counted in servo cycles (one joint_states sample per 1 ms of simulated time), not in
 /// wall time: when the VM pauses, the simulated plant falls behind the clock, so a wall-time
 /// window would judge the arm while it is still braking.
-fn braked(samples: &[(f64, Vec<f64>, Vec<f64>)], t_fault: f64) -> (f64, f64) {
+fn braked(samples: &[(f64, Vec<f64>, Vec<f64>)], t_fault: f64, until: f64) -> (f64, f64) {
     let k = samples.iter().rposition(|x| x.0 <= t_fault).unwrap();
     let v = speed(&samples[k]);
     let cycles = 50 + (v / 10.0 * 1000.0).ceil() as usize + 200; // 50 ms timeout, 10 rad/s², settling
-    (v, samples.iter().skip(k + cycles).map(speed).fold(0.0f64, f64::max))
+    let after: Vec<f64> = samples.iter().skip(k + cycles).take_while(|x| x.0 <= until).map(speed).collect();
+    (v, if after.is_empty() { f64::NAN } else { after.into_iter().fold(0.0f64, f64::max) })
 }
 
 /// The first 50 commands the servo was sent after `t` against the position it held then (the
@@ -38,58 +40,69 @@ fn faults_after(codes: &StatusCodes, t: f64) -> usize {
     codes.lock().unwrap().iter().filter(|c| c.0 > t && c.1 == NodeStatus::FAULT).count()
 }
 
-fn within_limits(samples: &[(f64, Vec<f64>, Vec<f64>)]) -> bool {
-    let model = embedded("planar3r").unwrap();
-    samples.iter().all(|(_, q, _)| model.within_limits(q, 1e-9))
+/// The planar 3R with limits a motion can reach (±2.6 rad), so that the limit checks can fail;
+/// otherwise config/planar3r.yaml. The judge reads the same URDF.
+const CONFIG: &str = "config/scenarios/planar3r_joint_limits.yaml";
+const URDF: &str = "planar3r_limited";
+
+/// The judge saw no joint past its URDF position limit and none over its velocity limit.
+fn assert_limits_kept(judged: &Recording, what: &str) {
+    let (speed, past) = judged.limits_kept();
+    println!("{what}: the judge's {} samples: no joint past a limit by more than {past:.1e} rad, fastest at {speed:.3} of its limit", judged.rows.len());
+    assert!(past <= 0.0, "{what}: a joint {past} rad past its limit");
+    assert!(speed <= 1.01, "{what}: a joint at {speed:.3} of its velocity limit");
+}
+
+/// The index of the judge's first sample stamped after `t` (on [`epoch`]).
+fn first_after(samples: &[(f64, Vec<f64>, Vec<f64>)], t: f64) -> usize {
+    let stamp = stamp_of(t);
+    samples.partition_point(|x| x.0 <= stamp)
 }
 
 #[test]
 fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_jump() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start("kill_controller", "config/planar3r.yaml", 72, &[]);
+    let mut suite = Suite::start("kill_controller", CONFIG, 72, &[]);
     let stop = Arc::new(AtomicBool::new(false));
-    let (samples, _, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
+    let judge = Judge::start("kill_controller", suite.domain, URDF);
     let (_, servo_codes, rec_servo) = recorder(suite.domain, "servo_status", None, stop.clone());
     let (commands, rec_cmd) = command_recorder(suite.domain, None, stop.clone());
     std::thread::sleep(Duration::from_millis(1500));
     let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3"]);
     std::thread::sleep(Duration::from_millis(2200)); // about 1 s into the motion
-    let t_kill = samples.lock().unwrap().last().map(|s| s.0).unwrap();
+    let t_kill = epoch().elapsed().as_secs_f64();
     suite.signal("kinematic_controller", libc::SIGKILL);
     std::thread::sleep(Duration::from_millis(1500));
     let out = goal.join().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-    // The arm is at rest within the command timeout plus one braking (|q̇| ≤ 6 rad/s at 10 rad/s²).
-    let (speed_at_kill, rest_after);
-    {
-        let s = samples.lock().unwrap();
-        (speed_at_kill, rest_after) = braked(&s, t_kill);
-        assert!(within_limits(&s), "a joint left its limits");
-    }
-    println!("controller killed at {speed_at_kill:.3} rad/s: after the timeout and one braking the joints move at most {rest_after:.2e} rad/s; generator said: {}", stdout.trim());
-    assert!(speed_at_kill > 0.05, "the kill should happen in motion");
     // The generator notices the silent controller and ends the goal with the reason.
     assert_eq!(out.status.code(), Some(1), "{stdout}");
     assert!(stdout.contains("aborted") && stdout.contains("kinematic_controller silent"), "{stdout}");
-    assert!(rest_after < 1e-3, "the servo should hold: {rest_after} rad/s");
     // Restart: the new controller starts from the measured state, so nothing jumps.
-    let n_before = samples.lock().unwrap().len();
     let t_restart = epoch().elapsed().as_secs_f64();
     suite.restart("kinematic_controller");
     std::thread::sleep(Duration::from_millis(2000));
     let run = suite.send_goal(&["pose", "1.5", "0.8", "0", "--duration", "1.5"]);
     assert_eq!(run.code, 0, "after the restart a new goal is reached: {run:?}");
+    let judged = judge.finish();
     stop.store(true, Ordering::SeqCst);
-    for h in [rec, rec_servo, rec_cmd] {
+    for h in [rec_servo, rec_cmd] {
         h.join().unwrap();
     }
-    let s = samples.lock().unwrap();
-    let worst_step = worst_step(&s[n_before..]);
+    let s = judged.samples();
+    // The arm is at rest within the command timeout plus one braking (|q̇| ≤ 6 rad/s at 10 rad/s²).
+    let (speed_at_kill, rest_after) = braked(&s, stamp_of(t_kill), stamp_of(t_restart));
+    println!("controller killed at {speed_at_kill:.3} rad/s: after the timeout and one braking the joints move at most {rest_after:.2e} rad/s; generator said: {}", stdout.trim());
+    assert!(speed_at_kill > 0.05, "the kill should happen in motion");
+    // Judged: 6.3e-7 to 8.5e-6 rad/s over the killed controller, the network cut and both one-way
+    // cuts, 3 runs (one beside two busy loops); bound 4e-5 (was 1e-3).
+    assert!(rest_after < 4e-5, "the servo should hold: {rest_after} rad/s");
+    let worst_step = worst_step(&s[first_after(&s, t_restart)..]);
     println!("after the restart the largest change of q between two joint_states samples: {worst_step:.2e} rad");
-    assert!(within_limits(&s));
+    assert_limits_kept(&judged, "kill_controller");
     // Where a jump would show: the restarted controller's first commands against the position
     // the servo holds (the last measured state before them), and the servo never in fault.
-    let (sent, first_jump) = first_commands_off_hold(&commands, &s, t_restart);
+    let (sent, first_jump) = first_commands_off_hold(&commands, &s, stamp_of(t_restart));
     assert!(sent == 50, "the restarted controller sent {sent} commands");
     assert!(first_jump.is_finite(), "no state before the commands");
     let faults = faults_after(&servo_codes, t_restart);
@@ -101,9 +114,10 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
 #[test]
 fn killed_servo_the_controller_holds_the_goal_is_aborted_and_a_restarted_servo_serves_again() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start("kill_servo", "config/planar3r.yaml", 73, &[]);
+    let mut suite = Suite::start("kill_servo", CONFIG, 73, &[]);
     let stop = Arc::new(AtomicBool::new(false));
-    let (samples, codes, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
+    let judge = Judge::start("kill_servo", suite.domain, URDF);
+    let (_, codes, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
     std::thread::sleep(Duration::from_millis(1500));
     let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3"]);
     std::thread::sleep(Duration::from_millis(2200));
@@ -125,10 +139,11 @@ fn killed_servo_the_controller_holds_the_goal_is_aborted_and_a_restarted_servo_s
     suite.restart("joint_servo");
     std::thread::sleep(Duration::from_millis(1500));
     let run = suite.send_goal(&["pose", "1.5", "0.8", "0", "--duration", "1.5"]);
+    let judged = judge.finish();
     stop.store(true, Ordering::SeqCst);
     rec.join().unwrap();
     assert_eq!(run.code, 0, "a restarted servo serves a new goal: {run:?}");
-    assert!(within_limits(&samples.lock().unwrap()));
+    assert_limits_kept(&judged, "kill_servo");
 }
 
 #[test]
@@ -138,9 +153,8 @@ fn every_node_stopped_and_continued_talks_again_and_the_next_goal_is_reached() {
     // took that for a fatal error and ended, leaving the node running but deaf and mute for
     // good (the vendored fix polls again).
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start("stop_continue", "config/planar3r.yaml", 109, &[]);
-    let stop = Arc::new(AtomicBool::new(false));
-    let (samples, _codes, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
+    let mut suite = Suite::start("stop_continue", CONFIG, 109, &[]);
+    let judge = Judge::start("stop_continue", suite.domain, URDF);
     std::thread::sleep(Duration::from_millis(1500));
     for node in NODES {
         suite.signal(node, libc::SIGSTOP);
@@ -178,9 +192,8 @@ fn every_node_stopped_and_continued_talks_again_and_the_next_goal_is_reached() {
     let target = [0.9, 0.2, -0.3];
     let run = suite.send_goal(&["joints", "0.9", "0.2", "-0.3", "--duration", "1"]);
     std::thread::sleep(Duration::from_millis(300));
-    stop.store(true, Ordering::SeqCst);
-    rec.join().unwrap();
-    let s = samples.lock().unwrap();
+    let judged = judge.finish();
+    let s = judged.samples();
     let last = &s.last().expect("joint_states recorded").1;
     let err = last.iter().zip(target).map(|(q, t)| (q - t).abs()).fold(0.0, f64::max);
     println!("after SIGSTOP/SIGCONT of every node: {} (measured {err:.2e} rad from the target)", run.stdout.trim());
@@ -188,7 +201,7 @@ fn every_node_stopped_and_continued_talks_again_and_the_next_goal_is_reached() {
     // The generator's joint_tolerance is 1 mrad; 300 ms after the answer the arm has settled far
     // within it (measured 1.8e-9 rad; ωn = 40 rad/s closes e^-12 of the error in that time).
     assert!(err < 1e-5, "measured {err} rad from the target (bound 1e-5): {last:?}");
-    assert!(within_limits(&s));
+    assert_limits_kept(&judged, "stop_continue");
 }
 
 /// Two network namespaces joined by a veth pair, made by the test and removed on drop.
@@ -266,6 +279,7 @@ impl Drop for NetPair {
 /// servo is sent; A records controller_status. Returns once joint_states cross the veth.
 struct SplitSuite {
     suite: Suite,
+    judge: Option<Judge>,
     stop: Arc<AtomicBool>,
     arm: Samples,
     servo_codes: StatusCodes,
@@ -283,22 +297,34 @@ impl SplitSuite {
             ("trajectory_generator", a),
             ("manipulability_monitor", a),
         ];
-        let suite = Suite::start_in(tag, "config/planar3r.yaml", domain, &[], &placement);
+        let suite = Suite::start_in(tag, CONFIG, domain, &[], &placement);
+        let judge = Some(Judge::start_in(tag, domain, URDF, Some(b)));
         let stop = Arc::new(AtomicBool::new(false));
         let (arm, servo_codes, rec_b) = recorder(suite.domain, "servo_status", Some(b), stop.clone());
         let (seen_by_a, ctrl_codes, rec_a) = recorder(suite.domain, "controller_status", Some(a), stop.clone());
         let (commands, rec_cmd) = command_recorder(suite.domain, Some(b), stop.clone());
         std::thread::sleep(Duration::from_millis(2500));
         assert!(!seen_by_a.lock().unwrap().is_empty(), "joint_states should cross the veth");
-        SplitSuite { suite, stop, arm, servo_codes, ctrl_codes, commands, recorders: vec![rec_a, rec_b, rec_cmd] }
+        SplitSuite {
+            suite,
+            judge,
+            stop,
+            arm,
+            servo_codes,
+            ctrl_codes,
+            commands,
+            recorders: vec![rec_a, rec_b, rec_cmd],
+        }
     }
 
-    /// Stops and joins the recorders.
-    fn stop_recording(&mut self) {
+    /// Stops and joins the recorders; what the judge recorded on the servo's side.
+    fn stop_recording(&mut self) -> Recording {
+        let judged = self.judge.take().expect("recording once").finish();
         self.stop.store(true, Ordering::SeqCst);
         for h in self.recorders.drain(..) {
             h.join().unwrap();
         }
+        judged
     }
 }
 
@@ -308,23 +334,16 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     let net = NetPair::new("mc");
     let a = net.a.clone();
     let mut split = SplitSuite::start("netcut", &net, 74);
-    let (arm, servo_codes, ctrl_codes, commands) =
-        (split.arm.clone(), split.servo_codes.clone(), split.ctrl_codes.clone(), split.commands.clone());
+    let (servo_codes, ctrl_codes, commands) =
+        (split.servo_codes.clone(), split.ctrl_codes.clone(), split.commands.clone());
     let goal = split.suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
     std::thread::sleep(Duration::from_millis(2200)); // about 1 s into the motion
-    let t_cut = arm.lock().unwrap().last().map(|s| s.0).unwrap();
+    let t_cut = epoch().elapsed().as_secs_f64();
     net.link(false);
     let out = goal.join().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
     std::thread::sleep(Duration::from_millis(1000));
-    let (speed_at_cut, rest_after, n_cut) = {
-        let s = arm.lock().unwrap();
-        let (v, rest) = braked(&s, t_cut);
-        (v, rest, s.len())
-    };
-    println!("link down at {speed_at_cut:.3} rad/s: on the servo's side the joints move at most {rest_after:.2e} rad/s after the timeout and one braking; the generator's side said: {}", stdout.trim());
-    assert!(speed_at_cut > 0.05, "the cut should happen in motion");
-    assert!(rest_after < 1e-3, "the servo should brake and hold: {rest_after} rad/s");
+    let t_held = epoch().elapsed().as_secs_f64();
     assert_eq!(out.status.code(), Some(1), "{stdout}");
     assert!(stdout.contains("aborted") && stdout.contains("no joint_states"), "{stdout}");
     assert!(
@@ -343,19 +362,25 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     let run =
         split.suite.send_goal_background_in(&a, &["pose", "1.5", "0.8", "0", "--duration", "2.5"]).join().unwrap();
     let run_out = String::from_utf8_lossy(&run.stdout).to_string();
-    split.stop_recording();
+    let judged = split.stop_recording();
     split.suite.assert_alive();
-    let s = arm.lock().unwrap();
-    let step = worst_step(&s[n_cut..]);
+    let s = judged.samples();
+    let (speed_at_cut, rest_after) = braked(&s, stamp_of(t_cut), stamp_of(t_held));
+    println!("link down at {speed_at_cut:.3} rad/s: on the servo's side the joints move at most {rest_after:.2e} rad/s after the timeout and one braking; the generator's side said: {}", stdout.trim());
+    assert!(speed_at_cut > 0.05, "the cut should happen in motion");
+    // Judged: 6.3e-7 to 8.5e-6 rad/s over the killed controller, the network cut and both one-way
+    // cuts, 3 runs (one beside two busy loops); bound 4e-5 (was 1e-3).
+    assert!(rest_after < 4e-5, "the servo should brake and hold: {rest_after} rad/s");
+    let step = worst_step(&s[first_after(&s, t_held)..]);
     println!(
         "after the link came back: largest change of q between two samples {step:.2e} rad; new goal: {}",
         run_out.trim()
     );
     assert_eq!(run.status.code(), Some(0), "a goal after the link returns is reached: {run_out}");
-    assert!(within_limits(&s), "a joint left its limits");
+    assert_limits_kept(&judged, "netcut");
     // Where a jump would show: the first commands that reach the servo after the link returns,
     // against the position it holds, and the servo never in fault then.
-    let (sent, first_jump) = first_commands_off_hold(&commands, &s, t_up);
+    let (sent, first_jump) = first_commands_off_hold(&commands, &s, stamp_of(t_up));
     assert!(sent == 50, "{sent} commands reached the servo after the link returned");
     assert!(first_jump.is_finite(), "no state before the commands");
     let faults = faults_after(&servo_codes, t_up);
@@ -374,10 +399,10 @@ fn drive_through(
     goal: &[&str],
 ) -> (f64, f64, f64, Vec<u8>, GoalRun) {
     let robot = if config.contains("vp6242") { "vp6242" } else { "planar3r" };
-    let model = embedded(robot).unwrap();
     // On the lockstep clock: no machine pause is part of this test.
     let mut suite = Suite::start_lockstep(tag, config, domain, extra);
     let stop = Arc::new(AtomicBool::new(false));
+    let judge = Judge::start(tag, domain, robot);
     let (_, codes, rec) = recorder(domain, "controller_status", None, stop.clone());
     std::thread::sleep(Duration::from_millis(1000));
     let csv = log_dir().join(format!("{tag}.csv"));
@@ -386,23 +411,16 @@ fn drive_through(
     args.extend(["--record", &csv_s]);
     let run = suite.send_goal_with(&args, extra);
     suite.sleep_clock(0.3);
+    let judged = judge.finish();
     stop.store(true, Ordering::SeqCst);
     rec.join().unwrap();
     let clock = suite.finish_clock().unwrap();
     assert_eq!(clock.servo_timeouts, 0, "{tag}: {clock:?}");
+    // Speeds and the line from the judge; w from send_goal's record (the monitor's measure).
+    let (speed_ratio, past) = judged.limits_kept();
+    assert!(past <= 0.0, "{tag}: a joint {past} rad past its limit");
+    let line = off_segment(&judged);
     let r = Recording::read(&csv);
-    let speed_ratio = r
-        .rows
-        .iter()
-        .map(|row| {
-            model
-                .joints
-                .iter()
-                .map(|j| row[r.col(&format!("qd_{}", j.name))].abs() / j.max_velocity)
-                .fold(0.0, f64::max)
-        })
-        .fold(0.0, f64::max);
-    let line = off_segment(&r);
     let w_min = r.rows.iter().map(|row| row[r.col("w")]).fold(f64::INFINITY, f64::min);
     let codes = codes.lock().unwrap().iter().map(|c| c.1).collect();
     (speed_ratio, line, w_min, codes, run)
@@ -488,12 +506,12 @@ fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (pause_ms, domain, bound) in [(15, 110, 0.5e-3), (40, 111, 0.75e-3)] {
         let tag = format!("pause_ctrl_{pause_ms}");
-        let mut suite = Suite::start(&tag, "config/planar3r.yaml", domain, &[]);
+        let mut suite = Suite::start(&tag, CONFIG, domain, &[]);
         let stop = Arc::new(AtomicBool::new(false));
+        let judge = Judge::start(&tag, suite.domain, URDF);
         let (arm, _codes, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
         std::thread::sleep(Duration::from_millis(1000));
-        let csv = log_dir().join(format!("{tag}.csv")).display().to_string();
-        let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "1.5", "--record", &csv]);
+        let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "1.5"]);
         wait_until_moving(&arm, Duration::from_secs(5));
         let mut paused = Vec::new();
         for _ in 0..3 {
@@ -505,13 +523,14 @@ fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
             paused.push(t.elapsed().as_secs_f64() * 1e3);
         }
         let out = goal.join().unwrap();
+        std::thread::sleep(Duration::from_millis(200));
+        let judged = judge.finish();
         stop.store(true, Ordering::SeqCst);
         rec.join().unwrap();
         drop(suite);
         let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-        let r = Recording::read(std::path::Path::new(&csv));
-        let line = off_segment(&r);
-        let (speed, past) = joint_limits_kept("planar3r", &r);
+        let line = off_segment(&judged);
+        let (speed, past) = judged.limits_kept();
         let gap = std::fs::read_to_string(log_dir().join(format!("{tag}-joint_servo.log")))
             .unwrap_or_default()
             .lines()
@@ -547,6 +566,8 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
     let mut split = SplitSuite::start("oneway", &net, 81);
     let (arm, servo_codes, ctrl_codes, commands) =
         (split.arm.clone(), split.servo_codes.clone(), split.ctrl_codes.clone(), split.commands.clone());
+    // (cut, what, when the servo's timeout starts, when the link was restored), judged at the end.
+    let mut cuts = Vec::new();
     for (from_a, what) in [(true, "commands lost, states arriving"), (false, "states lost, commands arriving")] {
         let goal = split.suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
         // Cut 1.5 s into the 3 s motion (from its measured start, not from send_goal's launch),
@@ -554,7 +575,7 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
         // brakes.
         wait_until_moving(&arm, Duration::from_secs(5));
         std::thread::sleep(Duration::from_millis(1500));
-        let t_cut = arm.lock().unwrap().last().map(|s| s.0).unwrap();
+        let t_cut = epoch().elapsed().as_secs_f64();
         net.drop_leaving(from_a, true);
         let out = goal.join().unwrap();
         let stdout = String::from_utf8_lossy(&out.stdout).to_string();
@@ -563,15 +584,8 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
         // controller goes on commanding its open-loop q* until its state_timeout (0.5 s), then
         // sends nothing, and the servo's timeout starts there.
         let t_fault = if from_a { t_cut } else { t_cut + 0.5 };
-        let (speed_at_cut, rest_after) = braked(&arm.lock().unwrap(), t_fault);
         let stale = servo_codes.lock().unwrap().iter().any(|c| c.0 > t_cut && c.1 == NodeStatus::STALE_INPUT);
-        println!(
-            "{what}: cut at {speed_at_cut:.3} rad/s; the servo's joints then move at most {rest_after:.2e} rad/s; servo stale input: {stale}; the goal: {}",
-            stdout.trim()
-        );
-        assert!(speed_at_cut > 0.05, "{what}: the cut should happen in motion");
-        // Either way the servo gets no command it can use: it brakes and holds.
-        assert!(rest_after < 1e-3, "{what}: the servo should brake and hold: {rest_after} rad/s");
+        println!("{what}: servo stale input: {stale}; the goal: {}", stdout.trim());
         assert!(stale, "{what}: servo_status should report stale input");
         // The goal is not reached: aborted with the reason this side can see.
         assert_eq!(out.status.code(), Some(1), "{what}: {stdout}");
@@ -595,15 +609,27 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
         let run =
             split.suite.send_goal_background_in(&a, &["pose", "1.5", "0.8", "0", "--duration", "2.5"]).join().unwrap();
         let run_out = String::from_utf8_lossy(&run.stdout).to_string();
-        let s = arm.lock().unwrap();
-        let fastest = s.iter().filter(|x| x.0 > t_up && x.0 < t_up + 2.4).map(speed).fold(0.0f64, f64::max);
-        let (_, first_jump) = first_commands_off_hold(&commands, &s, t_up);
-        println!(
-            "{what}, restored: first 50 commands within {first_jump:.2e} rad of the held position, fastest joint {fastest:.3} rad/s before the new goal; new goal: {}",
-            run_out.trim()
-        );
+        println!("{what}, restored: new goal: {}", run_out.trim());
         assert_eq!(run.status.code(), Some(0), "{what}: a goal after the restore is reached: {run_out}");
-        assert!(within_limits(&s), "{what}: a joint left its limits");
+        cuts.push((from_a, what, t_fault, t_up));
+    }
+    let judged = split.stop_recording();
+    split.suite.assert_alive();
+    assert_limits_kept(&judged, "oneway");
+    let s = judged.samples();
+    for (from_a, what, t_fault, t_up) in cuts {
+        let (speed_at_cut, rest_after) = braked(&s, stamp_of(t_fault), stamp_of(t_up));
+        let (up, end) = (stamp_of(t_up), stamp_of(t_up + 2.4));
+        let fastest = s.iter().filter(|x| x.0 > up && x.0 < end).map(speed).fold(0.0f64, f64::max);
+        let (_, first_jump) = first_commands_off_hold(&commands, &s, up);
+        println!(
+            "{what}: cut at {speed_at_cut:.3} rad/s; the servo's joints then move at most {rest_after:.2e} rad/s; restored: first 50 commands within {first_jump:.2e} rad of the held position, fastest joint {fastest:.3} rad/s before the new goal"
+        );
+        assert!(speed_at_cut > 0.05, "{what}: the cut should happen in motion");
+        // Either way the servo gets no command it can use: it brakes and holds.
+        // Judged: 6.3e-7 to 8.5e-6 rad/s over the killed controller, the network cut and both one-way
+        // cuts, 3 runs (one beside two busy loops); bound 4e-5 (was 1e-3).
+        assert!(rest_after < 4e-5, "{what}: the servo should brake and hold: {rest_after} rad/s");
         // The servo approaches a far command at resume_speed (1 rad/s): a critically damped loop
         // meeting a velocity step v peaks at v·(1 + e⁻²) = 1.135 v (at t = 2/ωn); measured
         // 1.03–1.15 on the DC-motor plant, bound 15 % over the ideal loop's peak.
@@ -613,8 +639,6 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
             assert!(first_jump < 1e-6, "{what}: commanded {first_jump} rad away from the held position");
         }
     }
-    split.stop_recording();
-    split.suite.assert_alive();
 }
 
 #[test]
@@ -625,27 +649,21 @@ fn killed_generator_and_monitor_the_arm_rests_and_restarted_ones_serve_again() {
     // --timeout); a restarted generator serves the next goal. The monitor killed and restarted:
     // its status topic talks again.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start("kill_generator", "config/planar3r.yaml", 149, &[]);
+    let mut suite = Suite::start("kill_generator", CONFIG, 149, &[]);
     let stop = Arc::new(AtomicBool::new(false));
+    let judge = Judge::start("kill_generator", suite.domain, URDF);
     let (samples, _, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
     let (_, monitor_codes, rec_monitor) = recorder(suite.domain, "monitor_status", None, stop.clone());
     std::thread::sleep(Duration::from_millis(1500));
     let goal = suite.send_goal_background(&["pose", "1.2", "1.2", "0", "--duration", "3", "--timeout", "4"]);
     wait_until_moving(&samples, Duration::from_secs(10));
     std::thread::sleep(Duration::from_millis(1000));
-    let t_kill = samples.lock().unwrap().last().map(|s| s.0).unwrap();
+    let t_kill = epoch().elapsed().as_secs_f64();
     suite.signal("trajectory_generator", libc::SIGKILL);
     let out = goal.join().unwrap();
+    let t_answered = epoch().elapsed().as_secs_f64();
     let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-    let (speed_at_kill, rest_after) = braked(&samples.lock().unwrap(), t_kill);
-    println!(
-        "generator killed at {speed_at_kill:.3} rad/s: the joints then move at most {rest_after:.2e} rad/s; send_goal: {} (exit {:?})",
-        stdout.trim(),
-        out.status.code()
-    );
-    assert!(speed_at_kill > 0.05, "the kill should happen in motion");
-    // Measured 4.3e-6 to 1.2e-5 rad/s (the settling tail), 3 runs.
-    assert!(rest_after < 1e-4, "the arm should come to rest without its reference: {rest_after} rad/s");
+    println!("generator killed: send_goal: {} (exit {:?})", stdout.trim(), out.status.code());
     assert_eq!(out.status.code(), Some(3), "{stdout}");
     suite.restart("trajectory_generator");
     std::thread::sleep(Duration::from_millis(1500));
@@ -658,6 +676,7 @@ fn killed_generator_and_monitor_the_arm_rests_and_restarted_ones_serve_again() {
     let t_restart = epoch().elapsed().as_secs_f64();
     suite.restart("manipulability_monitor");
     std::thread::sleep(Duration::from_millis(2000));
+    let judged = judge.finish();
     stop.store(true, Ordering::SeqCst);
     for h in [rec, rec_monitor] {
         h.join().unwrap();
@@ -665,5 +684,10 @@ fn killed_generator_and_monitor_the_arm_rests_and_restarted_ones_serve_again() {
     let heard = monitor_codes.lock().unwrap().iter().filter(|c| c.0 > t_restart).count();
     println!("restarted monitor: {heard} monitor_status messages in its first 2 s");
     assert!(heard >= 5, "the restarted monitor's status: {heard} messages in 2 s (10 Hz expected)");
-    assert!(within_limits(&samples.lock().unwrap()));
+    let (speed_at_kill, rest_after) = braked(&judged.samples(), stamp_of(t_kill), stamp_of(t_answered));
+    println!("generator killed at {speed_at_kill:.3} rad/s: the joints then move at most {rest_after:.2e} rad/s");
+    assert!(speed_at_kill > 0.05, "the kill should happen in motion");
+    // Judged 8.8e-6 to 2.6e-5 rad/s (the settling tail), 3 runs, one beside two busy loops.
+    assert!(rest_after < 1e-4, "the arm should come to rest without its reference: {rest_after} rad/s");
+    assert_limits_kept(&judged, "kill_generator");
 }

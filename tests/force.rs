@@ -1,7 +1,8 @@
 //! Force control through the real processes over DDS (seed 000 §5.4, issue 13): a push on the
 //! tool of the simulated planar 3R published on `external_wrench`, read back on the servo's
-//! wrist sensor `wrench`, and the controller's admittance yielding to it; judged from the
-//! recorded joint_states and joint_command with this file's own kinematics.
+//! wrist sensor `wrench`, and the controller's admittance yielding to it. What the arm did is
+//! judged from joint_states recorded by the independent judge (Cyclone DDS, Pinocchio); the
+//! controller's references (joint_command) through the project's own kinematics.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -26,25 +27,33 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     // host's clock a machine pause starved the servo of commands and the settling time
     // stretched (a fresh-clone CI run once: a 115 ms pause, settling 1.44 s against 0.36 s).
     use manipulator_msgs::manipulator_msgs::JointReference;
-    use manipulator_msgs::sensor_msgs::JointState;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 89;
     let mut suite = Suite::start_lockstep("impedance_push", "config/scenarios/seed_impedance_push.yaml", domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
-    let (states, h_states) = topic_recorder::<JointState>(domain, "joint_states", stop.clone());
+    let judge = Judge::start("impedance_push", domain, "planar3r");
     let (commands, h_cmd) = topic_recorder::<JointReference>(domain, "joint_command", stop.clone());
     let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
     std::thread::sleep(Duration::from_millis(1500));
     let run = suite.send_goal(&["push", "--wrench", "0", "5", "0", "0", "0", "0", "--duration", "3", "--settle", "3"]);
+    let judged = judge.finish();
     stop.store(true, Ordering::SeqCst);
-    let _ = (h_states.join(), h_cmd.join(), h_w.join());
+    let _ = (h_cmd.join(), h_w.join());
     let clock = suite.finish_clock().unwrap();
     assert_eq!(run.code, 0, "{run:?}");
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
-    let states: Vec<(f64, Vec<f64>)> =
-        states.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.position.clone())).collect();
-    let commands: Vec<(f64, Vec<f64>)> =
-        commands.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.position.clone())).collect();
+    // (stamp, tip x, tip y): the measured tip from the judge, the reference's from joint_command.
+    let stamp = judged.col("stamp");
+    let states: Vec<(f64, (f64, f64))> = judged
+        .rows
+        .iter()
+        .map(|r| {
+            let p = judged.tip(r);
+            (r[stamp], (p.x, p.y))
+        })
+        .collect();
+    let commands: Vec<(f64, (f64, f64))> =
+        commands.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), tip_y(&m.position))).collect();
     let readings: Vec<(f64, [f64; 3])> = wrenches
         .lock()
         .unwrap()
@@ -55,9 +64,9 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     let t_push = readings.iter().find(|(_, f)| f[0].hypot(f[1]) > 1e-9).map(|r| r.0).expect("the push never sensed");
 
     // Rest before the push: where the arm is held.
-    let before = |s: &[(f64, Vec<f64>)]| s.iter().rev().find(|(t, _)| *t < t_push).map(|(_, q)| q.clone()).unwrap();
-    let (x0, y0) = tip_y(&before(&states));
-    let (cx0, cy0) = tip_y(&before(&commands));
+    let before = |s: &[(f64, (f64, f64))]| s.iter().rev().find(|(t, _)| *t < t_push).map(|(_, p)| *p).unwrap();
+    let (x0, y0) = before(&states);
+    let (cx0, cy0) = before(&commands);
     // The sensor read the push (5 N along +y, rotated into the tool frame: its norm) while it lasted.
     let pushed: Vec<_> = readings.iter().filter(|(_, f)| (f[0] * f[0] + f[1] * f[1]).sqrt() > 1e-9).collect();
     let norm_err = pushed.iter().map(|(_, f)| ((f[0] * f[0] + f[1] * f[1]).sqrt() - 5.0).abs()).fold(0.0, f64::max);
@@ -67,9 +76,9 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
 
     // Steady state over the last 0.5 s of the push (the admittance's time constant is
     // 1/√(K*/M*) = 63 ms: settled to 1e-6 after 1.5 s).
-    let window = |s: &[(f64, Vec<f64>)]| -> (f64, f64, f64) {
+    let window = |s: &[(f64, (f64, f64))]| -> (f64, f64, f64) {
         let w: Vec<(f64, f64)> =
-            s.iter().filter(|(t, _)| *t > push_end - 0.5 && *t < push_end - 0.05).map(|(_, q)| tip_y(q)).collect();
+            s.iter().filter(|(t, _)| *t > push_end - 0.5 && *t < push_end - 0.05).map(|(_, p)| *p).collect();
         let n = w.len() as f64;
         let (mx, my) = (w.iter().map(|p| p.0).sum::<f64>() / n, w.iter().map(|p| p.1).sum::<f64>() / n);
         (mx, my, n)
@@ -78,7 +87,7 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     let (mx, my, ns) = window(&states);
     let expected = 5.0 / 500.0;
     let (dc, dm) = (cy - cy0, my - y0);
-    let peak_c = commands.iter().filter(|(t, _)| *t > t_push).map(|(_, q)| tip_y(q).1 - cy0).fold(f64::MIN, f64::max);
+    let peak_c = commands.iter().filter(|(t, _)| *t > t_push).map(|(_, p)| p.1 - cy0).fold(f64::MIN, f64::max);
     println!(
         "admittance: reference moved {:.3} mm along the push ({nc} samples; x {:.3} mm), peak {:.3} mm; measured tip {:.3} mm ({ns} samples; x {:.3} mm); F/K* = {:.1} mm",
         dc * 1e3,
@@ -100,18 +109,18 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     // Its 2 % settling time against the critically damped M*, D*, K*: 1 − e^(−ωt)(1 + ωt) = 0.98
     // at ω·t = 5.8335, ω = √(K*/M*), counted from the first sensor reading of the push.
     let t_sensed = pushed.first().unwrap().0;
-    let settling = |s: &[(f64, Vec<f64>)], final_y: f64| {
+    let settling = |s: &[(f64, (f64, f64))], final_y: f64| {
         let last_out = s
             .iter()
             .filter(|(t, _)| *t > t_sensed && *t < push_end - 0.05)
-            .filter(|(_, q)| (tip_y(q).1 - final_y).abs() > 0.02 * expected)
+            .filter(|(_, p)| (p.1 - final_y).abs() > 0.02 * expected)
             .map(|(t, _)| *t)
             .fold(t_sensed, f64::max);
         last_out - t_sensed
     };
     let predicted = 5.8335 / (500.0f64 / 2.0).sqrt();
     let (settle_c, settle_m) = (settling(&commands, cy), settling(&states, my));
-    let peak_m = states.iter().filter(|(t, _)| *t > t_push).map(|(_, q)| tip_y(q).1 - y0).fold(f64::MIN, f64::max);
+    let peak_m = states.iter().filter(|(t, _)| *t > t_push).map(|(_, p)| p.1 - y0).fold(f64::MIN, f64::max);
     println!(
         "settling (2 %): reference {settle_c:.4} s, measured tip {settle_m:.4} s, predicted {predicted:.4} s; measured peak {:.3} mm",
         peak_m * 1e3
@@ -130,8 +139,7 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     );
     assert!(peak_m < expected * 1.02, "measured overshoot: {peak_m:.5} m");
     // Once the push is over the tool returns where it was held.
-    let (_, q_end) = states.last().unwrap();
-    let (xe, ye) = tip_y(q_end);
+    let (_, (xe, ye)) = *states.last().unwrap();
     let back = ((xe - x0).powi(2) + (ye - y0).powi(2)).sqrt();
     println!("after the push: back within {:.4} mm", back * 1e3);
     // Measured under 0.05 µm (the 4 runs above); bound 0.01 mm.
@@ -184,57 +192,48 @@ fn polish_once() {
     // the base instead (+x) ends near the stretched-arm singularity (w 0.001), where the force
     // wavered by 0.33-0.41 N: the scenario slides towards the base.
     use manipulator_msgs::manipulator_msgs::{CartesianReference, ForceStatus};
-    use manipulator_msgs::sensor_msgs::JointState;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 94;
     let mut suite = Suite::start_lockstep("hybrid_polish", "config/scenarios/seed_hybrid_polish.yaml", domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
-    let (states, h_states) = topic_recorder::<JointState>(domain, "joint_states", stop.clone());
+    let judge = Judge::start("hybrid_polish", domain, "vp6242");
     let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
     let (refs, h_r) = topic_recorder::<CartesianReference>(domain, "reference/cartesian", stop.clone());
     let (force_statuses, h_f) = topic_recorder::<ForceStatus>(domain, "force_status", stop.clone());
     std::thread::sleep(Duration::from_millis(1000));
     let run =
         suite.send_goal(&["press", "--force", "10", "--along", "-z", "--slide", "-0.1", "0", "0", "--duration", "5"]);
-    std::thread::sleep(Duration::from_millis(300));
+    suite.sleep_clock(0.3);
+    let judged = judge.finish();
     stop.store(true, Ordering::SeqCst);
-    let _ = (h_states.join(), h_w.join(), h_r.join(), h_f.join());
+    let _ = (h_w.join(), h_r.join(), h_f.join());
     let clock = suite.finish_clock().unwrap();
     drop(suite);
     println!("send_goal press: {} {}", run.stdout.trim(), run.stderr.trim());
     assert_eq!(run.code, 0, "{run:?}");
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
-    let states: Vec<(f64, Vec<f64>)> =
-        states.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.position.clone())).collect();
     let wrenches: Vec<(f64, WrenchStamped)> =
         wrenches.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.clone())).collect();
     let refs: Vec<(f64, CartesianReference)> =
         refs.lock().unwrap().iter().map(|(_, m)| (m.header.stamp.seconds(), m.clone())).collect();
     assert!(
-        states.len() > 5000 && wrenches.len() > 5000 && refs.len() > 4000,
+        judged.rows.len() > 5000 && wrenches.len() > 5000 && refs.len() > 4000,
         "{} {} {}",
-        states.len(),
+        judged.rows.len(),
         wrenches.len(),
         refs.len()
     );
 
-    let model = embedded("vp6242").unwrap();
-    let mut kin = KinematicsData::new(&model);
-    let mut tip = |q: &[f64]| {
-        forward_kinematics(&model, &mut kin, q);
-        kin.tip
-    };
-    // The measured pose at a time: the newest joint state not after it.
-    let at = |t: f64| -> &Vec<f64> {
-        let i = states.partition_point(|s| s.0 <= t).saturating_sub(1);
-        &states[i].1
-    };
+    // The measured pose at a stamp (the judge's newest joint state not after it): position and
+    // orientation of the tool.
+    let pos = |t: f64| judged.tip(judged.row_at_stamp(t));
+    let rot_at = |t: f64| judged.tip_rotation(judged.row_at_stamp(t));
     // The normal force the tool exerts on the table: the sensor's force on the tool, turned into
     // the base frame at the measured pose, z (the table pushes back up).
     let normal: Vec<(f64, f64)> = wrenches
         .iter()
         .map(|(t, w)| {
-            let r = tip(at(*t)).rot;
+            let r = rot_at(*t);
             let f = &w.wrench.force;
             (*t, (r * nalgebra::Vector3::new(f.x, f.y, f.z)).z)
         })
@@ -256,11 +255,11 @@ fn polish_once() {
     let mut worst_x: f64 = 0.0;
     let mut worst_y: f64 = 0.0;
     for (t, r) in refs.iter() {
-        let p = tip(at(*t)).pos;
+        let p = pos(*t);
         worst_x = worst_x.max((p.x - r.pose.position.x).abs());
         worst_y = worst_y.max((p.y - r.pose.position.y).abs());
     }
-    let (p0, p1) = (tip(at(slide_start)).pos, tip(at(slide_end + 0.2)).pos);
+    let (p0, p1) = (pos(slide_start), pos(slide_end + 0.2));
     println!(
         "tangential: |x − x*| ≤ {:.3} mm, |y − y*| ≤ {:.3} mm; moved {:.2} mm along x, z {:.3} mm (sinking into the table)",
         worst_x * 1e3,
@@ -287,11 +286,11 @@ fn polish_once() {
         ))
         .angle()
     };
-    let initial = angle(&tip(&[0.0, 0.3, 1.6, 0.0, 1.2415926536, 0.0]).rot);
+    let initial = angle(&judged.tip_rotation(&judged.rows[0]));
     let goal_off = angle(&rot(&refs.last().unwrap().1.pose.orientation));
-    let tilt = angle(&tip(at(slide_start)).rot);
+    let tilt = angle(&rot_at(slide_start));
     println!(
-        "orientation: the slide's end {:.3} µrad from the held one; the measured one {:.3} µrad at its start; the initial pose {:.3} µrad",
+        "orientation: the slide's end {:.3} µrad from the held one; the measured one {:.3} µrad at its start; the first recorded pose {:.3} µrad",
         goal_off * 1e6,
         tilt * 1e6,
         initial * 1e6
@@ -307,20 +306,20 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
     let config = "config/scenarios/seed_stiffness_wall.yaml";
     let mut suite = Suite::start_lockstep("stiffness_wall", config, domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
-    let (states, _, h_states) = recorder(domain, "servo_status", None, stop.clone());
+    let judge = Judge::start("stiffness_wall", domain, "vp6242");
     let (commands, h_cmd) = command_recorder(domain, None, stop.clone());
     let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
     std::thread::sleep(Duration::from_millis(1000));
     let run = suite.send_goal(&["scenario"]);
     suite.sleep_clock(2.5);
+    let judged = judge.finish();
     stop.store(true, Ordering::SeqCst);
-    let _ = (h_states.join(), h_cmd.join(), h_w.join());
+    let _ = (h_cmd.join(), h_w.join());
     let clock = suite.finish_clock().unwrap();
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     println!("send_goal scenario: {}", run.stdout.trim());
     assert_eq!(run.code, 0, "{run:?}");
-    let (states, commands, wrenches) =
-        (states.lock().unwrap().clone(), commands.lock().unwrap().clone(), wrenches.lock().unwrap());
+    let (commands, wrenches) = (commands.lock().unwrap().clone(), wrenches.lock().unwrap());
     let model = embedded("vp6242").unwrap();
     let mut kin = KinematicsData::new(&model);
     let mut tip = |q: &[f64]| {
@@ -333,14 +332,13 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
     let z_ref = tip(&commands.last().unwrap().1).pos.z;
     let depth = surface - z_ref;
     // The force over the last 0.5 s of clock (the sensor's, turned into the base frame at the
-    // pose measured when it arrived).
+    // pose the judge measured at its stamp).
     let stamp_end = wrenches.last().unwrap().1.header.stamp.seconds();
-    let at = |t: f64| -> &Vec<f64> { &states[states.partition_point(|s| s.0 <= t).saturating_sub(1)].1 };
     let window: Vec<f64> = wrenches
         .iter()
         .filter(|(_, w)| w.header.stamp.seconds() > stamp_end - 0.5)
-        .map(|(t, w)| {
-            let r = tip(at(*t)).rot;
+        .map(|(_, w)| {
+            let r = judged.tip_rotation(judged.row_at_stamp(w.header.stamp.seconds()));
             let f = &w.wrench.force;
             (r * nalgebra::Vector3::new(f.x, f.y, f.z)).z
         })
@@ -348,7 +346,7 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
     let f = window.iter().sum::<f64>() / window.len() as f64;
     let spread = window.iter().map(|v| (v - f).abs()).fold(0.0, f64::max);
     let (ideal, series) = (k_star * depth, k_star * k / (k_star + k) * depth);
-    let z_tool = tip(&states.last().unwrap().1).pos.z;
+    let z_tool = judged.tip(judged.rows.last().unwrap()).z;
     println!(
         "reference {:.3} mm into the wall, tool {:.4} mm; force {f:.4} N (±{spread:.4} over {} samples): K*·d {ideal:.4} N ({:+.2} %), in series with the wall {series:.4} N ({:+.3} %)",
         depth * 1e3,

@@ -329,6 +329,23 @@ impl Recording {
         &self.rows[self.rows.partition_point(|r| r[c] <= stamp + 1e-7).saturating_sub(1)]
     }
 
+    /// (stamp, q, q̇) of every row of a [`Judge`]'s recording, in the shape of [`Samples`].
+    pub fn samples(&self) -> Vec<(f64, Vec<f64>, Vec<f64>)> {
+        let pick = |prefix: &str| -> Vec<usize> {
+            self.columns.iter().enumerate().filter(|(_, c)| c.starts_with(prefix)).map(|(i, _)| i).collect()
+        };
+        let (stamp, q, qd) = (self.col("stamp"), pick("q_"), pick("qd_"));
+        let take = |r: &[f64], idx: &[usize]| idx.iter().map(|&i| r[i]).collect();
+        self.rows.iter().map(|r| (r[stamp], take(r, &q), take(r, &qd))).collect()
+    }
+
+    /// The judge's verdict on the URDF's limits over every row: (largest |q̇|/velocity limit,
+    /// largest distance past a position limit).
+    pub fn limits_kept(&self) -> (f64, f64) {
+        let (speed, past) = (self.col("speed_ratio"), self.col("past_limit"));
+        self.rows.iter().fold((0.0f64, 0.0f64), |(s, p), r| (s.max(r[speed]), p.max(r[past])))
+    }
+
     /// The joint positions of every row (columns q_*).
     pub fn q(&self) -> Vec<Vec<f64>> {
         let idx: Vec<usize> =
@@ -349,9 +366,22 @@ impl Judge {
     /// Starts recording the joint_states of the arm of `robots/{urdf}.urdf` on `domain` (its tip:
     /// the URDF's last link); returns once the first arrived.
     pub fn start(tag: &str, domain: u16, urdf: &str) -> Judge {
+        Judge::start_in(tag, domain, urdf, None)
+    }
+
+    /// As [`Judge::start`], inside network namespace `netns` when given.
+    pub fn start_in(tag: &str, domain: u16, urdf: &str, netns: Option<&str>) -> Judge {
         use std::io::BufRead;
         let out = log_dir().join(format!("{tag}-judge.csv"));
-        let mut child = Command::new(python())
+        let mut command = match netns {
+            Some(ns) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns]).arg(python());
+                c
+            }
+            None => Command::new(python()),
+        };
+        let mut child = command
             .arg(root().join("tests/judge_peer.py"))
             .arg(domain.to_string())
             .arg(root().join(format!("robots/{urdf}.urdf")))
@@ -373,6 +403,35 @@ impl Judge {
         assert!(status.success(), "tests/judge_peer.py: {status}");
         Recording::read(&self.out)
     }
+}
+
+/// The tip of `robots/{urdf}.urdf` (its last link, as the judge takes it) at the joint positions
+/// `q` given by name, and its 6×n Jacobian in the base frame (linear rows first), from Pinocchio:
+/// an independent check of what manipulator_core computes.
+pub fn pinocchio_tip_jacobian(urdf: &str, q: &[(String, f64)]) -> (nalgebra::Vector3<f64>, nalgebra::DMatrix<f64>) {
+    const SCRIPT: &str = "import sys, numpy as np, pinocchio as pin
+m = pin.buildModelFromUrdf(sys.argv[1]); d = m.createData()
+given = dict(a.split('=') for a in sys.argv[2:])
+q = np.array([float(given[m.names[i]]) for i in range(1, m.njoints)])
+f = m.nframes - 1
+pin.computeJointJacobians(m, d, q); pin.framesForwardKinematics(m, d, q)
+print(' '.join(repr(float(v)) for v in d.oMf[f].translation))
+for row in pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED): print(' '.join(repr(float(v)) for v in row))";
+    let out = Command::new(python())
+        .arg("-c")
+        .arg(SCRIPT)
+        .arg(root().join(format!("robots/{urdf}.urdf")))
+        .args(q.iter().map(|(n, v)| format!("{n}={v:?}")))
+        .output()
+        .expect("python3 with pinocchio");
+    assert!(out.status.success(), "pinocchio: {}", String::from_utf8_lossy(&out.stderr));
+    let rows: Vec<Vec<f64>> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| l.split(' ').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let tip = nalgebra::Vector3::new(rows[0][0], rows[0][1], rows[0][2]);
+    let j = nalgebra::DMatrix::from_fn(6, rows[1].len(), |r, c| rows[1 + r][c]);
+    (tip, j)
 }
 
 /// (time since the recorder started, q, q̇) of every /joint_states sample.
@@ -430,7 +489,14 @@ pub fn epoch() -> Instant {
     *EPOCH.get_or_init(Instant::now)
 }
 
-/// (time on [`epoch`], q*) of every joint_command the controller sent.
+/// The host time (s since the UNIX epoch: what the nodes stamp their messages with when they
+/// are not on /clock) of the time `t` on [`epoch`].
+pub fn stamp_of(t: f64) -> f64 {
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64();
+    now - (epoch().elapsed().as_secs_f64() - t)
+}
+
+/// (header stamp, q*) of every joint_command the controller sent.
 pub type Commands = std::sync::Arc<Mutex<Vec<(f64, Vec<f64>)>>>;
 
 /// Records every `joint_command` (manipulator_msgs/JointReference) on a thread until `stop`,
@@ -461,7 +527,7 @@ pub fn command_recorder(
             subscribe::<JointReference>(&mut node, "joint_command", &ros2_client::QosProfile::subscription_default());
         while !stop.load(std::sync::atomic::Ordering::SeqCst) {
             while let Ok(Some((m, _))) = sub.take() {
-                c2.lock().unwrap().push((epoch().elapsed().as_secs_f64(), m.position));
+                c2.lock().unwrap().push((m.header.stamp.seconds(), m.position));
             }
             std::thread::sleep(Duration::from_millis(1));
         }
