@@ -413,8 +413,9 @@ fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
     // within the clearance.
     // On the lockstep clock (docs/testing.md): touched 1.9997 mm off (3 runs, 2 beside two
     // busy loops), 1.500-1.502 mm down; lateral force 8.22-8.44 N; in the hole 0.000 N; 10.001
-    // mm deep, 0.497-0.498 mm off.
-    assert!((touched.x - xh + 0.002).abs() < 1.5e-6 && top - touched.z > 0.001, "touched at {touched:?}");
+    // mm deep, 0.497-0.498 mm off. A fresh-clone CI run descended 2.4 µm nearer the axis the
+    // whole way (1.9976 mm, 10.012 mm deep): the lockstep's order within a step varies. Bound 6 µm.
+    assert!((touched.x - xh + 0.002).abs() < 6e-6 && top - touched.z > 0.001, "touched at {touched:?}");
     assert!(top - chamfer - end.z > 0.009, "only {} m into the hole", top - chamfer - end.z);
     assert!((end.x - xh).abs() <= clearance && (end.y - yh).abs() <= clearance, "end {end:?}");
     // Across the chamfer the loop moves the peg at the descent speed, v/K_f = 2.8 mm/s / 5e-4
