@@ -2,7 +2,8 @@
 # The project's test command, for a fresh machine with only Rust and Python: creates the tests'
 # own virtual environment (target/test-venv, exactly tests/requirements.txt: cyclonedds, numpy,
 # pin = Pinocchio, rosbags, colcon with colcon-ros-cargo and its cargo-ament-build wheel, rclpy
-# of Jazzy with ament_cmake, rosidl and cmake; from PyPI), checks formatting and lints, builds
+# of Jazzy with ament_cmake, rosidl and cmake; from PyPI), checks formatting and lints and that vendor/ is its releases plus
+# their patch series (vendor/patches.sh), builds
 # the release binaries the end-to-end tests start, runs every cargo test of the workspace and the
 # vendored RustDDS fixes' unit tests, the
 # Cyclone DDS foreign-peer and fuzz tests, the secured Fast DDS peer (Debian libfastrtps-dev), the
@@ -39,7 +40,10 @@ lint_pass=0 lint_fail=0
 if cargo fmt --all --check >/dev/null; then lint_pass=$((lint_pass + 1)); else echo "FAIL cargo fmt --all --check (run cargo fmt --all)"; lint_fail=$((lint_fail + 1)); fi
 if cargo clippy --quiet --workspace --all-targets -- -D warnings; then lint_pass=$((lint_pass + 1)); else echo "FAIL cargo clippy --workspace --all-targets -- -D warnings"; lint_fail=$((lint_fail + 1)); fi
 echo "lint: $lint_pass passed, $lint_fail failed" | tee -a "$log"
-lap "fmt and clippy"
+# vendor/<crate> is exactly its crates.io release plus vendor/patches/<crate> (vendor/README.md).
+bash vendor/patches.sh check 2>&1 | tee -a "$log"
+patches_rc=${PIPESTATUS[0]}
+lap "fmt, clippy and patches"
 cargo build --release --workspace --all-targets --quiet || exit 2
 lap "release build"
 bash launch_scripts/demo.sh >/dev/null || { echo "error: the README's main command failed" >&2; exit 2; }
@@ -52,7 +56,8 @@ SUITE_FUZZ_SECONDS=20 cargo test --release --workspace --no-fail-fast 2>&1 | tee
 cargo_rc=${PIPESTATUS[0]}
 lap "cargo test"
 # The vendored RustDDS fixes' unit tests, with the library's own tests of the modules they touch
-# (vendor/README.md); rustdds is not a workspace member, so it has its own lock file and target.
+# (vendor/README.md); rustdds is not a workspace member, so it has its own target and uses the
+# release's own Cargo.lock.
 # With them the fixes for malformed traffic (issue 31) and the RTPS fuzz target's corpus replay;
 # then, alone (it takes a core: beside it the time-filter test, which times a 1 kHz stream,
 # failed in CI), its 30 s fixed-time run (src/fuzz_rtps.rs, docs/wire_limits.md).
@@ -98,10 +103,10 @@ echo "time: all $SECONDS s"
 sed 's/^/rerun: /' "$reruns"
 r=$(wc -l < "$reruns")
 awk -v r="$r" '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
-     /^((foreign|fuzz|rclpy|graph|flood|fastdds|tool_axis)_peer|rclpy_sim_time|colcon|lint): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
+     /^((foreign|fuzz|rclpy|graph|flood|fastdds|tool_axis)_peer|rclpy_sim_time|colcon|lint|patches): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      /^(churn|fleet): (PASS|FAIL) / { if ($2 == "PASS") p++; else f++ }
      END { printf "all: %d passed, %d failed, %d reruns\n", p, f, r; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
 rerun_rc=0
 [ "$r" -le 1 ] || { echo "error: $r reruns (at most one is allowed: a machine that paused more than once in a run hides defects)" >&2; rerun_rc=1; }
-[ "$lint_fail" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$tool_axis_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$fastdds_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$churn_rc" -eq 0 ] && [ "$fleet_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ] && [ "$rerun_rc" -eq 0 ]
+[ "$lint_fail" -eq 0 ] && [ "$patches_rc" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$tool_axis_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$fastdds_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$churn_rc" -eq 0 ] && [ "$fleet_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ] && [ "$rerun_rc" -eq 0 ]
