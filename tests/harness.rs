@@ -6,7 +6,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use manipulator_core::kinematics::KinematicsData;
+use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::robots::embedded;
 use manipulator_core::seed_examples::{obstacle_geometry, PENETRATION_TOLERANCE};
 
@@ -521,7 +521,7 @@ pub fn command_recorder(
                 ros2_client::NodeOptions::new(),
             )
             .unwrap();
-        // The servo's QoS (suite_ros::node::stream_qos, best effort): what the servo is sent,
+        // The servo's QoS (suite_ros::qos::stream_qos, best effort): what the servo is sent,
         // not the reliable writer's backlog a reliable reader would be given after a cut.
         let sub =
             subscribe::<JointReference>(&mut node, "joint_command", &ros2_client::QosProfile::subscription_default());
@@ -691,6 +691,25 @@ pub fn joint_limits_kept(robot: &str, rec: &Recording) -> (f64, f64) {
         }
     }
     (speed, past)
+}
+
+/// The largest distance between manipulator_core's tip and Pinocchio's (the judge's columns)
+/// over the judge's own samples: the two kinematics compared on the same joint positions, so a
+/// sample one recorder lost and the other kept cannot tell them apart.
+pub fn core_tip_off_pinocchio(robot: &str, judged: &Recording) -> f64 {
+    let model = embedded(robot).unwrap();
+    let mut kin = KinematicsData::new(&model);
+    let cols: Vec<usize> = model.joints.iter().map(|j| judged.col(&format!("q_{}", j.name))).collect();
+    let mut q = vec![0.0; cols.len()];
+    let mut worst = 0.0f64;
+    for row in &judged.rows {
+        for (qi, &c) in q.iter_mut().zip(&cols) {
+            *qi = row[c];
+        }
+        forward_kinematics(&model, &mut kin, &q);
+        worst = worst.max((kin.tip.pos - judged.tip(row)).norm());
+    }
+    worst
 }
 
 /// Samples of `rec` with a link of the planar 3R inside the seed's obstacle.
