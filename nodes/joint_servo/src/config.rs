@@ -11,6 +11,7 @@ use manipulator_core::task::TaskSpace;
 use manipulator_core::RobotModel;
 use nalgebra::Vector3;
 use node_logic::joint_servo::ServoParams;
+use node_logic::status::STATUS_RATE_HZ;
 use suite_ros::actuator::{log_limits, ActuatorParameters};
 use suite_ros::node::NodeSetup;
 use suite_ros::{ParamError, PerJoint};
@@ -349,7 +350,7 @@ pub fn read(setup: &mut NodeSetup, model: &RobotModel) -> Result<Config, ParamEr
         stop_deceleration: s.stop_deceleration,
         resume_tolerance: s.resume_tolerance,
         resume_speed: s.resume_speed,
-        status_rate_hz: 10.0,
+        status_rate_hz: STATUS_RATE_HZ,
         external_wrench_duration: s.external_wrench_duration,
         max_contact_force: s.max_contact_force,
         wrench_tare_samples: s.wrench_tare_samples as usize,

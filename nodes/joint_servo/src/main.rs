@@ -20,7 +20,9 @@ use manipulator_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension,
 use node_logic::joint_servo::{JointCommand, JointServo};
 use suite_ros::convert::{by_joint_name, frame_wrench};
 use suite_ros::fail;
-use suite_ros::node::{stream_pub_qos, stream_qos, take_latest, NodeSetup, OnDemandPublisher};
+use suite_ros::io::{take_latest, OnDemandPublisher};
+use suite_ros::node::NodeSetup;
+use suite_ros::qos::{stream_pub_qos, stream_qos};
 use suite_ros::status::StatusPublisher;
 
 fn main() {

@@ -7,6 +7,7 @@ use manipulator_core::redundancy::{CriterionGains, Regularisation, ResolverConfi
 use manipulator_core::RobotModel;
 use node_logic::hybrid_force::ForceParams;
 use node_logic::kinematic_controller::{AccelerationLaw, ControllerParams, KinematicController};
+use node_logic::status::{FEEDBACK_PERIOD, STATUS_RATE_HZ};
 use serde::{Deserialize, Serialize};
 use suite_ros::convert::SensorMount;
 use suite_ros::declare::Live;
@@ -113,21 +114,8 @@ suite_ros::parameters! {
 /// The gains and timeouts a run-time parameter change reaches: written into the resolver and the
 /// controller logic (taken on the next cycle).
 pub fn apply_live(p: &ControllerParameters, logic: &mut KinematicController) {
-    let r = &mut logic.resolver_mut().config;
-    r.pose_gain = p.pose_gain.0;
-    r.regularisation = Regularisation { delta0: p.delta0.0, w0: p.w0.0 };
-    r.criterion = CriterionGains { manipulability: p.manipulability.0, joint_limits: p.joint_limits.0 };
-    r.limit_velocity = p.limit_velocity.0;
-    r.limit_braking_share = p.limit_braking_share.0;
-    if p.singularity_lower.0 == 0.0 || p.singularity_hard.0 < p.singularity_lower.0 {
-        r.singularity = SingularityScaling { lower: p.singularity_lower.0, hard: p.singularity_hard.0 };
-    } else {
-        log::warn!("singularity.hard must be below singularity.lower: the slow-down is unchanged");
-    }
-    for t in &mut r.secondary {
-        if let SecondaryTask::JointPosition { gain } = t {
-            gain.iter_mut().for_each(|g| *g = p.joint_gain.0);
-        }
+    if let Err(e) = p.write_live_gains(&mut logic.resolver_mut().config) {
+        log::warn!("{e}: the slow-down is unchanged");
     }
     logic.set_params(p.controller_params());
     if let Some(f) = logic.force_mut() {
@@ -157,7 +145,7 @@ impl ControllerParameters {
             jog_timeout: self.jog_timeout.0,
             state_timeout: self.state_timeout.0,
             max_tracking_error: self.max_tracking_error.0,
-            status_rate_hz: 10.0,
+            status_rate_hz: STATUS_RATE_HZ,
             idle_command_rate_hz: self.idle_command_rate_hz,
             max_catch_up: self.max_catch_up.0,
             acceleration: self.acceleration,
@@ -180,8 +168,32 @@ impl ControllerParameters {
             contact_timeout: self.force_contact_timeout.0,
             max_force: self.force_max_force.0,
             wrench_timeout: self.state_timeout.0,
-            feedback_period: 0.05,
+            feedback_period: FEEDBACK_PERIOD,
         }
+    }
+
+    /// The gains a run-time change reaches, into `r`: at start-up and for live changes alike.
+    /// The singularity rule is checked here, once; when it fails `r`'s slow-down is left as it was.
+    fn write_live_gains(&self, r: &mut ResolverConfig) -> Result<(), ParamError> {
+        r.pose_gain = self.pose_gain.0;
+        r.regularisation = Regularisation { delta0: self.delta0.0, w0: self.w0.0 };
+        r.criterion = CriterionGains { manipulability: self.manipulability.0, joint_limits: self.joint_limits.0 };
+        r.limit_velocity = self.limit_velocity.0;
+        r.limit_braking_share = self.limit_braking_share.0;
+        for t in &mut r.secondary {
+            if let SecondaryTask::JointPosition { gain } = t {
+                gain.iter_mut().for_each(|g| *g = self.joint_gain.0);
+            }
+        }
+        let singularity = SingularityScaling { lower: self.singularity_lower.0, hard: self.singularity_hard.0 };
+        if singularity.lower > 0.0 && singularity.hard >= singularity.lower {
+            return Err(ParamError(format!(
+                "parameter 'singularity.hard' must be below singularity.lower ({}), got {}",
+                singularity.lower, singularity.hard
+            )));
+        }
+        r.singularity = singularity;
+        Ok(())
     }
 
     /// The rules across parameters, and the typed configuration.
@@ -194,18 +206,8 @@ impl ControllerParameters {
     ) -> Result<Config, ParamError> {
         let n = model.nq();
         let mut c = ResolverConfig::new(common.task_space());
-        c.pose_gain = self.pose_gain.0;
-        c.regularisation = Regularisation { delta0: self.delta0.0, w0: self.w0.0 };
-        c.criterion = CriterionGains { manipulability: self.manipulability.0, joint_limits: self.joint_limits.0 };
-        c.limit_velocity = self.limit_velocity.0;
+        self.write_live_gains(&mut c)?;
         c.limit_position = true;
-        c.singularity = SingularityScaling { lower: self.singularity_lower.0, hard: self.singularity_hard.0 };
-        if c.singularity.lower > 0.0 && c.singularity.hard >= c.singularity.lower {
-            return Err(ParamError(format!(
-                "parameter 'singularity.hard' must be below singularity.lower ({}), got {}",
-                c.singularity.lower, c.singularity.hard
-            )));
-        }
         let acc = self.max_joint_acceleration.resolve("max_joint_acceleration", n)?;
         let acc = if acc.iter().all(|&a| a > 0.0) {
             acc
@@ -220,7 +222,6 @@ impl ControllerParameters {
         let acc: Vec<f64> =
             acc.iter().enumerate().map(|(i, &a)| limits.get(i).map_or(a, |l| a.min(l.acceleration))).collect();
         c.max_acceleration = if acc.iter().all(|a| a.is_finite()) { acc } else { Vec::new() };
-        c.limit_braking_share = self.limit_braking_share.0;
         if !self.joint_target.is_empty() {
             if self.joint_target.len() != n {
                 return Err(ParamError(format!(

@@ -28,7 +28,9 @@ use suite_ros::actuator::{log_limits, ActuatorParameters};
 use suite_ros::convert::frame_wrench;
 use suite_ros::declare::Declared;
 use suite_ros::fail;
-use suite_ros::node::{idle_stride, reliable_qos, stream_pub_qos, stream_qos, take_latest, Flow, NodeSetup};
+use suite_ros::io::take_latest;
+use suite_ros::node::{idle_stride, Flow, NodeSetup};
+use suite_ros::qos::{reliable_qos, stream_pub_qos, stream_qos};
 use suite_ros::status::StatusPublisher;
 
 fn main() {

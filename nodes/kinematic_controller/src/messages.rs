@@ -8,7 +8,7 @@ use manipulator_msgs::geometry_msgs::{Wrench, WrenchStamped};
 use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, ForceGoal, ForceStatus, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
 use node_logic::hybrid_force::{ForceAnswer, ForceRequest, ForceState};
-use node_logic::kinematic_controller::{CartesianSample, JointSample};
+use node_logic::kinematic_controller::{JointSample, StampedReference};
 use suite_ros::convert::{
     by_joint_name, frame_from_pose, plausible, pose_from_frame, quaternion_to_msg, rotation_from_msg, twist_to_array,
 };
@@ -33,7 +33,7 @@ pub fn finite_twist(t: &Twist) -> Result<[f64; 6], String> {
 }
 
 /// A Cartesian reference, with its age at the cycle stamped `now` (s).
-pub fn cartesian(r: &RefMsg, now: f64) -> Result<CartesianSample, String> {
+pub fn cartesian(r: &RefMsg, now: f64) -> Result<StampedReference, String> {
     let pose = frame_from_pose(&r.pose)?;
     let twist = finite_twist(&r.twist)?;
     let stamp = (r.header.stamp.sec, r.header.stamp.nanosec);
@@ -43,7 +43,7 @@ pub fn cartesian(r: &RefMsg, now: f64) -> Result<CartesianSample, String> {
     if !accel.iter().all(|v| v.is_finite()) {
         return Err(format!("accel not finite: {accel:?}"));
     }
-    Ok(CartesianSample { reference: CartesianReference { pose, twist }, stamp, goal_id: r.goal_id, accel, age })
+    Ok(StampedReference { reference: CartesianReference { pose, twist }, stamp, goal_id: r.goal_id, accel, age })
 }
 
 fn wrench_array(w: &Wrench) -> [f64; 6] {

@@ -8,7 +8,8 @@ use manipulator_msgs::std_msgs::{Float64MultiArray, Header};
 use manipulator_msgs::trajectory_msgs::{JointTrajectory, JointTrajectoryPoint};
 use node_logic::kinematic_controller::ControllerOutput;
 use ros2_client::Publisher;
-use suite_ros::node::{stream_pub_qos, SuiteNode};
+use suite_ros::node::SuiteNode;
+use suite_ros::qos::stream_pub_qos;
 
 use crate::config::OutputKind;
 

@@ -16,10 +16,13 @@ use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64, StringMsg};
 use manipulator_msgs::visualization_msgs::Marker;
 use node_logic::manipulability_monitor::{ManipulabilityMonitor, MonitorParams};
+use node_logic::status::STATUS_RATE_HZ;
 use suite_ros::convert::{by_joint_name, plausible};
 use suite_ros::declare::Declared;
 use suite_ros::fail;
-use suite_ros::node::{latched_qos, stream_pub_qos, stream_qos, take_latest, NodeSetup, OnDemandPublisher};
+use suite_ros::io::{take_latest, OnDemandPublisher};
+use suite_ros::node::NodeSetup;
+use suite_ros::qos::{latched_qos, stream_pub_qos, stream_qos};
 use suite_ros::status::StatusPublisher;
 
 mod config;
@@ -33,7 +36,7 @@ fn main() {
     let mut declared: config::MonitorParameters = setup.parameters().unwrap_or_else(|e| fail(e));
     let (task, warn_threshold, state_timeout) =
         (setup.common.task_space(), declared.warn_threshold.0, declared.state_timeout);
-    let params = MonitorParams { task, warn_threshold, state_timeout, status_rate_hz: 10.0 };
+    let params = MonitorParams { task, warn_threshold, state_timeout, status_rate_hz: STATUS_RATE_HZ };
     let rate = declared.rate_hz;
     log::info!("task rows {:?}, warning below w = {}, {rate} Hz", params.task.rows(), params.warn_threshold);
     let mut monitor = ManipulabilityMonitor::new(&model, params);

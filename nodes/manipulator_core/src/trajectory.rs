@@ -309,3 +309,12 @@ impl CartesianTrajectory {
         }
     }
 }
+
+/// The factor of a path-maintaining stop (IEC 60204-1 category 1, as industrial controllers make
+/// their controlled stops): over `dt` every joint's speed becomes s·vᵢ, so all stop in the same
+/// cycle along the direction they had and the tip stays on its path to first order. s ∈ [0, 1]
+/// is the smallest that keeps every change (1 − s)|vᵢ| within `decel(i)`·dt; 0 when every joint
+/// can stop within this step. Used by the servo's braking and the resolver's stop alike.
+pub fn path_stop_scale(v: &[f64], decel: impl Fn(usize) -> f64, dt: f64) -> f64 {
+    v.iter().enumerate().filter(|(_, v)| v.abs() > 0.0).map(|(i, v)| 1.0 - decel(i) * dt / v.abs()).fold(0.0, f64::max)
+}

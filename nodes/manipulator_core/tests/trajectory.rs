@@ -222,3 +222,18 @@ fn a_cubic_from_a_moving_start_meets_its_four_conditions_and_has_no_quartic_term
     }
     assert!((tr.sample(0.0).accel[1] + 6.0 * 1.39).abs() < 1e-9, "the cubic starts with its acceleration jump");
 }
+
+#[test]
+fn a_path_maintaining_stop_scales_every_joint_by_the_factor_the_slowest_bound_allows() {
+    use manipulator_core::trajectory::path_stop_scale;
+    // One deceleration: the fastest joint sets it (1 rad/s, 10 rad/s² over 10 ms: 0.9).
+    assert!((path_stop_scale(&[1.0, -0.5, 0.0], |_| 10.0, 0.01) - 0.9).abs() < 1e-15);
+    // A joint per bound: the one that can shed the least sets it (0.5 rad/s at 1 rad/s²: 0.98).
+    let bounds = [10.0, 1.0];
+    assert!((path_stop_scale(&[1.0, 0.5], |i| bounds[i], 0.01) - 0.98).abs() < 1e-15);
+    // Slow enough to stop in this step, or at rest: 0.
+    assert_eq!(path_stop_scale(&[0.05, -0.02], |_| 10.0, 0.01), 0.0);
+    assert_eq!(path_stop_scale(&[0.0, 0.0], |_| 10.0, 0.01), 0.0);
+    // No bound: at once.
+    assert_eq!(path_stop_scale(&[1.0], |_| f64::INFINITY, 0.01), 0.0);
+}

@@ -16,7 +16,7 @@ use manipulator_core::redundancy::{
 };
 use manipulator_core::robots::embedded;
 use manipulator_core::task::{TaskKind, TaskSpace};
-use node_logic::kinematic_controller::{CartesianSample, ControllerInput, KinematicController};
+use node_logic::kinematic_controller::{ControllerInput, KinematicController, StampedReference};
 
 // The suite's parameters as the logic tests set them up (config/planar3r.yaml's).
 #[path = "../tests/common/chain.rs"]
@@ -67,7 +67,7 @@ fn benches(c: &mut Criterion) {
                     reference.twist[1] = radius * omega * co;
                     let input = ControllerInput {
                         joint_state: Some(Ok(q.clone())),
-                        cartesian: Some(Ok(CartesianSample {
+                        cartesian: Some(Ok(StampedReference {
                             reference,
                             stamp: (seq as i32, 0),
                             goal_id: 1,

@@ -21,7 +21,7 @@ use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::spatial::Frame;
 use nalgebra::{Matrix3, Vector3};
 
-use crate::kinematic_controller::Stamp;
+use crate::types::Stamp;
 
 /// The force loop's parameters (the same for every force axis).
 #[derive(Debug, Clone, PartialEq)]

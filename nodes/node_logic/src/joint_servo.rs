@@ -32,6 +32,7 @@ use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::motor::GainDesign;
 use manipulator_core::plant::{build_plant, JointPlant, PlantConfig};
+use manipulator_core::trajectory::path_stop_scale;
 use manipulator_core::RobotModel;
 
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
@@ -585,7 +586,6 @@ impl JointServo {
 
     /// Takes a command into the reference; true when it moved the reference (taken or approached).
     fn take_command(&mut self, now: f64, cmd: Result<JointCommand, String>, dt_cycle: f64) -> bool {
-        let (tol, speed) = (self.params.resume_tolerance, self.params.resume_speed);
         let cmd = match cmd {
             Ok(c) => c,
             Err(e) => {
@@ -607,69 +607,15 @@ impl JointServo {
         // How far a command starts from the held position (checked only from a hold).
         let jump = if self.mode.held() { max_abs_difference(&cmd.position, &self.q_ref) } else { 0.0 };
         let within = self.model.within_limits(&cmd.position, 1e-9);
-        let take_within = if self.mode == ServoMode::Approaching { speed * dt_cycle } else { tol };
+        let take_within = if self.mode == ServoMode::Approaching {
+            self.params.resume_speed * dt_cycle
+        } else {
+            self.params.resume_tolerance
+        };
         if jump > take_within {
-            let approach = self.mode != ServoMode::Braking && within;
-            if approach {
-                self.mode = ServoMode::Approaching;
-                // Approach along the straight line in joint space at resume_speed (one factor
-                // for all joints); the command is taken once within tolerance.
-                let s = (speed * dt_cycle / jump).min(1.0);
-                for j in 0..self.q_ref.len() {
-                    let step = s * (cmd.position[j] - self.q_ref[j]);
-                    self.q_ref[j] += step;
-                    self.qd_ref[j] = step / dt_cycle;
-                    self.qdd_ref[j] = 0.0;
-                }
-                self.last_cmd = Some(now);
-            } else if self.mode == ServoMode::Approaching {
-                self.mode = ServoMode::Holding { stale: false };
-            }
-            self.status.report(StatusCode::Fault, || {
-                format!(
-                    "joint_command {jump:.3} from the held position (resume_tolerance {tol}): approaching at {speed}"
-                )
-            });
-            if self.bad_input.ready(now) {
-                log::warn!("joint_command starts {jump:.3} from the held position (more than resume_tolerance {tol}): approaching it at {speed}");
-            }
-            approach
+            self.approach(now, &cmd.position, jump, within, dt_cycle)
         } else if within {
-            let age = crate::plausible_age(cmd.age, self.params.command_timeout);
-            let [q, v, a] = &mut self.target;
-            // Where the command's trajectory is at this cycle, never past a position limit.
-            for (j, jm) in self.model.joints.iter().enumerate() {
-                let aj = self
-                    .params
-                    .max_acceleration
-                    .get(j)
-                    .map_or(cmd.acceleration[j], |&m| cmd.acceleration[j].clamp(-m, m));
-                (q[j], v[j]) = second_order(cmd.position[j], cmd.velocity[j], aj, age, jm.lower, jm.upper);
-                a[j] = aj;
-            }
-            // After a hold, braking or a gap of more than hold_periods (or while rejoining) the
-            // command is pursued, not jumped to; so is a stream that jumps by more than
-            // resume_tolerance (a source that stalled and resumed further on its timeline: a
-            // stream's own steps are a few mrad). The end of an approach at resume_speed is
-            // taken as it is: it is one step away.
-            let jumped = max_abs_difference(q, &self.q_ref) > tol;
-            let rejoin = match self.mode {
-                ServoMode::Approaching => false,
-                ServoMode::Rejoining | ServoMode::Braking | ServoMode::Holding { .. } => true,
-                ServoMode::Tracking => self.since_command > self.params.hold_periods || jumped,
-            };
-            if rejoin {
-                self.mode = ServoMode::Rejoining;
-            } else {
-                self.q_ref.copy_from_slice(q);
-                self.qd_ref.copy_from_slice(v);
-                self.qdd_ref.copy_from_slice(a);
-                self.mode = ServoMode::Tracking;
-            }
-            if let Some(t) = self.last_cmd {
-                self.longest_command_gap = self.longest_command_gap.max(now - t);
-            }
-            self.last_cmd = Some(now);
+            self.follow(now, &cmd);
             true
         } else {
             self.status.report(StatusCode::JointLimit, || "joint_command outside the joint limits: ignored".into());
@@ -680,16 +626,79 @@ impl JointServo {
         }
     }
 
+    /// A command `jump` from the held reference: approached along the straight line in joint
+    /// space at resume_speed (one factor for all joints) while it is inside the limits and the
+    /// servo is not braking; it is taken once within one step. True when the reference moved.
+    fn approach(&mut self, now: f64, target: &[f64], jump: f64, within: bool, dt_cycle: f64) -> bool {
+        let (tol, speed) = (self.params.resume_tolerance, self.params.resume_speed);
+        let approach = self.mode != ServoMode::Braking && within;
+        if approach {
+            self.mode = ServoMode::Approaching;
+            let s = (speed * dt_cycle / jump).min(1.0);
+            for j in 0..self.q_ref.len() {
+                let step = s * (target[j] - self.q_ref[j]);
+                self.q_ref[j] += step;
+                self.qd_ref[j] = step / dt_cycle;
+                self.qdd_ref[j] = 0.0;
+            }
+            self.last_cmd = Some(now);
+        } else if self.mode == ServoMode::Approaching {
+            self.mode = ServoMode::Holding { stale: false };
+        }
+        self.status.report(StatusCode::Fault, || {
+            format!("joint_command {jump:.3} from the held position (resume_tolerance {tol}): approaching at {speed}")
+        });
+        if self.bad_input.ready(now) {
+            log::warn!("joint_command starts {jump:.3} from the held position (more than resume_tolerance {tol}): approaching it at {speed}");
+        }
+        approach
+    }
+
+    /// A command inside the limits near the reference: its trajectory at this cycle (moved on
+    /// by its age) is taken, or pursued when the servo comes from a hold, braking, a gap or a
+    /// jump (Rejoining).
+    fn follow(&mut self, now: f64, cmd: &JointCommand) {
+        let age = crate::plausible_age(cmd.age, self.params.command_timeout);
+        let [q, v, a] = &mut self.target;
+        // Where the command's trajectory is at this cycle, never past a position limit.
+        for (j, jm) in self.model.joints.iter().enumerate() {
+            let aj =
+                self.params.max_acceleration.get(j).map_or(cmd.acceleration[j], |&m| cmd.acceleration[j].clamp(-m, m));
+            (q[j], v[j]) = second_order(cmd.position[j], cmd.velocity[j], aj, age, jm.lower, jm.upper);
+            a[j] = aj;
+        }
+        // After a hold, braking or a gap of more than hold_periods (or while rejoining) the
+        // command is pursued, not jumped to; so is a stream that jumps by more than
+        // resume_tolerance (a source that stalled and resumed further on its timeline: a
+        // stream's own steps are a few mrad). The end of an approach at resume_speed is taken
+        // as it is: it is one step away.
+        let jumped = max_abs_difference(q, &self.q_ref) > self.params.resume_tolerance;
+        let rejoin = match self.mode {
+            ServoMode::Approaching => false,
+            ServoMode::Rejoining | ServoMode::Braking | ServoMode::Holding { .. } => true,
+            ServoMode::Tracking => self.since_command > self.params.hold_periods || jumped,
+        };
+        if rejoin {
+            self.mode = ServoMode::Rejoining;
+        } else {
+            self.q_ref.copy_from_slice(q);
+            self.qd_ref.copy_from_slice(v);
+            self.qdd_ref.copy_from_slice(a);
+            self.mode = ServoMode::Tracking;
+        }
+        if let Some(t) = self.last_cmd {
+            self.longest_command_gap = self.longest_command_gap.max(now - t);
+        }
+        self.last_cmd = Some(now);
+    }
+
     /// Every joint toward rest from the last reference, never past a position limit; at rest the
-    /// reference is held. A path-maintaining stop, as industrial robot controllers make their
-    /// controlled stops (IEC 60204-1 category 1): every joint's speed shrinks by the same factor, the
-    /// fastest at `stop_deceleration`, so all stop in the same cycle along the direction they
-    /// had, and the tip stays on its path to first order. Braked at one deceleration each, a
-    /// slow joint stopped first and the tip swerved off the line. False once at rest.
+    /// reference is held. A path-maintaining stop ([`path_stop_scale`]), the fastest joint at
+    /// `stop_deceleration`: braked at one deceleration each, a slow joint stopped first and the
+    /// tip swerved off the line. False once at rest.
     fn brake(&mut self, dt: f64) -> bool {
         let decel = self.params.stop_deceleration;
-        let fastest = self.qd_ref.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-        let scale = if fastest <= decel * dt { 0.0 } else { 1.0 - decel * dt / fastest };
+        let scale = path_stop_scale(&self.qd_ref, |_| decel, dt);
         let mut moving = false;
         for (j, jm) in self.model.joints.iter().enumerate() {
             let v = self.qd_ref[j];

@@ -31,6 +31,7 @@ use manipulator_core::RobotModel;
 
 use crate::hybrid_force::{ForceAnswer, ForceRequest, HybridForce};
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
+use crate::types::Stamp;
 use crate::wrench::FrameWrench;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -75,12 +76,9 @@ pub enum AccelerationLaw {
     Computed,
 }
 
-/// A reference time stamp as (sec, nanosec), carried through to the output.
-pub type Stamp = (i32, u32);
-
 /// A Cartesian reference sample with its stamp and the goal it belongs to.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CartesianSample {
+pub struct StampedReference {
     pub reference: CartesianReference,
     pub stamp: Stamp,
     pub goal_id: u32,
@@ -99,7 +97,7 @@ pub type JointSample = (Vec<f64>, Vec<f64>);
 #[derive(Debug, Clone, Default)]
 pub struct ControllerInput {
     pub joint_state: Option<Result<Vec<f64>, String>>,
-    pub cartesian: Option<Result<CartesianSample, String>>,
+    pub cartesian: Option<Result<StampedReference, String>>,
     pub joint: Option<Result<JointSample, String>>,
     /// A jog twist `[vx, vy, vz, wx, wy, wz]`.
     pub jog: Option<Result<[f64; 6], String>>,
@@ -164,7 +162,7 @@ pub struct KinematicController {
     last_cycle: Option<f64>,
     last_state: Option<f64>,
     was_stale: bool,
-    cart: Option<(f64, CartesianSample)>,
+    cart: Option<(f64, StampedReference)>,
     joint: Option<(f64, Vec<f64>, Vec<f64>)>,
     jog: Option<(f64, [f64; 6])>,
     manipulability: f64,
@@ -429,49 +427,18 @@ impl KinematicController {
     pub fn step(&mut self, now: f64, input: ControllerInput) -> Option<ControllerOutput<'_>> {
         self.take_inputs(now, input);
         let period = 1.0 / self.params.rate_hz;
-        // Integrate over the time that really passed (a stalled cycle must not slow q* down
-        // against the real-time reference), bounded to max_catch_up, and at least half a
-        // period: the cycle after a late one can start a fraction of a period later, and over
-        // such a sliver the acceleration bound leaves no room (the bounded q̇* then jumped and
-        // its difference quotient gave the servo q̈* spikes: millimetres off the line).
-        let dt =
-            self.last_cycle.map_or(period, |t| (now - t).clamp(0.5 * period, self.params.max_catch_up.max(period)));
-        self.last_cycle = Some(now);
+        let dt = self.cycle_dt(now, period);
         let mut q = self.q_star.take()?;
-        let (state_timeout, max_tracking) = (self.params.state_timeout, self.params.max_tracking_error);
-        let state_fresh = self.last_state.is_some_and(|t| now - t <= state_timeout);
+        let state_fresh = self.last_state.is_some_and(|t| now - t <= self.params.state_timeout);
         let source = self.source(now);
         self.dq.fill(0.0);
         self.time_scale = 1.0;
         let mut code = StatusCode::Ok;
         let mut restarted = false;
         if !state_fresh {
-            // Without measurements the arm's state is unknown: hold q*.
-            self.status.report(StatusCode::StaleInput, || format!("no joint_states for {state_timeout} s: holding"));
-            if !self.was_stale {
-                log::warn!("joint_states stale for {state_timeout} s: holding the joint reference");
-                self.was_stale = true;
-            }
+            self.hold_without_measurements();
         } else {
-            let tracking = max_abs_difference(&q, &self.q_meas);
-            if self.was_stale || tracking > max_tracking {
-                if self.was_stale {
-                    log::info!("joint_states back: restarting from the measured state {:?}", self.q_meas);
-                } else {
-                    self.status.report(StatusCode::Fault, || {
-                        format!("tracking error {tracking:.3} over max_tracking_error {max_tracking}: restarted from the measured state")
-                    });
-                    if self.bad_input.ready(now) {
-                        log::warn!("the arm is {tracking:.3} from q* (max_tracking_error {max_tracking}): restarting from the measured state");
-                    }
-                }
-                clamp_into_limits(&self.model, &mut q, &self.q_meas);
-                self.resolver.reset_motion();
-                self.q_error.fill(0.0);
-                self.was_stale = false;
-                restarted = true;
-                self.anchor = None;
-            }
+            restarted = self.restart_if_off(now, &mut q);
             self.step_admittance(now);
             if let Some(f) = self.force.as_mut() {
                 f.step(now, dt, self.wrench.map(|(t, w)| (now - t, w)));
@@ -488,24 +455,7 @@ impl KinematicController {
             }
             self.dq_prev[i] = self.dq[i];
         }
-        let (w, s) = (self.manipulability, self.time_scale);
-        self.status.set_manipulability(w);
-        self.status.note_time_scale(s);
-        self.status.report(code, || match code {
-            StatusCode::NearSingularity if s < 1.0 => {
-                format!("near a singularity (w = {w:.4}): slowed to time scale {s:.3}")
-            }
-            StatusCode::NearSingularity => format!("inside the regularisation region (w = {w:.4})"),
-            StatusCode::VelocityLimited if s < 1.0 => {
-                format!("a joint at its speed or acceleration bound: the reference slowed to time scale {s:.3}")
-            }
-            StatusCode::VelocityLimited => {
-                "a joint at its speed or acceleration bound: taken out of the null space".into()
-            }
-            StatusCode::JointLimit => "step shortened at a joint position limit".into(),
-            StatusCode::Fault => "invalid reference: holding".into(),
-            _ => String::new(),
-        });
+        self.report(code);
         let reference = match (source, self.cart.as_ref()) {
             (Some(Source::Cartesian), Some(c)) if state_fresh => Some((c.1.stamp, c.1.goal_id)),
             _ => None,
@@ -528,6 +478,77 @@ impl KinematicController {
             force: self.force.as_mut().map(|f| f.take_answers().collect()).unwrap_or_default(),
             idle,
         })
+    }
+
+    /// The time to integrate over this cycle: what really passed since the last (a stalled
+    /// cycle must not slow q* down against the real-time reference), bounded to max_catch_up,
+    /// and at least half a period: the cycle after a late one can start a fraction of a period
+    /// later, and over such a sliver the acceleration bound leaves no room (the bounded q̇* then
+    /// jumped and its difference quotient gave the servo q̈* spikes: millimetres off the line).
+    fn cycle_dt(&mut self, now: f64, period: f64) -> f64 {
+        let dt =
+            self.last_cycle.map_or(period, |t| (now - t).clamp(0.5 * period, self.params.max_catch_up.max(period)));
+        self.last_cycle = Some(now);
+        dt
+    }
+
+    /// Without measurements the arm's state is unknown: q* is held.
+    fn hold_without_measurements(&mut self) {
+        let state_timeout = self.params.state_timeout;
+        self.status.report(StatusCode::StaleInput, || format!("no joint_states for {state_timeout} s: holding"));
+        if !self.was_stale {
+            log::warn!("joint_states stale for {state_timeout} s: holding the joint reference");
+            self.was_stale = true;
+        }
+    }
+
+    /// After stale measurements, or with the arm farther from q* than max_tracking_error, q*
+    /// restarts from the measured state (moved into the limits) with the motion forgotten.
+    fn restart_if_off(&mut self, now: f64, q: &mut [f64]) -> bool {
+        let max_tracking = self.params.max_tracking_error;
+        let tracking = max_abs_difference(q, &self.q_meas);
+        let off = self.was_stale || tracking > max_tracking;
+        if !off {
+            return false;
+        }
+        if self.was_stale {
+            log::info!("joint_states back: restarting from the measured state {:?}", self.q_meas);
+        } else {
+            self.status.report(StatusCode::Fault, || {
+                format!("tracking error {tracking:.3} over max_tracking_error {max_tracking}: restarted from the measured state")
+            });
+            if self.bad_input.ready(now) {
+                log::warn!("the arm is {tracking:.3} from q* (max_tracking_error {max_tracking}): restarting from the measured state");
+            }
+        }
+        clamp_into_limits(&self.model, q, &self.q_meas);
+        self.resolver.reset_motion();
+        self.q_error.fill(0.0);
+        self.was_stale = false;
+        self.anchor = None;
+        true
+    }
+
+    /// This cycle's status from the resolver's `code`, with w and the time scale.
+    fn report(&mut self, code: StatusCode) {
+        let (w, s) = (self.manipulability, self.time_scale);
+        self.status.set_manipulability(w);
+        self.status.note_time_scale(s);
+        self.status.report(code, || match code {
+            StatusCode::NearSingularity if s < 1.0 => {
+                format!("near a singularity (w = {w:.4}): slowed to time scale {s:.3}")
+            }
+            StatusCode::NearSingularity => format!("inside the regularisation region (w = {w:.4})"),
+            StatusCode::VelocityLimited if s < 1.0 => {
+                format!("a joint at its speed or acceleration bound: the reference slowed to time scale {s:.3}")
+            }
+            StatusCode::VelocityLimited => {
+                "a joint at its speed or acceleration bound: taken out of the null space".into()
+            }
+            StatusCode::JointLimit => "step shortened at a joint position limit".into(),
+            StatusCode::Fault => "invalid reference: holding".into(),
+            _ => String::new(),
+        });
     }
 
     /// [`AccelerationLaw::Computed`] into `self.ddq` at the new q*, q̇*; false (the difference
@@ -591,102 +612,123 @@ impl KinematicController {
     /// This cycle's q* and dq* from the chosen source, over `dt` s (the time since the last cycle,
     /// bounded) of nominal `period`s; returns the resolver's status.
     fn drive(&mut self, now: f64, q: &mut [f64], source: Option<Source>, dt: f64, period: f64) -> StatusCode {
-        let model = &self.model;
         match source {
-            Some(s @ (Source::Cartesian | Source::Jog)) => {
-                self.anchor = None;
-                // A late cycle of a Cartesian stream stands for the periods it missed: one step
-                // each, toward the reference of its own time, as if the cycles had run. One
-                // step over all of them took the whole lag through the pose gain: q̇* came out
-                // 40 % above the reference's, a step in speed from where the servo had moved
-                // its reference on to, and the tip left its line by 0.3–0.5 mm after a 15 ms
-                // pause of the controller.
-                let steps = if s == Source::Cartesian { (dt / period).round().max(1.0) } else { 1.0 };
-                let h = dt / steps;
-                let mut rep = None;
-                for k in (0..steps as usize).rev() {
-                    let reference = match (s, &self.cart, &self.jog) {
-                        (Source::Cartesian, Some(c), _) => {
-                            // Moved back from now for the earlier steps (along the same twist).
-                            let mut r =
-                                self.offset_reference(moved_on(c.1.reference, (now - c.0).max(0.0) - k as f64 * h));
-                            if let Some(f) = self.force.as_mut() {
-                                f.apply(&mut r, Some(c.1.goal_id));
-                            }
-                            r
-                        }
-                        (_, _, Some(j)) => {
-                            if let Some(f) = self.force.as_mut() {
-                                f.drop_for(now, "a jog twist");
-                            }
-                            forward_kinematics(model, &mut self.kin, q);
-                            CartesianReference { pose: self.kin.tip, twist: j.1 }
-                        }
-                        _ => return StatusCode::Ok,
-                    };
-                    let r = self.resolver.step(model, q, &reference, h);
-                    if r.status == ResolverStatus::InvalidInput {
-                        rep = Some(r);
-                        break;
-                    }
-                    q.copy_from_slice(self.resolver.q_next.as_slice());
-                    self.dq.copy_from_slice(self.resolver.dq.as_slice());
-                    if s == Source::Cartesian {
-                        self.time_scale = self.time_scale.min(r.task_scale);
-                    }
-                    rep = Some(r);
-                }
-                let Some(rep) = rep else { return StatusCode::Ok };
-                self.manipulability = rep.manipulability;
-                match rep.status {
-                    ResolverStatus::Ok => StatusCode::Ok,
-                    ResolverStatus::NearSingularity => StatusCode::NearSingularity,
-                    ResolverStatus::VelocityLimited => StatusCode::VelocityLimited,
-                    ResolverStatus::PositionLimited => StatusCode::JointLimit,
-                    ResolverStatus::InvalidInput => StatusCode::Fault,
-                }
-            }
+            Some(s @ (Source::Cartesian | Source::Jog)) => self.drive_task(now, q, s, dt, period),
             Some(Source::Joint) => {
-                self.anchor = None;
-                if let Some(f) = self.force.as_mut() {
-                    f.drop_for(now, "a joint reference");
-                }
-                if let Some((_, qr, qdr)) = &self.joint {
-                    for (i, j) in model.joints.iter().enumerate() {
-                        q[i] = qr[i].clamp(j.lower, j.upper);
-                        self.dq[i] = qdr[i].clamp(-j.max_velocity, j.max_velocity);
-                    }
-                }
-                self.resolver.set_last_velocity(&self.dq);
+                self.drive_joints(now, q);
                 StatusCode::Ok
             }
             None => {
-                // No reference (a jog released, a stream ended): come to rest within the
-                // acceleration bound instead of stopping in one cycle.
-                let moving = self.anchor.is_none() && self.resolver.decelerate(model, q, dt);
-                if moving {
-                    q.copy_from_slice(self.resolver.q_next.as_slice());
-                    self.dq.copy_from_slice(self.resolver.dq.as_slice());
-                } else if self.admittance.is_some() || self.force.as_ref().is_some_and(|f| f.holds_pose()) {
-                    // At rest: hold the pose where it stopped, offset by the admittance, its
-                    // force axes moved by a force goal.
-                    let anchor = *self.anchor.get_or_insert_with(|| {
-                        forward_kinematics(model, &mut self.kin, q);
-                        self.kin.tip
-                    });
-                    let mut reference = self.offset_reference(CartesianReference { pose: anchor, twist: [0.0; 6] });
-                    if let Some(f) = self.force.as_mut() {
-                        f.apply(&mut reference, None);
-                    }
-                    let rep = self.resolver.step(model, q, &reference, dt);
-                    self.manipulability = rep.manipulability;
-                    if rep.status != ResolverStatus::InvalidInput {
-                        q.copy_from_slice(self.resolver.q_next.as_slice());
-                        self.dq.copy_from_slice(self.resolver.dq.as_slice());
-                    }
-                }
+                self.drive_to_rest(q, dt);
                 StatusCode::Ok
             }
+        }
+    }
+
+    /// A Cartesian reference or a jog twist through the redundancy resolver.
+    fn drive_task(&mut self, now: f64, q: &mut [f64], s: Source, dt: f64, period: f64) -> StatusCode {
+        self.anchor = None;
+        // A late cycle of a Cartesian stream stands for the periods it missed: one step each,
+        // toward the reference of its own time, as if the cycles had run. One step over all of
+        // them took the whole lag through the pose gain: q̇* jumped and the tip left its line
+        // (docs/safety.md, late samples).
+        let steps = if s == Source::Cartesian { (dt / period).round().max(1.0) } else { 1.0 };
+        let h = dt / steps;
+        let mut rep = None;
+        for k in (0..steps as usize).rev() {
+            let Some(reference) = self.task_reference(now, q, s, k as f64 * h) else { return StatusCode::Ok };
+            let r = self.resolver.step(&self.model, q, &reference, h);
+            if r.status == ResolverStatus::InvalidInput {
+                rep = Some(r);
+                break;
+            }
+            q.copy_from_slice(self.resolver.q_next.as_slice());
+            self.dq.copy_from_slice(self.resolver.dq.as_slice());
+            if s == Source::Cartesian {
+                self.time_scale = self.time_scale.min(r.task_scale);
+            }
+            rep = Some(r);
+        }
+        let Some(rep) = rep else { return StatusCode::Ok };
+        self.manipulability = rep.manipulability;
+        match rep.status {
+            ResolverStatus::Ok => StatusCode::Ok,
+            ResolverStatus::NearSingularity => StatusCode::NearSingularity,
+            ResolverStatus::VelocityLimited => StatusCode::VelocityLimited,
+            ResolverStatus::PositionLimited => StatusCode::JointLimit,
+            ResolverStatus::InvalidInput => StatusCode::Fault,
+        }
+    }
+
+    /// The task reference of one step: the Cartesian sample moved on to `before` s ahead of
+    /// now (offset by the admittance, its force axes moved by a force goal), or the jog twist
+    /// from the current pose; `None` without either.
+    fn task_reference(&mut self, now: f64, q: &[f64], s: Source, before: f64) -> Option<CartesianReference> {
+        match (s, &self.cart, &self.jog) {
+            (Source::Cartesian, Some(c), _) => {
+                let (goal_id, moved) = (c.1.goal_id, moved_on(c.1.reference, (now - c.0).max(0.0) - before));
+                let mut r = self.offset_reference(moved);
+                if let Some(f) = self.force.as_mut() {
+                    f.apply(&mut r, Some(goal_id));
+                }
+                Some(r)
+            }
+            (_, _, Some(j)) => {
+                let twist = j.1;
+                if let Some(f) = self.force.as_mut() {
+                    f.drop_for(now, "a jog twist");
+                }
+                forward_kinematics(&self.model, &mut self.kin, q);
+                Some(CartesianReference { pose: self.kin.tip, twist })
+            }
+            _ => None,
+        }
+    }
+
+    /// A joint reference, taken as it is within the position and speed limits.
+    fn drive_joints(&mut self, now: f64, q: &mut [f64]) {
+        self.anchor = None;
+        if let Some(f) = self.force.as_mut() {
+            f.drop_for(now, "a joint reference");
+        }
+        if let Some((_, qr, qdr)) = &self.joint {
+            for (i, j) in self.model.joints.iter().enumerate() {
+                q[i] = qr[i].clamp(j.lower, j.upper);
+                self.dq[i] = qdr[i].clamp(-j.max_velocity, j.max_velocity);
+            }
+        }
+        self.resolver.set_last_velocity(&self.dq);
+    }
+
+    /// No reference (a jog released, a stream ended): to rest within the acceleration bound
+    /// instead of in one cycle; at rest, the pose held where it stopped while an admittance or
+    /// a force goal acts on it.
+    fn drive_to_rest(&mut self, q: &mut [f64], dt: f64) {
+        let moving = self.anchor.is_none() && self.resolver.decelerate(&self.model, q, dt);
+        if moving {
+            q.copy_from_slice(self.resolver.q_next.as_slice());
+            self.dq.copy_from_slice(self.resolver.dq.as_slice());
+            return;
+        }
+        if self.admittance.is_none() && !self.force.as_ref().is_some_and(|f| f.holds_pose()) {
+            return;
+        }
+        let anchor = match self.anchor {
+            Some(a) => a,
+            None => {
+                forward_kinematics(&self.model, &mut self.kin, q);
+                *self.anchor.insert(self.kin.tip)
+            }
+        };
+        let mut reference = self.offset_reference(CartesianReference { pose: anchor, twist: [0.0; 6] });
+        if let Some(f) = self.force.as_mut() {
+            f.apply(&mut reference, None);
+        }
+        let rep = self.resolver.step(&self.model, q, &reference, dt);
+        self.manipulability = rep.manipulability;
+        if rep.status != ResolverStatus::InvalidInput {
+            q.copy_from_slice(self.resolver.q_next.as_slice());
+            self.dq.copy_from_slice(self.resolver.dq.as_slice());
         }
     }
 }

@@ -14,6 +14,7 @@ pub mod manipulability_monitor;
 pub mod move_to;
 pub mod status;
 pub mod trajectory_generator;
+pub mod types;
 pub mod wrench;
 
 pub use status::{LogThrottle, Status, StatusCode, StatusLatch};

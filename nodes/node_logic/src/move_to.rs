@@ -11,8 +11,8 @@
 //! - Ended goals are kept `result_timeout` seconds (as rcl_action's result_timeout), then
 //!   forgotten; at most `MAX_ENDED` are kept.
 
-use crate::kinematic_controller::Stamp;
-use crate::trajectory_generator::{GoalAnswer, GoalState};
+use crate::types::Stamp;
+use crate::types::{GoalAnswer, GoalState};
 
 pub type GoalUuid = [u8; 16];
 

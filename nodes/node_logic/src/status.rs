@@ -26,9 +26,16 @@ impl StatusCode {
     }
 }
 
+/// Hz: every node's status topic (servo_status, controller_status, ...) when nothing changes;
+/// a change of code goes out at once.
+pub const STATUS_RATE_HZ: f64 = 10.0;
+
+/// s: the period of a running goal's feedback (the generator's answers, a force goal's).
+pub const FEEDBACK_PERIOD: f64 = 0.05;
+
 /// What a node measures for its status; NaN where it measures nothing.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measures {
+pub struct StatusMeasures {
     /// The last manipulability set.
     pub manipulability: f64,
     /// The smallest time scale of the period.
@@ -39,9 +46,13 @@ pub struct Measures {
     pub saturation: f64,
 }
 
-impl Measures {
-    pub const NONE: Measures =
-        Measures { manipulability: f64::NAN, time_scale: f64::NAN, tracking_error: f64::NAN, saturation: f64::NAN };
+impl StatusMeasures {
+    pub const NONE: StatusMeasures = StatusMeasures {
+        manipulability: f64::NAN,
+        time_scale: f64::NAN,
+        tracking_error: f64::NAN,
+        saturation: f64::NAN,
+    };
 }
 
 /// One status message: the worst code reported since the last one, its text, the measures,
@@ -50,7 +61,7 @@ impl Measures {
 pub struct Status {
     pub code: StatusCode,
     pub message: String,
-    pub measures: Measures,
+    pub measures: StatusMeasures,
     pub changed: bool,
 }
 
@@ -61,7 +72,7 @@ pub struct StatusLatch {
     last_sent: Option<f64>,
     code: StatusCode,
     message: String,
-    measures: Measures,
+    measures: StatusMeasures,
     last_code: StatusCode,
 }
 
@@ -72,7 +83,7 @@ impl StatusLatch {
             last_sent: None,
             code: StatusCode::Ok,
             message: String::new(),
-            measures: Measures::NONE,
+            measures: StatusMeasures::NONE,
             last_code: StatusCode::Ok,
         }
     }

@@ -26,8 +26,8 @@ use manipulator_core::task::TaskSpace;
 use manipulator_core::trajectory::{CartesianSample, CartesianTrajectory, JointTrajectory, Sample};
 use manipulator_core::RobotModel;
 
-use crate::kinematic_controller::Stamp;
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
+use crate::types::{GoalAnswer, GoalState, Stamp};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct GeneratorParams {
@@ -117,50 +117,6 @@ fn reachability_verdict(
     let tol = params.position_tolerance.min(params.orientation_tolerance);
     reachable_within_limits(model, &params.task, q, target, tol)
         .map_err(|e| format!("not reachable with every joint inside its limits (closest {e:.4} on the task rows)"))
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum GoalState {
-    Accepted,
-    Executing,
-    Reached,
-    Aborted,
-    Rejected,
-    Canceled,
-}
-
-impl GoalState {
-    pub fn name(self) -> &'static str {
-        match self {
-            GoalState::Accepted => "accepted",
-            GoalState::Executing => "executing",
-            GoalState::Reached => "reached",
-            GoalState::Aborted => "aborted",
-            GoalState::Rejected => "rejected",
-            GoalState::Canceled => "canceled",
-        }
-    }
-}
-
-/// One answer about a goal: its id (given by the generator, in arrival order), the request's
-/// stamp, the state, progress in [0, 1], the measured error (m and rad for poses; rad or m and
-/// 0 for joints; NaN when unknown) and the reason of an abort or rejection.
-#[derive(Debug, Clone, PartialEq)]
-pub struct GoalAnswer {
-    pub id: u32,
-    pub stamp: Stamp,
-    /// The request's tag.
-    pub tag: u64,
-    pub state: GoalState,
-    pub progress: f64,
-    pub error: (f64, f64),
-    /// The motion's time scale when answered (1: on its planned timeline); on an executing
-    /// answer the smallest since the previous one.
-    pub time_scale: f64,
-    pub reason: String,
-    /// Yoshikawa w of the task Jacobian at the measured configuration (NaN on the answers that
-    /// start or refuse a goal).
-    pub manipulability: f64,
 }
 
 /// This cycle's reference sample.
@@ -277,6 +233,16 @@ impl ServoFeed {
     }
 }
 
+/// What this cycle's inputs say of the suite around the generator.
+#[derive(Debug, Clone, Copy)]
+struct Health {
+    state_fresh: bool,
+    /// No controller_status for `controller_timeout`.
+    controller_silent: bool,
+    /// The controller's running force goal, while it reports one.
+    force: Option<ForceAxes>,
+}
+
 /// 1/s: how fast the time scale approaches the controller's (within `time_scale_rate`).
 const TIME_SCALE_GAIN: f64 = 50.0;
 /// The time scale below which a motion counts as halted.
@@ -373,10 +339,72 @@ impl TrajectoryGenerator {
     }
 
     /// One cycle at node time `now` (s).
-    pub fn step(&mut self, now: f64, input: GeneratorInput) -> GeneratorOutput<'_> {
+    pub fn step(&mut self, now: f64, mut input: GeneratorInput) -> GeneratorOutput<'_> {
         self.answers.clear();
-        let p = self.params.clone();
-        match input.joint_state {
+        let health = self.take_inputs(now, &mut input);
+        let status = self.status.due(now);
+        self.start_goals(now, std::mem::take(&mut input.goals), health);
+        let Some(mut a) = self.active.take() else {
+            return GeneratorOutput { answers: &self.answers, reference: None, time_scale: 1.0, status, idle: true };
+        };
+        if input.cancel == Some(a.id) && a.canceling.is_none() {
+            let rate = self.cancel_rate(&a);
+            log::info!("goal {} canceling: slowing to rest on its path in {:.3} s", a.id, a.scale / rate);
+            a.canceling = Some(rate);
+        }
+        self.advance_time(&mut a, now);
+        let (duration, err) = self.sample(&a, health.force);
+        if a.tau >= duration && a.planned_end.is_none() {
+            a.planned_end = Some(now);
+        }
+        a.halted_since = if a.scale < HALTED { a.halted_since.or(Some(now)) } else { None };
+        a.slowest = a.slowest.min(a.scale);
+        let progress = (a.tau / duration).min(1.0);
+        let (id, scale, is_cartesian) = (a.id, a.scale, matches!(a.motion, Motion::Cartesian { .. }));
+        match self.verdict(now, &a, health, duration, err) {
+            Some((state, progress, reason)) => {
+                let manipulability = self.measured_manipulability();
+                let (stamp, tag) = (a.stamp, a.tag);
+                let answer = GoalAnswer {
+                    id,
+                    stamp,
+                    tag,
+                    state,
+                    progress,
+                    error: err,
+                    time_scale: scale,
+                    reason,
+                    manipulability,
+                };
+                self.answer(now, answer);
+            }
+            None => {
+                self.feed_back(now, &mut a, progress, err);
+                self.active = Some(a);
+            }
+        }
+        // The reference of this cycle goes out even on the cycle the goal ends (the last sample
+        // is the goal itself).
+        let reference = if is_cartesian {
+            Reference::Cartesian(&self.cart_sample)
+        } else {
+            let [q, qd, qdd] = &self.joint_sample;
+            Reference::Joint { position: q, velocity: qd, acceleration: qdd }
+        };
+        GeneratorOutput {
+            answers: &self.answers,
+            reference: Some((reference, id)),
+            time_scale: scale,
+            status,
+            idle: false,
+        }
+    }
+
+    /// Takes this cycle's measurements and the other nodes' reports (all but the goals and the
+    /// cancel) and says whether the suite around the generator can carry a goal.
+    fn take_inputs(&mut self, now: f64, input: &mut GeneratorInput) -> Health {
+        let p = &self.params;
+        match input.joint_state.take() {
             Some(Ok(q)) => {
                 self.q_meas = Some(q);
                 self.last_state = Some(now);
@@ -388,7 +416,7 @@ impl TrajectoryGenerator {
         if input.controller_heard {
             self.last_controller = now;
         }
-        match (input.servo_status, &self.servo) {
+        match (input.servo_status.take(), &self.servo) {
             (Some((false, _)), _) => self.servo = ServoFeed::Fed,
             (Some((true, text)), ServoFeed::Fed) => self.servo = ServoFeed::Stale { since: now, text },
             _ => {}
@@ -409,112 +437,81 @@ impl TrajectoryGenerator {
             self.status
                 .report(StatusCode::StaleInput, || format!("no controller_status for {} s", p.controller_timeout));
         }
-        let status = self.status.due(now);
+        Health { state_fresh, controller_silent, force }
+    }
+
+    /// Plans each new goal in arrival order: accepted (preempting the running one) or rejected.
+    fn start_goals(&mut self, now: f64, goals: Vec<GoalRequest>, health: Health) {
         // A goal arriving mid-motion is planned from the running reference at this step's time,
         // not the last step's: else the first sample repeats the last pose at full speed.
-        if !input.goals.is_empty() {
+        if !goals.is_empty() {
             if let Some(mut a) = self.active.take() {
                 self.advance_time(&mut a, now);
                 self.active = Some(a);
             }
         }
-        for goal in input.goals {
+        for goal in goals {
             let id = self.next_id;
             self.next_id = self.next_id.wrapping_add(1).max(1);
-            let planned = if controller_silent {
+            let planned = if health.controller_silent {
                 Err(format!(
                     "kinematic_controller silent for {} s (no controller_status): not started or gone",
-                    p.controller_timeout
+                    self.params.controller_timeout
                 ))
             } else {
-                let q = if state_fresh { self.q_meas.clone() } else { None };
+                let q = if health.state_fresh { self.q_meas.clone() } else { None };
                 self.plan(&goal, q.as_deref())
             };
             match planned {
-                Ok(motion) => {
-                    if let Some(old) = self.active.take() {
-                        self.answer(
-                            now,
-                            GoalAnswer {
-                                id: old.id,
-                                stamp: old.stamp,
-                                tag: old.tag,
-                                state: GoalState::Aborted,
-                                progress: 0.0,
-                                error: NO_ERROR,
-                                time_scale: old.scale,
-                                reason: format!("preempted by goal {id}"),
-                                manipulability: f64::NAN,
-                            },
-                        );
-                    }
-                    self.answer(
-                        now,
-                        GoalAnswer {
-                            id,
-                            stamp: goal.stamp,
-                            tag: goal.tag,
-                            state: GoalState::Accepted,
-                            progress: 0.0,
-                            error: NO_ERROR,
-                            time_scale: 1.0,
-                            reason: String::new(),
-                            manipulability: f64::NAN,
-                        },
-                    );
-                    self.active = Some(Active {
-                        id,
-                        stamp: goal.stamp,
-                        tag: goal.tag,
-                        canceling: None,
-                        slowest: 1.0,
-                        motion,
-                        last_feedback: now,
-                        tau: 0.0,
-                        scale: 1.0,
-                        scale_rate: 0.0,
-                        last_step: now,
-                        planned_end: None,
-                        halted_since: None,
-                    });
+                Ok(motion) => self.start(now, id, &goal, motion),
+                Err(reason) => {
+                    let answer = GoalAnswer::at_start(id, goal.stamp, goal.tag, GoalState::Rejected, 1.0, reason);
+                    self.answer(now, answer);
                 }
-                Err(reason) => self.answer(
-                    now,
-                    GoalAnswer {
-                        id,
-                        stamp: goal.stamp,
-                        tag: goal.tag,
-                        state: GoalState::Rejected,
-                        progress: 0.0,
-                        error: NO_ERROR,
-                        time_scale: 1.0,
-                        reason,
-                        manipulability: f64::NAN,
-                    },
-                ),
             }
         }
-        let Some(mut a) = self.active.take() else {
-            return GeneratorOutput { answers: &self.answers, reference: None, time_scale: 1.0, status, idle: true };
-        };
-        if input.cancel == Some(a.id) && a.canceling.is_none() {
-            let rate = self.cancel_rate(&a);
-            log::info!("goal {} canceling: slowing to rest on its path in {:.3} s", a.id, a.scale / rate);
-            a.canceling = Some(rate);
+    }
+
+    /// Goal `id` becomes the running one; a goal still running is aborted as preempted.
+    fn start(&mut self, now: f64, id: u32, goal: &GoalRequest, motion: Motion) {
+        if let Some(old) = self.active.take() {
+            let reason = format!("preempted by goal {id}");
+            self.answer(now, GoalAnswer::at_start(old.id, old.stamp, old.tag, GoalState::Aborted, old.scale, reason));
         }
-        self.advance_time(&mut a, now);
-        let t = a.tau;
-        let (scale, rate) = (a.scale, a.scale_rate);
-        let (duration, err) = match &a.motion {
+        self.answer(now, GoalAnswer::at_start(id, goal.stamp, goal.tag, GoalState::Accepted, 1.0, String::new()));
+        self.active = Some(Active {
+            id,
+            stamp: goal.stamp,
+            tag: goal.tag,
+            canceling: None,
+            slowest: 1.0,
+            motion,
+            last_feedback: now,
+            tau: 0.0,
+            scale: 1.0,
+            scale_rate: 0.0,
+            last_step: now,
+            planned_end: None,
+            halted_since: None,
+        });
+    }
+
+    /// This cycle's reference sample at the motion's time (into `cart_sample` or
+    /// `joint_sample`), and the goal's duration and measured error (on the position-controlled
+    /// axes only while a force goal runs).
+    fn sample(&mut self, a: &Active, force: Option<ForceAxes>) -> (f64, (f64, f64)) {
+        let (t, scale, rate) = (a.tau, a.scale, a.scale_rate);
+        let task = self.params.task;
+        match &a.motion {
             Motion::Cartesian { traj, goal } => {
                 self.cart_sample = scaled(traj.sample(t), scale, rate);
                 let err = self.q_meas.as_ref().map_or(NO_ERROR, |q| {
                     forward_kinematics(&self.model, &mut self.kin, q);
-                    let mut e = p.task.error(goal, &self.kin.tip);
+                    let mut e = task.error(goal, &self.kin.tip);
                     if let Some(f) = &force {
                         position_axes_only(&mut e, f);
                     }
-                    p.task.error_norms(&e)
+                    task.error_norms(&e)
                 });
                 (traj.duration(), err)
             }
@@ -530,125 +527,92 @@ impl TrajectoryGenerator {
                     (Some(q), None) => (max_abs_difference(q, goal), 0.0),
                     (Some(q), Some(pose)) => {
                         forward_kinematics(&self.model, &mut self.kin, q);
-                        p.task.error_norms(&p.task.error(pose, &self.kin.tip))
+                        task.error_norms(&task.error(pose, &self.kin.tip))
                     }
                 };
                 (traj.duration(), err)
             }
-        };
-        if t >= duration && a.planned_end.is_none() {
-            a.planned_end = Some(now);
         }
-        a.halted_since = if scale < HALTED { a.halted_since.or(Some(now)) } else { None };
-        a.slowest = a.slowest.min(scale);
-        let progress = (t / duration).min(1.0);
+    }
+
+    /// How the running goal ends this cycle, if it does: its state, progress and reason. The
+    /// suite's failures come first, then reaching the goal, a cancel at rest, a halt and the
+    /// settle timeout.
+    fn verdict(
+        &self,
+        now: f64,
+        a: &Active,
+        health: Health,
+        duration: f64,
+        err: (f64, f64),
+    ) -> Option<(GoalState, f64, String)> {
+        let p = &self.params;
+        let progress = (a.tau / duration).min(1.0);
         let within = match a.motion {
-            Motion::Cartesian { .. } => err.0 <= p.position_tolerance && err.1 <= p.orientation_tolerance,
             Motion::Joint { pose: None, .. } => err.0 <= p.joint_tolerance,
-            Motion::Joint { pose: Some(_), .. } => err.0 <= p.position_tolerance && err.1 <= p.orientation_tolerance,
+            _ => err.0 <= p.position_tolerance && err.1 <= p.orientation_tolerance,
         };
-        let (id, stamp, tag) = (a.id, a.stamp, a.tag);
-        let end = if !state_fresh {
-            Some((
-                GoalState::Aborted,
-                progress,
-                format!("no joint_states for {} s: servo, driver or network gone", p.state_timeout),
-            ))
-        } else if controller_silent {
-            Some((
-                GoalState::Aborted,
-                progress,
-                format!(
-                    "kinematic_controller silent for {} s (no controller_status): controller or network gone",
-                    p.controller_timeout
-                ),
-            ))
-        } else if let Some((since, text)) = self.servo.stale_for(now, p.state_timeout) {
+        let aborted = |reason: String| Some((GoalState::Aborted, progress, reason));
+        if !health.state_fresh {
+            return aborted(format!("no joint_states for {} s: servo, driver or network gone", p.state_timeout));
+        }
+        if health.controller_silent {
+            return aborted(format!(
+                "kinematic_controller silent for {} s (no controller_status): controller or network gone",
+                p.controller_timeout
+            ));
+        }
+        if let Some((since, text)) = self.servo.stale_for(now, p.state_timeout) {
             // Commands lost on their way to the servo while its joint_states still arrive: said
-            // at once, instead of as the arm falling behind (halted, or not within tolerance at
-            // the planned end) seconds later.
-            Some((
-                GoalState::Aborted,
-                progress,
-                format!(
-                    "joint_servo without joint_command for {:.1} s ('{text}'): the controller's output or the link to the servo is gone",
-                    now - since
-                ),
-            ))
-        } else if t >= duration && within {
-            Some((GoalState::Reached, 1.0, String::new()))
-        } else if a.canceling.is_some() && scale == 0.0 {
-            Some((GoalState::Canceled, progress, format!("at rest on the path at progress {progress:.3}")))
-        } else if let Some(since) = a.halted_since.filter(|s| a.canceling.is_none() && now - s >= p.settle_timeout) {
-            let reason = format!(
+            // at once, instead of as the arm falling behind seconds later.
+            return aborted(format!(
+                "joint_servo without joint_command for {:.1} s ('{text}'): the controller's output or the link to the servo is gone",
+                now - since
+            ));
+        }
+        if a.tau >= duration && within {
+            return Some((GoalState::Reached, 1.0, String::new()));
+        }
+        if a.canceling.is_some() && a.scale == 0.0 {
+            return Some((GoalState::Canceled, progress, format!("at rest on the path at progress {progress:.3}")));
+        }
+        if let Some(since) = a.halted_since.filter(|s| a.canceling.is_none() && now - s >= p.settle_timeout) {
+            return aborted(format!(
                 "halted: the controller's time scale has been 0 for {:.1} s (joint limits or a singularity in the way)",
                 now - since
-            );
-            Some((GoalState::Aborted, progress, reason))
-        } else if a.planned_end.is_some_and(|e| now - e >= p.settle_timeout) {
+            ));
+        }
+        if a.planned_end.is_some_and(|e| now - e >= p.settle_timeout) {
             let reason = format!(
                 "not within tolerance {} s after the planned end (error {:.4} m, {:.4} rad)",
                 p.settle_timeout, err.0, err.1
             );
-            Some((GoalState::Aborted, 1.0, reason))
-        } else {
-            None
-        };
-        let is_cartesian = matches!(a.motion, Motion::Cartesian { .. });
-        match end {
-            Some((state, progress, reason)) => {
-                let manipulability = self.measured_manipulability();
-                let answer = GoalAnswer {
-                    id,
-                    stamp,
-                    tag,
-                    state,
-                    progress,
-                    error: err,
-                    time_scale: scale,
-                    reason,
-                    manipulability,
-                };
-                self.answer(now, answer)
-            }
-            None => {
-                if now - a.last_feedback >= p.feedback_period {
-                    a.last_feedback = now;
-                    let slowest = std::mem::replace(&mut a.slowest, scale);
-                    let manipulability = self.measured_manipulability();
-                    self.answer(
-                        now,
-                        GoalAnswer {
-                            id,
-                            stamp,
-                            tag,
-                            state: GoalState::Executing,
-                            progress,
-                            error: err,
-                            time_scale: slowest,
-                            reason: String::new(),
-                            manipulability,
-                        },
-                    );
-                }
-                self.active = Some(a);
-            }
+            return Some((GoalState::Aborted, 1.0, reason));
         }
-        // The reference of this cycle goes out even on the cycle the goal ends (as before the
-        // split: the last sample is the goal itself).
-        let reference = if is_cartesian {
-            Reference::Cartesian(&self.cart_sample)
-        } else {
-            let [q, qd, qdd] = &self.joint_sample;
-            Reference::Joint { position: q, velocity: qd, acceleration: qdd }
-        };
-        GeneratorOutput {
-            answers: &self.answers,
-            reference: Some((reference, id)),
-            time_scale: scale,
-            status,
-            idle: false,
+        None
+    }
+
+    /// An executing answer every `feedback_period`, with the slowest time scale since the last.
+    fn feed_back(&mut self, now: f64, a: &mut Active, progress: f64, err: (f64, f64)) {
+        if now - a.last_feedback < self.params.feedback_period {
+            return;
         }
+        a.last_feedback = now;
+        let slowest = std::mem::replace(&mut a.slowest, a.scale);
+        let manipulability = self.measured_manipulability();
+        let (id, stamp, tag) = (a.id, a.stamp, a.tag);
+        let answer = GoalAnswer {
+            id,
+            stamp,
+            tag,
+            state: GoalState::Executing,
+            progress,
+            error: err,
+            time_scale: slowest,
+            reason: String::new(),
+            manipulability,
+        };
+        self.answer(now, answer);
     }
 
     /// Advances the motion's time: the scale follows the controller's (slowed to scale ×

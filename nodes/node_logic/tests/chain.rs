@@ -14,7 +14,8 @@ use manipulator_core::spatial::Frame;
 use manipulator_core::task::{TaskKind, TaskSpace};
 use nalgebra::Vector3;
 use node_logic::kinematic_controller::AccelerationLaw;
-use node_logic::trajectory_generator::{GoalRequest, GoalState, GoalTarget};
+use node_logic::trajectory_generator::{GoalRequest, GoalTarget};
+use node_logic::types::GoalState;
 
 mod common;
 use common::chain::{dc_motor_plant, planar3r_motor, run_goal, ChainOptions, Pauses};

@@ -8,7 +8,7 @@ use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::spatial::Frame;
 use nalgebra::Matrix3;
 use node_logic::hybrid_force::{ForceRequest, ForceState};
-use node_logic::kinematic_controller::CartesianSample;
+use node_logic::kinematic_controller::StampedReference;
 
 mod common;
 
@@ -36,7 +36,7 @@ fn press_down(newtons: f64) -> ForceRequest {
 
 /// A 10 cm quintic slide along −x (towards the base, away from the stretched arm's
 /// singularity) from `start` in 5 s (mean 2 cm/s), orientation held.
-fn slide(start: &Frame, t: f64) -> CartesianSample {
+fn slide(start: &Frame, t: f64) -> StampedReference {
     let (d, period) = (-0.1, 5.0);
     let s = (t / period).clamp(0.0, 1.0);
     let pos = 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
@@ -44,7 +44,7 @@ fn slide(start: &Frame, t: f64) -> CartesianSample {
     let mut pose = *start;
     pose.pos.x += d * pos;
     let twist = [d * vel, 0.0, 0.0, 0.0, 0.0, 0.0];
-    CartesianSample {
+    StampedReference {
         reference: CartesianReference { pose, twist },
         stamp: (2, 0),
         goal_id: 7,

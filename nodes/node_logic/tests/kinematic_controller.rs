@@ -5,7 +5,7 @@ use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::RobotModel;
-use node_logic::kinematic_controller::{CartesianSample, ControllerInput, KinematicController, Source};
+use node_logic::kinematic_controller::{ControllerInput, KinematicController, Source, StampedReference};
 use node_logic::StatusCode;
 
 mod common;
@@ -72,7 +72,7 @@ fn a_cartesian_stream_drives_q_star_and_its_stamp_goes_through() {
         let t = k as f64 * DT;
         let input = ControllerInput {
             joint_state: Some(Ok(q.clone())),
-            cartesian: Some(Ok(CartesianSample {
+            cartesian: Some(Ok(StampedReference {
                 reference: goal,
                 stamp: (k, 7),
                 goal_id: 9,
@@ -100,7 +100,7 @@ fn the_newest_fresh_source_wins() {
     joint_stream(&mut c, &mut t, &mut qr, 100);
     // A Cartesian sample arrives later than the last joint sample: it wins.
     t += DT;
-    let sample = CartesianSample { reference: tip(&model, &qr), stamp: (1, 0), goal_id: 3, accel: [0.0; 6], age: 0.0 };
+    let sample = StampedReference { reference: tip(&model, &qr), stamp: (1, 0), goal_id: 3, accel: [0.0; 6], age: 0.0 };
     let input =
         ControllerInput { joint_state: Some(Ok(qr.to_vec())), cartesian: Some(Ok(sample)), ..Default::default() };
     assert_eq!(c.step(t, input).unwrap().source, Some(Source::Cartesian));
@@ -188,7 +188,7 @@ fn stale_states_hold_q_star_and_their_return_restarts_from_the_measured_state() 
     let mut t = 0.001;
     for k in 0..600 {
         t += DT;
-        let sample = CartesianSample { reference: goal, stamp: (0, k), goal_id: 1, accel: [0.0; 6], age: 0.0 };
+        let sample = StampedReference { reference: goal, stamp: (0, k), goal_id: 1, accel: [0.0; 6], age: 0.0 };
         let out = c.step(t, ControllerInput { cartesian: Some(Ok(sample)), ..Default::default() }).unwrap();
         if t > 0.502 {
             let held = held.get_or_insert_with(|| out.position.to_vec());
@@ -357,7 +357,7 @@ fn line_with_gaps(gaps: bool) -> Vec<Vec<f64>> {
         let late = gaps && (10..18).contains(&(k % 25));
         let input = ControllerInput {
             joint_state: Some(Ok(q.clone())),
-            cartesian: (!late).then_some(Ok(CartesianSample {
+            cartesian: (!late).then_some(Ok(StampedReference {
                 reference: r,
                 stamp: (k as i32, 0),
                 goal_id: 1,
@@ -406,7 +406,7 @@ fn line_with_pause(pause: bool) -> Vec<(u32, Vec<f64>, Vec<f64>)> {
         let age = (k - stamped) as f64 * DT;
         let input = ControllerInput {
             joint_state: Some(Ok(q.clone())),
-            cartesian: Some(Ok(CartesianSample {
+            cartesian: Some(Ok(StampedReference {
                 reference: r,
                 stamp: (stamped as i32, 0),
                 goal_id: 1,

@@ -2,7 +2,7 @@
 //! statuses, cancel's four selection rules and return codes, preemption, the result timeout.
 
 use node_logic::move_to::*;
-use node_logic::trajectory_generator::{GoalAnswer, GoalState};
+use node_logic::types::{GoalAnswer, GoalState};
 
 fn answer(tag: u64, id: u32, state: GoalState, reason: &str) -> GoalAnswer {
     GoalAnswer {

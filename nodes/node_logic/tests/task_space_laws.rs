@@ -7,7 +7,7 @@ use manipulator_core::joint_control::{CartesianGains, ControlLaw};
 use manipulator_core::plant::DcMotorConfig;
 use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::task::{TaskKind, TaskSpace};
-use node_logic::kinematic_controller::CartesianSample;
+use node_logic::kinematic_controller::StampedReference;
 
 mod common;
 
@@ -79,7 +79,7 @@ fn stiffness_control_presses_its_reference_into_a_wall_with_k_star_times_the_pen
         pose.pos.z -= (GAP + depth) * (10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5));
         let v = -(GAP + depth) * (30.0 * s.powi(2) - 60.0 * s.powi(3) + 30.0 * s.powi(4)) / 1.5;
         let r = CartesianReference { pose, twist: [0.0, 0.0, v, 0.0, 0.0, 0.0] };
-        rig.step(Some(CartesianSample { reference: r, stamp: (1, 0), goal_id: 1, accel: [0.0; 6], age: 0.0 }), None);
+        rig.step(Some(StampedReference { reference: r, stamp: (1, 0), goal_id: 1, accel: [0.0; 6], age: 0.0 }), None);
     }
     let f = rig.pressing();
     let series = K_STAR * k_table / (K_STAR + k_table) * depth;

@@ -8,11 +8,11 @@ use manipulator_core::robots::embedded;
 use manipulator_core::spatial::Frame;
 use manipulator_core::task::{TaskKind, TaskSpace};
 use manipulator_core::RobotModel;
-use node_logic::kinematic_controller::{CartesianSample, ControllerInput};
+use node_logic::kinematic_controller::{ControllerInput, StampedReference};
 use node_logic::trajectory_generator::{
-    check_reachability, GeneratorInput, GeneratorParams, GoalAnswer, GoalRequest, GoalState, GoalTarget, Reference,
-    TrajectoryGenerator,
+    check_reachability, GeneratorInput, GeneratorParams, GoalRequest, GoalTarget, Reference, TrajectoryGenerator,
 };
+use node_logic::types::{GoalAnswer, GoalState};
 use node_logic::StatusCode;
 
 mod common;
@@ -430,7 +430,7 @@ fn a_cartesian_goal_reached_through_the_controller_logic() {
         let out = g.step(t, input(&q, vec![]));
         end = out.answers.iter().find(|a| a.state != GoalState::Executing).cloned();
         let cart = match out.reference {
-            Some((Reference::Cartesian(s), id)) => Some(Ok(CartesianSample {
+            Some((Reference::Cartesian(s), id)) => Some(Ok(StampedReference {
                 reference: manipulator_core::redundancy::CartesianReference { pose: s.pose, twist: s.twist },
                 stamp: (0, 0),
                 goal_id: id,

@@ -9,7 +9,8 @@ use manipulator_msgs::manipulator_msgs::{Goal, MoveToGoal, MoveToResult, NodeSta
 use manipulator_msgs::sensor_msgs::JointState;
 use ros2_client::action_msgs::GoalStatusEnum;
 use suite_ros::action::{client, MOVE_TO};
-use suite_ros::node::{reliable_qos, stream_qos, take_all, take_latest};
+use suite_ros::io::{take_all, take_latest};
+use suite_ros::qos::{reliable_qos, stream_qos};
 use suite_ros::SuiteNode;
 
 use crate::record::Recorder;

@@ -14,7 +14,9 @@ use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use nalgebra::{Matrix3, Vector3};
 use suite_ros::convert::{by_joint_name, frame_from_pose, pose_from_frame, quaternion_to_msg};
-use suite_ros::node::{goal_qos, reliable_qos, stream_qos, take_all, SuiteNode};
+use suite_ros::io::take_all;
+use suite_ros::node::SuiteNode;
+use suite_ros::qos::{goal_qos, reliable_qos, stream_qos};
 
 use crate::record::Recorder;
 

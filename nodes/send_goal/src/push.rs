@@ -7,7 +7,9 @@ use std::time::{Duration, Instant};
 use manipulator_msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
-use suite_ros::node::{reliable_qos, stream_qos, take_all, SuiteNode};
+use suite_ros::io::take_all;
+use suite_ros::node::SuiteNode;
+use suite_ros::qos::{reliable_qos, stream_qos};
 
 use crate::record::Recorder;
 

@@ -11,7 +11,9 @@ use manipulator_msgs::sensor_msgs::JointState;
 use nalgebra::Vector3;
 use ros2_client::Subscription;
 use suite_ros::convert::{by_joint_name, pose_from_frame};
-use suite_ros::node::{stream_qos, take_latest, SuiteNode};
+use suite_ros::io::take_latest;
+use suite_ros::node::SuiteNode;
+use suite_ros::qos::stream_qos;
 
 pub struct Recorder<'a> {
     model: &'a RobotModel,

@@ -3,8 +3,8 @@
 //! stamps between ros2-client's types and the logic's plain ones.
 
 use manipulator_msgs::manipulator_msgs::{move_to_type, MoveToFeedback, MoveToGoal, MoveToResult};
-use node_logic::kinematic_controller::Stamp;
 use node_logic::move_to::GoalUuid;
+use node_logic::types::Stamp;
 use ros2_client::action::{ActionClientQosPolicies, ActionServerQosPolicies};
 use ros2_client::action_msgs::{CancelGoalRequest, GoalId, GoalInfo};
 use ros2_client::qos::{Durability, History, QosProfile};

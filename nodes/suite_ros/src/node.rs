@@ -15,46 +15,11 @@ use crate::args::{split, RosArgs};
 pub use crate::clock::Tick;
 use crate::declare::{Declaration, Declared};
 use crate::params::{ParamError, Params};
+use crate::realtime::{apply_realtime, RealTime};
 use crate::robot::CommonParameters;
 
 /// Checks one run-time value against a declared struct: `Ok(false)` when it has no such name.
 type Checker = Box<dyn Fn(&str, &ros2_client::ParameterValue) -> Result<bool, ParamError> + Send + Sync>;
-
-/// QoS for 1 kHz streams read by our own loops: only the newest sample matters.
-pub fn stream_qos() -> QosProfile {
-    QosProfile::subscription_default()
-}
-
-/// QoS of the 1 kHz streams we publish (joint_states, references, motor signals): reliable,
-/// keep last 10, since rclpy tools read them with the default (reliable) QoS.
-pub fn stream_pub_qos() -> QosProfile {
-    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 })
-}
-
-/// QoS of latched topics (/robot_description): reliable, transient local, keep last 1, as
-/// robot_state_publisher offers it, so a reader that joins late still gets the value.
-pub fn latched_qos() -> QosProfile {
-    QosProfile::publisher_default()
-        .durability(ros2_client::qos::Durability::TransientLocal)
-        .history(ros2_client::qos::History::KeepLast { depth: 1 })
-}
-
-/// QoS for messages that must not be lost (goals, status): reliable, keep last 50.
-pub fn reliable_qos() -> QosProfile {
-    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 50 })
-}
-
-/// QoS of goals and their answers: reliable, keep last 5000, so a burst of thousands of goals
-/// (or a machine stall while they arrive) loses none before the generator takes them.
-pub fn goal_qos() -> QosProfile {
-    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 })
-}
-
-/// QoS of goal_status: reliable, keep last 1000 (answers to a burst of goals wait for the
-/// acknowledgement of a slow reader; deeper would only hold memory).
-pub fn answer_qos() -> QosProfile {
-    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 1000 })
-}
 
 /// Everything known before the node exists: arguments, names, parameters.
 pub struct NodeSetup {
@@ -72,70 +37,6 @@ pub struct NodeSetup {
     /// Checks a value set at run time against the declared structs the node reads.
     checkers: Vec<Checker>,
     realtime: RealTime,
-}
-
-/// The real-time settings of a node's loop thread (all optional, off by default).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct RealTime {
-    /// SCHED_FIFO priority 1..=99; 0: normal scheduling.
-    pub priority: i32,
-    pub lock_memory: bool,
-    /// CPUs the loop thread may run on; empty: any.
-    pub cpus: Vec<usize>,
-}
-
-/// Applies `rt` to the calling thread (and, for the memory lock, the process), reporting each
-/// setting the system refuses (no privilege, no such CPU) and carrying on without it.
-pub fn apply_realtime(rt: &RealTime) {
-    set_realtime_priority(rt.priority);
-    if rt.lock_memory {
-        // SAFETY: plain syscall with constant flags.
-        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
-        if rc != 0 {
-            log::warn!("cannot lock the memory (mlockall: {}); running unlocked", std::io::Error::last_os_error());
-        } else {
-            log::info!("memory locked (mlockall)");
-        }
-    }
-    if !rt.cpus.is_empty() {
-        // SAFETY: cpu_set_t is plain data, zeroed then filled with CPU_SET before the syscall.
-        let rc = unsafe {
-            let mut set: libc::cpu_set_t = std::mem::zeroed();
-            for &c in &rt.cpus {
-                libc::CPU_SET(c, &mut set);
-            }
-            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
-        };
-        if rc != 0 {
-            log::warn!(
-                "cannot pin the loop to CPUs {:?} (sched_setaffinity: {}); running on any",
-                rt.cpus,
-                std::io::Error::last_os_error()
-            );
-        } else {
-            log::info!("loop pinned to CPUs {:?}", rt.cpus);
-        }
-    }
-}
-
-/// Puts the calling thread under SCHED_FIFO at `priority` (1..=99), as ros2_control does for
-/// its loop, so DDS discovery bursts on a loaded machine cannot starve the control cycle.
-/// Without the privilege it logs once and carries on with normal scheduling.
-pub fn set_realtime_priority(priority: i32) {
-    if priority <= 0 {
-        return;
-    }
-    let param = libc::sched_param { sched_priority: priority.min(99) };
-    // SAFETY: plain syscall on the current thread with a valid parameter struct.
-    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-    if rc != 0 {
-        log::warn!(
-            "cannot use SCHED_FIFO priority {priority} ({}); running with normal scheduling",
-            std::io::Error::last_os_error()
-        );
-    } else {
-        log::info!("control loop under SCHED_FIFO priority {priority}");
-    }
 }
 
 impl NodeSetup {
@@ -229,7 +130,7 @@ impl NodeSetup {
             _ => 0,
         };
         ros2_client::dds::rustdds::set_wire_limits(wire_limits_from_env()?);
-        let context = secure_context(domain, &self.fqn, self.ros.enclave.as_deref())?;
+        let context = crate::security::secure_context(domain, &self.fqn, self.ros.enclave.as_deref())?;
         // The parameter services are ours (crate::param_services): ros2-client's describe none.
         let mut options = NodeOptions::new().enable_rosout(true).start_parameter_services(false);
         for (k, v) in self.params.declared() {
@@ -383,7 +284,7 @@ impl SuiteNode {
         qos: QosProfile,
     ) -> Result<Subscription<M>, String> {
         let t = self.topic::<M>(name, &qos)?;
-        self.node.create_subscription(&t, Some(qos)).map_err(|e| cannot_subscribe(name, e))
+        self.node.create_subscription(&t, Some(qos)).map_err(|e| crate::io::cannot_subscribe(name, e))
     }
 
     /// As [`Self::subscription`], while the node runs (`&self`): a reader wanted only for a
@@ -394,7 +295,7 @@ impl SuiteNode {
         qos: QosProfile,
     ) -> Result<Subscription<M>, String> {
         let t = self.topic::<M>(name, &qos)?;
-        self.node.create_extra_subscription(&t, Some(qos)).map_err(|e| cannot_subscribe(name, e))
+        self.node.create_extra_subscription(&t, Some(qos)).map_err(|e| crate::io::cannot_subscribe(name, e))
     }
 
     /// As [`Self::subscription`], asking the writers for at most one sample per `period` s (DDS
@@ -414,7 +315,7 @@ impl SuiteNode {
         let t = self.topic::<M>(name, &qos)?;
         self.node
             .create_subscription_time_filtered(&t, Some(qos), Duration::from_secs_f64(period))
-            .map_err(|e| cannot_subscribe(name, e))
+            .map_err(|e| crate::io::cannot_subscribe(name, e))
     }
 
     /// `t` as the node's time in seconds (monotonic, from the node's creation): the `now` the
@@ -446,7 +347,7 @@ impl SuiteNode {
         } else {
             self.run_on_host_time(rate_hz, cycle)
         };
-        let dropped = MALFORMED.load(Ordering::Relaxed);
+        let dropped = crate::io::malformed_count();
         if dropped > 0 {
             log::info!("dropped {dropped} malformed messages in all");
         }
@@ -615,23 +516,6 @@ impl Pacer {
     }
 }
 
-/// Counts samples that failed to deserialise; logged at most once a second (a peer sending
-/// garbage at a high rate must not flood the log).
-static MALFORMED: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-static MALFORMED_LOGGED: std::sync::Mutex<Option<Instant>> = std::sync::Mutex::new(None);
-
-fn malformed(e: &dyn std::fmt::Debug) {
-    let count = MALFORMED.fetch_add(1, Ordering::Relaxed) + 1;
-    let mut last = MALFORMED_LOGGED.lock().unwrap_or_else(|p| p.into_inner());
-    if last.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
-        *last = Some(Instant::now());
-        log::warn!("dropped a malformed message ({count} so far): {e:?}");
-    }
-}
-
-/// The DDS context on `domain`, secured when the environment asks for it (see
-/// [`crate::security`]): under Enforce every failure is an error naming the enclave's file,
-/// under permissive a warning and an unsecured context.
 /// What remote DDS peers can make this process hold: RustDDS's defaults, each replaceable by
 /// an environment variable (docs/wire_limits.md). Environment, not ROS parameters: a parameter
 /// more made the controller's list_parameters response too large for rclpy (see that page).
@@ -654,106 +538,6 @@ pub fn wire_limits_from_env() -> Result<ros2_client::dds::rustdds::WireLimits, S
         }
     }
     Ok(limits)
-}
-
-fn secure_context(domain: u16, fqn: &str, enclave: Option<&str>) -> Result<Context, String> {
-    // Announced as rmw does ("/" unless --enclave, as rcl), so Jazzy tools show the enclave.
-    let plain = || {
-        Context::with_options(ros2_client::ContextOptions::new().domain_id(domain).enclave(enclave.unwrap_or("/")))
-            .map_err(|e| format!("cannot start DDS on domain {domain}: {e:?}"))
-    };
-    let env = crate::security::SecurityEnv::from_process();
-    let Some(e) = crate::security::resolve(&env, enclave, fqn).map_err(|e| e.to_string())? else {
-        return plain();
-    };
-    let options = ros2_client::ContextOptions::new()
-        .domain_id(domain)
-        .enclave(e.name.as_str())
-        .enable_security(&e.dir, String::new());
-    match Context::with_options(options) {
-        Ok(c) => {
-            log::info!("security: enclave '{}' ({})", e.name, e.dir.display());
-            Ok(c)
-        }
-        Err(err) => {
-            let file = crate::security::file_of(&e, &format!("{err:?}"));
-            let why = format!("enclave '{}': '{}' refused: {err:?}", e.name, file.display());
-            crate::security::refuse(e.strategy, why).map_err(|e| e.to_string())?;
-            plain()
-        }
-    }
-}
-
-fn cannot_subscribe(name: &str, e: impl std::fmt::Debug) -> String {
-    format!("cannot subscribe '{name}': {e:?}")
-}
-
-/// Takes every pending sample of `sub`, keeping the newest valid one; counts read errors.
-pub fn take_latest<M>(sub: &Subscription<M>) -> Option<M>
-where
-    M: 'static + serde::de::DeserializeOwned,
-{
-    let mut last = None;
-    loop {
-        match sub.take() {
-            Ok(Some((m, _))) => last = Some(m),
-            Ok(None) => return last,
-            Err(e) => {
-                malformed(&e);
-                return last;
-            }
-        }
-    }
-}
-
-/// Takes every pending sample of `sub` in arrival order (for goals: none may be skipped).
-pub fn take_all<M>(sub: &Subscription<M>, out: &mut Vec<M>, max: usize)
-where
-    M: 'static + serde::de::DeserializeOwned,
-{
-    while out.len() < max {
-        match sub.take() {
-            Ok(Some((m, _))) => out.push(m),
-            Ok(None) => return,
-            Err(e) => malformed(&e),
-        }
-    }
-}
-
-/// A stream published only while a subscription reads it (as rclcpp nodes do with
-/// `get_subscription_count`): serialising and sending an unread 1 kHz topic cost an idle servo
-/// about 4 % of a core on a 2-vCPU VM. The matched readers are looked up every
-/// [`ON_DEMAND_CHECK_SECONDS`] of publishes at the given rate, so a reader that joins waits at
-/// most that long for its first sample.
-pub struct OnDemandPublisher<M: serde::Serialize> {
-    publisher: Publisher<M>,
-    check_every: u32,
-    until_check: u32,
-    read: bool,
-}
-
-/// Time between two lookups of an [`OnDemandPublisher`]'s readers (s).
-pub const ON_DEMAND_CHECK_SECONDS: f64 = 0.1;
-
-impl<M: serde::Serialize> OnDemandPublisher<M> {
-    /// For a stream published at `rate_hz`.
-    pub fn new(publisher: Publisher<M>, rate_hz: f64) -> Self {
-        let check_every = (ON_DEMAND_CHECK_SECONDS * rate_hz).round().max(1.0) as u32;
-        OnDemandPublisher { publisher, check_every, until_check: 0, read: false }
-    }
-
-    /// Publishes `make()` when the topic has a reader; `make` is not called otherwise.
-    pub fn publish(&mut self, node: &SuiteNode, make: impl FnOnce() -> M) {
-        if self.until_check == 0 {
-            self.read = self.publisher.get_subscription_count(&node.node) > 0;
-            self.until_check = self.check_every;
-        }
-        self.until_check -= 1;
-        if self.read {
-            // As the other diagnostics: a full writer history drops this sample, not the loop.
-            let _ = self.publisher.publish(make());
-        }
-    }
 }
 
 #[cfg(test)]

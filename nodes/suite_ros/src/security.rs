@@ -10,6 +10,8 @@
 
 use std::path::{Path, PathBuf};
 
+use ros2_client::Context;
+
 /// The files of an enclave, in the order they are checked.
 pub const FILES: [&str; 6] =
     ["identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca.cert.pem", "governance.p7s", "permissions.p7s"];
@@ -148,6 +150,37 @@ pub fn file_of(enclave: &Enclave, error: &str) -> PathBuf {
         "cert.pem"
     };
     enclave.dir.join(file)
+}
+
+/// The DDS context on `domain`, secured when the environment asks for it (see
+/// [`crate::security`]): under Enforce every failure is an error naming the enclave's file,
+/// under permissive a warning and an unsecured context.
+pub(crate) fn secure_context(domain: u16, fqn: &str, enclave: Option<&str>) -> Result<Context, String> {
+    // Announced as rmw does ("/" unless --enclave, as rcl), so Jazzy tools show the enclave.
+    let plain = || {
+        Context::with_options(ros2_client::ContextOptions::new().domain_id(domain).enclave(enclave.unwrap_or("/")))
+            .map_err(|e| format!("cannot start DDS on domain {domain}: {e:?}"))
+    };
+    let env = SecurityEnv::from_process();
+    let Some(e) = resolve(&env, enclave, fqn).map_err(|e| e.to_string())? else {
+        return plain();
+    };
+    let options = ros2_client::ContextOptions::new()
+        .domain_id(domain)
+        .enclave(e.name.as_str())
+        .enable_security(&e.dir, String::new());
+    match Context::with_options(options) {
+        Ok(c) => {
+            log::info!("security: enclave '{}' ({})", e.name, e.dir.display());
+            Ok(c)
+        }
+        Err(err) => {
+            let file = file_of(&e, &format!("{err:?}"));
+            let why = format!("enclave '{}': '{}' refused: {err:?}", e.name, file.display());
+            refuse(e.strategy, why).map_err(|e| e.to_string())?;
+            plain()
+        }
+    }
 }
 
 #[cfg(test)]

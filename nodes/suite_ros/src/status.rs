@@ -9,7 +9,8 @@ use manipulator_msgs::std_msgs::Header;
 use node_logic::{Status, StatusCode};
 use ros2_client::Publisher;
 
-use crate::node::{reliable_qos, SuiteNode};
+use crate::node::SuiteNode;
+use crate::qos::reliable_qos;
 
 /// The NodeStatus code of a status code.
 pub fn node_status_code(code: StatusCode) -> u8 {

@@ -5,11 +5,12 @@
 use manipulator_msgs::geometry_msgs::PoseStamped;
 use manipulator_msgs::manipulator_msgs::{Goal, MoveToFeedback, MoveToGoal, MoveToResult};
 use manipulator_msgs::std_msgs::Header;
-use node_logic::kinematic_controller::Stamp;
 use node_logic::move_to::{
     ActionStatus, CancelAnswer, GoalUuid, MoveToGoals, Outcome, ResultAnswer, Update, CANCEL_ERROR_REJECTED,
 };
-use node_logic::trajectory_generator::{GoalAnswer, GoalRequest, GoalState};
+use node_logic::trajectory_generator::GoalRequest;
+use node_logic::types::Stamp;
+use node_logic::types::{GoalAnswer, GoalState};
 use ros2_client::action::{GetResultResponse, SendGoalResponse};
 use ros2_client::action_msgs::{
     CancelGoalResponse, CancelGoalResponseEnum, GoalInfo, GoalStatus, GoalStatusArray, GoalStatusEnum,

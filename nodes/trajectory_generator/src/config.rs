@@ -2,6 +2,7 @@
 
 use manipulator_core::planning::MotionLimits;
 use manipulator_core::trajectory::Profile;
+use node_logic::status::{FEEDBACK_PERIOD, STATUS_RATE_HZ};
 use node_logic::trajectory_generator::GeneratorParams;
 use suite_ros::declare::Live;
 use suite_ros::robot::CommonParameters;
@@ -74,8 +75,8 @@ impl GeneratorParameters {
             state_timeout: self.state_timeout.0,
             controller_timeout: self.controller_timeout.0,
             check_reachability: self.check_reachability.0,
-            status_rate_hz: 10.0,
-            feedback_period: 0.05,
+            status_rate_hz: STATUS_RATE_HZ,
+            feedback_period: FEEDBACK_PERIOD,
             time_scale_rate: self.time_scale_rate.0,
         }
     }

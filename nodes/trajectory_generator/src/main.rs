@@ -27,9 +27,9 @@ use suite_ros::actuator::ActuatorParameters;
 use suite_ros::convert::{by_joint_name, plausible};
 use suite_ros::declare::Declared;
 use suite_ros::fail;
-use suite_ros::node::{
-    answer_qos, goal_qos, idle_stride, reliable_qos, stream_qos, take_all, take_latest, Flow, NodeSetup,
-};
+use suite_ros::io::{take_all, take_latest};
+use suite_ros::node::{idle_stride, Flow, NodeSetup};
+use suite_ros::qos::{answer_qos, goal_qos, reliable_qos, stream_qos};
 use suite_ros::status::StatusPublisher;
 
 /// Goals taken per topic and cycle, so a flood cannot stall the loop.

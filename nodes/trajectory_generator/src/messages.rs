@@ -8,7 +8,8 @@ use manipulator_msgs::manipulator_msgs::{CartesianReference, ForceStatus, Goal, 
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use node_logic::trajectory_generator::ForceAxes;
-use node_logic::trajectory_generator::{GoalAnswer, GoalRequest, GoalState, GoalTarget};
+use node_logic::trajectory_generator::{GoalRequest, GoalTarget};
+use node_logic::types::{GoalAnswer, GoalState};
 use suite_ros::convert::{array_to_twist, by_joint_name, frame_from_pose, pose_from_frame};
 
 /// A PoseStamped on `goal_pose` as a pose goal with the derived duration.

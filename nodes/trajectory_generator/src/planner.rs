@@ -79,6 +79,7 @@ mod tests {
     use super::*;
     use manipulator_core::spatial::Frame;
     use manipulator_core::task::TaskSpace;
+    use node_logic::status::{FEEDBACK_PERIOD, STATUS_RATE_HZ};
     use node_logic::trajectory_generator::GoalTarget;
 
     fn params() -> GeneratorParams {
@@ -92,8 +93,8 @@ mod tests {
             state_timeout: 0.5,
             controller_timeout: 0.0,
             check_reachability: true,
-            status_rate_hz: 10.0,
-            feedback_period: 0.05,
+            status_rate_hz: STATUS_RATE_HZ,
+            feedback_period: FEEDBACK_PERIOD,
             time_scale_rate: 5.0,
         }
     }

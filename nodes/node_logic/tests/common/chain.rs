@@ -14,11 +14,10 @@ use manipulator_core::task::TaskSpace;
 use manipulator_core::RobotModel;
 use node_logic::joint_servo::{JointCommand, JointServo, ServoParams};
 use node_logic::kinematic_controller::{
-    AccelerationLaw, CartesianSample, ControllerInput, ControllerParams, KinematicController, Source,
+    AccelerationLaw, ControllerInput, ControllerParams, KinematicController, Source, StampedReference,
 };
-use node_logic::trajectory_generator::{
-    GeneratorInput, GeneratorParams, GoalRequest, GoalState, Reference, TrajectoryGenerator,
-};
+use node_logic::trajectory_generator::{GeneratorInput, GeneratorParams, GoalRequest, Reference, TrajectoryGenerator};
+use node_logic::types::GoalState;
 
 pub const RATE: f64 = 1000.0;
 
@@ -204,13 +203,13 @@ pub fn run_goal(
     let mut kin = KinematicsData::new(model);
     // What is "on the wire" between the processes (sent this cycle, taken the next).
     let mut q_meas: Vec<f64> = q0.to_vec();
-    let mut cart: Option<CartesianSample> = None;
+    let mut cart: Option<StampedReference> = None;
     let mut joint: Option<(Vec<f64>, Vec<f64>)> = None;
     let mut command: Option<JointCommand> = None;
     let mut time_scale: Option<f64> = None;
     // A paused controller's stale sample, and the newest one held back for the next cycle.
-    let mut waiting: Option<(u64, CartesianSample)> = None;
-    let mut cart_next: Option<CartesianSample> = None;
+    let mut waiting: Option<(u64, StampedReference)> = None;
+    let mut cart_next: Option<StampedReference> = None;
     let mut slowest: f64 = 1.0;
     let mut goals = vec![goal];
     let mut samples = Vec::new();
@@ -290,7 +289,7 @@ pub fn run_goal(
         }
         match g.reference {
             Some((Reference::Cartesian(c), id)) => {
-                cart = Some(CartesianSample {
+                cart = Some(StampedReference {
                     reference: manipulator_core::redundancy::CartesianReference { pose: c.pose, twist: c.twist },
                     stamp: (0, 0),
                     goal_id: id,

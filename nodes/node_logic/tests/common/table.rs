@@ -14,7 +14,7 @@ use manipulator_core::RobotModel;
 use nalgebra::Vector3;
 use node_logic::hybrid_force::{ForceAnswer, ForceParams, ForceRequest, ForceState, HybridForce};
 use node_logic::joint_servo::{JointCommand, JointServo};
-use node_logic::kinematic_controller::{CartesianSample, ControllerInput, KinematicController};
+use node_logic::kinematic_controller::{ControllerInput, KinematicController, StampedReference};
 use node_logic::wrench::FrameWrench;
 
 pub const DT: f64 = 1e-3;
@@ -82,7 +82,7 @@ impl Rig {
     }
 
     /// One period: the servo takes the last command, the controller the last measurement.
-    pub fn step(&mut self, cart: Option<CartesianSample>, force_goal: Option<ForceRequest>) {
+    pub fn step(&mut self, cart: Option<StampedReference>, force_goal: Option<ForceRequest>) {
         let out = self.servo.step(self.t, self.command.take().map(Ok));
         let (q_meas, w) = (self.q.clone(), self.wrench);
         self.q = out.position.to_vec();

@@ -1,0 +1,39 @@
+//! The QoS of each kind of topic the suite reads or writes (docs/interfaces.md has the table).
+
+use ros2_client::QosProfile;
+
+/// QoS for 1 kHz streams read by our own loops: only the newest sample matters.
+pub fn stream_qos() -> QosProfile {
+    QosProfile::subscription_default()
+}
+
+/// QoS of the 1 kHz streams we publish (joint_states, references, motor signals): reliable,
+/// keep last 10, since rclpy tools read them with the default (reliable) QoS.
+pub fn stream_pub_qos() -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 })
+}
+
+/// QoS of latched topics (/robot_description): reliable, transient local, keep last 1, as
+/// robot_state_publisher offers it, so a reader that joins late still gets the value.
+pub fn latched_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .durability(ros2_client::qos::Durability::TransientLocal)
+        .history(ros2_client::qos::History::KeepLast { depth: 1 })
+}
+
+/// QoS for messages that must not be lost (goals, status): reliable, keep last 50.
+pub fn reliable_qos() -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 50 })
+}
+
+/// QoS of goals and their answers: reliable, keep last 5000, so a burst of thousands of goals
+/// (or a machine stall while they arrive) loses none before the generator takes them.
+pub fn goal_qos() -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 5000 })
+}
+
+/// QoS of goal_status: reliable, keep last 1000 (answers to a burst of goals wait for the
+/// acknowledgement of a slow reader; deeper would only hold memory).
+pub fn answer_qos() -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 1000 })
+}
