@@ -286,6 +286,7 @@ fn bad_input_moves_nothing() {
         ("non-rotation", skew, q.to_vec(), 1e-3),
         ("inf pose", inf, q.to_vec(), 1e-3),
         ("short q", good, q[..6].to_vec(), 1e-3),
+        ("nan q", good, vec![0.0, -0.3, f64::NAN, -2.0, 0.0, 1.8, 0.7], 1e-3),
         ("dt 0", good, q.to_vec(), 0.0),
     ] {
         let rep = res.step(&model, &qq, &r, dt);

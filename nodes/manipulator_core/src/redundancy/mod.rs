@@ -468,19 +468,38 @@ impl RedundancyResolver {
 
     /// One cycle of kinematic control at joint position `q` toward `reference`, for period `dt`.
     pub fn step(&mut self, model: &RobotModel, q: &[f64], reference: &CartesianReference, dt: f64) -> StepReport {
-        let n = model.nq();
-        let r = reference;
-        let finite = q.iter().all(|v| v.is_finite())
-            && r.twist.iter().all(|v| v.is_finite())
-            && r.pose.pos.iter().all(|v| v.is_finite())
-            && r.pose.rot.iter().all(|v| v.is_finite());
-        let orthonormal = (r.pose.rot.transpose() * r.pose.rot - nalgebra::Matrix3::identity()).norm() < 1e-6
-            && r.pose.rot.determinant() > 0.0;
-        let dt_ok = dt.is_finite() && dt > 0.0;
-        if q.len() != n || !finite || !orthonormal || !dt_ok {
+        let q_ok = q.len() == model.nq() && q.iter().all(|v| v.is_finite());
+        if !(q_ok && valid_reference(reference) && dt.is_finite() && dt > 0.0) {
             return self.reject(q);
         }
+        let (w, delta, (position_error, orientation_error)) = self.primary_reference(model, q, reference);
+        self.load_criterion(model, q);
+        let sscale = self.singularity_slow_down(model, w, delta);
+        if self.secondary.is_empty() {
+            self.solve_efficient(delta);
+        } else {
+            self.solve_task_priority(model, q, delta);
+        }
+        let (tscale, saturated, clamped, relaxed) = self.bounded(model, q, dt, delta);
+        self.integrate(model, q, dt);
+        StepReport {
+            status: self.status(saturated, delta, sscale, tscale),
+            manipulability: w,
+            delta,
+            task_scale: tscale * sscale,
+            singularity_scale: sscale,
+            saturated,
+            clamped,
+            acceleration_relaxed: relaxed,
+            position_error,
+            orientation_error,
+        }
+    }
 
+    /// FK, the task Jacobian and w at q, then the closed-loop primary reference
+    /// V1 = V* + Kp (X* − X) on the task rows (in the task's frame: a tool-axis task's angular
+    /// rows are about the tool's own x and y). Returns (w, δ, the error norms).
+    fn primary_reference(&mut self, model: &RobotModel, q: &[f64], r: &CartesianReference) -> (f64, f64, (f64, f64)) {
         fk_and_jacobian(model, &mut self.kin, q);
         let gains = self.config.criterion;
         if gains.manipulability != 0.0 {
@@ -493,18 +512,18 @@ impl RedundancyResolver {
             self.manip.yoshikawa()
         };
         let delta = self.config.regularisation.delta(w);
-
-        // Closed-loop primary reference V1 = V* + Kp (X* − X), on the task rows (in the task's
-        // frame: a tool-axis task's angular rows are about the tool's own x and y).
         let task = self.config.task;
         let err = task.error(&r.pose, &self.kin.tip);
         let twist = task.in_task_frame(&r.twist, &self.kin.tip.rot);
         for (i, &row) in task.rows().iter().enumerate() {
             self.v1[i] = twist[row] + self.config.pose_gain * err[row];
         }
-        let (position_error, orientation_error) = task.error_norms(&err);
+        (w, delta, task.error_norms(&err))
+    }
 
-        // Criterion K = Kp·ξ.
+    /// The criterion vector K = Kp·ξ at q (∂w/∂q from [`Self::primary_reference`]).
+    fn load_criterion(&mut self, model: &RobotModel, q: &[f64]) {
+        let gains = self.config.criterion;
         self.criterion.fill(0.0);
         if gains.manipulability != 0.0 {
             self.criterion.axpy(gains.manipulability, &self.manip.gradient, 0.0);
@@ -513,45 +532,49 @@ impl RedundancyResolver {
             joint_limit_distance_gradient(model, q, self.tmp_n.as_mut_slice());
             self.criterion.axpy(gains.joint_limits, &self.tmp_n, 1.0);
         }
+    }
 
-        // Singularity slow-down of the primary reference, unless the motion raises w.
-        let mut sscale = 1.0;
+    /// Scales V1 down near a singularity, unless the motion raises w; returns the scale.
+    fn singularity_slow_down(&mut self, model: &RobotModel, w: f64, delta: f64) -> f64 {
         let sing = self.config.singularity;
-        if sing.lower > 0.0 && w < sing.lower {
-            if gains.manipulability == 0.0 {
-                compute_hessian(model, &mut self.kin);
-                manipulability_gradient(model, &self.kin, &mut self.manip);
-            }
-            let sns = &mut self.sns;
-            sns.w.fill(true);
-            sns.rhs.copy_from(&self.v1);
-            weighted_solve(&self.manip.jt, &sns.w, delta, &mut sns.jw, &mut sns.gram, &mut sns.rhs, &mut sns.a);
-            let leaving = self.manip.gradient.dot(&sns.a) > 0.0;
-            sscale = sing.scale(w, leaving);
-            self.v1 *= sscale;
+        if !(sing.lower > 0.0 && w < sing.lower) {
+            return 1.0;
         }
-
-        if self.secondary.is_empty() {
-            self.solve_efficient(delta);
-        } else {
-            self.solve_task_priority(model, q, delta);
+        if self.config.criterion.manipulability == 0.0 {
+            compute_hessian(model, &mut self.kin);
+            manipulability_gradient(model, &self.kin, &mut self.manip);
         }
+        let sns = &mut self.sns;
+        sns.w.fill(true);
+        sns.rhs.copy_from(&self.v1);
+        weighted_solve(&self.manip.jt, &sns.w, delta, &mut sns.jw, &mut sns.gram, &mut sns.rhs, &mut sns.a);
+        let leaving = self.manip.gradient.dot(&sns.a) > 0.0;
+        let sscale = sing.scale(w, leaving);
+        self.v1 *= sscale;
+        sscale
+    }
 
+    /// The unbounded `self.dq` into the joint boxes. No q̇ may meet the task (at any scale)
+    /// within the acceleration bound from the last q̇ when the motion is committed (a joint at
+    /// its speed limit, another braking at its acceleration bound). Velocity and position
+    /// limits are hard, the acceleration bound is not: then it is solved again without it for
+    /// this cycle, so the tip stays on its path and the next cycles start from a q̇ that meets
+    /// the task. Returns (task scale, saturated joints, clamped, acceleration relaxed).
+    fn bounded(&mut self, model: &RobotModel, q: &[f64], dt: f64, delta: f64) -> (f64, usize, bool, bool) {
         self.joint_bounds(model, q, dt, true);
         self.sns.dq_free.copy_from(&self.dq);
-        let (mut tscale, mut saturated, mut clamped) = self.saturate_in_null_space(delta);
-        let mut relaxed = false;
-        if clamped && !self.config.max_acceleration.is_empty() {
-            // No q̇ meets the task (at any scale) within the acceleration bound from the last
-            // q̇: the motion is committed (a joint at its speed limit, another braking at its
-            // acceleration bound). Velocity and position limits are hard, the acceleration
-            // bound is not: solve again without it for this cycle, so the tip stays on its
-            // path and the next cycles start from a q̇ that meets the task.
-            self.dq.copy_from(&self.sns.dq_free);
-            self.joint_bounds(model, q, dt, false);
-            (tscale, saturated, clamped) = self.saturate_in_null_space(delta);
-            relaxed = true;
+        let (tscale, saturated, clamped) = self.saturate_in_null_space(delta);
+        if !clamped || self.config.max_acceleration.is_empty() {
+            return (tscale, saturated, clamped, false);
         }
+        self.dq.copy_from(&self.sns.dq_free);
+        self.joint_bounds(model, q, dt, false);
+        let (tscale, saturated, clamped) = self.saturate_in_null_space(delta);
+        (tscale, saturated, clamped, true)
+    }
+
+    /// q_next = q + q̇·dt (seed 001 eq. 2.48), kept inside the position limits; q̇ remembered.
+    fn integrate(&mut self, model: &RobotModel, q: &[f64], dt: f64) {
         for (i, jm) in model.joints.iter().enumerate() {
             self.q_next[i] = q[i] + self.dq[i] * dt;
             if self.config.limit_position {
@@ -560,16 +583,18 @@ impl RedundancyResolver {
             }
         }
         self.dq_last.copy_from_slice(self.dq.as_slice());
-        // Which bound the saturated joints sit at: position first, then velocity/acceleration.
-        let mut at_position = false;
-        for i in 0..n {
-            let v = self.dq[i];
-            let sns = &self.sns;
-            at_position |= (v >= sns.hi[i] - 1e-12 && sns.hi_kind[i] == Bound::Position && saturated > 0)
-                || (v <= sns.lo[i] + 1e-12 && sns.lo_kind[i] == Bound::Position && saturated > 0);
-        }
-        // A singularity is reported ahead of the velocity and acceleration limits it causes.
-        let status = if at_position {
+    }
+
+    /// Worst first: a saturated joint at a position bound, then a singularity (ahead of the
+    /// velocity and acceleration limits it causes), then those limits.
+    fn status(&self, saturated: usize, delta: f64, sscale: f64, tscale: f64) -> ResolverStatus {
+        let sns = &self.sns;
+        let at_position = saturated > 0
+            && (0..self.dq.len()).any(|i| {
+                (self.dq[i] >= sns.hi[i] - 1e-12 && sns.hi_kind[i] == Bound::Position)
+                    || (self.dq[i] <= sns.lo[i] + 1e-12 && sns.lo_kind[i] == Bound::Position)
+            });
+        if at_position {
             ResolverStatus::PositionLimited
         } else if delta > 0.0 || sscale < 1.0 {
             ResolverStatus::NearSingularity
@@ -577,18 +602,16 @@ impl RedundancyResolver {
             ResolverStatus::VelocityLimited
         } else {
             ResolverStatus::Ok
-        };
-        StepReport {
-            status,
-            manipulability: w,
-            delta,
-            task_scale: tscale * sscale,
-            singularity_scale: sscale,
-            saturated,
-            clamped,
-            acceleration_relaxed: relaxed,
-            position_error,
-            orientation_error,
         }
     }
+}
+
+/// A finite reference whose rotation is orthonormal and proper.
+fn valid_reference(r: &CartesianReference) -> bool {
+    let finite = r.twist.iter().all(|v| v.is_finite())
+        && r.pose.pos.iter().all(|v| v.is_finite())
+        && r.pose.rot.iter().all(|v| v.is_finite());
+    finite
+        && (r.pose.rot.transpose() * r.pose.rot - nalgebra::Matrix3::identity()).norm() < 1e-6
+        && r.pose.rot.determinant() > 0.0
 }
