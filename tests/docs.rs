@@ -219,3 +219,61 @@ fn the_as_printed_tables_of_the_docs_are_the_library_run() {
     let missing: Vec<&&str> = rows.iter().filter(|r| !design.contains(**r)).collect();
     assert!(missing.is_empty(), "docs/design.md lacks these rows of seed_examples --as-printed: {missing:#?}");
 }
+
+const QOS_BEGIN: &str = "<!-- qos: generated from the nodes' endpoints by tests/docs.rs -->";
+const QOS_END: &str = "<!-- /qos -->";
+
+/// Each node's topics as it creates them with the default parameters (`--list-topics`: it makes
+/// its endpoints, prints them at the start of its loop and exits): (topic, type, write|read, QoS).
+fn endpoints(node: &str) -> Vec<[String; 4]> {
+    // A domain no other test uses: the nodes exist for a moment and must meet nobody.
+    let out = std::process::Command::new(bin(node)).arg("--list-topics").env("ROS_DOMAIN_ID", "142").output().unwrap();
+    assert!(out.status.success(), "{node} --list-topics: {}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let rows: Vec<[String; 4]> = text
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split('\t').collect();
+            assert!(f.len() == 4 && (f[2] == "write" || f[2] == "read"), "{node}: {l:?}");
+            std::array::from_fn(|i| f[i].to_string())
+        })
+        .collect();
+    assert!(rows.len() >= 5, "{node} lists its topics: {text}");
+    rows
+}
+
+/// One row per topic: its type, and each node that writes or reads it with the QoS it uses.
+fn qos_table() -> String {
+    let mut topics: std::collections::BTreeMap<(String, String), [Vec<String>; 2]> = Default::default();
+    for node in NODES {
+        for [topic, type_name, kind, qos] in endpoints(node) {
+            let sides = topics.entry((topic, type_name)).or_default();
+            sides[usize::from(kind == "read")].push(format!("{node}: {qos}"));
+        }
+    }
+    let mut s = format!("{QOS_BEGIN}\n| topic | type | written by | read by |\n|---|---|---|---|\n");
+    for ((topic, type_name), [w, r]) in &topics {
+        s += &format!("| `{topic}` | {type_name} | {} | {} |\n", w.join("<br>"), r.join("<br>"));
+    }
+    s + QOS_END
+}
+
+#[test]
+fn the_qos_table_of_the_docs_is_what_the_nodes_create() {
+    let path = root().join("docs/interfaces.md");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let want = qos_table();
+    let (Some(b), Some(e)) = (text.find(QOS_BEGIN), text.find(QOS_END)) else {
+        panic!("docs/interfaces.md has no block between '{QOS_BEGIN}' and '{QOS_END}'");
+    };
+    let have = &text[b..e + QOS_END.len()];
+    println!("{} topics generated from the endpoints of {} nodes", want.lines().count() - 4, NODES.len());
+    if have != want {
+        if std::env::var_os("UPDATE_DOCS").is_some() {
+            std::fs::write(&path, format!("{}{want}{}", &text[..b], &text[e + QOS_END.len()..])).unwrap();
+            println!("docs/interfaces.md: QoS table rewritten");
+        } else {
+            panic!("docs/interfaces.md's QoS table differs from the nodes' endpoints; run UPDATE_DOCS=1 cargo test --release --test docs, or write:\n{want}");
+        }
+    }
+}

@@ -211,6 +211,8 @@ impl NodeSetup {
             use_sim_time,
             changes,
             param_services,
+            endpoints: Vec::new(),
+            list_topics: self.app_args.iter().any(|a| a == "--list-topics"),
             _context: context,
         })
     }
@@ -232,7 +234,20 @@ pub struct SuiteNode {
     /// Parameters set at run time, waiting for the loop.
     changes: Arc<Mutex<Vec<(String, ros2_client::ParameterValue)>>>,
     param_services: crate::param_services::ParameterServices,
+    /// Every topic endpoint made through this struct, for `--list-topics`.
+    endpoints: Vec<Endpoint>,
+    /// `--list-topics`: print `endpoints` at the start of the loop and exit.
+    list_topics: bool,
     _context: Context,
+}
+
+/// One topic this node writes or reads, with its QoS in words (docs/interfaces.md's table).
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Endpoint {
+    pub topic: String,
+    pub type_name: String,
+    pub writes: bool,
+    pub qos: String,
 }
 
 impl SuiteNode {
@@ -269,12 +284,18 @@ impl SuiteNode {
         self.node.create_topic(&n, M::type_name(), qos).map_err(|e| format!("cannot create topic '{name}': {e:?}"))
     }
 
+    fn record<M: RosMessage>(&mut self, name: &str, writes: bool, qos: String) {
+        let type_name = format!("{}/{}", M::PACKAGE, M::NAME);
+        self.endpoints.push(Endpoint { topic: self.resolve(name), type_name, writes, qos });
+    }
+
     pub fn publisher<M: RosMessage + serde::Serialize>(
         &mut self,
         name: &str,
         qos: QosProfile,
     ) -> Result<Publisher<M>, String> {
         let t = self.topic::<M>(name, &qos)?;
+        self.record::<M>(name, true, crate::qos::describe(&qos));
         self.node.create_publisher(&t, Some(qos)).map_err(|e| format!("cannot publish '{name}': {e:?}"))
     }
 
@@ -284,6 +305,7 @@ impl SuiteNode {
         qos: QosProfile,
     ) -> Result<Subscription<M>, String> {
         let t = self.topic::<M>(name, &qos)?;
+        self.record::<M>(name, false, crate::qos::describe(&qos));
         self.node.create_subscription(&t, Some(qos)).map_err(|e| crate::io::cannot_subscribe(name, e))
     }
 
@@ -313,9 +335,23 @@ impl SuiteNode {
             return self.subscription(name, qos);
         }
         let t = self.topic::<M>(name, &qos)?;
+        self.record::<M>(name, false, format!("{}, at most one per {period} s", crate::qos::describe(&qos)));
         self.node
             .create_subscription_time_filtered(&t, Some(qos), Duration::from_secs_f64(period))
             .map_err(|e| crate::io::cannot_subscribe(name, e))
+    }
+
+    /// `--list-topics`: each endpoint as `topic, type, write|read, QoS`, tab separated and
+    /// sorted (docs/interfaces.md's QoS table is generated from and tested against this); exits.
+    fn print_endpoints(&self) -> ! {
+        let mut all = self.endpoints.clone();
+        all.sort();
+        all.dedup();
+        for e in &all {
+            let kind = if e.writes { "write" } else { "read" };
+            println!("{}\t{}\t{kind}\t{}", e.topic, e.type_name, e.qos);
+        }
+        std::process::exit(0)
     }
 
     /// `t` as the node's time in seconds (monotonic, from the node's creation): the `now` the
@@ -341,6 +377,9 @@ impl SuiteNode {
     /// Ends by logging how many malformed messages the process dropped, if any (the periodic
     /// warning is rate-limited, so only this line gives the exact count).
     pub fn run_at<F: Into<Flow>>(&self, rate_hz: f64, cycle: impl FnMut(Tick) -> F) -> (u64, u64) {
+        if self.list_topics {
+            self.print_endpoints();
+        }
         apply_realtime(&self.realtime);
         let counts = if self.use_sim_time {
             self.run_on_sim_time(rate_hz, cycle)

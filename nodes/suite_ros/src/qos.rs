@@ -37,3 +37,41 @@ pub fn goal_qos() -> QosProfile {
 pub fn answer_qos() -> QosProfile {
     QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 1000 })
 }
+
+/// A QoS profile in words, as docs/interfaces.md's generated table shows it: reliability,
+/// durability, history, then any deadline, lifespan or liveliness lease.
+pub fn describe(q: &QosProfile) -> String {
+    use ros2_client::qos::{Durability, History, Reliability};
+    let mut s = String::from(match q.reliability {
+        Reliability::BestEffort => "best effort",
+        Reliability::Reliable { .. } => "reliable",
+    });
+    s += match q.durability {
+        Durability::Volatile => ", volatile",
+        Durability::TransientLocal => ", transient local",
+    };
+    match q.history {
+        History::KeepLast { depth } => s += &format!(", keep last {depth}"),
+        History::KeepAll => s += ", keep all",
+    }
+    for (what, d) in [("deadline", q.deadline), ("lifespan", q.lifespan), ("liveliness lease", q.liveliness_lease)] {
+        if let Some(d) = d {
+            s += &format!(", {what} {} s", d.as_secs_f64());
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn profiles_in_words() {
+        assert_eq!(describe(&stream_qos()), "best effort, volatile, keep last 1");
+        assert_eq!(describe(&latched_qos()), "reliable, transient local, keep last 1");
+        assert_eq!(describe(&goal_qos()), "reliable, volatile, keep last 5000");
+        let q = reliable_qos().deadline(Some(std::time::Duration::from_millis(250)));
+        assert_eq!(describe(&q), "reliable, volatile, keep last 50, deadline 0.25 s");
+    }
+}
