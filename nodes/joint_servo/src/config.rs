@@ -8,7 +8,7 @@ use manipulator_core::joint_control::{CartesianGains, ControlLaw};
 use manipulator_core::motor::{GainDesign, MotorParams};
 use manipulator_core::plant::{DcMotorConfig, PlantConfig};
 use manipulator_core::task::TaskSpace;
-use manipulator_core::RobotModel;
+use manipulator_core::{RobotModel, Wrench};
 use nalgebra::Vector3;
 use node_logic::joint_servo::ServoParams;
 use node_logic::status::STATUS_RATE_HZ;
@@ -205,9 +205,9 @@ impl ContactParameters {
     }
 
     fn sensor(&self) -> Result<SensorModel, ParamError> {
-        let bias: [f64; 6] = match self.sensor_bias.len() {
-            0 => [0.0; 6],
-            6 => std::array::from_fn(|i| self.sensor_bias[i]),
+        let bias = match self.sensor_bias.len() {
+            0 => Wrench::zeros(),
+            6 => Wrench::from_column_slice(&self.sensor_bias),
             got => return Err(ParamError(format!("parameter 'sensor.bias' needs 6 values or none, got {got}"))),
         };
         SensorModel::new(self.sensor_noise, bias).map_err(|e| ParamError(e.to_string()))

@@ -13,12 +13,12 @@
 
 mod config;
 
-use manipulator_msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
+use manipulator_msgs::geometry_msgs::WrenchStamped;
 use manipulator_msgs::manipulator_msgs::JointReference;
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::{Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 use node_logic::joint_servo::{JointCommand, JointServo};
-use suite_ros::convert::{by_joint_name, frame_wrench};
+use suite_ros::convert::{by_joint_name, frame_wrench, wrench_to_msg};
 use suite_ros::fail;
 use suite_ros::io::{take_latest, OnDemandPublisher};
 use suite_ros::node::NodeSetup;
@@ -73,7 +73,7 @@ fn main() {
         }
         if let Some(w) = out.wrench {
             let header = Header { stamp: tick.stamp, frame_id: tip.clone() };
-            let _ = wrench_pub.publish(WrenchStamped { header, wrench: to_wrench(&w) });
+            let _ = wrench_pub.publish(WrenchStamped { header, wrench: wrench_to_msg(&w) });
         }
         if let Some(s) = out.status {
             status_pub.publish(s, tick.stamp);
@@ -100,11 +100,6 @@ fn decode(names: &[&str], c: JointReference, now: f64) -> Result<JointCommand, S
         by_joint_name(names, &c.name, &c.acceleration, "joint_command acceleration")?
     };
     Ok(JointCommand { position, velocity, acceleration, age: now - c.header.stamp.seconds() })
-}
-
-fn to_wrench(w: &[f64; 6]) -> Wrench {
-    let v = |a: f64, b: f64, c: f64| Vector3 { x: a, y: b, z: c };
-    Wrench { force: v(w[0], w[1], w[2]), torque: v(w[3], w[4], w[5]) }
 }
 
 fn array(labels: &str, data: &[f64]) -> Float64MultiArray {

@@ -4,13 +4,14 @@
 use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::RobotModel;
 use manipulator_msgs::geometry_msgs::Twist;
-use manipulator_msgs::geometry_msgs::{Wrench, WrenchStamped};
+use manipulator_msgs::geometry_msgs::WrenchStamped;
 use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, ForceGoal, ForceStatus, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
 use node_logic::hybrid_force::{ForceAnswer, ForceRequest, ForceState};
 use node_logic::kinematic_controller::{JointSample, StampedReference};
 use suite_ros::convert::{
-    by_joint_name, frame_from_pose, plausible, pose_from_frame, quaternion_to_msg, rotation_from_msg, twist_to_array,
+    by_joint_name, frame_from_pose, plausible, pose_from_frame, quaternion_to_msg, rotation_from_msg, twist_from_msg,
+    wrench_from_msg, wrench_to_msg,
 };
 
 /// Measured positions in joint order, inside the limits up to the plausibility margin.
@@ -23,8 +24,8 @@ pub fn joint_reference(names: &[&str], r: &JointReference) -> Result<JointSample
     Ok((q, by_joint_name(names, &r.name, &r.velocity, "reference/joint")?))
 }
 
-pub fn finite_twist(t: &Twist) -> Result<[f64; 6], String> {
-    let a = twist_to_array(t);
+pub fn finite_twist(t: &Twist) -> Result<manipulator_core::Twist, String> {
+    let a = twist_from_msg(t);
     if a.iter().all(|v| v.is_finite()) {
         Ok(a)
     } else {
@@ -39,15 +40,11 @@ pub fn cartesian(r: &RefMsg, now: f64) -> Result<StampedReference, String> {
     let stamp = (r.header.stamp.sec, r.header.stamp.nanosec);
     let age = now - r.header.stamp.seconds();
     let a = &r.accel;
-    let accel = [a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z];
+    let accel = nalgebra::Vector6::new(a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z);
     if !accel.iter().all(|v| v.is_finite()) {
-        return Err(format!("accel not finite: {accel:?}"));
+        return Err(format!("accel not finite: {:?}", accel.as_slice()));
     }
     Ok(StampedReference { reference: CartesianReference { pose, twist }, stamp, goal_id: r.goal_id, accel, age })
-}
-
-fn wrench_array(w: &Wrench) -> [f64; 6] {
-    [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]
 }
 
 pub fn force_goal(g: &ForceGoal) -> ForceRequest {
@@ -60,24 +57,22 @@ pub fn force_goal(g: &ForceGoal) -> ForceRequest {
             Err(format!("command {} is neither PRESS (0) nor RELEASE (1)", g.command))
         },
         position_axes: g.position_axes.clone(),
-        wrench: wrench_array(&g.wrench),
+        wrench: wrench_from_msg(&g.wrench),
         contact_timeout: g.contact_timeout,
     }
 }
 
 /// A goal_wrench in the goal's task frame (frame_id empty or "task") or in the base frame.
-pub fn goal_wrench(base: &str, w: &WrenchStamped) -> Result<([f64; 6], bool), String> {
+pub fn goal_wrench(base: &str, w: &WrenchStamped) -> Result<(manipulator_core::Wrench, bool), String> {
     let id = w.header.frame_id.trim_start_matches('/');
     match id {
-        "" | "task" => Ok((wrench_array(&w.wrench), false)),
-        _ if id == base => Ok((wrench_array(&w.wrench), true)),
+        "" | "task" => Ok((wrench_from_msg(&w.wrench), false)),
+        _ if id == base => Ok((wrench_from_msg(&w.wrench), true)),
         _ => Err(format!("frame_id '{}' is neither empty, 'task', nor the base link '{base}'", w.header.frame_id)),
     }
 }
 
 pub fn force_status(a: &ForceAnswer, stamp: manipulator_msgs::builtin_interfaces::Time) -> ForceStatus {
-    use manipulator_msgs::geometry_msgs::Vector3;
-    let e = &a.exerted;
     ForceStatus {
         header: manipulator_msgs::std_msgs::Header { stamp, frame_id: String::new() },
         goal_stamp: manipulator_msgs::builtin_interfaces::Time { sec: a.stamp.0, nanosec: a.stamp.1 },
@@ -88,7 +83,7 @@ pub fn force_status(a: &ForceAnswer, stamp: manipulator_msgs::builtin_interfaces
             ForceState::Aborted => ForceStatus::ABORTED,
             ForceState::Rejected => ForceStatus::REJECTED,
         },
-        wrench: Wrench { force: Vector3 { x: e[0], y: e[1], z: e[2] }, torque: Vector3 { x: e[3], y: e[4], z: e[5] } },
+        wrench: wrench_to_msg(&a.exerted),
         force_error: a.force_error,
         reason: a.reason.clone(),
         frame_orientation: quaternion_to_msg(&a.selection.frame),

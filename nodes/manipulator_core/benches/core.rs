@@ -92,7 +92,7 @@ fn benches(c: &mut Criterion) {
         cfg.criterion = CriterionGains { manipulability: 1.0, joint_limits: 0.0 };
         let mut res = RedundancyResolver::new(model, cfg).unwrap();
         forward_kinematics(model, &mut d, &q);
-        let r = CartesianReference { pose: d.tip, twist: [0.01, 0.02, -0.01, 0.0, 0.05, 0.0] };
+        let r = CartesianReference { pose: d.tip, twist: [0.01, 0.02, -0.01, 0.0, 0.05, 0.0].into() };
         g.bench_function(*name, |b| b.iter(|| black_box(res.step(model, black_box(&q), &r, 1e-3))));
     }
     g.finish();
@@ -113,7 +113,7 @@ fn benches(c: &mut Criterion) {
         let mut res = RedundancyResolver::new(model, cfg).unwrap();
         res.set_secondary_target(0, &vec![0.0; n], &vec![0.0; n]).unwrap();
         forward_kinematics(model, &mut d, &q);
-        let r = CartesianReference { pose: d.tip, twist: [20.0, -10.0, 15.0, 8.0, -6.0, 9.0] };
+        let r = CartesianReference { pose: d.tip, twist: [20.0, -10.0, 15.0, 8.0, -6.0, 9.0].into() };
         let rep = res.step(model, &q, &r, 1e-3);
         assert!(rep.task_scale < 1.0, "{name}: the bounds must act");
         g.bench_function(name.as_str(), |b| {

@@ -8,6 +8,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::error::ConfigError;
 use crate::kinematics::{fk_and_jacobian, KinematicsData};
+use crate::spatial::{rotate, stack, Wrench};
 use crate::RobotModel;
 
 /// The seed's passive environment at one contact: k·d − c·ḋ along the outward normal `n` at
@@ -168,10 +169,10 @@ impl ContactWorld {
 
     /// The wrench `[f; m]` the surfaces exert on the tool point at `p` moving at `v` (the moment
     /// about the tool point is zero: each contact acts at it). Allocation-free.
-    pub fn wrench(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> [f64; 6] {
+    pub fn wrench(&self, p: &Vector3<f64>, v: &Vector3<f64>) -> Wrench {
         let f: Vector3<f64> = self.planes.iter().map(|s| s.force(p, v)).sum::<Vector3<f64>>()
             + self.boxes.iter().map(|b| b.force(p, v)).sum::<Vector3<f64>>();
-        [f.x, f.y, f.z, 0.0, 0.0, 0.0]
+        stack(&f, &Vector3::zeros())
     }
 }
 
@@ -182,10 +183,10 @@ pub struct ContactSim {
     pub world: ContactWorld,
     pub sensor: SensorModel,
     /// The push from outside (`external_wrench`), held until changed.
-    pub external: [f64; 6],
+    pub external: Wrench,
     /// The world's and the push's wrench at the last state, and the sensor's reading of it.
-    pub sensed: [f64; 6],
-    pub reading: [f64; 6],
+    pub sensed: Wrench,
+    pub reading: Wrench,
     kin: KinematicsData,
     noise: NoiseSource,
 }
@@ -195,9 +196,9 @@ impl ContactSim {
         ContactSim {
             world,
             sensor,
-            external: [0.0; 6],
-            sensed: [0.0; 6],
-            reading: [0.0; 6],
+            external: Wrench::zeros(),
+            sensed: Wrench::zeros(),
+            reading: Wrench::zeros(),
             kin: KinematicsData::new(model),
             noise: NoiseSource::new(0x5EED),
         }
@@ -207,7 +208,7 @@ impl ContactSim {
     /// Returns false (and zeros) when nothing touches or pushes, without computing J.
     pub fn joint_torque(&mut self, model: &RobotModel, q: &[f64], qd: &[f64], tau: &mut [f64]) -> bool {
         if self.world.is_empty() && self.external.iter().all(|v| *v == 0.0) {
-            self.sensed = [0.0; 6];
+            self.sensed = Wrench::zeros();
             tau.iter_mut().for_each(|t| *t = 0.0);
             return false;
         }
@@ -217,10 +218,7 @@ impl ContactSim {
         for (c, qd) in qd.iter().enumerate() {
             v += j.fixed_view::<3, 1>(0, c) * *qd;
         }
-        let f = self.world.wrench(&self.kin.tip.pos, &v);
-        for r in 0..6 {
-            self.sensed[r] = f[r] + self.external[r];
-        }
+        self.sensed = self.world.wrench(&self.kin.tip.pos, &v) + self.external;
         for (c, t) in tau.iter_mut().enumerate() {
             *t = (0..6).map(|r| j[(r, c)] * self.sensed[r]).sum();
         }
@@ -233,15 +231,9 @@ impl ContactSim {
         let mut w = self.sensed;
         if self.sensor.bias.iter().any(|b| *b != 0.0) {
             crate::kinematics::forward_kinematics(model, &mut self.kin, q);
-            let r = self.kin.tip.rot;
-            let b = &self.sensor.bias;
-            let (f, m) = (r * Vector3::new(b[0], b[1], b[2]), r * Vector3::new(b[3], b[4], b[5]));
-            for i in 0..3 {
-                w[i] += f[i];
-                w[3 + i] += m[i];
-            }
+            w += rotate(&self.kin.tip.rot, &self.sensor.bias);
         }
-        let noise_only = SensorModel { bias: [0.0; 6], ..self.sensor };
+        let noise_only = SensorModel { bias: Wrench::zeros(), ..self.sensor };
         self.reading = self.noise.read(&noise_only, &w);
     }
 }
@@ -252,16 +244,16 @@ impl ContactSim {
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SensorModel {
     pub noise: f64,
-    pub bias: [f64; 6],
+    pub bias: Wrench,
 }
 
 impl SensorModel {
-    pub fn new(noise: f64, bias: [f64; 6]) -> Result<SensorModel, ConfigError> {
+    pub fn new(noise: f64, bias: Wrench) -> Result<SensorModel, ConfigError> {
         if !(noise.is_finite() && noise >= 0.0) {
             return Err(ConfigError::range("sensor noise", "finite and >= 0 (N, N·m)", noise));
         }
         if bias.iter().any(|b| !b.is_finite()) {
-            return Err(ConfigError::range("sensor bias", "finite", bias));
+            return Err(ConfigError::range("sensor bias", "finite", bias.as_slice()));
         }
         Ok(SensorModel { noise, bias })
     }
@@ -301,8 +293,8 @@ impl NoiseSource {
     }
 
     /// `sensed` as the sensor reads it.
-    pub fn read(&mut self, model: &SensorModel, sensed: &[f64; 6]) -> [f64; 6] {
-        let mut out = [0.0; 6];
+    pub fn read(&mut self, model: &SensorModel, sensed: &Wrench) -> Wrench {
+        let mut out = Wrench::zeros();
         for i in 0..6 {
             let n = if model.noise > 0.0 { model.noise * self.gaussian() } else { 0.0 };
             out[i] = sensed[i] + model.bias[i] + n;

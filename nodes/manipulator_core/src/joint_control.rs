@@ -21,7 +21,7 @@ use crate::force::{impedance_torque, ForceData, ForceInput, ImpedanceGains, Impe
 use crate::kinematics::{fk_and_jacobian, forward_kinematics, KinematicsData};
 use crate::model::RobotModel;
 use crate::motor::MotorParams;
-use crate::spatial::pose_error;
+use crate::spatial::{pose_error, Wrench};
 use crate::task::TaskSpace;
 use nalgebra::DVector;
 
@@ -204,7 +204,7 @@ impl JointController {
     }
 
     /// The wrist sensor's wrench on the tool `[f; m]`, base frame, for the impedance law.
-    pub fn set_wrench(&mut self, w: &[f64; 6]) {
+    pub fn set_wrench(&mut self, w: &Wrench) {
         if let Some(c) = self.cart.as_mut() {
             for (k, &r) in c.task.rows().iter().enumerate() {
                 c.wrench[k] = w[r];

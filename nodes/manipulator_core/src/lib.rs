@@ -31,5 +31,5 @@ pub mod trajectory;
 pub use error::{ConfigError, PlanError};
 pub use kinematics::KinematicsData;
 pub use model::{JointKind, ModelError, RobotModel};
-pub use spatial::Frame;
+pub use spatial::{Frame, Twist, Wrench};
 pub use task::TaskSpace;

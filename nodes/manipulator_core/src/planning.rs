@@ -7,9 +7,10 @@
 
 use crate::error::PlanError;
 use crate::model::RobotModel;
-use crate::spatial::{orientation_error, Frame};
+use crate::spatial::{angular, linear, orientation_error, Frame, Twist};
 use crate::task::TaskSpace;
 use crate::trajectory::{CartesianTrajectory, JointTrajectory, Profile, Sample};
+use nalgebra::Vector6;
 
 /// Peak speed of a rest-to-rest quintic over its mean speed.
 pub const QUINTIC_PEAK_RATIO: f64 = 1.875;
@@ -65,14 +66,13 @@ pub struct CartesianPeaks {
 }
 
 pub fn cartesian_peaks(traj: &CartesianTrajectory) -> CartesianPeaks {
-    let norm = |a: &[f64]| a.iter().map(|v| v * v).sum::<f64>().sqrt();
     let mut p = CartesianPeaks::default();
     for k in 0..=SCAN_SAMPLES {
         let s = traj.sample(traj.duration() * k as f64 / SCAN_SAMPLES as f64);
-        p.linear_speed = p.linear_speed.max(norm(&s.twist[..3]));
-        p.angular_speed = p.angular_speed.max(norm(&s.twist[3..]));
-        p.linear_acceleration = p.linear_acceleration.max(norm(&s.accel[..3]));
-        p.angular_acceleration = p.angular_acceleration.max(norm(&s.accel[3..]));
+        p.linear_speed = p.linear_speed.max(linear(&s.twist).norm());
+        p.angular_speed = p.angular_speed.max(angular(&s.twist).norm());
+        p.linear_acceleration = p.linear_acceleration.max(linear(&s.accel).norm());
+        p.angular_acceleration = p.angular_acceleration.max(angular(&s.accel).norm());
     }
     p
 }
@@ -96,8 +96,8 @@ fn excess(checks: &[(&str, f64, f64, bool)]) -> (f64, String) {
 pub fn plan_cartesian(
     limits: &MotionLimits,
     start: &Frame,
-    twist: &[f64; 6],
-    accel: &[f64; 6],
+    twist: &Twist,
+    accel: &Vector6<f64>,
     goal: &Frame,
 ) -> Result<CartesianTrajectory, PlanError> {
     let build =

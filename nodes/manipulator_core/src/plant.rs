@@ -10,6 +10,7 @@ use crate::error::ConfigError;
 use crate::joint_control::{CartesianGains, ControlLaw, JointControlConfig, JointController, NominalModel};
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place};
 use crate::motor::{design_pd_voltage, DcMotorArm, GainDesign, MotorParams};
+use crate::spatial::Wrench;
 use crate::RobotModel;
 
 /// A joint-level actuator set: takes a reference, advances, reports its state.
@@ -44,10 +45,10 @@ pub trait JointPlant: Send {
     }
     /// A wrench `[f; m]` (base frame, at the tool point) pushing on the tool from outside, held
     /// until changed (a person pushing the arm). Plants without arm dynamics ignore it.
-    fn set_external_wrench(&mut self, _wrench: &[f64; 6]) {}
+    fn set_external_wrench(&mut self, _wrench: &Wrench) {}
     /// The wrist force/torque sensor: the wrench the world (contacts and external pushes) exerts
     /// on the tool, base frame, at the tool point; `None` for a plant without one.
-    fn wrench(&self) -> Option<[f64; 6]> {
+    fn wrench(&self) -> Option<Wrench> {
         None
     }
 }
@@ -170,12 +171,12 @@ impl JointPlant for SecondOrderServo {
         }
     }
 
-    fn set_external_wrench(&mut self, wrench: &[f64; 6]) {
+    fn set_external_wrench(&mut self, wrench: &Wrench) {
         self.sensing |= wrench.iter().any(|v| *v != 0.0);
         self.contact.external = *wrench;
     }
 
-    fn wrench(&self) -> Option<[f64; 6]> {
+    fn wrench(&self) -> Option<Wrench> {
         self.sensing.then_some(self.contact.reading)
     }
 
@@ -280,11 +281,11 @@ impl JointPlant for DcMotorServo {
         self.contact.read(&self.model, &self.arm.q);
     }
 
-    fn set_external_wrench(&mut self, wrench: &[f64; 6]) {
+    fn set_external_wrench(&mut self, wrench: &Wrench) {
         self.contact.external = *wrench;
     }
 
-    fn wrench(&self) -> Option<[f64; 6]> {
+    fn wrench(&self) -> Option<Wrench> {
         Some(self.contact.reading)
     }
 

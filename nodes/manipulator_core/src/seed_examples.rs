@@ -15,7 +15,7 @@ use crate::model::RobotModel;
 use crate::redundancy::{
     CartesianReference, CriterionGains, RedundancyResolver, ResolverConfig, ResolverStatus, SecondaryTask,
 };
-use crate::spatial::Frame;
+use crate::spatial::{Frame, Twist};
 use crate::task::{TaskKind, TaskSpace};
 use crate::trajectory::Quintic;
 
@@ -172,7 +172,7 @@ fn run_line(
         let s = line.sample(t);
         let reference = CartesianReference {
             pose: Frame { rot: Matrix3::identity(), pos: Vector3::new(x0, s.p, 0.0) },
-            twist: [0.0, s.v, 0.0, 0.0, 0.0, 0.0],
+            twist: Twist::new(0.0, s.v, 0.0, 0.0, 0.0, 0.0),
         };
         let rep = resolver.step(model, &q, &reference, dt);
         run.w.push(rep.manipulability);

@@ -2,7 +2,35 @@
 //! transform, Rodrigues' formula, the rotation logarithm, and the pose error of a tip against a
 //! goal in the `[vx, vy, vz, wx, wy, wz]` row order of the task space.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector3, Vector6};
+
+/// A twist `[v; ω]` (m/s, rad/s): the linear velocity first, then the angular one, in the task
+/// space's row order.
+pub type Twist = Vector6<f64>;
+
+/// A wrench `[f; m]` (N, N·m): the force first, then the moment.
+pub type Wrench = Vector6<f64>;
+
+/// A twist or a wrench from its two parts.
+pub fn stack(linear: &Vector3<f64>, angular: &Vector3<f64>) -> Vector6<f64> {
+    Vector6::new(linear.x, linear.y, linear.z, angular.x, angular.y, angular.z)
+}
+
+/// The linear (force) part of a twist (wrench).
+pub fn linear(v: &Vector6<f64>) -> Vector3<f64> {
+    Vector3::new(v[0], v[1], v[2])
+}
+
+/// The angular (moment) part of a twist (wrench).
+pub fn angular(v: &Vector6<f64>) -> Vector3<f64> {
+    Vector3::new(v[3], v[4], v[5])
+}
+
+/// A twist or a wrench with both parts rotated by `r` (a change of the frame it is expressed
+/// in, about the same point).
+pub fn rotate(r: &Matrix3<f64>, v: &Vector6<f64>) -> Vector6<f64> {
+    stack(&(r * linear(v)), &(r * angular(v)))
+}
 
 /// A rigid transform (rotation matrix and translation): maps child coordinates to parent ones.
 #[derive(Debug, Clone, Copy, PartialEq)]

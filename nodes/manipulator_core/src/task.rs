@@ -1,10 +1,10 @@
 //! Task selection: which rows of the 6-row tip twist the primary task controls.
 
-use nalgebra::{DMatrix, Matrix3, Matrix6xX, Vector3};
+use nalgebra::{DMatrix, Matrix3, Matrix6xX, Vector6};
 use serde::{Deserialize, Serialize};
 
 use crate::kinematics::KinematicsData;
-use crate::spatial::{pose_error, turn_between, Frame};
+use crate::spatial::{angular, linear, pose_error, stack, turn_between, Frame};
 
 /// Row indices into `[vx, vy, vz, wx, wy, wz]`, in increasing order. The angular rows are in
 /// the base frame, or for a tool-axis task in the tool's own frame (its x and y axes).
@@ -67,12 +67,11 @@ impl TaskSpace {
     /// A 6-vector of the base frame (a twist, a Jacobian column) in the task's frame: for a
     /// tool-axis task the angular part in the tool's frame `tool` (the tip's rotation), else
     /// as it is.
-    pub fn in_task_frame(&self, v: &[f64; 6], tool: &Matrix3<f64>) -> [f64; 6] {
+    pub fn in_task_frame(&self, v: &Vector6<f64>, tool: &Matrix3<f64>) -> Vector6<f64> {
         if !self.tool_axis {
             return *v;
         }
-        let w = tool.transpose() * Vector3::new(v[3], v[4], v[5]);
-        [v[0], v[1], v[2], w.x, w.y, w.z]
+        stack(&linear(v), &(tool.transpose() * angular(v)))
     }
 
     /// The error of `actual` against `goal` on this task, rows as [`pose_error`]'s: for a
@@ -95,7 +94,7 @@ impl TaskSpace {
             return self.select_rows(&data.jacobian, out);
         }
         for (c, col) in data.jacobian.column_iter().enumerate() {
-            let col = self.in_task_frame(&std::array::from_fn(|i| col[i]), &data.tip.rot);
+            let col = self.in_task_frame(&col.into_owned(), &data.tip.rot);
             for (k, &src) in self.rows().iter().enumerate() {
                 out[(k, c)] = col[src];
             }
@@ -139,7 +138,7 @@ impl TaskSpace {
     }
 
     /// Selected entries of a 6-vector.
-    pub fn select<'a>(&'a self, v: &'a [f64; 6]) -> impl Iterator<Item = f64> + 'a {
+    pub fn select<'a>(&'a self, v: &'a Vector6<f64>) -> impl Iterator<Item = f64> + 'a {
         self.rows().iter().map(move |&r| v[r])
     }
 }

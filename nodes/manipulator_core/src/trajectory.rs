@@ -3,9 +3,9 @@
 //! trajectories, and Cartesian trajectories with a quintic per position axis and the orientation
 //! interpolated by the equivalent angle-axis of R0ᵀ Rf.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector3, Vector6};
 
-use crate::spatial::{rotation_exp, rotation_log, Frame};
+use crate::spatial::{angular, rotation_exp, rotation_log, stack, Frame, Twist};
 
 /// Position, velocity and acceleration of one coordinate.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -214,8 +214,9 @@ impl JointTrajectory {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CartesianSample {
     pub pose: Frame,
-    pub twist: [f64; 6],
-    pub accel: [f64; 6],
+    pub twist: Twist,
+    /// The twist's derivative `[v̇; ω̇]`.
+    pub accel: Vector6<f64>,
 }
 
 /// Straight-line position (a quintic per axis) and angle-axis orientation.
@@ -247,7 +248,7 @@ fn left_jacobian(r: &Vector3<f64>) -> Matrix3<f64> {
 impl CartesianTrajectory {
     /// From pose `start` at rest to `goal` at rest.
     pub fn new(duration: f64, start: &Frame, goal: &Frame) -> Result<Self, TrajectoryError> {
-        Self::from_state(duration, start, &[0.0; 6], &[0.0; 6], goal, Profile::Quintic)
+        Self::from_state(duration, start, &Twist::zeros(), &Vector6::zeros(), goal, Profile::Quintic)
     }
 
     /// From pose `start` moving with `twist` and `accel` (base frame, `[v; ω]`) to `goal` at
@@ -255,12 +256,12 @@ impl CartesianTrajectory {
     pub fn from_state(
         duration: f64,
         start: &Frame,
-        twist: &[f64; 6],
-        accel: &[f64; 6],
+        twist: &Twist,
+        accel: &Vector6<f64>,
         goal: &Frame,
         profile: Profile,
     ) -> Result<Self, TrajectoryError> {
-        if !twist.iter().chain(accel).all(|v| v.is_finite()) {
+        if !twist.iter().chain(accel.iter()).all(|v| v.is_finite()) {
             return Err(TrajectoryError::NotFinite);
         }
         let q = |p0: f64, v0: f64, a0: f64, pf: f64| match profile {
@@ -275,8 +276,8 @@ impl CartesianTrajectory {
             q(start.pos.z, twist[2], accel[2], goal.pos.z)?,
         ];
         let rf = rotation_log(&(start.rot.transpose() * goal.rot));
-        let w0 = start.rot.transpose() * Vector3::new(twist[3], twist[4], twist[5]);
-        let a0 = start.rot.transpose() * Vector3::new(accel[3], accel[4], accel[5]);
+        let w0 = start.rot.transpose() * angular(twist);
+        let a0 = start.rot.transpose() * angular(accel);
         let rotation = [q(0.0, w0.x, a0.x, rf.x)?, q(0.0, w0.y, a0.y, rf.y)?, q(0.0, w0.z, a0.z, rf.z)?];
         Ok(CartesianTrajectory { position, r0: start.rot, rotation })
     }
@@ -304,8 +305,8 @@ impl CartesianTrajectory {
         let wdot = if t >= self.duration() { Vector3::zeros() } else { wdot };
         CartesianSample {
             pose: Frame { rot, pos: Vector3::new(s[0].p, s[1].p, s[2].p) },
-            twist: [s[0].v, s[1].v, s[2].v, w.x, w.y, w.z],
-            accel: [s[0].a, s[1].a, s[2].a, wdot.x, wdot.y, wdot.z],
+            twist: stack(&Vector3::new(s[0].v, s[1].v, s[2].v), &w),
+            accel: stack(&Vector3::new(s[0].a, s[1].a, s[2].a), &wdot),
         }
     }
 }

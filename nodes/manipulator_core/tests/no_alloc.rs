@@ -81,7 +81,7 @@ fn controller_step_does_not_allocate() {
             .map(|j| if j.lower.is_finite() { 0.5 * (j.lower + j.upper) + 0.1 } else { 0.3 })
             .collect();
         forward_kinematics(&model, &mut kin, &q);
-        let mut r = CartesianReference { pose: kin.tip, twist: [0.01, 0.0, -0.01, 0.0, 0.02, 0.0] };
+        let mut r = CartesianReference { pose: kin.tip, twist: [0.01, 0.0, -0.01, 0.0, 0.02, 0.0].into() };
         for res in [&mut plain, &mut priority] {
             res.step(&model, &q, &r, 1e-3); // warm-up
             let mut invalid = 0;
@@ -92,7 +92,7 @@ fn controller_step_does_not_allocate() {
                     invalid += (rep.status == ResolverStatus::InvalidInput) as usize;
                     q.copy_from_slice(res.q_next.as_slice());
                     if k == 500 && !task.is_tool_axis() {
-                        res.computed_acceleration(&model, &q, &[0.1; 7][..n], &[0.0; 6]).unwrap();
+                        res.computed_acceleration(&model, &q, &[0.1; 7][..n], &nalgebra::Vector6::zeros()).unwrap();
                     }
                 }
             });
@@ -132,7 +132,7 @@ fn bounded_steps_do_not_allocate() {
             .map(|j| if j.lower.is_finite() { 0.5 * (j.lower + j.upper) + 0.3 } else { 0.3 })
             .collect();
         forward_kinematics(&model, &mut kin, &q);
-        let r = CartesianReference { pose: kin.tip, twist: [3.0, -2.0, 2.0, 4.0, 3.0, -5.0] };
+        let r = CartesianReference { pose: kin.tip, twist: [3.0, -2.0, 2.0, 4.0, 3.0, -5.0].into() };
         res.step(&model, &q, &r, 1e-3); // warm-up
         let mut bounded = 0;
         let count = allocations_in(|| {
@@ -217,7 +217,7 @@ fn dynamics_plant_and_joint_control_do_not_allocate() {
         let cartesian = Some(manipulator_core::joint_control::CartesianGains { task, gains, impedance });
         let cfg = JointControlConfig { law, cartesian, ..ctl.config.clone() };
         let mut c = JointController::new(cfg, ctl.nominal.clone()).unwrap();
-        let (q_ref, w) = ([0.1; 7], [1.0, 2.0, 3.0, 0.1, 0.2, 0.3]);
+        let (q_ref, w) = ([0.1; 7], [1.0, 2.0, 3.0, 0.1, 0.2, 0.3].into());
         c.compute(&q, &qd, &q_ref, &zeros, &zeros, 1e-3, &mut va);
         let count = allocations_in(|| {
             for _ in 0..1000 {

@@ -9,7 +9,7 @@ use manipulator_core::task::{TaskKind, TaskSpace};
 use manipulator_core::trajectory::{Quintic, Sample};
 use manipulator_core::Frame;
 use manipulator_core::PlanError;
-use nalgebra::Vector3;
+use nalgebra::{Vector3, Vector6};
 
 fn limits() -> MotionLimits {
     MotionLimits { max_linear_speed: 0.5, max_linear_acceleration: 2.0, ..MotionLimits::default() }
@@ -31,7 +31,7 @@ fn derived_durations_meet_the_limits_exactly_and_fixed_ones_that_need_more_are_r
     // Acceleration binds below 5.77·v²/(1.875²·a) = 0.205 m, the minimum duration below 0.087 m.
     for (d, bound) in [(0.05, "min duration"), (0.15, "acceleration"), (0.4, "speed"), (3.0, "speed")] {
         let goal = Frame { pos: start.pos + Vector3::new(d, 0.0, 0.0), ..start };
-        let traj = plan_cartesian(&l, &start, &[0.0; 6], &[0.0; 6], &goal).unwrap();
+        let traj = plan_cartesian(&l, &start, &Vector6::zeros(), &Vector6::zeros(), &goal).unwrap();
         let p = cartesian_peaks(&traj);
         println!(
             "{d} m ({bound} bound): T {:.4} s, peak {:.4} m/s, {:.4} m/s²",
@@ -51,7 +51,7 @@ fn derived_durations_meet_the_limits_exactly_and_fixed_ones_that_need_more_are_r
         // The same goal with a duration half as long is rejected, naming the limit it breaks.
         if bound != "min duration" {
             let fixed = MotionLimits { duration: traj.duration() * 0.5, ..l };
-            let e = plan_cartesian(&fixed, &start, &[0.0; 6], &[0.0; 6], &goal).unwrap_err();
+            let e = plan_cartesian(&fixed, &start, &Vector6::zeros(), &Vector6::zeros(), &goal).unwrap_err();
             assert!(matches!(&e, PlanError::TooFast { needed, .. } if *needed > fixed.duration), "{e:?}");
             let e = e.to_string();
             assert!(
@@ -59,7 +59,7 @@ fn derived_durations_meet_the_limits_exactly_and_fixed_ones_that_need_more_are_r
                 "{e}"
             );
             let ok = MotionLimits { duration: traj.duration() * 1.01, ..l };
-            assert!(plan_cartesian(&ok, &start, &[0.0; 6], &[0.0; 6], &goal).is_ok());
+            assert!(plan_cartesian(&ok, &start, &Vector6::zeros(), &Vector6::zeros(), &goal).is_ok());
         }
     }
 }
@@ -69,8 +69,8 @@ fn a_replan_against_the_motion_is_stretched_until_its_scanned_peaks_are_within()
     let l = limits();
     let start = Frame { rot: nalgebra::Matrix3::identity(), pos: Vector3::new(0.3, 0.0, 0.4) };
     // Moving at 0.45 m/s in +x, decelerating; the new goal is 0.1 m behind.
-    let twist = [0.45, 0.0, 0.0, 0.0, 0.0, 0.0];
-    let accel = [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let twist = Vector6::new(0.45, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let accel = Vector6::new(-1.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     let goal = Frame { pos: start.pos - Vector3::new(0.1, 0.0, 0.0), ..start };
     let traj = plan_cartesian(&l, &start, &twist, &accel, &goal).unwrap();
     let p = cartesian_peaks(&traj);

@@ -9,7 +9,7 @@ use manipulator_core::linalg::{pseudo_inverse, JacobiSvd};
 use manipulator_core::redundancy::*;
 use manipulator_core::robots::embedded;
 use manipulator_core::task::{TaskKind, TaskSpace};
-use manipulator_core::Frame;
+use manipulator_core::{Frame, Twist};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 fn random_matrix(rng: &mut Rng, r: usize, c: usize, rank: usize) -> DMatrix<f64> {
@@ -86,7 +86,7 @@ fn null_space_projector_annihilates_the_jacobian() {
 fn reference_from(model: &manipulator_core::RobotModel, q: &[f64], twist: [f64; 6]) -> CartesianReference {
     let mut d = KinematicsData::new(model);
     forward_kinematics(model, &mut d, q);
-    CartesianReference { pose: d.tip, twist }
+    CartesianReference { pose: d.tip, twist: twist.into() }
 }
 
 #[test]
@@ -111,7 +111,7 @@ fn efficient_solve_equals_the_svd_form_away_from_singularities() {
             // dq = J⁺V + (I − J⁺J) K with the SVD pseudo-inverse.
             let j = res.manip.jt.clone();
             let p = pseudo_inverse(&j);
-            let v = DVector::from_iterator(task.dim(), task.select(&twist));
+            let v = DVector::from_iterator(task.dim(), task.select(&twist.into()));
             let k = res.criterion.clone();
             let expect = &p * &v + (DMatrix::identity(n, n) - &p * &j) * &k;
             assert!((&res.dq - &expect).amax() < 1e-9, "{name}: efficient {} vs svd {}", res.dq, expect);
@@ -257,7 +257,7 @@ fn velocity_limits_scale_the_whole_vector_and_position_limits_are_never_passed()
         let mut d2 = KinematicsData::new(&model);
         fk_and_jacobian(&model, &mut d2, &q_next);
         let tw: [f64; 6] = std::array::from_fn(|i| d2.jacobian[(i, 2)] * 1.0);
-        let r2 = CartesianReference { pose: r.pose, twist: tw };
+        let r2 = CartesianReference { pose: r.pose, twist: tw.into() };
         let mut rr = r2;
         // Feed-forward only: the reference pose follows the actual one.
         forward_kinematics(&model, &mut d2, &q_next);
@@ -312,7 +312,7 @@ fn closed_loop_correction_removes_drift_and_handles_orientation() {
         rot: d.tip.rot * axis_angle_matrix(&Vector3::new(0.0, 0.6, 0.8), 0.3),
         pos: d.tip.pos + Vector3::new(0.02, -0.01, 0.01),
     };
-    let r = CartesianReference { pose: goal, twist: [0.0; 6] };
+    let r = CartesianReference { pose: goal, twist: Twist::zeros() };
     let first = res.step(&model, &q, &r, 1e-3);
     for _ in 0..1000 {
         res.step(&model, &q, &r, 1e-3);
@@ -343,7 +343,7 @@ fn computed_acceleration_reproduces_the_tip_acceleration() {
     let q = [0.2, 0.3, 1.4, 0.1, 0.8, 0.0];
     let qd = [0.3, -0.2, 0.1, 0.5, -0.4, 0.2];
     let acc = [0.1, -0.2, 0.3, 0.5, 0.2, -0.1];
-    res.computed_acceleration(&model, &q, &qd, &acc).unwrap();
+    res.computed_acceleration(&model, &q, &qd, &acc.into()).unwrap();
     let mut d = KinematicsData::new(&model);
     fk_and_jacobian(&model, &mut d, &q);
     compute_hessian(&model, &mut d);
@@ -601,7 +601,7 @@ fn a_tool_axis_task_reaches_the_position_and_the_axis_and_leaves_the_roll_free()
         let mut cfg = ResolverConfig::new(task);
         cfg.pose_gain = 20.0;
         let mut res = RedundancyResolver::new(&model, cfg).unwrap();
-        let r = CartesianReference { pose: goal, twist: [0.0; 6] };
+        let r = CartesianReference { pose: goal, twist: Twist::zeros() };
         let mut q = q0.clone();
         for _ in 0..2000 {
             res.step(&model, &q, &r, 1e-3);
@@ -616,7 +616,8 @@ fn a_tool_axis_task_reaches_the_position_and_the_axis_and_leaves_the_roll_free()
         assert!(full > 0.1, "{robot}: the roll was driven too ({full} rad)");
         // A rotation about the tool axis alone is no error: nothing moves.
         forward_kinematics(&model, &mut d, &q);
-        let rolled = CartesianReference { pose: Frame { rot: d.tip.rot * roll, pos: d.tip.pos }, twist: [0.0; 6] };
+        let rolled =
+            CartesianReference { pose: Frame { rot: d.tip.rot * roll, pos: d.tip.pos }, twist: Twist::zeros() };
         res.step(&model, &q, &rolled, 1e-3);
         assert!(res.dq.amax() < 1e-9, "{robot}: a roll moved the arm: {}", res.dq.amax());
     }

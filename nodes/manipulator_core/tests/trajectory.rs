@@ -6,7 +6,7 @@ use common::Rng;
 use manipulator_core::kinematics::{axis_angle_matrix, orientation_error, Frame};
 use manipulator_core::seed_examples::seed_line;
 use manipulator_core::trajectory::*;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Vector3, Vector6};
 
 fn sample(rng: &mut Rng) -> Sample {
     Sample { p: rng.range(-2.0, 2.0), v: rng.range(-1.0, 1.0), a: rng.range(-3.0, 3.0) }
@@ -214,7 +214,8 @@ fn a_cubic_from_a_moving_start_meets_its_four_conditions_and_has_no_quartic_term
     // A Cartesian cubic from rest: every coordinate is the seed's 3τ² − 2τ³.
     let start = Frame { rot: Matrix3::identity(), pos: Vector3::new(1.69, 1.39, 0.0) };
     let goal = Frame { rot: Matrix3::identity(), pos: Vector3::new(1.69, 0.0, 0.0) };
-    let tr = CartesianTrajectory::from_state(1.0, &start, &[0.0; 6], &[0.0; 6], &goal, Profile::Cubic).unwrap();
+    let tr = CartesianTrajectory::from_state(1.0, &start, &Vector6::zeros(), &Vector6::zeros(), &goal, Profile::Cubic)
+        .unwrap();
     for k in 0..=20 {
         let t = k as f64 / 20.0;
         let y = tr.sample(t).pose.pos.y;

@@ -60,7 +60,7 @@ fn benches(c: &mut Criterion) {
                     t += late as f64 / RATE;
                     seq += 1;
                     let (s, co) = (omega * t).sin_cos();
-                    let mut reference = CartesianReference { pose: start, twist: [0.0; 6] };
+                    let mut reference = CartesianReference { pose: start, twist: [0.0; 6].into() };
                     reference.pose.pos.x += radius * (co - 1.0);
                     reference.pose.pos.y += radius * s;
                     reference.twist[0] = -radius * omega * s;
@@ -71,7 +71,7 @@ fn benches(c: &mut Criterion) {
                             reference,
                             stamp: (seq as i32, 0),
                             goal_id: 1,
-                            accel: [0.0; 6],
+                            accel: [0.0; 6].into(),
                             age: 0.0,
                         })),
                         ..Default::default()

@@ -19,6 +19,8 @@
 use manipulator_core::force::Selection;
 use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::spatial::Frame;
+use manipulator_core::spatial::{linear, rotate};
+use manipulator_core::Wrench;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::types::Stamp;
@@ -55,7 +57,7 @@ pub struct ForceRequest {
     /// Six values: true = position, false = force controlled.
     pub position_axes: Vec<bool>,
     /// What the tool should exert, in {T} (N, N·m).
-    pub wrench: [f64; 6],
+    pub wrench: Wrench,
     /// Seconds; 0: the parameter's.
     pub contact_timeout: f64,
 }
@@ -75,7 +77,7 @@ pub struct ForceAnswer {
     pub stamp: Stamp,
     pub state: ForceState,
     /// The wrench the tool exerts, in {T}.
-    pub exerted: [f64; 6],
+    pub exerted: Wrench,
     /// max |F_d,i − F_c,i| over the force axes.
     pub force_error: f64,
     pub reason: String,
@@ -104,14 +106,14 @@ pub struct HybridForce {
     params: ForceParams,
     phase: Phase,
     selection: Selection,
-    setpoint: [f64; 6],
+    setpoint: Wrench,
     stamp: Stamp,
     /// The tip position in {T} when the goal started, and the force loop's offset from it.
     origin: Vector3<f64>,
     offset: Vector3<f64>,
     rate: Vector3<f64>,
     integral: Vector3<f64>,
-    exerted: [f64; 6],
+    exerted: Wrench,
     error: f64,
     last_feedback: f64,
     /// The reference pose of the last `apply` of this goal.
@@ -125,13 +127,13 @@ impl HybridForce {
             params,
             phase: Phase::Idle,
             selection: Selection { axes: [true; 6], frame: Matrix3::identity() },
-            setpoint: [0.0; 6],
+            setpoint: Wrench::zeros(),
             stamp: (0, 0),
             origin: Vector3::zeros(),
             offset: Vector3::zeros(),
             rate: Vector3::zeros(),
             integral: Vector3::zeros(),
-            exerted: [0.0; 6],
+            exerted: Wrench::zeros(),
             error: 0.0,
             last_feedback: f64::NEG_INFINITY,
             reference: None,
@@ -165,7 +167,7 @@ impl HybridForce {
     }
 
     /// Why a setpoint cannot be taken for `axes`, if it cannot.
-    fn check_setpoint(&self, axes: &[bool; 6], w: &[f64; 6]) -> Result<(), String> {
+    fn check_setpoint(&self, axes: &[bool; 6], w: &Wrench) -> Result<(), String> {
         if !w.iter().all(|v| v.is_finite()) {
             return Err(format!("wrench {w:?} is not finite"));
         }
@@ -218,7 +220,7 @@ impl HybridForce {
                 self.integral.fill(0.0);
                 let timeout = if req.contact_timeout > 0.0 { req.contact_timeout } else { self.params.contact_timeout };
                 // A zero setpoint (comply, as across a peg's hole) needs no contact.
-                let contact = self.setpoint[..3].iter().all(|v| *v == 0.0);
+                let contact = linear(&self.setpoint).iter().all(|v| *v == 0.0);
                 self.phase = Phase::Active { contact, since: now, timeout };
                 let state = if contact { ForceState::InContact } else { ForceState::Seeking };
                 self.answer(now, req.stamp, state, String::new());
@@ -254,15 +256,14 @@ impl HybridForce {
 
     /// A new setpoint for the running goal (the standard `goal_wrench`), in {T} or, with
     /// `in_base`, in the base frame.
-    pub fn set_setpoint(&mut self, w: &[f64; 6], in_base: bool) -> Result<(), String> {
+    pub fn set_setpoint(&mut self, w: &Wrench, in_base: bool) -> Result<(), String> {
         if !self.active() {
             return Err("goal_wrench: no force goal is running".into());
         }
         let mut w = *w;
         if in_base {
             let rt = self.selection.frame.transpose();
-            let (f, m) = (rt * Vector3::new(w[0], w[1], w[2]), rt * Vector3::new(w[3], w[4], w[5]));
-            w = [f.x, f.y, f.z, m.x, m.y, m.z];
+            w = rotate(&rt, &w);
             // Rounding leaves residues on the position axes of a frame not aligned with the base.
             for i in 0..6 {
                 if self.selection.axes[i] && w[i].abs() < 1e-9 {
@@ -297,7 +298,7 @@ impl HybridForce {
 
     /// One cycle of `dt` s: `wrench` is the newest measured wrench on the tool in the base frame
     /// and its age (s), if any arrived.
-    pub fn step(&mut self, now: f64, dt: f64, wrench: Option<(f64, [f64; 6])>) {
+    pub fn step(&mut self, now: f64, dt: f64, wrench: Option<(f64, Wrench)>) {
         let Phase::Active { contact, since, timeout } = self.phase else { return };
         let stamp = self.stamp;
         let p = self.params.clone();
@@ -311,10 +312,8 @@ impl HybridForce {
                 return self.answer(now, stamp, ForceState::Aborted, why);
             }
         };
-        let f = -(r.transpose() * Vector3::new(w[0], w[1], w[2]));
-        let m = -(r.transpose() * Vector3::new(w[3], w[4], w[5]));
-        self.exerted = [f.x, f.y, f.z, m.x, m.y, m.z];
-        let fd = Vector3::new(self.setpoint[0], self.setpoint[1], self.setpoint[2]);
+        self.exerted = -rotate(&r.transpose(), &w);
+        let (f, fd) = (linear(&self.exerted), linear(&self.setpoint));
         self.error = 0.0;
         for i in 0..3 {
             if self.selection.axes[i] {
@@ -378,7 +377,7 @@ impl HybridForce {
         }
         reference.pose.pos = r * pos;
         let v = r * vel;
-        t[..3].copy_from_slice(v.as_slice());
+        t.fixed_rows_mut::<3>(0).copy_from(&v);
         self.reference = Some(reference.pose);
     }
 }

@@ -33,7 +33,7 @@ use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::motor::GainDesign;
 use manipulator_core::plant::{build_plant, JointPlant, PlantConfig};
 use manipulator_core::trajectory::path_stop_scale;
-use manipulator_core::RobotModel;
+use manipulator_core::{RobotModel, Wrench};
 
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
 use crate::wrench::{rotate, FrameWrench};
@@ -114,7 +114,7 @@ pub struct ServoOutput<'a> {
     pub status: Option<Status>,
     /// The plant's wrist force/torque sensor: the world's wrench on the tool `[f; m]`, in the
     /// tool (tip link) frame at the tool point; `None` for a plant without one.
-    pub wrench: Option<[f64; 6]>,
+    pub wrench: Option<Wrench>,
     /// The plant's state is no longer finite: the node must stop.
     pub diverged: bool,
 }
@@ -175,7 +175,7 @@ pub struct JointServo {
     pub caught_up_periods: u64,
     pub dropped_time: f64,
     /// The external push in the base frame and the node time it ends.
-    external: ([f64; 6], f64),
+    external: (Wrench, f64),
     kin: KinematicsData,
     /// The last reference at which the contact force was below half of max_contact_force.
     safe_ref: Vec<f64>,
@@ -183,10 +183,10 @@ pub struct JointServo {
     /// press further along it is taken.
     backed_off: Option<[f64; 3]>,
     /// This period's sensor reading in the tool frame, less the tare.
-    sensed: Option<[f64; 6]>,
+    sensed: Option<Wrench>,
     /// The tare's running sum and count, and the tare once taken.
-    tare_sum: ([f64; 6], usize),
-    tare: [f64; 6],
+    tare_sum: (Wrench, usize),
+    tare: Wrench,
 }
 
 impl JointServo {
@@ -237,13 +237,13 @@ impl JointServo {
             plant_time: None,
             caught_up_periods: 0,
             dropped_time: 0.0,
-            external: ([0.0; 6], f64::NEG_INFINITY),
+            external: (Wrench::zeros(), f64::NEG_INFINITY),
             kin: KinematicsData::new(model),
             safe_ref: q0.to_vec(),
             backed_off: None,
             sensed: None,
-            tare_sum: ([0.0; 6], 0),
-            tare: [0.0; 6],
+            tare_sum: (Wrench::zeros(), 0),
+            tare: Wrench::zeros(),
         })
     }
 
@@ -349,7 +349,7 @@ impl JointServo {
             self.mode = ServoMode::Holding { stale: true };
         }
         self.plant.set_reference(&self.q_ref, &self.qd_ref, &self.qdd_ref);
-        let push = if now < self.external.1 { self.external.0 } else { [0.0; 6] };
+        let push = if now < self.external.1 { self.external.0 } else { Wrench::zeros() };
         self.plant.set_external_wrench(&push);
         let dt = dt_cycle / self.params.substeps as f64;
         for _ in 0..self.params.substeps {

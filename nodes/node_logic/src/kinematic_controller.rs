@@ -27,7 +27,8 @@ use manipulator_core::kinematics::{fk_and_jacobian, forward_kinematics, Kinemati
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, ResolverStatus};
 use manipulator_core::spatial::{rotation_exp, Frame};
-use manipulator_core::RobotModel;
+use manipulator_core::{RobotModel, Twist, Wrench};
+use nalgebra::Vector6;
 
 use crate::hybrid_force::{ForceAnswer, ForceRequest, HybridForce};
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
@@ -83,7 +84,7 @@ pub struct StampedReference {
     pub stamp: Stamp,
     pub goal_id: u32,
     /// The reference's acceleration `[v̇; ω̇]` (base frame), for [`AccelerationLaw::Computed`].
-    pub accel: [f64; 6],
+    pub accel: Vector6<f64>,
     /// Seconds from the sample's stamp to the cycle that took it (0 when unknown). Within
     /// [0, reference_timeout] the sample counts from its stamp, beyond from the cycle that took
     /// it (an unset stamp, or another host's clock off by more).
@@ -100,14 +101,14 @@ pub struct ControllerInput {
     pub cartesian: Option<Result<StampedReference, String>>,
     pub joint: Option<Result<JointSample, String>>,
     /// A jog twist `[vx, vy, vz, wx, wy, wz]`.
-    pub jog: Option<Result<[f64; 6], String>>,
+    pub jog: Option<Result<Twist, String>>,
     /// The wrist sensor's wrench on the tool (for the admittance and the force goals).
     pub wrench: Option<Result<FrameWrench, String>>,
     /// A hybrid force/position goal.
     pub force_goal: Option<ForceRequest>,
     /// A new setpoint for the running force goal: the wrench, and whether it is in the base
     /// frame (otherwise the goal's task frame).
-    pub goal_wrench: Option<Result<([f64; 6], bool), String>>,
+    pub goal_wrench: Option<Result<(Wrench, bool), String>>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -164,14 +165,14 @@ pub struct KinematicController {
     was_stale: bool,
     cart: Option<(f64, StampedReference)>,
     joint: Option<(f64, Vec<f64>, Vec<f64>)>,
-    jog: Option<(f64, [f64; 6])>,
+    jog: Option<(f64, Twist)>,
     manipulability: f64,
     time_scale: f64,
     bad_input: LogThrottle,
     status: StatusLatch,
     admittance: Option<Admittance>,
     /// The last measured wrench in the base frame and when it came.
-    wrench: Option<(f64, [f64; 6])>,
+    wrench: Option<(f64, Wrench)>,
     /// Where the arm came to rest without a source (the admittance's reference then).
     anchor: Option<Frame>,
     /// Hybrid force/position goals (none without [`KinematicController::with_force`]).
@@ -382,9 +383,9 @@ impl KinematicController {
         if let Some(a) = self.admittance.as_mut() {
             let w = match self.wrench {
                 Some((t, w)) if now - t <= timeout => w,
-                _ => [0.0; 6],
+                _ => Wrench::zeros(),
             };
-            a.step(&w);
+            a.step(w.as_slice());
         }
     }
 
@@ -720,7 +721,7 @@ impl KinematicController {
                 *self.anchor.insert(self.kin.tip)
             }
         };
-        let mut reference = self.offset_reference(CartesianReference { pose: anchor, twist: [0.0; 6] });
+        let mut reference = self.offset_reference(CartesianReference { pose: anchor, twist: Twist::zeros() });
         if let Some(f) = self.force.as_mut() {
             f.apply(&mut reference, None);
         }

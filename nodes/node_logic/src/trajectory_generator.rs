@@ -24,7 +24,8 @@ use manipulator_core::planning::{
 use manipulator_core::spatial::Frame;
 use manipulator_core::task::TaskSpace;
 use manipulator_core::trajectory::{CartesianSample, CartesianTrajectory, JointTrajectory, Sample};
-use manipulator_core::RobotModel;
+use manipulator_core::{RobotModel, Twist};
+use nalgebra::Vector6;
 
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
 use crate::types::{GoalAnswer, GoalState, Stamp};
@@ -298,7 +299,7 @@ impl TrajectoryGenerator {
             controller_scale: (1.0, f64::NEG_INFINITY),
             force_axes: None,
             answers: Vec::new(),
-            cart_sample: CartesianSample { pose: Frame::identity(), twist: [0.0; 6], accel: [0.0; 6] },
+            cart_sample: CartesianSample { pose: Frame::identity(), twist: Twist::zeros(), accel: Vector6::zeros() },
             joint_sample: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             bad_input: LogThrottle::new(1.0),
             // Every answer carries its reason; the log takes at most 20 a second, so a flood of
@@ -733,7 +734,7 @@ impl TrajectoryGenerator {
                 };
                 let (start, twist, accel) = from_active.unwrap_or_else(|| {
                     forward_kinematics(&self.model, &mut self.kin, q);
-                    (self.kin.tip, [0.0; 6], [0.0; 6])
+                    (self.kin.tip, Twist::zeros(), Vector6::zeros())
                 });
                 let task = self.params.task;
                 let target = effective_goal(&task, &start, target);

@@ -3,13 +3,14 @@
 //! a measured configuration.
 
 use manipulator_core::kinematics::{forward_kinematics, KinematicsData};
+use manipulator_core::spatial;
 use manipulator_core::RobotModel;
-use nalgebra::Vector3;
+use manipulator_core::Wrench;
 
 /// A wrench `[f; m]` (N, N·m) at the tool point and the frame it is expressed in.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrameWrench {
-    pub wrench: [f64; 6],
+    pub wrench: Wrench,
     /// In the tool (tip link) frame; otherwise the base frame.
     pub in_tool_frame: bool,
 }
@@ -25,7 +26,7 @@ impl FrameWrench {
     }
 
     /// In the base frame at joint positions `q`.
-    pub fn in_base(&self, model: &RobotModel, kin: &mut KinematicsData, q: &[f64]) -> [f64; 6] {
+    pub fn in_base(&self, model: &RobotModel, kin: &mut KinematicsData, q: &[f64]) -> Wrench {
         if self.in_tool_frame {
             rotate(model, kin, q, &self.wrench, false)
         } else {
@@ -36,9 +37,8 @@ impl FrameWrench {
 
 /// Rotates a wrench between the base and the tool frame at `q`: `to_tool` applies Rᵀ (base →
 /// tool), otherwise R (tool → base), R the tool's orientation.
-pub fn rotate(model: &RobotModel, kin: &mut KinematicsData, q: &[f64], w: &[f64; 6], to_tool: bool) -> [f64; 6] {
+pub fn rotate(model: &RobotModel, kin: &mut KinematicsData, q: &[f64], w: &Wrench, to_tool: bool) -> Wrench {
     forward_kinematics(model, kin, q);
     let r = if to_tool { kin.tip.rot.transpose() } else { kin.tip.rot };
-    let (f, m) = (r * Vector3::new(w[0], w[1], w[2]), r * Vector3::new(w[3], w[4], w[5]));
-    [f.x, f.y, f.z, m.x, m.y, m.z]
+    spatial::rotate(&r, w)
 }

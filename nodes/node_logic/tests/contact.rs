@@ -6,7 +6,8 @@ use manipulator_core::contact::{ContactBox, ContactPlane, ContactWorld};
 use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
 use manipulator_core::plant::PlantConfig;
 use manipulator_core::robots::embedded;
-use manipulator_core::RobotModel;
+use manipulator_core::spatial::{angular, linear};
+use manipulator_core::{RobotModel, Wrench};
 use nalgebra::{Matrix3, Vector3};
 use node_logic::joint_servo::{ExternalWrench, JointCommand, JointServo};
 
@@ -36,8 +37,8 @@ fn tip(model: &RobotModel, q: &[f64]) -> (Vector3<f64>, Matrix3<f64>, Kinematics
 }
 
 /// The sensor's tool-frame reading back in the base frame.
-fn in_base(rot: &Matrix3<f64>, w: &[f64; 6]) -> ([f64; 3], [f64; 3]) {
-    let (f, m) = (rot * Vector3::new(w[0], w[1], w[2]), rot * Vector3::new(w[3], w[4], w[5]));
+fn in_base(rot: &Matrix3<f64>, w: &Wrench) -> ([f64; 3], [f64; 3]) {
+    let (f, m) = (rot * linear(w), rot * angular(w));
     ([f.x, f.y, f.z], [m.x, m.y, m.z])
 }
 
@@ -80,7 +81,7 @@ fn an_external_push_moves_the_tool_along_it_for_its_duration_and_the_sensor_read
     for c in 0..50 {
         s.step(c as f64 * DT, hold());
     }
-    let push = [0.0, 5.0, 0.0, 0.0, 0.0, 0.0];
+    let push = Wrench::new(0.0, 5.0, 0.0, 0.0, 0.0, 0.0);
     s.push_external_wrench(0.05, ExternalWrench { wrench: push, in_tool_frame: false }).unwrap();
     let mut peak = Vector3::zeros();
     let mut sensed_during = None;
@@ -102,7 +103,7 @@ fn an_external_push_moves_the_tool_along_it_for_its_duration_and_the_sensor_read
     }
     let (f, _) = sensed_during.unwrap();
     assert!((f[1] - 5.0).abs() < 1e-12 && f[0].abs() < 1e-12, "during the push the sensor read {f:?}");
-    assert_eq!(sensed_after.unwrap(), [0.0; 6], "the push lasts external_wrench_duration (0.1 s)");
+    assert_eq!(sensed_after.unwrap(), Wrench::zeros(), "the push lasts external_wrench_duration (0.1 s)");
     println!("push: largest tip displacement ({:.3}, {:.3}) mm", peak.x * 1e3, peak.y * 1e3);
     // A position loop is stiffer in some directions than in others (its compliance is
     // (J·M⁻¹·Jᵀ)/KP, not isotropic), so the tool yields with positive work F·Δp, not parallel.
@@ -117,7 +118,7 @@ fn an_external_push_moves_the_tool_along_it_for_its_duration_and_the_sensor_read
     let f_tool = rot0.transpose() * Vector3::new(0.0, 5.0, 0.0);
     s2.push_external_wrench(
         0.0,
-        ExternalWrench { wrench: [f_tool.x, f_tool.y, f_tool.z, 0.0, 0.0, 0.0], in_tool_frame: true },
+        ExternalWrench { wrench: [f_tool.x, f_tool.y, f_tool.z, 0.0, 0.0, 0.0].into(), in_tool_frame: true },
     )
     .unwrap();
     let out = s2.step(DT, hold());
@@ -137,12 +138,12 @@ fn a_non_finite_push_is_refused_and_moves_nothing() {
     let before = s.plant().positions().to_vec();
     let err = s.push_external_wrench(
         0.02,
-        ExternalWrench { wrench: [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0], in_tool_frame: false },
+        ExternalWrench { wrench: [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0].into(), in_tool_frame: false },
     );
     assert!(err.unwrap_err().contains("not finite"));
     for c in 20..200 {
         let out = s.step(c as f64 * DT, hold());
-        assert_eq!(out.wrench.unwrap(), [0.0; 6]);
+        assert_eq!(out.wrench.unwrap(), Wrench::zeros());
     }
     let after = s.plant().positions().to_vec();
     let moved = before.iter().zip(&after).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
@@ -168,7 +169,10 @@ fn contact_surfaces_are_checked_and_push_only() {
     let f = table.force(&Vector3::new(0.0, 0.0, -0.002), &Vector3::new(0.1, 0.0, 0.0));
     assert!((f.x + 0.5 * 20.0).abs() < 0.5 * 20.0 * 1e-4 && (f.z - 20.0).abs() < 1e-12, "{f:?}");
     let world = ContactWorld { planes: vec![table], ..Default::default() };
-    assert_eq!(world.wrench(&Vector3::new(0.0, 0.0, -0.002), &Vector3::zeros()), [0.0, 0.0, 20.0, 0.0, 0.0, 0.0]);
+    assert_eq!(
+        world.wrench(&Vector3::new(0.0, 0.0, -0.002), &Vector3::zeros()),
+        Wrench::new(0.0, 0.0, 20.0, 0.0, 0.0, 0.0)
+    );
 }
 
 #[test]
@@ -322,8 +326,8 @@ fn past_max_contact_force_the_servo_backs_off_holds_and_takes_only_commands_away
 fn the_sensor_has_its_noise_and_bias_in_the_tool_frame_and_a_tare_removes_the_bias() {
     use manipulator_core::contact::SensorModel;
     let model = embedded("planar3r").unwrap();
-    let (sigma, bias) = (0.5, [1.0, -2.0, 0.5, 0.1, 0.0, -0.05]);
-    let run = |tare: usize| -> (Vec<[f64; 6]>, Vec<f64>) {
+    let (sigma, bias) = (0.5, Wrench::new(1.0, -2.0, 0.5, 0.1, 0.0, -0.05));
+    let run = |tare: usize| -> (Vec<Wrench>, Vec<f64>) {
         let mut plant = common::chain::dc_motor_plant(3, common::chain::planar3r_motor());
         if let PlantConfig::DcMotor(c) = &mut plant {
             c.sensor = SensorModel::new(sigma, bias).unwrap();
@@ -331,10 +335,10 @@ fn the_sensor_has_its_noise_and_bias_in_the_tool_frame_and_a_tare_removes_the_bi
         let mut params = common::chain::servo_params();
         params.wrench_tare_samples = tare;
         let (mut s, _) = JointServo::new(&model, params, &plant, &Q0).unwrap();
-        let readings: Vec<[f64; 6]> = (0..3000).map(|c| s.step(c as f64 * DT, hold()).wrench.unwrap()).collect();
+        let readings: Vec<Wrench> = (0..3000).map(|c| s.step(c as f64 * DT, hold()).wrench.unwrap()).collect();
         (readings, s.plant().positions().to_vec())
     };
-    let stats = |r: &[[f64; 6]], i: usize| {
+    let stats = |r: &[Wrench], i: usize| {
         let n = r.len() as f64;
         let mean = r.iter().map(|w| w[i]).sum::<f64>() / n;
         let sd = (r.iter().map(|w| (w[i] - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
@@ -358,7 +362,7 @@ fn the_sensor_has_its_noise_and_bias_in_the_tool_frame_and_a_tare_removes_the_bi
     // The tare's own error is σ/√500 = 0.022 and the mean's 0.01: bound about 3 of both.
     assert!(worst < 0.08, "tared mean {worst}");
     assert!(
-        SensorModel::new(-0.1, [0.0; 6]).is_err()
-            && SensorModel::new(0.1, [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]).is_err()
+        SensorModel::new(-0.1, nalgebra::Vector6::zeros()).is_err()
+            && SensorModel::new(0.1, [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0].into()).is_err()
     );
 }

@@ -29,7 +29,7 @@ fn press_down(newtons: f64) -> ForceRequest {
         release: false,
         frame: Ok(Matrix3::identity()),
         position_axes: vec![true, true, false, true, true, true],
-        wrench: [0.0, 0.0, -newtons, 0.0, 0.0, 0.0],
+        wrench: [0.0, 0.0, -newtons, 0.0, 0.0, 0.0].into(),
         contact_timeout: 0.0,
     }
 }
@@ -43,12 +43,12 @@ fn slide(start: &Frame, t: f64) -> StampedReference {
     let vel = (30.0 * s.powi(2) - 60.0 * s.powi(3) + 30.0 * s.powi(4)) / period;
     let mut pose = *start;
     pose.pos.x += d * pos;
-    let twist = [d * vel, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let twist = manipulator_core::Twist::new(d * vel, 0.0, 0.0, 0.0, 0.0, 0.0);
     StampedReference {
         reference: CartesianReference { pose, twist },
         stamp: (2, 0),
         goal_id: 7,
-        accel: [0.0; 6],
+        accel: nalgebra::Vector6::zeros(),
         age: 0.0,
     }
 }
@@ -163,11 +163,14 @@ fn bad_force_goals_are_rejected_with_their_reason_and_move_nothing() {
             ForceRequest { position_axes: vec![true, true, true, false, true, true], ..press_down(0.0) },
             "only translations",
         ),
-        (ForceRequest { wrench: [1.0, 0.0, -10.0, 0.0, 0.0, 0.0], ..press_down(10.0) }, "position-controlled axis"),
+        (
+            ForceRequest { wrench: [1.0, 0.0, -10.0, 0.0, 0.0, 0.0].into(), ..press_down(10.0) },
+            "position-controlled axis",
+        ),
         (press_down(80.0), "over force.max_force"),
         (ForceRequest { frame: Ok(Matrix3::identity() * 2.0), ..press_down(10.0) }, "rotation matrix"),
         (ForceRequest { frame: Err("frame_orientation: not a unit quaternion".into()), ..press_down(10.0) }, "unit"),
-        (ForceRequest { wrench: [0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0], ..press_down(10.0) }, "not finite"),
+        (ForceRequest { wrench: [0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0].into(), ..press_down(10.0) }, "not finite"),
         (ForceRequest { contact_timeout: -1.0, ..press_down(10.0) }, "contact_timeout"),
         (ForceRequest { release: true, ..press_down(0.0) }, "no force goal is running"),
     ];

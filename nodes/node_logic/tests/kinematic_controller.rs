@@ -20,7 +20,7 @@ fn state(q: &[f64]) -> ControllerInput {
 fn tip(model: &RobotModel, q: &[f64]) -> CartesianReference {
     let mut kin = KinematicsData::new(model);
     forward_kinematics(model, &mut kin, q);
-    CartesianReference { pose: kin.tip, twist: [0.0; 6] }
+    CartesianReference { pose: kin.tip, twist: nalgebra::Vector6::zeros() }
 }
 
 const Q0: [f64; 3] = [0.3, 0.5, 0.3];
@@ -76,7 +76,7 @@ fn a_cartesian_stream_drives_q_star_and_its_stamp_goes_through() {
                 reference: goal,
                 stamp: (k, 7),
                 goal_id: 9,
-                accel: [0.0; 6],
+                accel: nalgebra::Vector6::zeros(),
                 age: 0.0,
             })),
             ..Default::default()
@@ -100,7 +100,13 @@ fn the_newest_fresh_source_wins() {
     joint_stream(&mut c, &mut t, &mut qr, 100);
     // A Cartesian sample arrives later than the last joint sample: it wins.
     t += DT;
-    let sample = StampedReference { reference: tip(&model, &qr), stamp: (1, 0), goal_id: 3, accel: [0.0; 6], age: 0.0 };
+    let sample = StampedReference {
+        reference: tip(&model, &qr),
+        stamp: (1, 0),
+        goal_id: 3,
+        accel: nalgebra::Vector6::zeros(),
+        age: 0.0,
+    };
     let input =
         ControllerInput { joint_state: Some(Ok(qr.to_vec())), cartesian: Some(Ok(sample)), ..Default::default() };
     assert_eq!(c.step(t, input).unwrap().source, Some(Source::Cartesian));
@@ -148,7 +154,7 @@ fn jogging_moves_the_tip_by_the_twist_and_stops_after_the_jog_timeout() {
         t += DT;
         let input = ControllerInput {
             joint_state: Some(Ok(q.clone())),
-            jog: Some(Ok([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])),
+            jog: Some(Ok([0.0, 0.1, 0.0, 0.0, 0.0, 0.0].into())),
             ..Default::default()
         };
         let out = c.step(t, input).unwrap();
@@ -188,7 +194,13 @@ fn stale_states_hold_q_star_and_their_return_restarts_from_the_measured_state() 
     let mut t = 0.001;
     for k in 0..600 {
         t += DT;
-        let sample = StampedReference { reference: goal, stamp: (0, k), goal_id: 1, accel: [0.0; 6], age: 0.0 };
+        let sample = StampedReference {
+            reference: goal,
+            stamp: (0, k),
+            goal_id: 1,
+            accel: nalgebra::Vector6::zeros(),
+            age: 0.0,
+        };
         let out = c.step(t, ControllerInput { cartesian: Some(Ok(sample)), ..Default::default() }).unwrap();
         if t > 0.502 {
             let held = held.get_or_insert_with(|| out.position.to_vec());
@@ -300,7 +312,7 @@ fn admittance_yields_to_a_measured_wrench_as_the_chosen_impedance_and_returns() 
     let start = tip(&model, &Q0).pose.pos;
     let mut q = Q0.to_vec();
     let mut t = 0.0;
-    let push = FrameWrench { wrench: [0.0, 5.0, 0.0, 0.0, 0.0, 0.0], in_tool_frame: false };
+    let push = FrameWrench { wrench: [0.0, 5.0, 0.0, 0.0, 0.0, 0.0].into(), in_tool_frame: false };
     let mut peak: f64 = 0.0;
     for _ in 0..2000 {
         t += DT;
@@ -331,7 +343,7 @@ fn admittance_yields_to_a_measured_wrench_as_the_chosen_impedance_and_returns() 
     assert!(back.norm() < 1e-5, "not back: {back:?}");
     // A non-finite reading is refused and moves nothing.
     let before = q.clone();
-    let bad = FrameWrench { wrench: [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0], in_tool_frame: false };
+    let bad = FrameWrench { wrench: [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0].into(), in_tool_frame: false };
     for _ in 0..100 {
         t += DT;
         let input = ControllerInput { joint_state: Some(Ok(q.clone())), wrench: Some(Ok(bad)), ..Default::default() };
@@ -361,7 +373,7 @@ fn line_with_gaps(gaps: bool) -> Vec<Vec<f64>> {
                 reference: r,
                 stamp: (k as i32, 0),
                 goal_id: 1,
-                accel: [0.0; 6],
+                accel: nalgebra::Vector6::zeros(),
                 age: 0.0,
             })),
             ..Default::default()
@@ -410,7 +422,7 @@ fn line_with_pause(pause: bool) -> Vec<(u32, Vec<f64>, Vec<f64>)> {
                 reference: r,
                 stamp: (stamped as i32, 0),
                 goal_id: 1,
-                accel: [0.0; 6],
+                accel: nalgebra::Vector6::zeros(),
                 age,
             })),
             ..Default::default()
@@ -452,7 +464,7 @@ fn the_orientation_is_moved_on_by_the_angular_velocity_in_the_base_frame() {
     let (model, _) = controller();
     let mut r = tip(&model, &Q0);
     r.pose.rot = axis_angle_matrix(&nalgebra::Vector3::x(), 0.4);
-    r.twist = [0.1, -0.2, 0.0, 0.0, 0.0, 2.0];
+    r.twist = [0.1, -0.2, 0.0, 0.0, 0.0, 2.0].into();
     let e = extrapolated(r, 0.05);
     let want = axis_angle_matrix(&nalgebra::Vector3::z(), 0.1) * r.pose.rot;
     assert!((e.pose.rot - want).norm() < 1e-12, "{}", e.pose.rot);

@@ -45,7 +45,7 @@ fn push_y(rig: &mut Rig, push: f64, seconds: f64) -> Vec<(f64, f64)> {
     let t0 = rig.t;
     let mut ys = Vec::new();
     while rig.t < t0 + seconds {
-        let w = ExternalWrench { wrench: [0.0, push, 0.0, 0.0, 0.0, 0.0], in_tool_frame: false };
+        let w = ExternalWrench { wrench: [0.0, push, 0.0, 0.0, 0.0, 0.0].into(), in_tool_frame: false };
         rig.servo.push_external_wrench(rig.t, w).unwrap();
         rig.step(None, None);
         ys.push((rig.t - t0, tip(&rig.model, &rig.q).pos.y - p0.y));
@@ -78,8 +78,17 @@ fn stiffness_control_presses_its_reference_into_a_wall_with_k_star_times_the_pen
         let mut pose = start;
         pose.pos.z -= (GAP + depth) * (10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5));
         let v = -(GAP + depth) * (30.0 * s.powi(2) - 60.0 * s.powi(3) + 30.0 * s.powi(4)) / 1.5;
-        let r = CartesianReference { pose, twist: [0.0, 0.0, v, 0.0, 0.0, 0.0] };
-        rig.step(Some(StampedReference { reference: r, stamp: (1, 0), goal_id: 1, accel: [0.0; 6], age: 0.0 }), None);
+        let r = CartesianReference { pose, twist: [0.0, 0.0, v, 0.0, 0.0, 0.0].into() };
+        rig.step(
+            Some(StampedReference {
+                reference: r,
+                stamp: (1, 0),
+                goal_id: 1,
+                accel: nalgebra::Vector6::zeros(),
+                age: 0.0,
+            }),
+            None,
+        );
     }
     let f = rig.pressing();
     let series = K_STAR * k_table / (K_STAR + k_table) * depth;

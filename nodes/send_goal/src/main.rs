@@ -207,7 +207,7 @@ fn main() {
             }));
         }
         GoalArg::Push { wrench, settle } => {
-            let wrench: [f64; 6] = std::array::from_fn(|i| wrench[i]);
+            let wrench = manipulator_core::Wrench::from_fn(|i, _| wrench[i]);
             let (seconds, settle, timeout) = (cli.duration, *settle, cli.timeout);
             special = Some(Special::Push(push::Push { wrench, seconds, settle, timeout }));
         }
@@ -253,7 +253,7 @@ fn main() {
                         )));
                     }
                     special = Some(Special::Push(push::Push {
-                        wrench: std::array::from_fn(|i| w[i]),
+                        wrench: manipulator_core::Wrench::from_column_slice(&w),
                         seconds: goal.duration,
                         settle: p.f64_where("goal.settle", 2.0, ">= 0 (s)", |v| v >= 0.0)?,
                         timeout: cli.timeout,

@@ -4,9 +4,10 @@
 
 use std::time::{Duration, Instant};
 
-use manipulator_msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
+use manipulator_msgs::geometry_msgs::WrenchStamped;
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
+use suite_ros::convert::wrench_to_msg;
 use suite_ros::io::take_all;
 use suite_ros::node::SuiteNode;
 use suite_ros::qos::{reliable_qos, stream_qos};
@@ -15,7 +16,7 @@ use crate::record::Recorder;
 
 pub struct Push {
     /// `[f; m]` in the base frame (N, N·m).
-    pub wrench: [f64; 6],
+    pub wrench: manipulator_core::Wrench,
     pub seconds: f64,
     pub settle: f64,
     pub timeout: f64,
@@ -24,7 +25,10 @@ pub struct Push {
 /// Runs the push; returns the exit code and the line to print.
 pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Recorder>) -> (i32, String) {
     if !(p.wrench.iter().all(|v| v.is_finite()) && p.seconds.is_finite() && p.seconds > 0.0) {
-        return (2, format!("error: push {:?} for {} s: a finite wrench for a duration > 0", p.wrench, p.seconds));
+        return (
+            2,
+            format!("error: push {:?} for {} s: a finite wrench for a duration > 0", p.wrench.as_slice(), p.seconds),
+        );
     }
     let fail = |e: String| -> (i32, String) { (2, format!("error: {e}")) };
     // Every endpoint or none, the error named.
@@ -46,10 +50,9 @@ pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Re
         std::thread::sleep(Duration::from_millis(20));
     }
     std::thread::sleep(Duration::from_millis(300));
-    let w = p.wrench;
     let msg = WrenchStamped {
         header: Header { frame_id: base.to_string(), ..Default::default() },
-        wrench: Wrench { force: Vector3 { x: w[0], y: w[1], z: w[2] }, torque: Vector3 { x: w[3], y: w[4], z: w[5] } },
+        wrench: wrench_to_msg(&p.wrench),
     };
     // Times on the node's clock (under use_sim_time, /clock's), from the first cycle.
     let (mut states, mut sent, mut last_sent, mut t0) = (Vec::new(), 0u64, None::<f64>, None::<f64>);
@@ -72,5 +75,12 @@ pub fn run(node: &mut SuiteNode, base: &str, p: Push, mut record: Option<&mut Re
     if let Some(r) = record {
         r.flush();
     }
-    (0, format!("pushed {w:?} (base frame) for {} s: {sent} messages on external_wrench", p.seconds))
+    (
+        0,
+        format!(
+            "pushed {:?} (base frame) for {} s: {sent} messages on external_wrench",
+            p.wrench.as_slice(),
+            p.seconds
+        ),
+    )
 }

@@ -5,12 +5,12 @@ use std::io::Write;
 
 use manipulator_core::kinematics::{fk_and_jacobian, KinematicsData};
 use manipulator_core::manipulability::ManipulabilityWorkspace;
-use manipulator_core::{RobotModel, TaskSpace};
+use manipulator_core::spatial::rotate;
+use manipulator_core::{RobotModel, TaskSpace, Wrench};
 use manipulator_msgs::geometry_msgs::WrenchStamped;
 use manipulator_msgs::sensor_msgs::JointState;
-use nalgebra::Vector3;
 use ros2_client::Subscription;
-use suite_ros::convert::{by_joint_name, pose_from_frame};
+use suite_ros::convert::{by_joint_name, pose_from_frame, wrench_from_msg};
 use suite_ros::io::take_latest;
 use suite_ros::node::SuiteNode;
 use suite_ros::qos::stream_qos;
@@ -23,7 +23,7 @@ pub struct Recorder<'a> {
     /// The wrist sensor's topic, and its newest wrench `[f; m]` with whether it is in the tool
     /// (tip link) frame.
     wrench_sub: Subscription<WrenchStamped>,
-    wrench: Option<([f64; 6], bool)>,
+    wrench: Option<(Wrench, bool)>,
     /// The node's time of the first rows, where the recording's t starts.
     origin: Option<f64>,
 }
@@ -68,9 +68,8 @@ impl<'a> Recorder<'a> {
     pub fn joint_states(&mut self, states: &[JointState], now: f64) {
         let t0 = *self.origin.get_or_insert(now);
         if let Some(w) = take_latest(&self.wrench_sub) {
-            let (f, m) = (&w.wrench.force, &w.wrench.torque);
             let in_tool = w.header.frame_id.trim_start_matches('/') == self.model.tip_link;
-            self.wrench = Some(([f.x, f.y, f.z, m.x, m.y, m.z], in_tool));
+            self.wrench = Some((wrench_from_msg(&w.wrench), in_tool));
         }
         let refs: Vec<&str> = self.model.joint_names().collect();
         for js in states {
@@ -90,14 +89,11 @@ impl<'a> Recorder<'a> {
             row.extend(&qd);
             row.extend([pose.position.x, pose.position.y, pose.position.z, o.x, o.y, o.z, o.w, self.ws.yoshikawa()]);
             let w = match self.wrench {
-                Some((w, in_tool)) => {
-                    let r = if in_tool { self.kin.tip.rot } else { nalgebra::Matrix3::identity() };
-                    let (f, m) = (r * Vector3::new(w[0], w[1], w[2]), r * Vector3::new(w[3], w[4], w[5]));
-                    [f.x, f.y, f.z, m.x, m.y, m.z]
-                }
-                None => [f64::NAN; 6],
+                Some((w, true)) => rotate(&self.kin.tip.rot, &w),
+                Some((w, false)) => w,
+                None => Wrench::repeat(f64::NAN),
             };
-            row.extend(w);
+            row.extend(w.iter());
             let line: Vec<String> = row.iter().map(|v| format!("{v:.9}")).collect();
             let _ = writeln!(self.out, "{}", line.join(","));
         }

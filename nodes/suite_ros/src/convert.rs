@@ -1,7 +1,7 @@
 //! Conversions between messages and the core's types, with the validation every input needs.
 
 use manipulator_core::Frame;
-use manipulator_msgs::geometry_msgs::{Point, Pose, Quaternion, Twist, Vector3};
+use manipulator_msgs::geometry_msgs::{Point, Pose, Quaternion, Twist, Vector3, Wrench};
 use nalgebra::{Matrix3, UnitQuaternion};
 
 /// Rotation from a quaternion message; rejects non-finite, zero and non-unit (|‖q‖ − 1| > 1e-3)
@@ -39,12 +39,24 @@ pub fn pose_from_frame(f: &Frame) -> Pose {
     Pose { position: Point { x: f.pos.x, y: f.pos.y, z: f.pos.z }, orientation: quaternion_to_msg(&f.rot) }
 }
 
-pub fn twist_to_array(t: &Twist) -> [f64; 6] {
-    [t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z]
+/// A geometry_msgs/Twist as `[v; ω]`: the one conversion from the message.
+pub fn twist_from_msg(t: &Twist) -> manipulator_core::Twist {
+    manipulator_core::Twist::new(t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z)
 }
 
-pub fn array_to_twist(a: &[f64; 6]) -> Twist {
+/// `[v; ω]` as a geometry_msgs/Twist.
+pub fn twist_to_msg(a: &manipulator_core::Twist) -> Twist {
     Twist { linear: Vector3 { x: a[0], y: a[1], z: a[2] }, angular: Vector3 { x: a[3], y: a[4], z: a[5] } }
+}
+
+/// A geometry_msgs/Wrench as `[f; m]`: the one conversion from the message.
+pub fn wrench_from_msg(w: &Wrench) -> manipulator_core::Wrench {
+    manipulator_core::Wrench::new(w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z)
+}
+
+/// `[f; m]` as a geometry_msgs/Wrench.
+pub fn wrench_to_msg(a: &manipulator_core::Wrench) -> Wrench {
+    Wrench { force: Vector3 { x: a[0], y: a[1], z: a[2] }, torque: Vector3 { x: a[3], y: a[4], z: a[5] } }
 }
 
 /// Positions of `model`'s joints picked by name from a (name, value) message; every joint must
@@ -97,11 +109,11 @@ pub struct SensorMount {
 impl SensorMount {
     /// The wrench `[f; m]` the sensor reports (its frame, about its origin) as the same wrench
     /// in the tip link's frame about the tool point: f_t = R·f_s, m_t = R·m_s + p × f_t.
-    pub fn to_tool(&self, w: &[f64; 6]) -> [f64; 6] {
-        use nalgebra::Vector3;
-        let f = self.rotation * Vector3::new(w[0], w[1], w[2]);
-        let m = self.rotation * Vector3::new(w[3], w[4], w[5]) + self.offset.cross(&f);
-        [f.x, f.y, f.z, m.x, m.y, m.z]
+    pub fn to_tool(&self, w: &manipulator_core::Wrench) -> manipulator_core::Wrench {
+        use manipulator_core::spatial::{angular, linear, stack};
+        let f = self.rotation * linear(w);
+        let m = self.rotation * angular(w) + self.offset.cross(&f);
+        stack(&f, &m)
     }
 }
 
@@ -115,8 +127,7 @@ pub fn frame_wrench(
     m: &manipulator_msgs::geometry_msgs::WrenchStamped,
     topic: &str,
 ) -> Result<node_logic::wrench::FrameWrench, String> {
-    let (f, t) = (m.wrench.force, m.wrench.torque);
-    let mut wrench = [f.x, f.y, f.z, t.x, t.y, t.z];
+    let mut wrench = wrench_from_msg(&m.wrench);
     let in_tool_frame = match m.header.frame_id.trim_start_matches('/') {
         "" => false,
         id if id == base => false,

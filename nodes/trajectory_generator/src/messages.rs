@@ -3,14 +3,14 @@
 
 use manipulator_core::trajectory::CartesianSample;
 use manipulator_msgs::builtin_interfaces::Time;
-use manipulator_msgs::geometry_msgs::{Accel, PoseStamped, Vector3};
+use manipulator_msgs::geometry_msgs::{Accel, PoseStamped};
 use manipulator_msgs::manipulator_msgs::{CartesianReference, ForceStatus, Goal, GoalStatus, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Header;
 use node_logic::trajectory_generator::ForceAxes;
 use node_logic::trajectory_generator::{GoalRequest, GoalTarget};
 use node_logic::types::{GoalAnswer, GoalState};
-use suite_ros::convert::{array_to_twist, by_joint_name, frame_from_pose, pose_from_frame};
+use suite_ros::convert::{by_joint_name, frame_from_pose, pose_from_frame, twist_to_msg};
 
 /// A PoseStamped on `goal_pose` as a pose goal with the derived duration.
 pub fn pose_goal(p: PoseStamped) -> Goal {
@@ -75,12 +75,12 @@ pub fn answer(a: &GoalAnswer, stamp: Time) -> GoalStatus {
 }
 
 pub fn cartesian(s: &CartesianSample, goal_id: u32, base_link: &str, stamp: Time) -> CartesianReference {
-    let (l, a) = (&s.accel[..3], &s.accel[3..]);
+    let t = twist_to_msg(&s.accel);
     CartesianReference {
         header: Header { stamp, frame_id: base_link.to_string() },
         pose: pose_from_frame(&s.pose),
-        twist: array_to_twist(&s.twist),
-        accel: Accel { linear: Vector3 { x: l[0], y: l[1], z: l[2] }, angular: Vector3 { x: a[0], y: a[1], z: a[2] } },
+        twist: twist_to_msg(&s.twist),
+        accel: Accel { linear: t.linear, angular: t.angular },
         goal_id,
     }
 }

@@ -13,7 +13,7 @@ use crate::kinematics::{compute_hessian, fk_and_jacobian, frame_jacobian, jacobi
 use crate::linalg::{cholesky_in_place, cholesky_solve_in_place, gemm_into, gram_rows, JacobiSvd, PINV_RTOL};
 use crate::manipulability::{joint_limit_distance_gradient, manipulability_gradient, ManipulabilityWorkspace};
 use crate::model::RobotModel;
-use crate::spatial::Frame;
+use crate::spatial::{Frame, Twist};
 use crate::task::TaskSpace;
 use crate::trajectory::path_stop_scale;
 
@@ -140,7 +140,7 @@ impl ResolverConfig {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CartesianReference {
     pub pose: Frame,
-    pub twist: [f64; 6],
+    pub twist: Twist,
 }
 
 /// What the last step did, worst first.

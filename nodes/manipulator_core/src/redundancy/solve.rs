@@ -111,7 +111,7 @@ impl RedundancyResolver {
         model: &RobotModel,
         q: &[f64],
         qd: &[f64],
-        accel: &[f64; 6],
+        accel: &nalgebra::Vector6<f64>,
     ) -> Result<(), ConfigError> {
         let n = model.nq();
         if self.config.task.is_tool_axis() {

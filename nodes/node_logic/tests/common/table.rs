@@ -10,7 +10,7 @@ use manipulator_core::redundancy::{RedundancyResolver, Regularisation, ResolverC
 use manipulator_core::robots::embedded;
 use manipulator_core::spatial::Frame;
 use manipulator_core::task::{TaskKind, TaskSpace};
-use manipulator_core::RobotModel;
+use manipulator_core::{RobotModel, Wrench};
 use nalgebra::Vector3;
 use node_logic::hybrid_force::{ForceAnswer, ForceParams, ForceRequest, ForceState, HybridForce};
 use node_logic::joint_servo::{JointCommand, JointServo};
@@ -52,7 +52,7 @@ pub struct Rig {
     pub t: f64,
     pub command: Option<JointCommand>,
     pub q: Vec<f64>,
-    pub wrench: [f64; 6],
+    pub wrench: Wrench,
     pub answers: Vec<(f64, ForceAnswer)>,
 }
 
@@ -78,7 +78,7 @@ impl Rig {
         let resolver = RedundancyResolver::new(&model, c).unwrap();
         let ctrl = KinematicController::new(&model, super::chain::controller_params(), resolver)
             .with_force(HybridForce::new(params()));
-        Rig { model, servo, ctrl, t: 0.0, command: None, q: Q0.to_vec(), wrench: [0.0; 6], answers: Vec::new() }
+        Rig { model, servo, ctrl, t: 0.0, command: None, q: Q0.to_vec(), wrench: Wrench::zeros(), answers: Vec::new() }
     }
 
     /// One period: the servo takes the last command, the controller the last measurement.
