@@ -16,7 +16,7 @@ macro_rules! out {
 }
 
 /// What a recording of the obstacle scenario must show (`--expect`): the null-space run clears
-/// the obstacle and keeps the tip within 2 mm of the line (tests/e2e.rs's bound); the
+/// the obstacle and keeps the tip within 2 mm of the line (tests/e2e/seeds.rs's bound); the
 /// minimum-norm run crosses it (at least 100 samples inside) within 1 mm of the line.
 #[derive(Clone, Copy)]
 enum Expect {
