@@ -158,6 +158,8 @@ pub struct JointServo {
     /// within the speed limit and stop_deceleration (preallocated, kept in every mode).
     target: [Vec<f64>; 3],
     last_cmd: Option<f64>,
+    /// When the last command was taken, kept through a timeout (for `longest_command_gap`).
+    last_taken: Option<f64>,
     bad_input: LogThrottle,
     status: StatusLatch,
     /// Whether the plant was saturated in each of the last second's cycles (a ring).
@@ -227,6 +229,7 @@ impl JointServo {
             mode: ServoMode::Holding { stale: false },
             target: [q0.to_vec(), vec![0.0; n], vec![0.0; n]],
             last_cmd: None,
+            last_taken: None,
             bad_input: LogThrottle::new(1.0),
             saturation: vec![false; (params.rate_hz.round() as usize).max(1)],
             saturation_at: 0,
@@ -600,7 +603,7 @@ impl JointServo {
             if self.bad_input.ready(now) {
                 log::warn!("joint_command would press further into the contact the servo backed off from: ignored");
             }
-            self.last_cmd = Some(now);
+            self.heard(now);
             return false;
         }
         self.backed_off = None;
@@ -641,7 +644,7 @@ impl JointServo {
                 self.qd_ref[j] = step / dt_cycle;
                 self.qdd_ref[j] = 0.0;
             }
-            self.last_cmd = Some(now);
+            self.heard(now);
         } else if self.mode == ServoMode::Approaching {
             self.mode = ServoMode::Holding { stale: false };
         }
@@ -686,10 +689,17 @@ impl JointServo {
             self.qdd_ref.copy_from_slice(a);
             self.mode = ServoMode::Tracking;
         }
-        if let Some(t) = self.last_cmd {
+        self.heard(now);
+    }
+
+    /// A command was taken at `now`: the staleness clock restarts, and the gap since the one
+    /// before counts toward `longest_command_gap`, also across a timeout (the gaps that matter).
+    fn heard(&mut self, now: f64) {
+        if let Some(t) = self.last_taken {
             self.longest_command_gap = self.longest_command_gap.max(now - t);
         }
         self.last_cmd = Some(now);
+        self.last_taken = Some(now);
     }
 
     /// Every joint toward rest from the last reference, never past a position limit; at rest the

@@ -794,3 +794,23 @@ fn every_transition_of_the_servo_state() {
     }
     assert_eq!(s.mode(), ServoMode::Holding { stale: true }, "the hold a timeout leaves");
 }
+
+#[test]
+fn the_longest_command_gap_counts_a_gap_past_the_timeout() {
+    // The closing log line's figure: a controller paused past command_timeout (50 ms) left a
+    // gap the servo did not count, as the timeout forgot the last command's time.
+    let q0 = [0.3, 0.5, 0.3];
+    let (_, mut s) = servo(&q0);
+    let mut k = 0u64;
+    for _ in 0..100 {
+        k += 1;
+        s.step(k as f64 * DT, cmd(&q0, &[0.0; 3]));
+    }
+    assert!(s.longest_command_gap < 1.5 * DT, "every cycle had a command: {}", s.longest_command_gap);
+    idle(&mut s, &mut k, 79);
+    for _ in 0..100 {
+        k += 1;
+        s.step(k as f64 * DT, cmd(&q0, &[0.0; 3]));
+    }
+    assert!((s.longest_command_gap - 0.080).abs() < 1e-9, "an 80 ms gap, counted {} s", s.longest_command_gap);
+}
