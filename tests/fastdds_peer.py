@@ -76,7 +76,7 @@ def judge_log(who, kinds, baseline):
     check(f"{who}: no fragment or decode warning about the suite in Fast DDS's log", not fixed,
           dict(kinds) if kinds else "no warning or error at all")
     # Security and decode warnings (the scope); the others are counted and printed: a
-    # fresh-clone CI run logged one "Data received when NO readers are listening" at start.
+    # start can log Fast DDS's "Data received when NO readers are listening".
     new = {k: n for k, n in kinds.items() if k not in baseline and ("SECURITY" in k or "decode" in k.lower())}
     other = {k: n for k, n in kinds.items() if k not in baseline and k not in new}
     check(f"{who}: no kind of security or decode warning that Fast DDS does not log beside Fast DDS", not new,

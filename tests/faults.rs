@@ -488,9 +488,8 @@ fn off_segment(r: &Recording) -> f64 {
 
 #[test]
 fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
-    // A loaded machine delays a healthy controller's commands by 12–19 ms (the servo's longest
-    // gap between joint commands in fresh-clone CI runs and under a busy loop beside the test),
-    // and a stall of the whole machine by 40 ms and more. Made here on purpose: the controller
+    // A loaded machine delays a healthy controller's commands by tens of ms, and a stall of the
+    // whole machine by more (docs/testing.md has the measured gaps). Made here on purpose: the controller
     // stopped (SIGSTOP, SIGCONT) three times in a 1.5 s Cartesian line, for 15 ms, then in a
     // second line for 40 ms.
     // - 15 ms: the servo goes on along the last command (HOLD_PERIODS), the controller steps

@@ -24,8 +24,8 @@ fn tip_y(q: &[f64]) -> (f64, f64) {
 #[test]
 fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predicts() {
     // On the lockstep clock, the push streamed by `send_goal push` on the same clock: on the
-    // host's clock a machine pause starved the servo of commands and the settling time
-    // stretched (a fresh-clone CI run once: a 115 ms pause, settling 1.44 s against 0.36 s).
+    // host's clock a machine pause starved the servo of commands and stretched the settling
+    // time (docs/testing.md).
     use manipulator_msgs::manipulator_msgs::JointReference;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = 89;
@@ -411,10 +411,8 @@ fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
     );
     // It landed on the chamfer (1.5 mm down it, 2 mm off the axis) and went in: 10 mm deep,
     // within the clearance.
-    // On the lockstep clock (docs/testing.md): touched 1.9997 mm off (3 runs, 2 beside two
-    // busy loops), 1.500-1.502 mm down; lateral force 8.22-8.44 N; in the hole 0.000 N; 10.001
-    // mm deep, 0.497-0.498 mm off. A fresh-clone CI run descended 2.4 µm nearer the axis the
-    // whole way (1.9976 mm, 10.012 mm deep): the lockstep's order within a step varies. Bound 6 µm.
+    // The measured figures and the bound's reason are in docs/testing.md: the lockstep's order
+    // within a step varies, so the touch point varies by a few µm.
     assert!((touched.x - xh + 0.002).abs() < 6e-6 && top - touched.z > 0.001, "touched at {touched:?}");
     assert!(top - chamfer - end.z > 0.009, "only {} m into the hole", top - chamfer - end.z);
     assert!((end.x - xh).abs() <= clearance && (end.y - yh).abs() <= clearance, "end {end:?}");

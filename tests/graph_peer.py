@@ -4,9 +4,8 @@ every suite node must be in rclpy's graph, with /joint_states arriving, within 5
 time until all four are visible for each start and their median.
 
 It was the reproduction of a defect (RustDDS and Fast DDS discovering each other when they
-start together: one start in ten failed here on 2026-12-15, seven to nine in ten on 2026-12-21) until
-vendor/rustdds's discovery writers stopped pushing to readers that are behind (vendor/README.md);
-now part of tests/run.sh. Run it alone in the tests' environment:
+start together; its history is in CHANGELOG.md) until vendor/rustdds's discovery writers
+stopped pushing to readers that are behind (vendor/README.md); now part of tests/run.sh. Run it alone in the tests' environment:
 `. tests/python_env.sh && python3 tests/graph_peer.py`."""
 import os, signal, statistics, subprocess, sys, time
 

@@ -374,8 +374,7 @@ def run(start, suite):
     # within 20 %: the acceleration ramps take about 2 %, and a gap of more than jog_timeout
     # between two twists from this Python loop on a loaded machine pauses the jog (seen: 12 %).
     # Start and end are read by the samples' stamps: on a slow machine this executor can be
-    # a second behind the stream, and its newest sample then still shows the arm before the jog
-    # (a fresh-clone CI run measured "moved 0" and the next check's rest 55 mm off).
+    # a second behind the stream, and its newest sample then still shows the arm before the jog.
     t_wall = time.time()
     before = probe.stamped_between(t_wall - 0.2, t_wall, timeout=10.0)
     p0 = tip(np.array(before[-1][2]) if before else probe.q())

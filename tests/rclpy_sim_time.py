@@ -116,7 +116,7 @@ def main():
         with running_suite(DOMAIN, "rclpy_sim_time_suite.log", ["-p", "use_sim_time:=true"]) as (_, log_path):
             # rclpy joins the running suite, as in tests/rclpy_peer.py: started within the same
             # second as the suite, Fast DDS may never learn some of its nodes (the known defect
-            # of docs/testing.md; a fresh-clone CI run lost the monitor from rclpy's graph for 20 s).
+            # of docs/testing.md: a node can be missing from rclpy's graph for tens of seconds).
             time.sleep(float(os.environ.get("RCLPY_PEER_DELAY", "3")))
             run(log_path)
     finally:

@@ -27,7 +27,7 @@ suite_ros::parameters! {
         initial_positions: Vec<f64> = Vec::new(), "initial_positions";
         /// Seconds without joint_command before the servo reports stale input and holds (it brakes along its path after hold_time without one).
         command_timeout: f64 = 0.05, "command_timeout", "> 0 (s)", |v| v > 0.0;
-        /// Seconds the reference goes on along the last command's velocity and acceleration before it brakes (a late command then continues the motion; a loaded 2-vCPU VM delays a healthy controller's commands by up to 19 ms); at most command_timeout.
+        /// Seconds the reference goes on along the last command's velocity and acceleration before it brakes (a late command then continues the motion: a loaded machine delays a healthy controller's commands by tens of ms); at most command_timeout.
         hold_time: f64 = 0.025, "hold_time", ">= 0 (s)", |v| v >= 0.0;
         /// Deceleration of that braking from the last reference (rad/s² or m/s²).
         stop_deceleration: f64 = 10.0, "stop_deceleration", "> 0 (rad/s² or m/s²)", |v| v > 0.0;

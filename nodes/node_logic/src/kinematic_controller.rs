@@ -735,10 +735,9 @@ impl KinematicController {
 }
 
 /// A reference `age` s after the cycle that took it, moved on along its twist (first-order
-/// hold). Cycles without a new sample happen when the generator or its sample is late (a loaded
-/// 2-vCPU VM: 1 % of the cycles found a sample 6 to 22 ms old); held still, the pose error
-/// grows by v·age and the pose gain turns it into a velocity jump when the next sample comes
-/// (a joint's q̇* stepped by 0.6 rad/s in one period, past its acceleration bound).
+/// hold). Cycles without a new sample happen when the generator or its sample is late (on a
+/// loaded machine, docs/safety.md); held still, the pose error grows by v·age and the pose gain
+/// turns it into a velocity jump past the acceleration bound when the next sample comes.
 pub fn extrapolated(r: CartesianReference, age: f64) -> CartesianReference {
     if age <= 0.0 {
         return r;

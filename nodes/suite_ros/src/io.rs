@@ -64,8 +64,8 @@ where
 }
 
 /// A stream published only while a subscription reads it (as rclcpp nodes do with
-/// `get_subscription_count`): serialising and sending an unread 1 kHz topic cost an idle servo
-/// about 4 % of a core on a 2-vCPU VM. The matched readers are looked up every
+/// `get_subscription_count`): serialising and sending an unread 1 kHz topic is most of an idle
+/// servo's CPU (docs/testing.md, idle CPU). The matched readers are looked up every
 /// [`ON_DEMAND_CHECK_SECONDS`] of publishes at the given rate, so a reader that joins waits at
 /// most that long for its first sample.
 pub struct OnDemandPublisher<M: serde::Serialize> {

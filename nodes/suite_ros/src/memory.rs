@@ -8,7 +8,7 @@
 //! joins) leaves the process a few hundred KiB larger: the steps of issue 17's soak. A fixed
 //! threshold keeps every such buffer in a mapping of its own that goes back to the system when
 //! the buffer is freed; it costs one mmap and munmap a buffer, on the DDS thread (the control
-//! loops do not allocate). An idle servo made none in 4 s (strace, 2026-12-20).
+//! loops do not allocate, so an idle node makes none).
 
 /// Blocks of this size and larger get a mapping of their own: glibc's default starting value
 /// (128 KiB, `DEFAULT_MMAP_THRESHOLD_MIN`), kept fixed instead of rising.

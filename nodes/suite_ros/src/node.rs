@@ -473,8 +473,8 @@ pub enum Flow {
     /// The next cycle one period on.
     Continue,
     /// Nothing changes until an input arrives: the next cycle this many periods on, on the same
-    /// grid of deadlines. An idle 1 kHz loop spent about half its CPU waking up (perf on the
-    /// generator at rest, 2-vCPU VM), so a node at rest wakes a tenth as often.
+    /// grid of deadlines. An idle 1 kHz loop spends much of its CPU waking up
+    /// (docs/testing.md, idle CPU), so a node at rest wakes a tenth as often.
     Idle(u32),
     Stop,
 }
