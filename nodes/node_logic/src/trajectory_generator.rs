@@ -186,13 +186,24 @@ enum Motion {
     },
 }
 
+/// Where a running goal is on its way (no goal: the generator's `active` is `None`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    /// Along its plan, τ before the planned duration.
+    Moving,
+    /// A cancel came: the time scale ramps to 0 at `rate` (1/s) and the goal ends canceled at
+    /// rest on its path.
+    Canceling { rate: f64 },
+    /// τ reached the planned duration at node time `since`: reached once within tolerance,
+    /// aborted if not within `settle_timeout`.
+    Settling { since: f64 },
+}
+
 struct Active {
     id: u32,
     stamp: Stamp,
     tag: u64,
-    /// A cancel came: the time scale ramps to 0 at this rate (1/s) and the goal ends canceled
-    /// at rest.
-    canceling: Option<f64>,
+    phase: Phase,
     /// The smallest time scale since the last executing answer (which reports it, so a short
     /// slow-down between two answers is not missed).
     slowest: f64,
@@ -205,8 +216,6 @@ struct Active {
     /// dscale/dt of the last step, for the reference's acceleration.
     scale_rate: f64,
     last_step: f64,
-    /// Node time at which τ reached the planned duration.
-    planned_end: Option<f64>,
     /// Since when the time scale has been (almost) zero.
     halted_since: Option<f64>,
 }
@@ -348,15 +357,13 @@ impl TrajectoryGenerator {
         let Some(mut a) = self.active.take() else {
             return GeneratorOutput { answers: &self.answers, reference: None, time_scale: 1.0, status, idle: true };
         };
-        if input.cancel == Some(a.id) && a.canceling.is_none() {
-            let rate = self.cancel_rate(&a);
-            log::info!("goal {} canceling: slowing to rest on its path in {:.3} s", a.id, a.scale / rate);
-            a.canceling = Some(rate);
+        if input.cancel == Some(a.id) {
+            self.cancel(&mut a);
         }
         self.advance_time(&mut a, now);
         let (duration, err) = self.sample(&a, health.force);
-        if a.tau >= duration && a.planned_end.is_none() {
-            a.planned_end = Some(now);
+        if a.phase == Phase::Moving && a.tau >= duration {
+            a.phase = Phase::Settling { since: now };
         }
         a.halted_since = if a.scale < HALTED { a.halted_since.or(Some(now)) } else { None };
         a.slowest = a.slowest.min(a.scale);
@@ -484,7 +491,7 @@ impl TrajectoryGenerator {
             id,
             stamp: goal.stamp,
             tag: goal.tag,
-            canceling: None,
+            phase: Phase::Moving,
             slowest: 1.0,
             motion,
             last_feedback: now,
@@ -492,7 +499,6 @@ impl TrajectoryGenerator {
             scale: 1.0,
             scale_rate: 0.0,
             last_step: now,
-            planned_end: None,
             halted_since: None,
         });
     }
@@ -574,16 +580,17 @@ impl TrajectoryGenerator {
         if a.tau >= duration && within {
             return Some((GoalState::Reached, 1.0, String::new()));
         }
-        if a.canceling.is_some() && a.scale == 0.0 {
+        let canceling = matches!(a.phase, Phase::Canceling { .. });
+        if canceling && a.scale == 0.0 {
             return Some((GoalState::Canceled, progress, format!("at rest on the path at progress {progress:.3}")));
         }
-        if let Some(since) = a.halted_since.filter(|s| a.canceling.is_none() && now - s >= p.settle_timeout) {
+        if let Some(since) = a.halted_since.filter(|s| !canceling && now - s >= p.settle_timeout) {
             return aborted(format!(
                 "halted: the controller's time scale has been 0 for {:.1} s (joint limits or a singularity in the way)",
                 now - since
             ));
         }
-        if a.planned_end.is_some_and(|e| now - e >= p.settle_timeout) {
+        if matches!(a.phase, Phase::Settling { since } if now - since >= p.settle_timeout) {
             let reason = format!(
                 "not within tolerance {} s after the planned end (error {:.4} m, {:.4} rad)",
                 p.settle_timeout, err.0, err.1
@@ -630,7 +637,7 @@ impl TrajectoryGenerator {
         // First order toward the target (time constant 1/TIME_SCALE_GAIN), rate-bounded: the
         // change follows the size of the controller's shortfall instead of always the bound.
         let step = self.params.time_scale_rate * dt;
-        let change = if let Some(rate) = a.canceling {
+        let change = if let Phase::Canceling { rate } = a.phase {
             // A cancel ramps straight down, so the arm is at rest within scale / rate seconds.
             -rate * dt
         } else {
@@ -640,6 +647,17 @@ impl TrajectoryGenerator {
         a.scale_rate = (next - a.scale) / dt;
         a.scale = next;
         a.tau += next * dt;
+    }
+
+    /// A cancel of the running goal (again while canceling: nothing changes): the time scale
+    /// ramps to rest on the path, also after the planned end.
+    fn cancel(&self, a: &mut Active) {
+        if matches!(a.phase, Phase::Canceling { .. }) {
+            return;
+        }
+        let rate = self.cancel_rate(a);
+        log::info!("goal {} canceling: slowing to rest on its path in {:.3} s", a.id, a.scale / rate);
+        a.phase = Phase::Canceling { rate };
     }
 
     /// The cancel's ramp rate of the time scale: `time_scale_rate`, or slower where the stop's

@@ -372,6 +372,30 @@ fn a_goal_not_within_tolerance_after_the_settle_timeout_is_aborted() {
 }
 
 #[test]
+fn a_cancel_while_settling_after_the_planned_end_ends_the_goal_canceled_at_rest() {
+    // Settling (τ at the planned duration, not yet within tolerance) → canceling → canceled: the
+    // time scale ramps from 1 at time_scale_rate (5/s), so the goal ends 0.2 s after the cancel,
+    // before the settle timeout (3 s) would abort it; a second cancel changes nothing.
+    let (_, mut g) = generator();
+    let id = g.step(0.0, input(&Q0, vec![joints(&[0.5, 0.5, 0.3], 1.0)])).answers[0].id;
+    let mut t = 0.0;
+    while t < 2.0 {
+        t += DT;
+        assert!(g.step(t, input(&Q0, vec![])).answers.iter().all(|a| a.state == GoalState::Executing));
+    }
+    let (cancel_at, mut end) = (t, None);
+    while end.is_none() && t < 4.0 {
+        t += DT;
+        let out = g.step(t, GeneratorInput { cancel: Some(id), ..input(&Q0, vec![]) });
+        end = out.answers.iter().find(|a| a.state != GoalState::Executing).cloned();
+    }
+    let end = end.expect("the goal ends");
+    assert_eq!(end.state, GoalState::Canceled, "{end:?}");
+    assert!(end.reason.starts_with("at rest on the path at progress 1.000"), "{}", end.reason);
+    assert!((t - cancel_at - 0.2).abs() <= 2.0 * DT, "ended {:.4} s after the cancel", t - cancel_at);
+}
+
+#[test]
 fn while_a_force_goal_runs_a_pose_goal_is_judged_on_its_position_axes_only() {
     use node_logic::trajectory_generator::ForceAxes;
     // The arm never moves and the goal is 5 mm away along y of the base: with y force
