@@ -67,28 +67,33 @@ fn tables() -> String {
     s + END
 }
 
+/// The block of `doc` between `begin` and `end` must be `want`; `UPDATE_DOCS=1` rewrites it.
+fn check_generated_block(doc: &str, begin: &str, end: &str, want: &str, from: &str) {
+    let path = root().join(doc);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let (Some(b), Some(e)) = (text.find(begin), text.find(end)) else {
+        panic!("{doc} has no block between '{begin}' and '{end}'");
+    };
+    if &text[b..e + end.len()] == want {
+        return;
+    }
+    if std::env::var_os("UPDATE_DOCS").is_some() {
+        std::fs::write(&path, format!("{}{want}{}", &text[..b], &text[e + end.len()..])).unwrap();
+        println!("{doc}: block rewritten from {from}");
+    } else {
+        panic!("{doc} differs from {from}; run UPDATE_DOCS=1 cargo test --release --test docs, or write:\n{want}");
+    }
+}
+
 #[test]
 fn the_parameter_tables_of_the_docs_are_the_declarations() {
-    let path = root().join("docs/parameters.md");
-    let text = std::fs::read_to_string(&path).unwrap();
     let want = tables();
-    let (Some(b), Some(e)) = (text.find(BEGIN), text.find(END)) else {
-        panic!("docs/parameters.md has no block between '{BEGIN}' and '{END}'");
-    };
-    let have = &text[b..e + END.len()];
     let rows = want
         .lines()
         .filter(|l| l.starts_with("| ") && !l.starts_with("| node") && !l.starts_with("| parameter"))
         .count();
     println!("{rows} parameter rows generated from the declarations of {} nodes", NODES.len());
-    if have != want {
-        if std::env::var_os("UPDATE_DOCS").is_some() {
-            std::fs::write(&path, format!("{}{want}{}", &text[..b], &text[e + END.len()..])).unwrap();
-            println!("docs/parameters.md: parameter tables rewritten");
-        } else {
-            panic!("docs/parameters.md's tables differ from the declarations; run UPDATE_DOCS=1 cargo test --release --test docs, or write:\n{want}");
-        }
-    }
+    check_generated_block("docs/parameters.md", BEGIN, END, &want, "the declarations");
 }
 
 #[test]
@@ -260,20 +265,7 @@ fn qos_table() -> String {
 
 #[test]
 fn the_qos_table_of_the_docs_is_what_the_nodes_create() {
-    let path = root().join("docs/interfaces.md");
-    let text = std::fs::read_to_string(&path).unwrap();
     let want = qos_table();
-    let (Some(b), Some(e)) = (text.find(QOS_BEGIN), text.find(QOS_END)) else {
-        panic!("docs/interfaces.md has no block between '{QOS_BEGIN}' and '{QOS_END}'");
-    };
-    let have = &text[b..e + QOS_END.len()];
     println!("{} topics generated from the endpoints of {} nodes", want.lines().count() - 4, NODES.len());
-    if have != want {
-        if std::env::var_os("UPDATE_DOCS").is_some() {
-            std::fs::write(&path, format!("{}{want}{}", &text[..b], &text[e + QOS_END.len()..])).unwrap();
-            println!("docs/interfaces.md: QoS table rewritten");
-        } else {
-            panic!("docs/interfaces.md's QoS table differs from the nodes' endpoints; run UPDATE_DOCS=1 cargo test --release --test docs, or write:\n{want}");
-        }
-    }
+    check_generated_block("docs/interfaces.md", QOS_BEGIN, QOS_END, &want, "the nodes' endpoints");
 }
