@@ -272,12 +272,26 @@ pub fn operational_space(
     qd: &[f64],
     regularization: f64,
 ) -> Result<(), ForceError> {
-    let (n, m) = (model.nq(), fd.m);
-    // One forward kinematics for the bias, M(q), J and J̇·q̇ (O(n), no Hessian).
+    joint_space_terms(model, dd, fd, task, q, qd);
+    task_inertia(fd, &dd.mass_matrix, regularization)?;
+    consistent_inverse_and_bias(fd);
+    Ok(())
+}
+
+/// h = C·q̇ + g (plus the drives' viscous torque), M(q), the task rows of J (and Jᵀ) and of
+/// J̇·q̇ (in `fd.vm`), from one forward kinematics (O(n), no Hessian).
+fn joint_space_terms(
+    model: &RobotModel,
+    dd: &mut DynamicsData,
+    fd: &mut ForceData,
+    task: &TaskSpace,
+    q: &[f64],
+    qd: &[f64],
+) {
     forward_kinematics(model, &mut dd.kin, q);
     bias_torque_at_frames(model, dd, qd);
     fd.h.copy_from(&dd.tau);
-    for i in 0..n {
+    for i in 0..model.nq() {
         fd.h[i] += fd.drive_viscous[i] * qd[i];
     }
     crba_at_frames(model, dd);
@@ -287,9 +301,14 @@ pub fn operational_space(
     for (r, &row) in task.rows().iter().enumerate() {
         fd.vm[r] = jdqd[row];
     }
-    // Column-major buffers, so every product below is a dot or axpy of contiguous columns.
+    // Column-major buffers, so every product that follows is a dot or axpy of contiguous columns.
     fd.jacobian.transpose_to(&mut fd.jt);
-    fd.chol_m.copy_from(&dd.mass_matrix);
+}
+
+/// M⁻¹·Jᵀ and M_X = (J·M⁻¹·Jᵀ + regularisation·I)⁻¹ from M (plus the drives' inertia).
+fn task_inertia(fd: &mut ForceData, mass_matrix: &DMatrix<f64>, regularization: f64) -> Result<(), ForceError> {
+    let (n, m) = (mass_matrix.nrows(), fd.m);
+    fd.chol_m.copy_from(mass_matrix);
     for i in 0..n {
         fd.chol_m[(i, i)] += fd.drive_inertia[i];
     }
@@ -316,7 +335,13 @@ pub fn operational_space(
     }
     fd.task_inertia.fill_with_identity();
     cholesky_solve_many_in_place(&fd.chol_x, m, fd.task_inertia.as_mut_slice(), m, m);
-    // J̄ = M⁻¹·Jᵀ·M_X (n x m): column i = Σ_k column k of M⁻¹·Jᵀ times M_X[k, i].
+    Ok(())
+}
+
+/// J̄ = M⁻¹·Jᵀ·M_X and μ = J̄ᵀ·h − M_X·J̇·q̇ (J̇·q̇ in `fd.vm`).
+fn consistent_inverse_and_bias(fd: &mut ForceData) {
+    let (n, m) = (fd.jbar.nrows(), fd.m);
+    // Column i of J̄ = Σ_k column k of M⁻¹·Jᵀ times M_X[k, i].
     fd.jbar.fill(0.0);
     for i in 0..m {
         for k in 0..m {
@@ -324,7 +349,6 @@ pub fn operational_space(
             axpy(&mut fd.jbar.as_mut_slice()[i * n..(i + 1) * n], w, col(&fd.minv_jt, k));
         }
     }
-    // μ = J̄ᵀ·h − M_X·J̇·q̇ (J̇·q̇ in vm).
     for i in 0..m {
         let mut s = dot(col(&fd.jbar, i), fd.h.as_slice());
         for k in 0..m {
@@ -332,7 +356,6 @@ pub fn operational_space(
         }
         fd.task_bias[i] = s;
     }
-    Ok(())
 }
 
 /// τ = Jᵀ·force + (I − Jᵀ·J̄ᵀ)·τ₀ into `fd.tau` (`fd.jt` and, with τ₀, `fd.jbar` current).
@@ -366,30 +389,9 @@ fn spring_damper(fd: &mut ForceData, g: &ImpedanceGains, x: &ForceInput) {
     }
 }
 
-/// One of the seed's impedance laws into `fd.tau` (and the task force into `fd.force`).
-pub fn impedance_torque(
-    model: &RobotModel,
-    dd: &mut DynamicsData,
-    fd: &mut ForceData,
-    task: &TaskSpace,
-    gains: &ImpedanceGains,
-    law: ImpedanceLaw,
-    x: &ForceInput,
-) -> Result<(), ForceError> {
-    check_input(model, fd, x)?;
-    if gains.dim() != fd.m {
-        return Err(ForceError::Length { what: "impedance gains (task rows)", expected: fd.m, got: gains.dim() });
-    }
+/// The law's task force into `fd.force` (`fd.vm` = D*·ė + K*·e, the model terms current).
+fn task_force(fd: &mut ForceData, gains: &ImpedanceGains, law: ImpedanceLaw, x: &ForceInput) {
     let m = fd.m;
-    if law == ImpedanceLaw::LowSpeed && x.null_torque.is_none() {
-        // Only J and g(q): no inertia, no velocity terms.
-        fk_and_jacobian(model, &mut dd.kin, x.q);
-        task.select_rows(&dd.kin.jacobian, &mut fd.jacobian);
-        fd.jacobian.transpose_to(&mut fd.jt);
-    } else {
-        operational_space(model, dd, fd, task, x.q, x.qd, gains.regularization)?;
-    }
-    spring_damper(fd, gains, x);
     match law {
         ImpedanceLaw::Full => {
             // wm = Ẍ* + M*⁻¹·(D*·ė + K*·e + F); force = μ + M_X·wm − F.
@@ -423,6 +425,32 @@ pub fn impedance_torque(
             }
         }
     }
+}
+
+/// One of the seed's impedance laws into `fd.tau` (and the task force into `fd.force`).
+pub fn impedance_torque(
+    model: &RobotModel,
+    dd: &mut DynamicsData,
+    fd: &mut ForceData,
+    task: &TaskSpace,
+    gains: &ImpedanceGains,
+    law: ImpedanceLaw,
+    x: &ForceInput,
+) -> Result<(), ForceError> {
+    check_input(model, fd, x)?;
+    if gains.dim() != fd.m {
+        return Err(ForceError::Length { what: "impedance gains (task rows)", expected: fd.m, got: gains.dim() });
+    }
+    if law == ImpedanceLaw::LowSpeed && x.null_torque.is_none() {
+        // Only J and g(q): no inertia, no velocity terms.
+        fk_and_jacobian(model, &mut dd.kin, x.q);
+        task.select_rows(&dd.kin.jacobian, &mut fd.jacobian);
+        fd.jacobian.transpose_to(&mut fd.jt);
+    } else {
+        operational_space(model, dd, fd, task, x.q, x.qd, gains.regularization)?;
+    }
+    spring_damper(fd, gains, x);
+    task_force(fd, gains, law, x);
     joint_torque(fd, x.null_torque);
     if law == ImpedanceLaw::LowSpeed {
         gravity_torque(model, dd, x.q);

@@ -266,67 +266,78 @@ impl JointController {
         dt: f64,
         va: &mut [f64],
     ) {
+        match self.config.law {
+            ControlLaw::PdVoltage | ControlLaw::PidVoltage => {
+                self.voltage_law(q, qd, q_ref, qd_ref, dt, va);
+                return;
+            }
+            ControlLaw::Stiffness | ControlLaw::Impedance => self.task_space_torque(q, qd, q_ref, qd_ref),
+            _ => self.joint_space_torque(q, qd, q_ref, qd_ref, qdd_ref),
+        }
+        self.drive_voltages(qd, va);
+    }
+
+    /// The PD/PID law on the position error, straight to armature voltages (τ is not formed).
+    fn voltage_law(&mut self, q: &[f64], qd: &[f64], q_ref: &[f64], qd_ref: &[f64], dt: f64, va: &mut [f64]) {
+        let c = &self.config;
+        for (j, m) in self.nominal.motors.iter().enumerate().take(q.len()) {
+            let e = q_ref[j] - q[j];
+            if c.law == ControlLaw::PidVoltage {
+                self.integral[j] += e * dt;
+            }
+            va[j] = (c.kp[j] * e + c.kd[j] * (qd_ref[j] - qd[j]) + c.ki[j] * self.integral[j]) / m.gear;
+            self.tau[j] = 0.0;
+        }
+    }
+
+    /// τ of the joint-space torque laws: the PD command on the error, shaped by the law's
+    /// model (none, the effective inertia, M* or M* plus the bias terms) into `self.tau`.
+    fn joint_space_torque(&mut self, q: &[f64], qd: &[f64], q_ref: &[f64], qd_ref: &[f64], qdd_ref: &[f64]) {
         let n = q.len();
         let c = &self.config;
-        let motors = &self.nominal.motors;
-        match c.law {
-            ControlLaw::PdVoltage | ControlLaw::PidVoltage => {
-                for j in 0..n {
-                    let e = q_ref[j] - q[j];
-                    if c.law == ControlLaw::PidVoltage {
-                        self.integral[j] += e * dt;
-                    }
-                    va[j] = (c.kp[j] * e + c.kd[j] * (qd_ref[j] - qd[j]) + c.ki[j] * self.integral[j]) / motors[j].gear;
-                    self.tau[j] = 0.0;
-                }
-                return;
-            }
-            ControlLaw::Stiffness | ControlLaw::Impedance => {
-                self.task_space_torque(q, qd, q_ref, qd_ref);
-                self.drive_voltages(qd, va);
-                return;
-            }
-            _ => {}
-        }
         let (kp, kd) = (c.wn * c.wn, 2.0 * c.xi * c.wn);
         for j in 0..n {
             self.cmd[j] = qdd_ref[j] + kd * (qd_ref[j] - qd[j]) + kp * (q_ref[j] - q[j]);
         }
-        let model = &self.nominal.model;
         let needs_model = !matches!(c.law, ControlLaw::Independent);
         if needs_model && self.cycle % c.model_update_every == 0 {
             let (qm, qdm) = if c.model_at_reference { (q_ref, qd_ref) } else { (q, qd) };
-            crba(model, &mut self.data, qm);
-            self.m_star.copy_from(&self.data.mass_matrix);
-            for j in 0..n {
-                self.m_star[(j, j)] += motors[j].im / (motors[j].gear * motors[j].gear);
-            }
-            match c.law {
-                ControlLaw::ComputedTorque => {
-                    bias_torque(model, &mut self.data, qm, qdm);
-                    for j in 0..n {
-                        let m = &motors[j];
-                        self.tau_r[j] = self.data.tau[j]
-                            + (m.kal + m.kam / (m.gear * m.gear)) * qdm[j]
-                            + self.nominal.friction.torque(j, qdm[j]);
-                    }
-                }
-                ControlLaw::InertiaDecoupling if c.gravity_compensation => {
-                    gravity_torque(model, &mut self.data, qm);
-                    self.tau_r.copy_from(&self.data.tau);
-                }
-                _ => self.tau_r.fill(0.0),
-            }
+            self.update_model(qm, qdm);
         }
         self.cycle += 1;
         for i in 0..n {
-            self.tau[i] = match c.law {
+            self.tau[i] = match self.config.law {
                 ControlLaw::Independent => self.cmd[i],
                 ControlLaw::EffectiveInertia => self.m_star[(i, i)] * self.cmd[i],
                 _ => (0..n).map(|k| self.m_star[(i, k)] * self.cmd[k]).sum::<f64>() + self.tau_r[i],
             };
         }
-        self.drive_voltages(qd, va);
+    }
+
+    /// M* (the link inertia plus the rotors' Im/K²) and the law's bias τ_r at (qm, q̇m).
+    fn update_model(&mut self, qm: &[f64], qdm: &[f64]) {
+        let model = &self.nominal.model;
+        let motors = &self.nominal.motors;
+        crba(model, &mut self.data, qm);
+        self.m_star.copy_from(&self.data.mass_matrix);
+        for (j, m) in motors.iter().enumerate().take(qm.len()) {
+            self.m_star[(j, j)] += m.im / (m.gear * m.gear);
+        }
+        match self.config.law {
+            ControlLaw::ComputedTorque => {
+                bias_torque(model, &mut self.data, qm, qdm);
+                for (j, m) in motors.iter().enumerate().take(qm.len()) {
+                    self.tau_r[j] = self.data.tau[j]
+                        + (m.kal + m.kam / (m.gear * m.gear)) * qdm[j]
+                        + self.nominal.friction.torque(j, qdm[j]);
+                }
+            }
+            ControlLaw::InertiaDecoupling if self.config.gravity_compensation => {
+                gravity_torque(model, &mut self.data, qm);
+                self.tau_r.copy_from(&self.data.tau);
+            }
+            _ => self.tau_r.fill(0.0),
+        }
     }
 
     /// The drive's inverse for `self.tau`: Va = Ra·(K·τ/Kt) + Ke·θ̇m.

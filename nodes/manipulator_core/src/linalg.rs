@@ -118,53 +118,72 @@ impl JacobiSvd {
     pub fn compute(&mut self, a: &DMatrix<f64>) {
         assert_eq!((a.nrows(), a.ncols()), (self.rows, self.cols), "JacobiSvd: wrong matrix shape");
         let transposed = self.rows < self.cols;
-        let (n, k) = (self.work.nrows(), self.work.ncols());
         if transposed {
             a.transpose_to(&mut self.work);
         } else {
             self.work.copy_from(a);
         }
         self.rot.fill_with_identity();
-        let eps = f64::EPSILON;
         self.sweeps = 0;
         for _ in 0..60 {
             self.sweeps += 1;
-            let mut rotated = false;
-            for p in 0..k {
-                for q in p + 1..k {
-                    let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
-                    for r in 0..n {
-                        let (x, y) = (self.work[(r, p)], self.work[(r, q)]);
-                        alpha += x * x;
-                        beta += y * y;
-                        gamma += x * y;
-                    }
-                    if gamma == 0.0 || gamma.abs() <= eps * (alpha * beta).sqrt() {
-                        continue;
-                    }
-                    rotated = true;
-                    let zeta = (beta - alpha) / (2.0 * gamma);
-                    let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
-                    let t = if zeta == 0.0 { 1.0 } else { t };
-                    let c = 1.0 / (1.0 + t * t).sqrt();
-                    let s = c * t;
-                    for r in 0..n {
-                        let (x, y) = (self.work[(r, p)], self.work[(r, q)]);
-                        self.work[(r, p)] = c * x - s * y;
-                        self.work[(r, q)] = s * x + c * y;
-                    }
-                    for r in 0..k {
-                        let (x, y) = (self.rot[(r, p)], self.rot[(r, q)]);
-                        self.rot[(r, p)] = c * x - s * y;
-                        self.rot[(r, q)] = s * x + c * y;
-                    }
-                }
-            }
-            if !rotated {
+            if !self.sweep() {
                 break;
             }
         }
-        // Column norms are the singular values; sort them in decreasing order (k <= a few tens).
+        self.sort_by_singular_value();
+        self.write_factors(transposed);
+    }
+
+    /// One cyclic sweep of one-sided Jacobi rotations over every column pair; false when no
+    /// pair needed one (the columns are orthogonal to working precision).
+    fn sweep(&mut self) -> bool {
+        let k = self.work.ncols();
+        let mut rotated = false;
+        for p in 0..k {
+            for q in p + 1..k {
+                rotated |= self.rotate_pair(p, q);
+            }
+        }
+        rotated
+    }
+
+    /// Rotates columns p and q of the work matrix (and of the accumulated rotation) so that
+    /// they become orthogonal; false when they already are.
+    fn rotate_pair(&mut self, p: usize, q: usize) -> bool {
+        let (n, k) = (self.work.nrows(), self.work.ncols());
+        let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+        for r in 0..n {
+            let (x, y) = (self.work[(r, p)], self.work[(r, q)]);
+            alpha += x * x;
+            beta += y * y;
+            gamma += x * y;
+        }
+        if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+            return false;
+        }
+        let zeta = (beta - alpha) / (2.0 * gamma);
+        let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+        let t = if zeta == 0.0 { 1.0 } else { t };
+        let c = 1.0 / (1.0 + t * t).sqrt();
+        let s = c * t;
+        for r in 0..n {
+            let (x, y) = (self.work[(r, p)], self.work[(r, q)]);
+            self.work[(r, p)] = c * x - s * y;
+            self.work[(r, q)] = s * x + c * y;
+        }
+        for r in 0..k {
+            let (x, y) = (self.rot[(r, p)], self.rot[(r, q)]);
+            self.rot[(r, p)] = c * x - s * y;
+            self.rot[(r, q)] = s * x + c * y;
+        }
+        true
+    }
+
+    /// Column norms are the singular values: `order` lists the columns by decreasing norm
+    /// (insertion sort; k is at most a few tens).
+    fn sort_by_singular_value(&mut self) {
+        let k = self.work.ncols();
         for i in 0..k {
             self.order[i] = i;
         }
@@ -177,7 +196,11 @@ impl JacobiSvd {
                 j -= 1;
             }
         }
-        // work * rot = Ũ Σ.  Untransposed: A = Ũ Σ rotᵀ; transposed: A = rot Σ Ũᵀ.
+    }
+
+    /// work * rot = Ũ Σ.  Untransposed: A = Ũ Σ rotᵀ; transposed: A = rot Σ Ũᵀ.
+    fn write_factors(&mut self, transposed: bool) {
+        let (n, k) = (self.work.nrows(), self.work.ncols());
         for (dst, &src) in self.order.iter().enumerate() {
             let sigma = self.work.column(src).norm();
             self.s[dst] = sigma;

@@ -165,8 +165,22 @@ impl DcMotorArm {
 
     /// Advances by `dt` with armature voltages `va` (saturated at ±v_max). Allocation-free.
     pub fn step(&mut self, model: &RobotModel, va: &[f64], dt: f64) {
-        let n = model.nq();
-        // Electrical: La di/dt = Va − Ra i − Ke θ̇m, backward Euler in i.
+        self.step_currents(model.nq(), va, dt);
+        self.arm_acceleration(model);
+        for j in 0..model.nq() {
+            if self.locked[j] {
+                self.qd[j] = 0.0;
+                continue;
+            }
+            self.qd[j] += self.qdd[j] * dt;
+            self.q[j] += self.qd[j] * dt;
+        }
+        self.step_rotors(dt);
+    }
+
+    /// Electrical: La di/dt = Va − Ra i − Ke θ̇m, backward Euler in i; then the torque each
+    /// drive delivers at its joint.
+    fn step_currents(&mut self, n: usize, va: &[f64], dt: f64) {
         for j in 0..n {
             let m = &self.motors[j];
             let v = va[j].clamp(-m.v_max, m.v_max);
@@ -175,7 +189,6 @@ impl DcMotorArm {
             let i = (self.current[j] + dt / m.la * (v - m.ke * wm)) / (1.0 + dt * m.ra / m.la);
             self.current[j] = i.clamp(-m.i_max, m.i_max);
         }
-        // Torque delivered at each joint, and the rotor inertia reflected into joint space.
         for j in 0..n {
             let m = &self.motors[j];
             self.joint_torque[j] = if m.k_dur > 0.0 {
@@ -184,11 +197,15 @@ impl DcMotorArm {
                 m.kt * self.current[j] / m.gear - m.kam / (m.gear * m.gear) * self.qd[j]
             };
         }
-        // Arm: M q̈ = τ − h − friction, with locked joints held (q̈ = q̇ = 0).
+    }
+
+    /// Arm: M q̈ = τ − h − friction into `self.qdd`, the rigid rotors' inertia reflected into M
+    /// and locked joints held (q̈ = 0).
+    fn arm_acceleration(&mut self, model: &RobotModel) {
         bias_torque(model, &mut self.dyn_data, &self.q, &self.qd);
         crba(model, &mut self.dyn_data, &self.q);
         self.idx.clear();
-        self.idx.extend((0..n).filter(|&j| !self.locked[j]));
+        self.idx.extend((0..model.nq()).filter(|&j| !self.locked[j]));
         let nu = self.idx.len();
         for (a, &ja) in self.idx.iter().enumerate() {
             let m = &self.motors[ja];
@@ -208,17 +225,12 @@ impl DcMotorArm {
         for (a, &j) in self.idx.iter().enumerate() {
             self.qdd[j] = self.rhs[a];
         }
-        for j in 0..n {
-            if self.locked[j] {
-                self.qd[j] = 0.0;
-                continue;
-            }
-            self.qd[j] += self.qdd[j] * dt;
-            self.q[j] += self.qd[j] * dt;
-        }
-        // Rotors of flexible joints: Im θ̈m = Kt i − Kam θ̇m − K_dur (θm − q/K).
-        for j in 0..n {
-            let m = &self.motors[j];
+    }
+
+    /// Rotors of flexible joints: Im θ̈m = Kt i − Kam θ̇m − K_dur (θm − q/K); rigid ones follow
+    /// the joint through the gear.
+    fn step_rotors(&mut self, dt: f64) {
+        for (j, m) in self.motors.iter().enumerate() {
             if m.k_dur > 0.0 {
                 let acc = (m.kt * self.current[j]
                     - m.kam * self.omega_m[j]
