@@ -109,6 +109,10 @@ pub fn rotation_exp(v: &Vector3<f64>) -> Matrix3<f64> {
 /// 0 ≤ θ ≤ π: the angle from atan2 of the skew and symmetric parts, and near θ = π the axis from
 /// the symmetric part R + Rᵀ = 2 cos θ I + 2 (1 − cos θ) k kᵀ, where the skew part vanishes.
 pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
+    if !r.iter().all(|v| v.is_finite()) {
+        // The clamp below would turn an infinite trace into a plausible angle.
+        return Vector3::repeat(f64::NAN);
+    }
     let skew = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5; // sin θ · k
     let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
     let s = skew.norm();
@@ -122,7 +126,7 @@ pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
     }
     // Near π: k kᵀ = (R + Rᵀ − 2c I) / (2 (1 − c)); take the largest diagonal for accuracy.
     let sym = (r + r.transpose() - Matrix3::identity() * (2.0 * c)) / (2.0 * (1.0 - c));
-    let i = (0..3).max_by(|&a, &b| sym[(a, a)].partial_cmp(&sym[(b, b)]).unwrap()).unwrap();
+    let i = (0..3).max_by(|&a, &b| sym[(a, a)].total_cmp(&sym[(b, b)])).unwrap_or(0);
     let mut k: Vector3<f64> = sym.column(i).into();
     k /= k.norm();
     if k.dot(&skew) < 0.0 {

@@ -155,6 +155,18 @@ fn rotation_log_is_accurate_up_to_a_half_turn() {
 }
 
 #[test]
+fn rotation_log_of_a_non_finite_matrix_is_non_finite_not_a_panic() {
+    // A diverged simulated plant feeds NaN poses to the task-space laws; the servo must report
+    // it, not abort in a sort.
+    use manipulator_core::kinematics::rotation_log;
+    for bad in [f64::NAN, f64::INFINITY] {
+        let mut r = axis_angle_matrix(&Vector3::new(0.0, 0.6, -0.8), 3.0);
+        r[(1, 1)] = bad;
+        assert!(!rotation_log(&r).iter().all(|v| v.is_finite()), "{bad}");
+    }
+}
+
+#[test]
 fn from_rest_the_rotation_axis_is_fixed_as_in_the_seed() {
     // r(t) = k θ(t): the relative rotation R0ᵀ R(t) keeps one axis along the whole motion.
     let r0 = axis_angle_matrix(&Vector3::new(1.0, 0.0, 0.0), 0.4);
