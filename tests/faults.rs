@@ -491,7 +491,7 @@ fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
     // A loaded machine delays a healthy controller's commands by tens of ms, and a stall of the
     // whole machine by more (docs/testing.md has the measured gaps). Made here on purpose: the controller
     // stopped (SIGSTOP, SIGCONT) three times in a 1.5 s Cartesian line, for 15 ms, then in a
-    // second line for 40 ms.
+    // second line for 40 ms and a third for 90 ms.
     // - 15 ms: the servo goes on along the last command (HOLD_PERIODS), the controller steps
     //   through the periods it missed and counts the stale sample's age from its stamp, and the
     //   servo takes the next command as it comes. Measured 0.015–0.23 mm off the line in 33
@@ -502,8 +502,11 @@ fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
     //   together. Measured 0.058–0.086 mm in 3 quiet runs, 0.19–0.41 mm beside two busy loops;
     //   with ages believed only up to 25 ms (the sample that waited in the reader through the
     //   pause taken as fresh) 0.14–0.29 quiet and 1.346 in a CI run. Bound 0.75 mm.
+    // - 90 ms, past the servo's command_timeout: the servo brakes to rest on its own; the
+    //   controller (late_restart) waits for the arm at rest and restarts q* there (docs/testing.md
+    //   has the figures, and those of the pursuit in joint space it replaces). Bound 2 mm.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    for (pause_ms, domain, bound) in [(15, 110, 0.5e-3), (40, 111, 0.75e-3)] {
+    for (pause_ms, domain, bound) in [(15, 110, 0.5e-3), (40, 111, 0.75e-3), (90, 112, 2.0e-3)] {
         let tag = format!("pause_ctrl_{pause_ms}");
         let mut suite = Suite::start(&tag, CONFIG, domain, &[]);
         let stop = Arc::new(AtomicBool::new(false));

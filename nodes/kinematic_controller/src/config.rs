@@ -68,6 +68,8 @@ suite_ros::parameters! {
         max_tracking_error: Live<f64> = 0.2, "max_tracking_error", "> 0 (rad or m)", |v| v > 0.0;
         /// The longest time a late cycle integrates q* over, one resolver step per missed period (s): after a pause up to this long q* is where it would have been; keep it at the servo's hold_time, which moves its reference on for as long.
         max_catch_up: Live<f64> = 0.025, "max_catch_up", ">= 0 (s)", |v| v >= 0.0;
+        /// A cycle this long after the last (the controller paused) makes q* wait for the arm to come to rest and restart there, along the pose error; keep it at the servo's command_timeout, after which the servo has braked on its own and would otherwise pursue q* in joint space, off the path (s; joint_reference output only: the ros2_control controllers hold their last command instead).
+        late_restart: Live<f64> = 0.05, "late_restart", "> 0 (s)", |v| v > 0.0;
         /// While q* is at rest with no reference and no force control, the loop runs and the joint reference is sent at this rate instead of every cycle (Hz; 0: every cycle); a new reference waits at most one such period. Keep it well above 1/command_timeout of the servo, which holds between commands.
         idle_command_rate_hz: f64 = 100.0, "idle_command_rate_hz", ">= 0 (Hz)", |v| v >= 0.0;
         /// joint_states are asked for at most once per this (s): q* is integrated from its own state, and the measured one serves the watchdogs, the restart and the wrench's frame, not the loop (DDS TIME_BASED_FILTER, which the suite's servo honours; 0: every sample).
@@ -148,6 +150,9 @@ impl ControllerParameters {
             status_rate_hz: STATUS_RATE_HZ,
             idle_command_rate_hz: self.idle_command_rate_hz,
             max_catch_up: self.max_catch_up.0,
+            // The ros2_control command controllers hold the last command instead of braking on
+            // their own: a forward_velocity arm silent until at rest never came to rest.
+            late_restart: if self.output == OutputKind::JointReference { self.late_restart.0 } else { f64::INFINITY },
             acceleration: self.acceleration,
             velocity_feedback_gain: if self.output == OutputKind::ForwardVelocity {
                 self.velocity_feedback_gain.0

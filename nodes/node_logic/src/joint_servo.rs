@@ -432,8 +432,9 @@ impl JointServo {
 
     /// One step of the pursuit of the target, all joints together: each joint's speed goes
     /// toward the target's plus a share of its error, the same share for every joint, set by
-    /// the joint that needs longest (stopping on the target at 0.8 of a_max = max(
-    /// stop_deceleration, |q̈| of the command), and near it closing half the error a period);
+    /// the joint that needs longest (stopping on the target at 0.8 of a_max, stop_deceleration
+    /// plus |q̈| of the command, so that it can follow the command's own acceleration and still
+    /// close the gap, and near it closing half the error a period);
     /// the speeds change by one factor, at most a_max·dt for any joint, within the speed limits;
     /// the command is taken again once every joint is on it. The reference then closes the gap
     /// along the straight line in joint space to the moving target, which after a stall lies
@@ -444,7 +445,7 @@ impl JointServo {
     fn rejoin(&mut self, dt: f64) {
         let [q, v, acc] = &self.target;
         let joints = &self.model.joints;
-        let a_max = |j: usize| self.params.stop_deceleration.max(acc[j].abs());
+        let a_max = |j: usize| self.params.stop_deceleration + acc[j].abs();
         // The target is where the command is at this cycle, the reference where it was one
         // period ago: the error counts from the reference moved on at the target's speed.
         // Counted from the reference itself, the pursuit settled one period ahead of the target

@@ -9,7 +9,9 @@
 //! - Watchdogs: stale `joint_states` hold q* and send no command (the servo brakes and holds on
 //!   its own). When they return, or when the arm is more than
 //!   `max_tracking_error` from q* (the servo braked and held elsewhere), q* restarts from the
-//!   measured state, clamped into the limits, so nothing jumps.
+//!   measured state, clamped into the limits, so nothing jumps. After a cycle later than
+//!   `late_restart` in motion (the process paused past the servo's command timeout) no command
+//!   goes out until the arm is at rest, and q* restarts there.
 //! - q̈* for the servo's feedforward is the difference of consecutive dq* (the resolver works at
 //!   velocity level).
 //! - At rest with no source the command goes out at `idle_command_rate_hz`, not every cycle:
@@ -51,6 +53,10 @@ pub struct ControllerParams {
     /// moved its reference on to. Bounded to 5 ms, q* resumed 10 ms behind after a 15 ms pause,
     /// the servo stepped back onto it, and the tip left its line by up to 1 mm.
     pub max_catch_up: f64,
+    /// A cycle this long after the last (s, the node's `late_restart`): the controller was
+    /// silent past the servo's command_timeout, so the servo has braked on its own; q* waits for
+    /// the arm to come to rest and restarts there.
+    pub late_restart: f64,
     pub status_rate_hz: f64,
     /// While q* is at rest with no source, the command is sent at this rate, not every cycle
     /// (Hz; 0: every cycle). The servo holds between commands, so a rest command repeated
@@ -147,6 +153,24 @@ pub struct ControllerOutput<'a> {
     pub idle: bool,
 }
 
+/// The share of a joint's speed limit below which the arm counts as at rest after a late cycle.
+const REST_SPEED_SHARE: f64 = 0.01;
+
+/// Whether q* is the reference the arm follows: the controller's one state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Continuity {
+    /// q* is what the servo follows.
+    Following,
+    /// joint_states went stale: q* held, no command; it restarts from the measured state when
+    /// they return.
+    Unmeasured,
+    /// A cycle came later than late_restart: the servo has braked along the path on its own.
+    /// No command until the arm is at rest; then q* restarts there and the pose error brings
+    /// the tip on along its path. (Pursued in joint space from where the servo braked to where
+    /// q* had got to, the tip swerved from its line: docs/safety.md.)
+    Late,
+}
+
 pub struct KinematicController {
     params: ControllerParams,
     model: RobotModel,
@@ -157,12 +181,16 @@ pub struct KinematicController {
     dq_prev: Vec<f64>,
     ddq: Vec<f64>,
     q_meas: Vec<f64>,
+    /// The measured joint velocity: the difference of the last two joint_states taken, when
+    /// they came within max_catch_up of each other (else ∞: unknown). After a pause the first
+    /// sample taken can be one from before it, and over the pause it did not move.
+    qd_meas: Vec<f64>,
     /// q* − q when the latest joint_states came, q* taken at the start of that cycle.
     q_error: Vec<f64>,
     velocity_command: Vec<f64>,
     last_cycle: Option<f64>,
     last_state: Option<f64>,
-    was_stale: bool,
+    continuity: Continuity,
     cart: Option<(f64, StampedReference)>,
     joint: Option<(f64, Vec<f64>, Vec<f64>)>,
     jog: Option<(f64, Twist)>,
@@ -202,11 +230,12 @@ impl KinematicController {
             dq_prev: vec![0.0; n],
             ddq: vec![0.0; n],
             q_meas: vec![0.0; n],
+            qd_meas: vec![f64::INFINITY; n],
             q_error: vec![0.0; n],
             velocity_command: vec![0.0; n],
             last_cycle: None,
             last_state: None,
-            was_stale: false,
+            continuity: Continuity::Following,
             cart: None,
             joint: None,
             jog: None,
@@ -293,9 +322,20 @@ impl KinematicController {
         }
     }
 
+    /// qd_meas from this joint state and the last, when they came within max_catch_up.
+    fn measure_velocity(&mut self, now: f64, q: &[f64]) {
+        match self.last_state.map(|t| now - t) {
+            Some(dt) if dt > 0.0 && dt <= self.params.max_catch_up && q.len() == self.q_meas.len() => {
+                self.qd_meas.iter_mut().zip(q.iter().zip(&self.q_meas)).for_each(|(v, (a, b))| *v = (a - b) / dt)
+            }
+            _ => self.qd_meas.fill(f64::INFINITY),
+        }
+    }
+
     fn take_inputs(&mut self, now: f64, input: ControllerInput) {
         match input.joint_state {
             Some(Ok(q)) => {
+                self.measure_velocity(now, &q);
                 self.last_state = Some(now);
                 if self.q_star.is_none() {
                     log::info!("first joint_states: starting from {q:?}");
@@ -428,23 +468,27 @@ impl KinematicController {
     pub fn step(&mut self, now: f64, input: ControllerInput) -> Option<ControllerOutput<'_>> {
         self.take_inputs(now, input);
         let period = 1.0 / self.params.rate_hz;
-        let dt = self.cycle_dt(now, period);
+        let (mut dt, passed) = self.cycle_dt(now, period);
+        if passed > self.params.late_restart {
+            self.note_late(now, passed);
+        }
         let mut q = self.q_star.take()?;
         let state_fresh = self.last_state.is_some_and(|t| now - t <= self.params.state_timeout);
         let source = self.source(now);
         self.dq.fill(0.0);
         self.time_scale = 1.0;
-        let mut code = StatusCode::Ok;
-        let mut restarted = false;
+        let (mut code, mut restarted) = (StatusCode::Ok, false);
         if !state_fresh {
             self.hold_without_measurements();
+        } else if self.continuity == Continuity::Late && !self.arm_at_rest() {
+            self.status.report(StatusCode::StaleInput, || "a late cycle: waiting for the arm to come to rest".into());
         } else {
             restarted = self.restart_if_off(now, &mut q);
-            self.step_admittance(now);
-            if let Some(f) = self.force.as_mut() {
-                f.step(now, dt, self.wrench.map(|(t, w)| (now - t, w)));
+            if restarted {
+                // The measured state is of now: no missed periods to step through from it.
+                dt = period;
             }
-            code = self.drive(now, &mut q, source, dt, period);
+            code = self.advance(now, &mut q, source, dt, period);
         }
         // No q̈* on the cycle of a restart: the difference from rest to a joint reference's
         // velocity was a spike of qdr/dt (2000 rad/s² at 2 rad/s), which the servo pursued as
@@ -463,7 +507,7 @@ impl KinematicController {
         };
         self.q_star = Some(q);
         let at_rest = source.is_none() && self.dq.iter().chain(&self.ddq).all(|v| *v == 0.0);
-        let command = state_fresh && self.command_due(now, at_rest);
+        let command = state_fresh && self.continuity == Continuity::Following && self.command_due(now, at_rest);
         self.set_velocity_command(at_rest);
         let idle = at_rest && self.params.idle_command_rate_hz > 0.0 && !self.force_engaged(now);
         Some(ControllerOutput {
@@ -481,39 +525,74 @@ impl KinematicController {
         })
     }
 
+    /// One cycle with measurements: the admittance, the force loop and q* along the source.
+    fn advance(&mut self, now: f64, q: &mut [f64], source: Option<Source>, dt: f64, period: f64) -> StatusCode {
+        self.step_admittance(now);
+        if let Some(f) = self.force.as_mut() {
+            f.step(now, dt, self.wrench.map(|(t, w)| (now - t, w)));
+        }
+        self.drive(now, q, source, dt, period)
+    }
+
     /// The time to integrate over this cycle: what really passed since the last (a stalled
     /// cycle must not slow q* down against the real-time reference), bounded to max_catch_up,
     /// and at least half a period: the cycle after a late one can start a fraction of a period
     /// later, and over such a sliver the acceleration bound leaves no room (the bounded q̇* then
     /// jumped and its difference quotient gave the servo q̈* spikes: millimetres off the line).
-    fn cycle_dt(&mut self, now: f64, period: f64) -> f64 {
-        let dt =
-            self.last_cycle.map_or(period, |t| (now - t).clamp(0.5 * period, self.params.max_catch_up.max(period)));
+    /// Also the time that really passed (s).
+    fn cycle_dt(&mut self, now: f64, period: f64) -> (f64, f64) {
+        let passed = self.last_cycle.map_or(period, |t| now - t);
         self.last_cycle = Some(now);
-        dt
+        (passed.clamp(0.5 * period, self.params.max_catch_up.max(period)), passed)
+    }
+
+    /// A cycle `passed` s after the last, past late_restart, while q* moved: it no longer
+    /// continues what the arm does.
+    fn note_late(&mut self, now: f64, passed: f64) {
+        // At rest q* is where the servo holds anyway (an idle node cycles slowly on purpose).
+        let moving = self.dq_prev.iter().any(|v| *v != 0.0);
+        if self.continuity != Continuity::Following || !moving {
+            return;
+        }
+        self.continuity = Continuity::Late;
+        if self.bad_input.ready(now) {
+            let (late, limit) = (passed * 1e3, self.params.late_restart);
+            log::warn!(
+                "a cycle {late:.1} ms after the last (late_restart {limit} s): restarting where the arm comes to rest"
+            );
+        }
+    }
+
+    /// Every joint slower than REST_SPEED_SHARE of its speed limit: q* can restart there at
+    /// rest.
+    fn arm_at_rest(&self) -> bool {
+        self.qd_meas.iter().zip(&self.model.joints).all(|(v, j)| v.abs() <= REST_SPEED_SHARE * j.max_velocity)
     }
 
     /// Without measurements the arm's state is unknown: q* is held.
     fn hold_without_measurements(&mut self) {
         let state_timeout = self.params.state_timeout;
         self.status.report(StatusCode::StaleInput, || format!("no joint_states for {state_timeout} s: holding"));
-        if !self.was_stale {
+        if self.continuity != Continuity::Unmeasured {
             log::warn!("joint_states stale for {state_timeout} s: holding the joint reference");
-            self.was_stale = true;
+            self.continuity = Continuity::Unmeasured;
         }
     }
 
-    /// After stale measurements, or with the arm farther from q* than max_tracking_error, q*
-    /// restarts from the measured state (moved into the limits) with the motion forgotten.
+    /// After stale measurements or a late cycle, or with the arm farther from q* than
+    /// max_tracking_error, q* restarts from the measured state (moved into the limits) with the
+    /// motion forgotten.
     fn restart_if_off(&mut self, now: f64, q: &mut [f64]) -> bool {
         let max_tracking = self.params.max_tracking_error;
         let tracking = max_abs_difference(q, &self.q_meas);
-        let off = self.was_stale || tracking > max_tracking;
+        let off = self.continuity != Continuity::Following || tracking > max_tracking;
         if !off {
             return false;
         }
-        if self.was_stale {
+        if self.continuity == Continuity::Unmeasured {
             log::info!("joint_states back: restarting from the measured state {:?}", self.q_meas);
+        } else if self.continuity == Continuity::Late {
+            log::info!("the arm at rest: restarting from the measured state {:?}", self.q_meas);
         } else {
             self.status.report(StatusCode::Fault, || {
                 format!("tracking error {tracking:.3} over max_tracking_error {max_tracking}: restarted from the measured state")
@@ -525,7 +604,7 @@ impl KinematicController {
         clamp_into_limits(&self.model, q, &self.q_meas);
         self.resolver.reset_motion();
         self.q_error.fill(0.0);
-        self.was_stale = false;
+        self.continuity = Continuity::Following;
         self.anchor = None;
         true
     }

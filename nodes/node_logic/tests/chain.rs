@@ -229,3 +229,28 @@ fn the_computed_acceleration_against_the_difference_of_dq_on_a_fast_line() {
         assert!((c_lag / d_lag - 1.0).abs() < 0.03, "{duration} s: behind q* x{}", c_lag / d_lag);
     }
 }
+
+#[test]
+fn a_controller_paused_past_the_servos_timeout_restarts_where_the_arm_rests_on_its_line() {
+    // Past the servo's command_timeout (50 ms) the servo has braked along the path. The
+    // controller (late_restart 50 ms) sends nothing until the arm is at rest, restarts q* there
+    // and the pose error brings the tip on along the line. Measured over 10 phases: 55, 60 and
+    // 90 ms 0.337–0.342 mm, 150 ms 0.847 mm. Before, q* resumed where it had got to and the servo
+    // pursued it in joint space: 1.37, 2.14, 9.35 and 32.5 mm. Bounds about three times those
+    // measured.
+    for (cycles, bound) in [(55, 1.0e-3), (60, 1.0e-3), (90, 1.0e-3), (150, 2.5e-3)] {
+        let (mut best, mut worst) = (f64::INFINITY, 0.0f64);
+        for first in (100..500).step_by(40) {
+            let (off, run) = line_with_controller_pauses(cycles, first);
+            assert_eq!(run.end, GoalState::Reached, "{cycles} ms pauses from cycle {first}: {}", run.reason);
+            (best, worst) = (best.min(off), worst.max(off));
+        }
+        println!("{cycles} ms pauses: the tip within {:.3}–{:.3} mm of the line", best * 1e3, worst * 1e3);
+        assert!(
+            worst < bound,
+            "{cycles} ms pauses: the tip {:.3} mm off its line (bound {} mm)",
+            worst * 1e3,
+            bound * 1e3
+        );
+    }
+}

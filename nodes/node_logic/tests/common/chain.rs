@@ -86,6 +86,7 @@ pub fn controller_params() -> ControllerParams {
         status_rate_hz: 10.0,
         idle_command_rate_hz: 100.0,
         max_catch_up: 0.025,
+        late_restart: 0.05,
         velocity_feedback_gain: 0.0,
         acceleration: Default::default(),
     }
