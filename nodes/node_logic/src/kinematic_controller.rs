@@ -181,9 +181,9 @@ pub struct KinematicController {
     dq_prev: Vec<f64>,
     ddq: Vec<f64>,
     q_meas: Vec<f64>,
-    /// The measured joint velocity: the difference of the last two joint_states taken, when
-    /// they came within max_catch_up of each other (else ∞: unknown). After a pause the first
-    /// sample taken can be one from before it, and over the pause it did not move.
+    /// The measured joint velocity: the difference of the last two joint_states taken (∞:
+    /// unknown). Unknown again on a late cycle: the first sample taken after a pause can be one
+    /// from before it, which over the pause did not move.
     qd_meas: Vec<f64>,
     /// q* − q when the latest joint_states came, q* taken at the start of that cycle.
     q_error: Vec<f64>,
@@ -322,10 +322,11 @@ impl KinematicController {
         }
     }
 
-    /// qd_meas from this joint state and the last, when they came within max_catch_up.
+    /// qd_meas from this joint state and the last (a driver's joint_states may come at tens of
+    /// Hz: any spacing counts).
     fn measure_velocity(&mut self, now: f64, q: &[f64]) {
         match self.last_state.map(|t| now - t) {
-            Some(dt) if dt > 0.0 && dt <= self.params.max_catch_up && q.len() == self.q_meas.len() => {
+            Some(dt) if dt > 0.0 && q.len() == self.q_meas.len() => {
                 self.qd_meas.iter_mut().zip(q.iter().zip(&self.q_meas)).for_each(|(v, (a, b))| *v = (a - b) / dt)
             }
             _ => self.qd_meas.fill(f64::INFINITY),
@@ -555,6 +556,7 @@ impl KinematicController {
             return;
         }
         self.continuity = Continuity::Late;
+        self.qd_meas.fill(f64::INFINITY);
         if self.bad_input.ready(now) {
             let (late, limit) = (passed * 1e3, self.params.late_restart);
             log::warn!(

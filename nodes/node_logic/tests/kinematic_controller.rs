@@ -653,35 +653,54 @@ fn a_velocity_interface_gets_the_measured_position_fed_back_while_moving_and_not
     assert_eq!(at_rest, Some(vec![0.0; 3]), "at rest a velocity interface must be told to stand still");
 }
 
-#[test]
-fn after_a_cycle_later_than_late_restart_q_star_waits_for_the_arm_at_rest_and_restarts_there() {
-    // The process paused 60 ms (late_restart 50 ms) while a joint stream moved joint 1 at
-    // 1 rad/s: the servo brakes on its own (10 rad/s² here). The first sample after the pause is
-    // the one from before it: unchanged over the pause, it must not count as rest.
-    let (model, mut c) = controller();
+/// The first command after a late cycle: the measured speed then, q*, q̇*, the measured
+/// position then.
+type FirstCommand = (f64, Vec<f64>, Vec<f64>, [f64; 3]);
+
+/// After a 60 ms pause (late_restart 50 ms) of a joint stream moving joint 1 at 1 rad/s, the
+/// servo brakes it at 10 rad/s²; joint_states every `every` cycles. The first command after the
+/// pause, and q* before the pause.
+fn first_command_after_a_late_cycle(every: usize) -> (Option<FirstCommand>, [f64; 3]) {
+    let (_, mut c) = controller();
     let mut t = 0.0;
     let mut qr = Q0;
     joint_stream(&mut c, &mut t, &mut qr, 100);
+    // The first sample after the pause is the one from before it: unchanged over the pause, it
+    // must not count as rest.
     t += 0.06;
     assert!(!c.step(t, state(&qr)).unwrap().command, "a command on the first cycle after the pause");
-    let rest = 0.01 * model.joints[0].max_velocity;
     let mut q = qr;
-    let mut first = None;
-    for k in 1..=150 {
+    for k in 1..=300 {
         t += DT;
         let v = (1.0 - 10.0 * k as f64 * DT).max(0.0);
         q[0] += v * DT;
-        let out = c.step(t, state(&q)).unwrap();
-        if out.command && first.is_none() {
-            first = Some((v, out.position.to_vec(), out.velocity.to_vec(), q));
+        let input = if k % every == 0 { state(&q) } else { ControllerInput::default() };
+        let out = c.step(t, input).unwrap();
+        if out.command {
+            return (Some((v, out.position.to_vec(), out.velocity.to_vec(), q)), qr);
         }
     }
-    let (v, position, velocity, measured) = first.expect("no command once the arm was at rest");
-    println!("first command after the pause at a measured {v:.4} rad/s");
-    assert!(v <= rest, "commanded while the arm still moved at {v} rad/s (rest below {rest})");
-    assert!(v > rest - 0.011, "commands resumed only at {v} rad/s, cycles after the arm was at rest");
-    assert!(velocity.iter().all(|x| *x == 0.0), "q̇* {velocity:?} at the restart");
-    // From where the arm came to rest (it braked 0.05 rad past the pause's q*), not from q*.
-    assert!(max_abs_difference(&position, &measured) < 1e-12, "q* {position:?}, measured {measured:?}");
-    assert!(position[0] > qr[0] + 0.04, "{position:?}");
+    (None, qr)
+}
+
+#[test]
+fn after_a_cycle_later_than_late_restart_q_star_waits_for_the_arm_at_rest_and_restarts_there() {
+    let (model, _) = controller();
+    let rest = 0.01 * model.joints[0].max_velocity;
+    // joint_states every cycle, and at 25 Hz as some drivers publish them.
+    for every in [1, 40] {
+        let (first, qr) = first_command_after_a_late_cycle(every);
+        let (v, position, velocity, measured) = first.expect("no command once the arm was at rest");
+        println!("joint_states every {every} ms: first command after the pause at a measured {v:.4} rad/s");
+        assert!(v <= rest, "commanded while the arm still moved at {v} rad/s (rest below {rest})");
+        if every == 1 {
+            assert!(v > rest - 0.011, "commands resumed only at {v} rad/s, cycles after the arm was at rest");
+        }
+        assert!(velocity.iter().all(|x| *x == 0.0), "q̇* {velocity:?} at the restart");
+        // From where the arm came to rest (it braked 0.05 rad past the pause's q*), not from q*;
+        // the sample then can be up to `every` cycles old, taken with the arm at rest.
+        let tolerance = if every == 1 { 1e-12 } else { 0.5 * rest * every as f64 * DT };
+        assert!(max_abs_difference(&position, &measured) <= tolerance, "q* {position:?}, measured {measured:?}");
+        assert!(position[0] > qr[0] + 0.04, "{position:?}");
+    }
 }
