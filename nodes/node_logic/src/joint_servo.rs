@@ -119,30 +119,53 @@ pub struct ServoOutput<'a> {
     pub diverged: bool,
 }
 
-/// Where the servo is in its hold / brake / resume cycle: its one state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// A point of a joint trajectory: positions, velocities, accelerations.
+pub type JointPoint = [Vec<f64>; 3];
+
+/// Where the servo is in its hold / brake / resume cycle: its one state, with the data that
+/// belongs to it.
+#[derive(Debug, Clone, PartialEq)]
 pub enum ServoMode {
     /// Following commands; between two, the second-order hold, past `hold_periods` braking
     /// along the path until the next one or the timeout.
     Tracking,
-    /// Pursuing a command's trajectory (the target, moved on every cycle) after a hold, braking,
+    /// Pursuing the command's trajectory `target` (moved on every cycle) after a hold, braking,
     /// a gap of more than `hold_periods` or a jump, until the reference is on it.
-    Rejoining,
+    Rejoining { target: JointPoint },
     /// Commands went stale (`command_timeout`): decelerating to rest along the path.
     Braking,
-    /// At rest at the held reference, waiting for a command within `resume_tolerance`;
-    /// `stale`: since a timeout (else since start-up or a contact back-off).
-    Holding { stale: bool },
+    /// At rest at the held reference, waiting for a command within `resume_tolerance`.
+    Holding(HoldCause),
     /// Moving toward a far command along the straight line in joint space at `resume_speed`,
     /// until it is one step away.
     Approaching,
 }
 
+/// Why the servo holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HoldCause {
+    /// Since start-up, or since an approach stopped (its command left the joint limits).
+    Waiting,
+    /// Since a timeout: no command for `command_timeout`.
+    Stale,
+    /// Backed off from a contact force past `max_contact_force`, whose unit direction (base
+    /// frame) this is: a command that presses further along it is refused.
+    BackedOff { direction: [f64; 3] },
+}
+
 impl ServoMode {
     /// The reference rests on a held position (or is on its way back to rest or to a command
     /// from one): a command is measured against it before it is taken.
-    fn held(self) -> bool {
-        matches!(self, ServoMode::Holding { .. } | ServoMode::Approaching | ServoMode::Braking)
+    fn held(&self) -> bool {
+        matches!(self, ServoMode::Holding(_) | ServoMode::Approaching | ServoMode::Braking)
+    }
+
+    /// The contact direction while backed off.
+    fn backed_off(&self) -> Option<[f64; 3]> {
+        match self {
+            ServoMode::Holding(HoldCause::BackedOff { direction }) => Some(*direction),
+            _ => None,
+        }
     }
 }
 
@@ -154,9 +177,12 @@ pub struct JointServo {
     qd_ref: Vec<f64>,
     qdd_ref: Vec<f64>,
     mode: ServoMode,
-    /// While rejoining: the command (q, q̇, q̈) moved on with time, which the reference pursues
-    /// within the speed limit and stop_deceleration (preallocated, kept in every mode).
-    target: [Vec<f64>; 3],
+    /// Periods since the last command was taken, in every mode (the second-order hold, then
+    /// braking, count from the command, also across a rejoin).
+    since_command: usize,
+    /// Where a command's trajectory is computed before it is taken or rejoined; it becomes the
+    /// rejoin target and returns here after (preallocated: the cycle never allocates).
+    work: JointPoint,
     last_cmd: Option<f64>,
     /// When the last command was taken, kept through a timeout (for `longest_command_gap`).
     last_taken: Option<f64>,
@@ -169,8 +195,6 @@ pub struct JointServo {
     saturation_log: LogThrottle,
     /// Longest interval between two commands taken (s), for the node's closing log line.
     pub longest_command_gap: f64,
-    /// Cycles since the last command was taken (second-order hold, then braking).
-    since_command: usize,
     /// Node time up to which a simulated plant has been advanced.
     plant_time: Option<f64>,
     /// Periods run beyond one per call (catching up late cycles), and time not caught up (s).
@@ -181,9 +205,6 @@ pub struct JointServo {
     kin: KinematicsData,
     /// The last reference at which the contact force was below half of max_contact_force.
     safe_ref: Vec<f64>,
-    /// After a back-off: the force's direction (base frame), until a command that does not
-    /// press further along it is taken.
-    backed_off: Option<[f64; 3]>,
     /// This period's sensor reading in the tool frame, less the tare.
     sensed: Option<Wrench>,
     /// The tare's running sum and count, and the tare once taken.
@@ -226,8 +247,9 @@ impl JointServo {
             q_ref: q0.to_vec(),
             qd_ref: vec![0.0; n],
             qdd_ref: vec![0.0; n],
-            mode: ServoMode::Holding { stale: false },
-            target: [q0.to_vec(), vec![0.0; n], vec![0.0; n]],
+            mode: ServoMode::Holding(HoldCause::Waiting),
+            since_command: 0,
+            work: [q0.to_vec(), vec![0.0; n], vec![0.0; n]],
             last_cmd: None,
             last_taken: None,
             bad_input: LogThrottle::new(1.0),
@@ -236,22 +258,20 @@ impl JointServo {
             saturated_cycles: 0,
             saturation_log: LogThrottle::new(5.0),
             longest_command_gap: 0.0,
-            since_command: 0,
             plant_time: None,
             caught_up_periods: 0,
             dropped_time: 0.0,
             external: (Wrench::zeros(), f64::NEG_INFINITY),
             kin: KinematicsData::new(model),
             safe_ref: q0.to_vec(),
-            backed_off: None,
             sensed: None,
             tare_sum: (Wrench::zeros(), 0),
             tare: Wrench::zeros(),
         })
     }
 
-    pub fn mode(&self) -> ServoMode {
-        self.mode
+    pub fn mode(&self) -> &ServoMode {
+        &self.mode
     }
 
     /// The reference the plant is given this cycle (q*, q̇*, q̈*).
@@ -341,15 +361,15 @@ impl JointServo {
         } else {
             self.since_command += 1;
             match self.mode {
-                ServoMode::Rejoining => self.move_target_on(dt_cycle),
+                ServoMode::Rejoining { .. } => self.move_target_on(dt_cycle),
                 ServoMode::Tracking => self.hold_between_commands(dt_cycle),
                 _ => {}
             }
         }
-        if self.mode == ServoMode::Rejoining {
+        if matches!(self.mode, ServoMode::Rejoining { .. }) {
             self.rejoin(dt_cycle);
         } else if self.mode == ServoMode::Braking && !self.brake(dt_cycle) {
-            self.mode = ServoMode::Holding { stale: true };
+            self.set_mode(ServoMode::Holding(HoldCause::Stale));
         }
         self.plant.set_reference(&self.q_ref, &self.qd_ref, &self.qdd_ref);
         let push = if now < self.external.1 { self.external.0 } else { Wrench::zeros() };
@@ -369,8 +389,16 @@ impl JointServo {
         diverged
     }
 
+    /// The one place the mode changes: a rejoin target that is left returns to `work`.
+    fn set_mode(&mut self, mode: ServoMode) {
+        if let ServoMode::Rejoining { target } = std::mem::replace(&mut self.mode, mode) {
+            self.work = target;
+        }
+    }
+
     /// Braking → the commands stopped for `command_timeout`: brake to rest, then hold (logged
-    /// once: the transition happens once per timeout, as it forgets the last command).
+    /// once: the transition happens once per timeout, as it forgets the last command). A hold
+    /// after a back-off stays one: its reference is at rest, and the contact is still there.
     fn time_out(&mut self) {
         let p = &self.params;
         log::warn!(
@@ -378,7 +406,9 @@ impl JointServo {
             p.command_timeout,
             p.stop_deceleration
         );
-        self.mode = ServoMode::Braking;
+        if self.mode.backed_off().is_none() {
+            self.set_mode(ServoMode::Braking);
+        }
         self.last_cmd = None;
     }
 
@@ -386,16 +416,17 @@ impl JointServo {
     fn report_mode(&mut self) {
         let (timeout, decel) = (self.params.command_timeout, self.params.stop_deceleration);
         match self.mode {
-            ServoMode::Holding { stale: true } => {
+            ServoMode::Holding(HoldCause::Stale) => {
                 self.status.report(StatusCode::StaleInput, || format!("no joint_command for {timeout} s: holding"))
             }
-            ServoMode::Holding { stale: false } | ServoMode::Approaching => {
+            ServoMode::Holding(HoldCause::Waiting) | ServoMode::Approaching => {
                 self.status.report(StatusCode::StaleInput, || "waiting for joint_command: holding".into())
             }
             ServoMode::Braking => self
                 .status
                 .report(StatusCode::StaleInput, || format!("no joint_command for {timeout} s: braking at {decel}")),
-            ServoMode::Tracking | ServoMode::Rejoining => {}
+            // A back-off's fault is reported by guard_contact.
+            ServoMode::Holding(HoldCause::BackedOff { .. }) | ServoMode::Tracking | ServoMode::Rejoining { .. } => {}
         }
     }
 
@@ -424,7 +455,7 @@ impl JointServo {
 
     /// A period without a command while rejoining: the target goes on along its q̇ and q̈.
     fn move_target_on(&mut self, dt: f64) {
-        let [q, v, a] = &mut self.target;
+        let ServoMode::Rejoining { target: [q, v, a] } = &mut self.mode else { return };
         for (j, jm) in self.model.joints.iter().enumerate() {
             (q[j], v[j]) = second_order(q[j], v[j], a[j], dt, jm.lower, jm.upper);
         }
@@ -443,7 +474,7 @@ impl JointServo {
     /// 45 mm after a 40 ms stall.) Taking a moving command at once after a stall was a step in
     /// q̇*, which the drive's PD overshot past the joint's limit (1.19 of it after 100 ms).
     fn rejoin(&mut self, dt: f64) {
-        let [q, v, acc] = &self.target;
+        let ServoMode::Rejoining { target: [q, v, acc] } = &self.mode else { return };
         let joints = &self.model.joints;
         let a_max = |j: usize| self.params.stop_deceleration + acc[j].abs();
         // The target is where the command is at this cycle, the reference where it was one
@@ -496,11 +527,10 @@ impl JointServo {
             joined &= (q[j] - self.q_ref[j]).abs() <= dv * dt && (v[j] - new).abs() <= dv;
         }
         if joined {
-            let [q, v, a] = &self.target;
             self.q_ref.copy_from_slice(q);
             self.qd_ref.copy_from_slice(v);
-            self.qdd_ref.copy_from_slice(a);
-            self.mode = ServoMode::Tracking;
+            self.qdd_ref.copy_from_slice(acc);
+            self.set_mode(ServoMode::Tracking);
         }
     }
 
@@ -557,19 +587,20 @@ impl JointServo {
         // The norm is the same in either frame: the base frame is needed only for the direction
         // remembered at a back-off.
         let f = (wt[0] * wt[0] + wt[1] * wt[1] + wt[2] * wt[2]).sqrt();
-        if f <= 0.5 * max && self.backed_off.is_none() {
+        let backed_off = self.mode.backed_off().is_some();
+        if f <= 0.5 * max && !backed_off {
             self.safe_ref.copy_from_slice(&self.q_ref);
         }
-        if f > max && self.backed_off.is_none() {
+        if f > max && !backed_off {
             log::error!("contact force {f:.1} N over max_contact_force {max} N: backing off to where it was below {:.1} N and holding", 0.5 * max);
             self.q_ref.copy_from_slice(&self.safe_ref);
             self.qd_ref.fill(0.0);
             self.qdd_ref.fill(0.0);
-            self.mode = ServoMode::Holding { stale: false };
             let w = rotate(&self.model, &mut self.kin, self.plant.positions(), &wt, false);
-            self.backed_off = Some([w[0] / f, w[1] / f, w[2] / f]);
+            let direction = [w[0] / f, w[1] / f, w[2] / f];
+            self.set_mode(ServoMode::Holding(HoldCause::BackedOff { direction }));
         }
-        if self.backed_off.is_some() {
+        if self.mode.backed_off().is_some() {
             self.status.report(StatusCode::Fault, || {
                 format!("contact force passed max_contact_force {max} N: backed off, holding ({f:.1} N now)")
             });
@@ -579,7 +610,7 @@ impl JointServo {
     /// After a back-off, whether `q` would press the tool further into the contact (by more
     /// than 0.1 mm along the force it backed off from) than the held reference does.
     fn presses_further(&mut self, q: &[f64]) -> bool {
-        let Some(dir) = self.backed_off else { return false };
+        let Some(dir) = self.mode.backed_off() else { return false };
         forward_kinematics(&self.model, &mut self.kin, &self.q_ref);
         let held = self.kin.tip.pos;
         forward_kinematics(&self.model, &mut self.kin, q);
@@ -607,7 +638,6 @@ impl JointServo {
             self.heard(now);
             return false;
         }
-        self.backed_off = None;
         // How far a command starts from the held position (checked only from a hold).
         let jump = if self.mode.held() { max_abs_difference(&cmd.position, &self.q_ref) } else { 0.0 };
         let within = self.model.within_limits(&cmd.position, 1e-9);
@@ -637,7 +667,7 @@ impl JointServo {
         let (tol, speed) = (self.params.resume_tolerance, self.params.resume_speed);
         let approach = self.mode != ServoMode::Braking && within;
         if approach {
-            self.mode = ServoMode::Approaching;
+            self.set_mode(ServoMode::Approaching);
             let s = (speed * dt_cycle / jump).min(1.0);
             for j in 0..self.q_ref.len() {
                 let step = s * (target[j] - self.q_ref[j]);
@@ -647,7 +677,7 @@ impl JointServo {
             }
             self.heard(now);
         } else if self.mode == ServoMode::Approaching {
-            self.mode = ServoMode::Holding { stale: false };
+            self.set_mode(ServoMode::Holding(HoldCause::Waiting));
         }
         self.status.report(StatusCode::Fault, || {
             format!("joint_command {jump:.3} from the held position (resume_tolerance {tol}): approaching at {speed}")
@@ -663,7 +693,11 @@ impl JointServo {
     /// jump (Rejoining).
     fn follow(&mut self, now: f64, cmd: &JointCommand) {
         let age = crate::plausible_age(cmd.age, self.params.command_timeout);
-        let [q, v, a] = &mut self.target;
+        // While rejoining, the target itself moves to the new command.
+        let [q, v, a] = match &mut self.mode {
+            ServoMode::Rejoining { target } => target,
+            _ => &mut self.work,
+        };
         // Where the command's trajectory is at this cycle, never past a position limit.
         for (j, jm) in self.model.joints.iter().enumerate() {
             let aj =
@@ -679,16 +713,18 @@ impl JointServo {
         let jumped = max_abs_difference(q, &self.q_ref) > self.params.resume_tolerance;
         let rejoin = match self.mode {
             ServoMode::Approaching => false,
-            ServoMode::Rejoining | ServoMode::Braking | ServoMode::Holding { .. } => true,
+            ServoMode::Rejoining { .. } | ServoMode::Braking | ServoMode::Holding(_) => true,
             ServoMode::Tracking => self.since_command > self.params.hold_periods || jumped,
         };
-        if rejoin {
-            self.mode = ServoMode::Rejoining;
-        } else {
+        if !rejoin {
+            let [q, v, a] = &self.work;
             self.q_ref.copy_from_slice(q);
             self.qd_ref.copy_from_slice(v);
             self.qdd_ref.copy_from_slice(a);
-            self.mode = ServoMode::Tracking;
+            self.set_mode(ServoMode::Tracking);
+        } else if !matches!(self.mode, ServoMode::Rejoining { .. }) {
+            let target = std::mem::take(&mut self.work);
+            self.set_mode(ServoMode::Rejoining { target });
         }
         self.heard(now);
     }

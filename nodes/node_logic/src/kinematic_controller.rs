@@ -333,22 +333,26 @@ impl KinematicController {
         }
     }
 
+    /// A measured joint state: q̇ from the last one, the tracking error, and the first one
+    /// starts q* (clamped into the limits).
+    fn take_joint_state(&mut self, now: f64, q: Vec<f64>) {
+        self.measure_velocity(now, &q);
+        self.last_state = Some(now);
+        if self.q_star.is_none() {
+            log::info!("first joint_states: starting from {q:?}");
+            let mut start = q.clone();
+            clamp_into_limits(&self.model, &mut start, &q);
+            self.q_star = Some(start);
+        }
+        if let Some(qs) = &self.q_star {
+            self.q_error.iter_mut().zip(qs.iter().zip(&q)).for_each(|(e, (s, m))| *e = s - m);
+        }
+        self.q_meas = q;
+    }
+
     fn take_inputs(&mut self, now: f64, input: ControllerInput) {
         match input.joint_state {
-            Some(Ok(q)) => {
-                self.measure_velocity(now, &q);
-                self.last_state = Some(now);
-                if self.q_star.is_none() {
-                    log::info!("first joint_states: starting from {q:?}");
-                    let mut start = q.clone();
-                    clamp_into_limits(&self.model, &mut start, &q);
-                    self.q_star = Some(start);
-                }
-                if let Some(qs) = &self.q_star {
-                    self.q_error.iter_mut().zip(qs.iter().zip(&q)).for_each(|(e, (s, m))| *e = s - m);
-                }
-                self.q_meas = q;
-            }
+            Some(Ok(q)) => self.take_joint_state(now, q),
             Some(Err(e)) => self.log_error(now, &e),
             None => {}
         }

@@ -260,6 +260,7 @@ fn the_ideal_plant_feels_a_wall_as_an_arm_under_computed_torque_would() {
 
 #[test]
 fn past_max_contact_force_the_servo_backs_off_holds_and_takes_only_commands_away_from_the_contact() {
+    use node_logic::joint_servo::{HoldCause, ServoMode};
     use node_logic::StatusCode;
     let model = embedded("planar3r").unwrap();
     let (p0, _, kin0) = tip(&model, &Q0);
@@ -307,19 +308,29 @@ fn past_max_contact_force_the_servo_backs_off_holds_and_takes_only_commands_away
     assert!(peak < 20.1, "peak contact force {peak:.2} N (measured 20.01)");
     // Held where the force had been below half of it; commands still pressing in are ignored.
     assert!(f_end < 10.5, "still {f_end:.2} N after backing off (measured 10.05)");
+    assert!(matches!(s.mode(), ServoMode::Holding(HoldCause::BackedOff { .. })), "{:?}", s.mode());
+    // The commands stop past command_timeout: the hold stays a back-off, and a command that
+    // presses further in is still refused.
+    let held = s.reference().0.to_vec();
+    for n in 1..=100 {
+        s.step((k + n) as f64 * DT, None);
+    }
+    k += 100;
+    assert!(matches!(s.mode(), ServoMode::Holding(HoldCause::BackedOff { .. })), "after a timeout: {:?}", s.mode());
+    k += 1;
+    s.step(k as f64 * DT, command(at(1500)));
+    assert_eq!(s.reference().0, &held[..], "a command pressing in after the timeout was taken");
     // A command backing away from the wall is taken (pursued from the hold, within the speed
     // limit and stop_deceleration, then tracked: measured in 13 periods).
     let held = s.reference().0.to_vec();
     let away: Vec<f64> = (0..3).map(|i| held[i] - dir[i] * 0.001).collect();
     let on = (1..=50).find(|n| {
         s.step((k + n) as f64 * DT, command(away.clone()));
-        if *n < 15 {
-            println!("{n} {:?} {:?} {:?}", s.reference().0, s.reference().1, s.mode());
-        }
         s.reference().0 == &away[..]
     });
     println!("the command away from the contact taken after {on:?} periods");
     assert!(on.is_some(), "the command away from the contact was not taken: {:?}", s.reference().0);
+    assert!(matches!(s.mode(), ServoMode::Tracking), "{:?}", s.mode());
 }
 
 #[test]

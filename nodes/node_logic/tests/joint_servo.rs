@@ -5,7 +5,7 @@ use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::plant::{JointPlant, PlantConfig, SecondOrderServo};
 use manipulator_core::robots::embedded;
 use manipulator_core::RobotModel;
-use node_logic::joint_servo::{JointCommand, JointServo, ServoMode, ServoParams};
+use node_logic::joint_servo::{HoldCause, JointCommand, JointServo, ServoMode, ServoParams};
 
 /// The servo's hold of these tests (cycles), as config/planar3r.yaml's default hold_time.
 const HOLD_PERIODS: usize = 25;
@@ -61,13 +61,13 @@ fn holds_at_start_until_a_command_near_the_held_position() {
     let out = s.step(0.0, None);
     let st = out.status.expect("the first status is due at once");
     assert_eq!((st.code, st.message.as_str()), (StatusCode::StaleInput, "waiting for joint_command: holding"));
-    assert_eq!(s.mode(), ServoMode::Holding { stale: false });
+    assert!(matches!(s.mode(), ServoMode::Holding(HoldCause::Waiting)));
     // Within resume_tolerance (0.1): taken at once, and joined without a step in q̇* (within
     // stop_deceleration, 10 rad/s²: 0.05 rad in about 2·√(0.05/10) = 141 ms).
     let target = [0.35, 0.5, 0.3];
     let mut k = 1;
     s.step(DT, cmd(&target, &[0.0; 3]));
-    assert_eq!(s.mode(), ServoMode::Rejoining);
+    assert!(matches!(s.mode(), ServoMode::Rejoining { .. }));
     let mut prev = s.reference().1[0];
     while s.reference().0 != target {
         k += 1;
@@ -82,7 +82,7 @@ fn holds_at_start_until_a_command_near_the_held_position() {
     }
     println!("joined after {k} periods");
     assert!((100..200).contains(&k), "joined after {k} periods");
-    assert_eq!(s.mode(), ServoMode::Tracking);
+    assert!(matches!(s.mode(), ServoMode::Tracking));
 }
 
 #[test]
@@ -128,7 +128,7 @@ fn stale_commands_brake_within_the_deceleration_bound_then_hold() {
     for (i, d) in held_travel.iter().enumerate() {
         assert!((d - v * DT * (i + 1) as f64).abs() < 1e-12, "held cycle {i}: {d} past the last command");
     }
-    assert_eq!(s.mode(), ServoMode::Holding { stale: true });
+    assert!(matches!(s.mode(), ServoMode::Holding(HoldCause::Stale)));
     assert_eq!(s.reference().1, &[0.0; 3], "at rest");
     assert_eq!(s.reference().2, &[0.0; 3], "no feedforward while holding");
     // 10 held cycles (0.005 rad) and v²/(2a) = 0.0125 rad of braking past the last commanded
@@ -246,7 +246,7 @@ fn braking_stops_at_a_position_limit() {
     idle(&mut s, &mut k, 500);
     assert_eq!(s.reference().0[0], upper, "clamped at the limit");
     assert_eq!(s.reference().1[0], 0.0);
-    assert_eq!(s.mode(), ServoMode::Holding { stale: true });
+    assert!(matches!(s.mode(), ServoMode::Holding(HoldCause::Stale)));
 }
 
 #[test]
@@ -258,14 +258,14 @@ fn a_far_command_after_a_hold_is_approached_at_resume_speed_without_a_jump() {
     let mut prev = s.reference().0.to_vec();
     let mut steps = 0;
     let mut fault_seen = false;
-    while s.mode() != ServoMode::Tracking {
+    while !matches!(s.mode(), ServoMode::Tracking) {
         k += 1;
         assert!(k < 2000, "never resumed");
         let out = s.step(k as f64 * DT, cmd(&far, &[0.0; 3]));
         fault_seen |= out.status.is_some_and(|st| st.code == StatusCode::Fault && st.message.contains("approaching"));
         let r = s.reference().0;
         let jump = r.iter().zip(&prev).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        if s.mode() != ServoMode::Tracking {
+        if !matches!(s.mode(), ServoMode::Tracking) {
             // One factor for all joints: the largest step is resume_speed·dt exactly.
             assert!((jump - 1.0 * DT).abs() < 1e-12, "step {jump} at cycle {k}");
             steps += 1;
@@ -317,11 +317,11 @@ fn a_far_command_while_braking_is_not_approached() {
     s.step(0.0, cmd(&q0, &[1.0, 0.0, 0.0]));
     let mut k = 0;
     idle(&mut s, &mut k, 51);
-    assert_eq!(s.mode(), ServoMode::Braking);
+    assert!(matches!(s.mode(), ServoMode::Braking));
     let v0 = s.reference().1[0];
     k += 1;
     s.step(k as f64 * DT, cmd(&[1.0, 0.5, 0.3], &[0.0; 3]));
-    assert_eq!(s.mode(), ServoMode::Braking);
+    assert!(matches!(s.mode(), ServoMode::Braking));
     assert!((v0 - s.reference().1[0] - 10.0 * DT).abs() < 1e-12, "still braking at the bound");
 }
 
@@ -632,7 +632,7 @@ fn a_stall_near_the_speed_limit_is_rejoined_without_passing_it() {
         );
         assert!(fastest <= 1.0, "stall of {gap} ms: a joint at {fastest:.3} of its speed limit");
         assert!((q_end - q_cmd).abs() < 1e-3, "stall of {gap} ms: {} rad off the command at rest", q_end - q_cmd);
-        assert_eq!(s.mode(), ServoMode::Tracking);
+        assert!(matches!(s.mode(), ServoMode::Tracking));
     }
 }
 
@@ -645,7 +645,7 @@ fn a_rest_command_every_ten_periods_keeps_the_servo_tracking_without_motion() {
     let (_, mut s) = servo(&q0);
     let mut k = 0;
     s.step(0.0, cmd(&q0, &[0.0; 3]));
-    assert_eq!(s.mode(), ServoMode::Tracking);
+    assert!(matches!(s.mode(), ServoMode::Tracking));
     let mut seen = Vec::new();
     for _ in 0..3000 {
         k += 1;
@@ -654,7 +654,7 @@ fn a_rest_command_every_ten_periods_keeps_the_servo_tracking_without_motion() {
         if let Some(st) = out.status {
             seen.push((st.code, st.message));
         }
-        assert_eq!(s.mode(), ServoMode::Tracking, "period {k}");
+        assert!(matches!(s.mode(), ServoMode::Tracking), "period {k}");
         assert_eq!(s.reference().0, &q0, "period {k}");
         assert!(s.reference().1.iter().all(|v| *v == 0.0), "period {k}");
     }
@@ -762,13 +762,13 @@ fn every_transition_of_the_servo_state() {
         s.step(k as f64 * DT, c);
         k
     };
-    assert_eq!(s.mode(), ServoMode::Holding { stale: false });
+    assert!(matches!(s.mode(), ServoMode::Holding(HoldCause::Waiting)));
     let far = [0.8, 0.5, 0.3];
     at(&mut s, cmd(&far, &[0.0; 3]));
-    assert_eq!(s.mode(), ServoMode::Approaching);
+    assert!(matches!(s.mode(), ServoMode::Approaching));
     at(&mut s, cmd(&[100.0, 0.5, 0.3], &[0.0; 3]));
-    assert_eq!(s.mode(), ServoMode::Holding { stale: false }, "an approach to a command past the limits");
-    while s.mode() != ServoMode::Tracking {
+    assert!(matches!(s.mode(), ServoMode::Holding(HoldCause::Waiting)), "an approach to a command past the limits");
+    while !matches!(s.mode(), ServoMode::Tracking) {
         assert!(at(&mut s, cmd(&far, &[0.0; 3])) < 2000, "the approach never ended: {:?}", s.mode());
     }
     assert_eq!(s.reference().0, &far, "ended on its command");
@@ -778,21 +778,21 @@ fn every_transition_of_the_servo_state() {
         q[0] += 2.0 * DT + if i == 100 { 0.15 } else { 0.0 };
         at(&mut s, cmd(&q, &[2.0, 0.0, 0.0]));
         if i == 100 {
-            assert_eq!(s.mode(), ServoMode::Rejoining, "a jump in the stream");
+            assert!(matches!(s.mode(), ServoMode::Rejoining { .. }), "a jump in the stream");
         }
     }
-    assert_eq!(s.mode(), ServoMode::Tracking, "rejoined the stream");
+    assert!(matches!(s.mode(), ServoMode::Tracking), "rejoined the stream");
     for _ in 0..51 {
         at(&mut s, None);
     }
-    assert_eq!(s.mode(), ServoMode::Braking, "a timeout in motion");
+    assert!(matches!(s.mode(), ServoMode::Braking), "a timeout in motion");
     let near = s.reference().0.to_vec();
     at(&mut s, cmd(&near, &[0.0; 3]));
-    assert_eq!(s.mode(), ServoMode::Rejoining, "a command within tolerance while braking");
+    assert!(matches!(s.mode(), ServoMode::Rejoining { .. }), "a command within tolerance while braking");
     for _ in 0..500 {
         at(&mut s, None);
     }
-    assert_eq!(s.mode(), ServoMode::Holding { stale: true }, "the hold a timeout leaves");
+    assert!(matches!(s.mode(), ServoMode::Holding(HoldCause::Stale)), "the hold a timeout leaves");
 }
 
 #[test]
