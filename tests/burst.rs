@@ -45,7 +45,7 @@ fn longest_gap(stamps: &[f64], from: f64, to: f64) -> (f64, usize) {
 }
 
 fn main() {
-    let domain = 84;
+    let domain = domain::BURST_BENCH;
     println!("burst benchmark: the VP6242 suite, ROS_DOMAIN_ID {domain}");
     let mut suite = Suite::start("burst", "config/vp6242.yaml", domain, &[]);
     let ctx = Context::with_options(ContextOptions::new().domain_id(domain)).unwrap();

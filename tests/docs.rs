@@ -4,7 +4,7 @@
 //! `UPDATE_DOCS=1 cargo test --release --test docs` rewrites the block; without it a
 //! difference fails with the expected text. The tables cannot drift from the code unnoticed.
 
-use suite_tests::{bin, root};
+use suite_tests::{bin, domain, root};
 
 const NODES: [&str; 4] = ["joint_servo", "kinematic_controller", "trajectory_generator", "manipulability_monitor"];
 const BEGIN: &str = "<!-- parameters: generated from the nodes' declarations by tests/docs.rs -->";
@@ -147,7 +147,7 @@ fn the_send_goal_commands_of_the_docs_run_without_warnings() {
             .args(["--timeout", "0.5"])
             .args(&cmd[ros_args..])
             .current_dir(root())
-            .env("ROS_DOMAIN_ID", "141")
+            .env("ROS_DOMAIN_ID", domain::DOCS_PARAMETERS.to_string())
             .output()
             .unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
@@ -232,7 +232,11 @@ const QOS_END: &str = "<!-- /qos -->";
 /// its endpoints, prints them at the start of its loop and exits): (topic, type, write|read, QoS).
 fn endpoints(node: &str) -> Vec<[String; 4]> {
     // A domain no other test uses: the nodes exist for a moment and must meet nobody.
-    let out = std::process::Command::new(bin(node)).arg("--list-topics").env("ROS_DOMAIN_ID", "142").output().unwrap();
+    let out = std::process::Command::new(bin(node))
+        .arg("--list-topics")
+        .env("ROS_DOMAIN_ID", domain::DOCS_TOPICS.to_string())
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{node} --list-topics: {}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8(out.stdout).unwrap();
     let rows: Vec<[String; 4]> = text

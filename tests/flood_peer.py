@@ -234,7 +234,7 @@ def send_goal(env):
 
 def flood_only(pids):
     """FLOOD_PIDS=p1,p2,...: floods the ports of those processes (a suite another test started,
-    tests/security.rs for the secured one) and checks nothing itself."""
+    tests/e2e/security.rs for the secured one) and checks nothing itself."""
     ports = udp_ports(pids)
     captured = capture(ports, 4.0)
     check("traffic captured", len(captured) > 1000, f"{len(captured)} RTPS datagrams to {len(ports)} ports in 4 s")

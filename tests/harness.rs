@@ -13,6 +13,79 @@ use manipulator_core::seed_examples::{obstacle_geometry, PENETRATION_TOLERANCE};
 /// End-to-end tests share two cores: one suite at a time.
 pub static SERIAL: Mutex<()> = Mutex::new(());
 
+/// One table of the ROS_DOMAIN_IDs, each declared once with its name, and the list of all of
+/// them for the check that no two process tests share one.
+macro_rules! domains {
+    ($($name:ident = $id:literal,)*) => {
+        /// The ROS_DOMAIN_ID of each process test (its suite, judge, recorders and peers): a
+        /// test that left a process behind cannot reach the next test's nodes.
+        pub mod domain {
+            $(pub const $name: u16 = $id;)*
+            /// Every entry, name and id.
+            pub const ALL: &[(&str, u16)] = &[$((stringify!($name), $id),)*];
+        }
+    };
+}
+
+domains! {
+    OBSTACLE_NULLSPACE = 61,
+    OBSTACLE_MINNORM = 62,
+    SINGULARITY_MANIPULABILITY = 63,
+    SINGULARITY_MINNORM = 64,
+    VP6242_LINE = 65,
+    PANDA_LINE = 66,
+    BAD_GOALS = 67,
+    REPLAN = 68,
+    JOG = 69,
+    FORWARD_POSITION = 70,
+    LATENCY_BENCH = 71,
+    KILL_CONTROLLER = 72,
+    KILL_SERVO = 73,
+    NETCUT = 74,
+    SING_WRIST = 75,
+    SING_ELBOW = 76,
+    SING_STRETCH = 78,
+    MARKER = 79,
+    BAG = 80,
+    ONEWAY = 81,
+    BURST_BENCH = 84,
+    IMPEDANCE_PUSH = 89,
+    HYBRID_POLISH = 94,
+    STIFFNESS_WALL = 96,
+    PEG_IN_HOLE = 98,
+    SECURE_INTRUDER = 100,
+    SECURE_BROKEN_KEYSTORES = 101,
+    SECURE_OBSTACLE = 106,
+    SECURE_THREADS = 107,
+    RECORD_WITHOUT_STATES = 108,
+    STOP_CONTINUE = 109,
+    PAUSE_15_MS = 110,
+    PAUSE_40_MS = 111,
+    PAUSE_90_MS = 112,
+    SECURE_EARLY_GOAL = 117,
+    DOCS_PARAMETERS = 141,
+    DOCS_TOPICS = 142,
+    JOINT_LIMIT = 143,
+    JOG_LIMIT_PANDA = 144,
+    JOG_LIMIT_VP6242 = 145,
+    FORWARD_VELOCITY = 146,
+    JOINT_TRAJECTORY = 147,
+    CTRL_C = 148,
+    KILL_GENERATOR = 149,
+    AS_PRINTED_RADIANS = 150,
+    AS_PRINTED_DEGREES = 151,
+    AS_PRINTED_SINGULARITY = 152,
+    FORWARD_POSITION_POSITION = 153,
+    JOINT_SPACE = 154,
+    UNSECURED_INTRUDER = 157,
+    FORWARD_POSITION_TOOL_AXIS = 158,
+    FORWARD_VELOCITY_PAUSED = 159,
+    SECURE_FLOOD = 160,
+    START_UP_ERRORS = 161,
+    SECURE_DENIED = 162,
+    SECURE_ROGUE = 205,
+}
+
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
 }
@@ -54,7 +127,7 @@ pub struct Suite {
     extra: Vec<String>,
     /// Network namespace per node (started with `ip netns exec`); absent: the test's own.
     netns: Vec<(String, String)>,
-    /// Environment of the nodes and of send_goal (the SROS2 variables of tests/security.rs).
+    /// Environment of the nodes and of send_goal (the SROS2 variables of tests/e2e/security.rs).
     env: Vec<(String, String)>,
     /// The test-owned /clock the nodes and send_goal run on ([`Suite::start_lockstep`]).
     clock: Option<LockstepClock>,
@@ -593,8 +666,10 @@ impl StallProbe {
         let stop = std::sync::Arc::new(AtomicBool::new(false));
         let worst_us = std::sync::Arc::new(AtomicU64::new(0));
         let (s, w) = (stop.clone(), worst_us.clone());
+        // From the call, not from the thread's first run: a pause before the thread was first
+        // scheduled counts too (the self-test's pause came first once when tests ran beside it).
+        let mut last = Instant::now();
         let thread = std::thread::spawn(move || {
-            let mut last = Instant::now();
             while !s.load(Ordering::Relaxed) {
                 std::thread::sleep(Duration::from_millis(1));
                 let now = Instant::now();
@@ -740,6 +815,47 @@ pub fn secure_env(keystore: &Path, strategy: &str) -> Vec<(&'static str, String)
         ("ROS_SECURITY_STRATEGY", strategy.into()),
         ("ROS_SECURITY_KEYSTORE", keystore.display().to_string()),
     ]
+}
+
+#[cfg(test)]
+mod domain_tests {
+    use super::*;
+
+    #[test]
+    fn every_process_test_has_its_own_domain() {
+        let mut seen = std::collections::BTreeMap::new();
+        for &(name, id) in domain::ALL {
+            assert!(id <= 232, "{name}: ROS_DOMAIN_ID {id} is past 232");
+            if let Some(other) = seen.insert(id, name) {
+                panic!("{name} and {other} share ROS_DOMAIN_ID {id}");
+            }
+        }
+    }
+
+    /// The usual ways of writing a domain id by hand; each test takes its id from the table.
+    #[test]
+    fn no_test_writes_its_domain_by_hand() {
+        let literal = |line: &str| {
+            let digits_after = |key: &str| {
+                line.split(key)
+                    .skip(1)
+                    .any(|rest| rest.trim_start_matches(['"', ' ']).starts_with(|c: char| c.is_ascii_digit()))
+            };
+            digits_after("ROS_DOMAIN_ID\",") || digits_after("domain_id(") || digits_after("let domain =")
+        };
+        let mut files: Vec<PathBuf> =
+            std::fs::read_dir(root().join("tests")).unwrap().map(|e| e.unwrap().path()).collect();
+        files.extend(std::fs::read_dir(root().join("tests/e2e")).unwrap().map(|e| e.unwrap().path()));
+        let mut found = Vec::new();
+        for f in files.iter().filter(|f| f.extension().is_some_and(|e| e == "rs")) {
+            for (k, line) in std::fs::read_to_string(f).unwrap().lines().enumerate() {
+                if literal(line) && !line.contains("999") {
+                    found.push(format!("{}:{}: {}", f.display(), k + 1, line.trim()));
+                }
+            }
+        }
+        assert!(found.is_empty(), "domain ids written by hand:\n{}", found.join("\n"));
+    }
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 DDS Security, as anyone on the network could run it. For SECONDS it publishes, at 100 Hz, a
 well-formed goal on /goal_pose, a joint command far from the arm on /joint_command and a
 plausible /joint_states, and it listens on the suite's streams. It prints one line per topic it
-listened on, `heard TOPIC N` (N samples not its own), and what it sent; tests/security.rs judges the arm's motion from
+listened on, `heard TOPIC N` (N samples not its own), and what it sent; tests/e2e/security.rs judges the arm's motion from
 a secured reader of /joint_states.
   intruder_peer.py DOMAIN [SECONDS]"""
 import os, sys, time

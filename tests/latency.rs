@@ -101,7 +101,7 @@ fn main() {
         args.iter().position(|a| a == "--load").and_then(|i| args.get(i + 1)).and_then(|s| s.parse().ok()).unwrap_or(0);
     let realtime = args.iter().any(|a| a == "--realtime");
     let secure = args.iter().any(|a| a == "--secure");
-    let domain = 71;
+    let domain = domain::LATENCY_BENCH;
     println!(
         "latency benchmark: {seconds} s at 1 kHz on the planar 3R, ROS_DOMAIN_ID {domain}, {load} busy processes beside it, real-time settings {}, security {}",
         if realtime { "on" } else { "off" },

@@ -34,7 +34,7 @@ pkg-config --exists openssl || { echo "error: no OpenSSL development files (pkg-
 # DDS Security; g++ from build-essential if missing.
 { [ -f /usr/include/fastdds/dds/domain/DomainParticipant.hpp ] && command -v g++ >/dev/null; } || { apt-get install -y -qq libfastrtps-dev g++ >/dev/null 2>&1 || { apt-get update -qq && apt-get install -y -qq libfastrtps-dev g++ >/dev/null; }; }
 [ -f /usr/include/fastdds/dds/domain/DomainParticipant.hpp ] || { echo "error: no Fast DDS headers after installing libfastrtps-dev" >&2; exit 2; }
-command -v openssl >/dev/null || { echo "error: the openssl command (tests/security.rs makes its keystores with launch_scripts/keystore.sh) is missing" >&2; exit 2; }
+command -v openssl >/dev/null || { echo "error: the openssl command (tests/e2e/security.rs makes its keystores with launch_scripts/keystore.sh) is missing" >&2; exit 2; }
 # Formatting and lints first (CI's rules: rustfmt.toml, clippy with warnings as errors).
 lint_pass=0 lint_fail=0
 if cargo fmt --all --check >/dev/null; then lint_pass=$((lint_pass + 1)); else echo "FAIL cargo fmt --all --check (run cargo fmt --all)"; lint_fail=$((lint_fail + 1)); fi

@@ -8,8 +8,8 @@ fn a_pose_goal_in_joint_space_is_reached_along_a_joint_quintic() {
     // `send_goal pose --joint-space` (seed 000 §5.1): the generator solves for a configuration
     // and plans a joint quintic; judged from the recorded joint_states with the core's FK.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start_lockstep("joint_space", "config/planar3r.yaml", 154, &[]);
-    let judge = Judge::start("joint_space", 154, "planar3r");
+    let mut suite = Suite::start_lockstep("joint_space", "config/planar3r.yaml", domain::JOINT_SPACE, &[]);
+    let judge = Judge::start("joint_space", suite.domain, "planar3r");
     let csv = record_path("joint_space");
     let run = suite.send_goal(&["pose", "0.6", "1.5", "0", "--joint-space", "--duration", "2", "--record", &csv]);
     suite.sleep_clock(0.5);
@@ -32,10 +32,9 @@ fn a_pose_goal_in_joint_space_is_reached_along_a_joint_quintic() {
         end * 1e3,
         off_line * 1e3
     );
-    // Measured 0.205 mm at the answer before the configuration was refined past the
-    // reachability verdict's tolerance (1 mm); now 0.009 mm at the answer and 0.0000 µm 0.5 s
-    // later by the judge (4 runs), 131 mm off the line (156 mm in the library test): a joint
-    // motion, not a Cartesian one.
+    // The configuration is refined past the reachability verdict's tolerance (1 mm): measured
+    // 0.009 mm at the answer and 0.0000 µm 0.5 s later by the judge, 131 mm off the line (a
+    // joint motion, not a Cartesian one).
     assert!(end < 0.05e-3, "the tip ended {:.3} mm from the goal at the answer", end * 1e3);
     assert!(settled < 1e-8, "the tip settled {:.4} µm from the goal", settled * 1e6);
     assert!(off_line > 0.05, "the tip went straight ({off_line} m): no joint-space motion");
@@ -64,8 +63,8 @@ fn judged_pose_error(judged: &Recording, goal: &Frame) -> (f64, f64) {
 fn spatial_arms_reach_their_cartesian_goals() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (robot, name, domain, pos, ori) in [
-        ("vp6242", "vp6242_line", 65u16, [0.308478, -0.1, 0.367747], rpy(3.141593, 0.341593, 3.141593)),
-        ("panda", "panda_line", 66, [0.306891, 0.15, 0.690282], rpy(-3.141593, 0.0, -0.785398)),
+        ("vp6242", "vp6242_line", domain::VP6242_LINE, [0.308478, -0.1, 0.367747], rpy(3.141593, 0.341593, 3.141593)),
+        ("panda", "panda_line", domain::PANDA_LINE, [0.306891, 0.15, 0.690282], rpy(-3.141593, 0.0, -0.785398)),
     ] {
         let (run, rec, judged) = scenario(name, name, domain);
         assert_eq!(run.code, 0, "{name}: {run:?}");
@@ -78,8 +77,8 @@ fn spatial_arms_reach_their_cartesian_goals() {
             ep_answer * 1e3
         );
         // Judged from the independent recording 0.1 s of clock after the answer, far tighter
-        // than the generator's 1 mm and 0.01 rad: 6–10 µm (VP6242) and 9–18 µm (Panda) in 5 runs,
-        // 2 beside two busy loops; 0.66e-6 and 1.13e-6 rad (mostly the goal's six digits).
+        // than the generator's 1 mm and 0.01 rad: measured 6–10 µm (VP6242) and 9–18 µm (Panda),
+        // 0.66e-6 and 1.13e-6 rad (mostly the goal's six digits).
         let bound = if robot == "vp6242" { 0.03e-3 } else { 0.06e-3 };
         assert!(ep < bound && eo < 5e-6, "{name}: final error {ep} m, {eo} rad (bounds {bound} m, 5e-6 rad)");
         // Straight line in a third of the time these scenarios had (0.667 s for 11 and 18 cm):
@@ -96,7 +95,7 @@ fn spatial_arms_reach_their_cartesian_goals() {
         );
         assert!(worst < 0.3e-3, "{name}: tip left the line by {:.3} mm", worst * 1e3);
         // The judge's Pinocchio against the core's kinematics on the judge's samples: 1.4e-17 to
-        // 5.7e-17 m (VP6242) and 2.4e-16 to 2.7e-16 m (Panda) in 3 runs. Comparing the two
+        // 5.7e-17 m (VP6242) and 2.4e-16 to 2.7e-16 m (Panda). Comparing the two
         // recorders' worst distances instead failed once by 1.4 µm: send_goal's record had a
         // sample the judge lost.
         let fk_off = core_tip_off_pinocchio(robot, &judged);
@@ -111,7 +110,7 @@ fn spatial_arms_reach_their_cartesian_goals() {
 #[test]
 fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let suite = Suite::start("bad_goals", "config/planar3r.yaml", 67, &[]);
+    let suite = Suite::start("bad_goals", "config/planar3r.yaml", domain::BAD_GOALS, &[]);
     for (args, reason) in [
         (vec!["pose", "1.0", "0.5", "0", "--frame", "world"], "frame_id 'world'"),
         (vec!["pose", "1.0", "0.5", "0", "--quat", "0", "0", "0", "0"], "quaternion is zero"),
@@ -147,14 +146,14 @@ fn bad_goals_are_rejected_with_their_reason_and_move_nothing() {
 
 /// The re-plan test's bounds: the reference's largest |Δv|/Δt over the 200 samples around the
 /// switch (m/s²) and the largest disagreement of |Δp|/Δt with the mean speed (m/s).
-/// Measured 0.429-0.431 m/s² and 1.19e-7 m/s (5 runs, docs/testing.md).
+/// Measured 0.429-0.431 m/s² and 1.19e-7 m/s (docs/testing.md).
 const REPLAN_ACCELERATION_BOUND: f64 = 1.0;
 const REPLAN_SPEED_MISMATCH_BOUND: f64 = 5e-7;
 
 #[test]
 fn a_goal_during_motion_replans_smoothly() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start_lockstep("replan", "config/planar3r.yaml", 68, &[]);
+    let mut suite = Suite::start_lockstep("replan", "config/planar3r.yaml", domain::REPLAN, &[]);
     // Listen to the reference stream with our own node.
     let domain = suite.domain;
     // When the first goal's reference began streaming (its first sample's stamp, s).
@@ -252,15 +251,14 @@ fn a_goal_during_motion_replans_smoothly() {
 fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     // The planar 3R with ±2.6 rad limits (config/scenarios/planar3r_joint_limits.yaml). The line
     // from the start (1.685, 1.390) to (-1.587, -0.435) passes 0.4 m from the base: the fold
-    // needs q2 past 2.6 rad unless q3 takes its share, which the null space gives it. On the
-    // lockstep clock (5 runs, 3 beside two busy loops): q2 past its limit by 0.29-0.31 mrad
-    // (3.7 mrad when q* braked at the motors' full acceleration), the tip 0.153-0.164 mm off its
-    // line (0.30 once on the host's clock, 0.647 once in CI), 0.6-1.4 µm from the goal at the
-    // answer; 4 joint-limit statuses. Judged from the independent recording (Cyclone DDS).
+    // needs q2 past 2.6 rad unless q3 takes its share, which the null space gives it. Measured
+    // on the lockstep clock (docs/testing.md): q2 past its limit by 0.29-0.31 mrad, the tip
+    // 0.153-0.164 mm off its line, 0.6-1.4 µm from the goal at the answer; 4 joint-limit
+    // statuses. Judged from the independent recording (Cyclone DDS).
     use manipulator_msgs::manipulator_msgs::NodeStatus;
     use std::sync::atomic::{AtomicBool, Ordering};
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let (config, domain) = ("config/scenarios/planar3r_joint_limits.yaml", 143);
+    let (config, domain) = ("config/scenarios/planar3r_joint_limits.yaml", domain::JOINT_LIMIT);
     let limits = urdf_position_limits("robots/planar3r_limited.urdf");
     assert_eq!(limits, vec![(-2.6, 2.6); 3]);
     let mut suite = Suite::start_lockstep("joint_limit", config, domain, &[]);
@@ -312,7 +310,7 @@ fn a_path_into_a_joint_limit_brakes_there_and_keeps_the_tip_on_its_line() {
     assert!(past < 1e-3, "a joint {:.3} mrad past its limit", past * 1e3);
     assert!(at_limit > 0, "controller_status never said joint limit: {:?}", &codes[..codes.len().min(20)]);
     assert!(off_line < 0.5e-3, "the tip left its line by {:.3} mm", off_line * 1e3);
-    // 1.5 s of clock after the answer: 0.29-0.39 µm (4 runs).
+    // 1.5 s of clock after the answer: measured 0.29-0.39 µm.
     assert!(end_error < 1.5e-6, "the tip ended {:.5} mm from the goal", end_error * 1e3);
 
     // A goal no configuration inside the limits reaches: refused with the reason, nothing moves.
@@ -334,14 +332,14 @@ fn ctrl_c_on_send_goal_cancels_the_goal_and_the_arm_comes_to_rest_on_its_line() 
     // for the canceled result". SIGINT to send_goal 1 s into a 4 s line of the planar 3R.
     use std::sync::atomic::{AtomicBool, Ordering};
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let suite = Suite::start("ctrl_c", "config/planar3r.yaml", 148, &[]);
+    let suite = Suite::start("ctrl_c", "config/planar3r.yaml", domain::CTRL_C, &[]);
     let stop = std::sync::Arc::new(AtomicBool::new(false));
     let (arm, _codes, h) = recorder(148, "controller_status", None, stop.clone());
     std::thread::sleep(Duration::from_millis(1000));
     let child = Command::new(bin("send_goal"))
         .args(["pose", "1.2", "1.2", "0", "--duration", "4", "--quiet", "--ros-args", "--params-file"])
         .arg(root().join("config/planar3r.yaml"))
-        .env("ROS_DOMAIN_ID", "148")
+        .env("ROS_DOMAIN_ID", domain::CTRL_C.to_string())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -382,6 +380,6 @@ fn ctrl_c_on_send_goal_cancels_the_goal_and_the_arm_comes_to_rest_on_its_line() 
     assert!(at_int > 0.05, "SIGINT was not sent in motion ({at_int} rad/s)");
     assert!(rest < 1e-3, "the arm still moves at {rest} rad/s 1.5 s after the cancel");
     assert!(short > 0.05, "the arm went on to the goal ({} mm short)", short * 1e3);
-    // Measured (4 runs): answered in 0.22-0.23 s, at rest at progress 0.312, 0.005 mm off the line.
+    // Measured: answered in 0.22-0.23 s, at rest at progress 0.312, 0.005 mm off the line.
     assert!(off_line < 0.025e-3, "the tip left its line by {:.3} mm while stopping", off_line * 1e3);
 }

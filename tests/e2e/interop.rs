@@ -163,7 +163,7 @@ fn through_ros2_control(
 #[allow(clippy::approx_constant)] // the goal orientation as the fk tool printed it (6 digits)
 fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    // Final errors measured on the lockstep clock (5 runs, docs/testing.md): 0.718-0.733 µm and
+    // Final errors measured on the lockstep clock (docs/testing.md): 0.718-0.733 µm and
     // 2.52-2.95e-9 rad for every output and task (forward_velocity's speeds integrated over the
     // same 1 ms steps as the controller's q*, its position fed back). On the host's clock, a
     // drive keeping 97 % of the speed and the controller paused 60 ms mid-line: 18.7-20.3 µm and
@@ -172,12 +172,12 @@ fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers
     // tool axis, its roll left free; the position-only task on the position.
     let pause = Some(Duration::from_millis(60));
     let outputs = [
-        ("forward_position", "pose", 70u16, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
-        ("forward_velocity", "pose", 146, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
-        ("forward_velocity", "pose", 149, pause, 0.97, [0.06e-3, 2e-6, 0.3e-3]),
-        ("joint_trajectory", "pose", 147, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
-        ("forward_position", "tool_axis", 148, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
-        ("forward_position", "position", 153, None, 1.0, [3e-6, f64::INFINITY, 10e-6]),
+        ("forward_position", "pose", domain::FORWARD_POSITION, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
+        ("forward_velocity", "pose", domain::FORWARD_VELOCITY, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
+        ("forward_velocity", "pose", domain::FORWARD_VELOCITY_PAUSED, pause, 0.97, [0.06e-3, 2e-6, 0.3e-3]),
+        ("joint_trajectory", "pose", domain::JOINT_TRAJECTORY, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
+        ("forward_position", "tool_axis", domain::FORWARD_POSITION_TOOL_AXIS, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
+        ("forward_position", "position", domain::FORWARD_POSITION_POSITION, None, 1.0, [3e-6, f64::INFINITY, 10e-6]),
     ];
     for (output, task, domain, pause, scale, [position_bound, orientation_bound, line_bound]) in outputs {
         let (path, commands, first, out) = through_ros2_control(output, domain, task, pause, scale);
@@ -237,7 +237,7 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
     use manipulator_msgs::visualization_msgs::Marker;
     use manipulator_msgs::RosMessage;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let suite = Suite::start("marker", "config/vp6242.yaml", 79, &[]);
+    let suite = Suite::start("marker", "config/vp6242.yaml", domain::MARKER, &[]);
     // Join late: a transient-local reader still gets the URDF, as RViz and robot_state_publisher would.
     std::thread::sleep(Duration::from_millis(1500));
     let ctx = ros2_client::Context::with_options(ros2_client::ContextOptions::new().domain_id(suite.domain)).unwrap();
@@ -322,7 +322,7 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
     let centre = (nalgebra::Vector3::new(m.pose.position.x, m.pose.position.y, m.pose.position.z) - tip).norm();
     println!("marker axes against Pinocchio's σi·Ui: worst difference {worst:.2e}; centre {centre:.2e} m from the tip");
     // The arm rests at its start and the marker's sample is the state's: they agree to rounding
-    // (3 runs: 1.6e-16 to 1.9e-16 and 0; bound 8e-16).
+    // (measured 1.6e-16 to 1.9e-16 and 0; bound 8e-16).
     assert!(worst < 8e-16 && centre < 8e-16, "marker {worst}, centre {centre}");
     // The two ellipsoids' volumes (seed 000 §5.2) for the monitor's task, the full pose (m = 6):
     // c(6)·w and c(6)/w, c(6) = π³/6, with w = sqrt(det(J·Jᵀ)) of the 6×6 Jacobian here.
@@ -336,7 +336,7 @@ fn monitor_publishes_the_urdf_latched_and_the_velocity_ellipsoid_marker() {
         c6 * w,
         c6 / w
     );
-    // 3 runs: 2.2e-16 to 1.1e-15; bound 4e-15.
+    // Measured 2.2e-16 to 1.1e-15; bound 4e-15.
     assert!(rel < 4e-15, "volumes {vel}, {force}: {rel:.1e} off");
 }
 
@@ -348,7 +348,7 @@ fn a_run_recorded_to_mcap_reads_back_with_rosbags() {
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::sync::{Arc, Mutex};
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let suite = Suite::start("bag", "config/planar3r.yaml", 80, &[]);
+    let suite = Suite::start("bag", "config/planar3r.yaml", domain::BAG, &[]);
     // What was sent, as an independent subscriber saw it: stamp -> positions.
     type Seen = Arc<Mutex<HashMap<(i32, u32), Vec<f64>>>>;
     let seen: Seen = Default::default();
@@ -434,13 +434,13 @@ fn a_run_recorded_to_mcap_reads_back_with_rosbags() {
 /// trajectory_generator serving the action"), exits 3 and sends no goal.
 #[test]
 fn record_without_joint_states_names_the_missing_state() {
-    let domain = "108";
+    let domain = domain::RECORD_WITHOUT_STATES.to_string();
     let config = root().join("config/planar3r.yaml");
     let log = std::fs::File::create(log_dir().join("record_no_states-trajectory_generator.log")).unwrap();
     let mut generator = Command::new(bin("trajectory_generator"))
         .args(["--ros-args", "--params-file"])
         .arg(&config)
-        .env("ROS_DOMAIN_ID", domain)
+        .env("ROS_DOMAIN_ID", &domain)
         .stderr(log)
         .spawn()
         .unwrap();
@@ -449,7 +449,7 @@ fn record_without_joint_states_names_the_missing_state() {
         .arg(record_path("record_no_states"))
         .args(["--timeout", "3", "--quiet", "--ros-args", "--params-file"])
         .arg(&config)
-        .env("ROS_DOMAIN_ID", domain)
+        .env("ROS_DOMAIN_ID", &domain)
         .output()
         .unwrap();
     let _ = generator.kill();

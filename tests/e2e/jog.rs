@@ -9,7 +9,7 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
     use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::RosMessage;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start_lockstep("jog", "config/planar3r.yaml", 69, &[]);
+    let mut suite = Suite::start_lockstep("jog", "config/planar3r.yaml", domain::JOG, &[]);
     let (_c, mut node) = probe_node(suite.domain, "jog_probe");
     let qos = ros2_client::QosProfile::publisher_default();
     let t_cmd = node.create_topic(&ros2_client::Name::new("/", "cmd_vel").unwrap(), Twist::type_name(), &qos).unwrap();
@@ -63,7 +63,7 @@ fn jogging_with_twist_moves_the_tip_and_stops_when_the_commands_stop() {
     );
     assert_eq!(report.servo_timeouts, 0, "{report:?}");
     // The twist acts from the first command to jog_timeout (0.1 s) after the last: 0.98 s +
-    // 0.1 s of 0.1 m/s, the ramps at both ends alike. Measured (5 runs, docs/testing.md):
+    // 0.1 s of 0.1 m/s, the ramps at both ends alike. Measured (docs/testing.md):
     // 107.903-108.103 mm (a command is taken within the step it was sent in or the next),
     // 0.0091 mm in y, halfway 6e-6 m/s off the twist, at rest 1.0e-7-2.4e-6 rad/s.
     let expected = -0.1 * (49.0 * 0.02 + 0.1);
@@ -111,14 +111,15 @@ fn jog_recorded(tag: &str, config: &str, domain: u16, twist: [f64; 6], seconds: 
 fn jogging_the_spatial_arms_into_a_joint_limit_stops_them_there() {
     // Rotating the tool about the base's z at 1 rad/s for 8 s: the VP6242 (6-D task, no
     // redundancy) turns joint 6 to its limit at -2π; the Panda spreads the turn over its joints
-    // (criterion.joint_limits) until joints 2 and 7 stand at theirs. Measured (issue 32 item 4):
-    // 0.51-0.61 mrad past the limit (6 runs, 2 of them beside two busy loops; before the
-    // relaxed pass kept the braking distance, 2.1-3.2 mrad under load); the tip's position held
-    // within 0.021 mm (VP6242) while the tool turned. The Panda's: 0.29 mm quiet, 0.7-2.2 mm
-    // under load (cause not found), printed and not judged.
+    // (criterion.joint_limits) until joints 2 and 7 stand at theirs. Measured: 0.51-0.61 mrad
+    // past the limit; the tip's position held within 0.021 mm (VP6242) while the tool turned.
+    // The Panda's tip drift (0.29 mm quiet, 0.7-2.2 mm under load, cause not found) is printed
+    // and not judged.
     use manipulator_msgs::manipulator_msgs::NodeStatus;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    for (robot, domain, drift_bound) in [("panda", 144u16, None), ("vp6242", 145, Some(0.1e-3))] {
+    for (robot, domain, drift_bound) in
+        [("panda", domain::JOG_LIMIT_PANDA, None), ("vp6242", domain::JOG_LIMIT_VP6242, Some(0.1e-3))]
+    {
         let limits = urdf_position_limits(&format!("robots/{robot}.urdf"));
         let twist = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
         let (states, codes) =

@@ -1,6 +1,7 @@
 //! End-to-end: the four real processes over DDS on loopback, each test on its own
-//! ROS_DOMAIN_ID, goals sent with the real send_goal tool, outcomes judged from the recorded
-//! /joint_states with the core's geometry.
+//! ROS_DOMAIN_ID (`suite_tests::domain`), goals sent with the real send_goal tool, outcomes
+//! judged from the recorded /joint_states; one module per kind (goals, seeds, jog, interop,
+//! start-up, faults, force, security).
 
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -12,9 +13,12 @@ use manipulator_msgs::manipulator_msgs::CartesianReference;
 use suite_ros::convert::frame_from_pose;
 use suite_tests::*;
 
+mod faults;
+mod force;
 mod goals;
 mod interop;
 mod jog;
+mod security;
 mod seeds;
 mod startup;
 

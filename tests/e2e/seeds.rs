@@ -6,9 +6,9 @@ use super::*;
 #[test]
 fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let (on, rec_on, judged_on) = scenario("obstacle_nullspace", "seed_obstacle_nullspace", 61);
+    let (on, rec_on, judged_on) = scenario("obstacle_nullspace", "seed_obstacle_nullspace", domain::OBSTACLE_NULLSPACE);
     assert_eq!(on.code, 0, "goal not reached: {on:?}");
-    let (off, rec_off, judged_off) = scenario("obstacle_minnorm", "seed_obstacle_minnorm", 62);
+    let (off, rec_off, judged_off) = scenario("obstacle_minnorm", "seed_obstacle_minnorm", domain::OBSTACLE_MINNORM);
     assert_eq!(off.code, 0, "goal not reached: {off:?}");
     let (c_on, c_off) = (colliding_samples(&judged_on), colliding_samples(&judged_off));
     println!(
@@ -37,7 +37,7 @@ fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
     {
         // Judged from the independent recording (Cyclone DDS, Pinocchio), which ends 0.1 s of
         // clock after the answer: 0.0435–0.0673 mm (null space) and 0.0182–0.0259 mm (minimum
-        // norm) in 5 runs, 2 beside two busy loops (docs/testing.md).
+        // norm), docs/testing.md.
         let last = judged.rows.last().unwrap();
         let (x, y) = (last[judged.col("tip_x")], last[judged.col("tip_y")]);
         let end = (x - 1.685086).hypot(y);
@@ -71,9 +71,11 @@ fn seed_obstacle_is_cleared_with_the_null_space_and_crossed_without() {
 #[test]
 fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let (on, rec_on, judged_on) = scenario("singularity_manipulability", "seed_singularity_manipulability", 63);
+    let (on, rec_on, judged_on) =
+        scenario("singularity_manipulability", "seed_singularity_manipulability", domain::SINGULARITY_MANIPULABILITY);
     assert_eq!(on.code, 0, "{on:?}");
-    let (off, rec_off, judged_off) = scenario("singularity_minnorm", "seed_singularity_minnorm", 64);
+    let (off, rec_off, judged_off) =
+        scenario("singularity_minnorm", "seed_singularity_minnorm", domain::SINGULARITY_MINNORM);
     assert_eq!(off.code, 0, "{off:?}");
     let min_sin =
         |r: &Recording| r.rows.iter().map(|row| row[r.col("q_joint2")].sin().abs()).fold(f64::INFINITY, f64::min);
@@ -82,8 +84,8 @@ fn seed_singularity_is_kept_away_by_the_manipulability_gradient() {
     assert!(s_on > 0.15, "Kp = 20 should stay off the fold (min |sin q2| = {s_on})");
     assert!(s_off < 0.02, "Kp = 0 should fold through q2 = 180° (min |sin q2| = {s_off})");
     // Both along the seed's straight line to (0.2848, -0.1) and within the joint limits: on
-    // the lockstep clock 0.07–0.08 mm (gradient) and 0.02–0.04 mm (minimum norm) in 5 runs, 3
-    // beside two busy loops (2.3 mm beside a build on the host's clock); bound 0.3 mm.
+    // the lockstep clock measured 0.07–0.08 mm (gradient) and 0.02–0.04 mm (minimum norm);
+    // bound 0.3 mm.
     let goal = nalgebra::Vector3::new(0.284808, -0.1, 0.0);
     for (what, run, rec, judged) in
         [("gradient", &on, &rec_on, &judged_on), ("minimum norm", &off, &rec_off, &judged_off)]
@@ -126,9 +128,12 @@ fn seed_examples_run_with_the_seeds_own_law_through_the_suite() {
     // Seed 000's examples with its own law (open loop, its cubic, its gains): the outcomes of the
     // library run (`seed_examples --as-printed`), now judged from the measured joints.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let (rad, rec_rad, _) = scenario("as_printed_radians", "seed_obstacle_as_printed_radians", 150);
-    let (deg, rec_deg, _) = scenario("as_printed_degrees", "seed_obstacle_as_printed_degrees", 151);
-    let (sing, rec_sing, _) = scenario("as_printed_singularity", "seed_singularity_as_printed", 152);
+    let (rad, rec_rad, _) =
+        scenario("as_printed_radians", "seed_obstacle_as_printed_radians", domain::AS_PRINTED_RADIANS);
+    let (deg, rec_deg, _) =
+        scenario("as_printed_degrees", "seed_obstacle_as_printed_degrees", domain::AS_PRINTED_DEGREES);
+    let (sing, rec_sing, _) =
+        scenario("as_printed_singularity", "seed_singularity_as_printed", domain::AS_PRINTED_SINGULARITY);
     for run in [&rad, &deg, &sing] {
         assert_eq!(run.code, 0, "goal not reached: {run:?}");
     }

@@ -85,7 +85,10 @@ fn bad_parameters_stop_a_node_at_start_up_with_the_parameter_named() {
         ("manipulability_monitor", vec!["--params-file", "/no/such.yaml"], "cannot read parameter file /no/such.yaml"),
     ] {
         let out = output_within(
-            std::process::Command::new(bin(node)).arg("--ros-args").args(&args).env("ROS_DOMAIN_ID", "80"),
+            std::process::Command::new(bin(node))
+                .arg("--ros-args")
+                .args(&args)
+                .env("ROS_DOMAIN_ID", domain::START_UP_ERRORS.to_string()),
             10.0,
         );
         let err = String::from_utf8_lossy(&out.stderr);

@@ -97,7 +97,7 @@ pub struct JointCommand {
     /// moved on along q̇* and q̈* by it when it lies within `command_timeout`. The servo's and
     /// the controller's loops run at independent phases, so the newest command a cycle finds
     /// is sometimes a period older than the last one's; taken as it is, q* jumped back by q̇*·T
-    /// and a joint overshot to 1.049 of its URDF speed in a CI run. After a pause of the servo,
+    /// and a joint overshot its URDF speed. After a pause of the servo,
     /// the first command found can be as old as the pause. Beyond the timeout (or below 0) the
     /// age is an unset stamp or a skewed clock: such a command is taken as it is.
     pub age: f64,

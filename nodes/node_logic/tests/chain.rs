@@ -141,7 +141,7 @@ fn a_line_too_fast_for_the_joints_is_slowed_in_time_and_stays_on_its_path() {
     assert!(saturated < 20, "{saturated} samples at the voltage limit");
 }
 
-/// tests/faults.rs's line of config/planar3r.yaml, (1.2, 1.2) in 1.5 s from the seed's start,
+/// tests/e2e/faults.rs's line of config/planar3r.yaml, (1.2, 1.2) in 1.5 s from the seed's start,
 /// with the controller paused three times for `cycles` cycles from cycle `first`: the largest
 /// distance of the measured tip from the segment between its first and last sample, and the run.
 fn line_with_controller_pauses(cycles: u64, first: u64) -> (f64, common::chain::Run) {

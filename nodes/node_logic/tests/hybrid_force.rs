@@ -100,7 +100,7 @@ fn pressing_10_n_on_a_table_while_sliding_10_cm_holds_the_force_and_the_path() {
         (end.pos.x - start.pos.x) * 1e3
     );
     // Measured 0.011 N, 9.994 N and 0.113 mm on this fake clock (deterministic); the issue asks
-    // ±5 % and 1 mm of the real processes (tests/force.rs), this bounds the loop itself.
+    // ±5 % and 1 mm of the real processes (tests/e2e/force.rs), this bounds the loop itself.
     assert!(worst_force < 0.05, "normal force off by {worst_force} N");
     assert!(lowest > 9.95, "contact weakened to {lowest} N");
     assert!(worst_path < 4e-4, "tangential position {worst_path} m off its reference");

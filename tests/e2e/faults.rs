@@ -62,7 +62,7 @@ fn first_after(samples: &[(f64, Vec<f64>, Vec<f64>)], t: f64) -> usize {
 #[test]
 fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_jump() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start("kill_controller", CONFIG, 72, &[]);
+    let mut suite = Suite::start("kill_controller", CONFIG, domain::KILL_CONTROLLER, &[]);
     let stop = Arc::new(AtomicBool::new(false));
     let judge = Judge::start("kill_controller", suite.domain, URDF);
     let (_, servo_codes, rec_servo) = recorder(suite.domain, "servo_status", None, stop.clone());
@@ -94,8 +94,7 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     let (speed_at_kill, rest_after) = braked(&s, stamp_of(t_kill), stamp_of(t_restart));
     println!("controller killed at {speed_at_kill:.3} rad/s: after the timeout and one braking the joints move at most {rest_after:.2e} rad/s; generator said: {}", stdout.trim());
     assert!(speed_at_kill > 0.05, "the kill should happen in motion");
-    // Judged: 6.3e-7 to 8.5e-6 rad/s over the killed controller, the network cut and both one-way
-    // cuts, 3 runs (one beside two busy loops); bound 4e-5 (was 1e-3).
+    // At rest as judged: bound 4e-5 rad/s, measured 6.3e-7 to 8.5e-6 (docs/testing.md).
     assert!(rest_after < 4e-5, "the servo should hold: {rest_after} rad/s");
     let worst_step = worst_step(&s[first_after(&s, t_restart)..]);
     println!("after the restart the largest change of q between two joint_states samples: {worst_step:.2e} rad");
@@ -114,7 +113,7 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
 #[test]
 fn killed_servo_the_controller_holds_the_goal_is_aborted_and_a_restarted_servo_serves_again() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start("kill_servo", CONFIG, 73, &[]);
+    let mut suite = Suite::start("kill_servo", CONFIG, domain::KILL_SERVO, &[]);
     let stop = Arc::new(AtomicBool::new(false));
     let judge = Judge::start("kill_servo", suite.domain, URDF);
     let (_, codes, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
@@ -153,7 +152,7 @@ fn every_node_stopped_and_continued_talks_again_and_the_next_goal_is_reached() {
     // took that for a fatal error and ended, leaving the node running but deaf and mute for
     // good (the vendored fix polls again).
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start("stop_continue", CONFIG, 109, &[]);
+    let mut suite = Suite::start("stop_continue", CONFIG, domain::STOP_CONTINUE, &[]);
     let judge = Judge::start("stop_continue", suite.domain, URDF);
     std::thread::sleep(Duration::from_millis(1500));
     for node in NODES {
@@ -333,7 +332,7 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let net = NetPair::new("mc");
     let a = net.a.clone();
-    let mut split = SplitSuite::start("netcut", &net, 74);
+    let mut split = SplitSuite::start("netcut", &net, domain::NETCUT);
     let (servo_codes, ctrl_codes, commands) =
         (split.servo_codes.clone(), split.ctrl_codes.clone(), split.commands.clone());
     let goal = split.suite.send_goal_background_in(&a, &["pose", "1.2", "1.2", "0", "--duration", "3"]);
@@ -368,8 +367,7 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     let (speed_at_cut, rest_after) = braked(&s, stamp_of(t_cut), stamp_of(t_held));
     println!("link down at {speed_at_cut:.3} rad/s: on the servo's side the joints move at most {rest_after:.2e} rad/s after the timeout and one braking; the generator's side said: {}", stdout.trim());
     assert!(speed_at_cut > 0.05, "the cut should happen in motion");
-    // Judged: 6.3e-7 to 8.5e-6 rad/s over the killed controller, the network cut and both one-way
-    // cuts, 3 runs (one beside two busy loops); bound 4e-5 (was 1e-3).
+    // At rest as judged: bound 4e-5 rad/s, measured 6.3e-7 to 8.5e-6 (docs/testing.md).
     assert!(rest_after < 4e-5, "the servo should brake and hold: {rest_after} rad/s");
     let step = worst_step(&s[first_after(&s, t_held)..]);
     println!(
@@ -437,14 +435,14 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
     // Each case must reach the region the regularisation treats as singular (w below the
     // config's regularisation.w0), or it drove through nothing: measured min w 3.1e-6, 3.4e-4
     // and 0.028 against w0 = 0.002, 0.002 and 0.05.
-    // Off the straight line on the lockstep clock (5 runs, 2 beside two busy loops): 0.0017,
-    // 0.0458-0.0463 and 0.0317-0.0324 mm; the last figure of each case is its bound (m).
+    // The last figure of each case is its bound off the straight line (m); docs/testing.md has
+    // the measured figures.
     type Case<'a> = (&'a str, &'a str, u16, Vec<&'a str>, Vec<&'a str>, f64, f64);
     let cases: [Case; 3] = [
         (
             "sing_wrist",
             "config/vp6242.yaml",
-            75,
+            domain::SING_WRIST,
             vec!["-p", "initial_positions:=[0.0, 0.3, 1.6, 0.0, 0.3, 0.0]"],
             vec!["pose", "0.354999", "0.0", "0.481658", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"],
             0.002,
@@ -453,7 +451,7 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
         (
             "sing_elbow",
             "config/vp6242.yaml",
-            76,
+            domain::SING_ELBOW,
             vec!["-p", "initial_positions:=[0.0, 0.3, 1.0, 0.0, 0.9, 0.0]"],
             vec!["pose", "0.209952", "0.0", "0.687510", "--rpy", "3.141593", "1.541593", "3.141593", "--duration", "2"],
             0.002,
@@ -462,7 +460,7 @@ fn driving_through_singular_configurations_keeps_speeds_within_limits_and_report
         (
             "sing_stretch",
             "config/planar3r.yaml",
-            78,
+            domain::SING_STRETCH,
             vec![],
             vec!["pose", "2.285281", "0.258436", "0", "--duration", "3"],
             0.05,
@@ -494,19 +492,16 @@ fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
     // second line for 40 ms and a third for 90 ms.
     // - 15 ms: the servo goes on along the last command (HOLD_PERIODS), the controller steps
     //   through the periods it missed and counts the stale sample's age from its stamp, and the
-    //   servo takes the next command as it comes. Measured 0.015–0.23 mm off the line in 33
-    //   runs (median 0.03); the build before, whose servo braked after 10 ms and then pursued
-    //   the stream joint by joint, and whose controller made one step of at most 5 ms from the
-    //   stale sample, 0.91–2.66 mm in 6. Bound 0.5 mm.
+    //   servo takes the next command as it comes. Bound 0.5 mm.
     // - 40 ms: past the hold the servo brakes along the path, then rejoins with all joints
-    //   together. Measured 0.058–0.086 mm in 3 quiet runs, 0.19–0.41 mm beside two busy loops;
-    //   with ages believed only up to 25 ms (the sample that waited in the reader through the
-    //   pause taken as fresh) 0.14–0.29 quiet and 1.346 in a CI run. Bound 0.75 mm.
+    //   together. Bound 0.75 mm.
     // - 90 ms, past the servo's command_timeout: the servo brakes to rest on its own; the
-    //   controller (late_restart) waits for the arm at rest and restarts q* there (docs/testing.md
-    //   has the figures, and those of the pursuit in joint space it replaces). Bound 2 mm.
+    //   controller (late_restart) waits for the arm at rest and restarts q* there. Bound 2 mm.
+    // docs/testing.md has the measured figures, and those of the builds before.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    for (pause_ms, domain, bound) in [(15, 110, 0.5e-3), (40, 111, 0.75e-3), (90, 112, 2.0e-3)] {
+    for (pause_ms, domain, bound) in
+        [(15, domain::PAUSE_15_MS, 0.5e-3), (40, domain::PAUSE_40_MS, 0.75e-3), (90, domain::PAUSE_90_MS, 2.0e-3)]
+    {
         let tag = format!("pause_ctrl_{pause_ms}");
         let mut suite = Suite::start(&tag, CONFIG, domain, &[]);
         let stop = Arc::new(AtomicBool::new(false));
@@ -565,7 +560,7 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let net = NetPair::new("ow");
     let a = net.a.clone();
-    let mut split = SplitSuite::start("oneway", &net, 81);
+    let mut split = SplitSuite::start("oneway", &net, domain::ONEWAY);
     let (arm, servo_codes, ctrl_codes, commands) =
         (split.arm.clone(), split.servo_codes.clone(), split.ctrl_codes.clone(), split.commands.clone());
     // (cut, what, when the servo's timeout starts, when the link was restored), judged at the end.
@@ -629,8 +624,7 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
         );
         assert!(speed_at_cut > 0.05, "{what}: the cut should happen in motion");
         // Either way the servo gets no command it can use: it brakes and holds.
-        // Judged: 6.3e-7 to 8.5e-6 rad/s over the killed controller, the network cut and both one-way
-        // cuts, 3 runs (one beside two busy loops); bound 4e-5 (was 1e-3).
+        // At rest as judged: bound 4e-5 rad/s, measured 6.3e-7 to 8.5e-6 (docs/testing.md).
         assert!(rest_after < 4e-5, "{what}: the servo should brake and hold: {rest_after} rad/s");
         // The servo approaches a far command at resume_speed (1 rad/s): a critically damped loop
         // meeting a velocity step v peaks at v·(1 + e⁻²) = 1.135 v (at t = 2/ωn); measured
@@ -651,7 +645,7 @@ fn killed_generator_and_monitor_the_arm_rests_and_restarted_ones_serve_again() {
     // --timeout); a restarted generator serves the next goal. The monitor killed and restarted:
     // its status topic talks again.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start("kill_generator", CONFIG, 149, &[]);
+    let mut suite = Suite::start("kill_generator", CONFIG, domain::KILL_GENERATOR, &[]);
     let stop = Arc::new(AtomicBool::new(false));
     let judge = Judge::start("kill_generator", suite.domain, URDF);
     let (samples, _, rec) = recorder(suite.domain, "controller_status", None, stop.clone());
@@ -689,7 +683,7 @@ fn killed_generator_and_monitor_the_arm_rests_and_restarted_ones_serve_again() {
     let (speed_at_kill, rest_after) = braked(&judged.samples(), stamp_of(t_kill), stamp_of(t_answered));
     println!("generator killed at {speed_at_kill:.3} rad/s: the joints then move at most {rest_after:.2e} rad/s");
     assert!(speed_at_kill > 0.05, "the kill should happen in motion");
-    // Judged 8.8e-6 to 2.6e-5 rad/s (the settling tail), 3 runs, one beside two busy loops.
+    // The settling tail as judged: measured 8.8e-6 to 2.6e-5 rad/s (docs/testing.md).
     assert!(rest_after < 1e-4, "the arm should come to rest without its reference: {rest_after} rad/s");
     assert_limits_kept(&judged, "kill_generator");
 }

@@ -103,7 +103,7 @@ fn intruder(domain: u16, seconds: f64) -> std::process::Output {
 #[test]
 fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let domain = 100;
+    let domain = domain::SECURE_INTRUDER;
     let arm = SecuredArm::start("secure_intruder", domain);
     let start = Instant::now();
     let out = intruder(domain, 4.0);
@@ -131,7 +131,7 @@ fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
     assert!(!gen.contains("goal 1"), "the generator saw a goal:\n{gen}");
     // The control run: the same peer beside the suite unsecured hears its streams and its goal
     // is taken, so the checks above can fail.
-    let domain = 157;
+    let domain = domain::UNSECURED_INTRUDER;
     let suite = Suite::start("unsecured_intruder", "config/planar3r.yaml", domain, &[]);
     std::thread::sleep(Duration::from_millis(1000));
     let out = intruder(domain, 2.0);
@@ -155,7 +155,7 @@ fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
 #[test]
 fn the_secured_suite_does_not_move_under_a_flood_of_malformed_datagrams() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let arm = SecuredArm::start("secure_flood", 109);
+    let arm = SecuredArm::start("secure_flood", domain::SECURE_FLOOD);
     let pids = arm.suite.pids();
     let limit = libc::rlimit { rlim_cur: 1 << 30, rlim_max: 1 << 30 };
     for &p in &pids {
@@ -207,7 +207,7 @@ fn servo_start(env: &[(&str, String)], tag: &str) -> (Option<i32>, String) {
         .args(["--ros-args", "--params-file"])
         .arg(root().join("config/planar3r.yaml"))
         .envs(env.iter().map(|(k, v)| (*k, v.as_str())))
-        .env("ROS_DOMAIN_ID", "101")
+        .env("ROS_DOMAIN_ID", domain::SECURE_BROKEN_KEYSTORES.to_string())
         .stdout(Stdio::null())
         .stderr(std::fs::File::create(&log).unwrap())
         .spawn()
@@ -372,7 +372,7 @@ fn a_valid_identity_without_the_permission_cannot_publish_joint_command() {
     // A participant with the monitor's identity (valid, signed by the CA) whose permissions do
     // not grant joint_command: DDS Security refuses its writer; its own topic is granted.
     let dir = ks.join("enclaves/manipulability_monitor");
-    let opts = ros2_client::ContextOptions::new().domain_id(101).enable_security(&dir, String::new());
+    let opts = ros2_client::ContextOptions::new().domain_id(domain::SECURE_DENIED).enable_security(&dir, String::new());
     let ctx = ros2_client::Context::with_options(opts).expect("the monitor's identity is valid");
     let mut node = ctx
         .new_node(ros2_client::NodeName::new("/", "manipulability_monitor").unwrap(), ros2_client::NodeOptions::new())
@@ -408,7 +408,13 @@ fn a_valid_identity_without_the_permission_cannot_publish_joint_command() {
 fn a_goal_sent_as_the_secured_suite_starts_is_reached() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let ks = keystore("secure_early_goal", 30);
-    let suite = Suite::start_env("secure_early_goal", "config/planar3r.yaml", 117, &[], &secure_env(&ks, "Enforce"));
+    let suite = Suite::start_env(
+        "secure_early_goal",
+        "config/planar3r.yaml",
+        domain::SECURE_EARLY_GOAL,
+        &[],
+        &secure_env(&ks, "Enforce"),
+    );
     let run = suite.send_goal_with(&["joints", "0.5", "0.4", "0.2"], &["--enclave", "/operator"]);
     let log = std::fs::read_to_string(log_dir().join("secure_early_goal-trajectory_generator.log")).unwrap_or_default();
     let answered = log.lines().find(|l| l.contains("goal 1 ")).unwrap_or("no answer logged");
@@ -426,8 +432,13 @@ fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
     let env = secure_env(&ks, "Enforce");
     // On the lockstep clock, its participant in the keystore's /simulator enclave: on the
     // host's clock a loaded CI machine once put a joint at 1.019 of its speed.
-    let mut suite =
-        Suite::start_env_lockstep("secure_obstacle", "config/scenarios/seed_obstacle_nullspace.yaml", 106, &env, &ks);
+    let mut suite = Suite::start_env_lockstep(
+        "secure_obstacle",
+        "config/scenarios/seed_obstacle_nullspace.yaml",
+        domain::SECURE_OBSTACLE,
+        &env,
+        &ks,
+    );
     // Sent right at the start, while the nodes' handshakes run (seconds): send_goal waits for
     // the generator's status to say it hears its inputs, so the goal is not rejected.
     let csv = record_path("secure_obstacle");
@@ -454,7 +465,7 @@ fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
         off_line * 1e3
     );
     assert!(rec.rows.len() > 500, "too few joint_states recorded: {}", rec.rows.len());
-    // Measured in 6 runs: 0 samples inside, 0.86-1.27 mm off the line (unsecured 0.94-0.97);
+    // Measured: 0 samples inside, 0.86-1.27 mm off the line (unsecured 0.94-0.97);
     // the bound is e2e's for the unsecured suite, 2 mm: the same result as unsecured.
     assert_eq!(colliding, 0, "samples with a link inside the obstacle");
     assert!(off_line < 2e-3, "the tip left the line by {:.2} mm", off_line * 1e3);
@@ -474,7 +485,8 @@ fn a_secured_participant_making_topics_and_readers_from_two_threads_does_not_dea
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let ks = keystore("secure_threads", 30);
     let dir = ks.join("enclaves/operator");
-    let opts = ros2_client::ContextOptions::new().domain_id(107).enable_security(&dir, String::new());
+    let opts =
+        ros2_client::ContextOptions::new().domain_id(domain::SECURE_THREADS).enable_security(&dir, String::new());
     let ctx = ros2_client::Context::with_options(opts).expect("the operator's identity is valid");
     // Secured traffic of the same participant takes the plugins' lock for every sample; a
     // maker that finds it taken sleeps holding the participant's lock, which opens the window.
@@ -744,7 +756,7 @@ fn rogue_publishes(domain: u16, keystore: &Path, enclave: &str, seconds: f64) ->
 #[test]
 fn a_peer_that_skips_its_own_permission_checks_is_refused_by_the_suite() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let domain = 205;
+    let domain = domain::SECURE_ROGUE;
     let arm = SecuredArm::start("secure_rogue", domain);
     let start = Instant::now();
     let sent = rogue_publishes(domain, &arm.keystore, "/manipulability_monitor", 4.0);

@@ -28,7 +28,7 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     // time (docs/testing.md).
     use manipulator_msgs::manipulator_msgs::JointReference;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let domain = 89;
+    let domain = domain::IMPEDANCE_PUSH;
     let mut suite = Suite::start_lockstep("impedance_push", "config/scenarios/seed_impedance_push.yaml", domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
     let judge = Judge::start("impedance_push", domain, "planar3r");
@@ -125,10 +125,10 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
         "settling (2 %): reference {settle_c:.4} s, measured tip {settle_m:.4} s, predicted {predicted:.4} s; measured peak {:.3} mm",
         peak_m * 1e3
     );
-    // The reference is the admittance's own response (on the lockstep clock −0.24 to −0.51 %
-    // in 4 runs, 2 beside two busy loops, at 1 ms resolution; bound 2 %); the measured tip
-    // also yields through the position loop's compliance at once, before the admittance acts,
-    // so it settles a little sooner (−3.8 to −4.0 %; bound 15 %).
+    // The reference is the admittance's own response (measured −0.24 to −0.51 % at 1 ms
+    // resolution; bound 2 %); the measured tip also yields through the position loop's
+    // compliance at once, before the admittance acts, so it settles a little sooner (−3.8 to
+    // −4.0 %; bound 15 %). docs/testing.md has the runs.
     assert!(
         (settle_c - predicted).abs() < 0.02 * predicted,
         "reference settling {settle_c:.4} s, predicted {predicted:.4} s"
@@ -142,7 +142,7 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     let (_, (xe, ye)) = *states.last().unwrap();
     let back = ((xe - x0).powi(2) + (ye - y0).powi(2)).sqrt();
     println!("after the push: back within {:.4} mm", back * 1e3);
-    // Measured under 0.05 µm (the 4 runs above); bound 0.01 mm.
+    // Measured under 0.05 µm; bound 0.01 mm.
     assert!(back < 1e-5, "not back after the push: {back:.7} m");
 }
 
@@ -187,13 +187,13 @@ fn the_vp6242_presses_10_n_on_a_table_while_sliding_10_cm_and_holds_force_and_pa
 
 fn polish_once() {
     // On the lockstep clock: the times below are the messages' stamps (clock seconds).
-    // Measured (docs/testing.md, 5 runs quiet and beside two busy loops): |F − 10 N| ≤
-    // 0.057-0.058 N, lowest 9.942 N, |x − x*| ≤ 0.076 mm; bounds 0.2 N and 0.3 mm. Sliding away from
+    // Measured (docs/testing.md): |F − 10 N| ≤ 0.057-0.058 N, lowest 9.942 N, |x − x*| ≤
+    // 0.076 mm; bounds 0.2 N and 0.3 mm. Sliding away from
     // the base instead (+x) ends near the stretched-arm singularity (w 0.001), where the force
     // wavered by 0.33-0.41 N: the scenario slides towards the base.
     use manipulator_msgs::manipulator_msgs::{CartesianReference, ForceStatus};
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let domain = 94;
+    let domain = domain::HYBRID_POLISH;
     let mut suite = Suite::start_lockstep("hybrid_polish", "config/scenarios/seed_hybrid_polish.yaml", domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
     let judge = Judge::start("hybrid_polish", domain, "vp6242");
@@ -302,7 +302,7 @@ fn polish_once() {
 #[test]
 fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the_depth() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let domain = 96;
+    let domain = domain::STIFFNESS_WALL;
     let config = "config/scenarios/seed_stiffness_wall.yaml";
     let mut suite = Suite::start_lockstep("stiffness_wall", config, domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
@@ -355,8 +355,8 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
         100.0 * (f / ideal - 1.0),
         100.0 * (f / series - 1.0)
     );
-    // On the lockstep clock (5 runs, 2 beside two busy loops, docs/testing.md): 9.998 mm, the
-    // force 0.39 % under K*·d and 0.105-0.106 % over the series value.
+    // Measured on the lockstep clock (docs/testing.md): 9.998 mm, the force 0.39 % under K*·d
+    // and 0.105-0.106 % over the series value.
     assert!((depth - 0.01).abs() < 1e-5, "the reference went {depth} m into the wall");
     // The bound: K*·(the reference's penetration) within 2 %.
     assert!(window.len() > 400 && (f - ideal).abs() < 0.02 * ideal, "pressing {f} N, K*·d {ideal} N");
@@ -366,7 +366,7 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
 #[test]
 fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let domain = 98;
+    let domain = domain::PEG_IN_HOLE;
     let mut suite = Suite::start_lockstep("peg_in_hole", "config/scenarios/seed_peg_in_hole.yaml", domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
     let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
