@@ -6,9 +6,12 @@
 //   fastdds_secure_peer DOMAIN ENCLAVE_DIR|- ENCLAVE SECONDS [X Y AT]
 //
 // ENCLAVE_DIR "-": no security. X Y AT: a goal_pose at (X, Y) in base_link, sent AT seconds
-// after the start once the goal writer is matched (a user would wait for the suite to be up). Lines on stdout: "peer: authorized", "peer: goal writer refused",
-// "peer: goal sent", "peer: joint_states N q1 q2 ...", and Fast DDS's own log lines (warnings
-// and errors), which the test counts.
+// after the start once the goal writer is matched (a user would wait for the suite to be up).
+// SECONDS 0: until standard input closes. Lines on stdout (or the file PEER_REPORT names):
+// "peer: authorized", "peer: goal writer refused", "peer: goal sent", "peer: recording" at the
+// first sample, "peer: joint_states N q1 q2 ...", and Fast DDS's own log lines (warnings and
+// errors), which the test counts. PEER_RECORD names a file that gets every sample, one line
+// each: "SEC NANOSEC N NAME... P POSITION... M VELOCITY..." (tests/judge_peer.py --fastdds).
 
 #include <atomic>
 #include <chrono>
@@ -109,6 +112,16 @@ class RosType : public fdds::TopicDataType {
 
 static FILE* report = stdout;
 
+static void write_sample(FILE* f, const JointState& m) {
+  std::fprintf(f, "%d %u %zu", m.sec, m.nanosec, m.name.size());
+  for (const auto& n : m.name) std::fprintf(f, " %s", n.c_str());
+  std::fprintf(f, " %zu", m.position.size());
+  for (double v : m.position) std::fprintf(f, " %.17g", v);
+  std::fprintf(f, " %zu", m.velocity.size());
+  for (double v : m.velocity) std::fprintf(f, " %.17g", v);
+  std::fprintf(f, "\n");
+}
+
 struct Listener : fdds::DomainParticipantListener {
   std::atomic<int> goal_matches{0};
   void onParticipantAuthentication(fdds::DomainParticipant*,
@@ -146,6 +159,16 @@ int main(int argc, char** argv) {
   const double seconds = std::atof(argv[4]);
   if (const char* path = std::getenv("PEER_REPORT")) report = std::fopen(path, "w");
   if (report == nullptr) return 2;
+  FILE* record = nullptr;
+  if (const char* path = std::getenv("PEER_RECORD")) record = std::fopen(path, "w");
+  std::atomic<bool> input_closed{false};
+  if (seconds <= 0.0) {
+    std::thread([&input_closed] {
+      while (std::fgetc(stdin) != EOF) {
+      }
+      input_closed = true;
+    }).detach();
+  }
   const bool send_goal = argc == 8;
   const double goal_at = send_goal ? std::atof(argv[7]) : 0.0;
   fdds::Log::SetVerbosity(fdds::Log::Kind::Warning);
@@ -192,12 +215,15 @@ int main(int argc, char** argv) {
   bool sent = false;
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
-  while (elapsed() < seconds) {
+  while (seconds > 0.0 ? elapsed() < seconds : !input_closed) {
     while (reader != nullptr && reader->take_next_sample(&sample, &info) == ReturnCode_t::RETCODE_OK) {
-      if (info.valid_data) {
-        ++heard;
-        last = sample;
+      if (!info.valid_data) continue;
+      if (++heard == 1) {
+        std::fprintf(report, "peer: recording\n");
+        std::fflush(report);
       }
+      if (record != nullptr) write_sample(record, sample);
+      last = sample;
     }
     if (writer != nullptr && !sent && listener.goal_matches > 0 && elapsed() >= goal_at) {
       PoseStamped goal;
@@ -212,6 +238,7 @@ int main(int argc, char** argv) {
   for (double q : last.position) std::fprintf(report, " %.9f", q);
   std::fprintf(report, "\n");
   std::fclose(report);
+  if (record != nullptr) std::fclose(record);
   participant->delete_contained_entities();
   factory->delete_participant(participant);
   fdds::Log::Flush();

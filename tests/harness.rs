@@ -444,6 +444,17 @@ impl Judge {
 
     /// As [`Judge::start`], inside network namespace `netns` when given.
     pub fn start_in(tag: &str, domain: u16, urdf: &str, netns: Option<&str>) -> Judge {
+        Judge::spawn(tag, domain, urdf, netns, &[])
+    }
+
+    /// As [`Judge::start`] for a secured suite: it records through a secured Fast DDS
+    /// participant of the keystore's enclave `enclave` (tests/fastdds_secure_peer.cpp).
+    pub fn start_secure(tag: &str, domain: u16, urdf: &str, keystore: &Path, enclave: &str) -> Judge {
+        let dir = keystore.join("enclaves").join(enclave.trim_start_matches('/'));
+        Judge::spawn(tag, domain, urdf, None, &["--fastdds".as_ref(), dir.as_os_str(), enclave.as_ref()])
+    }
+
+    fn spawn(tag: &str, domain: u16, urdf: &str, netns: Option<&str>, extra: &[&std::ffi::OsStr]) -> Judge {
         use std::io::BufRead;
         let out = log_dir().join(format!("{tag}-judge.csv"));
         let mut command = match netns {
@@ -459,6 +470,7 @@ impl Judge {
             .arg(domain.to_string())
             .arg(root().join(format!("robots/{urdf}.urdf")))
             .arg(&out)
+            .args(extra)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .spawn()

@@ -9,9 +9,12 @@ Pinocchio reads them `past_limit` (the largest distance of a joint past its posi
 inside) and `speed_ratio` (the largest |q̇|/velocity limit); the joints in the URDF's order (by
 name). The tip is TIP_FRAME, by default the URDF's last link. It prints
 `judge_peer: recording` once the first sample arrived (at most 30 s), and at the end, on stderr,
-how many it wrote.
-  judge_peer.py DOMAIN URDF OUT.csv [TIP_FRAME]"""
-import csv, os, sys, threading, time
+how many it wrote. With --fastdds it records through a secured Fast DDS participant of the
+SROS2 enclave in ENCLAVE_DIR instead (tests/fastdds_secure_peer.cpp, built when missing): the
+judge of the secured suite, which Cyclone's wheel cannot join.
+  judge_peer.py DOMAIN URDF OUT.csv [TIP_FRAME] [--fastdds ENCLAVE_DIR ENCLAVE]"""
+import contextlib, csv, os, subprocess, sys, tempfile, threading, time
+from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
@@ -24,33 +27,87 @@ from peer_suite import reliable  # noqa: E402
 from ros_types import JointState  # noqa: E402
 
 
+def cyclone_samples(domain, closed):
+    """Every /joint_states sample through Cyclone DDS until `closed`; None if none came in 30 s."""
+    dp = DomainParticipant(domain)
+    reader = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=reliable(5000))
+    samples, end = [], time.time() + 30
+    while not samples and time.time() < end:
+        samples.extend(reader.take(N=5000))
+        time.sleep(0.005)
+    if not samples:
+        return None
+    print("judge_peer: recording", flush=True)
+    while not closed.is_set():
+        samples.extend(reader.take(N=5000))
+        time.sleep(0.005)
+    samples.extend(reader.take(N=5000))
+    return [SimpleNamespace(stamp=m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, name=list(m.name),
+                            position=list(m.position), velocity=list(m.velocity)) for m in samples]
+
+
+def parse_record_line(line):
+    """One sample of fastdds_secure_peer's PEER_RECORD file, or None for a malformed line."""
+    f = line.split()
+    try:
+        n = int(f[2])
+        names, k = f[3:3 + n], 3 + n
+        p = int(f[k])
+        position, k = [float(v) for v in f[k + 1:k + 1 + p]], k + 1 + p
+        v = int(f[k])
+        velocity = [float(x) for x in f[k + 1:k + 1 + v]]
+    except (IndexError, ValueError):
+        return None
+    if len(names) != n or len(position) != p or len(velocity) != v:
+        return None
+    return SimpleNamespace(stamp=int(f[0]) + int(f[1]) * 1e-9, name=names, position=position, velocity=velocity)
+
+
+def fastdds_samples(domain, enclave_dir, enclave, closed):
+    """Every /joint_states sample through a secured Fast DDS participant until `closed`."""
+    from fastdds_peer import PEER, build
+    with contextlib.redirect_stdout(sys.stderr):  # the first line of stdout is the judge's own
+        if not build():
+            return None
+    with tempfile.NamedTemporaryFile("r", suffix=".samples") as record:
+        peer = subprocess.Popen([PEER, str(domain), enclave_dir, enclave, "0"], stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, text=True, env=dict(os.environ, PEER_RECORD=record.name))
+        first = threading.Event()
+        threading.Thread(target=lambda: [first.set() for l in peer.stdout if l.startswith("peer: recording")],
+                         daemon=True).start()
+        if not first.wait(30):
+            peer.kill()
+            return None
+        print("judge_peer: recording", flush=True)
+        closed.wait()
+        peer.stdin.close()
+        peer.wait(30)
+        samples = [parse_record_line(l) for l in record.read().splitlines()]
+    return [m for m in samples if m is not None]
+
+
 def main():
-    domain, urdf, out = int(sys.argv[1]), sys.argv[2], sys.argv[3]
+    args = sys.argv[1:]
+    fastdds = None
+    if "--fastdds" in args:
+        i = args.index("--fastdds")
+        fastdds, args = args[i + 1:i + 3], args[:i] + args[i + 3:]
+    domain, urdf, out = int(args[0]), args[1], args[2]
     model = pin.buildModelFromUrdf(urdf)
     data = model.createData()
-    frame = sys.argv[4] if len(sys.argv) > 4 else model.frames[len(model.frames) - 1].name
+    frame = args[3] if len(args) > 3 else model.frames[len(model.frames) - 1].name
     if not model.existFrame(frame):
         print(f"judge_peer: no frame '{frame}' in {urdf}", file=sys.stderr)
         return 2
     tip = model.getFrameId(frame)
     names = [model.names[i] for i in range(1, model.njoints)]
     lower, upper, v_max = model.lowerPositionLimit, model.upperPositionLimit, model.velocityLimit
-    dp = DomainParticipant(domain)
-    reader = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=reliable(5000))
     closed = threading.Event()
     threading.Thread(target=lambda: (sys.stdin.read(), closed.set()), daemon=True).start()
-    samples, end = [], time.time() + 30
-    while not samples and time.time() < end:
-        samples.extend(reader.take(N=5000))
-        time.sleep(0.005)
+    samples = fastdds_samples(domain, *fastdds, closed) if fastdds else cyclone_samples(domain, closed)
     if not samples:
         print("judge_peer: no /joint_states in 30 s", file=sys.stderr)
         return 1
-    print("judge_peer: recording", flush=True)
-    while not closed.is_set():
-        samples.extend(reader.take(N=5000))
-        time.sleep(0.005)
-    samples.extend(reader.take(N=5000))
     rows = []
     for m in samples:
         by_name = dict(zip(m.name, m.position))
@@ -60,7 +117,7 @@ def main():
         speeds = dict(zip(m.name, m.velocity)) if len(m.velocity) == len(m.name) else {}
         qd = np.array([speeds.get(n, np.nan) for n in names])
         pin.framesForwardKinematics(model, data, q)
-        stamp = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        stamp = m.stamp
         m_tip = data.oMf[tip]
         past = max(0.0, float(np.max(np.maximum(q - upper, lower - q))))
         ratio = float(np.max(np.abs(qd) / v_max)) if speeds else np.nan

@@ -1,6 +1,8 @@
 //! SROS2 (issue 14): the suite secured by a keystore of launch_scripts/keystore.sh, its nodes
-//! real processes, an unsecured Eclipse Cyclone DDS peer beside it (tests/intruder_peer.py), and
-//! the arm's motion judged from a secured reader of /joint_states in the /operator enclave.
+//! real processes, an unsecured Eclipse Cyclone DDS peer beside it (tests/intruder_peer.py).
+//! The secured motion is judged from a secured Fast DDS participant's recording (Judge::
+//! start_secure) with Pinocchio; whether an intruder moved the arm, from a secured reader of
+//! /joint_states in the /operator enclave.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -439,20 +441,23 @@ fn the_secured_suite_answers_the_seed_obstacle_goal_with_its_result() {
         &env,
         &ks,
     );
-    // Sent right at the start, while the nodes' handshakes run (seconds): send_goal waits for
-    // the generator's status to say it hears its inputs, so the goal is not rejected.
-    let csv = record_path("secure_obstacle");
-    let run = suite.send_goal_with(&["scenario", "--record", &csv], &["--enclave", "/operator"]);
+    // The motion is judged from what a secured Fast DDS participant in /operator received,
+    // with Pinocchio (tests/judge_peer.py --fastdds), not from the suite's own DDS.
+    let judge = Judge::start_secure("secure_obstacle", suite.domain, "planar3r", &ks, "/operator");
+    // Sent while the nodes' other handshakes may still run: send_goal waits for the
+    // generator's status to say it hears its inputs, so the goal is not rejected.
+    let run = suite.send_goal_with(&["scenario"], &["--enclave", "/operator"]);
     let log = std::fs::read_to_string(log_dir().join("secure_obstacle-trajectory_generator.log")).unwrap_or_default();
     assert!(!log.contains("rejected"), "a goal sent at the start was rejected: {log}");
+    suite.sleep_clock(0.1);
+    let rec = judge.finish();
     let clock = suite.finish_clock().unwrap();
     assert_eq!(run.code, 0, "the secured scenario's goal: {run:?}");
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
-    let rec = Recording::read(Path::new(&csv));
     let last = rec.rows.last().unwrap();
     let (x, y) = (last[rec.col("tip_x")], last[rec.col("tip_y")]);
     let off_line = rec.rows.iter().map(|r| (r[rec.col("tip_x")] - 1.685086).abs()).fold(0.0, f64::max);
-    let (speed, past) = joint_limits_kept("planar3r", &rec);
+    let (speed, past) = rec.limits_kept();
     let colliding = colliding_samples(&rec);
     let stale = std::fs::read_to_string(log_dir().join("secure_obstacle-joint_servo.log"))
         .unwrap_or_default()
