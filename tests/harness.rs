@@ -853,7 +853,7 @@ mod domain_tests {
                     .skip(1)
                     .any(|rest| rest.trim_start_matches(['"', ' ']).starts_with(|c: char| c.is_ascii_digit()))
             };
-            digits_after("ROS_DOMAIN_ID\",") || digits_after("domain_id(") || digits_after("let domain =")
+            ["ROS_DOMAIN_ID\",", "domain_id(", "let domain =", "recorder("].into_iter().any(digits_after)
         };
         let mut files: Vec<PathBuf> =
             std::fs::read_dir(root().join("tests")).unwrap().map(|e| e.unwrap().path()).collect();

@@ -23,7 +23,7 @@ DOMAIN = int(os.environ.get("TOOL_AXIS_DOMAIN", "143"))
 CONFIG = "config/scenarios/vp6242_tool_axis.yaml"
 POSITION_CONFIG = "config/scenarios/vp6242_position.yaml"
 GOALS = 6
-# Measured 0.017-0.035 mm and 3e-5-4e-5 rad (quiet, 2 runs of 6 goals each); the bounds are
+# Measured 0.017-0.035 mm and 3e-5-4e-5 rad (docs/testing.md); the bounds are
 # about 6 and 12 times that, well inside the 2 mm and 0.01 rad (37 item 2).
 POSITION_BOUND, AXIS_BOUND = 0.2e-3, 5e-4
 results = []

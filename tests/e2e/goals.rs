@@ -334,7 +334,7 @@ fn ctrl_c_on_send_goal_cancels_the_goal_and_the_arm_comes_to_rest_on_its_line() 
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let suite = Suite::start("ctrl_c", "config/planar3r.yaml", domain::CTRL_C, &[]);
     let stop = std::sync::Arc::new(AtomicBool::new(false));
-    let (arm, _codes, h) = recorder(148, "controller_status", None, stop.clone());
+    let (arm, _codes, h) = recorder(suite.domain, "controller_status", None, stop.clone());
     std::thread::sleep(Duration::from_millis(1000));
     let child = Command::new(bin("send_goal"))
         .args(["pose", "1.2", "1.2", "0", "--duration", "4", "--quiet", "--ros-args", "--params-file"])
