@@ -378,7 +378,9 @@ fn ctrl_c_on_send_goal_cancels_the_goal_and_the_arm_comes_to_rest_on_its_line() 
     assert_eq!(out.status.code(), Some(1), "{stdout}");
     assert!(stdout.contains("canceled"), "{stdout}");
     assert!(at_int > 0.05, "SIGINT was not sent in motion ({at_int} rad/s)");
-    assert!(rest < 1e-3, "the arm still moves at {rest} rad/s 1.5 s after the cancel");
+    // At rest the plant's speed sits at its floating-point floor: 2.3e-13 rad/s in every run,
+    // quiet and beside two busy loops (docs/testing.md).
+    assert!(rest < 1e-12, "the arm still moves at {rest} rad/s 1.5 s after the cancel");
     assert!(short > 0.05, "the arm went on to the goal ({} mm short)", short * 1e3);
     // Measured: answered in 0.22-0.23 s, at rest at progress 0.312, 0.005 mm off the line.
     assert!(off_line < 0.025e-3, "the tip left its line by {:.3} mm while stopping", off_line * 1e3);
