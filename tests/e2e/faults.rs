@@ -197,9 +197,9 @@ fn every_node_stopped_and_continued_talks_again_and_the_next_goal_is_reached() {
     let err = last.iter().zip(target).map(|(q, t)| (q - t).abs()).fold(0.0, f64::max);
     println!("after SIGSTOP/SIGCONT of every node: {} (measured {err:.2e} rad from the target)", run.stdout.trim());
     assert_eq!(run.code, 0, "the goal after the stops: {run:?}");
-    // The generator's joint_tolerance is 1 mrad; 300 ms after the answer the arm has settled far
-    // within it (measured 1.8e-9 rad; ωn = 40 rad/s closes e^-12 of the error in that time).
-    assert!(err < 1e-5, "measured {err} rad from the target (bound 1e-5): {last:?}");
+    // Far tighter than the generator's joint_tolerance (1 mrad): the servo tracks the planned
+    // quintic with its feedforward, and 300 ms after the answer measured 1.7e-9 to 3.3e-9 rad.
+    assert!(err < 1e-8, "measured {err} rad from the target (bound 1e-8): {last:?}");
     assert_limits_kept(&judged, "stop_continue");
 }
 
