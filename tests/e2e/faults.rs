@@ -494,13 +494,13 @@ fn short_pauses_of_the_controller_in_motion_leave_the_tip_on_its_line() {
     //   through the periods it missed and counts the stale sample's age from its stamp, and the
     //   servo takes the next command as it comes. Bound 0.5 mm.
     // - 40 ms: past the hold the servo brakes along the path, then rejoins with all joints
-    //   together. Bound 0.75 mm.
+    //   together. Bound 0.6 mm.
     // - 90 ms, past the servo's command_timeout: the servo brakes to rest on its own; the
     //   controller (late_restart) waits for the arm at rest and restarts q* there. Bound 2 mm.
     // docs/testing.md has the measured figures, and those of the builds before.
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for (pause_ms, domain, bound) in
-        [(15, domain::PAUSE_15_MS, 0.5e-3), (40, domain::PAUSE_40_MS, 0.75e-3), (90, domain::PAUSE_90_MS, 2.0e-3)]
+        [(15, domain::PAUSE_15_MS, 0.5e-3), (40, domain::PAUSE_40_MS, 0.6e-3), (90, domain::PAUSE_90_MS, 2.0e-3)]
     {
         let tag = format!("pause_ctrl_{pause_ms}");
         let mut suite = Suite::start(&tag, CONFIG, domain, &[]);
