@@ -106,7 +106,8 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     assert!(first_jump.is_finite(), "no state before the commands");
     let faults = faults_after(&servo_codes, t_restart);
     println!("the restarted controller's first 50 commands are within {first_jump:.2e} rad of the held position; servo faults after the restart: {faults}");
-    assert!(first_jump < 1e-6, "the restarted controller commanded {first_jump} rad away from the held position");
+    // Measured 0: q* restarts from a measured state of the arm at rest (bound: rounding).
+    assert!(first_jump < 1e-12, "the restarted controller commanded {first_jump} rad away from the held position");
     assert_eq!(faults, 0, "servo_status reported a fault after the restart");
 }
 
@@ -383,7 +384,8 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     assert!(first_jump.is_finite(), "no state before the commands");
     let faults = faults_after(&servo_codes, t_up);
     println!("the first 50 commands after the link returned are within {first_jump:.2e} rad of the held position; servo faults: {faults}");
-    assert!(first_jump < 1e-6, "the controller commanded {first_jump} rad away from the held position");
+    // Measured 0, as after a restart of the controller (bound: rounding).
+    assert!(first_jump < 1e-12, "the controller commanded {first_jump} rad away from the held position");
     assert_eq!(faults, 0, "servo_status reported a fault after the link returned");
 }
 
@@ -632,7 +634,7 @@ fn one_way_cuts_between_servo_and_controller_fail_safe_and_recover() {
         assert!(fastest <= 1.135 * 1.15, "{what}: the arm moved at {fastest} rad/s after the restore");
         if !from_a {
             // The controller restarted from the measured state: the first commands are the hold.
-            assert!(first_jump < 1e-6, "{what}: commanded {first_jump} rad away from the held position");
+            assert!(first_jump < 1e-12, "{what}: commanded {first_jump} rad away from the held position");
         }
     }
 }
