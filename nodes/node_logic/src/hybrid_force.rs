@@ -141,7 +141,14 @@ impl HybridForce {
         }
     }
 
+    /// New parameters (a live change); bumpless: the integral term k_i·∫e keeps its value
+    /// across a change of k_i (a step in it is a step in the speed pressed into the surface).
+    /// Set to 0, the term goes, and its speed with it.
     pub fn set_params(&mut self, params: ForceParams) {
+        let (old, new) = (self.params.integral_gain, params.integral_gain);
+        if new > 0.0 && old != new {
+            self.integral *= old / new;
+        }
         self.params = params;
     }
 

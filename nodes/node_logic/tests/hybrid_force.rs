@@ -12,7 +12,7 @@ use node_logic::kinematic_controller::StampedReference;
 
 mod common;
 
-use common::table::{tip, Rig, DT, GAP, K_TABLE};
+use common::table::{params, tip, Rig, DT, GAP, K_TABLE};
 
 /// The servo of config/scenarios/seed_hybrid_polish.yaml: the seed's PID on voltage, whose
 /// integral keeps the arm stiff under the contact force, so the force loop sees the table's
@@ -247,4 +247,43 @@ fn the_answers_carry_the_held_pose_with_the_force_loops_depth() {
     );
     assert!(turned.angle() < 1e-9 && across < 1e-9, "held {held:?}, commanded {commanded:?}");
     assert!(depth > GAP, "the force loop's position {depth} m below the start, the table {GAP} m");
+}
+
+/// Issue 35 item 7: a live change of the force loop's gains while in contact is bumpless. On a
+/// table sloping 5 % along the slide, the loop's integral carries the speed that follows the
+/// rising surface (about 1 mm/s); halfway, force.gain is doubled and force.integral_gain made
+/// four times larger, as a `ros2 param set` reaches the controller (`apply_live`).
+#[test]
+fn a_live_change_of_the_force_gains_in_contact_moves_the_force_by_at_most_half_a_newton() {
+    let mut rig = Rig::with_table(pid_voltage, Some((K_TABLE, nalgebra::Vector3::new(0.05, 0.0, 1.0))));
+    let pi = |gain: f64, integral_gain: f64| node_logic::hybrid_force::ForceParams { gain, integral_gain, ..params() };
+    rig.ctrl.force_mut().unwrap().set_params(pi(5e-4, 5e-3));
+    for _ in 0..100 {
+        rig.step(None, None);
+    }
+    rig.step(None, Some(press_down(10.0)));
+    while rig.t < 2.0 {
+        rig.step(None, None);
+    }
+    let mut start = tip(&rig.model, &rig.q);
+    start.pos.z += GAP;
+    let t0 = rig.t;
+    let (mut before, mut after) = (0.0f64, 0.0f64);
+    while rig.t < t0 + 4.0 {
+        if (rig.t - t0 - 2.5).abs() < 0.5 * DT {
+            rig.ctrl.force_mut().unwrap().set_params(pi(1e-3, 2e-2));
+        }
+        rig.step(Some(slide(&start, rig.t - t0)), None);
+        let e = (rig.pressing() - 10.0).abs();
+        if rig.t - t0 > 1.0 && rig.t - t0 < 2.5 {
+            before = before.max(e);
+        } else if rig.t - t0 >= 2.5 {
+            after = after.max(e);
+        }
+    }
+    println!("sloped slide: |F − 10 N| ≤ {before:.3} N before the change, ≤ {after:.3} N in the 1.5 s after it");
+    // Measured 0.234 N before and 0.058 N after (deterministic); without keeping k_i·∫e across
+    // the change, 3.4 N after. The issue's bound is 0.5 N.
+    assert!(before < 0.5, "the force wandered by {before} N before the change");
+    assert!(after < 0.15, "the gain change moved the force by {after} N");
 }

@@ -60,13 +60,18 @@ impl Rig {
     /// `law` sets the servo's control law on the DC-motor plant; `table`: the stiffness (N/m)
     /// of a table `GAP` under the tool, or free space.
     pub fn new(law: impl FnOnce(&mut DcMotorConfig), table: Option<f64>) -> Rig {
+        Rig::with_table(law, table.map(|k| (k, Vector3::z())))
+    }
+
+    /// As [`Rig::new`], the table's surface normal `(stiffness, normal)` given (a slope).
+    pub fn with_table(law: impl FnOnce(&mut DcMotorConfig), table: Option<(f64, Vector3<f64>)>) -> Rig {
         let model = embedded("vp6242").unwrap();
         let p0 = tip(&model, &Q0).pos;
         let mut plant = super::chain::dc_motor_plant(6, super::chain::planar3r_motor());
         if let PlantConfig::DcMotor(c) = &mut plant {
             law(c);
-            if let Some(k) = table {
-                let top = ContactPlane::new(p0 - Vector3::new(0.0, 0.0, GAP), Vector3::z(), k, 100.0, 0.2).unwrap();
+            if let Some((k, normal)) = table {
+                let top = ContactPlane::new(p0 - Vector3::new(0.0, 0.0, GAP), normal, k, 100.0, 0.2).unwrap();
                 c.contact = ContactWorld { planes: vec![top], ..Default::default() };
             }
         }
