@@ -3,6 +3,8 @@
 # criterion medians: builds tools/pinocchio_timings.cpp with g++ -O3 against the `pin` wheel of
 # the tests' Python environment (its headers and libraries), Debian's Eigen headers
 # (libeigen3-dev, installed if missing) and the urdfdom headers wheel (fetched into target/).
+# Both time the same configurations (a file the core's `batch` benchmark writes), by turns in
+# three rounds; the table gives each kernel's median and the ratio Pinocchio / core.
 # Usage: launch_scripts/bench_pinocchio_cpp.sh [robots/panda.urdf] [configurations]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,4 +31,22 @@ g++ -O3 -DNDEBUG -std=c++17 \
   -I"$prefix/include" -I"$headers/cmeel.prefix/include/urdfdom_headers" -I/usr/include/eigen3 \
   tools/pinocchio_timings.cpp -o "$out" \
   -L"$prefix/lib" -lpinocchio_parsers -lpinocchio_default -lurdfdom_model -Wl,-rpath,"$prefix/lib"
-"$out" "$urdf" "$batch"
+robot=$(basename "$urdf" .urdf)
+configs=target/bench-configurations-$robot.bin
+cargo build --release --quiet -p manipulator_core --bench batch
+core=$(ls -t target/release/deps/batch-* | grep -v '\.d$' | head -1)
+"$core" "$robot" "$configs" --write "$batch" >/dev/null
+rounds=$(mktemp)
+trap 'rm -f "$rounds"' EXIT
+for r in 1 2 3; do
+  "$core" "$robot" "$configs" | sed 's/^/core /' >>"$rounds"
+  "$out" "$urdf" "$configs" | sed 's/^/pin /' >>"$rounds"
+done
+grep -m1 '^pin pinocchio' "$rounds" | cut -d' ' -f2-
+echo "$batch configurations of $robot, 3 rounds by turns; medians (ns) and Pinocchio / core:"
+median() { sort -n | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
+for k in fk jacobians rnea crba forward; do
+  c=$(awk -v k="$k" '$1 == "core" && $2 == k { print $3 }' "$rounds" | median)
+  p=$(awk -v k="$k" '$1 == "pin" && $2 == k { print $3 }' "$rounds" | median)
+  awk -v k="$k" -v c="$c" -v p="$p" 'BEGIN { printf "%-10s core %8.1f  pinocchio %8.1f  x%.2f\n", k, c, p, p / c }'
+done
