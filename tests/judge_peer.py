@@ -70,13 +70,21 @@ def fastdds_samples(domain, enclave_dir, enclave, closed):
         if not build():
             return None
     with tempfile.NamedTemporaryFile("r", suffix=".samples") as record:
-        peer = subprocess.Popen([PEER, str(domain), enclave_dir, enclave, "0"], stdin=subprocess.PIPE,
-                                stdout=subprocess.PIPE, text=True, env=dict(os.environ, PEER_RECORD=record.name))
-        first = threading.Event()
-        threading.Thread(target=lambda: [first.set() for l in peer.stdout if l.startswith("peer: recording")],
-                         daemon=True).start()
-        if not first.wait(30):
+        # A secured Fast DDS participant's handshake with the suite stalls now and then (issue
+        # 34); the judge is not what is under test, so a second participant gets another 15 s.
+        for attempt in (1, 2):
+            peer = subprocess.Popen([PEER, str(domain), enclave_dir, enclave, "0"], stdin=subprocess.PIPE,
+                                    stdout=subprocess.PIPE, text=True, env=dict(os.environ, PEER_RECORD=record.name))
+            first = threading.Event()
+            threading.Thread(target=lambda p=peer, f=first: [f.set() for l in p.stdout if l.startswith("peer: recording")],
+                             daemon=True).start()
+            if first.wait(15):
+                break
             peer.kill()
+            peer.wait()
+            print(f"judge_peer: the Fast DDS participant (attempt {attempt}) heard no joint_states in 15 s",
+                  file=sys.stderr, flush=True)
+        else:
             return None
         print("judge_peer: recording", flush=True)
         closed.wait()

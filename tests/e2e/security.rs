@@ -1,8 +1,7 @@
 //! SROS2 (issue 14): the suite secured by a keystore of launch_scripts/keystore.sh, its nodes
 //! real processes, an unsecured Eclipse Cyclone DDS peer beside it (tests/intruder_peer.py).
-//! The secured motion is judged from a secured Fast DDS participant's recording (Judge::
-//! start_secure) with Pinocchio; whether an intruder moved the arm, from a secured reader of
-//! /joint_states in the /operator enclave.
+//! What the arm did is judged from a secured Fast DDS participant's recording in the /operator
+//! enclave (Judge::start_secure, Pinocchio), not through the suite's own DDS.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -45,50 +44,54 @@ fn secured_listener(
     (seen, h)
 }
 
-/// A secured planar 3R suite (Enforce) on `domain` with a fresh keystore, and a secured
-/// listener in /operator that already has the arm's state (authentication and discovery take a
-/// while); the listener runs until `stop`.
+/// A secured planar 3R suite (Enforce) on `domain` with a fresh keystore, and its independent
+/// judge: a secured Fast DDS participant in /operator recording /joint_states (Pinocchio's tips).
 struct SecuredArm {
     suite: Suite,
     keystore: std::path::PathBuf,
-    heard: Heard,
-    stop: Arc<AtomicBool>,
-    listener: std::thread::JoinHandle<()>,
+    judge: Judge,
 }
 
 impl SecuredArm {
     fn start(tag: &str, domain: u16) -> SecuredArm {
         let keystore = keystore(tag, 30);
         let suite = Suite::start_env(tag, "config/planar3r.yaml", domain, &[], &secure_env(&keystore, "Enforce"));
-        let stop = Arc::new(AtomicBool::new(false));
-        let (heard, listener) = secured_listener(domain, &keystore, "/operator", stop.clone());
-        let t0 = Instant::now();
-        while heard.lock().unwrap().is_empty() && t0.elapsed() < Duration::from_secs(20) {
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        assert!(!heard.lock().unwrap().is_empty(), "the secured reader got no joint_states in 20 s");
-        SecuredArm { suite, keystore, heard, stop, listener }
+        let judge = Judge::start_secure(tag, domain, "planar3r", &keystore, "/operator");
+        SecuredArm { suite, keystore, judge }
     }
 
-    /// The joint_states heard from `from` on (before `to`, if given): how many, and the largest
-    /// change of any joint from the first of them.
-    fn largest_change(&self, from: Instant, to: Option<Instant>) -> (usize, f64) {
-        let heard = self.heard.lock().unwrap();
-        let during: Vec<&Vec<f64>> =
-            heard.iter().filter(|(t, _)| *t >= from && to.is_none_or(|to| *t < to)).map(|(_, q)| q).collect();
-        let moved = during
-            .iter()
-            .map(|q| q.iter().zip(during[0].iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
-            .fold(0.0, f64::max);
-        (during.len(), moved)
-    }
-
-    /// Stops the listener and the suite, which must still be running.
-    fn finish(mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        self.listener.join().unwrap();
+    /// Stops the judge; the suite must still be running. What the judge recorded.
+    fn finish(mut self) -> Recording {
+        let recording = self.judge.finish();
         self.suite.assert_alive();
+        recording
     }
+}
+
+/// The host time now (s since the UNIX epoch), as the nodes stamp their joint_states.
+fn host_now() -> f64 {
+    stamp_of(epoch().elapsed().as_secs_f64())
+}
+
+/// Of the samples (time, q) from `from` on (before `to`, if given): how many, and the largest
+/// change of any joint from the first of them.
+fn largest_change<T: PartialOrd + Copy>(
+    samples: impl IntoIterator<Item = (T, Vec<f64>)>,
+    from: T,
+    to: Option<T>,
+) -> (usize, f64) {
+    let during: Vec<Vec<f64>> =
+        samples.into_iter().filter(|(t, _)| *t >= from && to.is_none_or(|to| *t < to)).map(|s| s.1).collect();
+    let moved = during
+        .iter()
+        .map(|q| q.iter().zip(during[0].iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    (during.len(), moved)
+}
+
+/// The judge's samples as (stamp, q).
+fn judged(rec: &Recording) -> Vec<(f64, Vec<f64>)> {
+    rec.samples().into_iter().map(|(t, q, _)| (t, q)).collect()
 }
 
 /// Runs tests/intruder_peer.py (an unsecured Cyclone DDS participant) on `domain` for `seconds`.
@@ -107,19 +110,18 @@ fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = domain::SECURE_INTRUDER;
     let arm = SecuredArm::start("secure_intruder", domain);
-    let start = Instant::now();
+    let start = host_now();
     let out = intruder(domain, 4.0);
     std::thread::sleep(Duration::from_millis(1000)); // what a goal taken at the end would do
-    let (samples, moved) = arm.largest_change(start, None);
-    arm.finish();
+    let (samples, moved) = largest_change(judged(&arm.finish()), start, None);
     let text = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(out.status.success(), "intruder_peer.py: {}{}", text, String::from_utf8_lossy(&out.stderr));
     println!(
-        "{text}secured reader: {samples} joint_states during and after the intrusion, largest change {moved:.2e} rad"
+        "{text}secured judge: {samples} joint_states during and after the intrusion, largest change {moved:.2e} rad"
     );
-    // The secured reader kept hearing the servo (so "nothing moved" is measured, not assumed):
+    // The secured judge kept hearing the servo (so "nothing moved" is measured, not assumed):
     // 5 s at 1 kHz, at least half of it.
-    assert!(samples > 2500, "the secured reader heard only {samples} samples");
+    assert!(samples > 2500, "the secured judge heard only {samples} samples");
     // The goal would move joints by 0.4 rad, the command by 0.05 rad; the DC-motor plant at rest
     // drifts by µrad; the bound is 1e-4 rad, what tests/rclpy_peer.py uses for "moves nothing".
     assert!(moved < 1e-4, "the arm moved {moved} rad while the unsecured peer published");
@@ -157,8 +159,18 @@ fn an_unsecured_peer_moves_nothing_and_hears_nothing() {
 #[test]
 fn the_secured_suite_does_not_move_under_a_flood_of_malformed_datagrams() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let arm = SecuredArm::start("secure_flood", domain::SECURE_FLOOD);
-    let pids = arm.suite.pids();
+    // Its own secured RustDDS reader, not the Fast DDS judge: the flood reaches every
+    // participant on the host, and the judge, flooded too, heard a third of the samples.
+    let (tag, domain) = ("secure_flood", domain::SECURE_FLOOD);
+    let keystore = keystore(tag, 30);
+    let mut suite = Suite::start_env(tag, "config/planar3r.yaml", domain, &[], &secure_env(&keystore, "Enforce"));
+    let stop = Arc::new(AtomicBool::new(false));
+    let (heard, listener) = secured_listener(domain, &keystore, "/operator", stop.clone());
+    let t0 = Instant::now();
+    while heard.lock().unwrap().is_empty() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let pids = suite.pids();
     let limit = libc::rlimit { rlim_cur: 1 << 30, rlim_max: 1 << 30 };
     for &p in &pids {
         let rc = unsafe { libc::prlimit(p as i32, libc::RLIMIT_AS, &limit, std::ptr::null_mut()) };
@@ -178,14 +190,15 @@ fn the_secured_suite_does_not_move_under_a_flood_of_malformed_datagrams() {
     let text = String::from_utf8_lossy(&out.stdout).to_string();
     assert!(out.status.success(), "flood_peer.py: {text}{}", String::from_utf8_lossy(&out.stderr));
     let grown: Vec<f64> = pids.iter().zip(&before).map(|(&p, b)| rss(p) - b).collect();
-    let (samples, moved) = arm.largest_change(start, Some(end));
-    let mut arm = arm;
-    arm.suite.assert_alive();
-    let run = arm.suite.send_goal_with(&["joints", "0.5", "0.4", "0.2"], &["--enclave", "/operator"]);
+    let (samples, moved) = largest_change(heard.lock().unwrap().clone(), start, Some(end));
+    suite.assert_alive();
+    let run = suite.send_goal_with(&["joints", "0.5", "0.4", "0.2"], &["--enclave", "/operator"]);
     std::thread::sleep(Duration::from_millis(300));
-    let last = arm.heard.lock().unwrap().last().map(|(_, q)| q.clone()).unwrap_or_default();
+    let last = heard.lock().unwrap().last().map(|(_, q)| q.clone()).unwrap_or_default();
     let err = last.iter().zip([0.5, 0.4, 0.2]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-    arm.finish();
+    stop.store(true, Ordering::SeqCst);
+    listener.join().unwrap();
+    suite.assert_alive();
     println!(
         "{}secured: {samples} joint_states during the flood, largest change {moved:.2e} rad; RSS growth {:?} MiB; goal after: exit {}, |q - goal| {err:.1e} rad",
         text,
@@ -763,26 +776,26 @@ fn a_peer_that_skips_its_own_permission_checks_is_refused_by_the_suite() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = domain::SECURE_ROGUE;
     let arm = SecuredArm::start("secure_rogue", domain);
-    let start = Instant::now();
+    let start = host_now();
     let sent = rogue_publishes(domain, &arm.keystore, "/manipulability_monitor", 4.0);
     std::thread::sleep(Duration::from_millis(1000)); // what a goal taken at the end would do
-    let refused_end = Instant::now();
-    let (samples, moved) = arm.largest_change(start, Some(refused_end));
+    let refused_end = host_now();
     let gen_log = log_dir().join("secure_rogue-trajectory_generator.log");
     let gen = std::fs::read_to_string(&gen_log).unwrap();
-    println!(
-        "the monitor's identity, local checks skipped: sent {sent} goals, commands and states; secured reader: {samples} joint_states, largest change {moved:.2e} rad"
-    );
     // The operator's identity: the same peer's goal is taken and the arm moves.
     let sent_ok = rogue_publishes(domain, &arm.keystore, "/operator", 2.0);
     std::thread::sleep(Duration::from_millis(500));
-    let (samples_ok, moved_ok) = arm.largest_change(refused_end, None);
-    arm.finish();
+    let rec = arm.finish();
+    let (samples, moved) = largest_change(judged(&rec), start, Some(refused_end));
+    let (samples_ok, moved_ok) = largest_change(judged(&rec), refused_end, None);
     println!(
-        "the operator's identity, local checks skipped: sent {sent_ok}; secured reader: {samples_ok} joint_states, largest change {moved_ok:.3} rad"
+        "the monitor's identity, local checks skipped: sent {sent} goals, commands and states; secured judge: {samples} joint_states, largest change {moved:.2e} rad"
+    );
+    println!(
+        "the operator's identity, local checks skipped: sent {sent_ok}; secured judge: {samples_ok} joint_states, largest change {moved_ok:.3} rad"
     );
     // 4 s of publishing and 1 s after, at 1 kHz: at least half of it, so "nothing moved" is measured.
-    assert!(samples > 2500, "the secured reader heard only {samples} samples");
+    assert!(samples > 2500, "the secured judge heard only {samples} samples");
     assert!(sent > 200, "the rogue sent only {sent}");
     // The goal moves joints by 0.4 rad, the command by 0.05 rad; the bound is the unsecured
     // intruder test's, 1e-4 rad.
