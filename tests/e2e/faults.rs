@@ -35,6 +35,28 @@ fn first_commands_off_hold(commands: &Commands, states: &[(f64, Vec<f64>, Vec<f6
     (after.len(), jump)
 }
 
+/// Where a jump would show: the first 50 commands the servo was sent after `t` (on [`epoch`])
+/// against the position it held (the last measured state before them), and the servo never in
+/// fault after `t`. Measured 0: q* restarts from a measured state of the arm at rest, so the
+/// bound is rounding.
+fn assert_resumed_at_hold(
+    what: &str,
+    commands: &Commands,
+    states: &[(f64, Vec<f64>, Vec<f64>)],
+    servo_codes: &StatusCodes,
+    t: f64,
+) {
+    let (sent, first_jump) = first_commands_off_hold(commands, states, stamp_of(t));
+    assert!(sent == 50, "{what}: {sent} commands reached the servo");
+    assert!(first_jump.is_finite(), "{what}: no state before the commands");
+    let faults = faults_after(servo_codes, t);
+    println!(
+        "{what}: the first 50 commands are within {first_jump:.2e} rad of the held position; servo faults: {faults}"
+    );
+    assert!(first_jump < 1e-12, "{what}: the controller commanded {first_jump} rad away from the held position");
+    assert_eq!(faults, 0, "{what}: servo_status reported a fault");
+}
+
 /// FAULT codes reported after `t`.
 fn faults_after(codes: &StatusCodes, t: f64) -> usize {
     codes.lock().unwrap().iter().filter(|c| c.0 > t && c.1 == NodeStatus::FAULT).count()
@@ -99,16 +121,7 @@ fn killed_controller_the_servo_brakes_and_holds_and_a_restart_resumes_without_a_
     let worst_step = worst_step(&s[first_after(&s, t_restart)..]);
     println!("after the restart the largest change of q between two joint_states samples: {worst_step:.2e} rad");
     assert_limits_kept(&judged, "kill_controller");
-    // Where a jump would show: the restarted controller's first commands against the position
-    // the servo holds (the last measured state before them), and the servo never in fault.
-    let (sent, first_jump) = first_commands_off_hold(&commands, &s, stamp_of(t_restart));
-    assert!(sent == 50, "the restarted controller sent {sent} commands");
-    assert!(first_jump.is_finite(), "no state before the commands");
-    let faults = faults_after(&servo_codes, t_restart);
-    println!("the restarted controller's first 50 commands are within {first_jump:.2e} rad of the held position; servo faults after the restart: {faults}");
-    // Measured 0: q* restarts from a measured state of the arm at rest (bound: rounding).
-    assert!(first_jump < 1e-12, "the restarted controller commanded {first_jump} rad away from the held position");
-    assert_eq!(faults, 0, "servo_status reported a fault after the restart");
+    assert_resumed_at_hold("after the controller's restart", &commands, &s, &servo_codes, t_restart);
 }
 
 #[test]
@@ -377,16 +390,7 @@ fn network_cut_between_servo_and_controller_both_sides_fail_safe_and_recover() {
     );
     assert_eq!(run.status.code(), Some(0), "a goal after the link returns is reached: {run_out}");
     assert_limits_kept(&judged, "netcut");
-    // Where a jump would show: the first commands that reach the servo after the link returns,
-    // against the position it holds, and the servo never in fault then.
-    let (sent, first_jump) = first_commands_off_hold(&commands, &s, stamp_of(t_up));
-    assert!(sent == 50, "{sent} commands reached the servo after the link returned");
-    assert!(first_jump.is_finite(), "no state before the commands");
-    let faults = faults_after(&servo_codes, t_up);
-    println!("the first 50 commands after the link returned are within {first_jump:.2e} rad of the held position; servo faults: {faults}");
-    // Measured 0, as after a restart of the controller (bound: rounding).
-    assert!(first_jump < 1e-12, "the controller commanded {first_jump} rad away from the held position");
-    assert_eq!(faults, 0, "servo_status reported a fault after the link returned");
+    assert_resumed_at_hold("after the link returned", &commands, &s, &servo_codes, t_up);
 }
 
 /// Drives the arm through a singular configuration: (largest |q̇|/limit, largest tip distance
