@@ -6,6 +6,7 @@ use manipulator_core::contact::{ContactBox, ContactPlane, ContactWorld, SensorMo
 use manipulator_core::force::{ImpedanceGains, ImpedanceLaw};
 use manipulator_core::joint_control::{CartesianGains, ControlLaw};
 use manipulator_core::motor::{GainDesign, MotorParams};
+use manipulator_core::payload::Payload;
 use manipulator_core::plant::{DcMotorConfig, PlantConfig};
 use manipulator_core::task::TaskSpace;
 use manipulator_core::{RobotModel, Wrench};
@@ -72,6 +73,12 @@ suite_ros::parameters! {
         sensor_noise: f64 = 0.0, "sensor.noise", ">= 0 (N, N·m)", |v| v >= 0.0;
         /// The wrist sensor's constant bias (fx, fy, fz, tx, ty, tz in N and N·m, tool frame); empty: none.
         sensor_bias: Vec<f64> = Vec::new(), "sensor.bias";
+        /// How fast that bias drifts (six values in N/s and N·m/s, tool frame), as a strain-gauge sensor warming up; empty: not at all.
+        sensor_drift: Vec<f64> = Vec::new(), "sensor.drift";
+        /// Mass of a payload on the tool that the wrist sensor weighs (kg); 0: none.
+        sensor_payload_mass: f64 = 0.0, "sensor.payload.mass", ">= 0 (kg)", |v| v >= 0.0;
+        /// Centre of mass of that payload (x, y, z in m, tool frame, from the tool point).
+        sensor_payload_com: Vec<f64> = vec![0.0, 0.0, 0.0], "sensor.payload.com";
         /// Solid boxes of the simulated world: the centre of each (x, y, z in m, base frame), three values per box; empty: none.
         box_centers: Vec<f64> = Vec::new(), "contact.box_centers";
         /// Orientation of each box (roll, pitch, yaw in rad, base frame), three values per box; empty: aligned with the base.
@@ -205,12 +212,25 @@ impl ContactParameters {
     }
 
     fn sensor(&self) -> Result<SensorModel, ParamError> {
-        let bias = match self.sensor_bias.len() {
-            0 => Wrench::zeros(),
-            6 => Wrench::from_column_slice(&self.sensor_bias),
-            got => return Err(ParamError(format!("parameter 'sensor.bias' needs 6 values or none, got {got}"))),
+        let six = |name: &str, v: &[f64]| match v.len() {
+            0 => Ok(Wrench::zeros()),
+            6 => Ok(Wrench::from_column_slice(v)),
+            got => Err(ParamError(format!("parameter '{name}' needs 6 values or none, got {got}"))),
         };
-        SensorModel::new(self.sensor_noise, bias).map_err(|e| ParamError(e.to_string()))
+        let (bias, drift) = (six("sensor.bias", &self.sensor_bias)?, six("sensor.drift", &self.sensor_drift)?);
+        let com = match self.sensor_payload_com[..] {
+            [x, y, z] => Vector3::new(x, y, z),
+            _ => {
+                return Err(ParamError(format!(
+                    "parameter 'sensor.payload.com' needs 3 values, got {}",
+                    self.sensor_payload_com.len()
+                )))
+            }
+        };
+        let payload = Payload { mass: self.sensor_payload_mass, com };
+        SensorModel::new(self.sensor_noise, bias)
+            .and_then(|s| s.with_load(drift, payload))
+            .map_err(|e| ParamError(e.to_string()))
     }
 }
 

@@ -6,8 +6,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::dynamics::GRAVITY;
 use crate::error::ConfigError;
 use crate::kinematics::{fk_and_jacobian, KinematicsData};
+use crate::payload::Payload;
 use crate::spatial::{rotate, stack, Wrench};
 use crate::RobotModel;
 
@@ -187,6 +189,8 @@ pub struct ContactSim {
     /// The world's and the push's wrench at the last state, and the sensor's reading of it.
     pub sensed: Wrench,
     pub reading: Wrench,
+    /// Seconds of readings, for the bias's drift.
+    elapsed: f64,
     kin: KinematicsData,
     noise: NoiseSource,
 }
@@ -199,6 +203,7 @@ impl ContactSim {
             external: Wrench::zeros(),
             sensed: Wrench::zeros(),
             reading: Wrench::zeros(),
+            elapsed: 0.0,
             kin: KinematicsData::new(model),
             noise: NoiseSource::new(0x5EED),
         }
@@ -225,26 +230,33 @@ impl ContactSim {
         true
     }
 
-    /// The sensor's reading of `sensed` at `q`: its bias is fixed in the tool frame, so it is
-    /// turned into the base frame at the arm's pose; then the noise.
-    pub fn read(&mut self, model: &RobotModel, q: &[f64]) {
+    /// The sensor's reading of `sensed` at `q`, `dt` after the last: its bias (drifting since
+    /// start-up) and the payload's weight are fixed in the tool frame, so they are turned into
+    /// the base frame at the arm's pose; then the noise.
+    pub fn read(&mut self, model: &RobotModel, q: &[f64], dt: f64) {
+        self.elapsed += dt;
         let mut w = self.sensed;
-        if self.sensor.bias.iter().any(|b| *b != 0.0) {
+        let s = &self.sensor;
+        if s.bias.iter().chain(s.drift.iter()).any(|b| *b != 0.0) || s.payload.mass != 0.0 {
             crate::kinematics::forward_kinematics(model, &mut self.kin, q);
-            w += rotate(&self.kin.tip.rot, &self.sensor.bias);
+            let r = self.kin.tip.rot;
+            let in_tool = s.bias + s.drift * self.elapsed + s.payload.wrench(&r, &GRAVITY);
+            w += rotate(&r, &in_tool);
         }
-        let noise_only = SensorModel { bias: Wrench::zeros(), ..self.sensor };
-        self.reading = self.noise.read(&noise_only, &w);
+        self.reading = self.noise.read(self.sensor.noise, &w);
     }
 }
 
 /// The wrist force/torque sensor's imperfections: white noise of standard deviation `noise` on
-/// each of its six readings (N, N·m) and a constant `bias`, as a strain-gauge sensor shows them
-/// before it is tared.
+/// each of its six readings (N, N·m), a `bias` that drifts by `drift` a second (a strain-gauge
+/// sensor warming up), and the weight of a `payload` between it and the tool point, all before
+/// the controller's tare and payload compensation remove them.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SensorModel {
     pub noise: f64,
     pub bias: Wrench,
+    pub drift: Wrench,
+    pub payload: Payload,
 }
 
 impl SensorModel {
@@ -255,7 +267,22 @@ impl SensorModel {
         if bias.iter().any(|b| !b.is_finite()) {
             return Err(ConfigError::range("sensor bias", "finite", bias.as_slice()));
         }
-        Ok(SensorModel { noise, bias })
+        Ok(SensorModel { noise, bias, ..SensorModel::default() })
+    }
+
+    /// With a bias drifting by `drift` a second (tool frame) and a `payload` on the tool.
+    pub fn with_load(self, drift: Wrench, payload: Payload) -> Result<SensorModel, ConfigError> {
+        if drift.iter().any(|b| !b.is_finite()) {
+            return Err(ConfigError::range("sensor drift", "finite", drift.as_slice()));
+        }
+        if !(payload.mass.is_finite() && payload.mass >= 0.0) || payload.com.iter().any(|c| !c.is_finite()) {
+            return Err(ConfigError::range(
+                "sensor payload",
+                "a finite mass >= 0 (kg) at a finite centre of mass",
+                payload.mass,
+            ));
+        }
+        Ok(SensorModel { drift, payload, ..self })
     }
 }
 
@@ -292,12 +319,13 @@ impl NoiseSource {
         r * a.cos()
     }
 
-    /// `sensed` as the sensor reads it.
-    pub fn read(&mut self, model: &SensorModel, sensed: &Wrench) -> Wrench {
-        let mut out = Wrench::zeros();
-        for i in 0..6 {
-            let n = if model.noise > 0.0 { model.noise * self.gaussian() } else { 0.0 };
-            out[i] = sensed[i] + model.bias[i] + n;
+    /// `sensed` with white noise of standard deviation `sigma` on each reading.
+    pub fn read(&mut self, sigma: f64, sensed: &Wrench) -> Wrench {
+        let mut out = *sensed;
+        if sigma > 0.0 {
+            for v in out.iter_mut() {
+                *v += sigma * self.gaussian();
+            }
         }
         out
     }

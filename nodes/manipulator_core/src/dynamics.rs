@@ -36,6 +36,9 @@ impl Friction {
     }
 }
 
+/// Standard gravity in the base frame (m/s², z up), the default of every workspace.
+pub const GRAVITY: Vector3<f64> = Vector3::new(0.0, 0.0, -9.81);
+
 /// Workspace of the dynamics algorithms for one model.
 #[derive(Debug, Clone)]
 pub struct DynamicsData {
@@ -66,7 +69,7 @@ impl DynamicsData {
         let n = model.nq();
         DynamicsData {
             kin: KinematicsData::new(model),
-            gravity: Vector3::new(0.0, 0.0, -9.81),
+            gravity: GRAVITY,
             w: vec![Vector3::zeros(); n],
             wd: vec![Vector3::zeros(); n],
             a: vec![Vector3::zeros(); n],

@@ -19,6 +19,7 @@ pub mod linalg;
 pub mod manipulability;
 pub mod model;
 pub mod motor;
+pub mod payload;
 pub mod planning;
 pub mod plant;
 pub mod redundancy;

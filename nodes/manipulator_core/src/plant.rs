@@ -61,8 +61,8 @@ pub trait JointPlant: Send {
 pub struct SecondOrderServo {
     model: RobotModel,
     contact: ContactSim,
-    /// Whether the tool has had anything to sense (a surface configured, a push received):
-    /// only then does the plant report its wrist sensor.
+    /// Whether the tool has had anything to sense (a surface configured, a push received, a
+    /// sensor that reads something of its own): only then does the plant report its wrist sensor.
     sensing: bool,
     dd: DynamicsData,
     chol: nalgebra::DMatrix<f64>,
@@ -117,7 +117,7 @@ impl SecondOrderServo {
 
     /// The surfaces the tool can touch, and the wrist sensor's imperfections.
     pub fn with_contact(mut self, world: ContactWorld, sensor: SensorModel) -> Self {
-        self.sensing = !world.is_empty();
+        self.sensing = !world.is_empty() || sensor != SensorModel::default();
         self.contact.world = world;
         self.contact.sensor = sensor;
         self
@@ -167,7 +167,7 @@ impl JointPlant for SecondOrderServo {
             }
         }
         if self.sensing {
-            self.contact.read(&self.model, &self.q);
+            self.contact.read(&self.model, &self.q, dt);
         }
     }
 
@@ -234,7 +234,7 @@ impl DcMotorServo {
     /// The wrist sensor's noise and bias.
     pub fn with_sensor(mut self, sensor: SensorModel) -> Self {
         self.contact.sensor = sensor;
-        self.contact.read(&self.model, &self.arm.q);
+        self.contact.read(&self.model, &self.arm.q, 0.0);
         self
     }
 
@@ -278,7 +278,7 @@ impl JointPlant for DcMotorServo {
         // The world's wrench at the arm's state, applied to the dynamics as Jᵀ·F.
         self.contact.joint_torque(&self.model, &self.arm.q, &self.arm.qd, &mut self.arm.disturbance);
         self.arm.step(&self.model, &self.va, dt);
-        self.contact.read(&self.model, &self.arm.q);
+        self.contact.read(&self.model, &self.arm.q, dt);
     }
 
     fn set_external_wrench(&mut self, wrench: &Wrench) {
