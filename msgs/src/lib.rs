@@ -303,6 +303,30 @@ pub mod trajectory_msgs {
     ros_message!("trajectory_msgs", JointTrajectory);
 }
 
+/// The standard services the suite serves.
+pub mod std_srvs {
+    use super::*;
+
+    /// `std_srvs/srv/Trigger`'s request: empty, which rosidl makes one `uint8` on the wire.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+    pub struct TriggerRequest {
+        pub structure_needs_at_least_one_member: u8,
+    }
+    impl ros2_client::Message for TriggerRequest {}
+
+    #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+    pub struct TriggerResponse {
+        pub success: bool,
+        pub message: String,
+    }
+    impl ros2_client::Message for TriggerResponse {}
+
+    /// `std_srvs/srv/Trigger`.
+    pub fn trigger_type() -> ros2_client::ServiceTypeName {
+        ros2_client::ServiceTypeName::new("std_srvs", "Trigger")
+    }
+}
+
 /// The suite's own messages: `msg/*.msg` in this folder.
 pub mod manipulator_msgs {
     use super::builtin_interfaces::Time;

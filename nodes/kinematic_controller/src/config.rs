@@ -3,11 +3,13 @@
 
 use manipulator_core::actuator::ActuatorLimit;
 use manipulator_core::force::Admittance;
+use manipulator_core::payload::Payload;
 use manipulator_core::redundancy::{CriterionGains, Regularisation, ResolverConfig, SecondaryTask, SingularityScaling};
 use manipulator_core::RobotModel;
 use node_logic::hybrid_force::ForceParams;
 use node_logic::kinematic_controller::{AccelerationLaw, ControllerParams, KinematicController};
 use node_logic::status::{FEEDBACK_PERIOD, STATUS_RATE_HZ};
+use node_logic::wrench::{SensorParams, MAX_TARE_SAMPLES};
 use serde::{Deserialize, Serialize};
 use suite_ros::convert::SensorMount;
 use suite_ros::declare::Live;
@@ -110,12 +112,24 @@ suite_ros::parameters! {
         sensor_xyz: Vec<f64> = vec![0.0, 0.0, 0.0], "sensor.xyz";
         /// Orientation of that sensor frame in the tip link's frame (roll, pitch, yaw in rad).
         sensor_rpy: Vec<f64> = vec![0.0, 0.0, 0.0], "sensor.rpy";
+        /// Readings at rest that a tare (service ~/tare_sensor) and a static pose of the payload's identification (~/capture_payload_pose) average.
+        sensor_tare_samples: Live<f64> = 100.0, "sensor.tare_samples", "an integer in [1, 1000]", |v| (1.0..=MAX_TARE_SAMPLES as f64).contains(&v) && v.fract() == 0.0;
+        /// Cut-off of the first-order low-pass filter on the wrench, after the tare and the payload (Hz; below rate_hz/2); 0: unfiltered.
+        sensor_lowpass_hz: Live<f64> = 0.0, "sensor.lowpass_hz", ">= 0 (Hz)", |v| v >= 0.0;
+        /// Mass of the tool's payload, whose weight is taken off every reading (kg); ~/capture_payload_pose sets it once identified.
+        payload_mass: Live<f64> = 0.0, "payload.mass", ">= 0 (kg)", |v| v >= 0.0;
+        /// Centre of mass of that payload (x, y, z in m, tip link frame, from the tool point).
+        payload_com: Live<Vec<f64>> = vec![0.0, 0.0, 0.0], "payload.com";
     }
 }
 
 /// The gains and timeouts a run-time parameter change reaches: written into the resolver and the
 /// controller logic (taken on the next cycle).
 pub fn apply_live(p: &ControllerParameters, logic: &mut KinematicController) {
+    match p.sensor_params() {
+        Ok(s) => logic.sensor_mut().set_params(s),
+        Err(e) => log::warn!("{e}: the sensor's cleaning is unchanged"),
+    }
     if let Err(e) = p.write_live_gains(&mut logic.resolver_mut().config) {
         log::warn!("{e}: the slow-down is unchanged");
     }
@@ -137,6 +151,7 @@ pub struct Config {
     pub admittance: Option<Admittance>,
     /// A force/torque sensor's mount on the tool, if its frame is named.
     pub sensor: Option<SensorMount>,
+    pub sensor_params: SensorParams,
 }
 
 impl ControllerParameters {
@@ -245,6 +260,7 @@ impl ControllerParameters {
         let controller = self.controller_params();
         let admittance = self.admittance(1.0 / self.rate_hz)?;
         let sensor = self.sensor_mount()?;
+        let sensor_params = self.sensor_params()?;
         let output_topic = if !self.output_topic.is_empty() {
             self.output_topic.clone()
         } else {
@@ -265,6 +281,33 @@ impl ControllerParameters {
             output_topic,
             admittance,
             sensor,
+            sensor_params,
+        })
+    }
+
+    /// The wrist sensor's cleaning: payload.com three finite values, sensor.lowpass_hz below
+    /// half the rate (a filter past Nyquist does not filter).
+    pub fn sensor_params(&self) -> Result<SensorParams, ParamError> {
+        let com = match self.payload_com.0[..] {
+            [x, y, z] if [x, y, z].iter().all(|v| v.is_finite()) => nalgebra::Vector3::new(x, y, z),
+            _ => {
+                return Err(ParamError(format!(
+                    "parameter 'payload.com' needs 3 finite values, got {:?}",
+                    self.payload_com.0
+                )))
+            }
+        };
+        if self.sensor_lowpass_hz.0 >= 0.5 * self.rate_hz {
+            return Err(ParamError(format!(
+                "parameter 'sensor.lowpass_hz' must be below rate_hz/2 ({} Hz), got {}",
+                0.5 * self.rate_hz,
+                self.sensor_lowpass_hz.0
+            )));
+        }
+        Ok(SensorParams {
+            payload: Payload { mass: self.payload_mass.0, com },
+            lowpass_hz: self.sensor_lowpass_hz.0,
+            tare_samples: self.sensor_tare_samples.0 as usize,
         })
     }
 

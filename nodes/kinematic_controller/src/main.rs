@@ -21,9 +21,11 @@ use manipulator_msgs::geometry_msgs::{Twist, TwistStamped, WrenchStamped};
 use manipulator_msgs::manipulator_msgs::{CartesianReference as RefMsg, ForceGoal, ForceStatus, JointReference};
 use manipulator_msgs::sensor_msgs::JointState;
 use manipulator_msgs::std_msgs::Float64;
+use manipulator_msgs::std_srvs::{TriggerRequest, TriggerResponse};
 use node_logic::hybrid_force::HybridForce;
-use node_logic::kinematic_controller::{ControllerInput, KinematicController, Source};
+use node_logic::kinematic_controller::{ControllerInput, KinematicController, SensorRequest, Source};
 use node_logic::LogThrottle;
+use ros2_client::service::Server;
 use suite_ros::actuator::{log_limits, ActuatorParameters};
 use suite_ros::convert::frame_wrench;
 use suite_ros::declare::Declared;
@@ -53,6 +55,7 @@ fn main() {
         logic = logic.with_admittance(a);
     }
     logic = logic.with_force(HybridForce::new(declared.force_params()));
+    logic.sensor_mut().set_params(cfg.sensor_params);
     let (base, tip) = (model.base_link.clone(), model.tip_link.clone());
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
@@ -72,6 +75,8 @@ fn main() {
     let mut wrench_every: Option<ros2_client::Subscription<WrenchStamped>> = None;
     let force_sub = node.subscription::<ForceGoal>("force_goal", reliable_qos()).unwrap_or_else(|e| fail(e));
     let goal_wrench_sub = node.subscription::<WrenchStamped>("goal_wrench", reliable_qos()).unwrap_or_else(|e| fail(e));
+    let tare_srv = node.trigger_server("tare_sensor").unwrap_or_else(|e| fail(e));
+    let pose_srv = node.trigger_server("capture_payload_pose").unwrap_or_else(|e| fail(e));
     let force_pub = node.publisher::<ForceStatus>("force_status", reliable_qos()).unwrap_or_else(|e| fail(e));
     let status_pub = StatusPublisher::new(&mut node, "controller_status").unwrap_or_else(|e| fail(e));
     let scale_pub = node.publisher::<Float64>("time_scale", stream_pub_qos()).unwrap_or_else(|e| fail(e));
@@ -97,6 +102,8 @@ fn main() {
                 cart = take_latest(&cart_sub);
             }
         }
+        serve_sensor(&node, &tare_srv, SensorRequest::Tare, t, &mut logic);
+        serve_sensor(&node, &pose_srv, SensorRequest::CapturePose, t, &mut logic);
         let input = ControllerInput {
             joint_state: take_latest(&js_sub).map(|js| messages::joint_state(&model, &name_refs, &js)),
             cartesian: cart.map(|r| messages::cartesian(&r, tick.stamp.seconds())),
@@ -146,4 +153,35 @@ fn main() {
         "stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms",
         node.longest_interval_us() as f64 / 1e3
     );
+}
+
+/// Answers the calls waiting on `server` with `request`; an identified payload is set as the
+/// parameters payload.mass and payload.com, so `ros2 param get` shows what the loop uses.
+fn serve_sensor(
+    node: &suite_ros::SuiteNode,
+    server: &Server<TriggerRequest, TriggerResponse>,
+    request: SensorRequest,
+    t: f64,
+    logic: &mut KinematicController,
+) {
+    while let Ok(Some((id, _))) = server.receive_request() {
+        let before = logic.sensor_mut().params().payload;
+        let response = match logic.serve_sensor(t, request) {
+            Ok(message) => TriggerResponse { success: true, message },
+            Err(message) => TriggerResponse { success: false, message },
+        };
+        log::info!("{request:?}: {}", response.message);
+        let after = logic.sensor_mut().params().payload;
+        if after != before {
+            use ros2_client::ParameterValue::{Double, DoubleArray};
+            for (name, value) in
+                [("payload.mass", Double(after.mass)), ("payload.com", DoubleArray(after.com.as_slice().to_vec()))]
+            {
+                if let Err(e) = node.node.set_parameter(name, value) {
+                    log::warn!("parameter '{name}' not set to the identified payload: {e}");
+                }
+            }
+        }
+        let _ = server.send_response(id, response);
+    }
 }

@@ -24,18 +24,19 @@
 //!   the Cartesian reference; with no source, to the pose where the arm came to rest. The tool
 //!   then yields to a push as the chosen impedance would, and K*⁻¹·F is its steady deflection.
 
+use manipulator_core::dynamics::GRAVITY;
 use manipulator_core::force::Admittance;
 use manipulator_core::kinematics::{fk_and_jacobian, forward_kinematics, KinematicsData};
 use manipulator_core::linalg::max_abs_difference;
 use manipulator_core::redundancy::{CartesianReference, RedundancyResolver, ResolverStatus};
-use manipulator_core::spatial::{rotation_exp, Frame};
+use manipulator_core::spatial::{self, rotation_exp, Frame};
 use manipulator_core::{RobotModel, Twist, Wrench};
 use nalgebra::Vector6;
 
 use crate::hybrid_force::{ForceAnswer, ForceRequest, HybridForce};
 use crate::status::{LogThrottle, Status, StatusCode, StatusLatch};
 use crate::types::Stamp;
-use crate::wrench::FrameWrench;
+use crate::wrench::{FrameWrench, SensorParams, SensorPipeline};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerParams {
@@ -115,6 +116,15 @@ pub struct ControllerInput {
     /// A new setpoint for the running force goal: the wrench, and whether it is in the base
     /// frame (otherwise the goal's task frame).
     pub goal_wrench: Option<Result<(Wrench, bool), String>>,
+}
+
+/// A service call on the wrist sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SensorRequest {
+    /// The bias from the mean reading at rest (the tool touching nothing).
+    Tare,
+    /// The mean reading at rest kept as a static pose of the payload's identification.
+    CapturePose,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -199,8 +209,10 @@ pub struct KinematicController {
     bad_input: LogThrottle,
     status: StatusLatch,
     admittance: Option<Admittance>,
-    /// The last measured wrench in the base frame and when it came.
+    /// The last measured wrench in the base frame, cleaned, and when it came.
     wrench: Option<(f64, Wrench)>,
+    /// The wrist sensor's tare, payload and filter.
+    sensor: SensorPipeline,
     /// Where the arm came to rest without a source (the admittance's reference then).
     anchor: Option<Frame>,
     /// Hybrid force/position goals (none without [`KinematicController::with_force`]).
@@ -244,6 +256,7 @@ impl KinematicController {
             bad_input: LogThrottle::new(1.0),
             admittance: None,
             wrench: None,
+            sensor: SensorPipeline::new(SensorParams::default(), GRAVITY),
             anchor: None,
             force: None,
             rest_due: None,
@@ -267,6 +280,46 @@ impl KinematicController {
     pub fn with_admittance(mut self, admittance: Admittance) -> Self {
         self.admittance = Some(admittance);
         self
+    }
+
+    /// The wrist sensor's cleaning (see [`SensorPipeline`]), for a change at run time too.
+    pub fn sensor_mut(&mut self) -> &mut SensorPipeline {
+        &mut self.sensor
+    }
+
+    /// A tare of the wrist sensor or a static pose for the payload's identification, asked at
+    /// `now` (a service call, answered at once): what was done, or why not.
+    pub fn serve_sensor(&mut self, now: f64, request: SensorRequest) -> Result<String, String> {
+        let timeout = self.params.state_timeout;
+        if self.last_state.is_none() {
+            return Err("no joint_states received yet: the tool's orientation is unknown".into());
+        }
+        match self.wrench {
+            None => return Err("no wrench received yet".into()),
+            Some((t, _)) if now - t > timeout => return Err(format!("no wrench for {:.2} s", now - t)),
+            Some(_) => {}
+        }
+        if let Some(s) = self.source(now) {
+            return Err(format!("the arm is moving ({s:?} reference): hold it still"));
+        }
+        forward_kinematics(&self.model, &mut self.kin, &self.q_meas);
+        let rot = self.kin.tip.rot;
+        match request {
+            SensorRequest::Tare => {
+                let b = self.sensor.tare(&rot)?;
+                Ok(format!("tared: bias {:?} (N, N·m, tool frame)", b.as_slice()))
+            }
+            SensorRequest::CapturePose => match self.sensor.capture_pose(&rot)? {
+                (n, Ok(e)) => Ok(format!(
+                    "payload from {n} poses: mass {:.4} kg, centre of mass {:?} m; bias {:?}; largest residual {:.3}",
+                    e.payload.mass,
+                    e.payload.com.as_slice(),
+                    e.bias.as_slice(),
+                    e.residual
+                )),
+                (n, Err(e)) => Ok(format!("pose {n} kept; not yet identified: {e}")),
+            },
+        }
     }
 
     /// The admittance's offset x_c and rate ẋ_c (zeros without one).
@@ -380,10 +433,7 @@ impl KinematicController {
             None => {}
         }
         match input.wrench.map(|w| w.and_then(|w| w.check("wrench").map(|_| w))) {
-            Some(Ok(w)) => {
-                let base = w.in_base(&self.model, &mut self.kin, &self.q_meas);
-                self.wrench = Some((now, base));
-            }
+            Some(Ok(w)) => self.take_wrench(now, &w),
             Some(Err(e)) => self.log_error(now, &e),
             None => {}
         }
@@ -400,6 +450,17 @@ impl KinematicController {
             (Some(Ok(_)), None) => self.log_error(now, "goal_wrench: force goals are off"),
             (None, _) => {}
         }
+    }
+
+    /// The reading turned into the tool frame at the measured pose, cleaned, then into the base
+    /// frame.
+    fn take_wrench(&mut self, now: f64, w: &FrameWrench) {
+        forward_kinematics(&self.model, &mut self.kin, &self.q_meas);
+        let rot = self.kin.tip.rot;
+        let raw = if w.in_tool_frame { w.wrench } else { spatial::rotate(&rot.transpose(), &w.wrench) };
+        let moving = self.source(now).is_some() || !self.arm_at_rest();
+        let clean = self.sensor.process(now, &raw, &rot, moving);
+        self.wrench = Some((now, spatial::rotate(&rot, &clean)));
     }
 
     fn take_force_goal(&mut self, now: f64, req: ForceRequest) {

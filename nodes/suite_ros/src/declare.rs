@@ -60,6 +60,12 @@ impl From<f64> for Live<f64> {
     }
 }
 
+impl From<Vec<f64>> for Live<Vec<f64>> {
+    fn from(v: Vec<f64>) -> Live<Vec<f64>> {
+        Live(v)
+    }
+}
+
 impl From<bool> for Live<bool> {
     fn from(v: bool) -> Live<bool> {
         Live(v)

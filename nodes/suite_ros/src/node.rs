@@ -6,6 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use manipulator_msgs::std_srvs::{trigger_type, TriggerRequest, TriggerResponse};
 use manipulator_msgs::RosMessage;
 use ros2_client::{Context, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, Subscription};
 
@@ -211,6 +212,7 @@ impl NodeSetup {
             use_sim_time,
             changes,
             param_services,
+            fqn,
             endpoints: Vec::new(),
             list_topics: self.app_args.iter().any(|a| a == "--list-topics"),
             _context: context,
@@ -234,6 +236,8 @@ pub struct SuiteNode {
     /// Parameters set at run time, waiting for the loop.
     changes: Arc<Mutex<Vec<(String, ros2_client::ParameterValue)>>>,
     param_services: crate::param_services::ParameterServices,
+    /// The node's fully qualified name, the namespace of its private (`~/`) services.
+    fqn: String,
     /// Every topic endpoint made through this struct, for `--list-topics`.
     endpoints: Vec<Endpoint>,
     /// `--list-topics`: print `endpoints` at the start of the loop and exit.
@@ -277,6 +281,19 @@ impl SuiteNode {
         let (ns, base) = full.rsplit_once('/').unwrap_or(("", &full));
         let ns = if ns.is_empty() { "/" } else { ns };
         Name::new(ns, base).map_err(|e| format!("invalid name '{full}': {e:?}"))
+    }
+
+    /// A server of std_srvs/Trigger at the node's private name `~/name` (as rclcpp names a
+    /// node's own services), with the QoS rclcpp gives services.
+    pub fn trigger_server(
+        &mut self,
+        name: &str,
+    ) -> Result<ros2_client::service::Server<TriggerRequest, TriggerResponse>, String> {
+        let qos = QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 });
+        let full = Name::new(&self.fqn, name).map_err(|e| format!("service name {}/{name}: {e:?}", self.fqn))?;
+        self.node
+            .create_server(ros2_client::service::ServiceMapping::Enhanced, &full, &trigger_type(), qos.clone(), qos)
+            .map_err(|e| format!("cannot serve {}/{name}: {e:?}", self.fqn))
     }
 
     fn topic<M: RosMessage>(&self, name: &str, qos: &QosProfile) -> Result<ros2_client::dds::rustdds::Topic, String> {
