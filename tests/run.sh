@@ -71,6 +71,9 @@ peer_rc=${PIPESTATUS[0]}
 # The VP6242's tool-axis task judged by Pinocchio from Cyclone DDS (issue 37 item 2).
 timeout 300 python3 tests/tool_axis_peer.py 2>&1 | tee -a "$log"
 tool_axis_rc=${PIPESTATUS[0]}
+# The wrist sensor's payload identification and tare from rclpy, judged by Pinocchio (issue 35).
+timeout 300 python3 tests/payload_peer.py 2>&1 | tee -a "$log"
+payload_rc=${PIPESTATUS[0]}
 timeout 300 python3 tests/fuzz_peer.py 2>&1 | tee -a "$log"
 fuzz_rc=${PIPESTATUS[0]}
 # 105 000 malformed RTPS datagrams on the running suite's ports (issue 31; needs root).
@@ -103,10 +106,10 @@ echo "time: all $SECONDS s"
 sed 's/^/rerun: /' "$reruns"
 r=$(wc -l < "$reruns")
 awk -v r="$r" '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i ~ /^passed;?$/) p += $(i-1); if ($i ~ /^failed;?$/) f += $(i-1) } }
-     /^((foreign|fuzz|rclpy|graph|flood|fastdds|tool_axis)_peer|rclpy_sim_time|colcon|lint|patches): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
+     /^((foreign|fuzz|rclpy|graph|flood|fastdds|tool_axis|payload)_peer|rclpy_sim_time|colcon|lint|patches): [0-9]+ passed, [0-9]+ failed$/ { p += $2; f += $4 }
      /^(churn|fleet): (PASS|FAIL) / { if ($2 == "PASS") p++; else f++ }
      END { printf "all: %d passed, %d failed, %d reruns\n", p, f, r; exit (f > 0 || p == 0) }' "$log"
 sum_rc=$?
 rerun_rc=0
 [ "$r" -le 1 ] || { echo "error: $r reruns (at most one is allowed: a machine that paused more than once in a run hides defects)" >&2; rerun_rc=1; }
-[ "$lint_fail" -eq 0 ] && [ "$patches_rc" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$tool_axis_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$fastdds_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$churn_rc" -eq 0 ] && [ "$fleet_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ] && [ "$rerun_rc" -eq 0 ]
+[ "$lint_fail" -eq 0 ] && [ "$patches_rc" -eq 0 ] && [ "$cargo_rc" -eq 0 ] && [ "$vendor_rc" -eq 0 ] && [ "$peer_rc" -eq 0 ] && [ "$tool_axis_rc" -eq 0 ] && [ "$payload_rc" -eq 0 ] && [ "$fuzz_rc" -eq 0 ] && [ "$flood_rc" -eq 0 ] && [ "$fastdds_rc" -eq 0 ] && [ "$rclpy_rc" -eq 0 ] && [ "$sim_rc" -eq 0 ] && [ "$graph_rc" -eq 0 ] && [ "$churn_rc" -eq 0 ] && [ "$fleet_rc" -eq 0 ] && [ "$colcon_rc" -eq 0 ] && [ "$sum_rc" -eq 0 ] && [ "$rerun_rc" -eq 0 ]
