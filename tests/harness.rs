@@ -84,6 +84,7 @@ domains! {
     START_UP_ERRORS = 161,
     SECURE_DENIED = 162,
     SECURE_ROGUE = 205,
+    PARAMETER_FILES = 208,
 }
 
 pub fn root() -> PathBuf {

@@ -137,3 +137,42 @@ fn output_within(cmd: &mut std::process::Command, seconds: f64) -> std::process:
     }
     child.wait_with_output().unwrap()
 }
+
+/// Every parameter file shipped starts every node it is for (suite.sh gives it to all four) and
+/// send_goal (which the docs tell to read the scenario files) with no parameter left unused: an
+/// unused parameter is one a node does not take, a misspelt name or one moved elsewhere.
+#[test]
+fn every_parameter_file_starts_every_node_with_nothing_unused() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut files: Vec<std::path::PathBuf> = Vec::new();
+    for dir in ["config", "config/scenarios"] {
+        files.extend(std::fs::read_dir(root().join(dir)).unwrap().map(|e| e.unwrap().path()));
+    }
+    files.retain(|f| f.extension().is_some_and(|e| e == "yaml"));
+    assert!(files.len() >= 19, "{files:?}");
+    let domain = domain::PARAMETER_FILES.to_string();
+    for f in &files {
+        for node in NODES {
+            let out = output_within(
+                std::process::Command::new(bin(node))
+                    .arg("--list-topics")
+                    .args(["--ros-args", "--params-file", f.to_str().unwrap()])
+                    .current_dir(root())
+                    .env("ROS_DOMAIN_ID", &domain),
+                10.0,
+            );
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert!(out.status.success(), "{node} with {}: {err}", f.display());
+            assert!(!err.contains("not used"), "{node} with {}: {err}", f.display());
+        }
+        let out = output_within(
+            std::process::Command::new(bin("send_goal"))
+                .args(["--timeout", "0.2", "scenario", "--ros-args", "--params-file", f.to_str().unwrap()])
+                .current_dir(root())
+                .env("ROS_DOMAIN_ID", &domain),
+            10.0,
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("set but not used"), "send_goal with {}: {err}", f.display());
+    }
+}
