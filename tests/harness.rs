@@ -85,6 +85,7 @@ domains! {
     SECURE_DENIED = 162,
     SECURE_ROGUE = 205,
     PARAMETER_FILES = 208,
+    ZERO_MOMENT = 209,
 }
 
 pub fn root() -> PathBuf {

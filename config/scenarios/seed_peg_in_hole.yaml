@@ -5,9 +5,11 @@
 # tool point is the peg's tip, 5 mm above a plate (12 boxes, 2e5 N/m, friction 0.1) with a
 # square hole of 0.5 mm clearance either side of its axis, chamfered 3 mm at 45°; the hole's
 # axis is at x = 0.287029, 2 mm from the peg (x = 0.285029), so the peg lands on the chamfer.
-# The goal (send_goal press --comply x,y --slide 0 0 -0.018 --duration 12): x and y comply (force
-# controlled at 0 N), z and the orientation are position controlled; the peg goes down 18 mm in
-# 12 s (a quintic, at most 2.8 mm/s), 10 mm into the hole. On the 45° chamfer the force loop
+# The goal (send_goal press --comply x,y,rx,ry --slide 0 0 -0.018 --duration 12): x and y comply
+# (force controlled at 0 N), rx and ry too (0 N·m: the seed's zero moments about the cross axes;
+# the simulated contacts act at the tool point, so they never load them), z and rz are position
+# controlled; the peg goes down 18 mm in 12 s (a quintic, at most 2.8 mm/s), 10 mm into the
+# hole. On the 45° chamfer the force loop
 # moves it across at the descent speed, which takes a lateral force of v/force.gain, at most
 # 2.8 mm/s / 5e-4 m/s/N = 5.6 N; the servo's max_contact_force (30 N) is the safety bound. While
 # the force goal runs, the generator judges the insertion on z only (force_status tells it the
@@ -61,6 +63,6 @@ send_goal:
   ros__parameters:
     goal:
       kind: press
-      comply: "x,y"
+      comply: "x,y,rx,ry"
       slide: [0.0, 0.0, -0.018]
       duration: 12.0

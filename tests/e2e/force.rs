@@ -423,3 +423,45 @@ fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
     // In the hole it complies: no force across it (1 mN, the smallest force worth a figure).
     assert!(in_hole.len() > 2000 && worst_in_hole < 1e-3, "{} samples, {worst_in_hole} N", in_hole.len());
 }
+
+#[test]
+fn a_zero_moment_goal_lets_the_tool_turn_with_a_pushed_moment_and_holds_the_rest() {
+    // Seed 000 §5.4's artificial constraint of zero moments, through the processes: the VP6242
+    // of the polishing scenario, a force goal with rx and ry at 0 N·m (send_goal press --comply
+    // rx,ry), then 0.2 N·m about the base's x pushed on the tool for 1 s. The tool turns about
+    // x through the tool point at K_m·τ (force.moment_gain 0.1 × 0.2 = 0.02 rad/s) for the 1 s
+    // and the servo's 0.1 s hold of the last push (external_wrench_duration): 22 mrad; z and rz
+    // are position controlled and hold. Judged from joint_states by the independent judge.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let domain = domain::ZERO_MOMENT;
+    let mut suite = Suite::start_lockstep("zero_moment", "config/scenarios/seed_hybrid_polish.yaml", domain, &[]);
+    let judge = Judge::start("zero_moment", domain, "vp6242");
+    std::thread::sleep(Duration::from_millis(1500));
+    let press = suite.send_goal(&["press", "--comply", "rx,ry"]);
+    let push =
+        suite.send_goal(&["push", "--wrench", "0", "0", "0", "0.2", "0", "0", "--duration", "1", "--settle", "1"]);
+    let judged = judge.finish();
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(press.code, 0, "{press:?}");
+    assert_eq!(push.code, 0, "{push:?}");
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    // From 0.5 s into the recording: the DC-motor drives settle under gravity first (0.46 mrad
+    // about y, 0.12 mm, within 0.3 s), before any goal.
+    let stamp = judged.col("stamp");
+    let first = judged.row_at_stamp(judged.rows[0][stamp] + 0.5);
+    let last = judged.rows.last().unwrap();
+    let turn =
+        manipulator_core::spatial::rotation_log(&(judged.tip_rotation(last) * judged.tip_rotation(first).transpose()));
+    let moved = (judged.tip(last) - judged.tip(first)).norm();
+    println!(
+        "zero moment: turned ({:.3}, {:.5}, {:.5}) mrad about the base's x, y, z (K_m·τ·1.1 s = 22 mrad); the tool point moved {:.3} µm",
+        turn[0] * 1e3,
+        turn[1] * 1e3,
+        turn[2] * 1e3,
+        moved * 1e6
+    );
+    // Measured (4 runs): 21.80-21.92 mrad (the push's end varies by a lockstep step or two),
+    // at most 0.11 µrad about y and z, 0.025 µm at the tool point.
+    assert!((turn[0] - 0.022).abs() < 0.02 * 0.022, "turned {turn:?} rad");
+    assert!(turn[1].abs().max(turn[2].abs()) < 5e-7 && moved < 1e-7, "turned {turn:?} rad, moved {moved} m");
+}

@@ -100,6 +100,12 @@ suite_ros::parameters! {
         force_integral_gain: Live<f64> = 0.0, "force.integral_gain", ">= 0 (m/s/(N·s))", |v| v >= 0.0;
         /// The largest speed along a force axis, also the approach speed before contact (m/s).
         force_max_speed: Live<f64> = 0.01, "force.max_speed", "> 0 (m/s)", |v| v > 0.0;
+        /// K_m, the turning speed about a force-controlled rotation axis per N·m of moment error (rad/s/(N·m)): a zero moment setpoint lets the tool yield to a moment until it vanishes.
+        force_moment_gain: Live<f64> = 0.1, "force.moment_gain", "> 0 (rad/s/(N·m))", |v| v > 0.0;
+        /// The largest turning speed about a force-controlled rotation axis (rad/s).
+        force_max_angular_speed: Live<f64> = 0.1, "force.max_angular_speed", "> 0 (rad/s)", |v| v > 0.0;
+        /// The largest moment setpoint accepted (N·m).
+        force_max_moment: Live<f64> = 5.0, "force.max_moment", "> 0 (N·m)", |v| v > 0.0;
         /// The exerted force along the setpoint that counts as contact (N).
         force_contact_force: Live<f64> = 1.0, "force.contact_force", "> 0 (N)", |v| v > 0.0;
         /// A force goal that has touched nothing this long is aborted and holds (s), unless the goal gives its own.
@@ -184,6 +190,9 @@ impl ControllerParameters {
             gain: self.force_gain.0,
             integral_gain: self.force_integral_gain.0,
             max_speed: self.force_max_speed.0,
+            moment_gain: self.force_moment_gain.0,
+            max_angular_speed: self.force_max_angular_speed.0,
+            max_moment: self.force_max_moment.0,
             contact_force: self.force_contact_force.0,
             contact_timeout: self.force_contact_timeout.0,
             max_force: self.force_max_force.0,

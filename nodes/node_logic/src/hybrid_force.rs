@@ -8,8 +8,13 @@
 //! F_c = −F the force the tool exerts (F, the wrist sensor's, acts on the tool), F_d the
 //! setpoint. Against a surface of stiffness k the exerted force obeys Ḟ_c = k·ṗ, so the loop is
 //! first order with the rate k·K_f (its time constant 1/(k·K_f)) as long as the position loop
-//! under it is faster; before contact the tool approaches at v_max. Only translations can be
-//! force controlled for now (a torque-controlled rotation is refused with that reason).
+//! under it is faster; before contact the tool approaches at v_max. A force-controlled rotation
+//! about an axis of {T} turns the tool about it, through the tool point, at
+//!
+//!   ωᵢ = sat(K_m·(M_d,i − M_c,i), ±ω_max),
+//!
+//! so a moment setpoint of zero lets the tool yield to any moment until it vanishes (the seed's
+//! artificial constraint of zero moments about a peg's cross axes).
 //!
 //! A goal ends released (on request) or aborted (no contact within its timeout, or the wrist
 //! sensor silent); either way the force axes then hold where they were, until a new Cartesian
@@ -19,7 +24,7 @@
 use manipulator_core::force::Selection;
 use manipulator_core::redundancy::CartesianReference;
 use manipulator_core::spatial::Frame;
-use manipulator_core::spatial::{linear, rotate};
+use manipulator_core::spatial::{linear, rotate, rotation_exp, rotation_log};
 use manipulator_core::Wrench;
 use nalgebra::{Matrix3, Vector3};
 
@@ -34,6 +39,13 @@ pub struct ForceParams {
     pub integral_gain: f64,
     /// v_max: the largest speed along a force axis (m/s), the approach speed before contact.
     pub max_speed: f64,
+    /// K_m: turning speed about a force-controlled rotation axis per N·m of moment error
+    /// (rad/s/(N·m)).
+    pub moment_gain: f64,
+    /// ω_max: the largest turning speed about such an axis (rad/s).
+    pub max_angular_speed: f64,
+    /// The largest moment setpoint accepted (N·m).
+    pub max_moment: f64,
     /// The exerted force along the setpoint that counts as contact (N).
     pub contact_force: f64,
     /// A goal's contact timeout when it gives none (s).
@@ -112,6 +124,11 @@ pub struct HybridForce {
     origin: Vector3<f64>,
     offset: Vector3<f64>,
     rate: Vector3<f64>,
+    /// The tip orientation when the goal started, and the moment loop's turn from it about the
+    /// axes of {T} (a rotation vector in {T}) and its rate.
+    origin_rot: Matrix3<f64>,
+    turn: Vector3<f64>,
+    turn_rate: Vector3<f64>,
     integral: Vector3<f64>,
     exerted: Wrench,
     error: f64,
@@ -132,6 +149,9 @@ impl HybridForce {
             origin: Vector3::zeros(),
             offset: Vector3::zeros(),
             rate: Vector3::zeros(),
+            origin_rot: Matrix3::identity(),
+            turn: Vector3::zeros(),
+            turn_rate: Vector3::zeros(),
             integral: Vector3::zeros(),
             exerted: Wrench::zeros(),
             error: 0.0,
@@ -188,6 +208,10 @@ impl HybridForce {
         if f > self.params.max_force {
             return Err(format!("force setpoint {f:.3} N over force.max_force {} N", self.params.max_force));
         }
+        let m = Vector3::new(w[3], w[4], w[5]).norm();
+        if m > self.params.max_moment {
+            return Err(format!("moment setpoint {m:.3} N·m over force.max_moment {} N·m", self.params.max_moment));
+        }
         Ok(())
     }
 
@@ -221,9 +245,12 @@ impl HybridForce {
                 self.setpoint = req.wrench;
                 self.stamp = req.stamp;
                 self.origin = selection.frame.transpose() * tip.pos;
+                self.origin_rot = tip.rot;
                 self.reference = None;
                 self.offset.fill(0.0);
                 self.rate.fill(0.0);
+                self.turn.fill(0.0);
+                self.turn_rate.fill(0.0);
                 self.integral.fill(0.0);
                 let timeout = if req.contact_timeout > 0.0 { req.contact_timeout } else { self.params.contact_timeout };
                 // A zero setpoint (comply, as across a peg's hole) needs no contact.
@@ -247,12 +274,6 @@ impl HybridForce {
             })?;
         if axes.iter().all(|a| *a) {
             return Err("no axis is force controlled (position_axes all true)".into());
-        }
-        if let Some(i) = (3..6).find(|&i| !axes[i]) {
-            return Err(format!(
-                "axis {} force controlled: only translations can be force controlled (torque control is not built)",
-                AXIS_NAMES[i]
-            ));
         }
         if !(req.contact_timeout.is_finite() && req.contact_timeout >= 0.0) {
             return Err(format!("contact_timeout {} is not a time >= 0", req.contact_timeout));
@@ -285,12 +306,14 @@ impl HybridForce {
 
     fn hold(&mut self, goal: Option<u32>) {
         self.rate.fill(0.0);
+        self.turn_rate.fill(0.0);
         self.phase = Phase::Held { goal: Some(goal) };
     }
 
     /// Held, bound to the source of the next [`HybridForce::apply`].
     fn hold_unbound(&mut self) {
         self.rate.fill(0.0);
+        self.turn_rate.fill(0.0);
         self.phase = Phase::Held { goal: None };
     }
 
@@ -322,6 +345,7 @@ impl HybridForce {
         self.exerted = -rotate(&r.transpose(), &w);
         let (f, fd) = (linear(&self.exerted), linear(&self.setpoint));
         self.error = 0.0;
+        self.step_moments(dt);
         for i in 0..3 {
             if self.selection.axes[i] {
                 continue;
@@ -359,6 +383,20 @@ impl HybridForce {
         }
     }
 
+    /// The moment loop on the force-controlled rotation axes: ωᵢ = sat(K_m·(M_d,i − M_c,i)).
+    fn step_moments(&mut self, dt: f64) {
+        let p = &self.params;
+        for i in 0..3 {
+            if self.selection.axes[3 + i] {
+                continue;
+            }
+            let e = self.setpoint[3 + i] - self.exerted[3 + i];
+            self.error = self.error.max(e.abs());
+            self.turn_rate[i] = (p.moment_gain * e).clamp(-p.max_angular_speed, p.max_angular_speed);
+            self.turn[i] += self.turn_rate[i] * dt;
+        }
+    }
+
     /// Replaces the force axes of `reference` (its Cartesian goal id `goal`, `None` for the
     /// controller's own hold) by the force loop's position and speed.
     pub fn apply(&mut self, reference: &mut CartesianReference, goal: Option<u32>) {
@@ -385,7 +423,29 @@ impl HybridForce {
         reference.pose.pos = r * pos;
         let v = r * vel;
         t.fixed_rows_mut::<3>(0).copy_from(&v);
+        if self.selection.axes[3..].iter().any(|a| !a) {
+            self.apply_turn(reference);
+        }
         self.reference = Some(reference.pose);
+    }
+
+    /// The reference's orientation with its turn about the force-controlled rotation axes of {T}
+    /// replaced by the moment loop's: the reference's rotation from the goal's start,
+    /// R_ref·R₀ᵀ = R_T·exp(φ)·R_Tᵀ, gets φᵢ = turnᵢ on those axes, and its angular velocity
+    /// the loop's rates there.
+    fn apply_turn(&self, reference: &mut CartesianReference) {
+        let r = self.selection.frame;
+        let mut phi = rotation_log(&(r.transpose() * reference.pose.rot * self.origin_rot.transpose() * r));
+        let t = &mut reference.twist;
+        let mut w = r.transpose() * Vector3::new(t[3], t[4], t[5]);
+        for i in 0..3 {
+            if !self.selection.axes[3 + i] {
+                phi[i] = self.turn[i];
+                w[i] = self.turn_rate[i];
+            }
+        }
+        reference.pose.rot = r * rotation_exp(&phi) * r.transpose() * self.origin_rot;
+        t.fixed_rows_mut::<3>(3).copy_from(&(r * w));
     }
 }
 

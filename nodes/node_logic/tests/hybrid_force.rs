@@ -160,8 +160,12 @@ fn bad_force_goals_are_rejected_with_their_reason_and_move_nothing() {
         (ForceRequest { position_axes: vec![true; 5], ..press_down(10.0) }, "needs 6 values"),
         (ForceRequest { position_axes: vec![true; 6], ..press_down(0.0) }, "no axis is force controlled"),
         (
-            ForceRequest { position_axes: vec![true, true, true, false, true, true], ..press_down(0.0) },
-            "only translations",
+            ForceRequest {
+                position_axes: vec![true, true, false, false, true, true],
+                wrench: [0.0, 0.0, -10.0, 8.0, 0.0, 0.0].into(),
+                ..press_down(10.0)
+            },
+            "over force.max_moment",
         ),
         (
             ForceRequest { wrench: [1.0, 0.0, -10.0, 0.0, 0.0, 0.0].into(), ..press_down(10.0) },
@@ -286,4 +290,61 @@ fn a_live_change_of_the_force_gains_in_contact_moves_the_force_by_at_most_half_a
     // the change, 3.4 N after. The issue's bound is 0.5 N.
     assert!(before < 0.5, "the force wandered by {before} N before the change");
     assert!(after < 0.15, "the gain change moved the force by {after} N");
+}
+
+/// The seed's artificial constraint of zero moment about a rotation axis: with rx force
+/// controlled at 0 N·m, a moment about x turns the tool about x through the tool point at
+/// K_m·τ (0.1 rad/s/(N·m) × 0.2 N·m = 0.02 rad/s; measured 20.000 mrad after 1 s), and when it
+/// ends the tool stays turned; the
+/// position and the other rotations hold. Without the goal the same moment turns it by the
+/// servo's compliance only.
+#[test]
+fn a_zero_moment_setpoint_lets_the_tool_turn_with_a_moment_and_hold_after() {
+    use node_logic::wrench::FrameWrench;
+    let turned = |comply: bool| -> (f64, f64, f64, f64) {
+        let mut rig = Rig::new(pid_voltage, None);
+        for _ in 0..500 {
+            rig.step(None, None);
+        }
+        if comply {
+            let goal = ForceRequest {
+                position_axes: vec![true, true, true, false, true, true],
+                wrench: nalgebra::Vector6::zeros(),
+                ..press_down(0.0)
+            };
+            rig.step(None, Some(goal));
+        }
+        let start = tip(&rig.model, &rig.q);
+        let (tau, seconds) = (0.2, 1.0);
+        let push = FrameWrench { wrench: [0.0, 0.0, 0.0, tau, 0.0, 0.0].into(), in_tool_frame: false };
+        for _ in 0..(seconds / DT) as usize {
+            rig.servo.push_external_wrench(rig.t, push).unwrap();
+            rig.step(None, None);
+        }
+        let during = tip(&rig.model, &rig.q);
+        for _ in 0..1000 {
+            rig.step(None, None);
+        }
+        let end = tip(&rig.model, &rig.q);
+        let angle = |f: &Frame| manipulator_core::spatial::rotation_log(&(f.rot * start.rot.transpose()));
+        let (a1, a2) = (angle(&during), angle(&end));
+        let others = a2[1].abs().max(a2[2].abs());
+        (a1[0], a2[0], others, (end.pos - start.pos).norm())
+    };
+    let (during, after, others, moved) = turned(true);
+    let (stiff, _, _, _) = turned(false);
+    println!(
+        "complying rx: turned {:.3} mrad in 1 s under 0.2 N·m (K_m·τ·t = 20 mrad), {:.3} mrad 1 s after; \
+         about y, z {:.4} mrad; the tool point moved {:.4} mm; position controlled: {:.4} mrad",
+        during * 1e3,
+        after * 1e3,
+        others * 1e3,
+        moved * 1e3,
+        stiff * 1e3
+    );
+    assert!((during - 0.02).abs() < 0.1 * 0.02, "turned {during} rad");
+    // The servo keeps a push for external_wrench_duration (0.1 s) after the last: 2 mrad more.
+    assert!((after - 0.022).abs() < 0.05 * 0.02, "after the moment {after} rad");
+    assert!(others < 1e-3 && moved < 0.5e-3, "others {others} rad, moved {moved} m");
+    assert!(stiff.abs() < 0.05 * during, "position controlled it turned {stiff} rad");
 }

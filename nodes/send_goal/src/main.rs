@@ -105,7 +105,7 @@ enum GoalArg {
         /// The force-controlled axis of the task frame: x, y, z, -x, -y or -z.
         #[arg(long, allow_hyphen_values = true, value_name = "AXIS")]
         along: Option<String>,
-        /// Axes that comply instead (force controlled at 0 N), e.g. x,y across a hole.
+        /// Axes that comply instead (force controlled at 0 N, or 0 N·m about rx, ry, rz), e.g. x,y,rx,ry across a hole.
         #[arg(long, value_delimiter = ',', value_name = "AXIS,...")]
         comply: Vec<String>,
         /// Once in contact, slide by dx dy dz (m, base frame).
@@ -131,7 +131,10 @@ fn comply_axes(names: &[String]) -> Result<Vec<usize>, String> {
     names
         .iter()
         .map(|a| {
-            ["x", "y", "z"].iter().position(|n| n == a).ok_or_else(|| format!("--comply '{a}': a list of x, y, z"))
+            ["x", "y", "z", "rx", "ry", "rz"]
+                .iter()
+                .position(|n| n == a)
+                .ok_or_else(|| format!("--comply '{a}': a list of x, y, z, rx, ry, rz"))
         })
         .collect()
 }

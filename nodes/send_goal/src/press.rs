@@ -25,7 +25,8 @@ pub struct Press {
     /// The pushing axis of the task frame (0, 1, 2) and the sign of the push along it; `None`:
     /// only complying axes.
     pub axis: Option<(usize, f64)>,
-    /// Axes of the task frame that comply (force controlled at 0 N: across a peg's hole).
+    /// Axes of the task frame that comply (force controlled at 0 N, 0 N·m about a rotation:
+    /// across a peg's hole and about its cross axes).
     pub comply: Vec<usize>,
     /// The task frame's orientation in the base frame.
     pub frame: Matrix3<f64>,
@@ -59,7 +60,7 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
     let force_axes: Vec<usize> = p.axis.iter().map(|a| a.0).chain(p.comply.iter().copied()).collect();
     if let Some(s) = &p.slide {
         let local = p.frame.transpose() * Vector3::new(s[0], s[1], s[2]);
-        if let Some(&i) = force_axes.iter().find(|&&i| local[i].abs() > 1e-9) {
+        if let Some(&i) = force_axes.iter().find(|&&i| i < 3 && local[i].abs() > 1e-9) {
             let along = local[i];
             return (2, format!("error: --slide {s:?} moves {along} m along a force axis: it must be across them"));
         }
