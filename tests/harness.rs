@@ -86,6 +86,9 @@ domains! {
     SECURE_ROGUE = 205,
     PARAMETER_FILES = 208,
     ZERO_MOMENT = 209,
+    IMPEDANCE_FULL = 210,
+    IMPEDANCE_MX = 211,
+    IMPEDANCE_LOW_SPEED = 212,
 }
 
 pub fn root() -> PathBuf {

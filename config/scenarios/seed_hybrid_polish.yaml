@@ -7,7 +7,7 @@
 # orientation stay position controlled), and, in contact, slides 10 cm along −x in 5 s (a mean
 # of 2 cm/s), orientation held: towards the base (along +x the arm ends near its stretched
 # singularity, w = 0.001, where the force wavered by 0.4 N).
-# The servo runs the seed's PID on voltage at ωn = 80 rad/s, KI = 400 (as seed_impedance_push):
+# The servo runs the seed's PID on voltage at ωn = 80 rad/s, KI = 400 (as seed_admittance_push):
 # its integral keeps the arm stiff under the 10 N, so the force loop sees the table's
 # stiffness k and settles with 1/(k·force.gain) = 0.1 s (computed torque at ωn = 40 yields
 # about a millimetre of its own under the force and the loop took seconds).

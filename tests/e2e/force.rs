@@ -29,7 +29,7 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     use manipulator_msgs::manipulator_msgs::JointReference;
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let domain = domain::IMPEDANCE_PUSH;
-    let mut suite = Suite::start_lockstep("impedance_push", "config/scenarios/seed_impedance_push.yaml", domain, &[]);
+    let mut suite = Suite::start_lockstep("impedance_push", "config/scenarios/seed_admittance_push.yaml", domain, &[]);
     let stop = Arc::new(AtomicBool::new(false));
     let judge = Judge::start("impedance_push", domain, "planar3r");
     let (commands, h_cmd) = topic_recorder::<JointReference>(domain, "joint_command", stop.clone());
@@ -464,4 +464,154 @@ fn a_zero_moment_goal_lets_the_tool_turn_with_a_pushed_moment_and_holds_the_rest
     // at most 0.11 µrad about y and z, 0.025 µm at the tool point.
     assert!((turn[0] - 0.022).abs() < 0.02 * 0.022, "turned {turn:?} rad");
     assert!(turn[1].abs().max(turn[2].abs()) < 5e-7 && moved < 1e-7, "turned {turn:?} rad, moved {moved} m");
+}
+
+/// What a push on the tool did under one of the servo's impedance laws, judged from the
+/// independent judge's joint_states: the tool's steady deflection along the push and across it
+/// (m), its 2 % settling time about the law's deflection from the first sensed sample of the
+/// push (s), and its peak (m).
+struct Yield {
+    along: f64,
+    across: f64,
+    settling: f64,
+    peak: f64,
+    /// (time from the push's first sensed sample, deflection along it) while it lasted.
+    samples: Vec<(f64, f64)>,
+}
+
+/// Pushes the VP6242 of `scenario` with `push` N along +y of the base for `seconds` on the
+/// lockstep clock; `expected` is the law's deflection, for the settling band.
+fn impedance_push(tag: &str, scenario: &str, domain: u16, push: f64, seconds: f64, expected: f64) -> Yield {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut suite = Suite::start_lockstep(tag, scenario, domain, &[]);
+    let stop = Arc::new(AtomicBool::new(false));
+    let judge = Judge::start(tag, domain, "vp6242");
+    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
+    std::thread::sleep(Duration::from_millis(1500));
+    let (f, d) = (format!("{push}"), format!("{seconds}"));
+    let run = suite.send_goal(&["push", "--wrench", "0", &f, "0", "0", "0", "0", "--duration", &d, "--settle", "1"]);
+    let judged = judge.finish();
+    stop.store(true, Ordering::SeqCst);
+    let _ = h_w.join();
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    let stamp = judged.col("stamp");
+    let tips: Vec<(f64, nalgebra::Vector3<f64>)> = judged.rows.iter().map(|r| (r[stamp], judged.tip(r))).collect();
+    // The push's first and last sample on the wrist sensor (its stamps are the servo's clock).
+    let pushed: Vec<f64> = wrenches
+        .lock()
+        .unwrap()
+        .iter()
+        .filter(|(_, m)| m.wrench.force.x.hypot(m.wrench.force.y).hypot(m.wrench.force.z) > 1e-9)
+        .map(|(_, m)| m.header.stamp.seconds())
+        .collect();
+    let (start, end) = (pushed[0], *pushed.last().unwrap());
+    assert!(end - start > 0.9 * seconds, "pushed from {start} to {end}");
+    let p0 = tips.iter().rev().find(|(t, _)| *t < start).unwrap().1;
+    let window: Vec<nalgebra::Vector3<f64>> =
+        tips.iter().filter(|(t, _)| *t > end - 0.5 && *t < end - 0.05).map(|(_, p)| p - p0).collect();
+    let mean = window.iter().sum::<nalgebra::Vector3<f64>>() / window.len() as f64;
+    let last_out = tips
+        .iter()
+        .filter(|(t, p)| *t > start && *t < end - 0.05 && ((p - p0).y - expected).abs() > 0.02 * expected)
+        .map(|(t, _)| *t)
+        .fold(start, f64::max);
+    let peak = tips.iter().filter(|(t, _)| *t > start && *t < end).map(|(_, p)| (p - p0).y).fold(f64::MIN, f64::max);
+    let samples = tips.iter().filter(|(t, _)| *t >= start && *t <= end).map(|(t, p)| (t - start, (p - p0).y)).collect();
+    Yield { along: mean.y, across: mean.x.hypot(mean.z), settling: last_out - start, peak, samples }
+}
+
+#[test]
+fn the_servos_full_impedance_law_yields_to_a_push_as_m_d_k_star_prescribe() {
+    // config/scenarios/seed_impedance_full.yaml: M* 2 kg, K* 500 N/m, critically damped; 5 N.
+    let (m, k, push) = (2.0f64, 500.0f64, 5.0);
+    let expected = push / k;
+    let y = impedance_push(
+        "impedance_full",
+        "config/scenarios/seed_impedance_full.yaml",
+        domain::IMPEDANCE_FULL,
+        push,
+        2.0,
+        expected,
+    );
+    let predicted = 5.8335 / (k / m).sqrt();
+    println!(
+        "full impedance law: yielded {:.4} mm along the push (F/K* {:.1} mm, {:+.2} %), {:.4} mm across; 2 % settled after {:.4} s (closed form {predicted:.4} s, {:+.1} %); peak {:.4} mm",
+        y.along * 1e3,
+        expected * 1e3,
+        100.0 * (y.along / expected - 1.0),
+        y.across * 1e3,
+        y.settling,
+        100.0 * (y.settling / predicted - 1.0),
+        y.peak * 1e3
+    );
+    let w = (k / m).sqrt();
+    let departure = y
+        .samples
+        .iter()
+        .map(|(t, d)| (d - expected * (1.0 - (-w * t).exp() * (1.0 + w * t))).abs())
+        .fold(0.0, f64::max);
+    println!("full impedance law: largest departure from the closed form {:.4} mm", departure * 1e3);
+    assert!((y.along - expected).abs() < 0.02 * expected, "yielded {} m", y.along);
+    assert!((y.settling - predicted).abs() < 0.1 * predicted, "settled after {} s", y.settling);
+    // Measured 0.032 mm; 10 mm at −0.00 %, settled −1.3 % from the closed form.
+    assert!(departure < 0.01 * expected, "{departure} m from the closed form");
+    assert!(y.peak < 1.02 * expected && y.across < 0.02 * expected, "peak {} m, across {} m", y.peak, y.across);
+}
+
+#[test]
+fn the_servos_simplified_and_low_speed_laws_yield_as_their_closed_forms() {
+    // config/scenarios/seed_impedance_mx.yaml (M* = M_X) and seed_impedance_low_speed.yaml:
+    // K* 500 N/m, D* 60 N·s/m, K_fd 0.5; 5 N for 6 s. Their closed form M_X·ë + D·ė + K*·e =
+    // K_fd·F from tests/impedance_closed_form.py (Pinocchio): the scenarios' drives put
+    // Im/K² = 6e-5/0.01² = 0.6 kg·m² of rotor on each joint, and the low-speed law leaves the
+    // joints' viscous friction KaL + Kam/K² = 0.2 + 1e-5/0.01² = 0.3 N·m·s/rad to the damping.
+    let expected = 0.5 * 5.0 / 500.0;
+    for (tag, file, domain, viscous) in [
+        ("impedance_mx", "config/scenarios/seed_impedance_mx.yaml", domain::IMPEDANCE_MX, "0"),
+        ("impedance_low_speed", "config/scenarios/seed_impedance_low_speed.yaml", domain::IMPEDANCE_LOW_SPEED, "0.3"),
+    ] {
+        let out = std::process::Command::new(python())
+            .arg(root().join("tests/impedance_closed_form.py"))
+            .args(["vp6242", "0.6", viscous, "0.0 0.3 1.6 0.0 1.2415926536 0.0", "500 500 500 50 50 50"])
+            .args(["60 60 60 2 2 2", "0.5 0.5 0.5 1 1 1", "0 5 0 0 0 0"])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "closed form: {}", String::from_utf8_lossy(&out.stderr));
+        let text = String::from_utf8_lossy(&out.stdout);
+        let numbers: Vec<f64> = text.split_whitespace().map(|v| v.parse().unwrap()).collect();
+        let (steady, settling, peak, curve) = (numbers[1], numbers[6], numbers[7], &numbers[8..]);
+        assert!((steady - expected).abs() < 1e-12, "closed form {text}");
+        let y = impedance_push(tag, file, domain, 5.0, 6.0, expected);
+        println!(
+            "{tag}: yielded {:.4} mm along the push (K_fd·F/K* {:.1} mm, {:+.2} %), {:.4} mm across; 2 % settled after {:.4} s (closed form {settling:.4} s, {:+.1} %); peak {:.4} mm (closed form {:.4} mm, {:+.2} %)",
+            y.along * 1e3,
+            expected * 1e3,
+            100.0 * (y.along / expected - 1.0),
+            y.across * 1e3,
+            y.settling,
+            100.0 * (y.settling / settling - 1.0),
+            y.peak * 1e3,
+            peak * 1e3,
+            100.0 * (y.peak / peak - 1.0)
+        );
+        let departure = y
+            .samples
+            .iter()
+            .map(|(t, d)| (d - curve[((t * 1e3).round() as usize).min(curve.len() - 1)]).abs())
+            .fold(0.0, f64::max);
+        println!("{tag}: largest departure from the closed form {:.4} mm", departure * 1e3);
+        assert!((y.along - expected).abs() < 0.02 * expected, "{tag}: yielded {} m", y.along);
+        assert!(y.across < 0.02 * expected, "{tag}: across {} m", y.across);
+        assert!((y.peak - peak).abs() < 0.02 * peak, "{tag}: peak {} m", y.peak);
+        // Measured 0.065 mm (M_X) and 0.051 mm (low speed) of 5 mm; peaks +0.30 and +0.31 %.
+        assert!(departure < 0.03 * expected, "{tag}: {departure} m from the closed form");
+        // The 2 % settling time: M_X's +3.1 % from the closed form. The low-speed response
+        // grazes the band's edge (2.8 s: 4.896 mm measured, 4.902 closed form, edge 4.900), so
+        // a 0.006 mm difference moves its settling time from 2.39 to 2.92 s; its curve is judged.
+        if tag == "impedance_mx" {
+            assert!((y.settling - settling).abs() < 0.1 * settling, "{tag}: settled after {} s", y.settling);
+        }
+    }
 }

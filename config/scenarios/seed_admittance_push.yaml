@@ -1,4 +1,6 @@
-# Seed 000 §5.4, active impedance on a position-controlled arm (admittance): the planar 3R at
+# Admittance, active compliance on a position-controlled arm (as ros2_controllers'
+# admittance_controller; the seed's own §5.4 impedance laws run in the servo: seed_impedance_full,
+# seed_impedance_mx, seed_impedance_low_speed): the planar 3R at
 # rest at q = [20°, 30°, 20°] on the DC-motor plant; a 5 N push on the tool (external_wrench,
 # streamed by the test) is measured by the servo's wrist sensor (wrench) and turned by the
 # controller's admittance M*·ẍ + D*·ẋ + K*·x = F (M* 2 kg, K* 500 N/m, critically damped:
