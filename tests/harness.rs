@@ -89,6 +89,7 @@ domains! {
     IMPEDANCE_FULL = 210,
     IMPEDANCE_MX = 211,
     IMPEDANCE_LOW_SPEED = 212,
+    PEG_PASSIVE = 213,
 }
 
 pub fn root() -> PathBuf {

@@ -615,3 +615,66 @@ fn the_servos_simplified_and_low_speed_laws_yield_as_their_closed_forms() {
         }
     }
 }
+
+#[test]
+fn the_peg_goes_in_on_a_compliant_wrist_with_no_force_loop() {
+    // Seed 000 §5.4's passive compliance (config/scenarios/seed_peg_in_hole_passive.yaml): the
+    // peg scenario's plate and hole, a remote-centre-compliance wrist (400 N/m across the tool's
+    // axis, 1e5 along it) and a plain pose goal straight down 18 mm in 12 s. The peg's tip is
+    // the arm's tool point (the judge's, from joint_states) plus the wrist's deflection K⁻¹·f
+    // (the wrist sensor's force, tool frame).
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let domain = domain::PEG_PASSIVE;
+    let mut suite = Suite::start_lockstep("peg_passive", "config/scenarios/seed_peg_in_hole_passive.yaml", domain, &[]);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
+    let judge = Judge::start("peg_passive", domain, "vp6242");
+    std::thread::sleep(Duration::from_millis(1000));
+    let run = suite.send_goal(&["scenario"]);
+    suite.sleep_clock(0.3);
+    let judged = judge.finish();
+    stop.store(true, Ordering::SeqCst);
+    let _ = h_w.join();
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    let (xh, yh, top, chamfer, clearance) = (0.287029, 0.0, 0.408702, 0.003, 0.0005);
+    let wrist = nalgebra::Vector3::new(400.0, 400.0, 1e5);
+    // (stamp, the peg's tip, the force on it in the base frame).
+    let samples: Vec<(f64, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> = wrenches
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|(_, w)| {
+            let t = w.header.stamp.seconds();
+            let row = judged.row_at_stamp(t);
+            let (r, f) = (judged.tip_rotation(row), &w.wrench.force);
+            let f_tool = nalgebra::Vector3::new(f.x, f.y, f.z);
+            (t, judged.tip(row) + r * f_tool.component_div(&wrist), r * f_tool)
+        })
+        .collect();
+    let lateral = |f: &nalgebra::Vector3<f64>| f.x.hypot(f.y);
+    let (t_touch, touched, _) = *samples.iter().find(|s| s.2.norm() > 0.0).expect("the peg never touched the plate");
+    let worst = samples.iter().map(|s| lateral(&s.2)).fold(0.0, f64::max);
+    let depth = |p: &nalgebra::Vector3<f64>| top - chamfer - p.z;
+    let t_in = samples.iter().find(|s| depth(&s.1) > 0.009).map(|s| s.0);
+    let (_, end, f_end) = *samples.last().unwrap();
+    let off = (end.x - xh).hypot(end.y - yh);
+    println!(
+        "passive: touched {:.4} mm from the axis; lateral force <= {worst:.3} N, {:.3} N at the end; 9 mm in {:.3} s after the touch; end {:.3} mm into the hole, {:.3} mm off its axis (the flange's tool point {:.3} mm off)",
+        (touched.x - xh).hypot(touched.y - yh) * 1e3,
+        lateral(&f_end),
+        t_in.map_or(f64::NAN, |t| t - t_touch),
+        depth(&end) * 1e3,
+        off * 1e3,
+        (judged.tip(judged.rows.last().unwrap()).x - xh).abs() * 1e3
+    );
+    assert_eq!(run.code, 0, "{run:?}");
+    // Measured: in 10.000 mm, the tip against the bore's wall 0.503 mm off the axis (the wall's
+    // 3 µm under 0.6 N), the lateral force at most 0.655 N (the active run's: 8.3 N).
+    assert!(depth(&end) > 0.009, "only {} m into the hole", depth(&end));
+    assert!(
+        (end.x - xh).abs() <= clearance + 1e-5 && (end.y - yh).abs() <= clearance,
+        "end {end:?}: {off} m off the axis"
+    );
+    assert!(worst < 2.0, "lateral force {worst} N");
+}

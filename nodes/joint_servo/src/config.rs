@@ -2,7 +2,7 @@
 //! plant's; `validate` turns them into the logic's and the plant factory's types.
 
 use manipulator_core::actuator::{ActuatorLimit, TRACKING_MARGIN};
-use manipulator_core::contact::{ContactBox, ContactPlane, ContactWorld, SensorModel};
+use manipulator_core::contact::{ContactBox, ContactPlane, ContactWorld, RemoteCentreCompliance, SensorModel};
 use manipulator_core::force::{ImpedanceGains, ImpedanceLaw};
 use manipulator_core::joint_control::{CartesianGains, ControlLaw};
 use manipulator_core::motor::{GainDesign, MotorParams};
@@ -128,6 +128,10 @@ suite_ros::parameters! {
         cartesian_mass: Vec<f64> = Vec::new(), "cartesian.mass";
         /// K_fd, the force gain of the simplified and low-speed laws (six values > 0); empty: 1 (with the stiffness law, the seed's stiffness control).
         cartesian_force_gain: Vec<f64> = Vec::new(), "cartesian.force_gain";
+        /// A remote-centre-compliance wrist between the flange and the tool, centred at the tool point (seed 000 §5.4's passive compliance): its stiffness along the tool frame's x, y, z (N/m, three values > 0); empty: a rigid tool.
+        compliance_stiffness: Vec<f64> = Vec::new(), "compliance.stiffness";
+        /// Its damping along the same axes (N·s/m, three values >= 0).
+        compliance_damping: Vec<f64> = vec![0.0, 0.0, 0.0], "compliance.damping";
     }
 }
 
@@ -243,6 +247,23 @@ pub struct Config {
 }
 
 impl DcMotorParameters {
+    /// compliance.stiffness and .damping: three values each, or no stiffness (a rigid tool).
+    fn compliance(&self) -> Result<Option<RemoteCentreCompliance>, ParamError> {
+        let (k, d) = (&self.compliance_stiffness, &self.compliance_damping);
+        if k.is_empty() {
+            return Ok(None);
+        }
+        let three = |name: &str, v: &[f64]| match v {
+            [x, y, z] => Ok(Vector3::new(*x, *y, *z)),
+            _ => Err(ParamError(format!(
+                "parameter '{name}' needs 3 values (x, y, z of the tool frame), got {}",
+                v.len()
+            ))),
+        };
+        let (k, d) = (three("compliance.stiffness", k)?, three("compliance.damping", d)?);
+        RemoteCentreCompliance::new(k, d).map(Some).map_err(|e| ParamError(e.to_string()))
+    }
+
     /// The task-space gains of the stiffness and impedance laws on the task's rows (none for the
     /// joint-space laws, which must not be given them).
     fn cartesian(&self, task: &TaskSpace) -> Result<Option<CartesianGains>, ParamError> {
@@ -301,8 +322,10 @@ impl DcMotorParameters {
     ) -> Result<DcMotorConfig, ParamError> {
         let r = |v: &PerJoint, name: &str| v.resolve(name, n);
         let cartesian = self.cartesian(task)?;
+        let compliance = self.compliance()?;
         Ok(DcMotorConfig {
             cartesian,
+            compliance,
             contact,
             sensor,
             motors,

@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use crate::contact::{ContactSim, ContactWorld, SensorModel};
+use crate::contact::{ContactSim, ContactWorld, RemoteCentreCompliance, SensorModel};
 use crate::dynamics::{crba, DynamicsData, Friction};
 use crate::error::ConfigError;
 use crate::joint_control::{CartesianGains, ControlLaw, JointControlConfig, JointController, NominalModel};
@@ -124,9 +124,9 @@ impl SecondOrderServo {
     }
 
     /// M(q)⁻¹·Jᵀ·F for the wrench at the current state into `self.tau` (false: none).
-    fn contact_acceleration(&mut self) -> bool {
+    fn contact_acceleration(&mut self, dt: f64) -> bool {
         let n = self.q.len();
-        if !self.contact.joint_torque(&self.model, &self.q, &self.qd, &mut self.tau) {
+        if !self.contact.joint_torque(&self.model, &self.q, &self.qd, dt, &mut self.tau) {
             return false;
         }
         crba(&self.model, &mut self.dd, &self.q);
@@ -152,7 +152,7 @@ impl JointPlant for SecondOrderServo {
 
     fn step(&mut self, dt: f64) {
         let (k, d) = (self.wn * self.wn, 2.0 * self.zeta * self.wn);
-        let pushed = self.contact_acceleration();
+        let pushed = self.contact_acceleration(dt);
         for i in 0..self.q.len() {
             let mut acc = self.qdd_ref[i] + d * (self.qd_ref[i] - self.qd[i]) + k * (self.q_ref[i] - self.q[i]);
             if pushed {
@@ -243,6 +243,12 @@ impl DcMotorServo {
         self.contact.world = contact;
         self
     }
+
+    /// A remote-centre-compliance wrist between the flange and the tool.
+    pub fn with_compliance(mut self, compliance: Option<RemoteCentreCompliance>) -> Self {
+        self.contact.compliance = compliance;
+        self
+    }
 }
 
 impl JointPlant for DcMotorServo {
@@ -276,7 +282,7 @@ impl JointPlant for DcMotorServo {
             self.control_due = false;
         }
         // The world's wrench at the arm's state, applied to the dynamics as Jᵀ·F.
-        self.contact.joint_torque(&self.model, &self.arm.q, &self.arm.qd, &mut self.arm.disturbance);
+        self.contact.joint_torque(&self.model, &self.arm.q, &self.arm.qd, dt, &mut self.arm.disturbance);
         self.arm.step(&self.model, &self.va, dt);
         self.contact.read(&self.model, &self.arm.q, dt);
     }
@@ -350,6 +356,8 @@ pub struct DcMotorConfig {
     pub contact: ContactWorld,
     /// The wrist sensor's noise and bias.
     pub sensor: SensorModel,
+    /// A remote-centre-compliance wrist between the flange and the tool, if any.
+    pub compliance: Option<RemoteCentreCompliance>,
     /// The stiffness and impedance laws' task-space gains.
     pub cartesian: Option<CartesianGains>,
 }
@@ -450,7 +458,8 @@ pub fn build_plant(
             let arm = DcMotorArm::new(model, c.motors.clone(), friction, q0).map_err(PlantError::Config)?;
             let plant = DcMotorServo::new(model, arm, controller, control_dt)
                 .with_contact(c.contact.clone())
-                .with_sensor(c.sensor);
+                .with_sensor(c.sensor)
+                .with_compliance(c.compliance);
             Ok(BuiltPlant { plant: Box::new(plant), design })
         }
     }

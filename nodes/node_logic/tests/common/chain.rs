@@ -55,6 +55,7 @@ pub fn dc_motor_plant(n: usize, motor: MotorParams) -> PlantConfig {
         nominal_friction: true,
         contact: Default::default(),
         sensor: Default::default(),
+        compliance: None,
         cartesian: None,
     }))
 }
