@@ -146,6 +146,34 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     assert!(back < 1e-5, "not back after the push: {back:.7} m");
 }
 
+/// Runs `send_goal ARGS` on the VP6242 of `scenario` on the lockstep clock, the independent
+/// judge recording the arm and a recorder every wrist-sensor sample; the goal's run, the
+/// judge's recording and the wrenches (checked: no servo timeout).
+fn vp6242_run_with_wrenches(
+    tag: &str,
+    scenario: &str,
+    domain: u16,
+    args: &[&str],
+) -> (GoalRun, Recording, Vec<WrenchStamped>) {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let mut suite = Suite::start_lockstep(tag, scenario, domain, &[]);
+    let stop = Arc::new(AtomicBool::new(false));
+    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
+    // The tool's poses from the independent judge (Cyclone DDS, Pinocchio), matched to each
+    // wrench by its stamp: matching by arrival times put the touch 0.02 mm off under load.
+    let judge = Judge::start(tag, domain, "vp6242");
+    std::thread::sleep(Duration::from_millis(1000));
+    let run = suite.send_goal(args);
+    suite.sleep_clock(0.3);
+    let judged = judge.finish();
+    stop.store(true, Ordering::SeqCst);
+    let _ = h_w.join();
+    let clock = suite.finish_clock().unwrap();
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    let wrenches = wrenches.lock().unwrap().iter().map(|(_, m)| m.clone()).collect();
+    (run, judged, wrenches)
+}
+
 /// (time on [`epoch`], message) of every sample of a topic.
 type Timed<M> = Arc<std::sync::Mutex<Vec<(f64, M)>>>;
 
@@ -365,33 +393,23 @@ fn stiffness_control_presses_a_reference_10_mm_into_a_wall_with_k_star_times_the
 
 #[test]
 fn the_peg_finds_its_hole_from_2_mm_off_its_axis_complying_across_it() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let domain = domain::PEG_IN_HOLE;
-    let mut suite = Suite::start_lockstep("peg_in_hole", "config/scenarios/seed_peg_in_hole.yaml", domain, &[]);
-    let stop = Arc::new(AtomicBool::new(false));
-    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
-    // The tool's poses from the independent judge (Cyclone DDS, Pinocchio), matched to each
-    // wrench by its stamp: matching by arrival times put the touch 0.02 mm off under load.
-    let judge = Judge::start("peg_in_hole", domain, "vp6242");
-    std::thread::sleep(Duration::from_millis(1000));
-    let run = suite.send_goal(&["scenario"]);
-    suite.sleep_clock(0.3);
-    let judged = judge.finish();
-    stop.store(true, Ordering::SeqCst);
-    let _ = h_w.join();
-    let clock = suite.finish_clock().unwrap();
-    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    let (run, judged, wrenches) = vp6242_run_with_wrenches(
+        "peg_in_hole",
+        "config/scenarios/seed_peg_in_hole.yaml",
+        domain::PEG_IN_HOLE,
+        &["scenario"],
+    );
     println!("send_goal scenario: {}", run.stdout.trim());
     assert_eq!(run.code, 0, "{run:?}");
-    let wrenches = wrenches.lock().unwrap();
     // The scenario's hole: axis (x, y), the plate's top, the chamfer's depth, the clearance.
     let (xh, yh, top, chamfer, clearance) = (0.287029, 0.0, 0.408702, 0.003, 0.0005);
     let samples: Vec<(f64, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> = wrenches
         .iter()
-        .map(|(t, w)| {
-            let row = judged.row_at_stamp(w.header.stamp.seconds());
+        .map(|w| {
+            let t = w.header.stamp.seconds();
+            let row = judged.row_at_stamp(t);
             let f = &w.wrench.force;
-            (*t, judged.tip(row), judged.tip_rotation(row) * nalgebra::Vector3::new(f.x, f.y, f.z))
+            (t, judged.tip(row), judged.tip_rotation(row) * nalgebra::Vector3::new(f.x, f.y, f.z))
         })
         .collect();
     let lateral = |f: &nalgebra::Vector3<f64>| (f.x * f.x + f.y * f.y).sqrt();
@@ -479,32 +497,39 @@ struct Yield {
     samples: Vec<(f64, f64)>,
 }
 
+impl Yield {
+    /// The figures against the law's deflection, its closed form's settling time and peak.
+    fn describe(&self, expected: f64, settling: f64, peak: f64) -> String {
+        let pct = |a: f64, b: f64| 100.0 * (a / b - 1.0);
+        format!(
+            "yielded {:.4} mm along the push ({:.1} mm, {:+.2} %), {:.4} mm across; 2 % settled after {:.4} s (closed form {settling:.4} s, {:+.1} %); peak {:.4} mm (closed form {:.4} mm, {:+.2} %)",
+            self.along * 1e3,
+            expected * 1e3,
+            pct(self.along, expected),
+            self.across * 1e3,
+            self.settling,
+            pct(self.settling, settling),
+            self.peak * 1e3,
+            peak * 1e3,
+            pct(self.peak, peak)
+        )
+    }
+}
+
 /// Pushes the VP6242 of `scenario` with `push` N along +y of the base for `seconds` on the
 /// lockstep clock; `expected` is the law's deflection, for the settling band.
 fn impedance_push(tag: &str, scenario: &str, domain: u16, push: f64, seconds: f64, expected: f64) -> Yield {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let mut suite = Suite::start_lockstep(tag, scenario, domain, &[]);
-    let stop = Arc::new(AtomicBool::new(false));
-    let judge = Judge::start(tag, domain, "vp6242");
-    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
-    std::thread::sleep(Duration::from_millis(1500));
     let (f, d) = (format!("{push}"), format!("{seconds}"));
-    let run = suite.send_goal(&["push", "--wrench", "0", &f, "0", "0", "0", "0", "--duration", &d, "--settle", "1"]);
-    let judged = judge.finish();
-    stop.store(true, Ordering::SeqCst);
-    let _ = h_w.join();
-    let clock = suite.finish_clock().unwrap();
+    let args = ["push", "--wrench", "0", &f, "0", "0", "0", "0", "--duration", &d, "--settle", "1"];
+    let (run, judged, wrenches) = vp6242_run_with_wrenches(tag, scenario, domain, &args);
     assert_eq!(run.code, 0, "{run:?}");
-    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     let stamp = judged.col("stamp");
     let tips: Vec<(f64, nalgebra::Vector3<f64>)> = judged.rows.iter().map(|r| (r[stamp], judged.tip(r))).collect();
     // The push's first and last sample on the wrist sensor (its stamps are the servo's clock).
     let pushed: Vec<f64> = wrenches
-        .lock()
-        .unwrap()
         .iter()
-        .filter(|(_, m)| m.wrench.force.x.hypot(m.wrench.force.y).hypot(m.wrench.force.z) > 1e-9)
-        .map(|(_, m)| m.header.stamp.seconds())
+        .filter(|m| m.wrench.force.x.hypot(m.wrench.force.y).hypot(m.wrench.force.z) > 1e-9)
+        .map(|m| m.header.stamp.seconds())
         .collect();
     let (start, end) = (pushed[0], *pushed.last().unwrap());
     assert!(end - start > 0.9 * seconds, "pushed from {start} to {end}");
@@ -536,16 +561,7 @@ fn the_servos_full_impedance_law_yields_to_a_push_as_m_d_k_star_prescribe() {
         expected,
     );
     let predicted = 5.8335 / (k / m).sqrt();
-    println!(
-        "full impedance law: yielded {:.4} mm along the push (F/K* {:.1} mm, {:+.2} %), {:.4} mm across; 2 % settled after {:.4} s (closed form {predicted:.4} s, {:+.1} %); peak {:.4} mm",
-        y.along * 1e3,
-        expected * 1e3,
-        100.0 * (y.along / expected - 1.0),
-        y.across * 1e3,
-        y.settling,
-        100.0 * (y.settling / predicted - 1.0),
-        y.peak * 1e3
-    );
+    println!("full impedance law: {}", y.describe(expected, predicted, expected));
     let w = (k / m).sqrt();
     let departure = y
         .samples
@@ -584,18 +600,7 @@ fn the_servos_simplified_and_low_speed_laws_yield_as_their_closed_forms() {
         let (steady, settling, peak, curve) = (numbers[1], numbers[6], numbers[7], &numbers[8..]);
         assert!((steady - expected).abs() < 1e-12, "closed form {text}");
         let y = impedance_push(tag, file, domain, 5.0, 6.0, expected);
-        println!(
-            "{tag}: yielded {:.4} mm along the push (K_fd·F/K* {:.1} mm, {:+.2} %), {:.4} mm across; 2 % settled after {:.4} s (closed form {settling:.4} s, {:+.1} %); peak {:.4} mm (closed form {:.4} mm, {:+.2} %)",
-            y.along * 1e3,
-            expected * 1e3,
-            100.0 * (y.along / expected - 1.0),
-            y.across * 1e3,
-            y.settling,
-            100.0 * (y.settling / settling - 1.0),
-            y.peak * 1e3,
-            peak * 1e3,
-            100.0 * (y.peak / peak - 1.0)
-        );
+        println!("{tag}: {}", y.describe(expected, settling, peak));
         let departure = y
             .samples
             .iter()
@@ -623,28 +628,14 @@ fn the_peg_goes_in_on_a_compliant_wrist_with_no_force_loop() {
     // axis, 1e5 along it) and a plain pose goal straight down 18 mm in 12 s. The peg's tip is
     // the arm's tool point (the judge's, from joint_states) plus the wrist's deflection K⁻¹·f
     // (the wrist sensor's force, tool frame).
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let domain = domain::PEG_PASSIVE;
-    let mut suite = Suite::start_lockstep("peg_passive", "config/scenarios/seed_peg_in_hole_passive.yaml", domain, &[]);
-    let stop = Arc::new(AtomicBool::new(false));
-    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
-    let judge = Judge::start("peg_passive", domain, "vp6242");
-    std::thread::sleep(Duration::from_millis(1000));
-    let run = suite.send_goal(&["scenario"]);
-    suite.sleep_clock(0.3);
-    let judged = judge.finish();
-    stop.store(true, Ordering::SeqCst);
-    let _ = h_w.join();
-    let clock = suite.finish_clock().unwrap();
-    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    let file = "config/scenarios/seed_peg_in_hole_passive.yaml";
+    let (run, judged, wrenches) = vp6242_run_with_wrenches("peg_passive", file, domain::PEG_PASSIVE, &["scenario"]);
     let (xh, yh, top, chamfer, clearance) = (0.287029, 0.0, 0.408702, 0.003, 0.0005);
     let wrist = nalgebra::Vector3::new(400.0, 400.0, 1e5);
     // (stamp, the peg's tip, the force on it in the base frame).
     let samples: Vec<(f64, nalgebra::Vector3<f64>, nalgebra::Vector3<f64>)> = wrenches
-        .lock()
-        .unwrap()
         .iter()
-        .map(|(_, w)| {
+        .map(|w| {
             let t = w.header.stamp.seconds();
             let row = judged.row_at_stamp(t);
             let (r, f) = (judged.tip_rotation(row), &w.wrench.force);
