@@ -15,6 +15,7 @@ use node_logic::joint_servo::ServoParams;
 use node_logic::status::STATUS_RATE_HZ;
 use suite_ros::actuator::{log_limits, ActuatorParameters};
 use suite_ros::node::NodeSetup;
+use suite_ros::params::vector3;
 use suite_ros::{ParamError, PerJoint};
 
 suite_ros::parameters! {
@@ -222,15 +223,7 @@ impl ContactParameters {
             got => Err(ParamError(format!("parameter '{name}' needs 6 values or none, got {got}"))),
         };
         let (bias, drift) = (six("sensor.bias", &self.sensor_bias)?, six("sensor.drift", &self.sensor_drift)?);
-        let com = match self.sensor_payload_com[..] {
-            [x, y, z] => Vector3::new(x, y, z),
-            _ => {
-                return Err(ParamError(format!(
-                    "parameter 'sensor.payload.com' needs 3 values, got {}",
-                    self.sensor_payload_com.len()
-                )))
-            }
-        };
+        let com = vector3("sensor.payload.com", &self.sensor_payload_com)?;
         let payload = Payload { mass: self.sensor_payload_mass, com };
         SensorModel::new(self.sensor_noise, bias)
             .and_then(|s| s.with_load(drift, payload))
@@ -253,14 +246,7 @@ impl DcMotorParameters {
         if k.is_empty() {
             return Ok(None);
         }
-        let three = |name: &str, v: &[f64]| match v {
-            [x, y, z] => Ok(Vector3::new(*x, *y, *z)),
-            _ => Err(ParamError(format!(
-                "parameter '{name}' needs 3 values (x, y, z of the tool frame), got {}",
-                v.len()
-            ))),
-        };
-        let (k, d) = (three("compliance.stiffness", k)?, three("compliance.damping", d)?);
+        let (k, d) = (vector3("compliance.stiffness", k)?, vector3("compliance.damping", d)?);
         RemoteCentreCompliance::new(k, d).map(Some).map_err(|e| ParamError(e.to_string()))
     }
 

@@ -13,6 +13,7 @@ use node_logic::wrench::{SensorParams, MAX_TARE_SAMPLES};
 use serde::{Deserialize, Serialize};
 use suite_ros::convert::SensorMount;
 use suite_ros::declare::Live;
+use suite_ros::params::vector3;
 use suite_ros::robot::CommonParameters;
 use suite_ros::{ParamError, PerJoint};
 
@@ -297,15 +298,7 @@ impl ControllerParameters {
     /// The wrist sensor's cleaning: payload.com three finite values, sensor.lowpass_hz below
     /// half the rate (a filter past Nyquist does not filter).
     pub fn sensor_params(&self) -> Result<SensorParams, ParamError> {
-        let com = match self.payload_com.0[..] {
-            [x, y, z] if [x, y, z].iter().all(|v| v.is_finite()) => nalgebra::Vector3::new(x, y, z),
-            _ => {
-                return Err(ParamError(format!(
-                    "parameter 'payload.com' needs 3 finite values, got {:?}",
-                    self.payload_com.0
-                )))
-            }
-        };
+        let com = vector3("payload.com", &self.payload_com.0)?;
         if self.sensor_lowpass_hz.0 >= 0.5 * self.rate_hz {
             return Err(ParamError(format!(
                 "parameter 'sensor.lowpass_hz' must be below rate_hz/2 ({} Hz), got {}",
@@ -322,19 +315,14 @@ impl ControllerParameters {
 
     /// sensor.frame with sensor.xyz and sensor.rpy (three finite values each).
     fn sensor_mount(&self) -> Result<Option<SensorMount>, ParamError> {
-        for (name, v) in [("sensor.xyz", &self.sensor_xyz), ("sensor.rpy", &self.sensor_rpy)] {
-            if v.len() != 3 || !v.iter().all(|x| x.is_finite()) {
-                return Err(ParamError(format!("parameter '{name}' needs 3 finite values, got {v:?}")));
-            }
-        }
+        let (p, r) = (vector3("sensor.xyz", &self.sensor_xyz)?, vector3("sensor.rpy", &self.sensor_rpy)?);
         if self.sensor_frame.is_empty() {
             return Ok(None);
         }
-        let (p, r) = (&self.sensor_xyz, &self.sensor_rpy);
         Ok(Some(SensorMount {
             frame: self.sensor_frame.trim_start_matches('/').to_string(),
-            rotation: nalgebra::Rotation3::from_euler_angles(r[0], r[1], r[2]).into_inner(),
-            offset: nalgebra::Vector3::new(p[0], p[1], p[2]),
+            rotation: nalgebra::Rotation3::from_euler_angles(r.x, r.y, r.z).into_inner(),
+            offset: p,
         }))
     }
 

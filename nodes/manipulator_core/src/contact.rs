@@ -427,6 +427,15 @@ mod tests {
     use crate::robots::embedded;
     use crate::spatial::angular;
 
+    /// The VP6242 at rest with its tool pointing down: the model, q and the tool point.
+    fn vp6242_at_rest() -> (RobotModel, [f64; 6], Vector3<f64>) {
+        let model = embedded("vp6242").unwrap();
+        let q = [0.0, 0.3, 1.6, 0.0, std::f64::consts::PI - 1.9, 0.0];
+        let mut kin = KinematicsData::new(&model);
+        crate::kinematics::forward_kinematics(&model, &mut kin, &q);
+        (model, q, kin.tip.pos)
+    }
+
     /// The VP6242 at rest with its tool point `depth` below a plane of stiffness `k` facing
     /// `normal`, through a wrist of stiffness `wrist` (tool frame): the sensed force after 2 s.
     fn pressed(
@@ -435,12 +444,9 @@ mod tests {
         normal: Vector3<f64>,
         wrist: Option<RemoteCentreCompliance>,
     ) -> (Wrench, Vector3<f64>) {
-        let model = embedded("vp6242").unwrap();
-        let q = [0.0, 0.3, 1.6, 0.0, std::f64::consts::PI - 1.9, 0.0];
-        let mut kin = KinematicsData::new(&model);
-        crate::kinematics::forward_kinematics(&model, &mut kin, &q);
+        let (model, q, tip) = vp6242_at_rest();
         let n = normal.normalize();
-        let plane = ContactPlane::new(kin.tip.pos + n * depth, n, k, 0.0, 0.0).unwrap();
+        let plane = ContactPlane::new(tip + n * depth, n, k, 0.0, 0.0).unwrap();
         let mut sim =
             ContactSim::new(&model, ContactWorld { planes: vec![plane], ..Default::default() }, SensorModel::default());
         sim.compliance = wrist;
@@ -470,12 +476,14 @@ mod tests {
             assert!((angular(&f) - delta.cross(&linear(&f))).amax() < 1e-12);
         }
         assert!(RemoteCentreCompliance::new(Vector3::new(0.0, 1.0, 1.0), Vector3::zeros()).is_err());
+        assert!(RemoteCentreCompliance::new(Vector3::repeat(1.0), Vector3::new(-1.0, 0.0, 0.0)).is_err());
+    }
+
+    #[test]
+    fn a_compliant_wrist_slides_across_a_rising_slope_without_chatter() {
         // A 45° slope rising under the tool at 1 mm/s (a chamfer met from above): the tip slides
-        // across it against the soft lateral spring, the force growing smoothly with no chatter.
-        let model = embedded("vp6242").unwrap();
-        let q = [0.0, 0.3, 1.6, 0.0, std::f64::consts::PI - 1.9, 0.0];
-        let mut kin = KinematicsData::new(&model);
-        crate::kinematics::forward_kinematics(&model, &mut kin, &q);
+        // across it against the soft lateral spring, the force growing smoothly.
+        let (model, q, tip) = vp6242_at_rest();
         let soft = RemoteCentreCompliance::new(Vector3::new(400.0, 400.0, 1e5), Vector3::new(4.0, 4.0, 100.0)).unwrap();
         let mut sim = ContactSim::new(&model, ContactWorld::default(), SensorModel::default());
         sim.compliance = Some(soft);
@@ -483,7 +491,7 @@ mod tests {
         let n = Vector3::new(-1.0, 0.0, 1.0).normalize();
         for k in 0..30_000 {
             let rise = -0.001 + k as f64 * 1e-7;
-            let slope = ContactPlane::new(kin.tip.pos + Vector3::z() * rise, n, 2e5, 100.0, 0.1).unwrap();
+            let slope = ContactPlane::new(tip + Vector3::z() * rise, n, 2e5, 100.0, 0.1).unwrap();
             sim.world = ContactWorld { planes: vec![slope], ..Default::default() };
             sim.joint_torque(&model, &q, &[0.0; 6], 1e-4, &mut tau);
             let f = linear(&sim.sensed);
@@ -506,6 +514,5 @@ mod tests {
         );
         // Measured 8.7e-4 N; with the surfaces' rate taken from the last step it chattered by 15 N.
         assert!(worst_jump < 3e-3, "the force jumped {worst_jump} N in one step");
-        assert!(RemoteCentreCompliance::new(Vector3::repeat(1.0), Vector3::new(-1.0, 0.0, 0.0)).is_err());
     }
 }

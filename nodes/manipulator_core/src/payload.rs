@@ -88,14 +88,11 @@ pub fn identify(samples: &[(Matrix3<f64>, Wrench)], gravity: &Vector3<f64>) -> R
     let dir = |r: &Matrix3<f64>| r.transpose() * gravity / g;
     let (mut a, mut b) = (Matrix4::zeros(), Vector4::zeros());
     for (r, w) in samples {
-        let row = |i: usize| {
-            let mut v = Vector4::zeros();
-            v[0] = dir(r)[i];
-            v[1 + i] = 1.0;
-            v
-        };
+        let d = dir(r);
         for i in 0..3 {
-            let v = row(i);
+            let mut v = Vector4::zeros();
+            v[0] = d[i];
+            v[1 + i] = 1.0;
             a += v * v.transpose();
             b += v * w[i];
         }
@@ -105,7 +102,7 @@ pub fn identify(samples: &[(Matrix3<f64>, Wrench)], gravity: &Vector3<f64>) -> R
     let (mut a6, mut b6) = (Matrix6::zeros(), Vector6::zeros());
     for (r, w) in samples {
         // τ = p × d + b_τ = −[d]× p + b_τ.
-        let skew = -cross_matrix(&dir(r));
+        let skew = -dir(r).cross_matrix();
         let mut rows = nalgebra::Matrix3x6::zeros();
         rows.fixed_view_mut::<3, 3>(0, 0).copy_from(&skew);
         rows.fixed_view_mut::<3, 3>(0, 3).copy_from(&Matrix3::identity());
@@ -119,10 +116,6 @@ pub fn identify(samples: &[(Matrix3<f64>, Wrench)], gravity: &Vector3<f64>) -> R
     let bias = stack(&bias_f, &bias_m);
     let residual = samples.iter().map(|(r, w)| (w - payload.wrench(r, gravity) - bias).amax()).fold(0.0, f64::max);
     Ok(PayloadEstimate { payload, bias, residual })
-}
-
-fn cross_matrix(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
 /// x = A⁻¹b for a symmetric positive semi-definite A of a fixed size, refused when A is
@@ -148,9 +141,8 @@ solve_fixed!(solve6, Matrix6<f64>, Vector6<f64>);
 mod tests {
     use super::*;
     use crate::contact::NoiseSource;
+    use crate::dynamics::GRAVITY as G;
     use crate::spatial::axis_angle_matrix;
-
-    const G: Vector3<f64> = Vector3::new(0.0, 0.0, -9.81);
 
     fn poses() -> Vec<Matrix3<f64>> {
         vec![
@@ -159,6 +151,13 @@ mod tests {
             axis_angle_matrix(&Vector3::y(), -0.9),
             axis_angle_matrix(&Vector3::new(1.0, 1.0, 0.0).normalize(), 2.5),
         ]
+    }
+
+    /// Exact readings of the truth's payload and bias with the tool turned by each of `angles`
+    /// about `axis`.
+    fn turned(axis: Vector3<f64>, angles: &[f64]) -> Vec<(Matrix3<f64>, Wrench)> {
+        let (p, bias) = truth();
+        angles.iter().map(|a| axis_angle_matrix(&axis, *a)).map(|r| (r, p.wrench(&r, &G) + bias)).collect()
     }
 
     fn truth() -> (Payload, Wrench) {
@@ -202,13 +201,8 @@ mod tests {
 
     #[test]
     fn poses_that_only_turn_about_gravity_are_refused() {
-        let (p, bias) = truth();
         // A planar arm in a horizontal plane: every pose turns the tool about the vertical.
-        let samples: Vec<_> = [0.0, 1.0, 2.0, 3.0]
-            .iter()
-            .map(|a| axis_angle_matrix(&Vector3::z(), *a))
-            .map(|r| (r, p.wrench(&r, &G) + bias))
-            .collect();
+        let samples = turned(Vector3::z(), &[0.0, 1.0, 2.0, 3.0]);
         let err = identify(&samples, &G).unwrap_err();
         assert!(matches!(err, IdentifyError::TooAlike { part: "mass", .. }), "{err}");
         assert!(identify(&samples[..2], &G).is_err_and(|e| e == IdentifyError::TooFewPoses { got: 2 }));
@@ -219,23 +213,13 @@ mod tests {
 
     #[test]
     fn two_gravity_directions_leave_the_centre_of_mass_along_their_difference_open() {
-        let (p, bias) = truth();
         // Three poses, two of them alike: the weight is found (two directions separate it
         // from the bias), the moment arm along the directions' difference is not.
-        let samples: Vec<_> = [0.0, 1.2, 1.2]
-            .iter()
-            .map(|a| axis_angle_matrix(&Vector3::x(), *a))
-            .map(|r| (r, p.wrench(&r, &G) + bias))
-            .collect();
+        let samples = turned(Vector3::x(), &[0.0, 1.2, 1.2]);
         let err = identify(&samples, &G).unwrap_err();
         assert!(matches!(err, IdentifyError::TooAlike { part: "centre of mass", .. }), "{err}");
         // Turning about one axis only is enough: three directions on a circle.
-        let circle: Vec<_> = [0.0, 0.8, 1.6]
-            .iter()
-            .map(|a| axis_angle_matrix(&Vector3::x(), *a))
-            .map(|r| (r, p.wrench(&r, &G) + bias))
-            .collect();
-        let e = identify(&circle, &G).unwrap();
-        assert!((e.payload.com - p.com).amax() < 1e-9, "{e:?}");
+        let e = identify(&turned(Vector3::x(), &[0.0, 0.8, 1.6]), &G).unwrap();
+        assert!((e.payload.com - truth().0.com).amax() < 1e-9, "{e:?}");
     }
 }

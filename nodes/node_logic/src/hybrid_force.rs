@@ -90,7 +90,7 @@ pub struct ForceAnswer {
     pub state: ForceState,
     /// The wrench the tool exerts, in {T}.
     pub exerted: Wrench,
-    /// max |F_d,i − F_c,i| over the force axes.
+    /// max |F_d,i − F_c,i| over the force axes (N) and the moment axes (N·m).
     pub force_error: f64,
     pub reason: String,
     /// The running (or last) goal's task frame and selection.

@@ -123,8 +123,10 @@ impl SensorPipeline {
         if moving {
             self.at_rest = 0;
         } else {
-            self.recent[self.next % n] = *raw;
-            self.next = (self.next + 1) % n;
+            // `next` may be past a shortened average's end (set_params).
+            let i = self.next % n;
+            self.recent[i] = *raw;
+            self.next = (i + 1) % n;
             self.at_rest = (self.at_rest + 1).min(n);
         }
         let clean = raw - self.bias - self.params.payload.wrench(rot, &self.gravity);
@@ -185,11 +187,6 @@ impl SensorPipeline {
             self.set_bias(e.bias);
         }
         Ok((self.poses.len(), estimate))
-    }
-
-    /// Forgets the static poses (a new payload).
-    pub fn clear_poses(&mut self) {
-        self.poses.clear();
     }
 }
 

@@ -23,7 +23,7 @@ pub type MoveToClient = ActionClient<MoveToGoal, MoveToResult, MoveToFeedback>;
 /// the default publisher profile); status: reliable, transient local, keep last 1
 /// (rcl_action_qos_profile_status_default), so a client that joins late sees the goals' states.
 fn qos() -> (QosProfile, QosProfile) {
-    let services = QosProfile::publisher_default().history(History::KeepLast { depth: 10 });
+    let services = crate::qos::service_qos();
     let status = services.clone().durability(Durability::TransientLocal).history(History::KeepLast { depth: 1 });
     (services, status)
 }

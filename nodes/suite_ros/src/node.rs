@@ -283,17 +283,12 @@ impl SuiteNode {
         Name::new(ns, base).map_err(|e| format!("invalid name '{full}': {e:?}"))
     }
 
-    /// A server of std_srvs/Trigger at the node's private name `~/name` (as rclcpp names a
-    /// node's own services), with the QoS rclcpp gives services.
+    /// A server of std_srvs/Trigger at the node's private name `~/name`.
     pub fn trigger_server(
         &mut self,
         name: &str,
     ) -> Result<ros2_client::service::Server<TriggerRequest, TriggerResponse>, String> {
-        let qos = QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 });
-        let full = Name::new(&self.fqn, name).map_err(|e| format!("service name {}/{name}: {e:?}", self.fqn))?;
-        self.node
-            .create_server(ros2_client::service::ServiceMapping::Enhanced, &full, &trigger_type(), qos.clone(), qos)
-            .map_err(|e| format!("cannot serve {}/{name}: {e:?}", self.fqn))
+        crate::param_services::private_server(&mut self.node, &self.fqn, name, &trigger_type())
     }
 
     fn topic<M: RosMessage>(&self, name: &str, qos: &QosProfile) -> Result<ros2_client::dds::rustdds::Topic, String> {

@@ -11,7 +11,7 @@
 use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces as rcl;
 use ros2_client::service::{Server, ServiceMapping};
-use ros2_client::{Name, Node, ParameterValue, QosProfile, ServiceTypeName};
+use ros2_client::{Message, Name, Node, ParameterValue, ServiceTypeName};
 
 use crate::declare::Declaration;
 
@@ -28,17 +28,9 @@ pub struct ParameterServices {
 impl ParameterServices {
     /// The six servers under the node's fully qualified name `fqn`.
     pub fn new(node: &mut Node, fqn: &str, declarations: Vec<Declaration>) -> Result<ParameterServices, String> {
-        let qos = QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 });
         macro_rules! server {
             ($name:literal, $ty:literal) => {
-                node.create_server(
-                    ServiceMapping::Enhanced,
-                    &Name::new(fqn, $name).map_err(|e| format!("service name {fqn}/{}: {e:?}", $name))?,
-                    &ServiceTypeName::new("rcl_interfaces", $ty),
-                    qos.clone(),
-                    qos.clone(),
-                )
-                .map_err(|e| format!("cannot serve {fqn}/{}: {e:?}", $name))?
+                private_server(node, fqn, $name, &ServiceTypeName::new("rcl_interfaces", $ty))?
             };
         }
         Ok(ParameterServices {
@@ -103,6 +95,20 @@ impl ParameterServices {
             integer_range: Vec::new(),
         }
     }
+}
+
+/// A server of `ty` at `~/name` of the node `fqn` (a node's own services, as rclcpp names them),
+/// with the services' QoS.
+pub fn private_server<Req: Message + Clone + 'static, Resp: Message + 'static>(
+    node: &mut Node,
+    fqn: &str,
+    name: &str,
+    ty: &ServiceTypeName,
+) -> Result<Server<Req, Resp>, String> {
+    let qos = crate::qos::service_qos();
+    let full = Name::new(fqn, name).map_err(|e| format!("service name {fqn}/{name}: {e:?}"))?;
+    node.create_server(ServiceMapping::Enhanced, &full, ty, qos.clone(), qos)
+        .map_err(|e| format!("cannot serve {fqn}/{name}: {e:?}"))
 }
 
 fn value_of(node: &Node, name: &str) -> ParameterValue {

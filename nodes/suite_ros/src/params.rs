@@ -19,6 +19,14 @@ impl fmt::Display for ParamError {
 
 impl std::error::Error for ParamError {}
 
+/// A parameter of three finite values (x, y, z) as a vector, or the error naming it.
+pub fn vector3(name: &str, v: &[f64]) -> Result<nalgebra::Vector3<f64>, ParamError> {
+    match v {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok(nalgebra::Vector3::new(*x, *y, *z)),
+        _ => Err(ParamError(format!("parameter '{name}' needs 3 finite values, got {v:?}"))),
+    }
+}
+
 /// The parameters of one node, and the record of what the node read (declared to ROS).
 #[derive(Debug, Clone, Default)]
 pub struct Params {

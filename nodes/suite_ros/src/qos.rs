@@ -13,6 +13,11 @@ pub fn stream_pub_qos() -> QosProfile {
     QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 })
 }
 
+/// QoS of services (rmw_qos_profile_services_default): reliable, volatile, keep last 10.
+pub fn service_qos() -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 })
+}
+
 /// QoS of latched topics (/robot_description): reliable, transient local, keep last 1, as
 /// robot_state_publisher offers it, so a reader that joins late still gets the value.
 pub fn latched_qos() -> QosProfile {
