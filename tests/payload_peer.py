@@ -37,8 +37,9 @@ POSES = [
     [0.0, -0.785398, 0.0, -2.356194, -1.0, 2.6, -0.3],
     [0.3, -0.5, 0.2, -2.0, 0.6, 1.3, 0.2],
 ]
-# Measured (docs/testing.md): mass within 0.003 kg, centre of mass within 0.6 mm, the tool
-# 0.06 mm from the goal compensated, 23.6 mm uncompensated. The bounds are a few times that.
+# Measured in 5 runs (docs/testing.md): mass within 0.0009 kg, centre of mass within 1.37 mm,
+# the tool within 0.040 mm of the goal compensated, 23.6 mm off uncompensated. The bounds are
+# two to four times that.
 MASS_BOUND, COM_BOUND, HOLD_BOUND, SAG_MIN = 0.004, 3e-3, 0.1e-3, 15e-3
 results = []
 
