@@ -90,6 +90,8 @@ domains! {
     IMPEDANCE_MX = 211,
     IMPEDANCE_LOW_SPEED = 212,
     PEG_PASSIVE = 213,
+    ADMITTANCE_LIVE = 214,
+    FORCE_GAINS_LIVE = 215,
 }
 
 pub fn root() -> PathBuf {
@@ -439,6 +441,8 @@ impl Recording {
 pub struct Judge {
     child: Child,
     out: PathBuf,
+    /// Where the judge writes /wrench, when it records it ([`Judge::start_with_wrench`]).
+    wrench_out: Option<PathBuf>,
 }
 
 impl Judge {
@@ -451,6 +455,14 @@ impl Judge {
     /// As [`Judge::start`], inside network namespace `netns` when given.
     pub fn start_in(tag: &str, domain: u16, urdf: &str, netns: Option<&str>) -> Judge {
         Judge::spawn(tag, domain, urdf, netns, &[])
+    }
+
+    /// As [`Judge::start`], recording /wrench through Cyclone DDS too (see
+    /// [`Judge::finish_with_wrench`]).
+    pub fn start_with_wrench(tag: &str, domain: u16, urdf: &str) -> Judge {
+        let mut judge = Judge::spawn(tag, domain, urdf, None, &["--wrench".as_ref()]);
+        judge.wrench_out = Some(log_dir().join(format!("{tag}-judge-wrench.csv")));
+        judge
     }
 
     /// As [`Judge::start`] for a secured suite: it records through a secured Fast DDS
@@ -484,7 +496,7 @@ impl Judge {
         let mut line = String::new();
         let _ = std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut line);
         assert!(line.contains("recording"), "{tag}: the judge did not start recording: {line:?}");
-        Judge { child, out }
+        Judge { child, out, wrench_out: None }
     }
 
     /// Stops recording; what the judge recorded, with its tips.
@@ -493,6 +505,67 @@ impl Judge {
         let status = self.child.wait().unwrap();
         assert!(status.success(), "tests/judge_peer.py: {status}");
         Recording::read(&self.out)
+    }
+
+    /// As [`Judge::finish`], with the /wrench samples (columns stamp, fx, fy, fz, tx, ty, tz) of
+    /// a judge started with [`Judge::start_with_wrench`].
+    pub fn finish_with_wrench(mut self) -> (Recording, Recording) {
+        let wrench_out = self.wrench_out.take().expect("a judge started with start_with_wrench");
+        let states = self.finish();
+        (states, Recording::read(&wrench_out))
+    }
+}
+
+/// Sets parameters of a running node as `ros2 param set` would (tests/set_parameters.py --stdin:
+/// rclpy on Fast DDS, started once, so a change takes milliseconds): each [`Self::set`] sends
+/// its assignments in one SetParameters request.
+pub struct ParameterSetter {
+    child: Child,
+    lines: std::io::Lines<std::io::BufReader<std::process::ChildStdout>>,
+}
+
+impl ParameterSetter {
+    /// Starts the setter for `node` on `domain`; returns once its service answers.
+    pub fn start(domain: u16, node: &str) -> ParameterSetter {
+        use std::io::BufRead;
+        let mut child = Command::new(python())
+            .arg(root().join("tests/set_parameters.py"))
+            .arg(domain.to_string())
+            .arg(node)
+            .arg("--stdin")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("python3 tests/set_parameters.py");
+        let mut lines = std::io::BufReader::new(child.stdout.take().unwrap()).lines();
+        let first = lines.next().and_then(|l| l.ok()).unwrap_or_default();
+        assert_eq!(first, "ready", "tests/set_parameters.py for {node}");
+        ParameterSetter { child, lines }
+    }
+
+    /// `NAME:=VALUE` each, in one request: the code (0 all set, 1 one refused, 2 no answer) and
+    /// the lines (`NAME: set` or `NAME: refused: REASON`).
+    pub fn set(&mut self, assignments: &[&str]) -> (i32, String) {
+        use std::io::Write;
+        let stdin = self.child.stdin.as_mut().unwrap();
+        writeln!(stdin, "{}", assignments.join("\t")).and_then(|_| stdin.flush()).expect("the setter's stdin");
+        let mut text = String::new();
+        for line in self.lines.by_ref() {
+            let line = line.expect("the setter's stdout");
+            if let Some(code) = line.strip_prefix("end ") {
+                return (code.parse().unwrap_or(-1), text);
+            }
+            text.push_str(&line);
+            text.push('\n');
+        }
+        panic!("tests/set_parameters.py ended: {text}");
+    }
+}
+
+impl Drop for ParameterSetter {
+    fn drop(&mut self) {
+        drop(self.child.stdin.take());
+        let _ = self.child.wait();
     }
 }
 

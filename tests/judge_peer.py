@@ -11,8 +11,10 @@ name). The tip is TIP_FRAME, by default the URDF's last link. It prints
 `judge_peer: recording` once the first sample arrived (at most 30 s), and at the end, on stderr,
 how many it wrote. With --fastdds it records through a secured Fast DDS participant of the
 SROS2 enclave in ENCLAVE_DIR instead (tests/fastdds_secure_peer.cpp, built when missing): the
-judge of the secured suite, which Cyclone's wheel cannot join.
-  judge_peer.py DOMAIN URDF OUT.csv [TIP_FRAME] [--fastdds ENCLAVE_DIR ENCLAVE]"""
+judge of the secured suite, which Cyclone's wheel cannot join. With --wrench it also records
+/wrench (geometry_msgs/WrenchStamped, through Cyclone) into OUT-wrench.csv, one row per sample:
+`stamp,fx,fy,fz,tx,ty,tz` as the sensor sent them (N, N·m, in the message's frame).
+  judge_peer.py DOMAIN URDF OUT.csv [TIP_FRAME] [--fastdds ENCLAVE_DIR ENCLAVE] [--wrench]"""
 import contextlib, csv, os, subprocess, sys, tempfile, threading, time
 from types import SimpleNamespace
 
@@ -24,24 +26,33 @@ from cyclonedds.topic import Topic
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from peer_suite import reliable  # noqa: E402
-from ros_types import JointState  # noqa: E402
+from ros_types import JointState, WrenchStamped  # noqa: E402
 
 
-def cyclone_samples(domain, closed):
-    """Every /joint_states sample through Cyclone DDS until `closed`; None if none came in 30 s."""
+def cyclone_samples(domain, closed, wrenches=None):
+    """Every /joint_states sample through Cyclone DDS until `closed`; None if none came in 30 s.
+    With a list `wrenches`, every /wrench sample goes into it as (stamp, fx, fy, fz, tx, ty, tz)."""
     dp = DomainParticipant(domain)
     reader = DataReader(dp, Topic(dp, "rt/joint_states", JointState), qos=reliable(5000))
+    w_reader = DataReader(dp, Topic(dp, "rt/wrench", WrenchStamped), qos=reliable(5000)) if wrenches is not None else None
     samples, end = [], time.time() + 30
-    while not samples and time.time() < end:
+
+    def take():
         samples.extend(reader.take(N=5000))
+        for m in w_reader.take(N=5000) if w_reader else []:
+            f, tq = m.wrench.force, m.wrench.torque
+            wrenches.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, f.x, f.y, f.z, tq.x, tq.y, tq.z))
+
+    while not samples and time.time() < end:
+        take()
         time.sleep(0.005)
     if not samples:
         return None
     print("judge_peer: recording", flush=True)
     while not closed.is_set():
-        samples.extend(reader.take(N=5000))
+        take()
         time.sleep(0.005)
-    samples.extend(reader.take(N=5000))
+    take()
     return [SimpleNamespace(stamp=m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, name=list(m.name),
                             position=list(m.position), velocity=list(m.velocity)) for m in samples]
 
@@ -100,6 +111,8 @@ def main():
     if "--fastdds" in args:
         i = args.index("--fastdds")
         fastdds, args = args[i + 1:i + 3], args[:i] + args[i + 3:]
+    wrenches = [] if "--wrench" in args else None
+    args = [a for a in args if a != "--wrench"]
     domain, urdf, out = int(args[0]), args[1], args[2]
     model = pin.buildModelFromUrdf(urdf)
     data = model.createData()
@@ -112,7 +125,7 @@ def main():
     lower, upper, v_max = model.lowerPositionLimit, model.upperPositionLimit, model.velocityLimit
     closed = threading.Event()
     threading.Thread(target=lambda: (sys.stdin.read(), closed.set()), daemon=True).start()
-    samples = fastdds_samples(domain, *fastdds, closed) if fastdds else cyclone_samples(domain, closed)
+    samples = fastdds_samples(domain, *fastdds, closed) if fastdds else cyclone_samples(domain, closed, wrenches)
     if not samples:
         print("judge_peer: no /joint_states in 30 s", file=sys.stderr)
         return 1
@@ -139,6 +152,16 @@ def main():
         w.writerows(rows)
     # On stderr: the test reads only the first line of stdout and closes it.
     print(f"judge_peer: {len(rows)} samples of {len(samples)} written to {out}", file=sys.stderr, flush=True)
+    if wrenches is not None:
+        wrench_out = out[:-4] + "-wrench.csv" if out.endswith(".csv") else out + "-wrench.csv"
+        wrenches.sort()
+        with open(wrench_out, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["stamp", "fx", "fy", "fz", "tx", "ty", "tz"])
+            w.writerows([[repr(float(v)) for v in r] for r in wrenches])
+        print(f"judge_peer: {len(wrenches)} wrenches written to {wrench_out}", file=sys.stderr, flush=True)
+        if not wrenches:
+            return 1
     return 0 if rows else 1
 
 

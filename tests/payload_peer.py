@@ -94,9 +94,13 @@ def trigger(node, name, timeout=15.0):
 
 
 def set_param(node, name, value):
-    p = Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value))
-    r = call(node, SetParameters, "/kinematic_controller/set_parameters", SetParameters.Request(parameters=[p]))
-    return r is not None and r.results[0].successful
+    """Sets a double, or a double array for a list: (set, the refusal's reason)."""
+    if isinstance(value, list):
+        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
+    else:
+        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    r = call(node, SetParameters, "/kinematic_controller/set_parameters", SetParameters.Request(parameters=[Parameter(name=name, value=v)]))
+    return (r is not None and r.results[0].successful, r.results[0].reason if r else "no answer")
 
 
 def held_off(node, q_goal, settle=2.0, window=0.5):
@@ -145,7 +149,9 @@ def main():
         check("joint goal 4 reached", run.returncode == 0, run.stderr.strip()[-300:])
         held = held_off(node, POSES[3])
         check(f"compensated, the tool holds within {HOLD_BOUND * 1e3} mm", held < HOLD_BOUND, f"{held * 1e3:.3f} mm")
-        check("payload.mass set to 0 at run time", set_param(node, "payload.mass", 0.0))
+        refused = set_param(node, "payload.com", [0.01, -0.02])
+        check("payload.com with two values is refused with the reason", not refused[0] and "needs 3 finite values" in refused[1], refused)
+        check("payload.mass set to 0 at run time", set_param(node, "payload.mass", 0.0)[0])
         sag = held_off(node, POSES[3])
         weight = MASS * 9.81 / STIFFNESS
         check(f"uncompensated, it sags (more than {SAG_MIN * 1e3} mm)", sag > SAG_MIN, f"{sag * 1e3:.2f} mm, weight/K* {weight * 1e3:.1f} mm")

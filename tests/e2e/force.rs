@@ -146,6 +146,176 @@ fn a_push_on_the_tool_is_sensed_and_the_admittance_yields_as_its_impedance_predi
     assert!(back < 1e-5, "not back after the push: {back:.7} m");
 }
 
+#[test]
+fn admittance_gains_changed_in_a_push_carry_the_offset_over_and_follow_the_new_law() {
+    // seed_admittance_push (M* 2 kg, K* 500 N/m, critically damped) pushed by 5 N; in the push
+    // rclpy sets K* 1000 N/m and D* 2·√(K*·M*) = 89.4427 N·s/m in one request. The tool then
+    // goes from F/K* = 10 mm to 5 mm as the new critically damped law does from rest at 10 mm:
+    // no step. Before that, two refused sets (five values; a negative damping) move nothing.
+    // On the lockstep clock; the judge (Cyclone DDS, Pinocchio) records joint_states and /wrench.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let domain = domain::ADMITTANCE_LIVE;
+    let mut suite = Suite::start_lockstep("admittance_live", "config/scenarios/seed_admittance_push.yaml", domain, &[]);
+    let judge = Judge::start_with_wrench("admittance_live", domain, "planar3r");
+    std::thread::sleep(Duration::from_millis(1500));
+    let t_launch = suite.clock().now();
+    let push = ["push", "--wrench", "0", "5", "0", "0", "0", "0", "--duration", "6", "--settle", "1"];
+    let push = suite.send_goal_background(&push);
+    let mut setter = ParameterSetter::start(domain, "kinematic_controller");
+    suite.clock().wait_until(t_launch + 3.0);
+    let refused = setter.set(&[
+        "admittance.stiffness:=[1000.0, 1000.0, 1000.0, 5.0, 5.0]",
+        "admittance.damping:=[-1.0, 63.2456, 63.2456, 1.0, 1.0, 1.0]",
+    ]);
+    suite.sleep_clock(0.3);
+    let t_asked = suite.clock().now();
+    let set = setter.set(&[
+        "admittance.stiffness:=[1000.0, 1000.0, 1000.0, 5.0, 5.0, 5.0]",
+        "admittance.damping:=[89.4427, 89.4427, 89.4427, 1.0, 1.0, 1.0]",
+    ]);
+    let t_answered = suite.clock().now();
+    let out = push.join().unwrap();
+    let (judged, wrenches) = judge.finish_with_wrench();
+    let clock = suite.finish_clock().unwrap();
+    drop(suite);
+    println!("refused: {refused:?}; set: {set:?}, asked at {t_asked:.3} s, answered by {t_answered:.3} s");
+    assert_eq!(out.status.code(), Some(0), "send_goal push: {out:?}");
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    assert!(
+        refused.0 == 1 && refused.1.contains("stiffness: refused: parameter 'admittance.stiffness' needs 6 values"),
+        "{refused:?}"
+    );
+    assert!(refused.1.contains("damping: refused: parameter 'admittance.damping' must be >= 0"), "{refused:?}");
+    assert_eq!(set.0, 0, "{set:?}");
+
+    // The push as the judge heard the sensor: from its first reading to its last.
+    let (ws, wx, wy) = (wrenches.col("stamp"), wrenches.col("fx"), wrenches.col("fy"));
+    let pushed: Vec<f64> = wrenches.rows.iter().filter(|r| r[wx].hypot(r[wy]) > 1e-9).map(|r| r[ws]).collect();
+    let (t_push, push_end) = (*pushed.first().expect("the push never sensed"), *pushed.last().unwrap());
+    let (stamp, ty) = (judged.col("stamp"), judged.col("tip_y"));
+    let y0 = judged.rows.iter().rev().find(|r| r[stamp] < t_push).expect("no state before the push")[ty];
+    let d: Vec<(f64, f64)> = judged.rows.iter().map(|r| (r[stamp], r[ty] - y0)).collect();
+    let within = |a: f64, b: f64| d.iter().filter(move |(t, _)| *t >= a && *t <= b).map(|s| s.1);
+    let (f, m, k1, k2): (f64, f64, f64, f64) = (5.0, 2.0, 500.0, 1000.0);
+    println!("push sensed {t_push:.3}..{push_end:.3} s (clock time)");
+    assert!(t_asked > t_push + 1.5 && push_end > t_answered + 1.5, "the change is not inside the push");
+    // Settled at F/K* before the change, through the refused sets.
+    let before: Vec<f64> = within(t_push + 1.0, t_asked).collect();
+    let d1 = before.iter().sum::<f64>() / before.len() as f64;
+    let spread = before.iter().fold(0.0f64, |a, v| a.max((v - d1).abs()));
+    println!(
+        "before the change: {:.4} mm (F/K* {:.1} mm), within {:.3} µm over {} samples",
+        d1 * 1e3,
+        f / k1 * 1e3,
+        spread * 1e6,
+        before.len()
+    );
+    assert!((d1 - f / k1).abs() < 0.02 * f / k1, "deflection {d1} m before the change");
+    // Measured 0.01 µm in 6 runs (docs/testing.md); bound 0.05 µm.
+    assert!(spread < 5e-8, "the tool moved {spread} m while the refused sets came in");
+    // After it, the critically damped law of K*₂ from rest at d1 to F/K*₂, from the cycle the
+    // change was taken (searched between the request and its answer, at 0.5 ms).
+    let w = (k2 / m).sqrt();
+    let law = |tc: f64, t: f64| {
+        let s = (t - tc).max(0.0);
+        f / k2 + (d1 - f / k2) * (1.0 + w * s) * (-w * s).exp()
+    };
+    let departure = |tc: f64| {
+        let span = d.iter().filter(|(t, _)| *t >= t_asked && *t <= t_answered + 1.0);
+        span.map(|(t, v)| (v - law(tc, *t)).abs()).fold(0.0f64, f64::max)
+    };
+    let (tc, worst) = (0..=((t_answered - t_asked + 0.01) / 5e-4) as usize)
+        .map(|i| t_asked + i as f64 * 5e-4)
+        .map(|tc| (tc, departure(tc)))
+        .fold((t_asked, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
+    let after: Vec<f64> = within(push_end - 0.5, push_end - 0.05).collect();
+    let d2 = after.iter().sum::<f64>() / after.len() as f64;
+    println!(
+        "after the change (taken at {tc:.4} s): within {:.4} mm of the new law over 1 s; at the end {:.4} mm (F/K* {:.1} mm)",
+        worst * 1e3,
+        d2 * 1e3,
+        f / k2 * 1e3
+    );
+    // The measured tip lags the admittance's reference through the position loop: measured
+    // 0.1065-0.1085 mm in 6 runs; bound 0.3 mm. Zeroing the offset at the change: 3.1 mm.
+    assert!(worst < 0.3e-3, "the tool departs from the new law by {worst} m");
+    assert!((d2 - f / k2).abs() < 0.02 * f / k2, "deflection {d2} m after the change");
+}
+
+#[test]
+fn force_gains_changed_in_contact_move_the_force_by_less_than_half_a_newton() {
+    // seed_hybrid_polish's press (10 N, 20 kN/m, sliding 10 cm towards the base in 5 s) on the
+    // table tilted by 0.02 rad so that it rises 2 mm under the slide: the force axis must climb
+    // at up to 0.75 mm/s, which the integral term carries (force.integral_gain 0.002; without it
+    // the force would be off by v/K_f = 1.5 N). Near the slide's top speed rclpy doubles
+    // force.gain and force.integral_gain, and half a second later sets them back: a term that
+    // kept ∫e across a change of K_i would step the climbing speed by as much. The normal force
+    // from the judge's /wrench (Cyclone DDS), turned into the base frame at the pose Pinocchio
+    // gives for the stamp's joint_states.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let domain = domain::FORCE_GAINS_LIVE;
+    let tilted = ["-p", "contact.normals:=[0.02, 0.0, 1.0]", "-p", "force.integral_gain:=0.002"];
+    let mut suite =
+        Suite::start_lockstep("force_gains_live", "config/scenarios/seed_hybrid_polish.yaml", domain, &tilted);
+    let judge = Judge::start_with_wrench("force_gains_live", domain, "vp6242");
+    std::thread::sleep(Duration::from_millis(1000));
+    let t_launch = suite.clock().now();
+    let press = ["press", "--force", "10", "--along", "-z", "--slide", "-0.1", "0", "0", "--duration", "5"];
+    let press = suite.send_goal_background(&press);
+    let mut setter = ParameterSetter::start(domain, "kinematic_controller");
+    suite.clock().wait_until(t_launch + 3.2);
+    let t1 = suite.clock().now();
+    let raised = setter.set(&["force.gain:=0.001", "force.integral_gain:=0.008"]);
+    suite.sleep_clock(0.5);
+    let t2 = suite.clock().now();
+    let lowered = setter.set(&["force.gain:=0.0005", "force.integral_gain:=0.002"]);
+    let t3 = suite.clock().now();
+    let out = press.join().unwrap();
+    suite.sleep_clock(0.3);
+    let (judged, wrenches) = judge.finish_with_wrench();
+    let clock = suite.finish_clock().unwrap();
+    drop(suite);
+    let said = String::from_utf8_lossy(&out.stdout);
+    println!("send_goal press: {}; raised at {t1:.3} s, lowered at {t2:.3}..{t3:.3} s", said.trim());
+    assert_eq!(out.status.code(), Some(0), "send_goal press: {out:?}");
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    assert_eq!((raised.0, lowered.0), (0, 0), "{raised:?} {lowered:?}");
+
+    let normal: Vec<(f64, f64)> = wrenches
+        .rows
+        .iter()
+        .map(|r| {
+            let rot = judged.tip_rotation(judged.row_at_stamp(r[0]));
+            (r[0], (rot * nalgebra::Vector3::new(r[1], r[2], r[3])).z)
+        })
+        .collect();
+    let contact = normal.iter().find(|(_, f)| *f > 0.0).expect("never in contact").0;
+    // The slide: while the tool moves along x (the judge's tip), after the contact.
+    let (stamp, tx) = (judged.col("stamp"), judged.col("tip_x"));
+    let x_contact = judged.row_at_stamp(contact)[tx];
+    let slide_start = judged.rows.iter().find(|r| r[stamp] > contact && (r[tx] - x_contact).abs() > 1e-4);
+    let slide_start = slide_start.expect("no slide")[stamp];
+    let x_end = judged.rows.last().unwrap()[tx];
+    let slide_end = judged.rows.iter().find(|r| r[stamp] > slide_start && (r[tx] - x_end).abs() < 1e-5);
+    let slide_end = slide_end.unwrap()[stamp];
+    println!("contact at {contact:.3} s, slide {slide_start:.3}..{slide_end:.3} s (clock time)");
+    assert!(
+        t1 > slide_start + 1.0 && t3 + 0.5 < slide_end,
+        "the changes ({t1:.3}..{t3:.3} s) are not inside the slide"
+    );
+    let worst_in = |a: f64, b: f64| {
+        normal.iter().filter(|(t, _)| *t >= a && *t <= b).map(|(_, f)| (f - 10.0).abs()).fold(0.0f64, f64::max)
+    };
+    let (before, around) = (worst_in(t1 - 0.5, t1), worst_in(t1, t3 + 0.5));
+    println!(
+        "normal force: |F − 10 N| ≤ {before:.3} N in the 0.5 s before the first change, ≤ {around:.3} N from it to 0.5 s after the second; ≤ {:.3} N over the slide",
+        worst_in(slide_start, slide_end)
+    );
+    // Measured 0.162-0.169 N in 6 runs (the slide's own tracking error, 0.226 N in the 0.5 s
+    // before); bound 0.5 N, the issue's. Keeping ∫e across the change of K_i: 1.34 N.
+    assert!(around < 0.5, "a change of the force loop's gains moved the force by {around} N");
+}
+
 /// Runs `send_goal ARGS` on the VP6242 of `scenario` on the lockstep clock, the independent
 /// judge recording the arm and a recorder every wrist-sensor sample; the goal's run, the
 /// judge's recording and the wrenches (checked: no servo timeout).

@@ -90,11 +90,11 @@ suite_ros::parameters! {
         /// Topic of the output (empty: joint_command, or the ros2_controllers controller's command topic).
         output_topic: String = "", "output_topic";
         /// Admittance M* on the base frame's x, y, z, rx, ry, rz (kg, kg·m²; six values, > 0): the measured wrench on `wrench` offsets the reference by M*·ẍ + D*·ẋ + K*·x = F. Empty: no admittance.
-        admittance_mass: Vec<f64> = Vec::new(), "admittance.mass";
-        /// Admittance D* (N·s/m, N·m·s/rad; six values, >= 0).
-        admittance_damping: Vec<f64> = Vec::new(), "admittance.damping";
+        admittance_mass: Live<Vec<f64>> = Vec::new(), "admittance.mass", "> 0 (kg, kg·m²)", |v| v > 0.0;
+        /// Admittance D* (N·s/m, N·m·s/rad; six values, >= 0). M*, D* and K* may change at run time when an admittance was set at start-up; the offset and its rate carry over, so the reference does not step.
+        admittance_damping: Live<Vec<f64>> = Vec::new(), "admittance.damping", ">= 0 (N·s/m, N·m·s/rad)", |v| v >= 0.0;
         /// Admittance K* (N/m, N·m/rad; six values, >= 0; 0: the tool drifts with the push).
-        admittance_stiffness: Vec<f64> = Vec::new(), "admittance.stiffness";
+        admittance_stiffness: Live<Vec<f64>> = Vec::new(), "admittance.stiffness", ">= 0 (N/m, N·m/rad)", |v| v >= 0.0;
         /// Force goals (force_goal): K_f, the tool's speed along a force axis per newton of force error (m/s/N); against a surface of stiffness k the force settles with the time constant 1/(k·K_f).
         force_gain: Live<f64> = 0.0005, "force.gain", "> 0 (m/s/N)", |v| v > 0.0;
         /// K_i, the speed per newton-second of integrated force error (m/s/(N·s)); 0: none (the loop already integrates the position).
@@ -144,6 +144,30 @@ pub fn apply_live(p: &ControllerParameters, logic: &mut KinematicController) {
     if let Some(f) = logic.force_mut() {
         f.set_params(p.force_params());
     }
+    if let Some(a) = logic.admittance_mut() {
+        let (m, d, k) = (&p.admittance_mass.0, &p.admittance_damping.0, &p.admittance_stiffness.0);
+        if let Err(e) = a.set_gains(m, d, k) {
+            log::warn!("admittance: {e}: its gains are unchanged");
+        }
+    }
+}
+
+/// The rule a run-time change of admittance.mass, .damping or .stiffness meets besides each
+/// value's range: six values, and an admittance set at start-up (there is none to change
+/// otherwise). Checked when the value is set, so `ros2 param set` answers with the reason.
+pub fn admittance_rule(configured: bool) -> impl Fn(&str, &[f64]) -> Result<(), String> + Send + Sync + 'static {
+    move |name, v| match (configured, v.len()) {
+        (false, _) => Err(format!(
+            "parameter '{name}': no admittance was set at start-up (admittance.* empty), so there is none to change"
+        )),
+        (true, 6) => Ok(()),
+        (true, n) => Err(format!("parameter '{name}' needs 6 values (x, y, z, rx, ry, rz of the base frame), got {n}")),
+    }
+}
+
+/// The rule of a run-time change of payload.com: three values (x, y, z).
+pub fn payload_com_rule(name: &str, v: &[f64]) -> Result<(), String> {
+    vector3(name, v).map(|_| ()).map_err(|e| e.0)
 }
 
 pub struct Config {
@@ -328,7 +352,7 @@ impl ControllerParameters {
 
     /// The admittance from admittance.mass, .damping, .stiffness: all empty (none) or six each.
     fn admittance(&self, dt: f64) -> Result<Option<Admittance>, ParamError> {
-        let (m, d, k) = (&self.admittance_mass, &self.admittance_damping, &self.admittance_stiffness);
+        let (m, d, k) = (&self.admittance_mass.0, &self.admittance_damping.0, &self.admittance_stiffness.0);
         if m.is_empty() && d.is_empty() && k.is_empty() {
             return Ok(None);
         }

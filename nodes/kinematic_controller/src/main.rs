@@ -44,6 +44,9 @@ fn main() {
     let (limits, model) = actuators.limits(&urdf_model).unwrap_or_else(|e| fail(e));
     log_limits(&limits);
     let cfg = declared.validate(&setup.common, &model, &limits).unwrap_or_else(|e| fail(e));
+    let names = &["admittance.mass", "admittance.damping", "admittance.stiffness"];
+    setup.live_rule(names, config::admittance_rule(cfg.admittance.is_some()));
+    setup.live_rule(&["payload.com"], config::payload_com_rule);
     let mut resolver = RedundancyResolver::new(&model, cfg.resolver).unwrap_or_else(|e| fail(e));
     if !cfg.joint_target.is_empty() {
         let zero = vec![0.0; model.nq()];

@@ -726,10 +726,33 @@ pub struct Admittance {
 impl Admittance {
     pub fn new(mass: &[f64], damping: &[f64], stiffness: &[f64], dt: f64) -> Result<Admittance, ConfigError> {
         let m = mass.len();
-        for (what, v) in [("admittance damping D*", damping), ("admittance stiffness K*", stiffness)] {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ConfigError::range("admittance period", "> 0 (s)", dt));
+        }
+        let mut a = Admittance {
+            phi: vec![Matrix2::zeros(); m],
+            gamma: vec![[0.0; 2]; m],
+            offset: vec![0.0; m],
+            rate: vec![0.0; m],
+            dt,
+        };
+        a.set_gains(mass, damping, stiffness)?;
+        Ok(a)
+    }
+
+    /// New gains, the offset x_c and its rate kept: the reference does not step when the gains
+    /// change (bumpless), and from there the offset follows the new law. In place, allocation
+    /// free; on an error nothing changes.
+    pub fn set_gains(&mut self, mass: &[f64], damping: &[f64], stiffness: &[f64]) -> Result<(), ConfigError> {
+        let m = self.phi.len();
+        for (what, v) in
+            [("admittance mass M*", mass), ("admittance damping D*", damping), ("admittance stiffness K*", stiffness)]
+        {
             if v.len() != m {
                 return Err(ConfigError::WrongLength { what: what.into(), expected: m, got: v.len() });
             }
+        }
+        for (what, v) in [("admittance damping D*", damping), ("admittance stiffness K*", stiffness)] {
             if v.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
                 return Err(ConfigError::range(what, "finite and >= 0 on every axis", v));
             }
@@ -737,11 +760,6 @@ impl Admittance {
         if mass.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
             return Err(ConfigError::range("admittance mass M*", "finite and > 0 on every axis", mass));
         }
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(ConfigError::range("admittance period", "> 0 (s)", dt));
-        }
-        let mut phi = Vec::with_capacity(m);
-        let mut gamma = Vec::with_capacity(m);
         for i in 0..m {
             // exp of [[A, B], [0, 0]]·dt gives Φ = e^{A·dt} and Γ = ∫e^{A·s}ds·B at once.
             let a = Matrix3::new(
@@ -755,11 +773,11 @@ impl Admittance {
                 0.0,
                 0.0,
             );
-            let e = expm3(&(a * dt));
-            phi.push(Matrix2::new(e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]));
-            gamma.push([e[(0, 2)], e[(1, 2)]]);
+            let e = expm3(&(a * self.dt));
+            self.phi[i] = Matrix2::new(e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]);
+            self.gamma[i] = [e[(0, 2)], e[(1, 2)]];
         }
-        Ok(Admittance { phi, gamma, offset: vec![0.0; m], rate: vec![0.0; m], dt })
+        Ok(())
     }
 
     pub fn period(&self) -> f64 {

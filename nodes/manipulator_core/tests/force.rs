@@ -466,6 +466,48 @@ fn admittance_follows_the_continuous_step_response_exactly() {
 }
 
 #[test]
+fn admittance_gains_change_without_a_step_and_then_follow_the_new_law() {
+    // Two rows pushed by 6 N to their steady deflection under K* = 600 N/m, then K* doubled and
+    // D* halved on row 0 while the push goes on; row 1 keeps its gains.
+    let (mass, damping, k0) = ([2.0, 2.0], [80.0, 80.0], [600.0, 600.0]);
+    let wrench = [6.0, 6.0];
+    let mut adm = Admittance::new(&mass, &damping, &k0, 1e-3).unwrap();
+    for _ in 0..3000 {
+        adm.step(&wrench);
+    }
+    let (before, rate) = (adm.offset.clone(), adm.rate.clone());
+    adm.set_gains(&mass, &[40.0, 80.0], &[1200.0, 600.0]).unwrap();
+    assert_eq!((adm.offset.clone(), adm.rate.clone()), (before.clone(), rate), "a change of gains moved the state");
+    // The first period after it moves the offset as the new law's acceleration from rest does,
+    // ½·|F − K*·x|/M*·dt² (1.5 µm), not by the step to the new equilibrium (5 mm).
+    let first = adm.step(&wrench).to_vec();
+    let jump = (first[0] - before[0]).abs();
+    let from_rest = 0.5 * (wrench[0] - 1200.0 * before[0]).abs() / mass[0] * 1e-6;
+    assert!(
+        jump < 1.01 * from_rest,
+        "the offset stepped by {jump:.2e} m in the period after the change ({from_rest:.2e} from rest)"
+    );
+    // Then the new law: the continuous response from the old equilibrium to F/K*_new.
+    let (m, d, k) = (mass[0], 40.0, 1200.0);
+    let mut worst = 0.0f64;
+    for s in 2..=4000 {
+        let x = adm.step(&wrench)[0];
+        let t = s as f64 * 1e-3;
+        let exact = wrench[0] / k + (before[0] - wrench[0] / k) * (1.0 - second_order_step(m, d, k, k, t));
+        worst = worst.max((x - exact).abs());
+    }
+    println!("admittance after a change of gains: largest departure from the closed form {worst:.2e} m");
+    assert!(worst < 1e-12, "departs from the new law's response by {worst:.2e} m");
+    assert!((adm.offset[1] - before[1]).abs() < 1e-12, "the unchanged row moved");
+    // A refused change (wrong length, negative, zero mass) leaves every gain as it was.
+    assert!(adm.set_gains(&mass, &[40.0], &[1200.0, 600.0]).is_err());
+    assert!(adm.set_gains(&mass, &[40.0, 80.0], &[-1.0, 600.0]).is_err());
+    assert!(adm.set_gains(&[0.0, 2.0], &[40.0, 80.0], &[1200.0, 600.0]).is_err());
+    let x = adm.step(&wrench)[0];
+    assert!((x - wrench[0] / k).abs() < 1e-9, "a refused change altered the law: {x} against {}", wrench[0] / k);
+}
+
+#[test]
 fn bad_gains_and_inputs_are_refused_with_the_reason() {
     let m = 3;
     let i3 = || DMatrix::<f64>::identity(m, m);

@@ -275,6 +275,8 @@ fn force_laws_do_not_allocate() {
             ok &= hybrid.step(&model, &mut dd, &mut fd, &input, &six, &six, 1e-3).is_ok();
             ok &= stiffness_torque(&model, &mut dd, &mut fd, &task, &k, &q, &qd).is_ok();
             adm.step(&six);
+            // A live change of the gains is taken in the cycle, in place.
+            ok &= adm.set_gains(&[2.0; 6], &[40.0; 6], &[400.0 + q[0]; 6]).is_ok();
         }
     });
     assert!(ok, "a force law failed on a regular configuration");

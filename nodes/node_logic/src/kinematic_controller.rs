@@ -282,6 +282,11 @@ impl KinematicController {
         self
     }
 
+    /// The admittance, if configured, for a change of its gains at run time.
+    pub fn admittance_mut(&mut self) -> Option<&mut Admittance> {
+        self.admittance.as_mut()
+    }
+
     /// The wrist sensor's cleaning (see [`SensorPipeline`]), for a change at run time too.
     pub fn sensor_mut(&mut self) -> &mut SensorPipeline {
         &mut self.sensor

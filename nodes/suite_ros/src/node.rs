@@ -14,7 +14,7 @@ use manipulator_msgs::builtin_interfaces::Time;
 
 use crate::args::{split, RosArgs};
 pub use crate::clock::Tick;
-use crate::declare::{Declaration, Declared};
+use crate::declare::{Declaration, Declared, ParamType};
 use crate::params::{ParamError, Params};
 use crate::realtime::{apply_realtime, RealTime};
 use crate::robot::CommonParameters;
@@ -88,6 +88,28 @@ impl NodeSetup {
         self.declare::<T>();
         self.checkers.push(Box::new(|name, value| T::default().apply(name, value)));
         T::read(&mut self.params)
+    }
+
+    /// A rule that a run-time change of the number-array parameters `names` must meet besides
+    /// each value's range (a length, a configuration the change needs): checked when the value
+    /// is set, so the setter is answered with the reason and nothing changes.
+    pub fn live_rule(
+        &mut self,
+        names: &'static [&'static str],
+        rule: impl Fn(&str, &[f64]) -> Result<(), String> + Send + Sync + 'static,
+    ) {
+        self.checkers.insert(
+            0,
+            Box::new(move |name, value| {
+                if !names.contains(&name) {
+                    return Ok(false);
+                }
+                let mut p = Params::from_values([(name.to_string(), value.clone())]);
+                let v = <Vec<f64> as ParamType>::read(&mut p, name, &Vec::new())?;
+                // Passed: the declared struct's checker still checks each value's range.
+                rule(name, &v).map(|()| false).map_err(ParamError)
+            }),
+        );
     }
 
     /// Lists a declared struct the node does not read in this configuration (the DC-motor
