@@ -101,6 +101,8 @@ suite_ros::parameters! {
         force_integral_gain: Live<f64> = 0.0, "force.integral_gain", ">= 0 (m/s/(N·s))", |v| v >= 0.0;
         /// The largest speed along a force axis, also the approach speed before contact (m/s).
         force_max_speed: Live<f64> = 0.01, "force.max_speed", "> 0 (m/s)", |v| v > 0.0;
+        /// ρ, the force loop's rate in contact that the gain is raised to on a soft surface: K_f = max(force.gain, ρ/k̂), k̂ the contact's stiffness sensed at the touch (the force over the commanded depth at 80 % of the setpoint), so the force settles with 1/ρ on any surface softer than ρ/force.gain; 0: force.gain alone (1/s).
+        force_bandwidth: Live<f64> = 0.0, "force.bandwidth", ">= 0 (1/s)", |v| v >= 0.0;
         /// K_m, the turning speed about a force-controlled rotation axis per N·m of moment error (rad/s/(N·m)): a zero moment setpoint lets the tool yield to a moment until it vanishes.
         force_moment_gain: Live<f64> = 0.1, "force.moment_gain", "> 0 (rad/s/(N·m))", |v| v > 0.0;
         /// The largest turning speed about a force-controlled rotation axis (rad/s).
@@ -215,6 +217,7 @@ impl ControllerParameters {
             gain: self.force_gain.0,
             integral_gain: self.force_integral_gain.0,
             max_speed: self.force_max_speed.0,
+            bandwidth: self.force_bandwidth.0,
             moment_gain: self.force_moment_gain.0,
             max_angular_speed: self.force_max_angular_speed.0,
             max_moment: self.force_max_moment.0,

@@ -39,6 +39,10 @@ pub struct ForceParams {
     pub integral_gain: f64,
     /// v_max: the largest speed along a force axis (m/s), the approach speed before contact.
     pub max_speed: f64,
+    /// ρ: in contact, the force loop's rate k̂·K_f (1/s) that the gain is raised to on a soft
+    /// surface, k̂ the contact's stiffness as sensed at the touch (K_f = max(gain, ρ/k̂)); 0:
+    /// the gain alone.
+    pub bandwidth: f64,
     /// K_m: turning speed about a force-controlled rotation axis per N·m of moment error
     /// (rad/s/(N·m)).
     pub moment_gain: f64,
@@ -99,6 +103,21 @@ pub struct ForceAnswer {
     pub reference: Option<Frame>,
 }
 
+/// What a force axis knows of the contact's stiffness.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Touch {
+    /// Not touched (or the contact was lost).
+    Free,
+    /// Touched with the loop's offset and the force at the touch.
+    At { offset: f64, force: f64 },
+    /// The contact's stiffness k̂ (N/m) along the axis, as the loop sees it.
+    Known(f64),
+}
+
+/// The share of the setpoint at which the stiffness is read: far enough from the touch for the
+/// secant to be well conditioned, before the loop slows down near the setpoint.
+const TOUCH_SHARE: f64 = 0.8;
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
     Idle,
@@ -130,6 +149,8 @@ pub struct HybridForce {
     turn: Vector3<f64>,
     turn_rate: Vector3<f64>,
     integral: Vector3<f64>,
+    /// Per force axis, the contact's stiffness as sensed at the touch.
+    touch: [Touch; 3],
     exerted: Wrench,
     error: f64,
     last_feedback: f64,
@@ -153,6 +174,7 @@ impl HybridForce {
             turn: Vector3::zeros(),
             turn_rate: Vector3::zeros(),
             integral: Vector3::zeros(),
+            touch: [Touch::Free; 3],
             exerted: Wrench::zeros(),
             error: 0.0,
             last_feedback: f64::NEG_INFINITY,
@@ -252,6 +274,7 @@ impl HybridForce {
                 self.turn.fill(0.0);
                 self.turn_rate.fill(0.0);
                 self.integral.fill(0.0);
+                self.touch = [Touch::Free; 3];
                 let timeout = if req.contact_timeout > 0.0 { req.contact_timeout } else { self.params.contact_timeout };
                 // A zero setpoint (comply, as across a peg's hole) needs no contact.
                 let contact = linear(&self.setpoint).iter().all(|v| *v == 0.0);
@@ -352,7 +375,8 @@ impl HybridForce {
             }
             let e = fd[i] - f[i];
             self.error = self.error.max(e.abs());
-            let v = p.gain * e + p.integral_gain * self.integral[i];
+            let gain = self.axis_gain(i, contact, f[i], fd[i]);
+            let v = gain * e + p.integral_gain * self.integral[i];
             let sat = v.clamp(-p.max_speed, p.max_speed);
             // Integrate only while unsaturated, or when the error pulls out of saturation.
             if sat == v || e * v < 0.0 {
@@ -367,6 +391,7 @@ impl HybridForce {
             self.answer(now, stamp, ForceState::InContact, String::new());
         } else if contact && fd.norm() > 0.0 && along < 0.5 * p.contact_force {
             self.phase = Phase::Active { contact: false, since: now, timeout };
+            self.touch = [Touch::Free; 3];
             log::warn!("force goal: contact lost ({along:.2} N along the setpoint)");
             self.answer(now, stamp, ForceState::Seeking, format!("contact lost ({along:.2} N along the setpoint)"));
         } else if !contact && now - since > timeout {
@@ -380,6 +405,30 @@ impl HybridForce {
         } else if now - self.last_feedback >= p.feedback_period {
             let state = if contact { ForceState::InContact } else { ForceState::Seeking };
             self.answer(now, stamp, state, String::new());
+        }
+    }
+
+    /// K_f of force axis `i` this cycle, exerting `f` of the setpoint `fd`: the gain, raised on a
+    /// soft contact to ρ/k̂. k̂ is the secant of the force over the commanded depth from the touch
+    /// to the force's first reaching 80 % of the setpoint, kept while the contact lasts: taken
+    /// from the commanded depth it includes the arm's own give, so the loop's rate k·K_f stays
+    /// at ρ; on a stiff surface ρ/k̂ is below the gain, which then acts alone.
+    fn axis_gain(&mut self, i: usize, contact: bool, f: f64, fd: f64) -> f64 {
+        let p = &self.params;
+        match self.touch[i] {
+            _ if !contact || fd == 0.0 || p.bandwidth <= 0.0 => {}
+            Touch::Free => self.touch[i] = Touch::At { offset: self.offset[i], force: f },
+            Touch::At { offset, force } if f.abs() >= TOUCH_SHARE * fd.abs() => {
+                let (dx, df) = (self.offset[i] - offset, f - force);
+                if dx * df > 0.0 {
+                    self.touch[i] = Touch::Known(df / dx);
+                }
+            }
+            _ => {}
+        }
+        match self.touch[i] {
+            Touch::Known(k) => p.gain.max(p.bandwidth / k),
+            _ => p.gain,
         }
     }
 

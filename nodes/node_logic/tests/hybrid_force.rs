@@ -348,3 +348,61 @@ fn a_zero_moment_setpoint_lets_the_tool_turn_with_a_moment_and_hold_after() {
     assert!(others < 1e-3 && moved < 0.5e-3, "others {others} rad, moved {moved} m");
     assert!(stiff.abs() < 0.05 * during, "position controlled it turned {stiff} rad");
 }
+
+/// Issue 35 item 2, the loop's gain against the contact's stiffness: the press of 10 N on
+/// tables of 1e4, 1e5 and 1e6 N/m, approached at K_f·F_d = 5 mm/s. With force.gain alone the
+/// loop's rate k·K_f is 5/s on the soft table (still 0.85 N off 0.5 s after the touch); with
+/// force.bandwidth ρ = 20/s the gain is raised to ρ/k̂ there. The stiff tables keep the gain:
+/// ρ/k̂ is below it.
+#[test]
+fn the_force_settles_on_soft_and_stiff_tables_with_the_gain_raised_to_the_bandwidth() {
+    struct Run {
+        peak: f64,
+        settled: f64,
+        lost: usize,
+    }
+    let press = |k: f64, bandwidth: f64| -> Run {
+        let mut rig = Rig::new(pid_voltage, Some(k));
+        let p = node_logic::hybrid_force::ForceParams { bandwidth, ..params() };
+        rig.ctrl.force_mut().unwrap().set_params(p);
+        for _ in 0..100 {
+            rig.step(None, None);
+        }
+        rig.step(None, Some(press_down(10.0)));
+        let (mut touch, mut run) = (None, Run { peak: 0.0, settled: 0.0, lost: 0 });
+        while rig.t < 3.0 {
+            rig.step(None, None);
+            let f = rig.pressing();
+            if touch.is_none() && f > 0.0 {
+                touch = Some(rig.t);
+            }
+            let Some(t0) = touch else { continue };
+            run.peak = run.peak.max(f);
+            run.lost += usize::from(f <= 0.0);
+            if rig.t > t0 + 0.5 {
+                run.settled = run.settled.max((f - 10.0).abs());
+            }
+        }
+        assert!(touch.is_some(), "k {k}: never touched");
+        run
+    };
+    // Measured (deterministic): from 0.5 s after the touch within 0.059, 0.014 and 0.115 N;
+    // peaks 10.00, 11.49, 13.18 N. Bounds: two to four times that, the issue's 1.5 × 10 N.
+    for (k, bound) in [(1e4, 0.15), (1e5, 0.05), (1e6, 0.3)] {
+        let (fixed, raised) = (press(k, 0.0), press(k, 20.0));
+        println!(
+            "k {k:.0e} N/m: gain alone peak {:.2} N, |F − 10| ≤ {:.3} N from 0.5 s after the touch, {} ms without contact; bandwidth 20/s {:.2} N, {:.3} N, {} ms",
+            fixed.peak, fixed.settled, fixed.lost, raised.peak, raised.settled, raised.lost
+        );
+        assert!(
+            raised.settled < bound && raised.peak < 15.0,
+            "k {k}: {:.3} N off, peak {:.2} N",
+            raised.settled,
+            raised.peak
+        );
+        // On steel the tool bounces off once for 6 ms after the impact (issue 35 item 2, open).
+        if k < 1e6 {
+            assert_eq!(raised.lost, 0, "k {k}: the contact was lost after the touch");
+        }
+    }
+}

@@ -31,6 +31,7 @@ pub fn params() -> ForceParams {
         gain: 5e-4,
         integral_gain: 0.0,
         max_speed: 0.01,
+        bandwidth: 0.0,
         moment_gain: 0.1,
         max_angular_speed: 0.1,
         max_moment: 5.0,
