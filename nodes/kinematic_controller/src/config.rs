@@ -79,6 +79,8 @@ suite_ros::parameters! {
         state_sample_period: f64 = 0.01, "state_sample_period", "in [0, 0.1] (s)", |v| (0.0..=0.1).contains(&v);
         /// The wrench (`wrench`) is asked for at most once per this (s; 0: every sample).
         wrench_sample_period: f64 = 0.005, "wrench_sample_period", "in [0, 0.1] (s)", |v| (0.0..=0.1).contains(&v);
+        /// Run each cycle on a joint_states sample (a ros2_control driver's, published once per its period) instead of on the node's own timer, rate_hz then being the driver's rate: the command of each driver period is computed from that period's state and reaches the driver before its next one, so no period gets two commands or none when the two loops are not in phase (after 1.5 periods without a sample a cycle runs anyway).
+        sync_to_joint_states: bool = false, "sync_to_joint_states";
         /// Seconds a cycle may wait for the period's Cartesian sample, at most 0.9/rate_hz (0: never).
         reference_sync_wait: f64 = 0.0008, "reference_sync_wait", ">= 0 (s)", |v| v >= 0.0;
         /// joint_reference, forward_position, forward_velocity or joint_trajectory.
@@ -178,6 +180,7 @@ pub struct Config {
     pub joint_target: Vec<f64>,
     pub controller: ControllerParams,
     pub reference_sync_wait: f64,
+    pub sync_to_joint_states: bool,
     pub output: OutputKind,
     pub output_topic: String,
     /// The admittance on the measured wrench, if configured.
@@ -314,6 +317,7 @@ impl ControllerParameters {
             joint_target: self.joint_target.clone(),
             controller,
             reference_sync_wait: self.reference_sync_wait,
+            sync_to_joint_states: self.sync_to_joint_states,
             output: self.output,
             output_topic,
             admittance,

@@ -15,6 +15,7 @@
 mod config;
 mod messages;
 mod output;
+mod sync;
 
 use manipulator_core::redundancy::RedundancyResolver;
 use manipulator_msgs::geometry_msgs::{Twist, TwistStamped, WrenchStamped};
@@ -53,6 +54,12 @@ fn main() {
         resolver.set_secondary_target(0, &cfg.joint_target, &zero).unwrap_or_else(|e| fail(e));
     }
     let rate = cfg.controller.rate_hz;
+    // On a driver's joint_states every sample counts, and the loop polls for it.
+    let mut sync = cfg.sync_to_joint_states.then(|| sync::DriverSync::new(rate));
+    let (poll_rate, state_sample_period) = match sync {
+        Some(_) => (rate * sync::POLLS_PER_PERIOD, 0.0),
+        None => (rate, declared.state_sample_period),
+    };
     let mut logic = KinematicController::new(&model, cfg.controller, resolver);
     if let Some(a) = cfg.admittance {
         logic = logic.with_admittance(a);
@@ -63,7 +70,7 @@ fn main() {
 
     let mut node = setup.create_node().unwrap_or_else(|e| fail(e));
     let js_sub = node
-        .subscription_sampled::<JointState>("joint_states", stream_qos(), declared.state_sample_period)
+        .subscription_sampled::<JointState>("joint_states", stream_qos(), state_sample_period)
         .unwrap_or_else(|e| fail(e));
     let cart_sub = node.subscription::<RefMsg>("reference/cartesian", stream_qos()).unwrap_or_else(|e| fail(e));
     let joint_sub = node.subscription::<JointReference>("reference/joint", stream_qos()).unwrap_or_else(|e| fail(e));
@@ -90,15 +97,20 @@ fn main() {
     let name_refs: Vec<&str> = model.joint_names().collect();
     let mut unsent = LogThrottle::new(1.0);
     let idle_stride = idle_stride(rate, declared.idle_command_rate_hz);
-    let (cycles, missed) = node.run_at(rate, |tick| {
-        let t = tick.t;
+    let (cycles, missed) = node.run_at(poll_rate, |tick| {
         if declared.apply_changes(node.parameter_changes()) {
             config::apply_live(&declared, &mut logic);
         }
+        let joint_state = take_latest(&js_sub);
+        let t = match sync.as_mut().map(|s| s.due(tick.t, joint_state.is_some())) {
+            Some(None) => return Flow::Continue,
+            Some(Some(at)) => at,
+            None => tick.t,
+        };
         // While a Cartesian reference streams, wait briefly for this period's sample: that
         // aligns the cycle with the generator's instead of adding up to one period of delay.
         let mut cart = take_latest(&cart_sub);
-        if cart.is_none() && cfg.reference_sync_wait > 0.0 && logic.cartesian_streaming(t) {
+        if cart.is_none() && sync.is_none() && cfg.reference_sync_wait > 0.0 && logic.cartesian_streaming(t) {
             let start = std::time::Instant::now();
             while cart.is_none() && start.elapsed().as_secs_f64() < cfg.reference_sync_wait {
                 std::thread::sleep(std::time::Duration::from_micros(20));
@@ -108,7 +120,7 @@ fn main() {
         serve_sensor(&node, &tare_srv, SensorRequest::Tare, t, &mut logic);
         serve_sensor(&node, &pose_srv, SensorRequest::CapturePose, t, &mut logic);
         let input = ControllerInput {
-            joint_state: take_latest(&js_sub).map(|js| messages::joint_state(&model, &name_refs, &js)),
+            joint_state: joint_state.map(|js| messages::joint_state(&model, &name_refs, &js)),
             cartesian: cart.map(|r| messages::cartesian(&r, tick.stamp.seconds())),
             joint: take_latest(&joint_sub).map(|r| messages::joint_reference(&name_refs, &r)),
             jog: take_latest(&jog_st_sub)
@@ -146,7 +158,7 @@ fn main() {
             for a in &o.force {
                 let _ = force_pub.publish(messages::force_status(a, tick.stamp));
             }
-            if o.idle {
+            if o.idle && sync.is_none() {
                 return Flow::Idle(idle_stride);
             }
         }
