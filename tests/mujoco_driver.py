@@ -23,7 +23,7 @@ The drives move their setpoint to each new target linearly across the period, as
 drive's fine interpolator does (a target that came late holds the arm for a period, and the next
 moves it twice as far); with --step they take it at once.
   mujoco_driver.py DOMAIN OUT.csv [--rate HZ] [--stiffness N_PER_M] [--damping NS_PER_M] [--step]"""
-import argparse, csv, os, sys, threading, time
+import argparse, csv, gc, os, sys, threading, time
 
 import mujoco
 import numpy as np
@@ -140,6 +140,7 @@ def main():
     substeps = max(1, round(period / TIMESTEP))
     rows, deadline, last_published = [], time.monotonic(), time.time()
     print("mujoco_driver: running", flush=True)
+    gc.disable()  # a collection in the loop stalled it for tens of milliseconds
     while not closed.is_set():
         # As ros2_control's loop: read (the state at the period's start, published at once, as
         # joint_state_broadcaster does), take the newest command, write it; the period then runs.
@@ -168,8 +169,8 @@ def main():
         pause = deadline - time.monotonic()
         if pause > 0:
             time.sleep(pause)
-        elif pause < -0.1:
-            deadline = time.monotonic()  # a long stall: start the periods afresh
+        elif pause < -0.5 * period:
+            deadline = time.monotonic()  # late: the next period starts now, none is run twice
     with open(a.out, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["t", "commands", "fx", "fy", "fz", "normal", "tool_x", "tool_y", "tool_z", "answered"])

@@ -10,7 +10,8 @@ driver periods that received no command or more than one.
 
   mujoco_peer.py [--runs N] [--rate HZ] [--stiffness N_PER_M] [-p name:=value ...]
 
-The -p arguments go to the controller (for example `-p sync_to_joint_states:=false`)."""
+The -p arguments go to the controller (for example `-p sync_to_joint_states:=true -p
+realtime_priority:=80`, as docs/testing.md's runs)."""
 import argparse, csv, os, signal, subprocess, sys, time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
