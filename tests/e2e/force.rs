@@ -717,6 +717,11 @@ fn impedance_push(tag: &str, scenario: &str, domain: u16, push: f64, seconds: f6
     Yield { along: mean.y, across: mean.x.hypot(mean.z), settling: last_out - start, peak, samples }
 }
 
+/// The time after which `samples` (time, deflection) stay within `band` of `expected`.
+fn settled_in(samples: &[(f64, f64)], expected: f64, band: f64) -> f64 {
+    samples.iter().filter(|(_, d)| (d - expected).abs() > band * expected).map(|s| s.0).fold(0.0, f64::max)
+}
+
 #[test]
 fn the_servos_full_impedance_law_yields_to_a_push_as_m_d_k_star_prescribe() {
     // config/scenarios/seed_impedance_full.yaml: M* 2 kg, K* 500 N/m, critically damped; 5 N.
@@ -777,14 +782,31 @@ fn the_servos_simplified_and_low_speed_laws_yield_as_their_closed_forms() {
             .map(|(t, d)| (d - curve[((t * 1e3).round() as usize).min(curve.len() - 1)]).abs())
             .fold(0.0, f64::max);
         println!("{tag}: largest departure from the closed form {:.4} mm", departure * 1e3);
+        // Settling times in the 1 % and 5 % bands too, measured and closed form.
+        let closed: Vec<(f64, f64)> = curve.iter().enumerate().map(|(i, d)| (i as f64 * 1e-3, *d)).collect();
+        let bands: Vec<(f64, f64, f64)> = [0.01, 0.05]
+            .iter()
+            .map(|&b| (b, settled_in(&y.samples, expected, b), settled_in(&closed, expected, b)))
+            .collect();
+        for (b, meas, cf) in &bands {
+            println!(
+                "{tag}: {:.0} % settled after {meas:.4} s (closed form {cf:.4} s, {:+.1} %)",
+                b * 100.0,
+                100.0 * (meas / cf - 1.0)
+            );
+        }
         assert!((y.along - expected).abs() < 0.02 * expected, "{tag}: yielded {} m", y.along);
         assert!(y.across < 0.02 * expected, "{tag}: across {} m", y.across);
         assert!((y.peak - peak).abs() < 0.02 * peak, "{tag}: peak {} m", y.peak);
         // Measured 0.065 mm (M_X) and 0.051 mm (low speed) of 5 mm; peaks +0.30 and +0.31 %.
         assert!(departure < 0.03 * expected, "{tag}: {departure} m from the closed form");
-        // The 2 % settling time: M_X's +3.1 % from the closed form. The low-speed response
-        // grazes the band's edge (2.8 s: 4.896 mm measured, 4.902 closed form, edge 4.900), so
-        // a 0.006 mm difference moves its settling time from 2.39 to 2.92 s; its curve is judged.
+        // The settling times within 10 % of the closed form's (the issue's): measured +2.7 and
+        // +1.6 % (M_X, 1 and 5 %), +1.5 and +1.3 % (low speed). In the 2 % band M_X's is +3.1 %;
+        // the low-speed response grazes that band's edge (2.8 s: 4.896 mm measured, 4.902 closed
+        // form, edge 4.900), so there 0.006 mm moves the time from 2.39 to 2.92 s: not judged.
+        for (b, meas, cf) in &bands {
+            assert!((meas - cf).abs() < 0.1 * cf, "{tag}: {b} band settled after {meas} s, closed form {cf} s");
+        }
         if tag == "impedance_mx" {
             assert!((y.settling - settling).abs() < 0.1 * settling, "{tag}: settled after {} s", y.settling);
         }
