@@ -79,9 +79,7 @@ fn main() {
     let wrench_sub = node
         .subscription_sampled::<WrenchStamped>("wrench", stream_qos(), declared.wrench_sample_period)
         .unwrap_or_else(|e| fail(e));
-    // While force control wants every sample: a second, unfiltered reader. The servo then sends
-    // every sample to this participant, whose readers of a topic share one cache, so the first
-    // reader gets them all too.
+    // While force control wants every sample: a second, unfiltered reader (`every_wrench`).
     let mut wrench_every: Option<ros2_client::Subscription<WrenchStamped>> = None;
     let force_sub = node.subscription::<ForceGoal>("force_goal", reliable_qos()).unwrap_or_else(|e| fail(e));
     let goal_wrench_sub = node.subscription::<WrenchStamped>("goal_wrench", reliable_qos()).unwrap_or_else(|e| fail(e));
@@ -107,16 +105,9 @@ fn main() {
             Some(Some(at)) => at,
             None => tick.t,
         };
-        // While a Cartesian reference streams, wait briefly for this period's sample: that
-        // aligns the cycle with the generator's instead of adding up to one period of delay.
-        let mut cart = take_latest(&cart_sub);
-        if cart.is_none() && sync.is_none() && cfg.reference_sync_wait > 0.0 && logic.cartesian_streaming(t) {
-            let start = std::time::Instant::now();
-            while cart.is_none() && start.elapsed().as_secs_f64() < cfg.reference_sync_wait {
-                std::thread::sleep(std::time::Duration::from_micros(20));
-                cart = take_latest(&cart_sub);
-            }
-        }
+        // Cycles on the driver's joint_states are aligned with it, not with the generator.
+        let wait = if sync.is_none() && logic.cartesian_streaming(t) { cfg.reference_sync_wait } else { 0.0 };
+        let cart = take_cartesian(&cart_sub, wait);
         serve_sensor(&node, &tare_srv, SensorRequest::Tare, t, &mut logic);
         serve_sensor(&node, &pose_srv, SensorRequest::CapturePose, t, &mut logic);
         let input = ControllerInput {
@@ -135,15 +126,8 @@ fn main() {
             force_goal: take_latest(&force_sub).map(|g| messages::force_goal(&g)),
             goal_wrench: take_latest(&goal_wrench_sub).map(|w| messages::goal_wrench(&base, &w)),
         };
-        match (logic.wants_every_wrench(t), wrench_every.is_some()) {
-            (true, false) if declared.wrench_sample_period > 0.0 => {
-                wrench_every = node
-                    .extra_subscription("wrench", stream_qos())
-                    .map_err(|e| log::warn!("{e}: the force loop gets the sampled wrench"))
-                    .ok();
-            }
-            (false, true) => wrench_every = None,
-            _ => {}
+        if declared.wrench_sample_period > 0.0 {
+            every_wrench(&node, logic.wants_every_wrench(t), &mut wrench_every);
         }
         if let Some(o) = logic.step(t, input) {
             if o.command && !out.publish(&o, tick.now_stamp()) && unsent.ready(t) {
@@ -168,6 +152,39 @@ fn main() {
         "stopped after {cycles} cycles, {missed} missed, longest cycle interval {:.1} ms",
         node.longest_interval_us() as f64 / 1e3
     );
+}
+
+/// The newest Cartesian reference; with none yet, waiting up to `wait` s for this period's
+/// sample while one streams: that aligns the cycle with the generator's instead of adding up to
+/// one period of delay.
+fn take_cartesian(sub: &ros2_client::Subscription<RefMsg>, wait: f64) -> Option<RefMsg> {
+    let start = std::time::Instant::now();
+    let mut cart = take_latest(sub);
+    while cart.is_none() && start.elapsed().as_secs_f64() < wait {
+        std::thread::sleep(std::time::Duration::from_micros(20));
+        cart = take_latest(sub);
+    }
+    cart
+}
+
+/// While force control wants every wrench sample, a second, unfiltered reader: the servo then
+/// sends every sample to this participant, whose readers of a topic share one cache, so the
+/// first reader gets them all too.
+fn every_wrench(
+    node: &suite_ros::SuiteNode,
+    wanted: bool,
+    every: &mut Option<ros2_client::Subscription<WrenchStamped>>,
+) {
+    match (wanted, every.is_some()) {
+        (true, false) => {
+            *every = node
+                .extra_subscription("wrench", stream_qos())
+                .map_err(|e| log::warn!("{e}: the force loop gets the sampled wrench"))
+                .ok();
+        }
+        (false, true) => *every = None,
+        _ => {}
+    }
 }
 
 /// Answers the calls waiting on `server` with `request`; an identified payload is set as the
