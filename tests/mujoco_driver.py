@@ -53,7 +53,7 @@ def build(stiffness, damping):
     spec.option.timestep = TIMESTEP
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     # The elliptic friction cone: with the pyramidal one the normal force chattered between 10
-    # and 12 N pressed at rest and the table came out 40 times stiffer than asked.
+    # and 12 N pressed at rest and the table came out 34 times stiffer than with this one.
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     for j in spec.joints:
         j.armature = ARMATURE
