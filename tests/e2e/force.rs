@@ -317,8 +317,8 @@ fn force_gains_changed_in_contact_move_the_force_by_less_than_half_a_newton() {
 }
 
 /// Runs `send_goal ARGS` on the VP6242 of `scenario` on the lockstep clock, the independent
-/// judge recording the arm and a recorder every wrist-sensor sample; the goal's run, the
-/// judge's recording and the wrenches (checked: no servo timeout).
+/// judge (Cyclone DDS, Pinocchio) recording the arm and every wrist-sensor sample; the goal's
+/// run, the judge's recording and the wrenches (checked: no servo timeout).
 fn vp6242_run_with_wrenches(
     tag: &str,
     scenario: &str,
@@ -327,21 +327,31 @@ fn vp6242_run_with_wrenches(
 ) -> (GoalRun, Recording, Vec<WrenchStamped>) {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut suite = Suite::start_lockstep(tag, scenario, domain, &[]);
-    let stop = Arc::new(AtomicBool::new(false));
-    let (wrenches, h_w) = topic_recorder::<WrenchStamped>(domain, "wrench", stop.clone());
-    // The tool's poses from the independent judge (Cyclone DDS, Pinocchio), matched to each
-    // wrench by its stamp: matching by arrival times put the touch 0.02 mm off under load.
-    let judge = Judge::start(tag, domain, "vp6242");
+    // The tool's poses matched to each wrench by its stamp: matching by arrival times put the
+    // touch 0.02 mm off under load.
+    let judge = Judge::start_with_wrench(tag, domain, "vp6242");
     std::thread::sleep(Duration::from_millis(1000));
     let run = suite.send_goal(args);
     suite.sleep_clock(0.3);
-    let judged = judge.finish();
-    stop.store(true, Ordering::SeqCst);
-    let _ = h_w.join();
+    let (judged, heard) = judge.finish_with_wrench();
     let clock = suite.finish_clock().unwrap();
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
-    let wrenches = wrenches.lock().unwrap().iter().map(|(_, m)| m.clone()).collect();
-    (run, judged, wrenches)
+    (run, judged, wrench_messages(&heard))
+}
+
+/// The judge's /wrench rows (stamp, fx, fy, fz, tx, ty, tz) as the messages they were.
+fn wrench_messages(heard: &Recording) -> Vec<WrenchStamped> {
+    use manipulator_msgs::builtin_interfaces::Time;
+    use manipulator_msgs::geometry_msgs::{Vector3, Wrench};
+    let v = |r: &[f64], i: usize| Vector3 { x: r[i], y: r[i + 1], z: r[i + 2] };
+    heard
+        .rows
+        .iter()
+        .map(|r| WrenchStamped {
+            header: manipulator_msgs::std_msgs::Header { stamp: Time::from_seconds(r[0]), frame_id: String::new() },
+            wrench: Wrench { force: v(r, 1), torque: v(r, 4) },
+        })
+        .collect()
 }
 
 /// (time on [`epoch`], message) of every sample of a topic.
