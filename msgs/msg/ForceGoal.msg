@@ -18,3 +18,7 @@ geometry_msgs/Wrench wrench
 # Abort when the tool has not touched anything within this time (s); 0: the controller's
 # force.contact_timeout.
 float64 contact_timeout
+# How far along the force setpoint the tool may move before it can touch anything (m): that
+# far it approaches at up to force.max_speed, then at force.touch_speed; 0: all the way at the
+# touch speed.
+float64 approach_distance

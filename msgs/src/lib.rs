@@ -437,6 +437,7 @@ pub mod manipulator_msgs {
         pub position_axes: Vec<bool>,
         pub wrench: Wrench,
         pub contact_timeout: f64,
+        pub approach_distance: f64,
     }
     ros_message!("manipulator_msgs", ForceGoal);
 

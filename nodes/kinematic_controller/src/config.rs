@@ -101,8 +101,12 @@ suite_ros::parameters! {
         force_gain: Live<f64> = 0.0005, "force.gain", "> 0 (m/s/N)", |v| v > 0.0;
         /// K_i, the speed per newton-second of integrated force error (m/s/(N·s)); 0: none (the loop already integrates the position).
         force_integral_gain: Live<f64> = 0.0, "force.integral_gain", ">= 0 (m/s/(N·s))", |v| v >= 0.0;
-        /// The largest speed along a force axis, also the approach speed before contact (m/s).
+        /// The largest speed along a force axis, also the approach's before contact over the goal's approach_distance (m/s).
         force_max_speed: Live<f64> = 0.01, "force.max_speed", "> 0 (m/s)", |v| v > 0.0;
+        /// The approach's speed past the goal's approach_distance, at which the tool touches (at most force.max_speed): the impact overshoots the setpoint by about k·v·t_r on a surface of stiffness k, t_r the loop's reaction time (a few cycles), so it is chosen for the stiffest surface expected (m/s).
+        force_touch_speed: Live<f64> = 0.0025, "force.touch_speed", "> 0 (m/s)", |v| v > 0.0;
+        /// The approach's acceleration and deceleration along the setpoint (m/s²).
+        force_approach_acceleration: Live<f64> = 0.5, "force.approach_acceleration", "> 0 (m/s²)", |v| v > 0.0;
         /// ρ, the force loop's rate in contact that the gain is raised to on a soft surface: K_f = max(force.gain, ρ/k̂), k̂ the contact's stiffness sensed at the touch (the force over the commanded depth at 80 % of the setpoint), so the force settles with 1/ρ on any surface softer than ρ/force.gain; 0: force.gain alone (1/s).
         force_bandwidth: Live<f64> = 0.0, "force.bandwidth", ">= 0 (1/s)", |v| v >= 0.0;
         /// K_m, the turning speed about a force-controlled rotation axis per N·m of moment error (rad/s/(N·m)): a zero moment setpoint lets the tool yield to a moment until it vanishes.
@@ -220,6 +224,8 @@ impl ControllerParameters {
             gain: self.force_gain.0,
             integral_gain: self.force_integral_gain.0,
             max_speed: self.force_max_speed.0,
+            touch_speed: self.force_touch_speed.0,
+            approach_acceleration: self.force_approach_acceleration.0,
             bandwidth: self.force_bandwidth.0,
             moment_gain: self.force_moment_gain.0,
             max_angular_speed: self.force_max_angular_speed.0,

@@ -59,6 +59,7 @@ pub fn force_goal(g: &ForceGoal) -> ForceRequest {
         position_axes: g.position_axes.clone(),
         wrench: wrench_from_msg(&g.wrench),
         contact_timeout: g.contact_timeout,
+        approach_distance: g.approach_distance,
     }
 }
 

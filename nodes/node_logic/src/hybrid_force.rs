@@ -8,7 +8,11 @@
 //! F_c = −F the force the tool exerts (F, the wrist sensor's, acts on the tool), F_d the
 //! setpoint. Against a surface of stiffness k the exerted force obeys Ḟ_c = k·ṗ, so the loop is
 //! first order with the rate k·K_f (its time constant 1/(k·K_f)) as long as the position loop
-//! under it is faster; before contact the tool approaches at v_max. A force-controlled rotation
+//! under it is faster. Before contact the tool approaches along the setpoint at up to v_max for
+//! the goal's approach distance (where nothing can be touched), then at the touch speed v_t: a
+//! position-controlled arm reacts to the touch only a few cycles t_r later, so the impact
+//! overshoots by about k·v_t·t_r on a surface of stiffness k, and only a slow touch bounds it.
+//! A force-controlled rotation
 //! about an axis of {T} turns the tool about it, through the tool point, at
 //!
 //!   ωᵢ = sat(K_m·(M_d,i − M_c,i), ±ω_max),
@@ -37,8 +41,13 @@ pub struct ForceParams {
     pub gain: f64,
     /// K_i: speed per newton-second of integrated force error (m/s/(N·s)).
     pub integral_gain: f64,
-    /// v_max: the largest speed along a force axis (m/s), the approach speed before contact.
+    /// v_max: the largest speed along a force axis (m/s).
     pub max_speed: f64,
+    /// v_t: the approach's speed past the goal's approach distance, at which it touches (m/s; at
+    /// most v_max).
+    pub touch_speed: f64,
+    /// The approach's acceleration and deceleration along the setpoint (m/s²).
+    pub approach_acceleration: f64,
     /// ρ: in contact, the force loop's rate k̂·K_f (1/s) that the gain is raised to on a soft
     /// surface, k̂ the contact's stiffness as sensed at the touch (K_f = max(gain, ρ/k̂)); 0:
     /// the gain alone.
@@ -76,6 +85,9 @@ pub struct ForceRequest {
     pub wrench: Wrench,
     /// Seconds; 0: the parameter's.
     pub contact_timeout: f64,
+    /// How far along the setpoint the tool may move before contact is possible (m): covered at
+    /// up to v_max; 0: the whole approach at the touch speed.
+    pub approach_distance: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -149,6 +161,8 @@ pub struct HybridForce {
     turn: Vector3<f64>,
     turn_rate: Vector3<f64>,
     integral: Vector3<f64>,
+    /// The goal's approach distance (m).
+    approach: f64,
     /// Per force axis, the contact's stiffness as sensed at the touch.
     touch: [Touch; 3],
     exerted: Wrench,
@@ -174,6 +188,7 @@ impl HybridForce {
             turn: Vector3::zeros(),
             turn_rate: Vector3::zeros(),
             integral: Vector3::zeros(),
+            approach: 0.0,
             touch: [Touch::Free; 3],
             exerted: Wrench::zeros(),
             error: 0.0,
@@ -274,6 +289,7 @@ impl HybridForce {
                 self.turn.fill(0.0);
                 self.turn_rate.fill(0.0);
                 self.integral.fill(0.0);
+                self.approach = req.approach_distance;
                 self.touch = [Touch::Free; 3];
                 let timeout = if req.contact_timeout > 0.0 { req.contact_timeout } else { self.params.contact_timeout };
                 // A zero setpoint (comply, as across a peg's hole) needs no contact.
@@ -300,6 +316,9 @@ impl HybridForce {
         }
         if !(req.contact_timeout.is_finite() && req.contact_timeout >= 0.0) {
             return Err(format!("contact_timeout {} is not a time >= 0", req.contact_timeout));
+        }
+        if !(req.approach_distance.is_finite() && req.approach_distance >= 0.0) {
+            return Err(format!("approach_distance {} is not a distance >= 0 (m)", req.approach_distance));
         }
         self.check_setpoint(&axes, &req.wrench)?;
         Selection::new(axes, frame).map_err(|e| e.to_string())
@@ -354,27 +373,39 @@ impl HybridForce {
     pub fn step(&mut self, now: f64, dt: f64, wrench: Option<(f64, Wrench)>) {
         let Phase::Active { contact, since, timeout } = self.phase else { return };
         let stamp = self.stamp;
-        let p = self.params.clone();
-        let r = self.selection.frame;
         let w = match wrench {
-            Some((age, w)) if age <= p.wrench_timeout => w,
+            Some((age, w)) if age <= self.params.wrench_timeout => w,
             _ => {
                 self.hold_unbound();
-                let why = format!("no wrench from the wrist sensor for {} s: holding", p.wrench_timeout);
+                let why = format!("no wrench from the wrist sensor for {} s: holding", self.params.wrench_timeout);
                 log::warn!("force goal aborted: {why}");
                 return self.answer(now, stamp, ForceState::Aborted, why);
             }
         };
-        self.exerted = -rotate(&r.transpose(), &w);
-        let (f, fd) = (linear(&self.exerted), linear(&self.setpoint));
+        self.exerted = -rotate(&self.selection.frame.transpose(), &w);
         self.error = 0.0;
         self.step_moments(dt);
+        self.step_forces(contact, dt);
+        self.step_contact(now, contact, since, timeout);
+    }
+
+    /// The force loop on the force axes; before contact, the approach along the setpoint.
+    fn step_forces(&mut self, contact: bool, dt: f64) {
+        let p = self.params.clone();
+        let (f, fd) = (linear(&self.exerted), linear(&self.setpoint));
+        let dir = if fd.norm() > 0.0 { fd / fd.norm() } else { Vector3::zeros() };
+        let approach = (!contact && fd.norm() > 0.0).then(|| self.approach_speed(&dir, dt));
         for i in 0..3 {
             if self.selection.axes[i] {
                 continue;
             }
             let e = fd[i] - f[i];
             self.error = self.error.max(e.abs());
+            if let Some(v) = approach.filter(|_| dir[i] != 0.0) {
+                self.rate[i] = v * dir[i];
+                self.offset[i] += self.rate[i] * dt;
+                continue;
+            }
             let gain = self.axis_gain(i, contact, f[i], fd[i]);
             let v = gain * e + p.integral_gain * self.integral[i];
             let sat = v.clamp(-p.max_speed, p.max_speed);
@@ -385,11 +416,28 @@ impl HybridForce {
             self.rate[i] = sat;
             self.offset[i] += sat * dt;
         }
+    }
+
+    /// The approach's speed along the setpoint this cycle: up to v_max until the goal's approach
+    /// distance, slowing down there to v_t, v_t beyond; speeding up and slowing down at the
+    /// approach's acceleration.
+    fn approach_speed(&self, dir: &Vector3<f64>, dt: f64) -> f64 {
+        let p = &self.params;
+        let touch = p.touch_speed.min(p.max_speed);
+        let left = (self.approach - self.offset.dot(dir)).max(0.0);
+        let braking = (touch * touch + 2.0 * p.approach_acceleration * left).sqrt();
+        braking.min(p.max_speed).min(self.rate.dot(dir) + p.approach_acceleration * dt)
+    }
+
+    /// The goal's contact after this cycle's force, and its answers.
+    fn step_contact(&mut self, now: f64, contact: bool, since: f64, timeout: f64) {
+        let (contact_force, period, stamp) = (self.params.contact_force, self.params.feedback_period, self.stamp);
+        let (f, fd) = (linear(&self.exerted), linear(&self.setpoint));
         let along = if fd.norm() > 0.0 { f.dot(&fd) / fd.norm() } else { 0.0 };
-        if !contact && fd.norm() > 0.0 && along >= p.contact_force {
+        if !contact && fd.norm() > 0.0 && along >= contact_force {
             self.phase = Phase::Active { contact: true, since, timeout };
             self.answer(now, stamp, ForceState::InContact, String::new());
-        } else if contact && fd.norm() > 0.0 && along < 0.5 * p.contact_force {
+        } else if contact && fd.norm() > 0.0 && along < 0.5 * contact_force {
             self.phase = Phase::Active { contact: false, since: now, timeout };
             self.touch = [Touch::Free; 3];
             log::warn!("force goal: contact lost ({along:.2} N along the setpoint)");
@@ -398,11 +446,11 @@ impl HybridForce {
             self.hold_unbound();
             let why = format!(
                 "no contact within {timeout} s (exerted {along:.2} N along the setpoint, contact at {} N): holding",
-                p.contact_force
+                contact_force
             );
             log::warn!("force goal aborted: {why}");
             self.answer(now, stamp, ForceState::Aborted, why);
-        } else if now - self.last_feedback >= p.feedback_period {
+        } else if now - self.last_feedback >= period {
             let state = if contact { ForceState::InContact } else { ForceState::Seeking };
             self.answer(now, stamp, state, String::new());
         }

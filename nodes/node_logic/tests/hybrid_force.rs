@@ -31,6 +31,7 @@ fn press_down(newtons: f64) -> ForceRequest {
         position_axes: vec![true, true, false, true, true, true],
         wrench: [0.0, 0.0, -newtons, 0.0, 0.0, 0.0].into(),
         contact_timeout: 0.0,
+        approach_distance: 0.0,
     }
 }
 
@@ -176,6 +177,8 @@ fn bad_force_goals_are_rejected_with_their_reason_and_move_nothing() {
         (ForceRequest { frame: Err("frame_orientation: not a unit quaternion".into()), ..press_down(10.0) }, "unit"),
         (ForceRequest { wrench: [0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0].into(), ..press_down(10.0) }, "not finite"),
         (ForceRequest { contact_timeout: -1.0, ..press_down(10.0) }, "contact_timeout"),
+        (ForceRequest { approach_distance: -0.01, ..press_down(10.0) }, "approach_distance"),
+        (ForceRequest { approach_distance: f64::NAN, ..press_down(10.0) }, "approach_distance"),
         (ForceRequest { release: true, ..press_down(0.0) }, "no force goal is running"),
     ];
     for (req, why) in bad {
@@ -349,34 +352,44 @@ fn a_zero_moment_setpoint_lets_the_tool_turn_with_a_moment_and_hold_after() {
     assert!(stiff.abs() < 0.05 * during, "position controlled it turned {stiff} rad");
 }
 
-/// Issue 35 item 2, the loop's gain against the contact's stiffness: the press of 10 N on
-/// tables of 1e4, 1e5 and 1e6 N/m, approached at K_f·F_d = 5 mm/s. With force.gain alone the
-/// loop's rate k·K_f is 5/s on the soft table (still 0.85 N off 0.5 s after the touch); with
-/// force.bandwidth ρ = 20/s the gain is raised to ρ/k̂ there. The stiff tables keep the gain:
-/// ρ/k̂ is below it.
+/// Issue 35 item 2, stable contact on soft and stiff tables after a fast approach: 10 N pressed
+/// on tables of 1e4, 1e5 and 1e6 N/m 20 mm under the tool, approached at 5 cm/s for the goal's
+/// 18 mm, then at force.touch_speed 2.5 mm/s, with force.bandwidth ρ = 20/s raising the gain on
+/// the soft table (with the gain alone its rate k·K_f is 5/s, still 0.85 N off 0.5 s after the
+/// touch). The same goal touching at the full 5 cm/s (its approach distance past the surface)
+/// shows why the touch speed is there.
 #[test]
-fn the_force_settles_on_soft_and_stiff_tables_with_the_gain_raised_to_the_bandwidth() {
+fn a_fast_approach_touches_soft_and_stiff_tables_at_the_touch_speed_and_holds_10_n() {
     struct Run {
+        fastest: f64,
+        at_touch: f64,
         peak: f64,
         settled: f64,
         lost: usize,
     }
-    let press = |k: f64, bandwidth: f64| -> Run {
-        let mut rig = Rig::new(pid_voltage, Some(k));
-        let p = node_logic::hybrid_force::ForceParams { bandwidth, ..params() };
+    let press = |k: f64, bandwidth: f64, approach: f64| -> Run {
+        let mut rig = Rig::with_table_at(pid_voltage, Some((k, nalgebra::Vector3::z())), 0.02);
+        let p = node_logic::hybrid_force::ForceParams { bandwidth, max_speed: 0.05, touch_speed: 0.0025, ..params() };
         rig.ctrl.force_mut().unwrap().set_params(p);
         for _ in 0..100 {
             rig.step(None, None);
         }
-        rig.step(None, Some(press_down(10.0)));
-        let (mut touch, mut run) = (None, Run { peak: 0.0, settled: 0.0, lost: 0 });
-        while rig.t < 3.0 {
+        let goal = ForceRequest { approach_distance: approach, contact_timeout: 3.0, ..press_down(10.0) };
+        rig.step(None, Some(goal));
+        let mut z = tip(&rig.model, &rig.q).pos.z;
+        let mut run = Run { fastest: 0.0, at_touch: 0.0, peak: 0.0, settled: 0.0, lost: 0 };
+        let mut touch = None;
+        while rig.t < 4.0 {
             rig.step(None, None);
-            let f = rig.pressing();
-            if touch.is_none() && f > 0.0 {
-                touch = Some(rig.t);
-            }
-            let Some(t0) = touch else { continue };
+            let (z_was, f) = (z, rig.pressing());
+            z = tip(&rig.model, &rig.q).pos.z;
+            let Some(t0) = touch else {
+                run.fastest = run.fastest.max((z_was - z) / DT);
+                if f > 0.0 {
+                    (touch, run.at_touch) = (Some(rig.t), (z_was - z) / DT);
+                }
+                continue;
+            };
             run.peak = run.peak.max(f);
             run.lost += usize::from(f <= 0.0);
             if rig.t > t0 + 0.5 {
@@ -386,23 +399,28 @@ fn the_force_settles_on_soft_and_stiff_tables_with_the_gain_raised_to_the_bandwi
         assert!(touch.is_some(), "k {k}: never touched");
         run
     };
-    // Measured (deterministic): from 0.5 s after the touch within 0.059, 0.014 and 0.115 N;
-    // peaks 10.00, 11.49, 13.18 N. Bounds: two to four times that, the issue's 1.5 × 10 N.
-    for (k, bound) in [(1e4, 0.15), (1e5, 0.05), (1e6, 0.3)] {
-        let (fixed, raised) = (press(k, 0.0), press(k, 20.0));
+    // Measured (deterministic): fastest 54.1 mm/s (the arm overshoots the 50 mm/s command),
+    // touching at 2.45-2.49 mm/s; from 0.5 s after the touch within 0.096, 0.014 and 0.123 N;
+    // peaks 10.00, 11.60, 13.15 N. Bounds: about three times that, and the issue's 1.5 × 10 N.
+    // Touching at 5 mm/s, the 1e6 table threw the tool off for 7 ms.
+    for (k, bound) in [(1e4, 0.3), (1e5, 0.05), (1e6, 0.3)] {
+        let (run, alone, fast) = (press(k, 20.0, 0.018), press(k, 0.0, 0.018), press(k, 20.0, 0.025));
         println!(
-            "k {k:.0e} N/m: gain alone peak {:.2} N, |F − 10| ≤ {:.3} N from 0.5 s after the touch, {} ms without contact; bandwidth 20/s {:.2} N, {:.3} N, {} ms",
-            fixed.peak, fixed.settled, fixed.lost, raised.peak, raised.settled, raised.lost
+            "k {k:.0e} N/m: fastest {:.1} mm/s, touching at {:.2} mm/s, peak {:.2} N, |F − 10| ≤ {:.3} N from 0.5 s after the touch, {} ms without contact; \
+             gain alone {:.3} N; touching at {:.1} mm/s: peak {:.2} N, {} ms without contact",
+            run.fastest * 1e3,
+            run.at_touch * 1e3,
+            run.peak,
+            run.settled,
+            run.lost,
+            alone.settled,
+            fast.at_touch * 1e3,
+            fast.peak,
+            fast.lost
         );
-        assert!(
-            raised.settled < bound && raised.peak < 15.0,
-            "k {k}: {:.3} N off, peak {:.2} N",
-            raised.settled,
-            raised.peak
-        );
-        // On steel the tool bounces off once for 6 ms after the impact (issue 35 item 2, open).
-        if k < 1e6 {
-            assert_eq!(raised.lost, 0, "k {k}: the contact was lost after the touch");
-        }
+        assert!(run.fastest > 0.045, "k {k}: the approach reached only {} m/s", run.fastest);
+        assert!(run.at_touch < 1.2 * 0.0025, "k {k}: touched at {} m/s", run.at_touch);
+        assert!(run.settled < bound && run.peak < 15.0, "k {k}: {:.3} N off, peak {:.2} N", run.settled, run.peak);
+        assert_eq!(run.lost, 0, "k {k}: the contact was lost after the touch");
     }
 }

@@ -117,6 +117,9 @@ enum GoalArg {
         /// Seconds to find contact (0: the controller's force.contact_timeout).
         #[arg(long, default_value_t = 0.0)]
         contact_timeout: f64,
+        /// Metres the tool may move along the force before it can touch anything: covered at up to the controller's force.max_speed, the rest at its force.touch_speed (0: all at the touch speed).
+        #[arg(long, default_value_t = 0.0, value_name = "METRES")]
+        approach: f64,
         /// Seconds in contact before the slide starts (the force settles).
         #[arg(long, default_value_t = 0.5)]
         settle: f64,
@@ -189,7 +192,7 @@ fn main() {
             goal.joint_names = names.clone().unwrap_or_else(|| model_names.clone());
             goal.joint_positions = positions.clone();
         }
-        GoalArg::Press { force, along, comply, slide, frame_rpy, contact_timeout, settle, release } => {
+        GoalArg::Press { force, along, comply, slide, frame_rpy, contact_timeout, approach, settle, release } => {
             let rot = frame_rpy.as_ref().map(|r| rot_rpy(r)).unwrap_or_else(nalgebra::Matrix3::identity);
             // --force alone pushes along -z.
             let along = along.clone().or_else(|| (*force != 0.0 || comply.is_empty()).then(|| "-z".to_string()));
@@ -202,6 +205,7 @@ fn main() {
                 frame: rot,
                 slide: slide.clone(),
                 contact_timeout: *contact_timeout,
+                approach: *approach,
                 settle: *settle,
                 release: *release,
                 duration: cli.duration,
@@ -241,6 +245,7 @@ fn main() {
                         frame: rot_rpy(&rpy),
                         slide: (!slide.is_empty()).then_some(slide),
                         contact_timeout: p.f64_where("goal.contact_timeout", 0.0, ">= 0 (s)", |v| v >= 0.0)?,
+                        approach: p.f64_where("goal.approach_distance", 0.0, ">= 0 (m)", |v| v >= 0.0)?,
                         settle: p.f64_where("goal.settle", 0.5, ">= 0 (s)", |v| v >= 0.0)?,
                         release: p.bool("goal.release", false)?,
                         duration: goal.duration,

@@ -32,6 +32,8 @@ pub struct Press {
     pub frame: Matrix3<f64>,
     pub slide: Option<Vec<f64>>,
     pub contact_timeout: f64,
+    /// How far the tool may move along the force before it can touch anything (m).
+    pub approach: f64,
     pub settle: f64,
     pub release: bool,
     pub duration: f64,
@@ -50,6 +52,9 @@ enum Phase {
 pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Option<&mut Recorder>) -> (i32, String) {
     if p.axis.is_some() && !(p.force.is_finite() && p.force > 0.0) {
         return (2, format!("error: --force {} must be a force > 0 (N)", p.force));
+    }
+    if !(p.approach.is_finite() && p.approach >= 0.0) {
+        return (2, format!("error: --approach {} must be a distance >= 0 (m)", p.approach));
     }
     if p.axis.is_none() && p.comply.is_empty() {
         return (2, "error: press needs --force with --along, or --comply AXES, or both".into());
@@ -116,6 +121,7 @@ pub fn run(node: &mut SuiteNode, model: &RobotModel, p: Press, mut record: Optio
         position_axes: axes.clone(),
         wrench: Wrench { force: V3 { x: f[0], y: f[1], z: f[2] }, torque: V3::default() },
         contact_timeout: p.contact_timeout,
+        approach_distance: p.approach,
     };
     if let Err(e) = force_pub.publish(goal.clone()) {
         return fail(format!("force goal not sent: {e:?}"));

@@ -31,6 +31,8 @@ pub fn params() -> ForceParams {
         gain: 5e-4,
         integral_gain: 0.0,
         max_speed: 0.01,
+        touch_speed: 0.005,
+        approach_acceleration: 0.5,
         bandwidth: 0.0,
         moment_gain: 0.1,
         max_angular_speed: 0.1,
@@ -69,13 +71,18 @@ impl Rig {
 
     /// As [`Rig::new`], the table's surface normal `(stiffness, normal)` given (a slope).
     pub fn with_table(law: impl FnOnce(&mut DcMotorConfig), table: Option<(f64, Vector3<f64>)>) -> Rig {
+        Rig::with_table_at(law, table, GAP)
+    }
+
+    /// As [`Rig::with_table`], the table `gap` (m) under the tool.
+    pub fn with_table_at(law: impl FnOnce(&mut DcMotorConfig), table: Option<(f64, Vector3<f64>)>, gap: f64) -> Rig {
         let model = embedded("vp6242").unwrap();
         let p0 = tip(&model, &Q0).pos;
         let mut plant = super::chain::dc_motor_plant(6, super::chain::planar3r_motor());
         if let PlantConfig::DcMotor(c) = &mut plant {
             law(c);
             if let Some((k, normal)) = table {
-                let top = ContactPlane::new(p0 - Vector3::new(0.0, 0.0, GAP), normal, k, 100.0, 0.2).unwrap();
+                let top = ContactPlane::new(p0 - Vector3::new(0.0, 0.0, gap), normal, k, 100.0, 0.2).unwrap();
                 c.contact = ContactWorld { planes: vec![top], ..Default::default() };
             }
         }
