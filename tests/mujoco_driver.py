@@ -12,17 +12,27 @@ geometry; MuJoCo's soft contact sets the table's stiffness (--stiffness, N/m) an
 Every driver period (1/--rate s of the host's clock, as a real driver's update loop runs) it
 does what ros2_control's loop does: reads the state and publishes /joint_states and /wrench
 (the contact's force and moment on the tool at tool0, in the tool0 frame, as a wrist sensor's
-broadcaster does), takes the newest forward_position command (std_msgs/Float64MultiArray on
-/forward_position_controller/commands, Cyclone DDS) as the servos' targets, and steps the
-physics through the period. It records one row per period into OUT.csv:
+broadcaster does), takes the newest command of its --interface (Cyclone DDS) and steps the
+physics through the period:
+- position: std_msgs/Float64MultiArray on /forward_position_controller/commands, the servos'
+  targets; the drives move their setpoint to each new target linearly across the period, as an
+  industrial drive's fine interpolator does (a target that came late holds the arm for a period,
+  and the next moves it twice as far); with --step they take it at once.
+- velocity: the same type on /forward_velocity_controller/commands, joint speeds the drives
+  hold until the next command (as forward_command_controller does) and integrate into their
+  setpoint, their damping acting on the speed error.
+- trajectory: trajectory_msgs/JointTrajectory on /joint_trajectory_controller/joint_trajectory,
+  taken as joint_trajectory_controller (open_loop_control false) takes a new trajectory: at its
+  first update, a cubic in position and speed from the measured state then to the first point
+  at the header stamp (now if zero) + time_from_start, that point held after (a point already
+  past is taken at once); on position interfaces.
+It records one row per period into OUT.csv:
 `t,commands,fx,fy,fz,normal,tool_x,tool_y,tool_z,answered` (host time, how many commands
 arrived in the period before, the wrench in the base frame, the table's normal force, the tool
 point, and how long after the period before's state the newest command was sent, by its source
 timestamp), until its standard input closes, and prints `mujoco_driver: running` once started.
-The drives move their setpoint to each new target linearly across the period, as an industrial
-drive's fine interpolator does (a target that came late holds the arm for a period, and the next
-moves it twice as far); with --step they take it at once.
-  mujoco_driver.py DOMAIN OUT.csv [--rate HZ] [--stiffness N_PER_M] [--damping NS_PER_M] [--step]"""
+  mujoco_driver.py DOMAIN OUT.csv [--rate HZ] [--interface position|velocity|trajectory]
+                   [--stiffness N_PER_M] [--damping NS_PER_M] [--step]"""
 import argparse, csv, gc, os, sys, threading, time
 
 import mujoco
@@ -34,7 +44,8 @@ from cyclonedds.topic import Topic
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from peer_suite import ROOT, reliable  # noqa: E402
-from ros_types import Float64MultiArray, Header, JointState, Time, Vector3, Wrench, WrenchStamped  # noqa: E402
+from ros_types import (Float64MultiArray, Header, JointState, JointTrajectory, Time, Vector3, Wrench,  # noqa: E402
+                       WrenchStamped)
 
 # The start of config/scenarios/seed_hybrid_polish.yaml: the tool straight down.
 Q0 = np.array([0.0, 0.3, 1.6, 0.0, 1.2415926536, 0.0])
@@ -86,7 +97,8 @@ def build(stiffness, damping):
         a.gainprm[0] = kp
         a.biasprm[0:3] = [0.0, -kp, -kv]
     model = spec.compile()
-    return model, model.geom("tip").id
+    kv = np.array([2.0 * inertia[j, j] * OMEGA for j in range(6)])
+    return model, model.geom("tip").id, kv
 
 
 def contact_wrench(model, data, tip):
@@ -106,8 +118,90 @@ def contact_wrench(model, data, tip):
     return force, moment
 
 
-def take_commands(reader):
-    return [m for m in reader.take(N=100) if len(m.data) == 6 and all(np.isfinite(m.data))]
+def finite6(v):
+    return len(v) == 6 and all(np.isfinite(v))
+
+
+class PositionDrive:
+    """forward_position: each period's target, reached across the period (or at once)."""
+    topic, kind = "rt/forward_position_controller/commands", Float64MultiArray
+
+    def __init__(self, q0, step):
+        self.start, self.target, self.step = q0.copy(), q0.copy(), step
+
+    def valid(self, m):
+        return finite6(m.data)
+
+    def period(self, newest, now, _q, _dq):
+        self.start = self.target.copy()
+        if newest is not None:
+            self.target[:] = newest.data
+
+    def setpoint(self, k, substeps, t):
+        if self.step:
+            return self.target, 0.0
+        return self.start + (self.target - self.start) * (k + 1) / substeps, 0.0
+
+
+class VelocityDrive:
+    """forward_velocity: the last speeds held and integrated into the setpoint."""
+    topic, kind = "rt/forward_velocity_controller/commands", Float64MultiArray
+
+    def __init__(self, q0, _step):
+        self.position, self.speed = q0.copy(), np.zeros(6)
+
+    def valid(self, m):
+        return finite6(m.data)
+
+    def period(self, newest, now, _q, _dq):
+        if newest is not None:
+            self.speed[:] = newest.data
+
+    def setpoint(self, k, substeps, t):
+        self.position += self.speed * TIMESTEP
+        return self.position, self.speed
+
+
+class TrajectoryDrive:
+    """joint_trajectory: a cubic from the measured state at the first update to the first point."""
+    topic, kind = "rt/joint_trajectory_controller/joint_trajectory", JointTrajectory
+
+    def __init__(self, q0, _step, from_desired=False):
+        self.p0, self.v0, self.p1, self.v1 = q0.copy(), np.zeros(6), q0.copy(), np.zeros(6)
+        self.t0, self.t1, self.from_desired = 0.0, 0.0, from_desired
+
+    def valid(self, m):
+        if list(m.joint_names) != NAMES or not m.points:
+            return False
+        p = m.points[0]
+        return finite6(p.positions) and (not p.velocities or finite6(p.velocities))
+
+    def sample(self, t):
+        if t >= self.t1:
+            return self.p1.copy(), self.v1.copy()  # the last point, held
+        h = self.t1 - self.t0
+        s = (max(t, self.t0) - self.t0) / h
+        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+        pos = h00 * self.p0 + h10 * h * self.v0 + h01 * self.p1 + h11 * h * self.v1
+        d00, d10, d01, d11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+        return pos, (d00 * self.p0 + d10 * h * self.v0 + d01 * self.p1 + d11 * h * self.v1) / h
+
+    def period(self, newest, now, q, dq):
+        if newest is None:
+            return
+        self.p0, self.v0 = self.sample(now) if self.from_desired else (q.copy(), dq.copy())
+        stamp = newest.header.stamp.sec + newest.header.stamp.nanosec * 1e-9
+        point = newest.points[0]
+        self.t0 = now
+        self.t1 = (stamp if stamp > 0.0 else now) + point.time_from_start.sec + point.time_from_start.nanosec * 1e-9
+        self.p1 = np.array(point.positions)
+        self.v1 = np.array(point.velocities) if point.velocities else np.zeros(6)
+
+    def setpoint(self, k, substeps, t):
+        return self.sample(t)[0], 0.0
+
+
+DRIVES = {"position": PositionDrive, "velocity": VelocityDrive, "trajectory": TrajectoryDrive}
 
 
 def stamp_now():
@@ -123,15 +217,17 @@ def main():
     ap.add_argument("--stiffness", type=float, default=2e4)
     ap.add_argument("--damping", type=float, default=100.0)
     ap.add_argument("--step", action="store_true")
+    ap.add_argument("--interface", choices=sorted(DRIVES), default="position")
+    ap.add_argument("--from-desired", action="store_true")
     a = ap.parse_args()
-    model, tip = build(a.stiffness, a.damping)
+    model, tip, kv = build(a.stiffness, a.damping)
     data = mujoco.MjData(model)
     data.qpos[:] = Q0
     data.ctrl[:] = Q0
-    target = Q0.copy()
+    drive = DRIVES[a.interface](Q0, a.step, *([a.from_desired] if a.interface == "trajectory" else []))
     mujoco.mj_forward(model, data)
     dp = DomainParticipant(a.domain)
-    commands = DataReader(dp, Topic(dp, "rt/forward_position_controller/commands", Float64MultiArray), qos=reliable(100))
+    commands = DataReader(dp, Topic(dp, drive.topic, drive.kind), qos=reliable(100))
     states = DataWriter(dp, Topic(dp, "rt/joint_states", JointState), qos=reliable(10))
     wrenches = DataWriter(dp, Topic(dp, "rt/wrench", WrenchStamped), qos=reliable(10))
     closed = threading.Event()
@@ -152,18 +248,16 @@ def main():
         wrenches.write(WrenchStamped(header=Header(stamp=header.stamp, frame_id="tool0"),
                                      wrench=Wrench(force=Vector3(*f_t), torque=Vector3(*m_t))))
         published = time.time()
-        got = take_commands(commands)
+        got = [m for m in commands.take(N=100) if drive.valid(m)]
         sent = [m.sample_info.source_timestamp * 1e-9 - last_published for m in got]
         rows.append([published, len(got), *force, force[2], *data.site("tool").xpos, max(sent) if sent else float("nan")])
         last_published = published
-        start = target.copy()
-        if got:
-            target[:] = got[-1].data
+        drive.period(got[-1] if got else None, published, np.array(data.qpos), np.array(data.qvel))
         for k in range(substeps):
-            # The drives move their setpoint to the new target across the period (an
-            # industrial drive's fine interpolator); with --step, at once.
-            data.ctrl[:] = target if a.step else start + (target - start) * (k + 1) / substeps
-            data.qfrc_applied[:] = data.qfrc_bias  # the drives hold gravity and Coriolis
+            target, speed = drive.setpoint(k, substeps, published + (k + 1) * TIMESTEP)
+            data.ctrl[:] = target
+            # The drives hold gravity and Coriolis; a speed setpoint moves their damping's zero.
+            data.qfrc_applied[:] = data.qfrc_bias + kv * speed
             mujoco.mj_step(model, data)
         deadline += period
         pause = deadline - time.monotonic()

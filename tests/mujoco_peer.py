@@ -8,7 +8,11 @@ config/scenarios/seed_hybrid_polish.yaml's controller. Judged from what MuJoCo m
 table's normal force on the tool from 0.5 s after the touch to the end of the slide, and the
 driver periods that received no command or more than one.
 
-  mujoco_peer.py [--runs N] [--rate HZ] [--stiffness N_PER_M] [-p name:=value ...]
+  mujoco_peer.py [--runs N] [--rate HZ] [--interface position|velocity|trajectory]
+                 [--stiffness N_PER_M] [-p name:=value ...]
+
+--interface picks the driver's command interface and the controller's output with it
+(forward_position, forward_velocity, joint_trajectory).
 
 The -p arguments go to the controller (for example `-p sync_to_joint_states:=true -p
 realtime_priority:=80`, as docs/testing.md's runs)."""
@@ -28,7 +32,10 @@ def start(name, args, log):
                             stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
 
-def one_run(k, rate, stiffness, extra):
+OUTPUTS = {"position": "forward_position", "velocity": "forward_velocity", "trajectory": "joint_trajectory"}
+
+
+def one_run(k, rate, interface, stiffness, extra):
     """One press; (exit code of send_goal, worst |F − 10| N, held periods, doubled periods, line)."""
     out = os.path.join(ROOT, "target", f"mujoco_peer-{k}.csv")
     logs = open(os.path.join(ROOT, "target", f"mujoco_peer-{k}.log"), "w")
@@ -36,10 +43,11 @@ def one_run(k, rate, stiffness, extra):
     # Python process was now and then descheduled for 36 ms on this 2-core machine).
     rt = ["chrt", "-f", "50"] if os.geteuid() == 0 else []
     driver = subprocess.Popen([*rt, sys.executable, os.path.join(ROOT, "tests", "mujoco_driver.py"), str(DOMAIN), out,
-                               "--rate", str(rate), "--stiffness", str(stiffness)],
+                               "--rate", str(rate), "--interface", interface, "--stiffness", str(stiffness),
+                               *(["--from-desired"] if os.environ.get("JTC_FROM_DESIRED") else [])],
                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=dict(os.environ))
     assert driver.stdout.readline().startswith("mujoco_driver: running")
-    rate_args = ["-p", "output:=forward_position", "-p", f"rate_hz:={rate}", *extra]
+    rate_args = ["-p", f"output:={OUTPUTS[interface]}", "-p", f"rate_hz:={rate}", *extra]
     nodes = [start("kinematic_controller", rate_args, logs), start("trajectory_generator", [], logs)]
     try:
         time.sleep(2.0)
@@ -75,13 +83,14 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--rate", type=float, default=250.0)
+    ap.add_argument("--interface", choices=sorted(OUTPUTS), default="position")
     ap.add_argument("--stiffness", type=float, default=2e4)
     ap.add_argument("-p", action="append", default=[])
     a = ap.parse_args()
     extra = [x for p in a.p for x in ("-p", p)]
     results = []
     for k in range(a.runs):
-        code, worst, held, doubled, line = one_run(k, a.rate, a.stiffness, extra)
+        code, worst, held, doubled, line = one_run(k, a.rate, a.interface, a.stiffness, extra)
         print(line, flush=True)
         results.append((code, worst, held, doubled))
     worst = max(r[1] for r in results)

@@ -80,6 +80,28 @@ class Float64MultiArray(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiAr
 
 
 @dataclass
+class Duration(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
+    sec: t.int32
+    nanosec: t.uint32
+
+
+@dataclass
+class JointTrajectoryPoint(IdlStruct, typename="trajectory_msgs::msg::dds_::JointTrajectoryPoint_"):
+    positions: t.sequence[t.float64]
+    velocities: t.sequence[t.float64]
+    accelerations: t.sequence[t.float64]
+    effort: t.sequence[t.float64]
+    time_from_start: Duration
+
+
+@dataclass
+class JointTrajectory(IdlStruct, typename="trajectory_msgs::msg::dds_::JointTrajectory_"):
+    header: Header
+    joint_names: t.sequence[str]
+    points: t.sequence[JointTrajectoryPoint]
+
+
+@dataclass
 class GoalStatus(IdlStruct, typename="manipulator_msgs::msg::dds_::GoalStatus_"):
     header: Header
     goal_stamp: Time

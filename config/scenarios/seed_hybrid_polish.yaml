@@ -10,7 +10,9 @@
 # The servo runs the seed's PID on voltage at ωn = 80 rad/s, KI = 400 (as seed_admittance_push):
 # its integral keeps the arm stiff under the 10 N, so the force loop sees the table's
 # stiffness k and settles with 1/(k·force.gain) = 0.1 s (computed torque at ωn = 40 yields
-# about a millimetre of its own under the force and the loop took seconds).
+# about a millimetre of its own under the force and the loop took seconds). The table is soft
+# enough to touch at 5 mm/s (force.touch_speed): the impact then overshoots by k·v·t_r, about
+# 0.3 N at a 3 ms reaction.
 /**:
   ros__parameters:
     robot: vp6242
@@ -48,6 +50,7 @@ kinematic_controller:
     force:
       gain: 0.0005
       max_speed: 0.01
+      touch_speed: 0.005
       contact_force: 1.0
       contact_timeout: 5.0
 trajectory_generator:

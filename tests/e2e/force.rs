@@ -311,8 +311,9 @@ fn force_gains_changed_in_contact_move_the_force_by_less_than_half_a_newton() {
         "normal force: |F − 10 N| ≤ {before:.3} N in the 0.5 s before the first change, ≤ {around:.3} N from it to 0.5 s after the second; ≤ {:.3} N over the slide",
         worst_in(slide_start, slide_end)
     );
-    // Measured 0.162-0.169 N in 6 runs (the slide's own tracking error, 0.226 N in the 0.5 s
-    // before); bound 0.5 N, the issue's. Keeping ∫e across the change of K_i: 1.34 N.
+    // Measured 0.220-0.221 N in 4 runs (the slide's own tracking error, 0.230 N in the 0.5 s
+    // before; 0.162-0.169 N when the approach wound the integral up and touched earlier);
+    // bound 0.5 N, the issue's. Keeping ∫e across the change of K_i: 1.34 N.
     assert!(around < 0.5, "a change of the force loop's gains moved the force by {around} N");
 }
 

@@ -85,7 +85,7 @@ suite_ros::parameters! {
         reference_sync_wait: f64 = 0.0008, "reference_sync_wait", ">= 0 (s)", |v| v >= 0.0;
         /// joint_reference, forward_position, forward_velocity or joint_trajectory.
         output: OutputKind = OutputKind::JointReference, "output";
-        /// forward_velocity: the command is q̇* + gain·(q* − q), q from joint_states, while q* moves (the driver's integration then does not drift from q*; the correction at most a tenth of each joint's speed limit); 0: q̇* alone (1/s).
+        /// forward_velocity: the command is q̇* + gain·(q* − q), q from joint_states, while q* moves (the driver's integration then does not drift from q*; the correction at most a tenth of each joint's speed limit); while force control is engaged, q is the driver's setpoint as the speeds sent integrate it (the measured q deflects under a contact force); 0: q̇* alone (1/s).
         velocity_feedback_gain: Live<f64> = 10.0, "velocity_feedback_gain", ">= 0 (1/s)", |v| v >= 0.0;
         /// q̈* sent with q* and q̇*: difference (the change of q̇* over the cycle) or computed (seed 000's J⁺·(V̇ − J̇·q̇*), V̇ = Ẍ* + Kp·(Ẋ* − J·q̇*), while a Cartesian reference drives q* at full speed with no force control; the difference otherwise).
         acceleration: AccelerationLaw = AccelerationLaw::Difference, "acceleration";

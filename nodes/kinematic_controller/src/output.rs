@@ -69,6 +69,11 @@ impl Output {
                 })
                 .is_ok(),
             Sink::Trajectory(p) => {
+                // Stamped zero, joint_trajectory_controller starts the trajectory at its next
+                // update and spends the period reaching the point; stamped now, the point's time
+                // has mostly passed by then (the next update comes a period after the state this
+                // cycle answers), and the controller steps to it and holds.
+                let header = Header { stamp: Time { sec: 0, nanosec: 0 }, frame_id: String::new() };
                 let point = JointTrajectoryPoint {
                     positions: q,
                     velocities: dq,

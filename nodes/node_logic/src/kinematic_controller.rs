@@ -197,6 +197,9 @@ pub struct KinematicController {
     qd_meas: Vec<f64>,
     /// q* − q when the latest joint_states came, q* taken at the start of that cycle.
     q_error: Vec<f64>,
+    /// A velocity interface's setpoint as the commands sent integrate it (see
+    /// [`KinematicController::set_velocity_command`]).
+    q_drive: Vec<f64>,
     velocity_command: Vec<f64>,
     last_cycle: Option<f64>,
     last_state: Option<f64>,
@@ -244,6 +247,7 @@ impl KinematicController {
             q_meas: vec![0.0; n],
             qd_meas: vec![f64::INFINITY; n],
             q_error: vec![0.0; n],
+            q_drive: vec![0.0; n],
             velocity_command: vec![0.0; n],
             last_cycle: None,
             last_state: None,
@@ -401,6 +405,7 @@ impl KinematicController {
             let mut start = q.clone();
             clamp_into_limits(&self.model, &mut start, &q);
             self.q_star = Some(start);
+            self.q_drive.copy_from_slice(&q);
         }
         if let Some(qs) = &self.q_star {
             self.q_error.iter_mut().zip(qs.iter().zip(&q)).for_each(|(e, (s, m))| *e = s - m);
@@ -579,7 +584,8 @@ impl KinematicController {
         self.q_star = Some(q);
         let at_rest = source.is_none() && self.dq.iter().chain(&self.ddq).all(|v| *v == 0.0);
         let command = state_fresh && self.continuity == Continuity::Following && self.command_due(now, at_rest);
-        self.set_velocity_command(at_rest);
+        let engaged = self.force_engaged(now);
+        self.set_velocity_command(at_rest, engaged, period);
         let idle = at_rest && self.params.idle_command_rate_hz > 0.0 && !self.force_engaged(now);
         Some(ControllerOutput {
             position: self.q_star.as_deref().unwrap_or_default(),
@@ -676,6 +682,7 @@ impl KinematicController {
         clamp_into_limits(&self.model, q, &self.q_meas);
         self.resolver.reset_motion();
         self.q_error.fill(0.0);
+        self.q_drive.copy_from_slice(&self.q_meas);
         self.continuity = Continuity::Following;
         self.anchor = None;
         true
@@ -725,15 +732,22 @@ impl KinematicController {
         true
     }
 
-    /// q̇* with the measured position fed back while q* moves. At rest none: a velocity
-    /// interface keeps its last command, and at the idle command rate the loop would be
-    /// K/idle_command_rate_hz per step, near instability. The correction is bounded to a tenth
-    /// of each joint's speed limit, so a driver that stops following is not chased.
-    fn set_velocity_command(&mut self, at_rest: bool) {
+    /// q̇* with the position fed back while q* moves: the measured one, or while force control
+    /// is `engaged` the driver's setpoint as the commands sent integrate it over each `period`
+    /// (anchored to the measured one until then): in contact the measured q deflects under the
+    /// force by design, and feeding that back winds the contact force up without bound. At rest
+    /// none: a velocity interface keeps its last command, and at the idle command rate the loop
+    /// would be K/idle_command_rate_hz per step, near instability. The correction is bounded to
+    /// a tenth of each joint's speed limit, so a driver that stops following is not chased.
+    fn set_velocity_command(&mut self, at_rest: bool, engaged: bool, period: f64) {
         let k = if at_rest { 0.0 } else { self.params.velocity_feedback_gain };
         for (i, j) in self.model.joints.iter().enumerate() {
+            // q_error is q* − q at the measurement, so this is q* − the driver's setpoint.
+            let error = if engaged { self.q_error[i] + self.q_meas[i] - self.q_drive[i] } else { self.q_error[i] };
             let bound = 0.1 * j.max_velocity;
-            self.velocity_command[i] = self.dq[i] + (k * self.q_error[i]).clamp(-bound, bound);
+            self.velocity_command[i] = self.dq[i] + (k * error).clamp(-bound, bound);
+            let anchor = if engaged { self.q_drive[i] } else { self.q_meas[i] };
+            self.q_drive[i] = anchor + self.velocity_command[i] * period;
         }
     }
 

@@ -61,7 +61,7 @@ fn pressing_10_n_on_a_table_while_sliding_10_cm_holds_the_force_and_the_path() {
         rig.step(None, None);
     }
     rig.step(None, Some(press_down(10.0)));
-    // Approach at K_f·F_d = 5 mm/s (under force.max_speed) over the 5 mm gap, then the loop settles.
+    // Approach at the touch speed 5 mm/s (no approach distance) over the 5 mm gap, then the loop settles.
     let mut contact = None;
     while rig.t < 2.0 {
         rig.step(None, None);
@@ -140,7 +140,7 @@ fn a_force_goal_that_touches_nothing_is_aborted_at_its_timeout_and_holds() {
     println!("aborted at {:.3} s: {}; descended {:.2} mm", abort.0, abort.1.reason, (z0 - z) * 1e3);
     assert!((abort.0 - 0.6).abs() < 0.01, "aborted at {}", abort.0);
     assert!(abort.1.reason.contains("no contact within 0.5 s"), "{}", abort.1.reason);
-    // It went down at K_f·F_d = 5 mm/s for 0.5 s and stopped there: 2.5 mm, not more.
+    // It went down at the touch speed 5 mm/s for 0.5 s and stopped there: 2.5 mm, not more.
     assert!((z0 - z - 0.0025).abs() < 2.5e-4, "descended {} m", z0 - z);
     let z_later = z;
     for _ in 0..500 {

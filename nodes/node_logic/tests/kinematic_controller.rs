@@ -704,3 +704,48 @@ fn after_a_cycle_later_than_late_restart_q_star_waits_for_the_arm_at_rest_and_re
         assert!(position[0] > qr[0] + 0.04, "{position:?}");
     }
 }
+
+/// Force control through a velocity interface (issue 35 item 2): in contact the measured arm
+/// stays off q* by its deflection under the force, so fed back it would be integrated by the
+/// driver into a contact force without bound. While force control is engaged (here an
+/// admittance) the correction acts on the driver's setpoint as the commands sent integrate it.
+#[test]
+fn a_velocity_interface_in_contact_does_not_integrate_the_arms_deflection() {
+    use manipulator_core::force::Admittance;
+    let k = 10.0;
+    let params = node_logic::kinematic_controller::ControllerParams {
+        velocity_feedback_gain: k,
+        ..common::chain::controller_params()
+    };
+    let (_, c) = common::controller_with(params);
+    // Stiff enough that no wrench moves anything: only the mode matters here.
+    let adm = Admittance::new(&[1.0; 6], &[10.0; 6], &[1e6; 6], DT).unwrap();
+    let mut c = c.with_admittance(adm);
+    c.step(0.0, state(&Q0));
+    // Held off q* by a constant deflection, as a table holds a pressing tool.
+    let deflection = [0.001, -0.002, 0.0005];
+    let (mut t, mut qr, mut q_star) = (0.0, Q0, Q0.to_vec());
+    let (mut driver, mut worst) = (Q0.to_vec(), 0.0f64);
+    for n in 0..1000 {
+        t += DT;
+        qr[0] += 0.1 * DT;
+        let measured: Vec<f64> = q_star.iter().zip(deflection).map(|(q, d)| q - d).collect();
+        let input = ControllerInput {
+            joint_state: Some(Ok(measured)),
+            joint: Some(Ok((qr.to_vec(), vec![0.1, 0.0, 0.0]))),
+            ..Default::default()
+        };
+        let out = c.step(t, input).unwrap();
+        for i in 0..3 {
+            driver[i] += out.velocity_command[i] * DT;
+            if n > 100 {
+                worst = worst.max((driver[i] - out.position[i]).abs());
+            }
+        }
+        q_star = out.position.to_vec();
+    }
+    println!("a velocity interface held off by {deflection:?} rad: the driver's setpoint within {worst:.2e} rad of q*");
+    // Measured: 0 (the commands integrate to q* exactly). Fed back measured, the setpoint ran
+    // 0.02 rad off in the second, K·deflection per second up to the correction's bound.
+    assert!(worst < 1e-9, "the driver's setpoint ran {worst} rad off q*");
+}
