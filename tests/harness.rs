@@ -92,6 +92,7 @@ domains! {
     PEG_PASSIVE = 213,
     ADMITTANCE_LIVE = 214,
     FORCE_GAINS_LIVE = 215,
+    FORWARD_POSITION_SYNCED = 216,
 }
 
 pub fn root() -> PathBuf {

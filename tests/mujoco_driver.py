@@ -27,12 +27,16 @@ physics through the period:
   at the header stamp (now if zero) + time_from_start, that point held after (a point already
   past is taken at once); on position interfaces.
 It records one row per period into OUT.csv:
-`t,commands,fx,fy,fz,normal,tool_x,tool_y,tool_z,answered` (host time, how many commands
+`t,commands,fx,fy,fz,normal,tool_x,tool_y,tool_z,answered,step` (host time, how many commands
 arrived in the period before, the wrench in the base frame, the table's normal force, the tool
-point, and how long after the period before's state the newest command was sent, by its source
-timestamp), until its standard input closes, and prints `mujoco_driver: running` once started.
+point, how long after the period before's state the newest command was sent, by its source
+timestamp, and the largest joint step of the drives' target over the period, rad), until its standard input closes, and prints `mujoco_driver: running` once started.
+With --late-every N the state of every Nth period is published --late-by s late (stamped at its
+read as always, before the next period's): as a stalled writer or delivery, its command then
+misses the driver's next period.
   mujoco_driver.py DOMAIN OUT.csv [--rate HZ] [--interface position|velocity|trajectory]
-                   [--stiffness N_PER_M] [--damping NS_PER_M] [--step]"""
+                   [--stiffness N_PER_M] [--damping NS_PER_M] [--step] [--from-desired]
+                   [--late-every N] [--late-by S]"""
 import argparse, csv, gc, os, sys, threading, time
 
 import mujoco
@@ -137,6 +141,12 @@ class PositionDrive:
         if newest is not None:
             self.target[:] = newest.data
 
+    def setpoint_now(self):
+        return self.target.copy()
+
+    def target_end(self):
+        return self.target
+
     def setpoint(self, k, substeps, t):
         if self.step:
             return self.target, 0.0
@@ -156,6 +166,12 @@ class VelocityDrive:
     def period(self, newest, now, _q, _dq):
         if newest is not None:
             self.speed[:] = newest.data
+
+    def setpoint_now(self):
+        return self.position.copy()
+
+    def target_end(self):
+        return self.position + self.speed * TIMESTEP * round(self.period_s / TIMESTEP)
 
     def setpoint(self, k, substeps, t):
         self.position += self.speed * TIMESTEP
@@ -200,6 +216,12 @@ class TrajectoryDrive:
     def setpoint(self, k, substeps, t):
         return self.sample(t)[0], 0.0
 
+    def setpoint_now(self):
+        return self.p1.copy()
+
+    def target_end(self):
+        return self.p1
+
 
 DRIVES = {"position": PositionDrive, "velocity": VelocityDrive, "trajectory": TrajectoryDrive}
 
@@ -219,6 +241,8 @@ def main():
     ap.add_argument("--step", action="store_true")
     ap.add_argument("--interface", choices=sorted(DRIVES), default="position")
     ap.add_argument("--from-desired", action="store_true")
+    ap.add_argument("--late-every", type=int, default=0)
+    ap.add_argument("--late-by", type=float, default=0.0039)
     a = ap.parse_args()
     model, tip, kv = build(a.stiffness, a.damping)
     data = mujoco.MjData(model)
@@ -234,6 +258,7 @@ def main():
     threading.Thread(target=lambda: (sys.stdin.read(), closed.set()), daemon=True).start()
     period = 1.0 / a.rate
     substeps = max(1, round(period / TIMESTEP))
+    drive.period_s = period
     rows, deadline, last_published = [], time.monotonic(), time.time()
     print("mujoco_driver: running", flush=True)
     gc.disable()  # a collection in the loop stalled it for tens of milliseconds
@@ -244,21 +269,32 @@ def main():
         rot = data.site("tool").xmat.reshape(3, 3)
         f_t, m_t = rot.T @ force, rot.T @ moment
         header = Header(stamp=stamp_now(), frame_id="")
-        states.write(JointState(header=header, name=NAMES, position=list(data.qpos), velocity=list(data.qvel), effort=[]))
-        wrenches.write(WrenchStamped(header=Header(stamp=header.stamp, frame_id="tool0"),
-                                     wrench=Wrench(force=Vector3(*f_t), torque=Vector3(*m_t))))
+        state = JointState(header=header, name=NAMES, position=list(data.qpos), velocity=list(data.qvel), effort=[])
+        wrench = WrenchStamped(header=Header(stamp=header.stamp, frame_id="tool0"),
+                               wrench=Wrench(force=Vector3(*f_t), torque=Vector3(*m_t)))
+        late = a.late_every and len(rows) % a.late_every == a.late_every - 1
+        if not late:
+            states.write(state)
+            wrenches.write(wrench)
         published = time.time()
         got = [m for m in commands.take(N=100) if drive.valid(m)]
         sent = [m.sample_info.source_timestamp * 1e-9 - last_published for m in got]
-        rows.append([published, len(got), *force, force[2], *data.site("tool").xpos, max(sent) if sent else float("nan")])
-        last_published = published
+        was = drive.setpoint_now()
         drive.period(got[-1] if got else None, published, np.array(data.qpos), np.array(data.qvel))
+        step = float(np.max(np.abs(drive.target_end() - was)))
+        rows.append([published, len(got), *force, force[2], *data.site("tool").xpos, max(sent) if sent else float("nan"), step])
+        last_published = published
         for k in range(substeps):
             target, speed = drive.setpoint(k, substeps, published + (k + 1) * TIMESTEP)
             data.ctrl[:] = target
             # The drives hold gravity and Coriolis; a speed setpoint moves their damping's zero.
             data.qfrc_applied[:] = data.qfrc_bias + kv * speed
             mujoco.mj_step(model, data)
+        if late:
+            # Delivered late within the period (before the next one's, as a stalled writer's).
+            time.sleep(max(0.0, deadline + a.late_by - time.monotonic()))
+            states.write(state)
+            wrenches.write(wrench)
         deadline += period
         pause = deadline - time.monotonic()
         if pause > 0:
@@ -267,7 +303,7 @@ def main():
             deadline = time.monotonic()  # late: the next period starts now, none is run twice
     with open(a.out, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["t", "commands", "fx", "fy", "fz", "normal", "tool_x", "tool_y", "tool_z", "answered"])
+        w.writerow(["t", "commands", "fx", "fy", "fz", "normal", "tool_x", "tool_y", "tool_z", "answered", "step"])
         w.writerows([[repr(float(v)) for v in r] for r in rows])
     print(f"mujoco_driver: {len(rows)} periods written to {a.out}", file=sys.stderr, flush=True)
     return 0

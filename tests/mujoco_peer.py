@@ -9,10 +9,11 @@ table's normal force on the tool from 0.5 s after the touch to the end of the sl
 driver periods that received no command or more than one.
 
   mujoco_peer.py [--runs N] [--rate HZ] [--interface position|velocity|trajectory]
-                 [--stiffness N_PER_M] [-p name:=value ...]
+                 [--stiffness N_PER_M] [--from-desired] [--late-every N] [-p name:=value ...]
 
 --interface picks the driver's command interface and the controller's output with it
-(forward_position, forward_velocity, joint_trajectory).
+(forward_position, forward_velocity, joint_trajectory); --from-desired and --late-every go to
+the driver (tests/mujoco_driver.py).
 
 The -p arguments go to the controller (for example `-p sync_to_joint_states:=true -p
 realtime_priority:=80`, as docs/testing.md's runs)."""
@@ -35,7 +36,7 @@ def start(name, args, log):
 OUTPUTS = {"position": "forward_position", "velocity": "forward_velocity", "trajectory": "joint_trajectory"}
 
 
-def one_run(k, rate, interface, stiffness, extra):
+def one_run(k, rate, interface, stiffness, extra, driver_args):
     """One press; (exit code of send_goal, worst |F − 10| N, held periods, doubled periods, line)."""
     out = os.path.join(ROOT, "target", f"mujoco_peer-{k}.csv")
     logs = open(os.path.join(ROOT, "target", f"mujoco_peer-{k}.log"), "w")
@@ -44,7 +45,7 @@ def one_run(k, rate, interface, stiffness, extra):
     rt = ["chrt", "-f", "50"] if os.geteuid() == 0 else []
     driver = subprocess.Popen([*rt, sys.executable, os.path.join(ROOT, "tests", "mujoco_driver.py"), str(DOMAIN), out,
                                "--rate", str(rate), "--interface", interface, "--stiffness", str(stiffness),
-                               *(["--from-desired"] if os.environ.get("JTC_FROM_DESIRED") else [])],
+                               *driver_args],
                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=dict(os.environ))
     assert driver.stdout.readline().startswith("mujoco_driver: running")
     rate_args = ["-p", f"output:={OUTPUTS[interface]}", "-p", f"rate_hz:={rate}", *extra]
@@ -85,12 +86,15 @@ def main():
     ap.add_argument("--rate", type=float, default=250.0)
     ap.add_argument("--interface", choices=sorted(OUTPUTS), default="position")
     ap.add_argument("--stiffness", type=float, default=2e4)
+    ap.add_argument("--from-desired", action="store_true")
+    ap.add_argument("--late-every", type=int, default=0)
     ap.add_argument("-p", action="append", default=[])
     a = ap.parse_args()
     extra = [x for p in a.p for x in ("-p", p)]
+    driver_args = (["--from-desired"] if a.from_desired else []) + (["--late-every", str(a.late_every)] if a.late_every else [])
     results = []
     for k in range(a.runs):
-        code, worst, held, doubled, line = one_run(k, a.rate, a.interface, a.stiffness, extra)
+        code, worst, held, doubled, line = one_run(k, a.rate, a.interface, a.stiffness, extra, driver_args)
         print(line, flush=True)
         results.append((code, worst, held, doubled))
     worst = max(r[1] for r in results)

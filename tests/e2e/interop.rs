@@ -18,6 +18,7 @@ fn through_ros2_control(
     task: &str,
     pause: Option<Duration>,
     velocity_scale: f64,
+    extra: &[&str],
 ) -> (Vec<Vec<f64>>, usize, Option<Vec<f64>>, std::process::Output) {
     use manipulator_msgs::sensor_msgs::JointState;
     use manipulator_msgs::std_msgs::Float64MultiArray;
@@ -39,7 +40,10 @@ fn through_ros2_control(
             .unwrap()
     };
     let task = format!("task:={task}");
-    let mut ctl = spawn("kinematic_controller", &["-p", &format!("output:={output}"), "-p", &task]);
+    let out_arg = format!("output:={output}");
+    let ctl_args: Vec<&str> =
+        ["-p", out_arg.as_str(), "-p", task.as_str()].into_iter().chain(extra.iter().copied()).collect();
+    let mut ctl = spawn("kinematic_controller", &ctl_args);
     let mut gen = spawn("trajectory_generator", &["-p", &task]);
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let stop2 = stop.clone();
@@ -169,18 +173,31 @@ fn controller_can_feed_ros2_control_position_velocity_and_trajectory_controllers
     // drive keeping 97 % of the speed and the controller paused 60 ms mid-line: 18.7-20.3 µm and
     // 5.95-6.67e-7 rad. Off the straight line: 2.182 µm on the lockstep clock (the goal's six
     // digits), 87 µm with the pause. The tool-axis task (issue 37 item 2) is judged on the position and the
-    // tool axis, its roll left free; the position-only task on the position.
+    // tool axis, its roll left free; the position-only task on the position. Synchronised with
+    // the stand-in's joint_states: 1.84-1.94 µm, 5.69-5.99 µm off the line.
     let pause = Some(Duration::from_millis(60));
     let outputs = [
-        ("forward_position", "pose", domain::FORWARD_POSITION, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
-        ("forward_velocity", "pose", domain::FORWARD_VELOCITY, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
-        ("forward_velocity", "pose", domain::FORWARD_VELOCITY_PAUSED, pause, 0.97, [0.06e-3, 2e-6, 0.3e-3]),
-        ("joint_trajectory", "pose", domain::JOINT_TRAJECTORY, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
-        ("forward_position", "tool_axis", domain::FORWARD_POSITION_TOOL_AXIS, None, 1.0, [3e-6, 1.2e-8, 10e-6]),
-        ("forward_position", "position", domain::FORWARD_POSITION_POSITION, None, 1.0, [3e-6, f64::INFINITY, 10e-6]),
+        ("forward_position", "pose", domain::FORWARD_POSITION, None, 1.0, [3e-6, 1.2e-8, 10e-6], false),
+        ("forward_velocity", "pose", domain::FORWARD_VELOCITY, None, 1.0, [3e-6, 1.2e-8, 10e-6], false),
+        ("forward_velocity", "pose", domain::FORWARD_VELOCITY_PAUSED, pause, 0.97, [0.06e-3, 2e-6, 0.3e-3], false),
+        ("joint_trajectory", "pose", domain::JOINT_TRAJECTORY, None, 1.0, [3e-6, 1.2e-8, 10e-6], false),
+        ("forward_position", "tool_axis", domain::FORWARD_POSITION_TOOL_AXIS, None, 1.0, [3e-6, 1.2e-8, 10e-6], false),
+        (
+            "forward_position",
+            "position",
+            domain::FORWARD_POSITION_POSITION,
+            None,
+            1.0,
+            [3e-6, f64::INFINITY, 10e-6],
+            false,
+        ),
+        // Cycling on the stand-in driver's joint_states (sync_to_joint_states).
+        ("forward_position", "pose", domain::FORWARD_POSITION_SYNCED, None, 1.0, [3e-6, 1.2e-8, 10e-6], true),
     ];
-    for (output, task, domain, pause, scale, [position_bound, orientation_bound, line_bound]) in outputs {
-        let (path, commands, first, out) = through_ros2_control(output, domain, task, pause, scale);
+    for (output, task, domain, pause, scale, [position_bound, orientation_bound, line_bound], synced) in outputs {
+        let extra: &[&str] = if synced { &["-p", "sync_to_joint_states:=true"] } else { &[] };
+        let (path, commands, first, out) = through_ros2_control(output, domain, task, pause, scale, extra);
+        let output = if synced { "forward_position (synced)" } else { output };
         let q = path.last().expect("the driver's joints").clone();
         let stdout = String::from_utf8_lossy(&out.stdout);
         println!("{output}: {commands} commands taken; send_goal: {}", stdout.trim());

@@ -89,7 +89,8 @@ fn main() {
     let status_pub = StatusPublisher::new(&mut node, "controller_status").unwrap_or_else(|e| fail(e));
     let scale_pub = node.publisher::<Float64>("time_scale", stream_pub_qos()).unwrap_or_else(|e| fail(e));
     let names: Vec<String> = model.joint_names().map(String::from).collect();
-    let out = output::Output::new(&mut node, cfg.output, &cfg.output_topic, names, rate).unwrap_or_else(|e| fail(e));
+    let mut out = output::Output::new(&mut node, cfg.output, &cfg.output_topic, names, rate, sync.is_some())
+        .unwrap_or_else(|e| fail(e));
     log::info!("{} joints, {rate} Hz, output {:?} on {}", model.nq(), cfg.output, node.resolve(&cfg.output_topic));
 
     let name_refs: Vec<&str> = model.joint_names().collect();
@@ -100,7 +101,8 @@ fn main() {
             config::apply_live(&declared, &mut logic);
         }
         let joint_state = take_latest(&js_sub);
-        let t = match sync.as_mut().map(|s| s.due(tick.t, joint_state.is_some())) {
+        let state_stamp = joint_state.as_ref().map(|js| js.header.stamp.seconds());
+        let t = match sync.as_mut().map(|s| s.due(tick.t, state_stamp)) {
             Some(None) => return Flow::Continue,
             Some(Some(at)) => at,
             None => tick.t,
@@ -130,7 +132,10 @@ fn main() {
             every_wrench(&node, logic.wants_every_wrench(t), &mut wrench_every);
         }
         if let Some(o) = logic.step(t, input) {
-            if o.command && !out.publish(&o, tick.now_stamp()) && unsent.ready(t) {
+            // On /clock a cycle is stamped with the clock's step after the state's, and a
+            // driver stepping with the clock waits for the command: none is late.
+            let answering = state_stamp.filter(|_| !tick.sim);
+            if o.command && !out.publish(&o, tick.now_stamp(), answering) && unsent.ready(t) {
                 log::warn!("joint reference not published");
             }
             if o.command && o.source == Some(Source::Cartesian) {

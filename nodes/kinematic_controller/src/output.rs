@@ -12,6 +12,7 @@ use suite_ros::node::SuiteNode;
 use suite_ros::qos::stream_pub_qos;
 
 use crate::config::OutputKind;
+use crate::sync::StepBound;
 
 enum Sink {
     Reference(Publisher<JointReference>),
@@ -23,6 +24,9 @@ pub struct Output {
     sink: Sink,
     names: Vec<String>,
     period: f64,
+    /// On a driver's joint_states, for the position outputs: the step after a held period.
+    bound: Option<StepBound>,
+    position: Vec<f64>,
 }
 
 impl Output {
@@ -32,6 +36,7 @@ impl Output {
         topic: &str,
         names: Vec<String>,
         rate: f64,
+        synced: bool,
     ) -> Result<Output, String> {
         let sink = match kind {
             OutputKind::JointReference => Sink::Reference(node.publisher(topic, stream_pub_qos())?),
@@ -39,14 +44,25 @@ impl Output {
             OutputKind::ForwardPosition => Sink::Forward(node.publisher(topic, stream_pub_qos())?, false),
             OutputKind::ForwardVelocity => Sink::Forward(node.publisher(topic, stream_pub_qos())?, true),
         };
-        Ok(Output { sink, names, period: 1.0 / rate })
+        let positions = matches!(kind, OutputKind::ForwardPosition | OutputKind::JointTrajectory);
+        let bound = (synced && positions).then(|| StepBound::new(rate, names.len()));
+        Ok(Output { sink, position: vec![0.0; names.len()], names, period: 1.0 / rate, bound })
     }
 
     /// Publishes one cycle's joint reference stamped `stamp` (when it leaves: the latency
-    /// benchmark measures to it); false if the middleware refused it.
-    pub fn publish(&self, o: &ControllerOutput<'_>, stamp: Time) -> bool {
+    /// benchmark measures to it), answering the driver's state stamped `state` (s) if this
+    /// cycle took one; false if the middleware refused it.
+    pub fn publish(&mut self, o: &ControllerOutput<'_>, stamp: Time, state: Option<f64>) -> bool {
         let header = Header { stamp, frame_id: String::new() };
-        let (q, dq, ddq) = (o.position.to_vec(), o.velocity.to_vec(), o.acceleration.to_vec());
+        let q = match &mut self.bound {
+            Some(b) => {
+                b.command(o.position, o.velocity, state, &mut self.position);
+                b.sent(&self.position, stamp.seconds());
+                self.position.clone()
+            }
+            None => o.position.to_vec(),
+        };
+        let (dq, ddq) = (o.velocity.to_vec(), o.acceleration.to_vec());
         match &self.sink {
             Sink::Reference(p) => {
                 let ((sec, nanosec), goal_id) = o.reference.unwrap_or(((0, 0), 0));
