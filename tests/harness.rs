@@ -93,6 +93,7 @@ domains! {
     ADMITTANCE_LIVE = 214,
     FORCE_GAINS_LIVE = 215,
     FORWARD_POSITION_SYNCED = 216,
+    FAST_APPROACH = 217,
 }
 
 pub fn root() -> PathBuf {

@@ -317,6 +317,75 @@ fn force_gains_changed_in_contact_move_the_force_by_less_than_half_a_newton() {
     assert!(around < 0.5, "a change of the force loop's gains moved the force by {around} N");
 }
 
+#[test]
+fn a_fast_approach_touches_a_steel_table_at_the_touch_speed_and_holds_10_n() {
+    // Issue 35 item 2 through the processes: seed_hybrid_polish's VP6242 over a table of 1e6 N/m
+    // (steel) 20 mm under the tool. `send_goal press --force 10 --along -z --approach 0.018`
+    // with force.max_speed 0.05, force.touch_speed 0.0025 and force.bandwidth 20: the tool comes
+    // down at up to 5 cm/s for 18 mm, then touches at 2.5 mm/s. Judged from the judge's /wrench
+    // (Cyclone DDS) turned into the base frame at Pinocchio's pose, and its tips.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let domain = domain::FAST_APPROACH;
+    let steel = [
+        "-p",
+        "contact.points:=[0.285, 0.0, 0.39370]",
+        "-p",
+        "contact.stiffness:=[1000000.0]",
+        "-p",
+        "force.max_speed:=0.05",
+        "-p",
+        "force.touch_speed:=0.0025",
+        "-p",
+        "force.bandwidth:=20.0",
+    ];
+    let mut suite = Suite::start_lockstep("fast_approach", "config/scenarios/seed_hybrid_polish.yaml", domain, &steel);
+    let judge = Judge::start_with_wrench("fast_approach", domain, "vp6242");
+    std::thread::sleep(Duration::from_millis(1000));
+    let run = suite.send_goal(&["press", "--force", "10", "--along", "-z", "--approach", "0.018", "--settle", "1.5"]);
+    suite.sleep_clock(0.3);
+    let (judged, wrenches) = judge.finish_with_wrench();
+    let clock = suite.finish_clock().unwrap();
+    drop(suite);
+    println!("send_goal press: {}", run.stdout.trim());
+    assert_eq!(run.code, 0, "{run:?}");
+    assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
+    let normal: Vec<(f64, f64)> = wrenches
+        .rows
+        .iter()
+        .map(|r| {
+            let rot = judged.tip_rotation(judged.row_at_stamp(r[0]));
+            (r[0], (rot * nalgebra::Vector3::new(r[1], r[2], r[3])).z)
+        })
+        .collect();
+    let touch = normal.iter().find(|(_, f)| *f > 0.0).expect("never in contact").0;
+    let after = normal.iter().filter(|(t, _)| *t >= touch);
+    let peak = after.clone().map(|(_, f)| *f).fold(0.0f64, f64::max);
+    let lost = after.clone().filter(|(_, f)| *f <= 0.0).count();
+    let settled = after.filter(|(t, _)| *t >= touch + 0.5).map(|(_, f)| (f - 10.0).abs()).fold(0.0f64, f64::max);
+    // The tip's descent speed over 5 ms windows: the fastest before the touch and at the touch.
+    let stamp = judged.col("stamp");
+    let tips: Vec<(f64, f64)> = judged.rows.iter().map(|r| (r[stamp], judged.tip(r).z)).collect();
+    let speed_at = |t: f64| {
+        let z = |t: f64| tips.iter().min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs())).unwrap().1;
+        (z(t - 0.005) - z(t)) / 0.005
+    };
+    let fastest = tips.iter().filter(|(t, _)| *t < touch).map(|(t, _)| speed_at(*t)).fold(0.0f64, f64::max);
+    let at_touch = speed_at(touch);
+    println!(
+        "fastest {:.1} mm/s, touching at {:.2} mm/s, peak {peak:.2} N, |F − 10| ≤ {settled:.3} N from 0.5 s after the touch, {lost} samples without contact",
+        fastest * 1e3,
+        at_touch * 1e3
+    );
+    // Measured in 3 runs: fastest 54.6 mm/s, touching at 2.50 mm/s, peaks 12.36-12.93 N,
+    // 0.038-0.111 N off from 0.5 s after the touch, never lost. Bounds: the issue's 1.5 × 10 N
+    // and ±0.5 N, the speeds a tenth from what was asked. Touching at 50 mm/s (an approach
+    // distance past the table): 107 N and 43 samples without contact.
+    assert!(fastest > 0.045, "the approach reached only {fastest} m/s");
+    assert!(at_touch < 1.2 * 0.0025, "touched at {at_touch} m/s");
+    assert!(peak < 15.0 && settled < 0.5, "peak {peak} N, {settled} N off after 0.5 s");
+    assert_eq!(lost, 0, "the contact was lost after the touch");
+}
+
 /// Runs `send_goal ARGS` on the VP6242 of `scenario` on the lockstep clock, the independent
 /// judge (Cyclone DDS, Pinocchio) recording the arm and every wrist-sensor sample; the goal's
 /// run, the judge's recording and the wrenches (checked: no servo timeout).
