@@ -242,6 +242,13 @@ fn admittance_gains_changed_in_a_push_carry_the_offset_over_and_follow_the_new_l
     assert!((d2 - f / k2).abs() < 0.02 * f / k2, "deflection {d2} m after the change");
 }
 
+/// The table's normal force on the tool at each of the judge's /wrench samples (stamp, N): the
+/// sensor's force turned into the base frame at the pose Pinocchio gives for its stamp.
+fn normal_forces(judged: &Recording, wrenches: &Recording) -> Vec<(f64, f64)> {
+    let force = |r: &[f64]| nalgebra::Vector3::new(r[1], r[2], r[3]);
+    wrenches.rows.iter().map(|r| (r[0], (judged.tip_rotation(judged.row_at_stamp(r[0])) * force(r)).z)).collect()
+}
+
 #[test]
 fn force_gains_changed_in_contact_move_the_force_by_less_than_half_a_newton() {
     // seed_hybrid_polish's press (10 N, 20 kN/m, sliding 10 cm towards the base in 5 s) on the
@@ -281,14 +288,7 @@ fn force_gains_changed_in_contact_move_the_force_by_less_than_half_a_newton() {
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
     assert_eq!((raised.0, lowered.0), (0, 0), "{raised:?} {lowered:?}");
 
-    let normal: Vec<(f64, f64)> = wrenches
-        .rows
-        .iter()
-        .map(|r| {
-            let rot = judged.tip_rotation(judged.row_at_stamp(r[0]));
-            (r[0], (rot * nalgebra::Vector3::new(r[1], r[2], r[3])).z)
-        })
-        .collect();
+    let normal = normal_forces(&judged, &wrenches);
     let contact = normal.iter().find(|(_, f)| *f > 0.0).expect("never in contact").0;
     // The slide: while the tool moves along x (the judge's tip), after the contact.
     let (stamp, tx) = (judged.col("stamp"), judged.col("tip_x"));
@@ -349,14 +349,7 @@ fn a_fast_approach_touches_a_steel_table_at_the_touch_speed_and_holds_10_n() {
     println!("send_goal press: {}", run.stdout.trim());
     assert_eq!(run.code, 0, "{run:?}");
     assert_eq!(clock.servo_timeouts, 0, "{clock:?}");
-    let normal: Vec<(f64, f64)> = wrenches
-        .rows
-        .iter()
-        .map(|r| {
-            let rot = judged.tip_rotation(judged.row_at_stamp(r[0]));
-            (r[0], (rot * nalgebra::Vector3::new(r[1], r[2], r[3])).z)
-        })
-        .collect();
+    let normal = normal_forces(&judged, &wrenches);
     let touch = normal.iter().find(|(_, f)| *f > 0.0).expect("never in contact").0;
     let after = normal.iter().filter(|(t, _)| *t >= touch);
     let peak = after.clone().map(|(_, f)| *f).fold(0.0f64, f64::max);
