@@ -130,8 +130,8 @@ class PositionDrive:
     """forward_position: each period's target, reached across the period (or at once)."""
     topic, kind = "rt/forward_position_controller/commands", Float64MultiArray
 
-    def __init__(self, q0, step):
-        self.start, self.target, self.step = q0.copy(), q0.copy(), step
+    def __init__(self, q0, a):
+        self.start, self.target, self.step = q0.copy(), q0.copy(), a.step
 
     def valid(self, m):
         return finite6(m.data)
@@ -157,8 +157,8 @@ class VelocityDrive:
     """forward_velocity: the last speeds held and integrated into the setpoint."""
     topic, kind = "rt/forward_velocity_controller/commands", Float64MultiArray
 
-    def __init__(self, q0, _step):
-        self.position, self.speed = q0.copy(), np.zeros(6)
+    def __init__(self, q0, a):
+        self.position, self.speed, self.seconds = q0.copy(), np.zeros(6), 1.0 / a.rate
 
     def valid(self, m):
         return finite6(m.data)
@@ -171,7 +171,7 @@ class VelocityDrive:
         return self.position.copy()
 
     def target_end(self):
-        return self.position + self.speed * TIMESTEP * round(self.period_s / TIMESTEP)
+        return self.position + self.speed * TIMESTEP * round(self.seconds / TIMESTEP)
 
     def setpoint(self, k, substeps, t):
         self.position += self.speed * TIMESTEP
@@ -182,9 +182,9 @@ class TrajectoryDrive:
     """joint_trajectory: a cubic from the measured state at the first update to the first point."""
     topic, kind = "rt/joint_trajectory_controller/joint_trajectory", JointTrajectory
 
-    def __init__(self, q0, _step, from_desired=False):
+    def __init__(self, q0, a):
         self.p0, self.v0, self.p1, self.v1 = q0.copy(), np.zeros(6), q0.copy(), np.zeros(6)
-        self.t0, self.t1, self.from_desired = 0.0, 0.0, from_desired
+        self.t0, self.t1, self.from_desired = 0.0, 0.0, a.from_desired
 
     def valid(self, m):
         if list(m.joint_names) != NAMES or not m.points:
@@ -248,7 +248,7 @@ def main():
     data = mujoco.MjData(model)
     data.qpos[:] = Q0
     data.ctrl[:] = Q0
-    drive = DRIVES[a.interface](Q0, a.step, *([a.from_desired] if a.interface == "trajectory" else []))
+    drive = DRIVES[a.interface](Q0, a)
     mujoco.mj_forward(model, data)
     dp = DomainParticipant(a.domain)
     commands = DataReader(dp, Topic(dp, drive.topic, drive.kind), qos=reliable(100))
@@ -258,7 +258,6 @@ def main():
     threading.Thread(target=lambda: (sys.stdin.read(), closed.set()), daemon=True).start()
     period = 1.0 / a.rate
     substeps = max(1, round(period / TIMESTEP))
-    drive.period_s = period
     rows, deadline, last_published = [], time.monotonic(), time.time()
     print("mujoco_driver: running", flush=True)
     gc.disable()  # a collection in the loop stalled it for tens of milliseconds

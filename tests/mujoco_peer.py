@@ -39,6 +39,8 @@ OUTPUTS = {"position": "forward_position", "velocity": "forward_velocity", "traj
 def one_run(k, rate, interface, stiffness, extra, driver_args):
     """One press; (exit code of send_goal, worst |F − 10| N, held periods, doubled periods, line)."""
     out = os.path.join(ROOT, "target", f"mujoco_peer-{k}.csv")
+    if os.path.exists(out):
+        os.remove(out)  # a driver that wrote nothing must not be judged by an older run's rows
     logs = open(os.path.join(ROOT, "target", f"mujoco_peer-{k}.log"), "w")
     # The driver's loop at a real-time priority, as a real driver's runs (without it the
     # Python process was now and then descheduled for 36 ms on this 2-core machine).
@@ -54,8 +56,11 @@ def one_run(k, rate, interface, stiffness, extra, driver_args):
         time.sleep(2.0)
         env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
         press = ["press", "--force", "10", "--along", "-z", "--slide", "-0.1", "0", "0", "--duration", "5"]
-        run = subprocess.run([os.path.join(BIN, "send_goal"), *press, "--quiet", "--ros-args", "--params-file", CONFIG],
-                             env=env, capture_output=True, text=True, timeout=60)
+        cmd = [os.path.join(BIN, "send_goal"), *press, "--quiet", "--ros-args", "--params-file", CONFIG]
+        try:
+            run = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=60)
+        except subprocess.TimeoutExpired as e:  # the run went wrong: judged from what was recorded
+            run = subprocess.CompletedProcess(cmd, -1, stdout=f"timed out after {e.timeout} s", stderr="")
         time.sleep(0.3)
     finally:
         driver.stdin.close()

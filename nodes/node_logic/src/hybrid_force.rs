@@ -12,8 +12,8 @@
 //! the goal's approach distance (where nothing can be touched), then at the touch speed v_t: a
 //! position-controlled arm reacts to the touch only a few cycles t_r later, so the impact
 //! overshoots by about k·v_t·t_r on a surface of stiffness k, and only a slow touch bounds it.
-//! A force-controlled rotation
-//! about an axis of {T} turns the tool about it, through the tool point, at
+//! A force-controlled rotation about an axis of {T} turns the tool about it, through the tool
+//! point, at
 //!
 //!   ωᵢ = sat(K_m·(M_d,i − M_c,i), ±ω_max),
 //!

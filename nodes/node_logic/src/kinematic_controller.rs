@@ -586,7 +586,7 @@ impl KinematicController {
         let command = state_fresh && self.continuity == Continuity::Following && self.command_due(now, at_rest);
         let engaged = self.force_engaged(now);
         self.set_velocity_command(at_rest, engaged, period);
-        let idle = at_rest && self.params.idle_command_rate_hz > 0.0 && !self.force_engaged(now);
+        let idle = at_rest && self.params.idle_command_rate_hz > 0.0 && !engaged;
         Some(ControllerOutput {
             position: self.q_star.as_deref().unwrap_or_default(),
             velocity: &self.dq,
